@@ -1,0 +1,331 @@
+"""Validated parameters of a rub problem (DESIGN.md sections 1 and 4).
+
+A `Config` is frozen, plain data: the normalised parameter set of the paper's
+Table 1 (rotor mass and stiffness are the units of mass and stiffness, time is
+in ``1/omega_r``, lengths in the unit of the clearance ``h``), the formulation
+and the solver settings. Every field has the Table 1 default, so ``Config()``
+and an empty TOML file are the paper's case. A ``[dimensional]`` table (kg,
+N/m, N s/m, mm) is the alternative input; it is converted to the normalised
+set here and kept for reporting.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import tomli_w
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    model_validator,
+)
+
+from .errors import ConfigError
+
+Formulation = Literal["rotor-stator", "paper", "coupled"]
+FORMULATIONS: tuple[str, ...] = ("rotor-stator", "paper", "coupled")
+
+
+def _pair(value: Any) -> Any:
+    """Accept a TOML array ``[x, y]`` for a complex value."""
+    if isinstance(value, list):
+        return tuple(value)
+    return value
+
+
+Complex2 = Annotated[tuple[float, float], BeforeValidator(_pair)]
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
+
+
+class Rotor(_Section):
+    """Rotor (eq. 6): damping ratio, unbalance ``eps_m`` and offset ``eps_r``."""
+
+    zeta: NonNegative = 0.05
+    unbalance: Complex2 = (0.0, 1.0)
+    offset: Complex2 = (0.0, 0.0)
+
+    @property
+    def eps_m(self) -> complex:
+        return complex(*self.unbalance)
+
+    @property
+    def eps_r(self) -> complex:
+        return complex(*self.offset)
+
+
+class Stator(_Section):
+    """Stator (eq. 7): ``gamma_m = m_s/m_r``, ``gamma_k = k_s/k_r``, damping, offset ``eps_s``.
+
+    ``damping_convention = "paper"`` reads ``zeta`` as ``c_s = 2 zeta k_s/omega_s``
+    with ``omega_s^2 = k_s/m_r`` (the paper's); ``"modal"`` as the usual
+    ``c_s = 2 zeta sqrt(k_s m_s)``.
+    """
+
+    mass_ratio: Positive = 0.5
+    stiffness_ratio: Positive = 2.0
+    zeta: NonNegative = 0.05
+    damping_convention: Literal["paper", "modal"] = "paper"
+    offset: Complex2 = (0.0, 1.0)
+
+    @property
+    def eps_s(self) -> complex:
+        return complex(*self.offset)
+
+    @property
+    def damping(self) -> float:
+        """Normalised damping coefficient ``c_s/(m_r omega_r)``."""
+        if self.damping_convention == "paper":
+            return 2.0 * self.zeta * math.sqrt(self.stiffness_ratio)
+        return 2.0 * self.zeta * math.sqrt(self.stiffness_ratio * self.mass_ratio)
+
+
+class Contact(_Section):
+    """Contact (eq. 1-3): clearance ``h``, ``gamma_c = k_c/k_r``, damping ``c_c``, friction ``mu``."""
+
+    clearance: Positive = 2.0
+    stiffness_ratio: Positive = 20.0
+    damping: NonNegative = 0.0
+    friction: NonNegative = 0.1
+
+
+class Wing(_Section):
+    """Wing (formulations ``paper`` and ``coupled``): ``gamma_w``, ``kappa_w``, ``zeta_w``.
+
+    ``zeta_w`` is the damping ratio of the wing alone, ``c_w = 2 zeta_w sqrt(k_w m_w)``.
+    """
+
+    mass_ratio: Positive = 3.0
+    stiffness_ratio: Positive = 1.6
+    zeta: NonNegative = 0.0
+
+    @property
+    def damping(self) -> float:
+        """Normalised damping coefficient ``c_w/(m_r omega_r)``."""
+        return 2.0 * self.zeta * math.sqrt(self.stiffness_ratio * self.mass_ratio)
+
+
+class Solver(_Section):
+    """Integrator and steady-state settings.
+
+    The transient lasts at least ``transient_periods`` forcing periods and is
+    extended, in blocks, while the stroboscopic map has not converged to
+    ``steady_tol``, up to ``max_transient_periods``. ``initial`` picks the
+    state at ``t = 0`` (`rubdyn.model.initial_state`): ``"auto"`` the linear
+    steady response where it does not touch the stator, else rest;
+    ``"linear"`` or ``"rest"`` always.
+    A response that reaches ``runaway_amplitude`` (normalised length) is
+    stopped and reported as a runaway.
+    """
+
+    method: Literal["dop853", "dopri5"] = "dop853"
+    rtol: Annotated[float, Field(gt=0, le=1e-2)] = 1e-8
+    atol: Annotated[float, Field(gt=0, le=1.0)] = 1e-10
+    transient_periods: Annotated[int, Field(ge=0, le=10**7)] = 300
+    max_transient_periods: Annotated[int, Field(ge=0, le=10**7)] = 5000
+    record_periods: Annotated[int, Field(ge=1, le=10**6)] = 100
+    samples_per_period: Annotated[int, Field(ge=4, le=2**16)] = 64
+    steady_tol: Annotated[float, Field(gt=0, lt=1)] = 1e-6
+    runaway_amplitude: Positive = 1000.0
+    max_steps: Annotated[int, Field(ge=100)] = 50_000_000
+    initial: Literal["auto", "linear", "rest"] = "auto"
+
+
+class Dimensional(_Section):
+    """Dimensional input: masses in kg, stiffnesses in N/m, damping in N s/m, lengths in mm.
+
+    Only the rotor mass and stiffness are required; every other quantity
+    defaults to the Table 1 ratio applied to the rotor's values. Normalised
+    lengths are then in mm and speeds relative to ``omega_r = sqrt(k_r/m_r)``.
+    """
+
+    rotor_mass: Positive
+    rotor_stiffness: Positive
+    rotor_damping: NonNegative | None = None
+    stator_mass: Positive | None = None
+    stator_stiffness: Positive | None = None
+    stator_damping: NonNegative | None = None
+    contact_stiffness: Positive | None = None
+    contact_damping: NonNegative = 0.0
+    wing_mass: Positive | None = None
+    wing_stiffness: Positive | None = None
+    wing_damping: NonNegative = 0.0
+    clearance: Positive = 2.0
+    unbalance: Complex2 = (0.0, 1.0)
+    rotor_offset: Complex2 = (0.0, 0.0)
+    stator_offset: Complex2 = (0.0, 1.0)
+
+    @property
+    def omega_r(self) -> float:
+        """Rotor natural frequency in rad/s."""
+        return math.sqrt(self.rotor_stiffness / self.rotor_mass)
+
+    def normalised(self, damping_convention: str) -> dict[str, dict[str, Any]]:
+        """The normalised sections this table stands for."""
+        m_r, k_r = self.rotor_mass, self.rotor_stiffness
+        root = math.sqrt(k_r * m_r)
+        m_s = self.stator_mass if self.stator_mass is not None else 0.5 * m_r
+        k_s = self.stator_stiffness if self.stator_stiffness is not None else 2.0 * k_r
+        m_w = self.wing_mass if self.wing_mass is not None else 3.0 * m_r
+        k_w = self.wing_stiffness if self.wing_stiffness is not None else 1.6 * k_r
+        k_c = self.contact_stiffness if self.contact_stiffness is not None else 20.0 * k_r
+        zeta_r = 0.05 if self.rotor_damping is None else self.rotor_damping / (2.0 * root)
+        stator_ref = math.sqrt(k_s * (m_r if damping_convention == "paper" else m_s))
+        zeta_s = 0.05 if self.stator_damping is None else self.stator_damping / (2.0 * stator_ref)
+        return {
+            "rotor": {"zeta": zeta_r, "unbalance": self.unbalance, "offset": self.rotor_offset},
+            "stator": {
+                "mass_ratio": m_s / m_r,
+                "stiffness_ratio": k_s / k_r,
+                "zeta": zeta_s,
+                "offset": self.stator_offset,
+            },
+            "contact": {
+                "clearance": self.clearance,
+                "stiffness_ratio": k_c / k_r,
+                "damping": self.contact_damping / root,
+            },
+            "wing": {
+                "mass_ratio": m_w / m_r,
+                "stiffness_ratio": k_w / k_r,
+                "zeta": self.wing_damping / (2.0 * math.sqrt(k_w * m_w)),
+            },
+        }
+
+
+class Config(_Section):
+    """A whole rub problem: formulation, physical sections, solver settings."""
+
+    formulation: Formulation = "coupled"
+    rotor: Rotor = Rotor()
+    stator: Stator = Stator()
+    contact: Contact = Contact()
+    wing: Wing = Wing()
+    solver: Solver = Solver()
+    dimensional: Dimensional | None = None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _from_dimensional(cls, data: Any) -> Any:
+        if not isinstance(data, dict) or data.get("dimensional") is None:
+            return data
+        raw = data["dimensional"]
+        dim = raw if isinstance(raw, Dimensional) else Dimensional.model_validate(raw)
+        convention = (data.get("stator") or {}).get("damping_convention", "paper")
+        if isinstance(data.get("stator"), Stator):
+            convention = data["stator"].damping_convention
+        merged = dict(data)
+        for section, values in dim.normalised(convention).items():
+            given = data.get(section) or {}
+            if isinstance(given, BaseModel):
+                given = given.model_dump(exclude_defaults=True)
+            clash = sorted(set(given) & set(values))
+            if clash:
+                raise ValueError(
+                    f"{section}.{clash[0]} is set by the [dimensional] table; give it there, not in [{section}]"
+                )
+            merged[section] = {**given, **values}
+        merged["dimensional"] = dim
+        return merged
+
+    @property
+    def has_wing(self) -> bool:
+        return self.formulation != "rotor-stator"
+
+    def replace(self, **changes: Any) -> "Config":
+        """A validated copy with top-level fields replaced (e.g. ``formulation``)."""
+        data = self.to_dict()
+        data.update(changes)
+        return Config.model_validate(data)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The config as it would be written to TOML (reloads to an equal Config)."""
+        data = self.model_dump(mode="json", exclude_none=True)
+        if self.dimensional is not None:
+            derived = self.dimensional.normalised(self.stator.damping_convention)
+            for section, values in derived.items():
+                for key in values:
+                    data[section].pop(key, None)
+                if not data[section]:
+                    del data[section]
+        return data
+
+    def to_toml(self) -> str:
+        return tomli_w.dumps(self.to_dict())
+
+
+def _format_error(exc: ValidationError, source: str) -> str:
+    """One line naming the first offending field, its value and the allowed range."""
+    err = exc.errors()[0]
+    loc = ".".join(str(part) for part in err["loc"] if not isinstance(part, int))
+    kind = err["type"]
+    if kind == "extra_forbidden":
+        msg = f"unknown key '{loc}'"
+        allowed = _allowed_keys(err["loc"][:-1])
+        if allowed:
+            msg += f" (allowed: {', '.join(allowed)})"
+    elif kind == "missing":
+        msg = f"missing required key '{loc}'"
+    elif kind == "value_error":
+        msg = str(err["msg"]).removeprefix("Value error, ")
+    else:
+        msg = f"{loc} = {err.get('input')!r}: {err['msg']}"
+    more = len(exc.errors()) - 1
+    if more:
+        msg += f" (and {more} more problem{'s' if more > 1 else ''})"
+    return f"{source}: {msg}"
+
+
+def _allowed_keys(loc: tuple) -> list[str]:
+    model: type[BaseModel] = Config
+    for part in loc:
+        field = model.model_fields.get(str(part))
+        if field is None:
+            return []
+        ann = field.annotation
+        candidates = [ann, *getattr(ann, "__args__", ())]
+        nxt = next((c for c in candidates if isinstance(c, type) and issubclass(c, BaseModel)), None)
+        if nxt is None:
+            return []
+        model = nxt
+    return list(model.model_fields)
+
+
+def config_from_dict(data: dict[str, Any], source: str = "config") -> Config:
+    """Validate a plain dict (the parsed TOML) into a Config, or raise ConfigError."""
+    try:
+        return Config.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(_format_error(exc, source)) from None
+
+
+def load_config(path: str | Path | None = None, **overrides: Any) -> Config:
+    """Read a TOML config file (``None``: the Table 1 defaults).
+
+    ``overrides`` replace top-level keys, e.g. ``formulation="paper"``.
+    """
+    data: dict[str, Any] = {}
+    source = "config"
+    if path is not None:
+        p = Path(path)
+        source = str(p)
+        if not p.is_file():
+            raise ConfigError(f"{p}: config file not found")
+        try:
+            data = tomllib.loads(p.read_text(encoding="utf-8"))
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError(f"{p}: invalid TOML: {exc}") from None
+        except UnicodeDecodeError:
+            raise ConfigError(f"{p}: not a UTF-8 text file") from None
+    data.update({k: v for k, v in overrides.items() if v is not None})
+    return config_from_dict(data, source)

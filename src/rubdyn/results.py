@@ -1,0 +1,93 @@
+"""Result datasets: schema, units, provenance attributes, atomic NetCDF writing.
+
+Every result is an `xarray.Dataset` whose attributes hold the full config
+(TOML text), the package and library versions and the solver settings, so a
+file reproduces itself: ``rubdyn.config_from_dataset(ds)`` gives the config back.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import os
+import platform
+import tempfile
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from . import __version__
+from .errors import RubdynError
+from .params import Config, config_from_dict
+
+LENGTH_UNITS = "h-units (normalised length, the unit of the clearance h)"
+TIME_UNITS = "1/omega_r"
+VELOCITY_UNITS = "h-units * omega_r"
+
+
+def provenance(cfg: Config) -> dict[str, str | int | float]:
+    """Attributes that make a result file reproduce itself."""
+    import numba
+    import scipy
+
+    attrs: dict[str, str | int | float] = {
+        "title": "rubdyn result",
+        "rubdyn_version": __version__,
+        "formulation": cfg.formulation,
+        "config_toml": cfg.to_toml(),
+        "solver_method": cfg.solver.method,
+        "solver_rtol": cfg.solver.rtol,
+        "solver_atol": cfg.solver.atol,
+        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "python_version": platform.python_version(),
+        "numpy_version": np.__version__,
+        "scipy_version": scipy.__version__,
+        "numba_version": numba.__version__,
+        "xarray_version": xr.__version__,
+        "conventions": "lengths in clearance units, time in 1/omega_r, speed as Omega/omega_r (DESIGN.md)",
+    }
+    if cfg.dimensional is not None:
+        attrs["omega_r_rad_per_s"] = cfg.dimensional.omega_r
+        attrs["length_unit"] = "mm"
+    return attrs
+
+
+def config_from_dataset(ds: xr.Dataset) -> Config:
+    """The config a result was computed with (from its ``config_toml`` attribute)."""
+    text = ds.attrs.get("config_toml")
+    if text is None:
+        raise RubdynError("this dataset has no 'config_toml' attribute: not a rubdyn result")
+    return config_from_dict(tomllib.loads(text), "config_toml attribute")
+
+
+def _netcdf_safe(attrs: dict) -> dict:
+    safe = {}
+    for key, value in attrs.items():
+        if value is None:
+            continue
+        if isinstance(value, (bool, np.bool_)):
+            value = int(value)
+        safe[key] = value
+    return safe
+
+
+def write_netcdf(ds: xr.Dataset, path: str | Path) -> Path:
+    """Write ``ds`` as NetCDF (h5netcdf) atomically: a temporary file, then a rename."""
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    out = ds.copy()
+    out.attrs = _netcdf_safe(ds.attrs)
+    for name in out.variables:
+        out[name].attrs = _netcdf_safe(out[name].attrs)
+        if out[name].dtype == object:
+            out[name] = out[name].astype(str)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    os.close(fd)
+    try:
+        out.to_netcdf(tmp, engine="h5netcdf")
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return target

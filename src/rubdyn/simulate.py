@@ -1,0 +1,227 @@
+"""Time response at one speed (DESIGN.md section 2): transient, steady check, recorded window."""
+
+from __future__ import annotations
+
+import math
+import time as _time
+
+import numpy as np
+import xarray as xr
+
+from . import model
+from .errors import ConfigError
+from .integrate import (
+    S_EVENTS,
+    S_REDONE,
+    S_REJECTED,
+    S_RHS,
+    S_STEPS,
+    STATUS,
+    OK,
+    RUNAWAY,
+)
+from .params import Config
+from .results import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
+from .steady import (
+    N_RESULT,
+    NOISE_FLOOR,
+    R_CONTACT,
+    R_PERIOD,
+    R_RESIDUAL,
+    R_STATUS,
+    R_T,
+    R_T_BELOW,
+    R_T_STATUS,
+    R_TRANSIENT,
+    new_stats,
+    run_point,
+    strobe_residual,
+)
+from .tableaux import TABLEAUX
+
+
+def check_speed(speed: float, name: str = "speed") -> float:
+    """A speed ``Omega/omega_r`` must be a finite number > 0."""
+    try:
+        value = float(speed)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name} must be a number > 0 (Omega/omega_r), got {speed!r}") from None
+    if not math.isfinite(value) or value <= 0.0:
+        raise ConfigError(f"{name} must be a finite number > 0 (Omega/omega_r), got {speed!r}")
+    return value
+
+
+def tableau_args(method: str) -> tuple:
+    """The compiled integrator's tableau arguments for ``method``."""
+    tab = TABLEAUX[method]
+    return (tab.a, tab.c, tab.e5, tab.e3, tab.use_e3, tab.p, tab.n_stages, tab.err_exponent, tab.pi_beta)
+
+
+def solver_args(cfg: Config) -> tuple:
+    """The compiled driver's solver arguments, in `run_point` order."""
+    s = cfg.solver
+    return (
+        s.rtol,
+        s.atol,
+        s.runaway_amplitude,
+        s.max_steps,
+        s.transient_periods,
+        s.max_transient_periods,
+        s.steady_tol,
+        s.record_periods,
+        s.samples_per_period,
+    )
+
+
+def simulate(cfg: Config, speed: float, *, state0: np.ndarray | None = None) -> xr.Dataset:
+    """Steady time response at ``speed = Omega/omega_r``.
+
+    Starts from ``state0`` or from `model.initial_state`, integrates a
+    transient until the stroboscopic map has converged (`rubdyn.steady`),
+    then records ``record_periods`` forcing periods at ``samples_per_period``
+    points each. A runaway or a numerical failure is reported in the
+    ``status`` attribute (with its time) and leaves the window empty.
+    """
+    omega = check_speed(speed)
+    system = model.build(cfg)
+    y = model.initial_state(cfg, omega, system) if state0 is None else np.array(state0, dtype=float)
+    if y.shape != (system.n_state,):
+        raise ConfigError(f"state0 must have {system.n_state} entries for '{cfg.formulation}', got {y.shape}")
+    s = cfg.solver
+    n_samples = s.record_periods * s.samples_per_period
+    record = np.zeros((n_samples, system.n_state))
+    result = np.zeros(N_RESULT)
+    stats = new_stats()
+    y0 = y.copy()
+    start = _time.perf_counter()
+    run_point(
+        omega,
+        y,
+        system.lin,
+        system.frc,
+        system.cin,
+        system.par,
+        *tableau_args(s.method),
+        *solver_args(cfg),
+        record,
+        result,
+        stats,
+    )
+    wall = _time.perf_counter() - start
+    return time_response_dataset(cfg, system, omega, y0, y, record, result, stats, wall)
+
+
+def time_response_dataset(
+    cfg: Config,
+    system: model.System,
+    omega: float,
+    y0: np.ndarray,
+    y_final: np.ndarray,
+    record: np.ndarray,
+    result: np.ndarray,
+    stats: np.ndarray,
+    wall: float,
+) -> xr.Dataset:
+    """Assemble the time-response Dataset from the compiled driver's output."""
+    s = cfg.solver
+    status = int(result[R_STATUS])
+    period = 2.0 * math.pi / omega
+    t0 = result[R_TRANSIENT] * period
+    valid = status == OK
+    if not valid:
+        record = record[:0]
+    n = record.shape[0]
+    time = t0 + np.arange(n) * period / s.samples_per_period
+    data: dict[str, tuple] = {}
+    for k, name in enumerate(system.state_names):
+        units = LENGTH_UNITS if k < system.n_dof else VELOCITY_UNITS
+        data[name] = ("time", record[:, k], {"units": units})
+    dx, dy = _gap_series(cfg, omega, time, record)
+    distance = np.hypot(dx, dy)
+    h = cfg.contact.clearance
+    in_contact = distance > h
+    data["gap_x"] = ("time", dx, {"units": LENGTH_UNITS, "long_name": "d = r_r + eps_r e^{i Omega t} - r_s - eps_s (eq. 1)"})
+    data["gap_y"] = ("time", dy, {"units": LENGTH_UNITS})
+    data["contact"] = ("time", in_contact.astype(np.int8), {"long_name": "1 where |d| > h"})
+    data["normal_force"] = (
+        "time",
+        cfg.contact.stiffness_ratio * np.maximum(distance - h, 0.0),
+        {"units": "k_r * h-units", "long_name": "|k_c delta| (elastic part of eq. 2)"},
+    )
+    data["phase0"] = ("time", (np.arange(n) % s.samples_per_period == 0).astype(np.int8), {"long_name": "1 at excitation phase 0"})
+    data["state_initial"] = ("state", y0)
+    data["state_final"] = ("state", y_final if valid else np.full_like(y_final, np.nan))
+    coords = {
+        "time": ("time", time, {"units": TIME_UNITS}),
+        "state": ("state", list(system.state_names)),
+    }
+    ds = xr.Dataset(data, coords=coords)
+    strobe = record[:: s.samples_per_period]
+    if valid:
+        strobe = np.vstack([strobe, y_final[None, :]])
+        m_rec, resid_rec = strobe_residual(np.ascontiguousarray(strobe), strobe.shape[0], NOISE_FLOOR * s.rtol)
+    else:
+        m_rec, resid_rec = 0, math.inf
+    if m_rec == 0:
+        m_rec, resid_rec = int(result[R_PERIOD]), float(result[R_RESIDUAL])
+    attrs = provenance(cfg)
+    attrs.update(
+        {
+            "analysis": "time response",
+            "speed": omega,
+            "status": STATUS[status],
+            "status_time": float(result[R_T_STATUS]) if status != OK else math.nan,
+            "transient_periods_used": int(result[R_TRANSIENT]),
+            "record_periods": s.record_periods if valid else 0,
+            "samples_per_period": s.samples_per_period,
+            "steady_residual": float(resid_rec),
+            "steady_period_multiple": int(m_rec),
+            "steady_converged": bool(valid and resid_rec < s.steady_tol),
+            "steady_tol": s.steady_tol,
+            "initial": s.initial,
+            "n_steps": int(stats[S_STEPS]),
+            "n_rejected": int(stats[S_REJECTED]),
+            "n_rhs": int(stats[S_RHS]),
+            "n_events": int(stats[S_EVENTS]),
+            "n_redone": int(stats[S_REDONE]),
+            "wall_time_s": wall,
+            "end_time": float(result[R_T]),
+        }
+    )
+    if status == RUNAWAY:
+        attrs["runaway_time"] = float(result[R_T_STATUS])
+        attrs["runaway_onset_time"] = float(result[R_T_BELOW])
+        attrs["message"] = (
+            f"runaway (friction-driven dry whip): amplitude passed {s.runaway_amplitude:g} at t = "
+            f"{result[R_T_STATUS]:.6g}; last below {0.01 * s.runaway_amplitude:g} at t = {result[R_T_BELOW]:.6g}"
+        )
+    elif status != OK:
+        attrs["message"] = f"integration failed at speed {omega:g}: {STATUS[status]} at t = {result[R_T_STATUS]:.6g}"
+    else:
+        attrs["message"] = "ok"
+    attrs.update(summary_values(ds, system))
+    ds.attrs = attrs
+    return ds
+
+
+def _gap_series(cfg: Config, omega: float, time: np.ndarray, record: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    rot = cfg.rotor.eps_r * np.exp(1j * omega * time)
+    d = record[:, 0] + 1j * record[:, 1] + rot - record[:, 2] - 1j * record[:, 3] - cfg.stator.eps_s
+    return d.real, d.imag
+
+
+def summary_values(ds: xr.Dataset, system: model.System) -> dict[str, float]:
+    """Max amplitudes and contact fraction of a recorded window (NaN when empty)."""
+    if ds.sizes["time"] == 0:
+        nan = math.nan
+        return {"rotor_max": nan, "stator_max": nan, "wing_max": nan, "contact_fraction": nan, "normal_force_max": nan}
+    rotor = np.hypot(ds.rotor_x.values, ds.rotor_y.values)
+    stator = np.hypot(ds.stator_x.values, ds.stator_y.values)
+    wing = np.abs(ds.wing_y.values).max() if "wing_y" in ds else math.nan
+    return {
+        "rotor_max": float(rotor.max()),
+        "stator_max": float(stator.max()),
+        "wing_max": float(wing),
+        "contact_fraction": float(ds.contact.values.mean()),
+        "normal_force_max": float(ds.normal_force.values.max()),
+    }

@@ -1,0 +1,239 @@
+"""Transient removal by the stroboscopic map, then a recorded steady window.
+
+The stroboscopic map samples the state at excitation phase 0 (``t = k T``,
+``T = 2 pi/Omega``). A periodic response of period ``m T`` is a fixed point of
+the ``m``-th iterate. Successive differences of the iterates only bound the
+distance to the fixed point when they shrink fast; the `coupled` wing mode
+contracts by only ~1 % a period (DESIGN.md, "Two facts"), so the distance is
+estimated by geometric extrapolation, ``D / (1 - rho)``, with ``rho`` the
+measured contraction of the differences per iterate. The transient runs at
+least ``transient_periods`` and is extended in blocks until that estimate is
+below ``steady_tol`` (relative to the state's size), the estimate stops
+improving, or ``max_transient_periods`` is reached; the result says which.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from .integrate import I_T_BELOW, I_T_STATUS, N_INFO, N_STATS, OK, advance
+from .model import P_H, gap_cs
+
+MAX_PERIOD_MULTIPLE = 6
+LAG_BLOCKS = 6
+STROBE_WINDOW = 2 * LAG_BLOCKS * MAX_PERIOD_MULTIPLE + 1
+BLOCK_PERIODS = 50
+STAGNATION_BLOCKS = 5
+NOISE_FLOOR = 10.0  # stroboscopic differences below NOISE_FLOOR * rtol are integration noise
+
+# Layout of the per-point result vector.
+R_STATUS, R_T, R_CONTACT, R_TRANSIENT, R_RESIDUAL, R_PERIOD, R_T_BELOW, R_T_STATUS = range(8)
+N_RESULT = 8
+
+
+@nb.njit(cache=True)
+def strobe_residual(points, count, floor):
+    """Period multiple ``m`` (1..6) of the stroboscopic sequence and its distance to steady.
+
+    ``points[:count]`` are successive stroboscopic states, oldest first. ``m``
+    is the smallest multiple whose recent ``m``-step differences are within a
+    factor 10 of the least over all multiples (a period-2 orbit has large
+    1-step and tiny 2-step differences). The estimate is the relative distance
+    to the ``m``-periodic fixed point by geometric extrapolation; differences
+    below ``floor`` (relative: the integrator's own accuracy) count as
+    converged whatever their trend, since a neutral mode (an undamped wing)
+    drifts at that level forever. ``(0, inf)`` if there are too few points.
+    """
+    width = points.shape[1]
+    scale = 1e-300
+    for i in range(width):
+        scale = max(scale, abs(points[count - 1, i]))
+    n_diff = 2 * LAG_BLOCKS
+    recent = np.full(MAX_PERIOD_MULTIPLE + 1, math.inf)
+    older = np.full(MAX_PERIOD_MULTIPLE + 1, math.inf)
+    least = math.inf
+    for m in range(1, MAX_PERIOD_MULTIPLE + 1):
+        if count < n_diff * m + 1:
+            break
+        rec = 0.0
+        old = 0.0
+        for j in range(n_diff):
+            a = count - 1 - j * m
+            b = a - m
+            diff = 0.0
+            for i in range(width):
+                diff = max(diff, abs(points[a, i] - points[b, i]))
+            if j < LAG_BLOCKS:
+                rec = max(rec, diff)
+            else:
+                old = max(old, diff)
+        recent[m] = rec
+        older[m] = old
+        least = min(least, rec)
+    if least == math.inf:
+        return 0, math.inf
+    m = 1
+    while recent[m] > 10.0 * least + floor * scale:
+        m += 1
+    rec, old = recent[m], older[m]
+    if rec <= floor * scale:
+        return m, rec / scale
+    if old > 0.0 and rec < old:
+        rho = (rec / old) ** (1.0 / LAG_BLOCKS)
+        return m, rec / (1.0 - rho) / scale
+    return m, math.inf
+
+
+@nb.njit(cache=True)
+def run_point(
+    omega,
+    y0,
+    lin,
+    frc,
+    cin,
+    par,
+    A,
+    c,
+    e5,
+    e3,
+    use_e3,
+    p,
+    n_stages,
+    exponent,
+    beta,
+    rtol,
+    atol,
+    runaway,
+    max_steps,
+    n_transient,
+    n_transient_max,
+    steady_tol,
+    n_record,
+    samples,
+    record,
+    result,
+    stats,
+):
+    """One speed: transient until steady (see module doc), then ``n_record`` periods sampled.
+
+    ``record`` (``n_record * samples`` rows) receives the window, ``y0`` the
+    final state; ``result`` the layout ``R_*``; ``stats`` the counters.
+    """
+    m = y0.shape[0]
+    period = 2.0 * math.pi / omega
+    info = np.zeros(N_INFO)
+    strobe = np.empty((STROBE_WINDOW, m))
+    for i in range(m):
+        strobe[0, i] = y0[i]
+    count = 1
+    t = 0.0
+    hstep = -1.0
+    status = OK
+    done = 0
+    dx, dy = gap_cs(y0, 1.0, 0.0, par)
+    contact = dx * dx + dy * dy > par[P_H] * par[P_H]
+    block = np.empty((BLOCK_PERIODS + 1, m))
+    best_m = 0
+    resid = math.inf
+    stagnant = 0
+    last_resid = math.inf
+    limit = max(n_transient, n_transient_max)
+    while done < limit:
+        n_block = min(BLOCK_PERIODS, limit - done)
+        if done < n_transient:
+            n_block = min(n_block, n_transient - done)
+        t_end = (done + n_block) * period
+        status, t, contact, hstep = advance(
+            t, y0, contact, hstep, t_end, done * period, period, block[: n_block + 1],
+            omega, lin, frc, cin, par, A, c, e5, e3, use_e3, p, n_stages, exponent, beta,
+            rtol, atol, runaway, max_steps, stats, info,
+        )
+        if status != OK:
+            break
+        done += n_block
+        # push the block's strobe points (the first one is the previous end)
+        for k in range(1, n_block + 1):
+            if count < STROBE_WINDOW:
+                dst = count
+                count += 1
+            else:
+                for r in range(STROBE_WINDOW - 1):
+                    for i in range(m):
+                        strobe[r, i] = strobe[r + 1, i]
+                dst = STROBE_WINDOW - 1
+            for i in range(m):
+                strobe[dst, i] = block[k, i]
+        if done < n_transient:
+            continue
+        best_m, resid = strobe_residual(strobe, count, NOISE_FLOOR * rtol)
+        if resid < steady_tol:
+            break
+        if resid < 0.9 * last_resid:
+            stagnant = 0
+            last_resid = resid
+        else:
+            stagnant += 1
+            if stagnant >= STAGNATION_BLOCKS:
+                break
+    result[R_TRANSIENT] = done
+    result[R_RESIDUAL] = resid
+    result[R_PERIOD] = best_m
+    if status == OK and n_record > 0:
+        t0 = done * period
+        status, t, contact, hstep = advance(
+            t, y0, contact, hstep, t0 + n_record * period, t0, period / samples, record,
+            omega, lin, frc, cin, par, A, c, e5, e3, use_e3, p, n_stages, exponent, beta,
+            rtol, atol, runaway, max_steps, stats, info,
+        )
+    result[R_STATUS] = status
+    result[R_T] = t
+    result[R_CONTACT] = 1.0 if contact else 0.0
+    result[R_T_BELOW] = info[I_T_BELOW]
+    result[R_T_STATUS] = info[I_T_STATUS]
+
+
+@nb.njit(cache=True, parallel=True)
+def run_batch(
+    omegas,
+    y0s,
+    lin,
+    frc,
+    cin,
+    par,
+    A,
+    c,
+    e5,
+    e3,
+    use_e3,
+    p,
+    n_stages,
+    exponent,
+    beta,
+    rtol,
+    atol,
+    runaway,
+    max_steps,
+    n_transient,
+    n_transient_max,
+    steady_tol,
+    n_record,
+    samples,
+    records,
+    results,
+    stats,
+):
+    """`run_point` for many independent speeds in parallel (one thread per point)."""
+    for k in nb.prange(omegas.shape[0]):
+        run_point(
+            omegas[k], y0s[k], lin, frc, cin, par, A, c, e5, e3, use_e3, p, n_stages, exponent, beta,
+            rtol, atol, runaway, max_steps, n_transient, n_transient_max, steady_tol, n_record, samples,
+            records[k], results[k], stats[k],
+        )
+
+
+def new_stats(n_points: int | None = None) -> np.ndarray:
+    shape = (N_STATS,) if n_points is None else (n_points, N_STATS)
+    return np.zeros(shape, dtype=np.int64)
