@@ -1,5 +1,10 @@
-"""rubdyn: nonlinear rotor/stator rub dynamics of a windmilling aero-engine on a flexible wing."""
+"""rubdyn: nonlinear rotor/stator rub dynamics of a windmilling aero-engine on a flexible wing.
 
+The public API is imported lazily (PEP 562), so that ``rubdyn --help`` and
+error messages do not pay for numba and xarray.
+"""
+
+from importlib import import_module
 from importlib.metadata import PackageNotFoundError, version
 
 try:
@@ -7,21 +12,28 @@ try:
 except PackageNotFoundError:  # running from a source tree without installation
     __version__ = "0.0.0+unknown"
 
-from .errors import ConfigError, RubdynError
-from .params import Config, config_from_dict, load_config
-from .model import modes
-from .simulate import simulate
-from .results import config_from_dataset, write_netcdf
+_API = {
+    "Config": "params",
+    "config_from_dict": "params",
+    "load_config": "params",
+    "ConfigError": "errors",
+    "RubdynError": "errors",
+    "modes": "model",
+    "simulate": "simulate",
+    "config_from_dataset": "results",
+    "write_netcdf": "results",
+}
 
-__all__ = [
-    "Config",
-    "ConfigError",
-    "RubdynError",
-    "__version__",
-    "config_from_dataset",
-    "config_from_dict",
-    "load_config",
-    "modes",
-    "simulate",
-    "write_netcdf",
-]
+__all__ = ["__version__", *_API]
+
+
+def __getattr__(name: str):
+    if name in _API:
+        value = getattr(import_module(f".{_API[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'rubdyn' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

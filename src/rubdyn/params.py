@@ -220,7 +220,10 @@ class Config(_Section):
         if not isinstance(data, dict) or data.get("dimensional") is None:
             return data
         raw = data["dimensional"]
-        dim = raw if isinstance(raw, Dimensional) else Dimensional.model_validate(raw)
+        try:
+            dim = raw if isinstance(raw, Dimensional) else Dimensional.model_validate(raw)
+        except ValidationError as exc:
+            raise ValueError(_format_error(exc, prefix="dimensional")) from None
         convention = (data.get("stator") or {}).get("damping_convention", "paper")
         if isinstance(data.get("stator"), Stator):
             convention = data["stator"].damping_convention
@@ -264,14 +267,19 @@ class Config(_Section):
         return tomli_w.dumps(self.to_dict())
 
 
-def _format_error(exc: ValidationError, source: str) -> str:
+def _format_error(exc: ValidationError, source: str | None = None, prefix: str | None = None) -> str:
     """One line naming the first offending field, its value and the allowed range."""
     err = exc.errors()[0]
-    loc = ".".join(str(part) for part in err["loc"] if not isinstance(part, int))
+    parts = [str(part) for part in err["loc"] if not isinstance(part, int)]
+    if prefix:
+        parts.insert(0, prefix)
+    loc = ".".join(parts)
     kind = err["type"]
-    if kind == "extra_forbidden":
+    if any(isinstance(part, int) for part in err["loc"]) or kind.startswith("tuple"):
+        msg = f"{loc}: must be a pair [x, y] of finite numbers"
+    elif kind == "extra_forbidden":
         msg = f"unknown key '{loc}'"
-        allowed = _allowed_keys(err["loc"][:-1])
+        allowed = _allowed_keys(tuple(parts[:-1]))
         if allowed:
             msg += f" (allowed: {', '.join(allowed)})"
     elif kind == "missing":
@@ -283,7 +291,7 @@ def _format_error(exc: ValidationError, source: str) -> str:
     more = len(exc.errors()) - 1
     if more:
         msg += f" (and {more} more problem{'s' if more > 1 else ''})"
-    return f"{source}: {msg}"
+    return f"{source}: {msg}" if source else msg
 
 
 def _allowed_keys(loc: tuple) -> list[str]:

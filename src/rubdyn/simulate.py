@@ -34,10 +34,11 @@ from .steady import (
     R_T_STATUS,
     R_TRANSIENT,
     new_stats,
+    run_batch,
     run_point,
     strobe_residual,
 )
-from .tableaux import TABLEAUX
+from .tableaux import get_tableau
 
 
 def check_speed(speed: float, name: str = "speed") -> float:
@@ -53,7 +54,7 @@ def check_speed(speed: float, name: str = "speed") -> float:
 
 def tableau_args(method: str) -> tuple:
     """The compiled integrator's tableau arguments for ``method``."""
-    tab = TABLEAUX[method]
+    tab = get_tableau(method)
     return (tab.a, tab.c, tab.e5, tab.e3, tab.use_e3, tab.p, tab.n_stages, tab.err_exponent, tab.pi_beta)
 
 
@@ -109,6 +110,46 @@ def simulate(cfg: Config, speed: float, *, state0: np.ndarray | None = None) -> 
     )
     wall = _time.perf_counter() - start
     return time_response_dataset(cfg, system, omega, y0, y, record, result, stats, wall)
+
+
+def simulate_batch(cfg: Config, speeds, *, states0: np.ndarray | None = None) -> list[xr.Dataset]:
+    """`simulate` at many independent speeds, in parallel over all cores (numba threads).
+
+    Each point starts from its own ``states0[k]`` or from `model.initial_state`.
+    Returns one Dataset per speed, in order; the sweeps build on this.
+    """
+    omegas = np.array([check_speed(v) for v in np.atleast_1d(speeds)], dtype=float)
+    system = model.build(cfg)
+    if states0 is None:
+        y = np.array([model.initial_state(cfg, w, system) for w in omegas])
+    else:
+        y = np.array(states0, dtype=float)
+        if y.shape != (omegas.size, system.n_state):
+            raise ConfigError(f"states0 must have shape ({omegas.size}, {system.n_state}), got {y.shape}")
+    y0 = y.copy()
+    s = cfg.solver
+    records = np.zeros((omegas.size, s.record_periods * s.samples_per_period, system.n_state))
+    results = np.zeros((omegas.size, N_RESULT))
+    stats = new_stats(omegas.size)
+    start = _time.perf_counter()
+    run_batch(
+        omegas,
+        y,
+        system.lin,
+        system.frc,
+        system.cin,
+        system.par,
+        *tableau_args(s.method),
+        *solver_args(cfg),
+        records,
+        results,
+        stats,
+    )
+    wall = (_time.perf_counter() - start) / max(omegas.size, 1)
+    return [
+        time_response_dataset(cfg, system, omegas[k], y0[k], y[k], records[k], results[k], stats[k], wall)
+        for k in range(omegas.size)
+    ]
 
 
 def time_response_dataset(

@@ -10,15 +10,21 @@ so one stepping loop and one interpolation routine serve every method.
 The coefficients are scipy's published ones (``scipy.integrate.RK45`` and
 ``scipy.integrate.DOP853`` class attributes), read rather than retyped;
 DOP853's nested interpolant is expanded once into the ``p`` form above.
+Importing ``scipy.integrate`` costs about 0.3 s, a sixth of a CLI call, so
+the assembled arrays are kept in a small per-user cache file keyed by the
+scipy version (``$XDG_CACHE_HOME/rubdyn``) and read from there afterwards.
 """
 
 from __future__ import annotations
 
+import os
+import tempfile
 from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 from numpy.polynomial import polynomial as P
-from scipy.integrate import DOP853, RK45
 
 
 @dataclass(frozen=True)
@@ -50,6 +56,8 @@ class Tableau:
 
 
 def _dopri5() -> Tableau:
+    from scipy.integrate import RK45
+
     s = RK45.n_stages
     n_dense = s + 1
     a = np.zeros((n_dense, n_dense))
@@ -74,7 +82,7 @@ def _dopri5() -> Tableau:
     )
 
 
-def _dop853_dense_matrix() -> np.ndarray:
+def _dop853_dense_matrix(DOP853) -> np.ndarray:
     """Expand DOP853's nested interpolant into the ``p`` matrix (16 stages x 7 powers).
 
     The interpolant is ``y_n + x(F0 + (1-x)(F1 + x(F2 + (1-x)(F3 + x(F4 + (1-x)(F5 + x F6))))))``
@@ -109,6 +117,8 @@ def _dop853_dense_matrix() -> np.ndarray:
 
 
 def _dop853() -> Tableau:
+    from scipy.integrate import DOP853
+
     s = DOP853.n_stages
     n_dense = DOP853.D.shape[1]
     a = np.zeros((n_dense, n_dense))
@@ -129,10 +139,58 @@ def _dop853() -> Tableau:
         e5=np.array(DOP853.E5, dtype=float),
         e3=np.array(DOP853.E3, dtype=float),
         use_e3=True,
-        p=_dop853_dense_matrix(),
+        p=_dop853_dense_matrix(DOP853),
         err_exponent=1.0 / (DOP853.error_estimator_order + 1),
         pi_beta=0.0,
     )
 
 
-TABLEAUX: dict[str, Tableau] = {"dopri5": _dopri5(), "dop853": _dop853()}
+BUILDERS = {"dopri5": _dopri5, "dop853": _dop853}
+METHODS = tuple(BUILDERS)
+_ARRAYS = ("a", "c", "b", "e5", "e3", "p")
+
+
+def _cache_file(name: str) -> Path:
+    import scipy
+
+    root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "rubdyn"
+    return root / f"tableau-{name}-scipy{scipy.__version__}.npz"
+
+
+@lru_cache(maxsize=None)
+def get_tableau(name: str) -> Tableau:
+    """The tableau of ``name`` (``"dop853"`` or ``"dopri5"``), from the cache file if present."""
+    path = _cache_file(name)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            kwargs = {k: data[k] for k in _ARRAYS}
+            meta = data["meta"]
+        tab = Tableau(
+            name=name,
+            order=int(meta[0]),
+            n_stages=int(meta[1]),
+            use_e3=bool(meta[2]),
+            err_exponent=float(meta[3]),
+            pi_beta=float(meta[4]),
+            **kwargs,
+        )
+        return tab
+    except (OSError, KeyError, ValueError):
+        pass
+    tab = BUILDERS[name]()
+    meta = np.array([tab.order, tab.n_stages, float(tab.use_e3), tab.err_exponent, tab.pi_beta])
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz")
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(fh, meta=meta, **{k: getattr(tab, k) for k in _ARRAYS})
+        os.replace(tmp, path)
+    except OSError:
+        pass
+    return tab
+
+
+def __getattr__(name: str):
+    if name == "TABLEAUX":
+        return {method: get_tableau(method) for method in METHODS}
+    raise AttributeError(name)

@@ -1,0 +1,142 @@
+"""Benchmark: rubdyn's compiled integrator against plain scipy `solve_ivp` on the same equations.
+
+Both integrate the same speed points (default: 20 speeds from 0.2 to 2.0),
+the same transient (300 periods) and recorded window (100 periods sampled at
+64 points per period), from the same initial state, with the same method
+family (DOP853) and tolerances (rtol 1e-8, atol 1e-10). The baseline uses
+`rubdyn.reference.reference_rhs`, the plain-numpy right-hand side; rubdyn
+uses its compiled model. Prints seconds per point for each, the ratio on one
+core and on all cores, nanoseconds per right-hand-side evaluation and
+evaluations per point.
+
+    python benchmarks/bench_simulate.py            # full run (about 2 minutes)
+    python benchmarks/bench_simulate.py --quick    # 4 points, shorter windows
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import time
+
+import numba
+import numpy as np
+from scipy.integrate import solve_ivp
+
+import rubdyn
+from rubdyn import model
+from rubdyn.reference import reference_rhs
+from rubdyn.simulate import simulate_batch
+
+
+def baseline_point(cfg: rubdyn.Config, speed: float) -> tuple[float, int, np.ndarray]:
+    s = cfg.solver
+    period = 2 * math.pi / speed
+    y0 = model.initial_state(cfg, speed)
+    t0 = s.transient_periods * period
+    t_eval = t0 + np.arange(s.record_periods * s.samples_per_period) * period / s.samples_per_period
+    start = time.perf_counter()
+    sol = solve_ivp(
+        reference_rhs(cfg, speed),
+        (0.0, t0 + s.record_periods * period),
+        y0,
+        method="DOP853",
+        rtol=s.rtol,
+        atol=s.atol,
+        t_eval=t_eval,
+    )
+    wall = time.perf_counter() - start
+    return wall, sol.nfev, sol.y.T
+
+
+@numba.njit(cache=True)
+def _rhs_loop(n_calls, q, omega, lin, frc, cin, par, out):
+    acc = 0.0
+    for k in range(n_calls):
+        model.rhs(0.001 * k, q, True, omega, lin, frc, cin, par, out)
+        acc += out[-1]
+    return acc
+
+
+def rhs_floor_ns(cfg: rubdyn.Config) -> float:
+    """Cost of one compiled right-hand-side evaluation in a tight loop (contact branch)."""
+    sys_ = model.build(cfg)
+    q = model.initial_state(cfg.replace(solver={**cfg.solver.model_dump(), "initial": "linear"}), 1.0, sys_)
+    out = np.zeros_like(q)
+    _rhs_loop(10, q, 1.0, sys_.lin, sys_.frc, sys_.cin, sys_.par, out)
+    n = 2_000_000
+    start = time.perf_counter()
+    _rhs_loop(n, q, 1.0, sys_.lin, sys_.frc, sys_.cin, sys_.par, out)
+    return (time.perf_counter() - start) / n * 1e9
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--formulation", default="coupled", choices=["rotor-stator", "paper", "coupled"])
+    parser.add_argument("--points", type=int, default=20)
+    parser.add_argument("--quick", action="store_true", help="4 points, 30 + 10 periods (smoke run)")
+    args = parser.parse_args()
+    n_points = 4 if args.quick else args.points
+    transient, record = (30, 10) if args.quick else (300, 100)
+    cfg = rubdyn.Config(
+        formulation=args.formulation,
+        solver={
+            "rtol": 1e-8,
+            "atol": 1e-10,
+            "transient_periods": transient,
+            "max_transient_periods": transient,
+            "record_periods": record,
+            "samples_per_period": 64,
+        },
+    )
+    speeds = np.linspace(0.2, 2.0, n_points)
+    cores = numba.config.NUMBA_NUM_THREADS
+    print(f"rubdyn {rubdyn.__version__}, formulation {cfg.formulation}, {n_points} speeds 0.2..2.0, "
+          f"{transient} + {record} periods, rtol {cfg.solver.rtol:g}, atol {cfg.solver.atol:g}, {cores} cores")
+
+    simulate_batch(cfg, speeds[:1])  # compile or load the cache outside the timing
+    numba.set_num_threads(1)
+    start = time.perf_counter()
+    one = simulate_batch(cfg, speeds)
+    t_one = time.perf_counter() - start
+    numba.set_num_threads(cores)
+    start = time.perf_counter()
+    simulate_batch(cfg, speeds)
+    t_all = time.perf_counter() - start
+    n_rhs = sum(ds.attrs["n_rhs"] for ds in one)
+
+    t_base = 0.0
+    n_base = 0
+    worst = 0.0
+    for speed, ds in zip(speeds, one):
+        wall, nfev, yref = baseline_point(cfg, speed)
+        t_base += wall
+        n_base += nfev
+        if ds.attrs["status"] == "ok":
+            mine = np.column_stack([ds[name].values for name in ds.state.values])
+            worst = max(worst, float(np.abs(mine - yref).max() / np.abs(yref).max()))
+
+    per_base = t_base / n_points
+    per_one = t_one / n_points
+    per_all = t_all / n_points
+    floor = rhs_floor_ns(cfg)
+    print(f"solve_ivp DOP853 (numpy RHS):  {per_base:9.4f} s/point   {n_base / n_points:10.0f} f-evals/point   "
+          f"{t_base / n_base * 1e9:8.0f} ns/f-eval")
+    print(f"rubdyn, 1 core:                {per_one:9.4f} s/point   {n_rhs / n_points:10.0f} f-evals/point   "
+          f"{t_one / n_rhs * 1e9:8.0f} ns/f-eval (all-in)")
+    print(f"rubdyn, {cores} cores:               {per_all:9.4f} s/point")
+    print(f"compiled RHS alone:            {floor:9.1f} ns/f-eval (tight loop, contact branch)")
+    print(f"speed-up per point, 1 core:    {per_base / per_one:9.1f} x")
+    print(f"speed-up per point, {cores} cores:   {per_base / per_all:9.1f} x   (parallel efficiency "
+          f"{per_one / per_all / cores:.0%})")
+    print(f"largest orbit difference rubdyn vs solve_ivp (relative): {worst:.2e} "
+          f"(both at rtol {cfg.solver.rtol:g}; non-periodic points may differ by sensitivity)")
+    statuses = [ds.attrs["status"] for ds in one]
+    print("statuses:", {s: statuses.count(s) for s in set(statuses)})
+    if os.environ.get("OPENBLAS_CORETYPE"):
+        print("note: OPENBLAS_CORETYPE is set; numpy's baseline may be slowed by it")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,259 @@
+"""The `rubdyn` command: a thin typed layer over the Python API.
+
+Every command reads a config (TOML, optional: none means the paper's Table 1
+case), calls one API function, prints a summary and writes the Dataset.
+Library errors (`RubdynError`) become one line on stderr and exit code 2;
+numerical failures exit 1.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from enum import Enum
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from .errors import ConfigError, RubdynError
+
+app = typer.Typer(
+    name="rubdyn",
+    help=(
+        "Nonlinear rotor/stator rub of a windmilling aero-engine on a flexible wing.\n\n"
+        "Lengths are in units of the clearance h (mm with a [dimensional] config), time in 1/omega_r, "
+        "speeds as Omega/omega_r. A CONFIG is a TOML file; every key is optional and an empty file "
+        "(or no file) is the reference paper's Table 1 case. See README.md for every key."
+    ),
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+)
+out = Console(markup=False, highlight=False)
+err = Console(stderr=True, markup=False, highlight=False)
+
+
+class FormulationChoice(str, Enum):
+    rotor_stator = "rotor-stator"
+    paper = "paper"
+    coupled = "coupled"
+
+
+ConfigArg = Annotated[
+    Optional[Path],
+    typer.Argument(help="TOML config file; omitted: the paper's Table 1 defaults.", show_default=False),
+]
+FormulationOpt = Annotated[
+    Optional[FormulationChoice],
+    typer.Option(
+        "--formulation",
+        "-f",
+        help="Override the config's formulation: rotor-stator (eq. 6-7), paper (eq. 8-13 made well-posed), "
+        "coupled (supports move with the wing).",
+        show_default=False,
+    ),
+]
+
+
+def _load(config: Path | None, formulation: FormulationChoice | None):
+    from .params import load_config
+
+    return load_config(config, formulation=formulation.value if formulation else None)
+
+
+def _speed_from(cfg, speed: float | None, rpm: float | None) -> float:
+    from .simulate import check_speed
+
+    if (speed is None) == (rpm is None):
+        raise ConfigError("give exactly one of --speed (Omega/omega_r) or --rpm (needs a [dimensional] config)")
+    if rpm is not None:
+        if cfg.dimensional is None:
+            raise ConfigError("--rpm needs a [dimensional] config (omega_r is unknown); use --speed Omega/omega_r")
+        rpm = check_speed(rpm, "--rpm")
+        return rpm * 2.0 * math.pi / 60.0 / cfg.dimensional.omega_r
+    return check_speed(speed, "--speed")
+
+
+def _fmt(value: float, digits: int = 5) -> str:
+    return "n/a" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.{digits}g}"
+
+
+def _summary_table(ds, cfg) -> Table:
+    a = ds.attrs
+    dim = cfg.dimensional
+    table = Table(title=f"rubdyn simulate: {a['formulation']} at Omega/omega_r = {a['speed']:.6g}", show_header=True)
+    table.add_column("quantity")
+    table.add_column("normalised", justify="right")
+    if dim is not None:
+        table.add_column("dimensional", justify="right")
+
+    def row(name: str, value: float, dimensional: str | None = None) -> None:
+        cells = [name, _fmt(value)]
+        if dim is not None:
+            cells.append(dimensional if dimensional is not None else "")
+        table.add_row(*cells)
+
+    mm = (lambda v: f"{_fmt(v)} mm") if dim is not None else (lambda v: "")
+    if dim is not None:
+        rpm = a["speed"] * dim.omega_r * 60.0 / (2.0 * math.pi)
+        row("speed", a["speed"], f"{rpm:.6g} rpm ({a['speed'] * dim.omega_r:.6g} rad/s)")
+        row("omega_r", 1.0, f"{dim.omega_r:.6g} rad/s ({dim.omega_r * 60 / (2 * math.pi):.6g} rpm)")
+    row("max |rotor|", a["rotor_max"], mm(a["rotor_max"]))
+    row("max |stator|", a["stator_max"], mm(a["stator_max"]))
+    row("max |wing|", a["wing_max"], mm(a["wing_max"]))
+    row("clearance h", cfg.contact.clearance, mm(cfg.contact.clearance))
+    row("contact fraction", a["contact_fraction"])
+    force = None
+    if dim is not None and not math.isnan(a["normal_force_max"]):
+        force = f"{a['normal_force_max'] * dim.rotor_stiffness * 1e-3:.6g} N"
+    row("max normal force", a["normal_force_max"], force)
+    table.add_row("status", a["status"], *([""] if dim is not None else []))
+    if a["status"] == "ok":
+        if a["steady_converged"]:
+            steady = f"periodic, {a['steady_period_multiple']} x T (residual {a['steady_residual']:.1e})"
+        else:
+            steady = f"NOT converged to a periodic orbit of <= 6 T (residual {a['steady_residual']:.1e})"
+        table.add_row("steady state", steady, *([""] if dim is not None else []))
+    table.add_row("transient", f"{a['transient_periods_used']} periods", *([""] if dim is not None else []))
+    blank = [""] if dim is not None else []
+    table.add_row("steps", f"{a['n_steps']} (+{a['n_rejected']} rejected)", *blank)
+    table.add_row("contact switches", str(a["n_events"]), *blank)
+    table.add_row("f evaluations", str(a["n_rhs"]), *blank)
+    table.add_row("wall time", f"{a['wall_time_s']:.3f} s", *([""] if dim is not None else []))
+    return table
+
+
+def _normalised_line(cfg) -> str:
+    return (
+        f"zeta_r={cfg.rotor.zeta:.4g} gamma_m={cfg.stator.mass_ratio:.4g} gamma_k={cfg.stator.stiffness_ratio:.4g} "
+        f"zeta_s={cfg.stator.zeta:.4g} ({cfg.stator.damping_convention}) gamma_c={cfg.contact.stiffness_ratio:.4g} "
+        f"c_c={cfg.contact.damping:.4g} mu={cfg.contact.friction:.4g} h={cfg.contact.clearance:.4g} "
+        f"gamma_w={cfg.wing.mass_ratio:.4g} kappa_w={cfg.wing.stiffness_ratio:.4g} zeta_w={cfg.wing.zeta:.4g}"
+    )
+
+
+@app.command()
+def simulate(
+    config: ConfigArg = None,
+    speed: Annotated[Optional[float], typer.Option("--speed", "-s", help="Shaft speed Omega/omega_r (> 0).", show_default=False)] = None,
+    rpm: Annotated[Optional[float], typer.Option("--rpm", help="Shaft speed in rpm (needs a [dimensional] config).", show_default=False)] = None,
+    formulation: FormulationOpt = None,
+    out_path: Annotated[Optional[Path], typer.Option("--out", "-o", help="Write the steady time history as NetCDF.", show_default=False)] = None,
+    plot: Annotated[Optional[Path], typer.Option("--plot", "-p", help="Save the orbit plot (.png, .pdf, .svg).", show_default=False)] = None,
+) -> None:
+    """Time response at one speed: transient until steady, then a recorded steady window.
+
+    The window is record_periods forcing periods sampled at samples_per_period points each
+    (so spectra have no leakage); the summary says whether the stroboscopic (phase-0) map
+    converged. A friction-driven dry-whip runaway is reported as such, never as an amplitude.
+    """
+    from .simulate import simulate as run
+
+    cfg = _load(config, formulation)
+    omega = _speed_from(cfg, speed, rpm)
+    with err.status("integrating (the first run compiles the solver, ~10 s)"):
+        ds = run(cfg, omega)
+    if cfg.dimensional is not None:
+        out.print(f"normalised parameters: {_normalised_line(cfg)}")
+    out.print(_summary_table(ds, cfg))
+    if ds.attrs["message"] != "ok":
+        (out if ds.attrs["status"] == "runaway" else err).print(ds.attrs["message"], highlight=False)
+    if out_path is not None:
+        from .results import write_netcdf
+
+        write_netcdf(ds, out_path)
+        out.print(f"wrote {out_path}", highlight=False)
+    if plot is not None:
+        from .plots import orbit_figure, save_figure
+
+        save_figure(orbit_figure(ds), plot)
+        out.print(f"wrote {plot}", highlight=False)
+    if ds.attrs["status"] not in ("ok", "runaway"):
+        raise typer.Exit(1)
+
+
+@app.command()
+def modes(
+    config: ConfigArg = None,
+    formulation: FormulationOpt = None,
+    out_path: Annotated[Optional[Path], typer.Option("--out", "-o", help="Write the modes as NetCDF.", show_default=False)] = None,
+) -> None:
+    """Linear natural frequencies and damping ratios without contact.
+
+    w_n = |lambda| and w_d = Im(lambda) in omega/omega_r (Hz and rpm too with a [dimensional]
+    config), zeta = -Re(lambda)/|lambda|. Each conjugate pair is one row; the x and y modes of an
+    isotropic part appear as multiplicity 2. "dominant" is the DOF with the largest share of
+    the mode's kinetic energy.
+    """
+    from .model import modes as linear_modes
+
+    cfg = _load(config, formulation)
+    ds = linear_modes(cfg)
+    dim = cfg.dimensional
+    table = Table(title=f"linear modes (no contact): {cfg.formulation}")
+    for col in ("w_n/w_r", "w_d/w_r", "zeta", "mult.", "dominant"):
+        table.add_column(col, justify="right")
+    if dim is not None:
+        table.add_column("f_n Hz", justify="right")
+        table.add_column("rpm", justify="right")
+    wn = ds.natural_frequency.values
+    zeta = ds.damping_ratio.values
+    used = [False] * wn.size
+    for k in range(wn.size):
+        if used[k]:
+            continue
+        same = [j for j in range(k, wn.size) if not used[j] and abs(wn[j] - wn[k]) < 1e-9 * max(1, wn[k]) and abs(zeta[j] - zeta[k]) < 1e-9]
+        for j in same:
+            used[j] = True
+        dofs = sorted({str(ds.dominant_dof.values[j]) for j in same})
+        z = 0.0 if abs(zeta[k]) < 1e-12 else zeta[k]
+        cells = [f"{wn[k]:.6g}", f"{ds.damped_frequency.values[k]:.6g}", f"{z:.4g}", str(len(same)), ", ".join(dofs)]
+        if dim is not None:
+            hz = wn[k] * dim.omega_r / (2 * math.pi)
+            cells += [f"{hz:.5g}", f"{hz * 60:.5g}"]
+        table.add_row(*cells)
+    out.print(table)
+    if cfg.formulation == "paper":
+        out.print(
+            "paper formulation: rotor/stator motion relative to the wing is the rotor-stator motion; "
+            f"the wing is an independent oscillator at sqrt(kappa_w/gamma_w) = "
+            f"{math.sqrt(cfg.wing.stiffness_ratio / cfg.wing.mass_ratio):.4f}",
+            highlight=False,
+        )
+    if out_path is not None:
+        from .results import provenance, write_netcdf
+
+        ds.attrs.update(provenance(cfg))
+        ds.attrs["analysis"] = "linear modes"
+        write_netcdf(ds, out_path)
+        out.print(f"wrote {out_path}", highlight=False)
+
+
+def main() -> None:
+    """Entry point: run the app, turning library errors into one line and exit 2."""
+    try:
+        app()
+    except RubdynError as exc:
+        err.print(f"error: {exc}", highlight=False, soft_wrap=True)
+        sys.exit(2)
+    except KeyboardInterrupt:
+        err.print("interrupted", highlight=False)
+        sys.exit(130)
+    except Exception as exc:
+        if os.environ.get("RUBDYN_DEBUG"):
+            raise
+        err.print(
+            f"internal error: {type(exc).__name__}: {exc} (set RUBDYN_DEBUG=1 for the traceback; please report)",
+            highlight=False,
+            soft_wrap=True,
+        )
+        sys.exit(3)
+
+
+if __name__ == "__main__":
+    main()
