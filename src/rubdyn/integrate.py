@@ -51,11 +51,11 @@ STEPS_PER_PERIOD_MIN = 8.0
 
 
 @nb.njit(cache=True)
-def pi_factor(err, err_old, exponent, beta):
-    """PI step-size factor ``SAFETY err^-(exponent - 0.75 beta) err_old^beta``, clipped."""
+def pi_factor(err, err_old, alpha, beta):
+    """PI step-size factor ``SAFETY err^-alpha err_old^beta``, clipped (``beta = 0``: plain I control)."""
     if err == 0.0:
         return MAX_FACTOR
-    fac = SAFETY * err ** (-(exponent - 0.75 * beta)) * err_old**beta
+    fac = SAFETY * err ** (-alpha) * err_old**beta
     return min(MAX_FACTOR, max(MIN_FACTOR, fac))
 
 
@@ -76,10 +76,12 @@ def _dense(y0, K, hstep, x, p, w, n_use, out):
     """Dense output ``y(t + x h)`` of the first ``n_use`` components."""
     _dense_weights(p, x, w)
     for i in range(n_use):
-        acc = 0.0
-        for s in range(p.shape[0]):
-            acc += w[s] * K[s, i]
-        out[i] = y0[i] + hstep * acc
+        out[i] = y0[i]
+    for s in range(p.shape[0]):
+        ws = hstep * w[s]
+        if ws != 0.0:
+            for i in range(n_use):
+                out[i] += ws * K[s, i]
 
 
 @nb.njit(cache=True)
@@ -127,56 +129,40 @@ def _locate(t, hstep, xa, ga, xb, gb, y0, K, p, w, n, omega, par, tmp):
 
 
 @nb.njit(cache=True)
-def _stages(t, y, hstep, first, last, K, contact, omega, lin, frc, cin, par, A, c, ytmp):
-    """Evaluate stages ``first .. last-1`` into ``K`` (``K[0] = f(t, y)`` given)."""
+def _combine(y, hstep, A, s, K, out):
+    """``out = y + h sum_j A[s, j] K_j`` over the nonzero coefficients of row ``s``."""
     m = y.shape[0]
+    for i in range(m):
+        out[i] = y[i]
+    for j in range(s):
+        a = hstep * A[s, j]
+        if a != 0.0:
+            for i in range(m):
+                out[i] += a * K[j, i]
+
+
+@nb.njit(cache=True)
+def _stages(t, y, hstep, first, last, K, contact, omega, system, A, c, ytmp):
+    """Evaluate stages ``first .. last-1`` into ``K`` (``K[0] = f(t, y)`` given)."""
+    lin, frc, cin, par = system
     for s in range(first, last):
-        for i in range(m):
-            acc = 0.0
-            for j in range(s):
-                aij = A[s, j]
-                if aij != 0.0:
-                    acc += aij * K[j, i]
-            ytmp[i] = y[i] + hstep * acc
+        _combine(y, hstep, A, s, K, ytmp)
         rhs(t + c[s] * hstep, ytmp, contact, omega, lin, frc, cin, par, K[s])
 
 
 @nb.njit(cache=True)
-def advance(
-    t,
-    y,
-    contact,
-    hstep,
-    t_end,
-    t_out0,
-    dt_out,
-    out,
-    omega,
-    lin,
-    frc,
-    cin,
-    par,
-    A,
-    c,
-    e5,
-    e3,
-    use_e3,
-    p,
-    n_stages,
-    exponent,
-    beta,
-    rtol,
-    atol,
-    runaway,
-    max_steps,
-    stats,
-    info,
-):
+def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, method, control, stats, info):
     """Integrate from ``t`` to ``t_end`` (landing on it), writing ``out[k] = y(t_out0 + k dt_out)``.
 
+    ``system = (lin, frc, cin, par)`` is the model (`rubdyn.model.System`),
+    ``method = (a, c, e5, e3, use_e3, p, n_stages, err_exponent, pi_alpha, pi_beta)`` the
+    tableau, ``control = (rtol, atol, runaway_amplitude, max_steps)``.
     ``y`` is updated in place. Returns ``(status, t, contact, h_next)``.
     Samples before ``t`` are not written; ``out`` may have zero rows.
     """
+    lin, frc, cin, par = system
+    A, c, e5, e3, use_e3, p, n_stages, exponent, alpha, beta = method
+    rtol, atol, runaway, max_steps = control
     m = y.shape[0]
     n = m // 2
     n_dense = p.shape[0]
@@ -185,6 +171,8 @@ def advance(
     ynew = np.empty(m)
     w = np.empty(n_dense)
     tmp = np.empty(m)
+    err5 = np.empty(m)
+    err3 = np.empty(m)
     n_out = out.shape[0]
     k_next = 0
     while k_next < n_out and t_out0 + k_next * dt_out < t - 1e-12 * max(1.0, abs(t)):
@@ -218,26 +206,27 @@ def advance(
             return STEP_COLLAPSE, t, contact, hstep
         last = hstep >= remaining
         hs = remaining if last else hstep
-        _stages(t, y, hs, 1, n_stages, K, contact, omega, lin, frc, cin, par, A, c, ytmp)
-        for i in range(m):
-            acc = 0.0
-            for j in range(n_stages):
-                acc += A[n_stages, j] * K[j, i]
-            ynew[i] = y[i] + hs * acc
+        _stages(t, y, hs, 1, n_stages, K, contact, omega, system, A, c, ytmp)
+        _combine(y, hs, A, n_stages, K, ynew)
         rhs(t + hs, ynew, contact, omega, lin, frc, cin, par, K[n_stages])
         stats[S_RHS] += n_stages
         # error norm (RMS, scaled by atol + rtol max(|y|, |y_new|))
+        for i in range(m):
+            err5[i] = 0.0
+            err3[i] = 0.0
+        for j in range(n_stages + 1):
+            a5 = e5[j]
+            a3 = e3[j]
+            if a5 != 0.0 or a3 != 0.0:
+                for i in range(m):
+                    err5[i] += a5 * K[j, i]
+                    err3[i] += a3 * K[j, i]
         s5 = 0.0
         s3 = 0.0
         for i in range(m):
             sc = atol + rtol * max(abs(y[i]), abs(ynew[i]))
-            a5 = 0.0
-            a3 = 0.0
-            for j in range(n_stages + 1):
-                a5 += e5[j] * K[j, i]
-                a3 += e3[j] * K[j, i]
-            s5 += (a5 / sc) ** 2
-            s3 += (a3 / sc) ** 2
+            s5 += (err5[i] / sc) ** 2
+            s3 += (err3[i] / sc) ** 2
         if use_e3:
             denom = s5 + 0.01 * s3
             err = 0.0 if denom == 0.0 else hs * s5 / math.sqrt(denom * m)
@@ -255,7 +244,7 @@ def advance(
             rejected_last = True
             continue
         # accepted: look for a switch of the contact branch inside the step
-        fac = pi_factor(err, err_old, exponent, beta)
+        fac = pi_factor(err, err_old, alpha, beta)
         if rejected_last:
             fac = min(fac, 1.0)
         rejected_last = False
@@ -269,7 +258,7 @@ def advance(
                 x_cross = 0.0
             else:
                 if n_dense > n_stages + 1:
-                    _stages(t, y, hs, n_stages + 1, n_dense, K, contact, omega, lin, frc, cin, par, A, c, ytmp)
+                    _stages(t, y, hs, n_stages + 1, n_dense, K, contact, omega, system, A, c, ytmp)
                     stats[S_RHS] += n_dense - n_stages - 1
                     extras_done = True
                 x_cross = _locate(t, hs, 0.0, g0, 1.0, g1, y, K, p, w, n, omega, par, tmp)
@@ -292,7 +281,7 @@ def advance(
                     )
                     if herm < 0.1 * min(h0, h1):
                         if n_dense > n_stages + 1 and not extras_done:
-                            _stages(t, y, hs, n_stages + 1, n_dense, K, contact, omega, lin, frc, cin, par, A, c, ytmp)
+                            _stages(t, y, hs, n_stages + 1, n_dense, K, contact, omega, system, A, c, ytmp)
                             stats[S_RHS] += n_dense - n_stages - 1
                             extras_done = True
                         gq = _g_dense(t, hs, xq, y, K, p, w, n, omega, par, tmp)
@@ -319,7 +308,7 @@ def advance(
             if tk > t_new + 1e-12 * max(1.0, abs(t_new)) or (x_cross >= 0.0 and tk > t_new):
                 break
             if not extras_done and n_dense > n_stages + 1:
-                _stages(t, y, hs, n_stages + 1, n_dense, K, contact, omega, lin, frc, cin, par, A, c, ytmp)
+                _stages(t, y, hs, n_stages + 1, n_dense, K, contact, omega, system, A, c, ytmp)
                 stats[S_RHS] += n_dense - n_stages - 1
                 extras_done = True
             xk = min(1.0, max(0.0, (tk - t) / hs))

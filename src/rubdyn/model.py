@@ -59,6 +59,11 @@ class System:
     par: np.ndarray
 
     @property
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(lin, frc, cin, par)``: what the compiled solvers take as ``system``."""
+        return (self.lin, self.frc, self.cin, self.par)
+
+    @property
     def n_dof(self) -> int:
         return self.M.shape[0]
 
@@ -238,18 +243,20 @@ def rhs(t, q, contact, omega, lin, frc, cin, par, out):
     n = lin.shape[0]
     c = math.cos(omega * t)
     s = math.sin(omega * t)
-    fx = 0.0
-    fy = 0.0
-    if contact:
-        fx, fy = contact_force_cs(q, n, c, s, omega, par)
     w2c = omega * omega * c
     w2s = omega * omega * s
     for i in range(n):
-        acc = frc[i, 0] * w2c + frc[i, 1] * w2s + cin[i, 0] * fx + cin[i, 1] * fy
+        out[i] = q[n + i]
+    for i in range(n):
+        acc = frc[i, 0] * w2c + frc[i, 1] * w2s
         for j in range(2 * n):
             acc += lin[i, j] * q[j]
         out[n + i] = acc
-        out[i] = q[n + i]
+    if contact:
+        # kept out of the linear loop above, which the compiler then unrolls
+        fx, fy = contact_force_cs(q, n, c, s, omega, par)
+        for i in range(n):
+            out[n + i] += cin[i, 0] * fx + cin[i, 1] * fy
 
 
 def linear_response(cfg: Config, speed: float, system: System | None = None) -> np.ndarray:

@@ -52,26 +52,22 @@ def check_speed(speed: float, name: str = "speed") -> float:
     return value
 
 
-def tableau_args(method: str) -> tuple:
-    """The compiled integrator's tableau arguments for ``method``."""
+def method_args(method: str) -> tuple:
+    """The compiled integrator's ``method`` tuple (`rubdyn.integrate.advance`)."""
     tab = get_tableau(method)
-    return (tab.a, tab.c, tab.e5, tab.e3, tab.use_e3, tab.p, tab.n_stages, tab.err_exponent, tab.pi_beta)
+    return (tab.a, tab.c, tab.e5, tab.e3, tab.use_e3, tab.p, tab.n_stages, tab.err_exponent, tab.pi_alpha, tab.pi_beta)
 
 
-def solver_args(cfg: Config) -> tuple:
-    """The compiled driver's solver arguments, in `run_point` order."""
+def control_args(cfg: Config) -> tuple:
+    """The compiled integrator's ``control`` tuple."""
     s = cfg.solver
-    return (
-        s.rtol,
-        s.atol,
-        s.runaway_amplitude,
-        s.max_steps,
-        s.transient_periods,
-        s.max_transient_periods,
-        s.steady_tol,
-        s.record_periods,
-        s.samples_per_period,
-    )
+    return (s.rtol, s.atol, s.runaway_amplitude, s.max_steps)
+
+
+def steady_args(cfg: Config) -> tuple:
+    """The compiled driver's ``steady`` tuple (`rubdyn.steady.run_point`)."""
+    s = cfg.solver
+    return (s.transient_periods, s.max_transient_periods, s.steady_tol, s.record_periods, s.samples_per_period)
 
 
 def simulate(cfg: Config, speed: float, *, state0: np.ndarray | None = None) -> xr.Dataset:
@@ -95,19 +91,7 @@ def simulate(cfg: Config, speed: float, *, state0: np.ndarray | None = None) -> 
     stats = new_stats()
     y0 = y.copy()
     start = _time.perf_counter()
-    run_point(
-        omega,
-        y,
-        system.lin,
-        system.frc,
-        system.cin,
-        system.par,
-        *tableau_args(s.method),
-        *solver_args(cfg),
-        record,
-        result,
-        stats,
-    )
+    run_point(omega, y, system.arrays, method_args(s.method), control_args(cfg), steady_args(cfg), record, result, stats)
     wall = _time.perf_counter() - start
     return time_response_dataset(cfg, system, omega, y0, y, record, result, stats, wall)
 
@@ -132,19 +116,7 @@ def simulate_batch(cfg: Config, speeds, *, states0: np.ndarray | None = None) ->
     results = np.zeros((omegas.size, N_RESULT))
     stats = new_stats(omegas.size)
     start = _time.perf_counter()
-    run_batch(
-        omegas,
-        y,
-        system.lin,
-        system.frc,
-        system.cin,
-        system.par,
-        *tableau_args(s.method),
-        *solver_args(cfg),
-        records,
-        results,
-        stats,
-    )
+    run_batch(omegas, y, system.arrays, method_args(s.method), control_args(cfg), steady_args(cfg), records, results, stats)
     wall = (_time.perf_counter() - start) / max(omegas.size, 1)
     return [
         time_response_dataset(cfg, system, omegas[k], y0[k], y[k], records[k], results[k], stats[k], wall)

@@ -88,40 +88,17 @@ def strobe_residual(points, count, floor):
 
 
 @nb.njit(cache=True)
-def run_point(
-    omega,
-    y0,
-    lin,
-    frc,
-    cin,
-    par,
-    A,
-    c,
-    e5,
-    e3,
-    use_e3,
-    p,
-    n_stages,
-    exponent,
-    beta,
-    rtol,
-    atol,
-    runaway,
-    max_steps,
-    n_transient,
-    n_transient_max,
-    steady_tol,
-    n_record,
-    samples,
-    record,
-    result,
-    stats,
-):
+def run_point(omega, y0, system, method, control, steady, record, result, stats):
     """One speed: transient until steady (see module doc), then ``n_record`` periods sampled.
 
+    ``system``, ``method``, ``control`` as in `rubdyn.integrate.advance`;
+    ``steady = (n_transient, n_transient_max, steady_tol, n_record, samples)``.
     ``record`` (``n_record * samples`` rows) receives the window, ``y0`` the
     final state; ``result`` the layout ``R_*``; ``stats`` the counters.
     """
+    par = system[3]
+    rtol = control[0]
+    n_transient, n_transient_max, steady_tol, n_record, samples = steady
     m = y0.shape[0]
     period = 2.0 * math.pi / omega
     info = np.zeros(N_INFO)
@@ -148,8 +125,7 @@ def run_point(
         t_end = (done + n_block) * period
         status, t, contact, hstep = advance(
             t, y0, contact, hstep, t_end, done * period, period, block[: n_block + 1],
-            omega, lin, frc, cin, par, A, c, e5, e3, use_e3, p, n_stages, exponent, beta,
-            rtol, atol, runaway, max_steps, stats, info,
+            omega, system, method, control, stats, info,
         )
         if status != OK:
             break
@@ -185,8 +161,7 @@ def run_point(
         t0 = done * period
         status, t, contact, hstep = advance(
             t, y0, contact, hstep, t0 + n_record * period, t0, period / samples, record,
-            omega, lin, frc, cin, par, A, c, e5, e3, use_e3, p, n_stages, exponent, beta,
-            rtol, atol, runaway, max_steps, stats, info,
+            omega, system, method, control, stats, info,
         )
     result[R_STATUS] = status
     result[R_T] = t
@@ -196,42 +171,10 @@ def run_point(
 
 
 @nb.njit(cache=True, parallel=True)
-def run_batch(
-    omegas,
-    y0s,
-    lin,
-    frc,
-    cin,
-    par,
-    A,
-    c,
-    e5,
-    e3,
-    use_e3,
-    p,
-    n_stages,
-    exponent,
-    beta,
-    rtol,
-    atol,
-    runaway,
-    max_steps,
-    n_transient,
-    n_transient_max,
-    steady_tol,
-    n_record,
-    samples,
-    records,
-    results,
-    stats,
-):
+def run_batch(omegas, y0s, system, method, control, steady, records, results, stats):
     """`run_point` for many independent speeds in parallel (one thread per point)."""
     for k in nb.prange(omegas.shape[0]):
-        run_point(
-            omegas[k], y0s[k], lin, frc, cin, par, A, c, e5, e3, use_e3, p, n_stages, exponent, beta,
-            rtol, atol, runaway, max_steps, n_transient, n_transient_max, steady_tol, n_record, samples,
-            records[k], results[k], stats[k],
-        )
+        run_point(omegas[k], y0s[k], system, method, control, steady, records[k], results[k], stats[k])
 
 
 def new_stats(n_points: int | None = None) -> np.ndarray:

@@ -27,6 +27,9 @@ import numpy as np
 from numpy.polynomial import polynomial as P
 
 
+PI_BETA_DOP853 = 0.04  # PI gain; removes most rejections at the same cost (plain I control: beta = 0)
+
+
 @dataclass(frozen=True)
 class Tableau:
     """An embedded RK pair with FSAL and dense output.
@@ -34,7 +37,8 @@ class Tableau:
     ``n_stages`` stages make a step; row ``n_stages`` of ``a`` is the FSAL
     stage (``f(t+h, y_new)``); rows beyond it are extra stages needed only for
     dense output. ``err_exponent`` is ``1/(q+1)`` for the error estimator of
-    order ``q``. ``use_e3`` selects DOP853's blended 5th/3rd-order estimate.
+    order ``q`` (used after a rejection); an accepted step sets the next by the
+    PI rule ``h err^-pi_alpha err_old^pi_beta`` with Hairer's gains. ``use_e3`` selects DOP853's blended 5th/3rd-order estimate.
     """
 
     name: str
@@ -48,6 +52,7 @@ class Tableau:
     use_e3: bool
     p: np.ndarray
     err_exponent: float
+    pi_alpha: float
     pi_beta: float
 
     @property
@@ -78,6 +83,7 @@ def _dopri5() -> Tableau:
         use_e3=False,
         p=np.array(RK45.P, dtype=float),
         err_exponent=1.0 / (RK45.error_estimator_order + 1),
+        pi_alpha=1.0 / (RK45.error_estimator_order + 1) - 0.75 * 0.04,
         pi_beta=0.04,
     )
 
@@ -141,7 +147,8 @@ def _dop853() -> Tableau:
         use_e3=True,
         p=_dop853_dense_matrix(DOP853),
         err_exponent=1.0 / (DOP853.error_estimator_order + 1),
-        pi_beta=0.0,
+        pi_alpha=1.0 / (DOP853.error_estimator_order + 1) - 0.2 * PI_BETA_DOP853,
+        pi_beta=PI_BETA_DOP853,
     )
 
 
@@ -154,7 +161,7 @@ def _cache_file(name: str) -> Path:
     import scipy
 
     root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "rubdyn"
-    return root / f"tableau-{name}-scipy{scipy.__version__}.npz"
+    return root / f"tableau-{name}-scipy{scipy.__version__}-v2.npz"
 
 
 @lru_cache(maxsize=None)
@@ -171,14 +178,15 @@ def get_tableau(name: str) -> Tableau:
             n_stages=int(meta[1]),
             use_e3=bool(meta[2]),
             err_exponent=float(meta[3]),
-            pi_beta=float(meta[4]),
+            pi_alpha=float(meta[4]),
+            pi_beta=float(meta[5]),
             **kwargs,
         )
         return tab
     except (OSError, KeyError, ValueError):
         pass
     tab = BUILDERS[name]()
-    meta = np.array([tab.order, tab.n_stages, float(tab.use_e3), tab.err_exponent, tab.pi_beta])
+    meta = np.array([tab.order, tab.n_stages, float(tab.use_e3), tab.err_exponent, tab.pi_alpha, tab.pi_beta])
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz")
