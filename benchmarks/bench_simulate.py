@@ -27,7 +27,7 @@ from scipy.integrate import solve_ivp
 import rubdyn
 from rubdyn import model
 from rubdyn.reference import reference_rhs
-from rubdyn.simulate import simulate_batch
+from rubdyn.response import simulate_batch
 
 
 def baseline_point(cfg: rubdyn.Config, speed: float) -> tuple[float, int, np.ndarray]:

@@ -19,7 +19,7 @@ _API = {
     "ConfigError": "errors",
     "RubdynError": "errors",
     "modes": "model",
-    "simulate": "simulate",
+    "simulate": "response",
     "config_from_dataset": "results",
     "write_netcdf": "results",
 }

@@ -67,7 +67,7 @@ def _load(config: Path | None, formulation: FormulationChoice | None):
 
 
 def _speed_from(cfg, speed: float | None, rpm: float | None) -> float:
-    from .simulate import check_speed
+    from .response import check_speed
 
     if (speed is None) == (rpm is None):
         raise ConfigError("give exactly one of --speed (Omega/omega_r) or --rpm (needs a [dimensional] config)")
@@ -152,7 +152,7 @@ def simulate(
     (so spectra have no leakage); the summary says whether the stroboscopic (phase-0) map
     converged. A friction-driven dry-whip runaway is reported as such, never as an amplitude.
     """
-    from .simulate import simulate as run
+    from .response import simulate as run
 
     cfg = _load(config, formulation)
     omega = _speed_from(cfg, speed, rpm)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import time as _time
 
+import numba
 import numpy as np
 import xarray as xr
 
@@ -116,7 +117,12 @@ def simulate_batch(cfg: Config, speeds, *, states0: np.ndarray | None = None) ->
     results = np.zeros((omegas.size, N_RESULT))
     stats = new_stats(omegas.size)
     start = _time.perf_counter()
-    run_batch(omegas, y, system.arrays, method_args(s.method), control_args(cfg), steady_args(cfg), records, results, stats)
+    # points differ in cost (slow speeds have long periods): hand them out one at a time
+    previous = numba.set_parallel_chunksize(1)
+    try:
+        run_batch(omegas, y, system.arrays, method_args(s.method), control_args(cfg), steady_args(cfg), records, results, stats)
+    finally:
+        numba.set_parallel_chunksize(previous)
     wall = (_time.perf_counter() - start) / max(omegas.size, 1)
     return [
         time_response_dataset(cfg, system, omegas[k], y0[k], y[k], records[k], results[k], stats[k], wall)
