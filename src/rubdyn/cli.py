@@ -15,6 +15,7 @@ from enum import Enum
 from pathlib import Path
 from typing import Annotated, Optional
 
+import numpy as np
 import typer
 from rich.console import Console
 from rich.table import Table
@@ -232,6 +233,147 @@ def modes(
         ds.attrs["analysis"] = "linear modes"
         write_netcdf(ds, out_path)
         out.print(f"wrote {out_path}", highlight=False)
+
+
+class DirectionChoice(str, Enum):
+    up = "up"
+    down = "down"
+    both = "both"
+    cold = "cold"
+
+
+def _progress_bar():
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    return Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[rate]}"),
+        TimeElapsedColumn(),
+        TextColumn("ETA"),
+        TimeRemainingColumn(),
+        console=err,
+        transient=False,
+    )
+
+
+class _Bars:
+    """Thread-safe rich progress: one bar per label, with points per second."""
+
+    def __init__(self, progress):
+        import threading
+
+        self.progress = progress
+        self.tasks: dict[str, int] = {}
+        self.lock = threading.Lock()
+
+    def add(self, label: str, total: int) -> None:
+        with self.lock:
+            self.tasks[label] = self.progress.add_task(label, total=total, rate="")
+
+    def advance(self, label: str, n: int) -> None:
+        with self.lock:
+            task = self.tasks[label]
+            self.progress.advance(task, n)
+            t = self.progress.tasks[task]
+            if t.elapsed:
+                self.progress.update(task, rate=f"{t.completed / t.elapsed:.1f} pt/s")
+
+
+@app.command()
+def sweep(
+    config: ConfigArg = None,
+    start: Annotated[float, typer.Option(help="First speed Omega/omega_r (> 0).")] = 0.2,
+    stop: Annotated[float, typer.Option(help="Last speed Omega/omega_r.")] = 2.0,
+    step: Annotated[float, typer.Option(help="Speed step (the paper's is 0.001).")] = 0.01,
+    direction: Annotated[DirectionChoice, typer.Option(help="up, down, both (warm-started chains), or cold (every point from rest, in parallel).")] = DirectionChoice.both,
+    formulation: FormulationOpt = None,
+    workers: Annotated[Optional[int], typer.Option(help="Threads to use (default: every core).", show_default=False)] = None,
+    keep: Annotated[Optional[list[str]], typer.Option(help="Also store per point: 'spectra' (full spectra) and/or 'orbits' (recorded samples). Repeat the option for both.", show_default=False)] = None,
+    out_path: Annotated[Optional[Path], typer.Option("--out", "-o", help="Write the sweep as NetCDF.", show_default=False)] = None,
+    plot: Annotated[Optional[Path], typer.Option("--plot", "-p", help="Save the amplitude-speed figure.", show_default=False)] = None,
+    spectrum_plot: Annotated[Optional[Path], typer.Option("--spectrum-plot", help="Save full-spectrum maps over speed (implies --keep spectra).", show_default=False)] = None,
+) -> None:
+    """Sweep the speed up and/or down and record, per speed, how and how hard the rotor rubs.
+
+    Each warm-started point begins from the steady end state of the previous one, so jumps and
+    hysteresis show. Per speed and direction: max and RMS of |rotor|, |stator|, |wing| (absolute
+    and relative to the wing), contact fraction, max normal force, whirl speed and direction, the
+    strongest spectral lines, the regime (no-contact, full-annular-rub, periodic-partial-rub with
+    its period multiple, quasi-periodic, chaotic, runaway, failed) and the phase-0 points.
+    Ctrl-C stops at the next finished point and writes what is done.
+    """
+    from .plots import save_figure, spectrum_map_figure, sweep_figure
+    from .results import write_netcdf
+    from .sweep import speed_grid
+    from .sweep import sweep as run
+
+    cfg = _load(config, formulation)
+    kept = set(keep or [])
+    if spectrum_plot is not None:
+        kept.add("spectra")
+    grid = speed_grid(start, stop, step)
+    directions = ("up", "down") if direction.value == "both" else (direction.value,)
+    with _progress_bar() as progress:
+        bars = _Bars(progress)
+        for d in directions:
+            bars.add(f"{cfg.formulation} {d}", grid.size)
+        ds = run(
+            cfg, start, stop, step, direction.value, workers=workers, keep=sorted(kept),
+            progress=lambda d, n: bars.advance(f"{cfg.formulation} {d}", n),
+        )
+    table = Table(title=f"rubdyn sweep: {cfg.formulation}, {grid.size} speeds x {len(directions)}, {ds.attrs['wall_time_s']:.1f} s")
+    table.add_column("direction")
+    table.add_column("max |rotor| at speed", justify="right")
+    table.add_column("contact range", justify="right")
+    table.add_column("regimes")
+    for d in ds.direction.values:
+        sel = ds.sel(direction=d)
+        values = sel.rotor_max.values
+        peak = f"{np.nanmax(values):.4g} at {sel.speed.values[int(np.nanargmax(values))]:.4g}" if np.isfinite(values).any() else "n/a"
+        touching = sel.speed.values[np.nan_to_num(sel.contact_fraction.values) > 0]
+        rng = f"{touching.min():.4g}-{touching.max():.4g}" if touching.size else "none"
+        names, counts = np.unique(sel.regime.values, return_counts=True)
+        table.add_row(str(d), peak, rng, ", ".join(f"{n} {c}" for n, c in zip(names, counts)))
+    out.print(table)
+    failed = int(np.isin(ds.regime.values, ("failed",)).sum())
+    if failed:
+        err.print(f"{failed} point(s) failed numerically; see the 'message' variable")
+    if out_path is not None:
+        write_netcdf(ds, out_path)
+        out.print(f"wrote {out_path}")
+    if plot is not None:
+        save_figure(sweep_figure(ds), plot)
+        out.print(f"wrote {plot}")
+    if spectrum_plot is not None:
+        save_figure(spectrum_map_figure({cfg.formulation: ds}, "rotor", str(ds.direction.values[0])), spectrum_plot)
+        out.print(f"wrote {spectrum_plot}")
+    if ds.attrs["interrupted"]:
+        err.print("interrupted: the file holds the points finished so far")
+        raise typer.Exit(130)
+
+
+@app.command()
+def reproduce(
+    out_dir: Annotated[Path, typer.Option("--out", "-o", help="Folder for figures, data and report.md.")] = Path("reproduction"),
+    step: Annotated[Optional[float], typer.Option(help="Speed step (default 0.01; the paper's is 0.001).", show_default=False)] = None,
+    quick: Annotated[bool, typer.Option("--quick", help="Coarse grid and short windows: a smoke run in well under a minute.")] = False,
+) -> None:
+    """Regenerate the paper's Figs. 3-7 and check its claims, from the built-in Table 1 defaults.
+
+    For the paper, coupled and rotor-stator formulations and both stator damping conventions:
+    up/down sweeps over 0.2..2.0 with full spectra and orbit grids at 0.4, 0.5, ..., 2.0. Writes
+    PNG and PDF figures, the NetCDF data behind each (data/), and report.md comparing the paper's
+    statements (wing peak near 0.75, no-wing maximum near 1.2, wider contact range with the wing,
+    no new nonlinear behaviour) with what rubdyn finds.
+    """
+    from .reproduce import reproduce as run
+
+    with _progress_bar() as progress:
+        bars = _Bars(progress)
+        files = run(out_dir, step=step, quick=quick, progress=bars.advance, total=bars.add)
+    out.print(f"wrote {len(files)} files to {out_dir}; summary in {out_dir / 'report.md'}")
 
 
 def main() -> None:

@@ -57,6 +57,7 @@ class System:
     frc: np.ndarray
     cin: np.ndarray
     par: np.ndarray
+    steady_projection: np.ndarray
 
     @property
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -157,6 +158,46 @@ def _unbalance_load(cfg: Config, n: int) -> tuple[np.ndarray, np.ndarray]:
     return a, b
 
 
+def _steady_projection(cfg: Config, n: int) -> np.ndarray:
+    """What must settle for a steady state: the whole state, except in ``paper``.
+
+    There the undamped wing is an independent linear oscillator whose free
+    part never decays (DESIGN.md), so the check uses the motion relative to
+    the wing, ``u = r - i w`` (eq. 8-9), and the wing is started on its
+    forced solution instead (`initial_state`, `warm_state`).
+    """
+    if cfg.formulation != "paper":
+        return np.eye(2 * n)
+    P = np.zeros((8, 2 * n))
+    for k, (row, col) in enumerate(((0, 0), (1, 1), (2, 2), (3, 3))):
+        P[row, col] = 1.0
+        P[4 + row, n + col] = 1.0
+    for row in (1, 3):
+        P[row, 4] = -1.0
+        P[4 + row, n + 4] = -1.0
+    return P
+
+
+def warm_state(cfg: Config, speed: float, previous: np.ndarray, system: System | None = None) -> np.ndarray:
+    """Initial state at ``speed`` from the steady end state at a neighbouring speed (a sweep's warm start).
+
+    The state is reused as it is, except that the ``paper`` wing, which is
+    independent of the rub, is put on its exact forced solution at the new
+    speed while rotor and stator keep their motion relative to it.
+    """
+    state = np.array(previous, dtype=float)
+    if cfg.formulation != "paper":
+        return state
+    sys = system if system is not None else build(cfg)
+    n = sys.n_dof
+    X = linear_response(cfg, speed, sys)
+    w_new, vw_new = X[4].real, (1j * speed * X[4]).real
+    dw, dvw = w_new - state[4], vw_new - state[n + 4]
+    state[[1, 3, 4]] += dw
+    state[[n + 1, n + 3, n + 4]] += dvw
+    return state
+
+
 def build(cfg: Config) -> System:
     """Assemble the `System` of a config (speed-independent)."""
     M, C, K = linear_matrices(cfg)
@@ -175,6 +216,7 @@ def build(cfg: Config) -> System:
     par[P_ERX], par[P_ERY] = cfg.rotor.offset
     par[P_ESX], par[P_ESY] = cfg.stator.offset
     return System(
+        steady_projection=_steady_projection(cfg, n),
         formulation=cfg.formulation,
         M=M,
         C=C,
@@ -229,6 +271,89 @@ def contact_force_cs(q, n, c, s, omega, par):
         fny += cc * (scale * vy + radial * dy)
     mu = par[P_MU]
     return fnx - mu * fny, fny + mu * fnx
+
+
+@nb.njit(cache=True)
+def contact_jacobian_cs(q, n, c, s, omega, par, out):
+    """Exact Jacobian of `contact_force_cs` with respect to the state, written into ``out[2, 2n]``.
+
+    Row ``a`` is ``d f_a / d q`` (``a = 0, 1`` for ``fx, fy``). With
+    ``r = |d|``, ``scale = 1 - h/r``, ``v = d'`` the relative velocity and
+    ``R_mu = [[1, -mu], [mu, 1]]``:
+
+        df/dd = R_mu [k_c (scale I + h d d^T / r^3)
+                      + c_c (h / r^3)(v d^T + d v^T + (d.v) I - 3 (d.v) d d^T / r^2)]
+        df/dv = R_mu c_c (scale I + h d d^T / r^3)
+
+    and ``d`` (``v``) is rotor minus stator position (velocity), so the rotor
+    columns get ``+`` and the stator columns ``-``. Same branch convention as
+    `contact_force_cs` (the smooth contact branch whatever ``|d|``); zero at
+    ``d = 0``, where that function returns zero.
+    """
+    m = 2 * n
+    for a in range(2):
+        for j in range(m):
+            out[a, j] = 0.0
+    dx, dy = gap_cs(q, c, s, par)
+    r2 = dx * dx + dy * dy
+    if r2 == 0.0:
+        return
+    rad = math.sqrt(r2)
+    h = par[P_H]
+    kc = par[P_KC]
+    cc = par[P_CC]
+    mu = par[P_MU]
+    scale = 1.0 - h / rad
+    hr3 = h / (rad * r2)
+    # d fn / d d (2 x 2), elastic part
+    gxx = kc * (scale + hr3 * dx * dx)
+    gxy = kc * hr3 * dx * dy
+    gyx = gxy
+    gyy = kc * (scale + hr3 * dy * dy)
+    vxx = 0.0
+    vxy = 0.0
+    vyx = 0.0
+    vyy = 0.0
+    if cc != 0.0:
+        erx, ery = par[P_ERX], par[P_ERY]
+        vx = q[n] - omega * (erx * s + ery * c) - q[n + 2]
+        vy = q[n + 1] + omega * (erx * c - ery * s) - q[n + 3]
+        dv = dx * vx + dy * vy
+        k3 = 3.0 * dv / r2
+        gxx += cc * hr3 * (2.0 * vx * dx + dv - k3 * dx * dx)
+        gxy += cc * hr3 * (vx * dy + dx * vy - k3 * dx * dy)
+        gyx += cc * hr3 * (vy * dx + dy * vx - k3 * dy * dx)
+        gyy += cc * hr3 * (2.0 * vy * dy + dv - k3 * dy * dy)
+        vxx = cc * (scale + hr3 * dx * dx)
+        vxy = cc * hr3 * dx * dy
+        vyx = vxy
+        vyy = cc * (scale + hr3 * dy * dy)
+    # f = R_mu fn
+    jxx = gxx - mu * gyx
+    jxy = gxy - mu * gyy
+    jyx = gyx + mu * gxx
+    jyy = gyy + mu * gxy
+    out[0, 0] = jxx
+    out[0, 1] = jxy
+    out[0, 2] = -jxx
+    out[0, 3] = -jxy
+    out[1, 0] = jyx
+    out[1, 1] = jyy
+    out[1, 2] = -jyx
+    out[1, 3] = -jyy
+    if cc != 0.0:
+        wxx = vxx - mu * vyx
+        wxy = vxy - mu * vyy
+        wyx = vyx + mu * vxx
+        wyy = vyy + mu * vxy
+        out[0, n] = wxx
+        out[0, n + 1] = wxy
+        out[0, n + 2] = -wxx
+        out[0, n + 3] = -wxy
+        out[1, n] = wyx
+        out[1, n + 1] = wyy
+        out[1, n + 2] = -wyx
+        out[1, n + 3] = -wyy
 
 
 @nb.njit(cache=True)

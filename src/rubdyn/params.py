@@ -132,6 +132,7 @@ class Solver(_Section):
     rtol: Annotated[float, Field(gt=0, le=1e-2)] = 1e-8
     atol: Annotated[float, Field(gt=0, le=1.0)] = 1e-10
     transient_periods: Annotated[int, Field(ge=0, le=10**7)] = 300
+    warm_transient_periods: Annotated[int, Field(ge=0, le=10**7)] = 50
     max_transient_periods: Annotated[int, Field(ge=0, le=10**7)] = 5000
     record_periods: Annotated[int, Field(ge=1, le=10**6)] = 100
     samples_per_period: Annotated[int, Field(ge=4, le=2**16)] = 64

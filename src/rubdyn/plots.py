@@ -85,3 +85,161 @@ def save_figure(fig, path: str | Path) -> Path:
     fig.savefig(target, dpi=150)
     plt.close(fig)
     return target
+
+
+DIRECTION_STYLE = {
+    "up": dict(color="tab:blue", ls="-", marker="", label="up sweep"),
+    "down": dict(color="tab:red", ls="--", marker="", label="down sweep"),
+    "cold": dict(color="0.2", ls="", marker=".", label="cold starts"),
+}
+REGIME_COLOURS = {
+    "no-contact": "#d9d9d9",
+    "full-annular-rub": "#1b9e77",
+    "periodic-partial-rub": "#7fc97f",
+    "quasi-periodic": "#fdc086",
+    "chaotic": "#e7298a",
+    "runaway": "#000000",
+    "failed": "#7f0000",
+    "not-run": "#ffffff",
+}
+
+
+def _regime_strip(ax, ds: xr.Dataset) -> None:
+    """Colour bands of the regime label along speed, one row per direction."""
+    from matplotlib.patches import Patch
+
+    speeds = ds.speed.values
+    edges = np.concatenate([[speeds[0]], 0.5 * (speeds[1:] + speeds[:-1]), [speeds[-1]]]) if speeds.size > 1 else np.array([speeds[0] - 0.005, speeds[0] + 0.005])
+    for j, direction in enumerate(ds.direction.values):
+        for i, regime in enumerate(ds.regime.values[j]):
+            ax.axvspan(edges[i], edges[i + 1], ymin=j / ds.sizes["direction"], ymax=(j + 1) / ds.sizes["direction"], color=REGIME_COLOURS.get(str(regime), "white"), lw=0)
+    ax.set_yticks((np.arange(ds.sizes["direction"]) + 0.5) / ds.sizes["direction"])
+    ax.set_yticklabels([str(d) for d in ds.direction.values])
+    ax.set_ylim(0, 1)
+    present = sorted({str(r) for r in np.ravel(ds.regime.values)}, key=list(REGIME_COLOURS).index)
+    ax.legend(handles=[Patch(color=REGIME_COLOURS[r], label=r) for r in present], loc="upper center", bbox_to_anchor=(0.5, -0.35), ncol=4, fontsize=8, frameon=False)
+
+
+def sweep_figure(ds: xr.Dataset):
+    """Amplitude-speed curves of a sweep (up, down, cold), contact fraction and regime strip."""
+    plt = _pyplot()
+    has_wing = bool(np.isfinite(ds.wing_max.values).any())
+    rows = [("rotor_max", "max |rotor|"), ("stator_max", "max |stator|")]
+    if has_wing:
+        rows.append(("wing_max", "max |wing|"))
+    rows.append(("contact_fraction", "contact fraction"))
+    heights = [3] * len(rows) + [0.6]
+    fig, axes = plt.subplots(len(rows) + 1, 1, figsize=(9, 2.1 * len(rows) + 1.6), sharex=True, gridspec_kw={"height_ratios": heights}, constrained_layout=True)
+    unit = ds.attrs.get("length_unit", "h-units")
+    for ax, (name, label) in zip(axes, rows):
+        for j, direction in enumerate(ds.direction.values):
+            style = DIRECTION_STYLE[str(direction)]
+            ax.plot(ds.speed.values, ds[name].values[j], **style, lw=1.2, ms=3)
+            bad = np.isin(ds.regime.values[j], ("runaway", "failed"))
+            if bad.any():
+                ax.plot(ds.speed.values[bad], np.zeros(bad.sum()), "x", color="k", ms=5, label="runaway / failed" if j == 0 else None)
+        ax.set_ylabel(label if name == "contact_fraction" else f"{label} [{unit}]")
+        ax.grid(True, lw=0.3)
+    axes[0].legend(fontsize=8, loc="upper left")
+    axes[0].set_title(f"{ds.attrs['formulation']}: speed sweep ({ds.attrs.get('directions', '')})")
+    _regime_strip(axes[-1], ds)
+    axes[-1].set_xlabel("Omega / omega_r")
+    return fig
+
+
+def spectrum_figure(spec: xr.Dataset, harmonics: int = 5):
+    """Full spectrum at one speed: rotor blue, stator green; integer harmonics of Omega dashed."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(9, 4.2), constrained_layout=True)
+    speed = float(spec.attrs["speed"])
+    for part, colour in (("rotor", ROTOR), ("stator", STATOR)):
+        if f"{part}_db" in spec:
+            ax.plot(spec.frequency.values, spec[f"{part}_db"].values, color=colour, lw=1, label=part)
+    for k in range(-harmonics, harmonics + 1):
+        if k:
+            ax.axvline(k * speed, color="0.5", ls="--", lw=0.6)
+    ax.set_xlim(-harmonics * speed * 1.05, harmonics * speed * 1.05)
+    finite = np.concatenate([spec[f"{p}_db"].values for p in ("rotor", "stator") if f"{p}_db" in spec])
+    top = np.nanmax(finite)
+    ax.set_ylim(top - 120, top + 10)
+    ax.set_xlabel("whirl frequency omega/omega_r  (backward < 0 < forward)")
+    ax.set_ylabel("amplitude [dB re 1 length unit]")
+    ax.set_title(f"full spectrum, {spec.attrs['formulation']}, Omega/omega_r = {speed:.4g}  (dashed: k Omega)")
+    ax.grid(True, lw=0.3)
+    ax.legend(fontsize=8)
+    return fig
+
+
+def _edges(values: np.ndarray) -> np.ndarray:
+    if values.size == 1:
+        return np.array([values[0] - 0.5, values[0] + 0.5])
+    mid = 0.5 * (values[1:] + values[:-1])
+    return np.concatenate([[2 * values[0] - mid[0]], mid, [2 * values[-1] - mid[-1]]])
+
+
+def spectrum_map_axes(ax, ds: xr.Dataset, part: str, direction: str = "up", max_frequency: float | None = None, dynamic_range: float = 100.0):
+    """Draw one full-spectrum map (speed across, signed whirl frequency up, dB colour) on ``ax``."""
+    from .spectrum import to_db
+
+    if f"{part}_spectrum" not in ds:
+        raise ValueError("this sweep has no spectra: run it with --keep spectra")
+    speeds = ds.speed.values
+    S, O = np.meshgrid(_edges(speeds), _edges(ds.order.values), indexing="ij")
+    db = to_db(ds.sel(direction=direction)[f"{part}_spectrum"].values.astype(float))
+    top = np.nanmax(db)
+    mesh = ax.pcolormesh(S, S * O, db, shading="flat", vmin=top - dynamic_range, vmax=top, cmap="viridis", rasterized=True)
+    for k in range(-5, 6):
+        if k:
+            ax.plot(speeds, k * speeds, color="w", ls="--", lw=0.4, alpha=0.5)
+    fmax = max_frequency if max_frequency is not None else 3.0 * float(speeds.max())
+    ax.set_ylim(-fmax, fmax)
+    ax.set_xlim(speeds.min(), speeds.max())
+    ax.set_xlabel("Omega / omega_r")
+    return mesh
+
+
+def spectrum_map_figure(datasets: dict[str, xr.Dataset], part: str = "rotor", direction: str = "up", max_frequency: float | None = None):
+    """Full-spectrum maps over speed, one panel per labelled sweep (the paper's Figs. 6-7).
+
+    Needs sweeps run with ``keep=("spectra",)``. Dashed lines are the harmonics ``k Omega``.
+    """
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(datasets), figsize=(5.2 * len(datasets) + 1, 4.8), sharey=True, constrained_layout=True, squeeze=False)
+    mesh = None
+    for ax, (label, ds) in zip(axes[0], datasets.items()):
+        mesh = spectrum_map_axes(ax, ds, part, direction, max_frequency)
+        ax.set_title(f"{label}: {part} ({direction} sweep)")
+    axes[0, 0].set_ylabel("whirl frequency omega/omega_r (backward < 0 < forward)")
+    fig.colorbar(mesh, ax=axes[0], label="dB re 1 length unit")
+    return fig
+
+
+def orbit_grid_figure(ds: xr.Dataset, direction: str = "up", what: str = "rotor"):
+    """Grid of steady orbits over speed with phase-0 points (the paper's Figs. 4-5).
+
+    Needs a sweep run with ``keep=("orbits",)``; ``what`` is ``rotor`` or ``stator``.
+    """
+    plt = _pyplot()
+    if "orbit" not in ds:
+        raise ValueError("this sweep has no orbits: run it with --keep orbits")
+    sel = ds.sel(direction=direction)
+    speeds = ds.speed.values
+    ncol = min(6, speeds.size)
+    nrow = int(np.ceil(speeds.size / ncol))
+    # a fixed layout: constrained layout costs seconds on a grid this size
+    fig, axes = plt.subplots(nrow, ncol, figsize=(2.3 * ncol, 2.3 * nrow + 0.4), squeeze=False)
+    fig.subplots_adjust(left=0.04, right=0.99, bottom=0.04, top=1 - 0.5 / (2.3 * nrow + 0.4), wspace=0.35, hspace=0.4)
+    cols = (0, 1) if what == "rotor" else (2, 3)
+    colour = ROTOR if what == "rotor" else STATOR
+    spp = int(ds.attrs["samples_per_period"])
+    for ax, (i, speed) in zip(axes.flat, enumerate(speeds)):
+        orbit = sel.orbit.values[i]
+        ax.plot(orbit[:, cols[0]], orbit[:, cols[1]], color=colour, lw=0.6)
+        ax.plot(orbit[::spp, cols[0]], orbit[::spp, cols[1]], "o", color=PHASE0, ms=2)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_title(f"{speed:.2f}  {str(sel.regime.values[i])[:14]}", fontsize=7)
+        ax.tick_params(labelsize=6)
+    for ax in list(axes.flat)[speeds.size:]:
+        ax.set_axis_off()
+    fig.suptitle(f"{ds.attrs['formulation']}: {what} orbits ({direction} sweep), black: phase 0")
+    return fig

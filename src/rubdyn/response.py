@@ -21,14 +21,12 @@ from .integrate import (
     OK,
     RUNAWAY,
 )
+from .metrics import window_metrics
 from .params import Config
 from .results import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
 from .steady import (
     N_RESULT,
-    NOISE_FLOOR,
     R_CONTACT,
-    R_PERIOD,
-    R_RESIDUAL,
     R_STATUS,
     R_T,
     R_T_BELOW,
@@ -37,7 +35,7 @@ from .steady import (
     new_stats,
     run_batch,
     run_point,
-    strobe_residual,
+    window_verdict,
 )
 from .tableaux import get_tableau
 
@@ -65,10 +63,11 @@ def control_args(cfg: Config) -> tuple:
     return (s.rtol, s.atol, s.runaway_amplitude, s.max_steps)
 
 
-def steady_args(cfg: Config) -> tuple:
-    """The compiled driver's ``steady`` tuple (`rubdyn.steady.run_point`)."""
+def steady_args(cfg: Config, system: model.System, warm: bool = False) -> tuple:
+    """The compiled driver's ``steady`` tuple (`rubdyn.steady.run_point`); ``warm``: a sweep's warm start."""
     s = cfg.solver
-    return (s.transient_periods, s.max_transient_periods, s.steady_tol, s.record_periods, s.samples_per_period)
+    n_min = s.warm_transient_periods if warm else s.transient_periods
+    return (n_min, s.max_transient_periods, s.steady_tol, s.record_periods, s.samples_per_period, system.steady_projection)
 
 
 def simulate(cfg: Config, speed: float, *, state0: np.ndarray | None = None) -> xr.Dataset:
@@ -92,7 +91,7 @@ def simulate(cfg: Config, speed: float, *, state0: np.ndarray | None = None) -> 
     stats = new_stats()
     y0 = y.copy()
     start = _time.perf_counter()
-    run_point(omega, y, system.arrays, method_args(s.method), control_args(cfg), steady_args(cfg), record, result, stats)
+    run_point(omega, y, system.arrays, method_args(s.method), control_args(cfg), steady_args(cfg, system), record, result, stats)
     wall = _time.perf_counter() - start
     return time_response_dataset(cfg, system, omega, y0, y, record, result, stats, wall)
 
@@ -120,7 +119,7 @@ def simulate_batch(cfg: Config, speeds, *, states0: np.ndarray | None = None) ->
     # points differ in cost (slow speeds have long periods): hand them out one at a time
     previous = numba.set_parallel_chunksize(1)
     try:
-        run_batch(omegas, y, system.arrays, method_args(s.method), control_args(cfg), steady_args(cfg), records, results, stats)
+        run_batch(omegas, y, system.arrays, method_args(s.method), control_args(cfg), steady_args(cfg, system), records, results, stats)
     finally:
         numba.set_parallel_chunksize(previous)
     wall = (_time.perf_counter() - start) / max(omegas.size, 1)
@@ -175,14 +174,7 @@ def time_response_dataset(
         "state": ("state", list(system.state_names)),
     }
     ds = xr.Dataset(data, coords=coords)
-    strobe = record[:: s.samples_per_period]
-    if valid:
-        strobe = np.vstack([strobe, y_final[None, :]])
-        m_rec, resid_rec = strobe_residual(np.ascontiguousarray(strobe), strobe.shape[0], NOISE_FLOOR * s.rtol)
-    else:
-        m_rec, resid_rec = 0, math.inf
-    if m_rec == 0:
-        m_rec, resid_rec = int(result[R_PERIOD]), float(result[R_RESIDUAL])
+    m_rec, resid_rec, converged = window_verdict(cfg, system.steady_projection, record, y_final, result)
     attrs = provenance(cfg)
     attrs.update(
         {
@@ -195,7 +187,7 @@ def time_response_dataset(
             "samples_per_period": s.samples_per_period,
             "steady_residual": float(resid_rec),
             "steady_period_multiple": int(m_rec),
-            "steady_converged": bool(valid and resid_rec < s.steady_tol),
+            "steady_converged": converged,
             "steady_tol": s.steady_tol,
             "initial": s.initial,
             "n_steps": int(stats[S_STEPS]),
@@ -218,7 +210,7 @@ def time_response_dataset(
         attrs["message"] = f"integration failed at speed {omega:g}: {STATUS[status]} at t = {result[R_T_STATUS]:.6g}"
     else:
         attrs["message"] = "ok"
-    attrs.update(summary_values(ds, system))
+    attrs.update(window_metrics(cfg, omega, t0, record, STATUS[status], attrs["steady_converged"]))
     ds.attrs = attrs
     return ds
 
@@ -227,20 +219,3 @@ def _gap_series(cfg: Config, omega: float, time: np.ndarray, record: np.ndarray)
     rot = cfg.rotor.eps_r * np.exp(1j * omega * time)
     d = record[:, 0] + 1j * record[:, 1] + rot - record[:, 2] - 1j * record[:, 3] - cfg.stator.eps_s
     return d.real, d.imag
-
-
-def summary_values(ds: xr.Dataset, system: model.System) -> dict[str, float]:
-    """Max amplitudes and contact fraction of a recorded window (NaN when empty)."""
-    if ds.sizes["time"] == 0:
-        nan = math.nan
-        return {"rotor_max": nan, "stator_max": nan, "wing_max": nan, "contact_fraction": nan, "normal_force_max": nan}
-    rotor = np.hypot(ds.rotor_x.values, ds.rotor_y.values)
-    stator = np.hypot(ds.stator_x.values, ds.stator_y.values)
-    wing = np.abs(ds.wing_y.values).max() if "wing_y" in ds else math.nan
-    return {
-        "rotor_max": float(rotor.max()),
-        "stator_max": float(stator.max()),
-        "wing_max": float(wing),
-        "contact_fraction": float(ds.contact.values.mean()),
-        "normal_force_max": float(ds.normal_force.values.max()),
-    }

@@ -88,23 +88,34 @@ def strobe_residual(points, count, floor):
 
 
 @nb.njit(cache=True)
+def _project(proj, y, out):
+    for r in range(proj.shape[0]):
+        acc = 0.0
+        for i in range(proj.shape[1]):
+            acc += proj[r, i] * y[i]
+        out[r] = acc
+
+
+@nb.njit(cache=True, nogil=True)
 def run_point(omega, y0, system, method, control, steady, record, result, stats):
     """One speed: transient until steady (see module doc), then ``n_record`` periods sampled.
 
     ``system``, ``method``, ``control`` as in `rubdyn.integrate.advance`;
-    ``steady = (n_transient, n_transient_max, steady_tol, n_record, samples)``.
+    ``steady = (n_transient, n_transient_max, steady_tol, n_record, samples, proj)``
+    with ``proj`` the matrix that maps a state to what must settle
+    (`rubdyn.model.System.steady_projection`).
     ``record`` (``n_record * samples`` rows) receives the window, ``y0`` the
     final state; ``result`` the layout ``R_*``; ``stats`` the counters.
     """
     par = system[3]
     rtol = control[0]
-    n_transient, n_transient_max, steady_tol, n_record, samples = steady
+    n_transient, n_transient_max, steady_tol, n_record, samples, proj = steady
     m = y0.shape[0]
+    width = proj.shape[0]
     period = 2.0 * math.pi / omega
     info = np.zeros(N_INFO)
-    strobe = np.empty((STROBE_WINDOW, m))
-    for i in range(m):
-        strobe[0, i] = y0[i]
+    strobe = np.empty((STROBE_WINDOW, width))
+    _project(proj, y0, strobe[0])
     count = 1
     t = 0.0
     hstep = -1.0
@@ -137,11 +148,10 @@ def run_point(omega, y0, system, method, control, steady, record, result, stats)
                 count += 1
             else:
                 for r in range(STROBE_WINDOW - 1):
-                    for i in range(m):
+                    for i in range(width):
                         strobe[r, i] = strobe[r + 1, i]
                 dst = STROBE_WINDOW - 1
-            for i in range(m):
-                strobe[dst, i] = block[k, i]
+            _project(proj, block[k], strobe[dst])
         if done < n_transient:
             continue
         best_m, resid = strobe_residual(strobe, count, NOISE_FLOOR * rtol)
@@ -180,3 +190,23 @@ def run_batch(omegas, y0s, system, method, control, steady, records, results, st
 def new_stats(n_points: int | None = None) -> np.ndarray:
     shape = (N_STATS,) if n_points is None else (n_points, N_STATS)
     return np.zeros(shape, dtype=np.int64)
+
+
+def window_verdict(cfg, proj: np.ndarray, record: np.ndarray, y_final: np.ndarray, result: np.ndarray) -> tuple[int, float, bool]:
+    """Period multiple, residual and verdict of a recorded window (its phase-0 points and the end state).
+
+    ``proj`` maps a state to the part that must settle, as in `run_point`.
+
+    Falls back to the transient's last estimate when the window is too short
+    for one. ``converged`` requires a successful run and a residual below
+    ``solver.steady_tol``.
+    """
+    s = cfg.solver
+    valid = int(result[R_STATUS]) == OK
+    m, resid = 0, math.inf
+    if valid:
+        strobe = np.ascontiguousarray(np.vstack([record[:: s.samples_per_period], y_final[None, :]]) @ proj.T)
+        m, resid = strobe_residual(strobe, strobe.shape[0], NOISE_FLOOR * s.rtol)
+    if m == 0:
+        m, resid = int(result[R_PERIOD]), float(result[R_RESIDUAL])
+    return int(m), float(resid), bool(valid and resid < s.steady_tol)

@@ -1,0 +1,103 @@
+"""Each regime label on a case known to be in it.
+
+Chaos and quasi-periodicity are told apart independently of the classifier
+by the largest Lyapunov exponent, estimated with scipy on the plain-numpy
+reference equations (two nearby trajectories, renormalised every period).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+import rubdyn
+from rubdyn.reference import reference_rhs
+from rubdyn.regimes import REGIMES, classify
+
+
+def largest_lyapunov(cfg: rubdyn.Config, speed: float, state: np.ndarray, periods: int = 60) -> float:
+    f = reference_rhs(cfg, speed)
+    period = 2 * math.pi / speed
+    d0 = 1e-5
+    rng = np.random.default_rng(1)
+    pert = rng.normal(size=state.size)
+    pert *= d0 / np.linalg.norm(pert)
+    a, total = state.copy(), 0.0
+    for k in range(periods):
+        span = (k * period, (k + 1) * period)
+        ya = solve_ivp(f, span, a, method="DOP853", rtol=1e-11, atol=1e-13).y[:, -1]
+        yb = solve_ivp(f, span, a + pert, method="DOP853", rtol=1e-11, atol=1e-13).y[:, -1]
+        dist = np.linalg.norm(yb - ya)
+        total += math.log(dist / d0)
+        pert = (yb - ya) * (d0 / dist)
+        a = ya
+    return total / (periods * period)
+
+
+def run(formulation: str, speed: float, **sections) -> "xr.Dataset":  # noqa: F821
+    return rubdyn.simulate(rubdyn.Config(formulation=formulation, **sections), speed)
+
+
+def test_no_contact() -> None:
+    ds = run("rotor-stator", 0.5)
+    assert ds.attrs["contact_fraction"] == 0.0
+    assert ds.attrs["regime"] == "no-contact"
+
+
+def test_full_annular_rub() -> None:
+    ds = run("rotor-stator", 1.0)
+    assert ds.attrs["contact_fraction"] == 1.0 and ds.attrs["steady_converged"]
+    assert ds.attrs["regime"] == "full-annular-rub"
+
+
+def test_periodic_partial_rub_period_one_and_two() -> None:
+    ds = run("rotor-stator", 1.6)
+    assert 0 < ds.attrs["contact_fraction"] < 1
+    assert ds.attrs["regime"] == "periodic-partial-rub" and ds.attrs["steady_period_multiple"] == 1
+    # with contact damping this case settles on a period-2 orbit: check it is not period 1
+    ds2 = run("rotor-stator", 1.6, contact={"damping": 0.5}, solver={"steady_tol": 1e-8})
+    assert ds2.attrs["regime"] == "periodic-partial-rub" and ds2.attrs["steady_period_multiple"] == 2
+    p0 = ds2.phase0.values.astype(bool)
+    strobe = ds2.rotor_x.values[p0]
+    assert abs(strobe[1] - strobe[0]) > 1e-3 and abs(strobe[2] - strobe[0]) < 1e-6
+
+
+def test_quasi_periodic_has_zero_exponent() -> None:
+    cfg = rubdyn.Config(formulation="rotor-stator")
+    ds = rubdyn.simulate(cfg, 1.2)
+    assert not ds.attrs["steady_converged"]
+    assert ds.attrs["regime"] == "quasi-periodic"
+    lam = largest_lyapunov(cfg, 1.2, ds.state_final.values)
+    assert abs(lam) < 0.03  # zero up to the 1/t convergence of a 60-period estimate
+
+
+def test_chaotic_has_positive_exponent() -> None:
+    cfg = rubdyn.Config(formulation="coupled")
+    ds = rubdyn.simulate(cfg, 1.6)
+    assert ds.attrs["regime"] == "chaotic"
+    lam = largest_lyapunov(cfg, 1.6, ds.state_final.values)
+    assert lam > 0.08
+
+
+def test_runaway_and_failed() -> None:
+    whip = run("rotor-stator", 1.0, solver={"initial": "linear"})
+    assert whip.attrs["regime"] == "runaway"
+    failed = run("rotor-stator", 0.8, solver={"max_steps": 100})
+    assert failed.attrs["regime"] == "failed"
+
+
+def test_classify_rules() -> None:
+    assert classify("runaway", False, math.nan)[0] == "runaway"
+    assert classify("step-size collapse", False, math.nan)[0] == "failed"
+    assert classify("ok", True, 0.0)[0] == "no-contact"
+    assert classify("ok", True, 1.0)[0] == "full-annular-rub"
+    assert classify("ok", True, 0.3)[0] == "periodic-partial-rub"
+    t = np.arange(6400) * 0.01
+    two_tone = np.exp(1j * t) + 0.3 * np.exp(1j * math.sqrt(2) * t)
+    assert classify("ok", False, 0.3, None, two_tone)[0] == "quasi-periodic"
+    noise = np.random.default_rng(0).normal(size=6400) + 0j
+    assert classify("ok", False, 0.3, None, noise)[0] == "chaotic"
+    assert set(REGIMES) >= {"no-contact", "full-annular-rub", "periodic-partial-rub", "quasi-periodic", "chaotic", "runaway", "failed"}
