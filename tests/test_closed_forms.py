@@ -214,7 +214,12 @@ def test_coupled_linear_frequency_response(case, speed, start):
 
 @pytest.mark.parametrize("speed", [0.3, 0.565, 0.8])
 def test_coupled_linear_from_rest_converges(speed):
-    """The lightly damped wing mode (~ -0.002 + 0.565i) must be waited out, not cut off by a fixed transient."""
+    """The lightly damped wing mode (~ -0.002 + 0.565i) must not be cut off by a fixed transient.
+
+    From rest it needs some 10^4 time units to decay to 1e-6; the steady-state
+    driver extends the transient beyond the minimum and extrapolates the
+    stroboscopic iterates, and the result must be the closed form to 1e-6.
+    """
     cfg = cfg_of(
         "coupled",
         contact=dict(clearance=FAR),
@@ -223,8 +228,8 @@ def test_coupled_linear_from_rest_converges(speed):
     ds = rubdyn.simulate(cfg, speed)
     assert_ok(ds)
     assert ds.attrs["steady_converged"]
-    # at least some 10^3 time units: e^{-0.002 t} must have decayed
-    assert ds.attrs["transient_periods_used"] * 2 * math.pi / speed > 5000
+    # the transient was extended beyond the fixed minimum
+    assert ds.attrs["transient_periods_used"] > cfg.solver.transient_periods
     Q = coupled_linear_amplitudes(speed, 1j)
     phase = np.exp(1j * speed * ds.time.values)
     q = np.stack([ds[name].values for name in ("rotor_x", "rotor_y", "stator_x", "stator_y", "wing_y")])

@@ -406,9 +406,8 @@ def initial_state(cfg: Config, speed: float, system: System | None = None) -> np
     """
     sys = system if system is not None else build(cfg)
     kind = cfg.solver.initial
-    X = linear_response(cfg, speed, sys)
-    linear = np.concatenate([X.real, (1j * speed * X).real])
-    if kind == "linear" or (kind == "auto" and not _linear_orbit_touches(cfg, speed, X)):
+    linear, touches = linear_steady_state(cfg, speed, sys)
+    if kind == "linear" or (kind == "auto" and not touches):
         return linear
     q0 = np.zeros(sys.n_state)
     if cfg.formulation == "paper":
@@ -417,6 +416,13 @@ def initial_state(cfg: Config, speed: float, system: System | None = None) -> np
         q0[[1, 3, 4]] = w
         q0[[n + 1, n + 3, n + 4]] = vw
     return q0
+
+
+def linear_steady_state(cfg: Config, speed: float, system: System | None = None) -> tuple[np.ndarray, bool]:
+    """State at ``t = 0`` of the linear (no contact) steady response, and whether its orbit touches."""
+    sys = system if system is not None else build(cfg)
+    X = linear_response(cfg, speed, sys)
+    return np.concatenate([X.real, (1j * speed * X).real]), _linear_orbit_touches(cfg, speed, X)
 
 
 def _linear_orbit_touches(cfg: Config, speed: float, X: np.ndarray) -> bool:

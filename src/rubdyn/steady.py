@@ -9,7 +9,15 @@ estimated by geometric extrapolation, ``D / (1 - rho)``, with ``rho`` the
 measured contraction of the differences per iterate. The transient runs at
 least ``transient_periods`` and is extended in blocks until that estimate is
 below ``steady_tol`` (relative to the state's size), the estimate stops
-improving, or ``max_transient_periods`` is reached; the result says which.
+improving (``STAGNATION_BLOCKS`` blocks without a 10 % gain, or
+``DIVERGENT_BLOCKS`` blocks whose differences do not shrink at all: a
+quasi-periodic or chaotic response), or ``max_transient_periods`` is
+reached; the result says which. While the estimate converges slowly, the
+transient is shortened by minimal polynomial extrapolation of the
+stroboscopic iterates (`extrapolate_fixed_point`): the integration restarts
+from the extrapolated fixed point when that lies within the geometric
+estimate of the distance. Every verdict is still made on integrated
+iterates, never on an extrapolated one.
 """
 
 from __future__ import annotations
@@ -26,7 +34,11 @@ MAX_PERIOD_MULTIPLE = 6
 LAG_BLOCKS = 6
 STROBE_WINDOW = 2 * LAG_BLOCKS * MAX_PERIOD_MULTIPLE + 1
 BLOCK_PERIODS = 50
-STAGNATION_BLOCKS = 5
+STAGNATION_BLOCKS = 3
+DIVERGENT_BLOCKS = 2  # blocks whose differences do not shrink at all: not periodic
+MPE_ORDER = 5  # iterates per extrapolation (handles two complex modes)
+MAX_JUMPS = 8
+MPE_MAX_RESIDUAL = 1e-2  # extrapolate only sequences already within 1 % of their limit
 NOISE_FLOOR = 10.0  # stroboscopic differences below NOISE_FLOOR * rtol are integration noise
 
 # Layout of the per-point result vector.
@@ -96,6 +108,45 @@ def _project(proj, y, out):
         out[r] = acc
 
 
+@nb.njit(cache=True)
+def extrapolate_fixed_point(points, last, m, k, out):
+    """Minimal polynomial extrapolation (MPE) of the fixed point of an ``m``-periodic map.
+
+    Uses the iterates ``x_j = points[last - (k - j) m]``, ``j = 0..k``: with
+    ``u_j = x_{j+1} - x_j``, it solves ``min |sum_{j<k-1} c_j u_j + u_{k-1}|``
+    (least squares), sets ``c_{k-1} = 1`` and returns
+    ``sum_j c_j x_j / sum_j c_j`` in ``out``. For a sequence converging like a
+    few (possibly complex) geometric modes, as the lightly damped wing mode
+    makes it, this is the limit up to the faster modes. ``False`` if the
+    differences are rank deficient or the weights degenerate.
+    """
+    width = points.shape[1]
+    first = last - k * m
+    n_c = k - 1
+    if first < 0 or n_c < 1:
+        return False
+    U = np.empty((width, n_c))
+    rhs = np.empty(width)
+    for i in range(width):
+        for j in range(n_c):
+            U[i, j] = points[first + (j + 1) * m, i] - points[first + j * m, i]
+        rhs[i] = -(points[first + k * m, i] - points[first + n_c * m, i])
+    c, _, rank, _ = np.linalg.lstsq(U, rhs)
+    if rank < n_c:
+        return False
+    total = 1.0
+    for j in range(n_c):
+        total += c[j]
+    if abs(total) < 1e-12 or not math.isfinite(total):
+        return False
+    for i in range(width):
+        acc = points[first + n_c * m, i]
+        for j in range(n_c):
+            acc += c[j] * points[first + j * m, i]
+        out[i] = acc / total
+    return True
+
+
 @nb.njit(cache=True, nogil=True)
 def run_point(omega, y0, system, method, control, steady, record, result, stats):
     """One speed: transient until steady (see module doc), then ``n_record`` periods sampled.
@@ -127,7 +178,10 @@ def run_point(omega, y0, system, method, control, steady, record, result, stats)
     best_m = 0
     resid = math.inf
     stagnant = 0
+    divergent = 0
     last_resid = math.inf
+    jumps = 0
+    guess = np.empty(m)
     limit = max(n_transient, n_transient_max)
     while done < limit:
         n_block = min(BLOCK_PERIODS, limit - done)
@@ -157,6 +211,36 @@ def run_point(omega, y0, system, method, control, steady, record, result, stats)
         best_m, resid = strobe_residual(strobe, count, NOISE_FLOOR * rtol)
         if resid < steady_tol:
             break
+        if (
+            resid < MPE_MAX_RESIDUAL
+            and best_m > 0
+            and jumps < MAX_JUMPS
+            and n_block >= MPE_ORDER * best_m
+            and extrapolate_fixed_point(block, n_block, best_m, MPE_ORDER, guess)
+        ):
+            # accept the extrapolated fixed point if it lies where the geometric estimate says
+            size = 1e-300
+            jump = 0.0
+            for i in range(m):
+                size = max(size, abs(y0[i]))
+                jump = max(jump, abs(guess[i] - y0[i]))
+            if jump <= 3.0 * resid * size:
+                for i in range(m):
+                    y0[i] = guess[i]
+                _project(proj, y0, strobe[0])
+                count = 1
+                dx, dy = gap_cs(y0, 1.0, 0.0, par)
+                contact = dx * dx + dy * dy > par[P_H] * par[P_H]
+                jumps += 1
+                last_resid = math.inf
+                stagnant = 0
+                continue
+        if resid == math.inf and count == STROBE_WINDOW:
+            divergent += 1
+            if divergent >= DIVERGENT_BLOCKS:
+                break
+        else:
+            divergent = 0
         if resid < 0.9 * last_resid:
             stagnant = 0
             last_resid = resid

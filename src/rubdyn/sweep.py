@@ -200,18 +200,26 @@ def _chain(store, j, order, cfg, system, progress, stop) -> None:
     warm_steady, cold_steady = steady_args(cfg, system, warm=True), steady_args(cfg, system)
     record = np.zeros((s.record_periods * s.samples_per_period, system.n_state))
     y = None
+    free = False
     for i in order:
         if stop.is_set():
             return
         omega = float(store.speeds[i])
         warm = y is not None
-        state = model.warm_state(cfg, omega, y, system) if warm else model.initial_state(cfg, omega, system)
+        if warm and free:
+            # the previous point never touched, so it sat on the linear steady state;
+            # if the new one does not touch either, that state is exact here too
+            linear, touches = model.linear_steady_state(cfg, omega, system)
+            state = model.warm_state(cfg, omega, y, system) if touches else linear
+        else:
+            state = model.warm_state(cfg, omega, y, system) if warm else model.initial_state(cfg, omega, system)
         result = np.zeros(N_RESULT)
         stats = new_stats()
         start = _time.perf_counter()
         run_point(omega, state, system.arrays, method, control, warm_steady if warm else cold_steady, record, result, stats)
         store.put(j, i, record, state, result, stats, _time.perf_counter() - start)
         y = state if int(result[R_STATUS]) == 0 else None
+        free = bool(store.scalars["contact_fraction"][j, i] == 0.0 and store.ints["converged"][j, i])
         if progress is not None:
             progress(store.directions[j], 1)
 
