@@ -25,7 +25,7 @@ from scipy.integrate import solve_ivp
 import rubdyn
 from rubdyn import model
 from rubdyn.reference import reference_rhs
-from rubdyn.sweep import sweep
+from rubdyn.sweeps import sweep
 
 
 def main() -> None:

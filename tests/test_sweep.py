@@ -12,7 +12,7 @@ import xarray as xr
 
 import rubdyn
 from rubdyn.errors import ConfigError
-from rubdyn.sweep import speed_grid, sweep
+from rubdyn.sweeps import speed_grid, sweep
 
 SHORT = {"transient_periods": 60, "warm_transient_periods": 20, "record_periods": 20}
 

@@ -20,6 +20,7 @@ _API = {
     "RubdynError": "errors",
     "modes": "model",
     "simulate": "response",
+    "sweep": "sweeps",
     "config_from_dataset": "results",
     "write_netcdf": "results",
 }

@@ -306,8 +306,8 @@ def sweep(
     """
     from .plots import save_figure, spectrum_map_figure, sweep_figure
     from .results import write_netcdf
-    from .sweep import speed_grid
-    from .sweep import sweep as run
+    from .sweeps import speed_grid
+    from .sweeps import sweep as run
 
     cfg = _load(config, formulation)
     kept = set(keep or [])

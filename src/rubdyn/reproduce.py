@@ -20,7 +20,7 @@ import xarray as xr
 
 from .params import Config
 from .results import write_netcdf
-from .sweep import speed_grid, sweep
+from .sweeps import speed_grid, sweep
 
 FORMULATIONS = ("paper", "coupled", "rotor-stator")
 CONVENTIONS = ("paper", "modal")
