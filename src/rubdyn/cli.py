@@ -114,6 +114,7 @@ def _summary_table(ds, cfg) -> Table:
         force = f"{a['normal_force_max'] * dim.rotor_stiffness * 1e-3:.6g} N"
     row("max normal force", a["normal_force_max"], force)
     table.add_row("status", a["status"], *([""] if dim is not None else []))
+    table.add_row("regime", a["regime"], *([""] if dim is not None else []))
     if a["status"] == "ok":
         if a["steady_converged"]:
             steady = f"periodic, {a['steady_period_multiple']} x T (residual {a['steady_residual']:.1e})"
@@ -146,6 +147,7 @@ def simulate(
     formulation: FormulationOpt = None,
     out_path: Annotated[Optional[Path], typer.Option("--out", "-o", help="Write the steady time history as NetCDF.", show_default=False)] = None,
     plot: Annotated[Optional[Path], typer.Option("--plot", "-p", help="Save the orbit plot (.png, .pdf, .svg).", show_default=False)] = None,
+    spectrum_plot: Annotated[Optional[Path], typer.Option("--spectrum-plot", help="Save the full spectrum (rotor blue, stator green, dB).", show_default=False)] = None,
 ) -> None:
     """Time response at one speed: transient until steady, then a recorded steady window.
 
@@ -174,6 +176,12 @@ def simulate(
 
         save_figure(orbit_figure(ds), plot)
         out.print(f"wrote {plot}", highlight=False)
+    if spectrum_plot is not None and ds.sizes["time"]:
+        from .plots import save_figure, spectrum_figure
+        from .spectrum import spectrum
+
+        save_figure(spectrum_figure(spectrum(ds)), spectrum_plot)
+        out.print(f"wrote {spectrum_plot}")
     if ds.attrs["status"] not in ("ok", "runaway"):
         raise typer.Exit(1)
 
@@ -373,6 +381,9 @@ def reproduce(
     with _progress_bar() as progress:
         bars = _Bars(progress)
         files = run(out_dir, step=step, quick=quick, progress=bars.advance, total=bars.add)
+    if files and files[-1].name != "report.md":
+        err.print(f"interrupted: wrote the {len(files)} data files finished so far to {out_dir / 'data'}")
+        raise typer.Exit(130)
     out.print(f"wrote {len(files)} files to {out_dir}; summary in {out_dir / 'report.md'}")
 
 

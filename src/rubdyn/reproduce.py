@@ -49,8 +49,13 @@ def run_all(step: float, quick: bool, progress: Callable[[str, int], None] | Non
                 total(label, 2 * grid.size + len(ORBIT_SPEEDS))
             report = (lambda _d, n, label=label: progress(label, n)) if progress is not None else None
             sw = sweep(cfg, START, STOP, step, "both", keep=("spectra",), progress=report)
+            if sw.attrs["interrupted"]:
+                runs[(formulation, convention)] = (sw, None)
+                return runs
             orbits = sweep(cfg, direction="up", speeds=ORBIT_SPEEDS, keep=("orbits",), progress=report)
             runs[(formulation, convention)] = (sw, orbits)
+            if orbits.attrs["interrupted"]:
+                return runs
     return runs
 
 
@@ -81,7 +86,9 @@ def fig3_figure(runs: dict, convention: str):
     axes[1].set_ylabel("max |rotor| [h-units] (absolute)")
     axes[1].set_xlabel("Omega / omega_r")
     for ax in axes:
-        ax.grid(True, lw=0.3)
+        # log scale: the undamped paper wing resonance is two orders above the rest
+        ax.set_yscale("log")
+        ax.grid(True, which="both", lw=0.3)
         ax.legend(fontsize=8)
     return fig
 
@@ -248,7 +255,20 @@ def write_outputs(runs: dict, out_dir: str | Path, step: float, quick: bool) -> 
 
 
 def reproduce(out_dir: str | Path, step: float | None = None, quick: bool = False, progress=None, total=None) -> list[Path]:
-    """Run everything and write it to ``out_dir``; returns the files written."""
+    """Run everything and write it to ``out_dir``; returns the files written (``report.md`` last).
+
+    If interrupted (Ctrl-C), only the data of the sweeps finished so far is written.
+    """
     step = (QUICK_STEP if quick else 0.01) if step is None else step
     runs = run_all(step, quick, progress, total)
-    return write_outputs(runs, out_dir, step, quick)
+    complete = len(runs) == len(FORMULATIONS) * len(CONVENTIONS) and all(o is not None and not o.attrs["interrupted"] and not s.attrs["interrupted"] for s, o in runs.values())
+    if complete:
+        return write_outputs(runs, out_dir, step, quick)
+    data = Path(out_dir) / "data"
+    data.mkdir(parents=True, exist_ok=True)
+    written = []
+    for (formulation, convention), (sw, orbits) in runs.items():
+        written.append(write_netcdf(sw, data / f"sweep_{formulation}_{convention}.nc"))
+        if orbits is not None:
+            written.append(write_netcdf(orbits, data / f"orbits_{formulation}_{convention}.nc"))
+    return written
