@@ -387,6 +387,80 @@ def reproduce(
     out.print(f"wrote {len(files)} files to {out_dir}; summary in {out_dir / 'report.md'}")
 
 
+@app.command()
+def study(
+    study_file: Annotated[Path, typer.Argument(help="Study TOML: base config, [speed] axis, [[axis]] grid or [sampling] plan.")],
+    out_path: Annotated[Path, typer.Option("--out", "-o", help="Zarr store for the results (resumed if it exists).")] = Path("study.zarr"),
+    scheduler: Annotated[Optional[str], typer.Option(help="Dask scheduler address (tcp://HOST:8786); 'serial' runs in this process; default: a local cluster of processes.", show_default=False)] = None,
+    workers: Annotated[Optional[int], typer.Option(help="Processes of the local cluster (default: every core).", show_default=False)] = None,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help="Start afresh even if the store exists.")] = False,
+) -> None:
+    """Run a parameter study: one speed sweep per parameter set, on Dask, streamed into a Zarr store.
+
+    Kill it (Ctrl-C, SIGTERM, a lost worker) and run the same command again: finished tasks are
+    skipped and the final store equals an uninterrupted run. A task that fails is recorded with
+    its message (task_status = 2) and the study completes.
+    """
+    import signal
+
+    from .study import load_study, run_study
+
+    spec = load_study(study_file)
+
+    def _terminate(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, _terminate)
+    with _progress_bar() as progress:
+        bars = _Bars(progress)
+        bars.add("tasks", spec.n_tasks)
+        last = [None]
+
+        def report(done: int, total: int) -> None:
+            if last[0] is None:
+                bars.progress.update(bars.tasks["tasks"], completed=done - 1)
+            last[0] = done
+            bars.advance("tasks", 1)
+
+        summary = run_study(spec, out_path, scheduler=scheduler, workers=workers, overwrite=overwrite, progress=report)
+    out.print(
+        f"study: {summary['tasks']} tasks, {summary['skipped']} already done, {summary['run']} run "
+        f"({summary['failed']} failed) in {summary['wall_s']:.1f} s; {summary['compute_s']:.1f} s of compute; store {out_path}"
+    )
+    if summary["interrupted"]:
+        err.print("interrupted: run the same command again to resume")
+        raise typer.Exit(130)
+
+
+@app.command("plot-study")
+def plot_study(
+    store: Annotated[Path, typer.Argument(help="Zarr store written by 'rubdyn study'.")],
+    out_dir: Annotated[Path, typer.Option("--out", "-o", help="Folder for the figures.")] = Path("study-plots"),
+    threshold: Annotated[Optional[float], typer.Option(help="Amplitude threshold for the exceedance probability (sampled studies).", show_default=False)] = None,
+) -> None:
+    """Regime and amplitude maps (grid studies) or distributions and probabilities over speed (sampled studies)."""
+    import xarray as xr
+
+    from .plots import save_figure, study_distribution_figure, study_maps_figure
+
+    if not store.exists():
+        raise ConfigError(f"{store}: study store not found")
+    ds = xr.open_zarr(store, zarr_format=2).load()
+    if ds.attrs.get("analysis") != "parameter study":
+        raise ConfigError(f"{store}: not a rubdyn study store")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    for direction in ds.direction.values:
+        if "sample" in ds.dims:
+            path = out_dir / f"study_distribution_{direction}.png"
+            save_figure(study_distribution_figure(ds, threshold, str(direction)), path)
+        else:
+            path = out_dir / f"study_maps_{direction}.png"
+            save_figure(study_maps_figure(ds, str(direction)), path)
+        written.append(path)
+    out.print("wrote " + ", ".join(str(p) for p in written))
+
+
 def main() -> None:
     """Entry point: run the app, turning library errors into one line and exit 2."""
     try:

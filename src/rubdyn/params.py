@@ -276,7 +276,9 @@ def _format_error(exc: ValidationError, source: str | None = None, prefix: str |
         parts.insert(0, prefix)
     loc = ".".join(parts)
     kind = err["type"]
-    if any(isinstance(part, int) for part in err["loc"]) or kind.startswith("tuple"):
+    if kind == "value_error":
+        msg = str(err["msg"]).removeprefix("Value error, ")
+    elif kind.startswith("tuple") or (isinstance(err["loc"][-1], int) and kind != "extra_forbidden"):
         msg = f"{loc}: must be a pair [x, y] of finite numbers"
     elif kind == "extra_forbidden":
         msg = f"unknown key '{loc}'"
@@ -285,8 +287,6 @@ def _format_error(exc: ValidationError, source: str | None = None, prefix: str |
             msg += f" (allowed: {', '.join(allowed)})"
     elif kind == "missing":
         msg = f"missing required key '{loc}'"
-    elif kind == "value_error":
-        msg = str(err["msg"]).removeprefix("Value error, ")
     else:
         msg = f"{loc} = {err.get('input')!r}: {err['msg']}"
     more = len(exc.errors()) - 1

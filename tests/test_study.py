@@ -1,0 +1,197 @@
+"""Parameter studies on a real distributed.LocalCluster: equality with serial, resume, lost workers."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from rubdyn.errors import ConfigError
+from rubdyn.study import load_study, run_study
+
+STUDY = """
+[config]
+formulation = "rotor-stator"
+[config.solver]
+transient_periods = 40
+warm_transient_periods = 20
+record_periods = 16
+[speed]
+start = 0.6
+stop = 1.6
+step = 0.2
+[[axis]]
+name = "contact.friction"
+values = [0.05, 0.15]
+[[axis]]
+name = "contact.clearance"
+start = 1.5
+stop = 2.5
+num = 3
+"""
+VARS = ("rotor_max", "stator_max", "contact_fraction", "regime", "period_multiple", "task_status")
+
+
+def write(tmp_path: Path, text: str, name: str = "study.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def open_store(path: Path) -> xr.Dataset:
+    return xr.open_zarr(path, zarr_format=2).load()
+
+
+def assert_same(a: xr.Dataset, b: xr.Dataset) -> None:
+    for name in VARS:
+        np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
+
+
+@pytest.fixture(scope="module")
+def serial(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("serial")
+    study = load_study(write(tmp, STUDY))
+    summary = run_study(study, tmp / "serial.zarr", scheduler="serial")
+    assert summary["run"] == 6 and summary["failed"] == 0
+    return open_store(tmp / "serial.zarr")
+
+
+def test_grid_store_layout(serial) -> None:
+    assert serial.rotor_max.dims == ("contact_friction", "contact_clearance", "direction", "speed")
+    np.testing.assert_allclose(serial.contact_clearance.values, [1.5, 2.0, 2.5])
+    assert (serial.task_status.values == 1).all()
+    from rubdyn.regimes import REGIMES
+
+    whip = serial.regime.values == REGIMES.index("runaway")
+    assert np.isfinite(serial.rotor_max.values[~whip]).all() and np.isnan(serial.rotor_max.values[whip]).all()
+    assert (serial.regime.values != REGIMES.index("not-run")).all()
+    assert serial.attrs["parameters"] == "contact.friction contact.clearance"
+
+
+def test_local_cluster_equals_serial_bit_for_bit(serial, tmp_path) -> None:
+    study = load_study(write(tmp_path, STUDY))
+    summary = run_study(study, tmp_path / "cluster.zarr", workers=2)
+    assert summary["run"] == 6
+    assert_same(open_store(tmp_path / "cluster.zarr"), serial)
+
+
+def test_interrupted_and_resumed_equals_uninterrupted(serial, tmp_path) -> None:
+    study = load_study(write(tmp_path, STUDY))
+    first = run_study(study, tmp_path / "resume.zarr", scheduler="serial", stop_after=2)
+    assert first["interrupted"] and first["run"] == 2
+    partial = open_store(tmp_path / "resume.zarr")
+    assert int((partial.task_status.values == 1).sum()) == 2
+    second = run_study(study, tmp_path / "resume.zarr", workers=2)
+    assert second["skipped"] == 2 and second["run"] == 4
+    assert_same(open_store(tmp_path / "resume.zarr"), serial)
+
+
+def test_killed_worker_loses_and_duplicates_nothing(serial, tmp_path) -> None:
+    from distributed import Client, LocalCluster
+
+    study = load_study(write(tmp_path, STUDY))
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        with Client(cluster) as client:
+            pids = client.run(os.getpid)
+        killed = []
+
+        def kill_one(done: int, total: int) -> None:
+            if not killed:
+                victim = sorted(pids)[0]
+                os.kill(pids[victim], signal.SIGKILL)  # a crashed worker, mid-study
+                killed.append(victim)
+
+        summary = run_study(study, tmp_path / "killed.zarr", scheduler=cluster.scheduler_address, progress=kill_one)
+    assert killed
+    assert summary["run"] == 6 and summary["failed"] == 0
+    assert_same(open_store(tmp_path / "killed.zarr"), serial)
+
+
+def test_sampled_study_records_rejected_parameter_sets(tmp_path) -> None:
+    text = """
+[config]
+formulation = "rotor-stator"
+[config.solver]
+transient_periods = 40
+warm_transient_periods = 20
+record_periods = 16
+[speed]
+start = 0.8
+stop = 1.2
+step = 0.2
+[sampling]
+method = "monte-carlo"
+samples = 6
+seed = 4
+[[sampling.parameter]]
+name = "contact.clearance"
+distribution = "normal"
+mean = 0.2
+std = 1.0
+"""
+    study = load_study(write(tmp_path, text))
+    values = study.values[:, 0]
+    assert (values <= 0).any() and (values > 0).any()  # the seed gives both kinds
+    summary = run_study(study, tmp_path / "s.zarr", scheduler="serial")
+    ds = open_store(tmp_path / "s.zarr")
+    assert ds.rotor_max.dims == ("sample", "direction", "speed")
+    np.testing.assert_allclose(ds.contact_clearance.values, values)
+    bad = values <= 0
+    assert (ds.task_status.values[bad] == 2).all() and (ds.task_status.values[~bad] == 1).all()
+    assert all("contact.clearance" in m for m in ds.task_message.values[bad])
+    assert summary["failed"] == int(bad.sum())
+
+
+def test_lhs_samples_are_stratified(tmp_path) -> None:
+    text = STUDY.split("[[axis]]")[0] + """
+[sampling]
+method = "lhs"
+samples = 10
+seed = 1
+[[sampling.parameter]]
+name = "contact.friction"
+low = 0.0
+high = 1.0
+"""
+    study = load_study(write(tmp_path, text))
+    bins = np.floor(study.values[:, 0] * 10).astype(int)
+    assert sorted(bins) == list(range(10))
+
+
+@pytest.mark.parametrize(
+    "text, needle",
+    [
+        (STUDY + "\n[extra]\nx = 1\n", "unknown key 'extra'"),
+        (STUDY.replace('name = "contact.friction"', 'name = "contact.frction"'), "contact.frction"),
+        (STUDY.replace("values = [0.05, 0.15]", "values = [-0.05, 0.15]"), "contact.friction"),
+        (STUDY + "\n[sampling]\n[[sampling.parameter]]\nname = \"contact.friction\"\nlow = 0\nhigh = 1\n", "not both"),
+        (STUDY.replace("start = 1.5\nstop = 2.5\nnum = 3", "start = 1.5"), "start, stop and num"),
+        (STUDY.replace("stop = 1.6", "stop = 0.1"), "speed.stop"),
+    ],
+)
+def test_bad_study_files(tmp_path, text: str, needle: str) -> None:
+    with pytest.raises(ConfigError, match=needle):
+        load_study(write(tmp_path, text))
+
+
+def test_study_cli_and_plots(tmp_path) -> None:
+    path = write(tmp_path, STUDY)
+    store, plots = tmp_path / "cli.zarr", tmp_path / "plots"
+    run = [sys.executable, "-m", "rubdyn.cli"]
+    res = subprocess.run([*run, "study", str(path), "--out", str(store), "--scheduler", "serial"], capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    assert "6 run" in res.stdout
+    again = subprocess.run([*run, "study", str(path), "--out", str(store), "--scheduler", "serial"], capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0 and "6 already done" in again.stdout
+    other = write(tmp_path, STUDY.replace("0.15]", "0.25]"), "other.toml")
+    clash = subprocess.run([*run, "study", str(other), "--out", str(store), "--scheduler", "serial"], capture_output=True, text=True, timeout=600)
+    assert clash.returncode == 2 and "different study" in clash.stderr
+    res = subprocess.run([*run, "plot-study", str(store), "--out", str(plots)], capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    assert (plots / "study_maps_up.png").stat().st_size > 10_000
