@@ -77,7 +77,8 @@ def main() -> None:
           f"-> {per_base * n_points / 60:.1f} min for the sweep on one core")
     print(f"speed-up per point, per core:        {per_base / per_rub_core:8.1f} x")
     print(f"speed-up of the sweep (wall, {cores} cores): {per_base * n_points / wall:8.1f} x")
-    print(f"end states of periodic sampled points, rubdyn vs solve_ivp: max relative difference {worst_periodic:.1e}")
+    print(f"end states of periodic sampled points, rubdyn vs solve_ivp: max relative difference {worst_periodic:.1e} "
+          "(rubdyn extrapolates slow transients, so after the same periods solve_ivp may still be approaching the orbit)")
     names, counts = np.unique(ds.regime.values, return_counts=True)
     print("regimes:", ", ".join(f"{n} {c}" for n, c in zip(names, counts)))
 
