@@ -195,3 +195,31 @@ def test_study_cli_and_plots(tmp_path) -> None:
     res = subprocess.run([*run, "plot-study", str(store), "--out", str(plots)], capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr
     assert (plots / "study_maps_up.png").stat().st_size > 10_000
+
+
+def test_sigterm_then_same_command_resumes(serial, tmp_path) -> None:
+    import time
+
+    path = write(tmp_path, STUDY)
+    store = tmp_path / "term.zarr"
+    cmd = [sys.executable, "-m", "rubdyn.cli", "study", str(path), "--out", str(store), "--scheduler", "serial"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 300
+    while time.time() < deadline:
+        try:
+            if int((xr.open_zarr(store, zarr_format=2).task_status.values == 1).sum()) >= 1:
+                break
+        except Exception:  # the store is not created yet
+            pass
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGTERM)
+    _, stderr = proc.communicate(timeout=300)
+    partial = open_store(store)
+    done = int((partial.task_status.values == 1).sum())
+    if done < 6:  # it was still running when the signal came
+        assert proc.returncode == 130, stderr
+        assert "resume" in stderr
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0, again.stderr
+    assert f"{done} already done" in again.stdout
+    assert_same(open_store(store), serial)

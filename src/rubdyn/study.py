@@ -280,6 +280,8 @@ def run_task(config_json: str, speeds: list[float], direction: str, task: int) -
     try:
         cfg = Config.model_validate(json.loads(config_json))
         ds = sweep(cfg, speeds=speeds, direction=direction, workers=1)
+        if ds.attrs["interrupted"]:  # the sweep stops on Ctrl-C/SIGTERM and returns what it has: not a result
+            raise KeyboardInterrupt
     except Exception as exc:  # recorded for this task; the study goes on
         return {"task": task, "status": FAILED, "message": f"{type(exc).__name__}: {exc}", "compute_s": _time.perf_counter() - start}
     codes = {name: k for k, name in enumerate(REGIMES)}
