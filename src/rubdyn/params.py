@@ -318,6 +318,19 @@ def config_from_dict(data: dict[str, Any], source: str = "config") -> Config:
         raise ConfigError(_format_error(exc, source)) from None
 
 
+def read_toml(path: str | Path, what: str = "config") -> dict[str, Any]:
+    """The parsed TOML file at ``path``, or a ConfigError naming the file and the problem."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"{p}: {what} file not found")
+    try:
+        return tomllib.loads(p.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{p}: invalid TOML: {exc}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{p}: not a UTF-8 text file") from None
+
+
 def load_config(path: str | Path | None = None, **overrides: Any) -> Config:
     """Read a TOML config file (``None``: the Table 1 defaults).
 
@@ -326,15 +339,7 @@ def load_config(path: str | Path | None = None, **overrides: Any) -> Config:
     data: dict[str, Any] = {}
     source = "config"
     if path is not None:
-        p = Path(path)
-        source = str(p)
-        if not p.is_file():
-            raise ConfigError(f"{p}: config file not found")
-        try:
-            data = tomllib.loads(p.read_text(encoding="utf-8"))
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"{p}: invalid TOML: {exc}") from None
-        except UnicodeDecodeError:
-            raise ConfigError(f"{p}: not a UTF-8 text file") from None
+        source = str(path)
+        data = read_toml(path, "config")
     data.update({k: v for k, v in overrides.items() if v is not None})
     return config_from_dict(data, source)

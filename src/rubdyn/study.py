@@ -41,7 +41,6 @@ import itertools
 import json
 import math
 import time as _time
-import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Callable, Literal
 
@@ -50,7 +49,7 @@ import xarray as xr
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from .errors import ConfigError, RubdynError
-from .params import Config, _format_error, config_from_dict
+from .params import Config, _format_error, config_from_dict, read_toml
 from .regimes import REGIMES
 from .sweeps import speed_grid, sweep
 
@@ -173,13 +172,7 @@ class Study:
         self.source = source
         base: dict[str, Any] = {}
         if spec.base is not None:
-            path = (base_dir / spec.base).resolve()
-            if not path.is_file():
-                raise ConfigError(f"{source}: base config {path} not found")
-            try:
-                base = tomllib.loads(path.read_text(encoding="utf-8"))
-            except tomllib.TOMLDecodeError as exc:
-                raise ConfigError(f"{path}: invalid TOML: {exc}") from None
+            base = read_toml((base_dir / spec.base).resolve(), "base config")
         self.base_data = _merge(base, spec.config)
         self.base_config = config_from_dict(self.base_data, source)
         s = spec.speed
@@ -256,12 +249,7 @@ def _uniforms(method: str, n: int, d: int, seed: int) -> np.ndarray:
 def load_study(path: str | Path) -> Study:
     """Read and validate a study file, or raise ConfigError naming the problem."""
     p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"{p}: study file not found")
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p}: invalid TOML: {exc}") from None
+    data = read_toml(p, "study")
     try:
         spec = StudySpec.model_validate(data)
     except ValidationError as exc:
