@@ -113,7 +113,7 @@ def main() -> None:
         wall, nfev, yref = baseline_point(cfg, speed)
         t_base += wall
         n_base += nfev
-        if ds.attrs["status"] == "ok":
+        if ds.attrs["status"] == "ok" and ds.attrs["steady_converged"]:
             mine = np.column_stack([ds[name].values for name in ds.state.values])
             worst = max(worst, float(np.abs(mine - yref).max() / np.abs(yref).max()))
 
@@ -130,8 +130,8 @@ def main() -> None:
     print(f"speed-up per point, 1 core:    {per_base / per_one:9.1f} x")
     print(f"speed-up per point, {cores} cores:   {per_base / per_all:9.1f} x   (parallel efficiency "
           f"{per_one / per_all / cores:.0%})")
-    print(f"largest orbit difference rubdyn vs solve_ivp (relative): {worst:.2e} "
-          f"(both at rtol {cfg.solver.rtol:g}; non-periodic points may differ by sensitivity)")
+    print(f"largest orbit difference rubdyn vs solve_ivp on the periodic points (relative): {worst:.2e} "
+          f"(both at rtol {cfg.solver.rtol:g}; rubdyn may have extrapolated a slow transient, see rubdyn.steady)")
     statuses = [ds.attrs["status"] for ds in one]
     print("statuses:", {s: statuses.count(s) for s in set(statuses)})
     if os.environ.get("OPENBLAS_CORETYPE"):
