@@ -20,6 +20,8 @@ _API = {
     "RubdynError": "errors",
     "modes": "model",
     "simulate": "response",
+    "harmonic_balance": "hb",
+    "continuation": "arclength",
     "sweep": "sweeps",
     "config_from_dataset": "results",
     "write_netcdf": "results",

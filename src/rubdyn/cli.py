@@ -368,7 +368,7 @@ def reproduce(
     step: Annotated[Optional[float], typer.Option(help="Speed step (default 0.01; the paper's is 0.001).", show_default=False)] = None,
     quick: Annotated[bool, typer.Option("--quick", help="Coarse grid and short windows: a smoke run in well under a minute.")] = False,
 ) -> None:
-    """Regenerate the paper's Figs. 3-7 and check its claims, from the built-in Table 1 defaults.
+    """Regenerate the paper's figures 3-7 and check its claims, from the built-in Table 1 defaults.
 
     For the paper, coupled and rotor-stator formulations and both stator damping conventions:
     up/down sweeps over 0.2..2.0 with full spectra and orbit grids at 0.4, 0.5, ..., 2.0. Writes
@@ -459,6 +459,15 @@ def plot_study(
             save_figure(study_maps_figure(ds, str(direction)), path)
         written.append(path)
     out.print("wrote " + ", ".join(str(p) for p in written))
+
+
+def _register() -> None:
+    from .cli_hb import hb
+
+    app.command(name="hb")(hb)
+
+
+_register()
 
 
 def main() -> None:

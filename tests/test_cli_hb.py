@@ -1,0 +1,153 @@
+"""The `hb` command: in-process with typer's CliRunner on a small app, and as a subprocess through `rubdyn.cli.main`."""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import typer
+import xarray as xr
+from typer.testing import CliRunner
+
+import rubdyn
+from rubdyn.cli_hb import hb
+from hb_oracles import jeffcott
+
+ROOT = Path(__file__).resolve().parents[1]
+LINEAR = 'formulation = "rotor-stator"\n[contact]\nclearance = 1000.0\n'
+
+
+def small_app() -> typer.Typer:
+    app = typer.Typer(add_completion=False)
+
+    @app.callback()
+    def _root() -> None:
+        """A stand-in for the rubdyn app."""
+
+    app.command(name="hb")(hb)
+    return app
+
+
+@pytest.fixture()
+def runner() -> CliRunner:
+    return CliRunner()
+
+
+def test_hb_writes_branch_and_figure(tmp_path, runner):
+    cfg = tmp_path / "linear.toml"
+    cfg.write_text(LINEAR)
+    out, png = tmp_path / "branch.nc", tmp_path / "branch.png"
+    res = runner.invoke(
+        small_app(), ["hb", str(cfg), "--start", "0.5", "--stop", "1.5", "-H", "3", "--out", str(out), "--plot", str(png)]
+    )
+    assert res.exit_code == 0, res.output
+    assert "reached the stop speed 1.5" in res.output
+    assert png.stat().st_size > 10_000
+    ds = xr.open_dataset(out, engine="h5netcdf")
+    assert ds.speed.values[0] == 0.5 and ds.speed.values[-1] == 1.5
+    assert ds.attrs["harmonics"] == 3 and rubdyn.config_from_dataset(ds).contact.clearance == 1000.0
+    # the values: the Jeffcott closed form at every point
+    for i in range(ds.sizes["arc_length"]):
+        R = jeffcott(float(ds.speed[i]))
+        got = complex(float(ds.fourier_cos[i, 0, 1]), -float(ds.fourier_sin[i, 0, 1]))
+        assert abs(got - R) < 1e-9 * abs(R)
+    assert set(ds.stability.values.astype(str)) == {"stable"}
+
+
+def test_hb_overlay_and_harmonic_check(tmp_path, runner):
+    cfg = rubdyn.Config(formulation="rotor-stator")
+    speeds = np.array([1.8, 1.9, 2.0])
+    runs = [rubdyn.simulate(cfg, w) for w in speeds]
+    sweep = xr.Dataset(
+        {k: (("speed", "direction"), np.array([[r.attrs[k]] for r in runs])) for k in ("rotor_max", "stator_max")},
+        coords={"speed": speeds, "direction": ["up"]},
+    )
+    sweep_path = rubdyn.write_netcdf(sweep, tmp_path / "sweep.nc")
+    png = tmp_path / "overlay.png"
+    res = small_app_run(
+        runner, ["hb", "--formulation", "rotor-stator", "--start", "1.8", "--stop", "2.0", "-H", "5",
+                 "--overlay", str(sweep_path), "--plot", str(png), "--check-harmonics"]
+    )
+    assert res.exit_code == 0, res.output
+    assert "harmonics 5 -> 10" in res.output
+    assert png.stat().st_size > 10_000
+
+
+def small_app_run(runner, args):
+    return runner.invoke(small_app(), args)
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--start", "1.0", "--stop", "1.0"], "--start and --stop must differ"),
+        (["--start", "-1"], "--start"),
+        (["--stop", "nan"], "--stop"),
+        (["-H", "0"], "--harmonics"),
+        (["-H", "3", "--samples", "4"], "--samples"),
+        (["--ds-max", "0"], "--ds-max"),
+        (["--max-points", "1"], "--max-points"),
+        (["--plot", "branch.gif"], "--plot"),
+        (["--overlay", "missing.nc"], "not found"),
+    ],
+)
+def test_bad_input_raises_config_error(args, needle, runner, tmp_path):
+    res = runner.invoke(small_app(), ["hb", *[a if a != "missing.nc" else str(tmp_path / a) for a in args]])
+    assert isinstance(res.exception, rubdyn.ConfigError), res.output
+    assert needle in str(res.exception)
+
+
+def test_overlay_must_be_a_sweep(tmp_path, runner):
+    notnc = tmp_path / "notes.nc"
+    notnc.write_text("not netcdf")
+    res = runner.invoke(small_app(), ["hb", "--overlay", str(notnc)])
+    assert isinstance(res.exception, rubdyn.ConfigError) and "not a NetCDF file" in str(res.exception)
+    other = rubdyn.write_netcdf(xr.Dataset({"x": ("t", [1.0, 2.0])}), tmp_path / "other.nc")
+    res = runner.invoke(small_app(), ["hb", "--overlay", str(other)])
+    assert isinstance(res.exception, rubdyn.ConfigError) and "not a sweep" in str(res.exception)
+
+
+# --------------------------------------------------------------------------
+# as a user runs it: a subprocess, the real app with hb registered, its main()
+# --------------------------------------------------------------------------
+
+BUILD_APP = "import sys, rubdyn.cli as c; from rubdyn.cli_hb import hb; c.app.command(name='hb')(hb); sys.argv[0] = 'rubdyn'; c.main()"
+
+
+def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "src"), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    return subprocess.run(
+        [sys.executable, "-c", BUILD_APP, *args], capture_output=True, text=True, cwd=cwd, timeout=600, env=env
+    )
+
+
+def test_subprocess_help_and_bad_input(tmp_path):
+    res = run("hb", "--help")
+    assert res.returncode == 0, res.stderr
+    for option in ("--start", "--stop", "--harmonics", "--out", "--plot", "--overlay", "--stability", "--check-harmonics"):
+        assert option in res.stdout, option
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[contact]\nclearance = -2.0\n")
+    for args, needle in (([str(bad)], "contact.clearance"), (["--start", "2", "--stop", "2"], "--start and --stop")):
+        res = run("hb", *args)
+        assert res.returncode == 2, res.stderr
+        lines = res.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("error:") and needle in lines[0]
+        assert "Traceback" not in res.stderr
+
+
+def test_subprocess_run_writes_file_and_reports_early_stop(tmp_path):
+    out = tmp_path / "paper.nc"
+    res = run("hb", "--formulation", "paper", "--start", "0.6", "--stop", "0.9", "-H", "3", "--stability", "none", "--out", str(out))
+    # the undamped paper wing is unbounded at 0.730: a physical stop, reported, exit 0
+    assert res.returncode == 0, res.stderr
+    assert "stopped early" in res.stderr and "0.7303" in res.stderr
+    ds = xr.open_dataset(out, engine="h5netcdf")
+    assert ds.attrs["stop_kind"] == "runaway"
+    assert ds.attrs["stop_speed"] == pytest.approx(math.sqrt(1.6 / 3.0), abs=2e-3)
