@@ -151,3 +151,12 @@ def test_subprocess_run_writes_file_and_reports_early_stop(tmp_path):
     ds = xr.open_dataset(out, engine="h5netcdf")
     assert ds.attrs["stop_kind"] == "runaway"
     assert ds.attrs["stop_speed"] == pytest.approx(math.sqrt(1.6 / 3.0), abs=2e-3)
+
+
+def test_cli_default_harmonics_is_the_api_default():
+    import inspect
+
+    from rubdyn.cli_hb import hb
+    from rubdyn.hb import DEFAULT_HARMONICS
+
+    assert inspect.signature(hb).parameters["harmonics"].default == DEFAULT_HARMONICS

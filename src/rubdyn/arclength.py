@@ -572,7 +572,7 @@ def continuation(
     start: float = 0.2,
     stop: float = 2.0,
     *,
-    harmonics: int = 10,
+    harmonics: int = _hb.DEFAULT_HARMONICS,
     samples: int | None = None,
     quadrature: str = "events",
     stability: str = "floquet",

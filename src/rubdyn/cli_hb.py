@@ -58,7 +58,7 @@ def hb(
     ] = None,
     start: Annotated[float, typer.Option("--start", help="First speed Omega/omega_r (> 0).")] = 0.2,
     stop: Annotated[float, typer.Option("--stop", help="Last speed Omega/omega_r (> 0; below --start runs downwards).")] = 2.0,
-    harmonics: Annotated[int, typer.Option("--harmonics", "-H", help="Number of harmonics (the constant term comes on top).")] = 10,
+    harmonics: Annotated[int, typer.Option("--harmonics", "-H", help="Number of harmonics (the constant term comes on top). Stability labels need about 20: with 10 they are wrong over much of the rub range.")] = 20,  # = hb.DEFAULT_HARMONICS; a literal keeps --help from importing numba
     formulation: Annotated[
         Optional[Formulation],
         typer.Option("--formulation", "-f", help="Override the config's formulation.", show_default=False),

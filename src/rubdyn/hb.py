@@ -75,6 +75,10 @@ LADDER_HARMONICS = 8  # one-point solves without a guess start with this many ha
 # --------------------------------------------------------------------------
 
 
+# Stability (Floquet) needs about 20 harmonics: with 10 the labels are wrong over much of the
+# default rub range (e.g. coupled at 1.0: |mu| 1.17 with 10, 0.991 with 20 and 40).
+DEFAULT_HARMONICS = 20
+
 def default_samples(harmonics: int) -> int:
     """The phase grid: a power of two >= 16 (H + 1), at least 256.
 
@@ -563,7 +567,7 @@ class HarmonicBalance:
 
 def make_problem(
     cfg: Config,
-    harmonics: int = 10,
+    harmonics: int = DEFAULT_HARMONICS,
     samples: int | None = None,
     *,
     quadrature: str = "events",
@@ -880,7 +884,7 @@ def harmonic_balance(
     cfg: Config,
     speed: float,
     *,
-    harmonics: int = 10,
+    harmonics: int = DEFAULT_HARMONICS,
     samples: int | None = None,
     quadrature: str = "events",
     guess=None,
