@@ -41,7 +41,7 @@ import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
 import rubdyn  # noqa: E402
-import rubdyn.continuation as cont  # noqa: E402
+import rubdyn.arclength as cont  # noqa: E402
 from rubdyn import hb  # noqa: E402
 
 
@@ -187,7 +187,7 @@ def run(formulation: str, args) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--formulation", default="rotor-stator", choices=["rotor-stator", "paper", "coupled", "all"])
-    parser.add_argument("--harmonics", type=int, default=10)
+    parser.add_argument("--harmonics", type=int, default=20)
     parser.add_argument("--step", type=float, default=0.01, help="sweep step (default 0.01)")
     parser.add_argument("--paper-step", action="store_true", help="sweep with the paper's step 0.001")
     parser.add_argument("--both", action="store_true", help="sweep up and down")
