@@ -17,7 +17,6 @@ from typing import Annotated, Optional
 
 import numpy as np
 import typer
-from rich.console import Console
 from rich.table import Table
 
 from .errors import ConfigError, RubdynError
@@ -35,14 +34,7 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     rich_markup_mode=None,
 )
-out = Console(markup=False, highlight=False)
-err = Console(stderr=True, markup=False, highlight=False)
-
-
-class FormulationChoice(str, Enum):
-    rotor_stator = "rotor-stator"
-    paper = "paper"
-    coupled = "coupled"
+from .cli_common import FormulationChoice, err, out  # noqa: E402
 
 
 ConfigArg = Annotated[

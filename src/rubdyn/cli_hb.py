@@ -16,20 +16,13 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
-from rich.console import Console
 from rich.console import Group
 from rich.table import Table
 
 from .errors import ConfigError
 
-out = Console(markup=False, highlight=False)
-err = Console(stderr=True, markup=False, highlight=False)
-
-
-class Formulation(str, Enum):
-    rotor_stator = "rotor-stator"
-    paper = "paper"
-    coupled = "coupled"
+from .cli_common import FormulationChoice as Formulation
+from .cli_common import err, out
 
 
 class StabilityMethod(str, Enum):
