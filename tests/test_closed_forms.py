@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 import pytest
+from hb_oracles import coupled_matrices
 from scipy.optimize import fsolve
 
 import rubdyn
@@ -127,35 +128,6 @@ def test_paper_wing_closed_form(speed):
 # --------------------------------------------------------------------------
 # coupled formulation: linear steady state from its 5x5 dynamic stiffness
 # --------------------------------------------------------------------------
-
-
-def coupled_matrices(zr=0.05, gm=0.5, gk=2.0, cs=0.1 * math.sqrt(2.0), gw=3.0, kw=1.6, cw=0.0):
-    """M, C, K of the coupled equations of DESIGN.md (dof: x_r, y_r, x_s, y_s, w), written out by hand.
-
-    m_r r_r'' + c_r (r_r' - i w') + k_r (r_r - i w) = ...,  same for the stator,
-    m_w w'' + c_w w' + k_w w = Im[c_r (r_r' - i w') + k_r (r_r - i w) + c_s (...) + k_s (...)].
-    """
-    cr, kr = 2.0 * zr, 1.0
-    M = np.diag([1.0, 1.0, gm, gm, gw])
-    C = np.zeros((5, 5))
-    K = np.zeros((5, 5))
-    for (i, c, k) in ((0, cr, kr), (2, cs, gk)):
-        # x rows: support is fixed horizontally
-        C[i, i] += c
-        K[i, i] += k
-        # y rows: the support moves with the wing
-        C[i + 1, i + 1] += c
-        C[i + 1, 4] -= c
-        K[i + 1, i + 1] += k
-        K[i + 1, 4] -= k
-        # wing row: minus the support reaction of that part on the wing
-        C[4, i + 1] -= c
-        C[4, 4] += c
-        K[4, i + 1] -= k
-        K[4, 4] += k
-    C[4, 4] += cw
-    K[4, 4] += kw
-    return M, C, K
 
 
 COUPLED_CASES = {

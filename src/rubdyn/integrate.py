@@ -151,6 +151,16 @@ def _stages(t, y, hstep, first, last, K, contact, omega, system, A, c, ytmp):
 
 
 @nb.njit(cache=True)
+def _dense_stages(t, y, hstep, n_stages, K, contact, omega, system, A, c, ytmp, stats):
+    """The extra stages the interpolant needs beyond the step's own (DOP853's three); True when done."""
+    n_dense = K.shape[0]
+    if n_dense > n_stages + 1:
+        _stages(t, y, hstep, n_stages + 1, n_dense, K, contact, omega, system, A, c, ytmp)
+        stats[S_RHS] += n_dense - n_stages - 1
+    return True
+
+
+@nb.njit(cache=True)
 def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, method, control, stats, info):
     """Integrate from ``t`` to ``t_end`` (landing on it), writing ``out[k] = y(t_out0 + k dt_out)``.
 
@@ -257,10 +267,7 @@ def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, met
             if (g0 > 0.0) != contact:
                 x_cross = 0.0
             else:
-                if n_dense > n_stages + 1:
-                    _stages(t, y, hs, n_stages + 1, n_dense, K, contact, omega, system, A, c, ytmp)
-                    stats[S_RHS] += n_dense - n_stages - 1
-                    extras_done = True
+                extras_done = _dense_stages(t, y, hs, n_stages, K, contact, omega, system, A, c, ytmp, stats)
                 x_cross = _locate(t, hs, 0.0, g0, 1.0, g1, y, K, p, w, n, omega, par, tmp)
         else:
             # excursion to the other side and back within the step?
@@ -280,10 +287,8 @@ def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, met
                         (2 * x3 - 3 * x2 + 1) * h0 + (x3 - 2 * x2 + xq) * d0 + (-2 * x3 + 3 * x2) * h1 + (x3 - x2) * d1
                     )
                     if herm < 0.1 * min(h0, h1):
-                        if n_dense > n_stages + 1 and not extras_done:
-                            _stages(t, y, hs, n_stages + 1, n_dense, K, contact, omega, system, A, c, ytmp)
-                            stats[S_RHS] += n_dense - n_stages - 1
-                            extras_done = True
+                        if not extras_done:
+                            extras_done = _dense_stages(t, y, hs, n_stages, K, contact, omega, system, A, c, ytmp, stats)
                         gq = _g_dense(t, hs, xq, y, K, p, w, n, omega, par, tmp)
                         if gq * sgn < 0.0:
                             x_probe = xq
@@ -307,10 +312,8 @@ def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, met
             tk = t_out0 + k_next * dt_out
             if tk > t_new + 1e-12 * max(1.0, abs(t_new)) or (x_cross >= 0.0 and tk > t_new):
                 break
-            if not extras_done and n_dense > n_stages + 1:
-                _stages(t, y, hs, n_stages + 1, n_dense, K, contact, omega, system, A, c, ytmp)
-                stats[S_RHS] += n_dense - n_stages - 1
-                extras_done = True
+            if not extras_done:
+                extras_done = _dense_stages(t, y, hs, n_stages, K, contact, omega, system, A, c, ytmp, stats)
             xk = min(1.0, max(0.0, (tk - t) / hs))
             _dense(y, K, hs, xk, p, w, m, tmp)
             for i in range(m):

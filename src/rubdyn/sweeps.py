@@ -50,12 +50,7 @@ def speed_grid(start: float, stop: float, step: float) -> np.ndarray:
     """Speeds ``start, start + step, ..., stop`` (inclusive within a tenth of a step)."""
     start = check_speed(start, "--start")
     stop = check_speed(stop, "--stop")
-    try:
-        step = float(step)
-    except (TypeError, ValueError):
-        raise ConfigError(f"--step must be a number > 0, got {step!r}") from None
-    if not math.isfinite(step) or step <= 0:
-        raise ConfigError(f"--step must be a finite number > 0, got {step!r}")
+    step = check_speed(step, "--step")
     if stop < start:
         raise ConfigError(f"--stop ({stop:g}) must be >= --start ({start:g})")
     count = int(math.floor((stop - start) / step + 0.1)) + 1
