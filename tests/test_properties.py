@@ -11,6 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import rubdyn
+from rubdyn.reference import reference_contact
 
 TIGHT = dict(rtol=1e-10, atol=1e-12)
 
@@ -60,13 +61,43 @@ ENERGY_CASES = {
     "coupled-2.0-damped-wing": (dict(formulation="coupled", wing=dict(zeta=0.02)), 2.0, 1e-6),
     # contact damping: the normal force jumps at contact entry, so the
     # periodic trapezoid rule is only first order there (1e-5 at 8192 samples)
-    "rotor-stator-1.6-contact-damping": (dict(formulation="rotor-stator", contact=dict(damping=0.5)), 1.6, 1e-4),
+    "rotor-stator-1.8-contact-damping-no-pull": (dict(formulation="rotor-stator", contact=dict(damping=0.5)), 1.8, 1e-4),
+    "rotor-stator-1.6-contact-damping-paper": (
+        dict(formulation="rotor-stator", contact=dict(damping=0.5, damping_law="paper")), 1.6, 1e-4,
+    ),
     "coupled-2.0-contact-damping": (dict(formulation="coupled", wing=dict(zeta=0.02), contact=dict(damping=0.2)), 2.0, 1e-4),
+    # options beyond the paper (issue 6)
+    "rotor-stator-1.6-hertz": (dict(formulation="rotor-stator", contact=dict(exponent=1.5)), 1.6, 1e-6),
+    "rotor-stator-1.6-sliding": (
+        dict(formulation="rotor-stator", contact=dict(friction_law="sliding", radius=1.0, slip_regularisation=0.05)), 1.6, 1e-6,
+    ),
+    "coupled-2.0-sliding-hertz-damping": (
+        dict(formulation="coupled", wing=dict(zeta=0.02), contact=dict(friction_law="sliding", radius=3.0, exponent=1.3, damping=0.2)),
+        2.0,
+        1e-4,
+    ),
+    "rotor-stator-1.8-anisotropic": (
+        dict(
+            formulation="rotor-stator",
+            rotor=dict(stiffness_xy=(0.8, 1.2), damping_xy=(1.5, 0.5)),
+            stator=dict(stiffness_xy=(1.1, 0.9), damping_xy=(0.7, 1.3)),
+        ),
+        1.8,
+        1e-6,
+    ),
+    "coupled-2.0-anisotropic": (
+        dict(formulation="coupled", wing=dict(zeta=0.02), rotor=dict(stiffness_xy=(1.2, 0.8), damping_xy=(1.0, 2.0))), 2.0, 1e-6,
+    ),
 }
 
 
 @pytest.mark.parametrize("case", sorted(ENERGY_CASES))
 def test_energy_balance_over_a_period(case):
+    """Power of the unbalance = dissipation of the supports' dampers + work the contact force takes.
+
+    The contact force comes from the independent `rubdyn.reference.reference_contact`,
+    so the balance checks the integrated trajectory against the law as written there.
+    """
     kwargs, speed, tol = ENERGY_CASES[case]
     cfg, ds, period = steady_window(kwargs, speed, samples=8192)
     assert 0.0 < ds.attrs["contact_fraction"] < 1.0  # partial rub
@@ -78,30 +109,27 @@ def test_energy_balance_over_a_period(case):
     gk, gm, zs = cfg.stator.stiffness_ratio, cfg.stator.mass_ratio, cfg.stator.zeta
     cs = 2 * zs * math.sqrt(gk) if cfg.stator.damping_convention == "paper" else 2 * zs * math.sqrt(gk * gm)
     cw = 2 * cfg.wing.zeta * math.sqrt(cfg.wing.stiffness_ratio * cfg.wing.mass_ratio)
-    h, gc, cc, mu = cfg.contact.clearance, cfg.contact.stiffness_ratio, cfg.contact.damping, cfg.contact.friction
-    eps_m, eps_s = cfg.rotor.eps_m, cfg.stator.eps_s
+    c = cfg.contact
     assert cfg.rotor.eps_r == 0  # then d' = v_r - v_s
 
+    def damper(coef, factors, v):  # dissipation of a support damper with per-axis factors
+        return coef * (factors[0] * v.real**2 + factors[1] * v.imag**2)
+
     # power of the unbalance force on the rotor (absolute rotor velocity in both formulations)
-    force = speed**2 * eps_m * np.exp(1j * speed * t)
+    force = speed**2 * cfg.rotor.eps_m * np.exp(1j * speed * t)
     p_in = np.real(np.conj(force) * vr)
     # dampers act on the velocity relative to their support (the wing in 'coupled')
-    if cfg.formulation == "coupled":
-        p_damp = 2 * zr * np.abs(vr - 1j * vw) ** 2 + cs * np.abs(vs - 1j * vw) ** 2 + cw * vw**2
-    else:
-        p_damp = 2 * zr * np.abs(vr) ** 2 + cs * np.abs(vs) ** 2
+    support_v = 1j * vw if cfg.formulation == "coupled" else 0.0
+    p_damp = damper(2 * zr, cfg.rotor.damping_xy, vr - support_v) + damper(cs, cfg.stator.damping_xy, vs - support_v) + cw * vw**2
     # contact: f_c acts with - on the rotor, + on the stator
-    d = rr - rs - eps_s
+    law = np.vectorize(reference_contact(cfg), otypes=[complex])
+    f_c = law(speed * t, speed, rr, rs, vr, vs)
     dd = vr - vs
-    ad = np.abs(d)
-    on = ad > h
-    safe = np.where(on, ad, 1.0)
-    delta = np.where(on, (1 - h / safe) * d, 0)
-    ddelta = np.where(on, (1 - h / safe) * dd + h * d * np.real(np.conj(d) * dd) / safe**3, 0)
-    f_n = gc * delta + cc * ddelta
-    f_c = (1 + 1j * mu) * f_n
+    d = rr - rs - cfg.stator.eps_s
+    pen = np.maximum(np.abs(d) - c.clearance, 0.0)
     p_contact = -np.real(np.conj(f_c) * dd)  # power the contact force puts into rotor + stator
-    p_elastic = np.real(np.conj(gc * delta) * dd)  # d/dt of the contact potential gc (|d| - h)^2 / 2
+    # d/dt of the contact potential gc pen^(e+1)/(e+1)
+    p_elastic = c.stiffness_ratio * pen**c.exponent * np.real(np.conj(np.where(pen > 0, d / np.abs(d), 0)) * dd)
 
     def integral(p):  # periodic trapezoid rule (samples cover [t0, t0 + period) uniformly)
         assert p.size * (t[1] - t[0]) == pytest.approx(period, rel=1e-12)

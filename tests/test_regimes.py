@@ -57,8 +57,8 @@ def test_periodic_partial_rub_period_one_and_two() -> None:
     ds = run("rotor-stator", 1.6)
     assert 0 < ds.attrs["contact_fraction"] < 1
     assert ds.attrs["regime"] == "periodic-partial-rub" and ds.attrs["steady_period_multiple"] == 1
-    # with contact damping this case settles on a period-2 orbit: check it is not period 1
-    ds2 = run("rotor-stator", 1.6, contact={"damping": 0.5}, solver={"steady_tol": 1e-8})
+    # with the paper's literal contact damping (eq. 2, which pulls) this case settles on a period-2 orbit
+    ds2 = run("rotor-stator", 1.6, contact={"damping": 0.5, "damping_law": "paper"}, solver={"steady_tol": 1e-8})
     assert ds2.attrs["regime"] == "periodic-partial-rub" and ds2.attrs["steady_period_multiple"] == 2
     p0 = ds2.phase0.values.astype(bool)
     strobe = ds2.rotor_x.values[p0]

@@ -23,6 +23,11 @@ _API = {
     "harmonic_balance": "hb",
     "continuation": "arclength",
     "sweep": "sweeps",
+    "ramp": "ramps",
+    "ramp_profile": "params",
+    "RampProfile": "params",
+    "ramp_waterfall": "waterfall",
+    "ramp_envelope": "waterfall",
     "config_from_dataset": "results",
     "write_netcdf": "results",
 }

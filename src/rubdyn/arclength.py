@@ -724,9 +724,9 @@ def branch_dataset(cfg: Config, sp: SpeedProblem, br: Branch, method: str, *, se
     meas = {k: np.full(n_pts, math.nan) for k in MEASURES}
     n_arcs = np.zeros(n_pts, dtype=np.int32)
     for i, Q in enumerate(Qs):
-        for k, v in _hb.measures(problem, Q).items():
+        for k, v in _hb.measures(problem, Q, speeds[i]).items():
             meas[k][i] = v
-        arcs, full = problem.arcs(Q)
+        arcs, full = problem.arcs(Q, speeds[i])
         n_arcs[i] = 0 if full else len(arcs)
     t_stab = _time.perf_counter()
     mult = np.full((n_pts, m), complex(math.nan, math.nan))
@@ -940,7 +940,7 @@ def add_harmonic_check(
         res = correct(fine_sp, z_fine, t_fine, ArcLengthCorrector(), tol=tol, max_iter=12)
         if not res.converged:
             continue
-        vals = _hb.measures(fine, fine_sp.coefficients(res.z))
+        vals = _hb.measures(fine, fine_sp.coefficients(res.z), float(res.z[-1]))
         speed_refined[i] = res.z[-1]
         rel = []
         for k in refined:

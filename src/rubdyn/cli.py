@@ -187,9 +187,14 @@ def modes(
     """Linear natural frequencies and damping ratios without contact.
 
     w_n = |lambda| and w_d = Im(lambda) in omega/omega_r (Hz and rpm too with a [dimensional]
-    config), zeta = -Re(lambda)/|lambda|. Each conjugate pair is one row; the x and y modes of an
-    isotropic part appear as multiplicity 2. "dominant" is the DOF with the largest share of
-    the mode's kinetic energy.
+    config), zeta = -Re(lambda)/|lambda|. Each conjugate pair is one row. "whirl" is the
+    direction of the rotor/stator motion in the mode: forward (with the shaft), backward, or
+    planar (every plane moves along a line: a wing mode, or the x or y mode of anisotropic
+    supports, rotor/stator stiffness_xy); "fwd" is the forward share of that motion (1 forward,
+    0 backward, 0.5 planar). An isotropic part has one forward and one backward mode at the same
+    frequency; without gyroscopic terms x and y modes only combine into whirl when they share a
+    frequency, so anisotropic supports, or the coupled wing (vertical only), give planar modes.
+    "dominant" is the DOF with the largest share of the mode's kinetic energy.
     """
     from .model import modes as linear_modes
 
@@ -197,23 +202,31 @@ def modes(
     ds = linear_modes(cfg)
     dim = cfg.dimensional
     table = Table(title=f"linear modes (no contact): {cfg.formulation}")
-    for col in ("w_n/w_r", "w_d/w_r", "zeta", "mult.", "dominant"):
+    for col in ("w_n/w_r", "w_d/w_r", "zeta", "whirl", "fwd", "mult.", "dominant"):
         table.add_column(col, justify="right")
     if dim is not None:
         table.add_column("f_n Hz", justify="right")
         table.add_column("rpm", justify="right")
     wn = ds.natural_frequency.values
     zeta = ds.damping_ratio.values
+    whirl = ds.whirl.values
+    fwd = ds.forward_fraction.values
     used = [False] * wn.size
     for k in range(wn.size):
         if used[k]:
             continue
-        same = [j for j in range(k, wn.size) if not used[j] and abs(wn[j] - wn[k]) < 1e-9 * max(1, wn[k]) and abs(zeta[j] - zeta[k]) < 1e-9]
+        same = [
+            j for j in range(k, wn.size)
+            if not used[j] and abs(wn[j] - wn[k]) < 1e-9 * max(1, wn[k]) and abs(zeta[j] - zeta[k]) < 1e-9 and whirl[j] == whirl[k]
+        ]
         for j in same:
             used[j] = True
         dofs = sorted({str(ds.dominant_dof.values[j]) for j in same})
         z = 0.0 if abs(zeta[k]) < 1e-12 else zeta[k]
-        cells = [f"{wn[k]:.6g}", f"{ds.damped_frequency.values[k]:.6g}", f"{z:.4g}", str(len(same)), ", ".join(dofs)]
+        cells = [
+            f"{wn[k]:.6g}", f"{ds.damped_frequency.values[k]:.6g}", f"{z:.4g}", str(whirl[k]), f"{fwd[k]:.3f}",
+            str(len(same)), ", ".join(dofs),
+        ]
         if dim is not None:
             hz = wn[k] * dim.omega_r / (2 * math.pi)
             cells += [f"{hz:.5g}", f"{hz * 60:.5g}"]
@@ -455,8 +468,10 @@ def plot_study(
 
 def _register() -> None:
     from .cli_hb import hb
+    from .cli_ramp import ramp
 
     app.command(name="hb")(hb)
+    app.command(name="ramp")(ramp)
 
 
 _register()

@@ -62,7 +62,7 @@ import xarray as xr
 
 from . import model
 from .errors import ConfigError
-from .model import P_CC, P_ERX, P_ERY, P_ESX, P_ESY, P_H
+from .model import P_CC, P_ERX, P_ERY, P_ESX, P_ESY, P_H, P_NOPULL
 from .params import Config
 from .results import LENGTH_UNITS, provenance
 
@@ -151,35 +151,26 @@ def synthesis_matrix(harmonics: int, theta: np.ndarray) -> np.ndarray:
 
 @nb.njit(cache=True)
 def aft_contact(Y, n, cs, sn, omega, par, F, JF, dF):
-    """Piecewise contact force at the samples: ``F[j] = f_c`` if ``|d| > h`` else 0.
+    """Piecewise contact force at the samples: ``F[j] = f_c`` where contact holds, else 0.
 
-    ``Y[j]`` is the state at phase ``j`` (``cs, sn`` its cos/sin), ``JF[j]``
-    receives the state Jacobian (`rubdyn.model.contact_jacobian_cs`, zero
-    outside contact) and ``dF[j]`` the derivative with respect to ``Omega``
-    at fixed phase: the damping part of the force divided by ``Omega``.
-    Returns the number of samples in contact.
+    ``Y[j]`` is the state at phase ``j`` (``cs, sn`` its cos/sin); contact
+    holds where `rubdyn.model.in_contact_cs` says so (``|d| > h``, and a
+    pushing normal force for ``no-pull`` damping). ``JF[j]`` receives the
+    state Jacobian (`rubdyn.model.contact_jacobian_cs`, zero outside contact)
+    and ``dF[j]`` the derivative with respect to ``Omega`` at fixed phase
+    (every velocity scales with ``Omega``). Returns the number of samples in contact.
     """
-    h2 = par[P_H] * par[P_H]
-    cc = par[P_CC]
-    elastic = par.copy()
-    elastic[P_CC] = 0.0
     count = 0
     for j in range(Y.shape[0]):
         y = Y[j]
-        dx, dy = model.gap_cs(y, cs[j], sn[j], par)
-        if dx * dx + dy * dy > h2:
+        if model.in_contact_cs(y, n, cs[j], sn[j], omega, par):
             count += 1
             fx, fy = model.contact_force_cs(y, n, cs[j], sn[j], omega, par)
             F[j, 0] = fx
             F[j, 1] = fy
-            model.contact_jacobian_cs(y, n, cs[j], sn[j], omega, par, JF[j])
-            if cc != 0.0:
-                ex, ey = model.contact_force_cs(y, n, cs[j], sn[j], omega, elastic)
-                dF[j, 0] = (fx - ex) / omega
-                dF[j, 1] = (fy - ey) / omega
-            else:
-                dF[j, 0] = 0.0
-                dF[j, 1] = 0.0
+            dfx, dfy = model.contact_jacobian_cs(y, n, cs[j], sn[j], omega, par, JF[j])
+            dF[j, 0] = dfx
+            dF[j, 1] = dfy
         else:
             F[j, 0] = 0.0
             F[j, 1] = 0.0
@@ -423,22 +414,72 @@ class HarmonicBalance:
         Q = self.shape(Q)
         return np.ascontiguousarray(np.hstack([self.basis.E @ Q.T, omega * (self.basis.dE @ Q.T)]))
 
-    def arcs(self, Q) -> tuple[tuple[tuple[float, float], ...], bool]:
-        """Contact arcs ``((start, end), ...)`` of the orbit and whether the contact is permanent."""
-        arcs, full = self._arcs(Q)
+    def arcs(self, Q, omega: float | None = None) -> tuple[tuple[tuple[float, float], ...], bool]:
+        """Contact arcs ``((start, end), ...)`` of the orbit and whether the contact is permanent.
+
+        With ``no-pull`` contact damping the arcs end where the normal force
+        falls to zero (which needs ``omega``); otherwise where ``|d| = h``.
+        """
+        arcs, full = self._arcs(Q, omega)
         return tuple((float(a), float(b)) for a, b in arcs), bool(full)
 
-    def _arcs(self, Q) -> tuple[np.ndarray, bool]:
+    def _arcs(self, Q, omega: float | None = None) -> tuple[np.ndarray, bool]:
         gx, gy = gap_coefficients(self, Q)
-        return contact_arcs_of(gx, gy, self.cfg.contact.clearance ** 2, self.basis.E, self.basis.dE)
+        arcs, full = contact_arcs_of(gx, gy, self.cfg.contact.clearance ** 2, self.basis.E, self.basis.dE)
+        par = self.system.par
+        if omega is not None and par[P_NOPULL] != 0.0 and par[P_CC] != 0.0 and arcs.shape[0]:
+            arcs, full = self._pushing(Q, float(omega), arcs, full)
+        return arcs, full
 
-    def quadrature(self, Q) -> Quadrature:
+    def _pushing(self, Q, omega: float, arcs: np.ndarray, full: bool) -> tuple[np.ndarray, bool]:
+        """The parts of the geometric arcs where a no-pull normal force pushes (`rubdyn.model.normal_force` > 0).
+
+        There the force is continuous (it falls to zero), so these ends add no
+        Leibniz terms; the force only jumps where contact starts.
+        """
+        from scipy.optimize import brentq
+
+        Q = self.shape(Q)
+        n, par = self.n_dof, self.system.par
+        H = self.basis.harmonics
+
+        def force(theta: float) -> float:
+            E, dE = basis_at(H, np.array([theta]))
+            y = np.concatenate([Q @ E[0], omega * (Q @ dE[0])])
+            return model.normal_force(y, n, math.cos(theta), math.sin(theta), omega, par)
+
+        pieces = []
+        for a, b in arcs:
+            theta = np.linspace(a, b, 2 * GAUSS_ORDER * max(2, int(math.ceil((b - a) * self.basis.samples / (2.0 * np.pi)))) + 1)
+            E, dE = basis_at(H, theta)
+            Y = np.ascontiguousarray(np.hstack([E @ Q.T, omega * (dE @ Q.T)]))
+            values = np.array([model.normal_force(Y[j], n, E[j, 1], E[j, 2], omega, par) for j in range(theta.size)])
+            push = values > 0.0
+            start = a if push[0] else None
+            for j in range(1, theta.size):
+                if push[j] != push[j - 1]:
+                    root = brentq(force, theta[j - 1], theta[j], xtol=1e-14)
+                    if push[j]:
+                        start = root
+                    else:
+                        pieces.append((start, root))
+                        start = None
+            if start is not None:
+                pieces.append((start, b))
+        if full:
+            if len(pieces) == 1 and pieces[0] == (arcs[0, 0], arcs[0, 1]):
+                return arcs, True
+            if len(pieces) > 1 and pieces[0][0] == 0.0 and pieces[-1][1] == 2.0 * np.pi:
+                pieces = [(pieces[-1][0], pieces[0][1] + 2.0 * np.pi)] + pieces[1:-1]
+        return np.array(pieces, dtype=float).reshape(-1, 2), False
+
+    def quadrature(self, Q, omega: float | None = None) -> Quadrature:
         """Where the contact force is sampled (see the module doc, ``quadrature``)."""
         b = self.basis
         uniform = np.full(b.samples, 1.0 / b.samples)
         if self.kind == "uniform":
             return Quadrature(b.theta, uniform, np.zeros((0, 2)), False)
-        arcs, full = self._arcs(Q)
+        arcs, full = self._arcs(Q, omega)
         if full:
             return Quadrature(b.theta, uniform, arcs, True)
         if arcs.shape[0] == 0:
@@ -465,7 +506,7 @@ class HarmonicBalance:
         if jacobian:
             J = w * w * self._k_m + w * self._k_c + self._k_k
             dRdw = 2.0 * w * (sys.M @ QDD) + sys.C @ QD - 2.0 * w * self._load
-        quad = self.quadrature(Q)
+        quad = self.quadrature(Q, w)
         N = quad.theta.size
         if N == 0:
             return R.ravel(), J, (None if dRdw is None else dRdw.ravel()), 0
@@ -489,12 +530,12 @@ class HarmonicBalance:
         # the force depends on the state through the gap d = S q (and d' = S q'): project
         # df/dd and df/dd' (the rotor columns of the state Jacobian), then spread with S
         W = JF[:, :, 0:2, None] * E[:, None, None, :]
-        damped = sys.par[P_CC] != 0.0
+        damped = model.velocity_dependent(sys.par)
         if damped:
             W += w * JF[:, :, n : n + 2, None] * dE[:, None, None, :]
         G = (P @ W.reshape(N, -1)).reshape(L, 2, 2, L)
         G = np.einsum("kabl,bm->kaml", G, self._gap_map)
-        if damped and quad.arcs.shape[0] and not quad.full:
+        if sys.par[P_CC] != 0.0 and quad.arcs.shape[0] and not quad.full:
             G += self._boundary_terms(Q, w, quad)
         J -= contact_scale * np.einsum("ia,kaml->ikml", sys.B, G).reshape(n * L, n * L)
         if damped:
@@ -524,7 +565,10 @@ class HarmonicBalance:
                     continue
                 basis = synthesis_matrix(b.harmonics, np.array([th]))[0]
                 y = np.concatenate([Q @ basis, omega * (Q @ b.D) @ basis])
-                fx, fy = model.contact_force_cs(y, n, math.cos(th), math.sin(th), omega, sys.par)
+                cth, sth = math.cos(th), math.sin(th)
+                if sys.par[P_NOPULL] != 0.0 and model.normal_force(y, n, cth, sth, omega, sys.par) <= 0.0:
+                    continue  # a no-pull force has already fallen to zero (continuously) at this end
+                fx, fy = model.contact_force_cs(y, n, cth, sth, omega, sys.par)
                 dx, dy = basis @ gx, basis @ gy
                 dgdq = 2.0 * (dx * sel[0] + dy * sel[1])  # (n,), times basis over l
                 dtheta = -np.outer(dgdq, basis) / g1  # (n, L)
@@ -806,29 +850,42 @@ def _max_modulus(cx: np.ndarray, cy: np.ndarray | None, harmonics: int) -> tuple
     return max_modulus(cx, cy, max(256, 16 * harmonics))
 
 
-def measures(problem: HarmonicBalance, Q) -> dict[str, float]:
+def measures(problem: HarmonicBalance, Q, omega: float | None = None) -> dict[str, float]:
     """Max amplitudes of rotor, stator, wing, max ``|d|``, normal force and the contact fraction of one orbit.
 
-    Same definitions as the time response (`rubdyn.response.summary_values`):
+    Same definitions as the time response (`rubdyn.metrics.window_metrics`):
     absolute positions, ``|rotor_x + i rotor_y|`` etc.; the contact fraction is
-    the share of the period with ``|d| > h`` (from the located switches).
+    the share of the period in contact (from the located switches). The normal
+    force is `rubdyn.model.normal_force` on the AFT grid given ``omega``, else
+    its elastic part ``k_c pen^e`` at the largest ``|d|``.
     """
     Q = problem.shape(Q)
     H = problem.basis.harmonics
-    h = problem.cfg.contact.clearance
+    c = problem.cfg.contact
     rotor = _max_modulus(Q[0], Q[1], H)[0]
     stator = _max_modulus(Q[2], Q[3], H)[0]
     wing = _max_modulus(Q[4], None, H)[0] if problem.n_dof > 4 else math.nan
     gx, gy = gap_coefficients(problem, Q)
     gap_max = _max_modulus(gx, gy, H)[0]
-    arcs, _ = problem.arcs(Q)
+    arcs, _ = problem.arcs(Q, omega)
     contact = float(sum(e - a for a, e in arcs) / (2.0 * np.pi))
+    force = c.stiffness_ratio * max(gap_max - c.clearance, 0.0) ** c.exponent
+    if omega is not None:
+        b = problem.basis
+        Y = problem.states(Q, omega)
+        par = problem.system.par
+        n = problem.n_dof
+        force = max(
+            (model.normal_force(Y[j], n, b.cos1[j], b.sin1[j], omega, par)
+             for j in range(Y.shape[0]) if model.in_contact_cs(Y[j], n, b.cos1[j], b.sin1[j], omega, par)),
+            default=0.0,
+        )
     return {
         "rotor_max": rotor,
         "stator_max": stator,
         "wing_max": wing,
         "gap_max": gap_max,
-        "normal_force_max": problem.cfg.contact.stiffness_ratio * max(gap_max - h, 0.0),
+        "normal_force_max": float(force),
         "contact_fraction": contact,
     }
 
@@ -960,7 +1017,7 @@ def point_dataset(problem: HarmonicBalance, omega: float, res: NewtonResult, how
         }
     )
     if res.converged:
-        attrs.update(measures(problem, res.Q))
+        attrs.update(measures(problem, res.Q, omega))
     else:
         attrs.update({k: math.nan for k in ("rotor_max", "stator_max", "wing_max", "gap_max", "normal_force_max", "contact_fraction")})
     if mult is not None:

@@ -9,7 +9,8 @@ Contact switches. The contact force of eq. 2 has a kink at ``|d| = h``, which
 an RK error estimate does not see as such: it rejects steps until the kink is
 resolved by brute force. Instead every step integrates one smooth branch of
 eq. 2 (contact or free, extended smoothly across ``|d| = h``), and after an
-accepted step the switching function ``g = |d|^2 - h^2`` is checked for a sign
+accepted step the switching function (`rubdyn.model.switch_value`: ``|d|^2 - h^2``,
+and the normal force for ``no-pull`` contact damping) is checked for a sign
 change, or for an excursion inside the step (a cubic Hermite test on ``g, g'``
 at the ends, confirmed by the dense output). The first crossing is located on
 the dense output (Illinois method), the state there becomes the new initial
@@ -29,7 +30,7 @@ import math
 import numba as nb
 import numpy as np
 
-from .model import P_ERX, P_ERY, P_H, gap_cs, rhs
+from .model import P_CC, P_H, P_NOPULL, gap, rhs, switch_slope, switch_value
 
 OK, RUNAWAY, STEP_COLLAPSE, MAX_STEPS, NOT_FINITE = 0, 1, 2, 3, 4
 STATUS = {
@@ -85,23 +86,9 @@ def _dense(y0, K, hstep, x, p, w, n_use, out):
 
 
 @nb.njit(cache=True)
-def _switch(t, y, n, omega, par):
-    """Switching function ``g = |d|^2 - h^2`` and its time derivative."""
-    c = math.cos(omega * t)
-    s = math.sin(omega * t)
-    dx, dy = gap_cs(y, c, s, par)
-    erx = par[P_ERX]
-    ery = par[P_ERY]
-    vx = y[n] - omega * (erx * s + ery * c) - y[n + 2]
-    vy = y[n + 1] + omega * (erx * c - ery * s) - y[n + 3]
-    h = par[P_H]
-    return dx * dx + dy * dy - h * h, 2.0 * (dx * vx + dy * vy)
-
-
-@nb.njit(cache=True)
 def _g_dense(t, hstep, x, y0, K, p, w, n, omega, par, tmp):
     _dense(y0, K, hstep, x, p, w, 2 * n, tmp)
-    return _switch(t + x * hstep, tmp, n, omega, par)[0]
+    return switch_value(t + x * hstep, tmp, n, omega, par)
 
 
 @nb.njit(cache=True)
@@ -198,7 +185,7 @@ def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, met
     rejected_last = False
     # last good step size on each branch: a switch resumes with the new branch's own scale
     h_branch = np.array([-1.0, -1.0])
-    g0, dg0 = _switch(t, y, n, omega, par)
+    g0, dg0 = switch_slope(t, y, K[0], n, omega, par)
     while True:
         remaining = t_end - t
         if remaining <= 1e-14 * max(1.0, abs(t_end)):
@@ -259,7 +246,7 @@ def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, met
             fac = min(fac, 1.0)
         rejected_last = False
         err_old = max(err, 1e-4)
-        g1, dg1 = _switch(t + hs, ynew, n, omega, par)
+        g1, dg1 = switch_slope(t + hs, ynew, K[n_stages], n, omega, par)
         x_cross = -1.0
         extras_done = False
         crossed = (g1 > 0.0) != contact
@@ -342,8 +329,12 @@ def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, met
         if not finite:
             info[I_T_STATUS] = t
             return NOT_FINITE, t, contact, hstep
-        g0, dg0 = _switch(t, y, n, omega, par)
-        dist = math.sqrt(max(g0 + par[P_H] * par[P_H], 0.0))
+        g0, dg0 = switch_slope(t, y, K[0], n, omega, par)
+        if par[P_NOPULL] != 0.0 and par[P_CC] != 0.0:
+            dx, dy = gap(t, y, omega, par)
+            dist = math.sqrt(dx * dx + dy * dy)
+        else:
+            dist = math.sqrt(max(g0 + par[P_H] * par[P_H], 0.0))
         amp = max(amp, dist)
         if amp < 0.01 * runaway:
             info[I_T_BELOW] = t

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from .model import build, contact_record
 from .params import Config
 from .regimes import classify
 from .spectrum import full_spectrum_lines
@@ -24,6 +25,7 @@ def window_metrics(
     record: np.ndarray,
     status: str,
     converged: bool,
+    contact: dict[str, np.ndarray] | None = None,
 ) -> dict[str, float | str | np.ndarray]:
     """Scalars of a window ``record`` (rows: states at ``t0 + k T/S``); NaN when empty.
 
@@ -35,6 +37,7 @@ def window_metrics(
     mean) at positive frequencies. ``line_k_frequency`` / ``line_k_amplitude``
     are the strongest lines of the rotor's full spectrum (signed ``omega/omega_r``). The regime
     (`rubdyn.regimes.classify`) is judged on the rotor motion relative to the wing.
+    ``contact`` is `rubdyn.model.contact_record` of the window, if already computed.
     """
     n_state = record.shape[1]
     n = n_state // 2
@@ -56,11 +59,8 @@ def window_metrics(
     rs = record[:, 2] + 1j * record[:, 3]
     vr = record[:, n] + 1j * record[:, n + 1]
     w = record[:, 4] if n > 4 else np.zeros(record.shape[0])
-    rot = np.exp(1j * speed * time)
-    d = rr + cfg.rotor.eps_r * rot - rs - cfg.stator.eps_s
-    dist = np.abs(d)
-    h = cfg.contact.clearance
-    contact = dist > h
+    if contact is None:
+        contact = contact_record(build(cfg), speed, time, record)
 
     def amp(z: np.ndarray, name: str) -> None:
         a = np.abs(z)
@@ -74,8 +74,8 @@ def window_metrics(
         out["wing_max"] = out["wing_rms"] = math.nan
     amp(rr - 1j * w, "rotor_rel")
     amp(rs - 1j * w, "stator_rel")
-    out["contact_fraction"] = float(contact.mean())
-    out["normal_force_max"] = float(cfg.contact.stiffness_ratio * np.maximum(dist - h, 0.0).max())
+    out["contact_fraction"] = float(contact["contact"].mean())
+    out["normal_force_max"] = float(contact["normal_force"].max())
     z = rr - rr.mean()
     zz = float(np.mean(np.abs(z) ** 2))
     out["whirl_speed"] = float(np.mean((np.conj(z) * vr).imag) / zz) if zz > 0 else 0.0

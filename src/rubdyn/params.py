@@ -48,12 +48,44 @@ class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
 
 
+def _factors(lower: float, strict: bool):
+    """A validator of an ``(x, y)`` pair of support factors bounded below by ``lower``.
+
+    The error is raised on the whole field (not an element), so `_format_error`
+    names the field, shows the pair and says the bound in one line.
+    """
+    from pydantic import AfterValidator
+    from pydantic_core import PydanticCustomError
+
+    bound = f"> {lower:g}" if strict else f">= {lower:g}"
+
+    def check(value: tuple[float, float]) -> tuple[float, float]:
+        if any(not (v > lower if strict else v >= lower) for v in value):
+            raise PydanticCustomError("factor_pair", "each factor of [x, y] must be finite and {bound}", {"bound": bound})
+        return value
+
+    return AfterValidator(check)
+
+
+# per-axis factors ``[x, y]`` on a nominal support stiffness (> 0) or damping coefficient (>= 0)
+StiffnessFactors = Annotated[tuple[float, float], BeforeValidator(_pair), _factors(0.0, strict=True)]
+DampingFactors = Annotated[tuple[float, float], BeforeValidator(_pair), _factors(0.0, strict=False)]
+
+
 class Rotor(_Section):
-    """Rotor (eq. 6): damping ratio, unbalance ``eps_m`` and offset ``eps_r``."""
+    """Rotor (eq. 6): damping ratio, unbalance ``eps_m``, offset ``eps_r``, support anisotropy.
+
+    ``stiffness_xy = [kx, ky]`` scales the support stiffness ``k_r`` in x and y
+    (x: ``kx k_r``), ``damping_xy = [cx, cy]`` the damping coefficient ``c_r``.
+    The normalisation stays on the nominal ``k_r`` (``omega_r = sqrt(k_r/m_r)``),
+    so the rotor alone has natural frequencies ``sqrt(kx)`` and ``sqrt(ky)``.
+    """
 
     zeta: NonNegative = 0.05
     unbalance: Complex2 = (0.0, 1.0)
     offset: Complex2 = (0.0, 0.0)
+    stiffness_xy: StiffnessFactors = (1.0, 1.0)
+    damping_xy: DampingFactors = (1.0, 1.0)
 
     @property
     def eps_m(self) -> complex:
@@ -69,7 +101,9 @@ class Stator(_Section):
 
     ``damping_convention = "paper"`` reads ``zeta`` as ``c_s = 2 zeta k_s/omega_s``
     with ``omega_s^2 = k_s/m_r`` (the paper's); ``"modal"`` as the usual
-    ``c_s = 2 zeta sqrt(k_s m_s)``.
+    ``c_s = 2 zeta sqrt(k_s m_s)``. ``stiffness_xy = [kx, ky]`` scales ``k_s``
+    in x and y, ``damping_xy = [cx, cy]`` the damping coefficient ``c_s``
+    (`damping`, the nominal value, is unchanged by them).
     """
 
     mass_ratio: Positive = 0.5
@@ -77,6 +111,8 @@ class Stator(_Section):
     zeta: NonNegative = 0.05
     damping_convention: Literal["paper", "modal"] = "paper"
     offset: Complex2 = (0.0, 1.0)
+    stiffness_xy: StiffnessFactors = (1.0, 1.0)
+    damping_xy: DampingFactors = (1.0, 1.0)
 
     @property
     def eps_s(self) -> complex:
@@ -91,12 +127,34 @@ class Stator(_Section):
 
 
 class Contact(_Section):
-    """Contact (eq. 1-3): clearance ``h``, ``gamma_c = k_c/k_r``, damping ``c_c``, friction ``mu``."""
+    """Contact (eq. 1-3): clearance ``h``, ``gamma_c = k_c/k_r``, damping ``c_c``, friction ``mu``.
+
+    Options beyond the paper (DESIGN.md section 1; `rubdyn.model.contact_force_cs`):
+
+    - ``exponent``: the elastic normal force is ``k_c (|d| - h)^exponent``
+      (1: the paper's linear spring; 1.5: Hertzian point contact). ``k_c``
+      then has units of force per ``length^exponent``.
+    - ``damping_law``: with ``c_c > 0``, ``"no-pull"`` (default) takes the
+      normal force ``max(0, k_c pen^e + c_c pen')`` along ``d/|d|``, so it never
+      pulls (the paper's Fig. 2 discussion); ``"paper"`` is eq. 2 literally,
+      ``c_c d(delta)/dt``, which pulls while the rotor leaves the stator.
+    - ``friction_law``: ``"paper"`` is ``f_c = (1 + i mu) f_n`` whatever the
+      motion; ``"sliding"`` opposes the slip velocity of the contact point,
+      ``v_slip = R Omega + (tangential relative velocity)``:
+      ``f_c = (1 + i mu s) f_n`` with ``s = v_slip/sqrt(v_slip^2 + v_reg^2)``
+      (a smooth sign; ``v_reg = slip_regularisation``). ``radius`` is the
+      rotor radius ``R`` in clearance units.
+    """
 
     clearance: Positive = 2.0
     stiffness_ratio: Positive = 20.0
     damping: NonNegative = 0.0
     friction: NonNegative = 0.1
+    exponent: Annotated[float, Field(ge=1.0, le=3.0)] = 1.0
+    damping_law: Literal["no-pull", "paper"] = "no-pull"
+    friction_law: Literal["paper", "sliding"] = "paper"
+    radius: Positive = 100.0
+    slip_regularisation: Annotated[float, Field(gt=0, le=10.0)] = 0.01
 
 
 class Wing(_Section):
@@ -266,6 +324,91 @@ class Config(_Section):
 
     def to_toml(self) -> str:
         return tomli_w.dumps(self.to_dict())
+
+
+class RampProfile(_Section):
+    """A shaft-speed history ``Omega(t)`` for a run-down or run-up (`rubdyn.ramp`).
+
+    - ``linear``: from ``start`` to ``stop`` at ``|dOmega/dt| = rate``
+      (units ``omega_r^2``); it lasts ``|stop - start|/rate``.
+    - ``exponential``: ``Omega = stop + (start - stop) exp(-t/tau)``, the
+      spool-down of a windmilling engine to its windmilling speed ``stop``;
+      it lasts ``duration`` (default ``5 tau``).
+    - ``table``: ``(time, speed)`` nodes, linear in between (a measured
+      run-down); times are shifted to start at 0.
+
+    The phase is ``phi = int Omega dt`` (exact for each kind).
+    """
+
+    kind: Literal["linear", "exponential", "table"] = "linear"
+    start: Positive | None = None
+    stop: Positive | None = None
+    rate: Positive | None = None
+    tau: Positive | None = None
+    duration: Positive | None = None
+    table: tuple[tuple[float, float], ...] | None = None
+
+    @model_validator(mode="after")
+    def _complete(self) -> "RampProfile":
+        need = {"linear": ("start", "stop", "rate"), "exponential": ("start", "stop", "tau"), "table": ("table",)}[self.kind]
+        for key in need:
+            if getattr(self, key) is None:
+                raise ValueError(f"a {self.kind} ramp needs '{key}'")
+        unused = [k for k in ("start", "stop", "rate", "tau", "duration", "table") if k not in need and getattr(self, k) is not None]
+        if self.kind == "exponential" and "duration" in unused:
+            unused.remove("duration")
+        if unused:
+            raise ValueError(f"'{unused[0]}' does not apply to {'an' if self.kind == 'exponential' else 'a'} {self.kind} ramp")
+        if self.kind == "linear" and self.start == self.stop:
+            raise ValueError("a linear ramp needs stop != start")
+        if self.kind == "exponential" and self.start == self.stop:
+            raise ValueError("an exponential ramp needs stop != start")
+        if self.kind == "table":
+            rows = self.table
+            if len(rows) < 2:
+                raise ValueError("a table ramp needs at least 2 (time, speed) rows")
+            for k, (t, w) in enumerate(rows):
+                if not (math.isfinite(t) and math.isfinite(w)) or w <= 0.0:
+                    raise ValueError(f"table row {k + 1}: time must be finite and speed a finite number > 0, got ({t}, {w})")
+                if k and t <= rows[k - 1][0]:
+                    raise ValueError(f"table row {k + 1}: times must increase strictly, got {t} after {rows[k - 1][0]}")
+        return self
+
+    @property
+    def length(self) -> float:
+        """Duration of the ramp (``1/omega_r``)."""
+        if self.kind == "linear":
+            return abs(self.stop - self.start) / self.rate
+        if self.kind == "exponential":
+            return self.duration if self.duration is not None else 5.0 * self.tau
+        return self.table[-1][0] - self.table[0][0]
+
+    @property
+    def speeds(self) -> tuple[float, float]:
+        """Lowest and highest speed over the ramp."""
+        if self.kind == "table":
+            values = [w for _, w in self.table]
+            return min(values), max(values)
+        return min(self.start, self.stop), max(self.start, self.stop)
+
+    @property
+    def initial_speed(self) -> float:
+        return self.table[0][1] if self.kind == "table" else self.start
+
+    def describe(self) -> str:
+        if self.kind == "linear":
+            return f"linear {self.start:g} -> {self.stop:g} at {self.rate:g} omega_r^2"
+        if self.kind == "exponential":
+            return f"exponential {self.start:g} -> {self.stop:g}, tau {self.tau:g}, for {self.length:g}"
+        return f"table of {len(self.table)} nodes, {self.table[0][1]:g} -> {self.table[-1][1]:g} over {self.length:g}"
+
+
+def ramp_profile(source: str = "ramp", **fields: Any) -> RampProfile:
+    """Validate ramp fields into a `RampProfile`, or raise ConfigError with one line naming the field."""
+    try:
+        return RampProfile.model_validate({k: v for k, v in fields.items() if v is not None})
+    except ValidationError as exc:
+        raise ConfigError(_format_error(exc, source)) from None
 
 
 def _format_error(exc: ValidationError, source: str | None = None, prefix: str | None = None) -> str:

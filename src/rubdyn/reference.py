@@ -16,58 +16,95 @@ import numpy as np
 from .params import Config
 
 
-def reference_rhs(cfg: Config, omega: float):
-    """``f(t, q)`` for `scipy.integrate.solve_ivp`, one formulation of DESIGN.md."""
+def reference_contact(cfg: Config):
+    """``f_c(phi, Omega, r_r, r_s, v_r, v_s)``: the contact force of eq. 1-3 and its options, complex.
+
+    Zero out of contact (``|d| <= h``, or a normal force that would pull under
+    ``no-pull``); acts with ``-`` on the rotor and ``+`` on the stator.
+    """
+    eps_r, eps_s = cfg.rotor.eps_r, cfg.stator.eps_s
+    c = cfg.contact
+    h, gc, cc, mu, e = c.clearance, c.stiffness_ratio, c.damping, c.friction, c.exponent
+    literal = e == 1.0 and (cc == 0.0 or c.damping_law == "paper")
+
+    def contact(phi, omega, rr, rs, vr, vs):
+        rot = np.exp(1j * phi)
+        d = rr + eps_r * rot - rs - eps_s
+        dd = vr + 1j * omega * eps_r * rot - vs
+        ad = abs(d)
+        if ad <= h:
+            return 0.0
+        u = d / ad
+        pen = ad - h
+        pen_rate = (u.conjugate() * dd).real
+        if literal:
+            # eq. 2: f_n = k_c delta + c_c delta', delta = pen u, u' = (d' - pen' u)/|d|
+            fn = gc * pen * u + cc * (pen_rate * u + pen * (dd - pen_rate * u) / ad)
+        else:
+            fr = gc * pen**e + cc * pen_rate
+            if fr <= 0.0:
+                return 0.0
+            fn = fr * u
+        if c.friction_law == "sliding":
+            slip = c.radius * omega + (u.conjugate() * dd).imag
+            return (1 + 1j * mu * slip / math.hypot(slip, c.slip_regularisation)) * fn
+        return (1 + 1j * mu) * fn
+
+    return contact
+
+
+def reference_rhs(cfg: Config, omega):
+    """``f(t, q)`` for `scipy.integrate.solve_ivp`, one formulation of DESIGN.md.
+
+    ``omega`` is the constant speed, or a callable ``t -> (phi, Omega, Omega')``
+    for a speed ramp; the unbalance load is then ``eps_m (Omega^2 - i Omega') e^{i phi}``,
+    minus the second derivative of the unbalance's position ``eps_m e^{i phi}``.
+    """
     zr = cfg.rotor.zeta
-    eps_m, eps_r, eps_s = cfg.rotor.eps_m, cfg.rotor.eps_r, cfg.stator.eps_s
+    eps_m = cfg.rotor.eps_m
     gm, gk = cfg.stator.mass_ratio, cfg.stator.stiffness_ratio
     if cfg.stator.damping_convention == "paper":
         c_s = 2.0 * cfg.stator.zeta * math.sqrt(gk)
     else:
         c_s = 2.0 * cfg.stator.zeta * math.sqrt(gk * gm)
-    h, gc, cc, mu = (cfg.contact.clearance, cfg.contact.stiffness_ratio, cfg.contact.damping, cfg.contact.friction)
     gw, kw = cfg.wing.mass_ratio, cfg.wing.stiffness_ratio
     c_w = 2.0 * cfg.wing.zeta * math.sqrt(kw * gw)
     form = cfg.formulation
+    contact = reference_contact(cfg)
+    profile = omega if callable(omega) else (lambda t: (omega * t, omega, 0.0))
+    (kxr, kyr), (cxr, cyr) = cfg.rotor.stiffness_xy, cfg.rotor.damping_xy
+    (kxs, kys), (cxs, cys) = cfg.stator.stiffness_xy, cfg.stator.damping_xy
 
-    def contact(t, rr, rs, vr, vs):
-        rot = np.exp(1j * omega * t)
-        d = rr + eps_r * rot - rs - eps_s
-        ad = abs(d)
-        if ad <= h:
-            return 0.0
-        delta = (ad - h) * d / ad
-        fn = gc * delta
-        if cc:
-            dd = vr + 1j * omega * eps_r * rot - vs
-            ddelta = (1 - h / ad) * dd + h * d * (d.conjugate() * dd).real / ad**3
-            fn = fn + cc * ddelta
-        return (1 + 1j * mu) * fn
+    def support(k, kx, ky, c, cx, cy, u, du):
+        """Support reaction on a part whose support deflection is ``u`` (rate ``du``): per axis."""
+        return k * (kx * u.real + 1j * ky * u.imag) + c * (cx * du.real + 1j * cy * du.imag)
 
     def f(t, q):
         if form == "rotor-stator":
             rr, rs = q[0] + 1j * q[1], q[2] + 1j * q[3]
             vr, vs = q[4] + 1j * q[5], q[6] + 1j * q[7]
-            fc = contact(t, rr, rs, vr, vs)
-            unb = omega**2 * eps_m * np.exp(1j * omega * t)
-            ar = -2 * zr * vr - rr - fc + unb
-            as_ = (-c_s * vs - gk * rs + fc) / gm
+            phi, spd, dspd = profile(t)
+            fc = contact(phi, spd, rr, rs, vr, vs)
+            unb = eps_m * (spd * spd - 1j * dspd) * np.exp(1j * phi)
+            ar = -support(1.0, kxr, kyr, 2 * zr, cxr, cyr, rr, vr) - fc + unb
+            as_ = (-support(gk, kxs, kys, c_s, cxs, cys, rs, vs) + fc) / gm
             return np.array([q[4], q[5], q[6], q[7], ar.real, ar.imag, as_.real, as_.imag])
         rr, rs, w = q[0] + 1j * q[1], q[2] + 1j * q[3], q[4]
         vr, vs, vw = q[5] + 1j * q[6], q[7] + 1j * q[8], q[9]
-        fc = contact(t, rr, rs, vr, vs)
-        unb = omega**2 * eps_m * np.exp(1j * omega * t)
+        phi, spd, dspd = profile(t)
+        fc = contact(phi, spd, rr, rs, vr, vs)
+        unb = eps_m * (spd * spd - 1j * dspd) * np.exp(1j * phi)
         if form == "paper":
             # u = r - i w obeys eq. 6-7; the wing is driven by Im(unbalance) alone
             aw = (unb.imag - c_w * vw - kw * w) / gw
             ur, us = rr - 1j * w, rs - 1j * w
             vur, vus = vr - 1j * vw, vs - 1j * vw
-            aur = -2 * zr * vur - ur - fc + unb
-            aus = (-c_s * vus - gk * us + fc) / gm
+            aur = -support(1.0, kxr, kyr, 2 * zr, cxr, cyr, ur, vur) - fc + unb
+            aus = (-support(gk, kxs, kys, c_s, cxs, cys, us, vus) + fc) / gm
             ar, as_ = aur + 1j * aw, aus + 1j * aw
         else:
-            sup_r = 2 * zr * (vr - 1j * vw) + (rr - 1j * w)
-            sup_s = c_s * (vs - 1j * vw) + gk * (rs - 1j * w)
+            sup_r = support(1.0, kxr, kyr, 2 * zr, cxr, cyr, rr - 1j * w, vr - 1j * vw)
+            sup_s = support(gk, kxs, kys, c_s, cxs, cys, rs - 1j * w, vs - 1j * vw)
             ar = -sup_r - fc + unb
             as_ = (-sup_s + fc) / gm
             aw = ((sup_r + sup_s).imag - c_w * vw - kw * w) / gw

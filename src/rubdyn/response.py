@@ -11,6 +11,7 @@ import xarray as xr
 
 from . import model
 from .errors import ConfigError
+from .model import contact_record
 from .integrate import (
     S_EVENTS,
     S_REDONE,
@@ -154,18 +155,17 @@ def time_response_dataset(
     for k, name in enumerate(system.state_names):
         units = LENGTH_UNITS if k < system.n_dof else VELOCITY_UNITS
         data[name] = ("time", record[:, k], {"units": units})
-    dx, dy = _gap_series(cfg, omega, time, record)
-    distance = np.hypot(dx, dy)
-    h = cfg.contact.clearance
-    in_contact = distance > h
-    data["gap_x"] = ("time", dx, {"units": LENGTH_UNITS, "long_name": "d = r_r + eps_r e^{i Omega t} - r_s - eps_s (eq. 1)"})
-    data["gap_y"] = ("time", dy, {"units": LENGTH_UNITS})
-    data["contact"] = ("time", in_contact.astype(np.int8), {"long_name": "1 where |d| > h"})
+    rec = contact_record(system, omega, time, record)
+    data["gap_x"] = ("time", rec["gap_x"], {"units": LENGTH_UNITS, "long_name": "d = r_r + eps_r e^{i Omega t} - r_s - eps_s (eq. 1)"})
+    data["gap_y"] = ("time", rec["gap_y"], {"units": LENGTH_UNITS})
+    data["contact"] = ("time", rec["contact"].astype(np.int8), {"long_name": "1 where the contact branch holds (|d| > h; pushing force for no-pull)"})
     data["normal_force"] = (
         "time",
-        cfg.contact.stiffness_ratio * np.maximum(distance - h, 0.0),
-        {"units": "k_r * h-units", "long_name": "|k_c delta| (elastic part of eq. 2)"},
+        rec["normal_force"],
+        {"units": "k_r * h-units", "long_name": "radial normal force k_c pen^e + c_c pen' (eq. 2), 0 out of contact"},
     )
+    data["contact_force_x"] = ("time", rec["force_x"], {"units": "k_r * h-units", "long_name": "f_c (eq. 3), acting with - on the rotor"})
+    data["contact_force_y"] = ("time", rec["force_y"], {"units": "k_r * h-units"})
     data["phase0"] = ("time", (np.arange(n) % s.samples_per_period == 0).astype(np.int8), {"long_name": "1 at excitation phase 0"})
     data["state_initial"] = ("state", y0)
     data["state_final"] = ("state", y_final if valid else np.full_like(y_final, np.nan))
@@ -210,12 +210,7 @@ def time_response_dataset(
         attrs["message"] = f"integration failed at speed {omega:g}: {STATUS[status]} at t = {result[R_T_STATUS]:.6g}"
     else:
         attrs["message"] = "ok"
-    attrs.update(window_metrics(cfg, omega, t0, record, STATUS[status], attrs["steady_converged"]))
+    attrs.update(window_metrics(cfg, omega, t0, record, STATUS[status], attrs["steady_converged"], rec))
     ds.attrs = attrs
     return ds
 
-
-def _gap_series(cfg: Config, omega: float, time: np.ndarray, record: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    rot = cfg.rotor.eps_r * np.exp(1j * omega * time)
-    d = record[:, 0] + 1j * record[:, 1] + rot - record[:, 2] - 1j * record[:, 3] - cfg.stator.eps_s
-    return d.real, d.imag

@@ -72,20 +72,27 @@ def _netcdf_safe(attrs: dict) -> dict:
     return safe
 
 
-def write_netcdf(ds: xr.Dataset, path: str | Path) -> Path:
-    """Write ``ds`` as NetCDF (h5netcdf) atomically: a temporary file, then a rename."""
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
+def netcdf_ready(ds: xr.Dataset) -> xr.Dataset:
+    """A copy whose attributes and object variables NetCDF can store (booleans as 0/1, no None)."""
     out = ds.copy()
     out.attrs = _netcdf_safe(ds.attrs)
     for name in out.variables:
         out[name].attrs = _netcdf_safe(out[name].attrs)
         if out[name].dtype == object:
             out[name] = out[name].astype(str)
+    return out
+
+
+def write_netcdf(ds: xr.Dataset, path: str | Path, groups: dict[str, xr.Dataset] | None = None) -> Path:
+    """Write ``ds`` (and optional NetCDF ``groups``) with h5netcdf atomically: a temporary file, then a rename."""
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     os.close(fd)
     try:
-        out.to_netcdf(tmp, engine="h5netcdf")
+        netcdf_ready(ds).to_netcdf(tmp, engine="h5netcdf")
+        for name, group in (groups or {}).items():
+            netcdf_ready(group).to_netcdf(tmp, engine="h5netcdf", mode="a", group=name)
         os.replace(tmp, target)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

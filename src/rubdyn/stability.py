@@ -45,7 +45,7 @@ import numpy as np
 import scipy.linalg
 
 from . import model
-from .model import P_CC, P_ERX, P_ERY, P_H
+from .model import P_CC, P_ERX, P_ERY, P_EXP, P_H, P_NOPULL, P_SLIDING
 
 STABILITY_METHODS = ("floquet", "hill", "none")
 UNIT_TOL = 1e-6
@@ -98,6 +98,10 @@ class FreeFlow:
 def contact_radius(system: model.System) -> float:
     """Spectral radius of ``A`` deep in contact (``|d| >> h``): the step-size scale of the contact arcs."""
     n = system.n_dof
+    if not _literal_contact(system.par):
+        # no finite deep-contact limit (Hertz stiffness, sliding friction ~ f_n): `orbit_radius`
+        # gives the scale along each orbit instead
+        return float(np.abs(np.linalg.eigvals(free_matrix(system))).max())
     y = np.zeros(2 * n)
     y[0] = 1e9 * system.par[P_H]
     J = np.zeros((2, 2 * n))
@@ -105,6 +109,35 @@ def contact_radius(system: model.System) -> float:
     A = free_matrix(system)
     A[n:] += system.cin @ J
     return float(max(np.abs(np.linalg.eigvals(A)).max(), np.abs(np.linalg.eigvals(free_matrix(system))).max()))
+
+
+def _literal_contact(par) -> bool:
+    return par[P_EXP] == 1.0 and par[P_SLIDING] == 0.0
+
+
+def orbit_radius(problem, Q, omega: float) -> float:
+    """Largest spectral radius of the contact-branch ``A(theta)`` along the orbit.
+
+    With a Hertz exponent the contact stiffness grows without bound with the
+    penetration, and sliding friction is stiff near zero slip, so the
+    deep-contact value of `contact_radius` does not bound the step scale.
+    """
+    sys = problem.system
+    n = sys.n_dof
+    Y = problem.states(Q, omega)
+    theta = problem.basis.theta
+    J = np.zeros((2, 2 * n))
+    A0 = free_matrix(sys)
+    rho = 0.0
+    for j in range(Y.shape[0]):
+        c, s = math.cos(theta[j]), math.sin(theta[j])
+        if not model.in_contact_cs(Y[j], n, c, s, omega, sys.par):
+            continue
+        model.contact_jacobian_cs(Y[j], n, c, s, omega, sys.par, J)
+        A = A0.copy()
+        A[n:] += sys.cin @ J
+        rho = max(rho, float(np.abs(np.linalg.eigvals(A)).max()))
+    return rho
 
 
 @nb.njit(cache=True)
@@ -189,9 +222,9 @@ def variational_rk(Q, dQ, omega, t0, t1, n_steps, lin, cin, par, a, b, c, Phi):
 # --------------------------------------------------------------------------
 
 
-def contact_arcs(problem, Q) -> list[tuple[float, float, bool]]:
+def contact_arcs(problem, Q, omega: float | None = None) -> list[tuple[float, float, bool]]:
     """The period cut at the contact switches: ``[(theta_a, theta_b, in_contact), ...]`` covering ``[0, 2 pi]``."""
-    arcs, full = problem.arcs(Q)
+    arcs, full = problem.arcs(Q, omega)
     if full:
         return [(0.0, 2.0 * np.pi, True)]
     if not arcs:
@@ -220,8 +253,11 @@ def monodromy(problem, Q, omega: float) -> np.ndarray:
     m = sys.n_state
     free, rho = _linear_parts(problem)
     Phi = np.eye(m)
-    arcs = contact_arcs(problem, Q)
+    arcs = contact_arcs(problem, Q, omega)
     damped = sys.par[P_CC] != 0.0
+    no_pull = sys.par[P_NOPULL] != 0.0
+    if not _literal_contact(sys.par):
+        rho = max(rho, orbit_radius(problem, Q, omega))
     ta, tb, tc = _tableau()
     for idx, (a, b, contact) in enumerate(arcs):
         t0, t1 = a / omega, b / omega
@@ -232,11 +268,12 @@ def monodromy(problem, Q, omega: float) -> np.ndarray:
         else:
             seg = free(t1 - t0)
         Phi = seg @ Phi
-        if damped and idx < len(arcs) - 1:
+        # the force jumps (by its damping part) on entering, and on leaving unless it cannot pull
+        if damped and idx < len(arcs) - 1 and (not contact or not no_pull):
             Phi = _saltation(problem, Q, omega, b, entering=not contact) @ Phi
     if damped and len(arcs) > 1:
         # the switch at phase 0 (= 2 pi) closes the period
-        if arcs[0][2] != arcs[-1][2]:
+        if arcs[0][2] != arcs[-1][2] and (arcs[0][2] or not no_pull):
             Phi = _saltation(problem, Q, omega, 2.0 * np.pi, entering=arcs[0][2]) @ Phi
     return Phi
 

@@ -28,7 +28,7 @@ import numba as nb
 import numpy as np
 
 from .integrate import I_T_BELOW, I_T_STATUS, N_INFO, N_STATS, OK, advance
-from .model import P_H, gap_cs
+from .model import in_contact_cs
 
 MAX_PERIOD_MULTIPLE = 6
 LAG_BLOCKS = 6
@@ -172,8 +172,7 @@ def run_point(omega, y0, system, method, control, steady, record, result, stats)
     hstep = -1.0
     status = OK
     done = 0
-    dx, dy = gap_cs(y0, 1.0, 0.0, par)
-    contact = dx * dx + dy * dy > par[P_H] * par[P_H]
+    contact = in_contact_cs(y0, m // 2, 1.0, 0.0, omega, par)
     block = np.empty((BLOCK_PERIODS + 1, m))
     best_m = 0
     resid = math.inf
@@ -229,8 +228,7 @@ def run_point(omega, y0, system, method, control, steady, record, result, stats)
                     y0[i] = guess[i]
                 _project(proj, y0, strobe[0])
                 count = 1
-                dx, dy = gap_cs(y0, 1.0, 0.0, par)
-                contact = dx * dx + dy * dy > par[P_H] * par[P_H]
+                contact = in_contact_cs(y0, m // 2, 1.0, 0.0, omega, par)
                 jumps += 1
                 last_resid = math.inf
                 stagnant = 0
