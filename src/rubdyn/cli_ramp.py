@@ -14,6 +14,9 @@ from .cli_common import FormulationChoice, out
 from .errors import ConfigError
 
 
+MAX_ORDER = 4  # the waterfall keeps |omega| <= 4 Omega_max (the lines of interest; the file stays small)
+
+
 class ProfileChoice(str, Enum):
     linear = "linear"
     exponential = "exponential"
@@ -85,7 +88,7 @@ def ramp(
     wf = env = None
     if ds.sizes["time"] > 1 and np.ptp(ds.speed.values) > 0:
         try:
-            wf = waterfall(ds, "rotor", window=window)
+            wf = waterfall(ds, "rotor", window=window, max_frequency=MAX_ORDER * float(ds.speed.max()))
         except ValueError as exc:
             raise ConfigError(f"waterfall: {exc}") from None
         env = envelope(ds, bins=bins)
@@ -99,7 +102,7 @@ def ramp(
     summary.add_row("samples", f"{ds.sizes['time']} (dt {a['sample_step']:.4g})")
     summary.add_row("max |rotor|", f"{float(abs(ds.rotor_x + 1j * ds.rotor_y).max()):.5g}")
     if env is not None:
-        k = int(env.rotor_max.fillna(-1).argmax())
+        k = int(np.nanargmax(env.rotor_max.values))
         summary.add_row("at speed", f"{float(env.speed[k]):.4g}")
     summary.add_row("contact fraction", f"{float(ds.contact.mean()):.3g}")
     summary.add_row("max normal force", f"{float(ds.normal_force.max()):.5g}")

@@ -253,8 +253,8 @@ def build(cfg: Config) -> System:
 
 
 @nb.njit(cache=True)
-def speed_at(t, omega, par):
-    """``(cos phi, sin phi, Omega, Omega')`` at time ``t``: the shaft's phase and speed.
+def shaft_motion(t, omega, par):
+    """``(phi, Omega, Omega')`` at time ``t``: the shaft's phase, speed and acceleration.
 
     At constant speed (the default, ``par[P_PROFILE] = PROFILE_CONSTANT``)
     ``phi = omega t``. A ramp (`rubdyn.ramps`) stores its profile in ``par``:
@@ -265,8 +265,7 @@ def speed_at(t, omega, par):
     """
     kind = par[P_PROFILE]
     if kind == PROFILE_CONSTANT:
-        wt = omega * t
-        return math.cos(wt), math.sin(wt), omega, 0.0
+        return omega * t, omega, 0.0
     w0, w1 = par[P_W0], par[P_W1]
     if kind == PROFILE_LINEAR:
         rate, t1 = par[P_RATE], par[P_T1]
@@ -304,6 +303,13 @@ def speed_at(t, omega, par):
             dw = (par[w_at + lo + 1] - par[w_at + lo]) / (par[t_at + lo + 1] - par[t_at + lo])
             w = par[w_at + lo] + dw * tau
             phi = par[p_at + lo] + par[w_at + lo] * tau + 0.5 * dw * tau * tau
+    return phi, w, dw
+
+
+@nb.njit(cache=True)
+def speed_at(t, omega, par):
+    """``(cos phi, sin phi, Omega, Omega')`` at time ``t`` (`shaft_motion`)."""
+    phi, w, dw = shaft_motion(t, omega, par)
     return math.cos(phi), math.sin(phi), w, dw
 
 

@@ -73,15 +73,10 @@ def ramp_system(cfg: Config, profile: RampProfile) -> model.System:
 
 
 def speed_history(system: model.System, time: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(Omega, Omega', phi)`` of the system's profile at ``time`` (from `rubdyn.model.speed_at`)."""
-    out = np.empty((np.size(time), 4))
-    _speed_series(np.ascontiguousarray(time, dtype=float), system.par, out)
-    return out[:, 2], out[:, 3], np.unwrap(np.arctan2(out[:, 1], out[:, 0]))
-
-
-def _speed_series(time, par, out):
-    for k in range(time.shape[0]):
-        out[k] = model.speed_at(time[k], 1.0, par)
+    """``(Omega, Omega', phi)`` of the system's profile at ``time`` (`rubdyn.model.shaft_motion`)."""
+    time = np.ascontiguousarray(time, dtype=float)
+    out = np.array([model.shaft_motion(t, 1.0, system.par) for t in time]).reshape(-1, 3)
+    return out[:, 1], out[:, 2], out[:, 0]
 
 
 def read_profile_csv(path: str | Path) -> RampProfile:

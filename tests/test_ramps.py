@@ -1,0 +1,202 @@
+"""Speed ramps (issue 6): profiles, the tangential unbalance term, fast ramps through a resonance, slow ramps
+against the quasi-static sweep, and the `rubdyn ramp` command as a user runs it."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import xarray as xr
+from scipy.integrate import quad, solve_ivp
+
+import rubdyn
+from rubdyn.params import ramp_profile
+from rubdyn.ramps import ramp, ramp_system, speed_history
+from rubdyn.reference import reference_rhs
+from rubdyn.waterfall import envelope
+
+NO_CONTACT = dict(formulation="rotor-stator", contact=dict(clearance=1e3))
+
+
+def linear_profile(w0, w1, rate):
+    """``t -> (phi, Omega, Omega')`` of a linear ramp, written here independently of the package."""
+    a = math.copysign(rate, w1 - w0)
+    t1 = abs(w1 - w0) / rate
+
+    def f(t):
+        if t < t1:
+            return w0 * t + 0.5 * a * t * t, w0 + a * t, a
+        return w0 * t1 + 0.5 * a * t1 * t1 + w1 * (t - t1), w1, 0.0
+
+    return f
+
+
+@pytest.mark.parametrize(
+    "fields, omega",
+    [
+        (dict(kind="linear", start=2.0, stop=0.5, rate=0.01), lambda t: max(2.0 - 0.01 * t, 0.5)),
+        (dict(kind="exponential", start=2.0, stop=0.3, tau=40.0), lambda t: 0.3 + 1.7 * math.exp(-t / 40.0)),
+        (dict(kind="table", table=((5.0, 1.0), (25.0, 1.8), (45.0, 0.6), (60.0, 0.6))), lambda t: float(np.interp(t + 5.0, [5, 25, 45, 60], [1.0, 1.8, 0.6, 0.6]))),
+    ],
+)
+def test_phase_is_the_integral_of_the_speed(fields, omega):
+    prof = ramp_profile(**fields)
+    sys_ = ramp_system(rubdyn.Config(), prof)
+    t = np.linspace(0.0, prof.length, 37)
+    speed, accel, phase = speed_history(sys_, t)
+    assert np.allclose(speed, [omega(x) for x in t], rtol=1e-12, atol=1e-12)
+    expected = np.array([quad(omega, 0.0, x, limit=200, points=[20.0, 40.0] if fields["kind"] == "table" else None)[0] for x in t])
+    assert np.abs(phase - expected).max() < 1e-9 * max(1.0, expected.max())
+    inner = (t > 0.5) & (t < prof.length - 0.5) & ~np.isin(np.round(t, 6), [20.0, 40.0])
+    fd = np.array([(omega(x + 1e-5) - omega(x - 1e-5)) / 2e-5 for x in t])
+    assert np.allclose(accel[inner], fd[inner], atol=1e-7)
+
+
+def _run_vs_scipy(cfg, prof, scipy_profile, t_max=None):
+    ds = ramp(cfg, prof, settle=False)
+    X = np.stack([ds[v].values for v in ds.state.values], axis=1)
+    t = ds.time.values
+    if t_max is not None:
+        keep = t <= t_max
+        X, t = X[keep], t[keep]
+    sol = solve_ivp(reference_rhs(cfg, scipy_profile), (0.0, t[-1]), X[0], method="DOP853", rtol=1e-12, atol=1e-14, t_eval=t)
+    assert sol.success
+    return ds, X, sol.y.T
+
+
+@pytest.mark.parametrize("w0, w1", [(0.5, 1.5), (1.5, 0.5)])
+def test_fast_ramp_through_the_resonance_matches_scipy_and_linear_theory(w0, w1):
+    """A fast linear ramp of the Jeffcott rotor (no contact) through its critical speed.
+
+    Against scipy on the reference equations (with their own profile and their own
+    ``eps (Omega^2 - i Omega') e^{i phi}``); leaving the tangential term out of the reference
+    is visible. Linear theory (Lewis 1932): the peak is lower than the steady resonance peak and
+    is passed late, above the critical speed on a run-up and below it on a run-down.
+    """
+    rate = 0.01
+    cfg = rubdyn.Config(**NO_CONTACT, solver=dict(rtol=1e-11, atol=1e-13, initial="linear"))
+    prof = ramp_profile(kind="linear", start=w0, stop=w1, rate=rate)
+    ds, X, ref = _run_vs_scipy(cfg, prof, linear_profile(w0, w1, rate))
+    amp = np.abs(X[:, 0] + 1j * X[:, 1])
+    assert np.abs(ref - X)[:, :4].max() < 1e-7 * amp.max()
+    # without the i Omega' term the reference is a different problem
+    no_tangential = solve_ivp(
+        reference_rhs(cfg, lambda t: linear_profile(w0, w1, rate)(t)[:2] + (0.0,)),
+        (0.0, ds.time.values[-1]), X[0], method="DOP853", rtol=1e-10, atol=1e-12, t_eval=ds.time.values,
+    ).y.T
+    assert np.abs(no_tangential - X)[:, :4].max() > 1e3 * np.abs(ref - X)[:, :4].max()
+    speeds = np.linspace(0.5, 1.5, 20001)
+    steady = np.abs(np.array([rubdyn.model.linear_response(cfg, w)[0] for w in speeds]))
+    peak_speed = ds.speed.values[np.argmax(amp)]
+    w_crit = speeds[np.argmax(steady)]
+    assert amp.max() < 0.9 * steady.max()
+    if w1 > w0:
+        assert peak_speed > w_crit + 0.02
+    else:
+        assert peak_speed < w_crit - 0.02
+
+
+def test_rub_ramp_matches_scipy():
+    """A run-down with a partial rub and the tangential term, from the settled state at the start speed."""
+    cfg = rubdyn.Config(formulation="rotor-stator", rotor=dict(offset=(0.2, 0.0)), solver=dict(rtol=1e-11, atol=1e-13))
+    prof = ramp_profile(kind="linear", start=2.0, stop=1.7, rate=0.004)
+    ds = ramp(cfg, prof)
+    assert ds.attrs["start_from"].startswith("steady state")
+    assert 0.0 < ds.contact.mean() < 1.0
+    X = np.stack([ds[v].values for v in ds.state.values], axis=1)
+    t = ds.time.values
+    sol = solve_ivp(reference_rhs(cfg, linear_profile(2.0, 1.7, 0.004)), (0.0, t[-1]), X[0], method="DOP853", rtol=1e-12, atol=1e-14, t_eval=t)
+    assert np.abs(sol.y.T - X)[:, :4].max() < 1e-6 * np.abs(X[:, :4]).max()
+
+
+def test_slow_ramp_tends_to_the_steady_response_without_contact():
+    """The envelope of a slow run-down approaches the steady unbalance response, the more so the slower it is."""
+    cfg = rubdyn.Config(**NO_CONTACT, solver=dict(initial="linear"))
+    centres = np.round(np.arange(0.6, 1.41, 0.05), 3)
+    edges = np.column_stack([centres - 0.002, centres + 0.002]).ravel()
+    errors = []
+    for rate in (1e-3, 2.5e-4, 6.25e-5):
+        env = envelope(ramp(cfg, ramp_profile(kind="linear", start=1.45, stop=0.55, rate=rate)), bins=edges)
+        got = env.rotor_max.values[::2]
+        # steady amplitude: the largest |X| over each bin
+        grid = np.linspace(-0.002, 0.002, 41)
+        want = np.array([max(abs(rubdyn.model.linear_response(cfg, c + g)[0]) for g in grid) for c in centres])
+        errors.append(float(np.max(np.abs(got - want) / want)))
+    # the error (largest just past the resonance, where a run-down carries its resonant motion along)
+    # falls about in proportion to the rate
+    assert errors[-1] < 0.03
+    assert errors[0] > 2.5 * errors[1] > 6.0 * errors[2]
+
+
+def test_slow_ramp_follows_the_quasi_static_sweep_with_rub():
+    """A slow run-down and run-up through the rub range against the down/up sweeps (rotor-stator)."""
+    cfg = rubdyn.Config(formulation="rotor-stator")
+    speeds = np.round(np.arange(0.5, 1.81, 0.05), 3)
+    sw = rubdyn.sweep(cfg, speeds=speeds, direction="both")
+    edges = np.column_stack([speeds - 0.001, speeds + 0.001]).ravel()
+    for start, stop, direction in ((1.85, 0.45, "down"), (0.45, 1.85, "up")):
+        ds = ramp(cfg, ramp_profile(kind="linear", start=start, stop=stop, rate=1e-4))
+        assert ds.attrs["status"] == "ok"
+        got = envelope(ds, bins=edges).rotor_max.values[::2]
+        want = sw.rotor_max.sel(direction=direction).values
+        rel = np.abs(got - want) / want
+        # away from the jump near 1.4, where the ramp lags the sweep's jump, within the bin widths
+        assert np.median(rel) < 0.01
+        assert np.quantile(rel, 0.9) < 0.05
+
+
+def test_exponential_run_down_to_windmilling():
+    cfg = rubdyn.Config(formulation="coupled", solver=dict(transient_periods=100))
+    prof = ramp_profile(kind="exponential", start=1.6, stop=0.4, tau=60.0, duration=300.0)
+    ds = ramp(cfg, prof)
+    assert ds.attrs["status"] == "ok"
+    assert ds.speed.values[-1] == pytest.approx(0.4 + 1.2 * math.exp(-300.0 / 60.0), rel=1e-3)
+    assert "wing_y" in ds and ds.speed.attrs["units"] == "omega_r"
+    assert rubdyn.config_from_dataset(ds) == cfg
+
+
+def rubdyn_cli(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "rubdyn.cli", *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=600)
+
+
+def test_cli_ramp_table_profile(tmp_path):
+    table = tmp_path / "rundown.csv"
+    table.write_text("time, speed\n0, 1.9\n150, 1.2\n300, 1.0\n")
+    res = rubdyn_cli(
+        "ramp", "--formulation", "rotor-stator", "--profile", "table", "--table", table, "--decimate", "2",
+        "--out", "ramp.nc", "--plot", "wf.png", "--envelope-plot", "env.png", cwd=tmp_path,
+    )
+    assert res.returncode == 0, res.stderr
+    assert "max |rotor|" in res.stdout
+    ds = xr.open_dataset(tmp_path / "ramp.nc", engine="h5netcdf")
+    assert ds.attrs["analysis"] == "ramp" and ds.attrs["decimate"] == 2
+    assert np.allclose(ds.speed.values, np.interp(ds.time.values, [0, 150, 300], [1.9, 1.2, 1.0]), atol=1e-12)
+    wf = xr.open_dataset(tmp_path / "ramp.nc", engine="h5netcdf", group="waterfall")
+    env = xr.open_dataset(tmp_path / "ramp.nc", engine="h5netcdf", group="envelope")
+    assert wf.level_db.dims == ("window", "frequency") and "rotor_max" in env
+    assert (tmp_path / "wf.png").stat().st_size > 10_000 and (tmp_path / "env.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (("--profile", "linear", "--start", "2", "--stop", "0.2"), "needs 'rate'"),
+        (("--profile", "linear", "--start", "2", "--stop", "0.2", "--rate", "-1"), "rate"),
+        (("--profile", "exponential", "--start", "2", "--stop", "0.2", "--tau", "5", "--rate", "1"), "'rate' does not apply"),
+        (("--profile", "table"), "--table"),
+    ],
+)
+def test_cli_ramp_bad_input_is_one_line(tmp_path, args, message):
+    res = rubdyn_cli("ramp", *args, cwd=tmp_path)
+    assert res.returncode == 2
+    assert message in res.stderr and len(res.stderr.strip().splitlines()) == 1 and "Traceback" not in res.stderr
+
+
+def test_cli_ramp_table_rows_must_increase(tmp_path):
+    table = tmp_path / "bad.csv"
+    table.write_text("0, 1.0\n10, 1.2\n5, 1.1\n")
+    res = rubdyn_cli("ramp", "--profile", "table", "--table", table, cwd=tmp_path)
+    assert res.returncode == 2 and "row 3" in res.stderr
