@@ -16,7 +16,6 @@ option of `contact` switched on, one core: seconds per point and the cost relati
 from __future__ import annotations
 
 import argparse
-import math
 import time
 
 import numba
@@ -26,7 +25,7 @@ from scipy.integrate import solve_ivp
 import rubdyn
 from rubdyn.params import ramp_profile
 from rubdyn.ramps import ramp
-from rubdyn.reference import reference_rhs
+from rubdyn.reference import reference_linear_profile, reference_rhs
 from rubdyn.response import simulate_batch
 
 OPTIONS = {
@@ -36,18 +35,6 @@ OPTIONS = {
     "sliding friction R = 5": dict(friction_law="sliding", radius=5.0),
     "all three": dict(exponent=1.5, damping=0.2, friction_law="sliding", radius=5.0),
 }
-
-
-def linear_profile(w0: float, w1: float, rate: float):
-    a = math.copysign(rate, w1 - w0)
-    t1 = abs(w1 - w0) / rate
-
-    def f(t):
-        if t < t1:
-            return w0 * t + 0.5 * a * t * t, w0 + a * t, a
-        return w0 * t1 + 0.5 * a * t1 * t1 + w1 * (t - t1), w1, 0.0
-
-    return f
 
 
 def bench_ramp(formulation: str, start: float, stop: float, rate: float) -> None:
@@ -60,7 +47,7 @@ def bench_ramp(formulation: str, start: float, stop: float, rate: float) -> None
     X = np.stack([ds[v].values for v in ds.state.values], axis=1)
     t = ds.time.values
     t0 = time.perf_counter()
-    sol = solve_ivp(reference_rhs(cfg, linear_profile(start, stop, rate)), (0.0, t[-1]), X[0], method="DOP853",
+    sol = solve_ivp(reference_rhs(cfg, reference_linear_profile(start, stop, rate)), (0.0, t[-1]), X[0], method="DOP853",
                     rtol=cfg.solver.rtol, atol=cfg.solver.atol, t_eval=t)
     wall_scipy = time.perf_counter() - t0
     n = X.shape[1] // 2

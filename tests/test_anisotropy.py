@@ -28,6 +28,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 import rubdyn
+from test_crosscheck import relative_errors, states
 from rubdyn import hb, model
 from rubdyn.errors import ConfigError
 from rubdyn.params import config_from_dict
@@ -42,20 +43,6 @@ ANISO = dict(
 )
 ZR, ZS, GM, GK, GW, KW = 0.05, 0.05, 0.5, 2.0, 3.0, 1.6  # Table 1
 FACTOR_FIELDS = [("rotor", "stiffness_xy"), ("rotor", "damping_xy"), ("stator", "stiffness_xy"), ("stator", "damping_xy")]
-
-
-def states(ds):
-    return np.stack([ds[name].values for name in ds.state.values], axis=1)
-
-
-def relative_errors(actual, expected):
-    """Max abs difference / max abs value, for displacements and velocities separately."""
-    n = expected.shape[1] // 2
-    diff = np.abs(actual - expected)
-    return (
-        float(diff[:, :n].max() / np.abs(expected[:, :n]).max()),
-        float(diff[:, n:].max() / np.abs(expected[:, n:]).max()),
-    )
 
 
 # --------------------------------------------------------------------------

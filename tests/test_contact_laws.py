@@ -23,6 +23,7 @@ from rubdyn.params import config_from_dict
 from rubdyn.reference import reference_contact, reference_rhs
 
 LAWS = {
+    "paper": dict(),
     "hertz": dict(exponent=1.5),
     "no-pull": dict(damping=0.5),
     "paper-damping": dict(damping=0.5, damping_law="paper"),
@@ -61,11 +62,12 @@ def test_force_matches_the_reference_law(law):
     assert seen > 50
 
 
+@pytest.mark.parametrize("formulation", ["rotor-stator", "coupled"])
 @pytest.mark.parametrize("law", sorted(LAWS))
-def test_jacobian_and_speed_derivative_match_finite_differences(law):
+def test_jacobian_and_speed_derivative_match_finite_differences(law, formulation):
     """`contact_jacobian_cs` (what HB and Floquet use) against central differences of the force, and its
     returned ``df/dOmega`` against scaling every velocity and the speed together."""
-    cfg = rubdyn.Config(formulation="coupled", contact=LAWS[law], rotor=dict(offset=(0.1, 0.05)))
+    cfg = rubdyn.Config(formulation=formulation, contact=LAWS[law], rotor=dict(offset=(0.3, -0.2)))
     sys = model.build(cfg)
     n = sys.n_dof
     rng = np.random.default_rng(3)

@@ -15,7 +15,7 @@ import pytest
 import xarray as xr
 
 import rubdyn
-from rubdyn import hb, model
+from rubdyn import hb
 from rubdyn import stability as st
 from hb_oracles import (
     annular_rub,
@@ -39,28 +39,6 @@ def tight(cfg, **solver):
 # --------------------------------------------------------------------------
 # exact Jacobians
 # --------------------------------------------------------------------------
-
-
-@pytest.mark.parametrize("formulation", ["rotor-stator", "coupled"])
-@pytest.mark.parametrize("damping", [0.0, 0.7])
-def test_contact_jacobian_matches_finite_differences(formulation, damping):
-    cfg = rubdyn.Config(formulation=formulation, contact=dict(damping=damping), rotor=dict(offset=(0.3, -0.2)))
-    sys_ = model.build(cfg)
-    n = sys_.n_dof
-    rng = np.random.default_rng(7)
-    for _ in range(5):
-        q = rng.normal(size=2 * n) * 2.0
-        c, s, w = math.cos(0.7), math.sin(0.7), 1.3
-        J = np.zeros((2, 2 * n))
-        model.contact_jacobian_cs(q, n, c, s, w, sys_.par, J)
-        fd = np.zeros_like(J)
-        for j in range(2 * n):
-            e = np.zeros(2 * n)
-            e[j] = 1e-6
-            fp = np.array(model.contact_force_cs(q + e, n, c, s, w, sys_.par))
-            fm = np.array(model.contact_force_cs(q - e, n, c, s, w, sys_.par))
-            fd[:, j] = (fp - fm) / 2e-6
-        assert np.abs(J - fd).max() < 1e-7 * max(1.0, np.abs(J).max())
 
 
 def _partial_rub_point(cfg, speed, harmonics):

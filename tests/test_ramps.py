@@ -15,23 +15,10 @@ from scipy.integrate import quad, solve_ivp
 import rubdyn
 from rubdyn.params import ramp_profile
 from rubdyn.ramps import ramp, ramp_system, speed_history
-from rubdyn.reference import reference_rhs
+from rubdyn.reference import reference_linear_profile, reference_rhs
 from rubdyn.waterfall import envelope
 
 NO_CONTACT = dict(formulation="rotor-stator", contact=dict(clearance=1e3))
-
-
-def linear_profile(w0, w1, rate):
-    """``t -> (phi, Omega, Omega')`` of a linear ramp, written here independently of the package."""
-    a = math.copysign(rate, w1 - w0)
-    t1 = abs(w1 - w0) / rate
-
-    def f(t):
-        if t < t1:
-            return w0 * t + 0.5 * a * t * t, w0 + a * t, a
-        return w0 * t1 + 0.5 * a * t1 * t1 + w1 * (t - t1), w1, 0.0
-
-    return f
 
 
 @pytest.mark.parametrize(
@@ -79,12 +66,12 @@ def test_fast_ramp_through_the_resonance_matches_scipy_and_linear_theory(w0, w1)
     rate = 0.01
     cfg = rubdyn.Config(**NO_CONTACT, solver=dict(rtol=1e-11, atol=1e-13, initial="linear"))
     prof = ramp_profile(kind="linear", start=w0, stop=w1, rate=rate)
-    ds, X, ref = _run_vs_scipy(cfg, prof, linear_profile(w0, w1, rate))
+    ds, X, ref = _run_vs_scipy(cfg, prof, reference_linear_profile(w0, w1, rate))
     amp = np.abs(X[:, 0] + 1j * X[:, 1])
     assert np.abs(ref - X)[:, :4].max() < 1e-7 * amp.max()
     # without the i Omega' term the reference is a different problem
     no_tangential = solve_ivp(
-        reference_rhs(cfg, lambda t: linear_profile(w0, w1, rate)(t)[:2] + (0.0,)),
+        reference_rhs(cfg, lambda t: reference_linear_profile(w0, w1, rate)(t)[:2] + (0.0,)),
         (0.0, ds.time.values[-1]), X[0], method="DOP853", rtol=1e-10, atol=1e-12, t_eval=ds.time.values,
     ).y.T
     assert np.abs(no_tangential - X)[:, :4].max() > 1e3 * np.abs(ref - X)[:, :4].max()
@@ -108,7 +95,7 @@ def test_rub_ramp_matches_scipy():
     assert 0.0 < ds.contact.mean() < 1.0
     X = np.stack([ds[v].values for v in ds.state.values], axis=1)
     t = ds.time.values
-    sol = solve_ivp(reference_rhs(cfg, linear_profile(2.0, 1.7, 0.004)), (0.0, t[-1]), X[0], method="DOP853", rtol=1e-12, atol=1e-14, t_eval=t)
+    sol = solve_ivp(reference_rhs(cfg, reference_linear_profile(2.0, 1.7, 0.004)), (0.0, t[-1]), X[0], method="DOP853", rtol=1e-12, atol=1e-14, t_eval=t)
     assert np.abs(sol.y.T - X)[:, :4].max() < 1e-6 * np.abs(X[:, :4]).max()
 
 
@@ -200,3 +187,29 @@ def test_cli_ramp_table_rows_must_increase(tmp_path):
     table.write_text("0, 1.0\n10, 1.2\n5, 1.1\n")
     res = rubdyn_cli("ramp", "--profile", "table", "--table", table, cwd=tmp_path)
     assert res.returncode == 2 and "row 3" in res.stderr
+
+
+def test_runaway_during_a_ramp_is_reported_and_ends_the_record():
+    cfg = rubdyn.Config(formulation="rotor-stator", contact=dict(friction=0.3, clearance=0.5), solver=dict(initial="linear"))
+    ds = ramp(cfg, ramp_profile(kind="linear", start=1.2, stop=0.9, rate=1e-3), settle=False)
+    assert ds.attrs["status"] == "runaway"
+    assert "dry whip" in ds.attrs["message"]
+    assert ds.time.values[-1] <= ds.attrs["runaway_time"] < 300.0
+    assert np.all(np.isfinite(ds.rotor_x.values))
+
+
+def test_cli_ramp_in_rpm_with_a_dimensional_config(tmp_path):
+    cfg = tmp_path / "dim.toml"
+    cfg.write_text('formulation = "rotor-stator"\n[dimensional]\nrotor_mass = 250.0\nrotor_stiffness = 2.5e7\n')
+    omega_r = math.sqrt(2.5e7 / 250.0)
+    res = rubdyn_cli("ramp", cfg, "--rpm", "--start", "4000", "--stop", "3000", "--rate", "100", "--out", "r.nc", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert "rpm" in res.stdout and " s)" in res.stdout
+    ds = xr.open_dataset(tmp_path / "r.nc", engine="h5netcdf")
+    rpm = ds.speed.values * omega_r * 60.0 / (2.0 * math.pi)
+    seconds = ds.time.values / omega_r
+    assert rpm[0] == pytest.approx(4000.0, rel=1e-12)
+    assert np.allclose(rpm, 4000.0 - 100.0 * seconds, rtol=1e-12)
+    assert seconds[-1] == pytest.approx(10.0, abs=2 * float(ds.attrs["sample_step"]) / omega_r)
+    bad = rubdyn_cli("ramp", "--rpm", "--start", "4000", "--stop", "3000", "--rate", "100", cwd=tmp_path)
+    assert bad.returncode == 2 and "[dimensional]" in bad.stderr

@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
 from scipy.integrate import solve_ivp
 
 import rubdyn
@@ -37,7 +36,7 @@ def largest_lyapunov(cfg: rubdyn.Config, speed: float, state: np.ndarray, period
     return total / (periods * period)
 
 
-def run(formulation: str, speed: float, **sections) -> "xr.Dataset":  # noqa: F821
+def run(formulation: str, speed: float, **sections):
     return rubdyn.simulate(rubdyn.Config(formulation=formulation, **sections), speed)
 
 

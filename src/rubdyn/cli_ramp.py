@@ -32,6 +32,7 @@ def ramp(
     tau: Annotated[Optional[float], typer.Option(help="Time constant of an exponential ramp, in 1/omega_r.", show_default=False)] = None,
     duration: Annotated[Optional[float], typer.Option(help="Length of an exponential ramp (default 5 tau).", show_default=False)] = None,
     table: Annotated[Optional[Path], typer.Option(help="CSV file of 'time, speed' rows for --profile table (header row allowed).", show_default=False)] = None,
+    rpm: Annotated[bool, typer.Option("--rpm", help="Speeds in rpm, --rate in rpm/s, times (--tau, --duration, the table's) in s; needs a [dimensional] config.")] = False,
     formulation: Annotated[Optional[FormulationChoice], typer.Option("--formulation", "-f", help="Override the config's formulation.", show_default=False)] = None,
     dt: Annotated[Optional[float], typer.Option(help="Sample step of the record (default: 32 samples per period at the highest speed).", show_default=False)] = None,
     decimate: Annotated[int, typer.Option(help="Write every k-th sample of the time history (the waterfall and envelope use all).", min=1)] = 1,
@@ -59,22 +60,24 @@ def ramp(
     from .plots import save_figure
     from .plots_ramp import envelope_figure, waterfall_figure
     from .ramps import ramp as run
-    from .ramps import read_profile_csv
+    from .ramps import normalised_fields, read_table_csv
     from .results import write_netcdf
     from .waterfall import envelope, waterfall
 
     cfg = _load(config, formulation)
+    fields = dict(kind=profile.value, start=start, stop=stop, rate=rate, tau=tau, duration=duration)
     if profile is ProfileChoice.table:
         if table is None:
             raise ConfigError("--profile table needs --table FILE.csv")
-        for name, value in (("--start", start), ("--stop", stop), ("--rate", rate), ("--tau", tau), ("--duration", duration)):
-            if value is not None:
-                raise ConfigError(f"{name} does not apply to --profile table (the CSV gives the speeds)")
-        prof = read_profile_csv(table)
-    else:
-        if table is not None:
-            raise ConfigError(f"--table applies to --profile table only, not {profile.value}")
-        prof = ramp_profile("ramp", kind=profile.value, start=start, stop=stop, rate=rate, tau=tau, duration=duration)
+        for name in ("start", "stop", "rate", "tau", "duration"):
+            if fields[name] is not None:
+                raise ConfigError(f"--{name} does not apply to --profile table (the CSV gives the speeds)")
+        fields = dict(kind="table", table=read_table_csv(table))
+    elif table is not None:
+        raise ConfigError(f"--table applies to --profile table only, not {profile.value}")
+    if rpm:
+        fields = normalised_fields(cfg, **fields)
+    prof = ramp_profile(str(table) if table is not None else "ramp", **fields)
     sweep_ds = None
     if overlay is not None:
         if not overlay.is_file():
@@ -98,12 +101,15 @@ def ramp(
     summary.add_column("value", justify="right")
     summary.add_row("status", a["status"])
     summary.add_row("started from", a["start_from"])
-    summary.add_row("duration", f"{ds.time.values[-1]:.6g} of {a['ramp_duration']:.6g}")
+    dim = cfg.dimensional
+    seconds = f" ({ds.time.values[-1] / dim.omega_r:.4g} s)" if dim is not None else ""
+    summary.add_row("duration", f"{ds.time.values[-1]:.6g} of {a['ramp_duration']:.6g}{seconds}")
     summary.add_row("samples", f"{ds.sizes['time']} (dt {a['sample_step']:.4g})")
     summary.add_row("max |rotor|", f"{float(abs(ds.rotor_x + 1j * ds.rotor_y).max()):.5g}")
     if env is not None:
         k = int(np.nanargmax(env.rotor_max.values))
-        summary.add_row("at speed", f"{float(env.speed[k]):.4g}")
+        at = float(env.speed[k])
+        summary.add_row("at speed", f"{at:.4g}" + (f" ({at * dim.omega_r * 60.0 / (2.0 * np.pi):.5g} rpm)" if dim is not None else ""))
     summary.add_row("contact fraction", f"{float(ds.contact.mean()):.3g}")
     summary.add_row("max normal force", f"{float(ds.normal_force.max()):.5g}")
     summary.add_row("steps", f"{a['n_steps']} (+{a['n_rejected']} rejected), {a['n_events']} contact switches")

@@ -62,7 +62,7 @@ import xarray as xr
 
 from . import model
 from .errors import ConfigError
-from .model import P_CC, P_ERX, P_ERY, P_ESX, P_ESY, P_H, P_NOPULL
+from .model import P_CC, P_ERX, P_ERY, P_ESX, P_ESY, P_NOPULL
 from .params import Config
 from .results import LENGTH_UNITS, provenance
 
@@ -962,7 +962,7 @@ def harmonic_balance(
     contact fraction, ``stability`` label, settings and provenance.
     """
     from .response import check_speed
-    from .stability import STABILITY_METHODS, floquet_multipliers, label, max_modulus
+    from .stability import STABILITY_METHODS, floquet_multipliers
 
     omega = check_speed(speed)
     if stability not in STABILITY_METHODS:

@@ -79,8 +79,33 @@ def speed_history(system: model.System, time: np.ndarray) -> tuple[np.ndarray, n
     return out[:, 1], out[:, 2], out[:, 0]
 
 
-def read_profile_csv(path: str | Path) -> RampProfile:
-    """A table profile from a CSV file of ``time, speed`` rows (``1/omega_r``, ``Omega/omega_r``); a header row is allowed."""
+def normalised_fields(cfg: Config, **fields) -> dict:
+    """Ramp fields given in rpm, rpm/s and s (a ``[dimensional]`` config) as normalised ones.
+
+    ``start``, ``stop`` in rpm become ``Omega/omega_r``; ``rate`` in rpm/s
+    becomes ``omega_r^2`` units; ``tau``, ``duration`` in s and a table of
+    ``(s, rpm)`` rows become ``1/omega_r`` and ``Omega/omega_r``.
+    """
+    if cfg.dimensional is None:
+        raise ConfigError("ramp speeds in rpm need a [dimensional] config (omega_r is unknown)")
+    w_r = cfg.dimensional.omega_r
+    per_rpm = 2.0 * math.pi / 60.0 / w_r
+    out = dict(fields)
+    for key in ("start", "stop"):
+        if out.get(key) is not None:
+            out[key] = out[key] * per_rpm
+    if out.get("rate") is not None:
+        out["rate"] = out["rate"] * per_rpm / w_r
+    for key in ("tau", "duration"):
+        if out.get(key) is not None:
+            out[key] = out[key] * w_r
+    if out.get("table") is not None:
+        out["table"] = tuple((t * w_r, v * per_rpm) for t, v in out["table"])
+    return out
+
+
+def read_table_csv(path: str | Path) -> tuple[tuple[float, float], ...]:
+    """``(time, speed)`` rows of a CSV file (a header row and ``#`` comments are allowed)."""
     p = Path(path)
     if not p.is_file():
         raise ConfigError(f"{p}: ramp table file not found")
@@ -99,7 +124,12 @@ def read_profile_csv(path: str | Path) -> RampProfile:
         if len(values) != 2:
             raise ConfigError(f"{p}:{number}: expected two numbers 'time, speed', got {len(values)}")
         rows.append((values[0], values[1]))
-    return ramp_profile(str(p), kind="table", table=tuple(rows))
+    return tuple(rows)
+
+
+def read_profile_csv(path: str | Path) -> RampProfile:
+    """A table profile from a CSV file of ``time, speed`` rows (``1/omega_r``, ``Omega/omega_r``)."""
+    return ramp_profile(str(path), kind="table", table=read_table_csv(path))
 
 
 def ramp(

@@ -111,3 +111,20 @@ def reference_rhs(cfg: Config, omega):
         return np.array([q[5], q[6], q[7], q[8], q[9], ar.real, ar.imag, as_.real, as_.imag, aw])
 
     return f
+
+
+def reference_linear_profile(w0: float, w1: float, rate: float):
+    """``t -> (phi, Omega, Omega')`` of a linear ramp from ``w0`` to ``w1`` at ``|Omega'| = rate``, then constant.
+
+    Written from the definition, independently of `rubdyn.model.shaft_motion`, for
+    `reference_rhs` in tests and benchmarks.
+    """
+    a = math.copysign(rate, w1 - w0)
+    t1 = abs(w1 - w0) / rate
+
+    def profile(t):
+        if t < t1:
+            return w0 * t + 0.5 * a * t * t, w0 + a * t, a
+        return w0 * t1 + 0.5 * a * t1 * t1 + w1 * (t - t1), w1, 0.0
+
+    return profile

@@ -27,7 +27,6 @@ from .params import Config
 from .results import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
 from .steady import (
     N_RESULT,
-    R_CONTACT,
     R_STATUS,
     R_T,
     R_T_BELOW,

@@ -298,7 +298,6 @@ def _saltation(problem, Q, omega: float, theta: float, entering: bool) -> np.nda
     from .hb import state_at
 
     sys = problem.system
-    n = sys.n_dof
     y = state_at(problem, Q, omega, theta)
     t = theta / omega
     f_free = np.empty(sys.n_state)
