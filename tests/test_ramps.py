@@ -10,9 +10,12 @@ import sys
 import numpy as np
 import pytest
 import xarray as xr
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.integrate import quad, solve_ivp
 
 import rubdyn
+from rubdyn.errors import ConfigError
 from rubdyn.params import ramp_profile
 from rubdyn.ramps import ramp, ramp_system, speed_history
 from rubdyn.reference import reference_linear_profile, reference_rhs
@@ -213,3 +216,29 @@ def test_cli_ramp_in_rpm_with_a_dimensional_config(tmp_path):
     assert seconds[-1] == pytest.approx(10.0, abs=2 * float(ds.attrs["sample_step"]) / omega_r)
     bad = rubdyn_cli("ramp", "--rpm", "--start", "4000", "--stop", "3000", "--rate", "100", cwd=tmp_path)
     assert bad.returncode == 2 and "[dimensional]" in bad.stderr
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    kind=st.sampled_from(["linear", "exponential", "table"]),
+    start=st.one_of(st.none(), st.floats(-1, 3)),
+    stop=st.one_of(st.none(), st.floats(-1, 3)),
+    rate=st.one_of(st.none(), st.floats(-1, 1), st.just(math.nan)),
+    tau=st.one_of(st.none(), st.floats(-10, 100)),
+    rows=st.one_of(st.none(), st.lists(st.tuples(st.floats(-10, 100), st.floats(-1, 3)), max_size=5)),
+)
+def test_ramp_profile_input_is_valid_or_one_clear_line(kind, start, stop, rate, tau, rows):
+    """Any combination of fields gives a usable profile or a ConfigError of one line naming a field."""
+    fields = dict(kind=kind, start=start, stop=stop, rate=rate, tau=tau, table=None if rows is None else tuple(rows))
+    try:
+        prof = ramp_profile(**fields)
+    except ConfigError as exc:
+        text = str(exc)
+        assert "\n" not in text and text.startswith("ramp: ")
+        assert any(word in text for word in ("start", "stop", "rate", "tau", "table", "row", "duration"))
+        return
+    low, high = prof.speeds
+    assert 0 < low <= high and prof.length > 0 and math.isfinite(prof.length)
+    sys_ = ramp_system(rubdyn.Config(), prof)
+    speed, _, phase = speed_history(sys_, np.linspace(0.0, prof.length, 11))
+    assert np.all(speed >= low * (1 - 1e-12)) and np.all(speed <= high * (1 + 1e-12)) and np.all(np.diff(phase) > 0)

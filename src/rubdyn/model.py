@@ -38,8 +38,9 @@ DOF_NAMES = ("rotor_x", "rotor_y", "stator_x", "stator_y", "wing_y")
 # appends its nodes after P_NODES).
 P_H, P_KC, P_CC, P_MU, P_ERX, P_ERY, P_ESX, P_ESY = range(8)
 P_EXP, P_NOPULL, P_SLIDING, P_RADIUS, P_VREG = range(8, 13)
-P_PROFILE, P_W0, P_W1, P_RATE, P_T1, P_NODES = range(13, 19)
-N_PAR = 19
+P_OPTIONS = 13  # 0: the paper's contact law (eq. 2-3 as printed), 1: an option of `rubdyn.params.Contact` is on
+P_PROFILE, P_W0, P_W1, P_RATE, P_T1, P_NODES = range(14, 20)
+N_PAR = 20
 PROFILE_CONSTANT, PROFILE_LINEAR, PROFILE_EXPONENTIAL, PROFILE_TABLE = 0.0, 1.0, 2.0, 3.0
 
 
@@ -236,6 +237,9 @@ def build(cfg: Config) -> System:
     par[P_RADIUS] = cfg.contact.radius
     par[P_VREG] = cfg.contact.slip_regularisation
     par[P_PROFILE] = PROFILE_CONSTANT
+    c = cfg.contact
+    literal = c.exponent == 1.0 and (c.damping == 0.0 or c.damping_law == "paper")
+    par[P_OPTIONS] = 0.0 if literal and c.friction_law == "paper" else 1.0
     return System(
         steady_projection=_steady_projection(cfg, n),
         formulation=cfg.formulation,
@@ -385,13 +389,38 @@ def contact_force_cs(q, n, c, s, omega, par):
     """Contact force ``f_c`` (eq. 2-3 and the options of `rubdyn.params.Contact`) as ``(fx, fy)``.
 
     Default: ``f_c = (1 + i mu)(k_c delta + c_c delta')`` of eq. 2-3. Otherwise
-    the normal force is radial, ``(k_c pen^e + c_c pen') d/|d|``, and the
-    sliding friction law replaces ``mu`` by ``mu s(v_slip)``.
+    (`_contact_force_options`) the normal force is radial,
+    ``(k_c pen^e + c_c pen') d/|d|``, and the sliding friction law replaces
+    ``mu`` by ``mu s(v_slip)``.
     Evaluated on the contact branch whatever ``|d|`` is (its smooth extension
     below ``h`` and, for ``no-pull``, below zero normal force): the integrator
     decides which branch holds (`switch_value`), so each step sees a smooth
     right-hand side. ``c, s`` are ``cos, sin(phi)``; ``omega`` the speed.
     """
+    if par[P_OPTIONS] != 0.0:
+        return _contact_force_options(q, n, c, s, omega, par)
+    # the paper's law, kept apart from the options: it is the hot path of every default run
+    dx, dy = gap_cs(q, c, s, par)
+    rad = math.sqrt(dx * dx + dy * dy)
+    if rad == 0.0:
+        return 0.0, 0.0
+    h = par[P_H]
+    scale = 1.0 - h / rad
+    fnx = par[P_KC] * scale * dx
+    fny = par[P_KC] * scale * dy
+    cc = par[P_CC]
+    if cc != 0.0:
+        vx, vy = gap_velocity_cs(q, n, c, s, omega, par)
+        radial = h * (dx * vx + dy * vy) / (rad * rad * rad)
+        fnx += cc * (scale * vx + radial * dx)
+        fny += cc * (scale * vy + radial * dy)
+    mu = par[P_MU]
+    return fnx - mu * fny, fny + mu * fnx
+
+
+@nb.njit(cache=True)
+def _contact_force_options(q, n, c, s, omega, par):
+    """`contact_force_cs` with an option of `rubdyn.params.Contact` on."""
     dx, dy = gap_cs(q, c, s, par)
     rad = math.sqrt(dx * dx + dy * dy)
     if rad == 0.0:
@@ -634,7 +663,11 @@ def rhs(t, q, contact, omega, lin, frc, cin, par, out):
     ``i Omega'`` (tangential) term is zero.
     """
     n = lin.shape[0]
-    c, s, w, dw = speed_at(t, omega, par)
+    if par[P_PROFILE] == PROFILE_CONSTANT:
+        wt = omega * t
+        c, s, w, dw = math.cos(wt), math.sin(wt), omega, 0.0
+    else:
+        c, s, w, dw = speed_at(t, omega, par)
     w2c = w * w * c
     w2s = w * w * s
     if dw != 0.0:

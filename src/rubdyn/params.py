@@ -18,6 +18,7 @@ from typing import Annotated, Any, Literal
 
 import tomli_w
 from pydantic import (
+    AfterValidator,
     BaseModel,
     BeforeValidator,
     ConfigDict,
@@ -25,6 +26,8 @@ from pydantic import (
     ValidationError,
     model_validator,
 )
+
+from pydantic_core import PydanticCustomError
 
 from .errors import ConfigError
 
@@ -54,9 +57,6 @@ def _factors(lower: float, strict: bool):
     The error is raised on the whole field (not an element), so `_format_error`
     names the field, shows the pair and says the bound in one line.
     """
-    from pydantic import AfterValidator
-    from pydantic_core import PydanticCustomError
-
     bound = f"> {lower:g}" if strict else f">= {lower:g}"
 
     def check(value: tuple[float, float]) -> tuple[float, float]:
@@ -372,6 +372,8 @@ class RampProfile(_Section):
                     raise ValueError(f"table row {k + 1}: time must be finite and speed a finite number > 0, got ({t}, {w})")
                 if k and t <= rows[k - 1][0]:
                     raise ValueError(f"table row {k + 1}: times must increase strictly, got {t} after {rows[k - 1][0]}")
+        if not math.isfinite(self.length):
+            raise ValueError(f"the {self.kind} ramp would last {self.length} time units: use a larger rate or a shorter ramp")
         return self
 
     @property
