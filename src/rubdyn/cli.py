@@ -232,6 +232,13 @@ def modes(
             cells += [f"{hz:.5g}", f"{hz * 60:.5g}"]
         table.add_row(*cells)
     out.print(table)
+    anisotropic = any(f[0] != f[1] for f in (cfg.rotor.stiffness_xy, cfg.rotor.damping_xy, cfg.stator.stiffness_xy, cfg.stator.damping_xy))
+    if anisotropic and "planar" in set(whirl):
+        out.print(
+            "planar modes: the x and y supports differ, so x and y vibrate separately; between the two "
+            "planar critical speeds of a part its unbalance response whirls backward",
+            highlight=False,
+        )
     if cfg.formulation == "paper":
         out.print(
             "paper formulation: rotor/stator motion relative to the wing is the rotor-stator motion; "

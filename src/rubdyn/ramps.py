@@ -17,6 +17,7 @@ import time as _time
 from collections.abc import Callable
 from pathlib import Path
 
+import numba as nb
 import numpy as np
 import xarray as xr
 
@@ -75,8 +76,15 @@ def ramp_system(cfg: Config, profile: RampProfile) -> model.System:
 def speed_history(system: model.System, time: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(Omega, Omega', phi)`` of the system's profile at ``time`` (`rubdyn.model.shaft_motion`)."""
     time = np.ascontiguousarray(time, dtype=float)
-    out = np.array([model.shaft_motion(t, 1.0, system.par) for t in time]).reshape(-1, 3)
+    out = np.empty((time.size, 3))
+    _shaft_series(time, system.par, out)
     return out[:, 1], out[:, 2], out[:, 0]
+
+
+@nb.njit(cache=True)
+def _shaft_series(time, par, out):
+    for k in range(time.shape[0]):
+        out[k, 0], out[k, 1], out[k, 2] = model.shaft_motion(time[k], 1.0, par)
 
 
 def normalised_fields(cfg: Config, **fields) -> dict:

@@ -9,6 +9,7 @@ Nothing in the package's solvers calls it.
 
 from __future__ import annotations
 
+import cmath
 import math
 
 import numpy as np
@@ -26,9 +27,10 @@ def reference_contact(cfg: Config):
     c = cfg.contact
     h, gc, cc, mu, e = c.clearance, c.stiffness_ratio, c.damping, c.friction, c.exponent
     literal = e == 1.0 and (cc == 0.0 or c.damping_law == "paper")
+    paper_case = e == 1.0 and cc == 0.0 and c.friction_law == "paper"
 
     def contact(phi, omega, rr, rs, vr, vs):
-        rot = np.exp(1j * phi)
+        rot = cmath.exp(1j * phi)
         d = rr + eps_r * rot - rs - eps_s
         dd = vr + 1j * omega * eps_r * rot - vs
         ad = abs(d)
@@ -36,6 +38,8 @@ def reference_contact(cfg: Config):
             return 0.0
         u = d / ad
         pen = ad - h
+        if paper_case:
+            return (1 + 1j * mu) * gc * pen * u  # eq. 2-3 without contact damping
         pen_rate = (u.conjugate() * dd).real
         if literal:
             # eq. 2: f_n = k_c delta + c_c delta', delta = pen u, u' = (d' - pen' u)/|d|
@@ -75,8 +79,12 @@ def reference_rhs(cfg: Config, omega):
     (kxr, kyr), (cxr, cyr) = cfg.rotor.stiffness_xy, cfg.rotor.damping_xy
     (kxs, kys), (cxs, cys) = cfg.stator.stiffness_xy, cfg.stator.damping_xy
 
+    isotropic = (kxr, kyr, cxr, cyr, kxs, kys, cxs, cys) == (1.0,) * 8
+
     def support(k, kx, ky, c, cx, cy, u, du):
         """Support reaction on a part whose support deflection is ``u`` (rate ``du``): per axis."""
+        if isotropic:
+            return k * u + c * du
         return k * (kx * u.real + 1j * ky * u.imag) + c * (cx * du.real + 1j * cy * du.imag)
 
     def f(t, q):
@@ -85,7 +93,7 @@ def reference_rhs(cfg: Config, omega):
             vr, vs = q[4] + 1j * q[5], q[6] + 1j * q[7]
             phi, spd, dspd = profile(t)
             fc = contact(phi, spd, rr, rs, vr, vs)
-            unb = eps_m * (spd * spd - 1j * dspd) * np.exp(1j * phi)
+            unb = eps_m * (spd * spd - 1j * dspd) * cmath.exp(1j * phi)
             ar = -support(1.0, kxr, kyr, 2 * zr, cxr, cyr, rr, vr) - fc + unb
             as_ = (-support(gk, kxs, kys, c_s, cxs, cys, rs, vs) + fc) / gm
             return np.array([q[4], q[5], q[6], q[7], ar.real, ar.imag, as_.real, as_.imag])
@@ -93,7 +101,7 @@ def reference_rhs(cfg: Config, omega):
         vr, vs, vw = q[5] + 1j * q[6], q[7] + 1j * q[8], q[9]
         phi, spd, dspd = profile(t)
         fc = contact(phi, spd, rr, rs, vr, vs)
-        unb = eps_m * (spd * spd - 1j * dspd) * np.exp(1j * phi)
+        unb = eps_m * (spd * spd - 1j * dspd) * cmath.exp(1j * phi)
         if form == "paper":
             # u = r - i w obeys eq. 6-7; the wing is driven by Im(unbalance) alone
             aw = (unb.imag - c_w * vw - kw * w) / gw
