@@ -223,3 +223,27 @@ def test_sigterm_then_same_command_resumes(serial, tmp_path) -> None:
     assert again.returncode == 0, again.stderr
     assert f"{done} already done" in again.stdout
     assert_same(open_store(store), serial)
+
+
+def test_a_grid_axis_of_names_compares_contact_laws(tmp_path) -> None:
+    """A categorical axis (``values = ["paper", "sliding"]``): each task runs its law, as `rubdyn.sweep` would."""
+    import rubdyn
+
+    text = STUDY.replace('name = "contact.friction"\nvalues = [0.05, 0.15]', 'name = "contact.friction_law"\nvalues = ["paper", "sliding"]')
+    text = text.replace("[config.solver]", '[config.contact]\nradius = 0.5\n[config.solver]')
+    study = load_study(write(tmp_path, text))
+    assert [study.config(k).contact.friction_law for k in range(study.n_tasks)] == ["paper"] * 3 + ["sliding"] * 3
+    run_study(study, tmp_path / "laws.zarr", scheduler="serial")
+    ds = open_store(tmp_path / "laws.zarr")
+    assert list(ds.contact_friction_law.values) == ["paper", "sliding"]
+    assert np.all(ds.task_status.values == 1)
+    direct = rubdyn.sweep(study.config(4), speeds=study.speeds, direction="up")
+    got = ds.rotor_max.sel(contact_friction_law="sliding").isel(contact_clearance=1).sel(direction="up").values
+    np.testing.assert_array_equal(got, direct.rotor_max.sel(direction="up").values)
+    assert not np.array_equal(got, ds.rotor_max.sel(contact_friction_law="paper").isel(contact_clearance=1).sel(direction="up").values)
+    from rubdyn.plots import study_maps_figure
+
+    study_maps_figure(ds, "up").savefig(tmp_path / "laws.png")
+    bad = text.replace('values = ["paper", "sliding"]', 'values = ["paper", "coulomb"]')
+    with pytest.raises(ConfigError, match="contact.friction_law"):
+        load_study(write(tmp_path, bad, "bad.toml"))

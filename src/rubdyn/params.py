@@ -416,15 +416,18 @@ def ramp_profile(source: str = "ramp", **fields: Any) -> RampProfile:
 def _format_error(exc: ValidationError, source: str | None = None, prefix: str | None = None) -> str:
     """One line naming the first offending field, its value and the allowed range."""
     err = exc.errors()[0]
-    parts = [str(part) for part in err["loc"] if not isinstance(part, int)]
+    # pydantic names the branches of a union in the location ("list[float]"); they are not fields
+    parts = [str(part) for part in err["loc"] if not isinstance(part, int) and "[" not in str(part)]
     if prefix:
         parts.insert(0, prefix)
     loc = ".".join(parts)
     kind = err["type"]
     if kind == "value_error":
         msg = str(err["msg"]).removeprefix("Value error, ")
-    elif kind.startswith("tuple") or (isinstance(err["loc"][-1], int) and kind != "extra_forbidden"):
+    elif kind.startswith("tuple") or (isinstance(err["loc"][-1], int) and kind != "extra_forbidden" and _is_pair(err["loc"])):
         msg = f"{loc}: must be a pair [x, y] of finite numbers"
+    elif isinstance(err["loc"][-1], int) and kind != "extra_forbidden":
+        msg = f"{loc}[{err['loc'][-1]}] = {err.get('input')!r}: {err['msg']}"
     elif kind == "extra_forbidden":
         msg = f"unknown key '{loc}'"
         allowed = _allowed_keys(tuple(parts[:-1]))
@@ -438,6 +441,22 @@ def _format_error(exc: ValidationError, source: str | None = None, prefix: str |
     if more:
         msg += f" (and {more} more problem{'s' if more > 1 else ''})"
     return f"{source}: {msg}" if source else msg
+
+
+def _is_pair(loc: tuple) -> bool:
+    """Whether the field at ``loc`` (ending in an element index) is an ``[x, y]`` pair of the Config."""
+    parts = [str(p) for p in loc if not isinstance(p, int)]
+    model: type[BaseModel] = Config
+    for part in parts:
+        field = model.model_fields.get(part)
+        if field is None:
+            return False
+        ann = field.annotation
+        nxt = next((c for c in (ann, *getattr(ann, "__args__", ())) if isinstance(c, type) and issubclass(c, BaseModel)), None)
+        if nxt is None:
+            return getattr(ann, "__origin__", None) is tuple or tuple in getattr(ann, "__args__", ())
+        model = nxt
+    return False
 
 
 def _allowed_keys(loc: tuple) -> list[str]:

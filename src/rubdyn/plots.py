@@ -255,6 +255,10 @@ def _regime_cmap():
     return cmap, norm
 
 
+def _value_text(value) -> str:
+    return value if isinstance(value, str) else f"{float(value):.4g}"
+
+
 def study_maps_figure(ds: xr.Dataset, direction: str | None = None):
     """Regime and amplitude maps of a grid study: speed across, the first parameter up.
 
@@ -278,6 +282,9 @@ def study_maps_figure(ds: xr.Dataset, direction: str | None = None):
     fig, axes = plt.subplots(len(rows), len(quantities), figsize=(4.2 * len(quantities), 3.4 * len(rows) + 0.8), squeeze=False, constrained_layout=True)
     cmap, norm = _regime_cmap()
     y = ds[dims[0]].values
+    names = y.dtype.kind in "USO"  # a categorical axis (e.g. contact.friction_law): one row each
+    if names:
+        y = np.arange(y.size)
     for r, row in enumerate(rows):
         part = sel if row is None else sel.isel({dims[1]: row})
         for c, (name, label) in enumerate(quantities):
@@ -288,10 +295,12 @@ def study_maps_figure(ds: xr.Dataset, direction: str | None = None):
             else:
                 mesh = ax.pcolormesh(ds.speed.values, y, values, shading="nearest", cmap="magma")
                 fig.colorbar(mesh, ax=ax, label=label)
-            title = label if row is None else f"{label}, {params[1]} = {float(part[dims[1]]):.4g}"
+            title = label if row is None else f"{label}, {params[1]} = {_value_text(part[dims[1]].values.item())}"
             ax.set_title(title, fontsize=9)
             ax.set_xlabel("Omega / omega_r")
             ax.set_ylabel(params[0])
+            if names:
+                ax.set_yticks(y, [str(v) for v in ds[dims[0]].values])
     present = sorted({int(v) for v in np.ravel(sel.regime.values)})
     fig.legend(handles=[Patch(color=REGIME_COLOURS[REGIMES[k]], label=REGIMES[k]) for k in present], loc="lower center", ncol=len(present), fontsize=8, frameon=False, bbox_to_anchor=(0.5, -0.02))
     fig.suptitle(f"{ds.attrs['formulation']} parameter study ({direction} sweeps)")

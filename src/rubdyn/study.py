@@ -83,8 +83,10 @@ class SpeedAxis(_Strict):
 
 
 class GridAxis(_Strict):
+    """One grid axis: numbers (``values`` or ``start, stop, num``) or names (``values = ["paper", "sliding"]``)."""
+
     name: str
-    values: list[float] | None = None
+    values: list[float] | list[str] | None = None
     start: float | None = None
     stop: float | None = None
     num: Annotated[int, Field(ge=1, le=100_000)] | None = None
@@ -99,7 +101,7 @@ class GridAxis(_Strict):
 
     def grid(self) -> np.ndarray:
         if self.values is not None:
-            return np.array(self.values, dtype=float)
+            return np.array(self.values) if isinstance(self.values[0], str) else np.array(self.values, dtype=float)
         return np.linspace(self.start, self.stop, self.num)
 
 
@@ -182,7 +184,7 @@ class Study:
             self.names = [a.name for a in spec.axis]
             self.axes = {a.name: a.grid() for a in spec.axis}
             self.shape = tuple(v.size for v in self.axes.values())
-            self.values = np.array(list(itertools.product(*self.axes.values())), dtype=float).reshape(-1, len(self.names))
+            self.values = np.array(list(itertools.product(*self.axes.values())), dtype=object).reshape(-1, len(self.names))
         else:
             sp = spec.sampling
             self.names = [p.name for p in sp.parameter]
@@ -193,6 +195,16 @@ class Study:
             raise ConfigError(f"{source}: a parameter appears twice")
         for name in self.names:  # every parameter must be a config field with a valid value
             self.config(0, _check=name)
+        if spec.sampling is None:
+            # every grid value, one axis at a time: a misspelt name on a categorical axis is an error here
+            for name, grid in self.axes.items():
+                for value in grid:
+                    data = json.loads(json.dumps(self.base_data))
+                    _set(data, name, value if isinstance(value, str) else float(value))
+                    try:
+                        Config.model_validate(data)
+                    except ValidationError as exc:
+                        raise ConfigError(f"{source}: parameter '{name}': {_format_error(exc)}") from None
         self.n_tasks = self.values.shape[0]
 
     @property
@@ -203,7 +215,7 @@ class Study:
         """The config of task ``task``."""
         data = json.loads(json.dumps(self.base_data))
         for name, value in zip(self.names, self.values[task]):
-            _set(data, name, float(value))
+            _set(data, name, value if isinstance(value, str) else float(value))
         try:
             return Config.model_validate(data)
         except ValidationError as exc:
