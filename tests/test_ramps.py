@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import subprocess
+from pathlib import Path
 import sys
 
 import numpy as np
@@ -242,3 +243,10 @@ def test_ramp_profile_input_is_valid_or_one_clear_line(kind, start, stop, rate, 
     sys_ = ramp_system(rubdyn.Config(), prof)
     speed, _, phase = speed_history(sys_, np.linspace(0.0, prof.length, 11))
     assert np.all(speed >= low * (1 - 1e-12)) and np.all(speed <= high * (1 + 1e-12)) and np.all(np.diff(phase) > 0)
+
+
+def test_example_rundown_table_reads_after_comments():
+    from rubdyn.ramps import read_profile_csv
+
+    prof = read_profile_csv(Path(__file__).parents[1] / "examples" / "rundown.csv")
+    assert prof.kind == "table" and prof.table[0] == (0.0, 1.9) and prof.table[-1] == (2000.0, 0.5)

@@ -118,6 +118,7 @@ def read_table_csv(path: str | Path) -> tuple[tuple[float, float], ...]:
     if not p.is_file():
         raise ConfigError(f"{p}: ramp table file not found")
     rows = []
+    header_allowed = True
     for number, line in enumerate(p.read_text(encoding="utf-8").splitlines(), start=1):
         text = line.split("#", 1)[0].strip()
         if not text:
@@ -126,9 +127,11 @@ def read_table_csv(path: str | Path) -> tuple[tuple[float, float], ...]:
         try:
             values = [float(c) for c in cells]
         except ValueError:
-            if not rows and number == 1:
-                continue  # header
+            if header_allowed:
+                header_allowed = False
+                continue  # the header: the first line that is not a comment
             raise ConfigError(f"{p}:{number}: expected two numbers 'time, speed', got {line.strip()!r}") from None
+        header_allowed = False
         if len(values) != 2:
             raise ConfigError(f"{p}:{number}: expected two numbers 'time, speed', got {len(values)}")
         rows.append((values[0], values[1]))
