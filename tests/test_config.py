@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -186,3 +187,17 @@ def test_collapsing_step_is_reported() -> None:
     assert ds.attrs["status"] == "step-size collapse"
     assert "speed 0.9" in ds.attrs["message"] and "t = " in ds.attrs["message"]
     assert ds.sizes["time"] == 0
+
+
+EXAMPLES = sorted((Path(__file__).parents[1] / "examples").glob("*.toml"))
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=[p.name for p in EXAMPLES])
+def test_every_example_file_loads(path) -> None:
+    """The shipped examples stay valid as the schema grows (study files through the study loader)."""
+    from rubdyn.study import load_study
+
+    if path.name.startswith("study"):
+        assert load_study(path).n_tasks > 1
+    else:
+        rubdyn.load_config(path)
