@@ -293,3 +293,24 @@ def test_bad_contact_options_are_named(key, value):
 def test_unknown_law_names_the_choices(key, value):
     with pytest.raises(ConfigError, match=rf"contact\.{key}.*'paper'"):
         config_from_dict({"contact": {key: value}})
+
+
+def test_cli_and_files_name_the_options_in_use(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import xarray as xr
+
+    example = Path(__file__).parents[1] / "examples" / "options.toml"
+    res = subprocess.run(
+        [sys.executable, "-m", "rubdyn.cli", "simulate", str(example), "--speed", "1.8", "--out", "run.nc"],
+        capture_output=True, text=True, cwd=tmp_path, timeout=600,
+    )
+    assert res.returncode == 0, res.stderr
+    for phrase in ("Hertz exponent 1.5", "contact damping 0.1 (no-pull)", "sliding friction, R = 5", "rotor supports"):
+        assert phrase in res.stdout
+    ds = xr.open_dataset(tmp_path / "run.nc", engine="h5netcdf")
+    assert "sliding friction" in ds.attrs["model_options"]
+    assert rubdyn.config_from_dataset(ds) == rubdyn.load_config(example)
+    assert rubdyn.Config().options() == []

@@ -107,6 +107,8 @@ def _summary_table(ds, cfg) -> Table:
     row("max normal force", a["normal_force_max"], force)
     table.add_row("status", a["status"], *([""] if dim is not None else []))
     table.add_row("regime", a["regime"], *([""] if dim is not None else []))
+    for option in cfg.options():
+        table.add_row("model option", option, *([""] if dim is not None else []))
     if a["status"] == "ok":
         if a["steady_converged"]:
             steady = f"periodic, {a['steady_period_multiple']} x T (residual {a['steady_residual']:.1e})"

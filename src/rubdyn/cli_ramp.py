@@ -101,6 +101,8 @@ def ramp(
     summary.add_column("value", justify="right")
     summary.add_row("status", a["status"])
     summary.add_row("started from", a["start_from"])
+    for option in cfg.options():
+        summary.add_row("model option", option)
     dim = cfg.dimensional
     seconds = f" ({ds.time.values[-1] / dim.omega_r:.4g} s)" if dim is not None else ""
     summary.add_row("duration", f"{ds.time.values[-1]:.6g} of {a['ramp_duration']:.6g}{seconds}")

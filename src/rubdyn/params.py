@@ -300,6 +300,22 @@ class Config(_Section):
         merged["dimensional"] = dim
         return merged
 
+    def options(self) -> list[str]:
+        """The options beyond the paper that are on, as short phrases (empty for the paper's model)."""
+        out = []
+        for part in ("rotor", "stator"):
+            sec = getattr(self, part)
+            if sec.stiffness_xy != (1.0, 1.0) or sec.damping_xy != (1.0, 1.0):
+                out.append(f"{part} supports k_xy {list(sec.stiffness_xy)}, c_xy {list(sec.damping_xy)}")
+        c = self.contact
+        if c.exponent != 1.0:
+            out.append(f"Hertz exponent {c.exponent:g}")
+        if c.damping > 0.0:
+            out.append(f"contact damping {c.damping:g} ({c.damping_law})")
+        if c.friction_law == "sliding":
+            out.append(f"sliding friction, R = {c.radius:g}, v_reg = {c.slip_regularisation:g}")
+        return out
+
     @property
     def has_wing(self) -> bool:
         return self.formulation != "rotor-stator"

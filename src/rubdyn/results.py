@@ -47,6 +47,7 @@ def provenance(cfg: Config) -> dict[str, str | int | float]:
         "xarray_version": xr.__version__,
         "conventions": "lengths in clearance units, time in 1/omega_r, speed as Omega/omega_r (DESIGN.md)",
     }
+    attrs["model_options"] = "; ".join(cfg.options()) or "none (the paper's model)"
     if cfg.dimensional is not None:
         attrs["omega_r_rad_per_s"] = cfg.dimensional.omega_r
         attrs["length_unit"] = "mm"
