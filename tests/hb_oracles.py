@@ -101,8 +101,11 @@ def free_multipliers(formulation, speed, **kw):
 # ----------------------------------------------------------------------------
 
 
-def annular_rub(speed, guess, *, zr=0.05, gm=0.5, gk=2.0, zs=0.05, h=2.0, gc=20.0, mu=0.1, eps_m=1j):
-    """Circular synchronous orbits r = R e^{i Omega t} in permanent contact: two complex algebraic equations."""
+def annular_rub(speed, guess, *, zr=0.05, gm=0.5, gk=2.0, zs=0.05, h=2.0, gc=20.0, mu=0.1, eps_m=1j, residual_tol=1e-11):
+    """Circular synchronous orbits r = R e^{i Omega t} in permanent contact: two complex algebraic equations.
+
+    Asserts that the root found leaves a residual below ``residual_tol``.
+    """
     cs = 2.0 * zs * math.sqrt(gk)
     a_r = 1.0 - speed**2 + 2j * zr * speed
     a_s = gk - gm * speed**2 + 1j * speed * cs
@@ -118,7 +121,7 @@ def annular_rub(speed, guess, *, zr=0.05, gm=0.5, gk=2.0, zs=0.05, h=2.0, gc=20.
     with warnings.catch_warnings():  # fsolve complains when xtol is below what it can reach
         warnings.simplefilter("ignore", RuntimeWarning)
         v = fsolve(residual, [guess[0].real, guess[0].imag, guess[1].real, guess[1].imag], xtol=1e-14)
-    assert np.max(np.abs(residual(v))) < 1e-11
+    assert np.max(np.abs(residual(v))) < residual_tol
     return v[0] + 1j * v[1], v[2] + 1j * v[3]
 
 

@@ -11,8 +11,8 @@ import math
 
 import numpy as np
 import pytest
+from hb_oracles import annular_rub as _annular_rub
 from hb_oracles import coupled_matrices
-from scipy.optimize import fsolve
 
 import rubdyn
 
@@ -214,23 +214,9 @@ def test_coupled_linear_from_rest_converges(speed):
 # --------------------------------------------------------------------------
 
 
-def annular_rub(speed, guess, *, zr=0.05, gm=0.5, gk=2.0, zs=0.05, h=2.0, gc=20.0, mu=0.1, eps_m=1j):
-    """Circular synchronous orbits r = R e^{i Omega t} with permanent contact: two complex equations."""
-    cs = 2.0 * zs * math.sqrt(gk)
-    a_r = 1.0 - speed**2 + 2j * zr * speed
-    a_s = gk - gm * speed**2 + 1j * speed * cs
-
-    def residual(v):
-        Rr, Rs = v[0] + 1j * v[1], v[2] + 1j * v[3]
-        D = Rr - Rs
-        fc = (1.0 + 1j * mu) * gc * (1.0 - h / abs(D)) * D
-        e1 = a_r * Rr + fc - speed**2 * eps_m
-        e2 = a_s * Rs - fc
-        return [e1.real, e1.imag, e2.real, e2.imag]
-
-    v = fsolve(residual, [guess[0].real, guess[0].imag, guess[1].real, guess[1].imag], xtol=1e-13)
-    assert np.max(np.abs(residual(v))) < 1e-12
-    return v[0] + 1j * v[1], v[2] + 1j * v[3]
+def annular_rub(speed, guess, **params):
+    """The synchronous full annular rub of `hb_oracles.annular_rub`, its residual held below 1e-12 here."""
+    return _annular_rub(speed, guess, residual_tol=1e-12, **params)
 
 
 def annular_rub_branch(speed, mu):

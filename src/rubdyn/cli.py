@@ -34,29 +34,9 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     rich_markup_mode=None,
 )
-from .cli_common import FormulationChoice, err, out  # noqa: E402
-
-
-ConfigArg = Annotated[
-    Optional[Path],
-    typer.Argument(help="TOML config file; omitted: the paper's Table 1 defaults.", show_default=False),
-]
-FormulationOpt = Annotated[
-    Optional[FormulationChoice],
-    typer.Option(
-        "--formulation",
-        "-f",
-        help="Override the config's formulation: rotor-stator (eq. 6-7), paper (eq. 8-13 made well-posed), "
-        "coupled (supports move with the wing).",
-        show_default=False,
-    ),
-]
-
-
-def _load(config: Path | None, formulation: FormulationChoice | None):
-    from .params import load_config
-
-    return load_config(config, formulation=formulation.value if formulation else None)
+from .cli_common import ConfigArg, FormulationOpt, err, out  # noqa: E402
+from .cli_common import fmt as _fmt  # noqa: E402
+from .cli_common import load as _load  # noqa: E402
 
 
 def _speed_from(cfg, speed: float | None, rpm: float | None) -> float:
@@ -70,10 +50,6 @@ def _speed_from(cfg, speed: float | None, rpm: float | None) -> float:
         rpm = check_speed(rpm, "--rpm")
         return rpm * 2.0 * math.pi / 60.0 / cfg.dimensional.omega_r
     return check_speed(speed, "--speed")
-
-
-def _fmt(value: float, digits: int = 5) -> str:
-    return "n/a" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.{digits}g}"
 
 
 def _summary_table(ds, cfg) -> Table:

@@ -21,8 +21,8 @@ from rich.table import Table
 
 from .errors import ConfigError
 
-from .cli_common import FormulationChoice as Formulation
-from .cli_common import err, out
+from .cli_common import ConfigArg, FormulationOpt, err, load, out
+from .cli_common import fmt as _fmt
 
 
 class StabilityMethod(str, Enum):
@@ -40,22 +40,12 @@ NUMERICAL_FAILURES = ("no-start", "step-collapse")
 MAX_ROWS = 30  # bifurcations listed in the summary (all are in the Dataset)
 
 
-def _fmt(value, digits: int = 5) -> str:
-    return "n/a" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.{digits}g}"
-
-
 def hb(
-    config: Annotated[
-        Optional[Path],
-        typer.Argument(help="TOML config file; omitted: the paper's Table 1 defaults.", show_default=False),
-    ] = None,
+    config: ConfigArg = None,
     start: Annotated[float, typer.Option("--start", help="First speed Omega/omega_r (> 0).")] = 0.2,
     stop: Annotated[float, typer.Option("--stop", help="Last speed Omega/omega_r (> 0; below --start runs downwards).")] = 2.0,
     harmonics: Annotated[int, typer.Option("--harmonics", "-H", help="Number of harmonics (the constant term comes on top). Stability labels need about 20: with 10 they are wrong over much of the rub range.")] = 20,  # = hb.DEFAULT_HARMONICS; a literal keeps --help from importing numba
-    formulation: Annotated[
-        Optional[Formulation],
-        typer.Option("--formulation", "-f", help="Override the config's formulation.", show_default=False),
-    ] = None,
+    formulation: FormulationOpt = None,
     out_path: Annotated[
         Optional[Path], typer.Option("--out", "-o", help="Write the branch as NetCDF.", show_default=False)
     ] = None,
@@ -96,10 +86,9 @@ def hb(
     small systems.
     """
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    from .params import load_config
     from .response import check_speed
 
-    cfg = load_config(config, formulation=formulation.value if formulation else None)
+    cfg = load(config, formulation)
     check_speed(start, "--start")
     check_speed(stop, "--stop")
     if start == stop:

@@ -10,7 +10,7 @@ import numpy as np
 import typer
 from rich.table import Table
 
-from .cli_common import FormulationChoice, out
+from .cli_common import ConfigArg, FormulationOpt, load, out
 from .errors import ConfigError
 
 
@@ -24,7 +24,7 @@ class ProfileChoice(str, Enum):
 
 
 def ramp(
-    config: Annotated[Optional[Path], typer.Argument(help="TOML config file; omitted: the paper's Table 1 defaults.", show_default=False)] = None,
+    config: ConfigArg = None,
     profile: Annotated[ProfileChoice, typer.Option(help="linear (constant rate), exponential (spool-down to a windmilling speed) or table (CSV of time, speed).")] = ProfileChoice.linear,
     start: Annotated[Optional[float], typer.Option(help="Initial speed Omega/omega_r (linear, exponential).", show_default=False)] = None,
     stop: Annotated[Optional[float], typer.Option(help="Final speed (linear) or the windmilling speed approached (exponential).", show_default=False)] = None,
@@ -33,7 +33,7 @@ def ramp(
     duration: Annotated[Optional[float], typer.Option(help="Length of an exponential ramp (default 5 tau).", show_default=False)] = None,
     table: Annotated[Optional[Path], typer.Option(help="CSV file of 'time, speed' rows for --profile table (header row allowed).", show_default=False)] = None,
     rpm: Annotated[bool, typer.Option("--rpm", help="Speeds in rpm, --rate in rpm/s, times (--tau, --duration, the table's) in s; needs a [dimensional] config.")] = False,
-    formulation: Annotated[Optional[FormulationChoice], typer.Option("--formulation", "-f", help="Override the config's formulation.", show_default=False)] = None,
+    formulation: FormulationOpt = None,
     dt: Annotated[Optional[float], typer.Option(help="Sample step of the record (default: 32 samples per period at the highest speed).", show_default=False)] = None,
     decimate: Annotated[int, typer.Option(help="Write every k-th sample of the time history (the waterfall and envelope use all).", min=1)] = 1,
     settle: Annotated[bool, typer.Option(help="Start from the steady state at the initial speed (else from solver.initial).")] = True,
@@ -55,7 +55,7 @@ def ramp(
     """
     import xarray as xr
 
-    from .cli import _load, _progress_bar
+    from .cli import _progress_bar
     from .params import ramp_profile
     from .plots import save_figure
     from .plots_ramp import envelope_figure, waterfall_figure
@@ -64,7 +64,7 @@ def ramp(
     from .results import write_netcdf
     from .waterfall import envelope, waterfall
 
-    cfg = _load(config, formulation)
+    cfg = load(config, formulation)
     fields = dict(kind=profile.value, start=start, stop=stop, rate=rate, tau=tau, duration=duration)
     if profile is ProfileChoice.table:
         if table is None:
