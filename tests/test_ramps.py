@@ -250,3 +250,16 @@ def test_example_rundown_table_reads_after_comments():
 
     prof = read_profile_csv(Path(__file__).parents[1] / "examples" / "rundown.csv")
     assert prof.kind == "table" and prof.table[0] == (0.0, 1.9) and prof.table[-1] == (2000.0, 0.5)
+
+
+def test_cli_short_ramp_keeps_its_record_without_a_waterfall(tmp_path):
+    """A ramp too short for the default waterfall window still writes its record and envelope, and says why."""
+    res = rubdyn_cli(
+        "ramp", "--formulation", "rotor-stator", "--start", "1.0", "--stop", "0.9", "--rate", "0.01",
+        "--out", "short.nc", "--plot", "wf.png", cwd=tmp_path,
+    )
+    assert res.returncode == 0, res.stderr
+    assert "no waterfall" in res.stdout and not (tmp_path / "wf.png").exists()
+    assert "rotor_max" in xr.open_dataset(tmp_path / "short.nc", engine="h5netcdf", group="envelope")
+    bad = rubdyn_cli("ramp", "--formulation", "rotor-stator", "--start", "1.0", "--stop", "0.9", "--rate", "0.01", "--window", "1.0", cwd=tmp_path)
+    assert bad.returncode == 2 and "waterfall" in bad.stderr

@@ -89,12 +89,16 @@ def ramp(
         task = progress.add_task(f"{cfg.formulation} ramp {prof.describe()}", total=1000, rate="")
         ds = run(cfg, prof, dt=dt, settle=settle, progress=lambda f: progress.update(task, completed=round(1000 * f)))
     wf = env = None
+    no_waterfall = None
     if ds.sizes["time"] > 1 and np.ptp(ds.speed.values) > 0:
+        env = envelope(ds, bins=bins)
         try:
             wf = waterfall(ds, "rotor", window=window, max_frequency=MAX_ORDER * float(ds.speed.max()))
         except ValueError as exc:
-            raise ConfigError(f"waterfall: {exc}") from None
-        env = envelope(ds, bins=bins)
+            if window is not None:
+                raise ConfigError(f"waterfall: {exc}") from None
+            # the default window does not fit a short record: keep the run, say why there is no map
+            no_waterfall = f"no waterfall: {exc}; give --window or a longer ramp"
     a = ds.attrs
     summary = Table(title=f"rubdyn ramp: {cfg.formulation}, {a['profile_description']}")
     summary.add_column("quantity")
@@ -119,8 +123,10 @@ def ramp(
     out.print(summary)
     if a["status"] != "ok":
         out.print(a["message"])
+    if no_waterfall is not None:
+        out.print(no_waterfall)
     if out_path is not None:
-        groups = {"waterfall": wf, "envelope": env} if wf is not None else None
+        groups = {name: part for name, part in (("waterfall", wf), ("envelope", env)) if part is not None}
         write_netcdf(ds.isel(time=slice(None, None, decimate)).assign_attrs(decimate=decimate), out_path, groups)
         out.print(f"wrote {out_path}")
     if plot is not None and wf is not None:
