@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from .model import build, contact_record
+from .model import System, build, contact_record
 from .params import Config
 from .regimes import classify
 from .spectrum import full_spectrum_lines
@@ -26,6 +26,7 @@ def window_metrics(
     status: str,
     converged: bool,
     contact: dict[str, np.ndarray] | None = None,
+    system: System | None = None,
 ) -> dict[str, float | str | np.ndarray]:
     """Scalars of a window ``record`` (rows: states at ``t0 + k T/S``); NaN when empty.
 
@@ -37,7 +38,8 @@ def window_metrics(
     mean) at positive frequencies. ``line_k_frequency`` / ``line_k_amplitude``
     are the strongest lines of the rotor's full spectrum (signed ``omega/omega_r``). The regime
     (`rubdyn.regimes.classify`) is judged on the rotor motion relative to the wing.
-    ``contact`` is `rubdyn.model.contact_record` of the window, if already computed.
+    ``contact`` is `rubdyn.model.contact_record` of the window, if already computed;
+    ``system`` the built model of ``cfg``, if at hand.
     """
     n_state = record.shape[1]
     n = n_state // 2
@@ -60,7 +62,7 @@ def window_metrics(
     vr = record[:, n] + 1j * record[:, n + 1]
     w = record[:, 4] if n > 4 else np.zeros(record.shape[0])
     if contact is None:
-        contact = contact_record(build(cfg), speed, time, record)
+        contact = contact_record(system if system is not None else build(cfg), speed, time, record)
 
     def amp(z: np.ndarray, name: str) -> None:
         a = np.abs(z)

@@ -70,6 +70,7 @@ class _Store:
 
     def __init__(self, cfg: Config, system: model.System, speeds: np.ndarray, directions: tuple[str, ...], keep: set[str]):
         self.cfg = cfg
+        self.system = system
         self.proj = system.steady_projection
         self.speeds = speeds
         self.directions = directions
@@ -101,7 +102,7 @@ class _Store:
         m, resid, converged = window_verdict(cfg, self.proj, record, y_final, result)
         t0 = result[R_TRANSIENT] * 2.0 * math.pi / omega
         ok = status == "ok"
-        metrics = window_metrics(cfg, omega, t0, record if ok else record[:0], status, converged)
+        metrics = window_metrics(cfg, omega, t0, record if ok else record[:0], status, converged, system=self.system)
         self.text["regime"][j, i] = metrics.pop("regime")
         for key, value in metrics.items():
             if key not in self.scalars:
