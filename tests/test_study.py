@@ -15,14 +15,16 @@ import xarray as xr
 from rubdyn.errors import ConfigError
 from rubdyn.study import load_study, run_study
 
-STUDY = """
+# the fast rotor-stator base every study here shares
+BASE = """
 [config]
 formulation = "rotor-stator"
 [config.solver]
 transient_periods = 40
 warm_transient_periods = 20
 record_periods = 16
-[speed]
+"""
+STUDY = BASE + """[speed]
 start = 0.6
 stop = 1.6
 step = 0.2
@@ -114,14 +116,7 @@ def test_killed_worker_loses_and_duplicates_nothing(serial, tmp_path) -> None:
 
 
 def test_sampled_study_records_rejected_parameter_sets(tmp_path) -> None:
-    text = """
-[config]
-formulation = "rotor-stator"
-[config.solver]
-transient_periods = 40
-warm_transient_periods = 20
-record_periods = 16
-[speed]
+    text = BASE + """[speed]
 start = 0.8
 stop = 1.2
 step = 0.2
