@@ -41,8 +41,8 @@ import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
 import rubdyn  # noqa: E402
-import rubdyn.arclength as cont  # noqa: E402
-from rubdyn import hb  # noqa: E402
+import rubdyn.hb.continuation as cont  # noqa: E402
+from rubdyn.hb import problem as hb  # noqa: E402
 
 
 def time_integration_sweep(cfg: rubdyn.Config, start: float, stop: float, step: float, both: bool) -> list[dict]:
@@ -51,7 +51,7 @@ def time_integration_sweep(cfg: rubdyn.Config, start: float, stop: float, step: 
     Returns one record per point: speed, max |rotor|, whether it is periodic with the forcing period.
     """
     try:
-        from rubdyn.sweeps import sweep
+        from rubdyn.analysis.sweep import sweep
     except ImportError:
         sweep = None
     if sweep is not None:
@@ -70,7 +70,7 @@ def time_integration_sweep(cfg: rubdyn.Config, start: float, stop: float, step: 
         return out
     speeds = np.round(np.arange(start, stop + 0.5 * step, step), 9)
     out = []
-    for order in ([speeds, speeds[::-1]] if both else [speeds]):
+    for order in [speeds, speeds[::-1]] if both else [speeds]:
         state = None
         for w in order:
             run_ = rubdyn.simulate(cfg, float(w), state0=state)
@@ -80,7 +80,9 @@ def time_integration_sweep(cfg: rubdyn.Config, start: float, stop: float, step: 
                 {
                     "speed": float(w),
                     "rotor_max": run_.attrs["rotor_max"],
-                    "periodic": bool(ok and run_.attrs["steady_converged"] and run_.attrs["steady_period_multiple"] == 1),
+                    "periodic": bool(
+                        ok and run_.attrs["steady_converged"] and run_.attrs["steady_period_multiple"] == 1
+                    ),
                 }
             )
     return out
@@ -115,7 +117,9 @@ def agreement(branch, sweep: list[dict]) -> tuple[float, float, float, int]:
 
 def newton_history(cfg: rubdyn.Config, harmonics: int) -> list[float]:
     """Residuals of Newton's method at 1.6 (coupled: 2.0) from a 0.1 % perturbation of the rubbing orbit."""
-    ds = rubdyn.harmonic_balance(cfg, 1.6 if cfg.formulation != "coupled" else 2.0, harmonics=harmonics, stability="none")
+    ds = rubdyn.harmonic_balance(
+        cfg, 1.6 if cfg.formulation != "coupled" else 2.0, harmonics=harmonics, stability="none"
+    )
     prob = hb.make_problem(cfg, harmonics)
     Q = hb.coefficients(ds)
     rng = np.random.default_rng(1)
@@ -202,7 +206,9 @@ def main() -> None:
     for form in forms:
         run(form, args)
     if "paper" in forms:
-        print("\nnote: paper formulation run with wing zeta = 0.02 (undamped, its branch stops at the 0.730 resonance).")
+        print(
+            "\nnote: paper formulation run with wing zeta = 0.02 (undamped, its branch stops at the 0.730 resonance)."
+        )
 
 
 if __name__ == "__main__":

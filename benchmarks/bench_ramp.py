@@ -3,7 +3,7 @@ the contact-law options.
 
 Ramp: the default linear run-down 2.0 -> 0.2 at rate 1e-3 (1800 time units, rotor-stator unless
 ``--formulation``), from the same settled start state, sampled at the same instants, DOP853 at
-rtol 1e-8 / atol 1e-10 for both. The baseline integrates `rubdyn.reference.reference_rhs` with
+rtol 1e-8 / atol 1e-10 for both. The baseline integrates `oracles.reference.reference_rhs` with
 its own linear profile; both start from the steady state at the first speed. Prints the wall times, the ratio and the agreement of the two records.
 
 Options: `rubdyn.simulate` at 20 speeds (300 + 100 periods) with the paper's law and with each
@@ -22,11 +22,12 @@ import numba
 import numpy as np
 from scipy.integrate import solve_ivp
 
+import oracle_path  # noqa: F401  (tests/ on sys.path for the oracles)
 import rubdyn
-from rubdyn.params import ramp_profile
-from rubdyn.ramps import ramp
-from rubdyn.reference import reference_linear_profile, reference_rhs
-from rubdyn.response import simulate_batch
+from oracles.reference import reference_linear_profile, reference_rhs
+from rubdyn.analysis.ramp import ramp
+from rubdyn.analysis.simulate import simulate_batch
+from rubdyn.config.schema import ramp_profile
 
 OPTIONS = {
     "paper law (default)": {},
@@ -47,19 +48,30 @@ def bench_ramp(formulation: str, start: float, stop: float, rate: float) -> None
     X = np.stack([ds[v].values for v in ds.state.values], axis=1)
     t = ds.time.values
     t0 = time.perf_counter()
-    sol = solve_ivp(reference_rhs(cfg, reference_linear_profile(start, stop, rate)), (0.0, t[-1]), X[0], method="DOP853",
-                    rtol=cfg.solver.rtol, atol=cfg.solver.atol, t_eval=t)
+    sol = solve_ivp(
+        reference_rhs(cfg, reference_linear_profile(start, stop, rate)),
+        (0.0, t[-1]),
+        X[0],
+        method="DOP853",
+        rtol=cfg.solver.rtol,
+        atol=cfg.solver.atol,
+        t_eval=t,
+    )
     wall_scipy = time.perf_counter() - t0
     n = X.shape[1] // 2
     amp = np.abs(X[:, 0] + 1j * X[:, 1])
     amp_ref = np.abs(sol.y[0] + 1j * sol.y[1])
-    print(f"ramp {formulation}: linear {start} -> {stop} at {rate} ({t[-1]:.0f} time units, {t.size} samples, "
-          f"{ds.attrs['n_events']} contact switches)")
+    print(
+        f"ramp {formulation}: linear {start} -> {stop} at {rate} ({t[-1]:.0f} time units, {t.size} samples, "
+        f"{ds.attrs['n_events']} contact switches)"
+    )
     print(f"  rubdyn      {wall_rubdyn:8.3f} s   ({ds.attrs['n_rhs']} f-evals)")
     print(f"  solve_ivp   {wall_scipy:8.3f} s   ({sol.nfev} f-evals)")
     print(f"  ratio       {wall_scipy / wall_rubdyn:8.1f} x")
-    print(f"  max |rotor| {amp.max():.6g} (scipy {amp_ref.max():.6g}); "
-          f"largest state difference / max |state| {np.abs(sol.y.T - X)[:, :n].max() / np.abs(X[:, :n]).max():.2e}")
+    print(
+        f"  max |rotor| {amp.max():.6g} (scipy {amp_ref.max():.6g}); "
+        f"largest state difference / max |state| {np.abs(sol.y.T - X)[:, :n].max() / np.abs(X[:, :n]).max():.2e}"
+    )
 
 
 def bench_options(points: int, transient: int, record: int) -> None:
@@ -68,8 +80,9 @@ def bench_options(points: int, transient: int, record: int) -> None:
     base = None
     print(f"contact-law options: rotor-stator, {points} speeds, {transient} + {record} periods, 1 core")
     for name, contact in OPTIONS.items():
-        cfg = rubdyn.Config(formulation="rotor-stator", contact=contact,
-                            solver=dict(transient_periods=transient, record_periods=record))
+        cfg = rubdyn.Config(
+            formulation="rotor-stator", contact=contact, solver=dict(transient_periods=transient, record_periods=record)
+        )
         simulate_batch(cfg, speeds[:1])  # compile
         t0 = time.perf_counter()
         runs = simulate_batch(cfg, speeds)

@@ -4,7 +4,7 @@ Both integrate the same speed points (default: 20 speeds from 0.2 to 2.0),
 the same transient (300 periods) and recorded window (100 periods sampled at
 64 points per period), from the same initial state, with the same method
 family (DOP853) and tolerances (rtol 1e-8, atol 1e-10). The baseline uses
-`rubdyn.reference.reference_rhs`, the plain-numpy right-hand side; rubdyn
+`oracles.reference.reference_rhs`, the plain-numpy right-hand side; rubdyn
 uses its compiled model. Prints seconds per point for each, the ratio on one
 core and on all cores, nanoseconds per right-hand-side evaluation and
 evaluations per point.
@@ -24,10 +24,11 @@ import numba
 import numpy as np
 from scipy.integrate import solve_ivp
 
+import oracle_path  # noqa: F401  (tests/ on sys.path for the oracles)
 import rubdyn
-from rubdyn import model
-from rubdyn.reference import reference_rhs
-from rubdyn.response import simulate_batch
+from oracles.reference import reference_rhs
+from rubdyn.analysis.simulate import simulate_batch
+from rubdyn.model import system as model
 
 
 def baseline_point(cfg: rubdyn.Config, speed: float) -> tuple[float, int, np.ndarray]:
@@ -92,8 +93,10 @@ def main() -> None:
     )
     speeds = np.linspace(0.2, 2.0, n_points)
     cores = numba.config.NUMBA_NUM_THREADS
-    print(f"rubdyn {rubdyn.__version__}, formulation {cfg.formulation}, {n_points} speeds 0.2..2.0, "
-          f"{transient} + {record} periods, rtol {cfg.solver.rtol:g}, atol {cfg.solver.atol:g}, {cores} cores")
+    print(
+        f"rubdyn {rubdyn.__version__}, formulation {cfg.formulation}, {n_points} speeds 0.2..2.0, "
+        f"{transient} + {record} periods, rtol {cfg.solver.rtol:g}, atol {cfg.solver.atol:g}, {cores} cores"
+    )
 
     simulate_batch(cfg, speeds[:1])  # compile or load the cache outside the timing
     numba.set_num_threads(1)
@@ -121,17 +124,25 @@ def main() -> None:
     per_one = t_one / n_points
     per_all = t_all / n_points
     floor = rhs_floor_ns(cfg)
-    print(f"solve_ivp DOP853 (numpy RHS):  {per_base:9.4f} s/point   {n_base / n_points:10.0f} f-evals/point   "
-          f"{t_base / n_base * 1e9:8.0f} ns/f-eval")
-    print(f"rubdyn, 1 core:                {per_one:9.4f} s/point   {n_rhs / n_points:10.0f} f-evals/point   "
-          f"{t_one / n_rhs * 1e9:8.0f} ns/f-eval (all-in)")
+    print(
+        f"solve_ivp DOP853 (numpy RHS):  {per_base:9.4f} s/point   {n_base / n_points:10.0f} f-evals/point   "
+        f"{t_base / n_base * 1e9:8.0f} ns/f-eval"
+    )
+    print(
+        f"rubdyn, 1 core:                {per_one:9.4f} s/point   {n_rhs / n_points:10.0f} f-evals/point   "
+        f"{t_one / n_rhs * 1e9:8.0f} ns/f-eval (all-in)"
+    )
     print(f"rubdyn, {cores} cores:               {per_all:9.4f} s/point")
     print(f"compiled RHS alone:            {floor:9.1f} ns/f-eval (tight loop, contact branch)")
     print(f"speed-up per point, 1 core:    {per_base / per_one:9.1f} x")
-    print(f"speed-up per point, {cores} cores:   {per_base / per_all:9.1f} x   (parallel efficiency "
-          f"{per_one / per_all / cores:.0%})")
-    print(f"largest orbit difference rubdyn vs solve_ivp on the periodic points (relative): {worst:.2e} "
-          f"(both at rtol {cfg.solver.rtol:g}; rubdyn may have extrapolated a slow transient, see rubdyn.steady)")
+    print(
+        f"speed-up per point, {cores} cores:   {per_base / per_all:9.1f} x   (parallel efficiency "
+        f"{per_one / per_all / cores:.0%})"
+    )
+    print(
+        f"largest orbit difference rubdyn vs solve_ivp on the periodic points (relative): {worst:.2e} "
+        f"(both at rtol {cfg.solver.rtol:g}; rubdyn may have extrapolated a slow transient, see rubdyn.timeint.steady)"
+    )
     statuses = [ds.attrs["status"] for ds in one]
     print("statuses:", {s: statuses.count(s) for s in set(statuses)})
     if os.environ.get("OPENBLAS_CORETYPE"):

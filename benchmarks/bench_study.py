@@ -21,7 +21,7 @@ from pathlib import Path
 
 from distributed import Client, LocalCluster
 
-from rubdyn.study import load_study, run_study
+from rubdyn.analysis.study import load_study, run_study
 
 STUDY = """
 [config]
@@ -58,15 +58,19 @@ def main() -> None:
         store = tmp / f"w{workers}.zarr"
         with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
             with Client(cluster) as client:
-                client.run(lambda: __import__("rubdyn.sweeps"))  # import (and load the compiled cache) outside the clock
+                client.run(
+                    lambda: __import__("rubdyn.analysis.sweep")
+                )  # import (and load the compiled cache) outside the clock
             start = time.perf_counter()
             summary = run_study(study, store, scheduler=cluster.scheduler_address)
             wall = time.perf_counter() - start
         mean_task = summary["compute_s"] / summary["run"]
         overhead = (workers * wall - summary["compute_s"]) / summary["run"]
         rates[workers] = summary["run"] / wall
-        print(f"{workers} worker(s): {wall:7.1f} s wall, {rates[workers]:6.2f} tasks/s, mean task {mean_task:6.2f} s, "
-              f"overhead per task {overhead * 1e3:7.1f} ms = {overhead / mean_task:6.1%} of a task")
+        print(
+            f"{workers} worker(s): {wall:7.1f} s wall, {rates[workers]:6.2f} tasks/s, mean task {mean_task:6.2f} s, "
+            f"overhead per task {overhead * 1e3:7.1f} ms = {overhead / mean_task:6.1%} of a task"
+        )
         shutil.rmtree(store)
     print(f"parallel efficiency 2 vs 1 worker: {rates[2] / (2 * rates[1]):.0%}")
     shutil.rmtree(tmp)

@@ -22,10 +22,11 @@ import numba
 import numpy as np
 from scipy.integrate import solve_ivp
 
+import oracle_path  # noqa: F401  (tests/ on sys.path for the oracles)
 import rubdyn
-from rubdyn import model
-from rubdyn.reference import reference_rhs
-from rubdyn.sweeps import sweep
+from oracles.reference import reference_rhs
+from rubdyn.analysis.sweep import sweep
+from rubdyn.model import system as model
 
 
 def main() -> None:
@@ -43,7 +44,9 @@ def main() -> None:
     wall = time.perf_counter() - start
     n_points = ds.sizes["speed"] * ds.sizes["direction"]
     core_seconds = float(np.nansum(ds.wall_time_s.values))
-    print(f"rubdyn {rubdyn.__version__}: {args.formulation} sweep 0.2..2.0 step {args.step:g}, up and down = {n_points} points")
+    print(
+        f"rubdyn {rubdyn.__version__}: {args.formulation} sweep 0.2..2.0 step {args.step:g}, up and down = {n_points} points"
+    )
     print(f"  wall time on {cores} cores:        {wall:8.1f} s   ({n_points / wall:.1f} points/s)")
     print(f"  compiled time per point (1 core): {core_seconds / n_points * 1e3:8.2f} ms")
 
@@ -67,18 +70,27 @@ def main() -> None:
         periods = int(point.transient_periods_used) + cfg.solver.record_periods
         t_end = periods * 2 * math.pi / speed
         tick = time.perf_counter()
-        sol = solve_ivp(reference_rhs(cfg, speed), (0.0, t_end), y0, method="DOP853", rtol=cfg.solver.rtol, atol=cfg.solver.atol)
+        sol = solve_ivp(
+            reference_rhs(cfg, speed), (0.0, t_end), y0, method="DOP853", rtol=cfg.solver.rtol, atol=cfg.solver.atol
+        )
         base_time += time.perf_counter() - tick
         if int(point.converged) == 1:
-            worst_periodic = max(worst_periodic, float(np.abs(sol.y[:, -1] - point.state_final.values).max() / np.abs(point.state_final.values).max()))
+            worst_periodic = max(
+                worst_periodic,
+                float(np.abs(sol.y[:, -1] - point.state_final.values).max() / np.abs(point.state_final.values).max()),
+            )
     per_base = base_time / len(picks)
     per_rub_core = core_seconds / n_points
-    print(f"solve_ivp DOP853 (numpy RHS), {len(picks)} sampled points: {per_base:8.3f} s per point "
-          f"-> {per_base * n_points / 60:.1f} min for the sweep on one core")
+    print(
+        f"solve_ivp DOP853 (numpy RHS), {len(picks)} sampled points: {per_base:8.3f} s per point "
+        f"-> {per_base * n_points / 60:.1f} min for the sweep on one core"
+    )
     print(f"speed-up per point, per core:        {per_base / per_rub_core:8.1f} x")
     print(f"speed-up of the sweep (wall, {cores} cores): {per_base * n_points / wall:8.1f} x")
-    print(f"end states of periodic sampled points, rubdyn vs solve_ivp: max relative difference {worst_periodic:.1e} "
-          "(rubdyn extrapolates slow transients, so after the same periods solve_ivp may still be approaching the orbit)")
+    print(
+        f"end states of periodic sampled points, rubdyn vs solve_ivp: max relative difference {worst_periodic:.1e} "
+        "(rubdyn extrapolates slow transients, so after the same periods solve_ivp may still be approaching the orbit)"
+    )
     names, counts = np.unique(ds.regime.values, return_counts=True)
     print("regimes:", ", ".join(f"{n} {c}" for n, c in zip(names, counts)))
 

@@ -1,9 +1,9 @@
 """Anisotropic supports (issue 6): per-axis stiffness and damping factors of rotor and stator.
 
-Oracles, all independent of `rubdyn.model`'s matrices: the per-axis closed
+Oracles, all independent of `rubdyn.model.system`'s matrices: the per-axis closed
 forms written here from DESIGN.md section 1 (with ``k_r -> kx k_r`` in x and
 ``ky k_r`` in y, the same for ``c_r``, ``k_s``, ``c_s``; the wing couples
-with the y supports only), `rubdyn.reference.reference_rhs` under scipy's
+with the y supports only), `oracles.reference.reference_rhs` under scipy's
 DOP853, and harmonic balance against time integration.
 """
 
@@ -22,17 +22,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 import tomli_w
-from hb_oracles import coupled_matrices, stator_damping
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 import rubdyn
-from test_crosscheck import relative_errors, states
-from rubdyn import hb, model
+from oracles.hb_oracles import coupled_matrices, stator_damping
+from oracles.reference import reference_rhs
+from rubdyn.config.schema import config_from_dict
 from rubdyn.errors import ConfigError
-from rubdyn.params import config_from_dict
-from rubdyn.reference import reference_rhs
+from rubdyn.hb import problem as hb
+from rubdyn.model import system as model
+from test_crosscheck import relative_errors, states
 
 ROOT = Path(__file__).resolve().parents[1]
 FAR = 1e3  # a clearance never reached: the linear system
@@ -42,7 +43,12 @@ ANISO = dict(
     stator=dict(stiffness_xy=(1.3, 0.7), damping_xy=(1.5, 0.6)),
 )
 ZR, ZS, GM, GK, GW, KW = 0.05, 0.05, 0.5, 2.0, 3.0, 1.6  # Table 1
-FACTOR_FIELDS = [("rotor", "stiffness_xy"), ("rotor", "damping_xy"), ("stator", "stiffness_xy"), ("stator", "damping_xy")]
+FACTOR_FIELDS = [
+    ("rotor", "stiffness_xy"),
+    ("rotor", "damping_xy"),
+    ("stator", "stiffness_xy"),
+    ("stator", "damping_xy"),
+]
 
 
 # --------------------------------------------------------------------------
@@ -227,7 +233,9 @@ def test_linear_unbalance_response_is_the_per_axis_ellipse(speed):
         contact=dict(clearance=FAR),
         rotor={**ANISO["rotor"], "unbalance": (eps_m.real, eps_m.imag)},
         stator=ANISO["stator"],
-        solver=dict(rtol=1e-10, atol=1e-12, initial="rest", transient_periods=5, max_transient_periods=2000, record_periods=4),
+        solver=dict(
+            rtol=1e-10, atol=1e-12, initial="rest", transient_periods=5, max_transient_periods=2000, record_periods=4
+        ),
     )
     ds = rubdyn.simulate(cfg, speed)
     assert ds.attrs["status"] == "ok" and ds.attrs["steady_converged"]
@@ -254,7 +262,9 @@ def test_linear_unbalance_response_is_the_per_axis_ellipse(speed):
 def rub_run(formulation, speed, sections=ANISO):
     cfg = rubdyn.Config(
         formulation=formulation,
-        solver=dict(initial="rest", rtol=1e-10, atol=1e-12, transient_periods=0, max_transient_periods=0, record_periods=20),
+        solver=dict(
+            initial="rest", rtol=1e-10, atol=1e-12, transient_periods=0, max_transient_periods=0, record_periods=20
+        ),
         **sections,
     )
     return cfg, rubdyn.simulate(cfg, speed)
@@ -264,8 +274,13 @@ def scipy_states(cfg, speed, ds):
     # scipy steps over the contact kinks without locating them: at rtol 1e-10 its own error on this
     # run is ~3e-6 (against its rtol 1e-12 run), at 1e-12 ~1e-9, well inside TOL
     sol = solve_ivp(
-        reference_rhs(cfg, speed), (0.0, float(ds.time.values[-1])), ds.state_initial.values,
-        method="DOP853", rtol=1e-12, atol=1e-14, t_eval=ds.time.values,
+        reference_rhs(cfg, speed),
+        (0.0, float(ds.time.values[-1])),
+        ds.state_initial.values,
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-14,
+        t_eval=ds.time.values,
     )
     assert sol.success, sol.message
     return sol.y.T
@@ -300,7 +315,14 @@ def test_hb_agrees_with_time_integration_on_anisotropic_rub():
     assert ds.attrs["converged"] and ds.attrs["stability"] == "stable"
     assert 0.02 < ds.attrs["contact_fraction"] < 0.98
     tight = cfg.replace(
-        solver=dict(rtol=1e-11, atol=1e-13, samples_per_period=1024, record_periods=2, steady_tol=1e-9, max_transient_periods=40000)
+        solver=dict(
+            rtol=1e-11,
+            atol=1e-13,
+            samples_per_period=1024,
+            record_periods=2,
+            steady_tol=1e-9,
+            max_transient_periods=40000,
+        )
     )
     ti = rubdyn.simulate(tight, speed)  # from the default initial state, independent of HB
     assert ti.attrs["status"] == "ok" and ti.attrs["steady_converged"] and ti.attrs["steady_period_multiple"] == 1
@@ -360,7 +382,7 @@ def test_isotropic_factors_change_nothing():
 
 
 def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "rubdyn.cli", *args], capture_output=True, text=True, timeout=300)
+    return subprocess.run([sys.executable, "-m", "rubdyn", *args], capture_output=True, text=True, timeout=300)
 
 
 def test_cli_modes_shows_whirl():
@@ -374,7 +396,7 @@ def test_cli_modes_shows_whirl():
 
 def in_process_cli(text):
     """Run `rubdyn modes CONFIG` in this process (the CLI's own entry point): exit code, stderr lines."""
-    from rubdyn import cli
+    from rubdyn.cli import app as cli
 
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bad.toml"

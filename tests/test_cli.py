@@ -19,7 +19,7 @@ EXAMPLES = ROOT / "examples"
 
 def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "rubdyn.cli", *args],
+        [sys.executable, "-m", "rubdyn", *args],
         capture_output=True,
         text=True,
         cwd=cwd,

@@ -1,4 +1,4 @@
-"""The `hb` command: in-process with typer's CliRunner on a small app, and as a subprocess through `rubdyn.cli.main`."""
+"""The `hb` command: in-process with typer's CliRunner on a small app, and as a subprocess through `rubdyn.cli.app.main`."""
 
 from __future__ import annotations
 
@@ -15,8 +15,8 @@ import xarray as xr
 from typer.testing import CliRunner
 
 import rubdyn
-from rubdyn.cli_hb import hb
-from hb_oracles import jeffcott
+from oracles.hb_oracles import jeffcott
+from rubdyn.cli.hb import hb
 
 ROOT = Path(__file__).resolve().parents[1]
 LINEAR = 'formulation = "rotor-stator"\n[contact]\nclearance = 1000.0\n'
@@ -43,7 +43,8 @@ def test_hb_writes_branch_and_figure(tmp_path, runner):
     cfg.write_text(LINEAR)
     out, png = tmp_path / "branch.nc", tmp_path / "branch.png"
     res = runner.invoke(
-        small_app(), ["hb", str(cfg), "--start", "0.5", "--stop", "1.5", "-H", "3", "--out", str(out), "--plot", str(png)]
+        small_app(),
+        ["hb", str(cfg), "--start", "0.5", "--stop", "1.5", "-H", "3", "--out", str(out), "--plot", str(png)],
     )
     assert res.exit_code == 0, res.output
     assert "reached the stop speed 1.5" in res.output
@@ -70,8 +71,23 @@ def test_hb_overlay_and_harmonic_check(tmp_path, runner):
     sweep_path = rubdyn.write_netcdf(sweep, tmp_path / "sweep.nc")
     png = tmp_path / "overlay.png"
     res = small_app_run(
-        runner, ["hb", "--formulation", "rotor-stator", "--start", "1.8", "--stop", "2.0", "-H", "5",
-                 "--overlay", str(sweep_path), "--plot", str(png), "--check-harmonics"]
+        runner,
+        [
+            "hb",
+            "--formulation",
+            "rotor-stator",
+            "--start",
+            "1.8",
+            "--stop",
+            "2.0",
+            "-H",
+            "5",
+            "--overlay",
+            str(sweep_path),
+            "--plot",
+            str(png),
+            "--check-harmonics",
+        ],
     )
     assert res.exit_code == 0, res.output
     assert "harmonics 5 -> 10" in res.output
@@ -116,7 +132,7 @@ def test_overlay_must_be_a_sweep(tmp_path, runner):
 # as a user runs it: a subprocess, the real app with hb registered, its main()
 # --------------------------------------------------------------------------
 
-BUILD_APP = "import sys, rubdyn.cli as c; from rubdyn.cli_hb import hb; c.app.command(name='hb')(hb); sys.argv[0] = 'rubdyn'; c.main()"
+BUILD_APP = "import sys, rubdyn.cli.app as c; from rubdyn.cli.hb import hb; c.app.command(name='hb')(hb); sys.argv[0] = 'rubdyn'; c.main()"
 
 
 def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
@@ -130,7 +146,16 @@ def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
 def test_subprocess_help_and_bad_input(tmp_path):
     res = run("hb", "--help")
     assert res.returncode == 0, res.stderr
-    for option in ("--start", "--stop", "--harmonics", "--out", "--plot", "--overlay", "--stability", "--check-harmonics"):
+    for option in (
+        "--start",
+        "--stop",
+        "--harmonics",
+        "--out",
+        "--plot",
+        "--overlay",
+        "--stability",
+        "--check-harmonics",
+    ):
         assert option in res.stdout, option
     bad = tmp_path / "bad.toml"
     bad.write_text("[contact]\nclearance = -2.0\n")
@@ -144,7 +169,21 @@ def test_subprocess_help_and_bad_input(tmp_path):
 
 def test_subprocess_run_writes_file_and_reports_early_stop(tmp_path):
     out = tmp_path / "paper.nc"
-    res = run("hb", "--formulation", "paper", "--start", "0.6", "--stop", "0.9", "-H", "3", "--stability", "none", "--out", str(out))
+    res = run(
+        "hb",
+        "--formulation",
+        "paper",
+        "--start",
+        "0.6",
+        "--stop",
+        "0.9",
+        "-H",
+        "3",
+        "--stability",
+        "none",
+        "--out",
+        str(out),
+    )
     # the undamped paper wing is unbounded at 0.730: a physical stop, reported, exit 0
     assert res.returncode == 0, res.stderr
     assert "stopped early" in res.stderr and "0.7303" in res.stderr
@@ -156,7 +195,7 @@ def test_subprocess_run_writes_file_and_reports_early_stop(tmp_path):
 def test_cli_default_harmonics_is_the_api_default():
     import inspect
 
-    from rubdyn.cli_hb import hb
-    from rubdyn.hb import DEFAULT_HARMONICS
+    from rubdyn.cli.hb import hb
+    from rubdyn.hb.problem import DEFAULT_HARMONICS
 
     assert inspect.signature(hb).parameters["harmonics"].default == DEFAULT_HARMONICS

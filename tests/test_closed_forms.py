@@ -2,7 +2,7 @@
 
 Every expected value here is computed in the test from the equations of the
 design document (complex coordinates, normalised units m_r = k_r = omega_r = 1),
-never from `rubdyn.model`'s matrices or solvers.
+never from `rubdyn.model.system`'s matrices or solvers.
 """
 
 from __future__ import annotations
@@ -11,10 +11,10 @@ import math
 
 import numpy as np
 import pytest
-from hb_oracles import annular_rub as _annular_rub
-from hb_oracles import coupled_matrices
 
 import rubdyn
+from oracles.hb_oracles import annular_rub as _annular_rub
+from oracles.hb_oracles import coupled_matrices
 
 RTOL = 1e-6
 FAR = 1e3  # a clearance the orbit never reaches: the linear system
@@ -133,7 +133,15 @@ def test_paper_wing_closed_form(speed):
 COUPLED_CASES = {
     "defaults": dict(params={}, cfg={}),
     "modal-damped-wing": dict(
-        params=dict(zr=0.03, gm=0.8, gk=1.5, cs=2 * 0.04 * math.sqrt(1.5 * 0.8), gw=2.0, kw=2.5, cw=2 * 0.02 * math.sqrt(2.5 * 2.0)),
+        params=dict(
+            zr=0.03,
+            gm=0.8,
+            gk=1.5,
+            cs=2 * 0.04 * math.sqrt(1.5 * 0.8),
+            gw=2.0,
+            kw=2.5,
+            cw=2 * 0.02 * math.sqrt(2.5 * 2.0),
+        ),
         cfg=dict(
             rotor=dict(zeta=0.03, unbalance=(0.6, -0.3)),
             stator=dict(mass_ratio=0.8, stiffness_ratio=1.5, zeta=0.04, damping_convention="modal"),
@@ -247,7 +255,9 @@ def test_synchronous_full_annular_rub(speed, mu, guess):
         "rotor-stator",
         stator=dict(offset=(0.0, 0.0)),
         contact=dict(clearance=h, friction=mu),
-        solver=dict(initial="rest", transient_periods=100, max_transient_periods=2000, record_periods=3, steady_tol=1e-9),
+        solver=dict(
+            initial="rest", transient_periods=100, max_transient_periods=2000, record_periods=3, steady_tol=1e-9
+        ),
     )
     ds = rubdyn.simulate(cfg, speed)  # reached from rest, not imposed
     assert_ok(ds)
@@ -283,7 +293,9 @@ def sorted_modes(cfg):
 @pytest.mark.parametrize("convention", ["paper", "modal"])
 def test_modes_rotor_stator(convention):
     zr, zs, gm, gk = 0.05, 0.05, 0.5, 2.0
-    cfg = rubdyn.Config(formulation="rotor-stator", rotor=dict(zeta=zr), stator=dict(zeta=zs, damping_convention=convention))
+    cfg = rubdyn.Config(
+        formulation="rotor-stator", rotor=dict(zeta=zr), stator=dict(zeta=zs, damping_convention=convention)
+    )
     m = sorted_modes(cfg)
     ws = math.sqrt(gk / gm)
     assert ws == pytest.approx(2.0)

@@ -12,8 +12,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import rubdyn
+from rubdyn.config.schema import Config, config_from_dict
 from rubdyn.errors import ConfigError
-from rubdyn.params import Config, config_from_dict
 
 POSITIVE_FIELDS = [
     ("stator", "mass_ratio"),
@@ -75,7 +75,9 @@ def test_nonnegative_fields(field: tuple[str, str], value: float) -> None:
 
 
 @settings(max_examples=30, deadline=None)
-@given(field=st.sampled_from(POSITIVE_FIELDS + NONNEGATIVE_FIELDS), value=st.sampled_from([math.nan, math.inf, -math.inf]))
+@given(
+    field=st.sampled_from(POSITIVE_FIELDS + NONNEGATIVE_FIELDS), value=st.sampled_from([math.nan, math.inf, -math.inf])
+)
 def test_non_finite_rejected(field: tuple[str, str], value: float) -> None:
     section, key = field
     with pytest.raises(ConfigError, match=rf"{section}\.{key}"):
@@ -181,7 +183,9 @@ def test_bad_initial_state_shape() -> None:
 
 
 def test_collapsing_step_is_reported() -> None:
-    cfg = Config(formulation="rotor-stator", solver={"transient_periods": 2, "max_transient_periods": 2, "record_periods": 1})
+    cfg = Config(
+        formulation="rotor-stator", solver={"transient_periods": 2, "max_transient_periods": 2, "record_periods": 1}
+    )
     state0 = np.full(8, np.nan)
     ds = rubdyn.simulate(cfg, 0.9, state0=state0)
     assert ds.attrs["status"] == "step-size collapse"
@@ -195,7 +199,7 @@ EXAMPLES = sorted((Path(__file__).parents[1] / "examples").glob("*.toml"))
 @pytest.mark.parametrize("path", EXAMPLES, ids=[p.name for p in EXAMPLES])
 def test_every_example_file_loads(path) -> None:
     """The shipped examples stay valid as the schema grows (study files through the study loader)."""
-    from rubdyn.study import load_study
+    from rubdyn.analysis.study import load_study
 
     if path.name.startswith("study"):
         assert load_study(path).n_tasks > 1

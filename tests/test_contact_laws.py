@@ -1,6 +1,6 @@
 """Contact-law options beyond the paper (issue 6): Hertz exponent, no-pull contact damping, sliding friction.
 
-Oracles: the independent complex-arithmetic law of `rubdyn.reference`, central
+Oracles: the independent complex-arithmetic law of `oracles.reference`, central
 differences for the Jacobians, scipy's DOP853 on the reference equations,
 harmonic balance against time integration, and the limits in which a law
 must reduce to the paper's.
@@ -17,10 +17,11 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 import rubdyn
-from rubdyn import hb, model
+from oracles.reference import reference_contact, reference_rhs
+from rubdyn.config.schema import config_from_dict
 from rubdyn.errors import ConfigError
-from rubdyn.params import config_from_dict
-from rubdyn.reference import reference_contact, reference_rhs
+from rubdyn.hb import problem as hb
+from rubdyn.model import system as model
 
 LAWS = {
     "paper": dict(),
@@ -29,7 +30,9 @@ LAWS = {
     "paper-damping": dict(damping=0.5, damping_law="paper"),
     "hertz-no-pull": dict(exponent=1.3, damping=0.3),
     "sliding": dict(friction_law="sliding", radius=0.5, slip_regularisation=0.3),
-    "sliding-hertz-no-pull": dict(friction_law="sliding", radius=0.5, slip_regularisation=0.3, damping=0.4, exponent=1.3),
+    "sliding-hertz-no-pull": dict(
+        friction_law="sliding", radius=0.5, slip_regularisation=0.3, damping=0.4, exponent=1.3
+    ),
 }
 
 
@@ -98,7 +101,11 @@ def test_jacobian_and_speed_derivative_match_finite_differences(law, formulation
 TRANSIENTS = {
     # name: (config, speed, periods)
     "rotor-stator-no-pull": (dict(formulation="rotor-stator", contact=dict(damping=0.5)), 1.6, 40),
-    "rotor-stator-paper-damping": (dict(formulation="rotor-stator", contact=dict(damping=0.5, damping_law="paper")), 1.6, 40),
+    "rotor-stator-paper-damping": (
+        dict(formulation="rotor-stator", contact=dict(damping=0.5, damping_law="paper")),
+        1.6,
+        40,
+    ),
     "rotor-stator-hertz": (dict(formulation="rotor-stator", contact=dict(exponent=1.5)), 1.3, 40),
     "coupled-all-options": (
         dict(
@@ -116,7 +123,15 @@ TRANSIENTS = {
 def test_transient_matches_scipy(case):
     """A transient from rest with many contact switches, against scipy's DOP853 on the reference equations."""
     kwargs, speed, periods = TRANSIENTS[case]
-    solver = dict(rtol=1e-11, atol=1e-13, transient_periods=0, max_transient_periods=0, record_periods=periods, samples_per_period=16, initial="rest")
+    solver = dict(
+        rtol=1e-11,
+        atol=1e-13,
+        transient_periods=0,
+        max_transient_periods=0,
+        record_periods=periods,
+        samples_per_period=16,
+        initial="rest",
+    )
     cfg = rubdyn.Config(**kwargs, solver=solver)
     ds = rubdyn.simulate(cfg, speed)
     assert ds.attrs["status"] == "ok"
@@ -133,7 +148,9 @@ def test_transient_matches_scipy(case):
 def test_slip_reversal_matches_scipy():
     """Sliding friction through slip reversals: the rotor thrown into backward whirl against the stator (slip
     ``R Omega + v_t`` changes sign many times), against scipy on the reference equations."""
-    solver = dict(rtol=1e-11, atol=1e-13, transient_periods=0, max_transient_periods=0, record_periods=6, samples_per_period=64)
+    solver = dict(
+        rtol=1e-11, atol=1e-13, transient_periods=0, max_transient_periods=0, record_periods=6, samples_per_period=64
+    )
     R = 2.0
     cfg = rubdyn.Config(
         formulation="rotor-stator",
@@ -156,9 +173,13 @@ def test_slip_reversal_matches_scipy():
 
 def test_no_pull_force_never_pulls_and_the_paper_law_does():
     """Under ``no-pull`` the normal force in contact is >= 0 and contact ends before |d| = h; eq. 2 literally pulls."""
-    solver = dict(transient_periods=0, max_transient_periods=0, record_periods=60, samples_per_period=256, initial="rest")
+    solver = dict(
+        transient_periods=0, max_transient_periods=0, record_periods=60, samples_per_period=256, initial="rest"
+    )
     runs = {
-        law: rubdyn.simulate(rubdyn.Config(formulation="rotor-stator", contact=dict(damping=0.5, damping_law=law), solver=solver), 1.6)
+        law: rubdyn.simulate(
+            rubdyn.Config(formulation="rotor-stator", contact=dict(damping=0.5, damping_law=law), solver=solver), 1.6
+        )
         for law in ("no-pull", "paper")
     }
     for law, ds in runs.items():
@@ -192,7 +213,9 @@ def test_sliding_friction_reverses_in_backward_whirl_and_bounds_the_dry_whip():
     paper = rubdyn.simulate(rubdyn.Config(**base), 1.33)
     assert paper.attrs["status"] == "runaway"
     R = 2.0
-    solver = dict(transient_periods=0, max_transient_periods=0, record_periods=400, samples_per_period=64, initial="rest")
+    solver = dict(
+        transient_periods=0, max_transient_periods=0, record_periods=400, samples_per_period=64, initial="rest"
+    )
     ds = rubdyn.simulate(rubdyn.Config(**base, contact=dict(friction_law="sliding", radius=R), solver=solver), 1.33)
     assert ds.attrs["status"] == "ok"
     assert np.abs(ds.rotor_x.values + 1j * ds.rotor_y.values).max() < 20.0
@@ -212,9 +235,19 @@ def test_sliding_friction_reverses_in_backward_whirl_and_bounds_the_dry_whip():
 
 HB_CASES = {
     "hertz": (dict(formulation="rotor-stator", contact=dict(exponent=1.5)), 1.6),
-    "sliding": (dict(formulation="rotor-stator", contact=dict(friction_law="sliding", radius=1.0, slip_regularisation=0.05)), 1.6),
+    "sliding": (
+        dict(formulation="rotor-stator", contact=dict(friction_law="sliding", radius=1.0, slip_regularisation=0.05)),
+        1.6,
+    ),
     "no-pull": (dict(formulation="rotor-stator", contact=dict(damping=0.5)), 1.8),
-    "coupled-all-options": (dict(formulation="coupled", wing=dict(zeta=0.02), contact=dict(friction_law="sliding", radius=3.0, exponent=1.3, damping=0.2)), 2.0),
+    "coupled-all-options": (
+        dict(
+            formulation="coupled",
+            wing=dict(zeta=0.02),
+            contact=dict(friction_law="sliding", radius=3.0, exponent=1.3, damping=0.2),
+        ),
+        2.0,
+    ),
 }
 
 
@@ -231,10 +264,15 @@ def test_harmonic_balance_matches_time_integration(case):
     series = hb.time_series(res, samples_per_period=cfg.solver.samples_per_period)
     scale = np.abs(ti.rotor_x.values + 1j * ti.rotor_y.values).max()
     for part in ("rotor", "stator"):
-        a = ti[f"{part}_x"].values[: cfg.solver.samples_per_period] + 1j * ti[f"{part}_y"].values[: cfg.solver.samples_per_period]
+        a = (
+            ti[f"{part}_x"].values[: cfg.solver.samples_per_period]
+            + 1j * ti[f"{part}_y"].values[: cfg.solver.samples_per_period]
+        )
         b = series[f"{part}_x"].values + 1j * series[f"{part}_y"].values
         assert np.abs(a - b).max() < 2e-5 * scale
-    assert res.attrs["contact_fraction"] == pytest.approx(ti.attrs["contact_fraction"], abs=2.0 / cfg.solver.samples_per_period)
+    assert res.attrs["contact_fraction"] == pytest.approx(
+        ti.attrs["contact_fraction"], abs=2.0 / cfg.solver.samples_per_period
+    )
     # both are maxima over samples (64 per period in time, the AFT grid in HB)
     assert res.attrs["normal_force_max"] == pytest.approx(ti.attrs["normal_force_max"], rel=5e-2)
 
@@ -249,15 +287,22 @@ def test_no_pull_multipliers_need_no_jump_where_the_force_falls_to_zero():
     geometric, _ = prob.arcs(Q)
     pushing, _ = prob.arcs(Q, 2.0)
     assert pushing[0][0] == pytest.approx(geometric[0][0]) and pushing[0][1] < geometric[0][1] - 0.01
-    one = cfg.replace(solver=dict(rtol=1e-12, atol=1e-14, transient_periods=0, max_transient_periods=0, record_periods=1, samples_per_period=4))
+    one = cfg.replace(
+        solver=dict(
+            rtol=1e-12, atol=1e-14, transient_periods=0, max_transient_periods=0, record_periods=1, samples_per_period=4
+        )
+    )
     y0 = hb.state_at(prob, Q, 2.0)
     m = y0.size
     J = np.zeros((m, m))
     for j in range(m):
         e = np.zeros(m)
         e[j] = 1e-6
-        J[:, j] = (rubdyn.simulate(one, 2.0, state0=y0 + e).state_final.values - rubdyn.simulate(one, 2.0, state0=y0 - e).state_final.values) / 2e-6
-    from rubdyn import stability
+        J[:, j] = (
+            rubdyn.simulate(one, 2.0, state0=y0 + e).state_final.values
+            - rubdyn.simulate(one, 2.0, state0=y0 - e).state_final.values
+        ) / 2e-6
+    from rubdyn.hb import stability as stability
 
     assert np.abs(stability.monodromy(prob, Q, 2.0) - J).max() < 1e-3
 
@@ -270,7 +315,13 @@ def test_a_sweep_and_a_branch_run_with_every_option_on():
         solver=dict(transient_periods=100, record_periods=20),
     )
     sw = rubdyn.sweep(cfg, speeds=[1.7, 1.8, 1.9], direction="down")
-    assert set(sw.regime.values.ravel()) <= {"periodic-partial-rub", "quasi-periodic", "chaotic", "no-contact", "full-annular-rub"}
+    assert set(sw.regime.values.ravel()) <= {
+        "periodic-partial-rub",
+        "quasi-periodic",
+        "chaotic",
+        "no-contact",
+        "full-annular-rub",
+    }
     assert np.all(sw.normal_force_max.values > 0)
     br = rubdyn.continuation(cfg, 1.9, 1.7, harmonics=12)
     assert br.sizes["arc_length"] > 5
@@ -304,8 +355,11 @@ def test_cli_and_files_name_the_options_in_use(tmp_path):
 
     example = Path(__file__).parents[1] / "examples" / "options.toml"
     res = subprocess.run(
-        [sys.executable, "-m", "rubdyn.cli", "simulate", str(example), "--speed", "1.8", "--out", "run.nc"],
-        capture_output=True, text=True, cwd=tmp_path, timeout=600,
+        [sys.executable, "-m", "rubdyn", "simulate", str(example), "--speed", "1.8", "--out", "run.nc"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=600,
     )
     assert res.returncode == 0, res.stderr
     for phrase in ("Hertz exponent 1.5", "contact damping 0.1 (no-pull)", "sliding friction, R = 5", "rotor supports"):

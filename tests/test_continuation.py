@@ -13,8 +13,8 @@ import pytest
 import xarray as xr
 
 import rubdyn
-import rubdyn.arclength as cont
-from hb_oracles import annular_rub, free_multipliers, jeffcott, linear_amplitudes, match_sets
+import rubdyn.hb.continuation as cont
+from oracles.hb_oracles import annular_rub, free_multipliers, jeffcott, linear_amplitudes, match_sets
 
 FAR = 1e3
 
@@ -40,7 +40,9 @@ class Toy:
         return float(np.abs(R).max())
 
 
-CIRCLE = Toy(lambda z: np.array([z[0] ** 2 + (z[1] - 1.0) ** 2 - 0.25]), lambda z: np.array([[2 * z[0], 2 * (z[1] - 1.0)]]))
+CIRCLE = Toy(
+    lambda z: np.array([z[0] ** 2 + (z[1] - 1.0) ** 2 - 0.25]), lambda z: np.array([[2 * z[0], 2 * (z[1] - 1.0)]])
+)
 # lambda = 1 - |x|: a fold at a corner (the branch turns back by 90 degrees at x = 0)
 TENT = Toy(lambda z: np.array([abs(z[0]) + z[1] - 1.0]), lambda z: np.array([[1.0 if z[0] >= 0 else -1.0, 1.0]]))
 
@@ -181,7 +183,9 @@ def _warm_sweep(cfg, speeds, state=None):
         ds = rubdyn.simulate(cfg, float(w), state0=state)
         assert ds.attrs["status"] == "ok"
         state = ds.state_final.values
-        out.append((float(w), ds.attrs["rotor_max"], ds.attrs["steady_converged"] and ds.attrs["steady_period_multiple"] == 1))
+        out.append(
+            (float(w), ds.attrs["rotor_max"], ds.attrs["steady_converged"] and ds.attrs["steady_period_multiple"] == 1)
+        )
     return out
 
 
@@ -238,14 +242,31 @@ def test_default_branch_runs_through(default_branch):
 
 def test_branch_dataset_schema_and_roundtrip(default_branch, tmp_path):
     ds = default_branch
-    for name in ("speed", "rotor_max", "stator_max", "contact_fraction", "stability", "tangent_speed", "max_multiplier_modulus"):
+    for name in (
+        "speed",
+        "rotor_max",
+        "stator_max",
+        "contact_fraction",
+        "stability",
+        "tangent_speed",
+        "max_multiplier_modulus",
+    ):
         assert ds[name].dims == ("arc_length",), name
     assert ds.fourier_cos.dims == ("arc_length", "dof", "harmonic")
     assert ds.multiplier_x.dims == ("arc_length", "multiplier") and ds.exponent_x.dims == ("arc_length", "multiplier")
     assert ds.bifurcation_type.dims == ("bifurcation",)
     assert set(ds.bifurcation_type.values.astype(str)) <= {"fold", "branch-point", "period-doubling", "neimark-sacker"}
     assert ds.speed.attrs["units"] == "omega_r" and ds.rotor_max.attrs["units"].startswith("h-units")
-    for key in ("harmonics", "aft_samples", "stability_method", "ds_max", "stop_reason", "stop_speed", "config_toml", "rubdyn_version"):
+    for key in (
+        "harmonics",
+        "aft_samples",
+        "stability_method",
+        "ds_max",
+        "stop_reason",
+        "stop_speed",
+        "config_toml",
+        "rubdyn_version",
+    ):
         assert key in ds.attrs, key
     assert np.all(np.isnan(ds.wing_max.values))  # no wing in rotor-stator
     path = rubdyn.write_netcdf(ds, tmp_path / "branch.nc")
@@ -254,7 +275,9 @@ def test_branch_dataset_schema_and_roundtrip(default_branch, tmp_path):
     assert list(back.stability.values.astype(str)) == list(ds.stability.values.astype(str))
     assert rubdyn.config_from_dataset(back).formulation == "rotor-stator"
     # a branch point is a guess for a one-point solve
-    point = rubdyn.harmonic_balance(rubdyn.config_from_dataset(back), float(back.speed[-1]), harmonics=10, guess=back.isel(arc_length=-1))
+    point = rubdyn.harmonic_balance(
+        rubdyn.config_from_dataset(back), float(back.speed[-1]), harmonics=10, guess=back.isel(arc_length=-1)
+    )
     assert point.attrs["newton_iterations"] <= 1
 
 
@@ -277,7 +300,9 @@ def test_harmonic_check_reports_changes():
     lin = rubdyn.continuation(cfg, 0.5, 0.8, harmonics=3, check_harmonics=True, stability="none")
     assert lin.attrs["harmonic_check_harmonics"] == 6
     assert lin.attrs["harmonic_check_max_change"] < 1e-10  # a linear response has no higher harmonics
-    rub = rubdyn.continuation(rubdyn.Config(formulation="rotor-stator"), 1.9, 2.0, harmonics=5, check_harmonics=True, stability="none")
+    rub = rubdyn.continuation(
+        rubdyn.Config(formulation="rotor-stator"), 1.9, 2.0, harmonics=5, check_harmonics=True, stability="none"
+    )
     change = rub.max_amplitude_change.values
     assert np.all(np.isfinite(change))
     assert 1e-8 < rub.attrs["harmonic_check_max_change"] < 1e-2
@@ -307,7 +332,9 @@ def test_bad_input_is_a_config_error(kwargs, needle):
 
 
 def test_point_limit_stops_with_reason():
-    ds = rubdyn.continuation(rubdyn.Config(formulation="rotor-stator"), 0.2, 2.0, harmonics=3, max_points=5, stability="none")
+    ds = rubdyn.continuation(
+        rubdyn.Config(formulation="rotor-stator"), 0.2, 2.0, harmonics=3, max_points=5, stability="none"
+    )
     assert ds.sizes["arc_length"] == 5
     assert ds.attrs["stop_kind"] == "max-points" and "point limit" in ds.attrs["stop_reason"]
     assert ds.attrs["stopped_early"] == 1 and ds.attrs["stop_speed"] == float(ds.speed[-1])
@@ -316,16 +343,20 @@ def test_point_limit_stops_with_reason():
 def test_uniform_quadrature_follows_the_same_branch():
     cfg = rubdyn.Config(formulation="rotor-stator")
     ev = rubdyn.continuation(cfg, 2.0, 1.7, harmonics=8, stability="none", ds_max=0.02)
-    un = rubdyn.continuation(cfg, 2.0, 1.7, harmonics=8, stability="none", quadrature="uniform", samples=512, ds_max=0.02)
+    un = rubdyn.continuation(
+        cfg, 2.0, 1.7, harmonics=8, stability="none", quadrature="uniform", samples=512, ds_max=0.02
+    )
     assert un.attrs["stop_kind"] == "reached-stop" and un.attrs["quadrature"] == "uniform"
     r = np.interp(ev.speed.values[::-1], un.speed.values[::-1], un.rotor_max.values[::-1])
     assert np.abs(r - ev.rotor_max.values[::-1]).max() < 5e-3 * ev.rotor_max.values.max()
 
 
 def test_continuation_name_is_the_function_after_the_module_is_imported():
-    """``rubdyn.continuation`` stays the function: its module is ``rubdyn.arclength``."""
-    import rubdyn.arclength  # noqa: F401  (importing the module must not shadow the function)
+    """``rubdyn.continuation`` stays the function: its module is ``rubdyn.hb.continuation``."""
+    import rubdyn.hb.continuation  # noqa: F401  (importing the module must not shadow the function)
 
     assert rubdyn.continuation is cont.continuation
-    ds = rubdyn.continuation(rubdyn.Config(formulation="rotor-stator", contact=dict(clearance=FAR)), 0.5, 0.6, harmonics=2, stability="none")
+    ds = rubdyn.continuation(
+        rubdyn.Config(formulation="rotor-stator", contact=dict(clearance=FAR)), 0.5, 0.6, harmonics=2, stability="none"
+    )
     assert ds.attrs["stop_kind"] == "reached-stop"

@@ -1,6 +1,6 @@
 """rubdyn's compiled integrator against scipy's DOP853 on the independent reference equations.
 
-`rubdyn.reference.reference_rhs` is written from the complex equations of
+`oracles.reference.reference_rhs` is written from the complex equations of
 DESIGN.md without rubdyn's matrices; it has no contact-switch handling, so
 scipy simply steps over the kinks at a tight tolerance.
 """
@@ -14,14 +14,14 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import rubdyn
-from rubdyn.reference import reference_rhs
+from oracles.reference import reference_rhs
 
 FORMULATIONS = ("rotor-stator", "paper", "coupled")
 SPEEDS = (0.5, 1.0, 1.2, 1.6)
 TOL = 1e-6
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def default_run(formulation, speed):
     """The default steady response (default eps_s = i, Table 1 parameters, default solver)."""
     return rubdyn.simulate(rubdyn.Config(formulation=formulation), speed)
@@ -73,8 +73,13 @@ def test_steady_orbit_matches_solve_ivp(formulation, speed, method):
     cfg = rubdyn.Config(
         formulation=formulation,
         solver=dict(
-            method=method, rtol=1e-10, atol=1e-12, transient_periods=0, max_transient_periods=0,
-            record_periods=5, samples_per_period=64,
+            method=method,
+            rtol=1e-10,
+            atol=1e-12,
+            transient_periods=0,
+            max_transient_periods=0,
+            record_periods=5,
+            samples_per_period=64,
         ),
     )
     again = rubdyn.simulate(cfg, speed, state0=q0)
@@ -96,8 +101,10 @@ def test_steady_orbit_matches_solve_ivp(formulation, speed, method):
 def test_each_formulation_has_a_periodic_rub_case(formulation):
     """The skips above must not hide every rub case of a formulation."""
     tested = [
-        s for s in SPEEDS
-        if default_run(formulation, s).attrs["steady_converged"] and default_run(formulation, s).attrs["contact_fraction"] > 0
+        s
+        for s in SPEEDS
+        if default_run(formulation, s).attrs["steady_converged"]
+        and default_run(formulation, s).attrs["contact_fraction"] > 0
     ]
     assert tested, f"no periodic rub case for {formulation} at speeds {SPEEDS}"
 
@@ -129,8 +136,14 @@ def test_transient_from_rest_matches_solve_ivp(formulation, speed, method, secti
     cfg = rubdyn.Config(
         formulation=formulation,
         solver=dict(
-            method=method, initial="rest", rtol=1e-10, atol=1e-12, transient_periods=0, max_transient_periods=0,
-            record_periods=20, samples_per_period=64,
+            method=method,
+            initial="rest",
+            rtol=1e-10,
+            atol=1e-12,
+            transient_periods=0,
+            max_transient_periods=0,
+            record_periods=20,
+            samples_per_period=64,
         ),
         **sections,
     )

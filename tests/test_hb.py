@@ -15,9 +15,7 @@ import pytest
 import xarray as xr
 
 import rubdyn
-from rubdyn import hb
-from rubdyn import stability as st
-from hb_oracles import (
+from oracles.hb_oracles import (
     annular_rub,
     free_multipliers,
     jeffcott,
@@ -25,6 +23,8 @@ from hb_oracles import (
     match_sets,
     rotating_frame_multipliers,
 )
+from rubdyn.hb import problem as hb
+from rubdyn.hb import stability as st
 
 FAR = 1e3  # a clearance never reached: the linear system
 FORMULATIONS = ("rotor-stator", "paper", "coupled")
@@ -32,7 +32,9 @@ FORMULATIONS = ("rotor-stator", "paper", "coupled")
 
 def tight(cfg, **solver):
     """Time integration settings for an oracle: tight tolerances, fine sampling of the window."""
-    base = dict(rtol=1e-11, atol=1e-13, samples_per_period=1024, record_periods=2, steady_tol=1e-9, max_transient_periods=40000)
+    base = dict(
+        rtol=1e-11, atol=1e-13, samples_per_period=1024, record_periods=2, steady_tol=1e-9, max_transient_periods=40000
+    )
     return cfg.replace(solver={**base, **solver})
 
 
@@ -64,7 +66,9 @@ def test_residual_jacobian_matches_finite_differences(quadrature, damping):
     for j in range(x.size):
         e = np.zeros_like(x)
         e[j] = h
-        fd[:, j] = (prob.evaluate(x + e, speed, jacobian=False)[0] - prob.evaluate(x - e, speed, jacobian=False)[0]) / (2 * h)
+        fd[:, j] = (prob.evaluate(x + e, speed, jacobian=False)[0] - prob.evaluate(x - e, speed, jacobian=False)[0]) / (
+            2 * h
+        )
     scale = np.abs(J).max()
     # uniform AFT: a sample crossing |d| = h within +-h of a coefficient is a (tiny) kink
     assert np.abs(J - fd).max() < (1e-6 if quadrature == "events" else 1e-4) * scale
@@ -245,7 +249,14 @@ def test_time_integration_leaves_unstable_hb_orbit(formulation, start, speed):
     n = prob.n_dof
     run = rubdyn.simulate(
         cfg.replace(
-            solver=dict(rtol=1e-11, atol=1e-13, transient_periods=0, max_transient_periods=0, record_periods=400, samples_per_period=4)
+            solver=dict(
+                rtol=1e-11,
+                atol=1e-13,
+                transient_periods=0,
+                max_transient_periods=0,
+                record_periods=400,
+                samples_per_period=4,
+            )
         ),
         speed,
         state0=y0,

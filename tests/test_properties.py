@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import rubdyn
-from rubdyn.reference import reference_contact
+from oracles.reference import reference_contact
 
 TIGHT = dict(rtol=1e-10, atol=1e-12)
 
@@ -53,7 +53,11 @@ ENERGY_CASES = {
     "rotor-stator-1.6": (dict(formulation="rotor-stator"), 1.6, 1e-6),
     "rotor-stator-2.0": (dict(formulation="rotor-stator"), 2.0, 1e-6),
     "rotor-stator-2.0-modal-offset": (
-        dict(formulation="rotor-stator", stator=dict(damping_convention="modal", offset=(0.4, 0.9)), contact=dict(friction=0.05)),
+        dict(
+            formulation="rotor-stator",
+            stator=dict(damping_convention="modal", offset=(0.4, 0.9)),
+            contact=dict(friction=0.05),
+        ),
         2.0,
         1e-6,
     ),
@@ -61,18 +65,34 @@ ENERGY_CASES = {
     "coupled-2.0-damped-wing": (dict(formulation="coupled", wing=dict(zeta=0.02)), 2.0, 1e-6),
     # contact damping: the normal force jumps at contact entry, so the
     # periodic trapezoid rule is only first order there (1e-5 at 8192 samples)
-    "rotor-stator-1.8-contact-damping-no-pull": (dict(formulation="rotor-stator", contact=dict(damping=0.5)), 1.8, 1e-4),
-    "rotor-stator-1.6-contact-damping-paper": (
-        dict(formulation="rotor-stator", contact=dict(damping=0.5, damping_law="paper")), 1.6, 1e-4,
+    "rotor-stator-1.8-contact-damping-no-pull": (
+        dict(formulation="rotor-stator", contact=dict(damping=0.5)),
+        1.8,
+        1e-4,
     ),
-    "coupled-2.0-contact-damping": (dict(formulation="coupled", wing=dict(zeta=0.02), contact=dict(damping=0.2)), 2.0, 1e-4),
+    "rotor-stator-1.6-contact-damping-paper": (
+        dict(formulation="rotor-stator", contact=dict(damping=0.5, damping_law="paper")),
+        1.6,
+        1e-4,
+    ),
+    "coupled-2.0-contact-damping": (
+        dict(formulation="coupled", wing=dict(zeta=0.02), contact=dict(damping=0.2)),
+        2.0,
+        1e-4,
+    ),
     # options beyond the paper (issue 6)
     "rotor-stator-1.6-hertz": (dict(formulation="rotor-stator", contact=dict(exponent=1.5)), 1.6, 1e-6),
     "rotor-stator-1.6-sliding": (
-        dict(formulation="rotor-stator", contact=dict(friction_law="sliding", radius=1.0, slip_regularisation=0.05)), 1.6, 1e-6,
+        dict(formulation="rotor-stator", contact=dict(friction_law="sliding", radius=1.0, slip_regularisation=0.05)),
+        1.6,
+        1e-6,
     ),
     "coupled-2.0-sliding-hertz-damping": (
-        dict(formulation="coupled", wing=dict(zeta=0.02), contact=dict(friction_law="sliding", radius=3.0, exponent=1.3, damping=0.2)),
+        dict(
+            formulation="coupled",
+            wing=dict(zeta=0.02),
+            contact=dict(friction_law="sliding", radius=3.0, exponent=1.3, damping=0.2),
+        ),
         2.0,
         1e-4,
     ),
@@ -86,7 +106,9 @@ ENERGY_CASES = {
         1e-6,
     ),
     "coupled-2.0-anisotropic": (
-        dict(formulation="coupled", wing=dict(zeta=0.02), rotor=dict(stiffness_xy=(1.2, 0.8), damping_xy=(1.0, 2.0))), 2.0, 1e-6,
+        dict(formulation="coupled", wing=dict(zeta=0.02), rotor=dict(stiffness_xy=(1.2, 0.8), damping_xy=(1.0, 2.0))),
+        2.0,
+        1e-6,
     ),
 }
 
@@ -95,14 +117,19 @@ ENERGY_CASES = {
 def test_energy_balance_over_a_period(case):
     """Power of the unbalance = dissipation of the supports' dampers + work the contact force takes.
 
-    The contact force comes from the independent `rubdyn.reference.reference_contact`,
+    The contact force comes from the independent `oracles.reference.reference_contact`,
     so the balance checks the integrated trajectory against the law as written there.
     """
     kwargs, speed, tol = ENERGY_CASES[case]
     cfg, ds, period = steady_window(kwargs, speed, samples=8192)
     assert 0.0 < ds.attrs["contact_fraction"] < 1.0  # partial rub
     t = ds.time.values
-    rr, rs, vr, vs = rotor(ds), stator(ds), ds.rotor_vx.values + 1j * ds.rotor_vy.values, ds.stator_vx.values + 1j * ds.stator_vy.values
+    rr, rs, vr, vs = (
+        rotor(ds),
+        stator(ds),
+        ds.rotor_vx.values + 1j * ds.rotor_vy.values,
+        ds.stator_vx.values + 1j * ds.stator_vy.values,
+    )
     vw = ds.wing_vy.values if "wing_vy" in ds else np.zeros_like(t)
 
     zr = cfg.rotor.zeta
@@ -120,7 +147,11 @@ def test_energy_balance_over_a_period(case):
     p_in = np.real(np.conj(force) * vr)
     # dampers act on the velocity relative to their support (the wing in 'coupled')
     support_v = 1j * vw if cfg.formulation == "coupled" else 0.0
-    p_damp = damper(2 * zr, cfg.rotor.damping_xy, vr - support_v) + damper(cs, cfg.stator.damping_xy, vs - support_v) + cw * vw**2
+    p_damp = (
+        damper(2 * zr, cfg.rotor.damping_xy, vr - support_v)
+        + damper(cs, cfg.stator.damping_xy, vs - support_v)
+        + cw * vw**2
+    )
     # contact: f_c acts with - on the rotor, + on the stator
     law = np.vectorize(reference_contact(cfg), otypes=[complex])
     f_c = law(speed * t, speed, rr, rs, vr, vs)

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import math
 import subprocess
-from pathlib import Path
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,11 +16,11 @@ from hypothesis import strategies as st
 from scipy.integrate import quad, solve_ivp
 
 import rubdyn
+from oracles.reference import reference_linear_profile, reference_rhs
+from rubdyn.analysis.ramp import ramp, ramp_system, speed_history
+from rubdyn.config.schema import ramp_profile
 from rubdyn.errors import ConfigError
-from rubdyn.params import ramp_profile
-from rubdyn.ramps import ramp, ramp_system, speed_history
-from rubdyn.reference import reference_linear_profile, reference_rhs
-from rubdyn.waterfall import envelope
+from rubdyn.post.waterfall import envelope
 
 NO_CONTACT = dict(formulation="rotor-stator", contact=dict(clearance=1e3))
 
@@ -30,7 +30,10 @@ NO_CONTACT = dict(formulation="rotor-stator", contact=dict(clearance=1e3))
     [
         (dict(kind="linear", start=2.0, stop=0.5, rate=0.01), lambda t: max(2.0 - 0.01 * t, 0.5)),
         (dict(kind="exponential", start=2.0, stop=0.3, tau=40.0), lambda t: 0.3 + 1.7 * math.exp(-t / 40.0)),
-        (dict(kind="table", table=((5.0, 1.0), (25.0, 1.8), (45.0, 0.6), (60.0, 0.6))), lambda t: float(np.interp(t + 5.0, [5, 25, 45, 60], [1.0, 1.8, 0.6, 0.6]))),
+        (
+            dict(kind="table", table=((5.0, 1.0), (25.0, 1.8), (45.0, 0.6), (60.0, 0.6))),
+            lambda t: float(np.interp(t + 5.0, [5, 25, 45, 60], [1.0, 1.8, 0.6, 0.6])),
+        ),
     ],
 )
 def test_phase_is_the_integral_of_the_speed(fields, omega):
@@ -39,7 +42,9 @@ def test_phase_is_the_integral_of_the_speed(fields, omega):
     t = np.linspace(0.0, prof.length, 37)
     speed, accel, phase = speed_history(sys_, t)
     assert np.allclose(speed, [omega(x) for x in t], rtol=1e-12, atol=1e-12)
-    expected = np.array([quad(omega, 0.0, x, limit=200, points=[20.0, 40.0] if fields["kind"] == "table" else None)[0] for x in t])
+    expected = np.array(
+        [quad(omega, 0.0, x, limit=200, points=[20.0, 40.0] if fields["kind"] == "table" else None)[0] for x in t]
+    )
     assert np.abs(phase - expected).max() < 1e-9 * max(1.0, expected.max())
     inner = (t > 0.5) & (t < prof.length - 0.5) & ~np.isin(np.round(t, 6), [20.0, 40.0])
     fd = np.array([(omega(x + 1e-5) - omega(x - 1e-5)) / 2e-5 for x in t])
@@ -53,7 +58,9 @@ def _run_vs_scipy(cfg, prof, scipy_profile, t_max=None):
     if t_max is not None:
         keep = t <= t_max
         X, t = X[keep], t[keep]
-    sol = solve_ivp(reference_rhs(cfg, scipy_profile), (0.0, t[-1]), X[0], method="DOP853", rtol=1e-12, atol=1e-14, t_eval=t)
+    sol = solve_ivp(
+        reference_rhs(cfg, scipy_profile), (0.0, t[-1]), X[0], method="DOP853", rtol=1e-12, atol=1e-14, t_eval=t
+    )
     assert sol.success
     return ds, X, sol.y.T
 
@@ -76,11 +83,16 @@ def test_fast_ramp_through_the_resonance_matches_scipy_and_linear_theory(w0, w1)
     # without the i Omega' term the reference is a different problem
     no_tangential = solve_ivp(
         reference_rhs(cfg, lambda t: reference_linear_profile(w0, w1, rate)(t)[:2] + (0.0,)),
-        (0.0, ds.time.values[-1]), X[0], method="DOP853", rtol=1e-10, atol=1e-12, t_eval=ds.time.values,
+        (0.0, ds.time.values[-1]),
+        X[0],
+        method="DOP853",
+        rtol=1e-10,
+        atol=1e-12,
+        t_eval=ds.time.values,
     ).y.T
     assert np.abs(no_tangential - X)[:, :4].max() > 1e3 * np.abs(ref - X)[:, :4].max()
     speeds = np.linspace(0.5, 1.5, 20001)
-    steady = np.abs(np.array([rubdyn.model.linear_response(cfg, w)[0] for w in speeds]))
+    steady = np.abs(np.array([rubdyn.model.system.linear_response(cfg, w)[0] for w in speeds]))
     peak_speed = ds.speed.values[np.argmax(amp)]
     w_crit = speeds[np.argmax(steady)]
     assert amp.max() < 0.9 * steady.max()
@@ -99,7 +111,15 @@ def test_rub_ramp_matches_scipy():
     assert 0.0 < ds.contact.mean() < 1.0
     X = np.stack([ds[v].values for v in ds.state.values], axis=1)
     t = ds.time.values
-    sol = solve_ivp(reference_rhs(cfg, reference_linear_profile(2.0, 1.7, 0.004)), (0.0, t[-1]), X[0], method="DOP853", rtol=1e-12, atol=1e-14, t_eval=t)
+    sol = solve_ivp(
+        reference_rhs(cfg, reference_linear_profile(2.0, 1.7, 0.004)),
+        (0.0, t[-1]),
+        X[0],
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-14,
+        t_eval=t,
+    )
     assert np.abs(sol.y.T - X)[:, :4].max() < 1e-6 * np.abs(X[:, :4]).max()
 
 
@@ -114,7 +134,7 @@ def test_slow_ramp_tends_to_the_steady_response_without_contact():
         got = env.rotor_max.values[::2]
         # steady amplitude: the largest |X| over each bin
         grid = np.linspace(-0.002, 0.002, 41)
-        want = np.array([max(abs(rubdyn.model.linear_response(cfg, c + g)[0]) for g in grid) for c in centres])
+        want = np.array([max(abs(rubdyn.model.system.linear_response(cfg, c + g)[0]) for g in grid) for c in centres])
         errors.append(float(np.max(np.abs(got - want) / want)))
     # the error (largest just past the resonance, where a run-down carries its resonant motion along)
     # falls about in proportion to the rate
@@ -150,15 +170,31 @@ def test_exponential_run_down_to_windmilling():
 
 
 def rubdyn_cli(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "rubdyn.cli", *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=600)
+    return subprocess.run(
+        [sys.executable, "-m", "rubdyn", *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=600
+    )
 
 
 def test_cli_ramp_table_profile(tmp_path):
     table = tmp_path / "rundown.csv"
     table.write_text("time, speed\n0, 1.9\n150, 1.2\n300, 1.0\n")
     res = rubdyn_cli(
-        "ramp", "--formulation", "rotor-stator", "--profile", "table", "--table", table, "--decimate", "2",
-        "--out", "ramp.nc", "--plot", "wf.png", "--envelope-plot", "env.png", cwd=tmp_path,
+        "ramp",
+        "--formulation",
+        "rotor-stator",
+        "--profile",
+        "table",
+        "--table",
+        table,
+        "--decimate",
+        "2",
+        "--out",
+        "ramp.nc",
+        "--plot",
+        "wf.png",
+        "--envelope-plot",
+        "env.png",
+        cwd=tmp_path,
     )
     assert res.returncode == 0, res.stderr
     assert "max |rotor|" in res.stdout
@@ -176,7 +212,10 @@ def test_cli_ramp_table_profile(tmp_path):
     [
         (("--profile", "linear", "--start", "2", "--stop", "0.2"), "needs 'rate'"),
         (("--profile", "linear", "--start", "2", "--stop", "0.2", "--rate", "-1"), "rate"),
-        (("--profile", "exponential", "--start", "2", "--stop", "0.2", "--tau", "5", "--rate", "1"), "'rate' does not apply"),
+        (
+            ("--profile", "exponential", "--start", "2", "--stop", "0.2", "--tau", "5", "--rate", "1"),
+            "'rate' does not apply",
+        ),
         (("--profile", "table"), "--table"),
     ],
 )
@@ -194,7 +233,9 @@ def test_cli_ramp_table_rows_must_increase(tmp_path):
 
 
 def test_runaway_during_a_ramp_is_reported_and_ends_the_record():
-    cfg = rubdyn.Config(formulation="rotor-stator", contact=dict(friction=0.3, clearance=0.5), solver=dict(initial="linear"))
+    cfg = rubdyn.Config(
+        formulation="rotor-stator", contact=dict(friction=0.3, clearance=0.5), solver=dict(initial="linear")
+    )
     ds = ramp(cfg, ramp_profile(kind="linear", start=1.2, stop=0.9, rate=1e-3), settle=False)
     assert ds.attrs["status"] == "runaway"
     assert "dry whip" in ds.attrs["message"]
@@ -206,7 +247,9 @@ def test_cli_ramp_in_rpm_with_a_dimensional_config(tmp_path):
     cfg = tmp_path / "dim.toml"
     cfg.write_text('formulation = "rotor-stator"\n[dimensional]\nrotor_mass = 250.0\nrotor_stiffness = 2.5e7\n')
     omega_r = math.sqrt(2.5e7 / 250.0)
-    res = rubdyn_cli("ramp", cfg, "--rpm", "--start", "4000", "--stop", "3000", "--rate", "100", "--out", "r.nc", cwd=tmp_path)
+    res = rubdyn_cli(
+        "ramp", cfg, "--rpm", "--start", "4000", "--stop", "3000", "--rate", "100", "--out", "r.nc", cwd=tmp_path
+    )
     assert res.returncode == 0, res.stderr
     assert "rpm" in res.stdout and " s)" in res.stdout
     ds = xr.open_dataset(tmp_path / "r.nc", engine="h5netcdf")
@@ -246,7 +289,7 @@ def test_ramp_profile_input_is_valid_or_one_clear_line(kind, start, stop, rate, 
 
 
 def test_example_rundown_table_reads_after_comments():
-    from rubdyn.ramps import read_profile_csv
+    from rubdyn.analysis.ramp import read_profile_csv
 
     prof = read_profile_csv(Path(__file__).parents[1] / "examples" / "rundown.csv")
     assert prof.kind == "table" and prof.table[0] == (0.0, 1.9) and prof.table[-1] == (2000.0, 0.5)
@@ -255,11 +298,36 @@ def test_example_rundown_table_reads_after_comments():
 def test_cli_short_ramp_keeps_its_record_without_a_waterfall(tmp_path):
     """A ramp too short for the default waterfall window still writes its record and envelope, and says why."""
     res = rubdyn_cli(
-        "ramp", "--formulation", "rotor-stator", "--start", "1.0", "--stop", "0.9", "--rate", "0.01",
-        "--out", "short.nc", "--plot", "wf.png", cwd=tmp_path,
+        "ramp",
+        "--formulation",
+        "rotor-stator",
+        "--start",
+        "1.0",
+        "--stop",
+        "0.9",
+        "--rate",
+        "0.01",
+        "--out",
+        "short.nc",
+        "--plot",
+        "wf.png",
+        cwd=tmp_path,
     )
     assert res.returncode == 0, res.stderr
     assert "no waterfall" in res.stdout and not (tmp_path / "wf.png").exists()
     assert "rotor_max" in xr.open_dataset(tmp_path / "short.nc", engine="h5netcdf", group="envelope")
-    bad = rubdyn_cli("ramp", "--formulation", "rotor-stator", "--start", "1.0", "--stop", "0.9", "--rate", "0.01", "--window", "1.0", cwd=tmp_path)
+    bad = rubdyn_cli(
+        "ramp",
+        "--formulation",
+        "rotor-stator",
+        "--start",
+        "1.0",
+        "--stop",
+        "0.9",
+        "--rate",
+        "0.01",
+        "--window",
+        "1.0",
+        cwd=tmp_path,
+    )
     assert bad.returncode == 2 and "waterfall" in bad.stderr

@@ -13,8 +13,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 import rubdyn
-from rubdyn.reference import reference_rhs
-from rubdyn.regimes import REGIMES, classify
+from oracles.reference import reference_rhs
+from rubdyn.post.regimes import REGIMES, classify
 
 
 def largest_lyapunov(cfg: rubdyn.Config, speed: float, state: np.ndarray, periods: int = 60) -> float:
@@ -99,4 +99,12 @@ def test_classify_rules() -> None:
     assert classify("ok", False, 0.3, None, two_tone)[0] == "quasi-periodic"
     noise = np.random.default_rng(0).normal(size=6400) + 0j
     assert classify("ok", False, 0.3, None, noise)[0] == "chaotic"
-    assert set(REGIMES) >= {"no-contact", "full-annular-rub", "periodic-partial-rub", "quasi-periodic", "chaotic", "runaway", "failed"}
+    assert set(REGIMES) >= {
+        "no-contact",
+        "full-annular-rub",
+        "periodic-partial-rub",
+        "quasi-periodic",
+        "chaotic",
+        "runaway",
+        "failed",
+    }

@@ -18,8 +18,10 @@ CONVENTIONS = ("paper", "modal")
 def reproduction(tmp_path_factory):
     out = tmp_path_factory.mktemp("repro")
     res = subprocess.run(
-        [sys.executable, "-m", "rubdyn.cli", "reproduce", "--quick", "--out", str(out)],
-        capture_output=True, text=True, timeout=900,
+        [sys.executable, "-m", "rubdyn", "reproduce", "--quick", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=900,
     )
     assert res.returncode == 0, res.stderr[-3000:]
     return out

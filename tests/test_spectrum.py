@@ -9,13 +9,18 @@ import pytest
 import xarray as xr
 
 import rubdyn
-from rubdyn.spectrum import full_spectrum_lines, spectrum
+from rubdyn.post.spectrum import full_spectrum_lines, spectrum
 
 
 def _orbit_dataset(z: np.ndarray, speed: float, spp: int) -> xr.Dataset:
     zeros = np.zeros(z.size)
     return xr.Dataset(
-        {"rotor_x": ("time", z.real), "rotor_y": ("time", z.imag), "stator_x": ("time", zeros), "stator_y": ("time", zeros)},
+        {
+            "rotor_x": ("time", z.real),
+            "rotor_y": ("time", z.imag),
+            "stator_x": ("time", zeros),
+            "stator_y": ("time", zeros),
+        },
         attrs={"speed": speed, "samples_per_period": spp, "formulation": "rotor-stator"},
     )
 

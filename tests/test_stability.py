@@ -6,16 +6,18 @@ import numpy as np
 import pytest
 
 import rubdyn
-from rubdyn import hb
-from rubdyn import stability as st
-from hb_oracles import match_sets
+from oracles.hb_oracles import match_sets
+from rubdyn.hb import problem as hb
+from rubdyn.hb import stability as st
 
 
 def _shooting_monodromy(cfg, speed, y0):
     """The true periodic orbit near ``y0`` and its monodromy, by Newton on the period map of `rubdyn.simulate`
     with central-difference Jacobians (independent of the HB code)."""
     one = cfg.replace(
-        solver=dict(rtol=1e-12, atol=1e-14, transient_periods=0, max_transient_periods=0, record_periods=1, samples_per_period=4)
+        solver=dict(
+            rtol=1e-12, atol=1e-14, transient_periods=0, max_transient_periods=0, record_periods=1, samples_per_period=4
+        )
     )
 
     def flow(y):

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import rubdyn
-from rubdyn.response import simulate_batch
-from rubdyn.steady import STROBE_WINDOW, strobe_residual
+from rubdyn.analysis.simulate import simulate_batch
+from rubdyn.timeint.steady import STROBE_WINDOW, strobe_residual
 
 
 def _sequence(count: int, fn) -> np.ndarray:
@@ -65,10 +65,19 @@ def _coupled_linear_rotor_amplitude(speed: float) -> float:
     # x_r'' + ... = Re(-i Omega^2 e^{i Omega t}) (eps_m = i), y_r'' + ... = Re(Omega^2 e^{i Omega t})
     M = np.diag([1, 1, gm, gm, gw]).astype(complex)
     C = np.array(
-        [[2 * zr, 0, 0, 0, 0], [0, 2 * zr, 0, 0, -2 * zr], [0, 0, cs, 0, 0], [0, 0, 0, cs, -cs], [0, -2 * zr, 0, -cs, 2 * zr + cs]],
+        [
+            [2 * zr, 0, 0, 0, 0],
+            [0, 2 * zr, 0, 0, -2 * zr],
+            [0, 0, cs, 0, 0],
+            [0, 0, 0, cs, -cs],
+            [0, -2 * zr, 0, -cs, 2 * zr + cs],
+        ],
         dtype=complex,
     )
-    K = np.array([[1, 0, 0, 0, 0], [0, 1, 0, 0, -1], [0, 0, gk, 0, 0], [0, 0, 0, gk, -gk], [0, -1, 0, -gk, kw + 1 + gk]], dtype=complex)
+    K = np.array(
+        [[1, 0, 0, 0, 0], [0, 1, 0, 0, -1], [0, 0, gk, 0, 0], [0, 0, 0, gk, -gk], [0, -1, 0, -gk, kw + 1 + gk]],
+        dtype=complex,
+    )
     F = w**2 * np.array([-1j, 1, 0, 0, 0])
     X = np.linalg.solve(K - w**2 * M + 1j * w * C, F)
     t = np.linspace(0, 2 * np.pi / w, 4096, endpoint=False)

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from rubdyn.analysis.study import load_study, run_study
 from rubdyn.errors import ConfigError
-from rubdyn.study import load_study, run_study
 
 # the fast rotor-stator base every study here shares
 BASE = """
@@ -24,7 +24,9 @@ transient_periods = 40
 warm_transient_periods = 20
 record_periods = 16
 """
-STUDY = BASE + """[speed]
+STUDY = (
+    BASE
+    + """[speed]
 start = 0.6
 stop = 1.6
 step = 0.2
@@ -37,6 +39,7 @@ start = 1.5
 stop = 2.5
 num = 3
 """
+)
 VARS = ("rotor_max", "stator_max", "contact_fraction", "regime", "period_multiple", "task_status")
 
 
@@ -68,7 +71,7 @@ def test_grid_store_layout(serial) -> None:
     assert serial.rotor_max.dims == ("contact_friction", "contact_clearance", "direction", "speed")
     np.testing.assert_allclose(serial.contact_clearance.values, [1.5, 2.0, 2.5])
     assert (serial.task_status.values == 1).all()
-    from rubdyn.regimes import REGIMES
+    from rubdyn.post.regimes import REGIMES
 
     whip = serial.regime.values == REGIMES.index("runaway")
     assert np.isfinite(serial.rotor_max.values[~whip]).all() and np.isnan(serial.rotor_max.values[whip]).all()
@@ -116,7 +119,9 @@ def test_killed_worker_loses_and_duplicates_nothing(serial, tmp_path) -> None:
 
 
 def test_sampled_study_records_rejected_parameter_sets(tmp_path) -> None:
-    text = BASE + """[speed]
+    text = (
+        BASE
+        + """[speed]
 start = 0.8
 stop = 1.2
 step = 0.2
@@ -130,6 +135,7 @@ distribution = "normal"
 mean = 0.2
 std = 1.0
 """
+    )
     study = load_study(write(tmp_path, text))
     values = study.values[:, 0]
     assert (values <= 0).any() and (values > 0).any()  # the seed gives both kinds
@@ -144,7 +150,9 @@ std = 1.0
 
 
 def test_lhs_samples_are_stratified(tmp_path) -> None:
-    text = STUDY.split("[[axis]]")[0] + """
+    text = (
+        STUDY.split("[[axis]]")[0]
+        + """
 [sampling]
 method = "lhs"
 samples = 10
@@ -154,6 +162,7 @@ name = "contact.friction"
 low = 0.0
 high = 1.0
 """
+    )
     study = load_study(write(tmp_path, text))
     bins = np.floor(study.values[:, 0] * 10).astype(int)
     assert sorted(bins) == list(range(10))
@@ -165,7 +174,7 @@ high = 1.0
         (STUDY + "\n[extra]\nx = 1\n", "unknown key 'extra'"),
         (STUDY.replace('name = "contact.friction"', 'name = "contact.frction"'), "contact.frction"),
         (STUDY.replace("values = [0.05, 0.15]", "values = [-0.05, 0.15]"), "contact.friction"),
-        (STUDY + "\n[sampling]\n[[sampling.parameter]]\nname = \"contact.friction\"\nlow = 0\nhigh = 1\n", "not both"),
+        (STUDY + '\n[sampling]\n[[sampling.parameter]]\nname = "contact.friction"\nlow = 0\nhigh = 1\n', "not both"),
         (STUDY.replace("start = 1.5\nstop = 2.5\nnum = 3", "start = 1.5"), "start, stop and num"),
         (STUDY.replace("stop = 1.6", "stop = 0.1"), "speed.stop"),
     ],
@@ -178,16 +187,33 @@ def test_bad_study_files(tmp_path, text: str, needle: str) -> None:
 def test_study_cli_and_plots(tmp_path) -> None:
     path = write(tmp_path, STUDY)
     store, plots = tmp_path / "cli.zarr", tmp_path / "plots"
-    run = [sys.executable, "-m", "rubdyn.cli"]
-    res = subprocess.run([*run, "study", str(path), "--out", str(store), "--scheduler", "serial"], capture_output=True, text=True, timeout=600)
+    run = [sys.executable, "-m", "rubdyn"]
+    res = subprocess.run(
+        [*run, "study", str(path), "--out", str(store), "--scheduler", "serial"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert res.returncode == 0, res.stderr
     assert "6 run" in res.stdout
-    again = subprocess.run([*run, "study", str(path), "--out", str(store), "--scheduler", "serial"], capture_output=True, text=True, timeout=600)
+    again = subprocess.run(
+        [*run, "study", str(path), "--out", str(store), "--scheduler", "serial"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert again.returncode == 0 and "6 already done" in again.stdout
     other = write(tmp_path, STUDY.replace("0.15]", "0.25]"), "other.toml")
-    clash = subprocess.run([*run, "study", str(other), "--out", str(store), "--scheduler", "serial"], capture_output=True, text=True, timeout=600)
+    clash = subprocess.run(
+        [*run, "study", str(other), "--out", str(store), "--scheduler", "serial"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert clash.returncode == 2 and "different study" in clash.stderr
-    res = subprocess.run([*run, "plot-study", str(store), "--out", str(plots)], capture_output=True, text=True, timeout=600)
+    res = subprocess.run(
+        [*run, "plot-study", str(store), "--out", str(plots)], capture_output=True, text=True, timeout=600
+    )
     assert res.returncode == 0, res.stderr
     assert (plots / "study_maps_up.png").stat().st_size > 10_000
 
@@ -197,7 +223,7 @@ def test_sigterm_then_same_command_resumes(serial, tmp_path) -> None:
 
     path = write(tmp_path, STUDY)
     store = tmp_path / "term.zarr"
-    cmd = [sys.executable, "-m", "rubdyn.cli", "study", str(path), "--out", str(store), "--scheduler", "serial"]
+    cmd = [sys.executable, "-m", "rubdyn", "study", str(path), "--out", str(store), "--scheduler", "serial"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 300
     while time.time() < deadline:
@@ -224,8 +250,11 @@ def test_a_grid_axis_of_names_compares_contact_laws(tmp_path) -> None:
     """A categorical axis (``values = ["paper", "sliding"]``): each task runs its law, as `rubdyn.sweep` would."""
     import rubdyn
 
-    text = STUDY.replace('name = "contact.friction"\nvalues = [0.05, 0.15]', 'name = "contact.friction_law"\nvalues = ["paper", "sliding"]')
-    text = text.replace("[config.solver]", '[config.contact]\nradius = 0.5\n[config.solver]')
+    text = STUDY.replace(
+        'name = "contact.friction"\nvalues = [0.05, 0.15]',
+        'name = "contact.friction_law"\nvalues = ["paper", "sliding"]',
+    )
+    text = text.replace("[config.solver]", "[config.contact]\nradius = 0.5\n[config.solver]")
     study = load_study(write(tmp_path, text))
     assert [study.config(k).contact.friction_law for k in range(study.n_tasks)] == ["paper"] * 3 + ["sliding"] * 3
     run_study(study, tmp_path / "laws.zarr", scheduler="serial")
@@ -235,8 +264,10 @@ def test_a_grid_axis_of_names_compares_contact_laws(tmp_path) -> None:
     direct = rubdyn.sweep(study.config(4), speeds=study.speeds, direction="up")
     got = ds.rotor_max.sel(contact_friction_law="sliding").isel(contact_clearance=1).sel(direction="up").values
     np.testing.assert_array_equal(got, direct.rotor_max.sel(direction="up").values)
-    assert not np.array_equal(got, ds.rotor_max.sel(contact_friction_law="paper").isel(contact_clearance=1).sel(direction="up").values)
-    from rubdyn.plots import study_maps_figure
+    assert not np.array_equal(
+        got, ds.rotor_max.sel(contact_friction_law="paper").isel(contact_clearance=1).sel(direction="up").values
+    )
+    from rubdyn.plots.figures import study_maps_figure
 
     study_maps_figure(ds, "up").savefig(tmp_path / "laws.png")
     bad = text.replace('values = ["paper", "sliding"]', 'values = ["paper", "coulomb"]')

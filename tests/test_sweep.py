@@ -10,8 +10,8 @@ import pytest
 import xarray as xr
 
 import rubdyn
+from rubdyn.analysis.sweep import speed_grid, sweep
 from rubdyn.errors import ConfigError
-from rubdyn.sweeps import speed_grid, sweep
 
 SHORT = {"transient_periods": 60, "warm_transient_periods": 20, "record_periods": 20}
 
@@ -100,7 +100,9 @@ def test_keep_spectra_and_orbits() -> None:
     assert float(abs(ds.order).max()) == pytest.approx(5.0)
     assert ds.strobe_rotor_x.shape == (1, 2, periods)
     # the strobe points are the orbit samples at phase 0
-    np.testing.assert_allclose(ds.orbit.values[0, 1, ::spp, 0], ds.strobe_rotor_x.values[0, 1], rtol=1e-6)  # orbits are float32
+    np.testing.assert_allclose(
+        ds.orbit.values[0, 1, ::spp, 0], ds.strobe_rotor_x.values[0, 1], rtol=1e-6
+    )  # orbits are float32
 
 
 def test_progress_and_interrupt() -> None:
@@ -138,9 +140,30 @@ def test_sweep_cli(tmp_path) -> None:
     cfg = tmp_path / "c.toml"
     cfg.write_text("[solver]\ntransient_periods = 60\nwarm_transient_periods = 20\nrecord_periods = 20\n")
     res = subprocess.run(
-        [sys.executable, "-m", "rubdyn.cli", "sweep", str(cfg), "--start", "0.4", "--stop", "1.8", "--step", "0.2",
-         "--direction", "both", "--out", str(out), "--plot", str(png), "--spectrum-plot", str(spec)],
-        capture_output=True, text=True, timeout=600,
+        [
+            sys.executable,
+            "-m",
+            "rubdyn",
+            "sweep",
+            str(cfg),
+            "--start",
+            "0.4",
+            "--stop",
+            "1.8",
+            "--step",
+            "0.2",
+            "--direction",
+            "both",
+            "--out",
+            str(out),
+            "--plot",
+            str(png),
+            "--spectrum-plot",
+            str(spec),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
     )
     assert res.returncode == 0, res.stderr
     assert "regimes" in res.stdout
@@ -149,5 +172,7 @@ def test_sweep_cli(tmp_path) -> None:
     assert ds.sizes["speed"] == 8
     assert rubdyn.config_from_dataset(ds).solver.record_periods == 20
     assert png.stat().st_size > 10_000 and spec.stat().st_size > 10_000
-    bad = subprocess.run([sys.executable, "-m", "rubdyn.cli", "sweep", "--step", "-1"], capture_output=True, text=True, timeout=120)
+    bad = subprocess.run(
+        [sys.executable, "-m", "rubdyn", "sweep", "--step", "-1"], capture_output=True, text=True, timeout=120
+    )
     assert bad.returncode == 2 and "--step" in bad.stderr and "Traceback" not in bad.stderr

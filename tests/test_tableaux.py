@@ -1,4 +1,4 @@
-"""Butcher tableaux of `rubdyn.tableaux`: consistency, order conditions, dense output."""
+"""Butcher tableaux of `rubdyn.timeint.tableaux`: consistency, order conditions, dense output."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from scipy.integrate import DOP853, RK45
 
-from rubdyn.integrate import _dense
-from rubdyn.tableaux import TABLEAUX
+from rubdyn.timeint.integrate import _dense
+from rubdyn.timeint.tableaux import TABLEAUX
 
 METHODS = sorted(TABLEAUX)
 # method: (order of b, order of the embedded estimate(s), order of the dense output)
@@ -22,7 +22,7 @@ ORDERS = {"dopri5": dict(b=5, e5=4, e3=None, dense=4), "dop853": dict(b=8, e5=5,
 # --------------------------------------------------------------------------
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def trees(n):
     """All rooted trees with ``n`` nodes, each a sorted tuple of its subtrees."""
     if n == 1:
@@ -62,7 +62,9 @@ def stage_weights(t, a):
 
 def order_defects(weights, a, max_order, x=1.0):
     """max over trees of each order of |w . Phi(t) - x^|t| / gamma(t)|."""
-    return [max(abs(weights @ stage_weights(t, a) - x**n / density(t)) for t in trees(n)) for n in range(1, max_order + 1)]
+    return [
+        max(abs(weights @ stage_weights(t, a) - x**n / density(t)) for t in trees(n)) for n in range(1, max_order + 1)
+    ]
 
 
 def test_tree_counts():

@@ -12,17 +12,28 @@ import pytest
 import xarray as xr
 
 import rubdyn
-from rubdyn.plots import save_figure
-from rubdyn.plots_ramp import envelope_figure, waterfall_figure
-from rubdyn.waterfall import envelope, waterfall
+from rubdyn.plots.figures import save_figure
+from rubdyn.plots.ramp import envelope_figure, waterfall_figure
+from rubdyn.post.waterfall import envelope, waterfall
 
 DT = 0.05
 N = 1024  # window samples in the fixed-frequency tests
 BIN = 2 * math.pi / (N * DT)  # their bin spacing in omega/omega_r
-ATTRS = {"formulation": "coupled", "profile": "linear 0.5 -> 2.0", "config": "formulation = \"coupled\"\n", "analysis": "speed ramp"}
+ATTRS = {
+    "formulation": "coupled",
+    "profile": "linear 0.5 -> 2.0",
+    "config": 'formulation = "coupled"\n',
+    "analysis": "speed ramp",
+}
 
 
-def _ramp(time: np.ndarray, rotor: np.ndarray, speed: np.ndarray, wing: np.ndarray | None = None, stator: np.ndarray | None = None) -> xr.Dataset:
+def _ramp(
+    time: np.ndarray,
+    rotor: np.ndarray,
+    speed: np.ndarray,
+    wing: np.ndarray | None = None,
+    stator: np.ndarray | None = None,
+) -> xr.Dataset:
     """A ramp Dataset laid out as the ramp integrator writes it."""
     stator = np.zeros(time.size, complex) if stator is None else stator
     units = {"units": "h-units"}
@@ -32,7 +43,11 @@ def _ramp(time: np.ndarray, rotor: np.ndarray, speed: np.ndarray, wing: np.ndarr
         "stator_x": ("time", stator.real, units),
         "stator_y": ("time", stator.imag, units),
         "speed": ("time", speed, {"units": "omega_r"}),
-        "phase": ("time", np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(time))]), {"units": "rad"}),
+        "phase": (
+            "time",
+            np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(time))]),
+            {"units": "rad"},
+        ),
     }
     if wing is not None:
         data["wing_y"] = ("time", wing, units)
@@ -146,7 +161,9 @@ def test_envelope_matches_a_known_amplitude_profile() -> None:
     np.testing.assert_allclose(env.rotor_rel_max.values, brute, rtol=1e-12)
     # the rotor's maximum sits at the bin's last sample above the profile's minimum (rising ramp)
     high = env.speed_lower.values > 1.25
-    np.testing.assert_allclose(env.time_at_max.values[high], (env.speed_upper.values[high] - 0.5) / ((2.0 - 0.5) / 3000.0), atol=DT)
+    np.testing.assert_allclose(
+        env.time_at_max.values[high], (env.speed_upper.values[high] - 0.5) / ((2.0 - 0.5) / 3000.0), atol=DT
+    )
     assert env.attrs["ramp_direction"] == "up" and env.attrs["analysis"] == "ramp envelope"
     assert env.attrs["formulation"] == "coupled" and env.attrs["config"] == ATTRS["config"]
 
@@ -199,7 +216,11 @@ def _sweep() -> xr.Dataset:
     speed = np.linspace(0.5, 2.0, 16)
     amp = np.vstack([1 + speed, 1.2 + speed])
     return xr.Dataset(
-        {"rotor_max": (("direction", "speed"), amp), "stator_max": (("direction", "speed"), 0.5 * amp), "wing_max": (("direction", "speed"), 0.1 * amp)},
+        {
+            "rotor_max": (("direction", "speed"), amp),
+            "stator_max": (("direction", "speed"), 0.5 * amp),
+            "wing_max": (("direction", "speed"), 0.1 * amp),
+        },
         coords={"direction": ["up", "down"], "speed": speed},
         attrs={"formulation": "coupled", "analysis": "speed sweep"},
     )
@@ -219,7 +240,11 @@ def test_figures_draw_and_save(tmp_path) -> None:
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
     fig = envelope_figure(envelope(ds), sweep=_sweep())
-    assert [a.get_ylabel() for a in fig.axes] == ["max |rotor| [h-units]", "max |stator| [h-units]", "max |wing| [h-units]"]
+    assert [a.get_ylabel() for a in fig.axes] == [
+        "max |rotor| [h-units]",
+        "max |stator| [h-units]",
+        "max |wing| [h-units]",
+    ]
     assert fig.axes[-1].get_xlabel() == "Omega / omega_r (instantaneous)"
     labels = [line.get_label() for line in fig.axes[0].get_lines()]
     assert "sweep up" in labels and "sweep down" in labels

@@ -7,32 +7,39 @@ error messages do not pay for numba and xarray.
 from importlib import import_module
 from importlib.metadata import PackageNotFoundError, version
 
+from rubdyn import _compat
+
 try:
     __version__ = version("rubdyn")
 except PackageNotFoundError:  # running from a source tree without installation
     __version__ = "0.0.0+unknown"
 
 _API = {
-    "Config": "params",
-    "config_from_dict": "params",
-    "load_config": "params",
+    "Config": "config.schema",
+    "config_from_dict": "config.schema",
+    "load_config": "config.schema",
     "ConfigError": "errors",
     "RubdynError": "errors",
-    "modes": "model",
-    "simulate": "response",
-    "harmonic_balance": "hb",
-    "continuation": "arclength",
-    "sweep": "sweeps",
-    "ramp": "ramps",
-    "ramp_profile": "params",
-    "RampProfile": "params",
-    "ramp_waterfall": "waterfall",
-    "ramp_envelope": "waterfall",
-    "config_from_dataset": "results",
-    "write_netcdf": "results",
+    "modes": "model.system",
+    "simulate": "analysis.simulate",
+    "simulate_batch": "analysis.simulate",
+    "harmonic_balance": "hb.problem",
+    "continuation": "hb.continuation",
+    "sweep": "analysis.sweep",
+    "ramp": "analysis.ramp",
+    "run_study": "analysis.study",
+    "load_study": "analysis.study",
+    "ramp_profile": "config.schema",
+    "RampProfile": "config.schema",
+    "ramp_waterfall": "post.waterfall",
+    "ramp_envelope": "post.waterfall",
+    "config_from_dataset": "io",
+    "write_netcdf": "io",
 }
 
 __all__ = ["__version__", *_API]
+
+_compat.install()
 
 
 def __getattr__(name: str):
@@ -40,6 +47,8 @@ def __getattr__(name: str):
         value = getattr(import_module(f".{_API[name]}", __name__), name)
         globals()[name] = value
         return value
+    if f"{__name__}.{name}" in _compat.MOVED:
+        return import_module(f"{__name__}.{name}")
     raise AttributeError(f"module 'rubdyn' has no attribute {name!r}")
 
 

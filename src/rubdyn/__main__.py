@@ -1,0 +1,3 @@
+from rubdyn.cli.app import main
+
+main()

@@ -1,0 +1,318 @@
+"""Speed ramps: windmilling run-down and run-up transients (DESIGN.md section 1, options beyond the paper).
+
+After a fan-blade-off the engine spools down to its windmilling speed; the
+rub is then a transient, not a steady state. Here the shaft speed is a
+given function of time (`rubdyn.config.schema.RampProfile`), the shaft phase is
+``phi = int Omega dt`` and the unbalance load is ``eps_m (Omega^2 - i Omega') e^{i phi}``
+(`rubdyn.model.system.rhs`): the same model and the same compiled integrator as a
+steady response, with the profile stored in the parameter vector
+(`rubdyn.model.system.speed_at`). The record is sampled on a uniform time grid; the
+waterfall and the speed envelope are in `rubdyn.post.waterfall`.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from collections.abc import Callable
+from pathlib import Path
+
+import numba as nb
+import numpy as np
+import xarray as xr
+
+from rubdyn.analysis.simulate import control_args, method_args, simulate
+from rubdyn.config.schema import Config, RampProfile, ramp_profile
+from rubdyn.errors import ConfigError
+from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
+from rubdyn.model import system as model
+from rubdyn.timeint.integrate import (
+    I_T_BELOW,
+    I_T_STATUS,
+    N_INFO,
+    OK,
+    RUNAWAY,
+    S_EVENTS,
+    S_REJECTED,
+    S_RHS,
+    S_STEPS,
+    STATUS,
+    advance,
+)
+from rubdyn.timeint.steady import new_stats
+
+SAMPLES_PER_PERIOD = 32  # default output sampling, per period at the highest speed
+CHUNKS = 200  # progress granularity
+
+
+def profile_parameters(profile: RampProfile) -> np.ndarray:
+    """The profile part of the model's parameter vector (from ``P_PROFILE`` on, `rubdyn.model.system.speed_at`)."""
+    tail = np.zeros(model.N_PAR - model.P_PROFILE)
+
+    def put(index: int, value: float) -> None:
+        tail[index - model.P_PROFILE] = value
+
+    if profile.kind == "linear":
+        put(model.P_PROFILE, model.PROFILE_LINEAR)
+        put(model.P_W0, profile.start)
+        put(model.P_W1, profile.stop)
+        put(model.P_RATE, math.copysign(profile.rate, profile.stop - profile.start))
+        put(model.P_T1, profile.length)
+        return tail
+    if profile.kind == "exponential":
+        put(model.P_PROFILE, model.PROFILE_EXPONENTIAL)
+        put(model.P_W0, profile.start)
+        put(model.P_W1, profile.stop)
+        put(model.P_RATE, profile.tau)
+        put(model.P_T1, profile.length)
+        return tail
+    nodes = np.array(profile.table, dtype=float)
+    t = nodes[:, 0] - nodes[0, 0]
+    w = nodes[:, 1]
+    phi = np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(t))])
+    put(model.P_PROFILE, model.PROFILE_TABLE)
+    put(model.P_W0, w[0])
+    put(model.P_W1, w[-1])
+    put(model.P_T1, t[-1])
+    put(model.P_NODES, t.size)
+    return np.concatenate([tail, t, w, phi])
+
+
+def ramp_system(cfg: Config, profile: RampProfile) -> model.System:
+    """The model of ``cfg`` with the speed profile in its parameter vector."""
+    sys = model.build(cfg)
+    par = np.concatenate([sys.par[: model.P_PROFILE], profile_parameters(profile)])
+    return model.System(**{**sys.__dict__, "par": par})
+
+
+def speed_history(system: model.System, time: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(Omega, Omega', phi)`` of the system's profile at ``time`` (`rubdyn.model.system.shaft_motion`)."""
+    time = np.ascontiguousarray(time, dtype=float)
+    out = np.empty((time.size, 3))
+    _shaft_series(time, system.par, out)
+    return out[:, 1], out[:, 2], out[:, 0]
+
+
+@nb.njit(cache=True)
+def _shaft_series(time, par, out):
+    for k in range(time.shape[0]):
+        out[k, 0], out[k, 1], out[k, 2] = model.shaft_motion(time[k], 1.0, par)
+
+
+def normalised_fields(cfg: Config, **fields) -> dict:
+    """Ramp fields given in rpm, rpm/s and s (a ``[dimensional]`` config) as normalised ones.
+
+    ``start``, ``stop`` in rpm become ``Omega/omega_r``; ``rate`` in rpm/s
+    becomes ``omega_r^2`` units; ``tau``, ``duration`` in s and a table of
+    ``(s, rpm)`` rows become ``1/omega_r`` and ``Omega/omega_r``.
+    """
+    if cfg.dimensional is None:
+        raise ConfigError("ramp speeds in rpm need a [dimensional] config (omega_r is unknown)")
+    w_r = cfg.dimensional.omega_r
+    per_rpm = 2.0 * math.pi / 60.0 / w_r
+    out = dict(fields)
+    for key in ("start", "stop"):
+        if out.get(key) is not None:
+            out[key] = out[key] * per_rpm
+    if out.get("rate") is not None:
+        out["rate"] = out["rate"] * per_rpm / w_r
+    for key in ("tau", "duration"):
+        if out.get(key) is not None:
+            out[key] = out[key] * w_r
+    if out.get("table") is not None:
+        out["table"] = tuple((t * w_r, v * per_rpm) for t, v in out["table"])
+    return out
+
+
+def read_table_csv(path: str | Path) -> tuple[tuple[float, float], ...]:
+    """``(time, speed)`` rows of a CSV file (a header row and ``#`` comments are allowed)."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"{p}: ramp table file not found")
+    rows = []
+    header_allowed = True
+    for number, line in enumerate(p.read_text(encoding="utf-8").splitlines(), start=1):
+        text = line.split("#", 1)[0].strip()
+        if not text:
+            continue
+        cells = [c.strip() for c in text.replace(";", ",").split(",") if c.strip()]
+        try:
+            values = [float(c) for c in cells]
+        except ValueError:
+            if header_allowed:
+                header_allowed = False
+                continue  # the header: the first line that is not a comment
+            raise ConfigError(f"{p}:{number}: expected two numbers 'time, speed', got {line.strip()!r}") from None
+        header_allowed = False
+        if len(values) != 2:
+            raise ConfigError(f"{p}:{number}: expected two numbers 'time, speed', got {len(values)}")
+        rows.append((values[0], values[1]))
+    return tuple(rows)
+
+
+def read_profile_csv(path: str | Path) -> RampProfile:
+    """A table profile from a CSV file of ``time, speed`` rows (``1/omega_r``, ``Omega/omega_r``)."""
+    return ramp_profile(str(path), kind="table", table=read_table_csv(path))
+
+
+def ramp(
+    cfg: Config,
+    profile: RampProfile,
+    *,
+    dt: float | None = None,
+    settle: bool = True,
+    state0: np.ndarray | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> xr.Dataset:
+    """Integrate the response over a speed ramp; a Dataset on ``time``.
+
+    The run starts from ``state0``, or (``settle``) from the steady state at
+    the initial speed (`rubdyn.simulate`, whose window ends at phase 0), or
+    from `rubdyn.model.system.initial_state`. Samples every ``dt`` (default: 32 per
+    period at the highest speed). Variables: the state, ``speed`` ``Omega(t)``,
+    ``acceleration`` ``Omega'(t)``, ``phase`` ``phi(t)``, the gap, contact
+    flag, normal and contact forces. A runaway or a numerical failure ends
+    the record where it happened (``status`` attribute). ``progress(fraction)``
+    is called as the run advances.
+    """
+    if not isinstance(profile, RampProfile):
+        raise ConfigError("profile must be a rubdyn.config.schema.RampProfile (see rubdyn.ramp_profile)")
+    system = ramp_system(cfg, profile)
+    w_low, w_high = profile.speeds
+    length = profile.length
+    if dt is None:
+        dt = 2.0 * math.pi / w_high / SAMPLES_PER_PERIOD
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise ConfigError(f"dt must be a finite number > 0, got {dt!r}")
+    if dt > 2.0 * math.pi / w_high / 4.0:
+        raise ConfigError(f"dt = {dt:g} is coarser than 4 samples per period at the highest speed {w_high:g}")
+    n = int(math.floor(length / dt + 1e-9)) + 1
+    if n > 50_000_000:
+        raise ConfigError(f"the ramp needs {n} samples at dt = {dt:g}; use a larger dt or a shorter ramp")
+    w0 = profile.initial_speed
+    settled = None
+    if state0 is not None:
+        y = np.array(state0, dtype=float)
+        if y.shape != (system.n_state,):
+            raise ConfigError(f"state0 must have {system.n_state} entries for '{cfg.formulation}', got {y.shape}")
+        start_from = "state0"
+    elif settle:
+        settled = simulate(cfg, w0)
+        if settled.attrs["status"] == "ok":
+            y = settled.state_final.values.copy()
+            start_from = f"steady state at {w0:g} ({settled.attrs['regime']})"
+        else:
+            y = model.initial_state(cfg, w0)
+            start_from = (
+                f"initial state at {w0:g} ({cfg.solver.initial}); the steady run failed: {settled.attrs['message']}"
+            )
+    else:
+        y = model.initial_state(cfg, w0)
+        start_from = f"initial state at {w0:g} ({cfg.solver.initial})"
+    y_start = y.copy()
+    record = np.full((n, system.n_state), np.nan)
+    stats = new_stats()
+    info = np.zeros(N_INFO)
+    method = method_args(cfg.solver.method)
+    control = control_args(cfg)
+    n_state = system.n_state
+    contact = bool(model.in_contact_cs(y, n_state // 2, 1.0, 0.0, w0, system.par))
+    t = 0.0
+    hstep = -1.0
+    status = OK
+    k0 = 0
+    wall = _time.perf_counter()
+    bounds = np.unique(np.linspace(0, n - 1, min(CHUNKS, n - 1) + 1).round().astype(int)) if n > 1 else np.array([0])
+    if n == 1:
+        record[0] = y
+    for k_end in bounds[1:]:
+        # one chunk writes the samples k0 .. k_end, from t = k0 dt (or the start) to k_end dt
+        status, t, contact, hstep = advance(
+            t,
+            y,
+            contact,
+            hstep,
+            k_end * dt,
+            k0 * dt,
+            dt,
+            record[k0 : k_end + 1],
+            w_high,
+            system.arrays,
+            method,
+            control,
+            stats,
+            info,
+        )
+        if status != OK:
+            break
+        k0 = k_end + 1
+        if progress is not None:
+            progress(k_end / (n - 1))
+    wall = _time.perf_counter() - wall
+    valid = int(np.isfinite(record[:, 0]).sum()) if status != OK else n
+    record = record[:valid]
+    return ramp_dataset(cfg, profile, system, dt, record, y_start, status, t, info, stats, wall, start_from, settled)
+
+
+def ramp_dataset(
+    cfg, profile, system, dt, record, y_start, status, t_stop, info, stats, wall, start_from, settled
+) -> xr.Dataset:
+    """Assemble the ramp record into a Dataset with units and provenance."""
+    time = np.arange(record.shape[0]) * dt
+    speed, accel, phase = speed_history(system, time)
+    data = {}
+    for k, name in enumerate(system.state_names):
+        data[name] = ("time", record[:, k], {"units": LENGTH_UNITS if k < system.n_dof else VELOCITY_UNITS})
+    data["speed"] = ("time", speed, {"units": "omega_r", "long_name": "instantaneous shaft speed Omega/omega_r"})
+    data["acceleration"] = ("time", accel, {"units": "omega_r^2", "long_name": "dOmega/dt"})
+    data["phase"] = ("time", phase, {"units": "rad", "long_name": "shaft phase phi = int Omega dt"})
+    rec = model.contact_record(system, 0.0, time, record)
+    data["gap_x"] = (
+        "time",
+        rec["gap_x"],
+        {"units": LENGTH_UNITS, "long_name": "d = r_r + eps_r e^{i phi} - r_s - eps_s (eq. 1)"},
+    )
+    data["gap_y"] = ("time", rec["gap_y"], {"units": LENGTH_UNITS})
+    data["contact"] = ("time", rec["contact"].astype(np.int8), {"long_name": "1 where the contact branch holds"})
+    data["normal_force"] = (
+        "time",
+        rec["normal_force"],
+        {"units": "k_r * h-units", "long_name": "radial normal force, 0 out of contact"},
+    )
+    data["state_initial"] = ("state", y_start)
+    ds = xr.Dataset(
+        data, coords={"time": ("time", time, {"units": TIME_UNITS}), "state": ("state", list(system.state_names))}
+    )
+    attrs = provenance(cfg)
+    attrs.update(
+        {
+            "analysis": "ramp",
+            "profile": profile.kind,
+            "profile_description": profile.describe(),
+            "profile_json": profile.model_dump_json(exclude_none=True),
+            "ramp_duration": profile.length,
+            "sample_step": dt,
+            "start_from": start_from,
+            "status": STATUS[status],
+            "n_steps": int(stats[S_STEPS]),
+            "n_rejected": int(stats[S_REJECTED]),
+            "n_rhs": int(stats[S_RHS]),
+            "n_events": int(stats[S_EVENTS]),
+            "wall_time_s": wall,
+        }
+    )
+    if settled is not None:
+        attrs["start_regime"] = settled.attrs["regime"]
+    if status == OK:
+        attrs["message"] = "ok"
+    elif status == RUNAWAY:
+        attrs["runaway_time"] = float(info[I_T_STATUS])
+        attrs["runaway_onset_time"] = float(info[I_T_BELOW])
+        w = model.speed_at(float(info[I_T_STATUS]), 1.0, system.par)[2]
+        attrs["message"] = (
+            f"runaway (friction-driven dry whip) at t = {info[I_T_STATUS]:.6g}, Omega = {w:.4g}; record ends there"
+        )
+    else:
+        attrs["message"] = f"integration failed: {STATUS[status]} at t = {t_stop:.6g}; record ends there"
+    ds.attrs = attrs
+    return ds

@@ -1,0 +1,257 @@
+"""Time response at one speed (DESIGN.md section 2): transient, steady check, recorded window."""
+
+from __future__ import annotations
+
+import math
+import time as _time
+
+import numba
+import numpy as np
+import xarray as xr
+
+from rubdyn.config.schema import Config
+from rubdyn.errors import ConfigError
+from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
+from rubdyn.model import system as model
+from rubdyn.model.system import contact_record
+from rubdyn.post.metrics import window_metrics
+from rubdyn.timeint.integrate import (
+    OK,
+    RUNAWAY,
+    S_EVENTS,
+    S_REDONE,
+    S_REJECTED,
+    S_RHS,
+    S_STEPS,
+    STATUS,
+)
+from rubdyn.timeint.steady import (
+    N_RESULT,
+    R_STATUS,
+    R_T,
+    R_T_BELOW,
+    R_T_STATUS,
+    R_TRANSIENT,
+    new_stats,
+    run_batch,
+    run_point,
+    window_verdict,
+)
+from rubdyn.timeint.tableaux import get_tableau
+
+
+def check_speed(speed: float, name: str = "speed") -> float:
+    """A speed ``Omega/omega_r`` must be a finite number > 0."""
+    try:
+        value = float(speed)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name} must be a number > 0 (Omega/omega_r), got {speed!r}") from None
+    if not math.isfinite(value) or value <= 0.0:
+        raise ConfigError(f"{name} must be a finite number > 0 (Omega/omega_r), got {speed!r}")
+    return value
+
+
+def method_args(method: str) -> tuple:
+    """The compiled integrator's ``method`` tuple (`rubdyn.timeint.integrate.advance`)."""
+    tab = get_tableau(method)
+    return (tab.a, tab.c, tab.e5, tab.e3, tab.use_e3, tab.p, tab.n_stages, tab.err_exponent, tab.pi_alpha, tab.pi_beta)
+
+
+def control_args(cfg: Config) -> tuple:
+    """The compiled integrator's ``control`` tuple."""
+    s = cfg.solver
+    return (s.rtol, s.atol, s.runaway_amplitude, s.max_steps)
+
+
+def steady_args(cfg: Config, system: model.System, warm: bool = False) -> tuple:
+    """The compiled driver's ``steady`` tuple (`rubdyn.timeint.steady.run_point`); ``warm``: a sweep's warm start."""
+    s = cfg.solver
+    n_min = s.warm_transient_periods if warm else s.transient_periods
+    return (
+        n_min,
+        s.max_transient_periods,
+        s.steady_tol,
+        s.record_periods,
+        s.samples_per_period,
+        system.steady_projection,
+    )
+
+
+def simulate(cfg: Config, speed: float, *, state0: np.ndarray | None = None) -> xr.Dataset:
+    """Steady time response at ``speed = Omega/omega_r``.
+
+    Starts from ``state0`` or from `model.initial_state`, integrates a
+    transient until the stroboscopic map has converged (`rubdyn.timeint.steady`),
+    then records ``record_periods`` forcing periods at ``samples_per_period``
+    points each. A runaway or a numerical failure is reported in the
+    ``status`` attribute (with its time) and leaves the window empty.
+    """
+    omega = check_speed(speed)
+    system = model.build(cfg)
+    y = model.initial_state(cfg, omega, system) if state0 is None else np.array(state0, dtype=float)
+    if y.shape != (system.n_state,):
+        raise ConfigError(f"state0 must have {system.n_state} entries for '{cfg.formulation}', got {y.shape}")
+    s = cfg.solver
+    n_samples = s.record_periods * s.samples_per_period
+    record = np.zeros((n_samples, system.n_state))
+    result = np.zeros(N_RESULT)
+    stats = new_stats()
+    y0 = y.copy()
+    start = _time.perf_counter()
+    run_point(
+        omega,
+        y,
+        system.arrays,
+        method_args(s.method),
+        control_args(cfg),
+        steady_args(cfg, system),
+        record,
+        result,
+        stats,
+    )
+    wall = _time.perf_counter() - start
+    return time_response_dataset(cfg, system, omega, y0, y, record, result, stats, wall)
+
+
+def simulate_batch(cfg: Config, speeds, *, states0: np.ndarray | None = None) -> list[xr.Dataset]:
+    """`simulate` at many independent speeds, in parallel over all cores (numba threads).
+
+    Each point starts from its own ``states0[k]`` or from `model.initial_state`.
+    Returns one Dataset per speed, in order; the sweeps build on this.
+    """
+    omegas = np.array([check_speed(v) for v in np.atleast_1d(speeds)], dtype=float)
+    system = model.build(cfg)
+    if states0 is None:
+        y = np.array([model.initial_state(cfg, w, system) for w in omegas])
+    else:
+        y = np.array(states0, dtype=float)
+        if y.shape != (omegas.size, system.n_state):
+            raise ConfigError(f"states0 must have shape ({omegas.size}, {system.n_state}), got {y.shape}")
+    y0 = y.copy()
+    s = cfg.solver
+    records = np.zeros((omegas.size, s.record_periods * s.samples_per_period, system.n_state))
+    results = np.zeros((omegas.size, N_RESULT))
+    stats = new_stats(omegas.size)
+    start = _time.perf_counter()
+    # points differ in cost (slow speeds have long periods): hand them out one at a time
+    previous = numba.set_parallel_chunksize(1)
+    try:
+        run_batch(
+            omegas,
+            y,
+            system.arrays,
+            method_args(s.method),
+            control_args(cfg),
+            steady_args(cfg, system),
+            records,
+            results,
+            stats,
+        )
+    finally:
+        numba.set_parallel_chunksize(previous)
+    wall = (_time.perf_counter() - start) / max(omegas.size, 1)
+    return [
+        time_response_dataset(cfg, system, omegas[k], y0[k], y[k], records[k], results[k], stats[k], wall)
+        for k in range(omegas.size)
+    ]
+
+
+def time_response_dataset(
+    cfg: Config,
+    system: model.System,
+    omega: float,
+    y0: np.ndarray,
+    y_final: np.ndarray,
+    record: np.ndarray,
+    result: np.ndarray,
+    stats: np.ndarray,
+    wall: float,
+) -> xr.Dataset:
+    """Assemble the time-response Dataset from the compiled driver's output."""
+    s = cfg.solver
+    status = int(result[R_STATUS])
+    period = 2.0 * math.pi / omega
+    t0 = result[R_TRANSIENT] * period
+    valid = status == OK
+    if not valid:
+        record = record[:0]
+    n = record.shape[0]
+    time = t0 + np.arange(n) * period / s.samples_per_period
+    data: dict[str, tuple] = {}
+    for k, name in enumerate(system.state_names):
+        units = LENGTH_UNITS if k < system.n_dof else VELOCITY_UNITS
+        data[name] = ("time", record[:, k], {"units": units})
+    rec = contact_record(system, omega, time, record)
+    data["gap_x"] = (
+        "time",
+        rec["gap_x"],
+        {"units": LENGTH_UNITS, "long_name": "d = r_r + eps_r e^{i Omega t} - r_s - eps_s (eq. 1)"},
+    )
+    data["gap_y"] = ("time", rec["gap_y"], {"units": LENGTH_UNITS})
+    data["contact"] = (
+        "time",
+        rec["contact"].astype(np.int8),
+        {"long_name": "1 where the contact branch holds (|d| > h; pushing force for no-pull)"},
+    )
+    data["normal_force"] = (
+        "time",
+        rec["normal_force"],
+        {"units": "k_r * h-units", "long_name": "radial normal force k_c pen^e + c_c pen' (eq. 2), 0 out of contact"},
+    )
+    data["contact_force_x"] = (
+        "time",
+        rec["force_x"],
+        {"units": "k_r * h-units", "long_name": "f_c (eq. 3), acting with - on the rotor"},
+    )
+    data["contact_force_y"] = ("time", rec["force_y"], {"units": "k_r * h-units"})
+    data["phase0"] = (
+        "time",
+        (np.arange(n) % s.samples_per_period == 0).astype(np.int8),
+        {"long_name": "1 at excitation phase 0"},
+    )
+    data["state_initial"] = ("state", y0)
+    data["state_final"] = ("state", y_final if valid else np.full_like(y_final, np.nan))
+    coords = {
+        "time": ("time", time, {"units": TIME_UNITS}),
+        "state": ("state", list(system.state_names)),
+    }
+    ds = xr.Dataset(data, coords=coords)
+    m_rec, resid_rec, converged = window_verdict(cfg, system.steady_projection, record, y_final, result)
+    attrs = provenance(cfg)
+    attrs.update(
+        {
+            "analysis": "time response",
+            "speed": omega,
+            "status": STATUS[status],
+            "status_time": float(result[R_T_STATUS]) if status != OK else math.nan,
+            "transient_periods_used": int(result[R_TRANSIENT]),
+            "record_periods": s.record_periods if valid else 0,
+            "samples_per_period": s.samples_per_period,
+            "steady_residual": float(resid_rec),
+            "steady_period_multiple": int(m_rec),
+            "steady_converged": converged,
+            "steady_tol": s.steady_tol,
+            "initial": s.initial,
+            "n_steps": int(stats[S_STEPS]),
+            "n_rejected": int(stats[S_REJECTED]),
+            "n_rhs": int(stats[S_RHS]),
+            "n_events": int(stats[S_EVENTS]),
+            "n_redone": int(stats[S_REDONE]),
+            "wall_time_s": wall,
+            "end_time": float(result[R_T]),
+        }
+    )
+    if status == RUNAWAY:
+        attrs["runaway_time"] = float(result[R_T_STATUS])
+        attrs["runaway_onset_time"] = float(result[R_T_BELOW])
+        attrs["message"] = (
+            f"runaway (friction-driven dry whip): amplitude passed {s.runaway_amplitude:g} at t = "
+            f"{result[R_T_STATUS]:.6g}; last below {0.01 * s.runaway_amplitude:g} at t = {result[R_T_BELOW]:.6g}"
+        )
+    elif status != OK:
+        attrs["message"] = f"integration failed at speed {omega:g}: {STATUS[status]} at t = {result[R_T_STATUS]:.6g}"
+    else:
+        attrs["message"] = "ok"
+    attrs.update(window_metrics(cfg, omega, t0, record, STATUS[status], attrs["steady_converged"], rec))
+    ds.attrs = attrs
+    return ds

@@ -1,0 +1,486 @@
+"""Parameter studies: many speed sweeps over parameter grids or samples, on Dask, resumable.
+
+A study file (TOML) names a base config, a speed axis and either grid axes or
+a sampling plan::
+
+    base = "coupled.toml"          # relative to the study file; omitted: Table 1
+    [config]                       # optional overrides of the base (same schema)
+    [speed]
+    start = 0.2
+    stop = 2.0
+    step = 0.05
+    direction = "both"             # up, down, both, cold
+    [[axis]]                       # a grid: every combination of the axes
+    name = "contact.friction"
+    values = [0.05, 0.1, 0.2]      # or start, stop, num
+    [sampling]                     # or a sample: Latin hypercube / Monte Carlo
+    method = "lhs"                 # "lhs" or "monte-carlo"
+    samples = 64
+    seed = 1
+    [[sampling.parameter]]
+    name = "contact.clearance"
+    distribution = "uniform"       # uniform(low, high), normal(mean, std), lognormal(mean, sigma)
+    low = 1.5
+    high = 2.5
+
+Every parameter set is one task: a sweep (`rubdyn.sweep`, one thread) over
+the speed axis. Tasks run on a `distributed` cluster (a `LocalCluster` of
+processes by default, or an existing scheduler) or serially in-process, and
+each finished task is written at once into its own chunk of a Zarr store
+(dims ``direction``, ``speed`` and one per grid axis, or ``sample``), then
+marked done. Running the same command again skips the done tasks, so a
+killed study resumes where it stopped and ends with the same store as an
+uninterrupted run; a task whose worker died is rerun by the scheduler. A
+task that raises is recorded as failed with its message; numerical failures
+at single speeds are recorded inside the sweep as usual.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import time as _time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+import xarray as xr
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from rubdyn.analysis.sweep import speed_grid, sweep
+from rubdyn.config.schema import Config, _format_error, config_from_dict, read_toml
+from rubdyn.errors import ConfigError, RubdynError
+from rubdyn.post.regimes import REGIMES
+
+TASK_VARIABLES = (
+    "rotor_max",
+    "rotor_rms",
+    "stator_max",
+    "wing_max",
+    "rotor_rel_max",
+    "stator_rel_max",
+    "contact_fraction",
+    "normal_force_max",
+    "whirl_speed",
+    "forward_fraction",
+    "steady_residual",
+)
+TASK_INTS = ("regime", "period_multiple")
+NOT_DONE, DONE, FAILED = 0, 1, 2
+ZARR_FORMAT = 2  # its string and consolidated-metadata support is settled; v3 still warns on both
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+class SpeedAxis(_Strict):
+    start: Annotated[float, Field(gt=0)] = 0.2
+    stop: Annotated[float, Field(gt=0)] = 2.0
+    step: Annotated[float, Field(gt=0)] = 0.05
+    direction: Literal["up", "down", "both", "cold"] = "both"
+
+
+class GridAxis(_Strict):
+    """One grid axis: numbers (``values`` or ``start, stop, num``) or names (``values = ["paper", "sliding"]``)."""
+
+    name: str
+    values: list[float] | list[str] | None = None
+    start: float | None = None
+    stop: float | None = None
+    num: Annotated[int, Field(ge=1, le=100_000)] | None = None
+
+    @model_validator(mode="after")
+    def _one_form(self):
+        if (self.values is None) == (self.start is None or self.stop is None or self.num is None):
+            raise ValueError(f"axis '{self.name}': give either values = [...] or start, stop and num")
+        if self.values is not None and not self.values:
+            raise ValueError(f"axis '{self.name}': values is empty")
+        return self
+
+    def grid(self) -> np.ndarray:
+        if self.values is not None:
+            return np.array(self.values) if isinstance(self.values[0], str) else np.array(self.values, dtype=float)
+        return np.linspace(self.start, self.stop, self.num)
+
+
+class SampledParameter(_Strict):
+    name: str
+    distribution: Literal["uniform", "normal", "lognormal"] = "uniform"
+    low: float | None = None
+    high: float | None = None
+    mean: float | None = None
+    std: Annotated[float, Field(gt=0)] | None = None
+    sigma: Annotated[float, Field(gt=0)] | None = None
+
+    @model_validator(mode="after")
+    def _complete(self):
+        need = {"uniform": ("low", "high"), "normal": ("mean", "std"), "lognormal": ("mean", "sigma")}[
+            self.distribution
+        ]
+        missing = [k for k in need if getattr(self, k) is None]
+        if missing:
+            raise ValueError(f"parameter '{self.name}': a {self.distribution} distribution needs {' and '.join(need)}")
+        if self.distribution == "uniform" and not self.low < self.high:
+            raise ValueError(f"parameter '{self.name}': low must be < high")
+        return self
+
+    def transform(self, u: np.ndarray) -> np.ndarray:
+        """Map uniform(0, 1) variates to this distribution (inverse CDF)."""
+        from scipy import stats
+
+        if self.distribution == "uniform":
+            return self.low + (self.high - self.low) * u
+        if self.distribution == "normal":
+            return stats.norm.ppf(u, loc=self.mean, scale=self.std)
+        return stats.lognorm.ppf(u, s=self.sigma, scale=math.exp(self.mean))
+
+
+class Sampling(_Strict):
+    method: Literal["lhs", "monte-carlo"] = "lhs"
+    samples: Annotated[int, Field(ge=1, le=10_000_000)] = 64
+    seed: int = 0
+    parameter: list[SampledParameter]
+
+
+class StudySpec(_Strict):
+    base: str | None = None
+    config: dict[str, Any] = {}
+    speed: SpeedAxis = SpeedAxis()
+    axis: list[GridAxis] = []
+    sampling: Sampling | None = None
+
+    @model_validator(mode="after")
+    def _grid_or_sample(self):
+        if bool(self.axis) == (self.sampling is not None):
+            raise ValueError("a study needs either [[axis]] tables (a grid) or a [sampling] table, not both")
+        return self
+
+
+def _set(data: dict, dotted: str, value: float) -> None:
+    parts = dotted.split(".")
+    node = data
+    for part in parts[:-1]:
+        node = node.setdefault(part, {})
+        if not isinstance(node, dict):
+            raise ConfigError(f"parameter '{dotted}' is not a config field")
+    node[parts[-1]] = value
+
+
+class Study:
+    """A validated study: its base config, speeds and the parameter value of every task."""
+
+    def __init__(self, spec: StudySpec, base_dir: Path, source: str = "study"):
+        self.spec = spec
+        self.source = source
+        base: dict[str, Any] = {}
+        if spec.base is not None:
+            base = read_toml((base_dir / spec.base).resolve(), "base config")
+        self.base_data = _merge(base, spec.config)
+        self.base_config = config_from_dict(self.base_data, source)
+        s = spec.speed
+        self.speeds = speed_grid(s.start, s.stop, s.step)
+        self.directions = ("up", "down") if s.direction == "both" else (s.direction,)
+        if spec.sampling is None:
+            self.names = [a.name for a in spec.axis]
+            self.axes = {a.name: a.grid() for a in spec.axis}
+            self.shape = tuple(v.size for v in self.axes.values())
+            self.values = np.array(list(itertools.product(*self.axes.values())), dtype=object).reshape(
+                -1, len(self.names)
+            )
+        else:
+            sp = spec.sampling
+            self.names = [p.name for p in sp.parameter]
+            self.shape = (sp.samples,)
+            u = _uniforms(sp.method, sp.samples, len(self.names), sp.seed)
+            self.values = np.column_stack([p.transform(u[:, k]) for k, p in enumerate(sp.parameter)])
+        if len(set(self.names)) != len(self.names):
+            raise ConfigError(f"{source}: a parameter appears twice")
+        for name in self.names:  # every parameter must be a config field with a valid value
+            self.config(0, _check=name)
+        if spec.sampling is None:
+            # every grid value, one axis at a time: a misspelt name on a categorical axis is an error here
+            for name, grid in self.axes.items():
+                for value in grid:
+                    data = json.loads(json.dumps(self.base_data))
+                    _set(data, name, value if isinstance(value, str) else float(value))
+                    try:
+                        Config.model_validate(data)
+                    except ValidationError as exc:
+                        raise ConfigError(f"{source}: parameter '{name}': {_format_error(exc)}") from None
+        self.n_tasks = self.values.shape[0]
+
+    @property
+    def sampled(self) -> bool:
+        return self.spec.sampling is not None
+
+    def config(self, task: int, _check: str | None = None) -> Config:
+        """The config of task ``task``."""
+        data = json.loads(json.dumps(self.base_data))
+        for name, value in zip(self.names, self.values[task]):
+            _set(data, name, value if isinstance(value, str) else float(value))
+        try:
+            return Config.model_validate(data)
+        except ValidationError as exc:
+            what = f"parameter values of task {task}" if _check is None else f"parameter '{_check}'"
+            raise ConfigError(f"{self.source}: {what}: {_format_error(exc)}") from None
+
+    def dims(self) -> tuple[str, ...]:
+        return ("sample",) if self.sampled else tuple(_dim(n) for n in self.names)
+
+    def index(self, task: int) -> dict[str, int]:
+        """Position of a task in the store's parameter dims."""
+        if self.sampled:
+            return {"sample": task}
+        return dict(zip(self.dims(), np.unravel_index(task, self.shape)))
+
+    def fingerprint(self) -> str:
+        return json.dumps({"spec": self.spec.model_dump(mode="json"), "base": self.base_data}, sort_keys=True)
+
+
+def _merge(base: dict, over: dict) -> dict:
+    out = json.loads(json.dumps(base))
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def _dim(name: str) -> str:
+    return name.replace(".", "_")
+
+
+def _uniforms(method: str, n: int, d: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    if method == "monte-carlo":
+        return rng.random((n, d))
+    from scipy.stats import qmc
+
+    return qmc.LatinHypercube(d=d, seed=rng).random(n)
+
+
+def load_study(path: str | Path) -> Study:
+    """Read and validate a study file, or raise ConfigError naming the problem."""
+    p = Path(path)
+    data = read_toml(p, "study")
+    try:
+        spec = StudySpec.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(_format_error(exc, str(p))) from None
+    if spec.speed.stop < spec.speed.start:
+        raise ConfigError(f"{p}: speed.stop ({spec.speed.stop:g}) must be >= speed.start ({spec.speed.start:g})")
+    return Study(spec, p.parent, str(p))
+
+
+def run_task(config_json: str, speeds: list[float], direction: str, task: int) -> dict[str, Any]:
+    """One task: the sweep of one parameter set, reduced to the stored variables.
+
+    Runs on a worker, which needs only rubdyn installed: the config travels as JSON.
+    """
+    start = _time.perf_counter()
+    try:
+        cfg = Config.model_validate(json.loads(config_json))
+        ds = sweep(cfg, speeds=speeds, direction=direction, workers=1)
+        if ds.attrs["interrupted"]:  # the sweep stops on Ctrl-C/SIGTERM and returns what it has: not a result
+            raise KeyboardInterrupt
+    except Exception as exc:  # recorded for this task; the study goes on
+        return {
+            "task": task,
+            "status": FAILED,
+            "message": f"{type(exc).__name__}: {exc}",
+            "compute_s": _time.perf_counter() - start,
+        }
+    codes = {name: k for k, name in enumerate(REGIMES)}
+    out = {name: ds[name].values for name in TASK_VARIABLES}
+    out["regime"] = np.vectorize(lambda r: codes.get(str(r), codes["failed"]))(ds.regime.values).astype(np.int8)
+    out["period_multiple"] = ds.period_multiple.values.astype(np.int16)
+    return {"task": task, "status": DONE, "message": "", "data": out, "compute_s": _time.perf_counter() - start}
+
+
+def _payloads(study: Study, tasks: list[int]):
+    """``(task, config JSON)`` per task, or a failed result for a parameter set the config rejects."""
+    for task in tasks:
+        try:
+            yield task, json.dumps(study.config(task).to_dict()), None
+        except ConfigError as exc:
+            yield task, None, {"task": task, "status": FAILED, "message": str(exc), "compute_s": 0.0}
+
+
+def _template(study: Study) -> xr.Dataset:
+    dims = study.dims()
+    shape = study.shape
+    n_dir, n_speed = len(study.directions), study.speeds.size
+    full = (*shape, n_dir, n_speed)
+    data: dict[str, tuple] = {}
+    for name in TASK_VARIABLES:
+        data[name] = ((*dims, "direction", "speed"), np.full(full, np.nan))
+    data["regime"] = (
+        (*dims, "direction", "speed"),
+        np.full(full, REGIMES.index("not-run"), dtype=np.int8),
+        {"flag_values": list(range(len(REGIMES))), "flag_meanings": " ".join(REGIMES)},
+    )
+    data["period_multiple"] = ((*dims, "direction", "speed"), np.zeros(full, dtype=np.int16))
+    data["task_status"] = (
+        dims,
+        np.zeros(shape, dtype=np.int8),
+        {"flag_values": [0, 1, 2], "flag_meanings": "not-done done failed"},
+    )
+    data["task_message"] = (dims, np.full(shape, "", dtype="<U200"))
+    data["task_compute_s"] = (dims, np.full(shape, np.nan))
+    coords: dict[str, Any] = {
+        "direction": ("direction", list(study.directions)),
+        "speed": ("speed", study.speeds, {"units": "omega_r", "long_name": "Omega/omega_r"}),
+    }
+    if study.sampled:
+        coords["sample"] = ("sample", np.arange(shape[0]))
+        for k, name in enumerate(study.names):
+            coords[_dim(name)] = ("sample", study.values[:, k], {"parameter": name})
+    else:
+        for name in study.names:
+            coords[_dim(name)] = (_dim(name), study.axes[name], {"parameter": name})
+    ds = xr.Dataset(data, coords=coords)
+    from rubdyn.io import provenance
+
+    ds.attrs = provenance(study.base_config)
+    ds.attrs.update(
+        {
+            "analysis": "parameter study",
+            "study": study.fingerprint(),
+            "parameters": " ".join(study.names),
+            "regime_labels": " ".join(REGIMES),
+        }
+    )
+    return ds
+
+
+def _encoding(study: Study, ds: xr.Dataset) -> dict:
+    enc = {}
+    for name, var in ds.data_vars.items():
+        chunks = tuple(1 if d in study.dims() else ds.sizes[d] for d in var.dims)
+        enc[name] = {"chunks": chunks}
+    return enc
+
+
+def _open_or_create(study: Study, store: Path, overwrite: bool) -> np.ndarray:
+    """Create the store (or check it belongs to this study); return the task status array (flat)."""
+    if store.exists() and not overwrite:
+        try:
+            existing = xr.open_zarr(store, zarr_format=ZARR_FORMAT)
+        except Exception as exc:  # noqa: BLE001 - any unreadable store is reported the same way
+            raise RubdynError(
+                f"{store} exists but is not a readable rubdyn study store ({exc}); use --overwrite"
+            ) from None
+        if existing.attrs.get("study") != study.fingerprint():
+            raise RubdynError(f"{store} holds a different study; give another --out or --overwrite")
+        return existing.task_status.values.reshape(-1).copy()
+    template = _template(study)
+    template.to_zarr(store, mode="w", encoding=_encoding(study, template), consolidated=True, zarr_format=ZARR_FORMAT)
+    return np.zeros(study.n_tasks, dtype=np.int8)
+
+
+def _write(study: Study, store: Path, result: dict) -> None:
+    """Write one task's region, then mark it done (in that order, so a crash in between reruns it)."""
+    idx = study.index(result["task"])
+    region = {d: slice(int(i), int(i) + 1) for d, i in idx.items()}
+    expand = {d: 1 for d in study.dims()}
+    if result["status"] == DONE:
+        dims = (*study.dims(), "direction", "speed")
+        payload = xr.Dataset({k: (dims, np.asarray(v)[(None,) * len(study.dims())]) for k, v in result["data"].items()})
+        payload.to_zarr(store, region=region, mode="r+", zarr_format=ZARR_FORMAT)
+    status = xr.Dataset(
+        {
+            "task_status": (study.dims(), np.full(tuple(expand.values()), result["status"], dtype=np.int8)),
+            "task_message": (study.dims(), np.full(tuple(expand.values()), result["message"][:200], dtype="<U200")),
+            "task_compute_s": (study.dims(), np.full(tuple(expand.values()), result["compute_s"])),
+        }
+    )
+    status.to_zarr(store, region=region, mode="r+", zarr_format=ZARR_FORMAT)
+
+
+def run_study(
+    study: Study,
+    store: str | Path,
+    *,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    overwrite: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+    stop_after: int | None = None,
+) -> dict[str, Any]:
+    """Run the tasks not yet done and stream them into ``store``.
+
+    ``scheduler``: ``None`` starts a ``LocalCluster`` of ``workers`` processes
+    (default: every core), ``"serial"`` runs in this process, anything else is
+    the address of a running Dask scheduler. ``progress(done, total)`` is
+    called as tasks finish. ``stop_after`` stops after that many new tasks
+    (an interruption, for tests). Returns counts and timings.
+    """
+    store = Path(store)
+    status = _open_or_create(study, store, overwrite)
+    todo = [int(t) for t in np.flatnonzero(status == NOT_DONE)]
+    done0 = study.n_tasks - len(todo)
+    speeds = [float(v) for v in study.speeds]
+    direction = study.spec.speed.direction
+    summary = {"tasks": study.n_tasks, "skipped": done0, "run": 0, "failed": 0, "compute_s": 0.0, "interrupted": False}
+    start = _time.perf_counter()
+    finished = 0
+
+    def handle(result: dict) -> bool:
+        nonlocal finished
+        _write(study, store, result)
+        finished += 1
+        summary["run"] += 1
+        summary["compute_s"] += result["compute_s"]
+        summary["failed"] += int(result["status"] == FAILED)
+        if progress is not None:
+            progress(done0 + finished, study.n_tasks)
+        return stop_after is not None and finished >= stop_after
+
+    try:
+        if scheduler == "serial":
+            for task, cfg_json, failed in _payloads(study, todo):
+                if handle(failed if failed is not None else run_task(cfg_json, speeds, direction, task)):
+                    summary["interrupted"] = True
+                    break
+        else:
+            from distributed import Client, LocalCluster, as_completed
+
+            cluster = None
+            if scheduler is None:
+                import numba
+
+                n = workers or numba.config.NUMBA_NUM_THREADS
+                cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
+                client = Client(cluster)
+            else:
+                client = Client(scheduler)
+            try:
+                futures = []
+                stop = False
+                for task, cfg_json, failed in _payloads(study, todo):
+                    if failed is not None:
+                        stop = stop or handle(failed)
+                    else:
+                        futures.append(
+                            client.submit(run_task, cfg_json, speeds, direction, task, pure=False, retries=2)
+                        )
+                for future in as_completed(futures):
+                    if stop:
+                        break
+                    if handle(future.result()):
+                        stop = True
+                if stop:
+                    summary["interrupted"] = True
+                    client.cancel(futures)
+            finally:
+                client.close()
+                if cluster is not None:
+                    cluster.close()
+    except KeyboardInterrupt:
+        summary["interrupted"] = True
+    summary["wall_s"] = _time.perf_counter() - start
+    return summary

@@ -1,0 +1,360 @@
+"""Speed sweeps (DESIGN.md section 2): warm-started up and down chains, and cold grids.
+
+An ``up`` (``down``) sweep visits the speeds in increasing (decreasing) order
+and starts every point from the steady end state of the previous one, so a
+branch is followed as far as it exists and jumps and hysteresis show; after
+a point that ran away or failed, the next one starts afresh
+(`rubdyn.model.system.initial_state`). ``cold`` starts every point afresh, all in
+parallel. Warm points need a shorter minimum transient
+(``solver.warm_transient_periods``); the stroboscopic convergence check and
+its extension are the same as for `rubdyn.simulate`.
+
+The up and down chains run side by side in two threads (the compiled driver
+releases the GIL); cold points are spread over the cores by numba. A point
+that fails is labelled and the sweep goes on; an interrupt stops at the next
+finished point and returns what is done (``attrs["interrupted"] = 1``).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time as _time
+from collections.abc import Callable, Iterable
+from concurrent.futures import ThreadPoolExecutor, wait
+
+import numba
+import numpy as np
+import xarray as xr
+
+from rubdyn.analysis.simulate import check_speed, control_args, method_args, steady_args
+from rubdyn.config.schema import Config
+from rubdyn.errors import ConfigError
+from rubdyn.io import LENGTH_UNITS, provenance
+from rubdyn.model import system as model
+from rubdyn.post.metrics import window_metrics
+from rubdyn.post.spectrum import full_spectrum_lines
+from rubdyn.timeint.integrate import STATUS
+from rubdyn.timeint.steady import (
+    N_RESULT,
+    R_STATUS,
+    R_T_STATUS,
+    R_TRANSIENT,
+    new_stats,
+    run_batch,
+    run_point,
+    window_verdict,
+)
+
+DIRECTION_CHOICES = ("up", "down", "both", "cold")
+KEEP_CHOICES = ("orbits", "spectra")
+MAX_POINTS = 1_000_000
+SPECTRUM_MAX_ORDER = 5.0
+STROBE_DOFS = ("rotor_x", "rotor_y", "stator_x", "stator_y", "wing_y")
+
+Progress = Callable[[str, int], None]
+
+
+def speed_grid(start: float, stop: float, step: float) -> np.ndarray:
+    """Speeds ``start, start + step, ..., stop`` (inclusive within a tenth of a step)."""
+    start = check_speed(start, "--start")
+    stop = check_speed(stop, "--stop")
+    step = check_speed(step, "--step")
+    if stop < start:
+        raise ConfigError(f"--stop ({stop:g}) must be >= --start ({start:g})")
+    count = int(math.floor((stop - start) / step + 0.1)) + 1
+    if count > MAX_POINTS:
+        raise ConfigError(f"--step {step:g} gives {count} speeds; at most {MAX_POINTS} allowed")
+    return np.round(start + step * np.arange(count), 12)
+
+
+def _directions(direction: str) -> tuple[str, ...]:
+    if direction not in DIRECTION_CHOICES:
+        raise ConfigError(f"--direction must be one of {', '.join(DIRECTION_CHOICES)}, got {direction!r}")
+    return ("up", "down") if direction == "both" else (direction,)
+
+
+class _Store:
+    """Per-point results of a sweep, filled as points finish (thread-safe by disjoint slots)."""
+
+    def __init__(
+        self, cfg: Config, system: model.System, speeds: np.ndarray, directions: tuple[str, ...], keep: set[str]
+    ):
+        self.cfg = cfg
+        self.system = system
+        self.proj = system.steady_projection
+        self.speeds = speeds
+        self.directions = directions
+        self.keep = keep
+        shape = (len(directions), speeds.size)
+        s = cfg.solver
+        self.scalars: dict[str, np.ndarray] = {}
+        self.text = {
+            k: np.full(shape, "not-run" if k == "regime" else "", dtype=object) for k in ("regime", "status", "message")
+        }
+        self.ints = {
+            k: np.zeros(shape, dtype=np.int64)
+            for k in ("period_multiple", "transient_periods_used", "n_steps", "n_events", "converged")
+        }
+        self.floats = {k: np.full(shape, np.nan) for k in ("steady_residual", "wall_time_s", "status_time")}
+        n_dof = system.n_dof
+        self.strobe = np.full((*shape, s.record_periods, len(STROBE_DOFS)), np.nan)
+        self.final = np.full((*shape, system.n_state), np.nan)
+        self.state_names = system.state_names
+        self.n_dof = n_dof
+        if "spectra" in keep:
+            order = full_spectrum_lines(
+                np.zeros(s.samples_per_period * s.record_periods, complex), s.samples_per_period
+            )[0]
+            self.order_mask = np.abs(order) <= SPECTRUM_MAX_ORDER + 1e-12
+            self.order = order[self.order_mask]
+            self.spectra = {
+                p: np.full((*shape, self.order.size), np.nan, dtype=np.float32) for p in ("rotor", "stator")
+            }
+        if "orbits" in keep:
+            self.orbits = np.full((*shape, s.record_periods * s.samples_per_period, n_dof), np.nan, dtype=np.float32)
+
+    def put(
+        self,
+        j: int,
+        i: int,
+        record: np.ndarray,
+        y_final: np.ndarray,
+        result: np.ndarray,
+        stats: np.ndarray,
+        wall: float,
+    ) -> None:
+        cfg = self.cfg
+        omega = float(self.speeds[i])
+        status_code = int(result[R_STATUS])
+        status = STATUS[status_code]
+        m, resid, converged = window_verdict(cfg, self.proj, record, y_final, result)
+        t0 = result[R_TRANSIENT] * 2.0 * math.pi / omega
+        ok = status == "ok"
+        metrics = window_metrics(cfg, omega, t0, record if ok else record[:0], status, converged, system=self.system)
+        self.text["regime"][j, i] = metrics.pop("regime")
+        for key, value in metrics.items():
+            if key not in self.scalars:
+                self.scalars[key] = np.full((len(self.directions), self.speeds.size), np.nan)
+            self.scalars[key][j, i] = value
+        self.text["status"][j, i] = status
+        if status == "runaway":
+            self.text["message"][j, i] = f"runaway (dry whip) at t = {result[R_T_STATUS]:.6g}"
+        elif not ok:
+            self.text["message"][j, i] = f"{status} at t = {result[R_T_STATUS]:.6g}"
+        self.ints["period_multiple"][j, i] = m if converged else 0
+        self.ints["converged"][j, i] = int(converged)
+        self.ints["transient_periods_used"][j, i] = int(result[R_TRANSIENT])
+        self.ints["n_steps"][j, i] = int(stats[0])
+        self.ints["n_events"][j, i] = int(stats[3])
+        self.floats["steady_residual"][j, i] = resid
+        self.floats["wall_time_s"][j, i] = wall
+        self.floats["status_time"][j, i] = result[R_T_STATUS] if not ok else np.nan
+        if not ok:
+            return
+        self.final[j, i] = y_final
+        strobe = record[:: cfg.solver.samples_per_period, : self.n_dof]
+        self.strobe[j, i, :, : self.n_dof] = strobe
+        if "spectra" in self.keep:
+            spp = cfg.solver.samples_per_period
+            for part, cols in (("rotor", (0, 1)), ("stator", (2, 3))):
+                coeff = full_spectrum_lines(record[:, cols[0]] + 1j * record[:, cols[1]], spp)[1]
+                self.spectra[part][j, i] = np.abs(coeff[self.order_mask])
+        if "orbits" in self.keep:
+            self.orbits[j, i] = record[:, : self.n_dof]
+
+    def dataset(self, interrupted: bool, wall: float) -> xr.Dataset:
+        dims = ("direction", "speed")
+        data: dict[str, tuple] = {}
+        for key, values in self.scalars.items():
+            units = LENGTH_UNITS if key.endswith(("_max", "_rms")) and "force" not in key else "1"
+            if key.endswith("_frequency") or key == "whirl_speed":
+                units = "omega_r"
+            if key == "normal_force_max":
+                units = "k_r * h-units"
+            data[key] = (dims, values, {"units": units})
+        for key, values in self.text.items():
+            data[key] = (dims, values.astype(str))
+        for key, values in self.ints.items():
+            data[key] = (dims, values)
+        for key, values in self.floats.items():
+            data[key] = (dims, values)
+        for k, name in enumerate(STROBE_DOFS[: self.n_dof]):
+            data[f"strobe_{name}"] = (
+                (*dims, "strobe"),
+                self.strobe[..., k],
+                {"units": LENGTH_UNITS, "long_name": f"{name} at excitation phase 0"},
+            )
+        data["state_final"] = ((*dims, "state"), self.final)
+        coords = {
+            "direction": ("direction", list(self.directions)),
+            "speed": ("speed", self.speeds, {"units": "omega_r", "long_name": "Omega/omega_r"}),
+            "strobe": ("strobe", np.arange(self.strobe.shape[2])),
+            "state": ("state", list(self.state_names)),
+        }
+        if "spectra" in self.keep:
+            for part, values in self.spectra.items():
+                data[f"{part}_spectrum"] = (
+                    (*dims, "order"),
+                    values,
+                    {"units": LENGTH_UNITS, "long_name": "full-spectrum line amplitude"},
+                )
+            coords["order"] = ("order", self.order, {"long_name": "omega/Omega (signed: forward > 0)"})
+        if "orbits" in self.keep:
+            data["orbit"] = ((*dims, "sample", "dof"), self.orbits, {"units": LENGTH_UNITS})
+            coords["dof"] = ("dof", list(STROBE_DOFS[: self.n_dof]))
+            spp = self.cfg.solver.samples_per_period
+            coords["sample"] = (
+                "sample",
+                np.arange(self.orbits.shape[2]),
+                {"long_name": f"sample k at phase 2 pi k/{spp}"},
+            )
+        ds = xr.Dataset(data, coords=coords)
+        attrs = provenance(self.cfg)
+        regimes, counts = np.unique(self.text["regime"], return_counts=True)
+        attrs.update(
+            {
+                "analysis": "speed sweep",
+                "directions": " ".join(self.directions),
+                "start": float(self.speeds[0]),
+                "stop": float(self.speeds[-1]),
+                "step": float(self.speeds[1] - self.speeds[0]) if self.speeds.size > 1 else 0.0,
+                "record_periods": self.cfg.solver.record_periods,
+                "samples_per_period": self.cfg.solver.samples_per_period,
+                "interrupted": int(interrupted),
+                "wall_time_s": wall,
+                "regime_counts": ", ".join(f"{r}: {c}" for r, c in zip(regimes, counts)),
+            }
+        )
+        ds.attrs = attrs
+        return ds
+
+
+def _chain(store, j, order, cfg, system, progress, stop) -> None:
+    """One warm-started chain over the speed indices ``order``."""
+    method, control = method_args(cfg.solver.method), control_args(cfg)
+    s = cfg.solver
+    warm_steady, cold_steady = steady_args(cfg, system, warm=True), steady_args(cfg, system)
+    record = np.zeros((s.record_periods * s.samples_per_period, system.n_state))
+    y = None
+    free = False
+    for i in order:
+        if stop.is_set():
+            return
+        omega = float(store.speeds[i])
+        warm = y is not None
+        if warm and free:
+            # the previous point never touched, so it sat on the linear steady state;
+            # if the new one does not touch either, that state is exact here too
+            linear, touches = model.linear_steady_state(cfg, omega, system)
+            state = model.warm_state(cfg, omega, y, system) if touches else linear
+        else:
+            state = model.warm_state(cfg, omega, y, system) if warm else model.initial_state(cfg, omega, system)
+        result = np.zeros(N_RESULT)
+        stats = new_stats()
+        start = _time.perf_counter()
+        run_point(
+            omega, state, system.arrays, method, control, warm_steady if warm else cold_steady, record, result, stats
+        )
+        store.put(j, i, record, state, result, stats, _time.perf_counter() - start)
+        y = state if int(result[R_STATUS]) == 0 else None
+        free = bool(store.scalars["contact_fraction"][j, i] == 0.0 and store.ints["converged"][j, i])
+        if progress is not None:
+            progress(store.directions[j], 1)
+
+
+def _cold(store, j, cfg, system, workers, progress, stop) -> None:
+    """Independent starts, in chunks spread over ``workers`` numba threads."""
+    s = cfg.solver
+    steady = steady_args(cfg, system)
+    chunk = max(4 * workers, 8)
+    previous_threads = numba.get_num_threads()
+    numba.set_num_threads(max(1, min(workers, numba.config.NUMBA_NUM_THREADS)))
+    previous_chunk = numba.set_parallel_chunksize(1)
+    try:
+        for lo in range(0, store.speeds.size, chunk):
+            if stop.is_set():
+                return
+            idx = np.arange(lo, min(lo + chunk, store.speeds.size))
+            omegas = store.speeds[idx].astype(float)
+            y = np.array([model.initial_state(cfg, w, system) for w in omegas])
+            records = np.zeros((idx.size, s.record_periods * s.samples_per_period, system.n_state))
+            results = np.zeros((idx.size, N_RESULT))
+            stats = new_stats(idx.size)
+            start = _time.perf_counter()
+            run_batch(
+                omegas, y, system.arrays, method_args(s.method), control_args(cfg), steady, records, results, stats
+            )
+            wall = (_time.perf_counter() - start) / idx.size
+            for k, i in enumerate(idx):
+                store.put(j, int(i), records[k], y[k], results[k], stats[k], wall)
+            if progress is not None:
+                progress(store.directions[j], idx.size)
+    finally:
+        numba.set_parallel_chunksize(previous_chunk)
+        numba.set_num_threads(previous_threads)
+
+
+def sweep(
+    cfg: Config,
+    start: float = 0.2,
+    stop: float = 2.0,
+    step: float = 0.01,
+    direction: str = "both",
+    *,
+    speeds: Iterable[float] | None = None,
+    workers: int | None = None,
+    keep: Iterable[str] = (),
+    progress: Progress | None = None,
+) -> xr.Dataset:
+    """Sweep the speed ``Omega/omega_r`` from ``start`` to ``stop`` by ``step`` (or over ``speeds``).
+
+    ``direction``: ``up``, ``down``, ``both`` (up and down, side by side) or
+    ``cold``. ``keep``: ``"spectra"`` stores each point's rotor and stator
+    full spectrum (orders ``|omega/Omega| <= 5``), ``"orbits"`` the recorded
+    samples. ``progress(direction, n)`` is called as points finish.
+    Returns a Dataset on ``(direction, speed)``; see the README for its variables.
+    """
+    grid = speed_grid(start, stop, step) if speeds is None else np.array([check_speed(v) for v in speeds])
+    directions = _directions(direction)
+    keep = set(keep)
+    unknown = keep - set(KEEP_CHOICES)
+    if unknown:
+        raise ConfigError(f"--keep must be among {', '.join(KEEP_CHOICES)}, got {', '.join(sorted(unknown))}")
+    cores = numba.config.NUMBA_NUM_THREADS
+    workers = cores if workers is None else int(workers)
+    if workers < 1:
+        raise ConfigError(f"--workers must be >= 1, got {workers}")
+    system = model.build(cfg)
+    store = _Store(cfg, system, grid, directions, keep)
+    stop_event = threading.Event()
+    begin = _time.perf_counter()
+    interrupted = False
+    tasks = []
+    for j, d in enumerate(directions):
+        if d == "cold":
+            tasks.append((_cold, (store, j, cfg, system, workers, progress, stop_event)))
+        else:
+            order = np.arange(grid.size) if d == "up" else np.arange(grid.size)[::-1]
+            tasks.append((_chain, (store, j, order, cfg, system, progress, stop_event)))
+    try:
+        if len(tasks) == 1 or workers == 1:
+            for fn, args in tasks:
+                fn(*args)
+        else:
+            with ThreadPoolExecutor(max_workers=min(workers, len(tasks))) as pool:
+                futures = [pool.submit(fn, *args) for fn, args in tasks]
+                try:
+                    pending = set(futures)
+                    while pending:
+                        _, pending = wait(pending, timeout=0.2)
+                except KeyboardInterrupt:
+                    stop_event.set()
+                    wait(futures)
+                    interrupted = True
+                for f in futures:
+                    f.result()
+    except KeyboardInterrupt:
+        stop_event.set()
+        interrupted = True
+    return store.dataset(interrupted, _time.perf_counter() - begin)

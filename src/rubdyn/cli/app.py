@@ -1,0 +1,575 @@
+"""The `rubdyn` command: a thin typed layer over the Python API.
+
+Every command reads a config (TOML, optional: none means the paper's Table 1
+case), calls one API function, prints a summary and writes the Dataset.
+Library errors (`RubdynError`) become one line on stderr and exit code 2;
+numerical failures exit 1.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from enum import Enum
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+from rich.table import Table
+
+from rubdyn.errors import ConfigError, RubdynError
+
+app = typer.Typer(
+    name="rubdyn",
+    help=(
+        "Nonlinear rotor/stator rub of a windmilling aero-engine on a flexible wing.\n\n"
+        "Lengths are in units of the clearance h (mm with a [dimensional] config), time in 1/omega_r, "
+        "speeds as Omega/omega_r. A CONFIG is a TOML file; every key is optional and an empty file "
+        "(or no file) is the reference paper's Table 1 case. See README.md for every key."
+    ),
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+)
+from rubdyn.cli.common import ConfigArg, FormulationOpt, err, out  # noqa: E402
+from rubdyn.cli.common import fmt as _fmt  # noqa: E402
+from rubdyn.cli.common import load as _load  # noqa: E402
+
+
+def _speed_from(cfg, speed: float | None, rpm: float | None) -> float:
+    from rubdyn.analysis.simulate import check_speed
+
+    if (speed is None) == (rpm is None):
+        raise ConfigError("give exactly one of --speed (Omega/omega_r) or --rpm (needs a [dimensional] config)")
+    if rpm is not None:
+        if cfg.dimensional is None:
+            raise ConfigError("--rpm needs a [dimensional] config (omega_r is unknown); use --speed Omega/omega_r")
+        rpm = check_speed(rpm, "--rpm")
+        return rpm * 2.0 * math.pi / 60.0 / cfg.dimensional.omega_r
+    return check_speed(speed, "--speed")
+
+
+def _summary_table(ds, cfg) -> Table:
+    a = ds.attrs
+    dim = cfg.dimensional
+    table = Table(title=f"rubdyn simulate: {a['formulation']} at Omega/omega_r = {a['speed']:.6g}", show_header=True)
+    table.add_column("quantity")
+    table.add_column("normalised", justify="right")
+    if dim is not None:
+        table.add_column("dimensional", justify="right")
+
+    def row(name: str, value: float, dimensional: str | None = None) -> None:
+        cells = [name, _fmt(value)]
+        if dim is not None:
+            cells.append(dimensional if dimensional is not None else "")
+        table.add_row(*cells)
+
+    mm = (lambda v: f"{_fmt(v)} mm") if dim is not None else (lambda v: "")
+    if dim is not None:
+        rpm = a["speed"] * dim.omega_r * 60.0 / (2.0 * math.pi)
+        row("speed", a["speed"], f"{rpm:.6g} rpm ({a['speed'] * dim.omega_r:.6g} rad/s)")
+        row("omega_r", 1.0, f"{dim.omega_r:.6g} rad/s ({dim.omega_r * 60 / (2 * math.pi):.6g} rpm)")
+    row("max |rotor|", a["rotor_max"], mm(a["rotor_max"]))
+    row("max |stator|", a["stator_max"], mm(a["stator_max"]))
+    row("max |wing|", a["wing_max"], mm(a["wing_max"]))
+    row("clearance h", cfg.contact.clearance, mm(cfg.contact.clearance))
+    row("contact fraction", a["contact_fraction"])
+    force = None
+    if dim is not None and not math.isnan(a["normal_force_max"]):
+        force = f"{a['normal_force_max'] * dim.rotor_stiffness * 1e-3:.6g} N"
+    row("max normal force", a["normal_force_max"], force)
+    table.add_row("status", a["status"], *([""] if dim is not None else []))
+    table.add_row("regime", a["regime"], *([""] if dim is not None else []))
+    for option in cfg.options():
+        table.add_row("model option", option, *([""] if dim is not None else []))
+    if a["status"] == "ok":
+        if a["steady_converged"]:
+            steady = f"periodic, {a['steady_period_multiple']} x T (residual {a['steady_residual']:.1e})"
+        else:
+            steady = f"NOT converged to a periodic orbit of <= 6 T (residual {a['steady_residual']:.1e})"
+        table.add_row("steady state", steady, *([""] if dim is not None else []))
+    table.add_row("transient", f"{a['transient_periods_used']} periods", *([""] if dim is not None else []))
+    blank = [""] if dim is not None else []
+    table.add_row("steps", f"{a['n_steps']} (+{a['n_rejected']} rejected)", *blank)
+    table.add_row("contact switches", str(a["n_events"]), *blank)
+    table.add_row("f evaluations", str(a["n_rhs"]), *blank)
+    table.add_row("wall time", f"{a['wall_time_s']:.3f} s", *([""] if dim is not None else []))
+    return table
+
+
+def _normalised_line(cfg) -> str:
+    return (
+        f"zeta_r={cfg.rotor.zeta:.4g} gamma_m={cfg.stator.mass_ratio:.4g} gamma_k={cfg.stator.stiffness_ratio:.4g} "
+        f"zeta_s={cfg.stator.zeta:.4g} ({cfg.stator.damping_convention}) gamma_c={cfg.contact.stiffness_ratio:.4g} "
+        f"c_c={cfg.contact.damping:.4g} mu={cfg.contact.friction:.4g} h={cfg.contact.clearance:.4g} "
+        f"gamma_w={cfg.wing.mass_ratio:.4g} kappa_w={cfg.wing.stiffness_ratio:.4g} zeta_w={cfg.wing.zeta:.4g}"
+    )
+
+
+@app.command()
+def simulate(
+    config: ConfigArg = None,
+    speed: Annotated[
+        float | None, typer.Option("--speed", "-s", help="Shaft speed Omega/omega_r (> 0).", show_default=False)
+    ] = None,
+    rpm: Annotated[
+        float | None,
+        typer.Option("--rpm", help="Shaft speed in rpm (needs a [dimensional] config).", show_default=False),
+    ] = None,
+    formulation: FormulationOpt = None,
+    out_path: Annotated[
+        Path | None, typer.Option("--out", "-o", help="Write the steady time history as NetCDF.", show_default=False)
+    ] = None,
+    plot: Annotated[
+        Path | None, typer.Option("--plot", "-p", help="Save the orbit plot (.png, .pdf, .svg).", show_default=False)
+    ] = None,
+    spectrum_plot: Annotated[
+        Path | None,
+        typer.Option(
+            "--spectrum-plot", help="Save the full spectrum (rotor blue, stator green, dB).", show_default=False
+        ),
+    ] = None,
+) -> None:
+    """Time response at one speed: transient until steady, then a recorded steady window.
+
+    The window is record_periods forcing periods sampled at samples_per_period points each
+    (so spectra have no leakage); the summary says whether the stroboscopic (phase-0) map
+    converged. A friction-driven dry-whip runaway is reported as such, never as an amplitude.
+    """
+    from rubdyn.analysis.simulate import simulate as run
+
+    cfg = _load(config, formulation)
+    omega = _speed_from(cfg, speed, rpm)
+    with err.status("integrating (the first run compiles the solver, ~10 s)"):
+        ds = run(cfg, omega)
+    if cfg.dimensional is not None:
+        out.print(f"normalised parameters: {_normalised_line(cfg)}")
+    out.print(_summary_table(ds, cfg))
+    if ds.attrs["message"] != "ok":
+        (out if ds.attrs["status"] == "runaway" else err).print(ds.attrs["message"], highlight=False)
+    if out_path is not None:
+        from rubdyn.io import write_netcdf
+
+        write_netcdf(ds, out_path)
+        out.print(f"wrote {out_path}", highlight=False)
+    if plot is not None:
+        from rubdyn.plots.figures import orbit_figure, save_figure
+
+        save_figure(orbit_figure(ds), plot)
+        out.print(f"wrote {plot}", highlight=False)
+    if spectrum_plot is not None and ds.sizes["time"]:
+        from rubdyn.plots.figures import save_figure, spectrum_figure
+        from rubdyn.post.spectrum import spectrum
+
+        save_figure(spectrum_figure(spectrum(ds)), spectrum_plot)
+        out.print(f"wrote {spectrum_plot}")
+    if ds.attrs["status"] not in ("ok", "runaway"):
+        raise typer.Exit(1)
+
+
+@app.command()
+def modes(
+    config: ConfigArg = None,
+    formulation: FormulationOpt = None,
+    out_path: Annotated[
+        Path | None, typer.Option("--out", "-o", help="Write the modes as NetCDF.", show_default=False)
+    ] = None,
+) -> None:
+    """Linear natural frequencies and damping ratios without contact.
+
+    w_n = |lambda| and w_d = Im(lambda) in omega/omega_r (Hz and rpm too with a [dimensional]
+    config), zeta = -Re(lambda)/|lambda|. Each conjugate pair is one row. "whirl" is the
+    direction of the rotor/stator motion in the mode: forward (with the shaft), backward, or
+    planar (every plane moves along a line: a wing mode, or the x or y mode of anisotropic
+    supports, rotor/stator stiffness_xy); "fwd" is the forward share of that motion (1 forward,
+    0 backward, 0.5 planar). An isotropic part has one forward and one backward mode at the same
+    frequency; without gyroscopic terms x and y modes only combine into whirl when they share a
+    frequency, so anisotropic supports, or the coupled wing (vertical only), give planar modes.
+    "dominant" is the DOF with the largest share of the mode's kinetic energy.
+    """
+    from rubdyn.model.system import modes as linear_modes
+
+    cfg = _load(config, formulation)
+    ds = linear_modes(cfg)
+    dim = cfg.dimensional
+    table = Table(title=f"linear modes (no contact): {cfg.formulation}")
+    for col in ("w_n/w_r", "w_d/w_r", "zeta", "whirl", "fwd", "mult.", "dominant"):
+        table.add_column(col, justify="right")
+    if dim is not None:
+        table.add_column("f_n Hz", justify="right")
+        table.add_column("rpm", justify="right")
+    wn = ds.natural_frequency.values
+    zeta = ds.damping_ratio.values
+    whirl = ds.whirl.values
+    fwd = ds.forward_fraction.values
+    used = [False] * wn.size
+    for k in range(wn.size):
+        if used[k]:
+            continue
+        same = [
+            j
+            for j in range(k, wn.size)
+            if not used[j]
+            and abs(wn[j] - wn[k]) < 1e-9 * max(1, wn[k])
+            and abs(zeta[j] - zeta[k]) < 1e-9
+            and whirl[j] == whirl[k]
+        ]
+        for j in same:
+            used[j] = True
+        dofs = sorted({str(ds.dominant_dof.values[j]) for j in same})
+        z = 0.0 if abs(zeta[k]) < 1e-12 else zeta[k]
+        cells = [
+            f"{wn[k]:.6g}",
+            f"{ds.damped_frequency.values[k]:.6g}",
+            f"{z:.4g}",
+            str(whirl[k]),
+            f"{fwd[k]:.3f}",
+            str(len(same)),
+            ", ".join(dofs),
+        ]
+        if dim is not None:
+            hz = wn[k] * dim.omega_r / (2 * math.pi)
+            cells += [f"{hz:.5g}", f"{hz * 60:.5g}"]
+        table.add_row(*cells)
+    out.print(table)
+    anisotropic = any(
+        f[0] != f[1]
+        for f in (cfg.rotor.stiffness_xy, cfg.rotor.damping_xy, cfg.stator.stiffness_xy, cfg.stator.damping_xy)
+    )
+    if anisotropic and "planar" in set(whirl):
+        out.print(
+            "planar modes: the x and y supports differ, so x and y vibrate separately; between the two "
+            "planar critical speeds of a part its unbalance response whirls backward",
+            highlight=False,
+        )
+    if cfg.formulation == "paper":
+        out.print(
+            "paper formulation: rotor/stator motion relative to the wing is the rotor-stator motion; "
+            f"the wing is an independent oscillator at sqrt(kappa_w/gamma_w) = "
+            f"{math.sqrt(cfg.wing.stiffness_ratio / cfg.wing.mass_ratio):.4f}",
+            highlight=False,
+        )
+    if out_path is not None:
+        from rubdyn.io import provenance, write_netcdf
+
+        ds.attrs.update(provenance(cfg))
+        ds.attrs["analysis"] = "linear modes"
+        write_netcdf(ds, out_path)
+        out.print(f"wrote {out_path}", highlight=False)
+
+
+class DirectionChoice(str, Enum):
+    up = "up"
+    down = "down"
+    both = "both"
+    cold = "cold"
+
+
+def _progress_bar():
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    return Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[rate]}"),
+        TimeElapsedColumn(),
+        TextColumn("ETA"),
+        TimeRemainingColumn(),
+        console=err,
+        transient=False,
+    )
+
+
+class _Bars:
+    """Thread-safe rich progress: one bar per label, with points per second."""
+
+    def __init__(self, progress):
+        import threading
+
+        self.progress = progress
+        self.tasks: dict[str, int] = {}
+        self.lock = threading.Lock()
+
+    def add(self, label: str, total: int) -> None:
+        with self.lock:
+            self.tasks[label] = self.progress.add_task(label, total=total, rate="")
+
+    def advance(self, label: str, n: int) -> None:
+        with self.lock:
+            task = self.tasks[label]
+            self.progress.advance(task, n)
+            t = self.progress.tasks[task]
+            if t.elapsed:
+                self.progress.update(task, rate=f"{t.completed / t.elapsed:.1f} pt/s")
+
+
+@app.command()
+def sweep(
+    config: ConfigArg = None,
+    start: Annotated[float, typer.Option(help="First speed Omega/omega_r (> 0).")] = 0.2,
+    stop: Annotated[float, typer.Option(help="Last speed Omega/omega_r.")] = 2.0,
+    step: Annotated[float, typer.Option(help="Speed step (the paper's is 0.001).")] = 0.01,
+    direction: Annotated[
+        DirectionChoice,
+        typer.Option(help="up, down, both (warm-started chains), or cold (every point from rest, in parallel)."),
+    ] = DirectionChoice.both,
+    formulation: FormulationOpt = None,
+    workers: Annotated[
+        int | None, typer.Option(help="Threads to use (default: every core).", show_default=False)
+    ] = None,
+    keep: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="Also store per point: 'spectra' (full spectra) and/or 'orbits' (recorded samples). Repeat the option for both.",
+            show_default=False,
+        ),
+    ] = None,
+    out_path: Annotated[
+        Path | None, typer.Option("--out", "-o", help="Write the sweep as NetCDF.", show_default=False)
+    ] = None,
+    plot: Annotated[
+        Path | None, typer.Option("--plot", "-p", help="Save the amplitude-speed figure.", show_default=False)
+    ] = None,
+    spectrum_plot: Annotated[
+        Path | None,
+        typer.Option(
+            "--spectrum-plot", help="Save full-spectrum maps over speed (implies --keep spectra).", show_default=False
+        ),
+    ] = None,
+) -> None:
+    """Sweep the speed up and/or down and record, per speed, how and how hard the rotor rubs.
+
+    Each warm-started point begins from the steady end state of the previous one, so jumps and
+    hysteresis show. Per speed and direction: max and RMS of |rotor|, |stator|, |wing| (absolute
+    and relative to the wing), contact fraction, max normal force, whirl speed and direction, the
+    strongest spectral lines, the regime (no-contact, full-annular-rub, periodic-partial-rub with
+    its period multiple, quasi-periodic, chaotic, runaway, failed) and the phase-0 points.
+    Ctrl-C stops at the next finished point and writes what is done.
+    """
+    from rubdyn.analysis.sweep import speed_grid
+    from rubdyn.analysis.sweep import sweep as run
+    from rubdyn.io import write_netcdf
+    from rubdyn.plots.figures import save_figure, spectrum_map_figure, sweep_figure
+
+    cfg = _load(config, formulation)
+    kept = set(keep or [])
+    if spectrum_plot is not None:
+        kept.add("spectra")
+    grid = speed_grid(start, stop, step)
+    directions = ("up", "down") if direction.value == "both" else (direction.value,)
+    with _progress_bar() as progress:
+        bars = _Bars(progress)
+        for d in directions:
+            bars.add(f"{cfg.formulation} {d}", grid.size)
+        ds = run(
+            cfg,
+            start,
+            stop,
+            step,
+            direction.value,
+            workers=workers,
+            keep=sorted(kept),
+            progress=lambda d, n: bars.advance(f"{cfg.formulation} {d}", n),
+        )
+    table = Table(
+        title=f"rubdyn sweep: {cfg.formulation}, {grid.size} speeds x {len(directions)}, {ds.attrs['wall_time_s']:.1f} s"
+    )
+    table.add_column("direction")
+    table.add_column("max |rotor| at speed", justify="right")
+    table.add_column("contact range", justify="right")
+    table.add_column("regimes")
+    for d in ds.direction.values:
+        sel = ds.sel(direction=d)
+        values = sel.rotor_max.values
+        peak = (
+            f"{np.nanmax(values):.4g} at {sel.speed.values[int(np.nanargmax(values))]:.4g}"
+            if np.isfinite(values).any()
+            else "n/a"
+        )
+        touching = sel.speed.values[np.nan_to_num(sel.contact_fraction.values) > 0]
+        rng = f"{touching.min():.4g}-{touching.max():.4g}" if touching.size else "none"
+        names, counts = np.unique(sel.regime.values, return_counts=True)
+        table.add_row(str(d), peak, rng, ", ".join(f"{n} {c}" for n, c in zip(names, counts)))
+    out.print(table)
+    failed = int(np.isin(ds.regime.values, ("failed",)).sum())
+    if failed:
+        err.print(f"{failed} point(s) failed numerically; see the 'message' variable")
+    if out_path is not None:
+        write_netcdf(ds, out_path)
+        out.print(f"wrote {out_path}")
+    if plot is not None:
+        save_figure(sweep_figure(ds), plot)
+        out.print(f"wrote {plot}")
+    if spectrum_plot is not None:
+        save_figure(spectrum_map_figure({cfg.formulation: ds}, "rotor", str(ds.direction.values[0])), spectrum_plot)
+        out.print(f"wrote {spectrum_plot}")
+    if ds.attrs["interrupted"]:
+        err.print("interrupted: the file holds the points finished so far")
+        raise typer.Exit(130)
+
+
+@app.command()
+def reproduce(
+    out_dir: Annotated[Path, typer.Option("--out", "-o", help="Folder for figures, data and report.md.")] = Path(
+        "reproduction"
+    ),
+    step: Annotated[
+        float | None, typer.Option(help="Speed step (default 0.01; the paper's is 0.001).", show_default=False)
+    ] = None,
+    quick: Annotated[
+        bool, typer.Option("--quick", help="Coarse grid and short windows: a smoke run in well under a minute.")
+    ] = False,
+) -> None:
+    """Regenerate the paper's figures 3-7 and check its claims, from the built-in Table 1 defaults.
+
+    For the paper, coupled and rotor-stator formulations and both stator damping conventions:
+    up/down sweeps over 0.2..2.0 with full spectra and orbit grids at 0.4, 0.5, ..., 2.0. Writes
+    PNG and PDF figures, the NetCDF data behind each (data/), and report.md comparing the paper's
+    statements (wing peak near 0.75, no-wing maximum near 1.2, wider contact range with the wing,
+    no new nonlinear behaviour) with what rubdyn finds.
+    """
+    from rubdyn.analysis.reproduce import reproduce as run
+
+    with _progress_bar() as progress:
+        bars = _Bars(progress)
+        files = run(out_dir, step=step, quick=quick, progress=bars.advance, total=bars.add)
+    if files and files[-1].name != "report.md":
+        err.print(f"interrupted: wrote the {len(files)} data files finished so far to {out_dir / 'data'}")
+        raise typer.Exit(130)
+    out.print(f"wrote {len(files)} files to {out_dir}; summary in {out_dir / 'report.md'}")
+
+
+@app.command()
+def study(
+    study_file: Annotated[
+        Path, typer.Argument(help="Study TOML: base config, [speed] axis, [[axis]] grid or [sampling] plan.")
+    ],
+    out_path: Annotated[
+        Path, typer.Option("--out", "-o", help="Zarr store for the results (resumed if it exists).")
+    ] = Path("study.zarr"),
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            help="Dask scheduler address (tcp://HOST:8786); 'serial' runs in this process; default: a local cluster of processes.",
+            show_default=False,
+        ),
+    ] = None,
+    workers: Annotated[
+        int | None, typer.Option(help="Processes of the local cluster (default: every core).", show_default=False)
+    ] = None,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help="Start afresh even if the store exists.")] = False,
+) -> None:
+    """Run a parameter study: one speed sweep per parameter set, on Dask, streamed into a Zarr store.
+
+    Kill it (Ctrl-C, SIGTERM, a lost worker) and run the same command again: finished tasks are
+    skipped and the final store equals an uninterrupted run. A task that fails is recorded with
+    its message (task_status = 2) and the study completes.
+    """
+    import signal
+
+    from rubdyn.analysis.study import load_study, run_study
+
+    spec = load_study(study_file)
+
+    def _terminate(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, _terminate)
+    with _progress_bar() as progress:
+        bars = _Bars(progress)
+        bars.add("tasks", spec.n_tasks)
+        last = [None]
+
+        def report(done: int, total: int) -> None:
+            if last[0] is None:
+                bars.progress.update(bars.tasks["tasks"], completed=done - 1)
+            last[0] = done
+            bars.advance("tasks", 1)
+
+        summary = run_study(spec, out_path, scheduler=scheduler, workers=workers, overwrite=overwrite, progress=report)
+    out.print(
+        f"study: {summary['tasks']} tasks, {summary['skipped']} already done, {summary['run']} run "
+        f"({summary['failed']} failed) in {summary['wall_s']:.1f} s; {summary['compute_s']:.1f} s of compute; store {out_path}"
+    )
+    if summary["interrupted"]:
+        err.print("interrupted: run the same command again to resume")
+        raise typer.Exit(130)
+
+
+@app.command("plot-study")
+def plot_study(
+    store: Annotated[Path, typer.Argument(help="Zarr store written by 'rubdyn study'.")],
+    out_dir: Annotated[Path, typer.Option("--out", "-o", help="Folder for the figures.")] = Path("study-plots"),
+    threshold: Annotated[
+        float | None,
+        typer.Option(help="Amplitude threshold for the exceedance probability (sampled studies).", show_default=False),
+    ] = None,
+) -> None:
+    """Regime and amplitude maps (grid studies) or distributions and probabilities over speed (sampled studies)."""
+    import xarray as xr
+
+    from rubdyn.plots.figures import save_figure, study_distribution_figure, study_maps_figure
+
+    if not store.exists():
+        raise ConfigError(f"{store}: study store not found")
+    ds = xr.open_zarr(store, zarr_format=2).load()
+    if ds.attrs.get("analysis") != "parameter study":
+        raise ConfigError(f"{store}: not a rubdyn study store")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    for direction in ds.direction.values:
+        if "sample" in ds.dims:
+            path = out_dir / f"study_distribution_{direction}.png"
+            save_figure(study_distribution_figure(ds, threshold, str(direction)), path)
+        else:
+            path = out_dir / f"study_maps_{direction}.png"
+            save_figure(study_maps_figure(ds, str(direction)), path)
+        written.append(path)
+    out.print("wrote " + ", ".join(str(p) for p in written))
+
+
+def _register() -> None:
+    from rubdyn.cli.hb import hb
+    from rubdyn.cli.ramp import ramp
+
+    app.command(name="hb")(hb)
+    app.command(name="ramp")(ramp)
+
+
+_register()
+
+
+def main() -> None:
+    """Entry point: run the app, turning library errors into one line and exit 2."""
+    try:
+        app()
+    except RubdynError as exc:
+        err.print(f"error: {exc}", highlight=False, soft_wrap=True)
+        sys.exit(2)
+    except KeyboardInterrupt:
+        err.print("interrupted", highlight=False)
+        sys.exit(130)
+    except Exception as exc:
+        if os.environ.get("RUBDYN_DEBUG"):
+            raise
+        err.print(
+            f"internal error: {type(exc).__name__}: {exc} (set RUBDYN_DEBUG=1 for the traceback; please report)",
+            highlight=False,
+            soft_wrap=True,
+        )
+        sys.exit(3)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,49 @@
+"""What the CLI modules share: the consoles (no markup, so user text prints as it is), the config
+argument and formulation option every command takes, the config loader and the number format."""
+
+from __future__ import annotations
+
+import math
+from enum import Enum
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+
+out = Console(markup=False, highlight=False)
+err = Console(stderr=True, markup=False, highlight=False)
+
+
+class FormulationChoice(str, Enum):
+    rotor_stator = "rotor-stator"
+    paper = "paper"
+    coupled = "coupled"
+
+
+ConfigArg = Annotated[
+    Path | None,
+    typer.Argument(help="TOML config file; omitted: the paper's Table 1 defaults.", show_default=False),
+]
+FormulationOpt = Annotated[
+    FormulationChoice | None,
+    typer.Option(
+        "--formulation",
+        "-f",
+        help="Override the config's formulation: rotor-stator (eq. 6-7), paper (eq. 8-13 made well-posed), "
+        "coupled (supports move with the wing).",
+        show_default=False,
+    ),
+]
+
+
+def load(config: Path | None, formulation: FormulationChoice | None):
+    """The config of a command: the file (or the defaults) with the --formulation override."""
+    from rubdyn.config.schema import load_config
+
+    return load_config(config, formulation=formulation.value if formulation else None)
+
+
+def fmt(value, digits: int = 5) -> str:
+    """A number for a summary table; NaN or None as n/a."""
+    return "n/a" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.{digits}g}"

@@ -1,0 +1,235 @@
+"""The `rubdyn hb` command: harmonic-balance branch with stability, as a typer command function.
+
+Registered in `rubdyn.cli.app` (``app.command(name="hb")(hb)``); it only parses,
+calls `rubdyn.continuation`, prints a summary and writes the
+Dataset and the figure. Bad input raises `rubdyn.errors.ConfigError`, which
+the CLI's ``main`` turns into one line on stderr and exit code 2. This module
+does not import `rubdyn.cli.app` (which imports it).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from enum import Enum
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Group
+from rich.table import Table
+
+from rubdyn.cli.common import ConfigArg, FormulationOpt, err, load, out
+from rubdyn.cli.common import fmt as _fmt
+from rubdyn.errors import ConfigError
+
+
+class StabilityMethod(str, Enum):
+    floquet = "floquet"
+    hill = "hill"
+    none = "none"
+
+
+class Quadrature(str, Enum):
+    events = "events"
+    uniform = "uniform"
+
+
+NUMERICAL_FAILURES = ("no-start", "step-collapse")
+MAX_ROWS = 30  # bifurcations listed in the summary (all are in the Dataset)
+
+
+def hb(
+    config: ConfigArg = None,
+    start: Annotated[float, typer.Option("--start", help="First speed Omega/omega_r (> 0).")] = 0.2,
+    stop: Annotated[
+        float, typer.Option("--stop", help="Last speed Omega/omega_r (> 0; below --start runs downwards).")
+    ] = 2.0,
+    harmonics: Annotated[
+        int,
+        typer.Option(
+            "--harmonics",
+            "-H",
+            help="Number of harmonics (the constant term comes on top). Stability labels need about 20: with 10 they are wrong over much of the rub range.",
+        ),
+    ] = 20,  # = hb.DEFAULT_HARMONICS; a literal keeps --help from importing numba
+    formulation: FormulationOpt = None,
+    out_path: Annotated[
+        Path | None, typer.Option("--out", "-o", help="Write the branch as NetCDF.", show_default=False)
+    ] = None,
+    plot: Annotated[
+        Path | None, typer.Option("--plot", "-p", help="Save the branch figure (.png, .pdf, .svg).", show_default=False)
+    ] = None,
+    overlay: Annotated[
+        Path | None,
+        typer.Option(
+            "--overlay",
+            help="A time-integration sweep (NetCDF from `rubdyn sweep`) to draw on the figure.",
+            show_default=False,
+        ),
+    ] = None,
+    stability: Annotated[
+        StabilityMethod, typer.Option("--stability", help="Floquet multipliers (monodromy), Hill's method, or none.")
+    ] = StabilityMethod.floquet,
+    check_harmonics: Annotated[
+        bool,
+        typer.Option(
+            "--check-harmonics",
+            help="Re-solve every point with twice the harmonics and report the change of the max amplitudes.",
+        ),
+    ] = False,
+    samples: Annotated[
+        int | None,
+        typer.Option(
+            "--samples",
+            help="Phase grid of the AFT (default: a power of two >= 16 (H + 1), at least 256).",
+            show_default=False,
+        ),
+    ] = None,
+    quadrature: Annotated[
+        Quadrature,
+        typer.Option("--quadrature", help="events: integrate over the located contact arcs; uniform: classical AFT."),
+    ] = Quadrature.events,
+    ds_max: Annotated[
+        float, typer.Option("--ds-max", help="Largest arc-length step (scaled unknowns: Q/h, speed).")
+    ] = 0.25,
+    max_points: Annotated[int, typer.Option("--max-points", help="Stop after this many branch points.")] = 5000,
+) -> None:
+    """Periodic response branch by harmonic balance with pseudo-arclength continuation in the speed.
+
+    Follows the periodic (period 2 pi/Omega) response from --start to --stop through folds, with
+    AFT harmonic balance on the model's own equations (exact Jacobian, Newton corrector), and
+    labels every point stable or unstable from its Floquet multipliers. Folds (sign change of the
+    speed tangent), branch points, period doublings and Neimark-Sacker points are located and
+    listed. The summary says why the branch ended and where. A branch that ends before --stop is
+    reported on stderr; when the cause is numerical (no solution at --start, step collapse) the
+    exit code is 1, after the outputs are written.
+    Dense linear algebra runs single-threaded unless OPENBLAS_NUM_THREADS is set: faster for these
+    small systems.
+    """
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    from rubdyn.analysis.simulate import check_speed
+
+    cfg = load(config, formulation)
+    check_speed(start, "--start")
+    check_speed(stop, "--stop")
+    if start == stop:
+        raise ConfigError(f"--start and --stop must differ, both are {start:g}")
+    if harmonics < 1:
+        raise ConfigError(f"--harmonics must be at least 1, got {harmonics}")
+    if samples is not None and samples < 2 * harmonics + 2:
+        raise ConfigError(f"--samples must be at least 2 * harmonics + 2 = {2 * harmonics + 2}, got {samples}")
+    if not (math.isfinite(ds_max) and ds_max > 0):
+        raise ConfigError(f"--ds-max must be a finite number > 0, got {ds_max}")
+    if max_points < 2:
+        raise ConfigError(f"--max-points must be at least 2, got {max_points}")
+    sweep = _read_overlay(overlay) if overlay is not None else None
+    if plot is not None and plot.suffix.lower() not in (".png", ".pdf", ".svg"):
+        raise ConfigError(f"--plot: unknown figure format '{plot.suffix}' (use .png, .pdf or .svg)")
+
+    from rubdyn.hb.continuation import continuation
+
+    with err.status("following the branch (the first run compiles the solver, ~20 s)"):
+        ds = continuation(
+            cfg,
+            start,
+            stop,
+            harmonics=harmonics,
+            samples=samples,
+            quadrature=quadrature.value,
+            stability=stability.value,
+            ds=min(0.01, ds_max),
+            ds_max=ds_max,
+            max_points=max_points,
+            check_harmonics=check_harmonics,
+        )
+    out.print(_summary(ds))
+    if out_path is not None:
+        from rubdyn.io import write_netcdf
+
+        write_netcdf(ds, out_path)
+        out.print(f"wrote {out_path}")
+    if plot is not None:
+        from rubdyn.plots.branch import branch_figure
+        from rubdyn.plots.figures import save_figure
+
+        save_figure(branch_figure(ds, overlay=sweep), plot)
+        out.print(f"wrote {plot}")
+    if ds.attrs["stopped_early"]:
+        err.print(
+            f"the branch stopped early at speed {_fmt(ds.attrs['stop_speed'])}: {ds.attrs['stop_reason']}",
+            soft_wrap=True,
+        )
+        if ds.attrs["stop_kind"] in NUMERICAL_FAILURES:
+            raise typer.Exit(1)
+
+
+def _read_overlay(path: Path):
+    import xarray as xr
+
+    from rubdyn.plots.branch import check_sweep
+
+    if not path.is_file():
+        raise ConfigError(f"--overlay: {path}: file not found")
+    try:
+        ds = xr.open_dataset(path, engine="h5netcdf").load()
+    except Exception as exc:  # h5py/h5netcdf raise many kinds for a file that is not NetCDF
+        raise ConfigError(f"--overlay: {path}: not a NetCDF file ({type(exc).__name__})") from None
+    try:
+        return check_sweep(ds)
+    except ConfigError as exc:
+        raise ConfigError(f"--overlay: {path}: {str(exc).removeprefix('overlay: ')}") from None
+
+
+def _summary(ds):
+    a = ds.attrs
+    table = Table(
+        title=(
+            f"rubdyn hb: {a['formulation']}, {a['harmonics']} harmonics, {a['n_points']} points "
+            f"({a['n_rejected_steps']} rejected steps), {a['wall_time_s']:.2f} s"
+        )
+    )
+    table.add_column("bifurcation")
+    table.add_column("speed", justify="right")
+    table.add_column("max |rotor|", justify="right")
+    table.add_column("multiplier", justify="right")
+    table.add_column("grazing", justify="right")
+    n_bif = ds.sizes["bifurcation"]
+    for k in range(min(n_bif, MAX_ROWS)):
+        mu = complex(float(ds.bifurcation_multiplier_x[k]), float(ds.bifurcation_multiplier_y[k]))
+        table.add_row(
+            str(ds.bifurcation_type.values[k]),
+            f"{float(ds.bifurcation_speed[k]):.5f}",
+            _fmt(float(ds.bifurcation_rotor_max[k])),
+            f"{mu.real:+.4f}{mu.imag:+.4f}i",
+            "yes" if int(ds.bifurcation_grazing[k]) else "",
+        )
+    if n_bif > MAX_ROWS:
+        table.add_row(f"... {n_bif - MAX_ROWS} more", "", "", "", "")
+    lines = [table]
+    if ds.sizes["arc_length"]:
+        stable = ds.stable.values.astype(bool)
+        share = float(stable.mean()) if a["stability_method"] != "none" else math.nan
+        extra = Table(show_header=False)
+        extra.add_column("quantity")
+        extra.add_column("value")
+        extra.add_row("speed range covered", f"{float(ds.speed.min()):.5g} .. {float(ds.speed.max()):.5g}")
+        extra.add_row("largest max |rotor|", _fmt(float(ds.rotor_max.max())))
+        extra.add_row("stable share of points", "n/a" if math.isnan(share) else f"{100 * share:.1f} %")
+        extra.add_row(
+            "bifurcations",
+            f"{a['n_fold']} folds, {a['n_branch_point']} branch points, {a['n_period_doubling']} period doublings, "
+            f"{a['n_neimark_sacker']} Neimark-Sacker",
+        )
+        extra.add_row("ended", a["stop_reason"])
+        if "harmonic_check_max_change" in a:
+            extra.add_row(
+                f"harmonics {a['harmonics']} -> {a['harmonic_check_harmonics']}",
+                f"max amplitudes change by at most {_fmt(a['harmonic_check_max_change'], 3)} (at speed "
+                f"{_fmt(a['harmonic_check_speed'])}), median {_fmt(a['harmonic_check_median_change'], 3)}; "
+                f"{a['harmonic_check_failed_points']} points not re-solved",
+            )
+        lines.append(extra)
+    else:
+        lines.append(a["stop_reason"])
+    return Group(*lines)

@@ -1,0 +1,206 @@
+"""`rubdyn ramp`: a windmilling run-down or a run-up with the speed a function of time (a thin layer over `rubdyn.ramp`)."""
+
+from __future__ import annotations
+
+from enum import Enum
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+from rich.table import Table
+
+from rubdyn.cli.common import ConfigArg, FormulationOpt, load, out
+from rubdyn.errors import ConfigError
+
+MAX_ORDER = 4  # the waterfall keeps |omega| <= 4 Omega_max (the lines of interest; the file stays small)
+
+
+class ProfileChoice(str, Enum):
+    linear = "linear"
+    exponential = "exponential"
+    table = "table"
+
+
+def ramp(
+    config: ConfigArg = None,
+    profile: Annotated[
+        ProfileChoice,
+        typer.Option(
+            help="linear (constant rate), exponential (spool-down to a windmilling speed) or table (CSV of time, speed)."
+        ),
+    ] = ProfileChoice.linear,
+    start: Annotated[
+        float | None, typer.Option(help="Initial speed Omega/omega_r (linear, exponential).", show_default=False)
+    ] = None,
+    stop: Annotated[
+        float | None,
+        typer.Option(
+            help="Final speed (linear) or the windmilling speed approached (exponential).", show_default=False
+        ),
+    ] = None,
+    rate: Annotated[
+        float | None, typer.Option(help="|dOmega/dt| of a linear ramp, in omega_r^2 (e.g. 0.001).", show_default=False)
+    ] = None,
+    tau: Annotated[
+        float | None, typer.Option(help="Time constant of an exponential ramp, in 1/omega_r.", show_default=False)
+    ] = None,
+    duration: Annotated[
+        float | None, typer.Option(help="Length of an exponential ramp (default 5 tau).", show_default=False)
+    ] = None,
+    table: Annotated[
+        Path | None,
+        typer.Option(
+            help="CSV file of 'time, speed' rows for --profile table (header row allowed).", show_default=False
+        ),
+    ] = None,
+    rpm: Annotated[
+        bool,
+        typer.Option(
+            "--rpm",
+            help="Speeds in rpm, --rate in rpm/s, times (--tau, --duration, the table's) in s; needs a [dimensional] config.",
+        ),
+    ] = False,
+    formulation: FormulationOpt = None,
+    dt: Annotated[
+        float | None,
+        typer.Option(
+            help="Sample step of the record (default: 32 samples per period at the highest speed).", show_default=False
+        ),
+    ] = None,
+    decimate: Annotated[
+        int,
+        typer.Option(help="Write every k-th sample of the time history (the waterfall and envelope use all).", min=1),
+    ] = 1,
+    settle: Annotated[
+        bool, typer.Option(help="Start from the steady state at the initial speed (else from solver.initial).")
+    ] = True,
+    window: Annotated[
+        float | None,
+        typer.Option(
+            help="Waterfall window length in 1/omega_r (default: 20 periods of the mean speed).", show_default=False
+        ),
+    ] = None,
+    bins: Annotated[int, typer.Option(help="Speed bins of the envelope.", min=2)] = 200,
+    out_path: Annotated[
+        Path | None,
+        typer.Option(
+            "--out",
+            "-o",
+            help="Write the record as NetCDF, with groups 'waterfall' and 'envelope'.",
+            show_default=False,
+        ),
+    ] = None,
+    plot: Annotated[
+        Path | None,
+        typer.Option(
+            "--plot", "-p", help="Save the rotor's waterfall (short-time full spectrum over speed).", show_default=False
+        ),
+    ] = None,
+    envelope_plot: Annotated[
+        Path | None,
+        typer.Option(
+            "--envelope-plot", help="Save the envelope of |rotor|, |stator|, |wing| over speed.", show_default=False
+        ),
+    ] = None,
+    overlay: Annotated[
+        Path | None,
+        typer.Option(help="A sweep NetCDF (rubdyn sweep) to draw on the envelope figure.", show_default=False),
+    ] = None,
+) -> None:
+    """Integrate a speed ramp: a windmilling run-down (or a run-up) with Omega a function of time.
+
+    The shaft phase is the integral of the speed, and the unbalance load has the tangential term
+    i Omega' eps_m e^{i phi} of the angular acceleration. Reports the time history, the
+    instantaneous speed, a waterfall (short-time full spectrum: forward whirl > 0, backward < 0)
+    over speed, and the envelope of |rotor|, |stator|, |wing| against the instantaneous speed
+    (compare it with a quasi-static 'rubdyn sweep' via --overlay). Example:
+    rubdyn ramp CONFIG --profile linear --start 2.0 --stop 0.2 --rate 0.001 --out ramp.nc --plot waterfall.png
+    """
+    import xarray as xr
+
+    from rubdyn.analysis.ramp import normalised_fields, read_table_csv
+    from rubdyn.analysis.ramp import ramp as run
+    from rubdyn.cli.app import _progress_bar
+    from rubdyn.config.schema import ramp_profile
+    from rubdyn.io import write_netcdf
+    from rubdyn.plots.figures import save_figure
+    from rubdyn.plots.ramp import envelope_figure, waterfall_figure
+    from rubdyn.post.waterfall import envelope, waterfall
+
+    cfg = load(config, formulation)
+    fields = dict(kind=profile.value, start=start, stop=stop, rate=rate, tau=tau, duration=duration)
+    if profile is ProfileChoice.table:
+        if table is None:
+            raise ConfigError("--profile table needs --table FILE.csv")
+        for name in ("start", "stop", "rate", "tau", "duration"):
+            if fields[name] is not None:
+                raise ConfigError(f"--{name} does not apply to --profile table (the CSV gives the speeds)")
+        fields = dict(kind="table", table=read_table_csv(table))
+    elif table is not None:
+        raise ConfigError(f"--table applies to --profile table only, not {profile.value}")
+    if rpm:
+        fields = normalised_fields(cfg, **fields)
+    prof = ramp_profile(str(table) if table is not None else "ramp", **fields)
+    sweep_ds = None
+    if overlay is not None:
+        if not overlay.is_file():
+            raise ConfigError(f"{overlay}: sweep file not found")
+        sweep_ds = xr.open_dataset(overlay, engine="h5netcdf").load()
+        if "rotor_max" not in sweep_ds or "direction" not in sweep_ds.dims:
+            raise ConfigError(f"{overlay}: not a rubdyn sweep file (no rotor_max over direction)")
+    with _progress_bar() as progress:
+        task = progress.add_task(f"{cfg.formulation} ramp {prof.describe()}", total=1000, rate="")
+        ds = run(cfg, prof, dt=dt, settle=settle, progress=lambda f: progress.update(task, completed=round(1000 * f)))
+    wf = env = None
+    no_waterfall = None
+    if ds.sizes["time"] > 1 and np.ptp(ds.speed.values) > 0:
+        env = envelope(ds, bins=bins)
+        try:
+            wf = waterfall(ds, "rotor", window=window, max_frequency=MAX_ORDER * float(ds.speed.max()))
+        except ValueError as exc:
+            if window is not None:
+                raise ConfigError(f"waterfall: {exc}") from None
+            # the default window does not fit a short record: keep the run, say why there is no map
+            no_waterfall = f"no waterfall: {exc}; give --window or a longer ramp"
+    a = ds.attrs
+    summary = Table(title=f"rubdyn ramp: {cfg.formulation}, {a['profile_description']}")
+    summary.add_column("quantity")
+    summary.add_column("value", justify="right")
+    summary.add_row("status", a["status"])
+    summary.add_row("started from", a["start_from"])
+    for option in cfg.options():
+        summary.add_row("model option", option)
+    dim = cfg.dimensional
+    seconds = f" ({ds.time.values[-1] / dim.omega_r:.4g} s)" if dim is not None else ""
+    summary.add_row("duration", f"{ds.time.values[-1]:.6g} of {a['ramp_duration']:.6g}{seconds}")
+    summary.add_row("samples", f"{ds.sizes['time']} (dt {a['sample_step']:.4g})")
+    summary.add_row("max |rotor|", f"{float(abs(ds.rotor_x + 1j * ds.rotor_y).max()):.5g}")
+    if env is not None:
+        k = int(np.nanargmax(env.rotor_max.values))
+        at = float(env.speed[k])
+        summary.add_row(
+            "at speed",
+            f"{at:.4g}" + (f" ({at * dim.omega_r * 60.0 / (2.0 * np.pi):.5g} rpm)" if dim is not None else ""),
+        )
+    summary.add_row("contact fraction", f"{float(ds.contact.mean()):.3g}")
+    summary.add_row("max normal force", f"{float(ds.normal_force.max()):.5g}")
+    summary.add_row("steps", f"{a['n_steps']} (+{a['n_rejected']} rejected), {a['n_events']} contact switches")
+    summary.add_row("wall time", f"{a['wall_time_s']:.2f} s")
+    out.print(summary)
+    if a["status"] != "ok":
+        out.print(a["message"])
+    if no_waterfall is not None:
+        out.print(no_waterfall)
+    if out_path is not None:
+        groups = {name: part for name, part in (("waterfall", wf), ("envelope", env)) if part is not None}
+        write_netcdf(ds.isel(time=slice(None, None, decimate)).assign_attrs(decimate=decimate), out_path, groups)
+        out.print(f"wrote {out_path}")
+    if plot is not None and wf is not None:
+        save_figure(waterfall_figure(wf), plot)
+        out.print(f"wrote {plot}")
+    if envelope_plot is not None and env is not None:
+        save_figure(envelope_figure(env, sweep_ds), envelope_plot)
+        out.print(f"wrote {envelope_plot}")
+    if a["status"] != "ok":
+        raise typer.Exit(1)

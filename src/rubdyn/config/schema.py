@@ -1,0 +1,542 @@
+"""Validated parameters of a rub problem (DESIGN.md sections 1 and 4).
+
+A `Config` is frozen, plain data: the normalised parameter set of the paper's
+Table 1 (rotor mass and stiffness are the units of mass and stiffness, time is
+in ``1/omega_r``, lengths in the unit of the clearance ``h``), the formulation
+and the solver settings. Every field has the Table 1 default, so ``Config()``
+and an empty TOML file are the paper's case. A ``[dimensional]`` table (kg,
+N/m, N s/m, mm) is the alternative input; it is converted to the normalised
+set here and kept for reporting.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import tomli_w
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    model_validator,
+)
+from pydantic_core import PydanticCustomError
+
+from rubdyn.errors import ConfigError
+
+Formulation = Literal["rotor-stator", "paper", "coupled"]
+FORMULATIONS: tuple[str, ...] = ("rotor-stator", "paper", "coupled")
+
+
+def _pair(value: Any) -> Any:
+    """Accept a TOML array ``[x, y]`` for a complex value."""
+    if isinstance(value, list):
+        return tuple(value)
+    return value
+
+
+Complex2 = Annotated[tuple[float, float], BeforeValidator(_pair)]
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
+
+
+def _factors(lower: float, strict: bool):
+    """A validator of an ``(x, y)`` pair of support factors bounded below by ``lower``.
+
+    The error is raised on the whole field (not an element), so `_format_error`
+    names the field, shows the pair and says the bound in one line.
+    """
+    bound = f"> {lower:g}" if strict else f">= {lower:g}"
+
+    def check(value: tuple[float, float]) -> tuple[float, float]:
+        if any(not (v > lower if strict else v >= lower) for v in value):
+            raise PydanticCustomError(
+                "factor_pair", "each factor of [x, y] must be finite and {bound}", {"bound": bound}
+            )
+        return value
+
+    return AfterValidator(check)
+
+
+# per-axis factors ``[x, y]`` on a nominal support stiffness (> 0) or damping coefficient (>= 0)
+StiffnessFactors = Annotated[tuple[float, float], BeforeValidator(_pair), _factors(0.0, strict=True)]
+DampingFactors = Annotated[tuple[float, float], BeforeValidator(_pair), _factors(0.0, strict=False)]
+
+
+class Rotor(_Section):
+    """Rotor (eq. 6): damping ratio, unbalance ``eps_m``, offset ``eps_r``, support anisotropy.
+
+    ``stiffness_xy = [kx, ky]`` scales the support stiffness ``k_r`` in x and y
+    (x: ``kx k_r``), ``damping_xy = [cx, cy]`` the damping coefficient ``c_r``.
+    The normalisation stays on the nominal ``k_r`` (``omega_r = sqrt(k_r/m_r)``),
+    so the rotor alone has natural frequencies ``sqrt(kx)`` and ``sqrt(ky)``.
+    """
+
+    zeta: NonNegative = 0.05
+    unbalance: Complex2 = (0.0, 1.0)
+    offset: Complex2 = (0.0, 0.0)
+    stiffness_xy: StiffnessFactors = (1.0, 1.0)
+    damping_xy: DampingFactors = (1.0, 1.0)
+
+    @property
+    def eps_m(self) -> complex:
+        return complex(*self.unbalance)
+
+    @property
+    def eps_r(self) -> complex:
+        return complex(*self.offset)
+
+
+class Stator(_Section):
+    """Stator (eq. 7): ``gamma_m = m_s/m_r``, ``gamma_k = k_s/k_r``, damping, offset ``eps_s``.
+
+    ``damping_convention = "paper"`` reads ``zeta`` as ``c_s = 2 zeta k_s/omega_s``
+    with ``omega_s^2 = k_s/m_r`` (the paper's); ``"modal"`` as the usual
+    ``c_s = 2 zeta sqrt(k_s m_s)``. ``stiffness_xy = [kx, ky]`` scales ``k_s``
+    in x and y, ``damping_xy = [cx, cy]`` the damping coefficient ``c_s``
+    (`damping`, the nominal value, is unchanged by them).
+    """
+
+    mass_ratio: Positive = 0.5
+    stiffness_ratio: Positive = 2.0
+    zeta: NonNegative = 0.05
+    damping_convention: Literal["paper", "modal"] = "paper"
+    offset: Complex2 = (0.0, 1.0)
+    stiffness_xy: StiffnessFactors = (1.0, 1.0)
+    damping_xy: DampingFactors = (1.0, 1.0)
+
+    @property
+    def eps_s(self) -> complex:
+        return complex(*self.offset)
+
+    @property
+    def damping(self) -> float:
+        """Normalised damping coefficient ``c_s/(m_r omega_r)``."""
+        if self.damping_convention == "paper":
+            return 2.0 * self.zeta * math.sqrt(self.stiffness_ratio)
+        return 2.0 * self.zeta * math.sqrt(self.stiffness_ratio * self.mass_ratio)
+
+
+class Contact(_Section):
+    """Contact (eq. 1-3): clearance ``h``, ``gamma_c = k_c/k_r``, damping ``c_c``, friction ``mu``.
+
+    Options beyond the paper (DESIGN.md section 1; `rubdyn.model.system.contact_force_cs`):
+
+    - ``exponent``: the elastic normal force is ``k_c (|d| - h)^exponent``
+      (1: the paper's linear spring; 1.5: Hertzian point contact). ``k_c``
+      then has units of force per ``length^exponent``.
+    - ``damping_law``: with ``c_c > 0``, ``"no-pull"`` (default) takes the
+      normal force ``max(0, k_c pen^e + c_c pen')`` along ``d/|d|``, so it never
+      pulls (the paper's Fig. 2 discussion); ``"paper"`` is eq. 2 literally,
+      ``c_c d(delta)/dt``, which pulls while the rotor leaves the stator.
+    - ``friction_law``: ``"paper"`` is ``f_c = (1 + i mu) f_n`` whatever the
+      motion; ``"sliding"`` opposes the slip velocity of the contact point,
+      ``v_slip = R Omega + (tangential relative velocity)``:
+      ``f_c = (1 + i mu s) f_n`` with ``s = v_slip/sqrt(v_slip^2 + v_reg^2)``
+      (a smooth sign; ``v_reg = slip_regularisation``). ``radius`` is the
+      rotor radius ``R`` in clearance units.
+    """
+
+    clearance: Positive = 2.0
+    stiffness_ratio: Positive = 20.0
+    damping: NonNegative = 0.0
+    friction: NonNegative = 0.1
+    exponent: Annotated[float, Field(ge=1.0, le=3.0)] = 1.0
+    damping_law: Literal["no-pull", "paper"] = "no-pull"
+    friction_law: Literal["paper", "sliding"] = "paper"
+    radius: Positive = 100.0
+    slip_regularisation: Annotated[float, Field(gt=0, le=10.0)] = 0.01
+
+
+class Wing(_Section):
+    """Wing (formulations ``paper`` and ``coupled``): ``gamma_w``, ``kappa_w``, ``zeta_w``.
+
+    ``zeta_w`` is the damping ratio of the wing alone, ``c_w = 2 zeta_w sqrt(k_w m_w)``.
+    """
+
+    mass_ratio: Positive = 3.0
+    stiffness_ratio: Positive = 1.6
+    zeta: NonNegative = 0.0
+
+    @property
+    def damping(self) -> float:
+        """Normalised damping coefficient ``c_w/(m_r omega_r)``."""
+        return 2.0 * self.zeta * math.sqrt(self.stiffness_ratio * self.mass_ratio)
+
+
+class Solver(_Section):
+    """Integrator and steady-state settings.
+
+    The transient lasts at least ``transient_periods`` forcing periods and is
+    extended, in blocks, while the stroboscopic map has not converged to
+    ``steady_tol``, up to ``max_transient_periods``. ``initial`` picks the
+    state at ``t = 0`` (`rubdyn.model.system.initial_state`): ``"auto"`` the linear
+    steady response where it does not touch the stator, else rest;
+    ``"linear"`` or ``"rest"`` always.
+    A response that reaches ``runaway_amplitude`` (normalised length) is
+    stopped and reported as a runaway.
+    """
+
+    method: Literal["dop853", "dopri5"] = "dop853"
+    rtol: Annotated[float, Field(gt=0, le=1e-2)] = 1e-8
+    atol: Annotated[float, Field(gt=0, le=1.0)] = 1e-10
+    transient_periods: Annotated[int, Field(ge=0, le=10**7)] = 300
+    warm_transient_periods: Annotated[int, Field(ge=0, le=10**7)] = 50
+    max_transient_periods: Annotated[int, Field(ge=0, le=10**7)] = 5000
+    record_periods: Annotated[int, Field(ge=1, le=10**6)] = 100
+    samples_per_period: Annotated[int, Field(ge=4, le=2**16)] = 64
+    steady_tol: Annotated[float, Field(gt=0, lt=1)] = 1e-6
+    runaway_amplitude: Positive = 1000.0
+    max_steps: Annotated[int, Field(ge=100)] = 50_000_000
+    initial: Literal["auto", "linear", "rest"] = "auto"
+
+
+class Dimensional(_Section):
+    """Dimensional input: masses in kg, stiffnesses in N/m, damping in N s/m, lengths in mm.
+
+    Only the rotor mass and stiffness are required; every other quantity
+    defaults to the Table 1 ratio applied to the rotor's values. Normalised
+    lengths are then in mm and speeds relative to ``omega_r = sqrt(k_r/m_r)``.
+    """
+
+    rotor_mass: Positive
+    rotor_stiffness: Positive
+    rotor_damping: NonNegative | None = None
+    stator_mass: Positive | None = None
+    stator_stiffness: Positive | None = None
+    stator_damping: NonNegative | None = None
+    contact_stiffness: Positive | None = None
+    contact_damping: NonNegative = 0.0
+    wing_mass: Positive | None = None
+    wing_stiffness: Positive | None = None
+    wing_damping: NonNegative = 0.0
+    clearance: Positive = 2.0
+    unbalance: Complex2 = (0.0, 1.0)
+    rotor_offset: Complex2 = (0.0, 0.0)
+    stator_offset: Complex2 = (0.0, 1.0)
+
+    @property
+    def omega_r(self) -> float:
+        """Rotor natural frequency in rad/s."""
+        return math.sqrt(self.rotor_stiffness / self.rotor_mass)
+
+    def normalised(self, damping_convention: str) -> dict[str, dict[str, Any]]:
+        """The normalised sections this table stands for."""
+        m_r, k_r = self.rotor_mass, self.rotor_stiffness
+        root = math.sqrt(k_r * m_r)
+        m_s = self.stator_mass if self.stator_mass is not None else 0.5 * m_r
+        k_s = self.stator_stiffness if self.stator_stiffness is not None else 2.0 * k_r
+        m_w = self.wing_mass if self.wing_mass is not None else 3.0 * m_r
+        k_w = self.wing_stiffness if self.wing_stiffness is not None else 1.6 * k_r
+        k_c = self.contact_stiffness if self.contact_stiffness is not None else 20.0 * k_r
+        zeta_r = 0.05 if self.rotor_damping is None else self.rotor_damping / (2.0 * root)
+        stator_ref = math.sqrt(k_s * (m_r if damping_convention == "paper" else m_s))
+        zeta_s = 0.05 if self.stator_damping is None else self.stator_damping / (2.0 * stator_ref)
+        return {
+            "rotor": {"zeta": zeta_r, "unbalance": self.unbalance, "offset": self.rotor_offset},
+            "stator": {
+                "mass_ratio": m_s / m_r,
+                "stiffness_ratio": k_s / k_r,
+                "zeta": zeta_s,
+                "offset": self.stator_offset,
+            },
+            "contact": {
+                "clearance": self.clearance,
+                "stiffness_ratio": k_c / k_r,
+                "damping": self.contact_damping / root,
+            },
+            "wing": {
+                "mass_ratio": m_w / m_r,
+                "stiffness_ratio": k_w / k_r,
+                "zeta": self.wing_damping / (2.0 * math.sqrt(k_w * m_w)),
+            },
+        }
+
+
+class Config(_Section):
+    """A whole rub problem: formulation, physical sections, solver settings."""
+
+    formulation: Formulation = "coupled"
+    rotor: Rotor = Rotor()
+    stator: Stator = Stator()
+    contact: Contact = Contact()
+    wing: Wing = Wing()
+    solver: Solver = Solver()
+    dimensional: Dimensional | None = None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _from_dimensional(cls, data: Any) -> Any:
+        if not isinstance(data, dict) or data.get("dimensional") is None:
+            return data
+        raw = data["dimensional"]
+        try:
+            dim = raw if isinstance(raw, Dimensional) else Dimensional.model_validate(raw)
+        except ValidationError as exc:
+            raise ValueError(_format_error(exc, prefix="dimensional")) from None
+        convention = (data.get("stator") or {}).get("damping_convention", "paper")
+        if isinstance(data.get("stator"), Stator):
+            convention = data["stator"].damping_convention
+        merged = dict(data)
+        for section, values in dim.normalised(convention).items():
+            given = data.get(section) or {}
+            if isinstance(given, BaseModel):
+                given = given.model_dump(exclude_defaults=True)
+            clash = sorted(set(given) & set(values))
+            if clash:
+                raise ValueError(
+                    f"{section}.{clash[0]} is set by the [dimensional] table; give it there, not in [{section}]"
+                )
+            merged[section] = {**given, **values}
+        merged["dimensional"] = dim
+        return merged
+
+    def options(self) -> list[str]:
+        """The options beyond the paper that are on, as short phrases (empty for the paper's model)."""
+        out = []
+        for part in ("rotor", "stator"):
+            sec = getattr(self, part)
+            if sec.stiffness_xy != (1.0, 1.0) or sec.damping_xy != (1.0, 1.0):
+                out.append(f"{part} supports k_xy {list(sec.stiffness_xy)}, c_xy {list(sec.damping_xy)}")
+        c = self.contact
+        if c.exponent != 1.0:
+            out.append(f"Hertz exponent {c.exponent:g}")
+        if c.damping > 0.0:
+            out.append(f"contact damping {c.damping:g} ({c.damping_law})")
+        if c.friction_law == "sliding":
+            out.append(f"sliding friction, R = {c.radius:g}, v_reg = {c.slip_regularisation:g}")
+        return out
+
+    @property
+    def has_wing(self) -> bool:
+        return self.formulation != "rotor-stator"
+
+    def replace(self, **changes: Any) -> Config:
+        """A validated copy with top-level fields replaced (e.g. ``formulation``)."""
+        data = self.to_dict()
+        data.update(changes)
+        return Config.model_validate(data)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The config as it would be written to TOML (reloads to an equal Config)."""
+        data = self.model_dump(mode="json", exclude_none=True)
+        if self.dimensional is not None:
+            derived = self.dimensional.normalised(self.stator.damping_convention)
+            for section, values in derived.items():
+                for key in values:
+                    data[section].pop(key, None)
+                if not data[section]:
+                    del data[section]
+        return data
+
+    def to_toml(self) -> str:
+        return tomli_w.dumps(self.to_dict())
+
+
+class RampProfile(_Section):
+    """A shaft-speed history ``Omega(t)`` for a run-down or run-up (`rubdyn.ramp`).
+
+    - ``linear``: from ``start`` to ``stop`` at ``|dOmega/dt| = rate``
+      (units ``omega_r^2``); it lasts ``|stop - start|/rate``.
+    - ``exponential``: ``Omega = stop + (start - stop) exp(-t/tau)``, the
+      spool-down of a windmilling engine to its windmilling speed ``stop``;
+      it lasts ``duration`` (default ``5 tau``).
+    - ``table``: ``(time, speed)`` nodes, linear in between (a measured
+      run-down); times are shifted to start at 0.
+
+    The phase is ``phi = int Omega dt`` (exact for each kind).
+    """
+
+    kind: Literal["linear", "exponential", "table"] = "linear"
+    start: Positive | None = None
+    stop: Positive | None = None
+    rate: Positive | None = None
+    tau: Positive | None = None
+    duration: Positive | None = None
+    table: tuple[tuple[float, float], ...] | None = None
+
+    @model_validator(mode="after")
+    def _complete(self) -> RampProfile:
+        need = {"linear": ("start", "stop", "rate"), "exponential": ("start", "stop", "tau"), "table": ("table",)}[
+            self.kind
+        ]
+        for key in need:
+            if getattr(self, key) is None:
+                raise ValueError(f"a {self.kind} ramp needs '{key}'")
+        unused = [
+            k
+            for k in ("start", "stop", "rate", "tau", "duration", "table")
+            if k not in need and getattr(self, k) is not None
+        ]
+        if self.kind == "exponential" and "duration" in unused:
+            unused.remove("duration")
+        if unused:
+            raise ValueError(
+                f"'{unused[0]}' does not apply to {'an' if self.kind == 'exponential' else 'a'} {self.kind} ramp"
+            )
+        if self.kind == "linear" and self.start == self.stop:
+            raise ValueError("a linear ramp needs stop != start")
+        if self.kind == "exponential" and self.start == self.stop:
+            raise ValueError("an exponential ramp needs stop != start")
+        if self.kind == "table":
+            rows = self.table
+            if len(rows) < 2:
+                raise ValueError("a table ramp needs at least 2 (time, speed) rows")
+            for k, (t, w) in enumerate(rows):
+                if not (math.isfinite(t) and math.isfinite(w)) or w <= 0.0:
+                    raise ValueError(
+                        f"table row {k + 1}: time must be finite and speed a finite number > 0, got ({t}, {w})"
+                    )
+                if k and t <= rows[k - 1][0]:
+                    raise ValueError(f"table row {k + 1}: times must increase strictly, got {t} after {rows[k - 1][0]}")
+        if not math.isfinite(self.length):
+            raise ValueError(
+                f"the {self.kind} ramp would last {self.length} time units: use a larger rate or a shorter ramp"
+            )
+        return self
+
+    @property
+    def length(self) -> float:
+        """Duration of the ramp (``1/omega_r``)."""
+        if self.kind == "linear":
+            return abs(self.stop - self.start) / self.rate
+        if self.kind == "exponential":
+            return self.duration if self.duration is not None else 5.0 * self.tau
+        return self.table[-1][0] - self.table[0][0]
+
+    @property
+    def speeds(self) -> tuple[float, float]:
+        """Lowest and highest speed over the ramp."""
+        if self.kind == "table":
+            values = [w for _, w in self.table]
+            return min(values), max(values)
+        return min(self.start, self.stop), max(self.start, self.stop)
+
+    @property
+    def initial_speed(self) -> float:
+        return self.table[0][1] if self.kind == "table" else self.start
+
+    def describe(self) -> str:
+        if self.kind == "linear":
+            return f"linear {self.start:g} -> {self.stop:g} at {self.rate:g} omega_r^2"
+        if self.kind == "exponential":
+            return f"exponential {self.start:g} -> {self.stop:g}, tau {self.tau:g}, for {self.length:g}"
+        return f"table of {len(self.table)} nodes, {self.table[0][1]:g} -> {self.table[-1][1]:g} over {self.length:g}"
+
+
+def ramp_profile(source: str = "ramp", **fields: Any) -> RampProfile:
+    """Validate ramp fields into a `RampProfile`, or raise ConfigError with one line naming the field."""
+    try:
+        return RampProfile.model_validate({k: v for k, v in fields.items() if v is not None})
+    except ValidationError as exc:
+        raise ConfigError(_format_error(exc, source)) from None
+
+
+def _format_error(exc: ValidationError, source: str | None = None, prefix: str | None = None) -> str:
+    """One line naming the first offending field, its value and the allowed range."""
+    err = exc.errors()[0]
+    # pydantic names the branches of a union in the location ("list[float]"); they are not fields
+    parts = [str(part) for part in err["loc"] if not isinstance(part, int) and "[" not in str(part)]
+    if prefix:
+        parts.insert(0, prefix)
+    loc = ".".join(parts)
+    kind = err["type"]
+    if kind == "value_error":
+        msg = str(err["msg"]).removeprefix("Value error, ")
+    elif kind.startswith("tuple") or (
+        isinstance(err["loc"][-1], int) and kind != "extra_forbidden" and _is_pair(err["loc"])
+    ):
+        msg = f"{loc}: must be a pair [x, y] of finite numbers"
+    elif isinstance(err["loc"][-1], int) and kind != "extra_forbidden":
+        msg = f"{loc}[{err['loc'][-1]}] = {err.get('input')!r}: {err['msg']}"
+    elif kind == "extra_forbidden":
+        msg = f"unknown key '{loc}'"
+        allowed = _allowed_keys(tuple(parts[:-1]))
+        if allowed:
+            msg += f" (allowed: {', '.join(allowed)})"
+    elif kind == "missing":
+        msg = f"missing required key '{loc}'"
+    else:
+        msg = f"{loc} = {err.get('input')!r}: {err['msg']}"
+    more = len(exc.errors()) - 1
+    if more:
+        msg += f" (and {more} more problem{'s' if more > 1 else ''})"
+    return f"{source}: {msg}" if source else msg
+
+
+def _is_pair(loc: tuple) -> bool:
+    """Whether the field at ``loc`` (ending in an element index) is an ``[x, y]`` pair of the Config."""
+    parts = [str(p) for p in loc if not isinstance(p, int)]
+    model: type[BaseModel] = Config
+    for part in parts:
+        field = model.model_fields.get(part)
+        if field is None:
+            return False
+        ann = field.annotation
+        nxt = next(
+            (c for c in (ann, *getattr(ann, "__args__", ())) if isinstance(c, type) and issubclass(c, BaseModel)), None
+        )
+        if nxt is None:
+            return getattr(ann, "__origin__", None) is tuple or tuple in getattr(ann, "__args__", ())
+        model = nxt
+    return False
+
+
+def _allowed_keys(loc: tuple) -> list[str]:
+    model: type[BaseModel] = Config
+    for part in loc:
+        field = model.model_fields.get(str(part))
+        if field is None:
+            return []
+        ann = field.annotation
+        candidates = [ann, *getattr(ann, "__args__", ())]
+        nxt = next((c for c in candidates if isinstance(c, type) and issubclass(c, BaseModel)), None)
+        if nxt is None:
+            return []
+        model = nxt
+    return list(model.model_fields)
+
+
+def config_from_dict(data: dict[str, Any], source: str = "config") -> Config:
+    """Validate a plain dict (the parsed TOML) into a Config, or raise ConfigError."""
+    try:
+        return Config.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(_format_error(exc, source)) from None
+
+
+def read_toml(path: str | Path, what: str = "config") -> dict[str, Any]:
+    """The parsed TOML file at ``path``, or a ConfigError naming the file and the problem."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"{p}: {what} file not found")
+    try:
+        return tomllib.loads(p.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{p}: invalid TOML: {exc}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{p}: not a UTF-8 text file") from None
+
+
+def load_config(path: str | Path | None = None, **overrides: Any) -> Config:
+    """Read a TOML config file (``None``: the Table 1 defaults).
+
+    ``overrides`` replace top-level keys, e.g. ``formulation="paper"``.
+    """
+    data: dict[str, Any] = {}
+    source = "config"
+    if path is not None:
+        source = str(path)
+        data = read_toml(path, "config")
+    data.update({k: v for k, v in overrides.items() if v is not None})
+    return config_from_dict(data, source)

@@ -1,0 +1,1060 @@
+"""Harmonic balance by alternating frequency/time (AFT) on the real model (DESIGN.md section 2).
+
+A periodic response of period ``T = 2 pi/Omega`` is written per DOF in a real
+Fourier basis with the constant term,
+
+    q_i(theta) = Q[i, 0] + sum_k Q[i, 2k-1] cos(k theta) + Q[i, 2k] sin(k theta),   theta = Omega t,
+
+``k = 1..H``. The wing breaks rotational symmetry and the stator offset makes
+the orbit off-centre, so no complex (whirl) shortcut is taken. Galerkin
+projection of
+
+    M q'' + C q' + K q = Omega^2 (a cos + b sin) + B f_c(q, q', t)
+
+(the matrices of `rubdyn.model.system.build`, the equations time integration uses)
+gives the residual, with ``D`` the derivative in coefficient space,
+
+    R(Q, Omega) = Omega^2 M Q D^2 + Omega C Q D + K Q - Omega^2 [a | b]_1 - B P f_c(E Q^T, Omega dE Q^T).
+
+AFT: the coefficients are synthesised at phases in the time domain, the true
+piecewise contact law is evaluated there with the compiled
+`rubdyn.model.system.contact_force_cs` (zero where ``|d| <= h``), and the force is
+projected back onto the basis. Two placements of the phases
+(``quadrature``):
+
+- ``"events"`` (default): the contact switches of the orbit (roots of
+  ``|d|^2 - h^2`` of its Fourier series, grazing arcs between grid points
+  included) are located first, and the projection integral is taken over the
+  contact arcs only, by Gauss-Legendre rules on sub-arcs (uniform
+  trapezoidal samples, which are spectrally accurate, when the contact is
+  permanent). The force is smooth on each arc, so the projection is accurate
+  to rounding and the residual is as smooth as the continuous Galerkin
+  residual (continuously differentiable; only a grazing onset of a new arc
+  bends the branch sharply).
+- ``"uniform"``: the classical ``N`` equally spaced samples. The kink of the
+  force at ``|d| = h`` then aliases at ``O(N^-2)`` and the discrete residual
+  has a corner each time a sample crosses ``|d| = h``; kept for comparison.
+
+The Jacobian is analytic, not finite differences: the compiled
+`rubdyn.model.system.contact_jacobian_cs` at every phase, pushed through the same
+synthesis and projection,
+
+    dR/dQ = lin(Omega) - B P [J_q(t_j) E + Omega J_v(t_j) dE].
+
+The contact arcs move with ``Q``; since the force vanishes at their ends
+(``c_c = 0``) that adds nothing (Leibniz), and with contact damping, where the
+force jumps there, the boundary terms are added. ``dR/dOmega`` is analytic as
+well (the damping force is linear in the velocities, which scale with
+``Omega`` at fixed ``Q``). So the Jacobian is exact to the accuracy of the
+quadrature, and Newton's method converges quadratically down to rounding.
+
+Unknowns are ordered DOF-major: ``x[i * L + k] = Q[i, k]``, ``L = 2H + 1``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numba as nb
+import numpy as np
+import xarray as xr
+
+from rubdyn.config.schema import Config
+from rubdyn.errors import ConfigError
+from rubdyn.io import LENGTH_UNITS, provenance
+from rubdyn.model import system as model
+from rubdyn.model.system import P_CC, P_ERX, P_ERY, P_ESX, P_ESY, P_NOPULL
+
+MAX_HARMONICS = 200
+LADDER_HARMONICS = 8  # one-point solves without a guess start with this many harmonics
+
+
+# --------------------------------------------------------------------------
+# Fourier basis
+# --------------------------------------------------------------------------
+
+
+# Stability (Floquet) needs about 20 harmonics: with 10 the labels are wrong over much of the
+# default rub range (e.g. coupled at 1.0: |mu| 1.17 with 10, 0.991 with 20 and 40).
+DEFAULT_HARMONICS = 20
+
+
+def default_samples(harmonics: int) -> int:
+    """The phase grid: a power of two >= 16 (H + 1), at least 256.
+
+    With ``quadrature="uniform"`` these are the AFT samples: the contact force
+    has kinks (jumps with ``c_c > 0``), so its harmonics decay slowly and
+    alias back onto the retained ones, and many samples per harmonic keep
+    that below the truncation error. With ``"events"`` the grid brackets the
+    contact switches and sets the density of the Gauss rules (about that many
+    nodes per period in contact).
+    """
+    return max(256, 1 << math.ceil(math.log2(16 * (harmonics + 1))))
+
+
+@dataclass(frozen=True, eq=False)
+class FourierBasis:
+    """Real Fourier basis ``[1, cos theta, sin theta, ..., cos H theta, sin H theta]`` and its AFT matrices.
+
+    ``E[j, l]`` is basis function ``l`` at ``theta_j = 2 pi j / N`` and ``dE``
+    its ``theta``-derivative; ``D`` maps coefficients to those of the
+    ``theta``-derivative (``Q -> Q D``). The projection back onto the basis
+    is ``2 w_j E[j, l]`` (half that for ``l = 0``) with quadrature weights
+    ``w_j`` (``1/N`` here): see `HarmonicBalance.evaluate`.
+    """
+
+    harmonics: int
+    samples: int
+    theta: np.ndarray
+    E: np.ndarray
+    dE: np.ndarray
+    D: np.ndarray
+    cos1: np.ndarray  # cos(theta_j), sin(theta_j): the excitation phase at the samples
+    sin1: np.ndarray
+
+    @property
+    def size(self) -> int:
+        return 2 * self.harmonics + 1
+
+
+def fourier_basis(harmonics: int, samples: int | None = None) -> FourierBasis:
+    """The basis of ``harmonics`` harmonics with ``samples`` AFT phases (default `default_samples`)."""
+    H = int(harmonics)
+    N = default_samples(H) if samples is None else int(samples)
+    if N < 2 * H + 2:
+        raise ConfigError(f"AFT samples must be at least 2 * harmonics + 2 = {2 * H + 2}, got {N}")
+    theta = 2.0 * np.pi * np.arange(N) / N
+    E = synthesis_matrix(H, theta)
+    L = 2 * H + 1
+    D = np.zeros((L, L))
+    for k in range(1, H + 1):
+        D[2 * k - 1, 2 * k] = -k  # d/dtheta cos k theta = -k sin k theta
+        D[2 * k, 2 * k - 1] = k
+    return FourierBasis(H, N, theta, E, E @ D.T, D, np.cos(theta), np.sin(theta))
+
+
+def synthesis_matrix(harmonics: int, theta: np.ndarray) -> np.ndarray:
+    """``E[j, l]``: the basis functions at the phases ``theta``."""
+    theta = np.asarray(theta, dtype=float)
+    k = np.arange(1, harmonics + 1)
+    E = np.empty((theta.size, 2 * harmonics + 1))
+    E[:, 0] = 1.0
+    E[:, 1::2] = np.cos(np.outer(theta, k))
+    E[:, 2::2] = np.sin(np.outer(theta, k))
+    return E
+
+
+# --------------------------------------------------------------------------
+# compiled AFT kernel
+# --------------------------------------------------------------------------
+
+
+@nb.njit(cache=True)
+def aft_contact(Y, n, cs, sn, omega, par, F, JF, dF):
+    """Piecewise contact force at the samples: ``F[j] = f_c`` where contact holds, else 0.
+
+    ``Y[j]`` is the state at phase ``j`` (``cs, sn`` its cos/sin); contact
+    holds where `rubdyn.model.system.in_contact_cs` says so (``|d| > h``, and a
+    pushing normal force for ``no-pull`` damping). ``JF[j]`` receives the
+    state Jacobian (`rubdyn.model.system.contact_jacobian_cs`, zero outside contact)
+    and ``dF[j]`` the derivative with respect to ``Omega`` at fixed phase
+    (every velocity scales with ``Omega``). Returns the number of samples in contact.
+    """
+    count = 0
+    for j in range(Y.shape[0]):
+        y = Y[j]
+        if model.in_contact_cs(y, n, cs[j], sn[j], omega, par):
+            count += 1
+            fx, fy = model.contact_force_cs(y, n, cs[j], sn[j], omega, par)
+            F[j, 0] = fx
+            F[j, 1] = fy
+            dfx, dfy = model.contact_jacobian_cs(y, n, cs[j], sn[j], omega, par, JF[j])
+            dF[j, 0] = dfx
+            dF[j, 1] = dfy
+        else:
+            F[j, 0] = 0.0
+            F[j, 1] = 0.0
+            dF[j, 0] = 0.0
+            dF[j, 1] = 0.0
+            for a in range(2):
+                for m in range(y.shape[0]):
+                    JF[j, a, m] = 0.0
+    return count
+
+
+@nb.njit(cache=True)
+def series_modulus2(cx, cy, theta):
+    """``x^2 + y^2`` of two real Fourier series ``cx, cy`` at ``theta``, and its first two ``theta``-derivatives."""
+    H = (cx.shape[0] - 1) // 2
+    c1 = math.cos(theta)
+    s1 = math.sin(theta)
+    x, y = cx[0], cy[0]
+    x1 = y1 = x2 = y2 = 0.0
+    ck, sk = 1.0, 0.0
+    for k in range(1, H + 1):
+        ck, sk = ck * c1 - sk * s1, sk * c1 + ck * s1
+        a, b = cx[2 * k - 1], cx[2 * k]
+        x += a * ck + b * sk
+        x1 += k * (b * ck - a * sk)
+        x2 -= k * k * (a * ck + b * sk)
+        a, b = cy[2 * k - 1], cy[2 * k]
+        y += a * ck + b * sk
+        y1 += k * (b * ck - a * sk)
+        y2 -= k * k * (a * ck + b * sk)
+    return x * x + y * y, 2.0 * (x * x1 + y * y1), 2.0 * (x1 * x1 + x * x2 + y1 * y1 + y * y2)
+
+
+@nb.njit(cache=True)
+def gap_function(gx, gy, h2, theta):
+    """``g = |d|^2 - h^2`` of the gap series ``gx, gy`` at ``theta`` and its first two derivatives."""
+    g, g1, g2 = series_modulus2(gx, gy, theta)
+    return g - h2, g1, g2
+
+
+@nb.njit(cache=True)
+def _bracketed_root(gx, gy, h2, a, b, which):
+    """Root of ``g`` (``which = 0``) or ``g'`` (``which = 1``) in ``[a, b]`` with a sign change: safeguarded Newton."""
+    fa = gap_function(gx, gy, h2, a)[which]
+    x = 0.5 * (a + b)
+    for _ in range(100):
+        vals = gap_function(gx, gy, h2, x)
+        f, df = vals[which], vals[which + 1]
+        if f == 0.0:
+            return x
+        if (f > 0.0) == (fa > 0.0):
+            a, fa = x, f
+        else:
+            b = x
+        step = f / df if df != 0.0 else 0.0
+        xn = x - step
+        if not (a < xn < b) or df == 0.0:
+            xn = 0.5 * (a + b)
+        if abs(xn - x) < 1e-15 * (1.0 + abs(x)) or b - a < 1e-15:
+            return xn
+        x = xn
+    return x
+
+
+@nb.njit(cache=True)
+def contact_switches(gx, gy, h2, E, dE, roots):
+    """Phases in ``[0, 2 pi)`` where ``|d| = h``, in increasing order, written to ``roots``; returns their count.
+
+    ``E``, ``dE`` are the basis and its derivative on a uniform grid of
+    phases, which brackets the sign changes of ``g = |d|^2 - h^2``; a local
+    maximum of ``g`` between two free grid points that rises above zero (a
+    short grazing contact), or a local minimum between two contact points
+    that dips below it (a short free flight), gives its two roots too.
+    """
+    n_grid, L = E.shape
+    g = np.empty(n_grid + 1)
+    dg = np.empty(n_grid + 1)
+    for j in range(n_grid):
+        x = y = x1 = y1 = 0.0
+        for l in range(L):
+            x += E[j, l] * gx[l]
+            y += E[j, l] * gy[l]
+            x1 += dE[j, l] * gx[l]
+            y1 += dE[j, l] * gy[l]
+        g[j] = x * x + y * y - h2
+        dg[j] = 2.0 * (x * x1 + y * y1)
+    g[n_grid] = g[0]
+    dg[n_grid] = dg[0]
+    count = 0
+    dth = 2.0 * math.pi / n_grid
+    for j in range(n_grid):
+        a = j * dth
+        b = (j + 1) * dth
+        ga, gb, da, db = g[j], g[j + 1], dg[j], dg[j + 1]
+        if (ga > 0.0) != (gb > 0.0):
+            roots[count] = _bracketed_root(gx, gy, h2, a, b, 0)
+            count += 1
+        elif ga <= 0.0 and da > 0.0 and db < 0.0:
+            tm = _bracketed_root(gx, gy, h2, a, b, 1)
+            if gap_function(gx, gy, h2, tm)[0] > 0.0:
+                roots[count] = _bracketed_root(gx, gy, h2, a, tm, 0)
+                roots[count + 1] = _bracketed_root(gx, gy, h2, tm, b, 0)
+                count += 2
+        elif ga > 0.0 and da < 0.0 and db > 0.0:
+            tm = _bracketed_root(gx, gy, h2, a, b, 1)
+            if gap_function(gx, gy, h2, tm)[0] <= 0.0:
+                roots[count] = _bracketed_root(gx, gy, h2, a, tm, 0)
+                roots[count + 1] = _bracketed_root(gx, gy, h2, tm, b, 0)
+                count += 2
+    return count
+
+
+@nb.njit(cache=True)
+def contact_arcs_of(gx, gy, h2, E, dE):
+    """Contact arcs ``(start, end)`` (rows of the returned array, ``end`` may pass ``2 pi``) and a permanent-contact flag.
+
+    ``E``, ``dE``: the basis on the uniform grid of `contact_switches`.
+    """
+    roots = np.empty(2 * E.shape[0] + 2)
+    count = contact_switches(gx, gy, h2, E, dE, roots)
+    if count == 0:
+        full = gap_function(gx, gy, h2, 0.0)[0] > 0.0
+        arcs = np.empty((1 if full else 0, 2))
+        if full:
+            arcs[0, 0] = 0.0
+            arcs[0, 1] = 2.0 * math.pi
+        return arcs, full
+    tmp = np.empty((count, 2))
+    n_arcs = 0
+    for i in range(count):
+        a = roots[i]
+        b = roots[i + 1] if i + 1 < count else roots[0] + 2.0 * math.pi
+        if gap_function(gx, gy, h2, 0.5 * (a + b))[0] > 0.0:
+            tmp[n_arcs, 0] = a
+            tmp[n_arcs, 1] = b
+            n_arcs += 1
+    return tmp[:n_arcs].copy(), False
+
+
+@nb.njit(cache=True)
+def arc_nodes(arcs, per, gauss_x, gauss_w):
+    """Gauss-Legendre phases and weights (of ``(1/2 pi) int dtheta``) on sub-arcs of at most ``per`` rad."""
+    total = 0
+    for r in range(arcs.shape[0]):
+        total += max(1, int(math.ceil((arcs[r, 1] - arcs[r, 0]) / per))) * gauss_x.shape[0]
+    theta = np.empty(total)
+    weights = np.empty(total)
+    j = 0
+    for r in range(arcs.shape[0]):
+        a, e = arcs[r, 0], arcs[r, 1]
+        n_sub = max(1, int(math.ceil((e - a) / per)))
+        width = (e - a) / n_sub
+        for k in range(n_sub):
+            left = a + k * width
+            for g in range(gauss_x.shape[0]):
+                theta[j] = left + 0.5 * width * (gauss_x[g] + 1.0)
+                weights[j] = 0.25 * width * gauss_w[g] / math.pi
+                j += 1
+    return theta, weights
+
+
+@nb.njit(cache=True)
+def basis_at(harmonics, theta):
+    """``E`` and its ``theta``-derivative ``dE`` at the phases ``theta`` (cos/sin recurrences)."""
+    N = theta.shape[0]
+    L = 2 * harmonics + 1
+    E = np.empty((N, L))
+    dE = np.empty((N, L))
+    for j in range(N):
+        c1 = math.cos(theta[j])
+        s1 = math.sin(theta[j])
+        E[j, 0] = 1.0
+        dE[j, 0] = 0.0
+        ck, sk = 1.0, 0.0
+        for k in range(1, harmonics + 1):
+            ck, sk = ck * c1 - sk * s1, sk * c1 + ck * s1
+            E[j, 2 * k - 1] = ck
+            E[j, 2 * k] = sk
+            dE[j, 2 * k - 1] = -k * sk
+            dE[j, 2 * k] = k * ck
+    return E, dE
+
+
+GAUSS_ORDER = 16
+_GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(GAUSS_ORDER)
+QUADRATURES = ("events", "uniform")
+
+
+@dataclass(frozen=True, eq=False)
+class Quadrature:
+    """Phases and weights of the projection integral ``(1/2 pi) int_0^2pi f dtheta = sum w_j f(theta_j)``.
+
+    ``arcs`` are the contact arcs ``(start, end)`` (``end`` may pass ``2 pi``);
+    ``full`` is set for permanent contact (uniform phases then).
+    """
+
+    theta: np.ndarray
+    weights: np.ndarray
+    arcs: np.ndarray  # (n_arcs, 2)
+    full: bool
+
+
+# --------------------------------------------------------------------------
+# the discretised problem
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class HarmonicBalance:
+    """The HB residual of one config and basis: ``R(Q, Omega)`` and its exact derivatives.
+
+    ``Q`` is an ``(n_dof, L)`` array or its DOF-major flattening.
+    ``contact_scale`` multiplies the contact force (1: the model; 0: linear),
+    used by the contact homotopy of `solve`.
+    """
+
+    cfg: Config
+    system: model.System
+    basis: FourierBasis
+    kind: str
+    _gap_map: np.ndarray = field(repr=False)  # S with d = S q + offsets (from model.gap_cs)
+    _k_m: np.ndarray = field(repr=False)
+    _k_c: np.ndarray = field(repr=False)
+    _k_k: np.ndarray = field(repr=False)
+    _load: np.ndarray = field(repr=False)
+
+    @property
+    def n_dof(self) -> int:
+        return self.system.n_dof
+
+    @property
+    def size(self) -> int:
+        """Number of unknowns ``n_dof (2H + 1)``."""
+        return self.system.n_dof * self.basis.size
+
+    def shape(self, Q: np.ndarray) -> np.ndarray:
+        return np.asarray(Q, dtype=float).reshape(self.n_dof, self.basis.size)
+
+    def states(self, Q: np.ndarray, omega: float) -> np.ndarray:
+        """First-order states ``[q, q']`` at the AFT phases, shape ``(N, 2 n_dof)``."""
+        Q = self.shape(Q)
+        return np.ascontiguousarray(np.hstack([self.basis.E @ Q.T, omega * (self.basis.dE @ Q.T)]))
+
+    def arcs(self, Q, omega: float | None = None) -> tuple[tuple[tuple[float, float], ...], bool]:
+        """Contact arcs ``((start, end), ...)`` of the orbit and whether the contact is permanent.
+
+        With ``no-pull`` contact damping the arcs end where the normal force
+        falls to zero (which needs ``omega``); otherwise where ``|d| = h``.
+        """
+        arcs, full = self._arcs(Q, omega)
+        return tuple((float(a), float(b)) for a, b in arcs), bool(full)
+
+    def _arcs(self, Q, omega: float | None = None) -> tuple[np.ndarray, bool]:
+        gx, gy = gap_coefficients(self, Q)
+        arcs, full = contact_arcs_of(gx, gy, self.cfg.contact.clearance**2, self.basis.E, self.basis.dE)
+        par = self.system.par
+        if omega is not None and par[P_NOPULL] != 0.0 and par[P_CC] != 0.0 and arcs.shape[0]:
+            arcs, full = self._pushing(Q, float(omega), arcs, full)
+        return arcs, full
+
+    def _pushing(self, Q, omega: float, arcs: np.ndarray, full: bool) -> tuple[np.ndarray, bool]:
+        """The parts of the geometric arcs where a no-pull normal force pushes (`rubdyn.model.system.normal_force` > 0).
+
+        There the force is continuous (it falls to zero), so these ends add no
+        Leibniz terms; the force only jumps where contact starts.
+        """
+        from scipy.optimize import brentq
+
+        Q = self.shape(Q)
+        n, par = self.n_dof, self.system.par
+        H = self.basis.harmonics
+
+        def force(theta: float) -> float:
+            E, dE = basis_at(H, np.array([theta]))
+            y = np.concatenate([Q @ E[0], omega * (Q @ dE[0])])
+            return model.normal_force(y, n, math.cos(theta), math.sin(theta), omega, par)
+
+        pieces = []
+        for a, b in arcs:
+            theta = np.linspace(
+                a, b, 2 * GAUSS_ORDER * max(2, int(math.ceil((b - a) * self.basis.samples / (2.0 * np.pi)))) + 1
+            )
+            E, dE = basis_at(H, theta)
+            Y = np.ascontiguousarray(np.hstack([E @ Q.T, omega * (dE @ Q.T)]))
+            values = np.array([model.normal_force(Y[j], n, E[j, 1], E[j, 2], omega, par) for j in range(theta.size)])
+            push = values > 0.0
+            start = a if push[0] else None
+            for j in range(1, theta.size):
+                if push[j] != push[j - 1]:
+                    root = brentq(force, theta[j - 1], theta[j], xtol=1e-14)
+                    if push[j]:
+                        start = root
+                    else:
+                        pieces.append((start, root))
+                        start = None
+            if start is not None:
+                pieces.append((start, b))
+        if full:
+            if len(pieces) == 1 and pieces[0] == (arcs[0, 0], arcs[0, 1]):
+                return arcs, True
+            if len(pieces) > 1 and pieces[0][0] == 0.0 and pieces[-1][1] == 2.0 * np.pi:
+                pieces = [(pieces[-1][0], pieces[0][1] + 2.0 * np.pi)] + pieces[1:-1]
+        return np.array(pieces, dtype=float).reshape(-1, 2), False
+
+    def quadrature(self, Q, omega: float | None = None) -> Quadrature:
+        """Where the contact force is sampled (see the module doc, ``quadrature``)."""
+        b = self.basis
+        uniform = np.full(b.samples, 1.0 / b.samples)
+        if self.kind == "uniform":
+            return Quadrature(b.theta, uniform, np.zeros((0, 2)), False)
+        arcs, full = self._arcs(Q, omega)
+        if full:
+            return Quadrature(b.theta, uniform, arcs, True)
+        if arcs.shape[0] == 0:
+            return Quadrature(np.zeros(0), np.zeros(0), arcs, False)
+        theta, weights = arc_nodes(arcs, 2.0 * np.pi * GAUSS_ORDER / b.samples, _GAUSS_X, _GAUSS_W)
+        return Quadrature(theta, weights, arcs, False)
+
+    def evaluate(self, Q, omega: float, *, jacobian: bool = True, contact_scale: float = 1.0):
+        """``(R, dR/dQ, dR/dOmega, n_contact)``: flat residual, its exact Jacobians, phases in contact.
+
+        Without ``jacobian`` the two derivatives are ``None``.
+        """
+        b = self.basis
+        sys = self.system
+        n, L = self.n_dof, b.size
+        Q = self.shape(Q)
+        w = float(omega)
+        D = b.D
+        QD = Q @ D
+        QDD = QD @ D
+        R = w * w * (sys.M @ QDD) + w * (sys.C @ QD) + sys.K @ Q - w * w * self._load
+        dRdw = None
+        J = None
+        if jacobian:
+            J = w * w * self._k_m + w * self._k_c + self._k_k
+            dRdw = 2.0 * w * (sys.M @ QDD) + sys.C @ QD - 2.0 * w * self._load
+        quad = self.quadrature(Q, w)
+        N = quad.theta.size
+        if N == 0:
+            return R.ravel(), J, (None if dRdw is None else dRdw.ravel()), 0
+        if quad.theta is b.theta:
+            E, dE = b.E, b.dE
+            cs, sn = b.cos1, b.sin1
+        else:
+            E, dE = basis_at(b.harmonics, quad.theta)
+            cs, sn = np.ascontiguousarray(E[:, 1]), np.ascontiguousarray(E[:, 2])
+        # projection: coefficient k of f is (1/pi) int f e_k (k >= 1), (1/2 pi) int f (k = 0)
+        P = (E * (2.0 * quad.weights)[:, None]).T
+        P[0] *= 0.5
+        Y = np.ascontiguousarray(np.hstack([E @ Q.T, w * (dE @ Q.T)]))
+        F = np.empty((N, 2))
+        JF = np.empty((N, 2, 2 * n))
+        dF = np.empty((N, 2))
+        count = aft_contact(Y, n, cs, sn, w, sys.par, F, JF, dF)
+        R -= contact_scale * (sys.B @ (P @ F).T)
+        if not jacobian or count == 0:
+            return R.ravel(), J, (None if dRdw is None else dRdw.ravel()), count
+        # the force depends on the state through the gap d = S q (and d' = S q'): project
+        # df/dd and df/dd' (the rotor columns of the state Jacobian), then spread with S
+        W = JF[:, :, 0:2, None] * E[:, None, None, :]
+        damped = model.velocity_dependent(sys.par)
+        if damped:
+            W += w * JF[:, :, n : n + 2, None] * dE[:, None, None, :]
+        G = (P @ W.reshape(N, -1)).reshape(L, 2, 2, L)
+        G = np.einsum("kabl,bm->kaml", G, self._gap_map)
+        if sys.par[P_CC] != 0.0 and quad.arcs.shape[0] and not quad.full:
+            G += self._boundary_terms(Q, w, quad)
+        J -= contact_scale * np.einsum("ia,kaml->ikml", sys.B, G).reshape(n * L, n * L)
+        if damped:
+            dRdw -= contact_scale * (sys.B @ (P @ dF).T)
+        return R.ravel(), J, dRdw.ravel(), count
+
+    def _boundary_terms(self, Q, omega: float, quad: Quadrature) -> np.ndarray:
+        """Leibniz terms of the moving arc ends, ``+- f(theta_r) e_k(theta_r) d theta_r / dQ`` (``c_c > 0``).
+
+        The force jumps there by its damping part; ``d theta_r/dQ = -(dg/dQ)/(dg/dtheta)``
+        with ``g = |d|^2 - h^2``.
+        """
+        sys = self.system
+        b = self.basis
+        n, L = self.n_dof, b.size
+        h2 = self.cfg.contact.clearance**2
+        gx, gy = gap_coefficients(self, Q)
+        G = np.zeros((L, 2, n, L))
+        sel = np.zeros((2, n))
+        sel[0, 0], sel[0, 2], sel[1, 1], sel[1, 3] = 1.0, -1.0, 1.0, -1.0
+        norm = np.full(L, 1.0 / np.pi)
+        norm[0] = 0.5 / np.pi
+        for a, e in quad.arcs:
+            for th, sign in ((a, -1.0), (e, 1.0)):
+                g1 = gap_function(gx, gy, h2, th)[1]
+                if g1 == 0.0:
+                    continue
+                basis = synthesis_matrix(b.harmonics, np.array([th]))[0]
+                y = np.concatenate([Q @ basis, omega * (Q @ b.D) @ basis])
+                cth, sth = math.cos(th), math.sin(th)
+                if sys.par[P_NOPULL] != 0.0 and model.normal_force(y, n, cth, sth, omega, sys.par) <= 0.0:
+                    continue  # a no-pull force has already fallen to zero (continuously) at this end
+                fx, fy = model.contact_force_cs(y, n, cth, sth, omega, sys.par)
+                dx, dy = basis @ gx, basis @ gy
+                dgdq = 2.0 * (dx * sel[0] + dy * sel[1])  # (n,), times basis over l
+                dtheta = -np.outer(dgdq, basis) / g1  # (n, L)
+                force = np.array([fx, fy])
+                G += sign * (norm * basis)[:, None, None, None] * force[None, :, None, None] * dtheta[None, None, :, :]
+        return G
+
+    def residual_scale(self, Q, omega: float) -> float:
+        """Size of the terms of the residual (for relative tolerances)."""
+        Q = self.shape(Q)
+        w = float(omega)
+        D = self.basis.D
+        terms = (
+            np.abs(self.system.K @ Q).max(),
+            w * w * np.abs(self.system.M @ (Q @ D @ D)).max(),
+            w * w * np.abs(self._load).max(),
+        )
+        return max(max(terms), 1e-300)
+
+    def linear_guess(self, omega: float) -> np.ndarray:
+        """Coefficients of the no-contact steady response (`rubdyn.model.system.linear_response`)."""
+        X = model.linear_response(self.cfg, omega, self.system)
+        Q = np.zeros((self.n_dof, self.basis.size))
+        Q[:, 1] = X.real  # Re(X e^{i theta}) = Re X cos - Im X sin
+        Q[:, 2] = -X.imag
+        return Q
+
+    def with_harmonics(self, harmonics: int, samples: int | None = None) -> HarmonicBalance:
+        return make_problem(self.cfg, harmonics, samples, quadrature=self.kind, system=self.system)
+
+    def resize(self, Q: np.ndarray, harmonics: int) -> np.ndarray:
+        """Coefficients padded with zeros (or truncated) to ``harmonics``."""
+        Q = np.asarray(Q, dtype=float).reshape(self.n_dof, -1)
+        L = 2 * harmonics + 1
+        out = np.zeros((self.n_dof, L))
+        m = min(L, Q.shape[1])
+        out[:, :m] = Q[:, :m]
+        return out
+
+
+def make_problem(
+    cfg: Config,
+    harmonics: int = DEFAULT_HARMONICS,
+    samples: int | None = None,
+    *,
+    quadrature: str = "events",
+    system: model.System | None = None,
+) -> HarmonicBalance:
+    """The `HarmonicBalance` problem of a config with ``harmonics`` harmonics.
+
+    ``samples`` is the number of uniform AFT phases (``"uniform"``) or of the
+    grid that brackets the contact switches and sets the density of the Gauss
+    rules (``"events"``); default `default_samples`.
+    """
+    H = check_harmonics(harmonics)
+    if quadrature not in QUADRATURES:
+        raise ConfigError(f"quadrature must be one of {', '.join(QUADRATURES)}, got {quadrature!r}")
+    basis = fourier_basis(H, samples)
+    sys = system if system is not None else model.build(cfg)
+    L = basis.size
+    D = basis.D
+    eye = np.eye(L)
+    load = np.zeros((sys.n_dof, L))
+    load[:, 1] = sys.a
+    load[:, 2] = sys.b
+    return HarmonicBalance(
+        cfg=cfg,
+        system=sys,
+        basis=basis,
+        kind=quadrature,
+        _gap_map=gap_map(sys),
+        _k_m=np.kron(sys.M, (D @ D).T),
+        _k_c=np.kron(sys.C, D.T),
+        _k_k=np.kron(sys.K, eye),
+        _load=load,
+    )
+
+
+def gap_map(system: model.System) -> np.ndarray:
+    """``S`` (2 x n_dof) with ``d = S q + offsets``, read off `rubdyn.model.system.gap_cs` (which is affine in ``q``).
+
+    The contact Jacobian's columns for the rotor DOF are then ``df/dd``.
+    """
+    n = system.n_dof
+    y = np.zeros(2 * n)
+    base = np.array(model.gap_cs(y, 1.0, 0.0, system.par))
+    S = np.zeros((2, n))
+    for m in range(n):
+        y[:] = 0.0
+        y[m] = 1.0
+        S[:, m] = np.array(model.gap_cs(y, 1.0, 0.0, system.par)) - base
+    if not (S[0, 0] == 1.0 and S[1, 1] == 1.0 and S[0, 1] == 0.0 and S[1, 0] == 0.0):
+        raise AssertionError("gap d must be rotor position minus stator position")
+    return S
+
+
+def check_harmonics(harmonics) -> int:
+    try:
+        H = int(harmonics)
+    except (TypeError, ValueError):
+        raise ConfigError(f"harmonics must be an integer >= 1, got {harmonics!r}") from None
+    if H != harmonics or not 1 <= H <= MAX_HARMONICS:
+        raise ConfigError(f"harmonics must be an integer from 1 to {MAX_HARMONICS}, got {harmonics!r}")
+    return H
+
+
+# --------------------------------------------------------------------------
+# Newton's method at fixed speed
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class NewtonResult:
+    """Outcome of a Newton solve: solution, convergence flag, history (residuals relative to the term size)."""
+
+    Q: np.ndarray
+    converged: bool
+    iterations: int
+    residuals: tuple[float, ...]
+    steps: tuple[float, ...]
+    message: str
+
+
+def newton(
+    problem: HarmonicBalance,
+    Q0,
+    omega: float,
+    *,
+    tol: float = 1e-10,
+    max_iter: int = 30,
+    line_search: bool = True,
+    contact_scale: float = 1.0,
+) -> NewtonResult:
+    """Solve ``R(Q, Omega) = 0`` at fixed ``Omega`` by Newton's method with the exact Jacobian.
+
+    Converged when the step is below ``tol`` relative to ``h + max |Q|`` or
+    the residual below ``tol`` relative to the size of its terms. With
+    ``line_search`` a full step that does not reduce ``|R|`` is halved (up to
+    six times), which helps from a far guess; near the solution full steps
+    are taken and convergence is quadratic.
+    """
+    Q = problem.shape(Q0).copy()
+    h = problem.cfg.contact.clearance
+    residuals: list[float] = []
+    steps: list[float] = []
+    R, J, _, _ = problem.evaluate(Q, omega, contact_scale=contact_scale)
+    for it in range(max_iter + 1):
+        scale = problem.residual_scale(Q, omega)
+        rel = float(np.abs(R).max() / scale)
+        residuals.append(rel)
+        if not np.isfinite(rel):
+            return NewtonResult(Q, False, it, tuple(residuals), tuple(steps), "non-finite residual")
+        if rel < tol * 1e-2 or (steps and steps[-1] < tol):
+            return NewtonResult(Q, True, it, tuple(residuals), tuple(steps), "converged")
+        if it == max_iter:
+            break
+        try:
+            dQ = np.linalg.solve(J, -R).reshape(Q.shape)
+        except (np.linalg.LinAlgError, ValueError):
+            return NewtonResult(Q, False, it, tuple(residuals), tuple(steps), "singular Jacobian")
+        alpha = 1.0
+        norm0 = float(np.linalg.norm(R))
+        for _ in range(7 if line_search else 1):
+            trial = Q + alpha * dQ
+            R_t, J_t, _, _ = problem.evaluate(trial, omega, contact_scale=contact_scale)
+            if not line_search or np.linalg.norm(R_t) < norm0 or alpha < 0.02:
+                break
+            alpha *= 0.5
+        Q, R, J = trial, R_t, J_t
+        steps.append(float(alpha * np.abs(dQ).max() / (h + np.abs(Q).max())))
+    return NewtonResult(Q, False, max_iter, tuple(residuals), tuple(steps), f"no convergence in {max_iter} iterations")
+
+
+def solve(
+    problem: HarmonicBalance,
+    omega: float,
+    guess=None,
+    *,
+    tol: float = 1e-10,
+    max_iter: int = 30,
+    homotopy: bool = True,
+) -> tuple[NewtonResult, str]:
+    """Periodic solution at ``omega`` from ``guess`` (default: the linear response).
+
+    If Newton's method fails from the guess and ``homotopy`` is set, the
+    contact force is switched on gradually (``contact_scale`` 0 -> 1, the
+    linear solution at 0) with adaptive steps. Without a guess and with more
+    than `LADDER_HARMONICS` harmonics the solution is found with that many
+    first and then polished with all of them (far cheaper, same branch).
+    Returns the result and how it was reached (``"guess"``, ``"linear"``,
+    ``"homotopy"``, with ``" via N harmonics"`` after a ladder).
+    """
+    H = problem.basis.harmonics
+    if guess is None and H > LADDER_HARMONICS:
+        coarse = problem.with_harmonics(LADDER_HARMONICS)
+        res_c, how_c = solve(coarse, omega, None, tol=tol, max_iter=max_iter, homotopy=homotopy)
+        if res_c.converged:
+            res = newton(problem, problem.resize(res_c.Q, H), omega, tol=tol, max_iter=max_iter)
+            if res.converged:
+                return res, f"{how_c} via {LADDER_HARMONICS} harmonics"
+    start = problem.linear_guess(omega) if guess is None else problem.shape(guess)
+    res = newton(problem, start, omega, tol=tol, max_iter=max_iter)
+    how = "linear" if guess is None else "guess"
+    if res.converged or not homotopy:
+        return res, how
+    Q = problem.linear_guess(omega)
+    lam, step = 0.0, 0.1
+    total = 0
+    while lam < 1.0 and step > 1e-4:
+        target = min(1.0, lam + step)
+        trial = newton(problem, Q, omega, tol=tol, max_iter=12, line_search=False, contact_scale=target)
+        total += trial.iterations
+        if trial.converged:
+            lam, Q = target, trial.Q
+            step = min(0.5, step * (2.0 if trial.iterations <= 4 else 1.0))
+        else:
+            step *= 0.5
+    if lam < 1.0:
+        return NewtonResult(
+            res.Q,
+            False,
+            res.iterations + total,
+            res.residuals,
+            res.steps,
+            f"{res.message}; contact homotopy stalled at {lam:.3g} of the contact force",
+        ), "homotopy"
+    final = newton(problem, Q, omega, tol=tol, max_iter=max_iter)
+    return final, "homotopy"
+
+
+# --------------------------------------------------------------------------
+# orbit measures from the coefficients
+# --------------------------------------------------------------------------
+
+
+def gap_coefficients(problem: HarmonicBalance, Q) -> tuple[np.ndarray, np.ndarray]:
+    """Fourier coefficients of the gap ``d`` of eq. 1 (x and y), offsets included."""
+    Q = problem.shape(Q)
+    par = problem.system.par
+    gx = Q[0] - Q[2]
+    gy = Q[1] - Q[3]
+    gx[0] -= par[P_ESX]
+    gy[0] -= par[P_ESY]
+    # eps_r e^{i theta}: x = erx cos - ery sin, y = erx sin + ery cos
+    gx[1] += par[P_ERX]
+    gx[2] -= par[P_ERY]
+    gy[1] += par[P_ERY]
+    gy[2] += par[P_ERX]
+    return gx, gy
+
+
+@nb.njit(cache=True)
+def max_modulus(cx, cy, n_grid):
+    """``(max_theta |x + i y|, theta)`` of two real Fourier series: a grid, then Newton's method on ``d|r|^2/dtheta``."""
+    best = -1.0
+    th = 0.0
+    for j in range(n_grid):
+        t = 2.0 * math.pi * j / n_grid
+        v = series_modulus2(cx, cy, t)[0]
+        if v > best:
+            best, th = v, t
+    step = 2.0 * math.pi / n_grid
+    lo, hi = th - step, th + step
+    x = th
+    for _ in range(30):
+        v, d1, d2 = series_modulus2(cx, cy, x)
+        if d2 >= 0.0:
+            break
+        xn = x - d1 / d2
+        if not (lo < xn < hi):
+            break
+        if abs(xn - x) < 1e-15:
+            x = xn
+            break
+        x = xn
+    v = series_modulus2(cx, cy, x)[0]
+    if v > best:
+        best, th = v, x
+    return math.sqrt(best), th % (2.0 * math.pi)
+
+
+def _max_modulus(cx: np.ndarray, cy: np.ndarray | None, harmonics: int) -> tuple[float, float]:
+    cx = np.ascontiguousarray(cx, dtype=float)
+    cy = np.zeros_like(cx) if cy is None else np.ascontiguousarray(cy, dtype=float)
+    return max_modulus(cx, cy, max(256, 16 * harmonics))
+
+
+def measures(problem: HarmonicBalance, Q, omega: float | None = None) -> dict[str, float]:
+    """Max amplitudes of rotor, stator, wing, max ``|d|``, normal force and the contact fraction of one orbit.
+
+    Same definitions as the time response (`rubdyn.post.metrics.window_metrics`):
+    absolute positions, ``|rotor_x + i rotor_y|`` etc.; the contact fraction is
+    the share of the period in contact (from the located switches). The normal
+    force is `rubdyn.model.system.normal_force` on the AFT grid given ``omega``, else
+    its elastic part ``k_c pen^e`` at the largest ``|d|``.
+    """
+    Q = problem.shape(Q)
+    H = problem.basis.harmonics
+    c = problem.cfg.contact
+    rotor = _max_modulus(Q[0], Q[1], H)[0]
+    stator = _max_modulus(Q[2], Q[3], H)[0]
+    wing = _max_modulus(Q[4], None, H)[0] if problem.n_dof > 4 else math.nan
+    gx, gy = gap_coefficients(problem, Q)
+    gap_max = _max_modulus(gx, gy, H)[0]
+    arcs, _ = problem.arcs(Q, omega)
+    contact = float(sum(e - a for a, e in arcs) / (2.0 * np.pi))
+    force = c.stiffness_ratio * max(gap_max - c.clearance, 0.0) ** c.exponent
+    if omega is not None:
+        b = problem.basis
+        Y = problem.states(Q, omega)
+        par = problem.system.par
+        n = problem.n_dof
+        force = max(
+            (
+                model.normal_force(Y[j], n, b.cos1[j], b.sin1[j], omega, par)
+                for j in range(Y.shape[0])
+                if model.in_contact_cs(Y[j], n, b.cos1[j], b.sin1[j], omega, par)
+            ),
+            default=0.0,
+        )
+    return {
+        "rotor_max": rotor,
+        "stator_max": stator,
+        "wing_max": wing,
+        "gap_max": gap_max,
+        "normal_force_max": float(force),
+        "contact_fraction": contact,
+    }
+
+
+def state_at(problem: HarmonicBalance, Q, omega: float, theta: float = 0.0) -> np.ndarray:
+    """The first-order state ``[q, q']`` of the orbit at phase ``theta`` (default: excitation phase 0)."""
+    Q = problem.shape(Q)
+    e = synthesis_matrix(problem.basis.harmonics, np.array([theta]))[0]
+    return np.concatenate([Q @ e, omega * (Q @ problem.basis.D) @ e])
+
+
+def time_series(ds: xr.Dataset, samples_per_period: int = 64, periods: int = 1) -> xr.Dataset:
+    """The orbit of a one-point HB result sampled in time, like a time response (rotor_x ... on ``time``)."""
+    omega = float(ds.attrs["speed"])
+    H = ds.sizes["harmonic"] - 1
+    n_t = samples_per_period * periods
+    theta = 2.0 * np.pi * np.arange(n_t) / samples_per_period
+    E = synthesis_matrix(H, theta)
+    Q = coefficients(ds)
+    data = {name: ("time", E @ Q[i], {"units": LENGTH_UNITS}) for i, name in enumerate(ds.dof.values)}
+    return xr.Dataset(data, coords={"time": ("time", theta / omega, {"units": "1/omega_r"})}, attrs={"speed": omega})
+
+
+def coefficients(ds: xr.Dataset) -> np.ndarray:
+    """The ``(n_dof, 2H + 1)`` coefficient array of a one-point HB Dataset (or one branch point)."""
+    cos = ds.fourier_cos.values
+    sin = ds.fourier_sin.values
+    n, m = cos.shape
+    Q = np.zeros((n, 2 * m - 1))
+    Q[:, 0] = cos[:, 0]
+    Q[:, 1::2] = cos[:, 1:]
+    Q[:, 2::2] = sin[:, 1:]
+    return Q
+
+
+def split_coefficients(Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(cos, sin)`` arrays ``(n_dof, H + 1)`` of a coefficient array (``sin[:, 0] = 0``)."""
+    n, L = Q.shape
+    cos = np.zeros((n, (L + 1) // 2))
+    sin = np.zeros_like(cos)
+    cos[:, 0] = Q[:, 0]
+    cos[:, 1:] = Q[:, 1::2]
+    sin[:, 1:] = Q[:, 2::2]
+    return cos, sin
+
+
+# --------------------------------------------------------------------------
+# public one-point solve
+# --------------------------------------------------------------------------
+
+
+def harmonic_balance(
+    cfg: Config,
+    speed: float,
+    *,
+    harmonics: int = DEFAULT_HARMONICS,
+    samples: int | None = None,
+    quadrature: str = "events",
+    guess=None,
+    stability: str = "floquet",
+    tol: float = 1e-10,
+    max_iter: int = 30,
+) -> xr.Dataset:
+    """Periodic (period ``2 pi/Omega``) response at ``speed = Omega/omega_r`` by AFT harmonic balance.
+
+    ``guess``: an ``(n_dof, 2H+1)`` coefficient array, or a Dataset from this
+    function (any harmonic count); default the linear response, with a contact
+    homotopy if Newton's method fails from it. ``stability``: ``"floquet"``
+    (monodromy matrix along the orbit), ``"hill"`` or ``"none"``.
+
+    Returns a Dataset with ``fourier_cos``/``fourier_sin`` (``dof``,
+    ``harmonic``), the Newton history (``newton_residual`` on ``iteration``),
+    Floquet multipliers, and attributes: ``converged``, max amplitudes,
+    contact fraction, ``stability`` label, settings and provenance.
+    """
+    from rubdyn.analysis.simulate import check_speed
+    from rubdyn.hb.stability import STABILITY_METHODS, floquet_multipliers
+
+    omega = check_speed(speed)
+    if stability not in STABILITY_METHODS:
+        raise ConfigError(f"stability must be one of {', '.join(STABILITY_METHODS)}, got {stability!r}")
+    problem = make_problem(cfg, harmonics, samples, quadrature=quadrature)
+    res, how = solve(problem, omega, as_guess(problem, guess), tol=tol, max_iter=max_iter)
+    mult = (
+        floquet_multipliers(problem, res.Q, omega, method=stability) if stability != "none" and res.converged else None
+    )
+    return point_dataset(problem, omega, res, how, mult, stability)
+
+
+def as_guess(problem: HarmonicBalance, guess) -> np.ndarray | None:
+    """A starting point for ``problem``: ``None``, an ``(n_dof, 2H'+1)`` array or an HB Dataset (point or branch point),
+    padded with zeros or truncated to the problem's harmonics."""
+    if guess is None:
+        return None
+    if isinstance(guess, xr.Dataset):
+        if "arc_length" in guess.dims:
+            raise ConfigError("guess: pass one branch point (ds.isel(arc_length=k)), not a whole branch")
+        guess = coefficients(guess)
+    guess = np.asarray(guess, dtype=float)
+    if guess.ndim != 2 or guess.shape[0] != problem.n_dof or guess.shape[1] % 2 != 1:
+        raise ConfigError(f"guess must be an array of shape ({problem.n_dof}, 2H+1), got {guess.shape}")
+    if not np.all(np.isfinite(guess)):
+        raise ConfigError("guess has non-finite coefficients")
+    return problem.resize(guess, problem.basis.harmonics)
+
+
+def point_dataset(problem: HarmonicBalance, omega: float, res: NewtonResult, how: str, mult, method: str) -> xr.Dataset:
+    from rubdyn.hb.stability import label, max_modulus
+
+    cfg = problem.cfg
+    cos, sin = split_coefficients(res.Q)
+    dofs = list(problem.system.dof_names)
+    H = problem.basis.harmonics
+    data = {
+        "fourier_cos": (
+            ("dof", "harmonic"),
+            cos,
+            {"units": LENGTH_UNITS, "long_name": "cos(k Omega t) coefficient (k = 0: mean)"},
+        ),
+        "fourier_sin": (("dof", "harmonic"), sin, {"units": LENGTH_UNITS, "long_name": "sin(k Omega t) coefficient"}),
+        "newton_residual": (
+            "iteration",
+            np.array(res.residuals),
+            {"units": "1", "long_name": "max |R| / size of its terms"},
+        ),
+    }
+    attrs = provenance(cfg)
+    attrs.update(
+        {
+            "analysis": "harmonic balance",
+            "speed": omega,
+            "harmonics": H,
+            "aft_samples": problem.basis.samples,
+            "converged": bool(res.converged),
+            "newton_iterations": int(res.iterations),
+            "start": how,
+            "message": res.message,
+            "stability_method": method,
+        }
+    )
+    if res.converged:
+        attrs.update(measures(problem, res.Q, omega))
+    else:
+        attrs.update(
+            {
+                k: math.nan
+                for k in ("rotor_max", "stator_max", "wing_max", "gap_max", "normal_force_max", "contact_fraction")
+            }
+        )
+    if mult is not None:
+        data["multiplier_x"] = ("multiplier", mult.real, {"long_name": "Floquet multiplier, real part"})
+        data["multiplier_y"] = ("multiplier", mult.imag, {"long_name": "Floquet multiplier, imaginary part"})
+        attrs["max_multiplier_modulus"] = max_modulus(mult)
+        attrs["stability"] = label(mult)
+    else:
+        attrs["stability"] = "unknown"
+    coords = {"dof": dofs, "harmonic": np.arange(H + 1), "iteration": np.arange(len(res.residuals))}
+    if mult is not None:
+        coords["multiplier"] = np.arange(mult.size)
+    return xr.Dataset(data, coords=coords, attrs=attrs)

@@ -1,0 +1,417 @@
+"""Stability of periodic solutions: Floquet multipliers and bifurcation types (DESIGN.md section 2).
+
+Two methods, both on the linearisation of the model's first-order system
+``y' = A(t) y`` about a harmonic-balance orbit,
+
+    A(t) = [[0, I], [-M^-1 [K | C] + M^-1 B J_c(t)]],
+
+with ``J_c`` the exact contact Jacobian `rubdyn.model.system.contact_jacobian_cs`
+(zero while ``|d| <= h``):
+
+- ``"floquet"`` (default): the monodromy matrix, the variational equations
+  integrated over one period. The period is cut at the contact switches of
+  the orbit (roots of ``|d|^2 - h^2`` of its Fourier series); free arcs,
+  where ``A`` is constant, are a matrix exponential; contact arcs take fixed
+  steps of the 8th-order DOP853 tableau of `rubdyn.timeint.tableaux` (compiled) with
+  ``h rho <= STEP_H_RHO``, ``rho`` the spectral radius of ``A`` deep in
+  contact (multipliers accurate to about 1e-7). With contact damping
+  ``c_c > 0`` the vector field jumps at a switch and the saltation matrix
+  ``I + (f+ - f-) grad g^T / (dg/dt)`` is applied there (with ``c_c = 0``
+  the force is continuous and it is ``I``). About a millisecond per orbit.
+- ``"hill"``: Hill's method, the eigenvalues of the truncated Hill matrix
+  ``[A_{p-q} - i p Omega delta_pq]`` (``p, q = -H..H``, ``A_m`` the Fourier
+  coefficients of ``A`` at the uniform AFT samples), of which the ``2 n``
+  whose eigenvectors are centred on the zeroth harmonic are kept (Lazarus &
+  Thomas 2010); multipliers ``exp(lambda T)``. Exact for permanent or no
+  contact; with partial rub the jumps of ``A`` converge slowly in ``H``
+  (Gibbs), and the dense eigenproblem of size ``2 n (2H + 1)`` costs some
+  0.1 s. An alternative and a cross-check, not the default.
+
+A solution is unstable when a multiplier lies outside the unit circle by
+more than ``UNIT_TOL``. A change of that count between neighbouring branch
+points is a bifurcation, typed by the crossing multiplier: real ``+1`` fold
+(or branch point if the speed does not turn), real ``-1`` period doubling,
+complex pair Neimark-Sacker.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+import scipy.linalg
+
+from rubdyn.model import system as model
+from rubdyn.model.system import P_CC, P_ERX, P_ERY, P_EXP, P_H, P_NOPULL, P_SLIDING
+
+STABILITY_METHODS = ("floquet", "hill", "none")
+UNIT_TOL = 1e-6
+STEP_H_RHO = 0.6
+STEP_METHOD = "dop853"
+REAL_TOL = 1e-7  # |Im mu| below this times |mu|: a real multiplier
+
+FOLD = "fold"
+BRANCH_POINT = "branch-point"
+PERIOD_DOUBLING = "period-doubling"
+NEIMARK_SACKER = "neimark-sacker"
+
+
+# --------------------------------------------------------------------------
+# linearisation
+# --------------------------------------------------------------------------
+
+
+def free_matrix(system: model.System) -> np.ndarray:
+    """``A`` without contact: ``[[0, I], lin]``."""
+    n = system.n_dof
+    A = np.zeros((2 * n, 2 * n))
+    A[:n, n:] = np.eye(n)
+    A[n:] = system.lin
+    return A
+
+
+class FreeFlow:
+    """``expm(A_free t)`` for many ``t`` from one eigendecomposition (scipy's expm as the fallback).
+
+    ``A_free`` of every formulation is diagonalisable (the repeated x/y
+    eigenvalues of an isotropic part have independent eigenvectors), so
+    ``V diag(e^{lambda t}) V^-1`` is exact to rounding; an ill-conditioned
+    ``V`` falls back to `scipy.linalg.expm`.
+    """
+
+    def __init__(self, A: np.ndarray):
+        self.A = A
+        lam, V = np.linalg.eig(A)
+        self.ok = bool(np.linalg.cond(V) < 1e8)
+        if self.ok:
+            self.lam, self.V, self.Vinv = lam, V, np.linalg.inv(V)
+
+    def __call__(self, t: float) -> np.ndarray:
+        if not self.ok:
+            return scipy.linalg.expm(self.A * t)
+        return ((self.V * np.exp(self.lam * t)) @ self.Vinv).real
+
+
+def contact_radius(system: model.System) -> float:
+    """Spectral radius of ``A`` deep in contact (``|d| >> h``): the step-size scale of the contact arcs."""
+    n = system.n_dof
+    if not _literal_contact(system.par):
+        # no finite deep-contact limit (Hertz stiffness, sliding friction ~ f_n): `orbit_radius`
+        # gives the scale along each orbit instead
+        return float(np.abs(np.linalg.eigvals(free_matrix(system))).max())
+    y = np.zeros(2 * n)
+    y[0] = 1e9 * system.par[P_H]
+    J = np.zeros((2, 2 * n))
+    model.contact_jacobian_cs(y, n, 1.0, 0.0, 1.0, system.par, J)
+    A = free_matrix(system)
+    A[n:] += system.cin @ J
+    return float(max(np.abs(np.linalg.eigvals(A)).max(), np.abs(np.linalg.eigvals(free_matrix(system))).max()))
+
+
+def _literal_contact(par) -> bool:
+    return par[P_EXP] == 1.0 and par[P_SLIDING] == 0.0
+
+
+def orbit_radius(problem, Q, omega: float) -> float:
+    """Largest spectral radius of the contact-branch ``A(theta)`` along the orbit.
+
+    With a Hertz exponent the contact stiffness grows without bound with the
+    penetration, and sliding friction is stiff near zero slip, so the
+    deep-contact value of `contact_radius` does not bound the step scale.
+    """
+    sys = problem.system
+    n = sys.n_dof
+    Y = problem.states(Q, omega)
+    theta = problem.basis.theta
+    J = np.zeros((2, 2 * n))
+    A0 = free_matrix(sys)
+    rho = 0.0
+    for j in range(Y.shape[0]):
+        c, s = math.cos(theta[j]), math.sin(theta[j])
+        if not model.in_contact_cs(Y[j], n, c, s, omega, sys.par):
+            continue
+        model.contact_jacobian_cs(Y[j], n, c, s, omega, sys.par, J)
+        A = A0.copy()
+        A[n:] += sys.cin @ J
+        rho = max(rho, float(np.abs(np.linalg.eigvals(A)).max()))
+    return rho
+
+
+@nb.njit(cache=True)
+def _orbit_state(Q, dQ, omega, theta, y):
+    """State ``[q, q']`` of a Fourier orbit at phase ``theta`` (``dQ = Q D``)."""
+    n, L = Q.shape
+    H = (L - 1) // 2
+    c1 = math.cos(theta)
+    s1 = math.sin(theta)
+    for i in range(n):
+        y[i] = Q[i, 0]
+        y[n + i] = omega * dQ[i, 0]
+    ck, sk = 1.0, 0.0
+    for k in range(1, H + 1):
+        ck, sk = ck * c1 - sk * s1, sk * c1 + ck * s1
+        for i in range(n):
+            y[i] += Q[i, 2 * k - 1] * ck + Q[i, 2 * k] * sk
+            y[n + i] += omega * (dQ[i, 2 * k - 1] * ck + dQ[i, 2 * k] * sk)
+    return c1, s1
+
+
+@nb.njit(cache=True)
+def _apply(lin, cin, J, X, out):
+    """``out = A X`` with ``A = [[0, I], [lin + cin J]]``, without forming ``A``."""
+    n = lin.shape[0]
+    m = 2 * n
+    for i in range(n):
+        for k in range(m):
+            out[i, k] = X[n + i, k]
+    JX = np.zeros((2, m))
+    for a in range(2):
+        for j in range(m):
+            jaj = J[a, j]
+            if jaj != 0.0:
+                for k in range(m):
+                    JX[a, k] += jaj * X[j, k]
+    for i in range(n):
+        for k in range(m):
+            acc = cin[i, 0] * JX[0, k] + cin[i, 1] * JX[1, k]
+            for j in range(m):
+                acc += lin[i, j] * X[j, k]
+            out[n + i, k] = acc
+
+
+@nb.njit(cache=True)
+def variational_rk(Q, dQ, omega, t0, t1, n_steps, lin, cin, par, a, b, c, Phi):
+    """``Phi' = A(t) Phi`` (contact branch) from ``t0`` to ``t1`` in ``n_steps`` fixed steps of the explicit
+    Runge-Kutta method ``(a, b, c)`` (a `rubdyn.timeint.tableaux` tableau), in place."""
+    n = lin.shape[0]
+    m = 2 * n
+    s = b.shape[0]
+    y = np.empty(m)
+    J = np.empty((2, m))
+    K = np.empty((s, m, m))
+    X = np.empty((m, m))
+    hs = (t1 - t0) / n_steps
+    for k in range(n_steps):
+        t = t0 + k * hs
+        for i in range(s):
+            for r in range(m):
+                for q in range(m):
+                    X[r, q] = Phi[r, q]
+            for j in range(i):
+                aij = hs * a[i, j]
+                if aij != 0.0:
+                    for r in range(m):
+                        for q in range(m):
+                            X[r, q] += aij * K[j, r, q]
+            c1, s1 = _orbit_state(Q, dQ, omega, omega * (t + c[i] * hs), y)
+            model.contact_jacobian_cs(y, n, c1, s1, omega, par, J)
+            _apply(lin, cin, J, X, K[i])
+        for i in range(s):
+            bi = hs * b[i]
+            if bi != 0.0:
+                for r in range(m):
+                    for q in range(m):
+                        Phi[r, q] += bi * K[i, r, q]
+
+
+# --------------------------------------------------------------------------
+# contact switches of an orbit
+# --------------------------------------------------------------------------
+
+
+def contact_arcs(problem, Q, omega: float | None = None) -> list[tuple[float, float, bool]]:
+    """The period cut at the contact switches: ``[(theta_a, theta_b, in_contact), ...]`` covering ``[0, 2 pi]``."""
+    arcs, full = problem.arcs(Q, omega)
+    if full:
+        return [(0.0, 2.0 * np.pi, True)]
+    if not arcs:
+        return [(0.0, 2.0 * np.pi, False)]
+    cuts = sorted({0.0, 2.0 * np.pi, *(a % (2.0 * np.pi) for arc in arcs for a in arc)})
+    out = []
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        if b - a <= 0.0:
+            continue
+        mid = 0.5 * (a + b)
+        inside = any(lo <= mid <= hi or lo <= mid + 2.0 * np.pi <= hi for lo, hi in arcs)
+        out.append((a, b, inside))
+    return out
+
+
+# --------------------------------------------------------------------------
+# Floquet multipliers
+# --------------------------------------------------------------------------
+
+
+def monodromy(problem, Q, omega: float) -> np.ndarray:
+    """Monodromy matrix of the orbit ``Q`` at ``omega`` (state at phase 0 to one period later)."""
+    sys = problem.system
+    Q = np.ascontiguousarray(problem.shape(Q))
+    dQ = np.ascontiguousarray(Q @ problem.basis.D)
+    m = sys.n_state
+    free, rho = _linear_parts(problem)
+    Phi = np.eye(m)
+    arcs = contact_arcs(problem, Q, omega)
+    damped = sys.par[P_CC] != 0.0
+    no_pull = sys.par[P_NOPULL] != 0.0
+    if not _literal_contact(sys.par):
+        rho = max(rho, orbit_radius(problem, Q, omega))
+    ta, tb, tc = _tableau()
+    for idx, (a, b, contact) in enumerate(arcs):
+        t0, t1 = a / omega, b / omega
+        if contact:
+            steps = max(2, int(math.ceil((t1 - t0) * rho / STEP_H_RHO)))
+            seg = np.eye(m)
+            variational_rk(Q, dQ, omega, t0, t1, steps, sys.lin, sys.cin, sys.par, ta, tb, tc, seg)
+        else:
+            seg = free(t1 - t0)
+        Phi = seg @ Phi
+        # the force jumps (by its damping part) on entering, and on leaving unless it cannot pull
+        if damped and idx < len(arcs) - 1 and (not contact or not no_pull):
+            Phi = _saltation(problem, Q, omega, b, entering=not contact) @ Phi
+    if damped and len(arcs) > 1:
+        # the switch at phase 0 (= 2 pi) closes the period
+        if arcs[0][2] != arcs[-1][2] and (arcs[0][2] or not no_pull):
+            Phi = _saltation(problem, Q, omega, 2.0 * np.pi, entering=arcs[0][2]) @ Phi
+    return Phi
+
+
+@functools.lru_cache(maxsize=8)
+def _linear_parts(problem) -> tuple[FreeFlow, float]:
+    """The free flow and the contact step scale of a problem (a `rubdyn.hb.problem.HarmonicBalance`, hashed by identity)."""
+    return FreeFlow(free_matrix(problem.system)), contact_radius(problem.system)
+
+
+@functools.lru_cache(maxsize=2)
+def _tableau(name: str = STEP_METHOD) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    from rubdyn.timeint.tableaux import get_tableau
+
+    tab = get_tableau(name)
+    s = tab.n_stages
+    return np.ascontiguousarray(tab.a[:s, :s]), np.ascontiguousarray(tab.b[:s]), np.ascontiguousarray(tab.c[:s])
+
+
+def _saltation(problem, Q, omega: float, theta: float, entering: bool) -> np.ndarray:
+    """Saltation matrix at a contact switch (entering or leaving contact) of the orbit at phase ``theta``."""
+    from rubdyn.hb.problem import state_at
+
+    sys = problem.system
+    y = state_at(problem, Q, omega, theta)
+    t = theta / omega
+    f_free = np.empty(sys.n_state)
+    f_cont = np.empty(sys.n_state)
+    model.rhs(t, y, False, omega, sys.lin, sys.frc, sys.cin, sys.par, f_free)
+    model.rhs(t, y, True, omega, sys.lin, sys.frc, sys.cin, sys.par, f_cont)
+    c, s = math.cos(theta), math.sin(theta)
+    dx, dy = model.gap_cs(y, c, s, sys.par)
+    grad = np.zeros(sys.n_state)
+    grad[0], grad[1], grad[2], grad[3] = 2 * dx, 2 * dy, -2 * dx, -2 * dy
+    before, after = (f_free, f_cont) if entering else (f_cont, f_free)
+    # dg/dt along the flow: grad g . f plus the explicit rate of the turning rotor offset
+    erx, ery = sys.par[P_ERX], sys.par[P_ERY]
+    explicit = 2.0 * omega * (dx * -(erx * s + ery * c) + dy * (erx * c - ery * s))
+    rate = float(grad @ before) + explicit
+    if rate == 0.0:
+        return np.eye(sys.n_state)
+    return np.eye(sys.n_state) + np.outer(after - before, grad) / rate
+
+
+def hill_exponents(problem, Q, omega: float) -> np.ndarray:
+    """The ``2 n`` Hill exponents of the orbit, sorted by real part (largest first)."""
+    sys = problem.system
+    b = problem.basis
+    n, m, H, N = sys.n_dof, sys.n_state, b.harmonics, b.samples
+    Y = problem.states(Q, omega)
+    from rubdyn.hb.problem import aft_contact
+
+    F = np.empty((N, 2))
+    JF = np.empty((N, 2, m))
+    dF = np.empty((N, 2))
+    aft_contact(Y, n, b.cos1, b.sin1, float(omega), sys.par, F, JF, dF)
+    A = np.broadcast_to(free_matrix(sys), (N, m, m)).copy()
+    A[:, n:, :] += np.einsum("ia,jab->jib", sys.cin, JF)
+    Ahat = np.fft.fft(A, axis=0) / N  # Ahat[k mod N] multiplies e^{i k theta}
+    size = m * (2 * H + 1)
+    hill = np.zeros((size, size), dtype=complex)
+    for p in range(-H, H + 1):
+        rows = slice((p + H) * m, (p + H + 1) * m)
+        for q in range(-H, H + 1):
+            hill[rows, (q + H) * m : (q + H + 1) * m] = Ahat[(p - q) % N]
+        hill[rows, rows] -= 1j * p * omega * np.eye(m)
+    lam, vec = scipy.linalg.eig(hill, check_finite=False)
+    weights = np.abs(vec.reshape(2 * H + 1, m, size)) ** 2
+    weights = weights.sum(axis=1)
+    centroid = (np.arange(-H, H + 1)[:, None] * weights).sum(axis=0) / weights.sum(axis=0)
+    keep = np.argsort(np.abs(centroid), kind="stable")[:m]
+    lam = lam[keep]
+    return lam[np.argsort(-lam.real, kind="stable")]
+
+
+def floquet_multipliers(problem, Q, omega: float, method: str = "floquet") -> np.ndarray:
+    """Floquet multipliers of the orbit, sorted by modulus (largest first)."""
+    if method == "floquet":
+        mult = np.linalg.eigvals(monodromy(problem, Q, omega))
+    elif method == "hill":
+        mult = np.exp(hill_exponents(problem, Q, omega) * 2.0 * np.pi / omega)
+    else:
+        raise ValueError(f"unknown stability method {method!r}")
+    return mult[np.argsort(-np.abs(mult), kind="stable")]
+
+
+def max_modulus(mult: np.ndarray) -> float:
+    return float(np.abs(mult).max())
+
+
+def n_unstable(mult: np.ndarray) -> int:
+    """Number of multipliers outside the unit circle (by more than ``UNIT_TOL``)."""
+    return int(np.count_nonzero(np.abs(mult) > 1.0 + UNIT_TOL))
+
+
+def label(mult: np.ndarray | None) -> str:
+    if mult is None or not np.all(np.isfinite(mult)):
+        return "unknown"
+    return "unstable" if n_unstable(mult) else "stable"
+
+
+# --------------------------------------------------------------------------
+# bifurcations between neighbouring points
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Crossing:
+    """A multiplier crossing the unit circle between two branch points.
+
+    ``fraction`` locates ``|mu| = 1`` between them (0: first point, 1: second,
+    linear in ``|mu|``); ``multiplier`` is the crossing multiplier on the
+    unstable side.
+    """
+
+    kind: str
+    fraction: float
+    multiplier: complex
+
+
+def crossings(mult_a: np.ndarray, mult_b: np.ndarray) -> list[Crossing]:
+    """Bifurcations between two points with multipliers ``mult_a``, ``mult_b`` (each sorted by modulus)."""
+    na, nb_ = n_unstable(mult_a), n_unstable(mult_b)
+    if na == nb_:
+        return []
+    lo, hi = min(na, nb_), max(na, nb_)
+    outer = mult_b if nb_ > na else mult_a
+    out: list[Crossing] = []
+    r = lo
+    while r < hi:
+        mu = complex(outer[r])
+        complex_pair = abs(mu.imag) > REAL_TOL * abs(mu)
+        ra, rb = abs(mult_a[r]), abs(mult_b[r])
+        frac = 0.5 if rb == ra else float(np.clip((1.0 - ra) / (rb - ra), 0.0, 1.0))
+        if complex_pair:
+            out.append(Crossing(NEIMARK_SACKER, frac, complex(mu.real, abs(mu.imag))))
+            r += 2
+        else:
+            out.append(Crossing(FOLD if mu.real > 0 else PERIOD_DOUBLING, frac, complex(mu.real, 0.0)))
+            r += 1
+    return out

@@ -1,0 +1,119 @@
+"""Figure of a harmonic-balance branch (`rubdyn.continuation`), optionally with a time-integration sweep on top.
+
+Max ``|rotor|``, ``|stator|`` and ``|wing|`` against speed, one panel each:
+stable stretches solid, unstable dashed (dotted grey where stability was
+not computed), bifurcations marked by type, and the points of a sweep
+Dataset (variables ``rotor_max`` ... on ``speed`` and, optionally,
+``direction``) drawn as markers. Colours follow `rubdyn.plots.figures`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from rubdyn.errors import ConfigError
+from rubdyn.plots.figures import ROTOR, STATOR, WING, _pyplot
+
+BODIES = (("rotor_max", "max |rotor|", ROTOR), ("stator_max", "max |stator|", STATOR), ("wing_max", "max |wing|", WING))
+BIFURCATION_STYLE = {
+    "fold": dict(marker="o", color="black", label="fold"),
+    "branch-point": dict(marker="^", color="tab:purple", label="branch point"),
+    "period-doubling": dict(marker="s", color="tab:red", label="period doubling"),
+    "neimark-sacker": dict(marker="D", color="tab:cyan", label="Neimark-Sacker"),
+}
+SWEEP_MARKERS = {"up": ">", "down": "<", "cold": "."}
+
+
+def _runs(labels: np.ndarray) -> list[tuple[int, int, str]]:
+    """Maximal runs ``(first, last, label)`` of equal labels, each sharing its end point with the next."""
+    runs = []
+    start = 0
+    for i in range(1, labels.size + 1):
+        if i == labels.size or labels[i] != labels[start]:
+            runs.append((start, min(i, labels.size - 1), str(labels[start])))
+            start = i
+    return runs
+
+
+def check_sweep(ds: xr.Dataset) -> xr.Dataset:
+    """A sweep Dataset usable as an overlay (``rotor_max`` on a ``speed`` dimension), or `ConfigError`."""
+    if "rotor_max" not in ds or "speed" not in ds["rotor_max"].dims:
+        raise ConfigError("overlay: not a sweep dataset (needs a variable rotor_max on a 'speed' dimension)")
+    return ds
+
+
+def branch_figure(ds: xr.Dataset, overlay: xr.Dataset | None = None):
+    """The branch figure of a continuation Dataset (and a sweep ``overlay``)."""
+    plt = _pyplot()
+    bodies = [b for b in BODIES if b[0] in ds and np.any(np.isfinite(ds[b[0]].values))]
+    fig, axes = plt.subplots(
+        len(bodies), 1, figsize=(9, 2.6 * len(bodies) + 1.0), sharex=True, constrained_layout=True, squeeze=False
+    )
+    axes = axes[:, 0]
+    a = ds.attrs
+    title = (
+        f"{a.get('formulation', '?')}: harmonic balance, {a.get('harmonics', '?')} harmonics, "
+        f"stability {a.get('stability_method', '?')}"
+    )
+    if a.get("stopped_early"):
+        title += f"\nstopped early at {a.get('stop_speed', float('nan')):.4g}: {a.get('stop_reason', '')}"
+    fig.suptitle(title, fontsize=9)
+    speed = ds.speed.values
+    labels = ds.stability.values.astype(str) if "stability" in ds else np.full(speed.size, "unknown")
+    unit = a.get("length_unit", "h-units")
+    if overlay is not None:
+        check_sweep(overlay)
+    for ax, (name, label, color) in zip(axes, bodies):
+        values = ds[name].values
+        drawn = set()
+        for first, last, lab in _runs(labels):
+            seg = slice(first, last + 1)
+            style = {"stable": "-", "unstable": "--"}.get(lab, ":")
+            key = lab if lab in ("stable", "unstable") else "stability unknown"
+            ax.plot(
+                speed[seg],
+                values[seg],
+                style,
+                color=color if lab != "unknown" else "0.5",
+                lw=1.3,
+                label=f"HB {key}" if key not in drawn else None,
+            )
+            drawn.add(key)
+        if "bifurcation" in ds.dims and ds.sizes["bifurcation"]:
+            kinds = ds.bifurcation_type.values.astype(str)
+            for kind, style in BIFURCATION_STYLE.items():
+                sel = kinds == kind
+                if np.any(sel):
+                    ax.plot(
+                        ds.bifurcation_speed.values[sel],
+                        ds[f"bifurcation_{name}"].values[sel],
+                        ls="none",
+                        marker=style["marker"],
+                        color=style["color"],
+                        mfc="none",
+                        ms=6,
+                        mew=1.2,
+                        label=style["label"],
+                    )
+        if overlay is not None and name in overlay:
+            var = overlay[name]
+            directions = var["direction"].values if "direction" in var.dims else [None]
+            for direction in directions:
+                series = var.sel(direction=direction) if direction is not None else var
+                marker = SWEEP_MARKERS.get(str(direction), "x")
+                ax.plot(
+                    series["speed"].values,
+                    series.values,
+                    ls="none",
+                    marker=marker,
+                    ms=3.5,
+                    color="0.25",
+                    alpha=0.7,
+                    label=f"time integration ({direction})" if direction is not None else "time integration",
+                )
+        ax.set_ylabel(f"{label} [{unit}]")
+        ax.grid(True, lw=0.3)
+        ax.legend(loc="best", fontsize=7, ncol=2)
+    axes[-1].set_xlabel("speed Omega/omega_r")
+    return fig

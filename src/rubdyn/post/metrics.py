@@ -1,0 +1,110 @@
+"""Summary of one recorded steady window: amplitudes, contact, whirl, spectrum lines, regime.
+
+Used by `rubdyn.simulate` (attributes) and `rubdyn.sweep` (one value per
+speed), so both report the same quantities computed the same way.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from rubdyn.config.schema import Config
+from rubdyn.model.system import System, build, contact_record
+from rubdyn.post.regimes import classify
+from rubdyn.post.spectrum import full_spectrum_lines
+
+N_LINES = 3
+
+
+def window_metrics(
+    cfg: Config,
+    speed: float,
+    t0: float,
+    record: np.ndarray,
+    status: str,
+    converged: bool,
+    contact: dict[str, np.ndarray] | None = None,
+    system: System | None = None,
+) -> dict[str, float | str | np.ndarray]:
+    """Scalars of a window ``record`` (rows: states at ``t0 + k T/S``); NaN when empty.
+
+    Amplitudes are ``max`` and ``rms`` of ``|r_r|``, ``|r_s|``, ``|w|`` and of
+    the motion relative to the wing ``|r - i w|`` (equal to the absolute one
+    without a wing). ``whirl_speed`` is the mean angular velocity of the rotor
+    about its mean position, ``mean(Im(conj(z) z'))/mean(|z|^2)`` (forward > 0);
+    ``forward_fraction`` the share of the rotor's spectral energy (without the
+    mean) at positive frequencies. ``line_k_frequency`` / ``line_k_amplitude``
+    are the strongest lines of the rotor's full spectrum (signed ``omega/omega_r``). The regime
+    (`rubdyn.post.regimes.classify`) is judged on the rotor motion relative to the wing.
+    ``contact`` is `rubdyn.model.system.contact_record` of the window, if already computed;
+    ``system`` the built model of ``cfg``, if at hand.
+    """
+    n_state = record.shape[1]
+    n = n_state // 2
+    spp = cfg.solver.samples_per_period
+    out: dict[str, float | str | np.ndarray] = {}
+    keys = [
+        "rotor_max",
+        "rotor_rms",
+        "stator_max",
+        "stator_rms",
+        "wing_max",
+        "wing_rms",
+        "rotor_rel_max",
+        "rotor_rel_rms",
+        "stator_rel_max",
+        "stator_rel_rms",
+        "contact_fraction",
+        "normal_force_max",
+        "whirl_speed",
+        "forward_fraction",
+        "section_spread",
+        "spectral_spread",
+    ]
+    keys += [f"line{k + 1}_{what}" for k in range(N_LINES) for what in ("frequency", "amplitude")]
+    if status != "ok" or record.shape[0] == 0:
+        out.update({k: math.nan for k in keys})
+        out["regime"] = classify(status, False, math.nan)[0]
+        return out
+    time = t0 + np.arange(record.shape[0]) * (2.0 * math.pi / speed) / spp
+    rr = record[:, 0] + 1j * record[:, 1]
+    rs = record[:, 2] + 1j * record[:, 3]
+    vr = record[:, n] + 1j * record[:, n + 1]
+    w = record[:, 4] if n > 4 else np.zeros(record.shape[0])
+    if contact is None:
+        contact = contact_record(system if system is not None else build(cfg), speed, time, record)
+
+    def amp(z: np.ndarray, name: str) -> None:
+        a = np.abs(z)
+        out[f"{name}_max"] = float(a.max())
+        out[f"{name}_rms"] = float(np.sqrt(np.mean(a * a)))
+
+    amp(rr, "rotor")
+    amp(rs, "stator")
+    amp(w, "wing")
+    if n <= 4:
+        out["wing_max"] = out["wing_rms"] = math.nan
+    amp(rr - 1j * w, "rotor_rel")
+    amp(rs - 1j * w, "stator_rel")
+    out["contact_fraction"] = float(contact["contact"].mean())
+    out["normal_force_max"] = float(contact["normal_force"].max())
+    z = rr - rr.mean()
+    zz = float(np.mean(np.abs(z) ** 2))
+    out["whirl_speed"] = float(np.mean((np.conj(z) * vr).imag) / zz) if zz > 0 else 0.0
+    order, coeff = full_spectrum_lines(rr, spp)
+    power = np.abs(coeff) ** 2
+    power[order == 0] = 0.0
+    total = power.sum()
+    out["forward_fraction"] = float(power[order > 0].sum() / total) if total > 0 else math.nan
+    strongest = np.argsort(power)[::-1][:N_LINES]
+    for k, idx in enumerate(strongest):
+        out[f"line{k + 1}_frequency"] = float(order[idx] * speed)
+        out[f"line{k + 1}_amplitude"] = float(np.abs(coeff[idx]))
+    strobe = record[::spp]
+    regime, sec, spec = classify(status, converged, out["contact_fraction"], strobe, rr - 1j * w)
+    out["regime"] = regime
+    out["section_spread"] = sec
+    out["spectral_spread"] = spec
+    return out

@@ -1,0 +1,352 @@
+"""Compiled adaptive embedded Runge-Kutta integration of the rub model.
+
+One stepping loop (`advance`) serves every tableau of `rubdyn.timeint.tableaux`
+(Dormand-Prince 5(4), DOP853). The step-size controller (`pi_factor`) is
+separate from the step. Output is by dense interpolation at a uniform grid
+of instants, so the integrator never shortens its steps to hit samples.
+
+Contact switches. The contact force of eq. 2 has a kink at ``|d| = h``, which
+an RK error estimate does not see as such: it rejects steps until the kink is
+resolved by brute force. Instead every step integrates one smooth branch of
+eq. 2 (contact or free, extended smoothly across ``|d| = h``), and after an
+accepted step the switching function (`rubdyn.model.system.switch_value`: ``|d|^2 - h^2``,
+and the normal force for ``no-pull`` contact damping) is checked for a sign
+change, or for an excursion inside the step (a cubic Hermite test on ``g, g'``
+at the ends, confirmed by the dense output). The first crossing is located on
+the dense output (Illinois method), the state there becomes the new initial
+value and the branch flips. The accuracy promised by the tolerance then holds
+across switches, and no step is wasted on the kink. scipy's event location on
+dense output is the model; it is written by hand here because it must run
+inside the compiled loop.
+
+Status codes are in `STATUS`; a status other than ``ok`` stops the run with
+the state, time and statistics where it stopped.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from rubdyn.model.system import P_CC, P_H, P_NOPULL, gap, rhs, switch_slope, switch_value
+
+OK, RUNAWAY, STEP_COLLAPSE, MAX_STEPS, NOT_FINITE = 0, 1, 2, 3, 4
+STATUS = {
+    OK: "ok",
+    RUNAWAY: "runaway",
+    STEP_COLLAPSE: "step-size collapse",
+    MAX_STEPS: "step limit reached",
+    NOT_FINITE: "non-finite state",
+}
+
+# Statistics counters (int64 array) and run information (float64 array).
+S_STEPS, S_REJECTED, S_RHS, S_EVENTS, S_REDONE, N_STATS = 0, 1, 2, 3, 4, 5
+I_T_BELOW, I_T_STATUS, N_INFO = 0, 1, 2
+
+SAFETY = 0.9
+MIN_FACTOR = 0.2
+MAX_FACTOR = 10.0
+STEPS_PER_PERIOD_MIN = 8.0
+
+
+@nb.njit(cache=True)
+def pi_factor(err, err_old, alpha, beta):
+    """PI step-size factor ``SAFETY err^-alpha err_old^beta``, clipped (``beta = 0``: plain I control)."""
+    if err == 0.0:
+        return MAX_FACTOR
+    fac = SAFETY * err ** (-alpha) * err_old**beta
+    return min(MAX_FACTOR, max(MIN_FACTOR, fac))
+
+
+@nb.njit(cache=True)
+def _dense_weights(p, x, w):
+    """``w_s = sum_j p[s, j] x^(j+1)``: stage weights of the interpolant at ``x``."""
+    for s in range(p.shape[0]):
+        acc = 0.0
+        xp = 1.0
+        for j in range(p.shape[1]):
+            xp *= x
+            acc += p[s, j] * xp
+        w[s] = acc
+
+
+@nb.njit(cache=True)
+def _dense(y0, K, hstep, x, p, w, n_use, out):
+    """Dense output ``y(t + x h)`` of the first ``n_use`` components."""
+    _dense_weights(p, x, w)
+    for i in range(n_use):
+        out[i] = y0[i]
+    for s in range(p.shape[0]):
+        ws = hstep * w[s]
+        if ws != 0.0:
+            for i in range(n_use):
+                out[i] += ws * K[s, i]
+
+
+@nb.njit(cache=True)
+def _g_dense(t, hstep, x, y0, K, p, w, n, omega, par, tmp):
+    _dense(y0, K, hstep, x, p, w, 2 * n, tmp)
+    return switch_value(t + x * hstep, tmp, n, omega, par)
+
+
+@nb.njit(cache=True)
+def _locate(t, hstep, xa, ga, xb, gb, y0, K, p, w, n, omega, par, tmp):
+    """First root of ``g`` on ``[xa, xb]`` of the dense output (Illinois method)."""
+    side = 0
+    for _ in range(100):
+        xc = (xa * gb - xb * ga) / (gb - ga)
+        if not (xa < xc < xb):
+            xc = 0.5 * (xa + xb)
+        gc = _g_dense(t, hstep, xc, y0, K, p, w, n, omega, par, tmp)
+        if (gc > 0.0) == (gb > 0.0):
+            xb, gb = xc, gc
+            if side == -1:
+                ga *= 0.5
+            side = -1
+        else:
+            xa, ga = xc, gc
+            if side == 1:
+                gb *= 0.5
+            side = 1
+        if xb - xa < 1e-13:
+            break
+    return xb
+
+
+@nb.njit(cache=True)
+def _combine(y, hstep, A, s, K, out):
+    """``out = y + h sum_j A[s, j] K_j`` over the nonzero coefficients of row ``s``."""
+    m = y.shape[0]
+    for i in range(m):
+        out[i] = y[i]
+    for j in range(s):
+        a = hstep * A[s, j]
+        if a != 0.0:
+            for i in range(m):
+                out[i] += a * K[j, i]
+
+
+@nb.njit(cache=True)
+def _stages(t, y, hstep, first, last, K, contact, omega, system, A, c, ytmp):
+    """Evaluate stages ``first .. last-1`` into ``K`` (``K[0] = f(t, y)`` given)."""
+    lin, frc, cin, par = system
+    for s in range(first, last):
+        _combine(y, hstep, A, s, K, ytmp)
+        rhs(t + c[s] * hstep, ytmp, contact, omega, lin, frc, cin, par, K[s])
+
+
+@nb.njit(cache=True)
+def _dense_stages(t, y, hstep, n_stages, K, contact, omega, system, A, c, ytmp, stats):
+    """The extra stages the interpolant needs beyond the step's own (DOP853's three); True when done."""
+    n_dense = K.shape[0]
+    if n_dense > n_stages + 1:
+        _stages(t, y, hstep, n_stages + 1, n_dense, K, contact, omega, system, A, c, ytmp)
+        stats[S_RHS] += n_dense - n_stages - 1
+    return True
+
+
+@nb.njit(cache=True)
+def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, method, control, stats, info):
+    """Integrate from ``t`` to ``t_end`` (landing on it), writing ``out[k] = y(t_out0 + k dt_out)``.
+
+    ``system = (lin, frc, cin, par)`` is the model (`rubdyn.model.system.System`),
+    ``method = (a, c, e5, e3, use_e3, p, n_stages, err_exponent, pi_alpha, pi_beta)`` the
+    tableau, ``control = (rtol, atol, runaway_amplitude, max_steps)``.
+    ``y`` is updated in place. Returns ``(status, t, contact, h_next)``.
+    Samples before ``t`` are not written; ``out`` may have zero rows.
+    """
+    lin, frc, cin, par = system
+    A, c, e5, e3, use_e3, p, n_stages, exponent, alpha, beta = method
+    rtol, atol, runaway, max_steps = control
+    m = y.shape[0]
+    n = m // 2
+    n_dense = p.shape[0]
+    K = np.zeros((n_dense, m))
+    ytmp = np.empty(m)
+    ynew = np.empty(m)
+    w = np.empty(n_dense)
+    tmp = np.empty(m)
+    err5 = np.empty(m)
+    err3 = np.empty(m)
+    n_out = out.shape[0]
+    k_next = 0
+    while k_next < n_out and t_out0 + k_next * dt_out < t - 1e-12 * max(1.0, abs(t)):
+        k_next += 1
+    period = 2.0 * math.pi / omega
+    h_max = period / STEPS_PER_PERIOD_MIN
+    if hstep <= 0.0:
+        hstep = 0.01 * period
+    hstep = min(hstep, h_max)
+    rhs(t, y, contact, omega, lin, frc, cin, par, K[0])
+    stats[S_RHS] += 1
+    err_old = 1e-4
+    rejected_last = False
+    # last good step size on each branch: a switch resumes with the new branch's own scale
+    h_branch = np.array([-1.0, -1.0])
+    g0, dg0 = switch_slope(t, y, K[0], n, omega, par)
+    while True:
+        remaining = t_end - t
+        if remaining <= 1e-14 * max(1.0, abs(t_end)):
+            while k_next < n_out and t_out0 + k_next * dt_out <= t_end + 1e-9 * dt_out:
+                for i in range(m):
+                    out[k_next, i] = y[i]
+                k_next += 1
+            return OK, t_end, contact, hstep
+        if stats[S_STEPS] + stats[S_REJECTED] >= max_steps:
+            info[I_T_STATUS] = t
+            return MAX_STEPS, t, contact, hstep
+        h_min = 16.0 * 2.220446049250313e-16 * max(abs(t), 1.0)
+        if hstep < h_min:
+            info[I_T_STATUS] = t
+            return STEP_COLLAPSE, t, contact, hstep
+        last = hstep >= remaining
+        hs = remaining if last else hstep
+        _stages(t, y, hs, 1, n_stages, K, contact, omega, system, A, c, ytmp)
+        _combine(y, hs, A, n_stages, K, ynew)
+        rhs(t + hs, ynew, contact, omega, lin, frc, cin, par, K[n_stages])
+        stats[S_RHS] += n_stages
+        # error norm (RMS, scaled by atol + rtol max(|y|, |y_new|))
+        for i in range(m):
+            err5[i] = 0.0
+            err3[i] = 0.0
+        for j in range(n_stages + 1):
+            a5 = e5[j]
+            a3 = e3[j]
+            if a5 != 0.0 or a3 != 0.0:
+                for i in range(m):
+                    err5[i] += a5 * K[j, i]
+                    err3[i] += a3 * K[j, i]
+        s5 = 0.0
+        s3 = 0.0
+        for i in range(m):
+            sc = atol + rtol * max(abs(y[i]), abs(ynew[i]))
+            s5 += (err5[i] / sc) ** 2
+            s3 += (err3[i] / sc) ** 2
+        if use_e3:
+            denom = s5 + 0.01 * s3
+            err = 0.0 if denom == 0.0 else hs * s5 / math.sqrt(denom * m)
+        else:
+            err = hs * math.sqrt(s5 / m)
+        if not math.isfinite(err):
+            stats[S_REJECTED] += 1
+            hstep = hs * MIN_FACTOR
+            rejected_last = True
+            continue
+        if err > 1.0:
+            stats[S_REJECTED] += 1
+            fac = pi_factor(err, err_old, exponent, 0.0)
+            hstep = hs * min(1.0, fac)
+            rejected_last = True
+            continue
+        # accepted: look for a switch of the contact branch inside the step
+        fac = pi_factor(err, err_old, alpha, beta)
+        if rejected_last:
+            fac = min(fac, 1.0)
+        rejected_last = False
+        err_old = max(err, 1e-4)
+        g1, dg1 = switch_slope(t + hs, ynew, K[n_stages], n, omega, par)
+        x_cross = -1.0
+        extras_done = False
+        crossed = (g1 > 0.0) != contact
+        if crossed:
+            if (g0 > 0.0) != contact:
+                x_cross = 0.0
+            else:
+                extras_done = _dense_stages(t, y, hs, n_stages, K, contact, omega, system, A, c, ytmp, stats)
+                x_cross = _locate(t, hs, 0.0, g0, 1.0, g1, y, K, p, w, n, omega, par, tmp)
+        else:
+            # excursion to the other side and back within the step?
+            sgn = 1.0 if contact else -1.0
+            h0 = g0 * sgn
+            h1 = g1 * sgn
+            d0 = dg0 * hs * sgn
+            d1 = dg1 * hs * sgn
+            if d0 < 0.0 and d1 > 0.0:
+                x_probe = -1.0
+                gprobe = 0.0
+                for q in range(1, 8):
+                    xq = q / 8.0
+                    x2 = xq * xq
+                    x3 = x2 * xq
+                    herm = (
+                        (2 * x3 - 3 * x2 + 1) * h0 + (x3 - 2 * x2 + xq) * d0 + (-2 * x3 + 3 * x2) * h1 + (x3 - x2) * d1
+                    )
+                    if herm < 0.1 * min(h0, h1):
+                        if not extras_done:
+                            extras_done = _dense_stages(
+                                t, y, hs, n_stages, K, contact, omega, system, A, c, ytmp, stats
+                            )
+                        gq = _g_dense(t, hs, xq, y, K, p, w, n, omega, par, tmp)
+                        if gq * sgn < 0.0:
+                            x_probe = xq
+                            gprobe = gq
+                            break
+                if x_probe > 0.0:
+                    x_cross = _locate(t, hs, 0.0, g0, x_probe, gprobe, y, K, p, w, n, omega, par, tmp)
+        if x_cross == 0.0:
+            # the branch was already wrong at the step start (round-off at a switch): flip, redo
+            contact = not contact
+            stats[S_REDONE] += 1
+            stats[S_EVENTS] += 1
+            rhs(t, y, contact, omega, lin, frc, cin, par, K[0])
+            stats[S_RHS] += 1
+            continue
+        stats[S_STEPS] += 1
+        x_end = 1.0 if x_cross < 0.0 else x_cross
+        t_new = t + x_end * hs
+        # samples inside the step
+        while k_next < n_out:
+            tk = t_out0 + k_next * dt_out
+            if tk > t_new + 1e-12 * max(1.0, abs(t_new)) or (x_cross >= 0.0 and tk > t_new):
+                break
+            if not extras_done:
+                extras_done = _dense_stages(t, y, hs, n_stages, K, contact, omega, system, A, c, ytmp, stats)
+            xk = min(1.0, max(0.0, (tk - t) / hs))
+            _dense(y, K, hs, xk, p, w, m, tmp)
+            for i in range(m):
+                out[k_next, i] = tmp[i]
+            k_next += 1
+        if x_cross >= 0.0:
+            _dense(y, K, hs, x_cross, p, w, m, tmp)
+            for i in range(m):
+                y[i] = tmp[i]
+            t = t_new
+            contact = not contact
+            stats[S_EVENTS] += 1
+            rhs(t, y, contact, omega, lin, frc, cin, par, K[0])
+            stats[S_RHS] += 1
+        else:
+            for i in range(m):
+                y[i] = ynew[i]
+                K[0, i] = K[n_stages, i]
+            t = t + hs if not last else t_end
+        finite = True
+        amp = 0.0
+        for i in range(n):
+            if not math.isfinite(y[i]) or not math.isfinite(y[n + i]):
+                finite = False
+            amp = max(amp, abs(y[i]))
+        if not finite:
+            info[I_T_STATUS] = t
+            return NOT_FINITE, t, contact, hstep
+        g0, dg0 = switch_slope(t, y, K[0], n, omega, par)
+        if par[P_NOPULL] != 0.0 and par[P_CC] != 0.0:
+            dx, dy = gap(t, y, omega, par)
+            dist = math.sqrt(dx * dx + dy * dy)
+        else:
+            dist = math.sqrt(max(g0 + par[P_H] * par[P_H], 0.0))
+        amp = max(amp, dist)
+        if amp < 0.01 * runaway:
+            info[I_T_BELOW] = t
+        if amp > runaway:
+            info[I_T_STATUS] = t
+            return RUNAWAY, t, contact, hstep
+        h_next = min(hs * fac, h_max)
+        if x_cross < 0.0:
+            hstep = h_next
+        else:
+            h_branch[1 - int(contact)] = h_next
+            hstep = h_branch[int(contact)] if h_branch[int(contact)] > 0.0 else h_next
+        h_branch[int(contact)] = hstep
