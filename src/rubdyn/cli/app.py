@@ -35,6 +35,7 @@ app = typer.Typer(
     rich_markup_mode=None,
 )
 from rubdyn.cli.common import ConfigArg, FormulationOpt, err, out  # noqa: E402
+from rubdyn.cli.common import progress_bar as _progress_bar  # noqa: E402
 from rubdyn.cli.common import fmt as _fmt  # noqa: E402
 from rubdyn.cli.common import load as _load  # noqa: E402
 
@@ -266,29 +267,6 @@ class DirectionChoice(str, Enum):
     down = "down"
     both = "both"
     cold = "cold"
-
-
-def _progress_bar():
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
-
-    return Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("{task.fields[rate]}"),
-        TimeElapsedColumn(),
-        TextColumn("ETA"),
-        TimeRemainingColumn(),
-        console=err,
-        transient=False,
-    )
 
 
 class _Bars:

@@ -10,7 +10,7 @@ import numpy as np
 import typer
 from rich.table import Table
 
-from rubdyn.cli.common import ConfigArg, FormulationOpt, load, out
+from rubdyn.cli.common import ConfigArg, FormulationOpt, load, out, progress_bar
 from rubdyn.errors import ConfigError
 
 MAX_ORDER = 4  # the waterfall keeps |omega| <= 4 Omega_max (the lines of interest; the file stays small)
@@ -121,7 +121,6 @@ def ramp(
 
     from rubdyn.analysis.ramp import normalised_fields, read_table_csv
     from rubdyn.analysis.ramp import ramp as run
-    from rubdyn.cli.app import _progress_bar
     from rubdyn.config.schema import ramp_profile
     from rubdyn.io import write_netcdf
     from rubdyn.plots.figures import save_figure
@@ -149,7 +148,7 @@ def ramp(
         sweep_ds = xr.open_dataset(overlay, engine="h5netcdf").load()
         if "rotor_max" not in sweep_ds or "direction" not in sweep_ds.dims:
             raise ConfigError(f"{overlay}: not a rubdyn sweep file (no rotor_max over direction)")
-    with _progress_bar() as progress:
+    with progress_bar() as progress:
         task = progress.add_task(f"{cfg.formulation} ramp {prof.describe()}", total=1000, rate="")
         ds = run(cfg, prof, dt=dt, settle=settle, progress=lambda f: progress.update(task, completed=round(1000 * f)))
     wf = env = None

@@ -1,0 +1,151 @@
+"""The import structure of the package: no cycles among its modules, and the layers import downwards.
+
+The graph is read from the source with `ast` (nothing is imported), with every
+``import rubdyn...`` and ``from rubdyn... import ...`` of a module, at module
+level and inside functions alike: a function-level import that closes a cycle
+still ties the two modules together.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+import rubdyn
+
+PACKAGE_DIR = Path(rubdyn.__file__).resolve().parent
+
+#: Import edges that close a known cycle, to be removed with it; the test fails
+#: once an edge listed here no longer exists, so the list cannot go stale.
+#: hb/problem.py imports hb/stability.py for the Floquet multipliers of a solution,
+#: and hb/stability.py imports hb/problem.py back for the harmonic-balance problem.
+KNOWN_CYCLE_EDGES = {("rubdyn.hb.stability", "rubdyn.hb.problem")}
+
+#: what each layer may not import (the layer's own modules always may)
+LAYERS = ("config", "model", "timeint", "hb", "analysis", "post", "io", "plots", "cli")
+FORBIDDEN = {
+    "config": {"model", "timeint", "hb", "analysis", "post", "io", "plots", "cli"},
+    "model": set(LAYERS) - {"config", "model"},
+    "timeint": set(LAYERS) - {"model", "config", "timeint"},
+    "post": {"analysis", "cli"},
+}
+#: the only modules outside cli/ that may import it: ``python -m rubdyn`` runs the CLI
+CLI_ENTRY_POINTS = {"rubdyn.__main__"}
+
+
+def module_name(path: Path) -> str:
+    parts = list(path.relative_to(PACKAGE_DIR.parent).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+MODULES = {module_name(p): p for p in sorted(PACKAGE_DIR.rglob("*.py"))}
+
+
+def imported_modules(name: str) -> set[str]:
+    """The rubdyn modules ``name`` imports anywhere in its source (``from X import y`` is X.y if that is a module)."""
+    path = MODULES[name]
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), filename=str(path))):
+        if isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                source = ".".join(base + ([node.module] if node.module else []))
+            else:
+                source = node.module or ""
+            for alias in node.names:
+                found.add(f"{source}.{alias.name}" if f"{source}.{alias.name}" in MODULES else source)
+    return {m for m in found if m in MODULES and m != name}
+
+
+GRAPH = {name: imported_modules(name) for name in MODULES}
+EDGES = {(a, b) for a, targets in GRAPH.items() for b in targets}
+
+
+def cycles(edges: set[tuple[str, str]]) -> list[list[str]]:
+    """The strongly connected components with more than one module (Tarjan), each sorted."""
+    graph: dict[str, list[str]] = {}
+    for a, b in sorted(edges):
+        graph.setdefault(a, []).append(b)
+        graph.setdefault(b, [])
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    found: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                found.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return sorted(found)
+
+
+def layer(name: str) -> str | None:
+    parts = name.split(".")
+    return parts[1] if len(parts) > 1 else None
+
+
+def test_the_graph_sees_module_and_function_level_imports():
+    """The parser finds what the source says: a top-level and a function-level import of known modules."""
+    assert "rubdyn.config.schema" in GRAPH["rubdyn.model.system"]  # module level
+    assert "rubdyn.analysis.simulate" in GRAPH["rubdyn.cli.app"]  # inside a command
+    assert "rubdyn.errors" in GRAPH["rubdyn.config.schema"]
+
+
+def test_cycle_finder_on_a_known_graph():
+    edges = {("a", "b"), ("b", "c"), ("c", "a"), ("c", "d"), ("d", "e"), ("e", "d"), ("f", "a")}
+    assert cycles(edges) == [["a", "b", "c"], ["d", "e"]]
+    assert cycles({("a", "b"), ("b", "c")}) == []
+
+
+def test_no_import_cycle():
+    found = cycles(EDGES - KNOWN_CYCLE_EDGES)
+    assert not found, "import cycles: " + "; ".join(" <-> ".join(c) for c in found)
+
+
+@pytest.mark.parametrize("edge", sorted(KNOWN_CYCLE_EDGES), ids="->".join)
+def test_known_cycle_edges_still_exist(edge):
+    """Delete an entry of `KNOWN_CYCLE_EDGES` when its cycle is gone."""
+    assert edge in EDGES, f"{edge[0]} no longer imports {edge[1]}: remove it from KNOWN_CYCLE_EDGES"
+
+
+@pytest.mark.parametrize("source_layer", sorted(FORBIDDEN))
+def test_layer_imports_only_below_it(source_layer):
+    bad = sorted(
+        f"{a} imports {b}"
+        for a, b in EDGES
+        if layer(a) == source_layer and layer(b) in FORBIDDEN[source_layer] and layer(b) != source_layer
+    )
+    assert not bad, "; ".join(bad)
+
+
+def test_only_the_cli_imports_the_cli():
+    bad = sorted(f"{a} imports {b}" for a, b in EDGES if layer(b) == "cli" and layer(a) != "cli" and a not in CLI_ENTRY_POINTS)
+    assert not bad, "; ".join(bad)
