@@ -147,5 +147,7 @@ def test_layer_imports_only_below_it(source_layer):
 
 
 def test_only_the_cli_imports_the_cli():
-    bad = sorted(f"{a} imports {b}" for a, b in EDGES if layer(b) == "cli" and layer(a) != "cli" and a not in CLI_ENTRY_POINTS)
+    bad = sorted(
+        f"{a} imports {b}" for a, b in EDGES if layer(b) == "cli" and layer(a) != "cli" and a not in CLI_ENTRY_POINTS
+    )
     assert not bad, "; ".join(bad)

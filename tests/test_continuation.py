@@ -189,27 +189,51 @@ def _warm_sweep(cfg, speeds, state=None):
     return out
 
 
-def test_fold_lies_in_the_hysteresis_range_of_the_sweeps():
-    """Default rotor-stator: up/down sweeps disagree (both periodic) near 0.97; HB folds bound that range."""
+HYSTERESIS_STEP = 0.005
+
+
+@pytest.fixture(scope="module")
+def hysteresis():
+    """Default rotor-stator, warm up and down sweeps near 0.97: the up points and the speeds where both
+    directions are periodic and their amplitudes differ."""
     cfg = rubdyn.Config(formulation="rotor-stator")
-    step = 0.005
-    speeds = np.round(np.arange(0.95, 0.99 + 1e-9, step), 6)
+    speeds = np.round(np.arange(0.95, 0.99 + 1e-9, HYSTERESIS_STEP), 6)
     up = _warm_sweep(cfg, speeds)
     down = _warm_sweep(cfg, speeds[::-1])[::-1]
     hyst = [w for (w, a, pa), (_, b, pb) in zip(up, down) if pa and pb and abs(a - b) > 1e-3 * max(a, b)]
     assert hyst, "no hysteresis between the sweeps"
-    lo, hi = min(hyst), max(hyst)
-    ds = rubdyn.continuation(cfg, 0.2, 1.05, harmonics=20)
-    folds = ds.bifurcation_speed.values[ds.bifurcation_type.values.astype(str) == "fold"]
-    assert np.any((folds >= lo - step) & (folds <= hi + step))
-    # the hysteresis loop is closed by folds on both sides
+    return up, hyst
+
+
+def _folds(ds):
+    return ds.bifurcation_speed.values[ds.bifurcation_type.values.astype(str) == "fold"]
+
+
+def _assert_folds_close_the_loop(ds, up, hyst):
+    """Folds within four sweep steps on both sides of the range, and the up-sweep amplitudes on stable HB points."""
+    lo, hi, step = min(hyst), max(hyst), HYSTERESIS_STEP
+    folds = _folds(ds)
     assert np.any((folds <= lo) & (folds >= lo - 4 * step)) and np.any((folds >= hi) & (folds <= hi + 4 * step))
-    # and the two sweep amplitudes are HB branch points there, stable ones
+    stable = ds.stable.values.astype(bool)
     for w, a, _ in up:
         if w in hyst:
-            stable = ds.stable.values.astype(bool)
             near = np.abs(ds.speed.values - w) < 2e-3
             assert np.any(near & stable & (np.abs(ds.rotor_max.values - a) < 2e-2))
+
+
+def test_folds_close_the_hysteresis_loop_of_the_sweeps(default_branch, hysteresis):
+    """Default rotor-stator at 10 harmonics: up/down sweeps disagree (both periodic) near 0.97; HB folds bound that range."""
+    _assert_folds_close_the_loop(default_branch, *hysteresis)
+
+
+@pytest.mark.slow
+def test_fold_lies_in_the_hysteresis_range_of_the_sweeps(hysteresis):
+    """The same at 20 harmonics, where a fold also lies within one sweep step of the range (minutes of continuation)."""
+    up, hyst = hysteresis
+    ds = rubdyn.continuation(rubdyn.Config(formulation="rotor-stator"), 0.2, 1.05, harmonics=20)
+    folds = _folds(ds)
+    assert np.any((folds >= min(hyst) - HYSTERESIS_STEP) & (folds <= max(hyst) + HYSTERESIS_STEP))
+    _assert_folds_close_the_loop(ds, up, hyst)
 
 
 # --------------------------------------------------------------------------

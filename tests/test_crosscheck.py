@@ -14,10 +14,18 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import rubdyn
+from oracles.common import FORMULATIONS, relative_errors, states
 from oracles.reference import reference_rhs
 
-FORMULATIONS = ("rotor-stator", "paper", "coupled")
-SPEEDS = (0.5, 1.0, 1.2, 1.6)
+#: speeds at which each formulation's default steady response has period 1 (`assert_periodic`):
+#: free whirl, full annular rub (1.1) and partial rub. Not periodic, so not here: rotor-stator and
+#: paper at 1.2-1.4 (the paper's no-wing maximum), coupled at 1.1-1.8.
+SPEEDS = {
+    "rotor-stator": (0.5, 1.0, 1.1, 1.6),
+    "paper": (0.5, 1.0, 1.1, 1.6),
+    "coupled": (0.5, 0.9, 1.0, 2.0),
+}
+CASES = [(formulation, speed) for formulation in FORMULATIONS for speed in SPEEDS[formulation]]
 TOL = 1e-6
 
 
@@ -25,10 +33,6 @@ TOL = 1e-6
 def default_run(formulation, speed):
     """The default steady response (default eps_s = i, Table 1 parameters, default solver)."""
     return rubdyn.simulate(rubdyn.Config(formulation=formulation), speed)
-
-
-def states(ds):
-    return np.stack([ds[name].values for name in ds.state.values], axis=1)
 
 
 def scipy_run(cfg, speed, q0, t_eval, rtol, atol):
@@ -39,32 +43,20 @@ def scipy_run(cfg, speed, q0, t_eval, rtol, atol):
     return sol.y.T
 
 
-def relative_errors(actual, expected):
-    """Max abs difference / max abs value, for displacements and velocities separately."""
-    n = expected.shape[1] // 2
-    diff = np.abs(actual - expected)
-    return (
-        float(diff[:, :n].max() / np.abs(expected[:, :n]).max()),
-        float(diff[:, n:].max() / np.abs(expected[:, n:]).max()),
+def assert_periodic(ds, formulation, speed):
+    assert ds.attrs["status"] == "ok", ds.attrs["message"]
+    assert ds.attrs["steady_converged"] and ds.attrs["steady_period_multiple"] == 1, (
+        f"{formulation} at {speed}: steady response not periodic "
+        f"(residual {ds.attrs['steady_residual']:.3g}, period multiple {ds.attrs['steady_period_multiple']}, "
+        f"after {ds.attrs['transient_periods_used']} periods): pick another speed for SPEEDS"
     )
 
 
-def require_periodic(ds, formulation, speed):
-    assert ds.attrs["status"] == "ok", ds.attrs["message"]
-    if not ds.attrs["steady_converged"]:
-        pytest.skip(
-            f"{formulation} at {speed}: steady response not periodic "
-            f"(residual {ds.attrs['steady_residual']:.3g}, period multiple {ds.attrs['steady_period_multiple']}, "
-            f"after {ds.attrs['transient_periods_used']} periods)"
-        )
-
-
 @pytest.mark.parametrize("method", ["dop853", "dopri5"])
-@pytest.mark.parametrize("speed", SPEEDS)
-@pytest.mark.parametrize("formulation", FORMULATIONS)
+@pytest.mark.parametrize("formulation, speed", CASES)
 def test_steady_orbit_matches_solve_ivp(formulation, speed, method):
     ds = default_run(formulation, speed)
-    require_periodic(ds, formulation, speed)
+    assert_periodic(ds, formulation, speed)
     q0 = ds.state_final.values
     assert np.all(np.isfinite(q0))
     # state_final is at an integer number of periods: restarting the clock at t = 0 is consistent
@@ -98,15 +90,12 @@ def test_steady_orbit_matches_solve_ivp(formulation, speed, method):
 
 
 @pytest.mark.parametrize("formulation", FORMULATIONS)
-def test_each_formulation_has_a_periodic_rub_case(formulation):
-    """The skips above must not hide every rub case of a formulation."""
-    tested = [
-        s
-        for s in SPEEDS
-        if default_run(formulation, s).attrs["steady_converged"]
-        and default_run(formulation, s).attrs["contact_fraction"] > 0
-    ]
-    assert tested, f"no periodic rub case for {formulation} at speeds {SPEEDS}"
+def test_each_formulation_has_periodic_rub_cases(formulation):
+    """The cases of each formulation are not all free whirl: some rub, with and without leaving contact."""
+    contact = [default_run(formulation, s).attrs["contact_fraction"] for s in SPEEDS[formulation]]
+    assert any(0 < c < 1 for c in contact), f"no partial rub for {formulation} at speeds {SPEEDS[formulation]}"
+    if formulation != "coupled":
+        assert any(c == 1 for c in contact), f"no full annular rub for {formulation} at speeds {SPEEDS[formulation]}"
 
 
 # rotating rotor offset, contact damping, modal stator damping, damped wing: the other code paths

@@ -267,7 +267,7 @@ def test_a_grid_axis_of_names_compares_contact_laws(tmp_path) -> None:
     assert not np.array_equal(
         got, ds.rotor_max.sel(contact_friction_law="paper").isel(contact_clearance=1).sel(direction="up").values
     )
-    from rubdyn.plots.figures import study_maps_figure
+    from rubdyn.plots.study import study_maps_figure
 
     study_maps_figure(ds, "up").savefig(tmp_path / "laws.png")
     bad = text.replace('values = ["paper", "sliding"]', 'values = ["paper", "coulomb"]')

@@ -12,8 +12,8 @@ import pytest
 import xarray as xr
 
 import rubdyn
-from rubdyn.plots.figures import save_figure
 from rubdyn.plots.ramp import envelope_figure, waterfall_figure
+from rubdyn.plots.style import save_figure
 from rubdyn.post.waterfall import envelope, waterfall
 
 DT = 0.05

@@ -71,7 +71,7 @@ def run_all(
 
 
 def _save(fig, path: Path) -> list[Path]:
-    from rubdyn.plots.figures import save_figure
+    from rubdyn.plots.style import save_figure
 
     fig.savefig(path.with_suffix(".pdf"))
     return [save_figure(fig, path.with_suffix(".png")), path.with_suffix(".pdf")]
@@ -79,9 +79,9 @@ def _save(fig, path: Path) -> list[Path]:
 
 def fig3_figure(runs: dict, convention: str):
     """Fig. 3: max wing amplitude vs speed with the wing DOF, and the rotor with and without it."""
-    from rubdyn.plots.figures import _pyplot
+    from rubdyn.plots.style import pyplot
 
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(2, 1, figsize=(9, 7), sharex=True, constrained_layout=True)
     colours = {"paper": "tab:orange", "coupled": "tab:purple", "rotor-stator": "tab:blue"}
     for formulation in FORMULATIONS:
@@ -251,7 +251,9 @@ def report_text(runs: dict, step: float, quick: bool) -> str:
 
 def write_outputs(runs: dict, out_dir: str | Path, step: float, quick: bool) -> list[Path]:
     """Figures, data and report for the runs of `run_all`."""
-    from rubdyn.plots.figures import orbit_grid_figure, spectrum_map_figure, sweep_figure
+    from rubdyn.plots.orbit import orbit_grid_figure
+    from rubdyn.plots.spectrum import spectrum_map_figure
+    from rubdyn.plots.sweep import sweep_figure
 
     out = Path(out_dir)
     data = out / "data"

@@ -34,10 +34,10 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     rich_markup_mode=None,
 )
-from rubdyn.cli.common import ConfigArg, FormulationOpt, err, out  # noqa: E402
-from rubdyn.cli.common import progress_bar as _progress_bar  # noqa: E402
+from rubdyn.cli.common import ConfigArg, FormulationOpt, err, out, use_file_backend  # noqa: E402
 from rubdyn.cli.common import fmt as _fmt  # noqa: E402
 from rubdyn.cli.common import load as _load  # noqa: E402
+from rubdyn.cli.common import progress_bar as _progress_bar  # noqa: E402
 
 
 def _speed_from(cfg, speed: float | None, rpm: float | None) -> float:
@@ -157,12 +157,14 @@ def simulate(
         write_netcdf(ds, out_path)
         out.print(f"wrote {out_path}", highlight=False)
     if plot is not None:
-        from rubdyn.plots.figures import orbit_figure, save_figure
+        from rubdyn.plots.orbit import orbit_figure
+        from rubdyn.plots.style import save_figure
 
         save_figure(orbit_figure(ds), plot)
         out.print(f"wrote {plot}", highlight=False)
     if spectrum_plot is not None and ds.sizes["time"]:
-        from rubdyn.plots.figures import save_figure, spectrum_figure
+        from rubdyn.plots.spectrum import spectrum_figure
+        from rubdyn.plots.style import save_figure
         from rubdyn.post.spectrum import spectrum
 
         save_figure(spectrum_figure(spectrum(ds)), spectrum_plot)
@@ -338,7 +340,9 @@ def sweep(
     from rubdyn.analysis.sweep import speed_grid
     from rubdyn.analysis.sweep import sweep as run
     from rubdyn.io import write_netcdf
-    from rubdyn.plots.figures import save_figure, spectrum_map_figure, sweep_figure
+    from rubdyn.plots.spectrum import spectrum_map_figure
+    from rubdyn.plots.style import save_figure
+    from rubdyn.plots.sweep import sweep_figure
 
     cfg = _load(config, formulation)
     kept = set(keep or [])
@@ -497,7 +501,8 @@ def plot_study(
     """Regime and amplitude maps (grid studies) or distributions and probabilities over speed (sampled studies)."""
     import xarray as xr
 
-    from rubdyn.plots.figures import save_figure, study_distribution_figure, study_maps_figure
+    from rubdyn.plots.study import study_distribution_figure, study_maps_figure
+    from rubdyn.plots.style import save_figure
 
     if not store.exists():
         raise ConfigError(f"{store}: study store not found")
@@ -530,6 +535,7 @@ _register()
 
 def main() -> None:
     """Entry point: run the app, turning library errors into one line and exit 2."""
+    use_file_backend()
     try:
         app()
     except RubdynError as exc:

@@ -4,6 +4,8 @@ argument and formulation option every command takes, the config loader and the n
 from __future__ import annotations
 
 import math
+import os
+import sys
 from enum import Enum
 from pathlib import Path
 from typing import Annotated
@@ -35,6 +37,24 @@ FormulationOpt = Annotated[
         show_default=False,
     ),
 ]
+
+
+#: the matplotlib backend of the CLI: it draws figures to files and never opens a window
+FILE_BACKEND = "Agg"
+
+
+def use_file_backend() -> None:
+    """Make matplotlib draw off-screen, whatever backend the environment names (a headless server has no GUI).
+
+    Before matplotlib is imported this only sets ``MPLBACKEND``, so commands that draw nothing
+    (``--help``, bad input) do not pay for importing it.
+    """
+    if "matplotlib" in sys.modules:
+        import matplotlib
+
+        matplotlib.use(FILE_BACKEND)
+    else:
+        os.environ["MPLBACKEND"] = FILE_BACKEND
 
 
 def load(config: Path | None, formulation: FormulationChoice | None):

@@ -151,7 +151,7 @@ def hb(
         out.print(f"wrote {out_path}")
     if plot is not None:
         from rubdyn.plots.branch import branch_figure
-        from rubdyn.plots.figures import save_figure
+        from rubdyn.plots.style import save_figure
 
         save_figure(branch_figure(ds, overlay=sweep), plot)
         out.print(f"wrote {plot}")

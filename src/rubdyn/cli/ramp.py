@@ -123,8 +123,8 @@ def ramp(
     from rubdyn.analysis.ramp import ramp as run
     from rubdyn.config.schema import ramp_profile
     from rubdyn.io import write_netcdf
-    from rubdyn.plots.figures import save_figure
     from rubdyn.plots.ramp import envelope_figure, waterfall_figure
+    from rubdyn.plots.style import save_figure
     from rubdyn.post.waterfall import envelope, waterfall
 
     cfg = load(config, formulation)

@@ -4,7 +4,7 @@ Max ``|rotor|``, ``|stator|`` and ``|wing|`` against speed, one panel each:
 stable stretches solid, unstable dashed (dotted grey where stability was
 not computed), bifurcations marked by type, and the points of a sweep
 Dataset (variables ``rotor_max`` ... on ``speed`` and, optionally,
-``direction``) drawn as markers. Colours follow `rubdyn.plots.figures`.
+``direction``) drawn as markers. Colours follow `rubdyn.plots.style`.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import numpy as np
 import xarray as xr
 
 from rubdyn.errors import ConfigError
-from rubdyn.plots.figures import ROTOR, STATOR, WING, _pyplot
+from rubdyn.plots.style import ROTOR, STATOR, WING, pyplot
 
 BODIES = (("rotor_max", "max |rotor|", ROTOR), ("stator_max", "max |stator|", STATOR), ("wing_max", "max |wing|", WING))
 BIFURCATION_STYLE = {
@@ -45,7 +45,7 @@ def check_sweep(ds: xr.Dataset) -> xr.Dataset:
 
 def branch_figure(ds: xr.Dataset, overlay: xr.Dataset | None = None):
     """The branch figure of a continuation Dataset (and a sweep ``overlay``)."""
-    plt = _pyplot()
+    plt = pyplot()
     bodies = [b for b in BODIES if b[0] in ds and np.any(np.isfinite(ds[b[0]].values))]
     fig, axes = plt.subplots(
         len(bodies), 1, figsize=(9, 2.6 * len(bodies) + 1.0), sharex=True, constrained_layout=True, squeeze=False

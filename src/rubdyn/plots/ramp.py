@@ -1,9 +1,9 @@
-"""Figures of a speed ramp (issue 6): waterfall map and speed envelope.
+"""Figures of a speed ramp: waterfall map and speed envelope.
 
 They draw the Datasets of `rubdyn.post.waterfall.waterfall` and
-`rubdyn.post.waterfall.envelope` with the conventions of `rubdyn.plots.figures`
-(Agg backend, rotor blue, stator green, wing orange, a returned Figure that
-`rubdyn.plots.figures.save_figure` writes).
+`rubdyn.post.waterfall.envelope` with the conventions of `rubdyn.plots.style`
+(rotor blue, stator green, wing orange, a returned Figure that
+`rubdyn.plots.style.save_figure` writes).
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 import xarray as xr
 
-from rubdyn.plots.figures import ROTOR, STATOR, WING, _edges, _pyplot
+from rubdyn.plots.style import ROTOR, STATOR, WING, cell_edges, pyplot
 
 PART_COLOURS = {"rotor": ROTOR, "stator": STATOR, "wing": WING}
 SWEEP_STYLE = {
@@ -60,10 +60,10 @@ def waterfall_figure(
         raise ValueError(
             "the window-centre speed is not strictly monotonic (a profile that goes up and down, or holds a speed): draw it with y='time'"
         )
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(9, 6), constrained_layout=True)
     frequency = wf.frequency.values
-    F, V = np.meshgrid(_edges(frequency), _edges(vertical))
+    F, V = np.meshgrid(cell_edges(frequency), cell_edges(vertical))
     db = wf.level_db.values
     top = float(np.nanmax(db)) if np.isfinite(db).any() else 0.0
     mesh = ax.pcolormesh(F, V, db, shading="flat", vmin=top - dynamic_range, vmax=top, cmap="viridis", rasterized=True)
@@ -131,7 +131,7 @@ def envelope_figure(env: xr.Dataset, sweep: xr.Dataset | None = None):
     if sweep is not None:
         _check_sweep(sweep)
     parts = [p for p in ("rotor", "stator", "wing") if f"{p}_max" in env]
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(
         len(parts), 1, figsize=(9, 2.6 * len(parts) + 0.8), sharex=True, squeeze=False, constrained_layout=True
     )

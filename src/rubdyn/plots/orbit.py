@@ -1,0 +1,105 @@
+"""Orbit figures: one time response (absolute orbits and the gap), and a grid of steady orbits over speed."""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from rubdyn.plots.style import PHASE0, ROTOR, STATOR, pyplot
+
+
+def orbit_figure(ds: xr.Dataset):
+    """Orbits of a time response: absolute rotor and stator centres, and the gap ``d``.
+
+    Left: rotor centre ``r_r`` (blue) and stator centre ``r_s + eps_s`` (green)
+    with the clearance circle of radius ``h`` about the stator centre's mean
+    position. Right: the gap vector ``d`` of eq. 1 with the clearance circle at
+    the origin; contact is where the orbit leaves the circle. Phase-0 points
+    (stroboscopic map) are black dots on both.
+    """
+    plt = pyplot()
+    from rubdyn.io import config_from_dataset
+
+    cfg = config_from_dataset(ds)
+    h = cfg.contact.clearance
+    eps_s = cfg.stator.eps_s
+    unit = ds.attrs.get("length_unit", "h-units")
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5.2), constrained_layout=True)
+    title = f"{ds.attrs['formulation']}  Omega/omega_r = {ds.attrs['speed']:.4g}  ({ds.attrs['status']})"
+    fig.suptitle(title)
+    circle = np.exp(1j * np.linspace(0.0, 2.0 * np.pi, 361))
+    if ds.sizes["time"] == 0:
+        for ax in axes:
+            ax.text(
+                0.5,
+                0.5,
+                ds.attrs.get("message", "no steady window"),
+                ha="center",
+                va="center",
+                wrap=True,
+                transform=ax.transAxes,
+            )
+            ax.set_axis_off()
+        return fig
+    p0 = ds.phase0.values.astype(bool)
+    rr = ds.rotor_x.values + 1j * ds.rotor_y.values
+    rs = ds.stator_x.values + 1j * ds.stator_y.values + eps_s
+    d = ds.gap_x.values + 1j * ds.gap_y.values
+    ax = axes[0]
+    centre = rs.mean()
+    ax.plot(
+        (centre + h * circle).real,
+        (centre + h * circle).imag,
+        color="0.6",
+        ls="--",
+        lw=1,
+        label=f"clearance h = {h:g} (about mean stator centre)",
+    )
+    ax.plot(rr.real, rr.imag, color=ROTOR, lw=1, label="rotor centre")
+    ax.plot(rs.real, rs.imag, color=STATOR, lw=1, label="stator centre")
+    ax.plot(rr[p0].real, rr[p0].imag, "o", color=PHASE0, ms=3, label="phase 0")
+    ax.plot(rs[p0].real, rs[p0].imag, "o", color=PHASE0, ms=3)
+    ax.set_title("absolute orbits")
+    ax = axes[1]
+    ax.plot((h * circle).real, (h * circle).imag, color="0.6", ls="--", lw=1, label="clearance circle |d| = h")
+    ax.plot(d.real, d.imag, color=ROTOR, lw=1, label="gap d = r_r + eps_r e^{i Omega t} - r_s - eps_s")
+    ax.plot(d[p0].real, d[p0].imag, "o", color=PHASE0, ms=3, label="phase 0")
+    ax.set_title(f"rotor relative to stator (contact {100 * ds.attrs['contact_fraction']:.1f} % of the time)")
+    for ax in axes:
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel(f"x [{unit}]")
+        ax.set_ylabel(f"y [{unit}]")
+        ax.grid(True, lw=0.3)
+        ax.legend(loc="best", fontsize=8)
+    return fig
+
+
+def orbit_grid_figure(ds: xr.Dataset, direction: str = "up", what: str = "rotor"):
+    """Grid of steady orbits over speed with phase-0 points (the paper's Figs. 4-5).
+
+    Needs a sweep run with ``keep=("orbits",)``; ``what`` is ``rotor`` or ``stator``.
+    """
+    plt = pyplot()
+    if "orbit" not in ds:
+        raise ValueError("this sweep has no orbits: run it with --keep orbits")
+    sel = ds.sel(direction=direction)
+    speeds = ds.speed.values
+    ncol = min(6, speeds.size)
+    nrow = int(np.ceil(speeds.size / ncol))
+    # a fixed layout: constrained layout costs seconds on a grid this size
+    fig, axes = plt.subplots(nrow, ncol, figsize=(2.3 * ncol, 2.3 * nrow + 0.4), squeeze=False)
+    fig.subplots_adjust(left=0.04, right=0.99, bottom=0.04, top=1 - 0.5 / (2.3 * nrow + 0.4), wspace=0.35, hspace=0.4)
+    cols = (0, 1) if what == "rotor" else (2, 3)
+    colour = ROTOR if what == "rotor" else STATOR
+    spp = int(ds.attrs["samples_per_period"])
+    for ax, (i, speed) in zip(axes.flat, enumerate(speeds)):
+        orbit = sel.orbit.values[i]
+        ax.plot(orbit[:, cols[0]], orbit[:, cols[1]], color=colour, lw=0.6)
+        ax.plot(orbit[::spp, cols[0]], orbit[::spp, cols[1]], "o", color=PHASE0, ms=2)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_title(f"{speed:.2f}  {str(sel.regime.values[i])[:14]}", fontsize=7)
+        ax.tick_params(labelsize=6)
+    for ax in list(axes.flat)[speeds.size :]:
+        ax.set_axis_off()
+    fig.suptitle(f"{ds.attrs['formulation']}: {what} orbits ({direction} sweep), black: phase 0")
+    return fig

@@ -1,0 +1,81 @@
+"""Full-spectrum figures: the spectrum at one speed, and maps of spectra over speed (the paper's Figs. 6-7)."""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from rubdyn.plots.style import ROTOR, STATOR, cell_edges, pyplot
+
+
+def spectrum_figure(spec: xr.Dataset, harmonics: int = 5):
+    """Full spectrum at one speed: rotor blue, stator green; integer harmonics of Omega dashed."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(9, 4.2), constrained_layout=True)
+    speed = float(spec.attrs["speed"])
+    for part, colour in (("rotor", ROTOR), ("stator", STATOR)):
+        if f"{part}_db" in spec:
+            ax.plot(spec.frequency.values, spec[f"{part}_db"].values, color=colour, lw=1, label=part)
+    for k in range(-harmonics, harmonics + 1):
+        if k:
+            ax.axvline(k * speed, color="0.5", ls="--", lw=0.6)
+    ax.set_xlim(-harmonics * speed * 1.05, harmonics * speed * 1.05)
+    finite = np.concatenate([spec[f"{p}_db"].values for p in ("rotor", "stator") if f"{p}_db" in spec])
+    top = np.nanmax(finite)
+    ax.set_ylim(top - 120, top + 10)
+    ax.set_xlabel("whirl frequency omega/omega_r  (backward < 0 < forward)")
+    ax.set_ylabel("amplitude [dB re 1 length unit]")
+    ax.set_title(f"full spectrum, {spec.attrs['formulation']}, Omega/omega_r = {speed:.4g}  (dashed: k Omega)")
+    ax.grid(True, lw=0.3)
+    ax.legend(fontsize=8)
+    return fig
+
+
+def spectrum_map_axes(
+    ax,
+    ds: xr.Dataset,
+    part: str,
+    direction: str = "up",
+    max_frequency: float | None = None,
+    dynamic_range: float = 100.0,
+):
+    """Draw one full-spectrum map (speed across, signed whirl frequency up, dB colour) on ``ax``."""
+    from rubdyn.post.spectrum import to_db
+
+    if f"{part}_spectrum" not in ds:
+        raise ValueError("this sweep has no spectra: run it with --keep spectra")
+    speeds = ds.speed.values
+    S, O = np.meshgrid(cell_edges(speeds), cell_edges(ds.order.values), indexing="ij")
+    db = to_db(ds.sel(direction=direction)[f"{part}_spectrum"].values.astype(float))
+    top = np.nanmax(db)
+    mesh = ax.pcolormesh(
+        S, S * O, db, shading="flat", vmin=top - dynamic_range, vmax=top, cmap="viridis", rasterized=True
+    )
+    for k in range(-5, 6):
+        if k:
+            ax.plot(speeds, k * speeds, color="w", ls="--", lw=0.4, alpha=0.5)
+    fmax = max_frequency if max_frequency is not None else 3.0 * float(speeds.max())
+    ax.set_ylim(-fmax, fmax)
+    ax.set_xlim(speeds.min(), speeds.max())
+    ax.set_xlabel("Omega / omega_r")
+    return mesh
+
+
+def spectrum_map_figure(
+    datasets: dict[str, xr.Dataset], part: str = "rotor", direction: str = "up", max_frequency: float | None = None
+):
+    """Full-spectrum maps over speed, one panel per labelled sweep (the paper's Figs. 6-7).
+
+    Needs sweeps run with ``keep=("spectra",)``. Dashed lines are the harmonics ``k Omega``.
+    """
+    plt = pyplot()
+    fig, axes = plt.subplots(
+        1, len(datasets), figsize=(5.2 * len(datasets) + 1, 4.8), sharey=True, constrained_layout=True, squeeze=False
+    )
+    mesh = None
+    for ax, (label, ds) in zip(axes[0], datasets.items()):
+        mesh = spectrum_map_axes(ax, ds, part, direction, max_frequency)
+        ax.set_title(f"{label}: {part} ({direction} sweep)")
+    axes[0, 0].set_ylabel("whirl frequency omega/omega_r (backward < 0 < forward)")
+    fig.colorbar(mesh, ax=axes[0], label="dB re 1 length unit")
+    return fig

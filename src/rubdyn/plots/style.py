@@ -1,0 +1,58 @@
+"""What every rubdyn figure shares: the colours, the styles of sweep directions and regimes, saving.
+
+Colours are fixed across rubdyn: rotor blue, stator green, wing orange,
+points at excitation phase 0 in black. Nothing here selects a matplotlib
+backend: the CLI chooses one that draws to files, a notebook keeps its own.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+ROTOR = "tab:blue"
+STATOR = "tab:green"
+WING = "tab:orange"
+PHASE0 = "black"
+
+DIRECTION_STYLE = {
+    "up": dict(color="tab:blue", ls="-", marker="", label="up sweep"),
+    "down": dict(color="tab:red", ls="--", marker="", label="down sweep"),
+    "cold": dict(color="0.2", ls="", marker=".", label="cold starts"),
+}
+REGIME_COLOURS = {
+    "no-contact": "#d9d9d9",
+    "full-annular-rub": "#1b9e77",
+    "periodic-partial-rub": "#7fc97f",
+    "quasi-periodic": "#fdc086",
+    "chaotic": "#e7298a",
+    "runaway": "#000000",
+    "failed": "#7f0000",
+    "not-run": "#ffffff",
+}
+
+
+def pyplot():
+    """`matplotlib.pyplot` with whatever backend the caller chose: figures are drawn here, never shown."""
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save_figure(fig, path: str | Path) -> Path:
+    """Save a figure (format from the suffix: .png, .pdf, .svg) and close it."""
+    plt = pyplot()
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(target, dpi=150)
+    plt.close(fig)
+    return target
+
+
+def cell_edges(values: np.ndarray) -> np.ndarray:
+    """Edges of the cells centred on ``values`` (for `pcolormesh`); one value gets a cell of width 1."""
+    if values.size == 1:
+        return np.array([values[0] - 0.5, values[0] + 0.5])
+    mid = 0.5 * (values[1:] + values[:-1])
+    return np.concatenate([[2 * values[0] - mid[0]], mid, [2 * values[-1] - mid[-1]]])

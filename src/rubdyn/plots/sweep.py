@@ -1,0 +1,83 @@
+"""The figure of a speed sweep: amplitude-speed curves per direction, contact fraction, regime strip."""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from rubdyn.plots.style import DIRECTION_STYLE, REGIME_COLOURS, pyplot
+
+
+def _regime_strip(ax, ds: xr.Dataset) -> None:
+    """Colour bands of the regime label along speed, one row per direction."""
+    from matplotlib.patches import Patch
+
+    speeds = ds.speed.values
+    edges = (
+        np.concatenate([[speeds[0]], 0.5 * (speeds[1:] + speeds[:-1]), [speeds[-1]]])
+        if speeds.size > 1
+        else np.array([speeds[0] - 0.005, speeds[0] + 0.005])
+    )
+    for j, _direction in enumerate(ds.direction.values):
+        for i, regime in enumerate(ds.regime.values[j]):
+            ax.axvspan(
+                edges[i],
+                edges[i + 1],
+                ymin=j / ds.sizes["direction"],
+                ymax=(j + 1) / ds.sizes["direction"],
+                color=REGIME_COLOURS.get(str(regime), "white"),
+                lw=0,
+            )
+    ax.set_yticks((np.arange(ds.sizes["direction"]) + 0.5) / ds.sizes["direction"])
+    ax.set_yticklabels([str(d) for d in ds.direction.values])
+    ax.set_ylim(0, 1)
+    present = sorted({str(r) for r in np.ravel(ds.regime.values)}, key=list(REGIME_COLOURS).index)
+    ax.legend(
+        handles=[Patch(color=REGIME_COLOURS[r], label=r) for r in present],
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.35),
+        ncol=4,
+        fontsize=8,
+        frameon=False,
+    )
+
+
+def sweep_figure(ds: xr.Dataset):
+    """Amplitude-speed curves of a sweep (up, down, cold), contact fraction and regime strip."""
+    plt = pyplot()
+    has_wing = bool(np.isfinite(ds.wing_max.values).any())
+    rows = [("rotor_max", "max |rotor|"), ("stator_max", "max |stator|")]
+    if has_wing:
+        rows.append(("wing_max", "max |wing|"))
+    rows.append(("contact_fraction", "contact fraction"))
+    heights = [3] * len(rows) + [0.6]
+    fig, axes = plt.subplots(
+        len(rows) + 1,
+        1,
+        figsize=(9, 2.1 * len(rows) + 1.6),
+        sharex=True,
+        gridspec_kw={"height_ratios": heights},
+        constrained_layout=True,
+    )
+    unit = ds.attrs.get("length_unit", "h-units")
+    for ax, (name, label) in zip(axes, rows):
+        for j, direction in enumerate(ds.direction.values):
+            style = DIRECTION_STYLE[str(direction)]
+            ax.plot(ds.speed.values, ds[name].values[j], **style, lw=1.2, ms=3)
+            bad = np.isin(ds.regime.values[j], ("runaway", "failed"))
+            if bad.any():
+                ax.plot(
+                    ds.speed.values[bad],
+                    np.zeros(bad.sum()),
+                    "x",
+                    color="k",
+                    ms=5,
+                    label="runaway / failed" if j == 0 else None,
+                )
+        ax.set_ylabel(label if name == "contact_fraction" else f"{label} [{unit}]")
+        ax.grid(True, lw=0.3)
+    axes[0].legend(fontsize=8, loc="upper left")
+    axes[0].set_title(f"{ds.attrs['formulation']}: speed sweep ({ds.attrs.get('directions', '')})")
+    _regime_strip(axes[-1], ds)
+    axes[-1].set_xlabel("Omega / omega_r")
+    return fig
