@@ -7,6 +7,8 @@ notebook or a script must leave the backend its caller chose.
 from __future__ import annotations
 
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import matplotlib
@@ -95,10 +97,37 @@ def test_the_former_plots_namespace_is_kept():
             assert getattr(home, name).__module__ == home.__name__, name
 
 
-def test_the_cli_draws_to_files_whatever_backend_the_environment_names(cli_process, tmp_path):
-    """A GUI backend in ``MPLBACKEND`` on a machine without a display: the CLI still writes its figure."""
-    headless_gui = {"MPLBACKEND": "TkAgg", "DISPLAY": None, "WAYLAND_DISPLAY": None}
+def test_the_cli_draws_with_agg_whatever_the_caller_chose(caller_backend, cli, tmp_path):
     png = tmp_path / "orbit.png"
-    res = cli_process("simulate", "--formulation", "rotor-stator", "--speed", "1.6", "--plot", png, env=headless_gui)
+    res = cli("simulate", "--formulation", "rotor-stator", "--speed", "1.6", "--plot", png)
     assert res.returncode == 0, res.stderr
     assert png.read_bytes()[:8] == PNG_MAGIC
+    assert matplotlib.get_backend().lower() == "agg"
+
+
+#: in a fresh process: the CLI's main() on a command that draws nothing, then the backend matplotlib gets
+FRESH_MAIN = """
+import sys
+from rubdyn.cli.app import main
+sys.argv = ["rubdyn", "--help"]
+try:
+    main()
+except SystemExit:
+    pass
+imported = "matplotlib" in sys.modules
+import matplotlib
+print(imported, matplotlib.get_backend().lower(), file=sys.stderr)
+"""
+
+
+def test_a_fresh_cli_process_selects_agg_without_importing_matplotlib(cli_process):
+    """``MPLBACKEND`` names another backend; ``rubdyn --help`` leaves matplotlib unimported, yet set to Agg."""
+    res = subprocess.run(
+        [sys.executable, "-c", FRESH_MAIN],
+        capture_output=True,
+        text=True,
+        env=cli_process.env({"MPLBACKEND": CALLER_BACKEND}),
+        timeout=120,
+    )
+    assert res.returncode == 0, res.stderr
+    assert res.stderr.split() == ["False", "agg"]
