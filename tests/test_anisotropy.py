@@ -10,14 +10,8 @@ DOP853, and harmonic balance against time integration.
 from __future__ import annotations
 
 import cmath
-import contextlib
-import io
 import math
-import subprocess
-import sys
-import tempfile
 import tomllib
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -27,16 +21,14 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 import rubdyn
+from oracles.common import EXAMPLES, FAR, SHORT, relative_errors, states
 from oracles.hb_oracles import coupled_matrices, stator_damping
 from oracles.reference import reference_rhs
 from rubdyn.config.schema import config_from_dict
 from rubdyn.errors import ConfigError
 from rubdyn.hb import problem as hb
 from rubdyn.model import system as model
-from test_crosscheck import relative_errors, states
 
-ROOT = Path(__file__).resolve().parents[1]
-FAR = 1e3  # a clearance never reached: the linear system
 # strongly anisotropic supports: rotor soft in x, stator soft in y, dampers unequal
 ANISO = dict(
     rotor=dict(stiffness_xy=(0.8, 1.25), damping_xy=(0.7, 1.3)),
@@ -341,8 +333,6 @@ def test_hb_agrees_with_time_integration_on_anisotropic_rub():
 # sweeps, and defaults unchanged
 # --------------------------------------------------------------------------
 
-SHORT = {"transient_periods": 60, "warm_transient_periods": 20, "record_periods": 20}
-
 
 def test_no_contact_sweep_follows_the_ellipse():
     cfg = rubdyn.Config(formulation="rotor-stator", contact=dict(clearance=FAR), solver=SHORT, **ANISO)
@@ -381,37 +371,13 @@ def test_isotropic_factors_change_nothing():
 # --------------------------------------------------------------------------
 
 
-def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "rubdyn", *args], capture_output=True, text=True, timeout=300)
-
-
-def test_cli_modes_shows_whirl():
-    res = run_cli("modes", str(ROOT / "examples" / "anisotropic.toml"))
+def test_cli_modes_shows_whirl(cli):
+    res = cli("modes", EXAMPLES / "anisotropic.toml")
     assert res.returncode == 0, res.stderr
     assert "whirl" in res.stdout
     for word in ("forward", "backward", "planar", f"{math.sqrt(0.8):.6g}", f"{math.sqrt(1.2):.6g}"):
         assert word in res.stdout, word
-    assert "whirl" in run_cli("modes", "--help").stdout
-
-
-def in_process_cli(text):
-    """Run `rubdyn modes CONFIG` in this process (the CLI's own entry point): exit code, stderr lines."""
-    from rubdyn.cli import app as cli
-
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "bad.toml"
-        path.write_text(text)
-        argv, sys.argv = sys.argv, ["rubdyn", "modes", str(path)]
-        stderr = io.StringIO()
-        try:
-            with contextlib.redirect_stderr(stderr), contextlib.redirect_stdout(io.StringIO()):
-                cli.main()
-            code = 0
-        except SystemExit as exc:
-            code = exc.code
-        finally:
-            sys.argv = argv
-    return code, stderr.getvalue().strip().splitlines()
+    assert "whirl" in cli("modes", "--help").stdout
 
 
 BAD_VALUES = {
@@ -428,21 +394,23 @@ BAD_VALUES = {
 
 @pytest.mark.parametrize("field", FACTOR_FIELDS, ids=".".join)
 @pytest.mark.parametrize("case", sorted(BAD_VALUES))
-def test_bad_factor_is_one_line_and_exit_2(field, case):
+def test_bad_factor_is_one_line_and_exit_2(field, case, cli, tmp_path):
     section, key = field
     value = BAD_VALUES[case]
     if case == "zero" and key == "damping_xy":
         value = [-1e-300, 1.0]  # zero damping is allowed; the smallest negative is not
-    code, lines = in_process_cli(tomli_w.dumps({section: {key: value}}))
-    assert code == 2
+    path = tmp_path / "bad.toml"
+    path.write_text(tomli_w.dumps({section: {key: value}}))
+    res = cli("modes", path)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error:") and f"{section}.{key}" in lines[0], lines
 
 
-def test_bad_factor_subprocess():
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "bad.toml"
-        path.write_text("[stator]\nstiffness_xy = [0.0, 1.0]\n")
-        res = run_cli("modes", str(path))
+def test_bad_factor_subprocess(cli_process, tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text("[stator]\nstiffness_xy = [0.0, 1.0]\n")
+    res = cli_process("modes", path)
     assert res.returncode == 2 and "Traceback" not in res.stderr
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and "stator.stiffness_xy" in lines[0] and "> 0" in lines[0]

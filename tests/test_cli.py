@@ -1,10 +1,12 @@
-"""The CLI as a user runs it: a subprocess, then the output file reopened."""
+"""The CLI as a user runs it, then the output file reopened.
+
+In this process through the entry point's `main` (the `cli` fixture: exit codes and
+stderr as a user sees them), and a first run in a fresh process (`cli_process`).
+"""
 
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -12,25 +14,15 @@ import pytest
 import xarray as xr
 
 import rubdyn
-
-ROOT = Path(__file__).resolve().parents[1]
-EXAMPLES = ROOT / "examples"
+from oracles.common import EXAMPLES
 
 
-def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "rubdyn", *args],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        timeout=300,
-    )
-
-
-def test_simulate_writes_dataset_and_plot(tmp_path: Path) -> None:
+def test_simulate_writes_dataset_and_plot(cli_process, tmp_path: Path) -> None:
     out = tmp_path / "run.nc"
     png = tmp_path / "orbit.png"
-    res = run("simulate", str(EXAMPLES / "paper.toml"), "--speed", "0.75", "--out", str(out), "--plot", str(png))
+    res = cli_process(
+        "simulate", str(EXAMPLES / "paper.toml"), "--speed", "0.75", "--out", str(out), "--plot", str(png)
+    )
     assert res.returncode == 0, res.stderr
     assert "max |rotor|" in res.stdout and "contact fraction" in res.stdout
     assert "Traceback" not in res.stderr
@@ -56,19 +48,19 @@ def test_simulate_writes_dataset_and_plot(tmp_path: Path) -> None:
     assert ds.attrs["wing_max"] == pytest.approx(w_expected, rel=1e-5)
 
 
-def test_formulation_override_and_defaults(tmp_path: Path) -> None:
+def test_formulation_override_and_defaults(cli, tmp_path: Path) -> None:
     empty = tmp_path / "empty.toml"
     empty.write_text("")
     out = tmp_path / "rs.nc"
-    res = run("simulate", str(empty), "--speed", "0.5", "--formulation", "rotor-stator", "--out", str(out))
+    res = cli("simulate", str(empty), "--speed", "0.5", "--formulation", "rotor-stator", "--out", str(out))
     assert res.returncode == 0, res.stderr
     ds = xr.open_dataset(out, engine="h5netcdf")
     assert ds.attrs["formulation"] == "rotor-stator"
     assert "wing_y" not in ds
 
 
-def test_dimensional_summary_shows_both(tmp_path: Path) -> None:
-    res = run("simulate", str(EXAMPLES / "dimensional.toml"), "--rpm", "1500")
+def test_dimensional_summary_shows_both(cli) -> None:
+    res = cli("simulate", str(EXAMPLES / "dimensional.toml"), "--rpm", "1500")
     assert res.returncode == 0, res.stderr
     assert "rpm" in res.stdout and "mm" in res.stdout
     assert "normalised parameters" in res.stdout
@@ -76,21 +68,21 @@ def test_dimensional_summary_shows_both(tmp_path: Path) -> None:
     assert f"{expected:.6g}" in res.stdout
 
 
-def test_modes_lists_paper_wing_mode() -> None:
-    res = run("modes", str(EXAMPLES / "paper.toml"))
+def test_modes_lists_paper_wing_mode(cli) -> None:
+    res = cli("modes", str(EXAMPLES / "paper.toml"))
     assert res.returncode == 0, res.stderr
     assert "0.730297" in res.stdout
-    res = run("modes", "--formulation", "coupled")
+    res = cli("modes", "--formulation", "coupled")
     assert res.returncode == 0, res.stderr
     assert "0.565117" in res.stdout
 
 
-def test_help_explains_every_command() -> None:
+def test_help_explains_every_command(cli) -> None:
     for cmd in ([], ["simulate"], ["modes"]):
-        res = run(*cmd, "--help")
+        res = cli(*cmd, "--help")
         assert res.returncode == 0
         assert "Usage" in res.stdout
-    assert "--formulation" in run("simulate", "--help").stdout
+    assert "--formulation" in cli("simulate", "--help").stdout
 
 
 BAD_CONFIGS = {
@@ -115,11 +107,11 @@ BAD_CONFIGS = {
 
 
 @pytest.mark.parametrize("case", sorted(BAD_CONFIGS))
-def test_bad_config_gives_one_line(tmp_path: Path, case: str) -> None:
+def test_bad_config_gives_one_line(cli, tmp_path: Path, case: str) -> None:
     text, field = BAD_CONFIGS[case]
     path = tmp_path / "bad.toml"
     path.write_text(text)
-    res = run("simulate", str(path), "--speed", "1.0")
+    res = cli("simulate", str(path), "--speed", "1.0")
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1, res.stderr
@@ -139,28 +131,28 @@ def test_bad_config_gives_one_line(tmp_path: Path, case: str) -> None:
         (["--rpm", "1000"], "--rpm"),
     ],
 )
-def test_bad_speed(args: list[str], needle: str) -> None:
-    res = run("simulate", *args)
+def test_bad_speed(cli, args: list[str], needle: str) -> None:
+    res = cli("simulate", *args)
     assert res.returncode == 2
     assert needle in res.stderr
     assert "Traceback" not in res.stderr
 
 
-def test_missing_file_and_unknown_formulation_option(tmp_path: Path) -> None:
-    res = run("simulate", str(tmp_path / "nope.toml"), "--speed", "1")
+def test_missing_file_and_unknown_formulation_option(cli, tmp_path: Path) -> None:
+    res = cli("simulate", str(tmp_path / "nope.toml"), "--speed", "1")
     assert res.returncode == 2
     assert "not found" in res.stderr and "nope.toml" in res.stderr
-    res = run("simulate", "--speed", "1", "--formulation", "wingy")
+    res = cli("simulate", "--speed", "1", "--formulation", "wingy")
     assert res.returncode == 2
     assert "--formulation" in res.stderr
     assert "Traceback" not in res.stderr
 
 
-def test_runaway_is_reported_not_an_amplitude(tmp_path: Path) -> None:
+def test_runaway_is_reported_not_an_amplitude(cli, tmp_path: Path) -> None:
     cfg = tmp_path / "whip.toml"
     cfg.write_text('formulation = "rotor-stator"\n[solver]\ninitial = "linear"\n')
     out = tmp_path / "whip.nc"
-    res = run("simulate", str(cfg), "--speed", "1.0", "--out", str(out))
+    res = cli("simulate", str(cfg), "--speed", "1.0", "--out", str(out))
     assert res.returncode == 0, res.stderr
     assert "runaway" in res.stdout
     ds = xr.open_dataset(out, engine="h5netcdf")
@@ -170,10 +162,10 @@ def test_runaway_is_reported_not_an_amplitude(tmp_path: Path) -> None:
     assert 0 < ds.attrs["runaway_onset_time"] < ds.attrs["runaway_time"]
 
 
-def test_step_limit_failure_is_a_clear_message(tmp_path: Path) -> None:
+def test_step_limit_failure_is_a_clear_message(cli, tmp_path: Path) -> None:
     cfg = tmp_path / "short.toml"
     cfg.write_text("[solver]\nmax_steps = 100\n")
-    res = run("simulate", str(cfg), "--speed", "0.8")
+    res = cli("simulate", str(cfg), "--speed", "0.8")
     assert res.returncode == 1
     assert "speed 0.8" in res.stderr and "step limit" in res.stderr and "t =" in res.stderr
     assert "Traceback" not in res.stderr

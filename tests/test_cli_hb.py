@@ -1,53 +1,34 @@
-"""The `hb` command: in-process with typer's CliRunner on a small app, and as a subprocess through `rubdyn.cli.app.main`."""
+"""The `hb` command: in this process through the entry point's `main` (the `cli` fixture), and in a fresh process."""
 
 from __future__ import annotations
 
 import math
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
-import typer
 import xarray as xr
-from typer.testing import CliRunner
 
 import rubdyn
 from oracles.hb_oracles import jeffcott
-from rubdyn.cli.hb import hb
 
-ROOT = Path(__file__).resolve().parents[1]
 LINEAR = 'formulation = "rotor-stator"\n[contact]\nclearance = 1000.0\n'
 
 
-def small_app() -> typer.Typer:
-    app = typer.Typer(add_completion=False)
-
-    @app.callback()
-    def _root() -> None:
-        """A stand-in for the rubdyn app."""
-
-    app.command(name="hb")(hb)
-    return app
+def assert_one_error_line(res, needle):
+    """Exit 2 and one line ``error: ...`` naming ``needle`` on stderr, as `rubdyn.cli.app.main` reports bad input."""
+    assert res.returncode == 2, res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error:") and needle in lines[0], res.stderr
+    assert "Traceback" not in res.stderr
 
 
-@pytest.fixture()
-def runner() -> CliRunner:
-    return CliRunner()
-
-
-def test_hb_writes_branch_and_figure(tmp_path, runner):
+def test_hb_writes_branch_and_figure(tmp_path, cli):
     cfg = tmp_path / "linear.toml"
     cfg.write_text(LINEAR)
     out, png = tmp_path / "branch.nc", tmp_path / "branch.png"
-    res = runner.invoke(
-        small_app(),
-        ["hb", str(cfg), "--start", "0.5", "--stop", "1.5", "-H", "3", "--out", str(out), "--plot", str(png)],
-    )
-    assert res.exit_code == 0, res.output
-    assert "reached the stop speed 1.5" in res.output
+    res = cli("hb", cfg, "--start", "0.5", "--stop", "1.5", "-H", "3", "--out", out, "--plot", png)
+    assert res.returncode == 0, res.stderr
+    assert "reached the stop speed 1.5" in res.stdout
     assert png.stat().st_size > 10_000
     ds = xr.open_dataset(out, engine="h5netcdf")
     assert ds.speed.values[0] == 0.5 and ds.speed.values[-1] == 1.5
@@ -60,7 +41,7 @@ def test_hb_writes_branch_and_figure(tmp_path, runner):
     assert set(ds.stability.values.astype(str)) == {"stable"}
 
 
-def test_hb_overlay_and_harmonic_check(tmp_path, runner):
+def test_hb_overlay_and_harmonic_check(tmp_path, cli):
     cfg = rubdyn.Config(formulation="rotor-stator")
     speeds = np.array([1.8, 1.9, 2.0])
     runs = [rubdyn.simulate(cfg, w) for w in speeds]
@@ -70,32 +51,25 @@ def test_hb_overlay_and_harmonic_check(tmp_path, runner):
     )
     sweep_path = rubdyn.write_netcdf(sweep, tmp_path / "sweep.nc")
     png = tmp_path / "overlay.png"
-    res = small_app_run(
-        runner,
-        [
-            "hb",
-            "--formulation",
-            "rotor-stator",
-            "--start",
-            "1.8",
-            "--stop",
-            "2.0",
-            "-H",
-            "5",
-            "--overlay",
-            str(sweep_path),
-            "--plot",
-            str(png),
-            "--check-harmonics",
-        ],
+    res = cli(
+        "hb",
+        "--formulation",
+        "rotor-stator",
+        "--start",
+        "1.8",
+        "--stop",
+        "2.0",
+        "-H",
+        "5",
+        "--overlay",
+        sweep_path,
+        "--plot",
+        png,
+        "--check-harmonics",
     )
-    assert res.exit_code == 0, res.output
-    assert "harmonics 5 -> 10" in res.output
+    assert res.returncode == 0, res.stderr
+    assert "harmonics 5 -> 10" in res.stdout
     assert png.stat().st_size > 10_000
-
-
-def small_app_run(runner, args):
-    return runner.invoke(small_app(), args)
 
 
 @pytest.mark.parametrize(
@@ -112,39 +86,26 @@ def small_app_run(runner, args):
         (["--overlay", "missing.nc"], "not found"),
     ],
 )
-def test_bad_input_raises_config_error(args, needle, runner, tmp_path):
-    res = runner.invoke(small_app(), ["hb", *[a if a != "missing.nc" else str(tmp_path / a) for a in args]])
-    assert isinstance(res.exception, rubdyn.ConfigError), res.output
-    assert needle in str(res.exception)
+def test_bad_input_is_one_error_line(args, needle, cli, tmp_path):
+    res = cli("hb", *[a if a != "missing.nc" else tmp_path / a for a in args])
+    assert_one_error_line(res, needle)
 
 
-def test_overlay_must_be_a_sweep(tmp_path, runner):
+def test_overlay_must_be_a_sweep(tmp_path, cli):
     notnc = tmp_path / "notes.nc"
     notnc.write_text("not netcdf")
-    res = runner.invoke(small_app(), ["hb", "--overlay", str(notnc)])
-    assert isinstance(res.exception, rubdyn.ConfigError) and "not a NetCDF file" in str(res.exception)
+    assert_one_error_line(cli("hb", "--overlay", notnc), "not a NetCDF file")
     other = rubdyn.write_netcdf(xr.Dataset({"x": ("t", [1.0, 2.0])}), tmp_path / "other.nc")
-    res = runner.invoke(small_app(), ["hb", "--overlay", str(other)])
-    assert isinstance(res.exception, rubdyn.ConfigError) and "not a sweep" in str(res.exception)
+    assert_one_error_line(cli("hb", "--overlay", other), "not a sweep")
 
 
 # --------------------------------------------------------------------------
-# as a user runs it: a subprocess, the real app with hb registered, its main()
+# as a user runs it: `python -m rubdyn hb` in a fresh process
 # --------------------------------------------------------------------------
 
-BUILD_APP = "import sys, rubdyn.cli.app as c; from rubdyn.cli.hb import hb; c.app.command(name='hb')(hb); sys.argv[0] = 'rubdyn'; c.main()"
 
-
-def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "src"), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
-    return subprocess.run(
-        [sys.executable, "-c", BUILD_APP, *args], capture_output=True, text=True, cwd=cwd, timeout=600, env=env
-    )
-
-
-def test_subprocess_help_and_bad_input(tmp_path):
-    res = run("hb", "--help")
+def test_subprocess_help_and_bad_input(tmp_path, cli_process):
+    res = cli_process("hb", "--help")
     assert res.returncode == 0, res.stderr
     for option in (
         "--start",
@@ -160,16 +121,12 @@ def test_subprocess_help_and_bad_input(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text("[contact]\nclearance = -2.0\n")
     for args, needle in (([str(bad)], "contact.clearance"), (["--start", "2", "--stop", "2"], "--start and --stop")):
-        res = run("hb", *args)
-        assert res.returncode == 2, res.stderr
-        lines = res.stderr.strip().splitlines()
-        assert len(lines) == 1 and lines[0].startswith("error:") and needle in lines[0]
-        assert "Traceback" not in res.stderr
+        assert_one_error_line(cli_process("hb", *args), needle)
 
 
-def test_subprocess_run_writes_file_and_reports_early_stop(tmp_path):
+def test_run_writes_file_and_reports_early_stop(tmp_path, cli):
     out = tmp_path / "paper.nc"
-    res = run(
+    res = cli(
         "hb",
         "--formulation",
         "paper",

@@ -13,28 +13,15 @@ import numpy as np
 import pytest
 
 import rubdyn
+from oracles.common import FAR, TIGHT, rel_err, rotor, stator
 from oracles.hb_oracles import annular_rub as _annular_rub
-from oracles.hb_oracles import coupled_matrices
+from oracles.hb_oracles import coupled_matrices, jeffcott, stator_damping
 
 RTOL = 1e-6
-FAR = 1e3  # a clearance the orbit never reaches: the linear system
-TIGHT = dict(rtol=1e-10, atol=1e-12)
 
 
 def cfg_of(formulation, *, solver=None, **sections):
     return rubdyn.Config(formulation=formulation, solver={**TIGHT, **(solver or {})}, **sections)
-
-
-def rotor(ds):
-    return ds.rotor_x.values + 1j * ds.rotor_y.values
-
-
-def stator(ds):
-    return ds.stator_x.values + 1j * ds.stator_y.values
-
-
-def rel_err(actual, expected):
-    return float(np.max(np.abs(actual - expected)) / np.max(np.abs(expected)))
 
 
 def assert_ok(ds):
@@ -42,18 +29,9 @@ def assert_ok(ds):
     assert ds.sizes["time"] > 0
 
 
-def stator_damping(zeta, gk, gm, convention):
-    return 2.0 * zeta * math.sqrt(gk) if convention == "paper" else 2.0 * zeta * math.sqrt(gk * gm)
-
-
 # --------------------------------------------------------------------------
 # rotor-stator, no contact: the Jeffcott unbalance response
 # --------------------------------------------------------------------------
-
-
-def jeffcott(speed, zeta=0.05, eps_m=1j):
-    """Complex amplitude R of r_r = R e^{i Omega t} for r'' + 2 zeta r' + r = Omega^2 eps_m e^{i Omega t}."""
-    return speed**2 * eps_m / (1.0 - speed**2 + 2j * zeta * speed)
 
 
 @pytest.mark.parametrize("speed", [0.3, 0.9, 0.98, 1.0, 1.02, 1.5, 3.0])

@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 import rubdyn
+from oracles.common import EXAMPLES
 from oracles.reference import reference_contact, reference_rhs
 from rubdyn.config.schema import config_from_dict
 from rubdyn.errors import ConfigError
@@ -346,21 +347,11 @@ def test_unknown_law_names_the_choices(key, value):
         config_from_dict({"contact": {key: value}})
 
 
-def test_cli_and_files_name_the_options_in_use(tmp_path):
-    import subprocess
-    import sys
-    from pathlib import Path
-
+def test_cli_and_files_name_the_options_in_use(cli, tmp_path):
     import xarray as xr
 
-    example = Path(__file__).parents[1] / "examples" / "options.toml"
-    res = subprocess.run(
-        [sys.executable, "-m", "rubdyn", "simulate", str(example), "--speed", "1.8", "--out", "run.nc"],
-        capture_output=True,
-        text=True,
-        cwd=tmp_path,
-        timeout=600,
-    )
+    example = EXAMPLES / "options.toml"
+    res = cli("simulate", example, "--speed", "1.8", "--out", "run.nc", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     for phrase in ("Hertz exponent 1.5", "contact damping 0.1 (no-pull)", "sliding friction, R = 5", "rotor supports"):
         assert phrase in res.stdout

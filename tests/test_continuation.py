@@ -14,10 +14,8 @@ import xarray as xr
 
 import rubdyn
 import rubdyn.hb.continuation as cont
+from oracles.common import FAR
 from oracles.hb_oracles import annular_rub, free_multipliers, jeffcott, linear_amplitudes, match_sets
-
-FAR = 1e3
-
 
 # --------------------------------------------------------------------------
 # the pieces, on toy problems with known curves

@@ -14,7 +14,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import rubdyn
-from oracles.common import FORMULATIONS, relative_errors, states
+from oracles.common import FORMULATIONS, NO_TRANSIENT, TIGHT, relative_errors, states
 from oracles.reference import reference_rhs
 
 #: speeds at which each formulation's default steady response has period 1 (`assert_periodic`):
@@ -64,15 +64,7 @@ def test_steady_orbit_matches_solve_ivp(formulation, speed, method):
     assert ds.attrs["end_time"] / period == pytest.approx(round(ds.attrs["end_time"] / period), abs=1e-9)
     cfg = rubdyn.Config(
         formulation=formulation,
-        solver=dict(
-            method=method,
-            rtol=1e-10,
-            atol=1e-12,
-            transient_periods=0,
-            max_transient_periods=0,
-            record_periods=5,
-            samples_per_period=64,
-        ),
+        solver=dict(method=method, **TIGHT, **NO_TRANSIENT, record_periods=5, samples_per_period=64),
     )
     again = rubdyn.simulate(cfg, speed, state0=q0)
     assert again.attrs["status"] == "ok"
@@ -124,16 +116,7 @@ def test_transient_from_rest_matches_solve_ivp(formulation, speed, method, secti
     """20 periods of transient with dozens of contact switches: rubdyn rtol 1e-10 vs scipy rtol 1e-12."""
     cfg = rubdyn.Config(
         formulation=formulation,
-        solver=dict(
-            method=method,
-            initial="rest",
-            rtol=1e-10,
-            atol=1e-12,
-            transient_periods=0,
-            max_transient_periods=0,
-            record_periods=20,
-            samples_per_period=64,
-        ),
+        solver=dict(method=method, initial="rest", **TIGHT, **NO_TRANSIENT, record_periods=20, samples_per_period=64),
         **sections,
     )
     ds = rubdyn.simulate(cfg, speed)

@@ -15,6 +15,7 @@ import pytest
 import xarray as xr
 
 import rubdyn
+from oracles.common import FAR, FORMULATIONS, NO_TRANSIENT
 from oracles.hb_oracles import (
     annular_rub,
     free_multipliers,
@@ -25,9 +26,6 @@ from oracles.hb_oracles import (
 )
 from rubdyn.hb import problem as hb
 from rubdyn.hb import stability as st
-
-FAR = 1e3  # a clearance never reached: the linear system
-FORMULATIONS = ("rotor-stator", "paper", "coupled")
 
 
 def tight(cfg, **solver):
@@ -248,16 +246,7 @@ def test_time_integration_leaves_unstable_hb_orbit(formulation, start, speed):
     y0 = hb.state_at(prob, hb.coefficients(point), speed) * (1.0 + 1e-7)
     n = prob.n_dof
     run = rubdyn.simulate(
-        cfg.replace(
-            solver=dict(
-                rtol=1e-11,
-                atol=1e-13,
-                transient_periods=0,
-                max_transient_periods=0,
-                record_periods=400,
-                samples_per_period=4,
-            )
-        ),
+        cfg.replace(solver=dict(rtol=1e-11, atol=1e-13, **NO_TRANSIENT, record_periods=400, samples_per_period=4)),
         speed,
         state0=y0,
     )

@@ -11,23 +11,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import rubdyn
+from oracles.common import TIGHT, rel_err, rotor, stator
 from oracles.reference import reference_contact
-
-TIGHT = dict(rtol=1e-10, atol=1e-12)
-
-
-def rotor(ds):
-    return ds.rotor_x.values + 1j * ds.rotor_y.values
-
-
-def stator(ds):
-    return ds.stator_x.values + 1j * ds.stator_y.values
-
-
-def rel_err(actual, expected, scale=0.0):
-    """Max abs difference over max abs expected value (or ``scale`` if larger: a stator at rest)."""
-    return float(np.max(np.abs(actual - expected)) / max(np.max(np.abs(expected)), scale))
-
 
 # --------------------------------------------------------------------------
 # energy balance over a steady period

@@ -4,9 +4,6 @@ against the quasi-static sweep, and the `rubdyn ramp` command as a user runs it.
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,13 +13,14 @@ from hypothesis import strategies as st
 from scipy.integrate import quad, solve_ivp
 
 import rubdyn
+from oracles.common import EXAMPLES, FAR
 from oracles.reference import reference_linear_profile, reference_rhs
 from rubdyn.analysis.ramp import ramp, ramp_system, speed_history
 from rubdyn.config.schema import ramp_profile
 from rubdyn.errors import ConfigError
 from rubdyn.post.waterfall import envelope
 
-NO_CONTACT = dict(formulation="rotor-stator", contact=dict(clearance=1e3))
+NO_CONTACT = dict(formulation="rotor-stator", contact=dict(clearance=FAR))
 
 
 @pytest.mark.parametrize(
@@ -169,16 +167,10 @@ def test_exponential_run_down_to_windmilling():
     assert rubdyn.config_from_dataset(ds) == cfg
 
 
-def rubdyn_cli(*args, cwd):
-    return subprocess.run(
-        [sys.executable, "-m", "rubdyn", *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=600
-    )
-
-
-def test_cli_ramp_table_profile(tmp_path):
+def test_cli_ramp_table_profile(cli, tmp_path):
     table = tmp_path / "rundown.csv"
     table.write_text("time, speed\n0, 1.9\n150, 1.2\n300, 1.0\n")
-    res = rubdyn_cli(
+    res = cli(
         "ramp",
         "--formulation",
         "rotor-stator",
@@ -219,16 +211,16 @@ def test_cli_ramp_table_profile(tmp_path):
         (("--profile", "table"), "--table"),
     ],
 )
-def test_cli_ramp_bad_input_is_one_line(tmp_path, args, message):
-    res = rubdyn_cli("ramp", *args, cwd=tmp_path)
+def test_cli_ramp_bad_input_is_one_line(cli, tmp_path, args, message):
+    res = cli("ramp", *args, cwd=tmp_path)
     assert res.returncode == 2
     assert message in res.stderr and len(res.stderr.strip().splitlines()) == 1 and "Traceback" not in res.stderr
 
 
-def test_cli_ramp_table_rows_must_increase(tmp_path):
+def test_cli_ramp_table_rows_must_increase(cli, tmp_path):
     table = tmp_path / "bad.csv"
     table.write_text("0, 1.0\n10, 1.2\n5, 1.1\n")
-    res = rubdyn_cli("ramp", "--profile", "table", "--table", table, cwd=tmp_path)
+    res = cli("ramp", "--profile", "table", "--table", table, cwd=tmp_path)
     assert res.returncode == 2 and "row 3" in res.stderr
 
 
@@ -243,13 +235,11 @@ def test_runaway_during_a_ramp_is_reported_and_ends_the_record():
     assert np.all(np.isfinite(ds.rotor_x.values))
 
 
-def test_cli_ramp_in_rpm_with_a_dimensional_config(tmp_path):
+def test_cli_ramp_in_rpm_with_a_dimensional_config(cli, tmp_path):
     cfg = tmp_path / "dim.toml"
     cfg.write_text('formulation = "rotor-stator"\n[dimensional]\nrotor_mass = 250.0\nrotor_stiffness = 2.5e7\n')
     omega_r = math.sqrt(2.5e7 / 250.0)
-    res = rubdyn_cli(
-        "ramp", cfg, "--rpm", "--start", "4000", "--stop", "3000", "--rate", "100", "--out", "r.nc", cwd=tmp_path
-    )
+    res = cli("ramp", cfg, "--rpm", "--start", "4000", "--stop", "3000", "--rate", "100", "--out", "r.nc", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     assert "rpm" in res.stdout and " s)" in res.stdout
     ds = xr.open_dataset(tmp_path / "r.nc", engine="h5netcdf")
@@ -258,7 +248,7 @@ def test_cli_ramp_in_rpm_with_a_dimensional_config(tmp_path):
     assert rpm[0] == pytest.approx(4000.0, rel=1e-12)
     assert np.allclose(rpm, 4000.0 - 100.0 * seconds, rtol=1e-12)
     assert seconds[-1] == pytest.approx(10.0, abs=2 * float(ds.attrs["sample_step"]) / omega_r)
-    bad = rubdyn_cli("ramp", "--rpm", "--start", "4000", "--stop", "3000", "--rate", "100", cwd=tmp_path)
+    bad = cli("ramp", "--rpm", "--start", "4000", "--stop", "3000", "--rate", "100", cwd=tmp_path)
     assert bad.returncode == 2 and "[dimensional]" in bad.stderr
 
 
@@ -291,43 +281,16 @@ def test_ramp_profile_input_is_valid_or_one_clear_line(kind, start, stop, rate, 
 def test_example_rundown_table_reads_after_comments():
     from rubdyn.analysis.ramp import read_profile_csv
 
-    prof = read_profile_csv(Path(__file__).parents[1] / "examples" / "rundown.csv")
+    prof = read_profile_csv(EXAMPLES / "rundown.csv")
     assert prof.kind == "table" and prof.table[0] == (0.0, 1.9) and prof.table[-1] == (2000.0, 0.5)
 
 
-def test_cli_short_ramp_keeps_its_record_without_a_waterfall(tmp_path):
+def test_cli_short_ramp_keeps_its_record_without_a_waterfall(cli, tmp_path):
     """A ramp too short for the default waterfall window still writes its record and envelope, and says why."""
-    res = rubdyn_cli(
-        "ramp",
-        "--formulation",
-        "rotor-stator",
-        "--start",
-        "1.0",
-        "--stop",
-        "0.9",
-        "--rate",
-        "0.01",
-        "--out",
-        "short.nc",
-        "--plot",
-        "wf.png",
-        cwd=tmp_path,
-    )
+    short = ("ramp", "--formulation", "rotor-stator", "--start", "1.0", "--stop", "0.9", "--rate", "0.01")
+    res = cli(*short, "--out", "short.nc", "--plot", "wf.png", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     assert "no waterfall" in res.stdout and not (tmp_path / "wf.png").exists()
     assert "rotor_max" in xr.open_dataset(tmp_path / "short.nc", engine="h5netcdf", group="envelope")
-    bad = rubdyn_cli(
-        "ramp",
-        "--formulation",
-        "rotor-stator",
-        "--start",
-        "1.0",
-        "--stop",
-        "0.9",
-        "--rate",
-        "0.01",
-        "--window",
-        "1.0",
-        cwd=tmp_path,
-    )
+    bad = cli(*short, "--window", "1.0", cwd=tmp_path)
     assert bad.returncode == 2 and "waterfall" in bad.stderr

@@ -5,7 +5,6 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -184,47 +183,31 @@ def test_bad_study_files(tmp_path, text: str, needle: str) -> None:
         load_study(write(tmp_path, text))
 
 
-def test_study_cli_and_plots(tmp_path) -> None:
+def test_study_cli_and_plots(cli, tmp_path) -> None:
     path = write(tmp_path, STUDY)
     store, plots = tmp_path / "cli.zarr", tmp_path / "plots"
-    run = [sys.executable, "-m", "rubdyn"]
-    res = subprocess.run(
-        [*run, "study", str(path), "--out", str(store), "--scheduler", "serial"],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    res = cli("study", path, "--out", store, "--scheduler", "serial")
     assert res.returncode == 0, res.stderr
     assert "6 run" in res.stdout
-    again = subprocess.run(
-        [*run, "study", str(path), "--out", str(store), "--scheduler", "serial"],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    again = cli("study", path, "--out", store, "--scheduler", "serial")
     assert again.returncode == 0 and "6 already done" in again.stdout
     other = write(tmp_path, STUDY.replace("0.15]", "0.25]"), "other.toml")
-    clash = subprocess.run(
-        [*run, "study", str(other), "--out", str(store), "--scheduler", "serial"],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    clash = cli("study", other, "--out", store, "--scheduler", "serial")
     assert clash.returncode == 2 and "different study" in clash.stderr
-    res = subprocess.run(
-        [*run, "plot-study", str(store), "--out", str(plots)], capture_output=True, text=True, timeout=600
-    )
+    res = cli("plot-study", store, "--out", plots)
     assert res.returncode == 0, res.stderr
     assert (plots / "study_maps_up.png").stat().st_size > 10_000
 
 
-def test_sigterm_then_same_command_resumes(serial, tmp_path) -> None:
+def test_sigterm_then_same_command_resumes(serial, cli_process, tmp_path) -> None:
     import time
 
     path = write(tmp_path, STUDY)
     store = tmp_path / "term.zarr"
-    cmd = [sys.executable, "-m", "rubdyn", "study", str(path), "--out", str(store), "--scheduler", "serial"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    args = ("study", path, "--out", store, "--scheduler", "serial")
+    proc = subprocess.Popen(
+        cli_process.command(*args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=cli_process.env()
+    )
     deadline = time.time() + 300
     while time.time() < deadline:
         try:
@@ -240,7 +223,7 @@ def test_sigterm_then_same_command_resumes(serial, tmp_path) -> None:
     if done < 6:  # it was still running when the signal came
         assert proc.returncode == 130, stderr
         assert "resume" in stderr
-    again = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    again = cli_process(*args)
     assert again.returncode == 0, again.stderr
     assert f"{done} already done" in again.stdout
     assert_same(open_store(store), serial)

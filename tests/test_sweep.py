@@ -2,28 +2,21 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 import xarray as xr
 
 import rubdyn
+from oracles.common import FAR, SHORT
+from oracles.hb_oracles import jeffcott
 from rubdyn.analysis.sweep import speed_grid, sweep
 from rubdyn.errors import ConfigError
 
-SHORT = {"transient_periods": 60, "warm_transient_periods": 20, "record_periods": 20}
-
-
-def jeffcott(speed: np.ndarray, zeta: float = 0.05) -> np.ndarray:
-    return speed**2 / np.sqrt((1 - speed**2) ** 2 + (2 * zeta * speed) ** 2)
-
 
 def test_no_contact_sweep_matches_closed_form() -> None:
-    cfg = rubdyn.Config(formulation="rotor-stator", contact={"clearance": 1e3}, solver=SHORT)
+    cfg = rubdyn.Config(formulation="rotor-stator", contact={"clearance": FAR}, solver=SHORT)
     ds = sweep(cfg, 0.2, 2.0, 0.1, "both")
-    expected = jeffcott(ds.speed.values)
+    expected = np.abs(jeffcott(ds.speed.values))
     for direction in ("up", "down"):
         got = ds.sel(direction=direction).rotor_max.values
         np.testing.assert_allclose(got, expected, rtol=1e-6)
@@ -135,35 +128,27 @@ def test_bad_sweep_arguments() -> None:
     assert speed_grid(0.2, 2.0, 0.001).size == 1801
 
 
-def test_sweep_cli(tmp_path) -> None:
+def test_sweep_cli(cli, tmp_path) -> None:
     out, png, spec = tmp_path / "s.nc", tmp_path / "s.png", tmp_path / "map.png"
     cfg = tmp_path / "c.toml"
     cfg.write_text("[solver]\ntransient_periods = 60\nwarm_transient_periods = 20\nrecord_periods = 20\n")
-    res = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "rubdyn",
-            "sweep",
-            str(cfg),
-            "--start",
-            "0.4",
-            "--stop",
-            "1.8",
-            "--step",
-            "0.2",
-            "--direction",
-            "both",
-            "--out",
-            str(out),
-            "--plot",
-            str(png),
-            "--spectrum-plot",
-            str(spec),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=600,
+    res = cli(
+        "sweep",
+        cfg,
+        "--start",
+        "0.4",
+        "--stop",
+        "1.8",
+        "--step",
+        "0.2",
+        "--direction",
+        "both",
+        "--out",
+        out,
+        "--plot",
+        png,
+        "--spectrum-plot",
+        spec,
     )
     assert res.returncode == 0, res.stderr
     assert "regimes" in res.stdout
@@ -172,7 +157,5 @@ def test_sweep_cli(tmp_path) -> None:
     assert ds.sizes["speed"] == 8
     assert rubdyn.config_from_dataset(ds).solver.record_periods == 20
     assert png.stat().st_size > 10_000 and spec.stat().st_size > 10_000
-    bad = subprocess.run(
-        [sys.executable, "-m", "rubdyn", "sweep", "--step", "-1"], capture_output=True, text=True, timeout=120
-    )
+    bad = cli("sweep", "--step", "-1")
     assert bad.returncode == 2 and "--step" in bad.stderr and "Traceback" not in bad.stderr

@@ -15,6 +15,8 @@ FORMULATIONS = ("rotor-stator", "paper", "coupled")
 
 FAR = 1e3  # a clearance the orbit never reaches: the linear system
 TIGHT = dict(rtol=1e-10, atol=1e-12)  # integration tolerances for a comparison with a closed form
+#: integrate from the given state and record at once: no transient, no search for the steady state
+NO_TRANSIENT = dict(transient_periods=0, max_transient_periods=0)
 #: a short sweep: enough transient for the default cases to settle, a short recorded window
 SHORT = {"transient_periods": 60, "warm_transient_periods": 20, "record_periods": 20}
 
