@@ -1,7 +1,7 @@
-"""Anisotropic supports (issue 6): per-axis stiffness and damping factors of rotor and stator.
+"""Anisotropic supports (docs/theory.md §12): per-axis stiffness and damping factors of rotor and stator.
 
 Oracles, all independent of `rubdyn.model.system`'s matrices: the per-axis closed
-forms written here from DESIGN.md section 1 (with ``k_r -> kx k_r`` in x and
+forms written here from docs/theory.md §2 (with ``k_r -> kx k_r`` in x and
 ``ky k_r`` in y, the same for ``c_r``, ``k_s``, ``c_s``; the wing couples
 with the y supports only), `oracles.reference.reference_rhs` under scipy's
 DOP853, and harmonic balance against time integration.
@@ -78,7 +78,7 @@ def expected_eigenvalues(formulation, factors=ANISO, cw=0.0, convention="paper")
     ``x'' + c_x x' + k_x x = 0``. y axis: the same in ``rotor-stator``; in
     ``paper`` the same for ``u = y - w`` plus the free wing
     ``gw w'' + cw w' + kw w = 0``; in ``coupled`` the 3-DOF problem (y_r, y_s, w)
-    of DESIGN.md's coupled equations with the y supports.
+    of the coupled equations (docs/theory.md §2.3) with the y supports.
     """
     kxr, cxr, kxs, cxs = axis_supports(0, factors, convention)
     kyr, cyr, kys, cys = axis_supports(1, factors, convention)

@@ -50,7 +50,7 @@ def test_simulate_writes_dataset_and_plot(tmp_path: Path) -> None:
     assert ds.attrs["rubdyn_version"] == rubdyn.__version__
     assert ds.attrs["status"] == "ok"
     assert ds.attrs["steady_converged"] in (0, 1)
-    # the paper wing is the linear oscillator driven by the unbalance alone (DESIGN.md)
+    # the paper wing is the linear oscillator driven by the unbalance alone (docs/theory.md §2.1)
     w_expected = 0.75**2 / abs(1.6 - 3.0 * 0.75**2)
     assert float(np.abs(ds.wing_y).max()) == pytest.approx(w_expected, rel=1e-5)
     assert ds.attrs["wing_max"] == pytest.approx(w_expected, rel=1e-5)

@@ -1,7 +1,7 @@
-"""Time responses against closed forms written from DESIGN.md section 1.
+"""Time responses against closed forms written from docs/theory.md §2.
 
 Every expected value here is computed in the test from the equations of the
-design document (complex coordinates, normalised units m_r = k_r = omega_r = 1),
+theory document (complex coordinates, normalised units m_r = k_r = omega_r = 1),
 never from `rubdyn.model.system`'s matrices or solvers.
 """
 
@@ -339,7 +339,7 @@ def test_modes_coupled_against_hand_matrices(case):
     np.testing.assert_allclose(m["damping_ratio"], -lam.real / np.abs(lam), rtol=1e-7, atol=1e-12)
 
 
-def test_coupled_lightest_mode_matches_design():
+def test_coupled_lightest_mode_matches_theory():
     lam = coupled_eigenvalues()[0]
     assert lam.real == pytest.approx(-0.002, abs=5e-4)
     assert lam.imag == pytest.approx(0.565, abs=5e-4)

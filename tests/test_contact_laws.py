@@ -1,4 +1,4 @@
-"""Contact-law options beyond the paper (issue 6): Hertz exponent, no-pull contact damping, sliding friction.
+"""Contact-law options beyond the paper (docs/theory.md §4.2-§4.4): Hertz exponent, no-pull contact damping, sliding friction.
 
 Oracles: the independent complex-arithmetic law of `oracles.reference`, central
 differences for the Jacobians, scipy's DOP853 on the reference equations,

@@ -231,7 +231,7 @@ def test_default_branch_runs_through(default_branch):
     Z = np.column_stack([ds.fourier_cos.values.reshape(ds.sizes["arc_length"], -1), ds.speed.values])
     for i in range(10, Z.shape[0]):
         assert np.linalg.norm(Z[: i - 5] - Z[i], axis=1).min() > 1e-6
-    # stable at the periodic speeds of the time response (1.0, 1.6: design facts), unstable at 1.2 and 1.4
+    # stable at the periodic speeds of the time response (1.0, 1.6: docs/theory.md §9), unstable at 1.2 and 1.4
     for w, expect in ((1.0, "stable"), (1.2, "unstable"), (1.4, "unstable")):
         i = int(np.argmin(np.abs(ds.speed.values - w)))
         assert abs(float(ds.speed[i]) - w) < 0.02

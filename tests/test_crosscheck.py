@@ -1,7 +1,7 @@
 """rubdyn's compiled integrator against scipy's DOP853 on the independent reference equations.
 
 `oracles.reference.reference_rhs` is written from the complex equations of
-DESIGN.md without rubdyn's matrices; it has no contact-switch handling, so
+docs/theory.md §2 without rubdyn's matrices; it has no contact-switch handling, so
 scipy simply steps over the kinks at a tight tolerance.
 """
 

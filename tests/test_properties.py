@@ -80,7 +80,7 @@ ENERGY_CASES = {
         2.0,
         1e-4,
     ),
-    # options beyond the paper (issue 6)
+    # options beyond the paper (docs/theory.md §4.2-§4.4, §12)
     "rotor-stator-1.6-hertz": (dict(formulation="rotor-stator", contact=dict(exponent=1.5)), 1.6, 1e-6),
     "rotor-stator-1.6-sliding": (
         dict(formulation="rotor-stator", contact=dict(friction_law="sliding", radius=1.0, slip_regularisation=0.05)),
@@ -268,7 +268,7 @@ def deep_contact_growth(mu, gc=20.0, gm=0.5, gk=2.0, zr=0.05, cs=0.1 * math.sqrt
     return lam[np.argmax(lam.real)]
 
 
-def test_deep_contact_eigenvalue_matches_design():
+def test_deep_contact_eigenvalue_matches_theory():
     lam = deep_contact_growth(0.1)
     assert lam.real == pytest.approx(0.26, abs=0.01)
     assert lam.imag == pytest.approx(-7.95, abs=0.01)  # backward whirl

@@ -1,4 +1,4 @@
-"""Speed ramps (issue 6): profiles, the tangential unbalance term, fast ramps through a resonance, slow ramps
+"""Speed ramps (docs/theory.md §11): profiles, the tangential unbalance term, fast ramps through a resonance, slow ramps
 against the quasi-static sweep, and the `rubdyn ramp` command as a user runs it."""
 
 from __future__ import annotations

@@ -57,7 +57,7 @@ def test_too_few_points() -> None:
 
 
 def _coupled_linear_rotor_amplitude(speed: float) -> float:
-    """|r_r| of the coupled linear steady state, from the equations of DESIGN.md written out here."""
+    """|r_r| of the coupled linear steady state, from the equations of docs/theory.md §2.3 written out here."""
     zr, gm, gk, cs = 0.05, 0.5, 2.0, 2 * 0.05 * math.sqrt(2.0)
     gw, kw = 3.0, 1.6
     w = speed

@@ -1,4 +1,4 @@
-"""Ramp post-processing (issue 6): waterfall lines, chirp ridge, speed envelope, errors, figures.
+"""Ramp post-processing (docs/theory.md §11): waterfall lines, chirp ridge, speed envelope, errors, figures.
 
 All records are synthetic: the ramp Dataset is built by hand, no integration.
 """

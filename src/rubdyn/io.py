@@ -45,7 +45,7 @@ def provenance(cfg: Config) -> dict[str, str | int | float]:
         "scipy_version": scipy.__version__,
         "numba_version": numba.__version__,
         "xarray_version": xr.__version__,
-        "conventions": "lengths in clearance units, time in 1/omega_r, speed as Omega/omega_r (DESIGN.md)",
+        "conventions": "lengths in clearance units, time in 1/omega_r, speed as Omega/omega_r (docs/theory.md §1)",
     }
     attrs["model_options"] = "; ".join(cfg.options()) or "none (the paper's model)"
     if cfg.dimensional is not None:

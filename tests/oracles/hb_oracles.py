@@ -1,4 +1,4 @@
-"""Closed forms for the harmonic-balance tests, written from DESIGN.md section 1.
+"""Closed forms for the harmonic-balance tests, written from docs/theory.md §2.
 
 Complex coordinates, normalised units (m_r = k_r = omega_r = 1). Nothing here
 uses rubdyn's matrices or solvers: these are the oracles.
@@ -28,7 +28,7 @@ def real_coefficients(X):
 
 
 def coupled_matrices(zr=0.05, gm=0.5, gk=2.0, cs=0.1 * math.sqrt(2.0), gw=3.0, kw=1.6, cw=0.0):
-    """M, C, K of the coupled equations (dof x_r, y_r, x_s, y_s, w), by hand from DESIGN.md.
+    """M, C, K of the coupled equations (dof x_r, y_r, x_s, y_s, w), by hand from docs/theory.md §2.3.
 
     m_r r_r'' + c_r (r_r' - i w') + k_r (r_r - i w) = ..., the same for the stator,
     m_w w'' + c_w w' + k_w w = Im[c_r (r_r' - i w') + k_r (r_r - i w) + c_s (...) + k_s (...)].

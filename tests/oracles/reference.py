@@ -1,6 +1,6 @@
 """Plain-numpy reference right-hand side, for tests and benchmarks only.
 
-Written straight from the complex equations of DESIGN.md section 1 (eq. 1-3,
+Written straight from the complex equations of docs/theory.md §2 and §4 (eq. 1-3,
 6-7, the `paper` eq. 8-13 made well-posed and the `coupled` system), without
 the matrices of `rubdyn.model.system`, so that comparing the two checks the model.
 It uses the same state layout: ``[x_r, y_r, x_s, y_s, (w), velocities]``.
@@ -58,7 +58,7 @@ def reference_contact(cfg: Config):
 
 
 def reference_rhs(cfg: Config, omega):
-    """``f(t, q)`` for `scipy.integrate.solve_ivp`, one formulation of DESIGN.md.
+    """``f(t, q)`` for `scipy.integrate.solve_ivp`, one formulation of docs/theory.md §2.
 
     ``omega`` is the constant speed, or a callable ``t -> (phi, Omega, Omega')``
     for a speed ramp; the unbalance load is then ``eps_m (Omega^2 - i Omega') e^{i phi}``,

@@ -1,4 +1,4 @@
-"""Speed ramps: windmilling run-down and run-up transients (DESIGN.md section 1, options beyond the paper).
+"""Speed ramps: windmilling run-down and run-up transients (docs/theory.md §11).
 
 After a fan-blade-off the engine spools down to its windmilling speed; the
 rub is then a transient, not a steady state. Here the shaft speed is a

@@ -1,4 +1,4 @@
-"""Time response at one speed (DESIGN.md section 2): transient, steady check, recorded window."""
+"""Time response at one speed (docs/theory.md §5, §6): transient, steady check, recorded window."""
 
 from __future__ import annotations
 

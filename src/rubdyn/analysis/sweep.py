@@ -1,4 +1,4 @@
-"""Speed sweeps (DESIGN.md section 2): warm-started up and down chains, and cold grids.
+"""Speed sweeps (docs/theory.md §6): warm-started up and down chains, and cold grids.
 
 An ``up`` (``down``) sweep visits the speeds in increasing (decreasing) order
 and starts every point from the steady end state of the previous one, so a

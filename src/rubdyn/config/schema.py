@@ -1,4 +1,4 @@
-"""Validated parameters of a rub problem (DESIGN.md sections 1 and 4).
+"""Validated parameters of a rub problem (docs/theory.md §1-§4).
 
 A `Config` is frozen, plain data: the normalised parameter set of the paper's
 Table 1 (rotor mass and stiffness are the units of mass and stiffness, time is
@@ -130,7 +130,7 @@ class Stator(_Section):
 class Contact(_Section):
     """Contact (eq. 1-3): clearance ``h``, ``gamma_c = k_c/k_r``, damping ``c_c``, friction ``mu``.
 
-    Options beyond the paper (DESIGN.md section 1; `rubdyn.model.system.contact_force_cs`):
+    Options beyond the paper (docs/theory.md §4.2-§4.4; `rubdyn.model.system.contact_force_cs`):
 
     - ``exponent``: the elastic normal force is ``k_c (|d| - h)^exponent``
       (1: the paper's linear spring; 1.5: Hertzian point contact). ``k_c``

@@ -1,4 +1,4 @@
-"""Pseudo-arclength continuation of harmonic-balance solutions in the speed (DESIGN.md section 2).
+"""Pseudo-arclength continuation of harmonic-balance solutions in the speed (docs/theory.md §10).
 
 The pieces are small and separate, in the manner of pyHarm:
 

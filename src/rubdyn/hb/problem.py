@@ -1,4 +1,4 @@
-"""Harmonic balance by alternating frequency/time (AFT) on the real model (DESIGN.md section 2).
+"""Harmonic balance by alternating frequency/time (AFT) on the real model (docs/theory.md §8).
 
 A periodic response of period ``T = 2 pi/Omega`` is written per DOF in a real
 Fourier basis with the constant term,

@@ -1,4 +1,4 @@
-"""Stability of periodic solutions: Floquet multipliers and bifurcation types (DESIGN.md section 2).
+"""Stability of periodic solutions: Floquet multipliers and bifurcation types (docs/theory.md §9).
 
 Two methods, both on the linearisation of the model's first-order system
 ``y' = A(t) y`` about a harmonic-balance orbit,

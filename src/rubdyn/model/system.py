@@ -1,4 +1,4 @@
-"""The physics: the three formulations as one real system (DESIGN.md section 1).
+"""The physics: the three formulations as one real system (docs/theory.md §2).
 
 Every formulation is written as
 
@@ -178,7 +178,7 @@ def _steady_projection(cfg: Config, n: int) -> np.ndarray:
     """What must settle for a steady state: the whole state, except in ``paper``.
 
     There the undamped wing is an independent linear oscillator whose free
-    part never decays (DESIGN.md), so the check uses the motion relative to
+    part never decays (docs/theory.md §2.1), so the check uses the motion relative to
     the wing, ``u = r - i w`` (eq. 8-9), and the wing is started on its
     forced solution instead (`initial_state`, `warm_state`).
     """
@@ -754,7 +754,7 @@ def initial_state(cfg: Config, speed: float, system: System | None = None) -> np
     ``"auto"``: the linear response if its orbit never touches (``|d| <= h``
     over a period), since it is then the steady state; otherwise rest -- a
     linear orbit deep inside the stator would start the rotor in the
-    friction-driven dry-whip basin (DESIGN.md). In the ``paper`` formulation
+    friction-driven dry-whip basin (docs/theory.md §6). In the ``paper`` formulation
     the wing is linear and independent of the rub, so ``"auto"`` and
     ``"rest"`` put it on its exact forced solution with rotor and stator at
     rest relative to it (an undamped wing never settles from rest).

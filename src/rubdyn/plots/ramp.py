@@ -1,4 +1,4 @@
-"""Figures of a speed ramp (issue 6): waterfall map and speed envelope.
+"""Figures of a speed ramp (docs/theory.md §11): waterfall map and speed envelope.
 
 They draw the Datasets of `rubdyn.post.waterfall.waterfall` and
 `rubdyn.post.waterfall.envelope` with the conventions of `rubdyn.plots.figures`

@@ -1,6 +1,6 @@
 """Regime labels of a steady window, from the stroboscopic map and the spectrum.
 
-The classifier (DESIGN.md section 2), in order:
+The classifier (docs/theory.md §7), in order:
 
 1. ``runaway`` -- the run reached ``solver.runaway_amplitude`` (dry whip);
    ``failed`` -- any other numerical failure (step collapse, step limit).

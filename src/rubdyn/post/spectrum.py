@@ -1,4 +1,4 @@
-"""Full spectrum of a whirling orbit (DESIGN.md section 2; the paper's Figs. 6-7).
+"""Full spectrum of a whirling orbit (docs/theory.md §7; the paper's Figs. 6-7).
 
 The orbit ``z = x + i y`` is transformed as one complex signal, so positive
 frequencies are forward whirl and negative ones backward whirl. The recorded

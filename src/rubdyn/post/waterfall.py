@@ -1,4 +1,4 @@
-"""Post-processing of a speed ramp (issue 6): short-time full spectrum and speed envelope.
+"""Post-processing of a speed ramp (docs/theory.md §11): short-time full spectrum and speed envelope.
 
 A ramp record (run-down or run-up, ``Omega(t)`` a function of time) is a
 `xarray.Dataset` on a uniformly sampled ``time`` with ``rotor_x, rotor_y,

@@ -4,7 +4,7 @@ The stroboscopic map samples the state at excitation phase 0 (``t = k T``,
 ``T = 2 pi/Omega``). A periodic response of period ``m T`` is a fixed point of
 the ``m``-th iterate. Successive differences of the iterates only bound the
 distance to the fixed point when they shrink fast; the `coupled` wing mode
-contracts by only ~1 % a period (DESIGN.md, "Two facts"), so the distance is
+contracts by only ~1 % a period (docs/theory.md §6), so the distance is
 estimated by geometric extrapolation, ``D / (1 - rho)``, with ``rho`` the
 measured contraction of the differences per iterate. The transient runs at
 least ``transient_periods`` and is extended in blocks until that estimate is
