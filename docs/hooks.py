@@ -16,7 +16,9 @@ WIDTH = 100  # columns of the rendered help text
 def _help(app, args: list[str]) -> str:
     from typer.testing import CliRunner
 
-    result = CliRunner().invoke(app, [*args, "--help"], prog_name=PROGRAM, env={"COLUMNS": str(WIDTH), "NO_COLOR": "1"})
+    result = CliRunner().invoke(
+        app, [*args, "--help"], prog_name=PROGRAM, terminal_width=WIDTH, max_content_width=WIDTH, env={"NO_COLOR": "1"}
+    )
     if result.exit_code != 0:
         raise RuntimeError(f"'{PROGRAM} {' '.join(args)} --help' exited with {result.exit_code}: {result.output}")
     return result.output.rstrip()
