@@ -64,6 +64,8 @@ plugins:
             show_source: false
             show_root_heading: true
             show_root_full_path: true
+            separate_signature: true
+            show_signature_annotations: true
             members_order: source
             filters: ["!^_"]
             heading_level: 2
