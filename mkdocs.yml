@@ -15,6 +15,7 @@ nav:
   - Overview: index.md
   - Theory: theory.md
   - Command line: cli.md
+  - Configuration: config.md
   - Examples: examples.md
   - API reference:
       - Top-level API: api/index.md
