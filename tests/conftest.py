@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from click.testing import CliRunner
+from typer.testing import CliRunner
 
 import rubdyn
 
@@ -27,19 +27,6 @@ import rubdyn
 SOURCE_ROOT = Path(rubdyn.__file__).resolve().parents[1]
 #: a generous bound on one CLI run in a fresh process (a cold numba cache compiles for a minute)
 PROCESS_TIMEOUT_S = 600
-
-
-@contextlib.contextmanager
-def _working_directory(cwd: str | Path | None):
-    if cwd is None:
-        yield
-        return
-    before = Path.cwd()
-    os.chdir(cwd)
-    try:
-        yield
-    finally:
-        os.chdir(before)
 
 
 def _exit_code(exc: SystemExit) -> int:
@@ -66,7 +53,7 @@ def run_in_process(*args, cwd: str | Path | None = None, env: dict[str, str] | N
 
     argv = ["rubdyn", *map(str, args)]
     runner = _runner()
-    with _working_directory(cwd), runner.isolation(env=env) as streams:
+    with contextlib.chdir(cwd or Path.cwd()), runner.isolation(env=env) as streams:
         stdout, stderr = streams[0], streams[1]
         saved, sys.argv = sys.argv, argv
         try:
