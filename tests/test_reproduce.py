@@ -301,7 +301,12 @@ def test_anisotropy_reading() -> None:
     # running away next to the peak counts as larger than any bounded maximum
     values, regimes = _runaway_at(_bump(1.15), [1.16, 1.17])
     verdict, reason = rep.anisotropy_reading(_sweep(_bump(1.05), var=var), _sweep(values, regimes, var=var))
-    assert "unbounded against bounded" in reason and verdict == "differs"
+    assert "runs away against bounded" in reason and verdict == "differs"
+    # both run away: the wider runaway band, starting lower, is larger at lower speed
+    v_iso, r_iso = _runaway_at(_bump(1.15), [1.15, 1.16])
+    v_aniso, r_aniso = _runaway_at(_bump(1.10), [1.08, 1.09, 1.10, 1.11])
+    verdict, reason = rep.anisotropy_reading(_sweep(v_iso, r_iso, var=var), _sweep(v_aniso, r_aniso, var=var))
+    assert verdict == "reproduced" and "runaway from 1.08 against runaway from 1.15" in reason
 
 
 def test_orbit_jump_and_interior_maximum() -> None:

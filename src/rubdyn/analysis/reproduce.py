@@ -204,10 +204,14 @@ def _envelope(ds: xr.Dataset, var: str) -> np.ndarray:
     return np.fmax.reduce(values, axis=0)
 
 
+def _runaway_speeds(ds: xr.Dataset) -> np.ndarray:
+    """Speeds where some direction ran away (dry whip)."""
+    return ds.speed.values[(np.atleast_2d(ds.regime.values) == "runaway").any(axis=0)]
+
+
 def _runaway_bands(ds: xr.Dataset) -> list[tuple[float, float]]:
-    """Intervals of speed where some direction ran away (dry whip)."""
-    regime = np.atleast_2d(ds.regime.values)
-    return _intervals(ds.speed.values[(regime == "runaway").any(axis=0)], _step(ds))
+    """Intervals of speed where some direction ran away."""
+    return _intervals(_runaway_speeds(ds), _step(ds))
 
 
 def _bands_near(bands: list[tuple[float, float]], speed: float, step: float) -> list[tuple[float, float]]:
@@ -323,13 +327,26 @@ def _spectral_lines(ds: xr.Dataset, part: str = "rotor") -> float:
     return float((spectrum[rows][:, away] > LINE_LEVEL).sum(axis=1).mean())
 
 
-def _stator_share(ds: xr.Dataset) -> float:
-    """Median over the points in contact of max |stator| / max |rotor| (absolute motion)."""
-    rotor = np.asarray(ds.rotor_max.values, dtype=float).ravel()
-    stator = np.asarray(ds.stator_max.values, dtype=float).ravel()
+def _stator_share(ds: xr.Dataset, relative: bool = False) -> float:
+    """Median over the points in contact of max |stator| / max |rotor|: absolute or relative to the wing."""
+    suffix = "_rel_max" if relative else "_max"
+    rotor = np.asarray(ds[f"rotor{suffix}"].values, dtype=float).ravel()
+    stator = np.asarray(ds[f"stator{suffix}"].values, dtype=float).ravel()
     touching = np.asarray(ds.contact_fraction.values, dtype=float).ravel() > 0
     ok = touching & np.isfinite(rotor) & np.isfinite(stator) & (rotor > 0)
     return float(np.median(stator[ok] / rotor[ok])) if ok.any() else math.nan
+
+
+def _has_wing(ds: xr.Dataset) -> bool:
+    return "wing_max" in ds and bool(np.isfinite(ds.wing_max.values).any())
+
+
+def _share_text(ds: xr.Dataset, against: float | None = None) -> str:
+    """The stator share, against the no-wing one if given, and relative to the wing where there is one."""
+    out = f"{_stator_share(ds):.3g}" + (f" against {against:.3g}" if against is not None else "")
+    if _has_wing(ds) and "stator_rel_max" in ds:
+        out += f"; relative to the wing {_stator_share(ds, relative=True):.3g}"
+    return out
 
 
 @dataclass(frozen=True)
@@ -428,7 +445,7 @@ def spectrum_reading(with_wing: xr.Dataset, without: xr.Dataset) -> tuple[str, b
     larger = share_w >= (1.0 + SHARE_MARGIN) * share_wo
     reason = (
         f"{'denser' if denser else 'not denser'} ({lines_w:.3g} rotor lines against {lines_wo:.3g}), "
-        f"stator share {'larger' if larger else 'not larger'} ({share_w:.3g} against {share_wo:.3g})"
+        f"stator share {'larger' if larger else 'not larger'} ({_share_text(with_wing, share_wo)})"
     )
     return _by_holds(int(denser) + int(larger), 2), bool(denser or larger), reason
 
@@ -438,22 +455,33 @@ def anisotropy_reading(isotropic: xr.Dataset, anisotropic: xr.Dataset) -> tuple[
 
     Judged on the rotor's motion relative to the wing, where its supports are mounted
     (`ANISOTROPY_VAR`; the absolute motion without a wing): the motion the anisotropic support acts on.
+    A response that runs away somewhere has no bounded maximum: it counts as larger than a bounded
+    one, two such compare by the length of speed that runs away, and its speed is where the runaway
+    begins (the lowest runaway speed, what a run-up meets first).
     """
     iso, aniso = _peak(isotropic, ANISOTROPY_VAR), _peak(anisotropic, ANISOTROPY_VAR)
-    if aniso.unbounded or iso.unbounded:
-        larger = aniso.unbounded and not iso.unbounded
-        size = (
-            "both maxima unbounded"
-            if aniso.unbounded and iso.unbounded
-            else ("unbounded against bounded" if larger else "bounded against unbounded")
-        )
+    r_iso, r_aniso = _runaway_speeds(isotropic), _runaway_speeds(anisotropic)
+    step = _step(isotropic)
+    if r_iso.size and r_aniso.size:
+        l_iso, l_aniso = r_iso.size * step, r_aniso.size * _step(anisotropic)
+        larger = l_aniso > l_iso + 0.5 * step
+        size = f"runs away over {l_aniso:.3g} of speed against {l_iso:.3g}"
+    elif r_iso.size or r_aniso.size:
+        larger = bool(r_aniso.size)
+        size = "runs away against bounded" if larger else "bounded against runs away"
     else:
         larger = aniso.value >= (1.0 + AMPLITUDE_MARGIN) * iso.value
         size = f"max {aniso.value:.3g} against {iso.value:.3g}"
-    lower = aniso.speed < iso.speed - 0.5 * _step(isotropic)
+    s_iso = float(r_iso.min()) if r_iso.size else iso.speed
+    s_aniso = float(r_aniso.min()) if r_aniso.size else aniso.speed
+    lower = s_aniso < s_iso - 0.5 * step
+
+    def where(runaway: np.ndarray, speed: float) -> str:
+        return f"{'runaway from' if runaway.size else 'peak at'} {speed:.3g}"
+
     reason = (
         f"{'larger' if larger else 'not larger'} ({size}), "
-        f"{'at lower speed' if lower else 'not at lower speed'} ({aniso.speed:.3g} against {iso.speed:.3g})"
+        f"{'at lower speed' if lower else 'not at lower speed'} ({where(r_aniso, s_aniso)} against {where(r_iso, s_iso)})"
     )
     return _by_holds(int(larger) + int(lower), 2), reason
 
@@ -473,37 +501,53 @@ class Row:
         return f"| {self.number} | {self.statement} | **{self.verdict}** | {cells} | {self.reason} |"
 
 
-def _rel(peak: Peak) -> str:
-    return f"rotor relative to the wing: {peak.text()}"
+@dataclass(frozen=True)
+class Runs:
+    """The datasets of one damping convention: sweeps and orbit grids by formulation, anisotropic sweeps."""
 
+    sweeps: dict[str, xr.Dataset]
+    orbits: dict[str, xr.Dataset]
+    anisotropic: dict[str, xr.Dataset]
 
-def statement_rows(runs: dict, convention: str) -> list[Row]:
-    """The eight statements of the paper, judged on the runs of one damping convention."""
-    get = {f: runs[(f, convention)][0] for f in FORMULATIONS}
-    orbits = {f: runs[(f, convention)][1] for f in FORMULATIONS}
-    paper, coupled, rs = get["paper"], get["coupled"], get["rotor-stator"]
-    rows = []
-
-    wing = {"paper": _peak(paper, "wing_max", undamped=_undamped_wing(paper)), "coupled": _peak(coupled, "wing_max")}
-    verdict = REPRODUCED if _near(wing["paper"], PAPER_WING_PEAK) else DIFFERS
-    rows.append(
-        Row(
-            1,
-            f"the wing/engine resonance is near Omega/omega_r = {PAPER_WING_PEAK} (Fig. 3)",
-            verdict,
-            {
-                "paper": f"wing {wing['paper'].text()}",
-                "coupled": f"wing {wing['coupled'].text()}",
-                "rotor-stator": "no wing",
-            },
-            f"the printed model's wing peaks at {wing['paper'].speed:.3g}"
-            f" ({'within' if verdict == REPRODUCED else 'not within'} {PEAK_TOLERANCE:g} of {PAPER_WING_PEAK});"
-            f" coupled to the engine (`coupled`) the engine mass loads the wing and its peak moves to"
-            f" {wing['coupled'].speed:.3g}",
+    @classmethod
+    def of(cls, runs: dict, convention: str) -> Runs:
+        return cls(
+            {f: runs[(f, convention)][0] for f in FORMULATIONS},
+            {f: runs[(f, convention)][1] for f in FORMULATIONS},
+            {f: runs[(f, convention, ANISOTROPIC)][0] for f in ANISOTROPIC_FORMULATIONS},
         )
+
+
+def _wing_peaks(r: Runs) -> dict[str, Peak]:
+    paper = r.sweeps["paper"]
+    return {
+        "paper": _peak(paper, "wing_max", undamped=_undamped_wing(paper)),
+        "coupled": _peak(r.sweeps["coupled"], "wing_max"),
+    }
+
+
+def _s1_wing_resonance(r: Runs) -> Row:
+    wing = _wing_peaks(r)
+    verdict = REPRODUCED if _near(wing["paper"], PAPER_WING_PEAK) else DIFFERS
+    return Row(
+        1,
+        f"the wing/engine resonance is near Omega/omega_r = {PAPER_WING_PEAK} (Fig. 3)",
+        verdict,
+        {
+            "paper": f"wing {wing['paper'].text()}",
+            "coupled": f"wing {wing['coupled'].text()}",
+            "rotor-stator": "no wing",
+        },
+        f"the printed model's wing peaks at {wing['paper'].speed:.3g}"
+        f" ({'within' if verdict == REPRODUCED else 'not within'} {PEAK_TOLERANCE:g} of {PAPER_WING_PEAK});"
+        f" coupled to the engine (`coupled`) the engine mass loads the wing and its peak moves to"
+        f" {wing['coupled'].speed:.3g}",
     )
 
-    cfg = config_from_dataset(paper)
+
+def _s2_wing_frequency(r: Runs) -> Row:
+    wing = _wing_peaks(r)
+    cfg = config_from_dataset(r.sweeps["paper"])
     own = math.sqrt(cfg.wing.stiffness_ratio / cfg.wing.mass_ratio)
     if _near(wing["paper"], PAPER_WING_FREQUENCY):
         verdict, why = REPRODUCED, "the wing peaks at the printed frequency"
@@ -515,21 +559,23 @@ def statement_rows(runs: dict, convention: str) -> list[Row]:
             f" {PAPER_WING_FREQUENCY:.3f}"
         )
     else:
-        verdict, why = DIFFERS, f"the wing peaks at {wing['paper'].speed:.3g}, neither at 1.370 nor at 1/1.370"
-    rows.append(
-        Row(
-            2,
-            f"the wing natural frequency is {PAPER_WING_FREQUENCY:.3f} (printed)",
-            verdict,
-            {
-                "paper": f"wing peak at {wing['paper'].speed:.3g}; sqrt(kappa_w/gamma_w) = {own:.3f}",
-                "coupled": f"wing peak at {wing['coupled'].speed:.3g} (wing loaded by the engine)",
-                "rotor-stator": "no wing",
-            },
-            why,
-        )
+        verdict = DIFFERS
+        why = f"the wing peaks at {wing['paper'].speed:.3g}, neither at {PAPER_WING_FREQUENCY:.3f} nor at its inverse"
+    return Row(
+        2,
+        f"the wing natural frequency is {PAPER_WING_FREQUENCY:.3f} (printed)",
+        verdict,
+        {
+            "paper": f"wing peak at {wing['paper'].speed:.3g}; sqrt(kappa_w/gamma_w) = {own:.3f}",
+            "coupled": f"wing peak at {wing['coupled'].speed:.3g} (wing loaded by the engine)",
+            "rotor-stator": "no wing",
+        },
+        why,
     )
 
+
+def _s3_no_wing_maximum(r: Runs) -> Row:
+    rs = r.sweeps["rotor-stator"]
     rotor, stator = _peak(rs, "rotor_max"), _peak(rs, "stator_max")
     if rotor.unbounded:
         verdict = DIFFERS
@@ -542,100 +588,107 @@ def statement_rows(runs: dict, convention: str) -> list[Row]:
     else:
         verdict = DIFFERS
         why = f"the no-wing rotor peaks at {rotor.speed:.3g}, {rotor.speed - PAPER_NO_WING_PEAK:+.2g} from {PAPER_NO_WING_PEAK}"
-    rows.append(
-        Row(
-            3,
-            f"without the wing the rotor/stator maximum is near {PAPER_NO_WING_PEAK}",
-            verdict,
-            {
-                "paper": _rel(_peak(paper, "rotor_rel_max")),
-                "coupled": _rel(_peak(coupled, "rotor_rel_max")),
-                "rotor-stator": f"rotor {rotor.text()}; stator {stator.text()}",
-            },
-            why,
-        )
+    return Row(
+        3,
+        f"without the wing the rotor/stator maximum is near {PAPER_NO_WING_PEAK}",
+        verdict,
+        {
+            "paper": f"rotor relative to the wing: {_peak(r.sweeps['paper'], 'rotor_rel_max').text()}",
+            "coupled": f"rotor relative to the wing: {_peak(r.sweeps['coupled'], 'rotor_rel_max').text()}",
+            "rotor-stator": f"rotor {rotor.text()}; stator {stator.text()}",
+        },
+        why,
     )
 
-    by_construction = (
-        "the printed equations give the no-wing rub with the wing (docs/theory.md §2.1, §2.4), so the paper's model"
-        " cannot show it"
+
+BY_CONSTRUCTION = (
+    "the printed equations give the no-wing rub with the wing (docs/theory.md §2.1, §2.4), so the paper's model"
+    " cannot show it"
+)
+
+
+def _wing_effect(r: Runs, number: int, statement: str, reading, cells: dict[str, str]) -> Row:
+    """A statement about the wing's effect on the rub: ``reading(with wing, without)`` on the paper's model.
+
+    Where the paper's model shows no effect, as its printed equations imply, the verdict is
+    `NOT_TESTABLE`; the reason always gives the reading of the ``coupled`` model.
+    """
+    word, effect, why = reading(r.sweeps["paper"], r.sweeps["rotor-stator"])
+    c_word, _, c_why = reading(r.sweeps["coupled"], r.sweeps["rotor-stator"])
+    if effect:
+        return Row(number, statement, word, cells, f"paper's model: {why}; `coupled`: {c_word}, {c_why}")
+    return Row(number, statement, NOT_TESTABLE, cells, f"{BY_CONSTRUCTION}; `coupled`: {c_word}, {c_why}")
+
+
+def _s4_contact_range(r: Runs) -> Row:
+    cells = {f: _contact(ds).text() for f, ds in r.sweeps.items()}
+    return _wing_effect(r, 4, "the contact range is wider with the wing", contact_reading, cells)
+
+
+def _s5_no_new_behaviour(r: Runs) -> Row:
+    cells = {f: ", ".join(f"{k}: {v}" for k, v in sorted(_regimes(ds).items())) for f, ds in r.sweeps.items()}
+    return _wing_effect(r, 5, "the wing brings no new nonlinear behaviour", regime_reading, cells)
+
+
+def _s6_orbit_jump(r: Runs) -> Row:
+    jumps = {f: _jump(r.orbits[f], r.sweeps[f]) for f in FORMULATIONS}
+    jp, jr, jc = jumps["paper"], jumps["rotor-stator"], jumps["coupled"]
+    return Row(
+        6,
+        "with the wing the orbits jump between 0.4 and 0.8 and have no maximum over 0.4-2 (Fig. 4)",
+        _by_holds(int(jp.jumps) + int(not jp.interior), 2),
+        {f: j.text() for f, j in jumps.items()},
+        f"the printed model's orbits {'jump' if jp.jumps else 'do not jump'} (x{jp.largest_step:.3g} in one step; "
+        f"without the wing x{jr.largest_step:.3g}) and "
+        + (f"have an interior maximum: {jp.peak.text()}" if jp.interior else "have no interior maximum")
+        + f"; `coupled`: x{jc.largest_step:.3g}, {jc.peak.text()}",
     )
 
-    def decoupled(number: int, statement: str, reading, cells: dict[str, str]) -> Row:
-        word, effect, why = reading(paper, rs)
-        c_word, _, c_why = reading(coupled, rs)
-        if effect:
-            return Row(number, statement, word, cells, f"paper's model: {why}; `coupled`: {c_word}, {c_why}")
-        return Row(number, statement, NOT_TESTABLE, cells, f"{by_construction}; `coupled`: {c_word}, {c_why}")
 
-    contact = {f: _contact(get[f]) for f in FORMULATIONS}
-    rows.append(
-        decoupled(
-            4, "the contact range is wider with the wing", contact_reading, {f: contact[f].text() for f in FORMULATIONS}
-        )
-    )
+def _s7_spectrum(r: Runs) -> Row:
+    cells = {f: f"{_spectral_lines(ds):.3g} rotor lines; stator/rotor {_share_text(ds)}" for f, ds in r.sweeps.items()}
+    statement = "with the wing the spectrum is denser and the stator's share larger (Figs. 6-7)"
+    return _wing_effect(r, 7, statement, spectrum_reading, cells)
 
-    regimes = {f: _regimes(get[f]) for f in FORMULATIONS}
-    rows.append(
-        decoupled(
-            5,
-            "the wing brings no new nonlinear behaviour",
-            regime_reading,
-            {f: ", ".join(f"{k}: {v}" for k, v in sorted(regimes[f].items())) for f in FORMULATIONS},
-        )
-    )
 
-    jumps = {f: _jump(orbits[f], get[f]) for f in FORMULATIONS}
-    jp, jr = jumps["paper"], jumps["rotor-stator"]
-    verdict = _by_holds(int(jp.jumps) + int(not jp.interior), 2)
-    rows.append(
-        Row(
-            6,
-            "with the wing the orbits jump between 0.4 and 0.8 and have no maximum over 0.4-2 (Fig. 4)",
-            verdict,
-            {f: jumps[f].text() for f in FORMULATIONS},
-            f"the printed model's orbits {'jump' if jp.jumps else 'do not jump'} (x{jp.largest_step:.3g} in one step; "
-            f"without the wing x{jr.largest_step:.3g}) and "
-            + (f"have an interior maximum: {jp.peak.text()}" if jp.interior else "have no interior maximum")
-            + f"; `coupled`: x{jumps['coupled'].largest_step:.3g}, {jumps['coupled'].peak.text()}",
-        )
-    )
-
-    rows.append(
-        decoupled(
-            7,
-            "with the wing the spectrum is denser and the stator's share larger (Figs. 6-7)",
-            spectrum_reading,
-            {
-                f: f"{_spectral_lines(get[f]):.3g} rotor lines; stator/rotor {_stator_share(get[f]):.3g}"
-                for f in FORMULATIONS
-            },
-        )
-    )
-
+def _s8_anisotropy(r: Runs) -> Row:
+    kx, ky = ANISOTROPIC_ROTOR["stiffness_xy"]
     cells = {"paper": "not run (its rub is the rotor-stator one)"}
     readings = {}
-    kx, ky = ANISOTROPIC_ROTOR["stiffness_xy"]
-    for f in ANISOTROPIC_FORMULATIONS:
-        iso, aniso = get[f], runs[(f, convention, ANISOTROPIC)][0]
+    for f, aniso in r.anisotropic.items():
+        iso = r.sweeps[f]
         readings[f] = anisotropy_reading(iso, aniso)
         what = "rotor" if f == "rotor-stator" else "rotor relative to the wing"
         cells[f] = (
             f"{what}, isotropic: {_peak(iso, ANISOTROPY_VAR).text()}; "
             f"k_x, k_y = {kx:g}, {ky:g}: {_peak(aniso, ANISOTROPY_VAR).text()}"
         )
-    word, why = readings["rotor-stator"]
-    c_word, c_why = readings["coupled"]
-    rows.append(
-        Row(
-            8,
-            "rotor non-isotropy brings larger amplitudes at lower speed (abstract)",
-            word,
-            cells,
-            f"no-wing rotor with k_x, k_y = {kx:g}, {ky:g} k_r: {why}; `coupled`: {c_word}, {c_why}",
-        )
+    (word, why), (c_word, c_why) = readings["rotor-stator"], readings["coupled"]
+    return Row(
+        8,
+        "rotor non-isotropy brings larger amplitudes at lower speed (abstract)",
+        word,
+        cells,
+        f"no-wing rotor with k_x, k_y = {kx:g}, {ky:g} k_r: {why}; `coupled`: {c_word}, {c_why}",
     )
-    return rows
+
+
+STATEMENTS = (
+    _s1_wing_resonance,
+    _s2_wing_frequency,
+    _s3_no_wing_maximum,
+    _s4_contact_range,
+    _s5_no_new_behaviour,
+    _s6_orbit_jump,
+    _s7_spectrum,
+    _s8_anisotropy,
+)
+
+
+def statement_rows(runs: dict, convention: str) -> list[Row]:
+    """The paper's statements, each judged on the runs of one damping convention."""
+    r = Runs.of(runs, convention)
+    return [statement(r) for statement in STATEMENTS]
 
 
 def _unbounded_notes(runs: dict, convention: str) -> list[str]:
