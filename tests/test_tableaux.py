@@ -247,3 +247,46 @@ def test_dense_output_matches_scipy(scipy_method, method, y0):
         _dense(y_start, np.ascontiguousarray(K), h, x, tab.p, w, 2, out)  # the compiled routine
         np.testing.assert_allclose(out, sol(t_old + x * h), rtol=1e-13, atol=1e-14)
     np.testing.assert_allclose(y_start + h * dense_weights(tab, 1.0) @ K, solver.y, rtol=1e-13, atol=1e-14)
+
+
+# --------------------------------------------------------------------------
+# the per-user cache file
+# --------------------------------------------------------------------------
+
+
+def _fresh_tableau(name):
+    from rubdyn.timeint import tableaux
+
+    tableaux.get_tableau.cache_clear()
+    return tableaux.get_tableau(name)
+
+
+@pytest.mark.parametrize("damage", ["scaled", "truncated", "digest-removed"])
+def test_a_damaged_cache_file_is_rebuilt(tmp_path, monkeypatch, damage):
+    """Edited coefficients, a cut-off file or a file without its digest are not used: the file is rebuilt."""
+    from rubdyn.timeint import tableaux
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    try:
+        _fresh_tableau("dop853")
+        path = tableaux._cache_file("dop853")
+        assert path.is_file()
+        with np.load(path) as data:
+            arrays = {k: data[k] for k in data.files}
+        if damage == "scaled":
+            arrays["b"] = arrays["b"] * 1.001
+            arrays["a"] = arrays["a"] * 1.001
+            np.savez(path, **arrays)
+        elif damage == "truncated":
+            path.write_bytes(path.read_bytes()[:200])
+        else:
+            del arrays["sha256"]
+            np.savez(path, **arrays)
+        tab = _fresh_tableau("dop853")
+        np.testing.assert_array_equal(tab.b, DOP853.B)
+        np.testing.assert_array_equal(tab.a[: DOP853.n_stages, : DOP853.n_stages], DOP853.A)
+        with np.load(path) as data:  # rebuilt: the file now holds scipy's coefficients again
+            np.testing.assert_array_equal(data["b"], DOP853.B)
+            assert "sha256" in data.files
+    finally:
+        tableaux.get_tableau.cache_clear()

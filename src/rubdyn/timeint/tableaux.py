@@ -13,12 +13,17 @@ DOP853's nested interpolant is expanded once into the ``p`` form above.
 Importing ``scipy.integrate`` costs about 0.3 s, a sixth of a CLI call, so
 the assembled arrays are kept in a small per-user cache file keyed by the
 scipy version (``$XDG_CACHE_HOME/rubdyn``) and read from there afterwards.
+The file carries a SHA-256 digest of its arrays; a file whose arrays do not
+match their digest (corrupted, edited, truncated) is ignored and rebuilt, so
+a damaged cache can never change the coefficients a run uses.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 import tempfile
+import zipfile
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -154,46 +159,73 @@ def _dop853() -> Tableau:
 BUILDERS = {"dopri5": _dopri5, "dop853": _dop853}
 METHODS = tuple(BUILDERS)
 _ARRAYS = ("a", "c", "b", "e5", "e3", "p")
+_CACHED = ("meta", *_ARRAYS)
 
 
 def _cache_file(name: str) -> Path:
     import scipy
 
     root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "rubdyn"
-    return root / f"tableau-{name}-scipy{scipy.__version__}-v2.npz"
+    return root / f"tableau-{name}-scipy{scipy.__version__}-v3.npz"
 
 
-@cache
-def get_tableau(name: str) -> Tableau:
-    """The tableau of ``name`` (``"dop853"`` or ``"dopri5"``), from the cache file if present."""
-    path = _cache_file(name)
+def _digest(arrays: dict[str, np.ndarray]) -> np.ndarray:
+    """SHA-256 of the cached arrays (name, dtype, shape and bytes of each), as 32 uint8."""
+    h = hashlib.sha256()
+    for key in _CACHED:
+        arr = np.ascontiguousarray(arrays[key])
+        h.update(f"{key}:{arr.dtype.str}:{arr.shape};".encode())
+        h.update(arr.tobytes())
+    return np.frombuffer(h.digest(), dtype=np.uint8)
+
+
+def _read_cache(path: Path, name: str) -> Tableau | None:
+    """The tableau stored at ``path``, or None if it is missing, unreadable or fails its digest."""
     try:
         with np.load(path, allow_pickle=False) as data:
-            kwargs = {k: data[k] for k in _ARRAYS}
-            meta = data["meta"]
-        tab = Tableau(
-            name=name,
-            order=int(meta[0]),
-            n_stages=int(meta[1]),
-            use_e3=bool(meta[2]),
-            err_exponent=float(meta[3]),
-            pi_alpha=float(meta[4]),
-            pi_beta=float(meta[5]),
-            **kwargs,
-        )
-        return tab
-    except (OSError, KeyError, ValueError):
-        pass
-    tab = BUILDERS[name]()
+            arrays = {k: data[k] for k in _CACHED}
+            stored = data["sha256"]
+    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile):
+        return None
+    if not np.array_equal(stored, _digest(arrays)):
+        return None
+    meta = arrays.pop("meta")
+    return Tableau(
+        name=name,
+        order=int(meta[0]),
+        n_stages=int(meta[1]),
+        use_e3=bool(meta[2]),
+        err_exponent=float(meta[3]),
+        pi_alpha=float(meta[4]),
+        pi_beta=float(meta[5]),
+        **arrays,
+    )
+
+
+def _write_cache(path: Path, tab: Tableau) -> None:
+    """Store ``tab`` with its digest at ``path`` atomically; a cache that cannot be written is skipped."""
     meta = np.array([tab.order, tab.n_stages, float(tab.use_e3), tab.err_exponent, tab.pi_alpha, tab.pi_beta])
+    arrays = {"meta": meta, **{k: getattr(tab, k) for k in _ARRAYS}}
+    tmp = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz")
         with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, meta=meta, **{k: getattr(tab, k) for k in _ARRAYS})
+            np.savez(fh, sha256=_digest(arrays), **arrays)
         os.replace(tmp, path)
     except OSError:
-        pass
+        if tmp is not None:
+            Path(tmp).unlink(missing_ok=True)
+
+
+@cache
+def get_tableau(name: str) -> Tableau:
+    """The tableau of ``name`` (``"dop853"`` or ``"dopri5"``), from the cache file if it is intact."""
+    path = _cache_file(name)
+    tab = _read_cache(path, name)
+    if tab is None:
+        tab = BUILDERS[name]()
+        _write_cache(path, tab)
     return tab
 
 
