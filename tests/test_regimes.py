@@ -108,3 +108,58 @@ def test_classify_rules() -> None:
         "runaway",
         "failed",
     }
+
+
+def _spread_by_full_distance_matrix(points: np.ndarray, neighbours: int = 6) -> float:
+    """The section spread written out with the full N x N distance matrix (the definition)."""
+    pts = np.asarray(points, dtype=float)
+    extent = pts.max(axis=0) - pts.min(axis=0)
+    keep = extent > 1e-6 * max(extent.max(), 1e-300)
+    if not keep.any():
+        return 0.0
+    x = (pts[:, keep] - pts[:, keep].mean(axis=0)) / extent[keep]
+    dist = np.linalg.norm(x[:, None, :] - x[None, :, :], axis=-1)
+    ratios = []
+    for row in dist:
+        near = np.argsort(row)[: neighbours + 1]
+        sv = np.linalg.svd(x[near] - x[near].mean(axis=0), compute_uv=False)
+        if sv[0] > 0:
+            ratios.append(sv[1] / sv[0])
+    return float(np.median(ratios)) if ratios else 0.0
+
+
+def _point_sets():
+    rng = np.random.default_rng(7)
+    t = np.arange(400) * 2 * np.pi * 0.618034
+    yield "torus section", np.column_stack([np.cos(t), np.sin(t), 0.3 * np.cos(2 * t), 0.1 * np.sin(3 * t)])
+    yield "cloud", rng.normal(size=(300, 5))
+    yield "lattice (ties)", rng.integers(0, 3, size=(200, 4)).astype(float)
+    half = rng.normal(size=(60, 5))
+    yield "duplicated points", np.vstack([half, half])
+    yield "a constant coordinate", np.column_stack([rng.normal(size=(100, 3)), np.ones(100)])
+
+
+def test_section_spread_equals_the_full_distance_matrix_definition() -> None:
+    from rubdyn.post.regimes import section_spread
+
+    for name, pts in _point_sets():
+        assert section_spread(pts) == _spread_by_full_distance_matrix(pts), name
+
+
+def test_section_spread_memory_is_linear_in_the_points() -> None:
+    """3000 points: the N x N x d difference array alone would be 216 MB; the measure needs a few MB."""
+    import tracemalloc
+
+    from rubdyn.post.regimes import section_spread
+
+    rng = np.random.default_rng(3)
+    t = np.arange(3000) * 2 * np.pi * 0.618034
+    pts = np.column_stack([np.cos(t), np.sin(t), 0.3 * np.cos(2 * t)]) + 1e-3 * rng.normal(size=(3000, 3))
+    tracemalloc.start()
+    try:
+        value = section_spread(pts)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert 0.0 < value < 1.0
+    assert peak < 20e6, f"peak {peak / 1e6:.0f} MB"

@@ -1,6 +1,6 @@
 """Regime labels of a steady window, from the stroboscopic map and the spectrum.
 
-The classifier (DESIGN.md section 2), in order:
+The classifier (docs/theory.md §7), in order:
 
 1. ``runaway`` -- the run reached ``solver.runaway_amplitude`` (dry whip);
    ``failed`` -- any other numerical failure (step collapse, step limit).
@@ -47,10 +47,49 @@ REGIMES = (
 )
 CHAOTIC_SPECTRAL_SPREAD = 0.01
 NEIGHBOURS = 6
+SPARE_NEIGHBOURS = 4  # extra KD-tree candidates per point, so ties at the edge are seen
+TREE_ROUNDING = 1e-9  # relative bound on the difference of the KD-tree's distances from numpy's
+
+
+def _nearest(x: np.ndarray) -> np.ndarray:
+    """Indices of the ``NEIGHBOURS + 1`` nearest points of every point (itself first), nearest first.
+
+    The same indices, in the same order, as ``np.argsort`` of the row of the
+    full Euclidean distance matrix, in O(N) memory: a KD-tree proposes
+    ``NEIGHBOURS + 1 + SPARE_NEIGHBOURS`` candidates, their distances are
+    recomputed exactly as the matrix would hold them, and a row is taken from
+    them only if its ``NEIGHBOURS + 1`` smallest distances are distinct and
+    clear of every other point by more than the tree's rounding; the rare
+    other rows (duplicate points, ties) sort their full distance row.
+    """
+    from scipy.spatial import cKDTree
+
+    n = x.shape[0]
+    k = NEIGHBOURS + 1
+    if not np.isfinite(x).all():  # no tree on non-finite coordinates: every row the plain way
+        return np.array([np.argsort(np.linalg.norm(x[i][None, :] - x, axis=-1))[:k] for i in range(n)])
+    n_cand = min(n, k + SPARE_NEIGHBOURS)
+    tree_dist, cand = cKDTree(x).query(x, k=n_cand)
+    exact = np.linalg.norm(x[:, None, :] - x[cand], axis=-1)
+    order = np.argsort(exact, axis=1, kind="stable")
+    cand = np.take_along_axis(cand, order, axis=1)
+    exact = np.take_along_axis(exact, order, axis=1)
+    head = exact[:, :k]
+    distinct = np.all(np.diff(head, axis=1) > 0.0, axis=1)
+    clear_rest = exact[:, k] > head[:, -1] if n_cand > k else np.ones(n, bool)
+    clear_tree = head[:, -1] < tree_dist[:, -1] * (1.0 - TREE_ROUNDING) if n_cand < n else np.ones(n, bool)
+    near = cand[:, :k].copy()
+    for i in np.flatnonzero(~(distinct & clear_rest & clear_tree)):
+        near[i] = np.argsort(np.linalg.norm(x[i][None, :] - x, axis=-1))[:k]
+    return near
 
 
 def section_spread(points: np.ndarray) -> float:
-    """Median thickness (second/first singular value) of nearest-neighbour patches of a point set."""
+    """Median thickness (second/first singular value) of nearest-neighbour patches of a point set.
+
+    Memory is linear in the number of points (`_nearest`), so long records
+    (``solver.record_periods`` in the tens of thousands) are measured too.
+    """
     pts = np.asarray(points, dtype=float)
     if pts.shape[0] < NEIGHBOURS + 2:
         return float("nan")
@@ -59,10 +98,8 @@ def section_spread(points: np.ndarray) -> float:
     if not keep.any():
         return 0.0
     x = (pts[:, keep] - pts[:, keep].mean(axis=0)) / extent[keep]
-    dist = np.linalg.norm(x[:, None, :] - x[None, :, :], axis=-1)
     ratios = []
-    for i in range(x.shape[0]):
-        near = np.argsort(dist[i])[: NEIGHBOURS + 1]
+    for near in _nearest(x):
         patch = x[near] - x[near].mean(axis=0)
         sv = np.linalg.svd(patch, compute_uv=False)
         if sv[0] > 0:
