@@ -172,7 +172,8 @@ def test_runaway_is_reported_not_an_amplitude(tmp_path: Path) -> None:
 
 def test_step_limit_failure_is_a_clear_message(tmp_path: Path) -> None:
     cfg = tmp_path / "short.toml"
-    cfg.write_text("[solver]\nmax_steps = 100\n")
+    # enough steps to pass the up-front budget check (rubdyn.limits), too few to finish
+    cfg.write_text("[solver]\nmax_steps = 1000\n")
     res = run("simulate", str(cfg), "--speed", "0.8")
     assert res.returncode == 1
     assert "speed 0.8" in res.stderr and "step limit" in res.stderr and "t =" in res.stderr

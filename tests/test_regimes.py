@@ -84,7 +84,7 @@ def test_chaotic_has_positive_exponent() -> None:
 def test_runaway_and_failed() -> None:
     whip = run("rotor-stator", 1.0, solver={"initial": "linear"})
     assert whip.attrs["regime"] == "runaway"
-    failed = run("rotor-stator", 0.8, solver={"max_steps": 100})
+    failed = run("rotor-stator", 0.8, solver={"max_steps": 1000})
     assert failed.attrs["regime"] == "failed"
 
 

@@ -12,6 +12,7 @@ import xarray as xr
 from rubdyn.config.schema import Config
 from rubdyn.errors import ConfigError
 from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
+from rubdyn.limits import check_step_budget
 from rubdyn.model import system as model
 from rubdyn.model.system import contact_record
 from rubdyn.post.metrics import window_metrics
@@ -77,6 +78,13 @@ def steady_args(cfg: Config, system: model.System, warm: bool = False) -> tuple:
     )
 
 
+def _check_budget(cfg: Config, system: model.System, omega: float) -> None:
+    """Refuse a run at ``omega`` that cannot finish inside ``solver.max_steps`` (`rubdyn.limits`)."""
+    s = cfg.solver
+    periods = s.transient_periods + s.record_periods
+    check_step_budget(s.method, system.lin, system.frc, omega, periods, s.max_steps)
+
+
 def simulate(cfg: Config, speed: float, *, state0: np.ndarray | None = None) -> xr.Dataset:
     """Steady time response at ``speed = Omega/omega_r``.
 
@@ -88,6 +96,7 @@ def simulate(cfg: Config, speed: float, *, state0: np.ndarray | None = None) -> 
     """
     omega = check_speed(speed)
     system = model.build(cfg)
+    _check_budget(cfg, system, omega)
     y = model.initial_state(cfg, omega, system) if state0 is None else np.array(state0, dtype=float)
     if y.shape != (system.n_state,):
         raise ConfigError(f"state0 must have {system.n_state} entries for '{cfg.formulation}', got {y.shape}")
@@ -121,6 +130,8 @@ def simulate_batch(cfg: Config, speeds, *, states0: np.ndarray | None = None) ->
     """
     omegas = np.array([check_speed(v) for v in np.atleast_1d(speeds)], dtype=float)
     system = model.build(cfg)
+    if omegas.size:
+        _check_budget(cfg, system, float(omegas.min()))
     if states0 is None:
         y = np.array([model.initial_state(cfg, w, system) for w in omegas])
     else:

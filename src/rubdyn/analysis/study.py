@@ -52,6 +52,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from rubdyn.analysis.sweep import speed_grid, sweep
 from rubdyn.config.schema import Config, _format_error, config_from_dict, read_toml
 from rubdyn.errors import ConfigError, RubdynError
+from rubdyn.limits import MAX_STUDY_TASKS, check_study_size
 from rubdyn.post.regimes import REGIMES
 
 TASK_VARIABLES = (
@@ -140,7 +141,7 @@ class SampledParameter(_Strict):
 
 class Sampling(_Strict):
     method: Literal["lhs", "monte-carlo"] = "lhs"
-    samples: Annotated[int, Field(ge=1, le=10_000_000)] = 64
+    samples: Annotated[int, Field(ge=1, le=MAX_STUDY_TASKS)] = 64
     seed: int = 0
     parameter: list[SampledParameter]
 
@@ -187,6 +188,7 @@ class Study:
             self.names = [a.name for a in spec.axis]
             self.axes = {a.name: a.grid() for a in spec.axis}
             self.shape = tuple(v.size for v in self.axes.values())
+            self._check_size(math.prod(self.shape))
             self.values = np.array(list(itertools.product(*self.axes.values())), dtype=object).reshape(
                 -1, len(self.names)
             )
@@ -194,6 +196,7 @@ class Study:
             sp = spec.sampling
             self.names = [p.name for p in sp.parameter]
             self.shape = (sp.samples,)
+            self._check_size(sp.samples)
             u = _uniforms(sp.method, sp.samples, len(self.names), sp.seed)
             self.values = np.column_stack([p.transform(u[:, k]) for k, p in enumerate(sp.parameter)])
         if len(set(self.names)) != len(self.names):
@@ -205,12 +208,17 @@ class Study:
             for name, grid in self.axes.items():
                 for value in grid:
                     data = json.loads(json.dumps(self.base_data))
-                    _set(data, name, value if isinstance(value, str) else float(value))
+                    _set(data, name, str(value) if isinstance(value, str) else float(value))
                     try:
                         Config.model_validate(data)
                     except ValidationError as exc:
                         raise ConfigError(f"{source}: parameter '{name}': {_format_error(exc)}") from None
         self.n_tasks = self.values.shape[0]
+
+    def _check_size(self, n_tasks: int) -> None:
+        """Refuse a study too large to hold its task list and store template (`rubdyn.limits`)."""
+        n_variables = len(TASK_VARIABLES)
+        check_study_size(self.source, n_tasks, len(self.directions), self.speeds.size, n_variables)
 
     @property
     def sampled(self) -> bool:
@@ -220,7 +228,7 @@ class Study:
         """The config of task ``task``."""
         data = json.loads(json.dumps(self.base_data))
         for name, value in zip(self.names, self.values[task]):
-            _set(data, name, value if isinstance(value, str) else float(value))
+            _set(data, name, str(value) if isinstance(value, str) else float(value))
         try:
             return Config.model_validate(data)
         except ValidationError as exc:

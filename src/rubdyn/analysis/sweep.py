@@ -31,6 +31,7 @@ from rubdyn.analysis.simulate import check_speed, control_args, method_args, ste
 from rubdyn.config.schema import Config
 from rubdyn.errors import ConfigError
 from rubdyn.io import LENGTH_UNITS, provenance
+from rubdyn.limits import MAX_SPEEDS, check_speed_count, check_step_budget, check_sweep_size
 from rubdyn.model import system as model
 from rubdyn.post.metrics import window_metrics
 from rubdyn.post.spectrum import full_spectrum_lines
@@ -48,7 +49,7 @@ from rubdyn.timeint.steady import (
 
 DIRECTION_CHOICES = ("up", "down", "both", "cold")
 KEEP_CHOICES = ("orbits", "spectra")
-MAX_POINTS = 1_000_000
+MAX_POINTS = MAX_SPEEDS
 SPECTRUM_MAX_ORDER = 5.0
 STROBE_DOFS = ("rotor_x", "rotor_y", "stator_x", "stator_y", "wing_y")
 
@@ -62,9 +63,10 @@ def speed_grid(start: float, stop: float, step: float) -> np.ndarray:
     step = check_speed(step, "--step")
     if stop < start:
         raise ConfigError(f"--stop ({stop:g}) must be >= --start ({start:g})")
-    count = int(math.floor((stop - start) / step + 0.1)) + 1
-    if count > MAX_POINTS:
-        raise ConfigError(f"--step {step:g} gives {count} speeds; at most {MAX_POINTS} allowed")
+    ratio = (stop - start) / step  # inf if the step is too small to divide the range at all
+    count = int(math.floor(ratio + 0.1)) + 1 if ratio < 2 * MAX_SPEEDS else ratio + 1
+    check_speed_count(count, step)
+    count = int(count)
     return np.round(start + step * np.arange(count), 12)
 
 
@@ -72,6 +74,14 @@ def _directions(direction: str) -> tuple[str, ...]:
     if direction not in DIRECTION_CHOICES:
         raise ConfigError(f"--direction must be one of {', '.join(DIRECTION_CHOICES)}, got {direction!r}")
     return ("up", "down") if direction == "both" else (direction,)
+
+
+def _keep(keep: Iterable[str]) -> set[str]:
+    keep = set(keep)
+    unknown = keep - set(KEEP_CHOICES)
+    if unknown:
+        raise ConfigError(f"--keep must be among {', '.join(KEEP_CHOICES)}, got {', '.join(sorted(unknown))}")
+    return keep
 
 
 class _Store:
@@ -295,6 +305,31 @@ def _cold(store, j, cfg, system, workers, progress, stop) -> None:
         numba.set_num_threads(previous_threads)
 
 
+def check_sweep(
+    cfg: Config,
+    speeds: np.ndarray,
+    direction: str,
+    keep: Iterable[str] = (),
+    workers: int | None = None,
+    system: model.System | None = None,
+) -> None:
+    """Refuse, before anything runs, a sweep whose results do not fit in memory or whose slowest
+    point cannot finish inside ``solver.max_steps`` (`rubdyn.limits`)."""
+    directions = _directions(direction)
+    keep = _keep(keep)
+    system = model.build(cfg) if system is None else system
+    workers = numba.config.NUMBA_NUM_THREADS if workers is None else max(int(workers), 1)
+    s = cfg.solver
+    speeds = np.asarray(speeds, dtype=float)
+    buffers = max(4 * workers, 8) if "cold" in directions else len(directions)
+    check_sweep_size(speeds.size, len(directions), s.record_periods, s.samples_per_period, system.n_dof, keep, buffers)
+    if speeds.size:
+        # the slowest point is the longest run: a cold start unless it ends a down chain
+        warm = directions == ("down",) and speeds.size > 1
+        periods = (s.warm_transient_periods if warm else s.transient_periods) + s.record_periods
+        check_step_budget(s.method, system.lin, system.frc, float(speeds.min()), periods, s.max_steps)
+
+
 def sweep(
     cfg: Config,
     start: float = 0.2,
@@ -317,15 +352,13 @@ def sweep(
     """
     grid = speed_grid(start, stop, step) if speeds is None else np.array([check_speed(v) for v in speeds])
     directions = _directions(direction)
-    keep = set(keep)
-    unknown = keep - set(KEEP_CHOICES)
-    if unknown:
-        raise ConfigError(f"--keep must be among {', '.join(KEEP_CHOICES)}, got {', '.join(sorted(unknown))}")
+    keep = _keep(keep)
     cores = numba.config.NUMBA_NUM_THREADS
     workers = cores if workers is None else int(workers)
     if workers < 1:
         raise ConfigError(f"--workers must be >= 1, got {workers}")
     system = model.build(cfg)
+    check_sweep(cfg, grid, direction, keep, workers, system)
     store = _Store(cfg, system, grid, directions, keep)
     stop_event = threading.Event()
     begin = _time.perf_counter()

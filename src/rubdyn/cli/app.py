@@ -357,7 +357,7 @@ def sweep(
     its period multiple, quasi-periodic, chaotic, runaway, failed) and the phase-0 points.
     Ctrl-C stops at the next finished point and writes what is done.
     """
-    from rubdyn.analysis.sweep import speed_grid
+    from rubdyn.analysis.sweep import check_sweep, speed_grid
     from rubdyn.analysis.sweep import sweep as run
     from rubdyn.io import write_netcdf
     from rubdyn.plots.figures import save_figure, spectrum_map_figure, sweep_figure
@@ -367,6 +367,7 @@ def sweep(
     if spectrum_plot is not None:
         kept.add("spectra")
     grid = speed_grid(start, stop, step)
+    check_sweep(cfg, grid, direction.value, kept, workers)
     directions = ("up", "down") if direction.value == "both" else (direction.value,)
     with _progress_bar() as progress:
         bars = _Bars(progress)

@@ -29,6 +29,7 @@ from pydantic import (
 from pydantic_core import PydanticCustomError
 
 from rubdyn.errors import ConfigError
+from rubdyn.limits import check_record_samples
 
 Formulation = Literal["rotor-stator", "paper", "coupled"]
 FORMULATIONS: tuple[str, ...] = ("rotor-stator", "paper", "coupled")
@@ -199,6 +200,11 @@ class Solver(_Section):
     runaway_amplitude: Positive = 1000.0
     max_steps: Annotated[int, Field(ge=100)] = 50_000_000
     initial: Literal["auto", "linear", "rest"] = "auto"
+
+    @model_validator(mode="after")
+    def _record_fits(self) -> Solver:
+        check_record_samples(self.record_periods, self.samples_per_period)
+        return self
 
 
 class Dimensional(_Section):
