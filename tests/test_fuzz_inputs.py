@@ -83,7 +83,19 @@ HOSTILE_FLOATS = st.sampled_from([0.0, -1.0, 1e-300, 5e-324, 1e300, 1.7e308, -1e
 NUMBERS = st.one_of(HOSTILE_FLOATS, st.floats(allow_nan=True, allow_infinity=True), st.integers(-(10**30), 10**30))
 STRINGS = st.one_of(st.text(max_size=20), st.just("x" * 5000), st.just(""), st.just("\ufeff"))
 SCALARS = st.one_of(NUMBERS, STRINGS, st.booleans())
-VALUES = st.recursive(SCALARS, lambda inner: st.lists(inner, max_size=3), max_leaves=8)
+
+
+def _nested(depth: int) -> list:
+    value: list | int = 1
+    for _ in range(depth):
+        value = [value]
+    return value
+
+
+DEEP = st.integers(2, 200).map(_nested)
+VALUES = st.one_of(st.recursive(SCALARS, lambda inner: st.lists(inner, max_size=3), max_leaves=8), DEEP)
+# text before the tables: a byte-order mark, or an array nested deeper than a recursive parser goes
+PREFIXES = st.sampled_from(["", "\ufeff", "# comment\n", "deep = " + "[" * 3000 + "]" * 3000 + "\n"])
 
 
 def _fields() -> dict[str, list[str]]:
@@ -122,7 +134,7 @@ def toml_text(data: dict) -> str:
     """TOML text of ``data``; values TOML cannot hold (None, mixed nesting) become a quoted string."""
     try:
         return tomli_w.dumps(data)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, RecursionError):
         return "\n".join(f"{k} = {str(v)!r}" for k, v in data.items() if not isinstance(v, dict)) + "\n"
 
 
@@ -139,9 +151,9 @@ def _write(text: str, name: str) -> Path:
 
 
 @SETTINGS
-@given(config_tables(), st.sampled_from(["modes", "simulate"]))
-def test_hostile_config_files(data: dict, command: str) -> None:
-    path = _write(toml_text(data), "config.toml")
+@given(config_tables(), st.sampled_from(["modes", "simulate"]), PREFIXES)
+def test_hostile_config_files(data: dict, command: str, prefix: str) -> None:
+    path = _write(prefix + toml_text(data), "config.toml")
     argv = [command, str(path)] + (["--speed", "1.2"] if command == "simulate" else [])
     check_outcome(argv, *invoke(argv))
 
@@ -184,9 +196,9 @@ def study_tables(draw) -> dict:
 
 
 @SETTINGS
-@given(study_tables())
-def test_hostile_study_files(data: dict) -> None:
-    path = _write(toml_text(data), "study.toml")
+@given(study_tables(), PREFIXES)
+def test_hostile_study_files(data: dict, prefix: str) -> None:
+    path = _write(prefix + toml_text(data), "study.toml")
     argv = ["study", str(path), "--out", str(path.parent / "out.zarr"), "--scheduler", "serial"]
     check_outcome(argv, *invoke(argv))
 
