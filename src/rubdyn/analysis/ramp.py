@@ -22,8 +22,9 @@ import numpy as np
 import xarray as xr
 
 from rubdyn.analysis.simulate import control_args, method_args, simulate
-from rubdyn.config.schema import Config, RampProfile, ramp_profile
-from rubdyn.errors import ConfigError
+from rubdyn.config import units
+from rubdyn.config.schema import Config, RampProfile, as_config, ramp_profile
+from rubdyn.errors import ConfigError, shown
 from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
 from rubdyn.model import system as model
 from rubdyn.timeint.integrate import (
@@ -106,10 +107,8 @@ def normalised_fields(cfg: Config, **fields) -> dict:
     becomes ``omega_r^2`` units; ``tau``, ``duration`` in s and a table of
     ``(s, rpm)`` rows become ``1/omega_r`` and ``Omega/omega_r``.
     """
-    if cfg.dimensional is None:
-        raise ConfigError("ramp speeds in rpm need a [dimensional] config (omega_r is unknown)")
-    w_r = cfg.dimensional.omega_r
-    per_rpm = 2.0 * math.pi / 60.0 / w_r
+    w_r = units.omega_r(cfg, "a ramp in rpm")
+    per_rpm = units.speed_per_rpm(cfg)
     out = dict(fields)
     for key in ("start", "stop"):
         if out.get(key) is not None:
@@ -127,11 +126,17 @@ def normalised_fields(cfg: Config, **fields) -> dict:
 def read_table_csv(path: str | Path) -> tuple[tuple[float, float], ...]:
     """``(time, speed)`` rows of a CSV file (a header row and ``#`` comments are allowed)."""
     p = Path(path)
+    if p.is_dir():
+        raise ConfigError(f"{p}: is a directory, not a ramp table file")
     if not p.is_file():
         raise ConfigError(f"{p}: ramp table file not found")
+    try:
+        text = p.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError:
+        raise ConfigError(f"{p}: not a UTF-8 text file (a CSV of 'time, speed' rows is expected)") from None
     rows = []
     header_allowed = True
-    for number, line in enumerate(p.read_text(encoding="utf-8").splitlines(), start=1):
+    for number, line in enumerate(text.splitlines(), start=1):
         text = line.split("#", 1)[0].strip()
         if not text:
             continue
@@ -142,7 +147,7 @@ def read_table_csv(path: str | Path) -> tuple[tuple[float, float], ...]:
             if header_allowed:
                 header_allowed = False
                 continue  # the header: the first line that is not a comment
-            raise ConfigError(f"{p}:{number}: expected two numbers 'time, speed', got {line.strip()!r}") from None
+            raise ConfigError(f"{p}:{number}: expected two numbers 'time, speed', got {shown(line.strip())}") from None
         header_allowed = False
         if len(values) != 2:
             raise ConfigError(f"{p}:{number}: expected two numbers 'time, speed', got {len(values)}")
@@ -175,6 +180,7 @@ def ramp(
     the record where it happened (``status`` attribute). ``progress(fraction)``
     is called as the run advances.
     """
+    cfg = as_config(cfg)
     if not isinstance(profile, RampProfile):
         raise ConfigError("profile must be a rubdyn.config.schema.RampProfile (see rubdyn.ramp_profile)")
     system = ramp_system(cfg, profile)

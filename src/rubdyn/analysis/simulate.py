@@ -9,8 +9,8 @@ import numba
 import numpy as np
 import xarray as xr
 
-from rubdyn.config.schema import Config
-from rubdyn.errors import ConfigError
+from rubdyn.config.schema import Config, as_config
+from rubdyn.errors import ConfigError, shown
 from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
 from rubdyn.model import system as model
 from rubdyn.model.system import contact_record
@@ -44,10 +44,10 @@ def check_speed(speed: float, name: str = "speed") -> float:
     """A speed ``Omega/omega_r`` must be a finite number > 0."""
     try:
         value = float(speed)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{name} must be a number > 0 (Omega/omega_r), got {speed!r}") from None
+    except (TypeError, ValueError, OverflowError):
+        raise ConfigError(f"{name} must be a number > 0 (Omega/omega_r), got {shown(speed)}", name) from None
     if not math.isfinite(value) or value <= 0.0:
-        raise ConfigError(f"{name} must be a finite number > 0 (Omega/omega_r), got {speed!r}")
+        raise ConfigError(f"{name} must be a finite number > 0 (Omega/omega_r), got {shown(speed)}", name)
     return value
 
 
@@ -86,6 +86,7 @@ def simulate(cfg: Config, speed: float, *, state0: np.ndarray | None = None) -> 
     points each. A runaway or a numerical failure is reported in the
     ``status`` attribute (with its time) and leaves the window empty.
     """
+    cfg = as_config(cfg)
     omega = check_speed(speed)
     system = model.build(cfg)
     y = model.initial_state(cfg, omega, system) if state0 is None else np.array(state0, dtype=float)
@@ -119,6 +120,7 @@ def simulate_batch(cfg: Config, speeds, *, states0: np.ndarray | None = None) ->
     Each point starts from its own ``states0[k]`` or from `model.initial_state`.
     Returns one Dataset per speed, in order; the sweeps build on this.
     """
+    cfg = as_config(cfg)
     omegas = np.array([check_speed(v) for v in np.atleast_1d(speeds)], dtype=float)
     system = model.build(cfg)
     if states0 is None:

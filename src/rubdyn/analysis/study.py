@@ -49,9 +49,9 @@ import numpy as np
 import xarray as xr
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from rubdyn.analysis.sweep import speed_grid, sweep
+from rubdyn.analysis.sweep import check_workers, speed_grid, sweep
 from rubdyn.config.schema import Config, _format_error, config_from_dict, read_toml
-from rubdyn.errors import ConfigError, RubdynError
+from rubdyn.errors import ConfigError, RubdynError, shown
 from rubdyn.post.regimes import REGIMES
 
 TASK_VARIABLES = (
@@ -70,6 +70,10 @@ TASK_VARIABLES = (
 TASK_INTS = ("regime", "period_multiple")
 NOT_DONE, DONE, FAILED = 0, 1, 2
 ZARR_FORMAT = 2  # its string and consolidated-metadata support is settled; v3 still warns on both
+# a lognormal's median is exp(mean): beyond this |mean| it is not a finite double (and no physical value)
+LOGNORMAL_MAX_MEAN = 700.0
+SEED_MAX = 2**63 - 1
+SCHEDULER_CONNECT_TIMEOUT_S = 10  # a scheduler that does not answer within this is reported as unreachable
 
 
 class _Strict(BaseModel):
@@ -95,9 +99,9 @@ class GridAxis(_Strict):
     @model_validator(mode="after")
     def _one_form(self):
         if (self.values is None) == (self.start is None or self.stop is None or self.num is None):
-            raise ValueError(f"axis '{self.name}': give either values = [...] or start, stop and num")
+            raise ValueError(f"axis {shown(self.name)}: give either values = [...] or start, stop and num")
         if self.values is not None and not self.values:
-            raise ValueError(f"axis '{self.name}': values is empty")
+            raise ValueError(f"axis {shown(self.name)}: values is empty")
         return self
 
     def grid(self) -> np.ndarray:
@@ -122,9 +126,16 @@ class SampledParameter(_Strict):
         ]
         missing = [k for k in need if getattr(self, k) is None]
         if missing:
-            raise ValueError(f"parameter '{self.name}': a {self.distribution} distribution needs {' and '.join(need)}")
+            raise ValueError(
+                f"parameter {shown(self.name)}: a {self.distribution} distribution needs {' and '.join(need)}"
+            )
         if self.distribution == "uniform" and not self.low < self.high:
-            raise ValueError(f"parameter '{self.name}': low must be < high")
+            raise ValueError(f"parameter {shown(self.name)}: low must be < high")
+        if self.distribution == "lognormal" and abs(self.mean) > LOGNORMAL_MAX_MEAN:
+            raise ValueError(
+                f"parameter {shown(self.name)}: lognormal mean = {shown(self.mean)} is the mean of the logarithm "
+                f"(the median is exp(mean)); it must be within [-{LOGNORMAL_MAX_MEAN:g}, {LOGNORMAL_MAX_MEAN:g}]"
+            )
         return self
 
     def transform(self, u: np.ndarray) -> np.ndarray:
@@ -141,8 +152,8 @@ class SampledParameter(_Strict):
 class Sampling(_Strict):
     method: Literal["lhs", "monte-carlo"] = "lhs"
     samples: Annotated[int, Field(ge=1, le=10_000_000)] = 64
-    seed: int = 0
-    parameter: list[SampledParameter]
+    seed: Annotated[int, Field(ge=0, le=SEED_MAX)] = 0
+    parameter: Annotated[list[SampledParameter], Field(min_length=1)]
 
 
 class StudySpec(_Strict):
@@ -181,8 +192,17 @@ class Study:
         self.base_data = _merge(base, spec.config)
         self.base_config = config_from_dict(self.base_data, source)
         s = spec.speed
-        self.speeds = speed_grid(s.start, s.stop, s.step)
+        try:
+            self.speeds = speed_grid(s.start, s.stop, s.step)
+        except ConfigError as exc:
+            names = {k: f"speed.{k}" for k in ("start", "stop", "step")}
+            raise ConfigError(f"{source}: {exc.renamed(names)}") from None
         self.directions = ("up", "down") if s.direction == "both" else (s.direction,)
+        names = [a.name for a in spec.axis] if spec.sampling is None else [p.name for p in spec.sampling.parameter]
+        twice = sorted({n for n in names if names.count(n) > 1})
+        if twice:
+            what = "[[axis]]" if spec.sampling is None else "[[sampling.parameter]]"
+            raise ConfigError(f"{source}: parameter {shown(twice[0])} appears in two {what} tables; give it once")
         if spec.sampling is None:
             self.names = [a.name for a in spec.axis]
             self.axes = {a.name: a.grid() for a in spec.axis}
@@ -196,8 +216,6 @@ class Study:
             self.shape = (sp.samples,)
             u = _uniforms(sp.method, sp.samples, len(self.names), sp.seed)
             self.values = np.column_stack([p.transform(u[:, k]) for k, p in enumerate(sp.parameter)])
-        if len(set(self.names)) != len(self.names):
-            raise ConfigError(f"{source}: a parameter appears twice")
         for name in self.names:  # every parameter must be a config field with a valid value
             self.config(0, _check=name)
         if spec.sampling is None:
@@ -401,6 +419,35 @@ def _write(study: Study, store: Path, result: dict) -> None:
     status.to_zarr(store, region=region, mode="r+", zarr_format=ZARR_FORMAT)
 
 
+def _check_address(scheduler: str) -> None:
+    """A ConfigError unless ``scheduler`` looks like a Dask scheduler address (``tcp://HOST:PORT``)."""
+    from distributed.comm import parse_address
+    from distributed.comm.addressing import parse_host_port
+
+    allowed = "'serial', or a Dask scheduler address such as tcp://HOST:8786"
+    if not isinstance(scheduler, str) or not scheduler:
+        raise ConfigError(f"scheduler must be {allowed}, got {shown(scheduler)}", "scheduler")
+    try:
+        protocol, location = parse_address(scheduler)
+        if protocol in ("tcp", "tls"):
+            parse_host_port(location)
+    except (ValueError, TypeError) as exc:
+        raise ConfigError(
+            f"scheduler = {shown(scheduler)} is not an address ({exc}); use {allowed}", "scheduler"
+        ) from None
+
+
+def _connect(client_class, scheduler: str):
+    """A client of the scheduler at ``scheduler``, or a RubdynError saying it could not be reached."""
+    try:
+        return client_class(scheduler, timeout=SCHEDULER_CONNECT_TIMEOUT_S)
+    except (OSError, TimeoutError) as exc:
+        raise RubdynError(
+            f"could not reach the Dask scheduler at {shown(scheduler)} within {SCHEDULER_CONNECT_TIMEOUT_S} s "
+            f"({type(exc).__name__}); start it (dask scheduler), or leave the scheduler out for a local cluster"
+        ) from None
+
+
 def run_study(
     study: Study,
     store: str | Path,
@@ -420,6 +467,11 @@ def run_study(
     (an interruption, for tests). Returns counts and timings.
     """
     store = Path(store)
+    if scheduler not in (None, "serial"):
+        _check_address(scheduler)
+    import numba
+
+    workers = check_workers(workers, numba.config.NUMBA_NUM_THREADS)
     status = _open_or_create(study, store, overwrite)
     todo = [int(t) for t in np.flatnonzero(status == NOT_DONE)]
     done0 = study.n_tasks - len(todo)
@@ -451,13 +503,10 @@ def run_study(
 
             cluster = None
             if scheduler is None:
-                import numba
-
-                n = workers or numba.config.NUMBA_NUM_THREADS
-                cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
                 client = Client(cluster)
             else:
-                client = Client(scheduler)
+                client = _connect(Client, scheduler)
             try:
                 futures = []
                 stop = False

@@ -28,8 +28,8 @@ import numpy as np
 import xarray as xr
 
 from rubdyn.analysis.simulate import check_speed, control_args, method_args, steady_args
-from rubdyn.config.schema import Config
-from rubdyn.errors import ConfigError
+from rubdyn.config.schema import Config, as_config
+from rubdyn.errors import ConfigError, shown
 from rubdyn.io import LENGTH_UNITS, provenance
 from rubdyn.model import system as model
 from rubdyn.post.metrics import window_metrics
@@ -57,21 +57,36 @@ Progress = Callable[[str, int], None]
 
 def speed_grid(start: float, stop: float, step: float) -> np.ndarray:
     """Speeds ``start, start + step, ..., stop`` (inclusive within a tenth of a step)."""
-    start = check_speed(start, "--start")
-    stop = check_speed(stop, "--stop")
-    step = check_speed(step, "--step")
+    start = check_speed(start, "start")
+    stop = check_speed(stop, "stop")
+    step = check_speed(step, "step")
     if stop < start:
-        raise ConfigError(f"--stop ({stop:g}) must be >= --start ({start:g})")
-    count = int(math.floor((stop - start) / step + 0.1)) + 1
-    if count > MAX_POINTS:
-        raise ConfigError(f"--step {step:g} gives {count} speeds; at most {MAX_POINTS} allowed")
+        raise ConfigError(f"stop ({stop:g}) must be >= start ({start:g}); direction sets the order", "stop")
+    span = (stop - start) / step + 0.1  # a float: a tiny step gives a huge (or infinite) count, never an error here
+    if span + 1 > MAX_POINTS:
+        many = f"{span + 1:.3g}" if math.isfinite(span) else "too many"
+        raise ConfigError(f"step {step:g} gives {many} speeds; at most {MAX_POINTS} allowed", "step")
+    count = int(math.floor(span)) + 1
     return np.round(start + step * np.arange(count), 12)
 
 
 def _directions(direction: str) -> tuple[str, ...]:
     if direction not in DIRECTION_CHOICES:
-        raise ConfigError(f"--direction must be one of {', '.join(DIRECTION_CHOICES)}, got {direction!r}")
+        raise ConfigError(
+            f"direction must be one of {', '.join(DIRECTION_CHOICES)}, got {shown(direction)}", "direction"
+        )
     return ("up", "down") if direction == "both" else (direction,)
+
+
+def check_workers(workers: int | None, default: int) -> int:
+    """The number of parallel workers: ``None`` is ``default`` (every core), else an integer >= 1."""
+    if workers is None:
+        return default
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise ConfigError(
+            f"workers must be an integer >= 1 (omitted: every core, {default}), got {shown(workers)}", "workers"
+        )
+    return int(workers)
 
 
 class _Store:
@@ -315,16 +330,25 @@ def sweep(
     samples. ``progress(direction, n)`` is called as points finish.
     Returns a Dataset on ``(direction, speed)``; see the README for its variables.
     """
-    grid = speed_grid(start, stop, step) if speeds is None else np.array([check_speed(v) for v in speeds])
+    cfg = as_config(cfg)
+    if speeds is None:
+        grid = speed_grid(start, stop, step)
+    else:
+        if isinstance(speeds, np.ndarray):
+            values = speeds.ravel().tolist()
+        else:
+            values = list(speeds) if isinstance(speeds, Iterable) and not isinstance(speeds, str) else [speeds]
+        grid = np.array([check_speed(v, "speeds") for v in values], dtype=float)
+        if grid.size == 0:
+            raise ConfigError("speeds is empty: give at least one speed Omega/omega_r > 0", "speeds")
     directions = _directions(direction)
     keep = set(keep)
     unknown = keep - set(KEEP_CHOICES)
     if unknown:
-        raise ConfigError(f"--keep must be among {', '.join(KEEP_CHOICES)}, got {', '.join(sorted(unknown))}")
-    cores = numba.config.NUMBA_NUM_THREADS
-    workers = cores if workers is None else int(workers)
-    if workers < 1:
-        raise ConfigError(f"--workers must be >= 1, got {workers}")
+        raise ConfigError(
+            f"keep must be among {', '.join(KEEP_CHOICES)}, got {shown(', '.join(sorted(map(str, unknown))))}", "keep"
+        )
+    workers = check_workers(workers, numba.config.NUMBA_NUM_THREADS)
     system = model.build(cfg)
     store = _Store(cfg, system, grid, directions, keep)
     stop_event = threading.Event()

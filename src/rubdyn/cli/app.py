@@ -2,8 +2,8 @@
 
 Every command reads a config (TOML, optional: none means the paper's Table 1
 case), calls one API function, prints a summary and writes the Dataset.
-Library errors (`RubdynError`) become one line on stderr and exit code 2;
-numerical failures exit 1.
+Library errors (`RubdynError`) become one line on stderr and exit code 2; a
+run the physics ended early, or numerical failures, exit 1 (`EXIT_CODES_HELP`).
 """
 
 from __future__ import annotations
@@ -19,7 +19,10 @@ import numpy as np
 import typer
 from rich.table import Table
 
-from rubdyn.errors import ConfigError, RubdynError
+from rubdyn.cli.common import EXIT_CODES_HELP
+from rubdyn.errors import ConfigError, RubdynError, shown
+
+INTERNAL_MESSAGE_LENGTH = 400  # an internal error's text is cut there (it may hold user input)
 
 app = typer.Typer(
     name="rubdyn",
@@ -27,29 +30,36 @@ app = typer.Typer(
         "Nonlinear rotor/stator rub of a windmilling aero-engine on a flexible wing.\n\n"
         "Lengths are in units of the clearance h (mm with a [dimensional] config), time in 1/omega_r, "
         "speeds as Omega/omega_r. A CONFIG is a TOML file; every key is optional and an empty file "
-        "(or no file) is the reference paper's Table 1 case. See README.md for every key."
+        "(or no file) is the reference paper's Table 1 case. See README.md for every key.\n\n"
+        "Speeds on the command line are Omega/omega_r, or rpm with --rpm (a [dimensional] config); "
+        "a speed range is --start < --stop and --direction sets the order."
     ),
+    epilog=EXIT_CODES_HELP,
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
     rich_markup_mode=None,
 )
-from rubdyn.cli.common import ConfigArg, FormulationOpt, err, out  # noqa: E402
+from rubdyn.cli.common import (  # noqa: E402
+    EXIT_BAD_INPUT,
+    EXIT_ENDED_EARLY,
+    EXIT_INTERNAL,
+    EXIT_INTERRUPTED,
+    ConfigArg,
+    FormulationOpt,
+    RpmFlag,
+    StartOpt,
+    StopOpt,
+    WorkersOpt,
+    err,
+    flag_errors,
+    out,
+    out_option,
+    plot_option,
+    speed_value,
+)
 from rubdyn.cli.common import fmt as _fmt  # noqa: E402
 from rubdyn.cli.common import load as _load  # noqa: E402
-
-
-def _speed_from(cfg, speed: float | None, rpm: float | None) -> float:
-    from rubdyn.analysis.simulate import check_speed
-
-    if (speed is None) == (rpm is None):
-        raise ConfigError("give exactly one of --speed (Omega/omega_r) or --rpm (needs a [dimensional] config)")
-    if rpm is not None:
-        if cfg.dimensional is None:
-            raise ConfigError("--rpm needs a [dimensional] config (omega_r is unknown); use --speed Omega/omega_r")
-        rpm = check_speed(rpm, "--rpm")
-        return rpm * 2.0 * math.pi / 60.0 / cfg.dimensional.omega_r
-    return check_speed(speed, "--speed")
 
 
 def _summary_table(ds, cfg) -> Table:
@@ -69,9 +79,11 @@ def _summary_table(ds, cfg) -> Table:
 
     mm = (lambda v: f"{_fmt(v)} mm") if dim is not None else (lambda v: "")
     if dim is not None:
-        rpm = a["speed"] * dim.omega_r * 60.0 / (2.0 * math.pi)
+        from rubdyn.config.units import rad_per_s_to_rpm, speed_to_rpm
+
+        rpm = speed_to_rpm(cfg, a["speed"])
         row("speed", a["speed"], f"{rpm:.6g} rpm ({a['speed'] * dim.omega_r:.6g} rad/s)")
-        row("omega_r", 1.0, f"{dim.omega_r:.6g} rad/s ({dim.omega_r * 60 / (2 * math.pi):.6g} rpm)")
+        row("omega_r", 1.0, f"{dim.omega_r:.6g} rad/s ({rad_per_s_to_rpm(dim.omega_r):.6g} rpm)")
     row("max |rotor|", a["rotor_max"], mm(a["rotor_max"]))
     row("max |stator|", a["stator_max"], mm(a["stator_max"]))
     row("max |wing|", a["wing_max"], mm(a["wing_max"]))
@@ -110,22 +122,17 @@ def _normalised_line(cfg) -> str:
 
 
 @app.command()
+@flag_errors
 def simulate(
     config: ConfigArg = None,
     speed: Annotated[
-        float | None, typer.Option("--speed", "-s", help="Shaft speed Omega/omega_r (> 0).", show_default=False)
-    ] = None,
-    rpm: Annotated[
         float | None,
-        typer.Option("--rpm", help="Shaft speed in rpm (needs a [dimensional] config).", show_default=False),
+        typer.Option("--speed", "-s", help="Shaft speed, > 0: Omega/omega_r, or rpm with --rpm.", show_default=False),
     ] = None,
+    rpm: RpmFlag = False,
     formulation: FormulationOpt = None,
-    out_path: Annotated[
-        Path | None, typer.Option("--out", "-o", help="Write the steady time history as NetCDF.", show_default=False)
-    ] = None,
-    plot: Annotated[
-        Path | None, typer.Option("--plot", "-p", help="Save the orbit plot (.png, .pdf, .svg).", show_default=False)
-    ] = None,
+    out_path: out_option("the steady time history") = None,
+    plot: plot_option("the orbit plot") = None,
     spectrum_plot: Annotated[
         Path | None,
         typer.Option(
@@ -137,12 +144,16 @@ def simulate(
 
     The window is record_periods forcing periods sampled at samples_per_period points each
     (so spectra have no leakage); the summary says whether the stroboscopic (phase-0) map
-    converged. A friction-driven dry-whip runaway is reported as such, never as an amplitude.
+    converged. A friction-driven dry-whip runaway is reported as such, never as an amplitude, and
+    exits 1 (as a numerical failure does) after the outputs are written.
+    --rpm is a flag: 'simulate CONFIG --rpm --speed 3000' is 3000 rpm.
     """
     from rubdyn.analysis.simulate import simulate as run
 
     cfg = _load(config, formulation)
-    omega = _speed_from(cfg, speed, rpm)
+    if speed is None:
+        raise ConfigError("give --speed (Omega/omega_r, or rpm with --rpm)", "speed")
+    omega = speed_value(cfg, speed, "speed", rpm)
     with err.status("integrating (the first run compiles the solver, ~10 s)"):
         ds = run(cfg, omega)
     if cfg.dimensional is not None:
@@ -166,17 +177,16 @@ def simulate(
 
         save_figure(spectrum_figure(spectrum(ds)), spectrum_plot)
         out.print(f"wrote {spectrum_plot}")
-    if ds.attrs["status"] not in ("ok", "runaway"):
-        raise typer.Exit(1)
+    if ds.attrs["status"] != "ok":
+        raise typer.Exit(EXIT_ENDED_EARLY)
 
 
 @app.command()
+@flag_errors
 def modes(
     config: ConfigArg = None,
     formulation: FormulationOpt = None,
-    out_path: Annotated[
-        Path | None, typer.Option("--out", "-o", help="Write the modes as NetCDF.", show_default=False)
-    ] = None,
+    out_path: out_option("the modes") = None,
 ) -> None:
     """Linear natural frequencies and damping ratios without contact.
 
@@ -190,6 +200,7 @@ def modes(
     frequency, so anisotropic supports, or the coupled wing (vertical only), give planar modes.
     "dominant" is the DOF with the largest share of the mode's kinetic energy.
     """
+    from rubdyn.config.units import hz_to_rpm
     from rubdyn.model.system import modes as linear_modes
 
     cfg = _load(config, formulation)
@@ -232,7 +243,7 @@ def modes(
         ]
         if dim is not None:
             hz = wn[k] * dim.omega_r / (2 * math.pi)
-            cells += [f"{hz:.5g}", f"{hz * 60:.5g}"]
+            cells += [f"{hz:.5g}", f"{hz_to_rpm(hz):.5g}"]
         table.add_row(*cells)
     out.print(table)
     anisotropic = any(
@@ -315,19 +326,19 @@ class _Bars:
 
 
 @app.command()
+@flag_errors
 def sweep(
     config: ConfigArg = None,
-    start: Annotated[float, typer.Option(help="First speed Omega/omega_r (> 0).")] = 0.2,
-    stop: Annotated[float, typer.Option(help="Last speed Omega/omega_r.")] = 2.0,
-    step: Annotated[float, typer.Option(help="Speed step (the paper's is 0.001).")] = 0.01,
+    start: StartOpt = 0.2,
+    stop: StopOpt = 2.0,
+    step: Annotated[float, typer.Option(help="Speed step, > 0 (the paper's is 0.001; rpm with --rpm).")] = 0.01,
+    rpm: RpmFlag = False,
     direction: Annotated[
         DirectionChoice,
         typer.Option(help="up, down, both (warm-started chains), or cold (every point from rest, in parallel)."),
     ] = DirectionChoice.both,
     formulation: FormulationOpt = None,
-    workers: Annotated[
-        int | None, typer.Option(help="Threads to use (default: every core).", show_default=False)
-    ] = None,
+    workers: WorkersOpt = None,
     keep: Annotated[
         list[str] | None,
         typer.Option(
@@ -335,12 +346,8 @@ def sweep(
             show_default=False,
         ),
     ] = None,
-    out_path: Annotated[
-        Path | None, typer.Option("--out", "-o", help="Write the sweep as NetCDF.", show_default=False)
-    ] = None,
-    plot: Annotated[
-        Path | None, typer.Option("--plot", "-p", help="Save the amplitude-speed figure.", show_default=False)
-    ] = None,
+    out_path: out_option("the sweep") = None,
+    plot: plot_option("the amplitude-speed figure") = None,
     spectrum_plot: Annotated[
         Path | None,
         typer.Option(
@@ -355,7 +362,9 @@ def sweep(
     and relative to the wing), contact fraction, max normal force, whirl speed and direction, the
     strongest spectral lines, the regime (no-contact, full-annular-rub, periodic-partial-rub with
     its period multiple, quasi-periodic, chaotic, runaway, failed) and the phase-0 points.
-    Ctrl-C stops at the next finished point and writes what is done.
+    --start < --stop always; --direction sets the order. Points that ran away or failed are
+    labelled in the file and make the exit code 1. Ctrl-C stops at the next finished point and
+    writes what is done.
     """
     from rubdyn.analysis.sweep import speed_grid
     from rubdyn.analysis.sweep import sweep as run
@@ -366,6 +375,9 @@ def sweep(
     kept = set(keep or [])
     if spectrum_plot is not None:
         kept.add("spectra")
+    start, stop, step = (
+        speed_value(cfg, v, name, rpm) for v, name in ((start, "start"), (stop, "stop"), (step, "step"))
+    )
     grid = speed_grid(start, stop, step)
     directions = ("up", "down") if direction.value == "both" else (direction.value,)
     with _progress_bar() as progress:
@@ -403,8 +415,11 @@ def sweep(
         table.add_row(str(d), peak, rng, ", ".join(f"{n} {c}" for n, c in zip(names, counts)))
     out.print(table)
     failed = int(np.isin(ds.regime.values, ("failed",)).sum())
+    runaway = int(np.isin(ds.regime.values, ("runaway",)).sum())
     if failed:
         err.print(f"{failed} point(s) failed numerically; see the 'message' variable")
+    if runaway:
+        err.print(f"{runaway} point(s) ran away (dry whip); see the 'message' variable")
     if out_path is not None:
         write_netcdf(ds, out_path)
         out.print(f"wrote {out_path}")
@@ -416,10 +431,13 @@ def sweep(
         out.print(f"wrote {spectrum_plot}")
     if ds.attrs["interrupted"]:
         err.print("interrupted: the file holds the points finished so far")
-        raise typer.Exit(130)
+        raise typer.Exit(EXIT_INTERRUPTED)
+    if failed or runaway:
+        raise typer.Exit(EXIT_ENDED_EARLY)
 
 
 @app.command()
+@flag_errors
 def reproduce(
     out_dir: Annotated[Path, typer.Option("--out", "-o", help="Folder for figures, data and report.md.")] = Path(
         "reproduction"
@@ -446,11 +464,12 @@ def reproduce(
         files = run(out_dir, step=step, quick=quick, progress=bars.advance, total=bars.add)
     if files and files[-1].name != "report.md":
         err.print(f"interrupted: wrote the {len(files)} data files finished so far to {out_dir / 'data'}")
-        raise typer.Exit(130)
+        raise typer.Exit(EXIT_INTERRUPTED)
     out.print(f"wrote {len(files)} files to {out_dir}; summary in {out_dir / 'report.md'}")
 
 
 @app.command()
+@flag_errors
 def study(
     study_file: Annotated[
         Path, typer.Argument(help="Study TOML: base config, [speed] axis, [[axis]] grid or [sampling] plan.")
@@ -465,16 +484,14 @@ def study(
             show_default=False,
         ),
     ] = None,
-    workers: Annotated[
-        int | None, typer.Option(help="Processes of the local cluster (default: every core).", show_default=False)
-    ] = None,
+    workers: WorkersOpt = None,
     overwrite: Annotated[bool, typer.Option("--overwrite", help="Start afresh even if the store exists.")] = False,
 ) -> None:
     """Run a parameter study: one speed sweep per parameter set, on Dask, streamed into a Zarr store.
 
     Kill it (Ctrl-C, SIGTERM, a lost worker) and run the same command again: finished tasks are
     skipped and the final store equals an uninterrupted run. A task that fails is recorded with
-    its message (task_status = 2) and the study completes.
+    its message (task_status = 2), the study completes and the exit code is 1.
     """
     import signal
 
@@ -504,10 +521,14 @@ def study(
     )
     if summary["interrupted"]:
         err.print("interrupted: run the same command again to resume")
-        raise typer.Exit(130)
+        raise typer.Exit(EXIT_INTERRUPTED)
+    if summary["failed"]:
+        err.print(f"{summary['failed']} task(s) failed; their messages are in the store's task_message")
+        raise typer.Exit(EXIT_ENDED_EARLY)
 
 
 @app.command("plot-study")
+@flag_errors
 def plot_study(
     store: Annotated[Path, typer.Argument(help="Zarr store written by 'rubdyn study'.")],
     out_dir: Annotated[Path, typer.Option("--out", "-o", help="Folder for the figures.")] = Path("study-plots"),
@@ -523,7 +544,14 @@ def plot_study(
 
     if not store.exists():
         raise ConfigError(f"{store}: study store not found")
-    ds = xr.open_zarr(store, zarr_format=2).load()
+    if not store.is_dir():
+        raise ConfigError(f"{store}: is a file, not a study store (the Zarr folder written by 'rubdyn study')")
+    try:
+        ds = xr.open_zarr(store, zarr_format=2).load()
+    except Exception as exc:  # noqa: BLE001 - zarr raises many kinds for a folder that is not a store
+        raise ConfigError(
+            f"{store}: not a study store (the Zarr folder written by 'rubdyn study'): {type(exc).__name__}"
+        ) from None
     if ds.attrs.get("analysis") != "parameter study":
         raise ConfigError(f"{store}: not a rubdyn study store")
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -543,8 +571,8 @@ def _register() -> None:
     from rubdyn.cli.hb import hb
     from rubdyn.cli.ramp import ramp
 
-    app.command(name="hb")(hb)
-    app.command(name="ramp")(ramp)
+    app.command(name="hb")(flag_errors(hb))
+    app.command(name="ramp")(flag_errors(ramp))
 
 
 _register()
@@ -556,19 +584,20 @@ def main() -> None:
         app()
     except RubdynError as exc:
         err.print(f"error: {exc}", highlight=False, soft_wrap=True)
-        sys.exit(2)
+        sys.exit(EXIT_BAD_INPUT)
     except KeyboardInterrupt:
         err.print("interrupted", highlight=False)
-        sys.exit(130)
+        sys.exit(EXIT_INTERRUPTED)
     except Exception as exc:
         if os.environ.get("RUBDYN_DEBUG"):
             raise
         err.print(
-            f"internal error: {type(exc).__name__}: {exc} (set RUBDYN_DEBUG=1 for the traceback; please report)",
+            f"internal error: {type(exc).__name__}: {shown(str(exc), INTERNAL_MESSAGE_LENGTH)} "
+            "(set RUBDYN_DEBUG=1 for the traceback; please report)",
             highlight=False,
             soft_wrap=True,
         )
-        sys.exit(3)
+        sys.exit(EXIT_INTERNAL)
 
 
 if __name__ == "__main__":

@@ -1,8 +1,11 @@
-"""What the CLI modules share: the consoles (no markup, so user text prints as it is), the config
-argument and formulation option every command takes, the config loader and the number format."""
+"""What the CLI modules share: the consoles (no markup, so user text prints as it is), the options
+every command spells the same way (config argument, --formulation, --out, --plot, --workers, --rpm,
+--start/--stop), the config loader, speeds in rpm, the mapping of library argument names to flags,
+the exit codes and the number format."""
 
 from __future__ import annotations
 
+import functools
 import math
 from enum import Enum
 from pathlib import Path
@@ -11,8 +14,43 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
+from rubdyn.errors import ConfigError
+
 out = Console(markup=False, highlight=False)
 err = Console(stderr=True, markup=False, highlight=False)
+
+# exit codes of every command
+EXIT_DONE = 0
+EXIT_ENDED_EARLY = 1  # finished, but the physics ended a run early (runaway) or points/tasks failed numerically
+EXIT_BAD_INPUT = 2
+EXIT_INTERNAL = 3
+EXIT_INTERRUPTED = 130
+EXIT_CODES_HELP = (
+    "Exit codes (every command): 0 done; 1 finished and wrote its outputs, but the physics ended a run "
+    "early (a runaway) or some points or tasks failed numerically (stderr says which); 2 bad input (one "
+    "line on stderr naming it); 3 internal error (a bug: please report it, RUBDYN_DEBUG=1 shows the "
+    "traceback); 130 interrupted (Ctrl-C or SIGTERM; what was finished is written)."
+)
+
+# the library's argument names and the flags the CLI takes them under (error messages say the flag)
+FLAGS = {
+    "speed": "--speed",
+    "start": "--start",
+    "stop": "--stop",
+    "step": "--step",
+    "direction": "--direction",
+    "workers": "--workers",
+    "keep": "--keep",
+    "harmonics": "--harmonics",
+    "samples": "--samples",
+    "ds_max": "--ds-max",
+    "max_points": "--max-points",
+    "stability": "--stability",
+    "quadrature": "--quadrature",
+    "scheduler": "--scheduler",
+    "dt": "--dt",
+    "window": "--window",
+}
 
 
 class FormulationChoice(str, Enum):
@@ -37,11 +75,82 @@ FormulationOpt = Annotated[
 ]
 
 
+def rpm_flag(extra: str = ""):
+    """The ``--rpm`` flag: the speeds on the command line are in rpm (``extra``: what else changes units)."""
+    return Annotated[
+        bool,
+        typer.Option(
+            "--rpm",
+            help="The speeds on this command line are in rpm (needs a [dimensional] config); without it they "
+            f"are Omega/omega_r.{extra}",
+        ),
+    ]
+
+
+RpmFlag = rpm_flag()
+WorkersOpt = Annotated[
+    int | None,
+    typer.Option(
+        "--workers",
+        help="Parallel workers, an integer >= 1 (default: every core): threads for sweep, processes of the "
+        "local Dask cluster for study.",
+        show_default=False,
+    ),
+]
+START_HELP = "Lowest speed of the range, > 0 (Omega/omega_r, or rpm with --rpm)."
+STOP_HELP = "Highest speed of the range, > --start; --direction sets the order."
+StartOpt = Annotated[float, typer.Option("--start", help=START_HELP)]
+StopOpt = Annotated[float, typer.Option("--stop", help=STOP_HELP)]
+
+
+def out_option(what: str):
+    """The ``--out/-o`` option of a command that writes ``what`` as NetCDF."""
+    return Annotated[
+        Path | None, typer.Option("--out", "-o", help=f"Write {what} as NetCDF (.nc).", show_default=False)
+    ]
+
+
+def plot_option(what: str):
+    """The ``--plot/-p`` option of a command that saves ``what`` as a figure."""
+    return Annotated[
+        Path | None, typer.Option("--plot", "-p", help=f"Save {what} (.png, .pdf, .svg).", show_default=False)
+    ]
+
+
+def flag_errors(command):
+    """Run a command so that a library error names the flag (``--step``), not the argument (``step``)."""
+
+    @functools.wraps(command)
+    def run(*args, **kwargs):
+        try:
+            return command(*args, **kwargs)
+        except ConfigError as exc:
+            raise exc.renamed(FLAGS) from None
+
+    return run
+
+
 def load(config: Path | None, formulation: FormulationChoice | None):
     """The config of a command: the file (or the defaults) with the --formulation override."""
     from rubdyn.config.schema import load_config
 
     return load_config(config, formulation=formulation.value if formulation else None)
+
+
+def speed_value(cfg, value: float, argument: str, rpm: bool) -> float:
+    """A speed from the command line as ``Omega/omega_r``: checked, and converted from rpm with ``--rpm``."""
+    from rubdyn.analysis.simulate import check_speed
+    from rubdyn.config.units import rpm_to_speed
+
+    if not rpm:
+        return check_speed(value, argument)
+    if not (math.isfinite(value) and value > 0.0):
+        raise ConfigError(f"{argument} must be a finite number > 0 (rpm), got {value!r}", argument)
+    if cfg.dimensional is None:
+        raise ConfigError(
+            f"--rpm needs a [dimensional] config (omega_r is unknown); give {argument} as Omega/omega_r", argument
+        )
+    return rpm_to_speed(cfg, value)
 
 
 def fmt(value, digits: int = 5) -> str:

@@ -19,7 +19,20 @@ import typer
 from rich.console import Group
 from rich.table import Table
 
-from rubdyn.cli.common import ConfigArg, FormulationOpt, err, load, out
+from rubdyn.cli.common import (
+    EXIT_ENDED_EARLY,
+    ConfigArg,
+    FormulationOpt,
+    RpmFlag,
+    StartOpt,
+    StopOpt,
+    err,
+    load,
+    out,
+    out_option,
+    plot_option,
+    speed_value,
+)
 from rubdyn.cli.common import fmt as _fmt
 from rubdyn.errors import ConfigError
 
@@ -30,21 +43,29 @@ class StabilityMethod(str, Enum):
     none = "none"
 
 
+class BranchDirection(str, Enum):
+    up = "up"
+    down = "down"
+
+
 class Quadrature(str, Enum):
     events = "events"
     uniform = "uniform"
 
 
-NUMERICAL_FAILURES = ("no-start", "step-collapse")
+EARLY_ENDS = ("no-start", "step-collapse", "runaway")  # the branch ended early: exit 1
 MAX_ROWS = 30  # bifurcations listed in the summary (all are in the Dataset)
 
 
 def hb(
     config: ConfigArg = None,
-    start: Annotated[float, typer.Option("--start", help="First speed Omega/omega_r (> 0).")] = 0.2,
-    stop: Annotated[
-        float, typer.Option("--stop", help="Last speed Omega/omega_r (> 0; below --start runs downwards).")
-    ] = 2.0,
+    start: StartOpt = 0.2,
+    stop: StopOpt = 2.0,
+    direction: Annotated[
+        BranchDirection,
+        typer.Option("--direction", help="up: follow the branch from --start to --stop; down: from --stop to --start."),
+    ] = BranchDirection.up,
+    rpm: RpmFlag = False,
     harmonics: Annotated[
         int,
         typer.Option(
@@ -54,12 +75,8 @@ def hb(
         ),
     ] = 20,  # = hb.DEFAULT_HARMONICS; a literal keeps --help from importing numba
     formulation: FormulationOpt = None,
-    out_path: Annotated[
-        Path | None, typer.Option("--out", "-o", help="Write the branch as NetCDF.", show_default=False)
-    ] = None,
-    plot: Annotated[
-        Path | None, typer.Option("--plot", "-p", help="Save the branch figure (.png, .pdf, .svg).", show_default=False)
-    ] = None,
+    out_path: out_option("the branch") = None,
+    plot: plot_option("the branch figure") = None,
     overlay: Annotated[
         Path | None,
         typer.Option(
@@ -97,43 +114,35 @@ def hb(
 ) -> None:
     """Periodic response branch by harmonic balance with pseudo-arclength continuation in the speed.
 
-    Follows the periodic (period 2 pi/Omega) response from --start to --stop through folds, with
+    Follows the periodic (period 2 pi/Omega) response over --start < --stop (upwards, or downwards
+    with --direction down) through folds, with
     AFT harmonic balance on the model's own equations (exact Jacobian, Newton corrector), and
     labels every point stable or unstable from its Floquet multipliers. Folds (sign change of the
     speed tangent), branch points, period doublings and Neimark-Sacker points are located and
-    listed. The summary says why the branch ended and where. A branch that ends before --stop is
-    reported on stderr; when the cause is numerical (no solution at --start, step collapse) the
-    exit code is 1, after the outputs are written.
+    listed. The summary says why the branch ended and where. A branch that ends before the end of
+    the range is reported on stderr; when it ended because there was no solution at the first
+    speed, the step collapsed or the amplitude ran away, the exit code is 1, after the outputs are
+    written.
     Dense linear algebra runs single-threaded unless OPENBLAS_NUM_THREADS is set: faster for these
     small systems.
     """
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    from rubdyn.analysis.simulate import check_speed
+    from rubdyn.hb.continuation import continuation
 
     cfg = load(config, formulation)
-    check_speed(start, "--start")
-    check_speed(stop, "--stop")
-    if start == stop:
-        raise ConfigError(f"--start and --stop must differ, both are {start:g}")
-    if harmonics < 1:
-        raise ConfigError(f"--harmonics must be at least 1, got {harmonics}")
-    if samples is not None and samples < 2 * harmonics + 2:
-        raise ConfigError(f"--samples must be at least 2 * harmonics + 2 = {2 * harmonics + 2}, got {samples}")
-    if not (math.isfinite(ds_max) and ds_max > 0):
-        raise ConfigError(f"--ds-max must be a finite number > 0, got {ds_max}")
-    if max_points < 2:
-        raise ConfigError(f"--max-points must be at least 2, got {max_points}")
+    low, high = speed_value(cfg, start, "start", rpm), speed_value(cfg, stop, "stop", rpm)
+    if high < low:
+        raise ConfigError(f"--stop ({stop:g}) must be > --start ({start:g}); --direction down runs downwards")
+    first, last = (low, high) if direction is BranchDirection.up else (high, low)
     sweep = _read_overlay(overlay) if overlay is not None else None
     if plot is not None and plot.suffix.lower() not in (".png", ".pdf", ".svg"):
         raise ConfigError(f"--plot: unknown figure format '{plot.suffix}' (use .png, .pdf or .svg)")
 
-    from rubdyn.hb.continuation import continuation
-
     with err.status("following the branch (the first run compiles the solver, ~20 s)"):
         ds = continuation(
             cfg,
-            start,
-            stop,
+            first,
+            last,
             harmonics=harmonics,
             samples=samples,
             quadrature=quadrature.value,
@@ -160,8 +169,8 @@ def hb(
             f"the branch stopped early at speed {_fmt(ds.attrs['stop_speed'])}: {ds.attrs['stop_reason']}",
             soft_wrap=True,
         )
-        if ds.attrs["stop_kind"] in NUMERICAL_FAILURES:
-            raise typer.Exit(1)
+        if ds.attrs["stop_kind"] in EARLY_ENDS:
+            raise typer.Exit(EXIT_ENDED_EARLY)
 
 
 def _read_overlay(path: Path):

@@ -10,7 +10,7 @@ import numpy as np
 import typer
 from rich.table import Table
 
-from rubdyn.cli.common import ConfigArg, FormulationOpt, load, out
+from rubdyn.cli.common import EXIT_ENDED_EARLY, ConfigArg, FormulationOpt, load, out, out_option, plot_option, rpm_flag
 from rubdyn.errors import ConfigError
 
 MAX_ORDER = 4  # the waterfall keeps |omega| <= 4 Omega_max (the lines of interest; the file stays small)
@@ -54,13 +54,7 @@ def ramp(
             help="CSV file of 'time, speed' rows for --profile table (header row allowed).", show_default=False
         ),
     ] = None,
-    rpm: Annotated[
-        bool,
-        typer.Option(
-            "--rpm",
-            help="Speeds in rpm, --rate in rpm/s, times (--tau, --duration, the table's) in s; needs a [dimensional] config.",
-        ),
-    ] = False,
+    rpm: rpm_flag(" Here also --rate in rpm/s and the times (--tau, --duration, the table's) in s.") = False,
     formulation: FormulationOpt = None,
     dt: Annotated[
         float | None,
@@ -82,21 +76,8 @@ def ramp(
         ),
     ] = None,
     bins: Annotated[int, typer.Option(help="Speed bins of the envelope.", min=2)] = 200,
-    out_path: Annotated[
-        Path | None,
-        typer.Option(
-            "--out",
-            "-o",
-            help="Write the record as NetCDF, with groups 'waterfall' and 'envelope'.",
-            show_default=False,
-        ),
-    ] = None,
-    plot: Annotated[
-        Path | None,
-        typer.Option(
-            "--plot", "-p", help="Save the rotor's waterfall (short-time full spectrum over speed).", show_default=False
-        ),
-    ] = None,
+    out_path: out_option("the record, with groups 'waterfall' and 'envelope',") = None,
+    plot: plot_option("the rotor's waterfall (short-time full spectrum over speed)") = None,
     envelope_plot: Annotated[
         Path | None,
         typer.Option(
@@ -114,7 +95,9 @@ def ramp(
     i Omega' eps_m e^{i phi} of the angular acceleration. Reports the time history, the
     instantaneous speed, a waterfall (short-time full spectrum: forward whirl > 0, backward < 0)
     over speed, and the envelope of |rotor|, |stator|, |wing| against the instantaneous speed
-    (compare it with a quasi-static 'rubdyn sweep' via --overlay). Example:
+    (compare it with a quasi-static 'rubdyn sweep' via --overlay). Unlike a sweep's range, --start
+    and --stop are the initial and final speed of the time history (a run-down has --stop < --start).
+    A run that ran away or failed keeps its record up to that time and exits 1. Example:
     rubdyn ramp CONFIG --profile linear --start 2.0 --stop 0.2 --rate 0.001 --out ramp.nc --plot waterfall.png
     """
     import xarray as xr
@@ -123,6 +106,7 @@ def ramp(
     from rubdyn.analysis.ramp import ramp as run
     from rubdyn.cli.app import _progress_bar
     from rubdyn.config.schema import ramp_profile
+    from rubdyn.config.units import speed_to_rpm
     from rubdyn.io import write_netcdf
     from rubdyn.plots.figures import save_figure
     from rubdyn.plots.ramp import envelope_figure, waterfall_figure
@@ -181,7 +165,7 @@ def ramp(
         at = float(env.speed[k])
         summary.add_row(
             "at speed",
-            f"{at:.4g}" + (f" ({at * dim.omega_r * 60.0 / (2.0 * np.pi):.5g} rpm)" if dim is not None else ""),
+            f"{at:.4g}" + (f" ({speed_to_rpm(cfg, at):.5g} rpm)" if dim is not None else ""),
         )
     summary.add_row("contact fraction", f"{float(ds.contact.mean()):.3g}")
     summary.add_row("max normal force", f"{float(ds.normal_force.max()):.5g}")
@@ -203,4 +187,4 @@ def ramp(
         save_figure(envelope_figure(env, sweep_ds), envelope_plot)
         out.print(f"wrote {envelope_plot}")
     if a["status"] != "ok":
-        raise typer.Exit(1)
+        raise typer.Exit(EXIT_ENDED_EARLY)

@@ -28,7 +28,7 @@ from pydantic import (
 )
 from pydantic_core import PydanticCustomError
 
-from rubdyn.errors import ConfigError
+from rubdyn.errors import ConfigError, shown
 
 Formulation = Literal["rotor-stator", "paper", "coupled"]
 FORMULATIONS: tuple[str, ...] = ("rotor-stator", "paper", "coupled")
@@ -45,9 +45,34 @@ Complex2 = Annotated[tuple[float, float], BeforeValidator(_pair)]
 Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
 
+# Physical bounds of the mass and stiffness ratios (to the rotor's): six decades either way cover
+# every real engine, stator and wing; beyond them the modes are numerical noise (eigenvalues that
+# span more than the digits of a double), not physics.
+RATIO_MIN = 1e-6
+RATIO_MAX = 1e6
+Ratio = Annotated[float, Field(ge=RATIO_MIN, le=RATIO_MAX)]
+RATIO_RANGE = f"within [{RATIO_MIN:g}, {RATIO_MAX:g}]"
+
 
 class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
+
+
+class _Checked(_Section):
+    """A model whose constructor raises `ConfigError` (one line) instead of pydantic's ValidationError.
+
+    ``model_validate`` goes through ``__init__`` too (pydantic calls a custom
+    ``__init__``); there the ConfigError becomes a ``value_error`` that
+    `_format_error` prints unchanged, so both paths give the same line.
+    """
+
+    def __init__(self, /, **data: Any) -> None:
+        try:
+            super().__init__(**data)
+        except ValidationError as exc:
+            raise ConfigError(_format_error(exc)) from None
+        except RecursionError:
+            raise ConfigError(f"{type(self).__name__}: the input is nested too deeply") from None
 
 
 def _factors(lower: float, strict: bool):
@@ -107,8 +132,8 @@ class Stator(_Section):
     (`damping`, the nominal value, is unchanged by them).
     """
 
-    mass_ratio: Positive = 0.5
-    stiffness_ratio: Positive = 2.0
+    mass_ratio: Ratio = Field(0.5, description=f"gamma_m = m_s/m_r, {RATIO_RANGE}")
+    stiffness_ratio: Ratio = Field(2.0, description=f"gamma_k = k_s/k_r, {RATIO_RANGE}")
     zeta: NonNegative = 0.05
     damping_convention: Literal["paper", "modal"] = "paper"
     offset: Complex2 = (0.0, 1.0)
@@ -148,7 +173,7 @@ class Contact(_Section):
     """
 
     clearance: Positive = 2.0
-    stiffness_ratio: Positive = 20.0
+    stiffness_ratio: Ratio = Field(20.0, description=f"gamma_c = k_c/k_r, {RATIO_RANGE}")
     damping: NonNegative = 0.0
     friction: NonNegative = 0.1
     exponent: Annotated[float, Field(ge=1.0, le=3.0)] = 1.0
@@ -164,8 +189,8 @@ class Wing(_Section):
     ``zeta_w`` is the damping ratio of the wing alone, ``c_w = 2 zeta_w sqrt(k_w m_w)``.
     """
 
-    mass_ratio: Positive = 3.0
-    stiffness_ratio: Positive = 1.6
+    mass_ratio: Ratio = Field(3.0, description=f"gamma_w = m_w/m_r, {RATIO_RANGE}")
+    stiffness_ratio: Ratio = Field(1.6, description=f"kappa_w = k_w/k_r, {RATIO_RANGE}")
     zeta: NonNegative = 0.0
 
     @property
@@ -201,46 +226,72 @@ class Solver(_Section):
     initial: Literal["auto", "linear", "rest"] = "auto"
 
 
+# Physical bounds of dimensional masses (kg) and stiffnesses (N/m): from a micro-rig to a wing, with
+# decades to spare; the ratios derived from them are bounded too (RATIO_MIN, RATIO_MAX).
+MASS_MIN_KG, MASS_MAX_KG = 1e-9, 1e12
+STIFFNESS_MIN, STIFFNESS_MAX = 1e-6, 1e18
+Mass = Annotated[float, Field(ge=MASS_MIN_KG, le=MASS_MAX_KG)]
+Stiffness = Annotated[float, Field(ge=STIFFNESS_MIN, le=STIFFNESS_MAX)]
+
+
 class Dimensional(_Section):
     """Dimensional input: masses in kg, stiffnesses in N/m, damping in N s/m, lengths in mm.
 
     Only the rotor mass and stiffness are required; every other quantity
     defaults to the Table 1 ratio applied to the rotor's values. Normalised
     lengths are then in mm and speeds relative to ``omega_r = sqrt(k_r/m_r)``.
+    Masses are bounded to [1e-9, 1e12] kg, stiffnesses to [1e-6, 1e18] N/m,
+    and the ratios they give to the normalised sections' bounds.
     """
 
-    rotor_mass: Positive
-    rotor_stiffness: Positive
+    rotor_mass: Mass
+    rotor_stiffness: Stiffness
     rotor_damping: NonNegative | None = None
-    stator_mass: Positive | None = None
-    stator_stiffness: Positive | None = None
+    stator_mass: Mass | None = None
+    stator_stiffness: Stiffness | None = None
     stator_damping: NonNegative | None = None
-    contact_stiffness: Positive | None = None
+    contact_stiffness: Stiffness | None = None
     contact_damping: NonNegative = 0.0
-    wing_mass: Positive | None = None
-    wing_stiffness: Positive | None = None
+    wing_mass: Mass | None = None
+    wing_stiffness: Stiffness | None = None
     wing_damping: NonNegative = 0.0
     clearance: Positive = 2.0
     unbalance: Complex2 = (0.0, 1.0)
     rotor_offset: Complex2 = (0.0, 0.0)
     stator_offset: Complex2 = (0.0, 1.0)
 
+    @model_validator(mode="after")
+    def _finite_omega_r(self) -> Dimensional:
+        omega_r = self.omega_r
+        if not (math.isfinite(omega_r) and omega_r > 0.0):
+            raise ValueError(
+                f"dimensional: rotor_stiffness = {shown(self.rotor_stiffness)} and rotor_mass = "
+                f"{shown(self.rotor_mass)} give omega_r = sqrt(k_r/m_r) = {omega_r!r} rad/s; "
+                "it must be a finite number > 0"
+            )
+        return self
+
     @property
     def omega_r(self) -> float:
         """Rotor natural frequency in rad/s."""
-        return math.sqrt(self.rotor_stiffness / self.rotor_mass)
+        return math.sqrt(self.rotor_stiffness) / math.sqrt(self.rotor_mass)
 
     def normalised(self, damping_convention: str) -> dict[str, dict[str, Any]]:
-        """The normalised sections this table stands for."""
+        """The normalised sections this table stands for.
+
+        Square roots are taken of each factor, so tiny or huge masses and
+        stiffnesses give tiny or huge ratios (which the sections reject by
+        name), never a division by zero.
+        """
         m_r, k_r = self.rotor_mass, self.rotor_stiffness
-        root = math.sqrt(k_r * m_r)
+        root = math.sqrt(k_r) * math.sqrt(m_r)
         m_s = self.stator_mass if self.stator_mass is not None else 0.5 * m_r
         k_s = self.stator_stiffness if self.stator_stiffness is not None else 2.0 * k_r
         m_w = self.wing_mass if self.wing_mass is not None else 3.0 * m_r
         k_w = self.wing_stiffness if self.wing_stiffness is not None else 1.6 * k_r
         k_c = self.contact_stiffness if self.contact_stiffness is not None else 20.0 * k_r
         zeta_r = 0.05 if self.rotor_damping is None else self.rotor_damping / (2.0 * root)
-        stator_ref = math.sqrt(k_s * (m_r if damping_convention == "paper" else m_s))
+        stator_ref = math.sqrt(k_s) * math.sqrt(m_r if damping_convention == "paper" else m_s)
         zeta_s = 0.05 if self.stator_damping is None else self.stator_damping / (2.0 * stator_ref)
         return {
             "rotor": {"zeta": zeta_r, "unbalance": self.unbalance, "offset": self.rotor_offset},
@@ -258,13 +309,54 @@ class Dimensional(_Section):
             "wing": {
                 "mass_ratio": m_w / m_r,
                 "stiffness_ratio": k_w / k_r,
-                "zeta": self.wing_damping / (2.0 * math.sqrt(k_w * m_w)),
+                "zeta": self.wing_damping / (2.0 * math.sqrt(k_w) * math.sqrt(m_w)),
             },
         }
 
 
-class Config(_Section):
-    """A whole rub problem: formulation, physical sections, solver settings."""
+# the [dimensional] keys each derived normalised value comes from, so an error names the user's key
+DERIVED_FROM: dict[tuple[str, str], tuple[str, ...]] = {
+    ("rotor", "zeta"): ("rotor_damping", "rotor_mass", "rotor_stiffness"),
+    ("rotor", "unbalance"): ("unbalance",),
+    ("rotor", "offset"): ("rotor_offset",),
+    ("stator", "mass_ratio"): ("stator_mass", "rotor_mass"),
+    ("stator", "stiffness_ratio"): ("stator_stiffness", "rotor_stiffness"),
+    ("stator", "zeta"): ("stator_damping", "stator_stiffness", "stator_mass"),
+    ("stator", "offset"): ("stator_offset",),
+    ("contact", "clearance"): ("clearance",),
+    ("contact", "stiffness_ratio"): ("contact_stiffness", "rotor_stiffness"),
+    ("contact", "damping"): ("contact_damping", "rotor_mass", "rotor_stiffness"),
+    ("wing", "mass_ratio"): ("wing_mass", "rotor_mass"),
+    ("wing", "stiffness_ratio"): ("wing_stiffness", "rotor_stiffness"),
+    ("wing", "zeta"): ("wing_damping", "wing_mass", "wing_stiffness"),
+}
+
+
+def _check_derived(dim: Dimensional, section: str, values: dict[str, Any], merged: dict[str, Any]) -> None:
+    """Raise a ValueError naming the user's [dimensional] keys if a derived value of ``section`` is out of range."""
+    model = Config.model_fields[section].annotation
+    try:
+        model.model_validate(merged)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        field = str(err["loc"][0]) if err["loc"] else ""
+        if field not in values:
+            return  # a key the user gave in [section]: reported as usual
+        keys = DERIVED_FROM.get((section, field), ())
+        given = [k for k in keys if k in dim.model_fields_set] or list(keys[:1])
+        sources = " and ".join(f"dimensional.{k} = {shown(getattr(dim, k))}" for k in given)
+        raise ValueError(
+            f"{sources} give{'s' if len(given) == 1 else ''} {section}.{field} = {shown(values[field])}: "
+            f"{_bounds((section, field), None) or err['msg']}"
+        ) from None
+
+
+class Config(_Checked):
+    """A whole rub problem: formulation, physical sections, solver settings.
+
+    ``Config(...)`` and `replace` raise `rubdyn.ConfigError` with one line
+    naming the field for a bad value.
+    """
 
     formulation: Formulation = "coupled"
     rotor: Rotor = Rotor()
@@ -280,6 +372,11 @@ class Config(_Section):
         if not isinstance(data, dict) or data.get("dimensional") is None:
             return data
         raw = data["dimensional"]
+        if not isinstance(raw, (dict, Dimensional)):
+            raise ValueError(
+                f"dimensional = {shown(raw)}: must be a table of keys ([dimensional] in TOML), "
+                f"allowed: {', '.join(Dimensional.model_fields)}"
+            )
         try:
             dim = raw if isinstance(raw, Dimensional) else Dimensional.model_validate(raw)
         except ValidationError as exc:
@@ -292,12 +389,15 @@ class Config(_Section):
             given = data.get(section) or {}
             if isinstance(given, BaseModel):
                 given = given.model_dump(exclude_defaults=True)
+            if not isinstance(given, dict):
+                continue  # not a table: the section's own validation says so
             clash = sorted(set(given) & set(values))
             if clash:
                 raise ValueError(
                     f"{section}.{clash[0]} is set by the [dimensional] table; give it there, not in [{section}]"
                 )
             merged[section] = {**given, **values}
+            _check_derived(dim, section, values, merged[section])
         merged["dimensional"] = dim
         return merged
 
@@ -325,7 +425,7 @@ class Config(_Section):
         """A validated copy with top-level fields replaced (e.g. ``formulation``)."""
         data = self.to_dict()
         data.update(changes)
-        return Config.model_validate(data)
+        return config_from_dict(data)
 
     def to_dict(self) -> dict[str, Any]:
         """The config as it would be written to TOML (reloads to an equal Config)."""
@@ -343,7 +443,14 @@ class Config(_Section):
         return tomli_w.dumps(self.to_dict())
 
 
-class RampProfile(_Section):
+def _rows(value: Any) -> Any:
+    """Accept a list of ``[time, speed]`` lists (TOML, JSON, Python) for a ramp table."""
+    if isinstance(value, (list, tuple)):
+        return tuple(tuple(row) if isinstance(row, list) else row for row in value)
+    return value
+
+
+class RampProfile(_Checked):
     """A shaft-speed history ``Omega(t)`` for a run-down or run-up (`rubdyn.ramp`).
 
     - ``linear``: from ``start`` to ``stop`` at ``|dOmega/dt| = rate``
@@ -363,7 +470,7 @@ class RampProfile(_Section):
     rate: Positive | None = None
     tau: Positive | None = None
     duration: Positive | None = None
-    table: tuple[tuple[float, float], ...] | None = None
+    table: Annotated[tuple[tuple[float, float], ...] | None, BeforeValidator(_rows)] = None
 
     @model_validator(mode="after")
     def _complete(self) -> RampProfile:
@@ -443,35 +550,75 @@ def ramp_profile(source: str = "ramp", **fields: Any) -> RampProfile:
 
 
 def _format_error(exc: ValidationError, source: str | None = None, prefix: str | None = None) -> str:
-    """One line naming the first offending field, its value and the allowed range."""
+    """One line naming the first offending field, its value (cut to a few dozen characters) and the allowed range."""
     err = exc.errors()[0]
+    full_loc = tuple(err["loc"])
     # pydantic names the branches of a union in the location ("list[float]"); they are not fields
-    parts = [str(part) for part in err["loc"] if not isinstance(part, int) and "[" not in str(part)]
+    parts = [str(part) for part in full_loc if not isinstance(part, int) and "[" not in str(part)]
     if prefix:
         parts.insert(0, prefix)
-    loc = ".".join(parts)
+    loc = ".".join(parts) or "value"
+    last = full_loc[-1] if full_loc else None
     kind = err["type"]
+    value = shown(err.get("input"))
     if kind == "value_error":
         msg = str(err["msg"]).removeprefix("Value error, ")
-    elif kind.startswith("tuple") or (
-        isinstance(err["loc"][-1], int) and kind != "extra_forbidden" and _is_pair(err["loc"])
-    ):
+    elif kind in ("model_type", "model_attributes_type", "dict_type"):
+        msg = f"{loc} = {value}: must be a table of keys"
+        allowed = _allowed_keys(tuple(parts[1:] if prefix else parts))
+        if allowed:
+            msg += f" (allowed: {', '.join(allowed)})"
+    elif kind.startswith("tuple") or (isinstance(last, int) and kind != "extra_forbidden" and _is_pair(full_loc)):
         msg = f"{loc}: must be a pair [x, y] of finite numbers"
-    elif isinstance(err["loc"][-1], int) and kind != "extra_forbidden":
-        msg = f"{loc}[{err['loc'][-1]}] = {err.get('input')!r}: {err['msg']}"
+    elif isinstance(last, int) and kind != "extra_forbidden":
+        msg = f"{loc}[{last}] = {value}: {err['msg']}"
     elif kind == "extra_forbidden":
-        msg = f"unknown key '{loc}'"
+        msg = f"unknown key '{shown(loc)[1:-1]}'"
         allowed = _allowed_keys(tuple(parts[:-1]))
         if allowed:
             msg += f" (allowed: {', '.join(allowed)})"
     elif kind == "missing":
         msg = f"missing required key '{loc}'"
     else:
-        msg = f"{loc} = {err.get('input')!r}: {err['msg']}"
+        msg = f"{loc} = {value}: {_bounds(full_loc, prefix) or err['msg']}"
     more = len(exc.errors()) - 1
     if more:
         msg += f" (and {more} more problem{'s' if more > 1 else ''})"
     return f"{source}: {msg}" if source else msg
+
+
+def _bounds(loc: tuple, prefix: str | None) -> str | None:
+    """``must be >= a and <= b`` for a bounded number of the Config at ``loc``, else None."""
+    parts = [str(p) for p in loc if not isinstance(p, int)]
+    if prefix:
+        parts.insert(0, prefix)
+    model: type[BaseModel] = Config
+    field = None
+    for k, part in enumerate(parts):
+        field = model.model_fields.get(part)
+        if field is None:
+            return None
+        if k < len(parts) - 1:
+            ann = field.annotation
+            model = next(
+                (c for c in (ann, *getattr(ann, "__args__", ())) if isinstance(c, type) and issubclass(c, BaseModel)),
+                None,
+            )
+            if model is None:
+                return None
+    if field is None:
+        return None
+    words = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}
+    # an optional bounded number (``Mass | None``) keeps its bounds on the union's member
+    metadata = list(field.metadata)
+    for arg in getattr(field.annotation, "__args__", ()):
+        for m in getattr(arg, "__metadata__", ()):
+            metadata.extend(getattr(m, "metadata", [m]))
+    limits = [f"{words[name]} {getattr(m, name):g}" for m in metadata for name in words if hasattr(m, name)]
+    if not limits:
+        return None
+    kind = "an integer" if field.annotation is int else "a finite number"
+    return f"must be {kind} {' and '.join(limits)}"
 
 
 def _is_pair(loc: tuple) -> bool:
@@ -509,23 +656,47 @@ def _allowed_keys(loc: tuple) -> list[str]:
 
 def config_from_dict(data: dict[str, Any], source: str = "config") -> Config:
     """Validate a plain dict (the parsed TOML) into a Config, or raise ConfigError."""
+    if isinstance(data, Config):
+        return data
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: expected a Config or a dict of its keys, got {type(data).__name__}")
     try:
         return Config.model_validate(data)
     except ValidationError as exc:
         raise ConfigError(_format_error(exc, source)) from None
+    except RecursionError:
+        raise ConfigError(f"{source}: the input is nested too deeply") from None
+
+
+def as_config(cfg: Any, what: str = "cfg") -> Config:
+    """``cfg`` if it is a Config, a dict of its keys validated into one, else a ConfigError naming the type."""
+    return config_from_dict(cfg, what)
+
+
+def parse_toml(text: str, source: str) -> dict[str, Any]:
+    """The parsed TOML ``text`` (a leading byte-order mark is allowed), or a ConfigError naming ``source``."""
+    try:
+        return tomllib.loads(text.removeprefix("\ufeff"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{source}: invalid TOML: {exc}") from None
+    except RecursionError:
+        raise ConfigError(f"{source}: invalid TOML: arrays or tables nested too deeply") from None
 
 
 def read_toml(path: str | Path, what: str = "config") -> dict[str, Any]:
     """The parsed TOML file at ``path``, or a ConfigError naming the file and the problem."""
     p = Path(path)
+    if p.is_dir():
+        raise ConfigError(f"{p}: is a directory, not a {what} file")
     if not p.is_file():
         raise ConfigError(f"{p}: {what} file not found")
     try:
-        return tomllib.loads(p.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p}: invalid TOML: {exc}") from None
+        text = p.read_text(encoding="utf-8")
     except UnicodeDecodeError:
         raise ConfigError(f"{p}: not a UTF-8 text file") from None
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot read the {what} file ({exc.strerror or type(exc).__name__})") from None
+    return parse_toml(text, str(p))
 
 
 def load_config(path: str | Path | None = None, **overrides: Any) -> Config:

@@ -44,8 +44,8 @@ import numpy as np
 import scipy.linalg
 import xarray as xr
 
-from rubdyn.config.schema import Config
-from rubdyn.errors import ConfigError
+from rubdyn.config.schema import Config, as_config
+from rubdyn.errors import ConfigError, shown
 from rubdyn.hb import problem as _hb
 from rubdyn.hb import stability as _stab
 from rubdyn.io import LENGTH_UNITS, provenance
@@ -609,24 +609,29 @@ def continuation(
     ``stop_speed`` (where it ended). Multithreaded BLAS slows the many small
     dense solves down; ``OPENBLAS_NUM_THREADS=1`` is best.
     """
+    cfg = as_config(cfg)
     from rubdyn.analysis.simulate import check_speed
 
     t_begin = _time.perf_counter()
     w0 = check_speed(start, "start")
     w1 = check_speed(stop, "stop")
     if w0 == w1:
-        raise ConfigError(f"start and stop speeds must differ, both are {w0:g}")
+        raise ConfigError(f"start and stop must differ, both are {w0:g}", "start")
     if stability not in _stab.STABILITY_METHODS:
-        raise ConfigError(f"stability must be one of {', '.join(_stab.STABILITY_METHODS)}, got {stability!r}")
+        raise ConfigError(
+            f"stability must be one of {', '.join(_stab.STABILITY_METHODS)}, got {shown(stability)}", "stability"
+        )
     if predictor not in PREDICTORS:
-        raise ConfigError(f"predictor must be one of {', '.join(PREDICTORS)}, got {predictor!r}")
-    for name, value in (("ds", ds), ("ds_min", ds_min), ("ds_max", ds_max), ("tol", tol)):
+        raise ConfigError(f"predictor must be one of {', '.join(PREDICTORS)}, got {shown(predictor)}", "predictor")
+    for name, value in (("ds_max", ds_max), ("ds_min", ds_min), ("ds", ds), ("tol", tol)):
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-            raise ConfigError(f"{name} must be a finite number > 0, got {value!r}")
+            raise ConfigError(f"{name} must be a finite number > 0, got {shown(value)}", name)
     if not ds_min <= ds <= ds_max:
-        raise ConfigError(f"need ds_min <= ds <= ds_max, got {ds_min:g}, {ds:g}, {ds_max:g}")
-    if not isinstance(max_points, int) or max_points < 2:
-        raise ConfigError(f"max_points must be an integer >= 2, got {max_points!r}")
+        raise ConfigError(f"ds must be within [ds_min, ds_max] = [{ds_min:g}, {ds_max:g}], got {ds:g}", "ds")
+    if isinstance(max_points, bool) or not isinstance(max_points, int) or max_points < 2:
+        raise ConfigError(f"max_points must be an integer >= 2, got {shown(max_points)}", "max_points")
+    _hb.check_harmonics(harmonics)
+    _hb.fourier_basis(harmonics, samples)  # checks samples against harmonics before any work
     problem = _hb.make_problem(cfg, harmonics, samples, quadrature=quadrature)
     guess = _hb.as_guess(problem, guess)
     first, how = _hb.solve(problem, w0, guess, tol=tol)

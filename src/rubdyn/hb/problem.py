@@ -60,8 +60,8 @@ import numba as nb
 import numpy as np
 import xarray as xr
 
-from rubdyn.config.schema import Config
-from rubdyn.errors import ConfigError
+from rubdyn.config.schema import Config, as_config
+from rubdyn.errors import ConfigError, shown
 from rubdyn.io import LENGTH_UNITS, provenance
 from rubdyn.model import system as model
 from rubdyn.model.system import P_CC, P_ERX, P_ERY, P_ESX, P_ESY, P_NOPULL
@@ -121,9 +121,14 @@ class FourierBasis:
 def fourier_basis(harmonics: int, samples: int | None = None) -> FourierBasis:
     """The basis of ``harmonics`` harmonics with ``samples`` AFT phases (default `default_samples`)."""
     H = int(harmonics)
-    N = default_samples(H) if samples is None else int(samples)
+    try:
+        N = default_samples(H) if samples is None else int(samples)
+    except (TypeError, ValueError, OverflowError):
+        raise ConfigError(f"samples (AFT phases) must be an integer, got {shown(samples)}", "samples") from None
     if N < 2 * H + 2:
-        raise ConfigError(f"AFT samples must be at least 2 * harmonics + 2 = {2 * H + 2}, got {N}")
+        raise ConfigError(
+            f"samples (AFT phases) must be at least 2 * harmonics + 2 = {2 * H + 2}, got {shown(N)}", "samples"
+        )
     theta = 2.0 * np.pi * np.arange(N) / N
     E = synthesis_matrix(H, theta)
     L = 2 * H + 1
@@ -628,7 +633,7 @@ def make_problem(
     """
     H = check_harmonics(harmonics)
     if quadrature not in QUADRATURES:
-        raise ConfigError(f"quadrature must be one of {', '.join(QUADRATURES)}, got {quadrature!r}")
+        raise ConfigError(f"quadrature must be one of {', '.join(QUADRATURES)}, got {shown(quadrature)}", "quadrature")
     basis = fourier_basis(H, samples)
     sys = system if system is not None else model.build(cfg)
     L = basis.size
@@ -671,10 +676,12 @@ def gap_map(system: model.System) -> np.ndarray:
 def check_harmonics(harmonics) -> int:
     try:
         H = int(harmonics)
-    except (TypeError, ValueError):
-        raise ConfigError(f"harmonics must be an integer >= 1, got {harmonics!r}") from None
+    except (TypeError, ValueError, OverflowError):
+        raise ConfigError(f"harmonics must be an integer >= 1, got {shown(harmonics)}", "harmonics") from None
     if H != harmonics or not 1 <= H <= MAX_HARMONICS:
-        raise ConfigError(f"harmonics must be an integer from 1 to {MAX_HARMONICS}, got {harmonics!r}")
+        raise ConfigError(
+            f"harmonics must be an integer from 1 to {MAX_HARMONICS}, got {shown(harmonics)}", "harmonics"
+        )
     return H
 
 
@@ -973,6 +980,7 @@ def harmonic_balance(
     Floquet multipliers, and attributes: ``converged``, max amplitudes,
     contact fraction, ``stability`` label, settings and provenance.
     """
+    cfg = as_config(cfg)
     from rubdyn.analysis.simulate import check_speed
     from rubdyn.hb.stability import STABILITY_METHODS, floquet_multipliers
 

@@ -29,7 +29,7 @@ import numba as nb
 import numpy as np
 import xarray as xr
 
-from rubdyn.config.schema import Config
+from rubdyn.config.schema import Config, as_config
 
 DOF_NAMES = ("rotor_x", "rotor_y", "stator_x", "stator_y", "wing_y")
 
@@ -816,6 +816,7 @@ def modes(cfg: Config) -> xr.Dataset:
     numpy returns in an arbitrary basis) is rotated to its purely forward and
     purely backward circular combinations (`circular_modes`), forward first.
     """
+    cfg = as_config(cfg)
     A = state_matrix(cfg)
     n = A.shape[0] // 2
     lam, vec = np.linalg.eig(A)

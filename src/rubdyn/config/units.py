@@ -1,0 +1,47 @@
+"""Shaft speeds in rpm and the normalised speed ``Omega/omega_r`` (one conversion for the whole package).
+
+A normalised speed needs ``omega_r = sqrt(k_r/m_r)`` in rad/s, which only a
+config with a ``[dimensional]`` table knows (docs/theory.md §1).
+"""
+
+from __future__ import annotations
+
+import math
+
+from rubdyn.errors import ConfigError
+
+SECONDS_PER_MINUTE = 60.0
+RAD_PER_REV = 2.0 * math.pi
+RPM_TO_RAD_PER_S = RAD_PER_REV / SECONDS_PER_MINUTE
+
+
+def omega_r(cfg, what: str = "a speed in rpm") -> float:
+    """The rotor's natural frequency in rad/s, or a ConfigError saying ``what`` needs a [dimensional] config."""
+    if cfg.dimensional is None:
+        raise ConfigError(f"{what} needs a [dimensional] config (omega_r is unknown); give Omega/omega_r instead")
+    return cfg.dimensional.omega_r
+
+
+def speed_per_rpm(cfg) -> float:
+    """The normalised speed ``Omega/omega_r`` of 1 rpm."""
+    return RPM_TO_RAD_PER_S / omega_r(cfg)
+
+
+def rpm_to_speed(cfg, rpm: float) -> float:
+    """``Omega/omega_r`` of a shaft speed in rpm."""
+    return rpm * speed_per_rpm(cfg)
+
+
+def speed_to_rpm(cfg, speed: float) -> float:
+    """The shaft speed in rpm of ``Omega/omega_r = speed``."""
+    return speed * omega_r(cfg) / RPM_TO_RAD_PER_S
+
+
+def rad_per_s_to_rpm(value: float) -> float:
+    """An angular frequency in rad/s as rpm."""
+    return value / RPM_TO_RAD_PER_S
+
+
+def hz_to_rpm(hz: float) -> float:
+    """A frequency in Hz as revolutions per minute."""
+    return hz * SECONDS_PER_MINUTE
