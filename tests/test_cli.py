@@ -68,7 +68,7 @@ def test_formulation_override_and_defaults(tmp_path: Path) -> None:
 
 
 def test_dimensional_summary_shows_both(tmp_path: Path) -> None:
-    res = run("simulate", str(EXAMPLES / "dimensional.toml"), "--rpm", "1500")
+    res = run("simulate", str(EXAMPLES / "dimensional.toml"), "--rpm", "--speed", "1500")
     assert res.returncode == 0, res.stderr
     assert "rpm" in res.stdout and "mm" in res.stdout
     assert "normalised parameters" in res.stdout
@@ -136,7 +136,7 @@ def test_bad_config_gives_one_line(tmp_path: Path, case: str) -> None:
         (["--speed", "nan"], "--speed"),
         (["--speed", "inf"], "--speed"),
         ([], "--speed"),
-        (["--rpm", "1000"], "--rpm"),
+        (["--rpm", "--speed", "1000"], "--rpm"),
     ],
 )
 def test_bad_speed(args: list[str], needle: str) -> None:
@@ -161,7 +161,7 @@ def test_runaway_is_reported_not_an_amplitude(tmp_path: Path) -> None:
     cfg.write_text('formulation = "rotor-stator"\n[solver]\ninitial = "linear"\n')
     out = tmp_path / "whip.nc"
     res = run("simulate", str(cfg), "--speed", "1.0", "--out", str(out))
-    assert res.returncode == 0, res.stderr
+    assert res.returncode == 1, res.stderr  # finished, but the physics ended the run early
     assert "runaway" in res.stdout
     ds = xr.open_dataset(out, engine="h5netcdf")
     assert ds.attrs["status"] == "runaway"

@@ -184,8 +184,8 @@ def test_subprocess_run_writes_file_and_reports_early_stop(tmp_path):
         "--out",
         str(out),
     )
-    # the undamped paper wing is unbounded at 0.730: a physical stop, reported, exit 0
-    assert res.returncode == 0, res.stderr
+    # the undamped paper wing is unbounded at 0.730: the physics ended the branch early, reported, exit 1
+    assert res.returncode == 1, res.stderr
     assert "stopped early" in res.stderr and "0.7303" in res.stderr
     ds = xr.open_dataset(out, engine="h5netcdf")
     assert ds.attrs["stop_kind"] == "runaway"

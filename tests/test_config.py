@@ -15,13 +15,15 @@ import rubdyn
 from rubdyn.config.schema import Config, config_from_dict
 from rubdyn.errors import ConfigError
 
-POSITIVE_FIELDS = [
+RATIO_FIELDS = [  # mass and stiffness ratios: physical bounds [1e-6, 1e6]
     ("stator", "mass_ratio"),
     ("stator", "stiffness_ratio"),
-    ("contact", "clearance"),
     ("contact", "stiffness_ratio"),
     ("wing", "mass_ratio"),
     ("wing", "stiffness_ratio"),
+]
+POSITIVE_FIELDS = [
+    ("contact", "clearance"),
     ("solver", "runaway_amplitude"),
 ]
 NONNEGATIVE_FIELDS = [
@@ -58,7 +60,19 @@ def test_positive_fields(field: tuple[str, str], value: float) -> None:
     if value > 0:
         assert getattr(getattr(config_from_dict(data), section), key) == value
     else:
-        with pytest.raises(ConfigError, match=rf"{section}\.{key}.*greater than 0"):
+        with pytest.raises(ConfigError, match=rf"{section}\.{key}.*must be a finite number > 0"):
+            config_from_dict(data)
+
+
+@settings(max_examples=60, deadline=None)
+@given(field=st.sampled_from(RATIO_FIELDS), value=finite)
+def test_ratio_fields(field: tuple[str, str], value: float) -> None:
+    section, key = field
+    data = {section: {key: value}}
+    if 1e-6 <= value <= 1e6:
+        assert getattr(getattr(config_from_dict(data), section), key) == value
+    else:
+        with pytest.raises(ConfigError, match=rf"{section}\.{key}.*must be a finite number >= 1e-06 and <= 1e\+06"):
             config_from_dict(data)
 
 
@@ -70,13 +84,14 @@ def test_nonnegative_fields(field: tuple[str, str], value: float) -> None:
     if value >= 0:
         assert getattr(getattr(config_from_dict(data), section), key) == value
     else:
-        with pytest.raises(ConfigError, match=rf"{section}\.{key}.*greater than or equal to 0"):
+        with pytest.raises(ConfigError, match=rf"{section}\.{key}.*must be a finite number >= 0"):
             config_from_dict(data)
 
 
 @settings(max_examples=30, deadline=None)
 @given(
-    field=st.sampled_from(POSITIVE_FIELDS + NONNEGATIVE_FIELDS), value=st.sampled_from([math.nan, math.inf, -math.inf])
+    field=st.sampled_from(RATIO_FIELDS + POSITIVE_FIELDS + NONNEGATIVE_FIELDS),
+    value=st.sampled_from([math.nan, math.inf, -math.inf]),
 )
 def test_non_finite_rejected(field: tuple[str, str], value: float) -> None:
     section, key = field

@@ -122,15 +122,15 @@ def test_progress_and_interrupt() -> None:
 
 def test_bad_sweep_arguments() -> None:
     cfg = rubdyn.Config()
-    with pytest.raises(ConfigError, match="--step"):
+    with pytest.raises(ConfigError, match="^step "):
         speed_grid(0.2, 2.0, 0.0)
-    with pytest.raises(ConfigError, match="--stop"):
+    with pytest.raises(ConfigError, match="^stop "):
         speed_grid(2.0, 0.2, 0.1)
-    with pytest.raises(ConfigError, match="--start"):
+    with pytest.raises(ConfigError, match="^start "):
         speed_grid(-1.0, 2.0, 0.1)
-    with pytest.raises(ConfigError, match="--direction"):
+    with pytest.raises(ConfigError, match="^direction "):
         sweep(cfg, 0.2, 0.3, 0.1, "sideways")
-    with pytest.raises(ConfigError, match="--keep"):
+    with pytest.raises(ConfigError, match="^keep "):
         sweep(cfg, 0.2, 0.3, 0.1, "up", keep=("everything",))
     assert speed_grid(0.2, 2.0, 0.001).size == 1801
 

@@ -33,6 +33,7 @@ class ConfigError(RubdynError, ValueError):
 
 SHOWN_LENGTH = 60  # longest echo of a user value in a message
 _BIG_INT_BITS = 190  # about 57 decimal digits
+_PRINTABLE_INT_BITS = 13_000  # Python refuses to print integers of more than 4300 digits
 
 
 def shown(value: object, limit: int = SHOWN_LENGTH) -> str:
@@ -47,7 +48,9 @@ def shown(value: object, limit: int = SHOWN_LENGTH) -> str:
     if isinstance(value, bool) or value is None:
         return repr(value)
     if isinstance(value, int) and value.bit_length() > _BIG_INT_BITS:
-        return f"an integer of about {int(value.bit_length() * 0.30103) + 1} digits"
+        if value.bit_length() > _PRINTABLE_INT_BITS:
+            return "an integer of more than 4000 digits"
+        return f"an integer of {len(str(abs(value)))} digits"
     if isinstance(value, float):
         return repr(value)
     short = reprlib.Repr()

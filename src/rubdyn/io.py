@@ -11,14 +11,13 @@ import datetime as _dt
 import os
 import platform
 import tempfile
-import tomllib
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
 from rubdyn import __version__
-from rubdyn.config.schema import Config, config_from_dict
+from rubdyn.config.schema import Config, config_from_dict, parse_toml
 from rubdyn.errors import RubdynError
 
 LENGTH_UNITS = "h-units (normalised length, the unit of the clearance h)"
@@ -59,7 +58,9 @@ def config_from_dataset(ds: xr.Dataset) -> Config:
     text = ds.attrs.get("config_toml")
     if text is None:
         raise RubdynError("this dataset has no 'config_toml' attribute: not a rubdyn result")
-    return config_from_dict(tomllib.loads(text), "config_toml attribute")
+    if not isinstance(text, str):
+        raise RubdynError(f"the 'config_toml' attribute is a {type(text).__name__}, not TOML text")
+    return config_from_dict(parse_toml(text, "config_toml attribute"), "config_toml attribute")
 
 
 def _netcdf_safe(attrs: dict) -> dict:

@@ -437,6 +437,15 @@ def _check_address(scheduler: str) -> None:
         ) from None
 
 
+def check_run_options(scheduler: str | None, workers: int | None) -> int:
+    """Check the ``scheduler`` and ``workers`` arguments of `run_study`; the number of local workers."""
+    import numba
+
+    if scheduler not in (None, "serial"):
+        _check_address(scheduler)
+    return check_workers(workers, numba.config.NUMBA_NUM_THREADS)
+
+
 def _connect(client_class, scheduler: str):
     """A client of the scheduler at ``scheduler``, or a RubdynError saying it could not be reached."""
     try:
@@ -467,11 +476,7 @@ def run_study(
     (an interruption, for tests). Returns counts and timings.
     """
     store = Path(store)
-    if scheduler not in (None, "serial"):
-        _check_address(scheduler)
-    import numba
-
-    workers = check_workers(workers, numba.config.NUMBA_NUM_THREADS)
+    workers = check_run_options(scheduler, workers)
     status = _open_or_create(study, store, overwrite)
     todo = [int(t) for t in np.flatnonzero(status == NOT_DONE)]
     done0 = study.n_tasks - len(todo)

@@ -495,9 +495,10 @@ def study(
     """
     import signal
 
-    from rubdyn.analysis.study import load_study, run_study
+    from rubdyn.analysis.study import check_run_options, load_study, run_study
 
     spec = load_study(study_file)
+    check_run_options(scheduler, workers)
 
     def _terminate(signum, frame):
         raise KeyboardInterrupt
@@ -571,8 +572,8 @@ def _register() -> None:
     from rubdyn.cli.hb import hb
     from rubdyn.cli.ramp import ramp
 
-    app.command(name="hb")(flag_errors(hb))
-    app.command(name="ramp")(flag_errors(ramp))
+    app.command(name="hb")(hb)
+    app.command(name="ramp")(ramp)
 
 
 _register()

@@ -27,6 +27,7 @@ from rubdyn.cli.common import (
     StartOpt,
     StopOpt,
     err,
+    flag_errors,
     load,
     out,
     out_option,
@@ -57,6 +58,7 @@ EARLY_ENDS = ("no-start", "step-collapse", "runaway")  # the branch ended early:
 MAX_ROWS = 30  # bifurcations listed in the summary (all are in the Dataset)
 
 
+@flag_errors
 def hb(
     config: ConfigArg = None,
     start: StartOpt = 0.2,

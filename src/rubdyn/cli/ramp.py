@@ -10,7 +10,17 @@ import numpy as np
 import typer
 from rich.table import Table
 
-from rubdyn.cli.common import EXIT_ENDED_EARLY, ConfigArg, FormulationOpt, load, out, out_option, plot_option, rpm_flag
+from rubdyn.cli.common import (
+    EXIT_ENDED_EARLY,
+    ConfigArg,
+    FormulationOpt,
+    flag_errors,
+    load,
+    out,
+    out_option,
+    plot_option,
+    rpm_flag,
+)
 from rubdyn.errors import ConfigError
 
 MAX_ORDER = 4  # the waterfall keeps |omega| <= 4 Omega_max (the lines of interest; the file stays small)
@@ -22,6 +32,7 @@ class ProfileChoice(str, Enum):
     table = "table"
 
 
+@flag_errors
 def ramp(
     config: ConfigArg = None,
     profile: Annotated[

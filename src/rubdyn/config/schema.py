@@ -614,11 +614,16 @@ def _bounds(loc: tuple, prefix: str | None) -> str | None:
     for arg in getattr(field.annotation, "__args__", ()):
         for m in getattr(arg, "__metadata__", ()):
             metadata.extend(getattr(m, "metadata", [m]))
-    limits = [f"{words[name]} {getattr(m, name):g}" for m in metadata for name in words if hasattr(m, name)]
+    limits = [f"{words[name]} {_number(getattr(m, name))}" for m in metadata for name in words if hasattr(m, name)]
     if not limits:
         return None
     kind = "an integer" if field.annotation is int else "a finite number"
     return f"must be {kind} {' and '.join(limits)}"
+
+
+def _number(bound: float) -> str:
+    """A bound as a message says it: integers in full, floats short (``1e-06``)."""
+    return str(bound) if isinstance(bound, int) else f"{bound:g}"
 
 
 def _is_pair(loc: tuple) -> bool:
