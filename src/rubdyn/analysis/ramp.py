@@ -189,7 +189,7 @@ def ramp(
     if dt is None:
         dt = 2.0 * math.pi / w_high / SAMPLES_PER_PERIOD
     if not (math.isfinite(dt) and dt > 0.0):
-        raise ConfigError(f"dt must be a finite number > 0, got {dt!r}")
+        raise ConfigError(f"dt must be a finite number > 0, got {shown(dt)}", "dt")
     if dt > 2.0 * math.pi / w_high / 4.0:
         raise ConfigError(f"dt = {dt:g} is coarser than 4 samples per period at the highest speed {w_high:g}")
     n = int(math.floor(length / dt + 1e-9)) + 1

@@ -14,7 +14,7 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
-from rubdyn.errors import ConfigError
+from rubdyn.errors import ConfigError, shown
 
 out = Console(markup=False, highlight=False)
 err = Console(stderr=True, markup=False, highlight=False)
@@ -145,7 +145,7 @@ def speed_value(cfg, value: float, argument: str, rpm: bool) -> float:
     if not rpm:
         return check_speed(value, argument)
     if not (math.isfinite(value) and value > 0.0):
-        raise ConfigError(f"{argument} must be a finite number > 0 (rpm), got {value!r}", argument)
+        raise ConfigError(f"{argument} must be a finite number > 0 (rpm), got {shown(value)}", argument)
     if cfg.dimensional is None:
         raise ConfigError(
             f"--rpm needs a [dimensional] config (omega_r is unknown); give {argument} as Omega/omega_r", argument

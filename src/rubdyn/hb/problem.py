@@ -986,7 +986,9 @@ def harmonic_balance(
 
     omega = check_speed(speed)
     if stability not in STABILITY_METHODS:
-        raise ConfigError(f"stability must be one of {', '.join(STABILITY_METHODS)}, got {stability!r}")
+        raise ConfigError(
+            f"stability must be one of {', '.join(STABILITY_METHODS)}, got {shown(stability)}", "stability"
+        )
     problem = make_problem(cfg, harmonics, samples, quadrature=quadrature)
     res, how = solve(problem, omega, as_guess(problem, guess), tol=tol, max_iter=max_iter)
     mult = (

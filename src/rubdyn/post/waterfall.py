@@ -28,6 +28,7 @@ from collections.abc import Sequence
 import numpy as np
 import xarray as xr
 
+from rubdyn.errors import ConfigError, shown
 from rubdyn.post.spectrum import to_db
 
 PARTS = ("rotor", "stator", "wing")
@@ -42,36 +43,36 @@ DB_UNITS = "dB re 1 length unit"
 
 def _part_variables(part: str) -> tuple[str, ...]:
     if part not in PARTS:
-        raise ValueError(f"part must be one of {', '.join(PARTS)}, got {part!r}")
+        raise ConfigError(f"part must be one of {', '.join(PARTS)}, got {shown(part)}")
     return ("wing_y",) if part == "wing" else (f"{part}_x", f"{part}_y")
 
 
 def _require(ds: xr.Dataset, names: Sequence[str], what: str) -> None:
     """Raise a one-line error naming every variable of ``names`` that ``ds`` lacks."""
     if "time" not in ds.dims:
-        raise ValueError(f"{what} needs a ramp Dataset with a 'time' dimension; got dimensions {tuple(ds.dims)}")
+        raise ConfigError(f"{what} needs a ramp Dataset with a 'time' dimension; got dimensions {tuple(ds.dims)}")
     missing = [name for name in names if name not in ds.variables]
     if missing:
-        raise ValueError(
+        raise ConfigError(
             f"{what} needs the variable(s) {', '.join(missing)}, missing from the Dataset (has {', '.join(map(str, ds.data_vars))})"
         )
     for name in names:
         if ds[name].dims != ("time",):
-            raise ValueError(f"{what}: variable {name!r} must be on the single dimension 'time', got {ds[name].dims}")
+            raise ConfigError(f"{what}: variable {name!r} must be on the single dimension 'time', got {ds[name].dims}")
 
 
 def _uniform_step(time: np.ndarray) -> float:
     """The sample step of a uniformly sampled, increasing ``time``; a clear error otherwise."""
     if time.size < 2:
-        raise ValueError(f"the record has {time.size} sample(s); a waterfall needs a sampled time history")
+        raise ConfigError(f"the record has {time.size} sample(s); a waterfall needs a sampled time history")
     if not np.isfinite(time).all():
-        raise ValueError("the 'time' coordinate has non-finite values")
+        raise ConfigError("the 'time' coordinate has non-finite values")
     dt = (time[-1] - time[0]) / (time.size - 1)
     if not dt > 0:
-        raise ValueError("the 'time' coordinate must increase")
+        raise ConfigError("the 'time' coordinate must increase")
     deviation = float(np.max(np.abs(np.diff(time) - dt)))
     if deviation > UNIFORM_RTOL * dt:
-        raise ValueError(
+        raise ConfigError(
             f"the 'time' coordinate is not uniformly sampled (steps deviate by up to {deviation:.3g} from the mean step {dt:.6g}); "
             "resample the ramp on a uniform grid first"
         )
@@ -97,7 +98,7 @@ def default_window(ds: xr.Dataset) -> float:
     time = ds.time.values.astype(float)
     mean_speed = float(np.nanmean(np.abs(ds.speed.values)))
     if not mean_speed > 0:
-        raise ValueError("the mean of |speed| is zero or undefined: give the window duration explicitly")
+        raise ConfigError("the mean of |speed| is zero or undefined: give the window duration explicitly")
     record = float(time[-1] - time[0]) if time.size > 1 else 0.0
     return min(DEFAULT_PERIODS * 2.0 * math.pi / mean_speed, record / MIN_WINDOWS)
 
@@ -157,18 +158,18 @@ def waterfall(
     if window is None:
         window = default_window(ds)
     elif not (isinstance(window, (int, float, np.floating, np.integer)) and math.isfinite(window) and window > 0):
-        raise ValueError(f"window must be a positive duration in time units (1/omega_r), got {window!r}")
+        raise ConfigError(f"window must be a positive duration in time units (1/omega_r), got {shown(window)}")
     if not (isinstance(overlap, (int, float, np.floating, np.integer)) and 0.0 <= overlap < 1.0):
-        raise ValueError(f"overlap must be a fraction in [0, 1), got {overlap!r}")
+        raise ConfigError(f"overlap must be a fraction in [0, 1), got {shown(overlap)}")
     if max_frequency is not None and not (math.isfinite(max_frequency) and max_frequency > 0):
-        raise ValueError(f"max_frequency must be positive (omega/omega_r), got {max_frequency!r}")
+        raise ConfigError(f"max_frequency must be positive (omega/omega_r), got {shown(max_frequency)}")
     length = int(round(window / dt))
     if length > n:
-        raise ValueError(
+        raise ConfigError(
             f"window ({window:.6g} time units, {length} samples) is longer than the record ({record:.6g} time units, {n} samples)"
         )
     if length < MIN_SAMPLES:
-        raise ValueError(
+        raise ConfigError(
             f"window ({window:.6g} time units) holds {length} samples at dt = {dt:.6g}; at least {MIN_SAMPLES} are needed"
         )
     hop = max(1, int(round(length * (1.0 - overlap))))
@@ -245,19 +246,19 @@ def _edges(speed: np.ndarray, bins: int | Sequence[float] | np.ndarray | None) -
     if bins is None or isinstance(bins, (int, np.integer)):
         count = DEFAULT_BINS if bins is None else int(bins)
         if count < 1:
-            raise ValueError(f"bins must be a positive number of speed bins or a sequence of edges, got {bins!r}")
+            raise ConfigError(f"bins must be a positive number of speed bins or a sequence of edges, got {shown(bins)}")
         finite = speed[np.isfinite(speed)]
         if finite.size == 0:
-            raise ValueError("the 'speed' variable has no finite values")
+            raise ConfigError("the 'speed' variable has no finite values")
         lo, hi = float(finite.min()), float(finite.max())
         if not hi > lo:
-            raise ValueError(
+            raise ConfigError(
                 f"the speed does not vary over the record (constant {lo:g}): an envelope over speed needs a ramp"
             )
         return np.linspace(lo, hi, count + 1)
     edges = np.asarray(bins, dtype=float)
     if edges.ndim != 1 or edges.size < 2 or not np.isfinite(edges).all() or not (np.diff(edges) > 0).all():
-        raise ValueError("bins given as edges must be at least two finite, strictly increasing speeds")
+        raise ConfigError("bins given as edges must be at least two finite, strictly increasing speeds")
     return edges
 
 
