@@ -176,7 +176,7 @@ def _set(data: dict, dotted: str, value: float) -> None:
     for part in parts[:-1]:
         node = node.setdefault(part, {})
         if not isinstance(node, dict):
-            raise ConfigError(f"parameter '{dotted}' is not a config field")
+            raise ConfigError(f"parameter {shown(dotted)} is not a config field")
     node[parts[-1]] = value
 
 
@@ -227,7 +227,7 @@ class Study:
                     try:
                         Config.model_validate(data)
                     except ValidationError as exc:
-                        raise ConfigError(f"{source}: parameter '{name}': {_format_error(exc)}") from None
+                        raise ConfigError(f"{source}: parameter {shown(name)}: {_format_error(exc)}") from None
         self.n_tasks = self.values.shape[0]
 
     @property
@@ -242,7 +242,7 @@ class Study:
         try:
             return Config.model_validate(data)
         except ValidationError as exc:
-            what = f"parameter values of task {task}" if _check is None else f"parameter '{_check}'"
+            what = f"parameter values of task {task}" if _check is None else f"parameter {shown(_check)}"
             raise ConfigError(f"{self.source}: {what}: {_format_error(exc)}") from None
 
     def dims(self) -> tuple[str, ...]:

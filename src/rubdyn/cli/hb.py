@@ -35,7 +35,7 @@ from rubdyn.cli.common import (
     speed_value,
 )
 from rubdyn.cli.common import fmt as _fmt
-from rubdyn.errors import ConfigError
+from rubdyn.errors import ConfigError, shown
 
 
 class StabilityMethod(str, Enum):
@@ -138,7 +138,7 @@ def hb(
     first, last = (low, high) if direction is BranchDirection.up else (high, low)
     sweep = _read_overlay(overlay) if overlay is not None else None
     if plot is not None and plot.suffix.lower() not in (".png", ".pdf", ".svg"):
-        raise ConfigError(f"--plot: unknown figure format '{plot.suffix}' (use .png, .pdf or .svg)")
+        raise ConfigError(f"--plot: unknown figure format {shown(plot.suffix)} (use .png, .pdf or .svg)")
 
     with err.status("following the branch (the first run compiles the solver, ~20 s)"):
         ds = continuation(
