@@ -64,6 +64,12 @@ def invoke(*args):
     return CliRunner().invoke(app, [str(a) for a in args])
 
 
+def rubdyn(*args, cwd: Path, timeout: float = 600) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "rubdyn", *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=timeout
+    )
+
+
 # --- --rpm: a flag wherever speeds are given ---------------------------------------------------
 
 
@@ -131,11 +137,12 @@ def test_sweep_workers_must_be_positive(cli, workers):
 
 
 @pytest.mark.parametrize("workers", ["-2", "0"])
-def test_study_workers_must_be_positive(cli, tmp_path, workers):
+def test_study_workers_must_be_positive(tmp_path, workers):
+    # a subprocess with a timeout: a local cluster of -2 workers would wait for them forever
     path = tmp_path / "study.toml"
     path.write_text(STUDY)
-    code, stderr = cli("study", path, "--workers", workers, "--out", tmp_path / "s.zarr")
-    assert code == 2 and "--workers" in stderr and ">= 1" in stderr, stderr
+    res = rubdyn("study", path, "--workers", workers, "--out", "s.zarr", cwd=tmp_path, timeout=120)
+    assert res.returncode == 2 and "--workers" in res.stderr and ">= 1" in res.stderr, res.stderr
     assert not (tmp_path / "s.zarr").exists()
 
 
@@ -176,12 +183,6 @@ def whip(tmp_path_factory) -> Path:
     path = tmp_path_factory.mktemp("whip") / "whip.toml"
     path.write_text('formulation = "rotor-stator"\n[solver]\ninitial = "linear"\n')
     return path
-
-
-def rubdyn(*args, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "rubdyn", *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=600
-    )
 
 
 def test_runaway_exits_1_in_simulate(whip, tmp_path):
