@@ -67,7 +67,7 @@ def check_speed_count(count: float, step: float) -> None:
     """A sweep has at most `MAX_SPEEDS` speeds (``count`` may be a float estimate, even inf)."""
     if count > MAX_SPEEDS:
         shown = f"{count:.0f}" if count < 2 * MAX_SPEEDS else f"{count:.3g}"
-        raise ConfigError(f"--step {step:g} gives {shown} speeds; at most {MAX_SPEEDS} allowed")
+        raise ConfigError(f"step {step:g} gives {shown} speeds; at most {MAX_SPEEDS} allowed", "step")
 
 
 def sweep_bytes(
@@ -105,7 +105,7 @@ def check_sweep_size(
         raise ConfigError(
             f"a sweep of {n_speeds} speeds x {n_directions} direction(s) with solver.record_periods = "
             f"{record_periods}{kept} needs {_gib(need)} of memory for its results; at most "
-            f"{_gib(MAX_RESULT_BYTES)}: use a larger --step, a shorter speed range or fewer record periods"
+            f"{_gib(MAX_RESULT_BYTES)}: use a larger step, a shorter speed range or fewer record periods"
         )
 
 

@@ -28,8 +28,8 @@ import numpy as np
 import xarray as xr
 
 from rubdyn.analysis.simulate import check_speed, control_args, method_args, steady_args
-from rubdyn.config.schema import Config
-from rubdyn.errors import ConfigError
+from rubdyn.config.schema import Config, as_config
+from rubdyn.errors import ConfigError, shown
 from rubdyn.io import LENGTH_UNITS, provenance
 from rubdyn.limits import MAX_SPEEDS, check_speed_count, check_step_budget, check_sweep_size
 from rubdyn.model import system as model
@@ -49,7 +49,6 @@ from rubdyn.timeint.steady import (
 
 DIRECTION_CHOICES = ("up", "down", "both", "cold")
 KEEP_CHOICES = ("orbits", "spectra")
-MAX_POINTS = MAX_SPEEDS
 SPECTRUM_MAX_ORDER = 5.0
 STROBE_DOFS = ("rotor_x", "rotor_y", "stator_x", "stator_y", "wing_y")
 
@@ -58,11 +57,11 @@ Progress = Callable[[str, int], None]
 
 def speed_grid(start: float, stop: float, step: float) -> np.ndarray:
     """Speeds ``start, start + step, ..., stop`` (inclusive within a tenth of a step)."""
-    start = check_speed(start, "--start")
-    stop = check_speed(stop, "--stop")
-    step = check_speed(step, "--step")
+    start = check_speed(start, "start")
+    stop = check_speed(stop, "stop")
+    step = check_speed(step, "step")
     if stop < start:
-        raise ConfigError(f"--stop ({stop:g}) must be >= --start ({start:g})")
+        raise ConfigError(f"stop ({stop:g}) must be >= start ({start:g}); direction sets the order", "stop")
     ratio = (stop - start) / step  # inf if the step is too small to divide the range at all
     count = int(math.floor(ratio + 0.1)) + 1 if ratio < 2 * MAX_SPEEDS else ratio + 1
     check_speed_count(count, step)
@@ -72,7 +71,9 @@ def speed_grid(start: float, stop: float, step: float) -> np.ndarray:
 
 def _directions(direction: str) -> tuple[str, ...]:
     if direction not in DIRECTION_CHOICES:
-        raise ConfigError(f"--direction must be one of {', '.join(DIRECTION_CHOICES)}, got {direction!r}")
+        raise ConfigError(
+            f"direction must be one of {', '.join(DIRECTION_CHOICES)}, got {shown(direction)}", "direction"
+        )
     return ("up", "down") if direction == "both" else (direction,)
 
 
@@ -80,8 +81,21 @@ def _keep(keep: Iterable[str]) -> set[str]:
     keep = set(keep)
     unknown = keep - set(KEEP_CHOICES)
     if unknown:
-        raise ConfigError(f"--keep must be among {', '.join(KEEP_CHOICES)}, got {', '.join(sorted(unknown))}")
+        raise ConfigError(
+            f"keep must be among {', '.join(KEEP_CHOICES)}, got {shown(', '.join(sorted(map(str, unknown))))}", "keep"
+        )
     return keep
+
+
+def check_workers(workers: int | None, default: int) -> int:
+    """The number of parallel workers: ``None`` is ``default`` (every core), else an integer >= 1."""
+    if workers is None:
+        return default
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise ConfigError(
+            f"workers must be an integer >= 1 (omitted: every core, {default}), got {shown(workers)}", "workers"
+        )
+    return int(workers)
 
 
 class _Store:
@@ -350,13 +364,20 @@ def sweep(
     samples. ``progress(direction, n)`` is called as points finish.
     Returns a Dataset on ``(direction, speed)``; see the README for its variables.
     """
-    grid = speed_grid(start, stop, step) if speeds is None else np.array([check_speed(v) for v in speeds])
+    cfg = as_config(cfg)
+    if speeds is None:
+        grid = speed_grid(start, stop, step)
+    else:
+        if isinstance(speeds, np.ndarray):
+            values = speeds.ravel().tolist()
+        else:
+            values = list(speeds) if isinstance(speeds, Iterable) and not isinstance(speeds, str) else [speeds]
+        grid = np.array([check_speed(v, "speeds") for v in values], dtype=float)
+        if grid.size == 0:
+            raise ConfigError("speeds is empty: give at least one speed Omega/omega_r > 0", "speeds")
     directions = _directions(direction)
     keep = _keep(keep)
-    cores = numba.config.NUMBA_NUM_THREADS
-    workers = cores if workers is None else int(workers)
-    if workers < 1:
-        raise ConfigError(f"--workers must be >= 1, got {workers}")
+    workers = check_workers(workers, numba.config.NUMBA_NUM_THREADS)
     system = model.build(cfg)
     check_sweep(cfg, grid, direction, keep, workers, system)
     store = _Store(cfg, system, grid, directions, keep)
