@@ -27,8 +27,8 @@ from scipy.integrate import solve_ivp
 import oracle_path  # noqa: F401  (tests/ on sys.path for the oracles)
 import rubdyn
 from oracles.reference import reference_rhs
+from rubdyn import model
 from rubdyn.analysis.simulate import simulate_batch
-from rubdyn.model import system as model
 
 
 def baseline_point(cfg: rubdyn.Config, speed: float) -> tuple[float, int, np.ndarray]:

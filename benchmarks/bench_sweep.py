@@ -25,8 +25,8 @@ from scipy.integrate import solve_ivp
 import oracle_path  # noqa: F401  (tests/ on sys.path for the oracles)
 import rubdyn
 from oracles.reference import reference_rhs
+from rubdyn import model
 from rubdyn.analysis.sweep import sweep
-from rubdyn.model import system as model
 
 
 def main() -> None:

@@ -24,10 +24,10 @@ import rubdyn
 from oracles.common import EXAMPLES, FAR, SHORT, relative_errors, states
 from oracles.hb_oracles import coupled_matrices, stator_damping
 from oracles.reference import reference_rhs
+from rubdyn import model
 from rubdyn.config.schema import config_from_dict
 from rubdyn.errors import ConfigError
 from rubdyn.hb import problem as hb
-from rubdyn.model import system as model
 
 # strongly anisotropic supports: rotor soft in x, stator soft in y, dampers unequal
 ANISO = dict(

@@ -19,10 +19,10 @@ from scipy.integrate import solve_ivp
 import rubdyn
 from oracles.common import EXAMPLES
 from oracles.reference import reference_contact, reference_rhs
+from rubdyn import model
 from rubdyn.config.schema import config_from_dict
 from rubdyn.errors import ConfigError
 from rubdyn.hb import problem as hb
-from rubdyn.model import system as model
 
 LAWS = {
     "paper": dict(),

@@ -20,7 +20,7 @@ _API = {
     "load_config": "config.schema",
     "ConfigError": "errors",
     "RubdynError": "errors",
-    "modes": "model.system",
+    "modes": "model.modal",
     "simulate": "analysis.simulate",
     "simulate_batch": "analysis.simulate",
     "harmonic_balance": "hb.problem",

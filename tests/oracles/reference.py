@@ -124,7 +124,7 @@ def reference_rhs(cfg: Config, omega):
 def reference_linear_profile(w0: float, w1: float, rate: float):
     """``t -> (phi, Omega, Omega')`` of a linear ramp from ``w0`` to ``w1`` at ``|Omega'| = rate``, then constant.
 
-    Written from the definition, independently of `rubdyn.model.system.shaft_motion`, for
+    Written from the definition, independently of `rubdyn.model.shaft.shaft_motion`, for
     `reference_rhs` in tests and benchmarks.
     """
     a = math.copysign(rate, w1 - w0)

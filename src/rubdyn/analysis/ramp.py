@@ -6,7 +6,7 @@ given function of time (`rubdyn.config.schema.RampProfile`), the shaft phase is
 ``phi = int Omega dt`` and the unbalance load is ``eps_m (Omega^2 - i Omega') e^{i phi}``
 (`rubdyn.model.system.rhs`): the same model and the same compiled integrator as a
 steady response, with the profile stored in the parameter vector
-(`rubdyn.model.system.speed_at`). The record is sampled on a uniform time grid; the
+(`rubdyn.model.shaft.speed_at`). The record is sampled on a uniform time grid; the
 waterfall and the speed envelope are in `rubdyn.post.waterfall`.
 """
 
@@ -21,11 +21,11 @@ import numba as nb
 import numpy as np
 import xarray as xr
 
+from rubdyn import model
 from rubdyn.analysis.simulate import control_args, method_args, simulate
 from rubdyn.config.schema import Config, RampProfile, ramp_profile
 from rubdyn.errors import ConfigError
 from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
-from rubdyn.model import system as model
 from rubdyn.timeint.integrate import (
     I_T_BELOW,
     I_T_STATUS,
@@ -46,7 +46,7 @@ CHUNKS = 200  # progress granularity
 
 
 def profile_parameters(profile: RampProfile) -> np.ndarray:
-    """The profile part of the model's parameter vector (from ``P_PROFILE`` on, `rubdyn.model.system.speed_at`)."""
+    """The profile part of the model's parameter vector (from ``P_PROFILE`` on, `rubdyn.model.shaft.speed_at`)."""
     tail = np.zeros(model.N_PAR - model.P_PROFILE)
 
     def put(index: int, value: float) -> None:
@@ -86,7 +86,7 @@ def ramp_system(cfg: Config, profile: RampProfile) -> model.System:
 
 
 def speed_history(system: model.System, time: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(Omega, Omega', phi)`` of the system's profile at ``time`` (`rubdyn.model.system.shaft_motion`)."""
+    """``(Omega, Omega', phi)`` of the system's profile at ``time`` (`rubdyn.model.shaft.shaft_motion`)."""
     time = np.ascontiguousarray(time, dtype=float)
     out = np.empty((time.size, 3))
     _shaft_series(time, system.par, out)

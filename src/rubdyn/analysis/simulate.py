@@ -9,12 +9,11 @@ import numba
 import numpy as np
 import xarray as xr
 
+from rubdyn import model
 from rubdyn.config.schema import Config
 from rubdyn.errors import ConfigError
 from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
 from rubdyn.limits import check_step_budget
-from rubdyn.model import system as model
-from rubdyn.model.system import contact_record
 from rubdyn.post.metrics import window_metrics
 from rubdyn.timeint.integrate import (
     OK,
@@ -192,7 +191,7 @@ def time_response_dataset(
     for k, name in enumerate(system.state_names):
         units = LENGTH_UNITS if k < system.n_dof else VELOCITY_UNITS
         data[name] = ("time", record[:, k], {"units": units})
-    rec = contact_record(system, omega, time, record)
+    rec = model.contact_record(system, omega, time, record)
     data["gap_x"] = (
         "time",
         rec["gap_x"],

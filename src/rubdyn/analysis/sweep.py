@@ -27,12 +27,12 @@ import numba
 import numpy as np
 import xarray as xr
 
+from rubdyn import model
 from rubdyn.analysis.simulate import check_speed, control_args, method_args, steady_args
 from rubdyn.config.schema import Config
 from rubdyn.errors import ConfigError
 from rubdyn.io import LENGTH_UNITS, provenance
 from rubdyn.limits import MAX_SPEEDS, check_speed_count, check_step_budget, check_sweep_size
-from rubdyn.model import system as model
 from rubdyn.post.metrics import window_metrics
 from rubdyn.post.spectrum import full_spectrum_lines
 from rubdyn.timeint.integrate import STATUS

@@ -193,7 +193,7 @@ def modes(
     frequency, so anisotropic supports, or the coupled wing (vertical only), give planar modes.
     "dominant" is the DOF with the largest share of the mode's kinetic energy.
     """
-    from rubdyn.model.system import modes as linear_modes
+    from rubdyn.model.modal import modes as linear_modes
 
     cfg = _load(config, formulation)
     ds = linear_modes(cfg)

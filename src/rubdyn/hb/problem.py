@@ -18,7 +18,7 @@ gives the residual, with ``D`` the derivative in coefficient space,
 
 AFT: the coefficients are synthesised at phases in the time domain, the true
 piecewise contact law is evaluated there with the compiled
-`rubdyn.model.system.contact_force_cs` (zero where ``|d| <= h``), and the force is
+`rubdyn.model.contact.contact_force_cs` (zero where ``|d| <= h``), and the force is
 projected back onto the basis. Two placements of the phases
 (``quadrature``):
 
@@ -36,7 +36,7 @@ projected back onto the basis. Two placements of the phases
   has a corner each time a sample crosses ``|d| = h``; kept for comparison.
 
 The Jacobian is analytic, not finite differences: the compiled
-`rubdyn.model.system.contact_jacobian_cs` at every phase, pushed through the same
+`rubdyn.model.contact.contact_jacobian_cs` at every phase, pushed through the same
 synthesis and projection,
 
     dR/dQ = lin(Omega) - B P [J_q(t_j) E + Omega J_v(t_j) dE].
@@ -60,11 +60,13 @@ import numba as nb
 import numpy as np
 import xarray as xr
 
+from rubdyn import model
 from rubdyn.config.schema import Config
 from rubdyn.errors import ConfigError
+from rubdyn.hb import stability as _stability
 from rubdyn.io import LENGTH_UNITS, provenance
-from rubdyn.model import system as model
-from rubdyn.model.system import P_CC, P_ERX, P_ERY, P_ESX, P_ESY, P_NOPULL
+from rubdyn.model.contact import aft_contact
+from rubdyn.model.parameters import P_CC, P_ERX, P_ERY, P_ESX, P_ESY
 
 MAX_HARMONICS = 200
 LADDER_HARMONICS = 8  # one-point solves without a guess start with this many harmonics
@@ -148,39 +150,6 @@ def synthesis_matrix(harmonics: int, theta: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------
 # compiled AFT kernel
 # --------------------------------------------------------------------------
-
-
-@nb.njit(cache=True)
-def aft_contact(Y, n, cs, sn, omega, par, F, JF, dF):
-    """Piecewise contact force at the samples: ``F[j] = f_c`` where contact holds, else 0.
-
-    ``Y[j]`` is the state at phase ``j`` (``cs, sn`` its cos/sin); contact
-    holds where `rubdyn.model.system.in_contact_cs` says so (``|d| > h``, and a
-    pushing normal force for ``no-pull`` damping). ``JF[j]`` receives the
-    state Jacobian (`rubdyn.model.system.contact_jacobian_cs`, zero outside contact)
-    and ``dF[j]`` the derivative with respect to ``Omega`` at fixed phase
-    (every velocity scales with ``Omega``). Returns the number of samples in contact.
-    """
-    count = 0
-    for j in range(Y.shape[0]):
-        y = Y[j]
-        if model.in_contact_cs(y, n, cs[j], sn[j], omega, par):
-            count += 1
-            fx, fy = model.contact_force_cs(y, n, cs[j], sn[j], omega, par)
-            F[j, 0] = fx
-            F[j, 1] = fy
-            dfx, dfy = model.contact_jacobian_cs(y, n, cs[j], sn[j], omega, par, JF[j])
-            dF[j, 0] = dfx
-            dF[j, 1] = dfy
-        else:
-            F[j, 0] = 0.0
-            F[j, 1] = 0.0
-            dF[j, 0] = 0.0
-            dF[j, 1] = 0.0
-            for a in range(2):
-                for m in range(y.shape[0]):
-                    JF[j, a, m] = 0.0
-    return count
 
 
 @nb.njit(cache=True)
@@ -415,6 +384,12 @@ class HarmonicBalance:
         Q = self.shape(Q)
         return np.ascontiguousarray(np.hstack([self.basis.E @ Q.T, omega * (self.basis.dE @ Q.T)]))
 
+    def state_at(self, Q, omega: float, theta: float = 0.0) -> np.ndarray:
+        """The first-order state ``[q, q']`` of the orbit at phase ``theta`` (default: excitation phase 0)."""
+        Q = self.shape(Q)
+        e = synthesis_matrix(self.basis.harmonics, np.array([theta]))[0]
+        return np.concatenate([Q @ e, omega * (Q @ self.basis.D) @ e])
+
     def arcs(self, Q, omega: float | None = None) -> tuple[tuple[tuple[float, float], ...], bool]:
         """Contact arcs ``((start, end), ...)`` of the orbit and whether the contact is permanent.
 
@@ -428,12 +403,12 @@ class HarmonicBalance:
         gx, gy = gap_coefficients(self, Q)
         arcs, full = contact_arcs_of(gx, gy, self.cfg.contact.clearance**2, self.basis.E, self.basis.dE)
         par = self.system.par
-        if omega is not None and par[P_NOPULL] != 0.0 and par[P_CC] != 0.0 and arcs.shape[0]:
+        if omega is not None and model.no_pull_damped(par) and arcs.shape[0]:
             arcs, full = self._pushing(Q, float(omega), arcs, full)
         return arcs, full
 
     def _pushing(self, Q, omega: float, arcs: np.ndarray, full: bool) -> tuple[np.ndarray, bool]:
-        """The parts of the geometric arcs where a no-pull normal force pushes (`rubdyn.model.system.normal_force` > 0).
+        """The parts of the geometric arcs where a no-pull normal force pushes (`rubdyn.model.contact.normal_force` > 0).
 
         There the force is continuous (it falls to zero), so these ends add no
         Leibniz terms; the force only jumps where contact starts.
@@ -569,7 +544,7 @@ class HarmonicBalance:
                 basis = synthesis_matrix(b.harmonics, np.array([th]))[0]
                 y = np.concatenate([Q @ basis, omega * (Q @ b.D) @ basis])
                 cth, sth = math.cos(th), math.sin(th)
-                if sys.par[P_NOPULL] != 0.0 and model.normal_force(y, n, cth, sth, omega, sys.par) <= 0.0:
+                if model.no_pull_damped(sys.par) and model.normal_force(y, n, cth, sth, omega, sys.par) <= 0.0:
                     continue  # a no-pull force has already fallen to zero (continuously) at this end
                 fx, fy = model.contact_force_cs(y, n, cth, sth, omega, sys.par)
                 dx, dy = basis @ gx, basis @ gy
@@ -651,7 +626,7 @@ def make_problem(
 
 
 def gap_map(system: model.System) -> np.ndarray:
-    """``S`` (2 x n_dof) with ``d = S q + offsets``, read off `rubdyn.model.system.gap_cs` (which is affine in ``q``).
+    """``S`` (2 x n_dof) with ``d = S q + offsets``, read off `rubdyn.model.contact.gap_cs` (which is affine in ``q``).
 
     The contact Jacobian's columns for the rotor DOF are then ``df/dd``.
     """
@@ -865,7 +840,7 @@ def measures(problem: HarmonicBalance, Q, omega: float | None = None) -> dict[st
     Same definitions as the time response (`rubdyn.post.metrics.window_metrics`):
     absolute positions, ``|rotor_x + i rotor_y|`` etc.; the contact fraction is
     the share of the period in contact (from the located switches). The normal
-    force is `rubdyn.model.system.normal_force` on the AFT grid given ``omega``, else
+    force is `rubdyn.model.contact.normal_force` on the AFT grid given ``omega``, else
     its elastic part ``k_c pen^e`` at the largest ``|d|``.
     """
     Q = problem.shape(Q)
@@ -903,10 +878,8 @@ def measures(problem: HarmonicBalance, Q, omega: float | None = None) -> dict[st
 
 
 def state_at(problem: HarmonicBalance, Q, omega: float, theta: float = 0.0) -> np.ndarray:
-    """The first-order state ``[q, q']`` of the orbit at phase ``theta`` (default: excitation phase 0)."""
-    Q = problem.shape(Q)
-    e = synthesis_matrix(problem.basis.harmonics, np.array([theta]))[0]
-    return np.concatenate([Q @ e, omega * (Q @ problem.basis.D) @ e])
+    """The first-order state ``[q, q']`` of the orbit at phase ``theta`` (`HarmonicBalance.state_at`)."""
+    return problem.state_at(Q, omega, theta)
 
 
 def time_series(ds: xr.Dataset, samples_per_period: int = 64, periods: int = 1) -> xr.Dataset:
@@ -974,15 +947,16 @@ def harmonic_balance(
     contact fraction, ``stability`` label, settings and provenance.
     """
     from rubdyn.analysis.simulate import check_speed
-    from rubdyn.hb.stability import STABILITY_METHODS, floquet_multipliers
 
     omega = check_speed(speed)
-    if stability not in STABILITY_METHODS:
-        raise ConfigError(f"stability must be one of {', '.join(STABILITY_METHODS)}, got {stability!r}")
+    if stability not in _stability.STABILITY_METHODS:
+        raise ConfigError(f"stability must be one of {', '.join(_stability.STABILITY_METHODS)}, got {stability!r}")
     problem = make_problem(cfg, harmonics, samples, quadrature=quadrature)
     res, how = solve(problem, omega, as_guess(problem, guess), tol=tol, max_iter=max_iter)
     mult = (
-        floquet_multipliers(problem, res.Q, omega, method=stability) if stability != "none" and res.converged else None
+        _stability.floquet_multipliers(problem, res.Q, omega, method=stability)
+        if stability != "none" and res.converged
+        else None
     )
     return point_dataset(problem, omega, res, how, mult, stability)
 
@@ -1005,8 +979,6 @@ def as_guess(problem: HarmonicBalance, guess) -> np.ndarray | None:
 
 
 def point_dataset(problem: HarmonicBalance, omega: float, res: NewtonResult, how: str, mult, method: str) -> xr.Dataset:
-    from rubdyn.hb.stability import label, max_modulus
-
     cfg = problem.cfg
     cos, sin = split_coefficients(res.Q)
     dofs = list(problem.system.dof_names)
@@ -1050,8 +1022,8 @@ def point_dataset(problem: HarmonicBalance, omega: float, res: NewtonResult, how
     if mult is not None:
         data["multiplier_x"] = ("multiplier", mult.real, {"long_name": "Floquet multiplier, real part"})
         data["multiplier_y"] = ("multiplier", mult.imag, {"long_name": "Floquet multiplier, imaginary part"})
-        attrs["max_multiplier_modulus"] = max_modulus(mult)
-        attrs["stability"] = label(mult)
+        attrs["max_multiplier_modulus"] = _stability.max_modulus(mult)
+        attrs["stability"] = _stability.label(mult)
     else:
         attrs["stability"] = "unknown"
     coords = {"dof": dofs, "harmonic": np.arange(H + 1), "iteration": np.arange(len(res.residuals))}

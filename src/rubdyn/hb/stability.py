@@ -5,7 +5,7 @@ Two methods, both on the linearisation of the model's first-order system
 
     A(t) = [[0, I], [-M^-1 [K | C] + M^-1 B J_c(t)]],
 
-with ``J_c`` the exact contact Jacobian `rubdyn.model.system.contact_jacobian_cs`
+with ``J_c`` the exact contact Jacobian `rubdyn.model.contact.contact_jacobian_cs`
 (zero while ``|d| <= h``):
 
 - ``"floquet"`` (default): the monodromy matrix, the variational equations
@@ -39,13 +39,15 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from typing import Protocol
 
 import numba as nb
 import numpy as np
 import scipy.linalg
 
-from rubdyn.model import system as model
-from rubdyn.model.system import P_CC, P_ERX, P_ERY, P_EXP, P_H, P_NOPULL, P_SLIDING
+from rubdyn import model
+from rubdyn.model.parameters import P_CC, P_H
+from rubdyn.timeint.tableaux import get_tableau
 
 STABILITY_METHODS = ("floquet", "hill", "none")
 UNIT_TOL = 1e-6
@@ -57,6 +59,26 @@ FOLD = "fold"
 BRANCH_POINT = "branch-point"
 PERIOD_DOUBLING = "period-doubling"
 NEIMARK_SACKER = "neimark-sacker"
+
+
+class PeriodicOrbitProblem(Protocol):
+    """What the stability analysis needs of a periodic problem (`rubdyn.hb.problem.HarmonicBalance` is one).
+
+    ``Q`` is an orbit's Fourier coefficient array (or its flat vector),
+    ``basis`` its Fourier basis (``theta``, ``D``, ``cos1``, ``sin1``,
+    ``harmonics``, ``samples``).
+    """
+
+    system: model.System
+    basis: object
+
+    def shape(self, Q: np.ndarray) -> np.ndarray: ...
+
+    def states(self, Q: np.ndarray, omega: float) -> np.ndarray: ...
+
+    def arcs(self, Q, omega: float | None = None) -> tuple[tuple[tuple[float, float], ...], bool]: ...
+
+    def state_at(self, Q, omega: float, theta: float = 0.0) -> np.ndarray: ...
 
 
 # --------------------------------------------------------------------------
@@ -98,7 +120,7 @@ class FreeFlow:
 def contact_radius(system: model.System) -> float:
     """Spectral radius of ``A`` deep in contact (``|d| >> h``): the step-size scale of the contact arcs."""
     n = system.n_dof
-    if not _literal_contact(system.par):
+    if not model.bounded_contact_stiffness(system.par):
         # no finite deep-contact limit (Hertz stiffness, sliding friction ~ f_n): `orbit_radius`
         # gives the scale along each orbit instead
         return float(np.abs(np.linalg.eigvals(free_matrix(system))).max())
@@ -111,11 +133,7 @@ def contact_radius(system: model.System) -> float:
     return float(max(np.abs(np.linalg.eigvals(A)).max(), np.abs(np.linalg.eigvals(free_matrix(system))).max()))
 
 
-def _literal_contact(par) -> bool:
-    return par[P_EXP] == 1.0 and par[P_SLIDING] == 0.0
-
-
-def orbit_radius(problem, Q, omega: float) -> float:
+def orbit_radius(problem: PeriodicOrbitProblem, Q, omega: float) -> float:
     """Largest spectral radius of the contact-branch ``A(theta)`` along the orbit.
 
     With a Hertz exponent the contact stiffness grows without bound with the
@@ -222,7 +240,7 @@ def variational_rk(Q, dQ, omega, t0, t1, n_steps, lin, cin, par, a, b, c, Phi):
 # --------------------------------------------------------------------------
 
 
-def contact_arcs(problem, Q, omega: float | None = None) -> list[tuple[float, float, bool]]:
+def contact_arcs(problem: PeriodicOrbitProblem, Q, omega: float | None = None) -> list[tuple[float, float, bool]]:
     """The period cut at the contact switches: ``[(theta_a, theta_b, in_contact), ...]`` covering ``[0, 2 pi]``."""
     arcs, full = problem.arcs(Q, omega)
     if full:
@@ -245,7 +263,7 @@ def contact_arcs(problem, Q, omega: float | None = None) -> list[tuple[float, fl
 # --------------------------------------------------------------------------
 
 
-def monodromy(problem, Q, omega: float) -> np.ndarray:
+def monodromy(problem: PeriodicOrbitProblem, Q, omega: float) -> np.ndarray:
     """Monodromy matrix of the orbit ``Q`` at ``omega`` (state at phase 0 to one period later)."""
     sys = problem.system
     Q = np.ascontiguousarray(problem.shape(Q))
@@ -255,8 +273,8 @@ def monodromy(problem, Q, omega: float) -> np.ndarray:
     Phi = np.eye(m)
     arcs = contact_arcs(problem, Q, omega)
     damped = sys.par[P_CC] != 0.0
-    no_pull = sys.par[P_NOPULL] != 0.0
-    if not _literal_contact(sys.par):
+    no_pull = model.no_pull_damped(sys.par)
+    if not model.bounded_contact_stiffness(sys.par):
         rho = max(rho, orbit_radius(problem, Q, omega))
     ta, tb, tc = _tableau()
     for idx, (a, b, contact) in enumerate(arcs):
@@ -279,57 +297,47 @@ def monodromy(problem, Q, omega: float) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=8)
-def _linear_parts(problem) -> tuple[FreeFlow, float]:
+def _linear_parts(problem: PeriodicOrbitProblem) -> tuple[FreeFlow, float]:
     """The free flow and the contact step scale of a problem (a `rubdyn.hb.problem.HarmonicBalance`, hashed by identity)."""
     return FreeFlow(free_matrix(problem.system)), contact_radius(problem.system)
 
 
 @functools.lru_cache(maxsize=2)
 def _tableau(name: str = STEP_METHOD) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    from rubdyn.timeint.tableaux import get_tableau
-
     tab = get_tableau(name)
     s = tab.n_stages
     return np.ascontiguousarray(tab.a[:s, :s]), np.ascontiguousarray(tab.b[:s]), np.ascontiguousarray(tab.c[:s])
 
 
-def _saltation(problem, Q, omega: float, theta: float, entering: bool) -> np.ndarray:
+def _saltation(problem: PeriodicOrbitProblem, Q, omega: float, theta: float, entering: bool) -> np.ndarray:
     """Saltation matrix at a contact switch (entering or leaving contact) of the orbit at phase ``theta``."""
-    from rubdyn.hb.problem import state_at
-
     sys = problem.system
-    y = state_at(problem, Q, omega, theta)
+    y = problem.state_at(Q, omega, theta)
     t = theta / omega
     f_free = np.empty(sys.n_state)
     f_cont = np.empty(sys.n_state)
     model.rhs(t, y, False, omega, sys.lin, sys.frc, sys.cin, sys.par, f_free)
     model.rhs(t, y, True, omega, sys.lin, sys.frc, sys.cin, sys.par, f_cont)
-    c, s = math.cos(theta), math.sin(theta)
-    dx, dy = model.gap_cs(y, c, s, sys.par)
     grad = np.zeros(sys.n_state)
-    grad[0], grad[1], grad[2], grad[3] = 2 * dx, 2 * dy, -2 * dx, -2 * dy
+    explicit = model.switch_gradient_cs(y, sys.n_dof, math.cos(theta), math.sin(theta), omega, sys.par, grad)
     before, after = (f_free, f_cont) if entering else (f_cont, f_free)
     # dg/dt along the flow: grad g . f plus the explicit rate of the turning rotor offset
-    erx, ery = sys.par[P_ERX], sys.par[P_ERY]
-    explicit = 2.0 * omega * (dx * -(erx * s + ery * c) + dy * (erx * c - ery * s))
     rate = float(grad @ before) + explicit
     if rate == 0.0:
         return np.eye(sys.n_state)
     return np.eye(sys.n_state) + np.outer(after - before, grad) / rate
 
 
-def hill_exponents(problem, Q, omega: float) -> np.ndarray:
+def hill_exponents(problem: PeriodicOrbitProblem, Q, omega: float) -> np.ndarray:
     """The ``2 n`` Hill exponents of the orbit, sorted by real part (largest first)."""
     sys = problem.system
     b = problem.basis
     n, m, H, N = sys.n_dof, sys.n_state, b.harmonics, b.samples
     Y = problem.states(Q, omega)
-    from rubdyn.hb.problem import aft_contact
-
     F = np.empty((N, 2))
     JF = np.empty((N, 2, m))
     dF = np.empty((N, 2))
-    aft_contact(Y, n, b.cos1, b.sin1, float(omega), sys.par, F, JF, dF)
+    model.aft_contact(Y, n, b.cos1, b.sin1, float(omega), sys.par, F, JF, dF)
     A = np.broadcast_to(free_matrix(sys), (N, m, m)).copy()
     A[:, n:, :] += np.einsum("ia,jab->jib", sys.cin, JF)
     Ahat = np.fft.fft(A, axis=0) / N  # Ahat[k mod N] multiplies e^{i k theta}
@@ -349,7 +357,7 @@ def hill_exponents(problem, Q, omega: float) -> np.ndarray:
     return lam[np.argsort(-lam.real, kind="stable")]
 
 
-def floquet_multipliers(problem, Q, omega: float, method: str = "floquet") -> np.ndarray:
+def floquet_multipliers(problem: PeriodicOrbitProblem, Q, omega: float, method: str = "floquet") -> np.ndarray:
     """Floquet multipliers of the orbit, sorted by modulus (largest first)."""
     if method == "floquet":
         mult = np.linalg.eigvals(monodromy(problem, Q, omega))

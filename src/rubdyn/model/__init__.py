@@ -2,9 +2,19 @@
 
 Every solver (time integration, harmonic balance, stability, modal analysis)
 evaluates the equations through this layer; see ``docs/theory.md``.
-The names of `rubdyn.model.system` are re-exported here so that code written
-for the former single module ``rubdyn.model`` keeps working for one release.
+
+- `rubdyn.model.parameters`: layout of the compiled parameter vector (``P_*``, ``N_PAR``);
+- `rubdyn.model.shaft`: the shaft's phase and speed (constant or a ramp profile);
+- `rubdyn.model.contact`: the compiled contact law, its Jacobian, the switching function;
+- `rubdyn.model.system`: `System`, the linear matrices, `build`, `rhs`, initial states, records;
+- `rubdyn.model.modal`: linear modes and their whirl.
+
+Their names are re-exported here, so that ``rubdyn.model.X`` (and code written
+for the former single module ``rubdyn.model``) keeps working.
 """
 
-from rubdyn.model.system import *  # noqa: F403  (the former rubdyn.model namespace)
-from rubdyn.model.system import modes  # noqa: F401
+from rubdyn.model.contact import *  # noqa: F403
+from rubdyn.model.modal import *  # noqa: F403
+from rubdyn.model.parameters import *  # noqa: F403
+from rubdyn.model.shaft import *  # noqa: F403
+from rubdyn.model.system import *  # noqa: F403

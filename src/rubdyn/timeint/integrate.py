@@ -9,7 +9,7 @@ Contact switches. The contact force of eq. 2 has a kink at ``|d| = h``, which
 an RK error estimate does not see as such: it rejects steps until the kink is
 resolved by brute force. Instead every step integrates one smooth branch of
 eq. 2 (contact or free, extended smoothly across ``|d| = h``), and after an
-accepted step the switching function (`rubdyn.model.system.switch_value`: ``|d|^2 - h^2``,
+accepted step the switching function (`rubdyn.model.contact.switch_value`: ``|d|^2 - h^2``,
 and the normal force for ``no-pull`` contact damping) is checked for a sign
 change, or for an excursion inside the step (a cubic Hermite test on ``g, g'``
 at the ends, confirmed by the dense output). The first crossing is located on
@@ -30,7 +30,8 @@ import math
 import numba as nb
 import numpy as np
 
-from rubdyn.model.system import P_CC, P_H, P_NOPULL, gap, rhs, switch_slope, switch_value
+from rubdyn.model.contact import gap_radius, switch_slope, switch_value
+from rubdyn.model.system import rhs
 
 OK, RUNAWAY, STEP_COLLAPSE, MAX_STEPS, NOT_FINITE = 0, 1, 2, 3, 4
 STATUS = {
@@ -332,12 +333,7 @@ def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, met
             info[I_T_STATUS] = t
             return NOT_FINITE, t, contact, hstep
         g0, dg0 = switch_slope(t, y, K[0], n, omega, par)
-        if par[P_NOPULL] != 0.0 and par[P_CC] != 0.0:
-            dx, dy = gap(t, y, omega, par)
-            dist = math.sqrt(dx * dx + dy * dy)
-        else:
-            dist = math.sqrt(max(g0 + par[P_H] * par[P_H], 0.0))
-        amp = max(amp, dist)
+        amp = max(amp, gap_radius(t, y, g0, omega, par))
         if amp < 0.01 * runaway:
             info[I_T_BELOW] = t
         if amp > runaway:

@@ -27,7 +27,7 @@ import math
 import numba as nb
 import numpy as np
 
-from rubdyn.model.system import in_contact_cs
+from rubdyn.model.contact import in_contact_cs
 from rubdyn.timeint.integrate import I_T_BELOW, I_T_STATUS, N_INFO, N_STATS, OK, advance
 
 MAX_PERIOD_MULTIPLE = 6
