@@ -22,23 +22,22 @@ import numpy as np
 import xarray as xr
 
 from rubdyn import model
-from rubdyn.analysis.simulate import control_args, method_args, simulate
+from rubdyn.analysis.simulate import simulate
 from rubdyn.config.schema import Config, RampProfile, ramp_profile
 from rubdyn.errors import ConfigError
 from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
+from rubdyn.timeint.args import control_args, method_args
 from rubdyn.timeint.integrate import (
     I_T_BELOW,
     I_T_STATUS,
     N_INFO,
-    OK,
-    RUNAWAY,
     S_EVENTS,
     S_REJECTED,
     S_RHS,
     S_STEPS,
-    STATUS,
     advance,
 )
+from rubdyn.timeint.status import Status, status_message
 from rubdyn.timeint.steady import new_stats
 
 SAMPLES_PER_PERIOD = 32  # default output sampling, per period at the highest speed
@@ -219,7 +218,7 @@ def ramp(
     contact = bool(model.in_contact_cs(y, n_state // 2, 1.0, 0.0, w0, system.par))
     t = 0.0
     hstep = -1.0
-    status = OK
+    status = Status.OK
     k0 = 0
     wall = _time.perf_counter()
     bounds = np.unique(np.linspace(0, n - 1, min(CHUNKS, n - 1) + 1).round().astype(int)) if n > 1 else np.array([0])
@@ -243,13 +242,14 @@ def ramp(
             stats,
             info,
         )
-        if status != OK:
+        if status != Status.OK:
             break
         k0 = k_end + 1
         if progress is not None:
             progress(k_end / (n - 1))
     wall = _time.perf_counter() - wall
-    valid = int(np.isfinite(record[:, 0]).sum()) if status != OK else n
+    status = Status(status)
+    valid = int(np.isfinite(record[:, 0]).sum()) if status != Status.OK else n
     record = record[:valid]
     return ramp_dataset(cfg, profile, system, dt, record, y_start, status, t, info, stats, wall, start_from, settled)
 
@@ -293,7 +293,7 @@ def ramp_dataset(
             "ramp_duration": profile.length,
             "sample_step": dt,
             "start_from": start_from,
-            "status": STATUS[status],
+            "status": status.label,
             "n_steps": int(stats[S_STEPS]),
             "n_rejected": int(stats[S_REJECTED]),
             "n_rhs": int(stats[S_RHS]),
@@ -303,16 +303,12 @@ def ramp_dataset(
     )
     if settled is not None:
         attrs["start_regime"] = settled.attrs["regime"]
-    if status == OK:
-        attrs["message"] = "ok"
-    elif status == RUNAWAY:
+    if status == Status.RUNAWAY:
         attrs["runaway_time"] = float(info[I_T_STATUS])
         attrs["runaway_onset_time"] = float(info[I_T_BELOW])
         w = model.speed_at(float(info[I_T_STATUS]), 1.0, system.par)[2]
-        attrs["message"] = (
-            f"runaway (friction-driven dry whip) at t = {info[I_T_STATUS]:.6g}, Omega = {w:.4g}; record ends there"
-        )
+        attrs["message"] = status_message(status, info[I_T_STATUS], "ramp", speed=w)
     else:
-        attrs["message"] = f"integration failed: {STATUS[status]} at t = {t_stop:.6g}; record ends there"
+        attrs["message"] = status_message(status, t_stop, "ramp")
     ds.attrs = attrs
     return ds

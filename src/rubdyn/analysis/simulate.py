@@ -10,21 +10,15 @@ import numpy as np
 import xarray as xr
 
 from rubdyn import model
+from rubdyn.config.checks import check_speed
 from rubdyn.config.schema import Config
 from rubdyn.errors import ConfigError
 from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
 from rubdyn.limits import check_step_budget
 from rubdyn.post.metrics import window_metrics
-from rubdyn.timeint.integrate import (
-    OK,
-    RUNAWAY,
-    S_EVENTS,
-    S_REDONE,
-    S_REJECTED,
-    S_RHS,
-    S_STEPS,
-    STATUS,
-)
+from rubdyn.timeint.args import control_args, method_args, steady_args
+from rubdyn.timeint.integrate import S_EVENTS, S_REDONE, S_REJECTED, S_RHS, S_STEPS
+from rubdyn.timeint.status import Status, status_message
 from rubdyn.timeint.steady import (
     N_RESULT,
     R_STATUS,
@@ -37,44 +31,9 @@ from rubdyn.timeint.steady import (
     run_point,
     window_verdict,
 )
-from rubdyn.timeint.tableaux import get_tableau
 
-
-def check_speed(speed: float, name: str = "speed") -> float:
-    """A speed ``Omega/omega_r`` must be a finite number > 0."""
-    try:
-        value = float(speed)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{name} must be a number > 0 (Omega/omega_r), got {speed!r}") from None
-    if not math.isfinite(value) or value <= 0.0:
-        raise ConfigError(f"{name} must be a finite number > 0 (Omega/omega_r), got {speed!r}")
-    return value
-
-
-def method_args(method: str) -> tuple:
-    """The compiled integrator's ``method`` tuple (`rubdyn.timeint.integrate.advance`)."""
-    tab = get_tableau(method)
-    return (tab.a, tab.c, tab.e5, tab.e3, tab.use_e3, tab.p, tab.n_stages, tab.err_exponent, tab.pi_alpha, tab.pi_beta)
-
-
-def control_args(cfg: Config) -> tuple:
-    """The compiled integrator's ``control`` tuple."""
-    s = cfg.solver
-    return (s.rtol, s.atol, s.runaway_amplitude, s.max_steps)
-
-
-def steady_args(cfg: Config, system: model.System, warm: bool = False) -> tuple:
-    """The compiled driver's ``steady`` tuple (`rubdyn.timeint.steady.run_point`); ``warm``: a sweep's warm start."""
-    s = cfg.solver
-    n_min = s.warm_transient_periods if warm else s.transient_periods
-    return (
-        n_min,
-        s.max_transient_periods,
-        s.steady_tol,
-        s.record_periods,
-        s.samples_per_period,
-        system.steady_projection,
-    )
+# former homes of the argument builders and the speed check, kept importable from here
+__all__ = ["check_speed", "control_args", "method_args", "simulate", "simulate_batch", "steady_args"]
 
 
 def _check_budget(cfg: Config, system: model.System, omega: float) -> None:
@@ -179,10 +138,10 @@ def time_response_dataset(
 ) -> xr.Dataset:
     """Assemble the time-response Dataset from the compiled driver's output."""
     s = cfg.solver
-    status = int(result[R_STATUS])
+    status = Status(int(result[R_STATUS]))
     period = 2.0 * math.pi / omega
     t0 = result[R_TRANSIENT] * period
-    valid = status == OK
+    valid = status == Status.OK
     if not valid:
         record = record[:0]
     n = record.shape[0]
@@ -232,8 +191,8 @@ def time_response_dataset(
         {
             "analysis": "time response",
             "speed": omega,
-            "status": STATUS[status],
-            "status_time": float(result[R_T_STATUS]) if status != OK else math.nan,
+            "status": status.label,
+            "status_time": float(result[R_T_STATUS]) if status != Status.OK else math.nan,
             "transient_periods_used": int(result[R_TRANSIENT]),
             "record_periods": s.record_periods if valid else 0,
             "samples_per_period": s.samples_per_period,
@@ -251,17 +210,17 @@ def time_response_dataset(
             "end_time": float(result[R_T]),
         }
     )
-    if status == RUNAWAY:
+    if status == Status.RUNAWAY:
         attrs["runaway_time"] = float(result[R_T_STATUS])
         attrs["runaway_onset_time"] = float(result[R_T_BELOW])
-        attrs["message"] = (
-            f"runaway (friction-driven dry whip): amplitude passed {s.runaway_amplitude:g} at t = "
-            f"{result[R_T_STATUS]:.6g}; last below {0.01 * s.runaway_amplitude:g} at t = {result[R_T_BELOW]:.6g}"
-        )
-    elif status != OK:
-        attrs["message"] = f"integration failed at speed {omega:g}: {STATUS[status]} at t = {result[R_T_STATUS]:.6g}"
-    else:
-        attrs["message"] = "ok"
-    attrs.update(window_metrics(cfg, omega, t0, record, STATUS[status], attrs["steady_converged"], rec))
+    attrs["message"] = status_message(
+        status,
+        result[R_T_STATUS],
+        "point",
+        speed=omega,
+        runaway_amplitude=s.runaway_amplitude,
+        t_below=result[R_T_BELOW],
+    )
+    attrs.update(window_metrics(cfg, omega, t0, record, status.label, attrs["steady_converged"], rec))
     ds.attrs = attrs
     return ds

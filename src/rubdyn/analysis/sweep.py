@@ -28,14 +28,16 @@ import numpy as np
 import xarray as xr
 
 from rubdyn import model
-from rubdyn.analysis.simulate import check_speed, control_args, method_args, steady_args
+from rubdyn.config.checks import check_speed
 from rubdyn.config.schema import Config
 from rubdyn.errors import ConfigError
 from rubdyn.io import LENGTH_UNITS, provenance
 from rubdyn.limits import MAX_SPEEDS, check_speed_count, check_step_budget, check_sweep_size
 from rubdyn.post.metrics import window_metrics
 from rubdyn.post.spectrum import full_spectrum_lines
-from rubdyn.timeint.integrate import STATUS
+from rubdyn.timeint.args import control_args, method_args, steady_args
+from rubdyn.timeint.integrate import S_EVENTS, S_STEPS
+from rubdyn.timeint.status import Status, status_message
 from rubdyn.timeint.steady import (
     N_RESULT,
     R_STATUS,
@@ -136,11 +138,11 @@ class _Store:
     ) -> None:
         cfg = self.cfg
         omega = float(self.speeds[i])
-        status_code = int(result[R_STATUS])
-        status = STATUS[status_code]
+        status_code = Status(int(result[R_STATUS]))
+        status = status_code.label
         m, resid, converged = window_verdict(cfg, self.proj, record, y_final, result)
         t0 = result[R_TRANSIENT] * 2.0 * math.pi / omega
-        ok = status == "ok"
+        ok = status_code == Status.OK
         metrics = window_metrics(cfg, omega, t0, record if ok else record[:0], status, converged, system=self.system)
         self.text["regime"][j, i] = metrics.pop("regime")
         for key, value in metrics.items():
@@ -148,15 +150,13 @@ class _Store:
                 self.scalars[key] = np.full((len(self.directions), self.speeds.size), np.nan)
             self.scalars[key][j, i] = value
         self.text["status"][j, i] = status
-        if status == "runaway":
-            self.text["message"][j, i] = f"runaway (dry whip) at t = {result[R_T_STATUS]:.6g}"
-        elif not ok:
-            self.text["message"][j, i] = f"{status} at t = {result[R_T_STATUS]:.6g}"
+        if not ok:
+            self.text["message"][j, i] = status_message(status_code, result[R_T_STATUS], "sweep")
         self.ints["period_multiple"][j, i] = m if converged else 0
         self.ints["converged"][j, i] = int(converged)
         self.ints["transient_periods_used"][j, i] = int(result[R_TRANSIENT])
-        self.ints["n_steps"][j, i] = int(stats[0])
-        self.ints["n_events"][j, i] = int(stats[3])
+        self.ints["n_steps"][j, i] = int(stats[S_STEPS])
+        self.ints["n_events"][j, i] = int(stats[S_EVENTS])
         self.floats["steady_residual"][j, i] = resid
         self.floats["wall_time_s"][j, i] = wall
         self.floats["status_time"][j, i] = result[R_T_STATUS] if not ok else np.nan
@@ -267,7 +267,7 @@ def _chain(store, j, order, cfg, system, progress, stop) -> None:
             omega, state, system.arrays, method, control, warm_steady if warm else cold_steady, record, result, stats
         )
         store.put(j, i, record, state, result, stats, _time.perf_counter() - start)
-        y = state if int(result[R_STATUS]) == 0 else None
+        y = state if int(result[R_STATUS]) == Status.OK else None
         free = bool(store.scalars["contact_fraction"][j, i] == 0.0 and store.ints["converged"][j, i])
         if progress is not None:
             progress(store.directions[j], 1)

@@ -41,7 +41,7 @@ from rubdyn.cli.common import progress_bar as _progress_bar  # noqa: E402
 
 
 def _speed_from(cfg, speed: float | None, rpm: float | None) -> float:
-    from rubdyn.analysis.simulate import check_speed
+    from rubdyn.config.checks import check_speed
 
     if (speed is None) == (rpm is None):
         raise ConfigError("give exactly one of --speed (Omega/omega_r) or --rpm (needs a [dimensional] config)")

@@ -108,7 +108,7 @@ def hb(
     small systems.
     """
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    from rubdyn.analysis.simulate import check_speed
+    from rubdyn.config.checks import check_speed
 
     cfg = load(config, formulation)
     check_speed(start, "--start")

@@ -44,6 +44,7 @@ import numpy as np
 import scipy.linalg
 import xarray as xr
 
+from rubdyn.config.checks import check_speed
 from rubdyn.config.schema import Config
 from rubdyn.errors import ConfigError
 from rubdyn.hb import problem as _hb
@@ -609,8 +610,6 @@ def continuation(
     ``stop_speed`` (where it ended). Multithreaded BLAS slows the many small
     dense solves down; ``OPENBLAS_NUM_THREADS=1`` is best.
     """
-    from rubdyn.analysis.simulate import check_speed
-
     t_begin = _time.perf_counter()
     w0 = check_speed(start, "start")
     w1 = check_speed(stop, "stop")

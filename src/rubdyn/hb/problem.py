@@ -61,6 +61,7 @@ import numpy as np
 import xarray as xr
 
 from rubdyn import model
+from rubdyn.config.checks import check_speed
 from rubdyn.config.schema import Config
 from rubdyn.errors import ConfigError
 from rubdyn.hb import stability as _stability
@@ -946,8 +947,6 @@ def harmonic_balance(
     Floquet multipliers, and attributes: ``converged``, max amplitudes,
     contact fraction, ``stability`` label, settings and provenance.
     """
-    from rubdyn.analysis.simulate import check_speed
-
     omega = check_speed(speed)
     if stability not in _stability.STABILITY_METHODS:
         raise ConfigError(f"stability must be one of {', '.join(_stability.STABILITY_METHODS)}, got {stability!r}")

@@ -19,37 +19,78 @@ across switches, and no step is wasted on the kink. scipy's event location on
 dense output is the model; it is written by hand here because it must run
 inside the compiled loop.
 
-Status codes are in `STATUS`; a status other than ``ok`` stops the run with
-the state, time and statistics where it stopped.
+How a run ended is a `rubdyn.timeint.status.Status`; a status other than
+``OK`` stops the run with the state, time and statistics where it stopped.
+The tableau, the tolerances and the step limit come as the named records
+`Method` and `Control` (numba takes named tuples as arguments).
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
 
 from rubdyn.model.contact import gap_radius, switch_slope, switch_value
 from rubdyn.model.system import rhs
+from rubdyn.timeint.status import BELOW_FRACTION, STATUS, Status  # noqa: F401  (STATUS: the former table here)
 
-OK, RUNAWAY, STEP_COLLAPSE, MAX_STEPS, NOT_FINITE = 0, 1, 2, 3, 4
-STATUS = {
-    OK: "ok",
-    RUNAWAY: "runaway",
-    STEP_COLLAPSE: "step-size collapse",
-    MAX_STEPS: "step limit reached",
-    NOT_FINITE: "non-finite state",
-}
+# Status codes as compile-time integer constants of the compiled loop.
+OK = int(Status.OK)
+RUNAWAY = int(Status.RUNAWAY)
+STEP_COLLAPSE = int(Status.STEP_COLLAPSE)
+MAX_STEPS = int(Status.MAX_STEPS)
+NOT_FINITE = int(Status.NOT_FINITE)
 
 # Statistics counters (int64 array) and run information (float64 array).
 S_STEPS, S_REJECTED, S_RHS, S_EVENTS, S_REDONE, N_STATS = 0, 1, 2, 3, 4, 5
 I_T_BELOW, I_T_STATUS, N_INFO = 0, 1, 2
 
+# step-size control
 SAFETY = 0.9
 MIN_FACTOR = 0.2
 MAX_FACTOR = 10.0
-STEPS_PER_PERIOD_MIN = 8.0
+STEPS_PER_PERIOD_MIN = 8.0  # the step never exceeds a period over this
+FIRST_STEP_PERIODS = 0.01  # first step, in periods, when no previous step size is given
+ERR_FLOOR = 1e-4  # the previous error of the PI rule is at least this (and starts at it)
+E3_WEIGHT = 0.01  # DOP853's blended estimate err5^2 / sqrt(err5^2 + E3_WEIGHT err3^2) (Hairer's)
+EPS = 2.220446049250313e-16
+H_MIN_EPS = 16.0  # a step below H_MIN_EPS * EPS * max(|t|, 1) is a step-size collapse
+# time tolerances (relative to max(1, |t|), or to the sample step for the last sample)
+T_END_RTOL = 1e-14
+T_SAMPLE_RTOL = 1e-12
+T_LAST_SAMPLE_RTOL = 1e-9
+# switch location
+ILLINOIS_MAX_ITER = 100
+ILLINOIS_XTOL = 1e-13  # root bracket width, in units of the step
+HERMITE_PROBES = 8  # an excursion is probed at x = q / HERMITE_PROBES, q = 1 .. HERMITE_PROBES - 1
+HERMITE_MARGIN = 0.1  # probe where the Hermite cubic falls below this share of the smaller end value
+
+
+class Method(NamedTuple):
+    """An embedded RK tableau as the compiled loop takes it (`rubdyn.timeint.tableaux.Tableau`)."""
+
+    a: np.ndarray
+    c: np.ndarray
+    e5: np.ndarray
+    e3: np.ndarray
+    use_e3: bool
+    p: np.ndarray
+    n_stages: int
+    err_exponent: float
+    pi_alpha: float
+    pi_beta: float
+
+
+class Control(NamedTuple):
+    """Tolerances and limits of one run (``solver.*`` of the config)."""
+
+    rtol: float
+    atol: float
+    runaway_amplitude: float
+    max_steps: int
 
 
 @nb.njit(cache=True)
@@ -96,7 +137,7 @@ def _g_dense(t, hstep, x, y0, K, p, w, n, omega, par, tmp):
 def _locate(t, hstep, xa, ga, xb, gb, y0, K, p, w, n, omega, par, tmp):
     """First root of ``g`` on ``[xa, xb]`` of the dense output (Illinois method)."""
     side = 0
-    for _ in range(100):
+    for _ in range(ILLINOIS_MAX_ITER):
         xc = (xa * gb - xb * ga) / (gb - ga)
         if not (xa < xc < xb):
             xc = 0.5 * (xa + xb)
@@ -111,7 +152,7 @@ def _locate(t, hstep, xa, ga, xb, gb, y0, K, p, w, n, omega, par, tmp):
             if side == 1:
                 gb *= 0.5
             side = 1
-        if xb - xa < 1e-13:
+        if xb - xa < ILLINOIS_XTOL:
             break
     return xb
 
@@ -139,28 +180,121 @@ def _stages(t, y, hstep, first, last, K, contact, omega, system, A, c, ytmp):
 
 
 @nb.njit(cache=True)
-def _dense_stages(t, y, hstep, n_stages, K, contact, omega, system, A, c, ytmp, stats):
-    """The extra stages the interpolant needs beyond the step's own (DOP853's three); True when done."""
+def _dense_stages(t, y, hstep, K, contact, omega, system, method, ytmp, stats):
+    """The extra stages the interpolant needs beyond the step's own (DOP853's three; none for DOPRI5)."""
+    n_stages = method.n_stages
     n_dense = K.shape[0]
     if n_dense > n_stages + 1:
-        _stages(t, y, hstep, n_stages + 1, n_dense, K, contact, omega, system, A, c, ytmp)
+        _stages(t, y, hstep, n_stages + 1, n_dense, K, contact, omega, system, method.a, method.c, ytmp)
         stats[S_RHS] += n_dense - n_stages - 1
-    return True
+
+
+@nb.njit(cache=True, inline="always")
+def _first_sample(t, t_out0, dt_out, n_out):
+    """Index of the first output instant ``t_out0 + k dt_out`` not before ``t``."""
+    k = 0
+    while k < n_out and t_out0 + k * dt_out < t - T_SAMPLE_RTOL * max(1.0, abs(t)):
+        k += 1
+    return k
+
+
+@nb.njit(cache=True, inline="always")
+def _error_norm(y, ynew, K, hs, method, rtol, atol, err5, err3):
+    """Scaled RMS error of the step (``atol + rtol max(|y|, |y_new|)``), DOP853's blended 5th/3rd-order estimate."""
+    m = y.shape[0]
+    e5 = method.e5
+    e3 = method.e3
+    for i in range(m):
+        err5[i] = 0.0
+        err3[i] = 0.0
+    for j in range(method.n_stages + 1):
+        a5 = e5[j]
+        a3 = e3[j]
+        if a5 != 0.0 or a3 != 0.0:
+            for i in range(m):
+                err5[i] += a5 * K[j, i]
+                err3[i] += a3 * K[j, i]
+    s5 = 0.0
+    s3 = 0.0
+    for i in range(m):
+        sc = atol + rtol * max(abs(y[i]), abs(ynew[i]))
+        s5 += (err5[i] / sc) ** 2
+        s3 += (err3[i] / sc) ** 2
+    if method.use_e3:
+        denom = s5 + E3_WEIGHT * s3
+        return 0.0 if denom == 0.0 else hs * s5 / math.sqrt(denom * m)
+    return hs * math.sqrt(s5 / m)
+
+
+@nb.njit(cache=True)
+def _excursion(t, hs, contact, g0, dg0, g1, dg1, y, K, p, w, n, omega, par, tmp, extras, system, method, ytmp, stats):
+    """Whether ``g`` leaves its side and comes back within the step: ``(x of the first crossing or -1, extras)``.
+
+    A cubic Hermite interpolant of ``g, g'`` at the ends is probed at
+    `HERMITE_PROBES` points; where it dips towards the other side the dense
+    output confirms (computing the interpolant's extra stages once, ``extras``).
+    """
+    sgn = 1.0 if contact else -1.0
+    h0 = g0 * sgn
+    h1 = g1 * sgn
+    d0 = dg0 * hs * sgn
+    d1 = dg1 * hs * sgn
+    if not (d0 < 0.0 and d1 > 0.0):
+        return -1.0, extras
+    for q in range(1, HERMITE_PROBES):
+        xq = q / HERMITE_PROBES
+        x2 = xq * xq
+        x3 = x2 * xq
+        herm = (2 * x3 - 3 * x2 + 1) * h0 + (x3 - 2 * x2 + xq) * d0 + (-2 * x3 + 3 * x2) * h1 + (x3 - x2) * d1
+        if herm < HERMITE_MARGIN * min(h0, h1):
+            if not extras:
+                _dense_stages(t, y, hs, K, contact, omega, system, method, ytmp, stats)
+                extras = True
+            gq = _g_dense(t, hs, xq, y, K, p, w, n, omega, par, tmp)
+            if gq * sgn < 0.0:
+                return _locate(t, hs, 0.0, g0, xq, gq, y, K, p, w, n, omega, par, tmp), extras
+    return -1.0, extras
+
+
+@nb.njit(cache=True, inline="always")
+def _state_check(t, y, g0, omega, par, runaway, info):
+    """`NOT_FINITE`, `RUNAWAY` (amplitude or ``|d|`` beyond ``runaway``) or `OK` after a step; notes the times."""
+    n = y.shape[0] // 2
+    finite = True
+    amp = 0.0
+    for i in range(n):
+        if not math.isfinite(y[i]) or not math.isfinite(y[n + i]):
+            finite = False
+        amp = max(amp, abs(y[i]))
+    if not finite:
+        info[I_T_STATUS] = t
+        return NOT_FINITE
+    amp = max(amp, gap_radius(t, y, g0, omega, par))
+    if amp < BELOW_FRACTION * runaway:
+        info[I_T_BELOW] = t
+    if amp > runaway:
+        info[I_T_STATUS] = t
+        return RUNAWAY
+    return OK
 
 
 @nb.njit(cache=True)
 def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, method, control, stats, info):
     """Integrate from ``t`` to ``t_end`` (landing on it), writing ``out[k] = y(t_out0 + k dt_out)``.
 
-    ``system = (lin, frc, cin, par)`` is the model (`rubdyn.model.system.System`),
-    ``method = (a, c, e5, e3, use_e3, p, n_stages, err_exponent, pi_alpha, pi_beta)`` the
-    tableau, ``control = (rtol, atol, runaway_amplitude, max_steps)``.
+    ``system = (lin, frc, cin, par)`` is the model (`rubdyn.model.system.System.arrays`),
+    ``method`` a `Method`, ``control`` a `Control`; ``stats`` (``S_*``) and
+    ``info`` (``I_*``) collect the counters and the times of note.
     ``y`` is updated in place. Returns ``(status, t, contact, h_next)``.
     Samples before ``t`` are not written; ``out`` may have zero rows.
     """
     lin, frc, cin, par = system
-    A, c, e5, e3, use_e3, p, n_stages, exponent, alpha, beta = method
-    rtol, atol, runaway, max_steps = control
+    A = method.a
+    c = method.c
+    p = method.p
+    n_stages = method.n_stages
+    rtol = control.rtol
+    atol = control.atol
     m = y.shape[0]
     n = m // 2
     n_dense = p.shape[0]
@@ -172,34 +306,32 @@ def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, met
     err5 = np.empty(m)
     err3 = np.empty(m)
     n_out = out.shape[0]
-    k_next = 0
-    while k_next < n_out and t_out0 + k_next * dt_out < t - 1e-12 * max(1.0, abs(t)):
-        k_next += 1
+    k_next = _first_sample(t, t_out0, dt_out, n_out)
     period = 2.0 * math.pi / omega
     h_max = period / STEPS_PER_PERIOD_MIN
     if hstep <= 0.0:
-        hstep = 0.01 * period
+        hstep = FIRST_STEP_PERIODS * period
     hstep = min(hstep, h_max)
     rhs(t, y, contact, omega, lin, frc, cin, par, K[0])
     stats[S_RHS] += 1
-    err_old = 1e-4
+    err_old = ERR_FLOOR
     rejected_last = False
     # last good step size on each branch: a switch resumes with the new branch's own scale
     h_branch = np.array([-1.0, -1.0])
     g0, dg0 = switch_slope(t, y, K[0], n, omega, par)
     while True:
         remaining = t_end - t
-        if remaining <= 1e-14 * max(1.0, abs(t_end)):
-            while k_next < n_out and t_out0 + k_next * dt_out <= t_end + 1e-9 * dt_out:
+        if remaining <= T_END_RTOL * max(1.0, abs(t_end)):
+            # landed: the samples at t_end (within rounding) are the state
+            while k_next < n_out and t_out0 + k_next * dt_out <= t_end + T_LAST_SAMPLE_RTOL * dt_out:
                 for i in range(m):
                     out[k_next, i] = y[i]
                 k_next += 1
             return OK, t_end, contact, hstep
-        if stats[S_STEPS] + stats[S_REJECTED] >= max_steps:
+        if stats[S_STEPS] + stats[S_REJECTED] >= control.max_steps:
             info[I_T_STATUS] = t
             return MAX_STEPS, t, contact, hstep
-        h_min = 16.0 * 2.220446049250313e-16 * max(abs(t), 1.0)
-        if hstep < h_min:
+        if hstep < H_MIN_EPS * EPS * max(abs(t), 1.0):
             info[I_T_STATUS] = t
             return STEP_COLLAPSE, t, contact, hstep
         last = hstep >= remaining
@@ -208,28 +340,7 @@ def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, met
         _combine(y, hs, A, n_stages, K, ynew)
         rhs(t + hs, ynew, contact, omega, lin, frc, cin, par, K[n_stages])
         stats[S_RHS] += n_stages
-        # error norm (RMS, scaled by atol + rtol max(|y|, |y_new|))
-        for i in range(m):
-            err5[i] = 0.0
-            err3[i] = 0.0
-        for j in range(n_stages + 1):
-            a5 = e5[j]
-            a3 = e3[j]
-            if a5 != 0.0 or a3 != 0.0:
-                for i in range(m):
-                    err5[i] += a5 * K[j, i]
-                    err3[i] += a3 * K[j, i]
-        s5 = 0.0
-        s3 = 0.0
-        for i in range(m):
-            sc = atol + rtol * max(abs(y[i]), abs(ynew[i]))
-            s5 += (err5[i] / sc) ** 2
-            s3 += (err3[i] / sc) ** 2
-        if use_e3:
-            denom = s5 + 0.01 * s3
-            err = 0.0 if denom == 0.0 else hs * s5 / math.sqrt(denom * m)
-        else:
-            err = hs * math.sqrt(s5 / m)
+        err = _error_norm(y, ynew, K, hs, method, rtol, atol, err5, err3)
         if not math.isfinite(err):
             stats[S_REJECTED] += 1
             hstep = hs * MIN_FACTOR
@@ -237,55 +348,30 @@ def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, met
             continue
         if err > 1.0:
             stats[S_REJECTED] += 1
-            fac = pi_factor(err, err_old, exponent, 0.0)
+            fac = pi_factor(err, err_old, method.err_exponent, 0.0)
             hstep = hs * min(1.0, fac)
             rejected_last = True
             continue
         # accepted: look for a switch of the contact branch inside the step
-        fac = pi_factor(err, err_old, alpha, beta)
+        fac = pi_factor(err, err_old, method.pi_alpha, method.pi_beta)
         if rejected_last:
             fac = min(fac, 1.0)
         rejected_last = False
-        err_old = max(err, 1e-4)
+        err_old = max(err, ERR_FLOOR)
         g1, dg1 = switch_slope(t + hs, ynew, K[n_stages], n, omega, par)
         x_cross = -1.0
-        extras_done = False
-        crossed = (g1 > 0.0) != contact
-        if crossed:
+        extras = False
+        if (g1 > 0.0) != contact:
             if (g0 > 0.0) != contact:
                 x_cross = 0.0
             else:
-                extras_done = _dense_stages(t, y, hs, n_stages, K, contact, omega, system, A, c, ytmp, stats)
+                _dense_stages(t, y, hs, K, contact, omega, system, method, ytmp, stats)
+                extras = True
                 x_cross = _locate(t, hs, 0.0, g0, 1.0, g1, y, K, p, w, n, omega, par, tmp)
         else:
-            # excursion to the other side and back within the step?
-            sgn = 1.0 if contact else -1.0
-            h0 = g0 * sgn
-            h1 = g1 * sgn
-            d0 = dg0 * hs * sgn
-            d1 = dg1 * hs * sgn
-            if d0 < 0.0 and d1 > 0.0:
-                x_probe = -1.0
-                gprobe = 0.0
-                for q in range(1, 8):
-                    xq = q / 8.0
-                    x2 = xq * xq
-                    x3 = x2 * xq
-                    herm = (
-                        (2 * x3 - 3 * x2 + 1) * h0 + (x3 - 2 * x2 + xq) * d0 + (-2 * x3 + 3 * x2) * h1 + (x3 - x2) * d1
-                    )
-                    if herm < 0.1 * min(h0, h1):
-                        if not extras_done:
-                            extras_done = _dense_stages(
-                                t, y, hs, n_stages, K, contact, omega, system, A, c, ytmp, stats
-                            )
-                        gq = _g_dense(t, hs, xq, y, K, p, w, n, omega, par, tmp)
-                        if gq * sgn < 0.0:
-                            x_probe = xq
-                            gprobe = gq
-                            break
-                if x_probe > 0.0:
-                    x_cross = _locate(t, hs, 0.0, g0, x_probe, gprobe, y, K, p, w, n, omega, par, tmp)
+            x_cross, extras = _excursion(
+                t, hs, contact, g0, dg0, g1, dg1, y, K, p, w, n, omega, par, tmp, extras, system, method, ytmp, stats
+            )
         if x_cross == 0.0:
             # the branch was already wrong at the step start (round-off at a switch): flip, redo
             contact = not contact
@@ -300,16 +386,18 @@ def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, met
         # samples inside the step
         while k_next < n_out:
             tk = t_out0 + k_next * dt_out
-            if tk > t_new + 1e-12 * max(1.0, abs(t_new)) or (x_cross >= 0.0 and tk > t_new):
+            if tk > t_new + T_SAMPLE_RTOL * max(1.0, abs(t_new)) or (x_cross >= 0.0 and tk > t_new):
                 break
-            if not extras_done:
-                extras_done = _dense_stages(t, y, hs, n_stages, K, contact, omega, system, A, c, ytmp, stats)
+            if not extras:
+                _dense_stages(t, y, hs, K, contact, omega, system, method, ytmp, stats)
+                extras = True
             xk = min(1.0, max(0.0, (tk - t) / hs))
             _dense(y, K, hs, xk, p, w, m, tmp)
             for i in range(m):
                 out[k_next, i] = tmp[i]
             k_next += 1
         if x_cross >= 0.0:
+            # stop at the switch, flip the branch
             _dense(y, K, hs, x_cross, p, w, m, tmp)
             for i in range(m):
                 y[i] = tmp[i]
@@ -323,22 +411,10 @@ def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, met
                 y[i] = ynew[i]
                 K[0, i] = K[n_stages, i]
             t = t + hs if not last else t_end
-        finite = True
-        amp = 0.0
-        for i in range(n):
-            if not math.isfinite(y[i]) or not math.isfinite(y[n + i]):
-                finite = False
-            amp = max(amp, abs(y[i]))
-        if not finite:
-            info[I_T_STATUS] = t
-            return NOT_FINITE, t, contact, hstep
         g0, dg0 = switch_slope(t, y, K[0], n, omega, par)
-        amp = max(amp, gap_radius(t, y, g0, omega, par))
-        if amp < 0.01 * runaway:
-            info[I_T_BELOW] = t
-        if amp > runaway:
-            info[I_T_STATUS] = t
-            return RUNAWAY, t, contact, hstep
+        status = _state_check(t, y, g0, omega, par, control.runaway_amplitude, info)
+        if status != OK:
+            return status, t, contact, hstep
         h_next = min(hs * fac, h_max)
         if x_cross < 0.0:
             hstep = h_next

@@ -23,6 +23,7 @@ iterates, never on an extrapolated one.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
@@ -40,10 +41,26 @@ MPE_ORDER = 5  # iterates per extrapolation (handles two complex modes)
 MAX_JUMPS = 8
 MPE_MAX_RESIDUAL = 1e-2  # extrapolate only sequences already within 1 % of their limit
 NOISE_FLOOR = 10.0  # stroboscopic differences below NOISE_FLOOR * rtol are integration noise
+MULTIPLE_SLACK = 10.0  # the period multiple is the smallest whose differences are within this factor of the least
+STAGNATION_GAIN = 0.9  # a block improves the estimate when it brings it below this share of the best so far
+JUMP_SLACK = 3.0  # an extrapolated fixed point is taken within this factor of the geometric distance estimate
+MPE_MIN_WEIGHT = 1e-12  # MPE weights summing to less than this (in modulus) are degenerate
+TINY = 1e-300  # floor of a state's size, so that a zero state scales to zero differences
 
-# Layout of the per-point result vector.
+# Layout of the per-point result vector (float64: the status code and counts are stored as floats).
 R_STATUS, R_T, R_CONTACT, R_TRANSIENT, R_RESIDUAL, R_PERIOD, R_T_BELOW, R_T_STATUS = range(8)
 N_RESULT = 8
+
+
+class Steady(NamedTuple):
+    """Transient and window settings of `run_point` (``solver.*`` of the config)."""
+
+    n_transient: int  # periods the transient runs at least
+    n_transient_max: int  # ... and at most
+    steady_tol: float
+    n_record: int  # periods recorded after the transient
+    samples: int  # samples per period of the record
+    proj: np.ndarray  # maps a state to what must settle (`rubdyn.model.system.System.steady_projection`)
 
 
 @nb.njit(cache=True)
@@ -60,7 +77,7 @@ def strobe_residual(points, count, floor):
     drifts at that level forever. ``(0, inf)`` if there are too few points.
     """
     width = points.shape[1]
-    scale = 1e-300
+    scale = TINY
     for i in range(width):
         scale = max(scale, abs(points[count - 1, i]))
     n_diff = 2 * LAG_BLOCKS
@@ -88,7 +105,7 @@ def strobe_residual(points, count, floor):
     if least == math.inf:
         return 0, math.inf
     m = 1
-    while recent[m] > 10.0 * least + floor * scale:
+    while recent[m] > MULTIPLE_SLACK * least + floor * scale:
         m += 1
     rec, old = recent[m], older[m]
     if rec <= floor * scale:
@@ -137,7 +154,7 @@ def extrapolate_fixed_point(points, last, m, k, out):
     total = 1.0
     for j in range(n_c):
         total += c[j]
-    if abs(total) < 1e-12 or not math.isfinite(total):
+    if abs(total) < MPE_MIN_WEIGHT or not math.isfinite(total):
         return False
     for i in range(width):
         acc = points[first + n_c * m, i]
@@ -152,15 +169,18 @@ def run_point(omega, y0, system, method, control, steady, record, result, stats)
     """One speed: transient until steady (see module doc), then ``n_record`` periods sampled.
 
     ``system``, ``method``, ``control`` as in `rubdyn.timeint.integrate.advance`;
-    ``steady = (n_transient, n_transient_max, steady_tol, n_record, samples, proj)``
-    with ``proj`` the matrix that maps a state to what must settle
-    (`rubdyn.model.system.System.steady_projection`).
+    ``steady`` a `Steady`.
     ``record`` (``n_record * samples`` rows) receives the window, ``y0`` the
     final state; ``result`` the layout ``R_*``; ``stats`` the counters.
     """
     par = system[3]
-    rtol = control[0]
-    n_transient, n_transient_max, steady_tol, n_record, samples, proj = steady
+    rtol = control.rtol
+    n_transient = steady.n_transient
+    n_transient_max = steady.n_transient_max
+    steady_tol = steady.steady_tol
+    n_record = steady.n_record
+    samples = steady.samples
+    proj = steady.proj
     m = y0.shape[0]
     width = proj.shape[0]
     period = 2.0 * math.pi / omega
@@ -230,12 +250,12 @@ def run_point(omega, y0, system, method, control, steady, record, result, stats)
             and extrapolate_fixed_point(block, n_block, best_m, MPE_ORDER, guess)
         ):
             # accept the extrapolated fixed point if it lies where the geometric estimate says
-            size = 1e-300
+            size = TINY
             jump = 0.0
             for i in range(m):
                 size = max(size, abs(y0[i]))
                 jump = max(jump, abs(guess[i] - y0[i]))
-            if jump <= 3.0 * resid * size:
+            if jump <= JUMP_SLACK * resid * size:
                 for i in range(m):
                     y0[i] = guess[i]
                 _project(proj, y0, strobe[0])
@@ -251,7 +271,7 @@ def run_point(omega, y0, system, method, control, steady, record, result, stats)
                 break
         else:
             divergent = 0
-        if resid < 0.9 * last_resid:
+        if resid < STAGNATION_GAIN * last_resid:
             stagnant = 0
             last_resid = resid
         else:
