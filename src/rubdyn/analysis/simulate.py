@@ -33,7 +33,15 @@ from rubdyn.timeint.steady import (
 )
 
 # former homes of the argument builders and the speed check, kept importable from here
-__all__ = ["check_speed", "control_args", "method_args", "simulate", "simulate_batch", "steady_args"]
+__all__ = [
+    "check_speed",
+    "control_args",
+    "method_args",
+    "simulate",
+    "simulate_batch",
+    "steady_args",
+    "time_response_dataset",
+]
 
 
 def _check_budget(cfg: Config, system: model.System, omega: float) -> None:
@@ -221,6 +229,6 @@ def time_response_dataset(
         runaway_amplitude=s.runaway_amplitude,
         t_below=result[R_T_BELOW],
     )
-    attrs.update(window_metrics(cfg, omega, t0, record, status.label, attrs["steady_converged"], rec))
+    attrs.update(window_metrics(cfg, omega, t0, record, status.label, converged, rec))
     ds.attrs = attrs
     return ds

@@ -54,6 +54,7 @@ UNIT_TOL = 1e-6
 STEP_H_RHO = 0.6
 STEP_METHOD = "dop853"
 REAL_TOL = 1e-7  # |Im mu| below this times |mu|: a real multiplier
+DEEP_CONTACT = 1e9  # |d| / h of the state where `contact_radius` evaluates the deep-contact Jacobian
 
 FOLD = "fold"
 BRANCH_POINT = "branch-point"
@@ -125,7 +126,7 @@ def contact_radius(system: model.System) -> float:
         # gives the scale along each orbit instead
         return float(np.abs(np.linalg.eigvals(free_matrix(system))).max())
     y = np.zeros(2 * n)
-    y[0] = 1e9 * system.par[P_H]
+    y[0] = DEEP_CONTACT * system.par[P_H]
     J = np.zeros((2, 2 * n))
     model.contact_jacobian_cs(y, n, 1.0, 0.0, 1.0, system.par, J)
     A = free_matrix(system)

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
@@ -56,6 +57,15 @@ from rubdyn.model.shaft import speed_at
 DOF_NAMES = ("rotor_x", "rotor_y", "stator_x", "stator_y", "wing_y")
 
 
+class SystemArrays(NamedTuple):
+    """What the compiled solvers take as ``system`` (a numba named tuple): see `System`."""
+
+    lin: np.ndarray
+    frc: np.ndarray
+    cin: np.ndarray
+    par: np.ndarray
+
+
 @dataclass(frozen=True)
 class System:
     """The linear matrices and contact data of one config, ready for the solvers.
@@ -78,9 +88,9 @@ class System:
     steady_projection: np.ndarray
 
     @property
-    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def arrays(self) -> SystemArrays:
         """``(lin, frc, cin, par)``: what the compiled solvers take as ``system``."""
-        return (self.lin, self.frc, self.cin, self.par)
+        return SystemArrays(self.lin, self.frc, self.cin, self.par)
 
     @property
     def n_dof(self) -> int:

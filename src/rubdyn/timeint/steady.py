@@ -173,7 +173,7 @@ def run_point(omega, y0, system, method, control, steady, record, result, stats)
     ``record`` (``n_record * samples`` rows) receives the window, ``y0`` the
     final state; ``result`` the layout ``R_*``; ``stats`` the counters.
     """
-    par = system[3]
+    par = system.par
     rtol = control.rtol
     n_transient = steady.n_transient
     n_transient_max = steady.n_transient_max

@@ -31,7 +31,12 @@ from pathlib import Path
 import numpy as np
 from numpy.polynomial import polynomial as P
 
-PI_BETA_DOP853 = 0.04  # PI gain; removes most rejections at the same cost (plain I control: beta = 0)
+# PI step-size control ``h err^-alpha err_old^beta`` with Hairer's gains: beta removes most rejections at
+# the same cost (plain I control: beta = 0); alpha = 1/(q+1) - ALPHA_WEIGHT * beta for an estimator of order q.
+PI_BETA_DOPRI5 = 0.04
+PI_ALPHA_WEIGHT_DOPRI5 = 0.75
+PI_BETA_DOP853 = 0.04
+PI_ALPHA_WEIGHT_DOP853 = 0.2
 
 
 @dataclass(frozen=True)
@@ -87,8 +92,8 @@ def _dopri5() -> Tableau:
         use_e3=False,
         p=np.array(RK45.P, dtype=float),
         err_exponent=1.0 / (RK45.error_estimator_order + 1),
-        pi_alpha=1.0 / (RK45.error_estimator_order + 1) - 0.75 * 0.04,
-        pi_beta=0.04,
+        pi_alpha=1.0 / (RK45.error_estimator_order + 1) - PI_ALPHA_WEIGHT_DOPRI5 * PI_BETA_DOPRI5,
+        pi_beta=PI_BETA_DOPRI5,
     )
 
 
@@ -151,7 +156,7 @@ def _dop853() -> Tableau:
         use_e3=True,
         p=_dop853_dense_matrix(DOP853),
         err_exponent=1.0 / (DOP853.error_estimator_order + 1),
-        pi_alpha=1.0 / (DOP853.error_estimator_order + 1) - 0.2 * PI_BETA_DOP853,
+        pi_alpha=1.0 / (DOP853.error_estimator_order + 1) - PI_ALPHA_WEIGHT_DOP853 * PI_BETA_DOP853,
         pi_beta=PI_BETA_DOP853,
     )
 
