@@ -142,7 +142,7 @@ def _paper_normal_force(dx, dy, rad, rad3, vx, vy, h, kc, cc):
 
 @nb.njit(inline="always")
 def _radial_normal_magnitude(dx, dy, rad, vx, vy, par):
-    """Radial normal force ``f_r = k_c pen^e + c_c pen'`` (``pen = |d| - h``, docs/theory.md §4.2-4.3)."""
+    """Radial normal force ``f_r = k_c pen^e + c_c pen'`` (``pen = |d| - h``, docs/theory.md §4.2-§4.3)."""
     return par[P_KC] * _elastic(rad - par[P_H], par[P_EXP])[0] + par[P_CC] * (dx * vx + dy * vy) / rad
 
 
