@@ -295,7 +295,7 @@ def switch_gradient_cs(y, n, c, s, omega, par, grad):
     return 2.0 * omega * (dx * -(erx * s + ery * c) + dy * (erx * c - ery * s))
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def gap_radius(t, y, g, omega, par):
     """``|d|`` at ``(t, y)`` given its switching value ``g``: read off ``g = |d|^2 - h^2`` unless `no_pull_damped`."""
     if no_pull_damped(par):

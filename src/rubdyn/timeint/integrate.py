@@ -127,41 +127,22 @@ def _dense(y0, K, hstep, x, p, w, n_use, out):
                 out[i] += ws * K[s, i]
 
 
-class _Work(NamedTuple):
-    """Scratch arrays of one `advance` call (``m`` state components, ``n_dense`` interpolant stages)."""
-
-    K: np.ndarray  # stage derivatives (n_dense, m); K[0] = f(t, y), K[n_stages] = f(t + h, y_new) (FSAL)
-    ynew: np.ndarray  # the step's new state
-    ytmp: np.ndarray  # a stage's argument
-    tmp: np.ndarray  # a dense-output state
-    w: np.ndarray  # the interpolant's stage weights (n_dense)
-    err5: np.ndarray  # error estimates
-    err3: np.ndarray
-
-
 @nb.njit(cache=True)
-def _new_work(m, n_dense):
-    return _Work(
-        np.zeros((n_dense, m)), np.empty(m), np.empty(m), np.empty(m), np.empty(n_dense), np.empty(m), np.empty(m)
-    )
-
-
-@nb.njit(cache=True)
-def _g_dense(t, hstep, x, y0, work, p, n, omega, par):
+def _g_dense(t, hstep, x, y0, K, p, w, n, omega, par, tmp):
     """`switch_value` on the dense output at ``t + x h``."""
-    _dense(y0, work.K, hstep, x, p, work.w, 2 * n, work.tmp)
-    return switch_value(t + x * hstep, work.tmp, n, omega, par)
+    _dense(y0, K, hstep, x, p, w, 2 * n, tmp)
+    return switch_value(t + x * hstep, tmp, n, omega, par)
 
 
 @nb.njit(cache=True)
-def _locate(t, hstep, xa, ga, xb, gb, y0, work, p, n, omega, par):
+def _locate(t, hstep, xa, ga, xb, gb, y0, K, p, w, n, omega, par, tmp):
     """First root of ``g`` on ``[xa, xb]`` of the dense output (Illinois method)."""
     side = 0
     for _ in range(ILLINOIS_MAX_ITER):
         xc = (xa * gb - xb * ga) / (gb - ga)
         if not (xa < xc < xb):
             xc = 0.5 * (xa + xb)
-        gc = _g_dense(t, hstep, xc, y0, work, p, n, omega, par)
+        gc = _g_dense(t, hstep, xc, y0, K, p, w, n, omega, par, tmp)
         if (gc > 0.0) == (gb > 0.0):
             xb, gb = xc, gc
             if side == -1:
@@ -200,16 +181,15 @@ def _stages(t, y, hstep, first, last, K, contact, omega, system, A, c, ytmp):
 
 
 @nb.njit(cache=True)
-def _dense_stages(t, y, hstep, work, contact, omega, system, method, stats):
+def _dense_stages(t, y, hstep, n_stages, K, contact, omega, system, A, c, ytmp, stats):
     """The extra stages the interpolant needs beyond the step's own (DOP853's three; none for DOPRI5)."""
-    n_stages = method.n_stages
-    n_dense = work.K.shape[0]
+    n_dense = K.shape[0]
     if n_dense > n_stages + 1:
-        _stages(t, y, hstep, n_stages + 1, n_dense, work.K, contact, omega, system, method.a, method.c, work.ytmp)
+        _stages(t, y, hstep, n_stages + 1, n_dense, K, contact, omega, system, A, c, ytmp)
         stats[S_RHS] += n_dense - n_stages - 1
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _first_sample(t, t_out0, dt_out, n_out):
     """Index of the first output instant ``t_out0 + k dt_out`` not before ``t``."""
     k = 0
@@ -218,17 +198,14 @@ def _first_sample(t, t_out0, dt_out, n_out):
     return k
 
 
-@nb.njit(cache=True, inline="always")
-def _error_norm(y, hs, work, method, rtol, atol):
+@nb.njit(cache=True)
+def _error_norm(y, ynew, K, hs, e5, e3, use_e3, n_stages, rtol, atol, err5, err3):
     """Scaled RMS error of the step (``atol + rtol max(|y|, |y_new|)``), DOP853's blended 5th/3rd-order estimate."""
     m = y.shape[0]
-    K, ynew, err5, err3 = work.K, work.ynew, work.err5, work.err3
-    e5 = method.e5
-    e3 = method.e3
     for i in range(m):
         err5[i] = 0.0
         err3[i] = 0.0
-    for j in range(method.n_stages + 1):
+    for j in range(n_stages + 1):
         a5 = e5[j]
         a3 = e3[j]
         if a5 != 0.0 or a3 != 0.0:
@@ -241,29 +218,35 @@ def _error_norm(y, hs, work, method, rtol, atol):
         sc = atol + rtol * max(abs(y[i]), abs(ynew[i]))
         s5 += (err5[i] / sc) ** 2
         s3 += (err3[i] / sc) ** 2
-    if method.use_e3:
+    if use_e3:
         denom = s5 + E3_WEIGHT * s3
         return 0.0 if denom == 0.0 else hs * s5 / math.sqrt(denom * m)
     return hs * math.sqrt(s5 / m)
 
 
+@nb.njit(cache=True, inline="always")
+def _may_dip(contact, g0, dg0, g1, dg1, hs):
+    """Whether ``g`` heads for the other side at the step start and back at its end (no sign change)."""
+    sgn = 1.0 if contact else -1.0
+    return dg0 * hs * sgn < 0.0 and dg1 * hs * sgn > 0.0
+
+
 @nb.njit(cache=True)
-def _excursion(t, hs, contact, g0, dg0, g1, dg1, y, work, n, omega, system, method, stats):
+def _excursion(t, hs, contact, g0, dg0, g1, dg1, y, K, p, w, tmp, n, omega, system, A, c, n_stages, ytmp, stats):
     """First crossing of an excursion of ``g`` to the other side and back within the step: ``(x or -1, extras)``.
 
     A cubic Hermite interpolant of ``g, g'`` at the ends is probed at
     `HERMITE_PROBES` points; where it dips towards the other side the dense
-    output confirms (``extras``: the interpolant's extra stages were computed).
+    output confirms. ``extras``: the interpolant's extra stages
+    (`_dense_stages`) are in ``K``. Called when `_may_dip`.
     """
-    par = system.par
+    par = system[3]
     sgn = 1.0 if contact else -1.0
     h0 = g0 * sgn
     h1 = g1 * sgn
     d0 = dg0 * hs * sgn
     d1 = dg1 * hs * sgn
     extras = False
-    if not (d0 < 0.0 and d1 > 0.0):
-        return -1.0, extras
     for q in range(1, HERMITE_PROBES):
         xq = q / HERMITE_PROBES
         x2 = xq * xq
@@ -271,55 +254,15 @@ def _excursion(t, hs, contact, g0, dg0, g1, dg1, y, work, n, omega, system, meth
         herm = (2 * x3 - 3 * x2 + 1) * h0 + (x3 - 2 * x2 + xq) * d0 + (-2 * x3 + 3 * x2) * h1 + (x3 - x2) * d1
         if herm < HERMITE_MARGIN * min(h0, h1):
             if not extras:
-                _dense_stages(t, y, hs, work, contact, omega, system, method, stats)
+                _dense_stages(t, y, hs, n_stages, K, contact, omega, system, A, c, ytmp, stats)
                 extras = True
-            gq = _g_dense(t, hs, xq, y, work, method.p, n, omega, par)
+            gq = _g_dense(t, hs, xq, y, K, p, w, n, omega, par, tmp)
             if gq * sgn < 0.0:
-                return _locate(t, hs, 0.0, g0, xq, gq, y, work, method.p, n, omega, par), extras
+                return _locate(t, hs, 0.0, g0, xq, gq, y, K, p, w, n, omega, par, tmp), extras
     return -1.0, extras
 
 
-@nb.njit(cache=True, inline="always")
-def _find_switch(t, hs, contact, g0, dg0, g1, dg1, y, work, n, omega, system, method, stats):
-    """Where in the accepted step the contact branch first stops holding: ``(x in [0, 1] or -1, extras)``.
-
-    ``x = 0``: the branch was already wrong at the step start. ``extras``: the
-    interpolant's extra stages are in ``work.K``.
-    """
-    if (g1 > 0.0) != contact:
-        if (g0 > 0.0) != contact:
-            return 0.0, False
-        _dense_stages(t, y, hs, work, contact, omega, system, method, stats)
-        return _locate(t, hs, 0.0, g0, 1.0, g1, y, work, method.p, n, omega, system.par), True
-    return _excursion(t, hs, contact, g0, dg0, g1, dg1, y, work, n, omega, system, method, stats)
-
-
-@nb.njit(cache=True, inline="always")
-def _emit_samples(
-    out, k_next, t_out0, dt_out, t, hs, t_new, x_cross, y, work, extras, contact, omega, system, method, stats
-):
-    """Write the output instants of the step ``[t, t_new]`` from the dense output; returns ``(k_next, extras)``.
-
-    A step cut at a switch (``x_cross >= 0``) writes no instant beyond it.
-    """
-    m = y.shape[0]
-    n_out = out.shape[0]
-    while k_next < n_out:
-        tk = t_out0 + k_next * dt_out
-        if tk > t_new + T_SAMPLE_RTOL * max(1.0, abs(t_new)) or (x_cross >= 0.0 and tk > t_new):
-            break
-        if not extras:
-            _dense_stages(t, y, hs, work, contact, omega, system, method, stats)
-            extras = True
-        xk = min(1.0, max(0.0, (tk - t) / hs))
-        _dense(y, work.K, hs, xk, method.p, work.w, m, work.tmp)
-        for i in range(m):
-            out[k_next, i] = work.tmp[i]
-        k_next += 1
-    return k_next, extras
-
-
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _land(out, k_next, t_out0, dt_out, t_end, y):
     """At ``t_end``: the remaining output instants there (within rounding) are the state."""
     while k_next < out.shape[0] and t_out0 + k_next * dt_out <= t_end + T_LAST_SAMPLE_RTOL * dt_out:
@@ -328,7 +271,7 @@ def _land(out, k_next, t_out0, dt_out, t_end, y):
         k_next += 1
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _state_check(t, y, g0, omega, par, runaway, info):
     """`NOT_FINITE`, `RUNAWAY` (amplitude or ``|d|`` beyond ``runaway``) or `OK` after a step; notes the times."""
     n = y.shape[0] // 2
@@ -350,7 +293,7 @@ def _state_check(t, y, g0, omega, par, runaway, info):
     return OK
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _next_step(hs, fac, h_max, switched, contact, h_branch):
     """The next step size; after a switch, the last good one of the new branch (each branch keeps its own scale)."""
     h_next = min(hs * fac, h_max)
@@ -372,14 +315,28 @@ def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, met
     ``info`` (``I_*``) collect the counters and the times of note.
     ``y`` is updated in place. Returns ``(status, t, contact, h_next)``.
     Samples before ``t`` are not written; ``out`` may have zero rows.
+
+    The records are unpacked once here, and the helpers take plain arrays and
+    numbers; the sample loop and the sign-change test stay in the loop body
+    (as inlined helpers they cost some 5-10 % of a run). This keeps the
+    compiled loop as fast as when it was one function.
     """
     lin, frc, cin, par = system
-    n_stages = method.n_stages
+    A, c, e5, e3, p = method.a, method.c, method.e5, method.e3, method.p
+    n_stages, use_e3 = method.n_stages, method.use_e3
+    rtol, atol = control.rtol, control.atol
     m = y.shape[0]
     n = m // 2
-    work = _new_work(m, method.p.shape[0])
-    K = work.K
-    k_next = _first_sample(t, t_out0, dt_out, out.shape[0])
+    n_dense = p.shape[0]
+    K = np.zeros((n_dense, m))  # stage derivatives; K[0] = f(t, y), K[n_stages] = f(t + h, y_new) (FSAL)
+    ytmp = np.empty(m)  # a stage's argument
+    ynew = np.empty(m)
+    w = np.empty(n_dense)  # the interpolant's stage weights
+    tmp = np.empty(m)  # a dense-output state
+    err5 = np.empty(m)
+    err3 = np.empty(m)
+    n_out = out.shape[0]
+    k_next = _first_sample(t, t_out0, dt_out, n_out)
     period = 2.0 * math.pi / omega
     h_max = period / STEPS_PER_PERIOD_MIN
     if hstep <= 0.0:
@@ -406,11 +363,11 @@ def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, met
         last = hstep >= remaining
         hs = remaining if last else hstep
         # the step: stages, new state, FSAL stage, error
-        _stages(t, y, hs, 1, n_stages, K, contact, omega, system, method.a, method.c, work.ytmp)
-        _combine(y, hs, method.a, n_stages, K, work.ynew)
-        rhs(t + hs, work.ynew, contact, omega, lin, frc, cin, par, K[n_stages])
+        _stages(t, y, hs, 1, n_stages, K, contact, omega, system, A, c, ytmp)
+        _combine(y, hs, A, n_stages, K, ynew)
+        rhs(t + hs, ynew, contact, omega, lin, frc, cin, par, K[n_stages])
         stats[S_RHS] += n_stages
-        err = _error_norm(y, hs, work, method, control.rtol, control.atol)
+        err = _error_norm(y, ynew, K, hs, e5, e3, use_e3, n_stages, rtol, atol, err5, err3)
         if not math.isfinite(err):
             stats[S_REJECTED] += 1
             hstep = hs * MIN_FACTOR
@@ -422,14 +379,27 @@ def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, met
             hstep = hs * min(1.0, fac)
             rejected_last = True
             continue
-        # accepted: look for a switch of the contact branch inside the step
+        # accepted
         fac = pi_factor(err, err_old, method.pi_alpha, method.pi_beta)
         if rejected_last:
             fac = min(fac, 1.0)
         rejected_last = False
         err_old = max(err, ERR_FLOOR)
-        g1, dg1 = switch_slope(t + hs, work.ynew, K[n_stages], n, omega, par)
-        x_cross, extras = _find_switch(t, hs, contact, g0, dg0, g1, dg1, y, work, n, omega, system, method, stats)
+        g1, dg1 = switch_slope(t + hs, ynew, K[n_stages], n, omega, par)
+        # a switch of the contact branch inside the step: a sign change of g, or an excursion and back
+        x_cross = -1.0
+        extras = False
+        if (g1 > 0.0) != contact:
+            if (g0 > 0.0) != contact:
+                x_cross = 0.0
+            else:
+                _dense_stages(t, y, hs, n_stages, K, contact, omega, system, A, c, ytmp, stats)
+                extras = True
+                x_cross = _locate(t, hs, 0.0, g0, 1.0, g1, y, K, p, w, n, omega, par, tmp)
+        elif _may_dip(contact, g0, dg0, g1, dg1, hs):
+            x_cross, extras = _excursion(
+                t, hs, contact, g0, dg0, g1, dg1, y, K, p, w, tmp, n, omega, system, A, c, n_stages, ytmp, stats
+            )
         if x_cross == 0.0:
             # the branch was already wrong at the step start (round-off at a switch): flip, redo
             contact = not contact
@@ -440,14 +410,24 @@ def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, met
             continue
         stats[S_STEPS] += 1
         t_new = t + (1.0 if x_cross < 0.0 else x_cross) * hs
-        k_next, extras = _emit_samples(
-            out, k_next, t_out0, dt_out, t, hs, t_new, x_cross, y, work, extras, contact, omega, system, method, stats
-        )
+        # samples inside the step
+        while k_next < n_out:
+            tk = t_out0 + k_next * dt_out
+            if tk > t_new + T_SAMPLE_RTOL * max(1.0, abs(t_new)) or (x_cross >= 0.0 and tk > t_new):
+                break
+            if not extras:
+                _dense_stages(t, y, hs, n_stages, K, contact, omega, system, A, c, ytmp, stats)
+                extras = True
+            xk = min(1.0, max(0.0, (tk - t) / hs))
+            _dense(y, K, hs, xk, p, w, m, tmp)
+            for i in range(m):
+                out[k_next, i] = tmp[i]
+            k_next += 1
         if x_cross >= 0.0:
             # stop at the switch, flip the branch
-            _dense(y, K, hs, x_cross, method.p, work.w, m, work.tmp)
+            _dense(y, K, hs, x_cross, p, w, m, tmp)
             for i in range(m):
-                y[i] = work.tmp[i]
+                y[i] = tmp[i]
             t = t_new
             contact = not contact
             stats[S_EVENTS] += 1
@@ -455,7 +435,7 @@ def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, met
             stats[S_RHS] += 1
         else:
             for i in range(m):
-                y[i] = work.ynew[i]
+                y[i] = ynew[i]
                 K[0, i] = K[n_stages, i]
             t = t + hs if not last else t_end
         g0, dg0 = switch_slope(t, y, K[0], n, omega, par)
