@@ -19,9 +19,8 @@ PACKAGE_DIR = Path(rubdyn.__file__).resolve().parent
 
 #: Import edges that close a known cycle, to be removed with it; the test fails
 #: once an edge listed here no longer exists, so the list cannot go stale.
-#: hb/problem.py imports hb/stability.py for the Floquet multipliers of a solution,
-#: and hb/stability.py imports hb/problem.py back for the harmonic-balance problem.
-KNOWN_CYCLE_EDGES = {("rubdyn.hb.stability", "rubdyn.hb.problem")}
+#: (none at present: hb/stability.py no longer imports hb/problem.py back)
+KNOWN_CYCLE_EDGES: set[tuple[str, str]] = set()
 
 #: what each layer may not import (the layer's own modules always may)
 LAYERS = ("config", "model", "timeint", "hb", "analysis", "post", "io", "plots", "cli")
@@ -30,6 +29,8 @@ FORBIDDEN = {
     "model": set(LAYERS) - {"config", "model"},
     "timeint": set(LAYERS) - {"model", "config", "timeint"},
     "post": {"analysis", "cli"},
+    # harmonic balance and continuation never drive a time integration (nor its argument builders)
+    "hb": {"analysis", "plots", "cli"},
 }
 #: the only modules outside cli/ that may import it: ``python -m rubdyn`` runs the CLI
 CLI_ENTRY_POINTS = {"rubdyn.__main__"}
