@@ -17,12 +17,6 @@ import rubdyn
 
 PACKAGE_DIR = Path(rubdyn.__file__).resolve().parent
 
-#: Import edges that close a known cycle, to be removed with it; the test fails
-#: once an edge listed here no longer exists, so the list cannot go stale.
-#: hb/problem.py imports hb/stability.py for the Floquet multipliers of a solution,
-#: and hb/stability.py imports hb/problem.py back for the harmonic-balance problem.
-KNOWN_CYCLE_EDGES = {("rubdyn.hb.stability", "rubdyn.hb.problem")}
-
 #: what each layer may not import (the layer's own modules always may)
 LAYERS = ("config", "model", "timeint", "hb", "analysis", "post", "io", "plots", "cli")
 FORBIDDEN = {
@@ -30,6 +24,8 @@ FORBIDDEN = {
     "model": set(LAYERS) - {"config", "model"},
     "timeint": set(LAYERS) - {"model", "config", "timeint"},
     "post": {"analysis", "cli"},
+    # harmonic balance and continuation never drive a time integration (nor its argument builders)
+    "hb": {"analysis", "plots", "cli"},
 }
 #: the only modules outside cli/ that may import it: ``python -m rubdyn`` runs the CLI
 CLI_ENTRY_POINTS = {"rubdyn.__main__"}
@@ -126,14 +122,8 @@ def test_cycle_finder_on_a_known_graph():
 
 
 def test_no_import_cycle():
-    found = cycles(EDGES - KNOWN_CYCLE_EDGES)
+    found = cycles(EDGES)
     assert not found, "import cycles: " + "; ".join(" <-> ".join(c) for c in found)
-
-
-@pytest.mark.parametrize("edge", sorted(KNOWN_CYCLE_EDGES), ids="->".join)
-def test_known_cycle_edges_still_exist(edge):
-    """Delete an entry of `KNOWN_CYCLE_EDGES` when its cycle is gone."""
-    assert edge in EDGES, f"{edge[0]} no longer imports {edge[1]}: remove it from KNOWN_CYCLE_EDGES"
 
 
 @pytest.mark.parametrize("source_layer", sorted(FORBIDDEN))

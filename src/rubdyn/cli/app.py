@@ -208,7 +208,7 @@ def modes(
     "dominant" is the DOF with the largest share of the mode's kinetic energy.
     """
     from rubdyn.config.units import hz_to_rpm
-    from rubdyn.model.system import modes as linear_modes
+    from rubdyn.model.modal import modes as linear_modes
 
     cfg = _load(config, formulation)
     ds = linear_modes(cfg)

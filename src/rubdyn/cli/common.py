@@ -159,7 +159,7 @@ def load(config: Path | None, formulation: FormulationChoice | None):
 
 def speed_value(cfg, value: float, argument: str, rpm: bool) -> float:
     """A speed from the command line as ``Omega/omega_r``: checked, and converted from rpm with ``--rpm``."""
-    from rubdyn.analysis.simulate import check_speed
+    from rubdyn.config.checks import check_speed
     from rubdyn.config.units import rpm_to_speed
 
     if not rpm:
