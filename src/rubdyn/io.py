@@ -1,17 +1,31 @@
-"""Result datasets: schema, units, provenance attributes, atomic NetCDF writing.
+"""Result datasets: schema, units, provenance attributes; output paths and atomic writing.
 
 Every result is an `xarray.Dataset` whose attributes hold the full config
 (TOML text), the package and library versions and the solver settings, so a
 file reproduces itself: ``rubdyn.config_from_dataset(ds)`` gives the config back.
+
+Output paths are checked before any computation (`check_output_path`): a
+result that cannot be written is refused at once, not after a long run. Files
+are written atomically (`atomic_write`): into a hidden temporary file beside
+the target, then renamed onto it, so a crash never leaves a half-written file
+under the target's name. Only regular files are ever replaced; a replaced file
+keeps its mode, a new one gets the user's umask. Temporaries are named
+``.NAME.XXXXXXXX.tmp``; one left behind by a killed process is removed by the
+next write to the same target.
 """
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
+import json
 import os
 import platform
+import re
+import stat
 import tempfile
 import tomllib
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -84,18 +98,168 @@ def netcdf_ready(ds: xr.Dataset) -> xr.Dataset:
     return out
 
 
-def write_netcdf(ds: xr.Dataset, path: str | Path, groups: dict[str, xr.Dataset] | None = None) -> Path:
-    """Write ``ds`` (and optional NetCDF ``groups``) with h5netcdf atomically: a temporary file, then a rename."""
+OUTPUT_KINDS = ("file", "figure", "folder", "store")
+TMP_SUFFIX = ".tmp"
+TMP_RANDOM = re.compile(r"[a-z0-9_]{8}")  # the random part of a `tempfile.mkstemp` name
+STUDY_ANALYSIS = "parameter study"  # the ``analysis`` attribute of a study store's root
+
+
+class OutputPathError(RubdynError):
+    """An output path rubdyn will not write (a directory, a device, an unwritable folder, ...)."""
+
+
+def figure_formats() -> tuple[str, ...]:
+    """The file extensions matplotlib can save figures as (without the dot)."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    return tuple(sorted(FigureCanvasBase.get_supported_filetypes()))
+
+
+def _existing_ancestor(path: Path) -> Path:
+    parent = path.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    return parent
+
+
+def _check_writable_folder(folder: Path, what: str) -> None:
+    """Refuse unless ``folder`` (the output's folder, or the nearest existing one above it) takes new files."""
+    if not folder.is_dir():
+        raise OutputPathError(f"{what}: {folder} is not a folder")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".rubdyn-probe.", suffix=TMP_SUFFIX, dir=folder)
+    except OSError as exc:
+        raise OutputPathError(f"{what}: cannot create files in {folder} ({exc.strerror or exc})") from None
+    os.close(fd)
+    os.unlink(probe)
+
+
+def is_study_store(path: str | Path) -> bool:
+    """Whether ``path`` is a Zarr store written by `rubdyn.analysis.study` (its root attributes say so)."""
+    attrs_file = Path(path) / ".zattrs"
+    try:
+        attrs = json.loads(attrs_file.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(attrs, dict) and attrs.get("analysis") == STUDY_ANALYSIS and "rubdyn_version" in attrs
+
+
+def check_output_path(path: str | Path, *, kind: str, option: str = "--out") -> Path:
+    """Check, before computing, that rubdyn can write ``path``; return it as a Path.
+
+    ``kind``: ``"file"`` (a NetCDF or text file), ``"figure"`` (a file whose
+    extension matplotlib can write), ``"folder"`` (a folder of outputs, made
+    if missing) or ``"store"`` (a study's Zarr store: a folder rubdyn wrote, or
+    a new one). A file output must not be a folder or anything but a regular
+    file (a device, a FIFO); the folder it goes into must take new files.
+    Raises `OutputPathError` (one line naming ``option``) otherwise.
+    """
+    if kind not in OUTPUT_KINDS:
+        raise ValueError(f"kind must be one of {OUTPUT_KINDS}, got {kind!r}")
     target = Path(path)
+    what = f"{option} {target}"
+    if kind in ("file", "figure"):
+        if target.is_dir():
+            hint = " (give a file name inside it, e.g. " + str(target / "figure.png") + ")" if kind == "figure" else ""
+            raise OutputPathError(f"{what}: is a folder, not a file{hint}")
+        if target.exists() and not target.is_file():
+            raise OutputPathError(f"{what}: exists and is not a regular file (a device, FIFO or socket); not replaced")
+        if kind == "figure":
+            formats = figure_formats()
+            ext = target.suffix.lower().removeprefix(".")
+            if ext not in formats:
+                shown = f"'{target.suffix}'" if target.suffix else "no extension"
+                raise OutputPathError(
+                    f"{what}: unknown figure format ({shown}); use one of " + ", ".join("." + f for f in formats)
+                )
+        _check_writable_folder(_existing_ancestor(target), what)
+    elif kind == "folder":
+        if target.exists():
+            if not target.is_dir():
+                raise OutputPathError(f"{what}: exists and is not a folder")
+            _check_writable_folder(target, what)
+        else:
+            _check_writable_folder(_existing_ancestor(target), what)
+    else:
+        if target.exists() or target.is_symlink():
+            empty = target.is_dir() and not any(target.iterdir())
+            if not empty and (not target.is_dir() or not is_study_store(target)):
+                raise OutputPathError(
+                    f"{what}: exists and is not a study store written by rubdyn; it is left alone "
+                    "(give a new path for the store)"
+                )
+            _check_writable_folder(target, what)
+        else:
+            _check_writable_folder(_existing_ancestor(target), what)
+    return target
+
+
+def _temporaries(target: Path) -> Iterator[Path]:
+    """Temporary files of `atomic_write` for ``target`` (``.NAME.XXXXXXXX.tmp`` beside it), and nothing else."""
+    prefix = f".{target.name}."
+    try:
+        entries = list(os.scandir(target.parent))
+    except OSError:
+        return
+    for entry in entries:
+        name = entry.name
+        if not (name.startswith(prefix) and name.endswith(TMP_SUFFIX)):
+            continue
+        middle = name[len(prefix) : -len(TMP_SUFFIX)]
+        if TMP_RANDOM.fullmatch(middle) and entry.is_file(follow_symlinks=False):
+            yield Path(entry.path)
+
+
+def _new_file_mode() -> int:
+    """The mode of a new file under the user's umask (as ``open`` would create it)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+@contextlib.contextmanager
+def atomic_write(path: str | Path, option: str = "--out") -> Iterator[Path]:
+    """Write a file atomically: yield a temporary path beside ``path``, rename it onto ``path`` on success.
+
+    Refuses (`OutputPathError`) to replace anything but a regular file. The
+    result keeps the mode of the file it replaces, or the umask's for a new
+    one. Stale temporaries of this same target (a killed earlier write) are
+    removed first; on an error the temporary is removed and ``path`` is left
+    as it was.
+    """
+    target = Path(path)
+    if target.is_dir() or (target.exists() and not target.is_file()):
+        check_output_path(target, kind="file", option=option)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    for stale in _temporaries(target):
+        stale.unlink(missing_ok=True)
+    mode = stat.S_IMODE(target.stat().st_mode) if target.is_file() else _new_file_mode()
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=TMP_SUFFIX, dir=target.parent)
     os.close(fd)
     try:
-        netcdf_ready(ds).to_netcdf(tmp, engine="h5netcdf")
-        for name, group in (groups or {}).items():
-            netcdf_ready(group).to_netcdf(tmp, engine="h5netcdf", mode="a", group=name)
+        yield Path(tmp)
+        os.chmod(tmp, mode)
+        if target.exists() and not target.is_file():  # appeared while writing
+            check_output_path(target, kind="file", option=option)
         os.replace(tmp, target)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def write_netcdf(ds: xr.Dataset, path: str | Path, groups: dict[str, xr.Dataset] | None = None) -> Path:
+    """Write ``ds`` (and optional NetCDF ``groups``) with h5netcdf, atomically (`atomic_write`)."""
+    target = Path(path)
+    with atomic_write(target) as tmp:
+        netcdf_ready(ds).to_netcdf(tmp, engine="h5netcdf")
+        for name, group in (groups or {}).items():
+            netcdf_ready(group).to_netcdf(tmp, engine="h5netcdf", mode="a", group=name)
+    return target
+
+
+def write_text(text: str, path: str | Path) -> Path:
+    """Write a UTF-8 text file atomically (`atomic_write`)."""
+    target = Path(path)
+    with atomic_write(target) as tmp:
+        tmp.write_text(text, encoding="utf-8")
     return target

@@ -251,11 +251,13 @@ def ramp(
     wall = _time.perf_counter() - wall
     valid = int(np.isfinite(record[:, 0]).sum()) if status != OK else n
     record = record[:valid]
-    return ramp_dataset(cfg, profile, system, dt, record, y_start, status, t, info, stats, wall, start_from, settled)
+    return ramp_dataset(
+        cfg, profile, system, dt, record, y_start, status, t, info, stats, wall, start_from, settled, state_stop=y
+    )
 
 
 def ramp_dataset(
-    cfg, profile, system, dt, record, y_start, status, t_stop, info, stats, wall, start_from, settled
+    cfg, profile, system, dt, record, y_start, status, t_stop, info, stats, wall, start_from, settled, state_stop=None
 ) -> xr.Dataset:
     """Assemble the ramp record into a Dataset with units and provenance."""
     time = np.arange(record.shape[0]) * dt
@@ -309,8 +311,11 @@ def ramp_dataset(
         attrs["runaway_time"] = float(info[I_T_STATUS])
         attrs["runaway_onset_time"] = float(info[I_T_BELOW])
         w = model.speed_at(float(info[I_T_STATUS]), 1.0, system.par)[2]
+        cause = None
+        if state_stop is not None:
+            cause = model.runaway_cause(cfg, system, 1.0, float(info[I_T_STATUS]), state_stop)
         attrs["message"] = (
-            f"runaway (friction-driven dry whip) at t = {info[I_T_STATUS]:.6g}, Omega = {w:.4g}; record ends there"
+            f"runaway{f' ({cause})' if cause else ''} at t = {info[I_T_STATUS]:.6g}, Omega = {w:.4g}; record ends there"
         )
     else:
         attrs["message"] = f"integration failed: {STATUS[status]} at t = {t_stop:.6g}; record ends there"

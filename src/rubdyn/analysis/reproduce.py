@@ -20,7 +20,7 @@ import xarray as xr
 
 from rubdyn.analysis.sweep import speed_grid, sweep
 from rubdyn.config.schema import Config
-from rubdyn.io import write_netcdf
+from rubdyn.io import write_netcdf, write_text
 
 FORMULATIONS = ("paper", "coupled", "rotor-stator")
 CONVENTIONS = ("paper", "modal")
@@ -48,8 +48,9 @@ def run_all(
     quick: bool,
     progress: Callable[[str, int], None] | None = None,
     total: Callable[[str, int], None] | None = None,
+    cancel=None,
 ):
-    """All sweeps and orbit grids: ``{(formulation, convention): (sweep, orbits)}``."""
+    """All sweeps and orbit grids: ``{(formulation, convention): (sweep, orbits)}``; ``cancel`` as for `sweep`."""
     grid = speed_grid(START, STOP, step)
     runs = {}
     for convention in CONVENTIONS:
@@ -59,11 +60,11 @@ def run_all(
             if total is not None:
                 total(label, 2 * grid.size + len(ORBIT_SPEEDS))
             report = (lambda _d, n, label=label: progress(label, n)) if progress is not None else None
-            sw = sweep(cfg, START, STOP, step, "both", keep=("spectra",), progress=report)
+            sw = sweep(cfg, START, STOP, step, "both", keep=("spectra",), progress=report, cancel=cancel)
             if sw.attrs["interrupted"]:
                 runs[(formulation, convention)] = (sw, None)
                 return runs
-            orbits = sweep(cfg, direction="up", speeds=ORBIT_SPEEDS, keep=("orbits",), progress=report)
+            orbits = sweep(cfg, direction="up", speeds=ORBIT_SPEEDS, keep=("orbits",), progress=report, cancel=cancel)
             runs[(formulation, convention)] = (sw, orbits)
             if orbits.attrs["interrupted"]:
                 return runs
@@ -73,8 +74,8 @@ def run_all(
 def _save(fig, path: Path) -> list[Path]:
     from rubdyn.plots.figures import save_figure
 
-    fig.savefig(path.with_suffix(".pdf"))
-    return [save_figure(fig, path.with_suffix(".png")), path.with_suffix(".pdf")]
+    pdf = save_figure(fig, path.with_suffix(".pdf"), dpi=None, close=False)
+    return [save_figure(fig, path.with_suffix(".png")), pdf]
 
 
 def fig3_figure(runs: dict, convention: str):
@@ -271,20 +272,20 @@ def write_outputs(runs: dict, out_dir: str | Path, step: float, quick: bool) -> 
         written += _save(spectrum_map_figure(maps, "rotor"), out / f"fig6_rotor_spectrum_map_{convention}")
         written += _save(spectrum_map_figure(maps, "stator"), out / f"fig7_stator_spectrum_map_{convention}")
     report = out / "report.md"
-    report.write_text(report_text(runs, step, quick), encoding="utf-8")
-    written.append(report)
+    written.append(write_text(report_text(runs, step, quick), report))
     return written
 
 
 def reproduce(
-    out_dir: str | Path, step: float | None = None, quick: bool = False, progress=None, total=None
+    out_dir: str | Path, step: float | None = None, quick: bool = False, progress=None, total=None, cancel=None
 ) -> list[Path]:
     """Run everything and write it to ``out_dir``; returns the files written (``report.md`` last).
 
-    If interrupted (Ctrl-C), only the data of the sweeps finished so far is written.
+    If interrupted (Ctrl-C, or ``cancel`` set: see `rubdyn.analysis.sweep.InterruptGuard`), only the
+    data of the sweeps finished so far is written.
     """
     step = (QUICK_STEP if quick else 0.01) if step is None else step
-    runs = run_all(step, quick, progress, total)
+    runs = run_all(step, quick, progress, total, cancel)
     complete = len(runs) == len(FORMULATIONS) * len(CONVENTIONS) and all(
         o is not None and not o.attrs["interrupted"] and not s.attrs["interrupted"] for s, o in runs.values()
     )

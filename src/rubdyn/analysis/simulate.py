@@ -244,8 +244,9 @@ def time_response_dataset(
     if status == RUNAWAY:
         attrs["runaway_time"] = float(result[R_T_STATUS])
         attrs["runaway_onset_time"] = float(result[R_T_BELOW])
+        cause = model.runaway_cause(cfg, system, omega, float(result[R_T_STATUS]), y_final)
         attrs["message"] = (
-            f"runaway (friction-driven dry whip): amplitude passed {s.runaway_amplitude:g} at t = "
+            f"runaway{f' ({cause})' if cause else ''}: amplitude passed {s.runaway_amplitude:g} at t = "
             f"{result[R_T_STATUS]:.6g}; last below {0.01 * s.runaway_amplitude:g} at t = {result[R_T_BELOW]:.6g}"
         )
     elif status != OK:

@@ -365,21 +365,120 @@ def _encoding(study: Study, ds: xr.Dataset) -> dict:
     return enc
 
 
-def _open_or_create(study: Study, store: Path, overwrite: bool) -> np.ndarray:
-    """Create the store (or check it belongs to this study); return the task status array (flat)."""
-    if store.exists() and not overwrite:
+def _open_or_create(study: Study, store: Path, overwrite: bool) -> tuple[np.ndarray, int]:
+    """Create the store (or check it belongs to this study); return the flat task status and the repairs.
+
+    Only a store rubdyn wrote is ever reused or replaced (`rubdyn.io.check_output_path`):
+    ``overwrite`` never deletes anything else. On resume every task marked done
+    is checked against its data (`_verified_status`); one whose data is missing,
+    unreadable or incomplete is marked not done, to be computed again.
+    """
+    from rubdyn.io import check_output_path
+
+    check_output_path(store, kind="store")
+    if store.exists() and any(store.iterdir()) and not overwrite:
         try:
             existing = xr.open_zarr(store, zarr_format=ZARR_FORMAT)
         except Exception as exc:  # noqa: BLE001 - any unreadable store is reported the same way
             raise RubdynError(
-                f"{store} exists but is not a readable rubdyn study store ({exc}); use --overwrite"
+                f"{store}: a rubdyn study store whose metadata cannot be read ({type(exc).__name__}: {exc}); "
+                "give another --out, or --overwrite to start it afresh"
             ) from None
         if existing.attrs.get("study") != study.fingerprint():
             raise RubdynError(f"{store} holds a different study; give another --out or --overwrite")
-        return existing.task_status.values.reshape(-1).copy()
+        return _verified_status(study, store)
     template = _template(study)
     template.to_zarr(store, mode="w", encoding=_encoding(study, template), consolidated=True, zarr_format=ZARR_FORMAT)
-    return np.zeros(study.n_tasks, dtype=np.int8)
+    return np.zeros(study.n_tasks, dtype=np.int8), 0
+
+
+VERIFY_BLOCK_VALUES = 2_000_000  # values read at a time when checking a store on resume
+FINITE_IF_RUN = ("rotor_max", "rotor_rms", "rotor_rel_max", "contact_fraction", "normal_force_max")
+
+
+def _blocks(study: Study, values_per_task: int):
+    """Slices of the store's first dim, each holding whole tasks: ``(slice, first task, n tasks)``."""
+    lead = study.shape[0]
+    per_row = study.n_tasks // lead
+    rows = max(1, VERIFY_BLOCK_VALUES // max(1, per_row * values_per_task))
+    for r0 in range(0, lead, rows):
+        r1 = min(lead, r0 + rows)
+        yield slice(r0, r1), r0 * per_row, (r1 - r0) * per_row
+
+
+def _read_flat(array, study: Study, block: slice, first: int, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """Values of ``count`` tasks from ``first`` as ``(count, ...)``, and which tasks could be read.
+
+    One read of the block; if that fails (a truncated or corrupt chunk), one read per task, so
+    only the damaged tasks are lost.
+    """
+    tail = array.shape[len(study.shape) :]
+    try:
+        return np.asarray(array[block]).reshape(count, *tail), np.ones(count, dtype=bool)
+    except Exception:  # noqa: BLE001 - the codec's error for a damaged chunk
+        pass
+    values = np.zeros((count, *tail), dtype=array.dtype)
+    readable = np.ones(count, dtype=bool)
+    for k in range(count):
+        index = tuple(int(i) for i in study.index(first + k).values())
+        try:
+            values[k] = array[index]
+        except Exception:  # noqa: BLE001
+            readable[k] = False
+    return values, readable
+
+
+def _verified_status(study: Study, store: Path) -> tuple[np.ndarray, int]:
+    """The flat task status of an existing store, with every done task checked against its data.
+
+    A done task is complete when every stored variable of its region reads
+    back and agrees with its regime: no point ``not-run``, every point that
+    ran (not ``runaway`` or ``failed``) with finite amplitudes and contact
+    measures, and a ``no-contact`` point without normal force; the task's
+    message and compute time must read back too. A missing chunk
+    reads as its fill value, so a deleted one fails these checks; a truncated
+    one fails the read. Returns the status (damaged done tasks reset to not
+    done) and the number reset. A task whose own status cannot be read counts
+    as damaged too.
+    """
+    import zarr
+
+    group = zarr.open_group(str(store), mode="r", zarr_format=ZARR_FORMAT)
+    n_points = len(study.directions) * study.speeds.size
+    status = np.zeros(study.n_tasks, dtype=np.int8)
+    damaged = np.zeros(study.n_tasks, dtype=bool)
+    codes = {name: k for k, name in enumerate(REGIMES)}
+    stopped = np.array([codes["runaway"], codes["failed"]])
+    for block, first, count in _blocks(study, n_points):
+        part = slice(first, first + count)
+        values, readable = _read_flat(group["task_status"], study, block, first, count)
+        status[part] = np.where(readable, values, NOT_DONE)
+        damaged[part] = ~readable
+        finished = readable & (values != NOT_DONE)
+        for name in ("task_message", "task_compute_s"):
+            bad = finished & ~_read_flat(group[name], study, block, first, count)[1]
+            status[part][bad] = NOT_DONE
+            damaged[part] |= bad
+        done = finished & (values == DONE) & ~damaged[part]
+        if not done.any():
+            continue
+        regime, ok = _read_flat(group["regime"], study, block, first, count)
+        regime = regime.reshape(count, n_points)
+        ok &= ((regime >= 0) & (regime < len(REGIMES)) & (regime != codes["not-run"])).all(axis=1)
+        ran = ~np.isin(regime, stopped)
+        for name in (*TASK_VARIABLES, "period_multiple"):
+            data, readable_var = _read_flat(group[name], study, block, first, count)
+            ok &= readable_var
+            if name in FINITE_IF_RUN:
+                finite = np.isfinite(data.reshape(count, n_points))
+                ok &= np.where(ran, finite, True).all(axis=1)
+                if name == "normal_force_max":
+                    quiet = data.reshape(count, n_points) == 0.0
+                    ok &= np.where(regime == codes["no-contact"], quiet, True).all(axis=1)
+        bad = done & ~ok
+        status[part][bad] = NOT_DONE
+        damaged[part] |= bad
+    return status, int(damaged.sum())
 
 
 def _write(study: Study, store: Path, result: dict) -> None:
@@ -417,15 +516,25 @@ def run_study(
     (default: every core), ``"serial"`` runs in this process, anything else is
     the address of a running Dask scheduler. ``progress(done, total)`` is
     called as tasks finish. ``stop_after`` stops after that many new tasks
-    (an interruption, for tests). Returns counts and timings.
+    (an interruption, for tests). Returns counts and timings; ``repaired``
+    counts the tasks marked done whose data was found damaged and that were
+    computed again.
     """
     store = Path(store)
-    status = _open_or_create(study, store, overwrite)
+    status, repaired = _open_or_create(study, store, overwrite)
     todo = [int(t) for t in np.flatnonzero(status == NOT_DONE)]
     done0 = study.n_tasks - len(todo)
     speeds = [float(v) for v in study.speeds]
     direction = study.spec.speed.direction
-    summary = {"tasks": study.n_tasks, "skipped": done0, "run": 0, "failed": 0, "compute_s": 0.0, "interrupted": False}
+    summary = {
+        "tasks": study.n_tasks,
+        "skipped": done0,
+        "repaired": repaired,
+        "run": 0,
+        "failed": 0,
+        "compute_s": 0.0,
+        "interrupted": False,
+    }
     start = _time.perf_counter()
     finished = 0
 

@@ -18,6 +18,8 @@ finished point and returns what is done (``attrs["interrupted"] = 1``).
 from __future__ import annotations
 
 import math
+import os
+import signal
 import threading
 import time as _time
 from collections.abc import Callable, Iterable
@@ -51,6 +53,7 @@ KEEP_CHOICES = ("orbits", "spectra")
 MAX_POINTS = 1_000_000
 SPECTRUM_MAX_ORDER = 5.0
 STROBE_DOFS = ("rotor_x", "rotor_y", "stator_x", "stator_y", "wing_y")
+ERROR_STATUS = "error"  # the status of a point that raised an exception (regime "failed")
 
 Progress = Callable[[str, int], None]
 
@@ -66,6 +69,42 @@ def speed_grid(start: float, stop: float, step: float) -> np.ndarray:
     if count > MAX_POINTS:
         raise ConfigError(f"--step {step:g} gives {count} speeds; at most {MAX_POINTS} allowed")
     return np.round(start + step * np.arange(count), 12)
+
+
+class InterruptGuard:
+    """Ctrl-C (SIGINT) as a request to stop that never loses finished work.
+
+    Inside ``with InterruptGuard() as guard``, every Ctrl-C sets ``guard.event``
+    (pass it as ``sweep(..., cancel=guard.event)``): the run stops after the
+    points in progress and returns what is finished, and the caller writes it.
+    A second or later Ctrl-C does not abort that (which would lose every
+    finished point); it prints that the finished points are being kept.
+    Outside the main thread, or for API use without it, a KeyboardInterrupt
+    still stops a sweep at the next finished point.
+    """
+
+    FIRST = "interrupted: finishing the points in progress, then writing what is done\n"
+    AGAIN = "still finishing the points in progress; what is done will be written (kill the process to drop it)\n"
+
+    def __init__(self) -> None:
+        self.event = threading.Event()
+        self.count = 0
+        self._previous = None
+
+    def _handle(self, signum, frame) -> None:
+        self.count += 1
+        self.event.set()
+        os.write(2, (self.FIRST if self.count == 1 else self.AGAIN).encode())
+
+    def __enter__(self) -> InterruptGuard:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
 
 
 def _directions(direction: str) -> tuple[str, ...]:
@@ -139,7 +178,8 @@ class _Store:
             self.scalars[key][j, i] = value
         self.text["status"][j, i] = status
         if status == "runaway":
-            self.text["message"][j, i] = f"runaway (dry whip) at t = {result[R_T_STATUS]:.6g}"
+            cause = model.runaway_cause(cfg, self.system, omega, float(result[R_T_STATUS]), y_final)
+            self.text["message"][j, i] = f"runaway{f' ({cause})' if cause else ''} at t = {result[R_T_STATUS]:.6g}"
         elif not ok:
             self.text["message"][j, i] = f"{status} at t = {result[R_T_STATUS]:.6g}"
         self.ints["period_multiple"][j, i] = m if converged else 0
@@ -162,6 +202,16 @@ class _Store:
                 self.spectra[part][j, i] = np.abs(coeff[self.order_mask])
         if "orbits" in self.keep:
             self.orbits[j, i] = record[:, : self.n_dof]
+
+    def fail(self, j: int, i: int, exc: BaseException, wall: float) -> None:
+        """Label point ``(j, i)`` failed by an exception (status ``error``, the exception as its message)."""
+        self.text["regime"][j, i] = "failed"
+        self.text["status"][j, i] = ERROR_STATUS
+        self.text["message"][j, i] = f"{ERROR_STATUS}: {type(exc).__name__}: {exc}"
+        self.floats["wall_time_s"][j, i] = wall
+        for values in self.scalars.values():
+            values[j, i] = np.nan
+        self.final[j, i] = np.nan
 
     def dataset(self, interrupted: bool, wall: float) -> xr.Dataset:
         dims = ("direction", "speed")
@@ -243,29 +293,41 @@ def _chain(store, j, order, cfg, system, progress, stop) -> None:
             return
         omega = float(store.speeds[i])
         warm = y is not None
-        if warm and free:
-            # the previous point never touched, so it sat on the linear steady state;
-            # if the new one does not touch either, that state is exact here too
-            linear, touches = model.linear_steady_state(cfg, omega, system)
-            state = model.warm_state(cfg, omega, y, system) if touches else linear
-        else:
-            state = model.warm_state(cfg, omega, y, system) if warm else model.initial_state(cfg, omega, system)
-        result = np.zeros(N_RESULT)
-        stats = new_stats()
         start = _time.perf_counter()
-        run_point(
-            omega, state, system.arrays, method, control, warm_steady if warm else cold_steady, record, result, stats
-        )
-        store.put(j, i, record, state, result, stats, _time.perf_counter() - start)
-        y = state if int(result[R_STATUS]) == 0 else None
-        free = bool(store.scalars["contact_fraction"][j, i] == 0.0 and store.ints["converged"][j, i])
+        try:
+            if warm and free:
+                # the previous point never touched, so it sat on the linear steady state;
+                # if the new one does not touch either, that state is exact here too
+                linear, touches = model.linear_steady_state(cfg, omega, system)
+                state = model.warm_state(cfg, omega, y, system) if touches else linear
+            else:
+                state = model.warm_state(cfg, omega, y, system) if warm else model.initial_state(cfg, omega, system)
+            result = np.zeros(N_RESULT)
+            stats = new_stats()
+            run_point(
+                omega,
+                state,
+                system.arrays,
+                method,
+                control,
+                warm_steady if warm else cold_steady,
+                record,
+                result,
+                stats,
+            )
+            store.put(j, i, record, state, result, stats, _time.perf_counter() - start)
+        except Exception as exc:  # noqa: BLE001 - any failure of one point is labelled and the chain goes on
+            store.fail(j, i, exc, _time.perf_counter() - start)
+            y, free = None, False
+        else:
+            y = state if int(result[R_STATUS]) == 0 else None
+            free = bool(store.scalars["contact_fraction"][j, i] == 0.0 and store.ints["converged"][j, i])
         if progress is not None:
             progress(store.directions[j], 1)
 
 
 def _cold(store, j, cfg, system, workers, progress, stop) -> None:
     """Independent starts, in chunks spread over ``workers`` numba threads."""
-    s = cfg.solver
     steady = steady_args(cfg, system)
     chunk = max(4 * workers, 8)
     previous_threads = numba.get_num_threads()
@@ -275,24 +337,46 @@ def _cold(store, j, cfg, system, workers, progress, stop) -> None:
         for lo in range(0, store.speeds.size, chunk):
             if stop.is_set():
                 return
-            idx = np.arange(lo, min(lo + chunk, store.speeds.size))
-            omegas = store.speeds[idx].astype(float)
-            y = np.array([model.initial_state(cfg, w, system) for w in omegas])
-            records = np.zeros((idx.size, s.record_periods * s.samples_per_period, system.n_state))
-            results = np.zeros((idx.size, N_RESULT))
-            stats = new_stats(idx.size)
-            start = _time.perf_counter()
-            run_batch(
-                omegas, y, system.arrays, method_args(s.method), control_args(cfg), steady, records, results, stats
-            )
-            wall = (_time.perf_counter() - start) / idx.size
-            for k, i in enumerate(idx):
-                store.put(j, int(i), records[k], y[k], results[k], stats[k], wall)
+            done = _cold_chunk(store, j, np.arange(lo, min(lo + chunk, store.speeds.size)), cfg, system, steady)
             if progress is not None:
-                progress(store.directions[j], idx.size)
+                progress(store.directions[j], done)
     finally:
         numba.set_parallel_chunksize(previous_chunk)
         numba.set_num_threads(previous_threads)
+
+
+def _cold_chunk(store, j, idx, cfg, system, steady) -> int:
+    """One chunk of cold starts, in parallel; a point that raises is labelled failed. Returns the points done."""
+    s = cfg.solver
+    starts = {}
+    for i in idx:
+        try:
+            starts[int(i)] = model.initial_state(cfg, float(store.speeds[i]), system)
+        except Exception as exc:  # noqa: BLE001 - labelled, the other points go on
+            store.fail(j, int(i), exc, 0.0)
+    run = np.array(sorted(starts), dtype=np.int64)
+    if run.size == 0:
+        return idx.size
+    omegas = store.speeds[run].astype(float)
+    y = np.array([starts[int(i)] for i in run])
+    records = np.zeros((run.size, s.record_periods * s.samples_per_period, system.n_state))
+    results = np.zeros((run.size, N_RESULT))
+    stats = new_stats(run.size)
+    start = _time.perf_counter()
+    try:
+        run_batch(omegas, y, system.arrays, method_args(s.method), control_args(cfg), steady, records, results, stats)
+    except Exception as exc:  # noqa: BLE001 - the whole chunk is labelled, the sweep goes on
+        wall = (_time.perf_counter() - start) / run.size
+        for i in run:
+            store.fail(j, int(i), exc, wall)
+        return idx.size
+    wall = (_time.perf_counter() - start) / run.size
+    for k, i in enumerate(run):
+        try:
+            store.put(j, int(i), records[k], y[k], results[k], stats[k], wall)
+        except Exception as exc:  # noqa: BLE001
+            store.fail(j, int(i), exc, wall)
+    return idx.size
 
 
 def sweep(
@@ -306,13 +390,17 @@ def sweep(
     workers: int | None = None,
     keep: Iterable[str] = (),
     progress: Progress | None = None,
+    cancel: threading.Event | None = None,
 ) -> xr.Dataset:
     """Sweep the speed ``Omega/omega_r`` from ``start`` to ``stop`` by ``step`` (or over ``speeds``).
 
     ``direction``: ``up``, ``down``, ``both`` (up and down, side by side) or
     ``cold``. ``keep``: ``"spectra"`` stores each point's rotor and stator
     full spectrum (orders ``|omega/Omega| <= 5``), ``"orbits"`` the recorded
-    samples. ``progress(direction, n)`` is called as points finish.
+    samples. ``progress(direction, n)`` is called as points finish. Setting
+    ``cancel`` (e.g. `InterruptGuard.event`) stops at the next finished point,
+    as a KeyboardInterrupt does; either way the result holds the finished
+    points and ``attrs["interrupted"] = 1`` if any was not run.
     Returns a Dataset on ``(direction, speed)``; see the README for its variables.
     """
     grid = speed_grid(start, stop, step) if speeds is None else np.array([check_speed(v) for v in speeds])
@@ -327,7 +415,7 @@ def sweep(
         raise ConfigError(f"--workers must be >= 1, got {workers}")
     system = model.build(cfg)
     store = _Store(cfg, system, grid, directions, keep)
-    stop_event = threading.Event()
+    stop_event = cancel if cancel is not None else threading.Event()
     begin = _time.perf_counter()
     interrupted = False
     tasks = []
@@ -356,5 +444,7 @@ def sweep(
                     f.result()
     except KeyboardInterrupt:
         stop_event.set()
+        interrupted = True
+    if stop_event.is_set() and (store.text["regime"] == "not-run").any():
         interrupted = True
     return store.dataset(interrupted, _time.perf_counter() - begin)

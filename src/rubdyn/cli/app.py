@@ -34,7 +34,7 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     rich_markup_mode=None,
 )
-from rubdyn.cli.common import ConfigArg, FormulationOpt, err, out  # noqa: E402
+from rubdyn.cli.common import ConfigArg, FormulationOpt, check_outputs, err, out  # noqa: E402
 from rubdyn.cli.common import fmt as _fmt  # noqa: E402
 from rubdyn.cli.common import load as _load  # noqa: E402
 
@@ -121,15 +121,29 @@ def simulate(
     ] = None,
     formulation: FormulationOpt = None,
     out_path: Annotated[
-        Path | None, typer.Option("--out", "-o", help="Write the steady time history as NetCDF.", show_default=False)
+        Path | None,
+        typer.Option(
+            "--out",
+            "-o",
+            help="Write the steady time history as NetCDF (an existing file is replaced).",
+            show_default=False,
+        ),
     ] = None,
     plot: Annotated[
-        Path | None, typer.Option("--plot", "-p", help="Save the orbit plot (.png, .pdf, .svg).", show_default=False)
+        Path | None,
+        typer.Option(
+            "--plot",
+            "-p",
+            help="Save the orbit plot (.png, .pdf, .svg; an existing file is replaced).",
+            show_default=False,
+        ),
     ] = None,
     spectrum_plot: Annotated[
         Path | None,
         typer.Option(
-            "--spectrum-plot", help="Save the full spectrum (rotor blue, stator green, dB).", show_default=False
+            "--spectrum-plot",
+            help="Save the full spectrum (rotor blue, stator green, dB; an existing file is replaced).",
+            show_default=False,
         ),
     ] = None,
 ) -> None:
@@ -137,10 +151,12 @@ def simulate(
 
     The window is record_periods forcing periods sampled at samples_per_period points each
     (so spectra have no leakage); the summary says whether the stroboscopic (phase-0) map
-    converged. A friction-driven dry-whip runaway is reported as such, never as an amplitude.
+    converged. A runaway (amplitude past solver.runaway_amplitude) is reported as such, never as an amplitude,
+    with its cause when it is recognisable (friction-driven backward whirl: dry whip).
     """
     from rubdyn.analysis.simulate import simulate as run
 
+    check_outputs(out_path, plot=plot, spectrum_plot=spectrum_plot)
     cfg = _load(config, formulation)
     omega = _speed_from(cfg, speed, rpm)
     with err.status("integrating (the first run compiles the solver, ~10 s)"):
@@ -166,6 +182,8 @@ def simulate(
 
         save_figure(spectrum_figure(spectrum(ds)), spectrum_plot)
         out.print(f"wrote {spectrum_plot}")
+    elif spectrum_plot is not None:
+        err.print(f"--spectrum-plot: not written, there is no steady window ({ds.attrs['status']})", highlight=False)
     if ds.attrs["status"] not in ("ok", "runaway"):
         raise typer.Exit(1)
 
@@ -175,7 +193,10 @@ def modes(
     config: ConfigArg = None,
     formulation: FormulationOpt = None,
     out_path: Annotated[
-        Path | None, typer.Option("--out", "-o", help="Write the modes as NetCDF.", show_default=False)
+        Path | None,
+        typer.Option(
+            "--out", "-o", help="Write the modes as NetCDF (an existing file is replaced).", show_default=False
+        ),
     ] = None,
 ) -> None:
     """Linear natural frequencies and damping ratios without contact.
@@ -192,6 +213,7 @@ def modes(
     """
     from rubdyn.model.system import modes as linear_modes
 
+    check_outputs(out_path)
     cfg = _load(config, formulation)
     ds = linear_modes(cfg)
     dim = cfg.dimensional
@@ -336,15 +358,23 @@ def sweep(
         ),
     ] = None,
     out_path: Annotated[
-        Path | None, typer.Option("--out", "-o", help="Write the sweep as NetCDF.", show_default=False)
+        Path | None,
+        typer.Option(
+            "--out", "-o", help="Write the sweep as NetCDF (an existing file is replaced).", show_default=False
+        ),
     ] = None,
     plot: Annotated[
-        Path | None, typer.Option("--plot", "-p", help="Save the amplitude-speed figure.", show_default=False)
+        Path | None,
+        typer.Option(
+            "--plot", "-p", help="Save the amplitude-speed figure (an existing file is replaced).", show_default=False
+        ),
     ] = None,
     spectrum_plot: Annotated[
         Path | None,
         typer.Option(
-            "--spectrum-plot", help="Save full-spectrum maps over speed (implies --keep spectra).", show_default=False
+            "--spectrum-plot",
+            help="Save full-spectrum maps over speed (implies --keep spectra; an existing file is replaced).",
+            show_default=False,
         ),
     ] = None,
 ) -> None:
@@ -357,63 +387,66 @@ def sweep(
     its period multiple, quasi-periodic, chaotic, runaway, failed) and the phase-0 points.
     Ctrl-C stops at the next finished point and writes what is done.
     """
-    from rubdyn.analysis.sweep import speed_grid
+    from rubdyn.analysis.sweep import InterruptGuard, speed_grid
     from rubdyn.analysis.sweep import sweep as run
     from rubdyn.io import write_netcdf
     from rubdyn.plots.figures import save_figure, spectrum_map_figure, sweep_figure
 
+    check_outputs(out_path, plot=plot, spectrum_plot=spectrum_plot)
     cfg = _load(config, formulation)
     kept = set(keep or [])
     if spectrum_plot is not None:
         kept.add("spectra")
-    grid = speed_grid(start, stop, step)
-    directions = ("up", "down") if direction.value == "both" else (direction.value,)
-    with _progress_bar() as progress:
-        bars = _Bars(progress)
-        for d in directions:
-            bars.add(f"{cfg.formulation} {d}", grid.size)
-        ds = run(
-            cfg,
-            start,
-            stop,
-            step,
-            direction.value,
-            workers=workers,
-            keep=sorted(kept),
-            progress=lambda d, n: bars.advance(f"{cfg.formulation} {d}", n),
+    with InterruptGuard() as guard:  # a Ctrl-C while finishing or writing never loses the finished points
+        grid = speed_grid(start, stop, step)
+        directions = ("up", "down") if direction.value == "both" else (direction.value,)
+        with _progress_bar() as progress:
+            bars = _Bars(progress)
+            for d in directions:
+                bars.add(f"{cfg.formulation} {d}", grid.size)
+            ds = run(
+                cfg,
+                start,
+                stop,
+                step,
+                direction.value,
+                workers=workers,
+                keep=sorted(kept),
+                progress=lambda d, n: bars.advance(f"{cfg.formulation} {d}", n),
+                cancel=guard.event,
+            )
+        table = Table(
+            title=f"rubdyn sweep: {cfg.formulation}, {grid.size} speeds x {len(directions)}, {ds.attrs['wall_time_s']:.1f} s"
         )
-    table = Table(
-        title=f"rubdyn sweep: {cfg.formulation}, {grid.size} speeds x {len(directions)}, {ds.attrs['wall_time_s']:.1f} s"
-    )
-    table.add_column("direction")
-    table.add_column("max |rotor| at speed", justify="right")
-    table.add_column("contact range", justify="right")
-    table.add_column("regimes")
-    for d in ds.direction.values:
-        sel = ds.sel(direction=d)
-        values = sel.rotor_max.values
-        peak = (
-            f"{np.nanmax(values):.4g} at {sel.speed.values[int(np.nanargmax(values))]:.4g}"
-            if np.isfinite(values).any()
-            else "n/a"
-        )
-        touching = sel.speed.values[np.nan_to_num(sel.contact_fraction.values) > 0]
-        rng = f"{touching.min():.4g}-{touching.max():.4g}" if touching.size else "none"
-        names, counts = np.unique(sel.regime.values, return_counts=True)
-        table.add_row(str(d), peak, rng, ", ".join(f"{n} {c}" for n, c in zip(names, counts)))
-    out.print(table)
-    failed = int(np.isin(ds.regime.values, ("failed",)).sum())
-    if failed:
-        err.print(f"{failed} point(s) failed numerically; see the 'message' variable")
-    if out_path is not None:
-        write_netcdf(ds, out_path)
-        out.print(f"wrote {out_path}")
-    if plot is not None:
-        save_figure(sweep_figure(ds), plot)
-        out.print(f"wrote {plot}")
-    if spectrum_plot is not None:
-        save_figure(spectrum_map_figure({cfg.formulation: ds}, "rotor", str(ds.direction.values[0])), spectrum_plot)
-        out.print(f"wrote {spectrum_plot}")
+        table.add_column("direction")
+        table.add_column("max |rotor| at speed", justify="right")
+        table.add_column("contact range", justify="right")
+        table.add_column("regimes")
+        for d in ds.direction.values:
+            sel = ds.sel(direction=d)
+            values = sel.rotor_max.values
+            peak = (
+                f"{np.nanmax(values):.4g} at {sel.speed.values[int(np.nanargmax(values))]:.4g}"
+                if np.isfinite(values).any()
+                else "n/a"
+            )
+            touching = sel.speed.values[np.nan_to_num(sel.contact_fraction.values) > 0]
+            rng = f"{touching.min():.4g}-{touching.max():.4g}" if touching.size else "none"
+            names, counts = np.unique(sel.regime.values, return_counts=True)
+            table.add_row(str(d), peak, rng, ", ".join(f"{n} {c}" for n, c in zip(names, counts)))
+        out.print(table)
+        failed = int(np.isin(ds.regime.values, ("failed",)).sum())
+        if failed:
+            err.print(f"{failed} point(s) failed numerically; see the 'message' variable")
+        if out_path is not None:
+            write_netcdf(ds, out_path)
+            out.print(f"wrote {out_path}")
+        if plot is not None:
+            save_figure(sweep_figure(ds), plot)
+            out.print(f"wrote {plot}")
+        if spectrum_plot is not None:
+            save_figure(spectrum_map_figure({cfg.formulation: ds}, "rotor", str(ds.direction.values[0])), spectrum_plot)
+            out.print(f"wrote {spectrum_plot}")
     if ds.attrs["interrupted"]:
         err.print("interrupted: the file holds the points finished so far")
         raise typer.Exit(130)
@@ -421,9 +454,14 @@ def sweep(
 
 @app.command()
 def reproduce(
-    out_dir: Annotated[Path, typer.Option("--out", "-o", help="Folder for figures, data and report.md.")] = Path(
-        "reproduction"
-    ),
+    out_dir: Annotated[
+        Path,
+        typer.Option(
+            "--out",
+            "-o",
+            help="Folder for figures, data and report.md (existing files of the same names are replaced).",
+        ),
+    ] = Path("reproduction"),
     step: Annotated[
         float | None, typer.Option(help="Speed step (default 0.01; the paper's is 0.001).", show_default=False)
     ] = None,
@@ -440,10 +478,14 @@ def reproduce(
     no new nonlinear behaviour) with what rubdyn finds.
     """
     from rubdyn.analysis.reproduce import reproduce as run
+    from rubdyn.analysis.sweep import InterruptGuard
+    from rubdyn.io import check_output_path
 
-    with _progress_bar() as progress:
+    check_output_path(out_dir, kind="folder")
+    check_output_path(out_dir / "data", kind="folder")
+    with InterruptGuard() as guard, _progress_bar() as progress:
         bars = _Bars(progress)
-        files = run(out_dir, step=step, quick=quick, progress=bars.advance, total=bars.add)
+        files = run(out_dir, step=step, quick=quick, progress=bars.advance, total=bars.add, cancel=guard.event)
     if files and files[-1].name != "report.md":
         err.print(f"interrupted: wrote the {len(files)} data files finished so far to {out_dir / 'data'}")
         raise typer.Exit(130)
@@ -456,7 +498,12 @@ def study(
         Path, typer.Argument(help="Study TOML: base config, [speed] axis, [[axis]] grid or [sampling] plan.")
     ],
     out_path: Annotated[
-        Path, typer.Option("--out", "-o", help="Zarr store for the results (resumed if it exists).")
+        Path,
+        typer.Option(
+            "--out",
+            "-o",
+            help="Zarr store for the results (resumed if it exists; only a store rubdyn wrote is reused or replaced).",
+        ),
     ] = Path("study.zarr"),
     scheduler: Annotated[
         str | None,
@@ -468,7 +515,10 @@ def study(
     workers: Annotated[
         int | None, typer.Option(help="Processes of the local cluster (default: every core).", show_default=False)
     ] = None,
-    overwrite: Annotated[bool, typer.Option("--overwrite", help="Start afresh even if the store exists.")] = False,
+    overwrite: Annotated[
+        bool,
+        typer.Option("--overwrite", help="Start afresh: delete an existing store (only one written by rubdyn study)."),
+    ] = False,
 ) -> None:
     """Run a parameter study: one speed sweep per parameter set, on Dask, streamed into a Zarr store.
 
@@ -479,7 +529,9 @@ def study(
     import signal
 
     from rubdyn.analysis.study import load_study, run_study
+    from rubdyn.io import check_output_path
 
+    check_output_path(out_path, kind="store")
     spec = load_study(study_file)
 
     def _terminate(signum, frame):
@@ -499,8 +551,10 @@ def study(
 
         summary = run_study(spec, out_path, scheduler=scheduler, workers=workers, overwrite=overwrite, progress=report)
     out.print(
-        f"study: {summary['tasks']} tasks, {summary['skipped']} already done, {summary['run']} run "
-        f"({summary['failed']} failed) in {summary['wall_s']:.1f} s; {summary['compute_s']:.1f} s of compute; store {out_path}"
+        f"study: {summary['tasks']} tasks, {summary['skipped']} already done, {summary['repaired']} repaired "
+        f"(marked done, data damaged), {summary['run']} run "
+        f"({summary['failed']} failed) in {summary['wall_s']:.1f} s; {summary['compute_s']:.1f} s of compute; store {out_path}",
+        soft_wrap=True,
     )
     if summary["interrupted"]:
         err.print("interrupted: run the same command again to resume")
@@ -510,7 +564,10 @@ def study(
 @app.command("plot-study")
 def plot_study(
     store: Annotated[Path, typer.Argument(help="Zarr store written by 'rubdyn study'.")],
-    out_dir: Annotated[Path, typer.Option("--out", "-o", help="Folder for the figures.")] = Path("study-plots"),
+    out_dir: Annotated[
+        Path,
+        typer.Option("--out", "-o", help="Folder for the figures (existing figures of the same names are replaced)."),
+    ] = Path("study-plots"),
     threshold: Annotated[
         float | None,
         typer.Option(help="Amplitude threshold for the exceedance probability (sampled studies).", show_default=False),
@@ -519,13 +576,22 @@ def plot_study(
     """Regime and amplitude maps (grid studies) or distributions and probabilities over speed (sampled studies)."""
     import xarray as xr
 
+    from rubdyn.io import check_output_path, is_study_store
     from rubdyn.plots.figures import save_figure, study_distribution_figure, study_maps_figure
+    from rubdyn.post.regimes import REGIMES
 
+    check_output_path(out_dir, kind="folder")
     if not store.exists():
         raise ConfigError(f"{store}: study store not found")
-    ds = xr.open_zarr(store, zarr_format=2).load()
-    if ds.attrs.get("analysis") != "parameter study":
+    if not is_study_store(store):
         raise ConfigError(f"{store}: not a rubdyn study store")
+    repair = "run the same 'rubdyn study' command again to repair it"
+    try:
+        ds = xr.open_zarr(store, zarr_format=2).load()
+    except Exception as exc:  # noqa: BLE001 - zarr and its codecs raise many kinds for a damaged chunk
+        raise ConfigError(f"{store}: the store is damaged ({type(exc).__name__}: {exc}); {repair}") from None
+    if not np.isin(ds.regime.values, np.arange(len(REGIMES))).all():
+        raise ConfigError(f"{store}: the store is damaged (regime codes out of range); {repair}")
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
     for direction in ds.direction.values:

@@ -44,6 +44,17 @@ def load(config: Path | None, formulation: FormulationChoice | None):
     return load_config(config, formulation=formulation.value if formulation else None)
 
 
+def check_outputs(out_path: Path | None, **plots: Path | None) -> None:
+    """Refuse, before computing, a NetCDF ``--out`` or figure options rubdyn cannot write (`check_output_path`)."""
+    from rubdyn.io import check_output_path
+
+    if out_path is not None:
+        check_output_path(out_path, kind="file", option="--out")
+    for name, path in plots.items():
+        if path is not None:
+            check_output_path(path, kind="figure", option="--" + name.replace("_", "-"))
+
+
 def fmt(value, digits: int = 5) -> str:
     """A number for a summary table; NaN or None as n/a."""
     return "n/a" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.{digits}g}"

@@ -19,7 +19,7 @@ import typer
 from rich.console import Group
 from rich.table import Table
 
-from rubdyn.cli.common import ConfigArg, FormulationOpt, err, load, out
+from rubdyn.cli.common import ConfigArg, FormulationOpt, check_outputs, err, load, out
 from rubdyn.cli.common import fmt as _fmt
 from rubdyn.errors import ConfigError
 
@@ -55,10 +55,19 @@ def hb(
     ] = 20,  # = hb.DEFAULT_HARMONICS; a literal keeps --help from importing numba
     formulation: FormulationOpt = None,
     out_path: Annotated[
-        Path | None, typer.Option("--out", "-o", help="Write the branch as NetCDF.", show_default=False)
+        Path | None,
+        typer.Option(
+            "--out", "-o", help="Write the branch as NetCDF (an existing file is replaced).", show_default=False
+        ),
     ] = None,
     plot: Annotated[
-        Path | None, typer.Option("--plot", "-p", help="Save the branch figure (.png, .pdf, .svg).", show_default=False)
+        Path | None,
+        typer.Option(
+            "--plot",
+            "-p",
+            help="Save the branch figure (.png, .pdf, .svg; an existing file is replaced).",
+            show_default=False,
+        ),
     ] = None,
     overlay: Annotated[
         Path | None,
@@ -110,6 +119,7 @@ def hb(
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from rubdyn.analysis.simulate import check_speed
 
+    check_outputs(out_path, plot=plot)
     cfg = load(config, formulation)
     check_speed(start, "--start")
     check_speed(stop, "--stop")
@@ -124,8 +134,6 @@ def hb(
     if max_points < 2:
         raise ConfigError(f"--max-points must be at least 2, got {max_points}")
     sweep = _read_overlay(overlay) if overlay is not None else None
-    if plot is not None and plot.suffix.lower() not in (".png", ".pdf", ".svg"):
-        raise ConfigError(f"--plot: unknown figure format '{plot.suffix}' (use .png, .pdf or .svg)")
 
     from rubdyn.hb.continuation import continuation
 

@@ -10,7 +10,7 @@ import numpy as np
 import typer
 from rich.table import Table
 
-from rubdyn.cli.common import ConfigArg, FormulationOpt, load, out
+from rubdyn.cli.common import ConfigArg, FormulationOpt, check_outputs, load, out
 from rubdyn.errors import ConfigError
 
 MAX_ORDER = 4  # the waterfall keeps |omega| <= 4 Omega_max (the lines of interest; the file stays small)
@@ -87,20 +87,25 @@ def ramp(
         typer.Option(
             "--out",
             "-o",
-            help="Write the record as NetCDF, with groups 'waterfall' and 'envelope'.",
+            help="Write the record as NetCDF, with groups 'waterfall' and 'envelope' (an existing file is replaced).",
             show_default=False,
         ),
     ] = None,
     plot: Annotated[
         Path | None,
         typer.Option(
-            "--plot", "-p", help="Save the rotor's waterfall (short-time full spectrum over speed).", show_default=False
+            "--plot",
+            "-p",
+            help="Save the rotor's waterfall (short-time full spectrum over speed; an existing file is replaced).",
+            show_default=False,
         ),
     ] = None,
     envelope_plot: Annotated[
         Path | None,
         typer.Option(
-            "--envelope-plot", help="Save the envelope of |rotor|, |stator|, |wing| over speed.", show_default=False
+            "--envelope-plot",
+            help="Save the envelope of |rotor|, |stator|, |wing| over speed (an existing file is replaced).",
+            show_default=False,
         ),
     ] = None,
     overlay: Annotated[
@@ -128,6 +133,7 @@ def ramp(
     from rubdyn.plots.ramp import envelope_figure, waterfall_figure
     from rubdyn.post.waterfall import envelope, waterfall
 
+    check_outputs(out_path, plot=plot, envelope_plot=envelope_plot)
     cfg = load(config, formulation)
     fields = dict(kind=profile.value, start=start, stop=stop, rate=rate, tau=tau, duration=duration)
     if profile is ProfileChoice.table:

@@ -206,7 +206,9 @@ def warm_state(cfg: Config, speed: float, previous: np.ndarray, system: System |
         return state
     sys = system if system is not None else build(cfg)
     n = sys.n_dof
-    X = linear_response(cfg, speed, sys)
+    X = linear_response(cfg, speed, sys, finite=True)
+    if X is None or not _usable_start(cfg, X):  # at or next to an undamped wing resonance: leave the wing as it is
+        return state
     w_new, vw_new = X[4].real, (1j * speed * X[4]).real
     dw, dvw = w_new - state[4], vw_new - state[n + 4]
     state[[1, 3, 4]] += dw
@@ -739,12 +741,24 @@ def _gap_series(time, states, omega, par, out):
         out[k, 0], out[k, 1] = gap(time[k], states[k], omega, par)
 
 
-def linear_response(cfg: Config, speed: float, system: System | None = None) -> np.ndarray:
-    """Complex amplitudes ``X`` of the no-contact steady state ``q = Re(X e^{i Omega t})``."""
+def linear_response(cfg: Config, speed: float, system: System | None = None, *, finite: bool = False):
+    """Complex amplitudes ``X`` of the no-contact steady state ``q = Re(X e^{i Omega t})``.
+
+    At an undamped natural frequency (``rotor.zeta = 0`` at ``Omega = 1``, an
+    undamped wing at its own) there is no steady state: the dynamic stiffness
+    is singular. Then ``finite=True`` returns ``None`` (as for a solution that
+    is not finite) instead of raising ``numpy.linalg.LinAlgError``.
+    """
     sys = system if system is not None else build(cfg)
     w = float(speed)
     dyn = sys.K - w * w * sys.M + 1j * w * sys.C
-    return np.linalg.solve(dyn, w * w * (sys.a - 1j * sys.b))
+    if not finite:
+        return np.linalg.solve(dyn, w * w * (sys.a - 1j * sys.b))
+    try:
+        X = np.linalg.solve(dyn, w * w * (sys.a - 1j * sys.b))
+    except np.linalg.LinAlgError:
+        return None
+    return X if np.all(np.isfinite(X)) else None
 
 
 def initial_state(cfg: Config, speed: float, system: System | None = None) -> np.ndarray:
@@ -758,13 +772,18 @@ def initial_state(cfg: Config, speed: float, system: System | None = None) -> np
     the wing is linear and independent of the rub, so ``"auto"`` and
     ``"rest"`` put it on its exact forced solution with rotor and stator at
     rest relative to it (an undamped wing never settles from rest).
+    At an undamped resonance there is no linear steady state (`linear_response`),
+    and next to one it is beyond ``solver.runaway_amplitude``: every choice then
+    starts from rest, the wing too.
     """
     sys = system if system is not None else build(cfg)
     kind = cfg.solver.initial
     linear, touches = linear_steady_state(cfg, speed, sys)
+    q0 = np.zeros(sys.n_state)
+    if not _usable_start(cfg, linear):
+        return q0
     if kind == "linear" or (kind == "auto" and not touches):
         return linear
-    q0 = np.zeros(sys.n_state)
     if cfg.formulation == "paper":
         n = sys.n_dof
         w, vw = linear[4], linear[n + 4]
@@ -773,11 +792,44 @@ def initial_state(cfg: Config, speed: float, system: System | None = None) -> np
     return q0
 
 
+def _usable_start(cfg: Config, values: np.ndarray) -> bool:
+    """Whether a linear steady state can start a run: finite and within ``solver.runaway_amplitude``."""
+    values = np.asarray(values)
+    return bool(np.all(np.isfinite(values)) and np.abs(values).max(initial=0.0) <= cfg.solver.runaway_amplitude)
+
+
 def linear_steady_state(cfg: Config, speed: float, system: System | None = None) -> tuple[np.ndarray, bool]:
-    """State at ``t = 0`` of the linear (no contact) steady response, and whether its orbit touches."""
+    """State at ``t = 0`` of the linear (no contact) steady response, and whether its orbit touches.
+
+    At an undamped resonance (no linear steady state) the state is NaN and the orbit counts as touching.
+    """
     sys = system if system is not None else build(cfg)
-    X = linear_response(cfg, speed, sys)
+    X = linear_response(cfg, speed, sys, finite=True)
+    if X is None:
+        return np.full(sys.n_state, np.nan), True
     return np.concatenate([X.real, (1j * speed * X).real]), _linear_orbit_touches(cfg, speed, X)
+
+
+FRICTION_WHIRL_CAUSE = "friction-driven backward whirl, dry whip"
+
+
+def runaway_cause(cfg: Config, system: System, omega: float, t: float, state: np.ndarray) -> str | None:
+    """The cause of a runaway when it is recognisable from the state where it ran away, else ``None``.
+
+    Friction-driven whirl (dry whip): the rotor in contact (``|d| > h``),
+    friction ``mu > 0``, and the gap ``d`` turning backward, ``Im(conj(d) d') < 0``
+    (see docs/theory.md §4.4). Any other runaway (no friction, an unbounded
+    undamped resonance, forward whirl) has no cause named here.
+    """
+    y = np.asarray(state, dtype=float)
+    if cfg.contact.friction <= 0.0 or not np.all(np.isfinite(y)):
+        return None
+    c, s, w, _ = speed_at(float(t), float(omega), system.par)
+    dx, dy = gap_cs(y, c, s, system.par)
+    vx, vy = gap_velocity_cs(y, system.n_dof, c, s, w, system.par)
+    in_contact = math.hypot(dx, dy) > cfg.contact.clearance
+    backward = dx * vy - dy * vx < 0.0
+    return FRICTION_WHIRL_CAUSE if in_contact and backward else None
 
 
 def _linear_orbit_touches(cfg: Config, speed: float, X: np.ndarray) -> bool:

@@ -92,13 +92,23 @@ def orbit_figure(ds: xr.Dataset):
     return fig
 
 
-def save_figure(fig, path: str | Path) -> Path:
-    """Save a figure (format from the suffix: .png, .pdf, .svg) and close it."""
+FIGURE_DPI = 150
+
+
+def save_figure(fig, path: str | Path, *, dpi: float | None = FIGURE_DPI, close: bool = True) -> Path:
+    """Save a figure atomically (`rubdyn.io.atomic_write`; format from the suffix) and close it.
+
+    An existing file at ``path`` is replaced. ``dpi=None`` keeps matplotlib's
+    default; ``close=False`` keeps the figure open (to save it again in another format).
+    """
+    from rubdyn.io import atomic_write, check_output_path
+
     plt = _pyplot()
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(target, dpi=150)
-    plt.close(fig)
+    target = check_output_path(path, kind="figure", option="figure")
+    with atomic_write(target, option="figure") as tmp:
+        fig.savefig(tmp, format=target.suffix.lower().removeprefix("."), dpi=dpi)
+    if close:
+        plt.close(fig)
     return target
 
 
@@ -411,7 +421,7 @@ def study_distribution_figure(ds: xr.Dataset, threshold: float | None = None, di
     n = max(int(ok.sum()), 1)
     from rubdyn.post.regimes import REGIMES
 
-    runaway = sel.regime.values[ok] == REGIMES.index("runaway")  # dry whip: deep contact, unbounded amplitude
+    runaway = sel.regime.values[ok] == REGIMES.index("runaway")  # unbounded amplitude (dry whip, an undamped resonance)
     contact = ((np.nan_to_num(sel.contact_fraction.values[ok]) > 0) | runaway).sum(axis=0) / n
     axes[1, 0].plot(ds.speed.values, contact, color="k")
     axes[1, 0].set_ylabel("P(contact)")

@@ -2,7 +2,7 @@
 
 The classifier (DESIGN.md section 2), in order:
 
-1. ``runaway`` -- the run reached ``solver.runaway_amplitude`` (dry whip);
+1. ``runaway`` -- the run reached ``solver.runaway_amplitude`` (dry whip, an undamped resonance, ...);
    ``failed`` -- any other numerical failure (step collapse, step limit).
 2. ``no-contact`` -- no sample of the window has ``|d| > h``.
 3. ``full-annular-rub`` -- every sample is in contact and the stroboscopic
