@@ -170,6 +170,38 @@ def test_undamped_resonance_start_is_rest() -> None:
     assert touches and np.isnan(state).all()
 
 
+def test_paper_undamped_rotor_resonance_starts_the_wing_on_its_forced_solution() -> None:
+    """Paper formulation, ``rotor.zeta = 0`` at Omega = 1: the whole linear solve is singular, the wing's is not.
+
+    The wing row is gamma_w w'' + kappa_w w = Omega^2 Im(eps_m e^{i Omega t}) (eq. 10/13, no wing damping by
+    default): with eps_m = i (Table 1), gamma_w = 3, kappa_w = 1.6, its amplitude at Omega = 1 is
+    1 / (1.6 - 3) at t = 0, and rotor and stator sit at rest relative to it.
+    """
+    from rubdyn.model import system as model
+
+    cfg = Config.model_validate({"formulation": "paper", "rotor": {"zeta": 0.0}})
+    state = model.initial_state(cfg, 1.0)
+    wing = 1.0 / (1.6 - 3.0)
+    n = 5
+    np.testing.assert_allclose(state[[1, 3, 4]], wing, rtol=1e-12)
+    assert np.all(state[[0, 2]] == 0.0) and np.all(state[n:] == 0.0)
+
+
+def test_paper_undamped_wing_resonance_says_there_is_no_steady_state() -> None:
+    from rubdyn.analysis.simulate import simulate
+    from rubdyn.model import system as model
+
+    cfg = Config.model_validate({"formulation": "paper", "wing": {"zeta": 0.0}, "solver": QUICK})
+    resonance = math.sqrt(1.6 / 3.0)  # sqrt(kappa_w / gamma_w), Table 1
+    ds = simulate(cfg, resonance)
+    # from rest the wing grows linearly, still below the runaway amplitude at the end of this short run
+    assert ds.attrs["status"] == "ok" and "undamped resonance" in ds.attrs["message"]
+    assert "friction" not in ds.attrs["message"]
+    off = simulate(cfg, 0.5)
+    assert off.attrs["message"] == "ok"
+    assert model.paper_wing_response(cfg, resonance) is None
+
+
 # --- runaway labels -----------------------------------------------------------------------
 
 

@@ -48,9 +48,8 @@ def run_all(
     quick: bool,
     progress: Callable[[str, int], None] | None = None,
     total: Callable[[str, int], None] | None = None,
-    cancel=None,
 ):
-    """All sweeps and orbit grids: ``{(formulation, convention): (sweep, orbits)}``; ``cancel`` as for `sweep`."""
+    """All sweeps and orbit grids: ``{(formulation, convention): (sweep, orbits)}``."""
     grid = speed_grid(START, STOP, step)
     runs = {}
     for convention in CONVENTIONS:
@@ -60,11 +59,11 @@ def run_all(
             if total is not None:
                 total(label, 2 * grid.size + len(ORBIT_SPEEDS))
             report = (lambda _d, n, label=label: progress(label, n)) if progress is not None else None
-            sw = sweep(cfg, START, STOP, step, "both", keep=("spectra",), progress=report, cancel=cancel)
+            sw = sweep(cfg, START, STOP, step, "both", keep=("spectra",), progress=report)
             if sw.attrs["interrupted"]:
                 runs[(formulation, convention)] = (sw, None)
                 return runs
-            orbits = sweep(cfg, direction="up", speeds=ORBIT_SPEEDS, keep=("orbits",), progress=report, cancel=cancel)
+            orbits = sweep(cfg, direction="up", speeds=ORBIT_SPEEDS, keep=("orbits",), progress=report)
             runs[(formulation, convention)] = (sw, orbits)
             if orbits.attrs["interrupted"]:
                 return runs
@@ -277,15 +276,15 @@ def write_outputs(runs: dict, out_dir: str | Path, step: float, quick: bool) -> 
 
 
 def reproduce(
-    out_dir: str | Path, step: float | None = None, quick: bool = False, progress=None, total=None, cancel=None
+    out_dir: str | Path, step: float | None = None, quick: bool = False, progress=None, total=None
 ) -> list[Path]:
     """Run everything and write it to ``out_dir``; returns the files written (``report.md`` last).
 
-    If interrupted (Ctrl-C, or ``cancel`` set: see `rubdyn.analysis.sweep.InterruptGuard`), only the
-    data of the sweeps finished so far is written.
+    If interrupted (Ctrl-C; see `rubdyn.analysis.sweep.InterruptGuard`), only the data of the sweeps
+    finished so far is written.
     """
     step = (QUICK_STEP if quick else 0.01) if step is None else step
-    runs = run_all(step, quick, progress, total, cancel)
+    runs = run_all(step, quick, progress, total)
     complete = len(runs) == len(FORMULATIONS) * len(CONVENTIONS) and all(
         o is not None and not o.attrs["interrupted"] and not s.attrs["interrupted"] for s, o in runs.values()
     )

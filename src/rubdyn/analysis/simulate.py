@@ -251,6 +251,8 @@ def time_response_dataset(
         )
     elif status != OK:
         attrs["message"] = f"integration failed at speed {omega:g}: {STATUS[status]} at t = {result[R_T_STATUS]:.6g}"
+    elif cfg.formulation == "paper" and model.paper_wing_response(cfg, omega, system) is None:
+        attrs["message"] = model.UNBOUNDED_WING
     else:
         attrs["message"] = "ok"
     attrs.update(window_metrics(cfg, omega, t0, record, STATUS[status], attrs["steady_converged"], rec))

@@ -74,9 +74,10 @@ def speed_grid(start: float, stop: float, step: float) -> np.ndarray:
 class InterruptGuard:
     """Ctrl-C (SIGINT) as a request to stop that never loses finished work.
 
-    Inside ``with InterruptGuard() as guard``, every Ctrl-C sets ``guard.event``
-    (pass it as ``sweep(..., cancel=guard.event)``): the run stops after the
-    points in progress and returns what is finished, and the caller writes it.
+    Inside ``with InterruptGuard() as guard``, every Ctrl-C sets ``guard.event``,
+    which every `sweep` started inside the block watches (unless given its own
+    ``cancel``): the run stops after the points in progress and returns what
+    is finished, and the caller writes it.
     A second or later Ctrl-C does not abort that (which would lose every
     finished point); it prints that the finished points are being kept.
     Outside the main thread, or for API use without it, a KeyboardInterrupt
@@ -86,10 +87,17 @@ class InterruptGuard:
     FIRST = "interrupted: finishing the points in progress, then writing what is done\n"
     AGAIN = "still finishing the points in progress; what is done will be written (kill the process to drop it)\n"
 
+    _active: list[InterruptGuard] = []
+
     def __init__(self) -> None:
         self.event = threading.Event()
         self.count = 0
         self._previous = None
+
+    @classmethod
+    def active_event(cls) -> threading.Event | None:
+        """The event of the innermost guard in force, if any."""
+        return cls._active[-1].event if cls._active else None
 
     def _handle(self, signum, frame) -> None:
         self.count += 1
@@ -99,10 +107,12 @@ class InterruptGuard:
     def __enter__(self) -> InterruptGuard:
         if threading.current_thread() is threading.main_thread():
             self._previous = signal.signal(signal.SIGINT, self._handle)
+            InterruptGuard._active.append(self)
         return self
 
     def __exit__(self, *exc) -> None:
         if self._previous is not None:
+            InterruptGuard._active.remove(self)
             signal.signal(signal.SIGINT, self._previous)
             self._previous = None
 
@@ -182,6 +192,8 @@ class _Store:
             self.text["message"][j, i] = f"runaway{f' ({cause})' if cause else ''} at t = {result[R_T_STATUS]:.6g}"
         elif not ok:
             self.text["message"][j, i] = f"{status} at t = {result[R_T_STATUS]:.6g}"
+        elif cfg.formulation == "paper" and model.paper_wing_response(cfg, omega, self.system) is None:
+            self.text["message"][j, i] = model.UNBOUNDED_WING
         self.ints["period_multiple"][j, i] = m if converged else 0
         self.ints["converged"][j, i] = int(converged)
         self.ints["transient_periods_used"][j, i] = int(result[R_TRANSIENT])
@@ -398,8 +410,8 @@ def sweep(
     ``cold``. ``keep``: ``"spectra"`` stores each point's rotor and stator
     full spectrum (orders ``|omega/Omega| <= 5``), ``"orbits"`` the recorded
     samples. ``progress(direction, n)`` is called as points finish. Setting
-    ``cancel`` (e.g. `InterruptGuard.event`) stops at the next finished point,
-    as a KeyboardInterrupt does; either way the result holds the finished
+    ``cancel`` (default: the event of an `InterruptGuard` in force) stops at
+    the next finished point, as a KeyboardInterrupt does; either way the result holds the finished
     points and ``attrs["interrupted"] = 1`` if any was not run.
     Returns a Dataset on ``(direction, speed)``; see the README for its variables.
     """
@@ -415,7 +427,7 @@ def sweep(
         raise ConfigError(f"--workers must be >= 1, got {workers}")
     system = model.build(cfg)
     store = _Store(cfg, system, grid, directions, keep)
-    stop_event = cancel if cancel is not None else threading.Event()
+    stop_event = cancel if cancel is not None else InterruptGuard.active_event() or threading.Event()
     begin = _time.perf_counter()
     interrupted = False
     tasks = []

@@ -34,7 +34,7 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     rich_markup_mode=None,
 )
-from rubdyn.cli.common import ConfigArg, FormulationOpt, check_outputs, err, out  # noqa: E402
+from rubdyn.cli.common import ConfigArg, FormulationOpt, check_outputs, err, keeps_finished_work, out  # noqa: E402
 from rubdyn.cli.common import fmt as _fmt  # noqa: E402
 from rubdyn.cli.common import load as _load  # noqa: E402
 
@@ -337,6 +337,7 @@ class _Bars:
 
 
 @app.command()
+@keeps_finished_work
 def sweep(
     config: ConfigArg = None,
     start: Annotated[float, typer.Option(help="First speed Omega/omega_r (> 0).")] = 0.2,
@@ -385,9 +386,9 @@ def sweep(
     and relative to the wing), contact fraction, max normal force, whirl speed and direction, the
     strongest spectral lines, the regime (no-contact, full-annular-rub, periodic-partial-rub with
     its period multiple, quasi-periodic, chaotic, runaway, failed) and the phase-0 points.
-    Ctrl-C stops at the next finished point and writes what is done.
+    Ctrl-C stops at the next finished point and writes what is done; pressing it again does not lose it.
     """
-    from rubdyn.analysis.sweep import InterruptGuard, speed_grid
+    from rubdyn.analysis.sweep import speed_grid
     from rubdyn.analysis.sweep import sweep as run
     from rubdyn.io import write_netcdf
     from rubdyn.plots.figures import save_figure, spectrum_map_figure, sweep_figure
@@ -397,62 +398,61 @@ def sweep(
     kept = set(keep or [])
     if spectrum_plot is not None:
         kept.add("spectra")
-    with InterruptGuard() as guard:  # a Ctrl-C while finishing or writing never loses the finished points
-        grid = speed_grid(start, stop, step)
-        directions = ("up", "down") if direction.value == "both" else (direction.value,)
-        with _progress_bar() as progress:
-            bars = _Bars(progress)
-            for d in directions:
-                bars.add(f"{cfg.formulation} {d}", grid.size)
-            ds = run(
-                cfg,
-                start,
-                stop,
-                step,
-                direction.value,
-                workers=workers,
-                keep=sorted(kept),
-                progress=lambda d, n: bars.advance(f"{cfg.formulation} {d}", n),
-                cancel=guard.event,
-            )
-        table = Table(
-            title=f"rubdyn sweep: {cfg.formulation}, {grid.size} speeds x {len(directions)}, {ds.attrs['wall_time_s']:.1f} s"
+    grid = speed_grid(start, stop, step)
+    directions = ("up", "down") if direction.value == "both" else (direction.value,)
+    with _progress_bar() as progress:
+        bars = _Bars(progress)
+        for d in directions:
+            bars.add(f"{cfg.formulation} {d}", grid.size)
+        ds = run(
+            cfg,
+            start,
+            stop,
+            step,
+            direction.value,
+            workers=workers,
+            keep=sorted(kept),
+            progress=lambda d, n: bars.advance(f"{cfg.formulation} {d}", n),
         )
-        table.add_column("direction")
-        table.add_column("max |rotor| at speed", justify="right")
-        table.add_column("contact range", justify="right")
-        table.add_column("regimes")
-        for d in ds.direction.values:
-            sel = ds.sel(direction=d)
-            values = sel.rotor_max.values
-            peak = (
-                f"{np.nanmax(values):.4g} at {sel.speed.values[int(np.nanargmax(values))]:.4g}"
-                if np.isfinite(values).any()
-                else "n/a"
-            )
-            touching = sel.speed.values[np.nan_to_num(sel.contact_fraction.values) > 0]
-            rng = f"{touching.min():.4g}-{touching.max():.4g}" if touching.size else "none"
-            names, counts = np.unique(sel.regime.values, return_counts=True)
-            table.add_row(str(d), peak, rng, ", ".join(f"{n} {c}" for n, c in zip(names, counts)))
-        out.print(table)
-        failed = int(np.isin(ds.regime.values, ("failed",)).sum())
-        if failed:
-            err.print(f"{failed} point(s) failed numerically; see the 'message' variable")
-        if out_path is not None:
-            write_netcdf(ds, out_path)
-            out.print(f"wrote {out_path}")
-        if plot is not None:
-            save_figure(sweep_figure(ds), plot)
-            out.print(f"wrote {plot}")
-        if spectrum_plot is not None:
-            save_figure(spectrum_map_figure({cfg.formulation: ds}, "rotor", str(ds.direction.values[0])), spectrum_plot)
-            out.print(f"wrote {spectrum_plot}")
+    table = Table(
+        title=f"rubdyn sweep: {cfg.formulation}, {grid.size} speeds x {len(directions)}, {ds.attrs['wall_time_s']:.1f} s"
+    )
+    table.add_column("direction")
+    table.add_column("max |rotor| at speed", justify="right")
+    table.add_column("contact range", justify="right")
+    table.add_column("regimes")
+    for d in ds.direction.values:
+        sel = ds.sel(direction=d)
+        values = sel.rotor_max.values
+        peak = (
+            f"{np.nanmax(values):.4g} at {sel.speed.values[int(np.nanargmax(values))]:.4g}"
+            if np.isfinite(values).any()
+            else "n/a"
+        )
+        touching = sel.speed.values[np.nan_to_num(sel.contact_fraction.values) > 0]
+        rng = f"{touching.min():.4g}-{touching.max():.4g}" if touching.size else "none"
+        names, counts = np.unique(sel.regime.values, return_counts=True)
+        table.add_row(str(d), peak, rng, ", ".join(f"{n} {c}" for n, c in zip(names, counts)))
+    out.print(table)
+    failed = int(np.isin(ds.regime.values, ("failed",)).sum())
+    if failed:
+        err.print(f"{failed} point(s) failed numerically; see the 'message' variable")
+    if out_path is not None:
+        write_netcdf(ds, out_path)
+        out.print(f"wrote {out_path}")
+    if plot is not None:
+        save_figure(sweep_figure(ds), plot)
+        out.print(f"wrote {plot}")
+    if spectrum_plot is not None:
+        save_figure(spectrum_map_figure({cfg.formulation: ds}, "rotor", str(ds.direction.values[0])), spectrum_plot)
+        out.print(f"wrote {spectrum_plot}")
     if ds.attrs["interrupted"]:
         err.print("interrupted: the file holds the points finished so far")
         raise typer.Exit(130)
 
 
 @app.command()
+@keeps_finished_work
 def reproduce(
     out_dir: Annotated[
         Path,
@@ -478,14 +478,13 @@ def reproduce(
     no new nonlinear behaviour) with what rubdyn finds.
     """
     from rubdyn.analysis.reproduce import reproduce as run
-    from rubdyn.analysis.sweep import InterruptGuard
     from rubdyn.io import check_output_path
 
     check_output_path(out_dir, kind="folder")
     check_output_path(out_dir / "data", kind="folder")
-    with InterruptGuard() as guard, _progress_bar() as progress:
+    with _progress_bar() as progress:
         bars = _Bars(progress)
-        files = run(out_dir, step=step, quick=quick, progress=bars.advance, total=bars.add, cancel=guard.event)
+        files = run(out_dir, step=step, quick=quick, progress=bars.advance, total=bars.add)
     if files and files[-1].name != "report.md":
         err.print(f"interrupted: wrote the {len(files)} data files finished so far to {out_dir / 'data'}")
         raise typer.Exit(130)

@@ -3,6 +3,7 @@ argument and formulation option every command takes, the config loader and the n
 
 from __future__ import annotations
 
+import functools
 import math
 from enum import Enum
 from pathlib import Path
@@ -53,6 +54,20 @@ def check_outputs(out_path: Path | None, **plots: Path | None) -> None:
     for name, path in plots.items():
         if path is not None:
             check_output_path(path, kind="figure", option="--" + name.replace("_", "-"))
+
+
+def keeps_finished_work(command):
+    """Run a command under `rubdyn.analysis.sweep.InterruptGuard`: Ctrl-C stops its sweeps at the next
+    finished point, and no later Ctrl-C (while it finishes or writes) loses what is done."""
+
+    @functools.wraps(command)
+    def guarded(*args, **kwargs):
+        from rubdyn.analysis.sweep import InterruptGuard
+
+        with InterruptGuard():
+            return command(*args, **kwargs)
+
+    return guarded
 
 
 def fmt(value, digits: int = 5) -> str:

@@ -32,6 +32,11 @@ import xarray as xr
 from rubdyn.config.schema import Config
 
 DOF_NAMES = ("rotor_x", "rotor_y", "stator_x", "stator_y", "wing_y")
+WING = DOF_NAMES.index("wing_y")
+UNBOUNDED_WING = (
+    "the wing is at an undamped resonance: it has no bounded steady state and its amplitude grows without "
+    "bound (the window shows it so far; the regime is that of the motion relative to the wing)"
+)
 
 # Layout of the compiled parameter vector `par`: contact data, contact-law options
 # (`rubdyn.config.schema.Contact`), then the speed profile (`speed_at`; a table profile
@@ -207,9 +212,10 @@ def warm_state(cfg: Config, speed: float, previous: np.ndarray, system: System |
     sys = system if system is not None else build(cfg)
     n = sys.n_dof
     X = linear_response(cfg, speed, sys, finite=True)
-    if X is None or not _usable_start(cfg, X):  # at or next to an undamped wing resonance: leave the wing as it is
+    Xw = X[4] if X is not None and _usable_start(cfg, X) else paper_wing_response(cfg, speed, sys)
+    if Xw is None:  # at or next to an undamped wing resonance: leave the wing as it is
         return state
-    w_new, vw_new = X[4].real, (1j * speed * X[4]).real
+    w_new, vw_new = Xw.real, (1j * speed * Xw).real
     dw, dvw = w_new - state[4], vw_new - state[n + 4]
     state[[1, 3, 4]] += dw
     state[[n + 1, n + 3, n + 4]] += dvw
@@ -774,22 +780,50 @@ def initial_state(cfg: Config, speed: float, system: System | None = None) -> np
     rest relative to it (an undamped wing never settles from rest).
     At an undamped resonance there is no linear steady state (`linear_response`),
     and next to one it is beyond ``solver.runaway_amplitude``: every choice then
-    starts from rest, the wing too.
+    starts from rest (the ``paper`` wing on its forced solution if that one
+    exists, `paper_wing_response`).
     """
     sys = system if system is not None else build(cfg)
     kind = cfg.solver.initial
     linear, touches = linear_steady_state(cfg, speed, sys)
     q0 = np.zeros(sys.n_state)
-    if not _usable_start(cfg, linear):
-        return q0
-    if kind == "linear" or (kind == "auto" and not touches):
+    usable = _usable_start(cfg, linear)
+    if usable and (kind == "linear" or (kind == "auto" and not touches)):
         return linear
     if cfg.formulation == "paper":
         n = sys.n_dof
-        w, vw = linear[4], linear[n + 4]
+        if usable:
+            w, vw = linear[4], linear[n + 4]
+        else:
+            Xw = paper_wing_response(cfg, speed, sys)
+            if Xw is None:
+                return q0
+            w, vw = Xw.real, (1j * speed * Xw).real
         q0[[1, 3, 4]] = w
         q0[[n + 1, n + 3, n + 4]] = vw
     return q0
+
+
+def paper_wing_response(cfg: Config, speed: float, system: System | None = None) -> complex | None:
+    """Complex amplitude of the ``paper`` wing's forced response, or ``None`` if it has none within bounds.
+
+    In the ``paper`` formulation the wing's equation does not involve rotor or
+    stator (its row of M, C, K has the wing entry only), so its forced
+    response exists whatever the rest does. ``None`` at (or next to) an
+    undamped wing resonance, where the wing's amplitude grows without bound
+    (beyond ``solver.runaway_amplitude``).
+    """
+    if cfg.formulation != "paper":
+        raise ValueError("paper_wing_response applies to the paper formulation only")
+    sys = system if system is not None else build(cfg)
+    w = float(speed)
+    k = WING
+    dyn = sys.K[k, k] - w * w * sys.M[k, k] + 1j * w * sys.C[k, k]
+    load = w * w * (sys.a[k] - 1j * sys.b[k])
+    if dyn == 0.0:
+        return None
+    Xw = complex(load / dyn)
+    return Xw if _usable_start(cfg, np.array([Xw, 1j * w * Xw])) else None
 
 
 def _usable_start(cfg: Config, values: np.ndarray) -> bool:
