@@ -108,7 +108,7 @@ def small_app_run(runner, args):
         (["-H", "3", "--samples", "4"], "--samples"),
         (["--ds-max", "0"], "--ds-max"),
         (["--max-points", "1"], "--max-points"),
-        (["--plot", "branch.gif"], "--plot"),
+        (["--plot", "branch.xyz"], "--plot"),
         (["--overlay", "missing.nc"], "not found"),
     ],
 )

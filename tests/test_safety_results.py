@@ -136,6 +136,10 @@ def test_a_compiled_run_that_raises_is_labelled_and_the_chain_goes_on(monkeypatc
     ds = sweep_module.sweep(cfg, 1.0, 1.2, 0.1, "both")
     assert list(ds.regime.sel(speed=1.1).values) == ["failed", "failed"]
     assert (ds.status.sel(speed=[1.0, 1.2]).values == "ok").all()
+    # every point fails: still a whole dataset, every variable there and empty
+    everything = sweep_module.sweep(cfg, speeds=[1.1], direction="up")
+    assert str(everything.regime.values[0, 0]) == "failed"
+    assert np.isnan(everything.rotor_max.values).all() and np.isnan(everything.contact_fraction.values).all()
 
 
 # --- undamped resonance -------------------------------------------------------------------

@@ -33,7 +33,7 @@ import xarray as xr
 
 from rubdyn import __version__
 from rubdyn.config.schema import Config, config_from_dict
-from rubdyn.errors import RubdynError
+from rubdyn.errors import ConfigError, RubdynError
 
 LENGTH_UNITS = "h-units (normalised length, the unit of the clearance h)"
 TIME_UNITS = "1/omega_r"
@@ -104,8 +104,8 @@ TMP_RANDOM = re.compile(r"[a-z0-9_]{8}")  # the random part of a `tempfile.mkste
 STUDY_ANALYSIS = "parameter study"  # the ``analysis`` attribute of a study store's root
 
 
-class OutputPathError(RubdynError):
-    """An output path rubdyn will not write (a directory, a device, an unwritable folder, ...)."""
+class OutputPathError(ConfigError):
+    """An output path rubdyn will not write (a folder, a device, an unwritable folder, ...): bad input."""
 
 
 def figure_formats() -> tuple[str, ...]:

@@ -217,6 +217,12 @@ class _Store:
 
     def fail(self, j: int, i: int, exc: BaseException, wall: float) -> None:
         """Label point ``(j, i)`` failed by an exception (status ``error``, the exception as its message)."""
+        if not self.scalars:  # no point has finished yet: the metrics' variables still have to exist
+            empty = window_metrics(
+                self.cfg, 1.0, 0.0, np.zeros((0, self.system.n_state)), ERROR_STATUS, False, system=self.system
+            )
+            del empty["regime"]
+            self.scalars = {key: np.full((len(self.directions), self.speeds.size), np.nan) for key in empty}
         self.text["regime"][j, i] = "failed"
         self.text["status"][j, i] = ERROR_STATUS
         self.text["message"][j, i] = f"{ERROR_STATUS}: {type(exc).__name__}: {exc}"
