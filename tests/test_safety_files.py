@@ -80,12 +80,19 @@ def test_study_never_deletes_a_folder_it_did_not_write(tmp_path: Path, project: 
         assert "0 already done" in again.stdout and "1 run" in again.stdout
 
 
+NULL_DEVICE = os.makedev(1, 3)  # the character device /dev/null is on Linux
+
+
 @pytest.mark.parametrize("kind", ["device", "fifo"])
 def test_out_onto_a_special_file_is_refused_before_computing(tmp_path: Path, kind: str) -> None:
+    # never the system's own /dev/null: code without this check would replace it with a regular file
+    target = tmp_path / ("null.nc" if kind == "device" else "pipe.nc")
     if kind == "device":
-        target = Path("/dev/null")
+        try:
+            os.mknod(target, stat.S_IFCHR | 0o666, NULL_DEVICE)
+        except (PermissionError, AttributeError):
+            pytest.skip("cannot create a device node here (needs CAP_MKNOD)")
     else:
-        target = tmp_path / "pipe.nc"
         os.mkfifo(target)
     line = one_error_line(rubdyn("simulate", "--speed", "1.0", "--out", target, cwd=tmp_path))
     assert str(target) in line and "not a regular file" in line
