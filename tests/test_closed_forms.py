@@ -1,7 +1,7 @@
-"""Time responses against closed forms written from DESIGN.md section 1.
+"""Time responses against closed forms written from docs/theory.md §2.
 
 Every expected value here is computed in the test from the equations of the
-design document (complex coordinates, normalised units m_r = k_r = omega_r = 1),
+theory document (complex coordinates, normalised units m_r = k_r = omega_r = 1),
 never from `rubdyn.model.system`'s matrices or solvers.
 """
 
@@ -13,28 +13,15 @@ import numpy as np
 import pytest
 
 import rubdyn
+from oracles.common import FAR, TIGHT, rel_err, rotor, stator
 from oracles.hb_oracles import annular_rub as _annular_rub
-from oracles.hb_oracles import coupled_matrices
+from oracles.hb_oracles import coupled_matrices, jeffcott, stator_damping
 
 RTOL = 1e-6
-FAR = 1e3  # a clearance the orbit never reaches: the linear system
-TIGHT = dict(rtol=1e-10, atol=1e-12)
 
 
 def cfg_of(formulation, *, solver=None, **sections):
     return rubdyn.Config(formulation=formulation, solver={**TIGHT, **(solver or {})}, **sections)
-
-
-def rotor(ds):
-    return ds.rotor_x.values + 1j * ds.rotor_y.values
-
-
-def stator(ds):
-    return ds.stator_x.values + 1j * ds.stator_y.values
-
-
-def rel_err(actual, expected):
-    return float(np.max(np.abs(actual - expected)) / np.max(np.abs(expected)))
 
 
 def assert_ok(ds):
@@ -42,18 +29,9 @@ def assert_ok(ds):
     assert ds.sizes["time"] > 0
 
 
-def stator_damping(zeta, gk, gm, convention):
-    return 2.0 * zeta * math.sqrt(gk) if convention == "paper" else 2.0 * zeta * math.sqrt(gk * gm)
-
-
 # --------------------------------------------------------------------------
 # rotor-stator, no contact: the Jeffcott unbalance response
 # --------------------------------------------------------------------------
-
-
-def jeffcott(speed, zeta=0.05, eps_m=1j):
-    """Complex amplitude R of r_r = R e^{i Omega t} for r'' + 2 zeta r' + r = Omega^2 eps_m e^{i Omega t}."""
-    return speed**2 * eps_m / (1.0 - speed**2 + 2j * zeta * speed)
 
 
 @pytest.mark.parametrize("speed", [0.3, 0.9, 0.98, 1.0, 1.02, 1.5, 3.0])
@@ -339,7 +317,7 @@ def test_modes_coupled_against_hand_matrices(case):
     np.testing.assert_allclose(m["damping_ratio"], -lam.real / np.abs(lam), rtol=1e-7, atol=1e-12)
 
 
-def test_coupled_lightest_mode_matches_design():
+def test_coupled_lightest_mode_matches_theory():
     lam = coupled_eigenvalues()[0]
     assert lam.real == pytest.approx(-0.002, abs=5e-4)
     assert lam.imag == pytest.approx(0.565, abs=5e-4)

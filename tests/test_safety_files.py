@@ -137,7 +137,7 @@ def test_figure_write_is_atomic_and_cleans_its_stale_temporaries(tmp_path: Path)
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from rubdyn.plots.figures import save_figure
+    from rubdyn.plots.style import save_figure
 
     target = tmp_path / "orbit.png"
     target.write_bytes(b"the user's figure")

@@ -48,7 +48,7 @@ def rubdyn(*args: str | Path, cwd: Path, timeout: float = 600) -> subprocess.Com
 # The CLI in a child process, its imports done before it says "ready": the first Ctrl-C then
 # surely reaches a running sweep, however loaded the machine is.
 CLI_AFTER_IMPORTS = (
-    "import sys; import rubdyn.cli.app as app; import rubdyn.analysis.sweep, rubdyn.io, rubdyn.plots.figures; "
+    "import sys; import rubdyn.cli.app as app; import rubdyn.analysis.sweep, rubdyn.io, rubdyn.plots.style; "
     "print('ready', flush=True); sys.argv = ['rubdyn', *sys.argv[1:]]; app.main()"
 )
 

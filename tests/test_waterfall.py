@@ -1,4 +1,4 @@
-"""Ramp post-processing (issue 6): waterfall lines, chirp ridge, speed envelope, errors, figures.
+"""Ramp post-processing (docs/theory.md §11): waterfall lines, chirp ridge, speed envelope, errors, figures.
 
 All records are synthetic: the ramp Dataset is built by hand, no integration.
 """
@@ -12,8 +12,8 @@ import pytest
 import xarray as xr
 
 import rubdyn
-from rubdyn.plots.figures import save_figure
 from rubdyn.plots.ramp import envelope_figure, waterfall_figure
+from rubdyn.plots.style import save_figure
 from rubdyn.post.waterfall import envelope, waterfall
 
 DT = 0.05

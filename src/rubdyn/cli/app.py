@@ -34,9 +34,18 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     rich_markup_mode=None,
 )
-from rubdyn.cli.common import ConfigArg, FormulationOpt, check_outputs, err, keeps_finished_work, out  # noqa: E402
+from rubdyn.cli.common import (  # noqa: E402
+    ConfigArg,
+    FormulationOpt,
+    check_outputs,
+    err,
+    keeps_finished_work,
+    out,
+    use_file_backend,
+)
 from rubdyn.cli.common import fmt as _fmt  # noqa: E402
 from rubdyn.cli.common import load as _load  # noqa: E402
+from rubdyn.cli.common import progress_bar as _progress_bar  # noqa: E402
 
 
 def _speed_from(cfg, speed: float | None, rpm: float | None) -> float:
@@ -172,12 +181,14 @@ def simulate(
         write_netcdf(ds, out_path)
         out.print(f"wrote {out_path}", highlight=False)
     if plot is not None:
-        from rubdyn.plots.figures import orbit_figure, save_figure
+        from rubdyn.plots.orbit import orbit_figure
+        from rubdyn.plots.style import save_figure
 
         save_figure(orbit_figure(ds), plot)
         out.print(f"wrote {plot}", highlight=False)
     if spectrum_plot is not None and ds.sizes["time"]:
-        from rubdyn.plots.figures import save_figure, spectrum_figure
+        from rubdyn.plots.spectrum import spectrum_figure
+        from rubdyn.plots.style import save_figure
         from rubdyn.post.spectrum import spectrum
 
         save_figure(spectrum_figure(spectrum(ds)), spectrum_plot)
@@ -290,29 +301,6 @@ class DirectionChoice(str, Enum):
     cold = "cold"
 
 
-def _progress_bar():
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
-
-    return Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("{task.fields[rate]}"),
-        TimeElapsedColumn(),
-        TextColumn("ETA"),
-        TimeRemainingColumn(),
-        console=err,
-        transient=False,
-    )
-
-
 class _Bars:
     """Thread-safe rich progress: one bar per label, with points per second."""
 
@@ -388,10 +376,12 @@ def sweep(
     its period multiple, quasi-periodic, chaotic, runaway, failed) and the phase-0 points.
     Ctrl-C stops at the next finished point and writes what is done; pressing it again does not lose it.
     """
-    from rubdyn.analysis.sweep import speed_grid
+    from rubdyn.analysis.sweep import check_sweep, speed_grid
     from rubdyn.analysis.sweep import sweep as run
     from rubdyn.io import write_netcdf
-    from rubdyn.plots.figures import save_figure, spectrum_map_figure, sweep_figure
+    from rubdyn.plots.spectrum import spectrum_map_figure
+    from rubdyn.plots.style import save_figure
+    from rubdyn.plots.sweep import sweep_figure
 
     check_outputs(out_path, plot=plot, spectrum_plot=spectrum_plot)
     cfg = _load(config, formulation)
@@ -399,6 +389,7 @@ def sweep(
     if spectrum_plot is not None:
         kept.add("spectra")
     grid = speed_grid(start, stop, step)
+    check_sweep(cfg, grid, direction.value, kept, workers)
     directions = ("up", "down") if direction.value == "both" else (direction.value,)
     with _progress_bar() as progress:
         bars = _Bars(progress)
@@ -576,7 +567,8 @@ def plot_study(
     import xarray as xr
 
     from rubdyn.io import check_output_path, is_study_store
-    from rubdyn.plots.figures import save_figure, study_distribution_figure, study_maps_figure
+    from rubdyn.plots.study import study_distribution_figure, study_maps_figure
+    from rubdyn.plots.style import save_figure
     from rubdyn.post.regimes import REGIMES
 
     check_output_path(out_dir, kind="folder")
@@ -617,6 +609,7 @@ _register()
 
 def main() -> None:
     """Entry point: run the app, turning library errors into one line and exit 2."""
+    use_file_backend()
     try:
         app()
     except RubdynError as exc:

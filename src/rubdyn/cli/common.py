@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import functools
 import math
+import os
+import sys
 from enum import Enum
 from pathlib import Path
 from typing import Annotated
@@ -36,6 +38,24 @@ FormulationOpt = Annotated[
         show_default=False,
     ),
 ]
+
+
+#: the matplotlib backend of the CLI: it draws figures to files and never opens a window
+FILE_BACKEND = "Agg"
+
+
+def use_file_backend() -> None:
+    """Make matplotlib draw off-screen, whatever backend the environment names (a headless server has no GUI).
+
+    Before matplotlib is imported this only sets ``MPLBACKEND``, so commands that draw nothing
+    (``--help``, bad input) do not pay for importing it.
+    """
+    if "matplotlib" in sys.modules:
+        import matplotlib
+
+        matplotlib.use(FILE_BACKEND)
+    else:
+        os.environ["MPLBACKEND"] = FILE_BACKEND
 
 
 def load(config: Path | None, formulation: FormulationChoice | None):
@@ -73,3 +93,27 @@ def keeps_finished_work(command):
 def fmt(value, digits: int = 5) -> str:
     """A number for a summary table; NaN or None as n/a."""
     return "n/a" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.{digits}g}"
+
+
+def progress_bar():
+    """The progress display of the long commands (sweep, ramp, reproduce, study), on stderr."""
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    return Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[rate]}"),
+        TimeElapsedColumn(),
+        TextColumn("ETA"),
+        TimeRemainingColumn(),
+        console=err,
+        transient=False,
+    )

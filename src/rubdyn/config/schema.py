@@ -1,4 +1,4 @@
-"""Validated parameters of a rub problem (DESIGN.md sections 1 and 4).
+"""Validated parameters of a rub problem (docs/theory.md §1-§4).
 
 A `Config` is frozen, plain data: the normalised parameter set of the paper's
 Table 1 (rotor mass and stiffness are the units of mass and stiffness, time is
@@ -29,6 +29,7 @@ from pydantic import (
 from pydantic_core import PydanticCustomError
 
 from rubdyn.errors import ConfigError
+from rubdyn.limits import check_record_samples
 
 Formulation = Literal["rotor-stator", "paper", "coupled"]
 FORMULATIONS: tuple[str, ...] = ("rotor-stator", "paper", "coupled")
@@ -130,7 +131,7 @@ class Stator(_Section):
 class Contact(_Section):
     """Contact (eq. 1-3): clearance ``h``, ``gamma_c = k_c/k_r``, damping ``c_c``, friction ``mu``.
 
-    Options beyond the paper (DESIGN.md section 1; `rubdyn.model.system.contact_force_cs`):
+    Options beyond the paper (docs/theory.md §4.2-§4.4; `rubdyn.model.system.contact_force_cs`):
 
     - ``exponent``: the elastic normal force is ``k_c (|d| - h)^exponent``
       (1: the paper's linear spring; 1.5: Hertzian point contact). ``k_c``
@@ -199,6 +200,11 @@ class Solver(_Section):
     runaway_amplitude: Positive = 1000.0
     max_steps: Annotated[int, Field(ge=100)] = 50_000_000
     initial: Literal["auto", "linear", "rest"] = "auto"
+
+    @model_validator(mode="after")
+    def _record_fits(self) -> Solver:
+        check_record_samples(self.record_periods, self.samples_per_period)
+        return self
 
 
 class Dimensional(_Section):
