@@ -82,7 +82,7 @@ def test_hb_overlay_and_harmonic_check(tmp_path, cli):
         (["-H", "3", "--samples", "4"], "--samples"),
         (["--ds-max", "0"], "--ds-max"),
         (["--max-points", "1"], "--max-points"),
-        (["--plot", "branch.gif"], "--plot"),
+        (["--plot", "branch.xyz"], "--plot"),
         (["--overlay", "missing.nc"], "not found"),
     ],
 )

@@ -47,13 +47,14 @@ def test_a_step_limit_is_reported_by_its_label_in_every_context():
 
 def test_messages_of_a_runaway_and_of_success():
     """The runaway texts users read (a point, a sweep point, a ramp) and the messages of a run that ended well."""
-    assert status_message(Status.RUNAWAY, 12.5, "sweep") == "runaway (dry whip) at t = 12.5"
+    assert status_message(Status.RUNAWAY, 12.5, "sweep") == "runaway at t = 12.5"
+    assert status_message(Status.RUNAWAY, 12.5, "sweep", cause="dry whip") == "runaway (dry whip) at t = 12.5"
     assert (
         status_message(Status.RUNAWAY, 12.5, "ramp", speed=1.25)
-        == "runaway (friction-driven dry whip) at t = 12.5, Omega = 1.25; record ends there"
+        == "runaway at t = 12.5, Omega = 1.25; record ends there"
     )
-    assert status_message(Status.RUNAWAY, 12.5, "point", runaway_amplitude=1000.0, t_below=3.0) == (
-        "runaway (friction-driven dry whip): amplitude passed 1000 at t = 12.5; last below 10 at t = 3"
+    assert status_message(Status.RUNAWAY, 12.5, "point", runaway_amplitude=1000.0, t_below=3.0, cause="dry whip") == (
+        "runaway (dry whip): amplitude passed 1000 at t = 12.5; last below 10 at t = 3"
     )
     assert status_message(Status.OK, 1.0, "point") == "ok"
     assert status_message(Status.OK, 1.0, "ramp") == "ok"

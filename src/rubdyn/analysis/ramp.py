@@ -257,11 +257,13 @@ def ramp(
     status = Status(status)
     valid = int(np.isfinite(record[:, 0]).sum()) if status != Status.OK else n
     record = record[:valid]
-    return ramp_dataset(cfg, profile, system, dt, record, y_start, status, t, info, stats, wall, start_from, settled)
+    return ramp_dataset(
+        cfg, profile, system, dt, record, y_start, status, t, info, stats, wall, start_from, settled, state_stop=y
+    )
 
 
 def ramp_dataset(
-    cfg, profile, system, dt, record, y_start, status, t_stop, info, stats, wall, start_from, settled
+    cfg, profile, system, dt, record, y_start, status, t_stop, info, stats, wall, start_from, settled, state_stop=None
 ) -> xr.Dataset:
     """Assemble the ramp record into a Dataset with units and provenance."""
     time = np.arange(record.shape[0]) * dt
@@ -313,7 +315,10 @@ def ramp_dataset(
         attrs["runaway_time"] = float(info[I_T_STATUS])
         attrs["runaway_onset_time"] = float(info[I_T_BELOW])
         w = model.speed_at(float(info[I_T_STATUS]), 1.0, system.par)[2]
-        attrs["message"] = status_message(status, info[I_T_STATUS], "ramp", speed=w)
+        cause = None
+        if state_stop is not None:
+            cause = model.runaway_cause(cfg, system, 1.0, float(info[I_T_STATUS]), state_stop)
+        attrs["message"] = status_message(status, info[I_T_STATUS], "ramp", speed=w, cause=cause)
     else:
         attrs["message"] = status_message(status, t_stop, "ramp")
     ds.attrs = attrs

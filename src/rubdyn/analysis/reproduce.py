@@ -24,7 +24,7 @@ import xarray as xr
 
 from rubdyn.analysis.sweep import speed_grid, sweep
 from rubdyn.config.schema import Config
-from rubdyn.io import config_from_dataset, write_netcdf
+from rubdyn.io import config_from_dataset, write_netcdf, write_text
 
 FORMULATIONS = ("paper", "coupled", "rotor-stator")
 CONVENTIONS = ("paper", "modal")
@@ -127,8 +127,8 @@ def _tag(key: tuple[str, ...]) -> str:
 def _save(fig, path: Path) -> list[Path]:
     from rubdyn.plots.style import save_figure
 
-    fig.savefig(path.with_suffix(".pdf"))
-    return [save_figure(fig, path.with_suffix(".png")), path.with_suffix(".pdf")]
+    pdf = save_figure(fig, path.with_suffix(".pdf"), dpi=None, close=False)
+    return [save_figure(fig, path.with_suffix(".png")), pdf]
 
 
 def fig3_figure(runs: dict, convention: str):
@@ -819,8 +819,7 @@ def write_outputs(runs: dict, out_dir: str | Path, step: float, quick: bool) -> 
         written += _save(spectrum_map_figure(maps, "rotor"), out / f"fig6_rotor_spectrum_map_{convention}")
         written += _save(spectrum_map_figure(maps, "stator"), out / f"fig7_stator_spectrum_map_{convention}")
     report = out / "report.md"
-    report.write_text(report_text(runs, step, quick), encoding="utf-8")
-    written.append(report)
+    written.append(write_text(report_text(runs, step, quick), report))
     return written
 
 
@@ -833,7 +832,8 @@ def reproduce(
 ) -> list[Path]:
     """Run everything and write it to ``out_dir``; returns the files written (``report.md`` last).
 
-    If interrupted (Ctrl-C), only the data of the sweeps finished so far is written.
+    If interrupted (Ctrl-C; see `rubdyn.analysis.sweep.InterruptGuard`), only the data of the sweeps
+    finished so far is written.
     """
     step = (QUICK_STEP if quick else 0.01) if step is None else step
     runs = run_all(step, quick, progress, total)

@@ -223,6 +223,11 @@ def time_response_dataset(
     if status == Status.RUNAWAY:
         attrs["runaway_time"] = float(result[R_T_STATUS])
         attrs["runaway_onset_time"] = float(result[R_T_BELOW])
+    cause = (
+        model.runaway_cause(cfg, system, omega, float(result[R_T_STATUS]), y_final)
+        if status == Status.RUNAWAY
+        else None
+    )
     attrs["message"] = status_message(
         status,
         result[R_T_STATUS],
@@ -230,7 +235,10 @@ def time_response_dataset(
         speed=omega,
         runaway_amplitude=s.runaway_amplitude,
         t_below=result[R_T_BELOW],
+        cause=cause,
     )
+    if status == Status.OK and cfg.formulation == "paper" and model.paper_wing_response(cfg, omega, system) is None:
+        attrs["message"] = model.UNBOUNDED_WING
     attrs.update(window_metrics(cfg, omega, t0, record, status.label, converged, rec))
     ds.attrs = attrs
     return ds

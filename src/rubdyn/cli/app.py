@@ -52,9 +52,11 @@ from rubdyn.cli.common import (  # noqa: E402
     StartOpt,
     StopOpt,
     WorkersOpt,
+    check_outputs,
     click_exceptions,
     err,
     flag_errors,
+    keeps_finished_work,
     out,
     out_option,
     plot_option,
@@ -141,7 +143,9 @@ def simulate(
     spectrum_plot: Annotated[
         Path | None,
         typer.Option(
-            "--spectrum-plot", help="Save the full spectrum (rotor blue, stator green, dB).", show_default=False
+            "--spectrum-plot",
+            help="Save the full spectrum (rotor blue, stator green, dB; an existing file is replaced).",
+            show_default=False,
         ),
     ] = None,
 ) -> None:
@@ -149,12 +153,14 @@ def simulate(
 
     The window is record_periods forcing periods sampled at samples_per_period points each
     (so spectra have no leakage); the summary says whether the stroboscopic (phase-0) map
-    converged. A friction-driven dry-whip runaway is reported as such, never as an amplitude, and
+    converged. A runaway (amplitude past solver.runaway_amplitude) is reported as such, never as an
+    amplitude, with its cause when it is recognisable (friction-driven backward whirl: dry whip), and
     exits 1 (as a numerical failure does) after the outputs are written.
     --rpm is a flag: 'simulate CONFIG --rpm --speed 3000' is 3000 rpm.
     """
     from rubdyn.analysis.simulate import simulate as run
 
+    check_outputs(out_path, plot=plot, spectrum_plot=spectrum_plot)
     cfg = _load(config, formulation)
     if speed is None:
         raise ConfigError("give --speed (Omega/omega_r, or rpm with --rpm)", "speed")
@@ -184,6 +190,8 @@ def simulate(
 
         save_figure(spectrum_figure(spectrum(ds)), spectrum_plot)
         out.print(f"wrote {spectrum_plot}")
+    elif spectrum_plot is not None:
+        err.print(f"--spectrum-plot: not written, there is no steady window ({ds.attrs['status']})", highlight=False)
     if ds.attrs["status"] != "ok":
         raise typer.Exit(EXIT_ENDED_EARLY)
 
@@ -210,6 +218,7 @@ def modes(
     from rubdyn.config.units import hz_to_rpm
     from rubdyn.model.modal import modes as linear_modes
 
+    check_outputs(out_path)
     cfg = _load(config, formulation)
     ds = linear_modes(cfg)
     dim = cfg.dimensional
@@ -310,6 +319,7 @@ class _Bars:
 
 
 @app.command()
+@keeps_finished_work
 @flag_errors
 def sweep(
     config: ConfigArg = None,
@@ -335,7 +345,9 @@ def sweep(
     spectrum_plot: Annotated[
         Path | None,
         typer.Option(
-            "--spectrum-plot", help="Save full-spectrum maps over speed (implies --keep spectra).", show_default=False
+            "--spectrum-plot",
+            help="Save full-spectrum maps over speed (implies --keep spectra; an existing file is replaced).",
+            show_default=False,
         ),
     ] = None,
 ) -> None:
@@ -348,7 +360,7 @@ def sweep(
     its period multiple, quasi-periodic, chaotic, runaway, failed) and the phase-0 points.
     --start < --stop always; --direction sets the order. Points that ran away or failed are
     labelled in the file and make the exit code 1. Ctrl-C stops at the next finished point and
-    writes what is done.
+    writes what is done; pressing it again does not lose it.
     """
     from rubdyn.analysis.sweep import check_sweep, speed_grid
     from rubdyn.analysis.sweep import sweep as run
@@ -357,6 +369,7 @@ def sweep(
     from rubdyn.plots.style import save_figure
     from rubdyn.plots.sweep import sweep_figure
 
+    check_outputs(out_path, plot=plot, spectrum_plot=spectrum_plot)
     cfg = _load(config, formulation)
     kept = set(keep or [])
     if spectrum_plot is not None:
@@ -424,11 +437,17 @@ def sweep(
 
 
 @app.command()
+@keeps_finished_work
 @flag_errors
 def reproduce(
-    out_dir: Annotated[Path, typer.Option("--out", "-o", help="Folder for figures, data and report.md.")] = Path(
-        "reproduction"
-    ),
+    out_dir: Annotated[
+        Path,
+        typer.Option(
+            "--out",
+            "-o",
+            help="Folder for figures, data and report.md (existing files of the same names are replaced).",
+        ),
+    ] = Path("reproduction"),
     step: Annotated[
         float | None, typer.Option(help="Speed step (default 0.01; the paper's is 0.001).", show_default=False)
     ] = None,
@@ -445,7 +464,10 @@ def reproduce(
     no new nonlinear behaviour) with what rubdyn finds.
     """
     from rubdyn.analysis.reproduce import reproduce as run
+    from rubdyn.io import check_output_path
 
+    check_output_path(out_dir, kind="folder")
+    check_output_path(out_dir / "data", kind="folder")
     with _progress_bar() as progress:
         bars = _Bars(progress)
         files = run(out_dir, step=step, quick=quick, progress=bars.advance, total=bars.add)
@@ -462,7 +484,12 @@ def study(
         Path, typer.Argument(help="Study TOML: base config, [speed] axis, [[axis]] grid or [sampling] plan.")
     ],
     out_path: Annotated[
-        Path, typer.Option("--out", "-o", help="Zarr store for the results (resumed if it exists).")
+        Path,
+        typer.Option(
+            "--out",
+            "-o",
+            help="Zarr store for the results (resumed if it exists; only a store rubdyn wrote is reused or replaced).",
+        ),
     ] = Path("study.zarr"),
     scheduler: Annotated[
         str | None,
@@ -472,7 +499,10 @@ def study(
         ),
     ] = None,
     workers: WorkersOpt = None,
-    overwrite: Annotated[bool, typer.Option("--overwrite", help="Start afresh even if the store exists.")] = False,
+    overwrite: Annotated[
+        bool,
+        typer.Option("--overwrite", help="Start afresh: delete an existing store (only one written by rubdyn study)."),
+    ] = False,
 ) -> None:
     """Run a parameter study: one speed sweep per parameter set, on Dask, streamed into a Zarr store.
 
@@ -483,7 +513,9 @@ def study(
     import signal
 
     from rubdyn.analysis.study import check_run_options, load_study, run_study
+    from rubdyn.io import check_output_path
 
+    check_output_path(out_path, kind="store")
     spec = load_study(study_file)
     check_run_options(scheduler, workers)
 
@@ -504,8 +536,10 @@ def study(
 
         summary = run_study(spec, out_path, scheduler=scheduler, workers=workers, overwrite=overwrite, progress=report)
     out.print(
-        f"study: {summary['tasks']} tasks, {summary['skipped']} already done, {summary['run']} run "
-        f"({summary['failed']} failed) in {summary['wall_s']:.1f} s; {summary['compute_s']:.1f} s of compute; store {out_path}"
+        f"study: {summary['tasks']} tasks, {summary['skipped']} already done, {summary['repaired']} repaired "
+        f"(marked done, data damaged), {summary['run']} run "
+        f"({summary['failed']} failed) in {summary['wall_s']:.1f} s; {summary['compute_s']:.1f} s of compute; store {out_path}",
+        soft_wrap=True,
     )
     if summary["interrupted"]:
         err.print("interrupted: run the same command again to resume")
@@ -519,7 +553,10 @@ def study(
 @flag_errors
 def plot_study(
     store: Annotated[Path, typer.Argument(help="Zarr store written by 'rubdyn study'.")],
-    out_dir: Annotated[Path, typer.Option("--out", "-o", help="Folder for the figures.")] = Path("study-plots"),
+    out_dir: Annotated[
+        Path,
+        typer.Option("--out", "-o", help="Folder for the figures (existing figures of the same names are replaced)."),
+    ] = Path("study-plots"),
     threshold: Annotated[
         float | None,
         typer.Option(help="Amplitude threshold for the exceedance probability (sampled studies).", show_default=False),
@@ -528,21 +565,25 @@ def plot_study(
     """Regime and amplitude maps (grid studies) or distributions and probabilities over speed (sampled studies)."""
     import xarray as xr
 
+    from rubdyn.io import check_output_path, is_study_store
     from rubdyn.plots.study import study_distribution_figure, study_maps_figure
     from rubdyn.plots.style import save_figure
+    from rubdyn.post.regimes import REGIMES
 
+    check_output_path(out_dir, kind="folder")
     if not store.exists():
         raise ConfigError(f"{store}: study store not found")
     if not store.is_dir():
         raise ConfigError(f"{store}: is a file, not a study store (the Zarr folder written by 'rubdyn study')")
+    if not is_study_store(store):
+        raise ConfigError(f"{store}: not a study store (the Zarr folder written by 'rubdyn study')")
+    repair = "run the same 'rubdyn study' command again to repair it"
     try:
         ds = xr.open_zarr(store, zarr_format=2).load()
-    except Exception as exc:  # noqa: BLE001 - zarr raises many kinds for a folder that is not a store
-        raise ConfigError(
-            f"{store}: not a study store (the Zarr folder written by 'rubdyn study'): {type(exc).__name__}"
-        ) from None
-    if ds.attrs.get("analysis") != "parameter study":
-        raise ConfigError(f"{store}: not a rubdyn study store")
+    except Exception as exc:  # noqa: BLE001 - zarr and its codecs raise many kinds for a damaged chunk
+        raise ConfigError(f"{store}: the store is damaged ({type(exc).__name__}: {exc}); {repair}") from None
+    if not np.isin(ds.regime.values, np.arange(len(REGIMES))).all():
+        raise ConfigError(f"{store}: the store is damaged (regime codes out of range); {repair}")
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
     for direction in ds.direction.values:

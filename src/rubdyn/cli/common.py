@@ -126,14 +126,20 @@ StopOpt = Annotated[float, typer.Option("--stop", help=STOP_HELP)]
 def out_option(what: str):
     """The ``--out/-o`` option of a command that writes ``what`` as NetCDF."""
     return Annotated[
-        Path | None, typer.Option("--out", "-o", help=f"Write {what} as NetCDF (.nc).", show_default=False)
+        Path | None,
+        typer.Option(
+            "--out", "-o", help=f"Write {what} as NetCDF (.nc; an existing file is replaced).", show_default=False
+        ),
     ]
 
 
 def plot_option(what: str):
     """The ``--plot/-p`` option of a command that saves ``what`` as a figure."""
     return Annotated[
-        Path | None, typer.Option("--plot", "-p", help=f"Save {what} (.png, .pdf, .svg).", show_default=False)
+        Path | None,
+        typer.Option(
+            "--plot", "-p", help=f"Save {what} (.png, .pdf, .svg; an existing file is replaced).", show_default=False
+        ),
     ]
 
 
@@ -171,6 +177,31 @@ def speed_value(cfg, value: float, argument: str, rpm: bool) -> float:
             f"--rpm needs a [dimensional] config (omega_r is unknown); give {argument} as Omega/omega_r", argument
         )
     return rpm_to_speed(cfg, value)
+
+
+def check_outputs(out_path: Path | None, **plots: Path | None) -> None:
+    """Refuse, before computing, a NetCDF ``--out`` or figure options rubdyn cannot write (`check_output_path`)."""
+    from rubdyn.io import check_output_path
+
+    if out_path is not None:
+        check_output_path(out_path, kind="file", option="--out")
+    for name, path in plots.items():
+        if path is not None:
+            check_output_path(path, kind="figure", option="--" + name.replace("_", "-"))
+
+
+def keeps_finished_work(command):
+    """Run a command under `rubdyn.analysis.sweep.InterruptGuard`: Ctrl-C stops its sweeps at the next
+    finished point, and no later Ctrl-C (while it finishes or writes) loses what is done."""
+
+    @functools.wraps(command)
+    def guarded(*args, **kwargs):
+        from rubdyn.analysis.sweep import InterruptGuard
+
+        with InterruptGuard():
+            return command(*args, **kwargs)
+
+    return guarded
 
 
 def fmt(value, digits: int = 5) -> str:

@@ -26,6 +26,7 @@ from rubdyn.cli.common import (
     RpmFlag,
     StartOpt,
     StopOpt,
+    check_outputs,
     err,
     flag_errors,
     load,
@@ -35,7 +36,7 @@ from rubdyn.cli.common import (
     speed_value,
 )
 from rubdyn.cli.common import fmt as _fmt
-from rubdyn.errors import ConfigError, shown
+from rubdyn.errors import ConfigError
 
 
 class StabilityMethod(str, Enum):
@@ -131,14 +132,13 @@ def hb(
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from rubdyn.hb.continuation import continuation
 
+    check_outputs(out_path, plot=plot)
     cfg = load(config, formulation)
     low, high = speed_value(cfg, start, "start", rpm), speed_value(cfg, stop, "stop", rpm)
     if high < low:
         raise ConfigError(f"--stop ({stop:g}) must be > --start ({start:g}); --direction down runs downwards")
     first, last = (low, high) if direction is BranchDirection.up else (high, low)
     sweep = _read_overlay(overlay) if overlay is not None else None
-    if plot is not None and plot.suffix.lower() not in (".png", ".pdf", ".svg"):
-        raise ConfigError(f"--plot: unknown figure format {shown(plot.suffix)} (use .png, .pdf or .svg)")
 
     with err.status("following the branch (the first run compiles the solver, ~20 s)"):
         ds = continuation(

@@ -14,6 +14,7 @@ from rubdyn.cli.common import (
     EXIT_ENDED_EARLY,
     ConfigArg,
     FormulationOpt,
+    check_outputs,
     flag_errors,
     load,
     out,
@@ -93,7 +94,9 @@ def ramp(
     envelope_plot: Annotated[
         Path | None,
         typer.Option(
-            "--envelope-plot", help="Save the envelope of |rotor|, |stator|, |wing| over speed.", show_default=False
+            "--envelope-plot",
+            help="Save the envelope of |rotor|, |stator|, |wing| over speed (an existing file is replaced).",
+            show_default=False,
         ),
     ] = None,
     overlay: Annotated[
@@ -123,6 +126,7 @@ def ramp(
     from rubdyn.plots.style import save_figure
     from rubdyn.post.waterfall import envelope, waterfall
 
+    check_outputs(out_path, plot=plot, envelope_plot=envelope_plot)
     cfg = load(config, formulation)
     fields = dict(kind=profile.value, start=start, stop=stop, rate=rate, tau=tau, duration=duration)
     if profile is ProfileChoice.table:

@@ -32,7 +32,7 @@ import numba as nb
 import numpy as np
 
 from rubdyn.config.schema import Config
-from rubdyn.model.contact import contact_force_cs, contact_series, gap_series, paper_law
+from rubdyn.model.contact import contact_force_cs, contact_series, gap_cs, gap_series, gap_velocity_cs, paper_law
 from rubdyn.model.parameters import (
     N_PAR,
     P_CC,
@@ -55,6 +55,11 @@ from rubdyn.model.parameters import (
 from rubdyn.model.shaft import speed_at
 
 DOF_NAMES = ("rotor_x", "rotor_y", "stator_x", "stator_y", "wing_y")
+WING = DOF_NAMES.index("wing_y")
+UNBOUNDED_WING = (
+    "the wing is at an undamped resonance: it has no bounded steady state and its amplitude grows without "
+    "bound (the window shows it so far; the regime is that of the motion relative to the wing)"
+)
 
 
 class SystemArrays(NamedTuple):
@@ -228,8 +233,11 @@ def warm_state(cfg: Config, speed: float, previous: np.ndarray, system: System |
         return state
     sys = system if system is not None else build(cfg)
     n = sys.n_dof
-    X = linear_response(cfg, speed, sys)
-    w_new, vw_new = X[4].real, (1j * speed * X[4]).real
+    X = linear_response(cfg, speed, sys, finite=True)
+    Xw = X[4] if X is not None and _usable_start(cfg, X) else paper_wing_response(cfg, speed, sys)
+    if Xw is None:  # at or next to an undamped wing resonance: leave the wing as it is
+        return state
+    w_new, vw_new = Xw.real, (1j * speed * Xw).real
     dw, dvw = w_new - state[4], vw_new - state[n + 4]
     state[[1, 3, 4]] += dw
     state[[n + 1, n + 3, n + 4]] += dvw
@@ -333,12 +341,24 @@ def contact_record(system: System, omega: float, time: np.ndarray, states: np.nd
     }
 
 
-def linear_response(cfg: Config, speed: float, system: System | None = None) -> np.ndarray:
-    """Complex amplitudes ``X`` of the no-contact steady state ``q = Re(X e^{i Omega t})``."""
+def linear_response(cfg: Config, speed: float, system: System | None = None, *, finite: bool = False):
+    """Complex amplitudes ``X`` of the no-contact steady state ``q = Re(X e^{i Omega t})``.
+
+    At an undamped natural frequency (``rotor.zeta = 0`` at ``Omega = 1``, an
+    undamped wing at its own) there is no steady state: the dynamic stiffness
+    is singular. Then ``finite=True`` returns ``None`` (as for a solution that
+    is not finite) instead of raising ``numpy.linalg.LinAlgError``.
+    """
     sys = system if system is not None else build(cfg)
     w = float(speed)
     dyn = sys.K - w * w * sys.M + 1j * w * sys.C
-    return np.linalg.solve(dyn, w * w * (sys.a - 1j * sys.b))
+    if not finite:
+        return np.linalg.solve(dyn, w * w * (sys.a - 1j * sys.b))
+    try:
+        X = np.linalg.solve(dyn, w * w * (sys.a - 1j * sys.b))
+    except np.linalg.LinAlgError:
+        return None
+    return X if np.all(np.isfinite(X)) else None
 
 
 def initial_state(cfg: Config, speed: float, system: System | None = None) -> np.ndarray:
@@ -352,26 +372,92 @@ def initial_state(cfg: Config, speed: float, system: System | None = None) -> np
     the wing is linear and independent of the rub, so ``"auto"`` and
     ``"rest"`` put it on its exact forced solution with rotor and stator at
     rest relative to it (an undamped wing never settles from rest).
+    At an undamped resonance there is no linear steady state (`linear_response`),
+    and next to one it is beyond ``solver.runaway_amplitude``: every choice then
+    starts from rest (the ``paper`` wing on its forced solution if that one
+    exists, `paper_wing_response`).
     """
     sys = system if system is not None else build(cfg)
     kind = cfg.solver.initial
     linear, touches = linear_steady_state(cfg, speed, sys)
-    if kind == "linear" or (kind == "auto" and not touches):
-        return linear
     q0 = np.zeros(sys.n_state)
+    usable = _usable_start(cfg, linear)
+    if usable and (kind == "linear" or (kind == "auto" and not touches)):
+        return linear
     if cfg.formulation == "paper":
         n = sys.n_dof
-        w, vw = linear[4], linear[n + 4]
+        if usable:
+            w, vw = linear[4], linear[n + 4]
+        else:
+            Xw = paper_wing_response(cfg, speed, sys)
+            if Xw is None:
+                return q0
+            w, vw = Xw.real, (1j * speed * Xw).real
         q0[[1, 3, 4]] = w
         q0[[n + 1, n + 3, n + 4]] = vw
     return q0
 
 
-def linear_steady_state(cfg: Config, speed: float, system: System | None = None) -> tuple[np.ndarray, bool]:
-    """State at ``t = 0`` of the linear (no contact) steady response, and whether its orbit touches."""
+def paper_wing_response(cfg: Config, speed: float, system: System | None = None) -> complex | None:
+    """Complex amplitude of the ``paper`` wing's forced response, or ``None`` if it has none within bounds.
+
+    In the ``paper`` formulation the wing's equation does not involve rotor or
+    stator (its row of M, C, K has the wing entry only), so its forced
+    response exists whatever the rest does. ``None`` at (or next to) an
+    undamped wing resonance, where the wing's amplitude grows without bound
+    (beyond ``solver.runaway_amplitude``).
+    """
+    if cfg.formulation != "paper":
+        raise ValueError("paper_wing_response applies to the paper formulation only")
     sys = system if system is not None else build(cfg)
-    X = linear_response(cfg, speed, sys)
+    w = float(speed)
+    k = WING
+    dyn = sys.K[k, k] - w * w * sys.M[k, k] + 1j * w * sys.C[k, k]
+    load = w * w * (sys.a[k] - 1j * sys.b[k])
+    if dyn == 0.0:
+        return None
+    Xw = complex(load / dyn)
+    return Xw if _usable_start(cfg, np.array([Xw, 1j * w * Xw])) else None
+
+
+def _usable_start(cfg: Config, values: np.ndarray) -> bool:
+    """Whether a linear steady state can start a run: finite and within ``solver.runaway_amplitude``."""
+    values = np.asarray(values)
+    return bool(np.all(np.isfinite(values)) and np.abs(values).max(initial=0.0) <= cfg.solver.runaway_amplitude)
+
+
+def linear_steady_state(cfg: Config, speed: float, system: System | None = None) -> tuple[np.ndarray, bool]:
+    """State at ``t = 0`` of the linear (no contact) steady response, and whether its orbit touches.
+
+    At an undamped resonance (no linear steady state) the state is NaN and the orbit counts as touching.
+    """
+    sys = system if system is not None else build(cfg)
+    X = linear_response(cfg, speed, sys, finite=True)
+    if X is None:
+        return np.full(sys.n_state, np.nan), True
     return np.concatenate([X.real, (1j * speed * X).real]), _linear_orbit_touches(cfg, speed, X)
+
+
+FRICTION_WHIRL_CAUSE = "friction-driven backward whirl, dry whip"
+
+
+def runaway_cause(cfg: Config, system: System, omega: float, t: float, state: np.ndarray) -> str | None:
+    """The cause of a runaway when it is recognisable from the state where it ran away, else ``None``.
+
+    Friction-driven whirl (dry whip): the rotor in contact (``|d| > h``),
+    friction ``mu > 0``, and the gap ``d`` turning backward, ``Im(conj(d) d') < 0``
+    (see docs/theory.md §4.4). Any other runaway (no friction, an unbounded
+    undamped resonance, forward whirl) has no cause named here.
+    """
+    y = np.asarray(state, dtype=float)
+    if cfg.contact.friction <= 0.0 or not np.all(np.isfinite(y)):
+        return None
+    c, s, w, _ = speed_at(float(t), float(omega), system.par)
+    dx, dy = gap_cs(y, c, s, system.par)
+    vx, vy = gap_velocity_cs(y, system.n_dof, c, s, w, system.par)
+    in_contact = math.hypot(dx, dy) > cfg.contact.clearance
+    backward = dx * vy - dy * vx < 0.0
+    return FRICTION_WHIRL_CAUSE if in_contact and backward else None
 
 
 def _linear_orbit_touches(cfg: Config, speed: float, X: np.ndarray) -> bool:

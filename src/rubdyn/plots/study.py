@@ -114,7 +114,7 @@ def study_distribution_figure(ds: xr.Dataset, threshold: float | None = None, di
     n = max(int(ok.sum()), 1)
     from rubdyn.post.regimes import REGIMES
 
-    runaway = sel.regime.values[ok] == REGIMES.index("runaway")  # dry whip: deep contact, unbounded amplitude
+    runaway = sel.regime.values[ok] == REGIMES.index("runaway")  # unbounded amplitude (dry whip, an undamped resonance)
     contact = ((np.nan_to_num(sel.contact_fraction.values[ok]) > 0) | runaway).sum(axis=0) / n
     axes[1, 0].plot(ds.speed.values, contact, color="k")
     axes[1, 0].set_ylabel("P(contact)")

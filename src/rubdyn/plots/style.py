@@ -40,13 +40,23 @@ def pyplot():
     return plt
 
 
-def save_figure(fig, path: str | Path) -> Path:
-    """Save a figure (format from the suffix: .png, .pdf, .svg) and close it."""
+FIGURE_DPI = 150
+
+
+def save_figure(fig, path: str | Path, *, dpi: float | None = FIGURE_DPI, close: bool = True) -> Path:
+    """Save a figure atomically (`rubdyn.io.atomic_write`; format from the suffix) and close it.
+
+    An existing file at ``path`` is replaced. ``dpi=None`` keeps matplotlib's
+    default; ``close=False`` keeps the figure open (to save it again in another format).
+    """
+    from rubdyn.io import atomic_write, check_output_path
+
     plt = pyplot()
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(target, dpi=150)
-    plt.close(fig)
+    target = check_output_path(path, kind="figure", option="figure")
+    with atomic_write(target, option="figure") as tmp:
+        fig.savefig(tmp, format=target.suffix.lower().removeprefix("."), dpi=dpi)
+    if close:
+        plt.close(fig)
     return target
 
 

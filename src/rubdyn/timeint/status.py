@@ -37,8 +37,6 @@ _LABELS = {
 #: label of each status code (the former ``STATUS`` table of `rubdyn.timeint.integrate`)
 STATUS = {int(code): code.label for code in Status}
 
-RUNAWAY_TEXT = "runaway (friction-driven dry whip)"
-RUNAWAY_TEXT_SHORT = "runaway (dry whip)"
 BELOW_FRACTION = 0.01  # the "last below" time is when the amplitude was last below this share of the runaway amplitude
 
 #: what the message describes: one steady run, one point of a sweep, or a ramp record
@@ -53,6 +51,7 @@ def status_message(
     speed: float = float("nan"),
     runaway_amplitude: float = float("nan"),
     t_below: float = float("nan"),
+    cause: str | None = None,
 ) -> str:
     """The message of a run that ended with ``status`` at time ``t``.
 
@@ -60,26 +59,28 @@ def status_message(
     ``speed``; a runaway names ``runaway_amplitude`` and ``t_below``, the
     last time below `BELOW_FRACTION` of it), ``"sweep"`` (one point of a
     sweep: empty when ``ok``) or ``"ramp"`` (``speed`` is the shaft speed at
-    ``t``, where the record ends).
+    ``t``, where the record ends). A runaway names its ``cause`` only when one
+    is known (`rubdyn.model.system.runaway_cause`).
     """
     status = Status(status)
+    runaway = f"runaway ({cause})" if cause else "runaway"
     if context == "sweep":
         if status == Status.OK:
             return ""
         if status == Status.RUNAWAY:
-            return f"{RUNAWAY_TEXT_SHORT} at t = {t:.6g}"
+            return f"{runaway} at t = {t:.6g}"
         return f"{status.label} at t = {t:.6g}"
     if status == Status.OK:
         return "ok"
     if context == "ramp":
         if status == Status.RUNAWAY:
-            return f"{RUNAWAY_TEXT} at t = {t:.6g}, Omega = {speed:.4g}; record ends there"
+            return f"{runaway} at t = {t:.6g}, Omega = {speed:.4g}; record ends there"
         return f"integration failed: {status.label} at t = {t:.6g}; record ends there"
     if context != "point":
         raise ValueError(f"context must be one of {', '.join(CONTEXTS)}, got {context!r}")
     if status == Status.RUNAWAY:
         return (
-            f"{RUNAWAY_TEXT}: amplitude passed {runaway_amplitude:g} at t = "
+            f"{runaway}: amplitude passed {runaway_amplitude:g} at t = "
             f"{t:.6g}; last below {BELOW_FRACTION * runaway_amplitude:g} at t = {t_below:.6g}"
         )
     return f"integration failed at speed {speed:g}: {status.label} at t = {t:.6g}"
