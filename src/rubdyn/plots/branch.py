@@ -13,7 +13,7 @@ import numpy as np
 import xarray as xr
 
 from rubdyn.errors import ConfigError
-from rubdyn.plots.style import ROTOR, STATOR, WING, pyplot
+from rubdyn.plots.style import ROTOR, SPEED_LABEL, STATOR, WING, pyplot
 
 BODIES = (("rotor_max", "max |rotor|", ROTOR), ("stator_max", "max |stator|", STATOR), ("wing_max", "max |wing|", WING))
 BIFURCATION_STYLE = {
@@ -23,6 +23,19 @@ BIFURCATION_STYLE = {
     "neimark-sacker": dict(marker="D", color="tab:cyan", label="Neimark-Sacker"),
 }
 SWEEP_MARKERS = {"up": ">", "down": "<", "cold": "."}
+#: bifurcations of one kind closer in speed than this share one marker (labelled with their number)
+CLUSTER_SPEED_TOL = 0.01
+#: drawing order: the time-integration overlay beneath the branch, the markers on top
+Z_OVERLAY, Z_BRANCH, Z_MARKERS = 1, 3, 4
+
+
+def clusters(speeds: np.ndarray, tol: float = CLUSTER_SPEED_TOL) -> list[np.ndarray]:
+    """Indices of ``speeds`` grouped into clusters: sorted, a gap of more than ``tol`` starts a new one."""
+    if speeds.size == 0:
+        return []
+    order = np.argsort(speeds, kind="stable")
+    breaks = np.flatnonzero(np.diff(speeds[order]) > tol) + 1
+    return np.split(order, breaks)
 
 
 def _runs(labels: np.ndarray) -> list[tuple[int, int, str]]:
@@ -48,7 +61,7 @@ def branch_figure(ds: xr.Dataset, overlay: xr.Dataset | None = None):
     plt = pyplot()
     bodies = [b for b in BODIES if b[0] in ds and np.any(np.isfinite(ds[b[0]].values))]
     fig, axes = plt.subplots(
-        len(bodies), 1, figsize=(9, 2.6 * len(bodies) + 1.0), sharex=True, constrained_layout=True, squeeze=False
+        len(bodies), 1, figsize=(11, 2.6 * len(bodies) + 1.0), sharex=True, constrained_layout=True, squeeze=False
     )
     axes = axes[:, 0]
     a = ds.attrs
@@ -76,26 +89,13 @@ def branch_figure(ds: xr.Dataset, overlay: xr.Dataset | None = None):
                 values[seg],
                 style,
                 color=color if lab != "unknown" else "0.5",
-                lw=1.3,
+                lw=1.5,
+                zorder=Z_BRANCH,
                 label=f"HB {key}" if key not in drawn else None,
             )
             drawn.add(key)
         if "bifurcation" in ds.dims and ds.sizes["bifurcation"]:
-            kinds = ds.bifurcation_type.values.astype(str)
-            for kind, style in BIFURCATION_STYLE.items():
-                sel = kinds == kind
-                if np.any(sel):
-                    ax.plot(
-                        ds.bifurcation_speed.values[sel],
-                        ds[f"bifurcation_{name}"].values[sel],
-                        ls="none",
-                        marker=style["marker"],
-                        color=style["color"],
-                        mfc="none",
-                        ms=6,
-                        mew=1.2,
-                        label=style["label"],
-                    )
+            _bifurcation_markers(ax, ds, name)
         if overlay is not None and name in overlay:
             var = overlay[name]
             directions = var["direction"].values if "direction" in var.dims else [None]
@@ -108,12 +108,60 @@ def branch_figure(ds: xr.Dataset, overlay: xr.Dataset | None = None):
                     ls="none",
                     marker=marker,
                     ms=3.5,
-                    color="0.25",
-                    alpha=0.7,
+                    color="0.55",
+                    alpha=0.6,
+                    zorder=Z_OVERLAY,
                     label=f"time integration ({direction})" if direction is not None else "time integration",
                 )
         ax.set_ylabel(f"{label} [{unit}]")
         ax.grid(True, lw=0.3)
-        ax.legend(loc="best", fontsize=7, ncol=2)
-    axes[-1].set_xlabel("speed Omega/omega_r")
+        # right of the axes: inside, the legend would cover the branch
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
+    axes[-1].set_xlabel(SPEED_LABEL)
     return fig
+
+
+def _bifurcation_markers(ax, ds: xr.Dataset, name: str) -> None:
+    """One marker per cluster of bifurcations of a kind (`clusters`), numbered with how many it stands for.
+
+    A branch through a rub range can hold hundreds of detected bifurcations
+    within a few hundredths of speed; one marker each would bury the branch.
+    """
+    kinds = ds.bifurcation_type.values.astype(str)
+    speeds = ds.bifurcation_speed.values
+    values = ds[f"bifurcation_{name}"].values
+    for kind, style in BIFURCATION_STYLE.items():
+        sel = np.flatnonzero(kinds == kind)
+        if not sel.size:
+            continue
+        groups = clusters(speeds[sel])
+        xs = np.array([np.median(speeds[sel[g]]) for g in groups])
+        ys = np.array([np.nanmedian(values[sel[g]]) if np.isfinite(values[sel[g]]).any() else np.nan for g in groups])
+        label = style["label"] + (
+            f": {sel.size} in {len(groups)} cluster{'s' if len(groups) > 1 else ''} (number: how many)"
+            if len(groups) < sel.size
+            else f": {sel.size}"
+        )
+        ax.plot(
+            xs,
+            ys,
+            ls="none",
+            marker=style["marker"],
+            color=style["color"],
+            mfc="none",
+            ms=6,
+            mew=1.2,
+            zorder=Z_MARKERS,
+            label=label,
+        )
+        for g, x, y in zip(groups, xs, ys):
+            if g.size > 1 and np.isfinite(y):
+                ax.annotate(
+                    str(g.size),
+                    (x, y),
+                    xytext=(4, 4),
+                    textcoords="offset points",
+                    fontsize=6,
+                    color=style["color"],
+                    zorder=Z_MARKERS,
+                )

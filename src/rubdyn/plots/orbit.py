@@ -24,7 +24,7 @@ def orbit_figure(ds: xr.Dataset):
     h = cfg.contact.clearance
     eps_s = cfg.stator.eps_s
     unit = ds.attrs.get("length_unit", "h-units")
-    fig, axes = plt.subplots(1, 2, figsize=(11, 5.2), constrained_layout=True)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 6.0), constrained_layout=True)
     title = f"{ds.attrs['formulation']}  Omega/omega_r = {ds.attrs['speed']:.4g}  ({ds.attrs['status']})"
     fig.suptitle(title)
     circle = np.exp(1j * np.linspace(0.0, 2.0 * np.pi, 361))
@@ -70,36 +70,78 @@ def orbit_figure(ds: xr.Dataset):
         ax.set_xlabel(f"x [{unit}]")
         ax.set_ylabel(f"y [{unit}]")
         ax.grid(True, lw=0.3)
-        ax.legend(loc="best", fontsize=8)
+        # below the axes: a legend inside would cover the clearance circle or the orbit
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize=8, ncol=2, frameon=False)
     return fig
+
+
+#: what ``orbit_grid_figure`` can draw: state columns (x, y) of each body in the recorded orbit, and its colour
+GRID_BODIES = {"rotor": ((0, 1), ROTOR), "stator": ((2, 3), STATOR)}
+GRID_MODES = ("rotor", "stator", "both")
+GRID_PANEL_INCH = 2.5  # side of one orbit panel
+GRID_COLUMNS = 6
 
 
 def orbit_grid_figure(ds: xr.Dataset, direction: str = "up", what: str = "rotor"):
     """Grid of steady orbits over speed with phase-0 points (the paper's Figs. 4-5).
 
-    Needs a sweep run with ``keep=("orbits",)``; ``what`` is ``rotor`` or ``stator``.
+    Needs a sweep run with ``keep=("orbits",)``. ``what`` is ``rotor``,
+    ``stator`` or ``both`` (rotor blue and stator green overlaid in each panel,
+    as in the paper). Each panel shows the clearance circle of radius ``h``
+    about the mean stator position, the phase-0 points in black and the full
+    regime name of that speed.
     """
+    if what not in GRID_MODES:
+        raise ValueError(f"what must be one of {', '.join(GRID_MODES)}, got {what!r}")
     plt = pyplot()
     if "orbit" not in ds:
         raise ValueError("this sweep has no orbits: run it with --keep orbits")
+    from matplotlib.lines import Line2D
+
+    from rubdyn.io import config_from_dataset
+
+    h = config_from_dataset(ds).contact.clearance
+    unit = ds.attrs.get("length_unit", "h-units")
     sel = ds.sel(direction=direction)
     speeds = ds.speed.values
-    ncol = min(6, speeds.size)
+    ncol = min(GRID_COLUMNS, speeds.size)
     nrow = int(np.ceil(speeds.size / ncol))
+    height = GRID_PANEL_INCH * nrow + 1.6
     # a fixed layout: constrained layout costs seconds on a grid this size
-    fig, axes = plt.subplots(nrow, ncol, figsize=(2.3 * ncol, 2.3 * nrow + 0.4), squeeze=False)
-    fig.subplots_adjust(left=0.04, right=0.99, bottom=0.04, top=1 - 0.5 / (2.3 * nrow + 0.4), wspace=0.35, hspace=0.4)
-    cols = (0, 1) if what == "rotor" else (2, 3)
-    colour = ROTOR if what == "rotor" else STATOR
+    fig, axes = plt.subplots(nrow, ncol, figsize=(GRID_PANEL_INCH * ncol + 0.4, height), squeeze=False)
+    fig.subplots_adjust(
+        left=0.6 / (GRID_PANEL_INCH * ncol + 0.4),
+        right=0.99,
+        bottom=0.75 / height,
+        top=1 - 0.95 / height,
+        wspace=0.45,
+        hspace=0.7,
+    )
+    bodies = ("rotor", "stator") if what == "both" else (what,)
     spp = int(ds.attrs["samples_per_period"])
+    circle = np.exp(1j * np.linspace(0.0, 2.0 * np.pi, 181))
     for ax, (i, speed) in zip(axes.flat, enumerate(speeds)):
         orbit = sel.orbit.values[i]
-        ax.plot(orbit[:, cols[0]], orbit[:, cols[1]], color=colour, lw=0.6)
-        ax.plot(orbit[::spp, cols[0]], orbit[::spp, cols[1]], "o", color=PHASE0, ms=2)
+        stator = orbit[:, 2] + 1j * orbit[:, 3]
+        centre = np.nanmean(stator) if np.isfinite(stator).any() else 0.0
+        ax.plot((centre + h * circle).real, (centre + h * circle).imag, color="0.6", ls="--", lw=0.6)
+        for body in bodies:
+            (cx, cy), colour = GRID_BODIES[body]
+            ax.plot(orbit[:, cx], orbit[:, cy], color=colour, lw=0.6)
+            ax.plot(orbit[::spp, cx], orbit[::spp, cy], "o", color=PHASE0, ms=2)
         ax.set_aspect("equal", adjustable="datalim")
-        ax.set_title(f"{speed:.2f}  {str(sel.regime.values[i])[:14]}", fontsize=7)
+        ax.set_title(f"Omega/omega_r = {speed:.3g}\n{sel.regime.values[i]}", fontsize=7)
+        ax.set_xlabel(f"x [{unit}]", fontsize=6, labelpad=1)
+        ax.set_ylabel(f"y [{unit}]", fontsize=6, labelpad=1)
         ax.tick_params(labelsize=6)
     for ax in list(axes.flat)[speeds.size :]:
         ax.set_axis_off()
-    fig.suptitle(f"{ds.attrs['formulation']}: {what} orbits ({direction} sweep), black: phase 0")
+    handles = [Line2D([], [], color=GRID_BODIES[b][1], label=f"{b} centre") for b in bodies]
+    handles += [
+        Line2D([], [], color=PHASE0, marker="o", ls="none", ms=3, label="phase 0"),
+        Line2D([], [], color="0.6", ls="--", label=f"clearance h = {h:g} about the mean stator centre"),
+    ]
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8, frameon=False)
+    names = " and ".join(bodies)
+    fig.suptitle(f"{ds.attrs['formulation']}: {names} orbits ({direction} sweep)")
     return fig

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 import xarray as xr
 
-from rubdyn.plots.style import ROTOR, STATOR, WING, cell_edges, pyplot
+from rubdyn.plots.style import DIMENSIONLESS, ROTOR, STATOR, WING, cell_edges, pyplot
 
 PART_COLOURS = {"rotor": ROTOR, "stator": STATOR, "wing": WING}
 SWEEP_STYLE = {
@@ -21,7 +21,7 @@ SWEEP_STYLE = {
     "down": dict(color="0.45", ls=":", marker="", label="sweep down"),
     "cold": dict(color="0.2", ls="", marker=".", label="sweep cold starts"),
 }
-FREQUENCY_LABEL = "whirl frequency omega/omega_r  (backward < 0 < forward)"
+FREQUENCY_LABEL = f"whirl frequency omega/omega_r (backward < 0 < forward) {DIMENSIONLESS}"
 
 
 def _title(ds: xr.Dataset, what: str) -> str:
@@ -95,9 +95,9 @@ def waterfall_figure(
     ax.text(0.5 * fmax, 0.02, "forward whirl", transform=band, ha="center", va="bottom", fontsize=9, bbox=box)
     ax.set_xlabel(FREQUENCY_LABEL)
     ax.set_ylabel(
-        "Omega / omega_r (window centre)"
+        f"Omega/omega_r at the window centre {DIMENSIONLESS}"
         if y == "speed"
-        else f"time [{wf.time.attrs.get('units', '1/omega_r')}] (window centre)"
+        else f"time at the window centre [{wf.time.attrs.get('units', '1/omega_r')}]"
     )
     window = wf.attrs.get("window_length", float("nan"))
     ax.set_title(
@@ -106,7 +106,7 @@ def waterfall_figure(
             f"{wf.attrs.get('part', '')} waterfall (window {window:.4g}, overlap {100 * wf.attrs.get('overlap', 0):.0f} %; dashed: k Omega)",
         )
     )
-    fig.colorbar(mesh, ax=ax, label="dB re 1 length unit")
+    fig.colorbar(mesh, ax=ax, label="level [dB re 1 length unit]")
     return fig
 
 
@@ -133,7 +133,7 @@ def envelope_figure(env: xr.Dataset, sweep: xr.Dataset | None = None):
     parts = [p for p in ("rotor", "stator", "wing") if f"{p}_max" in env]
     plt = pyplot()
     fig, axes = plt.subplots(
-        len(parts), 1, figsize=(9, 2.6 * len(parts) + 0.8), sharex=True, squeeze=False, constrained_layout=True
+        len(parts), 1, figsize=(11, 2.6 * len(parts) + 0.8), sharex=True, squeeze=False, constrained_layout=True
     )
     unit = env.attrs.get("length_unit", "h-units")
     direction = env.attrs.get("ramp_direction", "")
@@ -163,7 +163,8 @@ def envelope_figure(env: xr.Dataset, sweep: xr.Dataset | None = None):
                 ax.plot(sweep.speed.values, sweep[f"{part}_max"].sel(direction=d).values, lw=1.0, ms=3, **style)
         ax.set_ylabel(f"max |{part}| [{unit}]")
         ax.grid(True, lw=0.3)
-        ax.legend(fontsize=8, loc="upper left")
-    axes[-1, 0].set_xlabel("Omega / omega_r (instantaneous)")
+        # right of the axes: inside, the legend would cover the peak or the run-up
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+    axes[-1, 0].set_xlabel(f"instantaneous speed Omega/omega_r {DIMENSIONLESS}")
     axes[0, 0].set_title(_title(env, f"envelope over the ramp ({env.sizes['speed']} speed bins)"))
     return fig

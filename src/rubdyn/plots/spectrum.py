@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from rubdyn.plots.style import ROTOR, STATOR, cell_edges, pyplot
+from rubdyn.plots.style import DIMENSIONLESS, ROTOR, SPEED_LABEL, STATOR, cell_edges, pyplot
 
 
 def spectrum_figure(spec: xr.Dataset, harmonics: int = 5):
@@ -23,7 +23,7 @@ def spectrum_figure(spec: xr.Dataset, harmonics: int = 5):
     finite = np.concatenate([spec[f"{p}_db"].values for p in ("rotor", "stator") if f"{p}_db" in spec])
     top = np.nanmax(finite)
     ax.set_ylim(top - 120, top + 10)
-    ax.set_xlabel("whirl frequency omega/omega_r  (backward < 0 < forward)")
+    ax.set_xlabel(f"whirl frequency omega/omega_r (backward < 0 < forward) {DIMENSIONLESS}")
     ax.set_ylabel("amplitude [dB re 1 length unit]")
     ax.set_title(f"full spectrum, {spec.attrs['formulation']}, Omega/omega_r = {speed:.4g}  (dashed: k Omega)")
     ax.grid(True, lw=0.3)
@@ -57,7 +57,7 @@ def spectrum_map_axes(
     fmax = max_frequency if max_frequency is not None else 3.0 * float(speeds.max())
     ax.set_ylim(-fmax, fmax)
     ax.set_xlim(speeds.min(), speeds.max())
-    ax.set_xlabel("Omega / omega_r")
+    ax.set_xlabel(SPEED_LABEL)
     return mesh
 
 
@@ -76,6 +76,6 @@ def spectrum_map_figure(
     for ax, (label, ds) in zip(axes[0], datasets.items()):
         mesh = spectrum_map_axes(ax, ds, part, direction, max_frequency)
         ax.set_title(f"{label}: {part} ({direction} sweep)")
-    axes[0, 0].set_ylabel("whirl frequency omega/omega_r (backward < 0 < forward)")
-    fig.colorbar(mesh, ax=axes[0], label="dB re 1 length unit")
+    axes[0, 0].set_ylabel(f"whirl frequency omega/omega_r (backward < 0 < forward) {DIMENSIONLESS}")
+    fig.colorbar(mesh, ax=axes[0], label="level [dB re 1 length unit]")
     return fig

@@ -5,7 +5,25 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from rubdyn.plots.style import REGIME_COLOURS, ROTOR, WING, pyplot
+from rubdyn.plots.style import (
+    DIMENSIONLESS,
+    PARAMETER_UNIT,
+    REGIME_COLOURS,
+    ROTOR,
+    SPEED_LABEL,
+    WING,
+    pyplot,
+    regime_key_handles,
+)
+
+#: the unit of each mapped quantity (``{unit}``: the length unit of the Dataset)
+QUANTITY_UNITS = {
+    "rotor_max": "[{unit}]",
+    "wing_max": "[{unit}]",
+    "contact_fraction": DIMENSIONLESS,
+}
+#: gap, in bar widths, between the last bounded bin and the runaway bar
+RUNAWAY_GAP = 1.0
 
 
 def _regime_cmap():
@@ -27,10 +45,6 @@ def study_maps_figure(ds: xr.Dataset, direction: str | None = None):
 
     One row per value of a second parameter (at most 4); further parameters at their first value.
     """
-    from matplotlib.patches import Patch
-
-    from rubdyn.post.regimes import REGIMES
-
     plt = pyplot()
     params = ds.attrs["parameters"].split()
     dims = [p.replace(".", "_") for p in params]
@@ -55,6 +69,7 @@ def study_maps_figure(ds: xr.Dataset, direction: str | None = None):
         constrained_layout=True,
     )
     cmap, norm = _regime_cmap()
+    unit = ds.attrs.get("length_unit", "h-units")
     y = ds[dims[0]].values
     names = y.dtype.kind in "USO"  # a categorical axis (e.g. contact.friction_law): one row each
     if names:
@@ -68,62 +83,124 @@ def study_maps_figure(ds: xr.Dataset, direction: str | None = None):
                 ax.pcolormesh(ds.speed.values, y, values, cmap=cmap, norm=norm, shading="nearest")
             else:
                 mesh = ax.pcolormesh(ds.speed.values, y, values, shading="nearest", cmap="magma")
-                fig.colorbar(mesh, ax=ax, label=label)
+                fig.colorbar(mesh, ax=ax, label=f"{label} {QUANTITY_UNITS[name].format(unit=unit)}")
             title = label if row is None else f"{label}, {params[1]} = {_value_text(part[dims[1]].values.item())}"
             ax.set_title(title, fontsize=9)
-            ax.set_xlabel("Omega / omega_r")
-            ax.set_ylabel(params[0])
+            ax.set_xlabel(SPEED_LABEL)
+            ax.set_ylabel(f"{params[0]} {PARAMETER_UNIT}")
             if names:
                 ax.set_yticks(y, [str(v) for v in ds[dims[0]].values])
-    present = sorted({int(v) for v in np.ravel(sel.regime.values)})
     fig.legend(
-        handles=[Patch(color=REGIME_COLOURS[REGIMES[k]], label=REGIMES[k]) for k in present],
-        loc="lower center",
-        ncol=len(present),
+        handles=regime_key_handles(nan_note="white in an amplitude map: no value (runaway, failed or not run)"),
+        loc="outside lower center",
+        ncol=5,
         fontsize=8,
         frameon=False,
-        bbox_to_anchor=(0.5, -0.02),
     )
     fig.suptitle(f"{ds.attrs['formulation']} parameter study ({direction} sweeps)")
     return fig
+
+
+def _unbounded_samples(sel: xr.Dataset, ok: np.ndarray) -> np.ndarray:
+    """Per finished sample: True where some speed ran away (dry whip: the amplitude is unbounded, not a number)."""
+    from rubdyn.post.regimes import REGIMES
+
+    return (sel.regime.values[ok] == REGIMES.index("runaway")).any(axis=-1)
+
+
+def _peak_histogram(ax, peaks: np.ndarray, n_runaway: int, n: int, colour: str, include: float | None = None) -> None:
+    """Histogram of bounded peaks, and the runaway samples as a hatched bar of their own beyond the axis.
+
+    A runaway sample has no largest amplitude: counting it among the bounded
+    ones (at whatever amplitude the integration stopped) would hide it, so it
+    gets a bar to the right of every finite value, labelled with its count.
+    """
+    if peaks.size:
+        _, edges, _ = ax.hist(peaks, bins=min(30, max(5, peaks.size // 3)), color=colour, label="bounded samples")
+        width = edges[1] - edges[0] if edges.size > 1 else 1.0
+        right = edges[-1]
+    else:
+        width, right = 1.0, 0.0
+    if include is not None and include < ax.get_xlim()[0]:  # e.g. a threshold below every peak
+        ax.set_xlim(left=include - 0.05 * (right - include))
+    if n_runaway:
+        where = right + RUNAWAY_GAP * width
+        ax.bar(
+            where,
+            n_runaway,
+            width=width,
+            align="edge",
+            color="white",
+            edgecolor=REGIME_COLOURS["runaway"],
+            hatch="///",
+            label=f"runaway (unbounded): {n_runaway} of {n} samples",
+        )
+        ax.annotate(
+            str(n_runaway),
+            (where + 0.5 * width, n_runaway),
+            xytext=(0, 2),
+            textcoords="offset points",
+            ha="center",
+            va="bottom",
+            fontsize=8,
+        )
+        ax.set_xlim(right=where + 1.5 * width)
+        # the bar's place on the axis is no amplitude: its tick says so, the numbers stop at the bounded values
+        ticks = [t for t in ax.get_xticks() if ax.get_xlim()[0] <= t <= right]
+        ax.set_xticks([*ticks, where + 0.5 * width], [f"{t:g}" for t in ticks] + ["runaway"])
+    elif peaks.size == 0:
+        ax.text(0.5, 0.5, "no bounded sample", ha="center", va="center", transform=ax.transAxes)
 
 
 def study_distribution_figure(ds: xr.Dataset, threshold: float | None = None, direction: str | None = None):
     """Sampled study: distributions of the peak responses, and probabilities over speed.
 
     Top: histograms over samples of the largest |rotor| and |wing| along the
-    speed axis. Bottom: the share of samples in contact at each speed and, with
-    ``threshold``, the share whose max |rotor| exceeds it (the curves a
-    certification engineer reads a probability of exceedance from).
+    speed axis; a sample that ran away at some speed (dry whip, regime
+    ``runaway``) has no largest amplitude and is drawn as a bar of its own
+    beyond the axis, with its count. Bottom: the share of samples in contact
+    at each speed and, with ``threshold``, the share whose max |rotor|
+    exceeds it (the curves a certification engineer reads a probability of
+    exceedance from); a runaway point counts as in contact and exceeding.
+    Failed tasks are left out of every share and their number is in the title.
     """
+    from rubdyn.post.regimes import REGIMES
+
     plt = pyplot()
     direction = direction or str(ds.direction.values[0])
     sel = ds.sel(direction=direction)
     ok = sel.task_status.values == 1
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7), constrained_layout=True)
+    n_ok = int(ok.sum())
+    n = max(n_ok, 1)
+    unbounded = _unbounded_samples(sel, ok)
+    n_runaway = int(unbounded.sum())
+    unit = ds.attrs.get("length_unit", "h-units")
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7.6), constrained_layout=True)
     for ax, name in zip(axes[0], ("rotor_max", "wing_max")):
-        peaks = sel[name].max("speed").values[ok]
+        peaks = sel[name].max("speed").values[ok][~unbounded]
         peaks = peaks[np.isfinite(peaks)]
-        if peaks.size:
-            ax.hist(peaks, bins=min(30, max(5, peaks.size // 3)), color=ROTOR if name == "rotor_max" else WING)
-        ax.set_xlabel(f"largest {name.replace('_max', '')} amplitude over speed [h-units]")
-        ax.set_ylabel("samples")
+        include = threshold if name == "rotor_max" else None
+        _peak_histogram(ax, peaks, n_runaway, n_ok, ROTOR if name == "rotor_max" else WING, include)
+        ax.set_xlabel(f"largest {name.replace('_max', '')} amplitude over speed [{unit}]")
+        ax.set_ylabel("samples [count]")
         if threshold is not None and name == "rotor_max":
             ax.axvline(threshold, color="k", ls="--", label=f"threshold {threshold:g}")
-            ax.legend(fontsize=8)
-    n = max(int(ok.sum()), 1)
-    from rubdyn.post.regimes import REGIMES
-
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2, frameon=False)
     runaway = sel.regime.values[ok] == REGIMES.index("runaway")  # dry whip: deep contact, unbounded amplitude
+    note = f" (incl. {n_runaway} runaway of {n_ok})" if n_runaway else ""
     contact = ((np.nan_to_num(sel.contact_fraction.values[ok]) > 0) | runaway).sum(axis=0) / n
-    axes[1, 0].plot(ds.speed.values, contact, color="k")
-    axes[1, 0].set_ylabel("P(contact)")
+    axes[1, 0].plot(ds.speed.values, contact, color="k", label=f"P(contact){note}")
+    axes[1, 0].set_ylabel(f"P(contact) {DIMENSIONLESS}")
     axes[1, 0].set_ylim(-0.02, 1.02)
     if threshold is not None:
         exceed = ((np.nan_to_num(sel.rotor_max.values[ok]) > threshold) | runaway).sum(axis=0) / n
-        axes[1, 1].plot(ds.speed.values, exceed, color=ROTOR)
-        axes[1, 1].set_ylabel(f"P(max |rotor| > {threshold:g})")
+        axes[1, 1].plot(ds.speed.values, exceed, color=ROTOR, label=f"P(max |rotor| > {threshold:g}){note}")
+        axes[1, 1].set_ylabel(f"P(max |rotor| > {threshold:g}) {DIMENSIONLESS}")
         axes[1, 1].set_ylim(-0.02, 1.02)
+        if n_runaway:
+            share = runaway.sum(axis=0) / n
+            axes[1, 1].plot(ds.speed.values, share, color=REGIME_COLOURS["runaway"], ls=":", label="P(runaway)")
     else:
         axes[1, 1].text(
             0.5,
@@ -133,8 +210,15 @@ def study_distribution_figure(ds: xr.Dataset, threshold: float | None = None, di
             va="center",
             transform=axes[1, 1].transAxes,
         )
+        axes[1, 1].set_ylabel(f"P(exceedance) {DIMENSIONLESS}")
     for ax in axes[1]:
-        ax.set_xlabel("Omega / omega_r")
+        ax.set_xlabel(SPEED_LABEL)
         ax.grid(True, lw=0.3)
-    fig.suptitle(f"{ds.attrs['formulation']}: {int(ok.sum())} samples of {ds.attrs['parameters']} ({direction} sweeps)")
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2, frameon=False)
+    failed = int((sel.task_status.values == 2).sum())
+    counts = (
+        f"{n_ok} samples" + (f", {n_runaway} runaway" if n_runaway else "") + (f", {failed} failed" if failed else "")
+    )
+    fig.suptitle(f"{ds.attrs['formulation']}: {counts} of {ds.attrs['parameters']} ({direction} sweeps)")
     return fig

@@ -32,6 +32,35 @@ REGIME_COLOURS = {
     "not-run": "#ffffff",
 }
 
+#: what a regime colour means in a key (``not-run`` cells are white, like missing data)
+REGIME_KEY_LABELS = {"not-run": "not-run / no data (white)"}
+#: the unit marker of a dimensionless quantity (a ratio, a share, a probability)
+DIMENSIONLESS = "[-]"
+#: the unit of a study parameter: config values are normalised (lengths in h, the rest ratios; docs/theory.md §1)
+PARAMETER_UNIT = "[normalised]"
+#: the unit marker of a categorical axis (directions, regimes, names)
+CATEGORY = "[category]"
+#: the speed axis of every figure
+SPEED_LABEL = f"speed Omega/omega_r {DIMENSIONLESS}"
+
+
+def regime_key_handles(nan_note: str | None = None) -> list:
+    """Legend handles for every regime colour, runaway and failed included, whether or not they occur.
+
+    A fixed key lets a reader tell a regime that is absent from one that is
+    drawn in a colour they do not know; ``nan_note`` adds a white swatch that
+    says what an empty (NaN) cell means in that figure.
+    """
+    from matplotlib.patches import Patch
+
+    handles = [
+        Patch(facecolor=colour, edgecolor="0.4", lw=0.5, label=REGIME_KEY_LABELS.get(regime, regime))
+        for regime, colour in REGIME_COLOURS.items()
+    ]
+    if nan_note:
+        handles.append(Patch(facecolor="white", edgecolor="0.4", lw=0.5, label=nan_note))
+    return handles
+
 
 def pyplot():
     """`matplotlib.pyplot` with whatever backend the caller chose: figures are drawn here, never shown."""

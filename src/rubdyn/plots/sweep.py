@@ -5,13 +5,19 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from rubdyn.plots.style import DIRECTION_STYLE, REGIME_COLOURS, pyplot
+from rubdyn.plots.style import (
+    CATEGORY,
+    DIMENSIONLESS,
+    DIRECTION_STYLE,
+    REGIME_COLOURS,
+    SPEED_LABEL,
+    pyplot,
+    regime_key_handles,
+)
 
 
 def _regime_strip(ax, ds: xr.Dataset) -> None:
     """Colour bands of the regime label along speed, one row per direction."""
-    from matplotlib.patches import Patch
-
     speeds = ds.speed.values
     edges = (
         np.concatenate([[speeds[0]], 0.5 * (speeds[1:] + speeds[:-1]), [speeds[-1]]])
@@ -31,15 +37,7 @@ def _regime_strip(ax, ds: xr.Dataset) -> None:
     ax.set_yticks((np.arange(ds.sizes["direction"]) + 0.5) / ds.sizes["direction"])
     ax.set_yticklabels([str(d) for d in ds.direction.values])
     ax.set_ylim(0, 1)
-    present = sorted({str(r) for r in np.ravel(ds.regime.values)}, key=list(REGIME_COLOURS).index)
-    ax.legend(
-        handles=[Patch(color=REGIME_COLOURS[r], label=r) for r in present],
-        loc="upper center",
-        bbox_to_anchor=(0.5, -0.35),
-        ncol=4,
-        fontsize=8,
-        frameon=False,
-    )
+    ax.set_ylabel(f"regime {CATEGORY}", fontsize=8)
 
 
 def sweep_figure(ds: xr.Dataset):
@@ -54,7 +52,7 @@ def sweep_figure(ds: xr.Dataset):
     fig, axes = plt.subplots(
         len(rows) + 1,
         1,
-        figsize=(9, 2.1 * len(rows) + 1.6),
+        figsize=(10.5, 2.1 * len(rows) + 2.0),
         sharex=True,
         gridspec_kw={"height_ratios": heights},
         constrained_layout=True,
@@ -74,10 +72,18 @@ def sweep_figure(ds: xr.Dataset):
                     ms=5,
                     label="runaway / failed" if j == 0 else None,
                 )
-        ax.set_ylabel(label if name == "contact_fraction" else f"{label} [{unit}]")
+        ax.set_ylabel(f"{label} {DIMENSIONLESS}" if name == "contact_fraction" else f"{label} [{unit}]")
         ax.grid(True, lw=0.3)
-    axes[0].legend(fontsize=8, loc="upper left")
+    axes[0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     axes[0].set_title(f"{ds.attrs['formulation']}: speed sweep ({ds.attrs.get('directions', '')})")
     _regime_strip(axes[-1], ds)
-    axes[-1].set_xlabel("Omega / omega_r")
+    axes[-1].set_xlabel(SPEED_LABEL)
+    # below the x label, outside every axes: the key never covers data or labels
+    fig.legend(
+        handles=regime_key_handles(nan_note="white: no data at this speed"),
+        loc="outside lower center",
+        ncol=5,
+        fontsize=8,
+        frameon=False,
+    )
     return fig

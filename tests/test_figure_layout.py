@@ -1,0 +1,344 @@
+"""Every figure the CLI writes can be read: no legend covers a label, a tick label, a title or the data,
+every axis says its unit, and runaway or failed results are shown, never hidden.
+
+The checks use matplotlib's own window extents after a draw (`Artist.get_window_extent`),
+so they hold for what is saved, not for what the code meant to do. Sweeps and responses
+are tiny real runs; study, branch and ramp Datasets are built by hand.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+import matplotlib
+import numpy as np
+import pytest
+import xarray as xr
+
+import rubdyn
+from oracles.common import SHORT
+from rubdyn.plots.branch import CLUSTER_SPEED_TOL, branch_figure, clusters
+from rubdyn.plots.orbit import orbit_figure, orbit_grid_figure
+from rubdyn.plots.ramp import envelope_figure, waterfall_figure
+from rubdyn.plots.spectrum import spectrum_figure, spectrum_map_figure
+from rubdyn.plots.study import study_distribution_figure, study_maps_figure
+from rubdyn.plots.style import REGIME_COLOURS
+from rubdyn.plots.sweep import sweep_figure
+from rubdyn.post.regimes import REGIMES
+from rubdyn.post.spectrum import spectrum as full_spectrum
+from rubdyn.post.waterfall import envelope, waterfall
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+#: a unit in brackets at the end of an axis label: "[h-units]", "[-]" (dimensionless), "[category]"
+UNIT = re.compile(r"\[[^\]]+\]\s*$")
+#: a few pixels of anti-aliasing where boxes touch are not an overlap
+SLACK_PX = 1.0
+
+
+def _shrunk(bbox, px: float = SLACK_PX):
+    return bbox.expanded(1.0, 1.0).from_extents(bbox.x0 + px, bbox.y0 + px, bbox.x1 - px, bbox.y1 - px)
+
+
+def _tick_label_boxes(axis, renderer) -> list:
+    """Boxes of the tick labels drawn: visible, not empty, at a tick inside the view limits."""
+    low, high = sorted(axis.get_view_interval())
+    along = 0 if axis.axis_name == "x" else 1
+    return [
+        t.get_window_extent(renderer)
+        for t in axis.get_ticklabels()
+        if t.get_visible() and t.get_text().strip() != "" and low <= t.get_position()[along] <= high
+    ]
+
+
+def _legends(fig) -> list:
+    found = list(fig.legends)
+    for ax in fig.axes:
+        if ax.get_legend() is not None:
+            found.append(ax.get_legend())
+    return found
+
+
+def _texts(fig, renderer) -> dict[str, object]:
+    """Every text a legend must not cover: axis labels, tick labels, titles, the suptitle."""
+    boxes = {}
+    if fig._suptitle is not None and fig._suptitle.get_text():
+        boxes["suptitle"] = fig._suptitle.get_window_extent(renderer)
+    for k, ax in enumerate(fig.axes):
+        if not ax.get_visible() or not ax.axison:
+            continue
+        for name, text in (("xlabel", ax.xaxis.label), ("ylabel", ax.yaxis.label), ("title", ax.title)):
+            if text.get_visible() and text.get_text():
+                boxes[f"axes {k} {name} {text.get_text()!r}"] = text.get_window_extent(renderer)
+        for name, axis in (("x", ax.xaxis), ("y", ax.yaxis)):
+            for j, box in enumerate(_tick_label_boxes(axis, renderer)):
+                boxes[f"axes {k} {name} tick label {j}"] = box
+    return boxes
+
+
+def assert_readable(fig, legends_outside_data: bool = True) -> None:
+    """No legend overlaps a text of `_texts` (nor, with ``legends_outside_data``, any axes' data area);
+    every visible axis that shows tick labels has a label ending in a unit in brackets."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    texts = _texts(fig, renderer)
+    for legend in _legends(fig):
+        box = _shrunk(legend.get_window_extent(renderer))
+        covered = [name for name, other in texts.items() if box.overlaps(other)]
+        assert covered == [], f"legend {[t.get_text() for t in legend.get_texts()][:3]} covers {covered}"
+        if legends_outside_data:
+            for k, ax in enumerate(fig.axes):
+                if ax.get_visible() and ax.axison and ax.get_label() != "<colorbar>":
+                    assert not box.overlaps(ax.get_window_extent(renderer)), f"a legend lies on the data of axes {k}"
+    if "suptitle" in texts:
+        clash = [n for n, b in texts.items() if n != "suptitle" and _shrunk(texts["suptitle"]).overlaps(b)]
+        assert clash == [], f"the figure title covers {clash}"
+    for k, ax in enumerate(fig.axes):
+        if not ax.get_visible() or not ax.axison:
+            continue
+        for name, axis in (("x", ax.xaxis), ("y", ax.yaxis)):
+            if _tick_label_boxes(axis, renderer):
+                label = axis.label.get_text()
+                assert UNIT.search(label), f"axes {k} ({ax.get_title()!r}): {name} label {label!r} has no [unit]"
+
+
+def _all_text(fig) -> str:
+    return "\n".join(t.get_text() for t in fig.findobj(matplotlib.text.Text))
+
+
+@pytest.fixture(scope="module")
+def response():
+    cfg = rubdyn.Config(formulation="rotor-stator", solver=dict(transient_periods=60, record_periods=8))
+    return rubdyn.simulate(cfg, 1.6)
+
+
+@pytest.fixture(scope="module")
+def small_sweep():
+    cfg = rubdyn.Config(formulation="rotor-stator", solver=SHORT)
+    return rubdyn.sweep(cfg, 1.1, 1.7, 0.1, "both", keep=("orbits", "spectra"))
+
+
+def _with_regimes(ds: xr.Dataset, regimes: dict[int, str]) -> xr.Dataset:
+    """A copy of a sweep with some points relabelled (runaway, failed) and their amplitudes missing."""
+    ds = ds.copy(deep=True)
+    labels = ds.regime.values.astype(object)
+    for i, name in regimes.items():
+        labels[0, i] = name
+        ds.rotor_max.values[0, i] = np.nan
+    ds["regime"] = (ds.regime.dims, labels.astype(str))
+    return ds
+
+
+def test_orbit_figure(response):
+    fig = orbit_figure(response)
+    assert_readable(fig)
+    plt.close(fig)
+
+
+def test_spectrum_figure(response):
+    fig = spectrum_figure(full_spectrum(response))
+    assert_readable(fig, legends_outside_data=False)
+    plt.close(fig)
+
+
+def test_sweep_figure_has_a_full_regime_key_below_the_x_label(small_sweep):
+    fig = sweep_figure(_with_regimes(small_sweep, {2: "runaway", 3: "failed"}))
+    assert_readable(fig)
+    text = _all_text(fig)
+    for regime in ("runaway", "failed", "no-contact", "full-annular-rub"):
+        assert regime in text
+    assert "white" in text  # what an empty cell means
+    plt.close(fig)
+
+
+@pytest.mark.parametrize("what", ["rotor", "stator", "both"])
+def test_orbit_grid(small_sweep, what):
+    fig = orbit_grid_figure(small_sweep, "up", what)
+    assert_readable(fig)
+    titles = [ax.get_title() for ax in fig.axes if ax.axison]
+    for title, regime in zip(titles, small_sweep.sel(direction="up").regime.values):
+        assert str(regime) in title  # the full name, not cut short
+    panel = fig.axes[0]
+    colours = {matplotlib.colors.to_hex(line.get_color()) for line in panel.get_lines()}
+    clearance = float(rubdyn.io.config_from_dataset(small_sweep).contact.clearance)
+    radii = [
+        np.ptp(line.get_xdata()) / 2 for line in panel.get_lines() if line.get_linestyle() == "--"
+    ]  # the dashed circle
+    assert radii and math.isclose(radii[0], clearance, rel_tol=1e-3)
+    rotor, stator = matplotlib.colors.to_hex("tab:blue"), matplotlib.colors.to_hex("tab:green")
+    assert (rotor in colours) == (what in ("rotor", "both"))
+    assert (stator in colours) == (what in ("stator", "both"))
+    assert "phase 0" in _all_text(fig)
+    plt.close(fig)
+
+
+def test_spectrum_map(small_sweep):
+    fig = spectrum_map_figure({"rotor-stator": small_sweep}, "rotor", "up")
+    assert_readable(fig)
+    plt.close(fig)
+
+
+def _grid_study() -> xr.Dataset:
+    speed = np.linspace(0.5, 1.5, 6)
+    friction, clearance = np.array([0.05, 0.15]), np.array([1.5, 2.0, 2.5])
+    shape = (friction.size, clearance.size, 1, speed.size)
+    regime = np.full(shape, REGIMES.index("no-contact"), dtype=np.int8)
+    regime[1, :, 0, 4] = REGIMES.index("runaway")
+    regime[0, 0, 0, 5] = REGIMES.index("failed")
+    rotor = np.linspace(1, 3, np.prod(shape)).reshape(shape)
+    rotor[regime != REGIMES.index("no-contact")] = np.nan
+    dims = ("contact_friction", "contact_clearance", "direction", "speed")
+    return xr.Dataset(
+        {
+            "regime": (dims, regime),
+            "rotor_max": (dims, rotor),
+            "wing_max": (dims, np.full(shape, np.nan)),
+            "contact_fraction": (dims, np.zeros(shape)),
+        },
+        coords={"contact_friction": friction, "contact_clearance": clearance, "direction": ["up"], "speed": speed},
+        attrs={"parameters": "contact.friction contact.clearance", "formulation": "coupled"},
+    )
+
+
+def test_study_maps_key_names_runaway_failed_and_empty_cells():
+    fig = study_maps_figure(_grid_study(), "up")
+    assert_readable(fig)
+    text = _all_text(fig)
+    for regime in REGIME_COLOURS:
+        assert regime in text, regime
+    assert "white" in text
+    plt.close(fig)
+
+
+N_SAMPLES, N_RUNAWAY = 32, 14
+
+
+def _sampled_study(n_runaway: int = N_RUNAWAY) -> xr.Dataset:
+    """32 samples; the first ``n_runaway`` run away at the last speed (their last bounded point is 10)."""
+    speed = np.linspace(0.5, 1.5, 11)
+    shape = (N_SAMPLES, 1, speed.size)
+    rng = np.random.default_rng(3)
+    rotor = 1.0 + rng.random(shape)
+    regime = np.full(shape, REGIMES.index("periodic-partial-rub"), dtype=np.int8)
+    regime[:n_runaway, 0, -1] = REGIMES.index("runaway")
+    rotor[:n_runaway, 0, -2] = 10.0  # the amplitude where the integration gave up: not a peak
+    rotor[:n_runaway, 0, -1] = np.nan
+    dims = ("sample", "direction", "speed")
+    return xr.Dataset(
+        {
+            "regime": (dims, regime),
+            "rotor_max": (dims, rotor),
+            "wing_max": (dims, 0.5 * rotor),
+            "contact_fraction": (dims, np.full(shape, 0.3)),
+            "task_status": (("sample",), np.ones(N_SAMPLES, dtype=np.int8)),
+        },
+        coords={"direction": ["up"], "speed": speed},
+        attrs={"parameters": "contact.friction contact.clearance", "formulation": "coupled"},
+    )
+
+
+@pytest.mark.parametrize("threshold", [None, 1.5])
+def test_study_distribution_counts_runaway_samples_as_unbounded(threshold):
+    fig = study_distribution_figure(_sampled_study(), threshold, "up")
+    assert_readable(fig)
+    text = _all_text(fig)
+    assert f"runaway (unbounded): {N_RUNAWAY} of {N_SAMPLES} samples" in text
+    hist = fig.axes[0]
+    bounded = [p for p in hist.patches if not p.get_hatch()]
+    runaway = [p for p in hist.patches if p.get_hatch()]
+    # the bounded histogram holds the other samples only: none of them at the runaway samples' last value 10
+    assert sum(p.get_height() for p in bounded) == N_SAMPLES - N_RUNAWAY
+    assert max(p.get_x() + p.get_width() for p in bounded) < 10.0
+    assert len(runaway) == 1 and runaway[0].get_height() == N_RUNAWAY
+    assert runaway[0].get_x() >= max(p.get_x() + p.get_width() for p in bounded)  # beyond every bounded value
+    plt.close(fig)
+
+
+def _branch() -> xr.Dataset:
+    speed = np.linspace(0.3, 1.0, 200)
+    rotor = 1.0 + np.sin(3 * speed)
+    stability = np.where((speed > 0.53) & (speed < 0.58), "unstable", "stable").astype(object)
+    # 300 bifurcations piled up in 0.53..0.58 and one alone at 0.9
+    rng = np.random.default_rng(0)
+    bif_speed = np.concatenate([0.53 + 0.05 * rng.random(300), [0.9]])
+    n = bif_speed.size
+    return xr.Dataset(
+        {
+            "speed": (("arc_length",), speed),
+            "rotor_max": (("arc_length",), rotor),
+            "stator_max": (("arc_length",), 0.2 * rotor),
+            "wing_max": (("arc_length",), np.full(speed.size, np.nan)),
+            "stability": (("arc_length",), stability),
+            "bifurcation_type": (("bifurcation",), np.array(["fold"] * (n - 1) + ["period-doubling"], dtype=object)),
+            "bifurcation_speed": (("bifurcation",), bif_speed),
+            "bifurcation_rotor_max": (("bifurcation",), 1.0 + np.sin(3 * bif_speed)),
+            "bifurcation_stator_max": (("bifurcation",), 0.2 * (1.0 + np.sin(3 * bif_speed))),
+            "bifurcation_wing_max": (("bifurcation",), np.full(n, np.nan)),
+        },
+        attrs={"formulation": "coupled", "harmonics": 20, "stability_method": "floquet"},
+    )
+
+
+def _overlay() -> xr.Dataset:
+    speed = np.linspace(0.3, 1.0, 50)
+    rotor = np.stack([1.0 + np.sin(3 * speed)] * 2)
+    return xr.Dataset(
+        {"rotor_max": (("direction", "speed"), rotor), "stator_max": (("direction", "speed"), 0.2 * rotor)},
+        coords={"direction": ["up", "down"], "speed": speed},
+    )
+
+
+def test_clusters_group_by_speed_gaps():
+    groups = clusters(np.array([0.5, 0.9, 0.5 + CLUSTER_SPEED_TOL / 2, 0.5 + CLUSTER_SPEED_TOL, 0.7]))
+    assert sorted(sorted(g.tolist()) for g in groups) == [[0, 2, 3], [1], [4]]
+
+
+def test_branch_thins_markers_and_draws_the_overlay_beneath():
+    fig = branch_figure(_branch(), overlay=_overlay())
+    assert_readable(fig)
+    ax = fig.axes[0]
+    lines = ax.get_lines()
+    markers = [ln for ln in lines if ln.get_marker() == "o" and ln.get_linestyle() == "None"]
+    assert len(markers) == 1 and len(markers[0].get_xdata()) <= math.ceil(0.05 / CLUSTER_SPEED_TOL) + 1
+    assert any("300" in t.get_text() for t in ax.texts) or "300" in _all_text(fig)  # how many they stand for
+    overlay = [ln for ln in lines if ln.get_marker() in (">", "<")]
+    branch = [ln for ln in lines if ln.get_linestyle() in ("-", "--")]
+    assert overlay and branch
+    assert max(ln.get_zorder() for ln in overlay) < min(ln.get_zorder() for ln in branch)
+    assert {ln.get_linestyle() for ln in branch} == {"-", "--"}  # stable and unstable both drawn
+    plt.close(fig)
+
+
+def _chirp_ramp() -> xr.Dataset:
+    dt, duration = 0.05, 3000.0
+    time = np.arange(0.0, duration, dt)
+    speed = 0.5 + 1.5 * time / duration
+    phase = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(time))])
+    rotor = (1.0 + (speed - 1.2) ** 2) * np.exp(1j * phase)
+    units = {"units": "h-units"}
+    return xr.Dataset(
+        {
+            "rotor_x": ("time", rotor.real, units),
+            "rotor_y": ("time", rotor.imag, units),
+            "stator_x": ("time", 0.1 * rotor.real, units),
+            "stator_y": ("time", 0.1 * rotor.imag, units),
+            "speed": ("time", speed, {"units": "omega_r"}),
+            "phase": ("time", phase, {"units": "rad"}),
+        },
+        coords={"time": ("time", time, {"units": "1/omega_r"})},
+        attrs={"formulation": "coupled", "profile": "linear 0.5 -> 2.0", "analysis": "speed ramp"},
+    )
+
+
+def test_ramp_waterfall():
+    fig = waterfall_figure(waterfall(_chirp_ramp(), max_frequency=3.0))
+    assert_readable(fig)
+    plt.close(fig)
+
+
+def test_envelope_legend_is_off_the_data(small_sweep):
+    fig = envelope_figure(envelope(_chirp_ramp()), sweep=small_sweep)
+    assert_readable(fig)
+    plt.close(fig)
