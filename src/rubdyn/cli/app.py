@@ -183,15 +183,24 @@ def modes(
 ) -> None:
     """Linear natural frequencies and damping ratios without contact.
 
-    w_n = |lambda| and w_d = Im(lambda) in omega/omega_r (Hz and rpm too with a [dimensional]
-    config), zeta = -Re(lambda)/|lambda|. Each conjugate pair is one row. "whirl" is the
-    direction of the rotor/stator motion in the mode: forward (with the shaft), backward, or
-    planar (every plane moves along a line: a wing mode, or the x or y mode of anisotropic
-    supports, rotor/stator stiffness_xy); "fwd" is the forward share of that motion (1 forward,
-    0 backward, 0.5 planar). An isotropic part has one forward and one backward mode at the same
-    frequency; without gyroscopic terms x and y modes only combine into whirl when they share a
-    frequency, so anisotropic supports, or the coupled wing (vertical only), give planar modes.
-    "dominant" is the DOF with the largest share of the mode's kinetic energy.
+    One row per mode (a conjugate eigenvalue pair lambda of the linear system; modes that are equal
+    in frequency, damping and whirl share a row). The columns:
+
+    \b
+      w_n/w_r   natural frequency |lambda| / omega_r
+      w_d/w_r   damped frequency Im(lambda) / omega_r
+      zeta      damping ratio -Re(lambda) / |lambda|
+      whirl     forward (with the shaft), backward, or planar (every plane moves along a line)
+      fwd       forward share of the rotor/stator motion: 1 forward, 0 backward, 0.5 planar
+      mult.     multiplicity: how many modes of equal w_n, zeta and whirl the row stands for
+      dominant  the DOF(s) with the largest share of the mode's kinetic energy
+      f_n Hz    natural frequency in Hz (with a [dimensional] config)
+      rpm       the shaft speed in rpm equal to that frequency (with a [dimensional] config)
+
+    Planar modes are wing modes, or the x and y modes of anisotropic supports (rotor/stator
+    stiffness_xy). An isotropic part has one forward and one backward mode at the same frequency;
+    without gyroscopic terms x and y modes only combine into whirl when they share a frequency, so
+    anisotropic supports, or the coupled wing (vertical only), give planar modes.
     """
     from rubdyn.model.system import modes as linear_modes
 
@@ -397,6 +406,8 @@ def sweep(
     if spectrum_plot is not None:
         save_figure(spectrum_map_figure({cfg.formulation: ds}, "rotor", str(ds.direction.values[0])), spectrum_plot)
         out.print(f"wrote {spectrum_plot}")
+    if out_path is None and plot is None and spectrum_plot is None:
+        err.print("nothing saved: give --out FILE.nc and/or --plot FILE.png to keep the results", highlight=False)
     if ds.attrs["interrupted"]:
         err.print("interrupted: the file holds the points finished so far")
         raise typer.Exit(130)
@@ -470,24 +481,65 @@ def study(
 
     signal.signal(signal.SIGTERM, _terminate)
     with _progress_bar() as progress:
-        bars = _Bars(progress)
-        bars.add("tasks", spec.n_tasks)
-        last = [None]
+        task = progress.add_task("tasks", total=spec.n_tasks, rate="")
+        first_done: list[int] = []  # tasks done before this run (known at the first report)
 
         def report(done: int, total: int) -> None:
-            if last[0] is None:
-                bars.progress.update(bars.tasks["tasks"], completed=done - 1)
-            last[0] = done
-            bars.advance("tasks", 1)
+            if not first_done:
+                first_done.append(done - 1)
+            progress.update(task, completed=done)
+            elapsed = progress.tasks[task].elapsed
+            if elapsed:
+                progress.update(task, rate=f"{(done - first_done[0]) / elapsed:.2f} tasks/s (this run)")
 
         summary = run_study(spec, out_path, scheduler=scheduler, workers=workers, overwrite=overwrite, progress=report)
+        done = summary["skipped"] + summary["run"]
+        progress.update(task, completed=done)
+        if not summary["run"]:
+            progress.update(task, rate="all done before this run")
     out.print(
         f"study: {summary['tasks']} tasks, {summary['skipped']} already done, {summary['run']} run "
         f"({summary['failed']} failed) in {summary['wall_s']:.1f} s; {summary['compute_s']:.1f} s of compute; store {out_path}"
     )
+    _study_results(out_path)
     if summary["interrupted"]:
         err.print("interrupted: run the same command again to resume")
         raise typer.Exit(130)
+
+
+def _study_results(store: Path) -> None:
+    """A short account of what a study store holds: regimes, the largest amplitude, runaway and failed tasks."""
+    import xarray as xr
+
+    from rubdyn.analysis.study import FAILED, NOT_DONE
+    from rubdyn.post.regimes import REGIMES
+
+    ds = xr.open_zarr(store, zarr_format=2)
+    regime = ds.regime.values
+    codes, counts = np.unique(regime, return_counts=True)
+    points = ", ".join(f"{REGIMES[int(c)]} {n}" for c, n in zip(codes, counts))
+    out.print(f"regimes over {regime.size} points: {points}", highlight=False, soft_wrap=True)
+    rotor = ds.rotor_max.values
+    if np.isfinite(rotor).any():
+        flat = int(np.nanargmax(rotor))
+        where = np.unravel_index(flat, rotor.shape)
+        at = ", ".join(
+            f"{dim} = {_fmt(ds[dim].values[i]) if ds[dim].dtype.kind == 'f' else ds[dim].values[i]}"
+            for dim, i in zip(ds.rotor_max.dims, where)
+            if dim in ds.coords
+        )
+        out.print(
+            f"largest bounded max |rotor|: {_fmt(float(rotor.flat[flat]))} ({at})", highlight=False, soft_wrap=True
+        )
+    status = ds.task_status.values
+    runaway_tasks = (regime == REGIMES.index("runaway")).reshape(status.size, -1).any(axis=1)
+    out.print(
+        f"runaway (unbounded, dry whip): {int(runaway_tasks.sum())} of {status.size} tasks; "
+        f"failed tasks: {int((status == FAILED).sum())}; not run: {int((status == NOT_DONE).sum())}",
+        highlight=False,
+        soft_wrap=True,
+    )
+    out.print(f"results in {store} (draw them with: rubdyn plot-study {store})", highlight=False, soft_wrap=True)
 
 
 @app.command("plot-study")

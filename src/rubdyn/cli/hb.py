@@ -129,7 +129,8 @@ def hb(
 
     from rubdyn.hb.continuation import continuation
 
-    with err.status("following the branch (the first run compiles the solver, ~20 s)"):
+    err.print("following the branch (the first run compiles the solver, ~20 s)")
+    with _BranchProgress(start, stop) as progress:
         ds = continuation(
             cfg,
             start,
@@ -142,6 +143,7 @@ def hb(
             ds_max=ds_max,
             max_points=max_points,
             check_harmonics=check_harmonics,
+            progress=progress.report,
         )
     out.print(_summary(ds))
     if out_path is not None:
@@ -162,6 +164,56 @@ def hb(
         )
         if ds.attrs["stop_kind"] in NUMERICAL_FAILURES:
             raise typer.Exit(1)
+
+
+class _BranchProgress:
+    """Rich progress of `rubdyn.hb.continuation.continuation` on stderr: the branch, then its stability.
+
+    The branch bar is the share of the speed range --start..--stop reached so
+    far (a branch that folds back stays where its farthest point was), with
+    the speed, the points and the folds found; the stability bar counts the
+    points whose Floquet multipliers are done.
+    """
+
+    def __init__(self, start: float, stop: float):
+        from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn, TimeElapsedColumn
+
+        self.start, self.span = start, stop - start
+        self.progress = Progress(
+            TextColumn("{task.description}"),
+            BarColumn(),
+            TaskProgressColumn(),
+            TextColumn("{task.fields[info]}"),
+            TimeElapsedColumn(),
+            console=err,
+            transient=False,
+        )
+        self.tasks: dict[str, int] = {}
+        self.reached = 0.0
+
+    def __enter__(self):
+        self.progress.__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        return self.progress.__exit__(*exc)
+
+    def report(self, stage: str, done: int, total: int, speed: float, found: int) -> None:
+        """The ``progress`` callback of `continuation`."""
+        if stage == "branch":
+            self.reached = max(self.reached, min(1.0, (speed - self.start) / self.span))
+            completed, of = self.reached, 1.0
+            info = f"speed {speed:.4f}, {done} points, {found} folds"
+        else:
+            completed, of = done, total
+            info = f"{done}/{total} points, {found} stability changes"
+        if stage not in self.tasks:
+            self.tasks[stage] = self.progress.add_task(STAGE_NAMES.get(stage, stage), total=of, info="")
+        self.progress.update(self.tasks[stage], completed=completed, total=of, info=info)
+
+
+#: the bar label of each stage of the continuation's progress
+STAGE_NAMES = {"branch": "branch", "stability": "stability"}
 
 
 def _read_overlay(path: Path):

@@ -37,6 +37,7 @@ from __future__ import annotations
 import math
 import time as _time
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -437,10 +438,12 @@ def follow(
     tol: float = 1e-10,
     max_iter: int = 12,
     iterations0: int = 0,
+    on_point: Callable[[Branch], None] | None = None,
 ) -> Branch:
     """Follow the branch from the solution ``z0`` with tangent ``t0`` until a stop criterion holds.
 
-    ``amplitude_of(z)`` gives the amplitude checked by ``amplitude``. A point
+    ``amplitude_of(z)`` gives the amplitude checked by ``amplitude``;
+    ``on_point(branch)`` is called after every accepted point (progress display). A point
     past an end of ``window`` is replaced by the solution at that end
     (fixed-speed corrector from the interpolated chord) and ends the branch.
     """
@@ -514,6 +517,8 @@ def follow(
                 br.tangents.append(oriented_tangent(land.jacobian, t, sign))
                 br.iterations.append(land.iterations)
                 br.steps.append(float(np.linalg.norm(land.z - z)))
+                if on_point is not None:
+                    on_point(br)
                 where = "the stop speed" if kind == "stop" else "the start speed (the branch turned back)"
                 br.stop_reason = f"reached {where} {end:g}"
             else:
@@ -529,6 +534,8 @@ def follow(
         ds = rule.accepted(ds, res.iterations, turn, float(np.abs(res.z).max()))
         z, t = res.z, t_new
         corner_tried = False
+        if on_point is not None:
+            on_point(br)
 
 
 def _through_corner(problem, z_from, z, t, sign, corrector, rule, tol, max_iter):
@@ -584,6 +591,7 @@ def continuation(
     tol: float = 1e-10,
     guess=None,
     check_harmonics: bool = False,
+    progress: Callable[[str, int, int, float, int], None] | None = None,
 ) -> xr.Dataset:
     """The periodic response branch from ``start`` to ``stop`` (``Omega/omega_r``) by HB and pseudo-arclength.
 
@@ -599,7 +607,12 @@ def continuation(
     `rubdyn.hb.problem.make_problem`. ``stability``: ``"floquet"`` (monodromy
     matrix), ``"hill"`` or ``"none"``. ``check_harmonics`` re-solves every
     point with twice the harmonics and stores the change of the max
-    amplitudes (`add_harmonic_check`).
+    amplitudes (`add_harmonic_check`). ``progress(stage, done, total, speed,
+    found)``, if given, is called as the work goes on: stage ``"branch"``
+    after each accepted point (``done`` points of at most ``total``, at
+    ``speed``, ``found`` folds so far: sign changes of the speed tangent),
+    then stage ``"stability"`` after the multipliers of each point
+    (``found``: changes of the stability label so far). It changes no result.
 
     Returns the branch Dataset along ``arc_length``: ``speed``, the Fourier
     coefficients, max amplitudes, contact fraction and number of contact
@@ -672,8 +685,11 @@ def continuation(
         amplitude_of=lambda z: float(np.abs(z[:-1]).max() * sp.q_scale),
         tol=tol,
         iterations0=first.iterations,
+        on_point=None
+        if progress is None
+        else lambda b: progress("branch", len(b.points), max_points, b.points[-1][-1], _folds(b)),
     )
-    out = branch_dataset(cfg, sp, br, stability, settings=settings, t_begin=t_begin)
+    out = branch_dataset(cfg, sp, br, stability, settings=settings, t_begin=t_begin, progress=progress)
     if check_harmonics and out.sizes["arc_length"]:
         add_harmonic_check(out, problem, tol=tol, tangents=br.tangents)
         out.attrs["wall_time_s"] = _time.perf_counter() - t_begin
@@ -714,10 +730,26 @@ MEASURE_NAMES = {
 BIFURCATION_KINDS = (_stab.FOLD, _stab.BRANCH_POINT, _stab.PERIOD_DOUBLING, _stab.NEIMARK_SACKER)
 
 
+def _folds(br: Branch) -> int:
+    """Sign changes of the speed component of the tangent along the branch so far (folds, for progress)."""
+    signs = np.sign([t[-1] for t in br.tangents])
+    signs = signs[signs != 0]
+    return int(np.count_nonzero(signs[1:] != signs[:-1]))
+
+
 def branch_dataset(
-    cfg: Config, sp: SpeedProblem, br: Branch, method: str, *, settings: dict, t_begin: float
+    cfg: Config,
+    sp: SpeedProblem,
+    br: Branch,
+    method: str,
+    *,
+    settings: dict,
+    t_begin: float,
+    progress: Callable[[str, int, int, float, int], None] | None = None,
 ) -> xr.Dataset:
-    """The branch Dataset of raw continuation output: measures, stability, bifurcations, provenance."""
+    """The branch Dataset of raw continuation output: measures, stability, bifurcations, provenance.
+
+    ``progress``: see `continuation` (stage ``"stability"``)."""
     problem = sp.hb
     n, H, m = problem.n_dof, problem.basis.harmonics, problem.system.n_state
     n_pts = len(br.points)
@@ -733,11 +765,17 @@ def branch_dataset(
     t_stab = _time.perf_counter()
     mult = np.full((n_pts, m), complex(math.nan, math.nan))
     if method != "none":
+        changes, previous = 0, None
         for i, Q in enumerate(Qs):
             try:
                 mult[i] = _stab.floquet_multipliers(problem, Q, speeds[i], method=method)
             except (np.linalg.LinAlgError, ValueError, FloatingPointError):
                 pass
+            if progress is not None:
+                current = _stab.label(mult[i])
+                changes += previous is not None and current != previous
+                previous = current
+                progress("stability", i + 1, n_pts, float(speeds[i]), int(changes))
     t_stab = _time.perf_counter() - t_stab
     with np.errstate(divide="ignore", invalid="ignore"):
         expo = np.log(mult) * (speeds[:, None] / (2.0 * np.pi)) if n_pts else np.zeros((0, m), complex)
