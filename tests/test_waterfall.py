@@ -232,7 +232,7 @@ def test_figures_draw_and_save(tmp_path) -> None:
     wf = waterfall(ds, max_frequency=4.0)
     fig = waterfall_figure(wf, orders=(1, -1, 2))
     ax = fig.axes[0]
-    assert "whirl frequency" in ax.get_xlabel() and ax.get_ylabel().startswith("Omega / omega_r")
+    assert "whirl frequency" in ax.get_xlabel() and ax.get_ylabel().startswith("Omega/omega_r at the window centre")
     texts = {t.get_text() for t in ax.texts}
     assert {"1x", "-1x", "2x", "forward whirl", "backward whirl"} <= texts
     assert "coupled" in ax.get_title() and ATTRS["profile"] in ax.get_title()
@@ -245,7 +245,7 @@ def test_figures_draw_and_save(tmp_path) -> None:
         "max |stator| [h-units]",
         "max |wing| [h-units]",
     ]
-    assert fig.axes[-1].get_xlabel() == "Omega / omega_r (instantaneous)"
+    assert fig.axes[-1].get_xlabel() == "instantaneous speed Omega/omega_r [-]"
     labels = [line.get_label() for line in fig.axes[0].get_lines()]
     assert "sweep up" in labels and "sweep down" in labels
     path = save_figure(fig, tmp_path / "envelope.png")
