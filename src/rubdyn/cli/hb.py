@@ -130,7 +130,7 @@ def hb(
     small systems.
     """
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    from rubdyn.hb.continuation import continuation
+    from rubdyn.hb.continuation import check_arguments, continuation
 
     check_outputs(out_path, plot=plot)
     cfg = load(config, formulation)
@@ -140,7 +140,19 @@ def hb(
     first, last = (low, high) if direction is BranchDirection.up else (high, low)
     sweep = _read_overlay(overlay) if overlay is not None else None
 
-    with err.status("following the branch (the first run compiles the solver, ~20 s)"):
+    first_step = min(0.01, ds_max)  # the first arc-length step
+    check_arguments(
+        first,
+        last,
+        harmonics=harmonics,
+        samples=samples,
+        stability=stability.value,
+        ds_max=ds_max,
+        max_points=max_points,
+        ds=first_step,
+    )
+    err.print("following the branch (the first run compiles the solver, ~20 s)")
+    with _BranchProgress(first, last) as progress:
         ds = continuation(
             cfg,
             first,
@@ -149,10 +161,11 @@ def hb(
             samples=samples,
             quadrature=quadrature.value,
             stability=stability.value,
-            ds=min(0.01, ds_max),
+            ds=first_step,
             ds_max=ds_max,
             max_points=max_points,
             check_harmonics=check_harmonics,
+            progress=progress.report,
         )
     out.print(_summary(ds))
     if out_path is not None:
@@ -173,6 +186,56 @@ def hb(
         )
         if ds.attrs["stop_kind"] in EARLY_ENDS:
             raise typer.Exit(EXIT_ENDED_EARLY)
+
+
+class _BranchProgress:
+    """Rich progress of `rubdyn.hb.continuation.continuation` on stderr: the branch, then its stability.
+
+    The branch bar is the share of the speed range --start..--stop reached so
+    far (a branch that folds back stays where its farthest point was), with
+    the speed, the points and the folds found; the stability bar counts the
+    points whose Floquet multipliers are done.
+    """
+
+    def __init__(self, start: float, stop: float):
+        from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn, TimeElapsedColumn
+
+        self.start, self.span = start, stop - start
+        self.progress = Progress(
+            TextColumn("{task.description}"),
+            BarColumn(),
+            TaskProgressColumn(),
+            TextColumn("{task.fields[info]}"),
+            TimeElapsedColumn(),
+            console=err,
+            transient=False,
+        )
+        self.tasks: dict[str, int] = {}
+        self.reached = 0.0
+
+    def __enter__(self):
+        self.progress.__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        return self.progress.__exit__(*exc)
+
+    def report(self, stage: str, done: int, total: int, speed: float, found: int) -> None:
+        """The ``progress`` callback of `continuation`."""
+        if stage == "branch":
+            self.reached = max(self.reached, min(1.0, (speed - self.start) / self.span))
+            completed, of = self.reached, 1.0
+            info = f"speed {speed:.4f}, {done} points, {found} folds"
+        else:
+            completed, of = done, total
+            info = f"{done}/{total} points, {found} stability changes"
+        if stage not in self.tasks:
+            self.tasks[stage] = self.progress.add_task(STAGE_NAMES.get(stage, stage), total=of, info="")
+        self.progress.update(self.tasks[stage], completed=completed, total=of, info=info)
+
+
+#: the bar label of each stage of the continuation's progress
+STAGE_NAMES = {"branch": "branch", "stability": "stability"}
 
 
 def _read_overlay(path: Path):

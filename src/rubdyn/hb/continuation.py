@@ -37,6 +37,7 @@ from __future__ import annotations
 import math
 import time as _time
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -438,10 +439,12 @@ def follow(
     tol: float = 1e-10,
     max_iter: int = 12,
     iterations0: int = 0,
+    on_point: Callable[[Branch], None] | None = None,
 ) -> Branch:
     """Follow the branch from the solution ``z0`` with tangent ``t0`` until a stop criterion holds.
 
-    ``amplitude_of(z)`` gives the amplitude checked by ``amplitude``. A point
+    ``amplitude_of(z)`` gives the amplitude checked by ``amplitude``;
+    ``on_point(branch)`` is called after every accepted point (progress display). A point
     past an end of ``window`` is replaced by the solution at that end
     (fixed-speed corrector from the interpolated chord) and ends the branch.
     """
@@ -515,6 +518,8 @@ def follow(
                 br.tangents.append(oriented_tangent(land.jacobian, t, sign))
                 br.iterations.append(land.iterations)
                 br.steps.append(float(np.linalg.norm(land.z - z)))
+                if on_point is not None:
+                    on_point(br)
                 where = "the stop speed" if kind == "stop" else "the start speed (the branch turned back)"
                 br.stop_reason = f"reached {where} {end:g}"
             else:
@@ -530,6 +535,8 @@ def follow(
         ds = rule.accepted(ds, res.iterations, turn, float(np.abs(res.z).max()))
         z, t = res.z, t_new
         corner_tried = False
+        if on_point is not None:
+            on_point(br)
 
 
 def _through_corner(problem, z_from, z, t, sign, corrector, rule, tol, max_iter):
@@ -568,50 +575,25 @@ def _through_corner(problem, z_from, z, t, sign, corrector, rule, tol, max_iter)
 # --------------------------------------------------------------------------
 
 
-def continuation(
-    cfg: Config,
-    start: float = 0.2,
-    stop: float = 2.0,
+def check_arguments(
+    start: float,
+    stop: float,
     *,
     harmonics: int = _hb.DEFAULT_HARMONICS,
     samples: int | None = None,
-    quadrature: str = "events",
     stability: str = "floquet",
+    predictor: str = "tangent",
     ds: float = 0.01,
     ds_min: float = 1e-6,
     ds_max: float = 0.25,
     max_points: int = 5000,
-    predictor: str = "tangent",
     tol: float = 1e-10,
-    guess=None,
-    check_harmonics: bool = False,
-) -> xr.Dataset:
-    """The periodic response branch from ``start`` to ``stop`` (``Omega/omega_r``) by HB and pseudo-arclength.
+) -> tuple[float, float]:
+    """Check the arguments of `continuation` before any work; returns the start and stop speeds.
 
-    The first point is solved at ``start`` (``guess``: coefficients or an HB
-    Dataset; default the linear response, with a contact homotopy if
-    needed), then the branch is followed, folds included, until it leaves
-    ``[start, stop]`` (landing exactly on the end it passes), its amplitude
-    passes ``solver.runaway_amplitude``, ``max_points`` are reached or the
-    step falls below ``ds_min``. ``ds``, ``ds_min``, ``ds_max`` bound the
-    arc-length step in the scaled unknowns (lengths / clearance, speed); the
-    largest step grows in proportion to the orbit once coefficients exceed
-    one clearance. ``harmonics``, ``samples``, ``quadrature``: see
-    `rubdyn.hb.problem.make_problem`. ``stability``: ``"floquet"`` (monodromy
-    matrix), ``"hill"`` or ``"none"``. ``check_harmonics`` re-solves every
-    point with twice the harmonics and stores the change of the max
-    amplitudes (`add_harmonic_check`).
-
-    Returns the branch Dataset along ``arc_length``: ``speed``, the Fourier
-    coefficients, max amplitudes, contact fraction and number of contact
-    arcs, Floquet multipliers and exponents, the stability label, the speed
-    component of the tangent, and the bifurcations on the ``bifurcation``
-    dimension; the attributes hold the settings, ``stop_reason`` (why) and
-    ``stop_speed`` (where it ended). Multithreaded BLAS slows the many small
-    dense solves down; ``OPENBLAS_NUM_THREADS=1`` is best.
+    Raises `ConfigError` naming the argument; a caller that shows progress
+    (the CLI) calls it first, so bad input never follows a progress line.
     """
-    cfg = as_config(cfg)
-    t_begin = _time.perf_counter()
     w0 = check_speed(start, "start")
     w1 = check_speed(stop, "stop")
     if w0 == w1:
@@ -631,6 +613,72 @@ def continuation(
         raise ConfigError(f"max_points must be an integer >= 2, got {shown(max_points)}", "max_points")
     _hb.check_harmonics(harmonics)
     _hb.fourier_basis(harmonics, samples)  # checks samples against harmonics before any work
+    return w0, w1
+
+
+def continuation(
+    cfg: Config,
+    start: float = 0.2,
+    stop: float = 2.0,
+    *,
+    harmonics: int = _hb.DEFAULT_HARMONICS,
+    samples: int | None = None,
+    quadrature: str = "events",
+    stability: str = "floquet",
+    ds: float = 0.01,
+    ds_min: float = 1e-6,
+    ds_max: float = 0.25,
+    max_points: int = 5000,
+    predictor: str = "tangent",
+    tol: float = 1e-10,
+    guess=None,
+    check_harmonics: bool = False,
+    progress: Callable[[str, int, int, float, int], None] | None = None,
+) -> xr.Dataset:
+    """The periodic response branch from ``start`` to ``stop`` (``Omega/omega_r``) by HB and pseudo-arclength.
+
+    The first point is solved at ``start`` (``guess``: coefficients or an HB
+    Dataset; default the linear response, with a contact homotopy if
+    needed), then the branch is followed, folds included, until it leaves
+    ``[start, stop]`` (landing exactly on the end it passes), its amplitude
+    passes ``solver.runaway_amplitude``, ``max_points`` are reached or the
+    step falls below ``ds_min``. ``ds``, ``ds_min``, ``ds_max`` bound the
+    arc-length step in the scaled unknowns (lengths / clearance, speed); the
+    largest step grows in proportion to the orbit once coefficients exceed
+    one clearance. ``harmonics``, ``samples``, ``quadrature``: see
+    `rubdyn.hb.problem.make_problem`. ``stability``: ``"floquet"`` (monodromy
+    matrix), ``"hill"`` or ``"none"``. ``check_harmonics`` re-solves every
+    point with twice the harmonics and stores the change of the max
+    amplitudes (`add_harmonic_check`). ``progress(stage, done, total, speed,
+    found)``, if given, is called as the work goes on: stage ``"branch"``
+    after each accepted point (``done`` points of at most ``total``, at
+    ``speed``, ``found`` folds so far: sign changes of the speed tangent),
+    then stage ``"stability"`` after the multipliers of each point
+    (``found``: changes of the stability label so far). It changes no result.
+
+    Returns the branch Dataset along ``arc_length``: ``speed``, the Fourier
+    coefficients, max amplitudes, contact fraction and number of contact
+    arcs, Floquet multipliers and exponents, the stability label, the speed
+    component of the tangent, and the bifurcations on the ``bifurcation``
+    dimension; the attributes hold the settings, ``stop_reason`` (why) and
+    ``stop_speed`` (where it ended). Multithreaded BLAS slows the many small
+    dense solves down; ``OPENBLAS_NUM_THREADS=1`` is best.
+    """
+    cfg = as_config(cfg)
+    t_begin = _time.perf_counter()
+    w0, w1 = check_arguments(
+        start,
+        stop,
+        harmonics=harmonics,
+        samples=samples,
+        stability=stability,
+        predictor=predictor,
+        ds=ds,
+        ds_min=ds_min,
+        ds_max=ds_max,
+        max_points=max_points,
+        tol=tol,
+    )
     problem = _hb.make_problem(cfg, harmonics, samples, quadrature=quadrature)
     guess = _hb.as_guess(problem, guess)
     first, how = _hb.solve(problem, w0, guess, tol=tol)
@@ -676,8 +724,11 @@ def continuation(
         amplitude_of=lambda z: float(np.abs(z[:-1]).max() * sp.q_scale),
         tol=tol,
         iterations0=first.iterations,
+        on_point=None
+        if progress is None
+        else lambda b: progress("branch", len(b.points), max_points, b.points[-1][-1], _folds(b)),
     )
-    out = branch_dataset(cfg, sp, br, stability, settings=settings, t_begin=t_begin)
+    out = branch_dataset(cfg, sp, br, stability, settings=settings, t_begin=t_begin, progress=progress)
     if check_harmonics and out.sizes["arc_length"]:
         add_harmonic_check(out, problem, tol=tol, tangents=br.tangents)
         out.attrs["wall_time_s"] = _time.perf_counter() - t_begin
@@ -718,10 +769,26 @@ MEASURE_NAMES = {
 BIFURCATION_KINDS = (_stab.FOLD, _stab.BRANCH_POINT, _stab.PERIOD_DOUBLING, _stab.NEIMARK_SACKER)
 
 
+def _folds(br: Branch) -> int:
+    """Sign changes of the speed component of the tangent along the branch so far (folds, for progress)."""
+    signs = np.sign([t[-1] for t in br.tangents])
+    signs = signs[signs != 0]
+    return int(np.count_nonzero(signs[1:] != signs[:-1]))
+
+
 def branch_dataset(
-    cfg: Config, sp: SpeedProblem, br: Branch, method: str, *, settings: dict, t_begin: float
+    cfg: Config,
+    sp: SpeedProblem,
+    br: Branch,
+    method: str,
+    *,
+    settings: dict,
+    t_begin: float,
+    progress: Callable[[str, int, int, float, int], None] | None = None,
 ) -> xr.Dataset:
-    """The branch Dataset of raw continuation output: measures, stability, bifurcations, provenance."""
+    """The branch Dataset of raw continuation output: measures, stability, bifurcations, provenance.
+
+    ``progress``: see `continuation` (stage ``"stability"``)."""
     problem = sp.hb
     n, H, m = problem.n_dof, problem.basis.harmonics, problem.system.n_state
     n_pts = len(br.points)
@@ -737,11 +804,17 @@ def branch_dataset(
     t_stab = _time.perf_counter()
     mult = np.full((n_pts, m), complex(math.nan, math.nan))
     if method != "none":
+        changes, previous = 0, None
         for i, Q in enumerate(Qs):
             try:
                 mult[i] = _stab.floquet_multipliers(problem, Q, speeds[i], method=method)
             except (np.linalg.LinAlgError, ValueError, FloatingPointError):
                 pass
+            if progress is not None:
+                current = _stab.label(mult[i])
+                changes += previous is not None and current != previous
+                previous = current
+                progress("stability", i + 1, n_pts, float(speeds[i]), int(changes))
     t_stab = _time.perf_counter() - t_stab
     with np.errstate(divide="ignore", invalid="ignore"):
         expo = np.log(mult) * (speeds[:, None] / (2.0 * np.pi)) if n_pts else np.zeros((0, m), complex)
