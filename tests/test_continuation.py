@@ -337,7 +337,7 @@ def test_harmonic_check_reports_changes():
         (dict(start=1.0, stop=1.0), "differ"),
         (dict(start=-1.0), "start"),
         (dict(stop=math.nan), "stop"),
-        (dict(ds=1.0, ds_max=0.1), r"ds must be within \\[ds_min, ds_max\\]"),
+        (dict(ds=1.0, ds_max=0.1), r"ds must be within \[ds_min, ds_max\]"),
         (dict(ds_max=-1.0), "ds_max"),
         (dict(predictor="quadratic"), "predictor"),
         (dict(stability="energy"), "stability"),
