@@ -56,7 +56,7 @@ def test_every_figure_is_written(reproduction) -> None:
         names += [f"fig3_wing_amplitude_{conv}", f"fig6_rotor_spectrum_map_{conv}", f"fig7_stator_spectrum_map_{conv}"]
         names += [f"sweep_{f}_{conv}" for f in FORMULATIONS]
         names += [f"sweep_{f}_{conv}_anisotropic" for f in ("coupled", "rotor-stator")]
-    names += [f"fig{k}_{part}_orbits_{f}_paper" for k, part in ((4, "rotor"), (5, "stator")) for f in FORMULATIONS]
+    names += [f"fig4_orbits_{f}_paper" for f in FORMULATIONS]
     for name in names:
         for suffix in (".png", ".pdf"):
             path = reproduction / f"{name}{suffix}"

@@ -782,7 +782,8 @@ def report_text(runs: dict, step: float, quick: bool) -> str:
         "## Files",
         "",
         "- `fig3_wing_amplitude_<convention>`: max |wing| and max |rotor| against speed, every formulation, up (solid) and down (dashed).",
-        "- `fig4_rotor_orbits_<formulation>_paper`, `fig5_stator_orbits_...`: orbits at 0.4, 0.5, ..., 2.0 with phase-0 points "
+        "- `fig4_orbits_<formulation>_paper`: rotor (blue) and stator (green) orbits overlaid at 0.4, 0.5, ..., 2.0, "
+        "with the phase-0 points and the clearance circle, like the paper's Figs. 4-5 "
         "(paper damping convention; the modal-convention orbits are in `data/orbits_*_modal.nc`).",
         "- `fig6_rotor_spectrum_map_<convention>`, `fig7_stator_spectrum_map_<convention>`: full-spectrum maps over speed.",
         "- `sweep_<formulation>_<convention>`: up/down amplitudes, contact fraction and regime strip;"
@@ -811,8 +812,7 @@ def write_outputs(runs: dict, out_dir: str | Path, step: float, quick: bool) -> 
             continue
         written.append(write_netcdf(orbits, data / f"orbits_{tag}.nc"))
         if key[1] == CONVENTIONS[0]:
-            written += _save(orbit_grid_figure(orbits, "up", "rotor"), out / f"fig4_rotor_orbits_{tag}")
-            written += _save(orbit_grid_figure(orbits, "up", "stator"), out / f"fig5_stator_orbits_{tag}")
+            written += _save(orbit_grid_figure(orbits, "up", "both"), out / f"fig4_orbits_{tag}")
     for convention in CONVENTIONS:
         written += _save(fig3_figure(runs, convention), out / f"fig3_wing_amplitude_{convention}")
         maps = {f: runs[(f, convention)][0] for f in FORMULATIONS}

@@ -463,16 +463,16 @@ def reproduce(
         float | None, typer.Option(help="Speed step (default 0.01; the paper's is 0.001).", show_default=False)
     ] = None,
     quick: Annotated[
-        bool, typer.Option("--quick", help="Coarse grid and short windows: a smoke run in well under a minute.")
+        bool, typer.Option("--quick", help="Coarse grid and short windows: a smoke run, not for conclusions.")
     ] = False,
 ) -> None:
     """Regenerate the paper's figures 3-7 and check its claims, from the built-in Table 1 defaults.
 
     For the paper, coupled and rotor-stator formulations and both stator damping conventions:
     up/down sweeps over 0.2..2.0 with full spectra and orbit grids at 0.4, 0.5, ..., 2.0. Writes
-    PNG and PDF figures, the NetCDF data behind each (data/), and report.md comparing the paper's
-    statements (wing peak near 0.75, no-wing maximum near 1.2, wider contact range with the wing,
-    no new nonlinear behaviour) with what rubdyn finds.
+    PNG and PDF figures, the NetCDF data behind each (data/), and report.md: one verdict per
+    statement of the paper (reproduced, differs, contradicted, not testable in the paper's model)
+    with the measured numbers and the reason; a maximum next to a runaway band says UNBOUNDED.
     """
     from rubdyn.analysis.reproduce import reproduce as run
     from rubdyn.io import check_output_path
