@@ -290,3 +290,14 @@ def test_plot_study_on_a_damaged_store_is_one_line(tmp_path: Path) -> None:
     assert res.returncode == 2, res.stderr
     lines = [line for line in res.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and "damaged" in lines[0] and "repair" in lines[0]
+
+
+def test_hb_at_an_undamped_resonance_is_a_result_not_a_crash(tmp_path: Path, cli) -> None:
+    """The linear guess of harmonic balance is singular at an undamped natural frequency: the branch
+    starts from the zero guess and says why it found no solution (exit 1), never an internal error."""
+    config = tmp_path / "undamped.toml"
+    config.write_text("[rotor]\nzeta = 0.0\n")
+    res = cli("hb", config, "--formulation", "rotor-stator", "--start", "1.0", "--stop", "1.2", "--harmonics", "5")
+    assert "internal error" not in res.stderr and "LinAlgError" not in res.stderr + res.stdout
+    assert res.returncode == 1, res.stderr
+    assert "no periodic solution found at the start speed 1" in " ".join(res.stdout.split())

@@ -264,3 +264,23 @@ def write_text(text: str, path: str | Path) -> Path:
     with atomic_write(target) as tmp:
         tmp.write_text(text, encoding="utf-8")
     return target
+
+
+def check_sweep_dataset(ds: xr.Dataset, source: str = "overlay") -> xr.Dataset:
+    """``ds`` if it is a sweep Dataset (``rotor_max`` over ``direction`` and ``speed``, as `rubdyn.sweep`
+    writes it), else `ConfigError` naming ``source``. The one check of every sweep overlay."""
+    if "rotor_max" not in ds or not {"direction", "speed"} <= set(ds["rotor_max"].dims):
+        raise ConfigError(f"{source}: not a sweep dataset (needs rotor_max over 'direction' and 'speed')")
+    return ds
+
+
+def read_sweep(path: str | Path, option: str = "--overlay") -> xr.Dataset:
+    """A sweep written by ``rubdyn sweep`` read from ``path``, checked with `check_sweep_dataset`."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{option}: {path}: file not found")
+    try:
+        ds = xr.open_dataset(path, engine="h5netcdf").load()
+    except Exception as exc:  # noqa: BLE001 - h5py/h5netcdf raise many kinds for a file that is not NetCDF
+        raise ConfigError(f"{option}: {path}: not a NetCDF file ({type(exc).__name__})") from None
+    return check_sweep_dataset(ds, f"{option}: {path}")

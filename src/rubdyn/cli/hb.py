@@ -131,6 +131,7 @@ def hb(
     """
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from rubdyn.hb.continuation import check_arguments, continuation
+    from rubdyn.io import read_sweep
 
     check_outputs(out_path, plot=plot)
     cfg = load(config, formulation)
@@ -138,7 +139,7 @@ def hb(
     if high < low:
         raise ConfigError(f"--stop ({stop:g}) must be > --start ({start:g}); --direction down runs downwards")
     first, last = (low, high) if direction is BranchDirection.up else (high, low)
-    sweep = _read_overlay(overlay) if overlay is not None else None
+    sweep = read_sweep(overlay) if overlay is not None else None
 
     first_step = min(0.01, ds_max)  # the first arc-length step
     check_arguments(
@@ -236,23 +237,6 @@ class _BranchProgress:
 
 #: the bar label of each stage of the continuation's progress
 STAGE_NAMES = {"branch": "branch", "stability": "stability"}
-
-
-def _read_overlay(path: Path):
-    import xarray as xr
-
-    from rubdyn.plots.branch import check_sweep
-
-    if not path.is_file():
-        raise ConfigError(f"--overlay: {path}: file not found")
-    try:
-        ds = xr.open_dataset(path, engine="h5netcdf").load()
-    except Exception as exc:  # h5py/h5netcdf raise many kinds for a file that is not NetCDF
-        raise ConfigError(f"--overlay: {path}: not a NetCDF file ({type(exc).__name__})") from None
-    try:
-        return check_sweep(ds)
-    except ConfigError as exc:
-        raise ConfigError(f"--overlay: {path}: {str(exc).removeprefix('overlay: ')}") from None
 
 
 def _summary(ds):

@@ -115,13 +115,12 @@ def ramp(
     A run that ran away or failed keeps its record up to that time and exits 1. Example:
     rubdyn ramp CONFIG --profile linear --start 2.0 --stop 0.2 --rate 0.001 --out ramp.nc --plot waterfall.png
     """
-    import xarray as xr
 
     from rubdyn.analysis.ramp import normalised_fields, read_table_csv
     from rubdyn.analysis.ramp import ramp as run
     from rubdyn.config.schema import ramp_profile
     from rubdyn.config.units import speed_to_rpm
-    from rubdyn.io import write_netcdf
+    from rubdyn.io import read_sweep, write_netcdf
     from rubdyn.plots.ramp import envelope_figure, waterfall_figure
     from rubdyn.plots.style import save_figure
     from rubdyn.post.waterfall import envelope, waterfall
@@ -143,11 +142,7 @@ def ramp(
     prof = ramp_profile(str(table) if table is not None else "ramp", **fields)
     sweep_ds = None
     if overlay is not None:
-        if not overlay.is_file():
-            raise ConfigError(f"{overlay}: sweep file not found")
-        sweep_ds = xr.open_dataset(overlay, engine="h5netcdf").load()
-        if "rotor_max" not in sweep_ds or "direction" not in sweep_ds.dims:
-            raise ConfigError(f"{overlay}: not a rubdyn sweep file (no rotor_max over direction)")
+        sweep_ds = read_sweep(overlay)
     with progress_bar() as progress:
         task = progress.add_task(f"{cfg.formulation} ramp {prof.describe()}", total=1000, rate="")
         ds = run(cfg, prof, dt=dt, settle=settle, progress=lambda f: progress.update(task, completed=round(1000 * f)))

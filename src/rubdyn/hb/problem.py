@@ -573,11 +573,16 @@ class HarmonicBalance:
         return max(max(terms), 1e-300)
 
     def linear_guess(self, omega: float) -> np.ndarray:
-        """Coefficients of the no-contact steady response (`rubdyn.model.system.linear_response`)."""
-        X = model.linear_response(self.cfg, omega, self.system)
+        """Coefficients of the no-contact steady response (`rubdyn.model.system.linear_response`).
+
+        At an undamped natural frequency there is none (the dynamic stiffness is
+        singular): the guess is then zero, the HB counterpart of a start from rest.
+        """
         Q = np.zeros((self.n_dof, self.basis.size))
-        Q[:, 1] = X.real  # Re(X e^{i theta}) = Re X cos - Im X sin
-        Q[:, 2] = -X.imag
+        X = model.linear_response(self.cfg, omega, self.system, finite=True)
+        if X is not None:
+            Q[:, 1] = X.real  # Re(X e^{i theta}) = Re X cos - Im X sin
+            Q[:, 2] = -X.imag
         return Q
 
     def with_harmonics(self, harmonics: int, samples: int | None = None) -> HarmonicBalance:

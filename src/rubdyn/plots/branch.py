@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from rubdyn.errors import ConfigError
+from rubdyn.io import check_sweep_dataset
 from rubdyn.plots.style import ROTOR, SPEED_LABEL, STATOR, WING, pyplot
 
 BODIES = (("rotor_max", "max |rotor|", ROTOR), ("stator_max", "max |stator|", STATOR), ("wing_max", "max |wing|", WING))
@@ -49,13 +49,6 @@ def _runs(labels: np.ndarray) -> list[tuple[int, int, str]]:
     return runs
 
 
-def check_sweep(ds: xr.Dataset) -> xr.Dataset:
-    """A sweep Dataset usable as an overlay (``rotor_max`` on a ``speed`` dimension), or `ConfigError`."""
-    if "rotor_max" not in ds or "speed" not in ds["rotor_max"].dims:
-        raise ConfigError("overlay: not a sweep dataset (needs a variable rotor_max on a 'speed' dimension)")
-    return ds
-
-
 def branch_figure(ds: xr.Dataset, overlay: xr.Dataset | None = None):
     """The branch figure of a continuation Dataset (and a sweep ``overlay``)."""
     plt = pyplot()
@@ -76,7 +69,7 @@ def branch_figure(ds: xr.Dataset, overlay: xr.Dataset | None = None):
     labels = ds.stability.values.astype(str) if "stability" in ds else np.full(speed.size, "unknown")
     unit = a.get("length_unit", "h-units")
     if overlay is not None:
-        check_sweep(overlay)
+        check_sweep_dataset(overlay)
     for ax, (name, label, color) in zip(axes, bodies):
         values = ds[name].values
         drawn = set()

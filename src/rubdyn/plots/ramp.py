@@ -13,6 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 import xarray as xr
 
+from rubdyn.io import check_sweep_dataset
 from rubdyn.plots.style import DIMENSIONLESS, ROTOR, STATOR, WING, cell_edges, pyplot
 
 PART_COLOURS = {"rotor": ROTOR, "stator": STATOR, "wing": WING}
@@ -110,12 +111,6 @@ def waterfall_figure(
     return fig
 
 
-def _check_sweep(sweep: xr.Dataset) -> None:
-    missing = [name for name in ("speed", "direction", "rotor_max") if name not in sweep.variables]
-    if missing:
-        raise ValueError(f"the sweep overlay needs a rubdyn.sweep Dataset; it lacks {', '.join(missing)}")
-
-
 def envelope_figure(env: xr.Dataset, sweep: xr.Dataset | None = None):
     """Ramp envelope against instantaneous speed: one panel each for rotor, stator and (if present) wing.
 
@@ -129,7 +124,7 @@ def envelope_figure(env: xr.Dataset, sweep: xr.Dataset | None = None):
     if "rotor_max" not in env or env.attrs.get("analysis") != "ramp envelope":
         raise ValueError("envelope_figure needs the Dataset of rubdyn.post.waterfall.envelope (variable 'rotor_max')")
     if sweep is not None:
-        _check_sweep(sweep)
+        check_sweep_dataset(sweep)
     parts = [p for p in ("rotor", "stator", "wing") if f"{p}_max" in env]
     plt = pyplot()
     fig, axes = plt.subplots(
