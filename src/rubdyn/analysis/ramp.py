@@ -24,7 +24,7 @@ import xarray as xr
 from rubdyn import model
 from rubdyn.analysis.simulate import simulate
 from rubdyn.config import units
-from rubdyn.config.schema import Config, RampProfile, as_config, ramp_profile
+from rubdyn.config.schema import Config, RampProfile, as_config, ramp_profile, read_text
 from rubdyn.errors import ConfigError, shown
 from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
 from rubdyn.timeint.args import control_args, method_args
@@ -125,14 +125,7 @@ def normalised_fields(cfg: Config, **fields) -> dict:
 def read_table_csv(path: str | Path) -> tuple[tuple[float, float], ...]:
     """``(time, speed)`` rows of a CSV file (a header row and ``#`` comments are allowed)."""
     p = Path(path)
-    if p.is_dir():
-        raise ConfigError(f"{p}: is a directory, not a ramp table file")
-    if not p.is_file():
-        raise ConfigError(f"{p}: ramp table file not found")
-    try:
-        text = p.read_text(encoding="utf-8-sig")
-    except UnicodeDecodeError:
-        raise ConfigError(f"{p}: not a UTF-8 text file (a CSV of 'time, speed' rows is expected)") from None
+    text = read_text(p, "ramp table", "a CSV of 'time, speed' rows").removeprefix("\ufeff")
     rows = []
     header_allowed = True
     for number, line in enumerate(text.splitlines(), start=1):

@@ -694,20 +694,29 @@ def parse_toml(text: str, source: str) -> dict[str, Any]:
         raise ConfigError(f"{source}: invalid TOML: arrays or tables nested too deeply") from None
 
 
-def read_toml(path: str | Path, what: str = "config") -> dict[str, Any]:
-    """The parsed TOML file at ``path``, or a ConfigError naming the file and the problem."""
+def read_text(path: str | Path, what: str, expected: str = "") -> str:
+    """The UTF-8 text of a user's input file, or a ConfigError naming the file and the problem.
+
+    ``what`` names the file ("config", "ramp table"); ``expected`` says what a
+    file that is not text should have held. A leading byte-order mark stays
+    in the text (`parse_toml` accepts it).
+    """
     p = Path(path)
     if p.is_dir():
         raise ConfigError(f"{p}: is a directory, not a {what} file")
     if not p.is_file():
         raise ConfigError(f"{p}: {what} file not found")
     try:
-        text = p.read_text(encoding="utf-8")
+        return p.read_text(encoding="utf-8")
     except UnicodeDecodeError:
-        raise ConfigError(f"{p}: not a UTF-8 text file") from None
+        raise ConfigError(f"{p}: not a UTF-8 text file{f' ({expected} is expected)' if expected else ''}") from None
     except OSError as exc:
         raise ConfigError(f"{p}: cannot read the {what} file ({exc.strerror or type(exc).__name__})") from None
-    return parse_toml(text, str(p))
+
+
+def read_toml(path: str | Path, what: str = "config") -> dict[str, Any]:
+    """The parsed TOML file at ``path``, or a ConfigError naming the file and the problem."""
+    return parse_toml(read_text(path, what), str(Path(path)))
 
 
 def load_config(path: str | Path | None = None, **overrides: Any) -> Config:
