@@ -164,7 +164,7 @@ def test_runaway_is_reported_not_an_amplitude(cli, tmp_path: Path) -> None:
 
 def test_step_limit_failure_is_a_clear_message(cli, tmp_path: Path) -> None:
     cfg = tmp_path / "short.toml"
-    # enough steps to pass the up-front budget check (rubdyn.limits), too few to finish
+    # enough steps to pass the up-front budget check (rubdyn.config.limits), too few to finish
     cfg.write_text("[solver]\nmax_steps = 1000\n")
     res = cli("simulate", str(cfg), "--speed", "0.8")
     assert res.returncode == 1

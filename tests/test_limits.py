@@ -1,4 +1,4 @@
-"""Size and step-budget limits (`rubdyn.limits`): refused up front, in one line, with the number."""
+"""Size and step-budget limits (`rubdyn.config.limits`): refused up front, in one line, with the number."""
 
 from __future__ import annotations
 
@@ -14,9 +14,9 @@ import rubdyn
 from rubdyn.analysis import simulate as simulate_module
 from rubdyn.analysis.study import load_study
 from rubdyn.analysis.sweep import check_sweep, speed_grid, sweep
+from rubdyn.config.limits import MAX_RECORD_SAMPLES, STABILITY_RADIUS
 from rubdyn.config.schema import config_from_dict
 from rubdyn.errors import ConfigError
-from rubdyn.limits import MAX_RECORD_SAMPLES, STABILITY_RADIUS
 from rubdyn.timeint.tableaux import get_tableau
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"

@@ -11,10 +11,10 @@ import xarray as xr
 
 from rubdyn import model
 from rubdyn.config.checks import check_speed
+from rubdyn.config.limits import check_step_budget
 from rubdyn.config.schema import Config, as_config
 from rubdyn.errors import ConfigError
 from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
-from rubdyn.limits import check_step_budget
 from rubdyn.post.metrics import window_metrics
 from rubdyn.timeint.args import control_args, method_args, steady_args
 from rubdyn.timeint.integrate import S_EVENTS, S_REDONE, S_REJECTED, S_RHS, S_STEPS
@@ -45,7 +45,7 @@ __all__ = [
 
 
 def _check_budget(cfg: Config, system: model.System, omega: float) -> None:
-    """Refuse a run at ``omega`` that cannot finish inside ``solver.max_steps`` (`rubdyn.limits`)."""
+    """Refuse a run at ``omega`` that cannot finish inside ``solver.max_steps`` (`rubdyn.config.limits`)."""
     s = cfg.solver
     periods = s.transient_periods + s.record_periods
     check_step_budget(s.method, system.lin, system.frc, omega, periods, s.max_steps)

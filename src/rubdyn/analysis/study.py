@@ -50,9 +50,9 @@ import xarray as xr
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from rubdyn.analysis.sweep import check_workers, speed_grid, sweep
+from rubdyn.config.limits import MAX_STUDY_TASKS, check_study_size
 from rubdyn.config.schema import Config, _format_error, config_from_dict, read_toml
 from rubdyn.errors import ConfigError, RubdynError, shown
-from rubdyn.limits import MAX_STUDY_TASKS, check_study_size
 from rubdyn.post.regimes import REGIMES
 
 TASK_VARIABLES = (
@@ -234,7 +234,7 @@ class Study:
         self.n_tasks = self.values.shape[0]
 
     def _check_size(self, n_tasks: int) -> None:
-        """Refuse a study too large to hold its task list and store template (`rubdyn.limits`)."""
+        """Refuse a study too large to hold its task list and store template (`rubdyn.config.limits`)."""
         n_variables = len(TASK_VARIABLES)
         check_study_size(self.source, n_tasks, len(self.directions), self.speeds.size, n_variables)
 

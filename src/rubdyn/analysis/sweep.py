@@ -31,10 +31,10 @@ import xarray as xr
 
 from rubdyn import model
 from rubdyn.config.checks import check_speed
+from rubdyn.config.limits import MAX_SPEEDS, check_speed_count, check_step_budget, check_sweep_size
 from rubdyn.config.schema import Config, as_config
 from rubdyn.errors import ConfigError, shown
 from rubdyn.io import LENGTH_UNITS, provenance
-from rubdyn.limits import MAX_SPEEDS, check_speed_count, check_step_budget, check_sweep_size
 from rubdyn.post.metrics import window_metrics
 from rubdyn.post.spectrum import full_spectrum_lines
 from rubdyn.timeint.args import control_args, method_args, steady_args
@@ -432,7 +432,7 @@ def check_sweep(
     system: model.System | None = None,
 ) -> None:
     """Refuse, before anything runs, a sweep whose results do not fit in memory or whose slowest
-    point cannot finish inside ``solver.max_steps`` (`rubdyn.limits`)."""
+    point cannot finish inside ``solver.max_steps`` (`rubdyn.config.limits`)."""
     directions = _directions(direction)
     keep = _keep(keep)
     system = model.build(cfg) if system is None else system

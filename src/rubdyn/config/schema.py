@@ -28,8 +28,8 @@ from pydantic import (
 )
 from pydantic_core import PydanticCustomError
 
+from rubdyn.config.limits import check_record_samples
 from rubdyn.errors import ConfigError, shown
-from rubdyn.limits import check_record_samples
 
 Formulation = Literal["rotor-stator", "paper", "coupled"]
 FORMULATIONS: tuple[str, ...] = ("rotor-stator", "paper", "coupled")
