@@ -17,7 +17,9 @@ import pytest
 import xarray as xr
 
 import rubdyn
+from oracles.common import FORMULATIONS as FORMULATION_NAMES
 from oracles.common import SHORT
+from rubdyn.analysis.reproduce import fig3_figure
 from rubdyn.plots.branch import CLUSTER_SPEED_TOL, branch_figure, clusters
 from rubdyn.plots.orbit import orbit_figure, orbit_grid_figure
 from rubdyn.plots.ramp import envelope_figure, waterfall_figure
@@ -340,5 +342,15 @@ def test_ramp_waterfall():
 
 def test_envelope_legend_is_off_the_data(small_sweep):
     fig = envelope_figure(envelope(_chirp_ramp()), sweep=small_sweep)
+    assert_readable(fig)
+    plt.close(fig)
+
+
+def test_reproduce_fig3(small_sweep):
+    """Fig. 3 of `rubdyn reproduce`: legends beside the axes, a unit on every axis."""
+    with_wing = small_sweep.copy(deep=True)
+    with_wing["wing_max"] = with_wing["rotor_max"] / 2
+    runs = {(f, "paper"): (with_wing if f != "rotor-stator" else small_sweep, None) for f in FORMULATION_NAMES}
+    fig = fig3_figure(runs, "paper")
     assert_readable(fig)
     plt.close(fig)
