@@ -130,7 +130,7 @@ def hb(
     small systems.
     """
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    from rubdyn.hb.continuation import check_arguments, continuation
+    from rubdyn.hb.continuation import DEFAULT_DS, check_arguments, continuation
     from rubdyn.io import read_sweep
 
     check_outputs(out_path, plot=plot)
@@ -141,7 +141,7 @@ def hb(
     first, last = (low, high) if direction is BranchDirection.up else (high, low)
     sweep = read_sweep(overlay) if overlay is not None else None
 
-    first_step = min(0.01, ds_max)  # the first arc-length step
+    first_step = min(DEFAULT_DS, ds_max)  # the first arc-length step
     check_arguments(
         first,
         last,

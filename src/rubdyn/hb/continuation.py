@@ -575,6 +575,14 @@ def _through_corner(problem, z_from, z, t, sign, corrector, rule, tol, max_iter)
 # --------------------------------------------------------------------------
 
 
+#: defaults of `continuation` (and of `check_arguments`, which checks the same arguments)
+DEFAULT_DS = 0.01  # first arc-length step, scaled unknowns
+DEFAULT_DS_MIN = 1e-6  # the branch stops when the step falls below this
+DEFAULT_DS_MAX = 0.25  # largest arc-length step
+DEFAULT_MAX_POINTS = 5000
+DEFAULT_TOL = 1e-10  # Newton tolerance on the scaled residual
+
+
 def check_arguments(
     start: float,
     stop: float,
@@ -583,11 +591,11 @@ def check_arguments(
     samples: int | None = None,
     stability: str = "floquet",
     predictor: str = "tangent",
-    ds: float = 0.01,
-    ds_min: float = 1e-6,
-    ds_max: float = 0.25,
-    max_points: int = 5000,
-    tol: float = 1e-10,
+    ds: float = DEFAULT_DS,
+    ds_min: float = DEFAULT_DS_MIN,
+    ds_max: float = DEFAULT_DS_MAX,
+    max_points: int = DEFAULT_MAX_POINTS,
+    tol: float = DEFAULT_TOL,
 ) -> tuple[float, float]:
     """Check the arguments of `continuation` before any work; returns the start and stop speeds.
 
@@ -625,12 +633,12 @@ def continuation(
     samples: int | None = None,
     quadrature: str = "events",
     stability: str = "floquet",
-    ds: float = 0.01,
-    ds_min: float = 1e-6,
-    ds_max: float = 0.25,
-    max_points: int = 5000,
+    ds: float = DEFAULT_DS,
+    ds_min: float = DEFAULT_DS_MIN,
+    ds_max: float = DEFAULT_DS_MAX,
+    max_points: int = DEFAULT_MAX_POINTS,
     predictor: str = "tangent",
-    tol: float = 1e-10,
+    tol: float = DEFAULT_TOL,
     guess=None,
     check_harmonics: bool = False,
     progress: Callable[[str, int, int, float, int], None] | None = None,
