@@ -1,8 +1,8 @@
-"""Each regime label on a case known to be in it.
+"""Each regime label on a case known to be in it, and the classifier's rules.
 
-Chaos and quasi-periodicity are told apart independently of the classifier
-by the largest Lyapunov exponent, estimated with scipy on the plain-numpy
-reference equations (two nearby trajectories, renormalised every period).
+Chaos and quasi-periodicity are decided by the largest Lyapunov exponent; its
+checks against closed forms, Floquet multipliers and scipy are in
+`tests/test_lyapunov.py`.
 """
 
 from __future__ import annotations
@@ -10,30 +10,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 import rubdyn
-from oracles.reference import reference_rhs
-from rubdyn.post.regimes import REGIMES, classify
-
-
-def largest_lyapunov(cfg: rubdyn.Config, speed: float, state: np.ndarray, periods: int = 60) -> float:
-    f = reference_rhs(cfg, speed)
-    period = 2 * math.pi / speed
-    d0 = 1e-5
-    rng = np.random.default_rng(1)
-    pert = rng.normal(size=state.size)
-    pert *= d0 / np.linalg.norm(pert)
-    a, total = state.copy(), 0.0
-    for k in range(periods):
-        span = (k * period, (k + 1) * period)
-        ya = solve_ivp(f, span, a, method="DOP853", rtol=1e-11, atol=1e-13).y[:, -1]
-        yb = solve_ivp(f, span, a + pert, method="DOP853", rtol=1e-11, atol=1e-13).y[:, -1]
-        dist = np.linalg.norm(yb - ya)
-        total += math.log(dist / d0)
-        pert = (yb - ya) * (d0 / dist)
-        a = ya
-    return total / (periods * period)
+from rubdyn.post.regimes import REGIMES, classify, zero_one
 
 
 def run(formulation: str, speed: float, **sections):
@@ -64,23 +43,6 @@ def test_periodic_partial_rub_period_one_and_two() -> None:
     assert abs(strobe[1] - strobe[0]) > 1e-3 and abs(strobe[2] - strobe[0]) < 1e-6
 
 
-def test_quasi_periodic_has_zero_exponent() -> None:
-    cfg = rubdyn.Config(formulation="rotor-stator")
-    ds = rubdyn.simulate(cfg, 1.2)
-    assert not ds.attrs["steady_converged"]
-    assert ds.attrs["regime"] == "quasi-periodic"
-    lam = largest_lyapunov(cfg, 1.2, ds.state_final.values)
-    assert abs(lam) < 0.03  # zero up to the 1/t convergence of a 60-period estimate
-
-
-def test_chaotic_has_positive_exponent() -> None:
-    cfg = rubdyn.Config(formulation="coupled")
-    ds = rubdyn.simulate(cfg, 1.6)
-    assert ds.attrs["regime"] == "chaotic"
-    lam = largest_lyapunov(cfg, 1.6, ds.state_final.values)
-    assert lam > 0.08
-
-
 def test_runaway_and_failed() -> None:
     whip = run("rotor-stator", 1.0, solver={"initial": "linear"})
     assert whip.attrs["regime"] == "runaway"
@@ -89,25 +51,65 @@ def test_runaway_and_failed() -> None:
 
 
 def test_classify_rules() -> None:
-    assert classify("runaway", False, math.nan)[0] == "runaway"
-    assert classify("step-size collapse", False, math.nan)[0] == "failed"
-    assert classify("ok", True, 0.0)[0] == "no-contact"
-    assert classify("ok", True, 1.0)[0] == "full-annular-rub"
-    assert classify("ok", True, 0.3)[0] == "periodic-partial-rub"
-    t = np.arange(6400) * 0.01
-    two_tone = np.exp(1j * t) + 0.3 * np.exp(1j * math.sqrt(2) * t)
-    assert classify("ok", False, 0.3, None, two_tone)[0] == "quasi-periodic"
-    noise = np.random.default_rng(0).normal(size=6400) + 0j
-    assert classify("ok", False, 0.3, None, noise)[0] == "chaotic"
+    assert classify("runaway", False, math.nan).regime == "runaway"
+    assert classify("step-size collapse", False, math.nan).regime == "failed"
+    assert classify("ok", True, 0.0).regime == "no-contact"
+    assert classify("ok", True, 1.0).regime == "full-annular-rub"
+    assert classify("ok", True, 0.3).regime == "periodic-partial-rub"
+    torus = _torus_section(400)
+    noise = np.random.default_rng(0).normal(size=(400, 2))
+    # a window that did not settle: the exponent decides, its uncertainty sets the margin (CHAOS_SIGMAS)
+    assert classify("ok", False, 0.3, lyapunov=0.01, lyapunov_spread=0.001).regime == "chaotic"
+    assert classify("ok", False, 0.3, lyapunov=0.002, lyapunov_spread=0.001, section=torus).regime == "quasi-periodic"
+    assert classify("ok", False, 0.3, lyapunov=0.002, lyapunov_spread=0.001, section=noise).regime == "undetermined"
+    assert classify("ok", False, 0.3, lyapunov=-0.01, lyapunov_spread=0.001).regime == "periodic-partial-rub"
+    assert classify("ok", False, 1.0, lyapunov=-0.01, lyapunov_spread=0.001).regime == "full-annular-rub"
+    unforced = classify("ok", False, 0.3, lyapunov=0.0, lyapunov_spread=0.001, section=torus, forced=False)
+    assert unforced.regime == "self-excited-whirl"
+    assert classify("ok", False, 0.3, lyapunov=0.01, lyapunov_spread=0.001, forced=False).regime == "chaotic"
+    assert classify("ok", False, 0.3).regime == "undetermined"  # no exponent (solver.lyapunov = "off")
     assert set(REGIMES) >= {
         "no-contact",
         "full-annular-rub",
         "periodic-partial-rub",
         "quasi-periodic",
         "chaotic",
+        "self-excited-whirl",
+        "undetermined",
         "runaway",
         "failed",
     }
+
+
+def test_regime_codes_of_existing_study_stores_are_kept() -> None:
+    """Study stores hold regimes as codes (indices of REGIMES): new labels only come after the old ones."""
+    old = ("no-contact", "full-annular-rub", "periodic-partial-rub", "quasi-periodic", "chaotic", "runaway")
+    assert REGIMES[: len(old) + 2] == (*old, "failed", "not-run")
+
+
+def _torus_section(n: int) -> np.ndarray:
+    """Stroboscopic points of a two-frequency torus: the section is a closed curve."""
+    k = np.arange(n)
+    angle = 2 * np.pi * k * (math.sqrt(5) - 1) / 2
+    return np.column_stack([np.cos(angle) + 0.2 * np.cos(2 * angle), np.sin(angle)])
+
+
+def test_zero_one_test_tells_regular_from_chaotic_series() -> None:
+    """The 0-1 test (docs/theory.md §7.2): K near 0 on periodic and quasi-periodic series, near 1 on the
+    logistic map at r = 4 (chaotic, exponent ln 2) and on white noise."""
+    k = np.arange(1000)
+    periodic = np.cos(2 * np.pi * k / 7)
+    quasi = np.cos(2 * np.pi * k * (math.sqrt(5) - 1) / 2) + 0.5 * np.cos(2 * np.pi * k * (math.sqrt(2) - 1))
+    x = np.empty(1000)
+    x[0] = 0.3
+    for j in range(999):
+        x[j + 1] = 4.0 * x[j] * (1.0 - x[j])
+    for series in (periodic, quasi, _torus_section(400)[:, 0]):
+        assert zero_one(series) < 0.2
+    assert zero_one(x) > 0.8
+    assert zero_one(np.random.default_rng(3).normal(size=1000)) > 0.8
+    assert math.isnan(zero_one(x[:10]))
+    assert zero_one(np.ones(100)) == 0.0
 
 
 def _spread_by_full_distance_matrix(points: np.ndarray, neighbours: int = 6) -> float:

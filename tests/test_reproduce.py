@@ -194,12 +194,15 @@ STEP = 0.01
 SPEEDS = np.round(np.arange(1.0, 1.2 + STEP / 2, STEP), 10)
 
 
-def _sweep(values, regimes=None, contact=None, var="rotor_max") -> xr.Dataset:
-    """A two-direction sweep with the same ``values``, ``regimes`` and ``contact`` fractions up and down."""
+def _sweep(values, regimes=None, contact=None, var="rotor_max", exponent=0.1) -> xr.Dataset:
+    """A two-direction sweep with the same ``values``, ``regimes`` and ``contact`` fractions up and down;
+    the Lyapunov exponent is ``exponent`` at chaotic points, NaN elsewhere."""
     values = np.asarray(values, dtype=float)
     regimes = np.asarray(regimes if regimes is not None else ["periodic-partial-rub"] * values.size)
     contact = np.asarray(contact if contact is not None else np.ones(values.size) * 0.5)
+    lyapunov = np.where(regimes == "chaotic", exponent, np.nan)
     data = {
+        "lyapunov": (("direction", "speed"), np.vstack([lyapunov, lyapunov])),
         var: (("direction", "speed"), np.vstack([values, values])),
         "regime": (("direction", "speed"), np.vstack([regimes, regimes])),
         "contact_fraction": (("direction", "speed"), np.vstack([contact, contact])),
@@ -273,7 +276,7 @@ def test_contact_reading_wider_same_and_lower_start() -> None:
     assert "no contact over 1.03-1.13" in reason
 
 
-def test_regime_reading_new_labels_and_excess() -> None:
+def test_regime_reading_on_where_and_how_strongly_chaos_occurs() -> None:
     n = SPEEDS.size
     plain = ["periodic-partial-rub"] * (n - 2) + ["quasi-periodic"] * 2
     without = _sweep(np.ones(n), plain)
@@ -281,9 +284,20 @@ def test_regime_reading_new_labels_and_excess() -> None:
     chaotic = ["periodic-partial-rub"] * (n - 3) + ["chaotic"] * 3
     verdict, effect, reason = rep.regime_reading(_sweep(np.ones(n), chaotic), without)
     assert (verdict, effect) == ("contradicted", True) and "new regimes: chaotic" in reason
-    # a failed point is no behaviour of the rotor
+    assert "chaos over 1.18-1.2 (0.03 of speed) with the wing against none without" in reason
+    assert "largest exponent 0.1 at 1.18 against none" in reason
+    # chaos on both sides, over the same speeds and as strong: nothing new
+    assert rep.regime_reading(_sweep(np.ones(n), chaotic), _sweep(np.ones(n), chaotic))[:2] == ("reproduced", False)
+    # ... over markedly more speed, or markedly stronger (a larger exponent): new behaviour
+    wide = ["periodic-partial-rub"] * (n - 12) + ["chaotic"] * 12
+    assert rep.regime_reading(_sweep(np.ones(n), wide), _sweep(np.ones(n), chaotic))[:2] == ("contradicted", True)
+    strong = rep.regime_reading(_sweep(np.ones(n), chaotic, exponent=0.3), _sweep(np.ones(n), chaotic))
+    assert strong[:2] == ("contradicted", True) and "largest exponent 0.3 at 1.18 against 0.1 at 1.18" in strong[2]
+    # a failed point is no behaviour of the rotor, nor is an undetermined one
     failed = ["periodic-partial-rub"] * (n - 3) + ["quasi-periodic"] * 2 + ["failed"]
     assert rep.regime_reading(_sweep(np.ones(n), failed), without)[:2] == ("reproduced", False)
+    unsure = ["periodic-partial-rub"] * (n - 3) + ["quasi-periodic"] * 2 + ["undetermined"]
+    assert rep.regime_reading(_sweep(np.ones(n), unsure), without)[:2] == ("reproduced", False)
 
 
 def test_anisotropy_reading() -> None:

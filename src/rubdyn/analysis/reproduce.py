@@ -66,7 +66,9 @@ SHARE_MARGIN = 0.1  # a larger stator share: median stator/rotor amplitude ratio
 AMPLITUDE_MARGIN = 0.05  # a larger amplitude: at least 5 % larger
 HYSTERESIS = 0.05  # up and down sweeps "differ" by more than this share of max |rotor|
 ANISOTROPY_VAR = "rotor_rel_max"  # statement 8 compares the rotor amplitude relative to the wing
-NON_PERIODIC = ("chaotic", "quasi-periodic", "runaway")
+NON_PERIODIC = ("chaotic", "quasi-periodic", "self-excited-whirl", "undetermined", "runaway")
+MORE_CHAOS = 1.5  # "more chaos": chaotic over more than this times the speed range without the wing, plus two steps
+STRONGER_CHAOS = 2.0  # "stronger chaos": a largest exponent more than this times the one without the wing
 NO_RESPONSE = ("failed", "not-run")  # labels of points without a response: never "new behaviour"
 
 
@@ -415,26 +417,64 @@ def contact_reading(with_wing: xr.Dataset, without: xr.Dataset) -> tuple[str, bo
     return verdict, True, reason
 
 
-def regime_reading(with_wing: xr.Dataset, without: xr.Dataset) -> tuple[str, bool, str]:
-    """Statement 5, "the wing brings no new nonlinear behaviour", from the regime labels.
+@dataclass(frozen=True)
+class Chaos:
+    """Where a sweep is chaotic (the largest Lyapunov exponent positive beyond its uncertainty) and how strongly."""
 
-    New behaviour: a regime label that the no-wing sweep lacks, or markedly more
-    non-periodic points (more than 1.5 times as many, plus 2).
+    intervals: tuple[tuple[float, float], ...]
+    length: float  # speed range, grid points times the step
+    exponent: float  # the largest exponent of the chaotic points (NaN: none)
+    at: float  # ... and its speed
+
+    def text(self) -> str:
+        if not self.intervals:
+            return "none"
+        return f"{_format_intervals(list(self.intervals))} ({self.length:.3g} of speed)"
+
+    def strongest(self) -> str:
+        return "none" if not self.intervals else f"{self.exponent:.3g} at {self.at:.3g}"
+
+
+def _chaos(ds: xr.Dataset) -> Chaos:
+    chaotic = np.atleast_2d(ds.regime.values) == "chaotic"
+    at_speed = chaotic.any(axis=0)
+    step = _step(ds)
+    exponents = np.where(chaotic, np.atleast_2d(ds.lyapunov.values), -np.inf)
+    if not chaotic.any():
+        return Chaos((), 0.0, math.nan, math.nan)
+    j, i = np.unravel_index(int(np.argmax(exponents)), exponents.shape)
+    return Chaos(
+        tuple(_intervals(ds.speed.values[at_speed], step)),
+        float(at_speed.sum() * step),
+        float(exponents[j, i]),
+        float(ds.speed.values[i]),
+    )
+
+
+def regime_reading(with_wing: xr.Dataset, without: xr.Dataset) -> tuple[str, bool, str]:
+    """Statement 5, "the wing brings no new nonlinear behaviour", from the dynamics.
+
+    Chaos is where the largest Lyapunov exponent is positive beyond its
+    uncertainty (`rubdyn.post.regimes`). New behaviour: a regime label that
+    the no-wing sweep lacks (``undetermined`` and missing responses aside),
+    chaos over markedly more speed (`MORE_CHAOS`), or markedly stronger chaos
+    (`STRONGER_CHAOS`).
     """
     w, wo = _regimes(with_wing), _regimes(without)
-    new = sorted(set(w) - set(wo) - set(NO_RESPONSE))
-    more = [
-        f"{r} at {w[r]} points against {wo.get(r, 0)}" for r in NON_PERIODIC if w.get(r, 0) > 1.5 * wo.get(r, 0) + 2
-    ]
-    n_points = int(np.asarray(with_wing.regime.values).size)
-    if not new and not more:
-        return REPRODUCED, False, f"no regime label the no-wing sweep lacks, no marked excess (of {n_points} points)"
-    parts = []
+    new = sorted(set(w) - set(wo) - set(NO_RESPONSE) - {"undetermined"})
+    cw, cwo = _chaos(with_wing), _chaos(without)
+    step = _step(without)
+    more = cw.length > MORE_CHAOS * cwo.length + 2 * step
+    stronger = bool(cw.intervals) and (not cwo.intervals or cw.exponent > STRONGER_CHAOS * cwo.exponent)
+    reason = (
+        f"chaos over {cw.text()} with the wing against {cwo.text()} without;"
+        f" largest exponent {cw.strongest()} against {cwo.strongest()}"
+    )
     if new:
-        parts.append(f"new regimes: {', '.join(new)}")
-    if more:
-        parts.append("; ".join(more))
-    return CONTRADICTED, True, "; ".join(parts) + f" (of {n_points} points)"
+        reason += f"; new regimes: {', '.join(new)}"
+    if not (new or more or stronger):
+        return REPRODUCED, False, reason
+    return CONTRADICTED, True, reason
 
 
 def spectrum_reading(with_wing: xr.Dataset, without: xr.Dataset) -> tuple[str, bool, str]:

@@ -18,6 +18,7 @@ from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
 from rubdyn.post.metrics import window_metrics
 from rubdyn.timeint.args import control_args, method_args, steady_args
 from rubdyn.timeint.integrate import S_EVENTS, S_REDONE, S_REJECTED, S_RHS, S_STEPS
+from rubdyn.timeint.lyapunov import wanted, window_exponent
 from rubdyn.timeint.status import Status, status_message
 from rubdyn.timeint.steady import (
     N_RESULT,
@@ -196,6 +197,9 @@ def time_response_dataset(
     }
     ds = xr.Dataset(data, coords=coords)
     m_rec, resid_rec, converged = window_verdict(cfg, system.steady_projection, record, y_final, result)
+    start = _time.perf_counter()
+    exponent = window_exponent(cfg, system, omega, t0, record, y_final) if wanted(cfg, valid, converged) else None
+    wall += _time.perf_counter() - start
     attrs = provenance(cfg)
     attrs.update(
         {
@@ -239,6 +243,8 @@ def time_response_dataset(
     )
     if status == Status.OK and cfg.formulation == "paper" and model.paper_wing_response(cfg, omega, system) is None:
         attrs["message"] = model.UNBOUNDED_WING
-    attrs.update(window_metrics(cfg, omega, t0, record, status.label, converged, rec))
+    lyapunov = (exponent.value, exponent.spread, exponent.section) if exponent is not None else None
+    attrs.update(window_metrics(cfg, omega, t0, record, status.label, converged, rec, system, lyapunov))
+    attrs["lyapunov_periods"] = cfg.solver.lyapunov_periods if exponent is not None else 0
     ds.attrs = attrs
     return ds

@@ -67,6 +67,8 @@ TASK_VARIABLES = (
     "whirl_speed",
     "forward_fraction",
     "steady_residual",
+    "lyapunov",
+    "lyapunov_spread",
 )
 TASK_INTS = ("regime", "period_multiple")
 NOT_DONE, DONE, FAILED = 0, 1, 2

@@ -39,6 +39,7 @@ from rubdyn.post.metrics import window_metrics
 from rubdyn.post.spectrum import full_spectrum_lines
 from rubdyn.timeint.args import control_args, method_args, steady_args
 from rubdyn.timeint.integrate import S_EVENTS, S_STEPS
+from rubdyn.timeint.lyapunov import LYAPUNOV_NAMES, Exponent, wanted, window_exponent
 from rubdyn.timeint.status import Status, status_message
 from rubdyn.timeint.steady import (
     N_RESULT,
@@ -198,7 +199,9 @@ class _Store:
         result: np.ndarray,
         stats: np.ndarray,
         wall: float,
+        exponent: Exponent | None = None,
     ) -> None:
+        """Store point ``(j, i)``; its Lyapunov exponent is computed here unless given (or not wanted)."""
         cfg = self.cfg
         omega = float(self.speeds[i])
         status_code = Status(int(result[R_STATUS]))
@@ -206,7 +209,12 @@ class _Store:
         m, resid, converged = window_verdict(cfg, self.proj, record, y_final, result)
         t0 = result[R_TRANSIENT] * 2.0 * math.pi / omega
         ok = status_code == Status.OK
-        metrics = window_metrics(cfg, omega, t0, record if ok else record[:0], status, converged, system=self.system)
+        if exponent is None and wanted(cfg, ok, converged):
+            exponent = window_exponent(cfg, self.system, omega, t0, record, y_final)
+        lyapunov = (exponent.value, exponent.spread, exponent.section) if exponent is not None else None
+        metrics = window_metrics(
+            cfg, omega, t0, record if ok else record[:0], status, converged, system=self.system, lyapunov=lyapunov
+        )
         self.text["regime"][j, i] = metrics.pop("regime")
         for key, value in metrics.items():
             if key not in self.scalars:
@@ -266,7 +274,10 @@ class _Store:
                 units = "omega_r"
             if key == "normal_force_max":
                 units = "k_r * h-units"
-            data[key] = (dims, values, {"units": units})
+            attrs = {"units": units}
+            if key in LYAPUNOV_NAMES:
+                attrs = {"units": "omega_r", "long_name": LYAPUNOV_NAMES[key]}
+            data[key] = (dims, values, attrs)
         for key, values in self.text.items():
             data[key] = (dims, values.astype(str))
         for key, values in self.ints.items():
@@ -315,6 +326,8 @@ class _Store:
                 "step": float(self.speeds[1] - self.speeds[0]) if self.speeds.size > 1 else 0.0,
                 "record_periods": self.cfg.solver.record_periods,
                 "samples_per_period": self.cfg.solver.samples_per_period,
+                "lyapunov": self.cfg.solver.lyapunov,
+                "lyapunov_periods": self.cfg.solver.lyapunov_periods,
                 "interrupted": int(interrupted),
                 "wall_time_s": wall,
                 "regime_counts": ", ".join(f"{r}: {c}" for r, c in zip(regimes, counts)),
@@ -381,7 +394,9 @@ def _cold(store, j, cfg, system, workers, progress, stop) -> None:
         for lo in range(0, store.speeds.size, chunk):
             if stop.is_set():
                 return
-            done = _cold_chunk(store, j, np.arange(lo, min(lo + chunk, store.speeds.size)), cfg, system, steady)
+            done = _cold_chunk(
+                store, j, np.arange(lo, min(lo + chunk, store.speeds.size)), cfg, system, steady, workers
+            )
             if progress is not None:
                 progress(store.directions[j], done)
     finally:
@@ -389,7 +404,32 @@ def _cold(store, j, cfg, system, workers, progress, stop) -> None:
         numba.set_num_threads(previous_threads)
 
 
-def _cold_chunk(store, j, idx, cfg, system, steady) -> int:
+def _exponents(store, run, records, finals, results, workers) -> dict[int, Exponent]:
+    """The Lyapunov exponents that the points ``run`` of a cold chunk want, on ``workers`` threads.
+
+    The compiled companion run releases the GIL, so the threads run in parallel.
+    """
+    cfg = store.cfg
+    todo = []
+    for k in range(run.size):
+        if int(results[k, R_STATUS]) != Status.OK:
+            continue
+        converged = window_verdict(cfg, store.proj, records[k], finals[k], results[k])[2]
+        if wanted(cfg, True, converged):
+            todo.append(k)
+
+    def one(k: int) -> Exponent:
+        omega = float(store.speeds[run[k]])
+        t0 = results[k, R_TRANSIENT] * 2.0 * math.pi / omega
+        return window_exponent(cfg, store.system, omega, t0, records[k], finals[k])
+
+    if workers == 1 or len(todo) < 2:
+        return {k: one(k) for k in todo}
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        return dict(zip(todo, pool.map(one, todo)))
+
+
+def _cold_chunk(store, j, idx, cfg, system, steady, workers) -> int:
     """One chunk of cold starts, in parallel; a point that raises is labelled failed. Returns the points done."""
     s = cfg.solver
     starts = {}
@@ -414,10 +454,14 @@ def _cold_chunk(store, j, idx, cfg, system, steady) -> int:
         for i in run:
             store.fail(j, int(i), exc, wall)
         return idx.size
+    try:
+        exponents = _exponents(store, run, records, y, results, workers)
+    except Exception:  # noqa: BLE001 - each point then tries its own exponent in `put` and is labelled there
+        exponents = {}
     wall = (_time.perf_counter() - start) / run.size
     for k, i in enumerate(run):
         try:
-            store.put(j, int(i), records[k], y[k], results[k], stats[k], wall)
+            store.put(j, int(i), records[k], y[k], results[k], stats[k], wall, exponents.get(k))
         except Exception as exc:  # noqa: BLE001
             store.fail(j, int(i), exc, wall)
     return idx.size

@@ -102,6 +102,15 @@ def _summary_table(ds, cfg) -> Table:
     row("max normal force", a["normal_force_max"], force)
     table.add_row("status", a["status"], *([""] if dim is not None else []))
     table.add_row("regime", a["regime"], *([""] if dim is not None else []))
+    if math.isfinite(a["lyapunov"]):
+        per_s = None
+        if dim is not None:
+            per_s = f"{a['lyapunov'] * dim.omega_r:+.3g} +- {a['lyapunov_spread'] * dim.omega_r:.2g} 1/s"
+        exponent = f"{a['lyapunov']:+.3g} +- {a['lyapunov_spread']:.2g} omega_r (over {a['lyapunov_periods']} periods)"
+        table.add_row("Lyapunov exponent", exponent, *([per_s] if dim is not None else []))
+    else:
+        why = "not computed (periodic)" if a["steady_converged"] or a["status"] != "ok" else "not computed"
+        table.add_row("Lyapunov exponent", why, *([""] if dim is not None else []))
     for option in cfg.options():
         table.add_row("model option", option, *([""] if dim is not None else []))
     if a["status"] == "ok":
@@ -409,9 +418,15 @@ def sweep(
     table.add_column("direction")
     table.add_column("max |rotor| at speed", justify="right")
     table.add_column("contact range", justify="right")
+    table.add_column("largest Lyapunov exponent", justify="right")
     table.add_column("regimes")
     for d in ds.direction.values:
         sel = ds.sel(direction=d)
+        lam = sel.lyapunov.values
+        strongest = "none computed"
+        if np.isfinite(lam).any():
+            k = int(np.nanargmax(lam))
+            strongest = f"{lam[k]:+.3g} +- {sel.lyapunov_spread.values[k]:.2g} at {sel.speed.values[k]:.4g}"
         values = sel.rotor_max.values
         peak = (
             f"{np.nanmax(values):.4g} at {sel.speed.values[int(np.nanargmax(values))]:.4g}"
@@ -421,7 +436,7 @@ def sweep(
         touching = sel.speed.values[np.nan_to_num(sel.contact_fraction.values) > 0]
         rng = f"{touching.min():.4g}-{touching.max():.4g}" if touching.size else "none"
         names, counts = np.unique(sel.regime.values, return_counts=True)
-        table.add_row(str(d), peak, rng, ", ".join(f"{n} {c}" for n, c in zip(names, counts)))
+        table.add_row(str(d), peak, rng, strongest, ", ".join(f"{n} {c}" for n, c in zip(names, counts)))
     out.print(table)
     failed = int(np.isin(ds.regime.values, ("failed",)).sum())
     runaway = int(np.isin(ds.regime.values, ("runaway",)).sum())

@@ -30,6 +30,9 @@ MAX_SPEEDS = 1_000_000
 MAX_RECORD_SAMPLES = 2**22  # 65536 periods at the default 64 samples; 335 MB for the 10 states of a wing model
 MAX_RESULT_BYTES = 2 * 2**30
 MAX_STUDY_TASKS = 1_000_000
+# The Lyapunov exponent's window (``solver.lyapunov_periods``) needs its alignment periods and
+# ten blocks of at least two periods each (`rubdyn.timeint.lyapunov`), with room to spare.
+LYAPUNOV_MIN_PERIODS = 40
 
 # Per sweep point and direction, besides strobe points, spectra and orbits: the scalar
 # metrics, labels and counters (about 40 numbers and three short strings).

@@ -28,7 +28,7 @@ from pydantic import (
 )
 from pydantic_core import PydanticCustomError
 
-from rubdyn.config.limits import check_record_samples
+from rubdyn.config.limits import LYAPUNOV_MIN_PERIODS, check_record_samples
 from rubdyn.errors import ConfigError, shown
 
 Formulation = Literal["rotor-stator", "paper", "coupled"]
@@ -210,7 +210,12 @@ class Solver(_Section):
     steady response where it does not touch the stator, else rest;
     ``"linear"`` or ``"rest"`` always.
     A response that reaches ``runaway_amplitude`` (normalised length) is
-    stopped and reported as a runaway.
+    stopped and reported as a runaway. ``lyapunov`` says at which points the
+    largest Lyapunov exponent is computed (docs/theory.md §7.1): ``"auto"``
+    where the response does not settle to a periodic orbit, ``"all"``
+    everywhere, ``"off"`` nowhere (such points are then ``undetermined``);
+    it is averaged over ``lyapunov_periods`` forcing periods from the start
+    of the recorded window.
     """
 
     method: Literal["dop853", "dopri5"] = "dop853"
@@ -225,6 +230,8 @@ class Solver(_Section):
     runaway_amplitude: Positive = 1000.0
     max_steps: Annotated[int, Field(ge=100)] = 50_000_000
     initial: Literal["auto", "linear", "rest"] = "auto"
+    lyapunov: Literal["auto", "all", "off"] = "auto"
+    lyapunov_periods: Annotated[int, Field(ge=LYAPUNOV_MIN_PERIODS, le=10**6)] = 250
 
     @model_validator(mode="after")
     def _record_fits(self) -> Solver:

@@ -27,6 +27,8 @@ REGIME_COLOURS = {
     "periodic-partial-rub": "#7fc97f",
     "quasi-periodic": "#fdc086",
     "chaotic": "#e7298a",
+    "self-excited-whirl": "#7570b3",
+    "undetermined": "#bdbdbd",
     "runaway": "#000000",
     "failed": "#7f0000",
     "not-run": "#ffffff",

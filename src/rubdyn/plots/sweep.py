@@ -1,4 +1,5 @@
-"""The figure of a speed sweep: amplitude-speed curves per direction, contact fraction, regime strip."""
+"""The figure of a speed sweep: amplitude-speed curves per direction, contact fraction, the largest
+Lyapunov exponent where it was computed, regime strip."""
 
 from __future__ import annotations
 
@@ -40,6 +41,28 @@ def _regime_strip(ax, ds: xr.Dataset) -> None:
     ax.set_ylabel(f"regime {CATEGORY}", fontsize=8)
 
 
+def _exponent_panel(ax, ds: xr.Dataset) -> None:
+    """The largest Lyapunov exponent with its uncertainty (3 sigma bars: the chaos threshold) per direction."""
+    from rubdyn.post.regimes import CHAOS_SIGMAS
+
+    ax.axhline(0.0, color="0.5", lw=0.6)
+    for j, direction in enumerate(ds.direction.values):
+        style = dict(DIRECTION_STYLE[str(direction)])
+        style["ls"] = ""
+        style["marker"] = "o" if str(direction) != "down" else "s"
+        ax.errorbar(
+            ds.speed.values,
+            ds.lyapunov.values[j],
+            yerr=CHAOS_SIGMAS * ds.lyapunov_spread.values[j],
+            **style,
+            ms=3,
+            lw=0.8,
+            capsize=1.5,
+        )
+    ax.set_ylabel("largest Lyapunov\nexponent [omega_r]")
+    ax.grid(True, lw=0.3)
+
+
 def sweep_figure(ds: xr.Dataset):
     """Amplitude-speed curves of a sweep (up, down, cold), contact fraction and regime strip."""
     plt = pyplot()
@@ -48,6 +71,8 @@ def sweep_figure(ds: xr.Dataset):
     if has_wing:
         rows.append(("wing_max", "max |wing|"))
     rows.append(("contact_fraction", "contact fraction"))
+    if "lyapunov" in ds and np.isfinite(ds.lyapunov.values).any():
+        rows.append(("lyapunov", "largest Lyapunov exponent"))
     heights = [3] * len(rows) + [0.6]
     fig, axes = plt.subplots(
         len(rows) + 1,
@@ -59,6 +84,9 @@ def sweep_figure(ds: xr.Dataset):
     )
     unit = ds.attrs.get("length_unit", "h-units")
     for ax, (name, label) in zip(axes, rows):
+        if name == "lyapunov":
+            _exponent_panel(ax, ds)
+            continue
         for j, direction in enumerate(ds.direction.values):
             style = DIRECTION_STYLE[str(direction)]
             ax.plot(ds.speed.values, ds[name].values[j], **style, lw=1.2, ms=3)

@@ -27,6 +27,7 @@ def window_metrics(
     converged: bool,
     contact: dict[str, np.ndarray] | None = None,
     system: System | None = None,
+    lyapunov: tuple[float, float, np.ndarray | None] | None = None,
 ) -> dict[str, float | str | np.ndarray]:
     """Scalars of a window ``record`` (rows: states at ``t0 + k T/S``); NaN when empty.
 
@@ -39,7 +40,11 @@ def window_metrics(
     are the strongest lines of the rotor's full spectrum (signed ``omega/omega_r``). The regime
     (`rubdyn.post.regimes.classify`) is judged on the rotor motion relative to the wing.
     ``contact`` is `rubdyn.model.system.contact_record` of the window, if already computed;
-    ``system`` the built model of ``cfg``, if at hand.
+    ``system`` the built model of ``cfg``, if at hand. ``lyapunov`` is the
+    largest Lyapunov exponent of the window, its uncertainty and the
+    stroboscopic section it was averaged over (`rubdyn.timeint.lyapunov.Exponent`),
+    if computed; ``lyapunov``, ``lyapunov_spread`` and the 0-1 test's
+    ``zero_one`` are NaN otherwise.
     """
     n_state = record.shape[1]
     n = n_state // 2
@@ -62,19 +67,23 @@ def window_metrics(
         "forward_fraction",
         "section_spread",
         "spectral_spread",
+        "lyapunov",
+        "lyapunov_spread",
+        "zero_one",
     ]
     keys += [f"line{k + 1}_{what}" for k in range(N_LINES) for what in ("frequency", "amplitude")]
     if status != "ok" or record.shape[0] == 0:
         out.update({k: math.nan for k in keys})
-        out["regime"] = classify(status, False, math.nan)[0]
+        out["regime"] = classify(status, False, math.nan).regime
         return out
     time = t0 + np.arange(record.shape[0]) * (2.0 * math.pi / speed) / spp
     rr = record[:, 0] + 1j * record[:, 1]
     rs = record[:, 2] + 1j * record[:, 3]
     vr = record[:, n] + 1j * record[:, n + 1]
     w = record[:, 4] if n > 4 else np.zeros(record.shape[0])
+    system = system if system is not None else build(cfg)
     if contact is None:
-        contact = contact_record(system if system is not None else build(cfg), speed, time, record)
+        contact = contact_record(system, speed, time, record)
 
     def amp(z: np.ndarray, name: str) -> None:
         a = np.abs(z)
@@ -103,8 +112,25 @@ def window_metrics(
         out[f"line{k + 1}_frequency"] = float(order[idx] * speed)
         out[f"line{k + 1}_amplitude"] = float(np.abs(coeff[idx]))
     strobe = record[::spp]
-    regime, sec, spec = classify(status, converged, out["contact_fraction"], strobe, rr - 1j * w)
-    out["regime"] = regime
-    out["section_spread"] = sec
-    out["spectral_spread"] = spec
+    lam, lam_spread, section = lyapunov if lyapunov is not None else (math.nan, math.nan, None)
+    if section is not None and section.shape[0]:
+        wing = section[:, 4] if n > 4 else 0.0
+        section = np.column_stack([section[:, 0], section[:, 1] - wing])  # rotor relative to the wing
+    verdict = classify(
+        status,
+        converged,
+        out["contact_fraction"],
+        strobe,
+        rr - 1j * w,
+        lam,
+        lam_spread,
+        section,
+        forced=bool(np.any(system.frc)) or cfg.rotor.eps_r != 0,  # an unbalance, or an offset that turns
+    )
+    out["regime"] = verdict.regime
+    out["section_spread"] = verdict.section_spread
+    out["spectral_spread"] = verdict.spectral_spread
+    out["lyapunov"] = lam
+    out["lyapunov_spread"] = lam_spread
+    out["zero_one"] = verdict.zero_one
     return out

@@ -1,4 +1,4 @@
-"""Regime labels of a steady window, from the stroboscopic map and the spectrum.
+"""Regime labels of a steady window, from the stroboscopic map and the largest Lyapunov exponent.
 
 The classifier (docs/theory.md §7), in order:
 
@@ -10,28 +10,42 @@ The classifier (docs/theory.md §7), in order:
 4. ``periodic-partial-rub`` -- the stroboscopic map converged to a fixed
    point of its ``m``-th iterate (``period_multiple = m``), contact part of
    the time.
-5. Otherwise the window is not periodic; its spectrum decides.
-   ``spectral_spread`` is the share of frequency bins (Hann window) needed
-   for 99.9 % of the energy of the rotor orbit: a quasi-periodic response has
-   a discrete spectrum (lines at combinations of two or more incommensurate
-   frequencies) and a small share, a chaotic one a broadband spectrum.
-   ``chaotic`` if ``spectral_spread >= CHAOTIC_SPECTRAL_SPREAD``, else
-   ``quasi-periodic``. The geometry of the stroboscopic set is reported
-   beside it as ``section_spread`` (median thickness of nearest-neighbour
-   patches: ~0 on an invariant curve), a diagnostic only: with 100 points it
-   did not separate the known cases reliably.
+5. Otherwise the response has not settled, and the largest Lyapunov
+   exponent ``lambda`` (`rubdyn.timeint.lyapunov`, docs/theory.md §7.1) with
+   its uncertainty ``sigma`` decides:
 
-The threshold was set on cases whose regime is known independently, by the
-largest Lyapunov exponent (tests/test_regimes.py): the coupled default at
-``Omega = 1.2, 1.4, 1.6`` (exponents +0.09, +0.07, +0.15 per time unit;
-spectral spread 0.06, 0.02, 0.07) is chaotic; the rotor-stator default at 1.2
-and 1.4 and the paper one at 1.2 and 1.4 (exponents ~0; spectral spread
-0.0005 to 0.003) are quasi-periodic. It assumes the default window (100
-periods of 64 samples); much shorter windows blur the lines and bias the
-share upwards.
+   - ``chaotic`` -- ``lambda > CHAOS_SIGMAS * sigma``: nearby states separate
+     exponentially, whatever the spectrum looks like (narrowband chaos has a
+     spectrum of a few broadened lines);
+   - ``full-annular-rub`` / ``periodic-partial-rub`` -- ``lambda < -CHAOS_SIGMAS * sigma``:
+     the response contracts onto a periodic orbit that the transient had not
+     reached yet (``converged`` stays 0);
+   - ``lambda`` zero within ``CHAOS_SIGMAS * sigma``: without an unbalance
+     (no forcing) the response is ``self-excited-whirl``, a whirl that the
+     system sustains by itself at a frequency of its own; with one it is
+     ``quasi-periodic`` if the 0-1 test for chaos (`zero_one`) on the
+     stroboscopic section agrees that the motion is regular
+     (``K < ZERO_ONE_REGULAR``), else ``undetermined``;
+   - ``undetermined`` also when no exponent was computed (``solver.lyapunov = "off"``)
+     or the companion run failed.
+
+``section_spread`` and ``spectral_spread`` are kept beside the label as
+diagnostics of the window's geometry and spectrum.
+
+How the thresholds were set. ``CHAOS_SIGMAS = 3``: the exponent's block
+means are close to normal, so a torus or a slowly contracting orbit is called
+chaotic by chance in about one window in a thousand; along the default sweeps
+of ``rotor-stator`` and ``coupled`` (250 periods) the exponents of the
+points that do not settle are either many ``sigma`` from zero or within one
+or two. ``ZERO_ONE_REGULAR = 0.5`` is the midpoint between the test's two
+limits (0 regular, 1 chaotic); on stroboscopic series of 250 points the
+regular cases give ``K`` below 0.3 and the clearly chaotic ones above 0.8.
 """
 
 from __future__ import annotations
+
+import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -44,8 +58,15 @@ REGIMES = (
     "runaway",
     "failed",
     "not-run",
+    "self-excited-whirl",
+    "undetermined",
 )
-CHAOTIC_SPECTRAL_SPREAD = 0.01
+CHAOS_SIGMAS = 3.0
+ZERO_ONE_REGULAR = 0.5
+ZERO_ONE_FREQUENCIES = 100  # frequencies c of the 0-1 test, evenly spread over ZERO_ONE_BAND
+ZERO_ONE_BAND = (math.pi / 5.0, 4.0 * math.pi / 5.0)  # away from the resonances c = 0 and c = pi
+ZERO_ONE_CUT = 10  # the mean-square displacement is taken up to a lag of N / ZERO_ONE_CUT
+ZERO_ONE_MIN_POINTS = 40
 NEIGHBOURS = 6
 SPARE_NEIGHBOURS = 4  # extra KD-tree candidates per point, so ties at the edge are seen
 TREE_ROUNDING = 1e-9  # relative bound on the difference of the KD-tree's distances from numpy's
@@ -118,23 +139,89 @@ def spectral_spread(z: np.ndarray) -> float:
     return float((np.searchsorted(share, 0.999) + 1) / power.size)
 
 
+def zero_one(phi: np.ndarray) -> float:
+    """The 0-1 test for chaos on a series ``phi`` (Gottwald and Melbourne's correlation method): ``K`` near 0
+    for regular motion, near 1 for chaos; NaN for fewer than `ZERO_ONE_MIN_POINTS` points.
+
+    For each frequency ``c`` the series drives a planar walk
+    ``p(n) = sum_j phi_j cos(j c)``, ``q(n) = sum_j phi_j sin(j c)``; its mean
+    square displacement stays bounded for regular motion and grows linearly
+    for chaos. ``K_c`` is the correlation of the displacement (less its
+    oscillating part) with the lag; ``K`` is the median over ``c``. Written
+    here because it is a few array operations with no maintained package.
+    """
+    phi = np.asarray(phi, dtype=float)
+    n_points = phi.size
+    if n_points < ZERO_ONE_MIN_POINTS or not np.isfinite(phi).all():
+        return math.nan
+    if np.ptp(phi) == 0.0:
+        return 0.0
+    phi = (phi - phi.mean()) / phi.std()
+    c = np.linspace(*ZERO_ONE_BAND, ZERO_ONE_FREQUENCIES)
+    j = np.arange(1, n_points + 1)
+    p = np.cumsum(phi[None, :] * np.cos(np.outer(c, j)), axis=1)
+    q = np.cumsum(phi[None, :] * np.sin(np.outer(c, j)), axis=1)
+    lags = np.arange(1, n_points // ZERO_ONE_CUT + 1)
+    msd = np.array([np.mean((p[:, n:] - p[:, :-n]) ** 2 + (q[:, n:] - q[:, :-n]) ** 2, axis=1) for n in lags]).T
+    # phi has zero mean, so the oscillating term (E phi)^2 (1 - cos nc)/(1 - cos c) of the displacement is zero
+    lag_c = lags - lags.mean()
+    dev = msd - msd.mean(axis=1, keepdims=True)
+    denom = np.sqrt((dev**2).sum(axis=1) * (lag_c**2).sum())
+    k = np.where(denom > 0.0, (dev @ lag_c) / np.where(denom > 0.0, denom, 1.0), 0.0)
+    return float(np.median(k))
+
+
+class Verdict(NamedTuple):
+    """A window's regime label and the diagnostics it was judged on (NaN where unused)."""
+
+    regime: str
+    section_spread: float
+    spectral_spread: float
+    zero_one: float
+
+
 def classify(
     status: str,
     converged: bool,
     contact_fraction: float,
     strobe: np.ndarray | None = None,
     z: np.ndarray | None = None,
-) -> tuple[str, float, float]:
-    """Regime label of one window, with its ``section_spread`` and ``spectral_spread`` (NaN if unused)."""
-    nan = float("nan")
+    lyapunov: float = math.nan,
+    lyapunov_spread: float = math.nan,
+    section: np.ndarray | None = None,
+    forced: bool = True,
+) -> Verdict:
+    """Regime label of one window (see the module doc).
+
+    ``strobe``: the window's stroboscopic points; ``z``: the rotor's complex
+    position relative to the wing; ``lyapunov``/``lyapunov_spread``: the
+    largest exponent and its uncertainty; ``section``: the stroboscopic
+    points of the exponent's window, rotor ``x, y`` relative to the wing in
+    the columns (for the 0-1 test); ``forced``: whether the model has an
+    unbalance.
+    """
+    nan = math.nan
     if status == "runaway":
-        return "runaway", nan, nan
+        return Verdict("runaway", nan, nan, nan)
     if status != "ok":
-        return "failed", nan, nan
+        return Verdict("failed", nan, nan, nan)
     if contact_fraction == 0.0:
-        return "no-contact", nan, nan
+        return Verdict("no-contact", nan, nan, nan)
+    periodic = "full-annular-rub" if contact_fraction == 1.0 else "periodic-partial-rub"
     if converged:
-        return ("full-annular-rub" if contact_fraction == 1.0 else "periodic-partial-rub"), nan, nan
+        return Verdict(periodic, nan, nan, nan)
     sec = section_spread(strobe) if strobe is not None else nan
     spec = spectral_spread(z) if z is not None else nan
-    return ("chaotic" if spec >= CHAOTIC_SPECTRAL_SPREAD else "quasi-periodic"), sec, spec
+    k = max((zero_one(section[:, col]) for col in range(section.shape[1])), default=nan) if section is not None else nan
+    if not (math.isfinite(lyapunov) and math.isfinite(lyapunov_spread)):
+        return Verdict("undetermined", sec, spec, k)
+    resolved = CHAOS_SIGMAS * lyapunov_spread
+    if lyapunov > resolved:
+        regime = "chaotic"
+    elif lyapunov < -resolved:
+        regime = periodic
+    elif not forced:
+        regime = "self-excited-whirl"
+    else:
+        regime = "quasi-periodic" if k < ZERO_ONE_REGULAR else "undetermined"
+    return Verdict(regime, sec, spec, k)
