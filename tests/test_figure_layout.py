@@ -198,6 +198,7 @@ def _grid_study() -> xr.Dataset:
             "rotor_max": (dims, rotor),
             "wing_max": (dims, np.full(shape, np.nan)),
             "contact_fraction": (dims, np.zeros(shape)),
+            "lyapunov": (dims, np.where(regime == REGIMES.index("no-contact"), -0.05, np.nan)),
         },
         coords={"contact_friction": friction, "contact_clearance": clearance, "direction": ["up"], "speed": speed},
         attrs={"parameters": "contact.friction contact.clearance", "formulation": "coupled"},
@@ -211,6 +212,7 @@ def test_study_maps_key_names_runaway_failed_and_empty_cells():
     for regime in REGIME_COLOURS:
         assert regime in text, regime
     assert "white" in text
+    assert "largest Lyapunov exponent [omega_r]" in text  # its map, with the unit on the colour bar
     plt.close(fig)
 
 

@@ -231,7 +231,7 @@ class Solver(_Section):
     max_steps: Annotated[int, Field(ge=100)] = 50_000_000
     initial: Literal["auto", "linear", "rest"] = "auto"
     lyapunov: Literal["auto", "all", "off"] = "auto"
-    lyapunov_periods: Annotated[int, Field(ge=LYAPUNOV_MIN_PERIODS, le=10**6)] = 250
+    lyapunov_periods: Annotated[int, Field(ge=LYAPUNOV_MIN_PERIODS, le=10**6)] = 200
 
     @model_validator(mode="after")
     def _record_fits(self) -> Solver:

@@ -21,6 +21,7 @@ QUANTITY_UNITS = {
     "rotor_max": "[{unit}]",
     "wing_max": "[{unit}]",
     "contact_fraction": DIMENSIONLESS,
+    "lyapunov": "[omega_r]",
 }
 #: gap, in bar widths, between the last bounded bin and the runaway bar
 RUNAWAY_GAP = 1.0
@@ -61,6 +62,8 @@ def study_maps_figure(ds: xr.Dataset, direction: str | None = None):
     ]
     if not np.isfinite(sel.wing_max.values).any():
         quantities.remove(("wing_max", "max |wing|"))
+    if "lyapunov" in sel and np.isfinite(sel.lyapunov.values).any():
+        quantities.append(("lyapunov", "largest Lyapunov exponent"))
     fig, axes = plt.subplots(
         len(rows),
         len(quantities),
@@ -81,6 +84,12 @@ def study_maps_figure(ds: xr.Dataset, direction: str | None = None):
             values = part[name].transpose(dims[0], "speed").values
             if name == "regime":
                 ax.pcolormesh(ds.speed.values, y, values, cmap=cmap, norm=norm, shading="nearest")
+            elif name == "lyapunov":  # signed: diverging colours centred on zero
+                bound = float(np.nanmax(np.abs(values)))
+                mesh = ax.pcolormesh(
+                    ds.speed.values, y, values, shading="nearest", cmap="coolwarm", vmin=-bound, vmax=bound
+                )
+                fig.colorbar(mesh, ax=ax, label=f"{label} {QUANTITY_UNITS[name]}")
             else:
                 mesh = ax.pcolormesh(ds.speed.values, y, values, shading="nearest", cmap="magma")
                 fig.colorbar(mesh, ax=ax, label=f"{label} {QUANTITY_UNITS[name].format(unit=unit)}")

@@ -35,10 +35,10 @@ diagnostics of the window's geometry and spectrum.
 How the thresholds were set. ``CHAOS_SIGMAS = 3``: the exponent's block
 means are close to normal, so a torus or a slowly contracting orbit is called
 chaotic by chance in about one window in a thousand; along the default sweeps
-of ``rotor-stator`` and ``coupled`` (250 periods) the exponents of the
+of ``rotor-stator`` and ``coupled`` (200 periods) the exponents of the
 points that do not settle are either many ``sigma`` from zero or within one
 or two. ``ZERO_ONE_REGULAR = 0.5`` is the midpoint between the test's two
-limits (0 regular, 1 chaotic); on stroboscopic series of 250 points the
+limits (0 regular, 1 chaotic); on stroboscopic series of 200 points the
 regular cases give ``K`` below 0.3 and the clearly chaotic ones above 0.8.
 """
 
