@@ -78,11 +78,37 @@ def test_grid_store_layout(serial) -> None:
     assert serial.attrs["parameters"] == "contact.friction contact.clearance"
 
 
-def test_local_cluster_equals_serial_bit_for_bit(serial, tmp_path) -> None:
+def test_local_cluster_equals_serial_and_its_workers_write_it(serial, tmp_path, monkeypatch) -> None:
+    """On a cluster of processes the client creates the store and writes no task's chunk: the workers do."""
+    from zarr.storage import LocalStore
+
+    import rubdyn.analysis.study as study_module
+
+    written: list[str] = []
+    created: list[str] = []
+    real_set, real_create = LocalStore.set, study_module._open_or_create
+
+    async def spy(self, key, value):
+        written.append(key)
+        return await real_set(self, key, value)
+
+    def create_then_watch(*args, **kwargs):
+        out = real_create(*args, **kwargs)
+        created.extend(written)
+        written.clear()
+        return out
+
+    monkeypatch.setattr(LocalStore, "set", spy)
+    monkeypatch.setattr(study_module, "_open_or_create", create_then_watch)
     study = load_study(write(tmp_path, STUDY))
     summary = run_study(study, tmp_path / "cluster.zarr", workers=2)
     assert summary["run"] == 6
-    assert_same(open_store(tmp_path / "cluster.zarr"), serial)
+    assert ".zmetadata" in created  # the spy sees this process's writes: the client made the store
+    assert written == []  # ... and wrote nothing into it after that
+    ds = open_store(tmp_path / "cluster.zarr")
+    assert_same(ds, serial)
+    np.testing.assert_array_equal(ds.task_message.values, serial.task_message.values)
+    assert np.isfinite(ds.task_compute_s.values).all()
 
 
 def test_interrupted_and_resumed_equals_uninterrupted(serial, tmp_path) -> None:
@@ -115,6 +141,86 @@ def test_killed_worker_loses_and_duplicates_nothing(serial, tmp_path) -> None:
     assert killed
     assert summary["run"] == 6 and summary["failed"] == 0
     assert_same(open_store(tmp_path / "killed.zarr"), serial)
+
+
+@pytest.fixture(scope="module")
+def threads_cluster():
+    """A cluster of two worker threads in this process: fast to start, for tests where no process boundary matters."""
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
+        yield cluster.scheduler_address
+
+
+def test_blocks_of_tasks_equal_serial(serial, threads_cluster, tmp_path) -> None:
+    study = load_study(write(tmp_path, STUDY))
+    summary = run_study(study, tmp_path / "blocks.zarr", scheduler=threads_cluster, tasks_per_block=4)
+    assert summary["run"] == 6 and summary["failed"] == 0  # blocks of 4 and 2
+    assert_same(open_store(tmp_path / "blocks.zarr"), serial)
+    for bad in (0, 1.5, True):
+        with pytest.raises(ConfigError, match="tasks_per_block"):
+            run_study(study, tmp_path / "never.zarr", scheduler="serial", tasks_per_block=bad)
+    assert not (tmp_path / "never.zarr").exists()
+
+
+def test_workers_that_cannot_see_the_store_are_refused(threads_cluster, tmp_path) -> None:
+    """Workers write their own tasks: a store they cannot open, or that holds another study, stops the run."""
+    from distributed import Client
+
+    from rubdyn.analysis.study import _check_workers_see, _open_or_create, study_key, write_task
+    from rubdyn.errors import RubdynError
+
+    study = load_study(write(tmp_path, STUDY))
+    other = load_study(write(tmp_path, STUDY.replace("0.15]", "0.25]"), "other.toml"))
+    store = tmp_path / "s.zarr"
+    _open_or_create(study, store, overwrite=False)
+    with Client(threads_cluster) as client:
+        _check_workers_see(client, str(store), study_key(study))  # every worker sees it: no error
+        with pytest.raises(RubdynError, match="2 of 2 Dask workers cannot open.*shares"):
+            _check_workers_see(client, str(tmp_path / "elsewhere.zarr"), study_key(study))
+        with pytest.raises(RubdynError, match="another study"):
+            _check_workers_see(client, str(store), study_key(other))
+    before = sorted(p.name for p in (store / "rotor_max").iterdir())
+    result = {"task": 0, "status": 1, "message": "", "compute_s": 0.0, "data": {"rotor_max": np.ones((2, 6))}}
+    with pytest.raises(RubdynError, match="no longer holds this study"):
+        write_task(str(store), study_key(other), (0, 0), result)  # a late writer of a study started afresh
+    assert sorted(p.name for p in (store / "rotor_max").iterdir()) == before
+
+
+DATA_CHUNKS = 13  # a task's data arrays (11 floats, regime, period multiple), then message, compute time, status
+
+
+@pytest.mark.parametrize("crash_at", [5, DATA_CHUNKS, DATA_CHUNKS + 2])
+def test_a_writer_killed_mid_task_leaves_it_not_done_and_resume_is_exact(serial, tmp_path, monkeypatch, crash_at):
+    """The writer dies after ``crash_at`` of a task's chunk writes: the task is not done, and a resume redoes it."""
+    from zarr.core.array import AsyncArray
+
+    from rubdyn.errors import RubdynError
+
+    calls = []
+    real = AsyncArray.setitem
+
+    async def dying(self, selection, value, **kwargs):
+        calls.append(self.path)
+        if len(calls) == crash_at + 1:
+            raise OSError("killed")  # what a worker dying here would leave behind
+        return await real(self, selection, value, **kwargs)
+
+    study = load_study(write(tmp_path, STUDY))
+    store = tmp_path / "crash.zarr"
+    monkeypatch.setattr(AsyncArray, "setitem", dying)
+    with pytest.raises(RubdynError, match="task 0 could not be written"):
+        run_study(study, store, scheduler="serial")
+    monkeypatch.undo()
+    if crash_at == DATA_CHUNKS + 2:
+        assert calls[-3:] == ["task_message", "task_compute_s", "task_status"]  # the status comes last
+    partial = open_store(store)
+    assert (partial.task_status.values == 0).all()  # written last: not done
+    if crash_at >= DATA_CHUNKS:
+        assert np.isfinite(partial.rotor_max.values[0, 0]).all()  # its data were all written, yet not done
+    again = run_study(study, store, scheduler="serial")
+    assert again["run"] == 6 and again["skipped"] == 0
+    assert_same(open_store(store), serial)
 
 
 def test_sampled_study_records_rejected_parameter_sets(tmp_path) -> None:

@@ -25,10 +25,13 @@ a sampling plan::
 
 Every parameter set is one task: a sweep (`rubdyn.sweep`, one thread) over
 the speed axis. Tasks run on a `distributed` cluster (a `LocalCluster` of
-processes by default, or an existing scheduler) or serially in-process, and
-each finished task is written at once into its own chunk of a Zarr store
-(dims ``direction``, ``speed`` and one per grid axis, or ``sample``), then
-marked done. Running the same command again skips the done tasks, so a
+processes by default, or an existing scheduler) or serially in-process. The
+Zarr store (dims ``direction``, ``speed`` and one per grid axis, or
+``sample``) is chunked one task per chunk, so each task owns whole chunks:
+the worker that computed a task writes its data into the store itself
+(`write_task`; on a cluster the store must be on a file system every worker
+shares), then marks it done, and the client only records the status the
+workers return. Running the same command again skips the done tasks, so a
 killed study resumes where it stopped and ends with the same store as an
 uninterrupted run; a task whose worker died is rerun by the scheduler. A
 task that raises is recorded as failed with its message; numerical failures
@@ -37,6 +40,7 @@ at single speeds are recorded inside the sweep as usual.
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 import json
 import math
@@ -507,23 +511,106 @@ def _verified_status(study: Study, store: Path) -> tuple[np.ndarray, int]:
     return status, int(damaged.sum())
 
 
-def _write(study: Study, store: Path, result: dict) -> None:
-    """Write one task's region, then mark it done (in that order, so a crash in between reruns it)."""
-    idx = study.index(result["task"])
-    region = {d: slice(int(i), int(i) + 1) for d, i in idx.items()}
-    expand = {d: 1 for d in study.dims()}
-    if result["status"] == DONE:
-        dims = (*study.dims(), "direction", "speed")
-        payload = xr.Dataset({k: (dims, np.asarray(v)[(None,) * len(study.dims())]) for k, v in result["data"].items()})
-        payload.to_zarr(store, region=region, mode="r+", zarr_format=ZARR_FORMAT)
-    status = xr.Dataset(
-        {
-            "task_status": (study.dims(), np.full(tuple(expand.values()), result["status"], dtype=np.int8)),
-            "task_message": (study.dims(), np.full(tuple(expand.values()), result["message"][:200], dtype="<U200")),
-            "task_compute_s": (study.dims(), np.full(tuple(expand.values()), result["compute_s"])),
+STATUS_VARIABLES = ("task_message", "task_compute_s", "task_status")  # written in this order, the status last
+MESSAGE_CHARS = 200  # the stored width of ``task_message`` (``<U200``)
+
+
+def study_key(study: Study) -> str:
+    """A short digest of the study's fingerprint: a writer checks it against the store before it writes."""
+    return hashlib.sha256(study.fingerprint().encode()).hexdigest()
+
+
+def write_task(store: str, key: str, index: tuple[int, ...], result: dict) -> None:
+    """Write one task's region of the store, then mark it done: run on the worker that computed it.
+
+    ``index`` is the task's position in the parameter dims. Every array of the
+    store is chunked 1 along those dims (`_encoding`), so a task owns whole
+    chunks and two writers never touch the same chunk. The data are written
+    first, then the message and compute time, and the status last: every chunk
+    write is atomic (a temporary file renamed), so a writer killed at any point
+    leaves the task not done, or done with all of its data, never done and
+    incomplete. Rewriting a task (a rerun after a lost worker) writes the same
+    bytes. A store that no longer holds this study (``key``, `study_key`: it
+    was started afresh with another study since) is refused, not written.
+    """
+    import asyncio
+
+    from zarr.api import asynchronous as zarr_async
+    from zarr.core.sync import sync
+
+    async def write() -> None:
+        group = await zarr_async.open_group(store=store, mode="r+", zarr_format=ZARR_FORMAT, use_consolidated=True)
+        if hashlib.sha256(str(group.attrs.get("study", "")).encode()).hexdigest() != key:
+            raise RubdynError(f"{store} no longer holds this study (it was started afresh since); task not written")
+        data = result.get("data", {}) if result["status"] == DONE else {}
+        values = {
+            **{name: np.asarray(v) for name, v in data.items()},
+            "task_message": np.array(result["message"][:MESSAGE_CHARS], dtype=f"<U{MESSAGE_CHARS}"),
+            "task_compute_s": np.array(result["compute_s"], dtype=float),
+            "task_status": np.array(result["status"], dtype=np.int8),
         }
-    )
-    status.to_zarr(store, region=region, mode="r+", zarr_format=ZARR_FORMAT)
+        arrays = dict(zip(values, await asyncio.gather(*(group.getitem(name) for name in values))))
+        for name, array in arrays.items():
+            chunks = array.metadata.chunks[: len(index)]
+            if any(c != 1 for c in chunks):
+                raise RubdynError(
+                    f"{store}: {name} is chunked {array.metadata.chunks}, not one task per chunk; "
+                    "give another --out or --overwrite to start it afresh"
+                )
+        # concurrent writes of the data chunks (on an object store each is one request), then status last
+        data_names = [name for name in values if name not in STATUS_VARIABLES]
+        await asyncio.gather(*(arrays[name].setitem(index, values[name]) for name in data_names))
+        for name in STATUS_VARIABLES:
+            await arrays[name].setitem(index, values[name])
+
+    try:
+        sync(write())
+    except RubdynError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - any failure to write is reported with the store and task
+        raise RubdynError(
+            f"{store}: task {result['task']} could not be written ({type(exc).__name__}: {exc}); "
+            "every worker must see the store at this path (a shared file system)"
+        ) from None
+
+
+def run_tasks(store: str, key: str, speeds: list[float], direction: str, items: list[tuple]) -> list[dict]:
+    """Compute and write a block of tasks ``(task, index, config JSON)``, one after the other, on a worker.
+
+    Each task is written (`write_task`) as soon as it is computed, so a block
+    cut short keeps the tasks it finished. Returns each task's status, message
+    and compute time, without the data: the client only records them.
+    """
+    out = []
+    for task, index, config_json in items:
+        result = run_task(config_json, speeds, direction, task)
+        write_task(store, key, index, result)
+        out.append({k: result[k] for k in ("task", "status", "message", "compute_s")})
+    return out
+
+
+def _check_workers_see(client, store: str, key: str) -> None:
+    """A RubdynError unless every worker of ``client`` opens the store and finds this study in it."""
+
+    def sees(store: str, key: str) -> str:
+        import zarr
+
+        try:
+            group = zarr.open_group(store, mode="r", zarr_format=ZARR_FORMAT, use_consolidated=True)
+            found = hashlib.sha256(str(group.attrs.get("study", "")).encode()).hexdigest()
+        except Exception as exc:  # noqa: BLE001 - reported below
+            return f"{type(exc).__name__}: {exc}"
+        return "" if found == key else "it holds another study"
+
+    answers = client.run(sees, store, key)
+    blind = {worker: why for worker, why in answers.items() if why}
+    if blind:
+        worker, why = next(iter(sorted(blind.items())))
+        raise RubdynError(
+            f"{len(blind)} of {len(answers)} Dask workers cannot open the study store {store} "
+            f"(e.g. {worker}: {why}); the workers write their tasks into it, so --out must be on a "
+            "file system every worker shares, at the same path"
+        )
 
 
 def _check_address(scheduler: str) -> None:
@@ -573,17 +660,28 @@ def run_study(
     overwrite: bool = False,
     progress: Callable[[int, int], None] | None = None,
     stop_after: int | None = None,
+    tasks_per_block: int = 1,
 ) -> dict[str, Any]:
-    """Run the tasks not yet done and stream them into ``store``.
+    """Run the tasks not yet done; each is written into ``store`` by the worker that computed it.
 
     ``scheduler``: ``None`` starts a ``LocalCluster`` of ``workers`` processes
     (default: every core), ``"serial"`` runs in this process, anything else is
-    the address of a running Dask scheduler. ``progress(done, total)`` is
-    called as tasks finish. ``stop_after`` stops after that many new tasks
-    (an interruption, for tests). Returns counts and timings; ``repaired``
+    the address of a running Dask scheduler whose workers all see ``store`` at
+    the same path (checked before any task is sent). The client writes no task
+    data: it creates or checks the store, sends the tasks and records the
+    status each worker returns (`run_tasks`). ``tasks_per_block`` parameter
+    sets go into one Dask task (fewer, longer tasks: less scheduler work per
+    parameter set, a coarser progress and rerun unit). ``progress(done,
+    total)`` is called as tasks finish. ``stop_after`` stops after that many
+    new tasks (an interruption, for tests; on a cluster, tasks already running
+    may still finish and be written). Returns counts and timings; ``repaired``
     counts the tasks marked done whose data was found damaged and that were
     computed again.
     """
+    if isinstance(tasks_per_block, bool) or not isinstance(tasks_per_block, int) or tasks_per_block < 1:
+        raise ConfigError(
+            f"tasks_per_block must be a whole number >= 1, got {shown(tasks_per_block)}", "tasks_per_block"
+        )
     store = Path(store)
     workers = check_run_options(scheduler, workers)
     status, repaired = _open_or_create(study, store, overwrite)
@@ -591,6 +689,7 @@ def run_study(
     done0 = study.n_tasks - len(todo)
     speeds = [float(v) for v in study.speeds]
     direction = study.spec.speed.direction
+    where, key = str(store.resolve()), study_key(study)  # absolute: a worker's working directory is not ours
     summary = {
         "tasks": study.n_tasks,
         "skipped": done0,
@@ -603,21 +702,36 @@ def run_study(
     start = _time.perf_counter()
     finished = 0
 
-    def handle(result: dict) -> bool:
+    def handle(results: list[dict]) -> bool:
+        """Record finished tasks (already written); whether to stop."""
         nonlocal finished
-        _write(study, store, result)
-        finished += 1
-        summary["run"] += 1
-        summary["compute_s"] += result["compute_s"]
-        summary["failed"] += int(result["status"] == FAILED)
-        if progress is not None:
-            progress(done0 + finished, study.n_tasks)
-        return stop_after is not None and finished >= stop_after
+        for result in results:
+            finished += 1
+            summary["run"] += 1
+            summary["compute_s"] += result["compute_s"]
+            summary["failed"] += int(result["status"] == FAILED)
+            if progress is not None:
+                progress(done0 + finished, study.n_tasks)
+            if stop_after is not None and finished >= stop_after:
+                return True
+        return False
+
+    def index(task: int) -> tuple[int, ...]:
+        return tuple(int(i) for i in study.index(task).values())
+
+    def rejected(result: dict) -> bool:
+        """A parameter set the config rejects never reaches a worker: its status is written here."""
+        write_task(where, key, index(result["task"]), result)
+        return handle([result])
 
     try:
         if scheduler == "serial":
             for task, cfg_json, failed in _payloads(study, todo):
-                if handle(failed if failed is not None else run_task(cfg_json, speeds, direction, task)):
+                if failed is not None:
+                    stop = rejected(failed)
+                else:
+                    stop = handle(run_tasks(where, key, speeds, direction, [(task, index(task), cfg_json)]))
+                if stop:
                     summary["interrupted"] = True
                     break
         else:
@@ -630,20 +744,25 @@ def run_study(
             else:
                 client = _connect(Client, scheduler)
             try:
-                futures = []
+                _check_workers_see(client, where, key)
                 stop = False
+                items = []
                 for task, cfg_json, failed in _payloads(study, todo):
                     if failed is not None:
-                        stop = stop or handle(failed)
+                        stop = stop or rejected(failed)
                     else:
-                        futures.append(
-                            client.submit(run_task, cfg_json, speeds, direction, task, pure=False, retries=2)
-                        )
-                for future in as_completed(futures):
+                        items.append((task, index(task), cfg_json))
+                blocks = [items[k : k + tasks_per_block] for k in range(0, len(items), tasks_per_block)]
+                n = len(blocks)
+                futures = client.map(
+                    run_tasks, [where] * n, [key] * n, [speeds] * n, [direction] * n, blocks, pure=False, retries=2
+                )
+                # results gathered on the client's event loop, a batch at a time: no round trip per task
+                for batch in as_completed(futures, with_results=True).batches():
+                    for _, results in batch:
+                        stop = stop or handle(results)
                     if stop:
                         break
-                    if handle(future.result()):
-                        stop = True
                 if stop:
                     summary["interrupted"] = True
                     client.cancel(futures)
