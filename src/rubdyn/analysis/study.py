@@ -74,6 +74,8 @@ TASK_VARIABLES = (
 )
 TASK_INTS = ("regime", "period_multiple")
 NOT_DONE, DONE, FAILED = 0, 1, 2
+STATUS_VARIABLES = ("task_message", "task_compute_s", "task_status")  # written in this order, the status last
+MESSAGE_CHARS = 200  # the stored width of ``task_message`` (``<U200``)
 ZARR_FORMAT = 2  # its string and consolidated-metadata support is settled; v3 still warns on both
 # a lognormal's median is exp(mean): beyond this |mean| it is not a finite double (and no physical value)
 LOGNORMAL_MAX_MEAN = 700.0
@@ -359,7 +361,7 @@ def _template(study: Study) -> xr.Dataset:
         np.zeros(shape, dtype=np.int8),
         {"flag_values": [0, 1, 2], "flag_meanings": "not-done done failed"},
     )
-    data["task_message"] = (dims, np.full(shape, "", dtype="<U200"))
+    data["task_message"] = (dims, np.full(shape, "", dtype=f"<U{MESSAGE_CHARS}"))
     data["task_compute_s"] = (dims, np.full(shape, np.nan))
     coords: dict[str, Any] = {
         "direction": ("direction", list(study.directions)),
@@ -509,10 +511,6 @@ def _verified_status(study: Study, store: Path) -> tuple[np.ndarray, int]:
         status[part][bad] = NOT_DONE
         damaged[part] |= bad
     return status, int(damaged.sum())
-
-
-STATUS_VARIABLES = ("task_message", "task_compute_s", "task_status")  # written in this order, the status last
-MESSAGE_CHARS = 200  # the stored width of ``task_message`` (``<U200``)
 
 
 def study_key(study: Study) -> str:
