@@ -335,6 +335,38 @@ def test_sigterm_then_same_command_resumes(serial, cli_process, tmp_path) -> Non
     assert_same(open_store(store), serial)
 
 
+@pytest.mark.slow
+def test_sigkill_of_a_cluster_study_then_resume_is_exact(serial, cli_process, tmp_path) -> None:
+    """SIGKILL of the whole study (client, scheduler and the workers writing) after its first task: the same
+    study resumes, redoes exactly the tasks not done, and ends with the store of an uninterrupted run."""
+    import time
+
+    path = write(tmp_path, STUDY)
+    store = tmp_path / "killed.zarr"
+    proc = subprocess.Popen(
+        cli_process.command("study", path, "--out", store, "--workers", "2"),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env=cli_process.env(),
+        start_new_session=True,  # its own process group: the nannies' workers die with it
+    )
+    deadline = time.time() + 300
+    while time.time() < deadline and proc.poll() is None:
+        try:
+            if int((xr.open_zarr(store, zarr_format=2, consolidated=True).task_status.values == 1).sum()) >= 1:
+                break
+        except Exception:  # the store is not created yet
+            pass
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=60)
+    done = int((open_store(store).task_status.values == 1).sum())
+    again = cli_process("study", path, "--out", store, "--scheduler", "serial")
+    assert again.returncode == 0, again.stderr
+    assert f"{done} already done" in again.stdout and f"{6 - done} run" in again.stdout
+    assert_same(open_store(store), serial)
+
+
 def test_a_grid_axis_of_names_compares_contact_laws(tmp_path) -> None:
     """A categorical axis (``values = ["paper", "sliding"]``): each task runs its law, as `rubdyn.sweep` would."""
     import rubdyn
