@@ -38,8 +38,11 @@ chaotic by chance in about one window in a thousand; along the default sweeps
 of ``rotor-stator`` and ``coupled`` (200 periods) the exponents of the
 points that do not settle are either many ``sigma`` from zero or within one
 or two. ``ZERO_ONE_REGULAR = 0.5`` is the midpoint between the test's two
-limits (0 regular, 1 chaotic); on stroboscopic series of 200 points the
-regular cases give ``K`` below 0.3 and the clearly chaotic ones above 0.8.
+limits (0 regular, 1 chaotic). On the default sweeps (series of 200
+stroboscopic points) the responses with a zero exponent give ``K`` from
+-0.3 to 0.4, or 0.6 to 0.9 (``undetermined``); most chaotic ones give more
+than 0.8, but narrowband chaos can give as little as 0.2, which is why the
+test only confirms a zero exponent and never overrides a positive one.
 """
 
 from __future__ import annotations
