@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from rubdyn.analysis.study import load_study, run_study
+from rubdyn.analysis.study import TASK_INTS, TASK_VARIABLES, load_study, run_study
 from rubdyn.errors import ConfigError
 
 # the fast rotor-stator base every study here shares
@@ -187,7 +187,8 @@ def test_workers_that_cannot_see_the_store_are_refused(threads_cluster, tmp_path
     assert sorted(p.name for p in (store / "rotor_max").iterdir()) == before
 
 
-DATA_CHUNKS = 13  # a task's data arrays (11 floats, regime, period multiple), then message, compute time, status
+# a task's data arrays (the float variables, regime, period multiple), then message, compute time, status
+DATA_CHUNKS = len(TASK_VARIABLES) + len(TASK_INTS)
 
 
 @pytest.mark.parametrize("crash_at", [5, DATA_CHUNKS, DATA_CHUNKS + 2])
