@@ -105,6 +105,31 @@ def test_report_has_a_summary_and_one_verdict_per_statement(reproduction) -> Non
     assert "Note (not a statement of the paper)" in text
 
 
+def test_chaos_section_is_the_sweeps_exponents(reproduction) -> None:
+    """The report's chaos table: per convention and formulation, the largest exponent of the chaotic points
+    of the sweep file, and its speed (docs/theory.md §7)."""
+    text = (reproduction / "report.md").read_text()
+    section = text.split("## Chaos: where the largest Lyapunov exponent is positive", 1)[1].split("\n## ", 1)[0]
+    rows = {}
+    for line in section.splitlines():
+        if line.startswith("| `"):
+            cells = [c.strip() for c in line.strip().strip("|").split("|")]
+            rows[(cells[0].strip("`"), cells[1].strip("`"))] = cells
+    for conv in CONVENTIONS:
+        for f in FORMULATIONS:
+            sw = _open(reproduction, f"sweep_{f}_{conv}")
+            chaotic = sw.regime.values == "chaotic"
+            cells = rows[(conv, f)]
+            if not chaotic.any():
+                assert cells[2] == "none" and cells[3] == "none", cells
+                continue
+            lam = np.where(chaotic, sw.lyapunov.values, -np.inf)
+            j, i = np.unravel_index(int(np.argmax(lam)), lam.shape)
+            assert np.all(sw.lyapunov.values[chaotic] > 0)
+            assert cells[3] == f"{lam[j, i]:.3g} at {sw.speed.values[i]:.3g}", cells
+            assert cells[4] == str(int((sw.regime.values == "quasi-periodic").sum())), cells
+
+
 def _quoted(cell: str, speed: float, value: float, runaway: bool) -> bool:
     if runaway:
         return "UNBOUNDED" in cell

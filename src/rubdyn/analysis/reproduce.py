@@ -744,6 +744,30 @@ def _unbounded_notes(runs: dict, convention: str) -> list[str]:
     return notes
 
 
+def _chaos_section(runs: dict) -> list[str]:
+    """Where each default sweep is chaotic and how strongly: the facts behind statement 5, both conventions."""
+    lines = [
+        "## Chaos: where the largest Lyapunov exponent is positive",
+        "",
+        "A response that does not settle is `chaotic` when its largest Lyapunov exponent is positive beyond three"
+        " times its uncertainty, `quasi-periodic` when it is zero and the 0-1 test finds it regular, `undetermined`"
+        " otherwise (docs/theory.md §7). Exponents in units of omega_r; speeds where either sweep direction is chaotic.",
+        "",
+        "| convention | formulation | chaotic over | largest exponent | quasi-periodic points | undetermined points |",
+        "|---|---|---|---|---|---|",
+    ]
+    for convention in CONVENTIONS:
+        for formulation in FORMULATIONS:
+            sw = runs[(formulation, convention)][0]
+            chaos = _chaos(sw)
+            counts = _regimes(sw)
+            lines.append(
+                f"| `{convention}` | `{formulation}` | {chaos.text()} | {chaos.strongest()} |"
+                f" {counts.get('quasi-periodic', 0)} | {counts.get('undetermined', 0)} |"
+            )
+    return [*lines, ""]
+
+
 def report_text(runs: dict, step: float, quick: bool) -> str:
     """The generated comparison of the paper's statements with rubdyn's numbers: one verdict per statement."""
     rows = {c: statement_rows(runs, c) for c in CONVENTIONS}
@@ -818,6 +842,7 @@ def report_text(runs: dict, step: float, quick: bool) -> str:
             " max |rotor|, both periodic, at: " + "; ".join(f"`{f}` {hyst[f]}" for f in FORMULATIONS) + ".",
             "",
         ]
+    lines += _chaos_section(runs)
     lines += [
         "## Files",
         "",
