@@ -52,6 +52,18 @@ def _unit_start(direction):
 
 
 @nb.njit(cache=True, nogil=True)
+def _one_period(t, period, y, contact, hstep, omega, system, method, control):
+    """``y`` integrated in place over ``[t, t + period]``; returns ``(status, contact, next step)``."""
+    stats = np.zeros(N_STATS, dtype=np.int64)
+    info = np.zeros(N_INFO)
+    no_samples = np.empty((0, y.shape[0]))
+    status, _, contact, hstep = advance(
+        t, y, contact, hstep, t + period, t, period, no_samples, omega, system, method, control, stats, info
+    )
+    return status, contact, hstep
+
+
+@nb.njit(cache=True, nogil=True)
 def growth_logs(omega, t0, record, samples, y_end, separation, system, method, control, logs, section):
     """Log-growth ``ln(|delta_{k+1}| / d0)`` of a companion over each of ``logs.size`` periods.
 
@@ -83,9 +95,6 @@ def growth_logs(omega, t0, record, samples, y_end, separation, system, method, c
     target = np.empty(m)  # ... and at its end
     for i in range(m):
         reference[i] = record[0, i] if n_record > 0 else y_end[i]
-    no_samples = np.empty((0, m))
-    stats = np.zeros(N_STATS, dtype=np.int64)
-    info = np.zeros(N_INFO)
     h_companion = -1.0
     h_reference = -1.0
     contact_reference = False
@@ -106,41 +115,13 @@ def growth_logs(omega, t0, record, samples, y_end, separation, system, method, c
                 target[i] = reference[i]
             if k == n_record:
                 contact_reference = in_contact_cs(target, n, c, s, omega, system.par)
-            status, _, contact_reference, h_reference = advance(
-                t,
-                target,
-                contact_reference,
-                h_reference,
-                t + period,
-                t,
-                period,
-                no_samples,
-                omega,
-                system,
-                method,
-                control,
-                stats,
-                info,
+            status, contact_reference, h_reference = _one_period(
+                t, period, target, contact_reference, h_reference, omega, system, method, control
             )
             if status != OK:
                 return status, k
         contact = in_contact_cs(companion, n, c, s, omega, system.par)
-        status, _, _, h_companion = advance(
-            t,
-            companion,
-            contact,
-            h_companion,
-            t + period,
-            t,
-            period,
-            no_samples,
-            omega,
-            system,
-            method,
-            control,
-            stats,
-            info,
-        )
+        status, _, h_companion = _one_period(t, period, companion, contact, h_companion, omega, system, method, control)
         if status != OK:
             return status, k
         dist = 0.0
