@@ -10,7 +10,6 @@ does not import `rubdyn.cli.app` (which imports it).
 from __future__ import annotations
 
 import math
-import os
 from enum import Enum
 from pathlib import Path
 from typing import Annotated
@@ -126,10 +125,9 @@ def hb(
     the range is reported on stderr; when it ended because there was no solution at the first
     speed, the step collapsed or the amplitude ran away, the exit code is 1, after the outputs are
     written.
-    Dense linear algebra runs single-threaded unless OPENBLAS_NUM_THREADS is set: faster for these
-    small systems.
+    The solver runs BLAS on one thread (faster for its many small dense systems, and unaffected by
+    other load on the machine).
     """
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from rubdyn.hb.continuation import DEFAULT_DS, check_arguments, continuation
     from rubdyn.io import read_sweep
 

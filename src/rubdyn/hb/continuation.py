@@ -624,6 +624,7 @@ def check_arguments(
     return w0, w1
 
 
+@_stab.with_solver_threads
 def continuation(
     cfg: Config,
     start: float = 0.2,
@@ -669,8 +670,9 @@ def continuation(
     arcs, Floquet multipliers and exponents, the stability label, the speed
     component of the tangent, and the bifurcations on the ``bifurcation``
     dimension; the attributes hold the settings, ``stop_reason`` (why) and
-    ``stop_speed`` (where it ended). Multithreaded BLAS slows the many small
-    dense solves down; ``OPENBLAS_NUM_THREADS=1`` is best.
+    ``stop_speed`` (where it ended). BLAS runs on one thread meanwhile
+    (`rubdyn.hb.stability.solver_threads`): the many small dense solves are
+    fastest so, and do not slow down on a busy machine.
     """
     cfg = as_config(cfg)
     t_begin = _time.perf_counter()
@@ -1024,6 +1026,7 @@ def _bifurcations(speeds, arc, tan_w, mult, meas, method, n_arcs, full) -> list[
 # --------------------------------------------------------------------------
 
 
+@_stab.with_solver_threads
 def add_harmonic_check(
     ds: xr.Dataset,
     problem: _hb.HarmonicBalance,

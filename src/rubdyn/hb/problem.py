@@ -935,6 +935,7 @@ def split_coefficients(Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 # --------------------------------------------------------------------------
 
 
+@_stability.with_solver_threads
 def harmonic_balance(
     cfg: Config,
     speed: float,

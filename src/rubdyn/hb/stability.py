@@ -27,6 +27,12 @@ with ``J_c`` the exact contact Jacobian `rubdyn.model.contact.contact_jacobian_c
   (Gibbs), and the dense eigenproblem of size ``2 n (2H + 1)`` costs some
   0.1 s. An alternative and a cross-check, not the default.
 
+The HB solvers factor thousands of small dense systems, on which a
+multithreaded BLAS only loses (its threads spin and wait for each other, and
+for a core on a busy machine): `solver_threads` holds every loaded BLAS
+library to one thread while a solver of `rubdyn.hb` runs (here, so that this
+module, which the others build on, imports none of them).
+
 A solution is unstable when a multiplier lies outside the unit circle by
 more than ``UNIT_TOL``. A change of that count between neighbouring branch
 points is a bifurcation, typed by the crossing multiplier: real ``+1`` fold
@@ -36,14 +42,18 @@ complex pair Neimark-Sacker.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
+import threading
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Protocol, TypeVar
 
 import numba as nb
 import numpy as np
 import scipy.linalg
+from threadpoolctl import ThreadpoolController
 
 from rubdyn import model
 from rubdyn.model.parameters import P_CC, P_H
@@ -60,6 +70,52 @@ FOLD = "fold"
 BRANCH_POINT = "branch-point"
 PERIOD_DOUBLING = "period-doubling"
 NEIMARK_SACKER = "neimark-sacker"
+
+
+# --------------------------------------------------------------------------
+# one BLAS thread while a solver runs
+# --------------------------------------------------------------------------
+
+#: BLAS threads while an HB solver runs
+SOLVER_BLAS_THREADS = 1
+
+_threads_lock = threading.Lock()
+_solver_depth = 0  # HB solver calls under way in this process
+
+_F = TypeVar("_F", bound=Callable)
+
+
+@contextlib.contextmanager
+def solver_threads() -> Iterator[None]:
+    """Hold every loaded BLAS library to `SOLVER_BLAS_THREADS` for the ``with`` block; restore the setting after.
+
+    A BLAS library's thread count is process-wide, so nested calls keep the
+    outermost limit (and do not rescan the loaded libraries).
+    """
+    global _solver_depth
+    with _threads_lock:
+        outermost = _solver_depth == 0
+        _solver_depth += 1
+    try:
+        if outermost:
+            with ThreadpoolController().limit(limits=SOLVER_BLAS_THREADS, user_api="blas"):
+                yield
+        else:
+            yield
+    finally:
+        with _threads_lock:
+            _solver_depth -= 1
+
+
+def with_solver_threads(func: _F) -> _F:
+    """``func`` run under `solver_threads` (a decorator for the solvers' entry points)."""
+
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        with solver_threads():
+            return func(*args, **kwargs)
+
+    return wrapper  # type: ignore[return-value]
 
 
 class PeriodicOrbitProblem(Protocol):
@@ -264,6 +320,7 @@ def contact_arcs(problem: PeriodicOrbitProblem, Q, omega: float | None = None) -
 # --------------------------------------------------------------------------
 
 
+@with_solver_threads
 def monodromy(problem: PeriodicOrbitProblem, Q, omega: float) -> np.ndarray:
     """Monodromy matrix of the orbit ``Q`` at ``omega`` (state at phase 0 to one period later)."""
     sys = problem.system
@@ -329,6 +386,7 @@ def _saltation(problem: PeriodicOrbitProblem, Q, omega: float, theta: float, ent
     return np.eye(sys.n_state) + np.outer(after - before, grad) / rate
 
 
+@with_solver_threads
 def hill_exponents(problem: PeriodicOrbitProblem, Q, omega: float) -> np.ndarray:
     """The ``2 n`` Hill exponents of the orbit, sorted by real part (largest first)."""
     sys = problem.system
@@ -358,6 +416,7 @@ def hill_exponents(problem: PeriodicOrbitProblem, Q, omega: float) -> np.ndarray
     return lam[np.argsort(-lam.real, kind="stable")]
 
 
+@with_solver_threads
 def floquet_multipliers(problem: PeriodicOrbitProblem, Q, omega: float, method: str = "floquet") -> np.ndarray:
     """Floquet multipliers of the orbit, sorted by modulus (largest first)."""
     if method == "floquet":
