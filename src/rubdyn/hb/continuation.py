@@ -82,8 +82,24 @@ class SpeedProblem:
         return np.append(np.ravel(Q) / self.q_scale, omega)
 
     def evaluate(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        R, J, dRdw, _ = self.hb.evaluate(z[:-1] * self.q_scale, z[-1])
-        return R, np.column_stack([J * self.q_scale, dRdw])
+        R, jacobian = self.residual_first(z)
+        return R, jacobian()
+
+    def residual_first(self, z: np.ndarray) -> tuple[np.ndarray, Callable[[], np.ndarray]]:
+        """``R`` at ``z``, and ``dR/dz`` on demand (assembled without evaluating the contact force again).
+
+        ``dR/dz`` is the first ``m`` rows of an ``(m + 1) x (m + 1)`` array,
+        so that `bordered` adds a row to it without a copy.
+        """
+        ev = self.hb.evaluation(z[:-1] * self.q_scale, z[-1])
+
+        def jacobian() -> np.ndarray:
+            m = ev.R.size
+            out = np.empty((m + 1, m + 1))
+            ev.jacobians(self.q_scale, out=out[:m])
+            return out[:m]
+
+        return ev.R, jacobian
 
     def residual(self, z: np.ndarray) -> np.ndarray:
         return self.hb.evaluate(z[:-1] * self.q_scale, z[-1], jacobian=False)[0]
@@ -152,9 +168,50 @@ class FixedSpeedCorrector:
         return float(z[-1] - z_pred[-1]), row
 
 
+def residual_first(problem: BranchProblem, z: np.ndarray) -> tuple[np.ndarray, Callable[[], np.ndarray]]:
+    """``R`` at ``z`` and a function giving ``dR/dz`` there, computed on the first call only.
+
+    A problem with a ``residual_first`` method (`SpeedProblem`) defers the
+    Jacobian until it is asked for (a rejected Newton step never needs it);
+    others evaluate both at once.
+    """
+    lazy = getattr(problem, "residual_first", None)
+    if lazy is None:
+        R, J = problem.evaluate(z)
+        return R, lambda: J
+    R, make = lazy(z)
+    done: list[np.ndarray] = []
+
+    def jacobian() -> np.ndarray:
+        if not done:
+            done.append(make())
+        return done[0]
+
+    return R, jacobian
+
+
+def bordered(jacobian: np.ndarray, row: np.ndarray) -> np.ndarray:
+    """``[J; row^T]``: in the spare last row of the array ``J`` is a view of, if it has one (`SpeedProblem`), else a copy.
+
+    The result is only read (and copied by the solvers) before the next call
+    borders the same ``J`` again.
+    """
+    base = jacobian.base
+    m = jacobian.shape[0]
+    if (
+        isinstance(base, np.ndarray)
+        and base.shape == (m + 1, jacobian.shape[1])
+        and base.flags.c_contiguous
+        and jacobian.__array_interface__["data"][0] == base.__array_interface__["data"][0]
+    ):
+        base[m] = row
+        return base
+    return np.vstack([jacobian, row])
+
+
 @dataclass(frozen=True)
 class Correction:
-    """Corrector outcome; ``jacobian`` is ``dR/dz`` at the last iterate (for the tangent)."""
+    """Corrector outcome; ``jacobian`` is ``dR/dz`` at the last iterate (for the tangent; ``None`` after most failures)."""
 
     z: np.ndarray
     converged: bool
@@ -187,7 +244,7 @@ def correct(
     z = z_pred.copy()
     history: list[float] = []
     step_tol = math.sqrt(tol)
-    R, Jz = problem.evaluate(z)
+    R, jacobian = residual_first(problem, z)
     value, row = corrector.equation(z, z_pred, tangent)
     for it in range(max_iter + 1):
         rel = problem.residual_norm(z, R)
@@ -195,41 +252,39 @@ def correct(
         if not math.isfinite(rel):
             return Correction(z, False, it, tuple(history), None, "non-finite residual")
         if rel < tol * 1e-2 and it > 0 and abs(value) < tol:
-            return Correction(z, True, it, tuple(history), Jz, "converged")
+            return Correction(z, True, it, tuple(history), jacobian(), "converged")
         if it == max_iter:
             break
         if it >= 3 and rel > 0.5 * history[-4]:
-            return Correction(z, False, it, tuple(history), Jz, "stagnating")
-        system = np.vstack([Jz, row])
+            return Correction(z, False, it, tuple(history), None, "stagnating")
+        Jz = jacobian()
         rhs = -np.append(R, value)
         try:
-            dz = np.linalg.solve(system, rhs)
+            dz = np.linalg.solve(bordered(Jz, row), rhs)
         except (np.linalg.LinAlgError, ValueError):
             return Correction(z, False, it, tuple(history), Jz, "singular corrector system")
         merit = float(R @ R + value * value)
         small = np.abs(dz).max() < step_tol * (1.0 + np.abs(z).max())
         trial = z + dz
-        R_t, J_t = problem.evaluate(trial)
+        R_t, jac_t = residual_first(problem, trial)
         v_t, row_t = corrector.equation(trial, z_pred, tangent)
         if not small and not float(R_t @ R_t + v_t * v_t) <= (1.0 - 1e-4) * merit:
             alpha = 1.0
             for _ in range(4):
                 alpha *= 0.5
                 trial = z + alpha * dz
-                R_t = problem.residual(trial)
-                v_t, _ = corrector.equation(trial, z_pred, tangent)
+                R_t, jac_t = residual_first(problem, trial)
+                v_t, row_t = corrector.equation(trial, z_pred, tangent)
                 if float(R_t @ R_t + v_t * v_t) <= (1.0 - 1e-4 * alpha) * merit:
                     break
             else:
                 return Correction(z, False, it, tuple(history), Jz, "line search failed")
-            R_t, J_t = problem.evaluate(trial)
-            v_t, row_t = corrector.equation(trial, z_pred, tangent)
-        z, R, Jz, value, row = trial, R_t, J_t, v_t, row_t
+        z, R, jacobian, value, row = trial, R_t, jac_t, v_t, row_t
         if small:
             rel = problem.residual_norm(z, R)
             if rel < tol:
                 history.append(rel)
-                return Correction(z, True, it + 1, tuple(history), Jz, "converged")
+                return Correction(z, True, it + 1, tuple(history), jacobian(), "converged")
     return Correction(z, False, max_iter, tuple(history), None, f"no convergence in {max_iter} iterations")
 
 
@@ -245,7 +300,7 @@ def tangent_of(jacobian: np.ndarray, previous: np.ndarray) -> np.ndarray:
 
 def _null_vector(jacobian: np.ndarray, border: np.ndarray) -> tuple[np.ndarray, float]:
     """Unit null vector ``x / |x|`` from ``[J; border^T] x = e_last`` (so ``x . border > 0``), and ``det`` sign."""
-    system = np.vstack([jacobian, border])
+    system = bordered(jacobian, border)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
         lu, piv = scipy.linalg.lu_factor(system, check_finite=False)

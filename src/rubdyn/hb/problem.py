@@ -354,6 +354,157 @@ class Quadrature:
 # --------------------------------------------------------------------------
 
 
+@nb.njit(cache=True)
+def contact_weights(JF, E, dE, omega, n, damped, W):
+    """``W[j, (a, b, l)] = (df_a/dd_b) E_l + Omega (df_a/dd'_b) dE_l`` at the phases ``j`` (second term if ``damped``).
+
+    ``JF[j]`` is the state Jacobian of the contact force (rotor columns:
+    ``df/dd``, ``df/dd'``); ``W`` (``N x 4L``) is what the projection ``P``
+    turns into the contact part of ``dR/dQ`` (`HarmonicBalance.evaluate`).
+    """
+    N, L = E.shape
+    for j in range(N):
+        for a in range(2):
+            for b in range(2):
+                base = (2 * a + b) * L
+                jq = JF[j, a, b]
+                if damped:
+                    jv = omega * JF[j, a, n + b]
+                    for k in range(L):
+                        W[j, base + k] = jq * E[j, k] + jv * dE[j, k]
+                else:
+                    for k in range(L):
+                        W[j, base + k] = jq * E[j, k]
+
+
+@nb.njit(cache=True)
+def assemble_jacobian(w, lin_rows, lin_cols, lin_m, lin_c, lin_k, G, Gb, S, B, contact, contact_scale, scale, out):
+    """``out[:nL, :nL] = scale (w^2 K_M + w K_C + K_K - contact_scale B (G S + Gb))``: ``dR/dQ`` (DOF-major).
+
+    The linear part is given by its nonzero entries (``lin_*`` at
+    ``lin_rows, lin_cols``); ``G[k, (a, b, l)]`` is the projected ``df_a/dd_b``
+    against basis function ``l`` (``P W``), ``S`` the gap map, ``B`` the
+    force input, ``Gb`` (``L x 2 x n x L``, or empty) the Leibniz terms of
+    the moving arc ends. Without ``contact`` only the linear part is written.
+    """
+    n = B.shape[0]
+    nL = out.shape[0]
+    L = nL // n
+    w2 = w * w
+    for r in range(nL):
+        for c in range(nL):
+            out[r, c] = 0.0
+    for e in range(lin_rows.shape[0]):
+        out[lin_rows[e], lin_cols[e]] = w2 * lin_m[e] + w * lin_c[e] + lin_k[e]
+    if contact:
+        boundary = Gb.shape[0] > 0
+        for i in range(n):
+            for m in range(n):
+                coupled = boundary
+                for a in range(2):
+                    for b in range(2):
+                        if B[i, a] != 0.0 and S[b, m] != 0.0:
+                            coupled = True
+                if not coupled:
+                    continue
+                for k in range(L):
+                    r = i * L + k
+                    for l in range(L):
+                        acc = 0.0
+                        for a in range(2):
+                            if B[i, a] == 0.0:
+                                continue
+                            gm = 0.0
+                            for b in range(2):
+                                if S[b, m] != 0.0:
+                                    gm += G[k, (2 * a + b) * L + l] * S[b, m]
+                            if boundary:
+                                gm += Gb[k, a, m, l]
+                            acc += B[i, a] * gm
+                        out[r, m * L + l] -= contact_scale * acc
+    if scale != 1.0:
+        for r in range(nL):
+            for c in range(nL):
+                out[r, c] *= scale
+
+
+_NO_PROJECTION = np.zeros((0, 0))  # `assemble_jacobian` arguments when there is no contact / no Leibniz term
+_NO_BOUNDARY = np.zeros((0, 2, 1, 1))
+
+
+@dataclass(eq=False)
+class Evaluation:
+    """The residual ``R`` of `HarmonicBalance.evaluation` at one point and the pieces of its Jacobians.
+
+    ``count`` is the number of phases in contact.
+    """
+
+    problem: HarmonicBalance
+    Q: np.ndarray
+    omega: float
+    contact_scale: float
+    _QD: np.ndarray = field(repr=False)
+    _QDD: np.ndarray = field(repr=False)
+    R: np.ndarray | None = None
+    count: int = 0
+    _quad: Quadrature | None = field(default=None, repr=False)
+    _E: np.ndarray | None = field(default=None, repr=False)
+    _dE: np.ndarray | None = field(default=None, repr=False)
+    _P: np.ndarray | None = field(default=None, repr=False)
+    _JF: np.ndarray | None = field(default=None, repr=False)
+    _dF: np.ndarray | None = field(default=None, repr=False)
+
+    def jacobians(self, scale: float = 1.0, out: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """``(scale dR/dQ, dR/dOmega)`` (flat); with ``out`` (``size x (size + 1)``) written into it, side by side.
+
+        The contact part is the exact Jacobian of the AFT force (module doc):
+        ``- B P [J_q(t_j) E + Omega J_v(t_j) dE] S``.
+        """
+        pb = self.problem
+        sys = pb.system
+        n, L = pb.n_dof, pb.basis.size
+        nL = n * L
+        w = self.omega
+        cs = self.contact_scale
+        if out is None:
+            out = np.empty((nL, nL + 1))
+        J = out[:, :nL]
+        dRdw = 2.0 * w * (sys.M @ self._QDD) + sys.C @ self._QD - 2.0 * w * pb._load
+        contact = self.count > 0
+        G, Gb = _NO_PROJECTION, _NO_BOUNDARY
+        damped = model.velocity_dependent(sys.par)
+        if contact:
+            E, dE, P, quad = self._E, self._dE, self._P, self._quad
+            N = E.shape[0]
+            # the force depends on the state through the gap d = S q (and d' = S q'): project
+            # df/dd and df/dd' (the rotor columns of the state Jacobian), then spread with S
+            W = np.empty((N, 4 * L))
+            contact_weights(self._JF, E, dE, w, n, damped, W)
+            G = P @ W
+            if sys.par[P_CC] != 0.0 and quad.arcs.shape[0] and not quad.full:
+                Gb = np.ascontiguousarray(pb._boundary_terms(self.Q, w, quad))
+        assemble_jacobian(
+            w,
+            pb._lin_rows,
+            pb._lin_cols,
+            pb._lin_m,
+            pb._lin_c,
+            pb._lin_k,
+            G,
+            Gb,
+            pb._gap_map,
+            sys.B,
+            contact,
+            cs,
+            float(scale),
+            J,
+        )
+        if contact and damped:
+            dRdw -= cs * (sys.B @ (self._P @ self._dF).T)
+        out[:, nL] = dRdw.ravel()
+        return J, out[:, nL]
+
+
 @dataclass(frozen=True, eq=False)
 class HarmonicBalance:
     """The HB residual of one config and basis: ``R(Q, Omega)`` and its exact derivatives.
@@ -368,9 +519,12 @@ class HarmonicBalance:
     basis: FourierBasis
     kind: str
     _gap_map: np.ndarray = field(repr=False)  # S with d = S q + offsets (from model.gap_cs)
-    _k_m: np.ndarray = field(repr=False)
-    _k_c: np.ndarray = field(repr=False)
-    _k_k: np.ndarray = field(repr=False)
+    # nonzero entries of the linear part of dR/dQ, w^2 kron(M, D^2^T) + w kron(C, D^T) + kron(K, I)
+    _lin_rows: np.ndarray = field(repr=False)
+    _lin_cols: np.ndarray = field(repr=False)
+    _lin_m: np.ndarray = field(repr=False)
+    _lin_c: np.ndarray = field(repr=False)
+    _lin_k: np.ndarray = field(repr=False)
     _load: np.ndarray = field(repr=False)
 
     @property
@@ -476,24 +630,33 @@ class HarmonicBalance:
 
         Without ``jacobian`` the two derivatives are ``None``.
         """
+        ev = self.evaluation(Q, omega, contact_scale=contact_scale)
+        if not jacobian:
+            return ev.R, None, None, ev.count
+        J, dRdw = ev.jacobians()
+        return ev.R, J, dRdw, ev.count
+
+    def evaluation(self, Q, omega: float, *, contact_scale: float = 1.0) -> Evaluation:
+        """The residual at ``(Q, omega)``, with what its Jacobians are assembled from (`Evaluation.jacobians`).
+
+        A solver that may not need the Jacobian of a trial point (a rejected
+        Newton step) computes the residual only and the Jacobian on demand,
+        without evaluating the contact force again.
+        """
         b = self.basis
         sys = self.system
-        n, L = self.n_dof, b.size
         Q = self.shape(Q)
         w = float(omega)
         D = b.D
         QD = Q @ D
         QDD = QD @ D
         R = w * w * (sys.M @ QDD) + w * (sys.C @ QD) + sys.K @ Q - w * w * self._load
-        dRdw = None
-        J = None
-        if jacobian:
-            J = w * w * self._k_m + w * self._k_c + self._k_k
-            dRdw = 2.0 * w * (sys.M @ QDD) + sys.C @ QD - 2.0 * w * self._load
+        ev = Evaluation(self, Q, w, contact_scale, QD, QDD)
         quad = self.quadrature(Q, w)
         N = quad.theta.size
         if N == 0:
-            return R.ravel(), J, (None if dRdw is None else dRdw.ravel()), 0
+            ev.R = R.ravel()
+            return ev
         if quad.theta is b.theta:
             E, dE = b.E, b.dE
             cs, sn = b.cos1, b.sin1
@@ -505,26 +668,13 @@ class HarmonicBalance:
         P[0] *= 0.5
         Y = np.ascontiguousarray(np.hstack([E @ Q.T, w * (dE @ Q.T)]))
         F = np.empty((N, 2))
-        JF = np.empty((N, 2, 2 * n))
+        JF = np.empty((N, 2, 2 * self.n_dof))
         dF = np.empty((N, 2))
-        count = aft_contact(Y, n, cs, sn, w, sys.par, F, JF, dF)
+        ev.count = aft_contact(Y, self.n_dof, cs, sn, w, sys.par, F, JF, dF)
         R -= contact_scale * (sys.B @ (P @ F).T)
-        if not jacobian or count == 0:
-            return R.ravel(), J, (None if dRdw is None else dRdw.ravel()), count
-        # the force depends on the state through the gap d = S q (and d' = S q'): project
-        # df/dd and df/dd' (the rotor columns of the state Jacobian), then spread with S
-        W = JF[:, :, 0:2, None] * E[:, None, None, :]
-        damped = model.velocity_dependent(sys.par)
-        if damped:
-            W += w * JF[:, :, n : n + 2, None] * dE[:, None, None, :]
-        G = (P @ W.reshape(N, -1)).reshape(L, 2, 2, L)
-        G = np.einsum("kabl,bm->kaml", G, self._gap_map)
-        if sys.par[P_CC] != 0.0 and quad.arcs.shape[0] and not quad.full:
-            G += self._boundary_terms(Q, w, quad)
-        J -= contact_scale * np.einsum("ia,kaml->ikml", sys.B, G).reshape(n * L, n * L)
-        if damped:
-            dRdw -= contact_scale * (sys.B @ (P @ dF).T)
-        return R.ravel(), J, dRdw.ravel(), count
+        ev.R = R.ravel()
+        ev._quad, ev._E, ev._dE, ev._P, ev._JF, ev._dF = quad, E, dE, P, JF, dF
+        return ev
 
     def _boundary_terms(self, Q, omega: float, quad: Quadrature) -> np.ndarray:
         """Leibniz terms of the moving arc ends, ``+- f(theta_r) e_k(theta_r) d theta_r / dQ`` (``c_c > 0``).
@@ -623,15 +773,19 @@ def make_problem(
     load = np.zeros((sys.n_dof, L))
     load[:, 1] = sys.a
     load[:, 2] = sys.b
+    k_m, k_c, k_k = np.kron(sys.M, (D @ D).T), np.kron(sys.C, D.T), np.kron(sys.K, eye)
+    rows, cols = np.nonzero((k_m != 0.0) | (k_c != 0.0) | (k_k != 0.0))
     return HarmonicBalance(
         cfg=cfg,
         system=sys,
         basis=basis,
         kind=quadrature,
         _gap_map=gap_map(sys),
-        _k_m=np.kron(sys.M, (D @ D).T),
-        _k_c=np.kron(sys.C, D.T),
-        _k_k=np.kron(sys.K, eye),
+        _lin_rows=rows,
+        _lin_cols=cols,
+        _lin_m=np.ascontiguousarray(k_m[rows, cols]),
+        _lin_c=np.ascontiguousarray(k_c[rows, cols]),
+        _lin_k=np.ascontiguousarray(k_k[rows, cols]),
         _load=load,
     )
 
