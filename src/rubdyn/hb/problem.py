@@ -53,6 +53,7 @@ Unknowns are ordered DOF-major: ``x[i * L + k] = Q[i, k]``, ``L = 2H + 1``.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -119,6 +120,15 @@ class FourierBasis:
     @property
     def size(self) -> int:
         return 2 * self.harmonics + 1
+
+    @functools.cached_property
+    def ET(self) -> np.ndarray:
+        """``E`` transposed, contiguous (for sums over the basis at every phase at once)."""
+        return np.ascontiguousarray(self.E.T)
+
+    @functools.cached_property
+    def dET(self) -> np.ndarray:
+        return np.ascontiguousarray(self.dE.T)
 
 
 def fourier_basis(harmonics: int, samples: int | None = None) -> FourierBasis:
@@ -212,27 +222,34 @@ def _bracketed_root(gx, gy, h2, a, b, which):
 
 
 @nb.njit(cache=True)
-def contact_switches(gx, gy, h2, E, dE, roots):
+def contact_switches(gx, gy, h2, ET, dET, roots):
     """Phases in ``[0, 2 pi)`` where ``|d| = h``, in increasing order, written to ``roots``; returns their count.
 
-    ``E``, ``dE`` are the basis and its derivative on a uniform grid of
-    phases, which brackets the sign changes of ``g = |d|^2 - h^2``; a local
-    maximum of ``g`` between two free grid points that rises above zero (a
-    short grazing contact), or a local minimum between two contact points
-    that dips below it (a short free flight), gives its two roots too.
+    ``ET``, ``dET`` are the basis and its derivative on a uniform grid of
+    phases, transposed (``ET[l, j]``: function ``l`` at phase ``j``), which
+    brackets the sign changes of ``g = |d|^2 - h^2``; a local maximum of
+    ``g`` between two free grid points that rises above zero (a short
+    grazing contact), or a local minimum between two contact points that
+    dips below it (a short free flight), gives its two roots too.
     """
-    n_grid, L = E.shape
+    L, n_grid = ET.shape
+    x = np.zeros(n_grid)
+    y = np.zeros(n_grid)
+    x1 = np.zeros(n_grid)
+    y1 = np.zeros(n_grid)
+    for l in range(L):  # (phase-inner: the sums over l, in order, run side by side)
+        a, b = gx[l], gy[l]
+        for j in range(n_grid):
+            e, de = ET[l, j], dET[l, j]
+            x[j] += e * a
+            y[j] += e * b
+            x1[j] += de * a
+            y1[j] += de * b
     g = np.empty(n_grid + 1)
     dg = np.empty(n_grid + 1)
     for j in range(n_grid):
-        x = y = x1 = y1 = 0.0
-        for l in range(L):
-            x += E[j, l] * gx[l]
-            y += E[j, l] * gy[l]
-            x1 += dE[j, l] * gx[l]
-            y1 += dE[j, l] * gy[l]
-        g[j] = x * x + y * y - h2
-        dg[j] = 2.0 * (x * x1 + y * y1)
+        g[j] = x[j] * x[j] + y[j] * y[j] - h2
+        dg[j] = 2.0 * (x[j] * x1[j] + y[j] * y1[j])
     g[n_grid] = g[0]
     dg[n_grid] = dg[0]
     count = 0
@@ -260,13 +277,13 @@ def contact_switches(gx, gy, h2, E, dE, roots):
 
 
 @nb.njit(cache=True)
-def contact_arcs_of(gx, gy, h2, E, dE):
+def contact_arcs_of(gx, gy, h2, ET, dET):
     """Contact arcs ``(start, end)`` (rows of the returned array, ``end`` may pass ``2 pi``) and a permanent-contact flag.
 
-    ``E``, ``dE``: the basis on the uniform grid of `contact_switches`.
+    ``ET``, ``dET``: the transposed basis on the uniform grid of `contact_switches`.
     """
-    roots = np.empty(2 * E.shape[0] + 2)
-    count = contact_switches(gx, gy, h2, E, dE, roots)
+    roots = np.empty(2 * ET.shape[1] + 2)
+    count = contact_switches(gx, gy, h2, ET, dET, roots)
     if count == 0:
         full = gap_function(gx, gy, h2, 0.0)[0] > 0.0
         arcs = np.empty((1 if full else 0, 2))
@@ -526,6 +543,7 @@ class HarmonicBalance:
     _lin_c: np.ndarray = field(repr=False)
     _lin_k: np.ndarray = field(repr=False)
     _load: np.ndarray = field(repr=False)
+    _arc_memo: dict = field(default_factory=dict, repr=False)
 
     @property
     def n_dof(self) -> int:
@@ -556,12 +574,17 @@ class HarmonicBalance:
         With ``no-pull`` contact damping the arcs end where the normal force
         falls to zero (which needs ``omega``); otherwise where ``|d| = h``.
         """
-        arcs, full = self._arcs(Q, omega)
-        return tuple((float(a), float(b)) for a, b in arcs), bool(full)
+        Q = np.ascontiguousarray(self.shape(Q))
+        key = (Q.tobytes(), None if omega is None else float(omega))
+        memo = self._arc_memo  # the last orbit asked for: post-processing asks for it several times
+        if memo.get("key") != key:
+            arcs, full = self._arcs(Q, omega)
+            memo["key"], memo["value"] = key, (tuple((float(a), float(b)) for a, b in arcs), bool(full))
+        return memo["value"]
 
     def _arcs(self, Q, omega: float | None = None) -> tuple[np.ndarray, bool]:
         gx, gy = gap_coefficients(self, Q)
-        arcs, full = contact_arcs_of(gx, gy, self.cfg.contact.clearance**2, self.basis.E, self.basis.dE)
+        arcs, full = contact_arcs_of(gx, gy, self.cfg.contact.clearance**2, self.basis.ET, self.basis.dET)
         par = self.system.par
         if omega is not None and model.no_pull_damped(par) and arcs.shape[0]:
             arcs, full = self._pushing(Q, float(omega), arcs, full)
@@ -995,6 +1018,20 @@ def max_modulus(cx, cy, n_grid):
     return math.sqrt(best), th % (2.0 * math.pi)
 
 
+@nb.njit(cache=True)
+def max_normal_force(Y, n, cs, sn, omega, par):
+    """Largest `rubdyn.model.contact.normal_force` over the states ``Y[j]`` in contact (0 if none is)."""
+    best = 0.0
+    found = False
+    for j in range(Y.shape[0]):
+        if model.in_contact_cs(Y[j], n, cs[j], sn[j], omega, par):
+            f = model.normal_force(Y[j], n, cs[j], sn[j], omega, par)
+            if not found or f > best:
+                best = f
+                found = True
+    return best
+
+
 def _max_modulus(cx: np.ndarray, cy: np.ndarray | None, harmonics: int) -> tuple[float, float]:
     cx = np.ascontiguousarray(cx, dtype=float)
     cy = np.zeros_like(cx) if cy is None else np.ascontiguousarray(cy, dtype=float)
@@ -1023,16 +1060,8 @@ def measures(problem: HarmonicBalance, Q, omega: float | None = None) -> dict[st
     force = c.stiffness_ratio * max(gap_max - c.clearance, 0.0) ** c.exponent
     if omega is not None:
         b = problem.basis
-        Y = problem.states(Q, omega)
-        par = problem.system.par
-        n = problem.n_dof
-        force = max(
-            (
-                model.normal_force(Y[j], n, b.cos1[j], b.sin1[j], omega, par)
-                for j in range(Y.shape[0])
-                if model.in_contact_cs(Y[j], n, b.cos1[j], b.sin1[j], omega, par)
-            ),
-            default=0.0,
+        force = max_normal_force(
+            problem.states(Q, omega), problem.n_dof, b.cos1, b.sin1, float(omega), problem.system.par
         )
     return {
         "rotor_max": rotor,
