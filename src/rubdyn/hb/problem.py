@@ -415,30 +415,37 @@ def assemble_jacobian(w, lin_rows, lin_cols, lin_m, lin_c, lin_k, G, Gb, S, B, c
         out[lin_rows[e], lin_cols[e]] = w2 * lin_m[e] + w * lin_c[e] + lin_k[e]
     if contact:
         boundary = Gb.shape[0] > 0
+        acc = np.empty(L)
+        gm = np.empty(L)
         for i in range(n):
             for m in range(n):
-                coupled = boundary
+                coupled = False
                 for a in range(2):
                     for b in range(2):
-                        if B[i, a] != 0.0 and S[b, m] != 0.0:
-                            coupled = True
+                        coupled |= B[i, a] != 0.0 and (S[b, m] != 0.0 or boundary)
                 if not coupled:
                     continue
                 for k in range(L):
+                    acc[:] = 0.0
+                    for a in range(2):
+                        if B[i, a] == 0.0:
+                            continue
+                        gm[:] = 0.0
+                        for b in range(2):
+                            smb = S[b, m]
+                            if smb != 0.0:
+                                col = (2 * a + b) * L
+                                for l in range(L):
+                                    gm[l] += G[k, col + l] * smb
+                        if boundary:
+                            for l in range(L):
+                                gm[l] += Gb[k, a, m, l]
+                        bia = B[i, a]
+                        for l in range(L):
+                            acc[l] += bia * gm[l]
                     r = i * L + k
                     for l in range(L):
-                        acc = 0.0
-                        for a in range(2):
-                            if B[i, a] == 0.0:
-                                continue
-                            gm = 0.0
-                            for b in range(2):
-                                if S[b, m] != 0.0:
-                                    gm += G[k, (2 * a + b) * L + l] * S[b, m]
-                            if boundary:
-                                gm += Gb[k, a, m, l]
-                            acc += B[i, a] * gm
-                        out[r, m * L + l] -= contact_scale * acc
+                        out[r, m * L + l] -= contact_scale * acc[l]
     if scale != 1.0:
         for r in range(nL):
             for c in range(nL):
