@@ -98,13 +98,23 @@ def solver_threads() -> Iterator[None]:
         _solver_depth += 1
     try:
         if outermost:
-            with ThreadpoolController().limit(limits=SOLVER_BLAS_THREADS, user_api="blas"):
+            with _blas_controller().limit(limits=SOLVER_BLAS_THREADS, user_api="blas"):
                 yield
         else:
             yield
     finally:
         with _threads_lock:
             _solver_depth -= 1
+
+
+@functools.lru_cache(maxsize=1)
+def _blas_controller() -> ThreadpoolController:
+    """The thread pools loaded in the process, found once (a scan reads the process's library list: about a ms).
+
+    numpy's and scipy's BLAS, which the solvers use, are loaded by then
+    (this module imports scipy.linalg).
+    """
+    return ThreadpoolController()
 
 
 def with_solver_threads(func: _F) -> _F:
@@ -235,14 +245,14 @@ def _orbit_state(Q, dQ, omega, theta, y):
 
 
 @nb.njit(cache=True)
-def _apply(lin, cin, J, X, out):
-    """``out = A X`` with ``A = [[0, I], [lin + cin J]]``, without forming ``A``."""
+def _apply(lin, cin, J, X, out, JX):
+    """``out = A X`` with ``A = [[0, I], [lin + cin J]]``, without forming ``A`` (``JX``: ``2 x 2n`` scratch)."""
     n = lin.shape[0]
     m = 2 * n
     for i in range(n):
         for k in range(m):
             out[i, k] = X[n + i, k]
-    JX = np.zeros((2, m))
+    JX[:, :] = 0.0
     for a in range(2):
         for j in range(m):
             jaj = J[a, j]
@@ -268,6 +278,7 @@ def variational_rk(Q, dQ, omega, t0, t1, n_steps, lin, cin, par, a, b, c, Phi):
     J = np.empty((2, m))
     K = np.empty((s, m, m))
     X = np.empty((m, m))
+    JX = np.empty((2, m))
     hs = (t1 - t0) / n_steps
     for k in range(n_steps):
         t = t0 + k * hs
@@ -283,7 +294,7 @@ def variational_rk(Q, dQ, omega, t0, t1, n_steps, lin, cin, par, a, b, c, Phi):
                             X[r, q] += aij * K[j, r, q]
             c1, s1 = _orbit_state(Q, dQ, omega, omega * (t + c[i] * hs), y)
             model.contact_jacobian_cs(y, n, c1, s1, omega, par, J)
-            _apply(lin, cin, J, X, K[i])
+            _apply(lin, cin, J, X, K[i], JX)
         for i in range(s):
             bi = hs * b[i]
             if bi != 0.0:
