@@ -1,9 +1,18 @@
 """Benchmark: a harmonic-balance branch with stability against the time-integration sweep it replaces.
 
-In the same run, for each formulation asked for:
+First (and alone with ``--parts``) the README's case,
+``rubdyn hb examples/coupled.toml --start 0.2 --stop 2.0 --harmonics 20``: the
+wall and CPU time of the branch split into its parts (residual and AFT, the
+Jacobian, the linear solves of the corrector and of the tangents, the
+Newton corrector as a whole, the Floquet stability), the number of
+corrector solves, points and rejected steps, the densest stretch of the
+branch (the folds near the wing mode) and the machine load before and after.
+The solvers hold BLAS to one thread themselves (`rubdyn.hb.stability.solver_threads`).
 
-- the HB branch from 0.2 to 2.0 (``--harmonics``, default 10) with Floquet
-  stability, on one core (``OPENBLAS_NUM_THREADS=1``, one numba thread);
+Then, in the same run, for each formulation asked for:
+
+- the HB branch from 0.2 to 2.0 (``--harmonics``, default 20) with Floquet
+  stability, on one core (one BLAS thread inside the solvers, one numba thread);
 - a warm-started time-integration sweep of the same range (each speed starts
   from the previous final state, the default transient and steady-state
   detection), on one core, with step ``--step`` (default 0.01; the paper's
@@ -20,6 +29,7 @@ amplitudes with twice the harmonics).
     python benchmarks/bench_hb.py --formulation all --both
     python benchmarks/bench_hb.py --paper-step           # step 0.001 (several minutes)
     python benchmarks/bench_hb.py --quick                # 0.2..2.0, step 0.05, smoke run
+    python benchmarks/bench_hb.py --parts                # the README case and its parts only (about 15 s)
 
 The sweep is `rubdyn.sweep` with one worker (up and down chains one after
 the other); without that module, a plain warm-started loop over
@@ -28,21 +38,111 @@ the other); without that module, a plain warm-started loop over
 
 from __future__ import annotations
 
+import argparse
+import contextlib
+import math
 import os
+import time
+from pathlib import Path
 
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy: small dense systems, one core
-os.environ.setdefault("OMP_NUM_THREADS", "1")
+import numba
+import numpy as np
 
-import argparse  # noqa: E402
-import math  # noqa: E402
-import time  # noqa: E402
+import rubdyn
+import rubdyn.hb.continuation as cont
+from rubdyn.hb import problem as hb
 
-import numba  # noqa: E402
-import numpy as np  # noqa: E402
+README_CASE = Path(__file__).resolve().parents[1] / "examples" / "coupled.toml"
+DENSE_WINDOW = 0.05  # width of the speed windows in which points are counted
 
-import rubdyn  # noqa: E402
-import rubdyn.hb.continuation as cont  # noqa: E402
-from rubdyn.hb import problem as hb  # noqa: E402
+
+class PartTimer:
+    """Wall and CPU time spent in named functions, by wrapping them for the ``with`` block (restored after).
+
+    Each entry is ``(name, owner, attribute)``; the total of a part counts
+    its outermost calls only, so a part that calls itself is not counted twice.
+    """
+
+    def __init__(self, parts):
+        self.parts = parts
+        self.total = {name: 0.0 for name, _, _ in parts}
+        self.cpu = {name: 0.0 for name, _, _ in parts}
+        self.calls = {name: 0 for name, _, _ in parts}
+
+    def _wrap(self, name, func):
+        depth = [0]
+
+        def timed(*args, **kwargs):
+            depth[0] += 1
+            t0, c0 = time.perf_counter(), time.process_time()
+            try:
+                return func(*args, **kwargs)
+            finally:
+                depth[0] -= 1
+                if depth[0] == 0:
+                    self.total[name] += time.perf_counter() - t0
+                    self.cpu[name] += time.process_time() - c0
+                    self.calls[name] += 1
+
+        return timed
+
+    @contextlib.contextmanager
+    def active(self):
+        saved = [(owner, attr, getattr(owner, attr)) for _, owner, attr in self.parts]
+        try:
+            for (name, owner, attr), (_, _, func) in zip(self.parts, saved):
+                setattr(owner, attr, self._wrap(name, func))
+            yield self
+        finally:
+            for owner, attr, func in saved:
+                setattr(owner, attr, func)
+
+
+def readme_case_parts(harmonics: int = 20) -> None:
+    """The README's coupled branch (0.2..2.0, ``harmonics``), timed as a whole and by parts, with the load."""
+    from rubdyn.config.schema import load_config
+
+    cfg = load_config(README_CASE)
+    rubdyn.continuation(cfg, 1.5, 1.6, harmonics=harmonics)  # compile / load the caches outside the timings
+    linalg = np.linalg
+    timer = PartTimer(
+        [
+            ("residual + AFT", hb.HarmonicBalance, "evaluation"),
+            ("Jacobian", hb.Evaluation, "jacobians"),
+            ("corrector solves", linalg, "solve"),
+            ("tangents", cont, "_null_vector"),
+            ("Newton corrector", cont, "correct"),
+        ]
+    )
+    load0 = os.getloadavg()
+    t0, c0 = time.perf_counter(), time.process_time()
+    with timer.active():
+        ds = rubdyn.continuation(cfg, 0.2, 2.0, harmonics=harmonics)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    load1 = os.getloadavg()
+    a = ds.attrs
+    speeds = ds.speed.values
+    edges = np.arange(0.2, 2.0 + DENSE_WINDOW, DENSE_WINDOW)
+    counts, _ = np.histogram(speeds, bins=edges)
+    k = int(np.argmax(counts))
+    print(f"== README case: rubdyn hb examples/coupled.toml --start 0.2 --stop 2.0 --harmonics {harmonics} ==")
+    print(
+        f"load average before {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, after {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}"
+    )
+    print(
+        f"branch: {a['n_points']} points, {a['n_rejected_steps']} rejected steps, {a['n_corners']} corners, "
+        f"{a['n_fold']} folds; densest {DENSE_WINDOW:g}-wide speed window [{edges[k]:.2f}, {edges[k + 1]:.2f}): "
+        f"{counts[k]} points"
+    )
+    print(f"  {'whole branch':18s} {wall:8.2f} s wall {cpu:8.2f} s CPU  (the difference: waiting for a core)")
+    for name in ("Newton corrector", "residual + AFT", "Jacobian", "corrector solves", "tangents"):
+        indent = "    " if name in ("residual + AFT", "Jacobian", "corrector solves") else "  "
+        print(
+            f"{indent}{name:18s} {timer.total[name]:8.2f} s wall {timer.cpu[name]:8.2f} s CPU  ({timer.calls[name]} calls)"
+        )
+    print(f"  {'stability':18s} {a['stability_time_s']:8.2f} s wall                (Floquet, {a['n_points']} points)")
+    rest = wall - timer.total["Newton corrector"] - timer.total["tangents"] - a["stability_time_s"]
+    print(f"  {'other':18s} {rest:8.2f} s wall                (first point, orbit measures, bifurcations, dataset)")
 
 
 def time_integration_sweep(cfg: rubdyn.Config, start: float, stop: float, step: float, both: bool) -> list[dict]:
@@ -196,12 +296,19 @@ def main() -> None:
     parser.add_argument("--paper-step", action="store_true", help="sweep with the paper's step 0.001")
     parser.add_argument("--both", action="store_true", help="sweep up and down")
     parser.add_argument("--quick", action="store_true", help="sweep step 0.05, no harmonic check")
+    parser.add_argument("--parts", action="store_true", help="only the README case, timed by parts")
     args = parser.parse_args()
     numba.set_num_threads(1)
+    from threadpoolctl import threadpool_info
+
+    blas = sorted({lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"})
     print(
-        f"rubdyn {rubdyn.__version__}; one core (OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}, "
-        f"numba threads {numba.get_num_threads()})"
+        f"rubdyn {rubdyn.__version__}; BLAS threads outside the HB solvers {blas} (1 inside), "
+        f"numba threads {numba.get_num_threads()}, {os.cpu_count()} cores"
     )
+    readme_case_parts()
+    if args.parts:
+        return
     forms = ["rotor-stator", "paper", "coupled"] if args.formulation == "all" else [args.formulation]
     for form in forms:
         run(form, args)
