@@ -259,12 +259,15 @@ def _apply(lin, cin, J, X, out, JX):
             if jaj != 0.0:
                 for k in range(m):
                     JX[a, k] += jaj * X[j, k]
+    # (column-inner loops: every entry sums its terms in the same order as a row-times-column product)
     for i in range(n):
+        c0, c1 = cin[i, 0], cin[i, 1]
         for k in range(m):
-            acc = cin[i, 0] * JX[0, k] + cin[i, 1] * JX[1, k]
-            for j in range(m):
-                acc += lin[i, j] * X[j, k]
-            out[n + i, k] = acc
+            out[n + i, k] = c0 * JX[0, k] + c1 * JX[1, k]
+        for j in range(m):
+            lij = lin[i, j]
+            for k in range(m):
+                out[n + i, k] += lij * X[j, k]
 
 
 @nb.njit(cache=True)
@@ -273,34 +276,35 @@ def variational_rk(Q, dQ, omega, t0, t1, n_steps, lin, cin, par, a, b, c, Phi):
     Runge-Kutta method ``(a, b, c)`` (a `rubdyn.timeint.tableaux` tableau), in place."""
     n = lin.shape[0]
     m = 2 * n
+    mm = m * m
     s = b.shape[0]
     y = np.empty(m)
     J = np.empty((2, m))
     K = np.empty((s, m, m))
     X = np.empty((m, m))
     JX = np.empty((2, m))
+    P = Phi.reshape(mm)  # flat views: the stage sums run over all m*m entries at once
+    Kf = K.reshape(s, mm)
+    Xf = X.reshape(mm)
     hs = (t1 - t0) / n_steps
     for k in range(n_steps):
         t = t0 + k * hs
         for i in range(s):
-            for r in range(m):
-                for q in range(m):
-                    X[r, q] = Phi[r, q]
+            for e in range(mm):
+                Xf[e] = P[e]
             for j in range(i):
                 aij = hs * a[i, j]
                 if aij != 0.0:
-                    for r in range(m):
-                        for q in range(m):
-                            X[r, q] += aij * K[j, r, q]
+                    for e in range(mm):
+                        Xf[e] += aij * Kf[j, e]
             c1, s1 = _orbit_state(Q, dQ, omega, omega * (t + c[i] * hs), y)
             model.contact_jacobian_cs(y, n, c1, s1, omega, par, J)
             _apply(lin, cin, J, X, K[i], JX)
         for i in range(s):
             bi = hs * b[i]
             if bi != 0.0:
-                for r in range(m):
-                    for q in range(m):
-                        Phi[r, q] += bi * K[i, r, q]
+                for e in range(mm):
+                    P[e] += bi * Kf[i, e]
 
 
 # --------------------------------------------------------------------------
