@@ -68,12 +68,16 @@ class BranchProblem(Protocol):
         """Size of ``R`` relative to the size of its terms."""
 
 
+RESIDUAL_SCALES_KEPT = 4  # residuals whose term size `SpeedProblem` remembers
+
+
 @dataclass(frozen=True)
 class SpeedProblem:
     """HB in the scaled unknowns ``z = [Q.ravel() / q_scale, Omega]`` (lengths in units of the clearance)."""
 
     hb: _hb.HarmonicBalance
     q_scale: float
+    _scales: list = field(default_factory=list, repr=False, compare=False)  # (R, its term size) of the last evaluations
 
     def coefficients(self, z: np.ndarray) -> np.ndarray:
         return self.hb.shape(z[:-1] * self.q_scale)
@@ -92,6 +96,8 @@ class SpeedProblem:
         so that `bordered` adds a row to it without a copy.
         """
         ev = self.hb.evaluation(z[:-1] * self.q_scale, z[-1])
+        self._scales.append((ev.R, ev.scale))
+        del self._scales[:-RESIDUAL_SCALES_KEPT]
 
         def jacobian() -> np.ndarray:
             m = ev.R.size
@@ -105,7 +111,13 @@ class SpeedProblem:
         return self.hb.evaluate(z[:-1] * self.q_scale, z[-1], jacobian=False)[0]
 
     def residual_norm(self, z: np.ndarray, R: np.ndarray) -> float:
-        return float(np.abs(R).max() / self.hb.residual_scale(z[:-1] * self.q_scale, z[-1]))
+        scale = None
+        for known, value in self._scales:  # a residual of `residual_first` comes with its scale
+            if known is R:
+                scale = value
+        if scale is None:
+            scale = self.hb.residual_scale(z[:-1] * self.q_scale, z[-1])
+        return float(np.abs(R).max() / scale)
 
 
 # --------------------------------------------------------------------------

@@ -395,61 +395,63 @@ def contact_weights(JF, E, dE, omega, n, damped, W):
 
 
 @nb.njit(cache=True)
-def assemble_jacobian(w, lin_rows, lin_cols, lin_m, lin_c, lin_k, G, Gb, S, B, contact, contact_scale, scale, out):
+def assemble_jacobian(w, lin_ptr, lin_cols, lin_m, lin_c, lin_k, G, Gb, S, B, contact, contact_scale, scale, out):
     """``out[:nL, :nL] = scale (w^2 K_M + w K_C + K_K - contact_scale B (G S + Gb))``: ``dR/dQ`` (DOF-major).
 
-    The linear part is given by its nonzero entries (``lin_*`` at
-    ``lin_rows, lin_cols``); ``G[k, (a, b, l)]`` is the projected ``df_a/dd_b``
-    against basis function ``l`` (``P W``), ``S`` the gap map, ``B`` the
-    force input, ``Gb`` (``L x 2 x n x L``, or empty) the Leibniz terms of
-    the moving arc ends. Without ``contact`` only the linear part is written.
+    The linear part is given by its nonzero entries, row by row (row ``r``
+    has ``lin_*[lin_ptr[r]:lin_ptr[r + 1]]`` in columns ``lin_cols``);
+    ``G[k, (a, b, l)]`` is the projected ``df_a/dd_b`` against basis
+    function ``l`` (``P W``), ``S`` the gap map, ``B`` the force input,
+    ``Gb`` (``L x 2 x n x L``, or empty) the Leibniz terms of the moving arc
+    ends. Without ``contact`` only the linear part is written. Each row is
+    written in one pass.
     """
     n = B.shape[0]
     nL = out.shape[0]
     L = nL // n
     w2 = w * w
-    for r in range(nL):
-        for c in range(nL):
-            out[r, c] = 0.0
-    for e in range(lin_rows.shape[0]):
-        out[lin_rows[e], lin_cols[e]] = w2 * lin_m[e] + w * lin_c[e] + lin_k[e]
+    boundary = contact and Gb.shape[0] > 0
+    coupled = np.zeros((n, n), dtype=np.bool_)
     if contact:
-        boundary = Gb.shape[0] > 0
-        acc = np.empty(L)
-        gm = np.empty(L)
         for i in range(n):
             for m in range(n):
-                coupled = False
                 for a in range(2):
                     for b in range(2):
-                        coupled |= B[i, a] != 0.0 and (S[b, m] != 0.0 or boundary)
-                if not coupled:
-                    continue
-                for k in range(L):
-                    acc[:] = 0.0
-                    for a in range(2):
-                        if B[i, a] == 0.0:
-                            continue
-                        gm[:] = 0.0
-                        for b in range(2):
-                            smb = S[b, m]
-                            if smb != 0.0:
-                                col = (2 * a + b) * L
-                                for l in range(L):
-                                    gm[l] += G[k, col + l] * smb
-                        if boundary:
-                            for l in range(L):
-                                gm[l] += Gb[k, a, m, l]
-                        bia = B[i, a]
-                        for l in range(L):
-                            acc[l] += bia * gm[l]
-                    r = i * L + k
-                    for l in range(L):
-                        out[r, m * L + l] -= contact_scale * acc[l]
-    if scale != 1.0:
-        for r in range(nL):
+                        coupled[i, m] |= B[i, a] != 0.0 and (S[b, m] != 0.0 or boundary)
+    acc = np.empty(L)
+    gm = np.empty(L)
+    for i in range(n):
+        for k in range(L):
+            r = i * L + k
             for c in range(nL):
-                out[r, c] *= scale
+                out[r, c] = 0.0
+            for e in range(lin_ptr[r], lin_ptr[r + 1]):
+                out[r, lin_cols[e]] = w2 * lin_m[e] + w * lin_c[e] + lin_k[e]
+            for m in range(n):
+                if not coupled[i, m]:
+                    continue
+                acc[:] = 0.0
+                for a in range(2):
+                    if B[i, a] == 0.0:
+                        continue
+                    gm[:] = 0.0
+                    for b in range(2):
+                        smb = S[b, m]
+                        if smb != 0.0:
+                            col = (2 * a + b) * L
+                            for l in range(L):
+                                gm[l] += G[k, col + l] * smb
+                    if boundary:
+                        for l in range(L):
+                            gm[l] += Gb[k, a, m, l]
+                    bia = B[i, a]
+                    for l in range(L):
+                        acc[l] += bia * gm[l]
+                for l in range(L):
+                    out[r, m * L + l] -= contact_scale * acc[l]
+            if scale != 1.0:
+                for c in range(nL):
+                    out[r, c] *= scale
 
 
 _NO_PROJECTION = np.zeros((0, 0))  # `assemble_jacobian` arguments when there is no contact / no Leibniz term
@@ -471,6 +473,7 @@ class Evaluation:
     _QDD: np.ndarray = field(repr=False)
     R: np.ndarray | None = None
     count: int = 0
+    scale: float = 1.0  # `HarmonicBalance.residual_scale` at this point
     _quad: Quadrature | None = field(default=None, repr=False)
     _E: np.ndarray | None = field(default=None, repr=False)
     _dE: np.ndarray | None = field(default=None, repr=False)
@@ -509,7 +512,7 @@ class Evaluation:
                 Gb = np.ascontiguousarray(pb._boundary_terms(self.Q, w, quad))
         assemble_jacobian(
             w,
-            pb._lin_rows,
+            pb._lin_ptr,
             pb._lin_cols,
             pb._lin_m,
             pb._lin_c,
@@ -544,7 +547,7 @@ class HarmonicBalance:
     kind: str
     _gap_map: np.ndarray = field(repr=False)  # S with d = S q + offsets (from model.gap_cs)
     # nonzero entries of the linear part of dR/dQ, w^2 kron(M, D^2^T) + w kron(C, D^T) + kron(K, I)
-    _lin_rows: np.ndarray = field(repr=False)
+    _lin_ptr: np.ndarray = field(repr=False)
     _lin_cols: np.ndarray = field(repr=False)
     _lin_m: np.ndarray = field(repr=False)
     _lin_c: np.ndarray = field(repr=False)
@@ -562,7 +565,11 @@ class HarmonicBalance:
         return self.system.n_dof * self.basis.size
 
     def shape(self, Q: np.ndarray) -> np.ndarray:
-        return np.asarray(Q, dtype=float).reshape(self.n_dof, self.basis.size)
+        return np.asarray(Q, dtype=float).reshape(self._dims)
+
+    @functools.cached_property
+    def _dims(self) -> tuple[int, int]:
+        return self.system.n_dof, self.basis.size
 
     def states(self, Q: np.ndarray, omega: float) -> np.ndarray:
         """First-order states ``[q, q']`` at the AFT phases, shape ``(N, 2 n_dof)``."""
@@ -680,8 +687,11 @@ class HarmonicBalance:
         D = b.D
         QD = Q @ D
         QDD = QD @ D
-        R = w * w * (sys.M @ QDD) + w * (sys.C @ QD) + sys.K @ Q - w * w * self._load
+        KQ = sys.K @ Q
+        MQDD = sys.M @ QDD
+        R = w * w * MQDD + w * (sys.C @ QD) + KQ - w * w * self._load
         ev = Evaluation(self, Q, w, contact_scale, QD, QDD)
+        ev.scale = self._scale_of(KQ, MQDD, w)
         quad = self.quadrature(Q, w)
         N = quad.theta.size
         if N == 0:
@@ -741,15 +751,14 @@ class HarmonicBalance:
         return G
 
     def residual_scale(self, Q, omega: float) -> float:
-        """Size of the terms of the residual (for relative tolerances)."""
+        """Size of the terms of the residual (for relative tolerances; `Evaluation.scale` at an evaluated point)."""
         Q = self.shape(Q)
         w = float(omega)
         D = self.basis.D
-        terms = (
-            np.abs(self.system.K @ Q).max(),
-            w * w * np.abs(self.system.M @ (Q @ D @ D)).max(),
-            w * w * np.abs(self._load).max(),
-        )
+        return self._scale_of(self.system.K @ Q, self.system.M @ (Q @ D @ D), w)
+
+    def _scale_of(self, KQ: np.ndarray, MQDD: np.ndarray, w: float) -> float:
+        terms = (np.abs(KQ).max(), w * w * np.abs(MQDD).max(), w * w * np.abs(self._load).max())
         return max(max(terms), 1e-300)
 
     def linear_guess(self, omega: float) -> np.ndarray:
@@ -811,7 +820,7 @@ def make_problem(
         basis=basis,
         kind=quadrature,
         _gap_map=gap_map(sys),
-        _lin_rows=rows,
+        _lin_ptr=np.searchsorted(rows, np.arange(k_m.shape[0] + 1)),
         _lin_cols=cols,
         _lin_m=np.ascontiguousarray(k_m[rows, cols]),
         _lin_c=np.ascontiguousarray(k_c[rows, cols]),
@@ -981,8 +990,11 @@ def solve(
 
 def gap_coefficients(problem: HarmonicBalance, Q) -> tuple[np.ndarray, np.ndarray]:
     """Fourier coefficients of the gap ``d`` of eq. 1 (x and y), offsets included."""
-    Q = problem.shape(Q)
-    par = problem.system.par
+    return _gap_series(np.ascontiguousarray(problem.shape(Q)), problem.system.par)
+
+
+@nb.njit(cache=True)
+def _gap_series(Q, par):
     gx = Q[0] - Q[2]
     gy = Q[1] - Q[3]
     gx[0] -= par[P_ESX]
