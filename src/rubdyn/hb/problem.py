@@ -53,6 +53,7 @@ Unknowns are ordered DOF-major: ``x[i * L + k] = Q[i, k]``, ``L = 2H + 1``.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -119,6 +120,15 @@ class FourierBasis:
     @property
     def size(self) -> int:
         return 2 * self.harmonics + 1
+
+    @functools.cached_property
+    def ET(self) -> np.ndarray:
+        """``E`` transposed, contiguous (for sums over the basis at every phase at once)."""
+        return np.ascontiguousarray(self.E.T)
+
+    @functools.cached_property
+    def dET(self) -> np.ndarray:
+        return np.ascontiguousarray(self.dE.T)
 
 
 def fourier_basis(harmonics: int, samples: int | None = None) -> FourierBasis:
@@ -212,27 +222,34 @@ def _bracketed_root(gx, gy, h2, a, b, which):
 
 
 @nb.njit(cache=True)
-def contact_switches(gx, gy, h2, E, dE, roots):
+def contact_switches(gx, gy, h2, ET, dET, roots):
     """Phases in ``[0, 2 pi)`` where ``|d| = h``, in increasing order, written to ``roots``; returns their count.
 
-    ``E``, ``dE`` are the basis and its derivative on a uniform grid of
-    phases, which brackets the sign changes of ``g = |d|^2 - h^2``; a local
-    maximum of ``g`` between two free grid points that rises above zero (a
-    short grazing contact), or a local minimum between two contact points
-    that dips below it (a short free flight), gives its two roots too.
+    ``ET``, ``dET`` are the basis and its derivative on a uniform grid of
+    phases, transposed (``ET[l, j]``: function ``l`` at phase ``j``), which
+    brackets the sign changes of ``g = |d|^2 - h^2``; a local maximum of
+    ``g`` between two free grid points that rises above zero (a short
+    grazing contact), or a local minimum between two contact points that
+    dips below it (a short free flight), gives its two roots too.
     """
-    n_grid, L = E.shape
+    L, n_grid = ET.shape
+    x = np.zeros(n_grid)
+    y = np.zeros(n_grid)
+    x1 = np.zeros(n_grid)
+    y1 = np.zeros(n_grid)
+    for l in range(L):  # (phase-inner: the sums over l, in order, run side by side)
+        a, b = gx[l], gy[l]
+        for j in range(n_grid):
+            e, de = ET[l, j], dET[l, j]
+            x[j] += e * a
+            y[j] += e * b
+            x1[j] += de * a
+            y1[j] += de * b
     g = np.empty(n_grid + 1)
     dg = np.empty(n_grid + 1)
     for j in range(n_grid):
-        x = y = x1 = y1 = 0.0
-        for l in range(L):
-            x += E[j, l] * gx[l]
-            y += E[j, l] * gy[l]
-            x1 += dE[j, l] * gx[l]
-            y1 += dE[j, l] * gy[l]
-        g[j] = x * x + y * y - h2
-        dg[j] = 2.0 * (x * x1 + y * y1)
+        g[j] = x[j] * x[j] + y[j] * y[j] - h2
+        dg[j] = 2.0 * (x[j] * x1[j] + y[j] * y1[j])
     g[n_grid] = g[0]
     dg[n_grid] = dg[0]
     count = 0
@@ -260,13 +277,13 @@ def contact_switches(gx, gy, h2, E, dE, roots):
 
 
 @nb.njit(cache=True)
-def contact_arcs_of(gx, gy, h2, E, dE):
+def contact_arcs_of(gx, gy, h2, ET, dET):
     """Contact arcs ``(start, end)`` (rows of the returned array, ``end`` may pass ``2 pi``) and a permanent-contact flag.
 
-    ``E``, ``dE``: the basis on the uniform grid of `contact_switches`.
+    ``ET``, ``dET``: the transposed basis on the uniform grid of `contact_switches`.
     """
-    roots = np.empty(2 * E.shape[0] + 2)
-    count = contact_switches(gx, gy, h2, E, dE, roots)
+    roots = np.empty(2 * ET.shape[1] + 2)
+    count = contact_switches(gx, gy, h2, ET, dET, roots)
     if count == 0:
         full = gap_function(gx, gy, h2, 0.0)[0] > 0.0
         arcs = np.empty((1 if full else 0, 2))
@@ -354,6 +371,167 @@ class Quadrature:
 # --------------------------------------------------------------------------
 
 
+@nb.njit(cache=True)
+def contact_weights(JF, E, dE, omega, n, damped, W):
+    """``W[j, (a, b, l)] = (df_a/dd_b) E_l + Omega (df_a/dd'_b) dE_l`` at the phases ``j`` (second term if ``damped``).
+
+    ``JF[j]`` is the state Jacobian of the contact force (rotor columns:
+    ``df/dd``, ``df/dd'``); ``W`` (``N x 4L``) is what the projection ``P``
+    turns into the contact part of ``dR/dQ`` (`HarmonicBalance.evaluate`).
+    """
+    N, L = E.shape
+    for j in range(N):
+        for a in range(2):
+            for b in range(2):
+                base = (2 * a + b) * L
+                jq = JF[j, a, b]
+                if damped:
+                    jv = omega * JF[j, a, n + b]
+                    for k in range(L):
+                        W[j, base + k] = jq * E[j, k] + jv * dE[j, k]
+                else:
+                    for k in range(L):
+                        W[j, base + k] = jq * E[j, k]
+
+
+@nb.njit(cache=True)
+def assemble_jacobian(w, lin_ptr, lin_cols, lin_m, lin_c, lin_k, G, Gb, S, B, contact, contact_scale, scale, out):
+    """``out[:nL, :nL] = scale (w^2 K_M + w K_C + K_K - contact_scale B (G S + Gb))``: ``dR/dQ`` (DOF-major).
+
+    The linear part is given by its nonzero entries, row by row (row ``r``
+    has ``lin_*[lin_ptr[r]:lin_ptr[r + 1]]`` in columns ``lin_cols``);
+    ``G[k, (a, b, l)]`` is the projected ``df_a/dd_b`` against basis
+    function ``l`` (``P W``), ``S`` the gap map, ``B`` the force input,
+    ``Gb`` (``L x 2 x n x L``, or empty) the Leibniz terms of the moving arc
+    ends. Without ``contact`` only the linear part is written. Each row is
+    written in one pass.
+    """
+    n = B.shape[0]
+    nL = out.shape[0]
+    L = nL // n
+    w2 = w * w
+    boundary = contact and Gb.shape[0] > 0
+    coupled = np.zeros((n, n), dtype=np.bool_)
+    if contact:
+        for i in range(n):
+            for m in range(n):
+                for a in range(2):
+                    for b in range(2):
+                        coupled[i, m] |= B[i, a] != 0.0 and (S[b, m] != 0.0 or boundary)
+    acc = np.empty(L)
+    gm = np.empty(L)
+    for i in range(n):
+        for k in range(L):
+            r = i * L + k
+            for c in range(nL):
+                out[r, c] = 0.0
+            for e in range(lin_ptr[r], lin_ptr[r + 1]):
+                out[r, lin_cols[e]] = w2 * lin_m[e] + w * lin_c[e] + lin_k[e]
+            for m in range(n):
+                if not coupled[i, m]:
+                    continue
+                acc[:] = 0.0
+                for a in range(2):
+                    if B[i, a] == 0.0:
+                        continue
+                    gm[:] = 0.0
+                    for b in range(2):
+                        smb = S[b, m]
+                        if smb != 0.0:
+                            col = (2 * a + b) * L
+                            for l in range(L):
+                                gm[l] += G[k, col + l] * smb
+                    if boundary:
+                        for l in range(L):
+                            gm[l] += Gb[k, a, m, l]
+                    bia = B[i, a]
+                    for l in range(L):
+                        acc[l] += bia * gm[l]
+                for l in range(L):
+                    out[r, m * L + l] -= contact_scale * acc[l]
+            if scale != 1.0:
+                for c in range(nL):
+                    out[r, c] *= scale
+
+
+_NO_PROJECTION = np.zeros((0, 0))  # `assemble_jacobian` arguments when there is no contact / no Leibniz term
+_NO_BOUNDARY = np.zeros((0, 2, 1, 1))
+
+
+@dataclass(eq=False)
+class Evaluation:
+    """The residual ``R`` of `HarmonicBalance.evaluation` at one point and the pieces of its Jacobians.
+
+    ``count`` is the number of phases in contact.
+    """
+
+    problem: HarmonicBalance
+    Q: np.ndarray
+    omega: float
+    contact_scale: float
+    _QD: np.ndarray = field(repr=False)
+    _QDD: np.ndarray = field(repr=False)
+    R: np.ndarray | None = None
+    count: int = 0
+    scale: float = 1.0  # `HarmonicBalance.residual_scale` at this point
+    _quad: Quadrature | None = field(default=None, repr=False)
+    _E: np.ndarray | None = field(default=None, repr=False)
+    _dE: np.ndarray | None = field(default=None, repr=False)
+    _P: np.ndarray | None = field(default=None, repr=False)
+    _JF: np.ndarray | None = field(default=None, repr=False)
+    _dF: np.ndarray | None = field(default=None, repr=False)
+
+    def jacobians(self, scale: float = 1.0, out: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """``(scale dR/dQ, dR/dOmega)`` (flat); with ``out`` (``size x (size + 1)``) written into it, side by side.
+
+        The contact part is the exact Jacobian of the AFT force (module doc):
+        ``- B P [J_q(t_j) E + Omega J_v(t_j) dE] S``.
+        """
+        pb = self.problem
+        sys = pb.system
+        n, L = pb.n_dof, pb.basis.size
+        nL = n * L
+        w = self.omega
+        cs = self.contact_scale
+        if out is None:
+            out = np.empty((nL, nL + 1))
+        J = out[:, :nL]
+        dRdw = 2.0 * w * (sys.M @ self._QDD) + sys.C @ self._QD - 2.0 * w * pb._load
+        contact = self.count > 0
+        G, Gb = _NO_PROJECTION, _NO_BOUNDARY
+        damped = model.velocity_dependent(sys.par)
+        if contact:
+            E, dE, P, quad = self._E, self._dE, self._P, self._quad
+            N = E.shape[0]
+            # the force depends on the state through the gap d = S q (and d' = S q'): project
+            # df/dd and df/dd' (the rotor columns of the state Jacobian), then spread with S
+            W = np.empty((N, 4 * L))
+            contact_weights(self._JF, E, dE, w, n, damped, W)
+            G = P @ W
+            if sys.par[P_CC] != 0.0 and quad.arcs.shape[0] and not quad.full:
+                Gb = np.ascontiguousarray(pb._boundary_terms(self.Q, w, quad))
+        assemble_jacobian(
+            w,
+            pb._lin_ptr,
+            pb._lin_cols,
+            pb._lin_m,
+            pb._lin_c,
+            pb._lin_k,
+            G,
+            Gb,
+            pb._gap_map,
+            sys.B,
+            contact,
+            cs,
+            float(scale),
+            J,
+        )
+        if contact and damped:
+            dRdw -= cs * (sys.B @ (self._P @ self._dF).T)
+        out[:, nL] = dRdw.ravel()
+        return J, out[:, nL]
+
+
 @dataclass(frozen=True, eq=False)
 class HarmonicBalance:
     """The HB residual of one config and basis: ``R(Q, Omega)`` and its exact derivatives.
@@ -368,10 +546,14 @@ class HarmonicBalance:
     basis: FourierBasis
     kind: str
     _gap_map: np.ndarray = field(repr=False)  # S with d = S q + offsets (from model.gap_cs)
-    _k_m: np.ndarray = field(repr=False)
-    _k_c: np.ndarray = field(repr=False)
-    _k_k: np.ndarray = field(repr=False)
+    # nonzero entries of the linear part of dR/dQ, w^2 kron(M, D^2^T) + w kron(C, D^T) + kron(K, I)
+    _lin_ptr: np.ndarray = field(repr=False)
+    _lin_cols: np.ndarray = field(repr=False)
+    _lin_m: np.ndarray = field(repr=False)
+    _lin_c: np.ndarray = field(repr=False)
+    _lin_k: np.ndarray = field(repr=False)
     _load: np.ndarray = field(repr=False)
+    _arc_memo: dict = field(default_factory=dict, repr=False)
 
     @property
     def n_dof(self) -> int:
@@ -383,7 +565,11 @@ class HarmonicBalance:
         return self.system.n_dof * self.basis.size
 
     def shape(self, Q: np.ndarray) -> np.ndarray:
-        return np.asarray(Q, dtype=float).reshape(self.n_dof, self.basis.size)
+        return np.asarray(Q, dtype=float).reshape(self._dims)
+
+    @functools.cached_property
+    def _dims(self) -> tuple[int, int]:
+        return self.system.n_dof, self.basis.size
 
     def states(self, Q: np.ndarray, omega: float) -> np.ndarray:
         """First-order states ``[q, q']`` at the AFT phases, shape ``(N, 2 n_dof)``."""
@@ -402,12 +588,17 @@ class HarmonicBalance:
         With ``no-pull`` contact damping the arcs end where the normal force
         falls to zero (which needs ``omega``); otherwise where ``|d| = h``.
         """
-        arcs, full = self._arcs(Q, omega)
-        return tuple((float(a), float(b)) for a, b in arcs), bool(full)
+        Q = np.ascontiguousarray(self.shape(Q))
+        key = (Q.tobytes(), None if omega is None else float(omega))
+        memo = self._arc_memo  # the last orbit asked for: post-processing asks for it several times
+        if memo.get("key") != key:
+            arcs, full = self._arcs(Q, omega)
+            memo["key"], memo["value"] = key, (tuple((float(a), float(b)) for a, b in arcs), bool(full))
+        return memo["value"]
 
     def _arcs(self, Q, omega: float | None = None) -> tuple[np.ndarray, bool]:
         gx, gy = gap_coefficients(self, Q)
-        arcs, full = contact_arcs_of(gx, gy, self.cfg.contact.clearance**2, self.basis.E, self.basis.dE)
+        arcs, full = contact_arcs_of(gx, gy, self.cfg.contact.clearance**2, self.basis.ET, self.basis.dET)
         par = self.system.par
         if omega is not None and model.no_pull_damped(par) and arcs.shape[0]:
             arcs, full = self._pushing(Q, float(omega), arcs, full)
@@ -476,24 +667,36 @@ class HarmonicBalance:
 
         Without ``jacobian`` the two derivatives are ``None``.
         """
+        ev = self.evaluation(Q, omega, contact_scale=contact_scale)
+        if not jacobian:
+            return ev.R, None, None, ev.count
+        J, dRdw = ev.jacobians()
+        return ev.R, J, dRdw, ev.count
+
+    def evaluation(self, Q, omega: float, *, contact_scale: float = 1.0) -> Evaluation:
+        """The residual at ``(Q, omega)``, with what its Jacobians are assembled from (`Evaluation.jacobians`).
+
+        A solver that may not need the Jacobian of a trial point (a rejected
+        Newton step) computes the residual only and the Jacobian on demand,
+        without evaluating the contact force again.
+        """
         b = self.basis
         sys = self.system
-        n, L = self.n_dof, b.size
         Q = self.shape(Q)
         w = float(omega)
         D = b.D
         QD = Q @ D
         QDD = QD @ D
-        R = w * w * (sys.M @ QDD) + w * (sys.C @ QD) + sys.K @ Q - w * w * self._load
-        dRdw = None
-        J = None
-        if jacobian:
-            J = w * w * self._k_m + w * self._k_c + self._k_k
-            dRdw = 2.0 * w * (sys.M @ QDD) + sys.C @ QD - 2.0 * w * self._load
+        KQ = sys.K @ Q
+        MQDD = sys.M @ QDD
+        R = w * w * MQDD + w * (sys.C @ QD) + KQ - w * w * self._load
+        ev = Evaluation(self, Q, w, contact_scale, QD, QDD)
+        ev.scale = self._scale_of(KQ, MQDD, w)
         quad = self.quadrature(Q, w)
         N = quad.theta.size
         if N == 0:
-            return R.ravel(), J, (None if dRdw is None else dRdw.ravel()), 0
+            ev.R = R.ravel()
+            return ev
         if quad.theta is b.theta:
             E, dE = b.E, b.dE
             cs, sn = b.cos1, b.sin1
@@ -505,26 +708,13 @@ class HarmonicBalance:
         P[0] *= 0.5
         Y = np.ascontiguousarray(np.hstack([E @ Q.T, w * (dE @ Q.T)]))
         F = np.empty((N, 2))
-        JF = np.empty((N, 2, 2 * n))
+        JF = np.empty((N, 2, 2 * self.n_dof))
         dF = np.empty((N, 2))
-        count = aft_contact(Y, n, cs, sn, w, sys.par, F, JF, dF)
+        ev.count = aft_contact(Y, self.n_dof, cs, sn, w, sys.par, F, JF, dF)
         R -= contact_scale * (sys.B @ (P @ F).T)
-        if not jacobian or count == 0:
-            return R.ravel(), J, (None if dRdw is None else dRdw.ravel()), count
-        # the force depends on the state through the gap d = S q (and d' = S q'): project
-        # df/dd and df/dd' (the rotor columns of the state Jacobian), then spread with S
-        W = JF[:, :, 0:2, None] * E[:, None, None, :]
-        damped = model.velocity_dependent(sys.par)
-        if damped:
-            W += w * JF[:, :, n : n + 2, None] * dE[:, None, None, :]
-        G = (P @ W.reshape(N, -1)).reshape(L, 2, 2, L)
-        G = np.einsum("kabl,bm->kaml", G, self._gap_map)
-        if sys.par[P_CC] != 0.0 and quad.arcs.shape[0] and not quad.full:
-            G += self._boundary_terms(Q, w, quad)
-        J -= contact_scale * np.einsum("ia,kaml->ikml", sys.B, G).reshape(n * L, n * L)
-        if damped:
-            dRdw -= contact_scale * (sys.B @ (P @ dF).T)
-        return R.ravel(), J, dRdw.ravel(), count
+        ev.R = R.ravel()
+        ev._quad, ev._E, ev._dE, ev._P, ev._JF, ev._dF = quad, E, dE, P, JF, dF
+        return ev
 
     def _boundary_terms(self, Q, omega: float, quad: Quadrature) -> np.ndarray:
         """Leibniz terms of the moving arc ends, ``+- f(theta_r) e_k(theta_r) d theta_r / dQ`` (``c_c > 0``).
@@ -561,15 +751,14 @@ class HarmonicBalance:
         return G
 
     def residual_scale(self, Q, omega: float) -> float:
-        """Size of the terms of the residual (for relative tolerances)."""
+        """Size of the terms of the residual (for relative tolerances; `Evaluation.scale` at an evaluated point)."""
         Q = self.shape(Q)
         w = float(omega)
         D = self.basis.D
-        terms = (
-            np.abs(self.system.K @ Q).max(),
-            w * w * np.abs(self.system.M @ (Q @ D @ D)).max(),
-            w * w * np.abs(self._load).max(),
-        )
+        return self._scale_of(self.system.K @ Q, self.system.M @ (Q @ D @ D), w)
+
+    def _scale_of(self, KQ: np.ndarray, MQDD: np.ndarray, w: float) -> float:
+        terms = (np.abs(KQ).max(), w * w * np.abs(MQDD).max(), w * w * np.abs(self._load).max())
         return max(max(terms), 1e-300)
 
     def linear_guess(self, omega: float) -> np.ndarray:
@@ -623,15 +812,19 @@ def make_problem(
     load = np.zeros((sys.n_dof, L))
     load[:, 1] = sys.a
     load[:, 2] = sys.b
+    k_m, k_c, k_k = np.kron(sys.M, (D @ D).T), np.kron(sys.C, D.T), np.kron(sys.K, eye)
+    rows, cols = np.nonzero((k_m != 0.0) | (k_c != 0.0) | (k_k != 0.0))
     return HarmonicBalance(
         cfg=cfg,
         system=sys,
         basis=basis,
         kind=quadrature,
         _gap_map=gap_map(sys),
-        _k_m=np.kron(sys.M, (D @ D).T),
-        _k_c=np.kron(sys.C, D.T),
-        _k_k=np.kron(sys.K, eye),
+        _lin_ptr=np.searchsorted(rows, np.arange(k_m.shape[0] + 1)),
+        _lin_cols=cols,
+        _lin_m=np.ascontiguousarray(k_m[rows, cols]),
+        _lin_c=np.ascontiguousarray(k_c[rows, cols]),
+        _lin_k=np.ascontiguousarray(k_k[rows, cols]),
         _load=load,
     )
 
@@ -797,8 +990,11 @@ def solve(
 
 def gap_coefficients(problem: HarmonicBalance, Q) -> tuple[np.ndarray, np.ndarray]:
     """Fourier coefficients of the gap ``d`` of eq. 1 (x and y), offsets included."""
-    Q = problem.shape(Q)
-    par = problem.system.par
+    return _gap_series(np.ascontiguousarray(problem.shape(Q)), problem.system.par)
+
+
+@nb.njit(cache=True)
+def _gap_series(Q, par):
     gx = Q[0] - Q[2]
     gy = Q[1] - Q[3]
     gx[0] -= par[P_ESX]
@@ -841,6 +1037,20 @@ def max_modulus(cx, cy, n_grid):
     return math.sqrt(best), th % (2.0 * math.pi)
 
 
+@nb.njit(cache=True)
+def max_normal_force(Y, n, cs, sn, omega, par):
+    """Largest `rubdyn.model.contact.normal_force` over the states ``Y[j]`` in contact (0 if none is)."""
+    best = 0.0
+    found = False
+    for j in range(Y.shape[0]):
+        if model.in_contact_cs(Y[j], n, cs[j], sn[j], omega, par):
+            f = model.normal_force(Y[j], n, cs[j], sn[j], omega, par)
+            if not found or f > best:
+                best = f
+                found = True
+    return best
+
+
 def _max_modulus(cx: np.ndarray, cy: np.ndarray | None, harmonics: int) -> tuple[float, float]:
     cx = np.ascontiguousarray(cx, dtype=float)
     cy = np.zeros_like(cx) if cy is None else np.ascontiguousarray(cy, dtype=float)
@@ -869,16 +1079,8 @@ def measures(problem: HarmonicBalance, Q, omega: float | None = None) -> dict[st
     force = c.stiffness_ratio * max(gap_max - c.clearance, 0.0) ** c.exponent
     if omega is not None:
         b = problem.basis
-        Y = problem.states(Q, omega)
-        par = problem.system.par
-        n = problem.n_dof
-        force = max(
-            (
-                model.normal_force(Y[j], n, b.cos1[j], b.sin1[j], omega, par)
-                for j in range(Y.shape[0])
-                if model.in_contact_cs(Y[j], n, b.cos1[j], b.sin1[j], omega, par)
-            ),
-            default=0.0,
+        force = max_normal_force(
+            problem.states(Q, omega), problem.n_dof, b.cos1, b.sin1, float(omega), problem.system.par
         )
     return {
         "rotor_max": rotor,
@@ -935,6 +1137,7 @@ def split_coefficients(Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 # --------------------------------------------------------------------------
 
 
+@_stability.with_solver_threads
 def harmonic_balance(
     cfg: Config,
     speed: float,

@@ -27,6 +27,12 @@ with ``J_c`` the exact contact Jacobian `rubdyn.model.contact.contact_jacobian_c
   (Gibbs), and the dense eigenproblem of size ``2 n (2H + 1)`` costs some
   0.1 s. An alternative and a cross-check, not the default.
 
+The HB solvers factor thousands of small dense systems, on which a
+multithreaded BLAS only loses (its threads spin and wait for each other, and
+for a core on a busy machine): `solver_threads` holds every loaded BLAS
+library to one thread while a solver of `rubdyn.hb` runs (here, so that this
+module, which the others build on, imports none of them).
+
 A solution is unstable when a multiplier lies outside the unit circle by
 more than ``UNIT_TOL``. A change of that count between neighbouring branch
 points is a bifurcation, typed by the crossing multiplier: real ``+1`` fold
@@ -36,14 +42,18 @@ complex pair Neimark-Sacker.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
+import threading
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Protocol, TypeVar
 
 import numba as nb
 import numpy as np
 import scipy.linalg
+from threadpoolctl import ThreadpoolController
 
 from rubdyn import model
 from rubdyn.model.parameters import P_CC, P_H
@@ -60,6 +70,62 @@ FOLD = "fold"
 BRANCH_POINT = "branch-point"
 PERIOD_DOUBLING = "period-doubling"
 NEIMARK_SACKER = "neimark-sacker"
+
+
+# --------------------------------------------------------------------------
+# one BLAS thread while a solver runs
+# --------------------------------------------------------------------------
+
+#: BLAS threads while an HB solver runs
+SOLVER_BLAS_THREADS = 1
+
+_threads_lock = threading.Lock()
+_solver_depth = 0  # HB solver calls under way in this process
+
+_F = TypeVar("_F", bound=Callable)
+
+
+@contextlib.contextmanager
+def solver_threads() -> Iterator[None]:
+    """Hold every loaded BLAS library to `SOLVER_BLAS_THREADS` for the ``with`` block; restore the setting after.
+
+    A BLAS library's thread count is process-wide, so nested calls keep the
+    outermost limit (and do not rescan the loaded libraries).
+    """
+    global _solver_depth
+    with _threads_lock:
+        outermost = _solver_depth == 0
+        _solver_depth += 1
+    try:
+        if outermost:
+            with _blas_controller().limit(limits=SOLVER_BLAS_THREADS, user_api="blas"):
+                yield
+        else:
+            yield
+    finally:
+        with _threads_lock:
+            _solver_depth -= 1
+
+
+@functools.lru_cache(maxsize=1)
+def _blas_controller() -> ThreadpoolController:
+    """The thread pools loaded in the process, found once (a scan reads the process's library list: about a ms).
+
+    numpy's and scipy's BLAS, which the solvers use, are loaded by then
+    (this module imports scipy.linalg).
+    """
+    return ThreadpoolController()
+
+
+def with_solver_threads(func: _F) -> _F:
+    """``func`` run under `solver_threads` (a decorator for the solvers' entry points)."""
+
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        with solver_threads():
+            return func(*args, **kwargs)
+
+    return wrapper  # type: ignore[return-value]
 
 
 class PeriodicOrbitProblem(Protocol):
@@ -179,26 +245,29 @@ def _orbit_state(Q, dQ, omega, theta, y):
 
 
 @nb.njit(cache=True)
-def _apply(lin, cin, J, X, out):
-    """``out = A X`` with ``A = [[0, I], [lin + cin J]]``, without forming ``A``."""
+def _apply(lin, cin, J, X, out, JX):
+    """``out = A X`` with ``A = [[0, I], [lin + cin J]]``, without forming ``A`` (``JX``: ``2 x 2n`` scratch)."""
     n = lin.shape[0]
     m = 2 * n
     for i in range(n):
         for k in range(m):
             out[i, k] = X[n + i, k]
-    JX = np.zeros((2, m))
+    JX[:, :] = 0.0
     for a in range(2):
         for j in range(m):
             jaj = J[a, j]
             if jaj != 0.0:
                 for k in range(m):
                     JX[a, k] += jaj * X[j, k]
+    # (column-inner loops: every entry sums its terms in the same order as a row-times-column product)
     for i in range(n):
+        c0, c1 = cin[i, 0], cin[i, 1]
         for k in range(m):
-            acc = cin[i, 0] * JX[0, k] + cin[i, 1] * JX[1, k]
-            for j in range(m):
-                acc += lin[i, j] * X[j, k]
-            out[n + i, k] = acc
+            out[n + i, k] = c0 * JX[0, k] + c1 * JX[1, k]
+        for j in range(m):
+            lij = lin[i, j]
+            for k in range(m):
+                out[n + i, k] += lij * X[j, k]
 
 
 @nb.njit(cache=True)
@@ -207,33 +276,35 @@ def variational_rk(Q, dQ, omega, t0, t1, n_steps, lin, cin, par, a, b, c, Phi):
     Runge-Kutta method ``(a, b, c)`` (a `rubdyn.timeint.tableaux` tableau), in place."""
     n = lin.shape[0]
     m = 2 * n
+    mm = m * m
     s = b.shape[0]
     y = np.empty(m)
     J = np.empty((2, m))
     K = np.empty((s, m, m))
     X = np.empty((m, m))
+    JX = np.empty((2, m))
+    P = Phi.reshape(mm)  # flat views: the stage sums run over all m*m entries at once
+    Kf = K.reshape(s, mm)
+    Xf = X.reshape(mm)
     hs = (t1 - t0) / n_steps
     for k in range(n_steps):
         t = t0 + k * hs
         for i in range(s):
-            for r in range(m):
-                for q in range(m):
-                    X[r, q] = Phi[r, q]
+            for e in range(mm):
+                Xf[e] = P[e]
             for j in range(i):
                 aij = hs * a[i, j]
                 if aij != 0.0:
-                    for r in range(m):
-                        for q in range(m):
-                            X[r, q] += aij * K[j, r, q]
+                    for e in range(mm):
+                        Xf[e] += aij * Kf[j, e]
             c1, s1 = _orbit_state(Q, dQ, omega, omega * (t + c[i] * hs), y)
             model.contact_jacobian_cs(y, n, c1, s1, omega, par, J)
-            _apply(lin, cin, J, X, K[i])
+            _apply(lin, cin, J, X, K[i], JX)
         for i in range(s):
             bi = hs * b[i]
             if bi != 0.0:
-                for r in range(m):
-                    for q in range(m):
-                        Phi[r, q] += bi * K[i, r, q]
+                for e in range(mm):
+                    P[e] += bi * Kf[i, e]
 
 
 # --------------------------------------------------------------------------
@@ -264,6 +335,7 @@ def contact_arcs(problem: PeriodicOrbitProblem, Q, omega: float | None = None) -
 # --------------------------------------------------------------------------
 
 
+@with_solver_threads
 def monodromy(problem: PeriodicOrbitProblem, Q, omega: float) -> np.ndarray:
     """Monodromy matrix of the orbit ``Q`` at ``omega`` (state at phase 0 to one period later)."""
     sys = problem.system
@@ -329,6 +401,7 @@ def _saltation(problem: PeriodicOrbitProblem, Q, omega: float, theta: float, ent
     return np.eye(sys.n_state) + np.outer(after - before, grad) / rate
 
 
+@with_solver_threads
 def hill_exponents(problem: PeriodicOrbitProblem, Q, omega: float) -> np.ndarray:
     """The ``2 n`` Hill exponents of the orbit, sorted by real part (largest first)."""
     sys = problem.system
@@ -358,6 +431,7 @@ def hill_exponents(problem: PeriodicOrbitProblem, Q, omega: float) -> np.ndarray
     return lam[np.argsort(-lam.real, kind="stable")]
 
 
+@with_solver_threads
 def floquet_multipliers(problem: PeriodicOrbitProblem, Q, omega: float, method: str = "floquet") -> np.ndarray:
     """Floquet multipliers of the orbit, sorted by modulus (largest first)."""
     if method == "floquet":
