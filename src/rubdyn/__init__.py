@@ -1,18 +1,16 @@
 """rubdyn: nonlinear rotor/stator rub dynamics of a windmilling aero-engine on a flexible wing.
 
 The public API is imported lazily (PEP 562), so that ``rubdyn --help`` and
-error messages do not pay for numba and xarray.
+error messages do not pay for numba and xarray; so is ``__version__`` (reading
+the installed metadata costs some 30 ms).
 """
 
 from importlib import import_module
-from importlib.metadata import PackageNotFoundError, version
 
 from rubdyn import _compat
 
-try:
-    __version__ = version("rubdyn")
-except PackageNotFoundError:  # running from a source tree without installation
-    __version__ = "0.0.0+unknown"
+#: the version of a source tree that is not installed
+UNKNOWN_VERSION = "0.0.0+unknown"
 
 _API = {
     "Config": "config.schema",
@@ -42,7 +40,19 @@ __all__ = ["__version__", *_API]
 _compat.install()
 
 
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("rubdyn")
+    except PackageNotFoundError:  # running from a source tree without installation
+        return UNKNOWN_VERSION
+
+
 def __getattr__(name: str):
+    if name == "__version__":
+        value = globals()["__version__"] = _version()
+        return value
     if name in _API:
         value = getattr(import_module(f".{_API[name]}", __name__), name)
         globals()[name] = value

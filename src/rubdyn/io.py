@@ -26,13 +26,15 @@ import stat
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
-from rubdyn import __version__
 from rubdyn.config.schema import Config, config_from_dict, parse_toml
 from rubdyn.errors import ConfigError, RubdynError
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 LENGTH_UNITS = "h-units (normalised length, the unit of the clearance h)"
 TIME_UNITS = "1/omega_r"
@@ -43,6 +45,9 @@ def provenance(cfg: Config) -> dict[str, str | int | float]:
     """Attributes that make a result file reproduce itself."""
     import numba
     import scipy
+    import xarray as xr
+
+    from rubdyn import __version__
 
     attrs: dict[str, str | int | float] = {
         "title": "rubdyn result",
@@ -279,6 +284,8 @@ def read_sweep(path: str | Path, option: str = "--overlay") -> xr.Dataset:
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"{option}: {path}: file not found")
+    import xarray as xr
+
     try:
         ds = xr.open_dataset(path, engine="h5netcdf").load()
     except Exception as exc:  # noqa: BLE001 - h5py/h5netcdf raise many kinds for a file that is not NetCDF

@@ -13,14 +13,15 @@ import os
 import sys
 from enum import Enum
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
-import numpy as np
 import typer
-from rich.table import Table
 
 from rubdyn.cli.common import EXIT_CODES_HELP
 from rubdyn.errors import ConfigError, RubdynError, shown
+
+if TYPE_CHECKING:
+    from rich.table import Table
 
 INTERNAL_MESSAGE_LENGTH = 400  # an internal error's text is cut there (it may hold user input)
 
@@ -70,6 +71,8 @@ from rubdyn.cli.common import progress_bar as _progress_bar  # noqa: E402
 
 
 def _summary_table(ds, cfg) -> Table:
+    from rich.table import Table
+
     a = ds.attrs
     dim = cfg.dimensional
     table = Table(title=f"rubdyn simulate: {a['formulation']} at Omega/omega_r = {a['speed']:.6g}", show_header=True)
@@ -224,6 +227,8 @@ def modes(
     without gyroscopic terms x and y modes only combine into whirl when they share a frequency, so
     anisotropic supports, or the coupled wing (vertical only), give planar modes.
     """
+    from rich.table import Table
+
     from rubdyn.config.units import hz_to_rpm
     from rubdyn.model.modal import modes as linear_modes
 
@@ -371,6 +376,9 @@ def sweep(
     labelled in the file and make the exit code 1. Ctrl-C stops at the next finished point and
     writes what is done; pressing it again does not lose it.
     """
+    import numpy as np
+    from rich.table import Table
+
     from rubdyn.analysis.sweep import check_sweep, speed_grid
     from rubdyn.analysis.sweep import sweep as run
     from rubdyn.io import write_netcdf
@@ -568,6 +576,7 @@ def study(
 
 def _study_results(store: Path) -> None:
     """A short account of what a study store holds: regimes, the largest amplitude, runaway and failed tasks."""
+    import numpy as np
     import xarray as xr
 
     from rubdyn.analysis.study import FAILED, NOT_DONE
@@ -615,6 +624,7 @@ def plot_study(
     ] = None,
 ) -> None:
     """Regime and amplitude maps (grid studies) or distributions and probabilities over speed (sampled studies)."""
+    import numpy as np
     import xarray as xr
 
     from rubdyn.io import check_output_path, is_study_store

@@ -14,12 +14,34 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
 
 from rubdyn.errors import ConfigError, shown
 
-out = Console(markup=False, highlight=False)
-err = Console(stderr=True, markup=False, highlight=False)
+
+class LazyConsole:
+    """A `rich.console.Console` made at its first use, so that ``--help`` does not import rich (~40 ms).
+
+    Every attribute is the console's; ``options`` are its constructor's.
+    """
+
+    def __init__(self, **options) -> None:
+        self._options = options
+        self._console = None
+
+    def get(self):
+        """The console itself (made now if it is not yet), for what takes a `rich.console.Console`."""
+        if self._console is None:
+            from rich.console import Console
+
+            self._console = Console(**self._options)
+        return self._console
+
+    def __getattr__(self, name: str):
+        return getattr(self.get(), name)
+
+
+out = LazyConsole(markup=False, highlight=False)
+err = LazyConsole(stderr=True, markup=False, highlight=False)
 
 # exit codes of every command
 EXIT_DONE = 0
@@ -228,7 +250,7 @@ def progress_bar():
         TimeElapsedColumn(),
         TextColumn("ETA"),
         TimeRemainingColumn(),
-        console=err,
+        console=err.get(),
         transient=False,
     )
 

@@ -16,8 +16,6 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Group
-from rich.table import Table
 
 from rubdyn.cli.common import (
     EXIT_ENDED_EARLY,
@@ -208,7 +206,7 @@ class _BranchProgress:
             TaskProgressColumn(),
             TextColumn("{task.fields[info]}"),
             TimeElapsedColumn(),
-            console=err,
+            console=err.get(),
             transient=False,
         )
         self.tasks: dict[str, int] = {}
@@ -240,6 +238,9 @@ STAGE_NAMES = {"branch": "branch", "stability": "stability"}
 
 
 def _summary(ds):
+    from rich.console import Group
+    from rich.table import Table
+
     a = ds.attrs
     table = Table(
         title=(

@@ -6,9 +6,7 @@ from enum import Enum
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
-from rich.table import Table
 
 from rubdyn.cli.common import (
     EXIT_ENDED_EARLY,
@@ -115,6 +113,8 @@ def ramp(
     A run that ran away or failed keeps its record up to that time and exits 1. Example:
     rubdyn ramp CONFIG --profile linear --start 2.0 --stop 0.2 --rate 0.001 --out ramp.nc --plot waterfall.png
     """
+    import numpy as np
+    from rich.table import Table
 
     from rubdyn.analysis.ramp import normalised_fields, read_table_csv
     from rubdyn.analysis.ramp import ramp as run
