@@ -1,3 +1,3 @@
-from rubdyn.cli.app import main
+from rubdyn.cli import main
 
 main()
