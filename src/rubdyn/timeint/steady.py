@@ -63,7 +63,12 @@ class Steady(NamedTuple):
     proj: np.ndarray  # maps a state to what must settle (`rubdyn.model.system.System.steady_projection`)
 
 
-@nb.njit(cache=True)
+#: the one specialisation of `strobe_residual` (C-contiguous points, an integer count, a float floor): given
+#: up front, so that a literal count in a compiled caller is converted instead of compiled once more
+STROBE_RESIDUAL_SIGNATURE = (nb.float64[:, ::1], nb.int64, nb.float64)
+
+
+@nb.njit(STROBE_RESIDUAL_SIGNATURE, cache=True)
 def strobe_residual(points, count, floor):
     """Period multiple ``m`` (1..6) of the stroboscopic sequence and its distance to steady.
 
