@@ -14,15 +14,16 @@ Prints, with the machine load (`os.getloadavg`) before each part:
 
 Every time is the wall time of the whole process (the median of
 ``--repeat`` runs) and its CPU time (user + system, of the process and its
-children): on a loaded machine the wall time grows with the load while the
-CPU time stays near what an idle machine takes. Runs this tree's rubdyn (its
-``src`` first on ``PYTHONPATH``), or that of the checkout ``--tree`` (an older
-version, to compare in the same conditions). About 2-4 minutes (the cold
-calls compile the solver three times).
+children): on a loaded machine the wall time grows with the load, the CPU
+time much less. Runs this tree's rubdyn (its ``src`` first on
+``PYTHONPATH``). With ``--baseline CHECKOUT`` every timing runs that
+checkout's rubdyn too, alternating the two run by run so that both see the
+same load, and prints the ratio (this tree / baseline). About 2-4 minutes
+(the cold calls compile the solver three times), twice that with a baseline.
 
     python benchmarks/bench_cli.py
     python benchmarks/bench_cli.py --repeat 5 --skip-cold
-    python benchmarks/bench_cli.py --tree ../rubdyn-0.1   # the same calls of another checkout
+    python benchmarks/bench_cli.py --baseline ../rubdyn-0.1   # before/after, in the same run
 """
 
 from __future__ import annotations
@@ -80,16 +81,18 @@ def load() -> str:
     return f"load {one:.2f} {five:.2f} {fifteen:.2f} ({os.cpu_count()} cores)"
 
 
-#: the environment of the timed processes: the rubdyn of ``--tree`` first on the path (`main` sets it)
-ENV = dict(os.environ)
+def environment(tree: Path, **extra: str) -> dict[str, str]:
+    """The environment of a timed process: the rubdyn of ``tree`` first on the path, and ``extra``."""
+    path = os.pathsep.join([str(tree / "src"), *filter(None, [os.environ.get("PYTHONPATH")])])
+    return {**os.environ, "PYTHONPATH": path, **extra}
 
 
-def run(args: list[str], out: Path, python: tuple[str, ...] = (), **env: str):
-    """Run ``python [python...] -m rubdyn ARGS`` once (``env``: extra variables): (wall s, CPU s, the process)."""
+def run(tree: Path, args: list[str], out: Path, python: tuple[str, ...] = (), **env: str):
+    """Run ``python [python...] -m rubdyn ARGS`` of ``tree`` once: (wall s, CPU s, the process)."""
     argv = [sys.executable, *python, "-m", "rubdyn", *(a.format(out=out) for a in args)]
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
-    done = subprocess.run(argv, env={**ENV, **env}, capture_output=True, text=True, check=False)
+    done = subprocess.run(argv, env=environment(tree, **env), capture_output=True, text=True, check=False)
     wall = time.perf_counter() - start
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
@@ -98,22 +101,40 @@ def run(args: list[str], out: Path, python: tuple[str, ...] = (), **env: str):
     return wall, cpu, done
 
 
-def timed(label: str, args: list[str], out: Path, repeat: int) -> None:
-    walls, cpus = [], []
+def report(label: str, times: dict[str, list[tuple[float, float]]]) -> None:
+    """One line per tree (median wall and CPU of its runs, the load now), then the ratio to the baseline."""
+    medians = {}
+    for name, runs in times.items():
+        wall = statistics.median(w for w, _ in runs)
+        cpu = statistics.median(c for _, c in runs)
+        medians[name] = wall, cpu
+        least = f" (min {min(w for w, _ in runs):.3f})" if len(runs) > 1 else ""
+        print(f"  {label:<24} {name:<8} wall {wall:7.3f} s{least}   CPU {cpu:7.3f} s   [{load()}]")
+        label = ""
+    if "baseline" in medians:
+        (wall, cpu), (wall0, cpu0) = medians["this"], medians["baseline"]
+        print(f"  {'':<24} {'ratio':<8} wall {wall / wall0:7.2f}     CPU {cpu / cpu0:7.2f}   (this / baseline)")
+
+
+def timed(label: str, args: list[str], trees: dict[str, Path], out: Path, repeat: int, cold: bool = False) -> None:
+    """Time ``rubdyn ARGS`` ``repeat`` times per tree, alternating the trees (``cold``: each with an empty
+    temporary ``NUMBA_CACHE_DIR``, so the tree's own cache is left as it is)."""
+    times: dict[str, list[tuple[float, float]]] = {name: [] for name in trees}
     for _ in range(repeat):
-        wall, cpu, _ = run(args, out)
-        walls.append(wall)
-        cpus.append(cpu)
-    print(
-        f"  {label:<24} wall {statistics.median(walls):6.3f} s (min {min(walls):.3f})   "
-        f"CPU {statistics.median(cpus):6.3f} s   [{load()}]"
-    )
+        for name, tree in trees.items():
+            if cold:
+                with tempfile.TemporaryDirectory(prefix="rubdyn-numba-") as cache:
+                    wall, cpu, _ = run(tree, args, out, NUMBA_CACHE_DIR=cache)
+            else:
+                wall, cpu, _ = run(tree, args, out)
+            times[name].append((wall, cpu))
+    report(label, times)
 
 
-def import_profile(out: Path) -> None:
+def import_profile(tree: Path, out: Path) -> None:
     """The ``-X importtime`` profile of a warm simulate: top-level and own times, and what must not be there."""
-    print(f"import-time profile of a warm 'rubdyn simulate' [{load()}]")
-    _, _, done = run(SIMULATE, out, python=("-X", "importtime"))
+    print(f"import-time profile of a warm 'rubdyn simulate' of {tree} [{load()}]")
+    _, _, done = run(tree, SIMULATE, out, python=("-X", "importtime"))
     rows = []
     for line in done.stderr.splitlines():
         match = IMPORT_LINE.match(line)
@@ -136,37 +157,34 @@ def import_profile(out: Path) -> None:
         print(f"  {package}: {'IMPORTED (' + ', '.join(loaded[:3]) + ')' if loaded else 'not imported'}")
 
 
-def cold(label: str, args: list[str], out: Path) -> None:
-    with tempfile.TemporaryDirectory(prefix="rubdyn-numba-") as cache:
-        wall, cpu, _ = run(args, out, NUMBA_CACHE_DIR=cache)
-    print(f"  {label:<24} wall {wall:6.2f} s   CPU {cpu:6.2f} s   [{load()}]")
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3, help="runs per warm timing (the median is shown)")
     parser.add_argument("--skip-cold", action="store_true", help="leave out the empty-cache first calls")
-    parser.add_argument("--tree", type=Path, default=ROOT, help="the checkout whose src/rubdyn to run")
+    parser.add_argument("--baseline", type=Path, help="another checkout to time alternately with this one")
     options = parser.parse_args()
-    src = options.tree.resolve() / "src"
-    ENV["PYTHONPATH"] = os.pathsep.join([str(src), *filter(None, [os.environ.get("PYTHONPATH")])])
-    print(f"rubdyn from {src}, {sys.executable}")
-    print(f"start [{load()}]")
+    trees = {"this": ROOT}
+    if options.baseline is not None:
+        trees["baseline"] = options.baseline.resolve()
+    for name, tree in trees.items():
+        print(f"{name}: rubdyn from {tree / 'src'}")
+    print(f"{sys.executable}; start [{load()}]")
     with tempfile.TemporaryDirectory(prefix="rubdyn-bench-") as scratch:
         out = Path(scratch)
-        run(SIMULATE, out)  # fills the tree's numba cache if it is empty: the timings below are warm
-        import_profile(out)
+        for tree in trees.values():
+            run(tree, SIMULATE, out)  # fills the tree's numba cache if it is empty: the timings below are warm
+        for tree in trees.values():
+            import_profile(tree, out)
         print("help")
-        timed("rubdyn --help", ["--help"], out, options.repeat)
+        timed("rubdyn --help", ["--help"], trees, out, options.repeat)
         for command in COMMANDS:
-            timed(f"rubdyn {command} --help", [command, "--help"], out, options.repeat)
+            timed(f"rubdyn {command} --help", [command, "--help"], trees, out, options.repeat)
         print("simulate, warm numba cache (second call)")
-        timed("simulate", SIMULATE, out, options.repeat)
+        timed("simulate", SIMULATE, trees, out, options.repeat)
         if not options.skip_cold:
             print("first call, empty numba cache")
-            cold("simulate", SIMULATE, out)
-            cold("ramp", RAMP, out)
-            cold("hb", HB, out)
+            for label, args in (("simulate", SIMULATE), ("ramp", RAMP), ("hb", HB)):
+                timed(label, args, trees, out, 1, cold=True)
     print(f"end [{load()}]")
 
 
