@@ -15,8 +15,6 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Group
-from rich.table import Table
 
 from rubdyn.cli.common import (
     EXIT_ENDED_EARLY,
@@ -206,7 +204,7 @@ class _BranchProgress:
             TaskProgressColumn(),
             TextColumn("{task.fields[info]}"),
             TimeElapsedColumn(),
-            console=err,
+            console=err.get(),
             transient=False,
         )
         self.tasks: dict[str, int] = {}
@@ -238,6 +236,9 @@ STAGE_NAMES = {"branch": "branch", "stability": "stability"}
 
 
 def _summary(ds):
+    from rich.console import Group
+    from rich.table import Table
+
     a = ds.attrs
     table = Table(
         title=(
