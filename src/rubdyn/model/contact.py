@@ -19,6 +19,7 @@ import math
 
 import numba as nb
 
+from rubdyn.model.jit import KERNEL, KERNEL_INLINE
 from rubdyn.model.parameters import (
     P_CC,
     P_ERX,
@@ -42,7 +43,7 @@ from rubdyn.model.shaft import speed_at
 # --------------------------------------------------------------------------
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def gap_cs(q, c, s, par):
     """``d = r_r + eps_r e^{i phi} - r_s - eps_s`` (eq. 1) as ``(dx, dy)``, given ``cos, sin(phi)``."""
     dx = q[0] + par[P_ERX] * c - par[P_ERY] * s - q[2] - par[P_ESX]
@@ -50,14 +51,14 @@ def gap_cs(q, c, s, par):
     return dx, dy
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def gap(t, q, omega, par):
     """The gap vector ``d`` of eq. 1 at time ``t``."""
     c, s, _, _ = speed_at(t, omega, par)
     return gap_cs(q, c, s, par)
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def gap_velocity_cs(q, n, c, s, omega, par):
     """``d'``: rotor minus stator velocity plus the turning offset's ``i Omega eps_r e^{i phi}``."""
     erx, ery = par[P_ERX], par[P_ERY]
@@ -71,13 +72,13 @@ def gap_velocity_cs(q, n, c, s, omega, par):
 # --------------------------------------------------------------------------
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def paper_normal_law(par):
     """The normal force of the paper's eq. 2 as printed: linear spring, and damping (if any) of ``d(delta)/dt``."""
     return par[P_EXP] == 1.0 and (par[P_CC] == 0.0 or par[P_NOPULL] == 0.0)
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def paper_law(par):
     """The paper's contact law, eq. 2-3 as printed (docs/theory.md §4.1): `paper_normal_law` and friction ``mu``.
 
@@ -87,7 +88,7 @@ def paper_law(par):
     return paper_normal_law(par) and par[P_SLIDING] == 0.0
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def bounded_contact_stiffness(par):
     """Whether the contact stiffness has a finite limit deep in contact (``|d| >> h``).
 
@@ -97,13 +98,13 @@ def bounded_contact_stiffness(par):
     return par[P_EXP] == 1.0 and par[P_SLIDING] == 0.0
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def velocity_dependent(par):
     """Whether the contact force depends on the velocities (contact damping or sliding friction)."""
     return par[P_CC] != 0.0 or par[P_SLIDING] != 0.0
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def no_pull_damped(par):
     """Whether contact ends where the normal force falls to zero (``no-pull`` damping, ``c_c > 0``; §4.3, §4.5)."""
     return par[P_NOPULL] != 0.0 and par[P_CC] != 0.0
@@ -114,7 +115,7 @@ def no_pull_damped(par):
 # --------------------------------------------------------------------------
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def _elastic(pen, e):
     """``pen^e`` extended to ``pen < 0`` as ``pen |pen|^(e-1)`` (smooth across ``|d| = h``), and its derivative."""
     if e == 1.0:
@@ -152,7 +153,7 @@ def _with_friction(fnx, fny, mu):
     return fnx - mu * fny, fny + mu * fnx
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def normal_force(q, n, c, s, omega, par):
     """Radial normal force ``k_c pen^e + c_c pen'`` (``pen = |d| - h``; positive pushes the rotor back)."""
     dx, dy = gap_cs(q, c, s, par)
@@ -163,7 +164,7 @@ def normal_force(q, n, c, s, omega, par):
     return par[P_KC] * _elastic(rad - par[P_H], par[P_EXP])[0]
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def _slip(dx, dy, rad, vx, vy, omega, par):
     """Slip velocity ``R Omega + (d x d')/|d|`` of the contact point, the smooth sign ``s`` and ``ds/dslip``."""
     slip = par[P_RADIUS] * omega + (dx * vy - dy * vx) / rad
@@ -172,7 +173,7 @@ def _slip(dx, dy, rad, vx, vy, omega, par):
     return slip, slip / root, reg * reg / (root * root * root)
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def contact_force_cs(q, n, c, s, omega, par):
     """Contact force ``f_c`` (eq. 2-3 and the options of `rubdyn.config.schema.Contact`) as ``(fx, fy)``.
 
@@ -212,7 +213,7 @@ def contact_force_cs(q, n, c, s, omega, par):
     return _with_friction(fnx, fny, mu)
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def contact_force(t, q, n, omega, par):
     """The contact force at time ``t`` (contact branch)."""
     c, s, w, _ = speed_at(t, omega, par)
@@ -224,7 +225,7 @@ def contact_force(t, q, n, omega, par):
 # --------------------------------------------------------------------------
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def in_contact_cs(y, n, c, s, omega, par):
     """Whether the contact branch holds in state ``y`` at phase ``(c, s)`` (the sign of `switch_value`)."""
     dx, dy = gap_cs(y, c, s, par)
@@ -235,7 +236,7 @@ def in_contact_cs(y, n, c, s, omega, par):
     return True
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def switch_value(t, y, n, omega, par):
     """Contact switching function: contact holds where it is positive (eq. 2 and ``no-pull``).
 
@@ -252,7 +253,7 @@ def switch_value(t, y, n, omega, par):
     return g
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def switch_slope(t, y, f, n, omega, par):
     """`switch_value` and its time derivative along ``y' = f``."""
     c, s, w, dw = speed_at(t, omega, par)
@@ -277,7 +278,7 @@ def switch_slope(t, y, f, n, omega, par):
     return g, dg
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def switch_gradient_cs(y, n, c, s, omega, par, grad):
     """Gradient of the geometric switching function ``g = |d|^2 - h^2`` (docs/theory.md §4.5).
 
@@ -295,7 +296,7 @@ def switch_gradient_cs(y, n, c, s, omega, par, grad):
     return 2.0 * omega * (dx * -(erx * s + ery * c) + dy * (erx * c - ery * s))
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(**KERNEL_INLINE)
 def gap_radius(t, y, g, omega, par):
     """``|d|`` at ``(t, y)`` given its switching value ``g``: read off ``g = |d|^2 - h^2`` unless `no_pull_damped`."""
     if no_pull_damped(par):
@@ -309,7 +310,7 @@ def gap_radius(t, y, g, omega, par):
 # --------------------------------------------------------------------------
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def contact_jacobian_cs(q, n, c, s, omega, par, out):
     """Exact Jacobian of `contact_force_cs` with respect to the state, written into ``out[2, 2n]``.
 
@@ -451,7 +452,7 @@ def contact_jacobian_cs(q, n, c, s, omega, par, out):
     return dfx, dfy
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def contact_series(time, states, omega, par, out):
     """Contact force along a recorded trajectory: ``out[k] = (fx, fy, f_n, in contact)``.
 
@@ -473,13 +474,13 @@ def contact_series(time, states, omega, par, out):
                 out[k, j] = 0.0
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def gap_series(time, states, omega, par, out):
     for k in range(time.shape[0]):
         out[k, 0], out[k, 1] = gap(time[k], states[k], omega, par)
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def aft_contact(Y, n, cs, sn, omega, par, F, JF, dF):
     """Piecewise contact force at the samples: ``F[j] = f_c`` where contact holds, else 0.
 

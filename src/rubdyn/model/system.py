@@ -33,6 +33,7 @@ import numpy as np
 
 from rubdyn.config.schema import Config
 from rubdyn.model.contact import contact_force_cs, contact_series, gap_cs, gap_series, gap_velocity_cs, paper_law
+from rubdyn.model.jit import KERNEL
 from rubdyn.model.parameters import (
     N_PAR,
     P_CC,
@@ -284,7 +285,7 @@ def build(cfg: Config) -> System:
     )
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def rhs(t, q, contact, omega, lin, frc, cin, par, out):
     """First-order right-hand side ``out = f(t, q)``; ``contact`` selects the branch of eq. 2.
 

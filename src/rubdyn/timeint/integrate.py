@@ -34,6 +34,7 @@ import numba as nb
 import numpy as np
 
 from rubdyn.model.contact import gap_radius, switch_slope, switch_value
+from rubdyn.model.jit import KERNEL, KERNEL_INLINE
 from rubdyn.model.system import rhs
 from rubdyn.timeint.status import BELOW_FRACTION, STATUS, Status  # noqa: F401  (STATUS: the former table here)
 
@@ -93,7 +94,7 @@ class Control(NamedTuple):
     max_steps: int
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def pi_factor(err, err_old, alpha, beta):
     """PI step-size factor ``SAFETY err^-alpha err_old^beta``, clipped (``beta = 0``: plain I control)."""
     if err == 0.0:
@@ -102,7 +103,7 @@ def pi_factor(err, err_old, alpha, beta):
     return min(MAX_FACTOR, max(MIN_FACTOR, fac))
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def _dense_weights(p, x, w):
     """``w_s = sum_j p[s, j] x^(j+1)``: stage weights of the interpolant at ``x``."""
     for s in range(p.shape[0]):
@@ -114,7 +115,7 @@ def _dense_weights(p, x, w):
         w[s] = acc
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def _dense(y0, K, hstep, x, p, w, n_use, out):
     """Dense output ``y(t + x h)`` of the first ``n_use`` components."""
     _dense_weights(p, x, w)
@@ -127,14 +128,14 @@ def _dense(y0, K, hstep, x, p, w, n_use, out):
                 out[i] += ws * K[s, i]
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def _g_dense(t, hstep, x, y0, K, p, w, n, omega, par, tmp):
     """`switch_value` on the dense output at ``t + x h``."""
     _dense(y0, K, hstep, x, p, w, 2 * n, tmp)
     return switch_value(t + x * hstep, tmp, n, omega, par)
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def _locate(t, hstep, xa, ga, xb, gb, y0, K, p, w, n, omega, par, tmp):
     """First root of ``g`` on ``[xa, xb]`` of the dense output (Illinois method)."""
     side = 0
@@ -158,7 +159,7 @@ def _locate(t, hstep, xa, ga, xb, gb, y0, K, p, w, n, omega, par, tmp):
     return xb
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def _combine(y, hstep, A, s, K, out):
     """``out = y + h sum_j A[s, j] K_j`` over the nonzero coefficients of row ``s``."""
     m = y.shape[0]
@@ -171,7 +172,7 @@ def _combine(y, hstep, A, s, K, out):
                 out[i] += a * K[j, i]
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def _stages(t, y, hstep, first, last, K, contact, omega, system, A, c, ytmp):
     """Evaluate stages ``first .. last-1`` into ``K`` (``K[0] = f(t, y)`` given)."""
     lin, frc, cin, par = system
@@ -180,7 +181,7 @@ def _stages(t, y, hstep, first, last, K, contact, omega, system, A, c, ytmp):
         rhs(t + c[s] * hstep, ytmp, contact, omega, lin, frc, cin, par, K[s])
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def _dense_stages(t, y, hstep, n_stages, K, contact, omega, system, A, c, ytmp, stats):
     """The extra stages the interpolant needs beyond the step's own (DOP853's three; none for DOPRI5)."""
     n_dense = K.shape[0]
@@ -189,7 +190,7 @@ def _dense_stages(t, y, hstep, n_stages, K, contact, omega, system, A, c, ytmp, 
         stats[S_RHS] += n_dense - n_stages - 1
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def _first_sample(t, t_out0, dt_out, n_out):
     """Index of the first output instant ``t_out0 + k dt_out`` not before ``t``."""
     k = 0
@@ -198,7 +199,7 @@ def _first_sample(t, t_out0, dt_out, n_out):
     return k
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def _error_norm(y, ynew, K, hs, e5, e3, use_e3, n_stages, rtol, atol, err5, err3):
     """Scaled RMS error of the step (``atol + rtol max(|y|, |y_new|)``), DOP853's blended 5th/3rd-order estimate."""
     m = y.shape[0]
@@ -224,14 +225,14 @@ def _error_norm(y, ynew, K, hs, e5, e3, use_e3, n_stages, rtol, atol, err5, err3
     return hs * math.sqrt(s5 / m)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(**KERNEL_INLINE)
 def _may_dip(contact, g0, dg0, g1, dg1, hs):
     """Whether ``g`` heads for the other side at the step start and back at its end (no sign change)."""
     sgn = 1.0 if contact else -1.0
     return dg0 * hs * sgn < 0.0 and dg1 * hs * sgn > 0.0
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def _excursion(t, hs, contact, g0, dg0, g1, dg1, y, K, p, w, tmp, n, omega, system, A, c, n_stages, ytmp, stats):
     """First crossing of an excursion of ``g`` to the other side and back within the step: ``(x or -1, extras)``.
 
@@ -262,7 +263,7 @@ def _excursion(t, hs, contact, g0, dg0, g1, dg1, y, K, p, w, tmp, n, omega, syst
     return -1.0, extras
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def _land(out, k_next, t_out0, dt_out, t_end, y):
     """At ``t_end``: the remaining output instants there (within rounding) are the state."""
     while k_next < out.shape[0] and t_out0 + k_next * dt_out <= t_end + T_LAST_SAMPLE_RTOL * dt_out:
@@ -271,7 +272,7 @@ def _land(out, k_next, t_out0, dt_out, t_end, y):
         k_next += 1
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def _state_check(t, y, g0, omega, par, runaway, info):
     """`NOT_FINITE`, `RUNAWAY` (amplitude or ``|d|`` beyond ``runaway``) or `OK` after a step; notes the times."""
     n = y.shape[0] // 2
@@ -293,7 +294,7 @@ def _state_check(t, y, g0, omega, par, runaway, info):
     return OK
 
 
-@nb.njit(cache=True)
+@nb.njit(**KERNEL)
 def _next_step(hs, fac, h_max, switched, contact, h_branch):
     """The next step size; after a switch, the last good one of the new branch (each branch keeps its own scale)."""
     h_next = min(hs * fac, h_max)
@@ -321,20 +322,46 @@ def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, met
     (as inlined helpers they cost some 5-10 % of a run). This keeps the
     compiled loop as fast as when it was one function.
     """
+    m = y.shape[0]
+    n_dense = method.p.shape[0]
+    K = np.zeros((n_dense, m))  # stage derivatives; K[0] = f(t, y), K[n_stages] = f(t + h, y_new) (FSAL)
+    work = np.empty((5, m))  # a stage's argument, the new state, a dense-output state, the two error sums
+    w = np.empty(n_dense)  # the interpolant's stage weights
+    h_branch = np.array([-1.0, -1.0])  # last good step size on each branch (`_next_step`)
+    return _integrate(
+        t,
+        y,
+        contact,
+        hstep,
+        t_end,
+        t_out0,
+        dt_out,
+        out,
+        omega,
+        system,
+        method,
+        control,
+        stats,
+        info,
+        K,
+        work,
+        w,
+        h_branch,
+    )
+
+
+@nb.njit(**KERNEL)
+def _integrate(
+    t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, method, control, stats, info, K, work, w, h_branch
+):
+    """The stepping loop of `advance` in the work arrays it allocates (compiled without reference counting)."""
     lin, frc, cin, par = system
     A, c, e5, e3, p = method.a, method.c, method.e5, method.e3, method.p
     n_stages, use_e3 = method.n_stages, method.use_e3
     rtol, atol = control.rtol, control.atol
     m = y.shape[0]
     n = m // 2
-    n_dense = p.shape[0]
-    K = np.zeros((n_dense, m))  # stage derivatives; K[0] = f(t, y), K[n_stages] = f(t + h, y_new) (FSAL)
-    ytmp = np.empty(m)  # a stage's argument
-    ynew = np.empty(m)
-    w = np.empty(n_dense)  # the interpolant's stage weights
-    tmp = np.empty(m)  # a dense-output state
-    err5 = np.empty(m)
-    err3 = np.empty(m)
+    ytmp, ynew, tmp, err5, err3 = work[0], work[1], work[2], work[3], work[4]
     n_out = out.shape[0]
     k_next = _first_sample(t, t_out0, dt_out, n_out)
     period = 2.0 * math.pi / omega
@@ -346,8 +373,6 @@ def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, met
     stats[S_RHS] += 1
     err_old = ERR_FLOOR
     rejected_last = False
-    # last good step size on each branch: a switch resumes with the new branch's own scale
-    h_branch = np.array([-1.0, -1.0])
     g0, dg0 = switch_slope(t, y, K[0], n, omega, par)
     while True:
         remaining = t_end - t
