@@ -6,10 +6,18 @@ the same transient (300 periods) and recorded window (100 periods sampled at
 family (DOP853) and tolerances (rtol 1e-8, atol 1e-10). The baseline uses
 `oracles.reference.reference_rhs`, the plain-numpy right-hand side; rubdyn
 uses its compiled model. Prints seconds per point for each, the ratio on one
-core and on all cores, nanoseconds per right-hand-side evaluation and
-evaluations per point.
+core and on all cores, evaluations per point, and the cost per right-hand-side
+evaluation: of the compiled right-hand side alone in a tight loop (contact
+branch, and the free branch: the same function without the contact law), and
+all-in (a run's time over its evaluations: step control, switch location,
+dense output and the steady-state check included).
 
-    python benchmarks/bench_simulate.py            # full run (about 2 minutes)
+The one-core figures and the baseline are CPU time of this process
+(`time.process_time`), which a machine shared with other jobs inflates far
+less than wall time; the all-cores figure is wall time. The load average is
+printed beside them.
+
+    python benchmarks/bench_simulate.py            # full run (about 4 minutes)
     python benchmarks/bench_simulate.py --quick    # 4 points, shorter windows
 """
 
@@ -29,6 +37,9 @@ import rubdyn
 from oracles.reference import reference_rhs
 from rubdyn import model
 from rubdyn.analysis.simulate import simulate_batch
+from rubdyn.timeint.args import control_args, method_args, steady_args
+from rubdyn.timeint.integrate import S_RHS
+from rubdyn.timeint.steady import N_RESULT, new_stats, run_batch
 
 
 def baseline_point(cfg: rubdyn.Config, speed: float) -> tuple[float, int, np.ndarray]:
@@ -37,7 +48,7 @@ def baseline_point(cfg: rubdyn.Config, speed: float) -> tuple[float, int, np.nda
     y0 = model.initial_state(cfg, speed)
     t0 = s.transient_periods * period
     t_eval = t0 + np.arange(s.record_periods * s.samples_per_period) * period / s.samples_per_period
-    start = time.perf_counter()
+    start = time.process_time()
     sol = solve_ivp(
         reference_rhs(cfg, speed),
         (0.0, t0 + s.record_periods * period),
@@ -47,29 +58,54 @@ def baseline_point(cfg: rubdyn.Config, speed: float) -> tuple[float, int, np.nda
         atol=s.atol,
         t_eval=t_eval,
     )
-    wall = time.perf_counter() - start
-    return wall, sol.nfev, sol.y.T
+    cpu = time.process_time() - start
+    return cpu, sol.nfev, sol.y.T
+
+
+RHS_CALLS = 2_000_000  # evaluations per timing of the tight loop
+RHS_REPEATS = 5  # timings of the tight loop; the least is reported (the others were interrupted more)
 
 
 @numba.njit(cache=True)
-def _rhs_loop(n_calls, q, omega, lin, frc, cin, par, out):
+def _rhs_loop(n_calls, q, contact, omega, lin, frc, cin, par, out):
     acc = 0.0
     for k in range(n_calls):
-        model.rhs(0.001 * k, q, True, omega, lin, frc, cin, par, out)
+        model.rhs(0.001 * k, q, contact, omega, lin, frc, cin, par, out)
         acc += out[-1]
     return acc
 
 
-def rhs_floor_ns(cfg: rubdyn.Config) -> float:
-    """Cost of one compiled right-hand-side evaluation in a tight loop (contact branch)."""
+def rhs_floor_ns(cfg: rubdyn.Config, contact: bool = True) -> float:
+    """CPU time of one compiled right-hand-side evaluation in a tight loop, on the contact or the free branch."""
     sys_ = model.build(cfg)
     q = model.initial_state(cfg.replace(solver={**cfg.solver.model_dump(), "initial": "linear"}), 1.0, sys_)
     out = np.zeros_like(q)
-    _rhs_loop(10, q, 1.0, sys_.lin, sys_.frc, sys_.cin, sys_.par, out)
-    n = 2_000_000
-    start = time.perf_counter()
-    _rhs_loop(n, q, 1.0, sys_.lin, sys_.frc, sys_.cin, sys_.par, out)
-    return (time.perf_counter() - start) / n * 1e9
+    args = (q, contact, 1.0, sys_.lin, sys_.frc, sys_.cin, sys_.par, out)
+    _rhs_loop(10, *args)
+    best = math.inf
+    for _ in range(RHS_REPEATS):
+        start = time.process_time()
+        _rhs_loop(RHS_CALLS, *args)
+        best = min(best, time.process_time() - start)
+    return best / RHS_CALLS * 1e9
+
+
+def core_cpu(cfg: rubdyn.Config, speeds: np.ndarray) -> tuple[float, int]:
+    """CPU time and evaluations of the compiled core alone (`run_batch`: what `simulate_batch` runs before its datasets)."""
+    system = model.build(cfg)
+    s = cfg.solver
+    y = np.array([model.initial_state(cfg, w, system) for w in speeds])
+    records = np.zeros((speeds.size, s.record_periods * s.samples_per_period, system.n_state))
+    results = np.zeros((speeds.size, N_RESULT))
+    stats = new_stats(speeds.size)
+    args = (system.arrays, method_args(s.method), control_args(cfg), steady_args(cfg, system))
+    start = time.process_time()
+    run_batch(speeds, y, *args, records, results, stats)
+    return time.process_time() - start, int(stats[:, S_RHS].sum())
+
+
+def load() -> str:
+    return "load average " + " ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
 def main() -> None:
@@ -98,11 +134,13 @@ def main() -> None:
         f"{transient} + {record} periods, rtol {cfg.solver.rtol:g}, atol {cfg.solver.atol:g}, {cores} cores"
     )
 
+    print(load())
     simulate_batch(cfg, speeds[:1])  # compile or load the cache outside the timing
     numba.set_num_threads(1)
-    start = time.perf_counter()
+    start = time.process_time()
     one = simulate_batch(cfg, speeds)
-    t_one = time.perf_counter() - start
+    t_one = time.process_time() - start
+    t_core, n_core = core_cpu(cfg, speeds)
     numba.set_num_threads(cores)
     start = time.perf_counter()
     simulate_batch(cfg, speeds)
@@ -124,17 +162,30 @@ def main() -> None:
     per_one = t_one / n_points
     per_all = t_all / n_points
     floor = rhs_floor_ns(cfg)
+    free = rhs_floor_ns(cfg, contact=False)
+    all_in = t_core / n_core * 1e9
     print(
         f"solve_ivp DOP853 (numpy RHS):  {per_base:9.4f} s/point   {n_base / n_points:10.0f} f-evals/point   "
         f"{t_base / n_base * 1e9:8.0f} ns/f-eval"
     )
     print(
         f"rubdyn, 1 core:                {per_one:9.4f} s/point   {n_rhs / n_points:10.0f} f-evals/point   "
-        f"{t_one / n_rhs * 1e9:8.0f} ns/f-eval (all-in)"
+        f"{t_one / n_rhs * 1e9:8.0f} ns/f-eval (whole run, datasets included)"
+    )
+    print(
+        f"rubdyn compiled core, 1 core:  {t_core / n_points:9.4f} s/point   {n_core / n_points:10.0f} f-evals/point   "
+        f"{all_in:8.0f} ns/f-eval (all-in: steps, switches, dense output, steady state)"
     )
     print(f"rubdyn, {cores} cores:               {per_all:9.4f} s/point")
     print(f"compiled RHS alone:            {floor:9.1f} ns/f-eval (tight loop, contact branch)")
-    print(f"speed-up per point, 1 core:    {per_base / per_one:9.1f} x")
+    print(f"compiled RHS, free branch:     {free:9.1f} ns/f-eval (tight loop, no contact law)")
+    print(
+        f"ratios: RHS / free branch {floor / free:.2f}, all-in / RHS {all_in / floor:.2f}   "
+        "(CPU time; solve_ivp and 1 core also CPU time, all cores wall time)"
+    )
+    print(
+        f"speed-up per point, 1 core:    {per_base / per_one:9.1f} x   (compiled core alone: {t_base / t_core:.1f} x)"
+    )
     print(
         f"speed-up per point, {cores} cores:   {per_base / per_all:9.1f} x   (parallel efficiency "
         f"{per_one / per_all / cores:.0%})"
@@ -143,6 +194,7 @@ def main() -> None:
         f"largest orbit difference rubdyn vs solve_ivp on the periodic points (relative): {worst:.2e} "
         f"(both at rtol {cfg.solver.rtol:g}; rubdyn may have extrapolated a slow transient, see rubdyn.timeint.steady)"
     )
+    print(load())
     statuses = [ds.attrs["status"] for ds in one]
     print("statuses:", {s: statuses.count(s) for s in set(statuses)})
     if os.environ.get("OPENBLAS_CORETYPE"):

@@ -254,6 +254,20 @@ def switch_value(t, y, n, omega, par):
 
 
 @nb.njit(**KERNEL)
+def switch_components(n, par):
+    """How many leading components of the state ``[q, q']`` `switch_value` reads (``n`` degrees of freedom).
+
+    The gap reads the rotor and stator positions ``q[0:4]``; with ``no-pull``
+    contact damping the normal force also reads the velocities ``q'[0:4]``,
+    which come after all ``n`` positions. The integrator interpolates only
+    these when it locates a switch.
+    """
+    if no_pull_damped(par):
+        return n + 4
+    return 4
+
+
+@nb.njit(**KERNEL)
 def switch_slope(t, y, f, n, omega, par):
     """`switch_value` and its time derivative along ``y' = f``."""
     c, s, w, dw = speed_at(t, omega, par)

@@ -33,7 +33,7 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from rubdyn.model.contact import gap_radius, switch_slope, switch_value
+from rubdyn.model.contact import gap_radius, switch_components, switch_slope, switch_value
 from rubdyn.model.jit import KERNEL, KERNEL_INLINE
 from rubdyn.model.system import rhs
 from rubdyn.timeint.status import BELOW_FRACTION, STATUS, Status  # noqa: F401  (STATUS: the former table here)
@@ -130,8 +130,8 @@ def _dense(y0, K, hstep, x, p, w, n_use, out):
 
 @nb.njit(**KERNEL)
 def _g_dense(t, hstep, x, y0, K, p, w, n, omega, par, tmp):
-    """`switch_value` on the dense output at ``t + x h``."""
-    _dense(y0, K, hstep, x, p, w, 2 * n, tmp)
+    """`switch_value` on the dense output at ``t + x h`` (interpolating only the components it reads)."""
+    _dense(y0, K, hstep, x, p, w, switch_components(n, par), tmp)
     return switch_value(t + x * hstep, tmp, n, omega, par)
 
 
