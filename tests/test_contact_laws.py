@@ -359,3 +359,25 @@ def test_cli_and_files_name_the_options_in_use(cli, tmp_path):
     assert "sliding friction" in ds.attrs["model_options"]
     assert rubdyn.config_from_dataset(ds) == rubdyn.load_config(example)
     assert rubdyn.Config().options() == []
+
+
+@pytest.mark.parametrize("law", sorted(LAWS))
+@pytest.mark.parametrize("formulation", ["rotor-stator", "coupled"])
+def test_switch_value_reads_only_the_components_it_declares(law, formulation):
+    """`switch_components` covers what `switch_value` reads: other values in every later component leave it unchanged.
+
+    The integrator locates switches on a dense output that interpolates only
+    those components, so a component read beyond them would be stale.
+    """
+    cfg = rubdyn.Config(formulation=formulation, contact=LAWS[law], rotor=dict(offset=(0.1, 0.05)))
+    sys = model.build(cfg)
+    n = sys.n_dof
+    used = model.contact.switch_components(n, sys.par)
+    rng = np.random.default_rng(11)
+    for k in range(50):
+        y = _state(rng, n)
+        partial = y.copy()
+        partial[used:] = rng.normal(size=y.size - used) * 10.0
+        expected = model.contact.switch_value(0.21 * k, y, n, 1.3, sys.par)
+        assert model.contact.switch_value(0.21 * k, partial, n, 1.3, sys.par) == expected
+        assert math.isfinite(expected)

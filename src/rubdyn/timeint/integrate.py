@@ -317,10 +317,11 @@ def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, met
     ``y`` is updated in place. Returns ``(status, t, contact, h_next)``.
     Samples before ``t`` are not written; ``out`` may have zero rows.
 
-    The records are unpacked once here, and the helpers take plain arrays and
-    numbers; the sample loop and the sign-change test stay in the loop body
-    (as inlined helpers they cost some 5-10 % of a run). This keeps the
-    compiled loop as fast as when it was one function.
+    Allocates the work arrays and runs the stepping loop `_integrate`, which
+    like every helper here is a `rubdyn.model.jit.KERNEL` (no reference
+    counting). The records are unpacked once there, and the helpers take
+    plain arrays and numbers; the sample loop and the sign-change test stay in
+    the loop body (as inlined helpers they cost some 5-10 % of a run).
     """
     m = y.shape[0]
     n_dense = method.p.shape[0]
@@ -354,7 +355,7 @@ def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, met
 def _integrate(
     t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, method, control, stats, info, K, work, w, h_branch
 ):
-    """The stepping loop of `advance` in the work arrays it allocates (compiled without reference counting)."""
+    """The stepping loop of `advance`, in the work arrays it allocates: ``K`` the stages, ``work`` five states, ``w`` the interpolant's weights."""
     lin, frc, cin, par = system
     A, c, e5, e3, p = method.a, method.c, method.e5, method.e3, method.p
     n_stages, use_e3 = method.n_stages, method.use_e3
