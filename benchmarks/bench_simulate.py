@@ -3,7 +3,9 @@
 Both integrate the same speed points (default: 20 speeds from 0.2 to 2.0),
 the same transient (300 periods) and recorded window (100 periods sampled at
 64 points per period), from the same initial state, with the same method
-family (DOP853) and tolerances (rtol 1e-8, atol 1e-10). The baseline uses
+family (DOP853) and tolerances (rtol 1e-8, atol 1e-10); rubdyn's Lyapunov
+exponent (`solver.lyapunov`) is off, as the baseline has none
+(`benchmarks/bench_lyapunov.py` measures what it costs). The baseline uses
 `oracles.reference.reference_rhs`, the plain-numpy right-hand side; rubdyn
 uses its compiled model. Prints seconds per point for each, the ratio on one
 core and on all cores, evaluations per point, and the cost per right-hand-side
@@ -125,6 +127,7 @@ def main() -> None:
             "max_transient_periods": transient,
             "record_periods": record,
             "samples_per_period": 64,
+            "lyapunov": "off",  # the baseline integrates the one trajectory; bench_lyapunov.py costs the exponent
         },
     )
     speeds = np.linspace(0.2, 2.0, n_points)
