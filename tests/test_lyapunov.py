@@ -19,7 +19,7 @@ import rubdyn
 from oracles.common import FAR
 from oracles.lyapunov import oracle_exponent
 from rubdyn.post.regimes import CHAOS_SIGMAS
-from rubdyn.timeint.lyapunov import exponent
+from rubdyn.timeint.lyapunov import DEFAULT_PERIODS, exponent, window_periods
 
 
 def config(formulation: str, **sections) -> rubdyn.Config:
@@ -141,3 +141,17 @@ def test_off_switch_and_outputs():
     lam = ds.lyapunov.values[0]
     assert lam[0] > 0 and math.isnan(lam[1])  # 2.0 settles: no exponent in "auto"
     assert ds.regime.values[0].tolist() == ["chaotic", "periodic-partial-rub"]
+
+
+def test_default_window_at_most_doubles_the_cost_of_its_point():
+    """Unset, the window W (W companion periods, W - R of them beyond the record R) costs at most the
+    transient and record of the point; set, it is what the user asked."""
+    for transient, record in ((300, 100), (50, 100), (0, 10), (5000, 100), (10, 300)):
+        cfg = config("coupled", solver={"record_periods": record})
+        w = window_periods(cfg, transient)
+        assert w <= DEFAULT_PERIODS
+        assert w == 40 or w + max(0, w - record) <= transient + record, (transient, record, w)
+    assert window_periods(config("coupled"), 300) == DEFAULT_PERIODS
+    assert window_periods(config("coupled", solver={"lyapunov_periods": 1234}), 0) == 1234
+    short = attrs(config("coupled", solver={"transient_periods": 30, "max_transient_periods": 30}), 1.3)
+    assert short["lyapunov_periods"] == (30 + 2 * 100) // 2

@@ -245,6 +245,6 @@ def time_response_dataset(
         attrs["message"] = model.UNBOUNDED_WING
     lyapunov = (exponent.value, exponent.spread, exponent.section) if exponent is not None else None
     attrs.update(window_metrics(cfg, omega, t0, record, status.label, converged, rec, system, lyapunov))
-    attrs["lyapunov_periods"] = cfg.solver.lyapunov_periods if exponent is not None else 0
+    attrs["lyapunov_periods"] = exponent.periods if exponent is not None else 0
     ds.attrs = attrs
     return ds

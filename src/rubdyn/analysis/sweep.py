@@ -327,7 +327,7 @@ class _Store:
                 "record_periods": self.cfg.solver.record_periods,
                 "samples_per_period": self.cfg.solver.samples_per_period,
                 "lyapunov": self.cfg.solver.lyapunov,
-                "lyapunov_periods": self.cfg.solver.lyapunov_periods,
+                "lyapunov_periods": self.cfg.solver.lyapunov_periods or "auto",
                 "interrupted": int(interrupted),
                 "wall_time_s": wall,
                 "regime_counts": ", ".join(f"{r}: {c}" for r, c in zip(regimes, counts)),

@@ -215,7 +215,8 @@ class Solver(_Section):
     where the response does not settle to a periodic orbit, ``"all"``
     everywhere, ``"off"`` nowhere (such points are then ``undetermined``);
     it is averaged over ``lyapunov_periods`` forcing periods from the start
-    of the recorded window.
+    of the recorded window; unset, over `rubdyn.timeint.lyapunov.DEFAULT_PERIODS`,
+    shortened where that would more than double the cost of the point.
     """
 
     method: Literal["dop853", "dopri5"] = "dop853"
@@ -231,7 +232,7 @@ class Solver(_Section):
     max_steps: Annotated[int, Field(ge=100)] = 50_000_000
     initial: Literal["auto", "linear", "rest"] = "auto"
     lyapunov: Literal["auto", "all", "off"] = "auto"
-    lyapunov_periods: Annotated[int, Field(ge=LYAPUNOV_MIN_PERIODS, le=10**6)] = 200
+    lyapunov_periods: Annotated[int, Field(ge=LYAPUNOV_MIN_PERIODS, le=10**6)] | None = None
 
     @model_validator(mode="after")
     def _record_fits(self) -> Solver:

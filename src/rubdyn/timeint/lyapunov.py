@@ -31,6 +31,7 @@ from rubdyn.timeint.integrate import N_INFO, N_STATS, OK, advance
 SEPARATION = 1e-4  # companion distance d0, relative to the largest state norm of the window
 ALIGN_SHARE = 0.1  # share of the window's periods left out while the companion aligns with the fastest direction
 BLOCKS = 10  # block means for the uncertainty
+DEFAULT_PERIODS = 200  # the averaging window when ``solver.lyapunov_periods`` is not set
 TINY = 1e-300
 LYAPUNOV_NAMES = {  # output variables and their long names (units: 1/time, i.e. omega_r)
     "lyapunov": "largest Lyapunov exponent (NaN: not computed)",
@@ -171,12 +172,32 @@ def exponent(logs: np.ndarray, period: float, blocks: int = BLOCKS) -> tuple[flo
     return slope, float(means.std(ddof=1) / math.sqrt(blocks))
 
 
+def window_periods(cfg, transient_periods: int) -> int:
+    """The averaging window of a point whose transient took ``transient_periods``.
+
+    ``solver.lyapunov_periods`` if set; else `DEFAULT_PERIODS`, shortened so
+    that the exponent costs at most as much as the point: a window of ``W``
+    periods beyond a record of ``R`` integrates ``W`` companion periods and
+    ``W - R`` reference periods, against ``transient + R`` for the point, so
+    ``W <= (transient + 2 R) / 2`` (never below the schema's least window).
+    """
+    from rubdyn.config.limits import LYAPUNOV_MIN_PERIODS
+
+    s = cfg.solver
+    if s.lyapunov_periods is not None:
+        return s.lyapunov_periods
+    record = s.record_periods
+    budget = record if DEFAULT_PERIODS <= record else (transient_periods + 2 * record) // 2
+    return max(LYAPUNOV_MIN_PERIODS, min(DEFAULT_PERIODS, budget))
+
+
 class Exponent(NamedTuple):
     """The largest Lyapunov exponent of a window, its uncertainty and the window's section."""
 
     value: float  # 1/time (normalised: units of omega_r)
     spread: float  # standard error of the block means, same units
     section: np.ndarray  # the reference state at the start of each period of the averaging window
+    periods: int  # the averaging window
     status: int  # `rubdyn.timeint.status.Status` of the companion run
 
 
@@ -189,14 +210,14 @@ def wanted(cfg, ok: bool, converged: bool) -> bool:
 def window_exponent(cfg, system, omega: float, t0: float, record: np.ndarray, y_end: np.ndarray) -> Exponent:
     """Largest Lyapunov exponent of the steady window ``record`` (starting at ``t0``) of a run of ``cfg``.
 
-    Averages over ``solver.lyapunov_periods`` forcing periods, the recorded
+    Averages over `window_periods` forcing periods, the recorded
     window first and, if that is longer, the reference integrated on from
     ``y_end`` (docs/theory.md §7.1).
     """
     from rubdyn.timeint.args import control_args, method_args
 
     s = cfg.solver
-    n_periods = s.lyapunov_periods
+    n_periods = window_periods(cfg, int(round(t0 * omega / (2.0 * math.pi))))
     logs = np.full(n_periods, np.nan)
     section = np.full((n_periods, y_end.shape[0]), np.nan)
     status, done = growth_logs(
@@ -213,6 +234,6 @@ def window_exponent(cfg, system, omega: float, t0: float, record: np.ndarray, y_
         section,
     )
     if status != OK:
-        return Exponent(math.nan, math.nan, section[:done], int(status))
+        return Exponent(math.nan, math.nan, section[:done], n_periods, int(status))
     value, spread = exponent(logs, 2.0 * math.pi / omega)
-    return Exponent(value, spread, section, int(status))
+    return Exponent(value, spread, section, n_periods, int(status))
