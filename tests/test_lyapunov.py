@@ -155,3 +155,25 @@ def test_default_window_at_most_doubles_the_cost_of_its_point():
     assert window_periods(config("coupled", solver={"lyapunov_periods": 1234}), 0) == 1234
     short = attrs(config("coupled", solver={"transient_periods": 30, "max_transient_periods": 30}), 1.3)
     assert short["lyapunov_periods"] == (30 + 2 * 100) // 2
+
+
+def test_cli_summaries_show_the_exponent(cli, tmp_path):
+    res = cli("simulate", "--formulation", "coupled", "--speed", "1.3", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert "Lyapunov exponent" in res.stdout and "omega_r (over 200 periods)" in res.stdout
+    res = cli(
+        "sweep",
+        "--formulation",
+        "coupled",
+        "--start",
+        "1.3",
+        "--stop",
+        "1.4",
+        "--step",
+        "0.1",
+        "--direction",
+        "up",
+        cwd=tmp_path,
+    )
+    assert res.returncode == 0, res.stderr
+    assert "largest Lyapunov exponent: up +" in res.stdout

@@ -426,15 +426,16 @@ def sweep(
     table.add_column("direction")
     table.add_column("max |rotor| at speed", justify="right")
     table.add_column("contact range", justify="right")
-    table.add_column("largest Lyapunov exponent", justify="right")
     table.add_column("regimes")
+    strongest = []
     for d in ds.direction.values:
         sel = ds.sel(direction=d)
         lam = sel.lyapunov.values
-        strongest = "none computed"
         if np.isfinite(lam).any():
             k = int(np.nanargmax(lam))
-            strongest = f"{lam[k]:+.3g} +- {sel.lyapunov_spread.values[k]:.2g} at {sel.speed.values[k]:.4g}"
+            strongest.append(
+                f"{d} {lam[k]:+.3g} +- {sel.lyapunov_spread.values[k]:.2g} omega_r at {sel.speed.values[k]:.4g}"
+            )
         values = sel.rotor_max.values
         peak = (
             f"{np.nanmax(values):.4g} at {sel.speed.values[int(np.nanargmax(values))]:.4g}"
@@ -444,8 +445,10 @@ def sweep(
         touching = sel.speed.values[np.nan_to_num(sel.contact_fraction.values) > 0]
         rng = f"{touching.min():.4g}-{touching.max():.4g}" if touching.size else "none"
         names, counts = np.unique(sel.regime.values, return_counts=True)
-        table.add_row(str(d), peak, rng, strongest, ", ".join(f"{n} {c}" for n, c in zip(names, counts)))
+        table.add_row(str(d), peak, rng, ", ".join(f"{n} {c}" for n, c in zip(names, counts)))
     out.print(table)
+    if strongest:
+        out.print("largest Lyapunov exponent: " + "; ".join(strongest), highlight=False, soft_wrap=True)
     failed = int(np.isin(ds.regime.values, ("failed",)).sum())
     runaway = int(np.isin(ds.regime.values, ("runaway",)).sum())
     if failed:
