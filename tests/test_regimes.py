@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 import rubdyn
-from rubdyn.post.regimes import REGIMES, classify, zero_one
+from rubdyn.post.regimes import REGIMES, classify, settling, zero_one
 
 
 def run(formulation: str, speed: float, **sections):
@@ -64,6 +64,14 @@ def test_classify_rules() -> None:
     assert classify("ok", False, 0.3, lyapunov=0.002, lyapunov_spread=0.001, section=noise).regime == "undetermined"
     assert classify("ok", False, 0.3, lyapunov=-0.01, lyapunov_spread=0.001).regime == "periodic-partial-rub"
     assert classify("ok", False, 1.0, lyapunov=-0.01, lyapunov_spread=0.001).regime == "full-annular-rub"
+    # zero within the uncertainty, but the section spirals in: a periodic orbit not yet reached
+    k = np.arange(400)
+    spiral = np.column_stack([np.cos(2.1 * k), np.sin(2.1 * k)]) * np.exp(-0.02 * k)[:, None]
+    assert classify("ok", False, 0.3, lyapunov=-0.002, lyapunov_spread=0.001, section=spiral).regime == (
+        "periodic-partial-rub"
+    )
+    period_two = np.column_stack([(-1.0) ** k, np.zeros(400)]) * (1 + np.exp(-0.02 * k))[:, None]
+    assert settling(period_two) and not settling(torus)
     unforced = classify("ok", False, 0.3, lyapunov=0.0, lyapunov_spread=0.001, section=torus, forced=False)
     assert unforced.regime == "self-excited-whirl"
     assert classify("ok", False, 0.3, lyapunov=0.01, lyapunov_spread=0.001, forced=False).regime == "chaotic"

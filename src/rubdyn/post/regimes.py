@@ -20,7 +20,10 @@ The classifier (docs/theory.md §7), in order:
    - ``full-annular-rub`` / ``periodic-partial-rub`` -- ``lambda < -CHAOS_SIGMAS * sigma``:
      the response contracts onto a periodic orbit that the transient had not
      reached yet (``converged`` stays 0);
-   - ``lambda`` zero within ``CHAOS_SIGMAS * sigma``: without an unbalance
+   - the same periodic label when the exponent is zero within its uncertainty but the
+     stroboscopic section is still closing in on a point (`settling`): a contraction
+     too slow for the exponent's window, plain in the section's steps;
+   - ``lambda`` zero within ``CHAOS_SIGMAS * sigma`` otherwise: without an unbalance
      (no forcing) the response is ``self-excited-whirl``, a whirl that the
      system sustains by itself at a frequency of its own; with one it is
      ``quasi-periodic`` if the 0-1 test for chaos (`zero_one`) on the
@@ -70,6 +73,9 @@ ZERO_ONE_FREQUENCIES = 100  # frequencies c of the 0-1 test, evenly spread over 
 ZERO_ONE_BAND = (math.pi / 5.0, 4.0 * math.pi / 5.0)  # away from the resonances c = 0 and c = pi
 ZERO_ONE_CUT = 10  # the mean-square displacement is taken up to a lag of N / ZERO_ONE_CUT
 ZERO_ONE_MIN_POINTS = 40
+SETTLING_RATIO = 0.5  # late section steps under this share of the early ones: settling onto a periodic orbit
+SETTLING_LAGS = 6  # step lags tried (a period-m orbit repeats at lag m)
+SETTLING_MIN_POINTS = 16
 NEIGHBOURS = 6
 SPARE_NEIGHBOURS = 4  # extra KD-tree candidates per point, so ties at the edge are seen
 TREE_ROUNDING = 1e-9  # relative bound on the difference of the KD-tree's distances from numpy's
@@ -174,6 +180,29 @@ def zero_one(phi: np.ndarray) -> float:
     return float(np.median(k))
 
 
+def settling(section: np.ndarray) -> bool:
+    """Whether the stroboscopic section is still closing in on a periodic orbit (not a closed curve).
+
+    On an invariant circle (a torus) the steps between section points at a
+    lag ``m`` stay of the same size over the window; on a response that
+    settles onto an ``m``-periodic orbit they shrink geometrically. Settling:
+    for some lag ``m <= SETTLING_LAGS`` the median step of the last quarter of
+    the window is below `SETTLING_RATIO` times that of the first quarter.
+    """
+    pts = np.asarray(section, dtype=float)
+    quarter = pts.shape[0] // 4
+    if pts.shape[0] < SETTLING_MIN_POINTS or not np.isfinite(pts).all():
+        return False
+    for lag in range(1, SETTLING_LAGS + 1):
+        steps = np.linalg.norm(pts[lag:] - pts[:-lag], axis=1)
+        if steps.size < 2 * quarter:
+            break
+        early, late = np.median(steps[:quarter]), np.median(steps[-quarter:])
+        if early > 0.0 and late < SETTLING_RATIO * early:
+            return True
+    return False
+
+
 class Verdict(NamedTuple):
     """A window's regime label and the diagnostics it was judged on (NaN where unused)."""
 
@@ -223,6 +252,8 @@ def classify(
         regime = "chaotic"
     elif lyapunov < -resolved:
         regime = periodic
+    elif section is not None and settling(section):
+        regime = periodic  # a contraction too slow for the exponent's window to resolve, plain in the section
     elif not forced:
         regime = "self-excited-whirl"
     else:
