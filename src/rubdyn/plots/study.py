@@ -12,8 +12,8 @@ from rubdyn.plots.style import (
     ROTOR,
     SPEED_LABEL,
     WING,
+    add_regime_key,
     pyplot,
-    regime_key_handles,
 )
 
 #: the unit of each mapped quantity (``{unit}``: the length unit of the Dataset)
@@ -99,13 +99,7 @@ def study_maps_figure(ds: xr.Dataset, direction: str | None = None):
             ax.set_ylabel(f"{params[0]} {PARAMETER_UNIT}")
             if names:
                 ax.set_yticks(y, [str(v) for v in ds[dims[0]].values])
-    fig.legend(
-        handles=regime_key_handles(nan_note="white in an amplitude map: no value (runaway, failed or not run)"),
-        loc="outside lower center",
-        ncol=5,
-        fontsize=8,
-        frameon=False,
-    )
+    add_regime_key(fig, "white in an amplitude map: no value (runaway, failed or not run)")
     fig.suptitle(f"{ds.attrs['formulation']} parameter study ({direction} sweeps)")
     return fig
 

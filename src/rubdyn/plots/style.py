@@ -64,6 +64,17 @@ def regime_key_handles(nan_note: str | None = None) -> list:
     return handles
 
 
+def add_regime_key(fig, nan_note: str) -> None:
+    """The regime key (`regime_key_handles`) below the figure, outside every axes, so it never covers data."""
+    fig.legend(
+        handles=regime_key_handles(nan_note=nan_note),
+        loc="outside lower center",
+        ncol=5,
+        fontsize=8,
+        frameon=False,
+    )
+
+
 def pyplot():
     """`matplotlib.pyplot` with whatever backend the caller chose: figures are drawn here, never shown."""
     import matplotlib.pyplot as plt

@@ -12,8 +12,8 @@ from rubdyn.plots.style import (
     DIRECTION_STYLE,
     REGIME_COLOURS,
     SPEED_LABEL,
+    add_regime_key,
     pyplot,
-    regime_key_handles,
 )
 
 
@@ -107,11 +107,5 @@ def sweep_figure(ds: xr.Dataset):
     _regime_strip(axes[-1], ds)
     axes[-1].set_xlabel(SPEED_LABEL)
     # below the x label, outside every axes: the key never covers data or labels
-    fig.legend(
-        handles=regime_key_handles(nan_note="white: no data at this speed"),
-        loc="outside lower center",
-        ncol=5,
-        fontsize=8,
-        frameon=False,
-    )
+    add_regime_key(fig, "white: no data at this speed")
     return fig
