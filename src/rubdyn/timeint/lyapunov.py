@@ -25,7 +25,9 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
+from rubdyn.config.limits import LYAPUNOV_MIN_PERIODS
 from rubdyn.model.contact import in_contact_cs
+from rubdyn.timeint.args import control_args, method_args
 from rubdyn.timeint.integrate import N_INFO, N_STATS, OK, advance
 
 SEPARATION = 1e-4  # companion distance d0, relative to the largest state norm of the window
@@ -181,8 +183,6 @@ def window_periods(cfg, transient_periods: int) -> int:
     ``W - R`` reference periods, against ``transient + R`` for the point, so
     ``W <= (transient + 2 R) / 2`` (never below the schema's least window).
     """
-    from rubdyn.config.limits import LYAPUNOV_MIN_PERIODS
-
     s = cfg.solver
     if s.lyapunov_periods is not None:
         return s.lyapunov_periods
@@ -198,7 +198,6 @@ class Exponent(NamedTuple):
     spread: float  # standard error of the block means, same units
     section: np.ndarray  # the reference state at the start of each period of the averaging window
     periods: int  # the averaging window
-    status: int  # `rubdyn.timeint.status.Status` of the companion run
 
 
 def wanted(cfg, ok: bool, converged: bool) -> bool:
@@ -214,8 +213,6 @@ def window_exponent(cfg, system, omega: float, t0: float, record: np.ndarray, y_
     window first and, if that is longer, the reference integrated on from
     ``y_end`` (docs/theory.md §7.1).
     """
-    from rubdyn.timeint.args import control_args, method_args
-
     s = cfg.solver
     n_periods = window_periods(cfg, int(round(t0 * omega / (2.0 * math.pi))))
     logs = np.full(n_periods, np.nan)
@@ -234,6 +231,6 @@ def window_exponent(cfg, system, omega: float, t0: float, record: np.ndarray, y_
         section,
     )
     if status != OK:
-        return Exponent(math.nan, math.nan, section[:done], n_periods, int(status))
+        return Exponent(math.nan, math.nan, section[:done], n_periods)  # a failed companion: no exponent
     value, spread = exponent(logs, 2.0 * math.pi / omega)
-    return Exponent(value, spread, section, n_periods, int(status))
+    return Exponent(value, spread, section, n_periods)
