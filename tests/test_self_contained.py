@@ -26,7 +26,7 @@ FORBIDDEN = {
     "a design document": re.compile(r"design\.md", re.IGNORECASE),
     "a shared folder": re.compile(r"/work/shared|\.\./shared/|(?<![\w/.-])shared/", re.IGNORECASE),
     "an issue number": re.compile(r"\bissues? ?#?\d+", re.IGNORECASE),
-    "closing notes": re.compile(r"closing notes?", re.IGNORECASE),
+    "end-of-work notes": re.compile(r"closing\s+notes?", re.IGNORECASE),
     "a helper": re.compile(r"\bhelpers? ?-?\d+", re.IGNORECASE),
 }
 
