@@ -81,8 +81,9 @@ def profile_parameters(profile: RampProfile) -> np.ndarray:
 def ramp_system(cfg: Config, profile: RampProfile) -> model.System:
     """The model of ``cfg`` with the speed profile in its parameter vector."""
     sys = model.build(cfg)
-    par = np.concatenate([sys.par[: model.P_PROFILE], profile_parameters(profile)])
-    return model.System(**{**sys.__dict__, "par": par})
+    tail = profile_parameters(profile)
+    rows = np.hstack([sys.stations[:, : model.P_PROFILE], np.tile(tail, (sys.n_stations, 1))])
+    return model.System(**{**sys.__dict__, "stations": np.ascontiguousarray(rows)})
 
 
 def speed_history(system: model.System, time: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -214,7 +215,7 @@ def ramp(
     method = method_args(cfg.solver.method)
     control = control_args(cfg)
     n_state = system.n_state
-    contact = bool(model.in_contact_cs(y, n_state // 2, 1.0, 0.0, w0, system.par))
+    contact = int(model.contact_mask_cs(y, n_state // 2, 1.0, 0.0, w0, system.stations))
     t = 0.0
     hstep = -1.0
     status = Status.OK
@@ -267,7 +268,7 @@ def ramp_dataset(
     data["speed"] = ("time", speed, {"units": "omega_r", "long_name": "instantaneous shaft speed Omega/omega_r"})
     data["acceleration"] = ("time", accel, {"units": "omega_r^2", "long_name": "dOmega/dt"})
     data["phase"] = ("time", phase, {"units": "rad", "long_name": "shaft phase phi = int Omega dt"})
-    rec = model.contact_record(system, 0.0, time, record)
+    rec = model.station_records(system, model.contact_record(system, 0.0, time, record))
     data["gap_x"] = (
         "time",
         rec["gap_x"],

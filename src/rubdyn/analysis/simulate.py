@@ -161,7 +161,7 @@ def time_response_dataset(
     for k, name in enumerate(system.state_names):
         units = LENGTH_UNITS if k < system.n_dof else VELOCITY_UNITS
         data[name] = ("time", record[:, k], {"units": units})
-    rec = model.contact_record(system, omega, time, record)
+    rec = model.station_records(system, model.contact_record(system, omega, time, record))
     data["gap_x"] = (
         "time",
         rec["gap_x"],

@@ -33,7 +33,11 @@ from rubdyn.model.parameters import (
     P_NOPULL,
     P_OPTIONS,
     P_RADIUS,
+    P_RX,
+    P_RY,
     P_SLIDING,
+    P_SX,
+    P_SY,
     P_VREG,
 )
 from rubdyn.model.shaft import speed_at
@@ -45,9 +49,13 @@ from rubdyn.model.shaft import speed_at
 
 @nb.njit(**KERNEL)
 def gap_cs(q, c, s, par):
-    """``d = r_r + eps_r e^{i phi} - r_s - eps_s`` (eq. 1) as ``(dx, dy)``, given ``cos, sin(phi)``."""
-    dx = q[0] + par[P_ERX] * c - par[P_ERY] * s - q[2] - par[P_ESX]
-    dy = q[1] + par[P_ERX] * s + par[P_ERY] * c - q[3] - par[P_ESY]
+    """``d = r_r + eps_r e^{i phi} - r_s - eps_s`` (eq. 1) as ``(dx, dy)``, given ``cos, sin(phi)``.
+
+    ``r_r`` and ``r_s`` are the displacements of the station's rotor and
+    static node (``q`` at the indices ``par[P_RX] ..``, docs/theory.md §14).
+    """
+    dx = q[int(par[P_RX])] + par[P_ERX] * c - par[P_ERY] * s - q[int(par[P_SX])] - par[P_ESX]
+    dy = q[int(par[P_RY])] + par[P_ERX] * s + par[P_ERY] * c - q[int(par[P_SY])] - par[P_ESY]
     return dx, dy
 
 
@@ -62,8 +70,8 @@ def gap(t, q, omega, par):
 def gap_velocity_cs(q, n, c, s, omega, par):
     """``d'``: rotor minus stator velocity plus the turning offset's ``i Omega eps_r e^{i phi}``."""
     erx, ery = par[P_ERX], par[P_ERY]
-    vx = q[n] - omega * (erx * s + ery * c) - q[n + 2]
-    vy = q[n + 1] + omega * (erx * c - ery * s) - q[n + 3]
+    vx = q[n + int(par[P_RX])] - omega * (erx * s + ery * c) - q[n + int(par[P_SX])]
+    vy = q[n + int(par[P_RY])] + omega * (erx * c - ery * s) - q[n + int(par[P_SY])]
     return vx, vy
 
 
@@ -237,6 +245,29 @@ def in_contact_cs(y, n, c, s, omega, par):
 
 
 @nb.njit(**KERNEL)
+def contact_mask_cs(y, n, c, s, omega, stations):
+    """The stations where the contact branch holds in state ``y`` (`in_contact_cs`), as the bits of an integer.
+
+    Bit ``k`` is station ``k`` (row ``stations[k]``): the integrator and the
+    right-hand side carry this one number as the branch of every station.
+    """
+    mask = 0
+    for k in range(stations.shape[0]):
+        if in_contact_cs(y, n, c, s, omega, stations[k]):
+            mask |= 1 << k
+    return mask
+
+
+@nb.njit(**KERNEL)
+def switch_width(n, stations):
+    """The leading state components that the switching functions of all stations read (`switch_components`)."""
+    width = 0
+    for k in range(stations.shape[0]):
+        width = max(width, switch_components(n, stations[k]))
+    return width
+
+
+@nb.njit(**KERNEL)
 def switch_value(t, y, n, omega, par):
     """Contact switching function: contact holds where it is positive (eq. 2 and ``no-pull``).
 
@@ -257,14 +288,15 @@ def switch_value(t, y, n, omega, par):
 def switch_components(n, par):
     """How many leading components of the state ``[q, q']`` `switch_value` reads (``n`` degrees of freedom).
 
-    The gap reads the rotor and stator positions ``q[0:4]``; with ``no-pull``
-    contact damping the normal force also reads the velocities ``q'[0:4]``,
-    which come after all ``n`` positions. The integrator interpolates only
-    these when it locates a switch.
+    The gap reads the positions of the station's two nodes (``q`` up to the
+    highest of its indices); with ``no-pull`` contact damping the normal force
+    also reads their velocities, which come after all ``n`` positions. The
+    integrator interpolates only these when it locates a switch.
     """
+    top = max(max(par[P_RX], par[P_RY]), max(par[P_SX], par[P_SY]))
     if no_pull_damped(par):
-        return n + 4
-    return 4
+        return n + int(top) + 1
+    return int(top) + 1
 
 
 @nb.njit(**KERNEL)
@@ -305,7 +337,10 @@ def switch_gradient_cs(y, n, c, s, omega, par, grad):
     dx, dy = gap_cs(y, c, s, par)
     for i in range(grad.shape[0]):
         grad[i] = 0.0
-    grad[0], grad[1], grad[2], grad[3] = 2.0 * dx, 2.0 * dy, -2.0 * dx, -2.0 * dy
+    grad[int(par[P_RX])] = 2.0 * dx
+    grad[int(par[P_RY])] = 2.0 * dy
+    grad[int(par[P_SX])] = -2.0 * dx
+    grad[int(par[P_SY])] = -2.0 * dy
     erx, ery = par[P_ERX], par[P_ERY]
     return 2.0 * omega * (dx * -(erx * s + ery * c) + dy * (erx * c - ery * s))
 
@@ -440,24 +475,25 @@ def contact_jacobian_cs(q, n, c, s, omega, par, out):
         wxy += tx * svy
         wyx += ty * svx
         wyy += ty * svy
-    out[0, 0] = jxx
-    out[0, 1] = jxy
-    out[0, 2] = -jxx
-    out[0, 3] = -jxy
-    out[1, 0] = jyx
-    out[1, 1] = jyy
-    out[1, 2] = -jyx
-    out[1, 3] = -jyy
+    rx, ry, sx, sy = int(par[P_RX]), int(par[P_RY]), int(par[P_SX]), int(par[P_SY])
+    out[0, rx] = jxx
+    out[0, ry] = jxy
+    out[0, sx] = -jxx
+    out[0, sy] = -jxy
+    out[1, rx] = jyx
+    out[1, ry] = jyy
+    out[1, sx] = -jyx
+    out[1, sy] = -jyy
     if not moving:
         return 0.0, 0.0
-    out[0, n] = wxx
-    out[0, n + 1] = wxy
-    out[0, n + 2] = -wxx
-    out[0, n + 3] = -wxy
-    out[1, n] = wyx
-    out[1, n + 1] = wyy
-    out[1, n + 2] = -wyx
-    out[1, n + 3] = -wyy
+    out[0, n + rx] = wxx
+    out[0, n + ry] = wxy
+    out[0, n + sx] = -wxx
+    out[0, n + sy] = -wxy
+    out[1, n + rx] = wyx
+    out[1, n + ry] = wyy
+    out[1, n + sx] = -wyx
+    out[1, n + sy] = -wyy
     dfx = (wxx * vx + wxy * vy) / omega
     dfy = (wyx * vx + wyy * vy) / omega
     if sliding:

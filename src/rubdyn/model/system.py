@@ -32,6 +32,7 @@ import numba as nb
 import numpy as np
 
 from rubdyn.config.schema import Config
+from rubdyn.model.assembly import Assembly, Station
 from rubdyn.model.contact import contact_force_cs, contact_series, gap_cs, gap_series, gap_velocity_cs, paper_law
 from rubdyn.model.jit import KERNEL
 from rubdyn.model.parameters import (
@@ -49,12 +50,17 @@ from rubdyn.model.parameters import (
     P_OPTIONS,
     P_PROFILE,
     P_RADIUS,
+    P_RX,
+    P_RY,
     P_SLIDING,
+    P_SX,
+    P_SY,
     P_VREG,
     PROFILE_CONSTANT,
 )
 from rubdyn.model.shaft import speed_at
 
+ORBIT_SAMPLES = 256  # phases of a period at which a linear orbit is tested for contact
 DOF_NAMES = ("rotor_x", "rotor_y", "stator_x", "stator_y", "wing_y")
 WING = DOF_NAMES.index("wing_y")
 UNBOUNDED_WING = (
@@ -69,7 +75,7 @@ class SystemArrays(NamedTuple):
     lin: np.ndarray
     frc: np.ndarray
     cin: np.ndarray
-    par: np.ndarray
+    stations: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -77,7 +83,11 @@ class System:
     """The linear matrices and contact data of one config, ready for the solvers.
 
     ``lin = -M^-1 [K | C]``, ``frc = M^-1 [a | b]``, ``cin = M^-1 B`` are what
-    the compiled right-hand side multiplies; ``par`` holds the contact data.
+    the compiled right-hand side multiplies. ``stations`` holds one parameter
+    row (`rubdyn.model.parameters`) per contact station; station ``k``'s force
+    enters through columns ``2k, 2k + 1`` of ``B`` (minus at its rotor node,
+    plus at its static node, docs/theory.md §14). ``par`` is the first row,
+    which also carries the speed profile every row shares.
     """
 
     formulation: str
@@ -90,13 +100,24 @@ class System:
     lin: np.ndarray
     frc: np.ndarray
     cin: np.ndarray
-    par: np.ndarray
+    stations: np.ndarray
     steady_projection: np.ndarray
+    names: tuple[str, ...] = DOF_NAMES
+    station_names: tuple[str, ...] = ("contact",)
+
+    @property
+    def par(self) -> np.ndarray:
+        """The first station's parameter row (with the speed profile that every row carries)."""
+        return self.stations[0]
+
+    @property
+    def n_stations(self) -> int:
+        return self.stations.shape[0]
 
     @property
     def arrays(self) -> SystemArrays:
-        """``(lin, frc, cin, par)``: what the compiled solvers take as ``system``."""
-        return SystemArrays(self.lin, self.frc, self.cin, self.par)
+        """``(lin, frc, cin, stations)``: what the compiled solvers take as ``system``."""
+        return SystemArrays(self.lin, self.frc, self.cin, self.stations)
 
     @property
     def n_dof(self) -> int:
@@ -108,7 +129,7 @@ class System:
 
     @property
     def dof_names(self) -> tuple[str, ...]:
-        return DOF_NAMES[: self.n_dof]
+        return self.names[: self.n_dof]
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -245,33 +266,69 @@ def warm_state(cfg: Config, speed: float, previous: np.ndarray, system: System |
     return state
 
 
-def build(cfg: Config) -> System:
-    """Assemble the `System` of a config (speed-independent)."""
-    M, C, K = linear_matrices(cfg)
-    n = M.shape[0]
-    B = np.zeros((n, 2))
-    B[0, 0] = B[1, 1] = -1.0
-    B[2, 0] = B[3, 1] = 1.0
-    a, b = _unbalance_load(cfg, n)
-    Minv = np.linalg.inv(M)
-    lin = -Minv @ np.hstack([K, C])
+def station_row(station: Station) -> np.ndarray:
+    """The compiled parameter row (`rubdyn.model.parameters`) of one contact station, constant speed."""
     par = np.zeros(N_PAR)
-    par[P_H] = cfg.contact.clearance
-    par[P_KC] = cfg.contact.stiffness_ratio
-    par[P_CC] = cfg.contact.damping
-    par[P_MU] = cfg.contact.friction
-    par[P_ERX], par[P_ERY] = cfg.rotor.offset
-    par[P_ESX], par[P_ESY] = cfg.stator.offset
-    par[P_EXP] = cfg.contact.exponent
-    par[P_NOPULL] = 1.0 if cfg.contact.damping_law == "no-pull" else 0.0
-    par[P_SLIDING] = 1.0 if cfg.contact.friction_law == "sliding" else 0.0
-    par[P_RADIUS] = cfg.contact.radius
-    par[P_VREG] = cfg.contact.slip_regularisation
+    par[P_H] = station.clearance
+    par[P_KC] = station.stiffness
+    par[P_CC] = station.damping
+    par[P_MU] = station.friction
+    par[P_ERX], par[P_ERY] = station.rotor_offset
+    par[P_ESX], par[P_ESY] = station.static_offset
+    par[P_EXP] = station.exponent
+    par[P_NOPULL] = 1.0 if station.no_pull else 0.0
+    par[P_SLIDING] = 1.0 if station.sliding else 0.0
+    par[P_RADIUS] = station.radius
+    par[P_VREG] = station.slip_regularisation
+    par[P_RX], par[P_RY] = station.rotor_dofs
+    par[P_SX], par[P_SY] = station.static_dofs
     par[P_PROFILE] = PROFILE_CONSTANT
     par[P_OPTIONS] = 0.0 if paper_law(par) else 1.0
+    return par
+
+
+def _builtin_station(cfg: Config) -> Station:
+    """The one contact station of the built-in formulations: rotor DOFs 0, 1 against stator DOFs 2, 3."""
+    con = cfg.contact
+    return Station(
+        name="contact",
+        rotor_dofs=(0, 1),
+        static_dofs=(2, 3),
+        clearance=con.clearance,
+        stiffness=con.stiffness_ratio,
+        damping=con.damping,
+        friction=con.friction,
+        exponent=con.exponent,
+        no_pull=con.damping_law == "no-pull",
+        sliding=con.friction_law == "sliding",
+        radius=con.radius,
+        slip_regularisation=con.slip_regularisation,
+        rotor_offset=cfg.rotor.offset,
+        static_offset=cfg.stator.offset,
+    )
+
+
+def incidence(stations: tuple[Station, ...], n: int) -> np.ndarray:
+    """``B`` (``n x 2 N``): station ``k``'s force ``(fx, fy)`` acts with minus on its rotor node, plus on its static node."""
+    B = np.zeros((n, 2 * len(stations)))
+    for k, st in enumerate(stations):
+        for axis in range(2):
+            B[st.rotor_dofs[axis], 2 * k + axis] = -1.0
+            B[st.static_dofs[axis], 2 * k + axis] = 1.0
+    return B
+
+
+def from_assembly(formulation: str, assembly: Assembly, steady_projection: np.ndarray | None = None) -> System:
+    """The `System` of an assembled structure and its stations (docs/theory.md §14)."""
+    M, C, K, a, b = assembly.M, assembly.C, assembly.K, assembly.a, assembly.b
+    n = M.shape[0]
+    B = incidence(assembly.stations, n)
+    Minv = np.linalg.inv(M)
+    lin = -Minv @ np.hstack([K, C])
+    rows = np.array([station_row(st) for st in assembly.stations]).reshape(len(assembly.stations), N_PAR)
     return System(
-        steady_projection=_steady_projection(cfg, n),
-        formulation=cfg.formulation,
+        steady_projection=np.eye(2 * n) if steady_projection is None else steady_projection,
+        formulation=formulation,
         M=M,
         C=C,
         K=K,
@@ -281,19 +338,32 @@ def build(cfg: Config) -> System:
         lin=np.ascontiguousarray(lin),
         frc=np.ascontiguousarray(Minv @ np.column_stack([a, b])),
         cin=np.ascontiguousarray(Minv @ B),
-        par=par,
+        stations=np.ascontiguousarray(rows),
+        names=tuple(assembly.dof_names),
+        station_names=tuple(st.name for st in assembly.stations),
     )
 
 
+def build(cfg: Config) -> System:
+    """Assemble the `System` of a config (speed-independent)."""
+    M, C, K = linear_matrices(cfg)
+    n = M.shape[0]
+    a, b = _unbalance_load(cfg, n)
+    assembly = Assembly(M=M, C=C, K=K, a=a, b=b, stations=(_builtin_station(cfg),), dof_names=DOF_NAMES[:n])
+    return from_assembly(cfg.formulation, assembly, _steady_projection(cfg, n))
+
+
 @nb.njit(**KERNEL)
-def rhs(t, q, contact, omega, lin, frc, cin, par, out):
-    """First-order right-hand side ``out = f(t, q)``; ``contact`` selects the branch of eq. 2.
+def rhs(t, q, contact, omega, lin, frc, cin, stations, out):
+    """First-order right-hand side ``out = f(t, q)``; bit ``k`` of ``contact`` selects station ``k``'s branch of eq. 2.
 
     The unbalance load is ``m eps_m (Omega^2 - i Omega') e^{i phi}``, the
     second derivative of the unbalance position; at constant speed the
-    ``i Omega'`` (tangential) term is zero.
+    ``i Omega'`` (tangential) term is zero. The speed profile is read from
+    the first station's row.
     """
     n = lin.shape[0]
+    par = stations[0]
     if par[P_PROFILE] == PROFILE_CONSTANT:
         wt = omega * t
         c, s, w, dw = math.cos(wt), math.sin(wt), omega, 0.0
@@ -314,32 +384,44 @@ def rhs(t, q, contact, omega, lin, frc, cin, par, out):
         out[n + i] = acc
     if contact:
         # kept out of the linear loop above, which the compiler then unrolls
-        fx, fy = contact_force_cs(q, n, c, s, w, par)
-        for i in range(n):
-            out[n + i] += cin[i, 0] * fx + cin[i, 1] * fy
+        for k in range(stations.shape[0]):
+            if (contact >> k) & 1:
+                fx, fy = contact_force_cs(q, n, c, s, w, stations[k])
+                for i in range(n):
+                    out[n + i] += cin[i, 2 * k] * fx + cin[i, 2 * k + 1] * fy
 
 
 def contact_record(system: System, omega: float, time: np.ndarray, states: np.ndarray) -> dict[str, np.ndarray]:
-    """Gap ``d`` (eq. 1), contact force, radial normal force and contact flag along a trajectory.
+    """Gap ``d`` (eq. 1), contact force, radial normal force and contact flag of every station along a trajectory.
 
-    ``states[k]`` is the state at ``time[k]``; for a ramp, ``system.par``
-    carries the speed profile and ``omega`` is ignored.
+    ``states[k]`` is the state at ``time[k]``; every array has one column per
+    station (``time x station``). For a ramp, ``system.par`` carries the speed
+    profile and ``omega`` is ignored.
     """
     time = np.ascontiguousarray(time, dtype=float)
     states = np.ascontiguousarray(states, dtype=float)
-    out = np.zeros((time.shape[0], 4))
-    gaps = np.zeros((time.shape[0], 2))
+    n_st = system.n_stations
+    out = np.zeros((n_st, time.shape[0], 4))
+    gaps = np.zeros((n_st, time.shape[0], 2))
     if time.shape[0]:
-        contact_series(time, states, float(omega), system.par, out)
-        gap_series(time, states, float(omega), system.par, gaps)
+        for k in range(n_st):
+            contact_series(time, states, float(omega), system.stations[k], out[k])
+            gap_series(time, states, float(omega), system.stations[k], gaps[k])
     return {
-        "gap_x": gaps[:, 0],
-        "gap_y": gaps[:, 1],
-        "force_x": out[:, 0],
-        "force_y": out[:, 1],
-        "normal_force": out[:, 2],
-        "contact": out[:, 3] > 0.5,
+        "gap_x": gaps[:, :, 0].T,
+        "gap_y": gaps[:, :, 1].T,
+        "force_x": out[:, :, 0].T,
+        "force_y": out[:, :, 1].T,
+        "normal_force": out[:, :, 2].T,
+        "contact": out[:, :, 3].T > 0.5,
     }
+
+
+def station_records(system: System, rec: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """`contact_record` as the built-in formulations report it: their one station's column."""
+    if system.formulation == "general":
+        return rec
+    return {key: value[:, 0] for key, value in rec.items()}
 
 
 def linear_response(cfg: Config, speed: float, system: System | None = None, *, finite: bool = False):
@@ -436,7 +518,7 @@ def linear_steady_state(cfg: Config, speed: float, system: System | None = None)
     X = linear_response(cfg, speed, sys, finite=True)
     if X is None:
         return np.full(sys.n_state, np.nan), True
-    return np.concatenate([X.real, (1j * speed * X).real]), _linear_orbit_touches(cfg, speed, X)
+    return np.concatenate([X.real, (1j * speed * X).real]), _linear_orbit_touches(sys, speed, X)
 
 
 FRICTION_WHIRL_CAUSE = "friction-driven backward whirl, dry whip"
@@ -445,27 +527,40 @@ FRICTION_WHIRL_CAUSE = "friction-driven backward whirl, dry whip"
 def runaway_cause(cfg: Config, system: System, omega: float, t: float, state: np.ndarray) -> str | None:
     """The cause of a runaway when it is recognisable from the state where it ran away, else ``None``.
 
-    Friction-driven whirl (dry whip): the rotor in contact (``|d| > h``),
-    friction ``mu > 0``, and the gap ``d`` turning backward, ``Im(conj(d) d') < 0``
-    (see docs/theory.md §4.4). Any other runaway (no friction, an unbounded
-    undamped resonance, forward whirl) has no cause named here.
+    Friction-driven whirl (dry whip): the rotor in contact at a station
+    (``|d| > h``) with friction ``mu > 0`` there, and the gap ``d`` turning
+    backward, ``Im(conj(d) d') < 0`` (see docs/theory.md §4.4). Any other
+    runaway (no friction, an unbounded undamped resonance, forward whirl) has
+    no cause named here.
     """
     y = np.asarray(state, dtype=float)
-    if cfg.contact.friction <= 0.0 or not np.all(np.isfinite(y)):
+    if not np.all(np.isfinite(y)):
         return None
-    c, s, w, _ = speed_at(float(t), float(omega), system.par)
-    dx, dy = gap_cs(y, c, s, system.par)
-    vx, vy = gap_velocity_cs(y, system.n_dof, c, s, w, system.par)
-    in_contact = math.hypot(dx, dy) > cfg.contact.clearance
-    backward = dx * vy - dy * vx < 0.0
-    return FRICTION_WHIRL_CAUSE if in_contact and backward else None
+    for par in system.stations:
+        if par[P_MU] <= 0.0:
+            continue
+        c, s, w, _ = speed_at(float(t), float(omega), par)
+        dx, dy = gap_cs(y, c, s, par)
+        vx, vy = gap_velocity_cs(y, system.n_dof, c, s, w, par)
+        in_contact = math.hypot(dx, dy) > par[P_H]
+        backward = dx * vy - dy * vx < 0.0
+        if in_contact and backward:
+            return FRICTION_WHIRL_CAUSE
+    return None
 
 
-def _linear_orbit_touches(cfg: Config, speed: float, X: np.ndarray) -> bool:
-    phase = np.exp(1j * np.linspace(0.0, 2.0 * np.pi, 256, endpoint=False))
+def _linear_orbit_touches(system: System, speed: float, X: np.ndarray) -> bool:
+    """Whether the linear orbit ``Re(X e^{i Omega t})`` reaches ``|d| > h`` at some station over a period."""
+    phase = np.exp(1j * np.linspace(0.0, 2.0 * np.pi, ORBIT_SAMPLES, endpoint=False))
     q = (X[:, None] * phase[None, :]).real
-    d = q[0] + 1j * q[1] + cfg.rotor.eps_r * phase - q[2] - 1j * q[3] - cfg.stator.eps_s
-    return bool(np.abs(d).max() > cfg.contact.clearance)
+    for par in system.stations:
+        rx, ry, sx, sy = (int(par[i]) for i in (P_RX, P_RY, P_SX, P_SY))
+        eps_r = complex(par[P_ERX], par[P_ERY])
+        eps_s = complex(par[P_ESX], par[P_ESY])
+        d = q[rx] + 1j * q[ry] + eps_r * phase - q[sx] - 1j * q[sy] - eps_s
+        if np.abs(d).max() > par[P_H]:
+            return True
+    return False
 
 
 def state_matrix(cfg: Config) -> np.ndarray:

@@ -97,7 +97,7 @@ def window_metrics(
         out["wing_max"] = out["wing_rms"] = math.nan
     amp(rr - 1j * w, "rotor_rel")
     amp(rs - 1j * w, "stator_rel")
-    out["contact_fraction"] = float(contact["contact"].mean())
+    out["contact_fraction"] = float(contact["contact"].reshape(record.shape[0], -1).any(axis=1).mean())
     out["normal_force_max"] = float(contact["normal_force"].max())
     z = rr - rr.mean()
     zz = float(np.mean(np.abs(z) ** 2))

@@ -175,10 +175,10 @@ def _combine(y, hstep, A, s, K, out):
 @nb.njit(**KERNEL)
 def _stages(t, y, hstep, first, last, K, contact, omega, system, A, c, ytmp):
     """Evaluate stages ``first .. last-1`` into ``K`` (``K[0] = f(t, y)`` given)."""
-    lin, frc, cin, par = system
+    lin, frc, cin, stations = system
     for s in range(first, last):
         _combine(y, hstep, A, s, K, ytmp)
-        rhs(t + c[s] * hstep, ytmp, contact, omega, lin, frc, cin, par, K[s])
+        rhs(t + c[s] * hstep, ytmp, contact, omega, lin, frc, cin, stations, K[s])
 
 
 @nb.njit(**KERNEL)
@@ -226,28 +226,29 @@ def _error_norm(y, ynew, K, hs, e5, e3, use_e3, n_stages, rtol, atol, err5, err3
 
 
 @nb.njit(**KERNEL_INLINE)
-def _may_dip(contact, g0, dg0, g1, dg1, hs):
-    """Whether ``g`` heads for the other side at the step start and back at its end (no sign change)."""
-    sgn = 1.0 if contact else -1.0
+def _may_dip(on, g0, dg0, g1, dg1, hs):
+    """Whether ``g`` heads for the other side at the step start and back at its end (no sign change); ``on``: the station's branch."""
+    sgn = 1.0 if on else -1.0
     return dg0 * hs * sgn < 0.0 and dg1 * hs * sgn > 0.0
 
 
 @nb.njit(**KERNEL)
-def _excursion(t, hs, contact, g0, dg0, g1, dg1, y, K, p, w, tmp, n, omega, system, A, c, n_stages, ytmp, stats):
-    """First crossing of an excursion of ``g`` to the other side and back within the step: ``(x or -1, extras)``.
+def _excursion(
+    t, hs, on, g0, dg0, g1, dg1, y, K, p, w, tmp, n, par, extras, contact, omega, system, A, c, n_stages, ytmp, stats
+):
+    """First crossing of an excursion of one station's ``g`` to the other side and back within the step: ``(x or -1, extras)``.
 
     A cubic Hermite interpolant of ``g, g'`` at the ends is probed at
     `HERMITE_PROBES` points; where it dips towards the other side the dense
-    output confirms. ``extras``: the interpolant's extra stages
-    (`_dense_stages`) are in ``K``. Called when `_may_dip`.
+    output confirms. ``on`` is the station's branch, ``par`` its row;
+    ``extras``: the interpolant's extra stages (`_dense_stages`, evaluated on
+    the branches ``contact``) are in ``K``. Called when `_may_dip`.
     """
-    par = system[3]
-    sgn = 1.0 if contact else -1.0
+    sgn = 1.0 if on else -1.0
     h0 = g0 * sgn
     h1 = g1 * sgn
     d0 = dg0 * hs * sgn
     d1 = dg1 * hs * sgn
-    extras = False
     for q in range(1, HERMITE_PROBES):
         xq = q / HERMITE_PROBES
         x2 = xq * xq
@@ -264,6 +265,68 @@ def _excursion(t, hs, contact, g0, dg0, g1, dg1, y, K, p, w, tmp, n, omega, syst
 
 
 @nb.njit(**KERNEL)
+def _switch_all(t, y, f, n, omega, stations, g, dg):
+    """`switch_slope` of every station: ``g[k], dg[k]``."""
+    for k in range(stations.shape[0]):
+        g[k], dg[k] = switch_slope(t, y, f, n, omega, stations[k])
+
+
+@nb.njit(**KERNEL)
+def _first_switch(t, hs, contact, g0, dg0, g1, dg1, y, K, p, w, tmp, n, omega, system, A, c, n_stages, ytmp, stats):
+    """The earliest switch of any station inside the step: ``(x or -1, station, extras)``.
+
+    Station ``k``'s branch is bit ``k`` of ``contact``; its switch is a sign
+    change of ``g`` (located on the dense output) or an excursion and back
+    (`_excursion`). ``x = 0``: a branch was already wrong at the step start.
+    """
+    stations = system[3]
+    x_cross = -1.0
+    k_cross = -1
+    extras = False
+    for k in range(stations.shape[0]):
+        on = (contact >> k) & 1 == 1
+        xk = -1.0
+        if (g1[k] > 0.0) != on:
+            if (g0[k] > 0.0) != on:
+                xk = 0.0
+            else:
+                if not extras:
+                    _dense_stages(t, y, hs, n_stages, K, contact, omega, system, A, c, ytmp, stats)
+                    extras = True
+                xk = _locate(t, hs, 0.0, g0[k], 1.0, g1[k], y, K, p, w, n, omega, stations[k], tmp)
+        elif _may_dip(on, g0[k], dg0[k], g1[k], dg1[k], hs):
+            xk, extras = _excursion(
+                t,
+                hs,
+                on,
+                g0[k],
+                dg0[k],
+                g1[k],
+                dg1[k],
+                y,
+                K,
+                p,
+                w,
+                tmp,
+                n,
+                stations[k],
+                extras,
+                contact,
+                omega,
+                system,
+                A,
+                c,
+                n_stages,
+                ytmp,
+                stats,
+            )
+        if xk >= 0.0 and (x_cross < 0.0 or xk < x_cross):
+            x_cross = xk
+            k_cross = k
+    return x_cross, k_cross, extras
+
+
+@nb.njit(**KERNEL)
 def _land(out, k_next, t_out0, dt_out, t_end, y):
     """At ``t_end``: the remaining output instants there (within rounding) are the state."""
     while k_next < out.shape[0] and t_out0 + k_next * dt_out <= t_end + T_LAST_SAMPLE_RTOL * dt_out:
@@ -273,8 +336,8 @@ def _land(out, k_next, t_out0, dt_out, t_end, y):
 
 
 @nb.njit(**KERNEL)
-def _state_check(t, y, g0, omega, par, runaway, info):
-    """`NOT_FINITE`, `RUNAWAY` (amplitude or ``|d|`` beyond ``runaway``) or `OK` after a step; notes the times."""
+def _state_check(t, y, g0, omega, stations, runaway, info):
+    """`NOT_FINITE`, `RUNAWAY` (amplitude or a station's ``|d|`` beyond ``runaway``) or `OK` after a step; notes the times."""
     n = y.shape[0] // 2
     finite = True
     amp = 0.0
@@ -285,7 +348,8 @@ def _state_check(t, y, g0, omega, par, runaway, info):
     if not finite:
         info[I_T_STATUS] = t
         return NOT_FINITE
-    amp = max(amp, gap_radius(t, y, g0, omega, par))
+    for k in range(stations.shape[0]):
+        amp = max(amp, gap_radius(t, y, g0[k], omega, stations[k]))
     if amp < BELOW_FRACTION * runaway:
         info[I_T_BELOW] = t
     if amp > runaway:
@@ -296,14 +360,15 @@ def _state_check(t, y, g0, omega, par, runaway, info):
 
 @nb.njit(**KERNEL)
 def _next_step(hs, fac, h_max, switched, contact, h_branch):
-    """The next step size; after a switch, the last good one of the new branch (each branch keeps its own scale)."""
+    """The next step size; after a switch, the last good one of the new branch (free or some contact: each keeps its own scale)."""
     h_next = min(hs * fac, h_max)
+    now = 1 if contact != 0 else 0
     if not switched:
         hstep = h_next
     else:
-        h_branch[1 - int(contact)] = h_next
-        hstep = h_branch[int(contact)] if h_branch[int(contact)] > 0.0 else h_next
-    h_branch[int(contact)] = hstep
+        h_branch[1 - now] = h_next
+        hstep = h_branch[now] if h_branch[now] > 0.0 else h_next
+    h_branch[now] = hstep
     return hstep
 
 
@@ -311,7 +376,7 @@ def _next_step(hs, fac, h_max, switched, contact, h_branch):
 def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, method, control, stats, info):
     """Integrate from ``t`` to ``t_end`` (landing on it), writing ``out[k] = y(t_out0 + k dt_out)``.
 
-    ``system`` is the model (`rubdyn.model.system.SystemArrays`: ``lin, frc, cin, par``),
+    ``system`` is the model (`rubdyn.model.system.SystemArrays`: ``lin, frc, cin, stations``),
     ``method`` a `Method`, ``control`` a `Control`; ``stats`` (``S_*``) and
     ``info`` (``I_*``) collect the counters and the times of note.
     ``y`` is updated in place. Returns ``(status, t, contact, h_next)``.
@@ -329,6 +394,7 @@ def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, met
     work = np.empty((5, m))  # a stage's argument, the new state, a dense-output state, the two error sums
     w = np.empty(n_dense)  # the interpolant's stage weights
     h_branch = np.array([-1.0, -1.0])  # last good step size on each branch (`_next_step`)
+    switches = np.empty((4, system[3].shape[0]))  # every station's g, g' at the step's start and end
     return _integrate(
         t,
         y,
@@ -348,15 +414,35 @@ def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, met
         work,
         w,
         h_branch,
+        switches,
     )
 
 
 @nb.njit(**KERNEL)
 def _integrate(
-    t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, method, control, stats, info, K, work, w, h_branch
+    t,
+    y,
+    contact,
+    hstep,
+    t_end,
+    t_out0,
+    dt_out,
+    out,
+    omega,
+    system,
+    method,
+    control,
+    stats,
+    info,
+    K,
+    work,
+    w,
+    h_branch,
+    switches,
 ):
     """The stepping loop of `advance`, in the work arrays it allocates: ``K`` the stages, ``work`` five states, ``w`` the interpolant's weights."""
-    lin, frc, cin, par = system
+    lin, frc, cin, stations = system
+    g0, dg0, g1, dg1 = switches[0], switches[1], switches[2], switches[3]
     A, c, e5, e3, p = method.a, method.c, method.e5, method.e3, method.p
     n_stages, use_e3 = method.n_stages, method.use_e3
     rtol, atol = control.rtol, control.atol
@@ -370,11 +456,11 @@ def _integrate(
     if hstep <= 0.0:
         hstep = FIRST_STEP_PERIODS * period
     hstep = min(hstep, h_max)
-    rhs(t, y, contact, omega, lin, frc, cin, par, K[0])
+    rhs(t, y, contact, omega, lin, frc, cin, stations, K[0])
     stats[S_RHS] += 1
     err_old = ERR_FLOOR
     rejected_last = False
-    g0, dg0 = switch_slope(t, y, K[0], n, omega, par)
+    _switch_all(t, y, K[0], n, omega, stations, g0, dg0)
     while True:
         remaining = t_end - t
         if remaining <= T_END_RTOL * max(1.0, abs(t_end)):
@@ -391,7 +477,7 @@ def _integrate(
         # the step: stages, new state, FSAL stage, error
         _stages(t, y, hs, 1, n_stages, K, contact, omega, system, A, c, ytmp)
         _combine(y, hs, A, n_stages, K, ynew)
-        rhs(t + hs, ynew, contact, omega, lin, frc, cin, par, K[n_stages])
+        rhs(t + hs, ynew, contact, omega, lin, frc, cin, stations, K[n_stages])
         stats[S_RHS] += n_stages
         err = _error_norm(y, ynew, K, hs, e5, e3, use_e3, n_stages, rtol, atol, err5, err3)
         if not math.isfinite(err):
@@ -411,27 +497,17 @@ def _integrate(
             fac = min(fac, 1.0)
         rejected_last = False
         err_old = max(err, ERR_FLOOR)
-        g1, dg1 = switch_slope(t + hs, ynew, K[n_stages], n, omega, par)
-        # a switch of the contact branch inside the step: a sign change of g, or an excursion and back
-        x_cross = -1.0
-        extras = False
-        if (g1 > 0.0) != contact:
-            if (g0 > 0.0) != contact:
-                x_cross = 0.0
-            else:
-                _dense_stages(t, y, hs, n_stages, K, contact, omega, system, A, c, ytmp, stats)
-                extras = True
-                x_cross = _locate(t, hs, 0.0, g0, 1.0, g1, y, K, p, w, n, omega, par, tmp)
-        elif _may_dip(contact, g0, dg0, g1, dg1, hs):
-            x_cross, extras = _excursion(
-                t, hs, contact, g0, dg0, g1, dg1, y, K, p, w, tmp, n, omega, system, A, c, n_stages, ytmp, stats
-            )
+        _switch_all(t + hs, ynew, K[n_stages], n, omega, stations, g1, dg1)
+        # a switch of a station's branch inside the step: a sign change of its g, or an excursion and back
+        x_cross, k_cross, extras = _first_switch(
+            t, hs, contact, g0, dg0, g1, dg1, y, K, p, w, tmp, n, omega, system, A, c, n_stages, ytmp, stats
+        )
         if x_cross == 0.0:
             # the branch was already wrong at the step start (round-off at a switch): flip, redo
-            contact = not contact
+            contact ^= 1 << k_cross
             stats[S_REDONE] += 1
             stats[S_EVENTS] += 1
-            rhs(t, y, contact, omega, lin, frc, cin, par, K[0])
+            rhs(t, y, contact, omega, lin, frc, cin, stations, K[0])
             stats[S_RHS] += 1
             continue
         stats[S_STEPS] += 1
@@ -455,17 +531,17 @@ def _integrate(
             for i in range(m):
                 y[i] = tmp[i]
             t = t_new
-            contact = not contact
+            contact ^= 1 << k_cross
             stats[S_EVENTS] += 1
-            rhs(t, y, contact, omega, lin, frc, cin, par, K[0])
+            rhs(t, y, contact, omega, lin, frc, cin, stations, K[0])
             stats[S_RHS] += 1
         else:
             for i in range(m):
                 y[i] = ynew[i]
                 K[0, i] = K[n_stages, i]
             t = t + hs if not last else t_end
-        g0, dg0 = switch_slope(t, y, K[0], n, omega, par)
-        status = _state_check(t, y, g0, omega, par, control.runaway_amplitude, info)
+        _switch_all(t, y, K[0], n, omega, stations, g0, dg0)
+        status = _state_check(t, y, g0, omega, stations, control.runaway_amplitude, info)
         if status != OK:
             return status, t, contact, hstep
         hstep = _next_step(hs, fac, h_max, x_cross >= 0.0, contact, h_branch)

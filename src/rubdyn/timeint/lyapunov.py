@@ -26,7 +26,7 @@ import numba as nb
 import numpy as np
 
 from rubdyn.config.limits import LYAPUNOV_MIN_PERIODS
-from rubdyn.model.contact import in_contact_cs
+from rubdyn.model.contact import contact_mask_cs
 from rubdyn.timeint.args import control_args, method_args
 from rubdyn.timeint.integrate import N_INFO, N_STATS, OK, advance
 
@@ -100,7 +100,7 @@ def growth_logs(omega, t0, record, samples, y_end, separation, system, method, c
         reference[i] = record[0, i] if n_record > 0 else y_end[i]
     h_companion = -1.0
     h_reference = -1.0
-    contact_reference = False
+    contact_reference = 0
     for k in range(n_periods):
         t = t0 + k * period
         c, s = math.cos(omega * t), math.sin(omega * t)
@@ -117,13 +117,13 @@ def growth_logs(omega, t0, record, samples, y_end, separation, system, method, c
             for i in range(m):
                 target[i] = reference[i]
             if k == n_record:
-                contact_reference = in_contact_cs(target, n, c, s, omega, system.par)
+                contact_reference = contact_mask_cs(target, n, c, s, omega, system.stations)
             status, contact_reference, h_reference = _one_period(
                 t, period, target, contact_reference, h_reference, omega, system, method, control
             )
             if status != OK:
                 return status, k
-        contact = in_contact_cs(companion, n, c, s, omega, system.par)
+        contact = contact_mask_cs(companion, n, c, s, omega, system.stations)
         status, _, h_companion = _one_period(t, period, companion, contact, h_companion, omega, system, method, control)
         if status != OK:
             return status, k

@@ -28,7 +28,7 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from rubdyn.model.contact import in_contact_cs
+from rubdyn.model.contact import contact_mask_cs
 from rubdyn.timeint.integrate import I_T_BELOW, I_T_STATUS, N_INFO, N_STATS, OK, advance
 
 MAX_PERIOD_MULTIPLE = 6
@@ -178,7 +178,7 @@ def run_point(omega, y0, system, method, control, steady, record, result, stats)
     ``record`` (``n_record * samples`` rows) receives the window, ``y0`` the
     final state; ``result`` the layout ``R_*``; ``stats`` the counters.
     """
-    par = system.par
+    stations = system.stations
     rtol = control.rtol
     n_transient = steady.n_transient
     n_transient_max = steady.n_transient_max
@@ -197,7 +197,7 @@ def run_point(omega, y0, system, method, control, steady, record, result, stats)
     hstep = -1.0
     status = OK
     done = 0
-    contact = in_contact_cs(y0, m // 2, 1.0, 0.0, omega, par)
+    contact = contact_mask_cs(y0, m // 2, 1.0, 0.0, omega, stations)
     block = np.empty((BLOCK_PERIODS + 1, m))
     best_m = 0
     resid = math.inf
@@ -265,7 +265,7 @@ def run_point(omega, y0, system, method, control, steady, record, result, stats)
                     y0[i] = guess[i]
                 _project(proj, y0, strobe[0])
                 count = 1
-                contact = in_contact_cs(y0, m // 2, 1.0, 0.0, omega, par)
+                contact = contact_mask_cs(y0, m // 2, 1.0, 0.0, omega, stations)
                 jumps += 1
                 last_resid = math.inf
                 stagnant = 0
