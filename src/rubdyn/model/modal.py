@@ -8,7 +8,7 @@ import numpy as np
 import xarray as xr
 
 from rubdyn.config.schema import Config, as_config
-from rubdyn.model.system import DOF_NAMES, linear_matrices, state_matrix
+from rubdyn.model.system import build, system_state_matrix
 
 
 def modes(cfg: Config) -> xr.Dataset:
@@ -29,7 +29,8 @@ def modes(cfg: Config) -> xr.Dataset:
     purely backward circular combinations (`circular_modes`), forward first.
     """
     cfg = as_config(cfg)
-    A = state_matrix(cfg)
+    system = build(cfg)
+    A = system_state_matrix(system)
     n = A.shape[0] // 2
     lam, vec = np.linalg.eig(A)
     keep = lam.imag >= 0
@@ -38,14 +39,15 @@ def modes(cfg: Config) -> xr.Dataset:
     lam, vec = lam[order], vec[:, order]
     wn = np.abs(lam)
     zeta = np.where(wn > 0, -lam.real / np.where(wn > 0, wn, 1.0), 1.0)
-    masses = np.diag(linear_matrices(cfg)[0]).copy()
-    vec = circular_modes(lam, vec[:n], masses)
-    fraction, planar = whirl_fractions(vec, masses, lam)
+    masses = np.diag(system.M).copy()
+    planes = system.planes
+    vec = circular_modes(lam, vec[:n], masses, planes)
+    fraction, planar = whirl_fractions(vec, masses, lam, planes)
     whirl = np.where(planar, "planar", np.where(fraction > 0.5, "forward", "backward")).astype(object)
     share = np.abs(vec[:n]) ** 2 * masses[:, None]
     share /= share.sum(axis=0, keepdims=True)
     # rounded: the equal x and y shares of a circular mode go to x, not to the rounding error
-    dominant = [DOF_NAMES[int(np.argmax(np.round(share[:, k], 12)))] for k in range(lam.size)]
+    dominant = [system.dof_names[int(np.argmax(np.round(share[:, k], 12)))] for k in range(lam.size)]
     return xr.Dataset(
         {
             "natural_frequency": ("mode", wn, {"units": "omega_r", "long_name": "undamped natural frequency |lambda|"}),
@@ -73,32 +75,37 @@ def modes(cfg: Config) -> xr.Dataset:
     )
 
 
-# planes whose whirl is classified: (x DOF, y DOF) of rotor and stator; the x DOF's mass weighs the plane
+# planes whose whirl is classified in the built-in formulations: (x DOF, y DOF) of rotor and stator
+# (`rubdyn.model.system.System.planes` gives them for any system); the x DOF's mass weighs the plane
 WHIRL_PLANES = ((0, 1), (2, 3))
 DEGENERATE_RTOL = 1e-8  # eigenvalues this close (relative) are one degenerate eigenspace
 PLANAR_RTOL = 1e-6  # a mode whose every plane has |F|^2 - |B|^2 below this (relative) moves along lines
 
 
-def _circular_amplitudes(phi: np.ndarray, masses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _circular_amplitudes(
+    phi: np.ndarray, masses: np.ndarray, planes: tuple[tuple[int, int], ...] = WHIRL_PLANES
+) -> tuple[np.ndarray, np.ndarray]:
     """Mass-weighted forward and backward amplitudes ``sqrt(m) (phi_x +- i phi_y)``, one row per plane.
 
     A mode ``q = Re(phi e^{lambda t})`` (``Im lambda > 0``) moves each plane as
     ``x + i y = (F/2) e^{lambda t} + (conj(B)/2) e^{conj(lambda) t}`` with
     ``F = phi_x + i phi_y`` (forward) and ``B = phi_x - i phi_y`` (backward).
     """
-    F = np.array([math.sqrt(masses[ix]) * (phi[ix] + 1j * phi[iy]) for ix, iy in WHIRL_PLANES])
-    B = np.array([math.sqrt(masses[ix]) * (phi[ix] - 1j * phi[iy]) for ix, iy in WHIRL_PLANES])
+    F = np.array([math.sqrt(masses[ix]) * (phi[ix] + 1j * phi[iy]) for ix, iy in planes])
+    B = np.array([math.sqrt(masses[ix]) * (phi[ix] - 1j * phi[iy]) for ix, iy in planes])
     return F, B
 
 
-def whirl_fractions(phi: np.ndarray, masses: np.ndarray, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Forward fraction ``sum m|F|^2 / sum m(|F|^2 + |B|^2)`` over rotor and stator, and whether the mode is planar.
+def whirl_fractions(
+    phi: np.ndarray, masses: np.ndarray, lam: np.ndarray, planes: tuple[tuple[int, int], ...] = WHIRL_PLANES
+) -> tuple[np.ndarray, np.ndarray]:
+    """Forward fraction ``sum m|F|^2 / sum m(|F|^2 + |B|^2)`` over the node planes, and whether the mode is planar.
 
     ``phi`` holds the displacement parts of the eigenvectors (one column per
     mode of eigenvalue ``lam``, ``Im lam >= 0``). A real eigenvalue
     (overdamped) moves every plane along a fixed line: planar, fraction 1/2.
     """
-    F, B = _circular_amplitudes(phi, masses)
+    F, B = _circular_amplitudes(phi, masses, planes)
     f2, b2 = np.abs(F) ** 2, np.abs(B) ** 2
     total = (f2 + b2).sum(axis=0)
     safe = np.where(total > 0, total, 1.0)
@@ -108,7 +115,9 @@ def whirl_fractions(phi: np.ndarray, masses: np.ndarray, lam: np.ndarray) -> tup
     return np.where(real, 0.5, fraction), planar | real
 
 
-def circular_modes(lam: np.ndarray, phi: np.ndarray, masses: np.ndarray) -> np.ndarray:
+def circular_modes(
+    lam: np.ndarray, phi: np.ndarray, masses: np.ndarray, planes: tuple[tuple[int, int], ...] = WHIRL_PLANES
+) -> np.ndarray:
     """``phi`` with each degenerate eigenspace turned to its purely forward and backward combinations.
 
     Eigenvalues within `DEGENERATE_RTOL` of each other (and oscillating) form a
@@ -129,7 +138,7 @@ def circular_modes(lam: np.ndarray, phi: np.ndarray, masses: np.ndarray) -> np.n
         if len(group) < 2:
             continue
         V = out[:, group]
-        F, B = _circular_amplitudes(V, masses)
+        F, B = _circular_amplitudes(V, masses, planes)
         Gf, Gb = F.conj().T @ F, B.conj().T @ B
         G = Gf + Gb
         if np.linalg.cond(G) > 1e12:

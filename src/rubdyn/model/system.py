@@ -132,6 +132,16 @@ class System:
         return self.names[: self.n_dof]
 
     @property
+    def planes(self) -> tuple[tuple[int, int], ...]:
+        """``(x, y)`` DOF index pairs of every node with both (``<node>_x``, ``<node>_y``): the planes whose whirl is classified."""
+        names = self.dof_names
+        return tuple(
+            (i, i + 1)
+            for i in range(len(names) - 1)
+            if names[i].endswith("_x") and names[i + 1] == names[i][:-2] + "_y"
+        )
+
+    @property
     def state_names(self) -> tuple[str, ...]:
         vel = tuple(name.replace("_", "_v") for name in self.dof_names)
         return self.dof_names + vel
@@ -565,7 +575,12 @@ def _linear_orbit_touches(system: System, speed: float, X: np.ndarray) -> bool:
 
 def state_matrix(cfg: Config) -> np.ndarray:
     """First-order matrix ``A`` of the linear (no contact) system, ``x' = A x``."""
-    M, C, K = linear_matrices(cfg)
+    return system_state_matrix(build(cfg))
+
+
+def system_state_matrix(system: System) -> np.ndarray:
+    """`state_matrix` of an assembled `System`."""
+    M, C, K = system.M, system.C, system.K
     n = M.shape[0]
     Minv = np.linalg.inv(M)
     A = np.zeros((2 * n, 2 * n))
