@@ -103,3 +103,110 @@ def cli():
 def cli_process():
     """Run ``python -m rubdyn ARGS`` in a new process; ``.command(...)``/``.env()`` for `subprocess.Popen`."""
     return ProcessRunner()
+
+
+#: the two-station system of `two_stations`: a disk and a fan on one shaft, each facing one casing
+TWO_STATIONS = {
+    "dofs": ("disk_x", "disk_y", "fan_x", "fan_y", "casing_x", "casing_y"),
+    "mass": (1.0, 1.0, 0.3, 0.3, 2.0, 2.0),
+    "fan_unbalance": 0.05,
+    "stations": {
+        # name: rotor node, static node and the contact law's data (no-pull, no contact damping, fixed-sense friction)
+        "fan_tip": {
+            "rotor": "fan",
+            "static": "casing",
+            "clearance": 0.1,
+            "stiffness": 20.0,
+            "friction": 0.1,
+            "radius": 5.0,
+            "static_offset": (0.03, 0.0),
+        },
+        "seal": {
+            "rotor": "disk",
+            "static": "casing",
+            "clearance": 0.09,
+            "stiffness": 10.0,
+            "friction": 0.05,
+            "radius": 2.0,
+        },
+    },
+    "mount": ("pylon", "casing", 0.5),  # a massless point moving with half the casing's displacement
+}
+
+
+def _two_station_assembly():
+    """The `rubdyn.model.assembly.Assembly` of `TWO_STATIONS`, built by hand."""
+    import numpy as np
+
+    from rubdyn.model.assembly import Assembly, Station
+
+    spec = TWO_STATIONS
+    names = spec["dofs"]
+    node = {name[:-2]: (names.index(name), names.index(name) + 1) for name in names[::2]}
+    n = len(names)
+    M = np.diag(spec["mass"])
+    K = np.zeros((n, n))
+
+    def spring(i, j, k):
+        for axis in range(2):
+            a = node[i][axis]
+            K[a, a] += k
+            if j is not None:
+                b = node[j][axis]
+                K[b, b] += k
+                K[a, b] -= k
+                K[b, a] -= k
+
+    spring("disk", None, 1.0)
+    spring("disk", "fan", 4.0)
+    spring("casing", None, 5.0)
+    C = 0.03 * K + 0.02 * M
+    a, b = np.zeros(n), np.zeros(n)
+    fx, fy = node["fan"]
+    a[fx] = b[fy] = spec["fan_unbalance"]
+    stations = tuple(
+        Station(
+            name=name,
+            rotor_dofs=node[st["rotor"]],
+            static_dofs=node[st["static"]],
+            clearance=st["clearance"],
+            stiffness=st["stiffness"],
+            friction=st["friction"],
+            radius=st["radius"],
+            static_offset=st.get("static_offset", (0.0, 0.0)),
+        )
+        for name, st in spec["stations"].items()
+    )
+    maps = {}
+    for name, (ix, iy) in node.items():
+        m = np.zeros((2, n))
+        m[0, ix] = m[1, iy] = 1.0
+        maps[name] = m
+    mount, parent, share = spec["mount"]
+    maps[mount] = share * maps[parent]
+    return Assembly(M=M, C=C, K=K, a=a, b=b, stations=stations, dof_names=names, node_dofs=node, node_maps=maps)
+
+
+@pytest.fixture
+def two_stations(monkeypatch):
+    """A general system with two contact stations (``fan_tip``, ``seal``) and a mount point, and its config.
+
+    Until general configs are read from TOML, the system is assembled by hand
+    (`TWO_STATIONS`) and every ``build`` the analyses call returns it for the
+    config given here (a short solver setup); the tests read the station data
+    from `TWO_STATIONS`. Returns ``(cfg, system)``.
+    """
+    import rubdyn.model
+    import rubdyn.model.system
+    import rubdyn.post.metrics
+    from rubdyn.config.schema import load_config
+
+    system = rubdyn.model.system.from_assembly("general", _two_station_assembly())
+    for module in (rubdyn.model.system, rubdyn.model, rubdyn.post.metrics):
+        monkeypatch.setattr(module, "build", lambda cfg: system)
+    cfg = load_config(
+        None,
+        formulation="rotor-stator",
+        solver={"transient_periods": 60, "max_transient_periods": 120, "record_periods": 4, "samples_per_period": 32},
+    )
+    return cfg, system

@@ -22,11 +22,12 @@ import numpy as np
 import xarray as xr
 
 from rubdyn import model
-from rubdyn.analysis.simulate import simulate
+from rubdyn.analysis.simulate import general_coords, simulate
 from rubdyn.config import units
 from rubdyn.config.schema import Config, RampProfile, as_config, ramp_profile, read_text
 from rubdyn.errors import ConfigError, shown
 from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
+from rubdyn.post import stations
 from rubdyn.timeint.args import control_args, method_args
 from rubdyn.timeint.integrate import (
     I_T_BELOW,
@@ -269,22 +270,29 @@ def ramp_dataset(
     data["acceleration"] = ("time", accel, {"units": "omega_r^2", "long_name": "dOmega/dt"})
     data["phase"] = ("time", phase, {"units": "rad", "long_name": "shaft phase phi = int Omega dt"})
     rec = model.station_records(system, model.contact_record(system, 0.0, time, record))
+    general = stations.is_general(system)
+    along = ("time", "station") if general else "time"
     data["gap_x"] = (
-        "time",
+        along,
         rec["gap_x"],
         {"units": LENGTH_UNITS, "long_name": "d = r_r + eps_r e^{i phi} - r_s - eps_s (eq. 1)"},
     )
-    data["gap_y"] = ("time", rec["gap_y"], {"units": LENGTH_UNITS})
-    data["contact"] = ("time", rec["contact"].astype(np.int8), {"long_name": "1 where the contact branch holds"})
+    data["gap_y"] = (along, rec["gap_y"], {"units": LENGTH_UNITS})
+    data["contact"] = (along, rec["contact"].astype(np.int8), {"long_name": "1 where the contact branch holds"})
     data["normal_force"] = (
-        "time",
+        along,
         rec["normal_force"],
         {"units": "k_r * h-units", "long_name": "radial normal force, 0 out of contact"},
     )
+    coords = {"time": ("time", time, {"units": TIME_UNITS}), "state": ("state", list(system.state_names))}
+    if general:
+        # per node (docs/theory.md §14): the displacements, mount points included
+        motion = stations.node_motion(system, record)
+        for key in ("displacement_x", "displacement_y"):
+            data[key] = (("time", "node"), motion[key], {"units": LENGTH_UNITS})
+        coords.update(general_coords(system))
     data["state_initial"] = ("state", y_start)
-    ds = xr.Dataset(
-        data, coords={"time": ("time", time, {"units": TIME_UNITS}), "state": ("state", list(system.state_names))}
-    )
+    ds = xr.Dataset(data, coords=coords)
     attrs = provenance(cfg)
     attrs.update(
         {

@@ -15,6 +15,7 @@ from rubdyn.config.limits import check_step_budget
 from rubdyn.config.schema import Config, as_config
 from rubdyn.errors import ConfigError
 from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
+from rubdyn.post import stations
 from rubdyn.post.metrics import window_metrics
 from rubdyn.timeint.args import control_args, method_args, steady_args
 from rubdyn.timeint.integrate import S_EVENTS, S_REDONE, S_REJECTED, S_RHS, S_STEPS
@@ -162,28 +163,32 @@ def time_response_dataset(
         units = LENGTH_UNITS if k < system.n_dof else VELOCITY_UNITS
         data[name] = ("time", record[:, k], {"units": units})
     rec = model.station_records(system, model.contact_record(system, omega, time, record))
+    general = stations.is_general(system)
+    along = ("time", "station") if general else "time"
     data["gap_x"] = (
-        "time",
+        along,
         rec["gap_x"],
         {"units": LENGTH_UNITS, "long_name": "d = r_r + eps_r e^{i Omega t} - r_s - eps_s (eq. 1)"},
     )
-    data["gap_y"] = ("time", rec["gap_y"], {"units": LENGTH_UNITS})
+    data["gap_y"] = (along, rec["gap_y"], {"units": LENGTH_UNITS})
     data["contact"] = (
-        "time",
+        along,
         rec["contact"].astype(np.int8),
         {"long_name": "1 where the contact branch holds (|d| > h; pushing force for no-pull)"},
     )
     data["normal_force"] = (
-        "time",
+        along,
         rec["normal_force"],
         {"units": "k_r * h-units", "long_name": "radial normal force k_c pen^e + c_c pen' (eq. 2), 0 out of contact"},
     )
     data["contact_force_x"] = (
-        "time",
+        along,
         rec["force_x"],
         {"units": "k_r * h-units", "long_name": "f_c (eq. 3), acting with - on the rotor"},
     )
-    data["contact_force_y"] = ("time", rec["force_y"], {"units": "k_r * h-units"})
+    data["contact_force_y"] = (along, rec["force_y"], {"units": "k_r * h-units"})
+    if general:
+        data.update(_station_node_variables(system, rec, record))
     data["phase0"] = (
         "time",
         (np.arange(n) % s.samples_per_period == 0).astype(np.int8),
@@ -195,6 +200,8 @@ def time_response_dataset(
         "time": ("time", time, {"units": TIME_UNITS}),
         "state": ("state", list(system.state_names)),
     }
+    if general:
+        coords.update(general_coords(system))
     ds = xr.Dataset(data, coords=coords)
     m_rec, resid_rec, converged = window_verdict(cfg, system.steady_projection, record, y_final, result)
     start = _time.perf_counter()
@@ -244,7 +251,40 @@ def time_response_dataset(
     if status == Status.OK and cfg.formulation == "paper" and model.paper_wing_response(cfg, omega, system) is None:
         attrs["message"] = model.UNBOUNDED_WING
     lyapunov = (exponent.value, exponent.spread, exponent.section) if exponent is not None else None
-    attrs.update(window_metrics(cfg, omega, t0, record, status.label, converged, rec, system, lyapunov))
+    metrics = window_metrics(cfg, omega, t0, record, status.label, converged, rec, system, lyapunov)
+    if general:
+        # the per-station and per-node numbers are variables on those dimensions, not attributes
+        for key in (*stations.STATION_METRICS, *stations.NODE_METRICS):
+            dim = "station" if key in stations.STATION_METRICS else "node"
+            ds[key] = (dim, metrics.pop(key), {"long_name": stations.TITLES[key]})
+    attrs.update(metrics)
     attrs["lyapunov_periods"] = exponent.periods if exponent is not None else 0
     ds.attrs = attrs
     return ds
+
+
+def general_coords(system: model.System) -> dict[str, tuple]:
+    """The ``station`` and ``node`` coordinates of a general system's results (docs/theory.md §14)."""
+    return {
+        "station": ("station", list(system.station_names), {"long_name": "contact station"}),
+        "node": ("node", list(stations.node_maps(system)), {"long_name": "named node"}),
+    }
+
+
+def _station_node_variables(system: model.System, rec: dict[str, np.ndarray], record: np.ndarray) -> dict:
+    """A general system's rub torque per station and displacement and velocity per node, along ``time``."""
+    data: dict[str, tuple] = {
+        "rub_torque": (
+            ("time", "station"),
+            stations.rub_torque(system, rec),
+            {
+                "units": stations.TORQUE_UNITS,
+                "long_name": "friction torque R f_t on the rotor, positive braking (docs/theory.md §4.4)",
+            },
+        )
+    }
+    motion = stations.node_motion(system, record)
+    for key in ("displacement_x", "displacement_y", "velocity_x", "velocity_y"):
+        units = LENGTH_UNITS if key.startswith("displacement") else VELOCITY_UNITS
+        data[key] = (("time", "node"), motion[key], {"units": units})
+    return data

@@ -74,6 +74,13 @@ TASK_VARIABLES = (
     "lyapunov",
     "lyapunov_spread",
 )
+#: what a general system's task stores per contact station too (dims ``..., direction, speed, station``)
+STATION_TASK_VARIABLES = (
+    "station_gap_max",
+    "station_contact_fraction",
+    "station_normal_force_max",
+    "station_rub_torque_max",
+)
 TASK_INTS = ("regime", "period_multiple")
 NOT_DONE, DONE, FAILED = 0, 1, 2
 STATUS_VARIABLES = ("task_message", "task_compute_s", "task_status")  # written in this order, the status last
@@ -200,6 +207,7 @@ class Study:
             base = read_toml((base_dir / spec.base).resolve(), "base config")
         self.base_data = _merge(base, spec.config)
         self.base_config = config_from_dict(self.base_data, source)
+        self.station_names = _station_names(self.base_config)
         s = spec.speed
         try:
             self.speeds = speed_grid(s.start, s.stop, s.step)
@@ -243,8 +251,13 @@ class Study:
 
     def _check_size(self, n_tasks: int) -> None:
         """Refuse a study too large to hold its task list and store template (`rubdyn.config.limits`)."""
-        n_variables = len(TASK_VARIABLES)
+        n_variables = len(TASK_VARIABLES) + len(self.station_variables) * max(1, len(self.station_names))
         check_study_size(self.source, n_tasks, len(self.directions), self.speeds.size, n_variables)
+
+    @property
+    def station_variables(self) -> tuple[str, ...]:
+        """The per-station variables of the store: those of a general system, none for a built-in one."""
+        return STATION_TASK_VARIABLES if self.station_names else ()
 
     @property
     def sampled(self) -> bool:
@@ -282,6 +295,18 @@ def _merge(base: dict, over: dict) -> dict:
         else:
             out[key] = value
     return out
+
+
+def _station_names(cfg: Config) -> tuple[str, ...]:
+    """The contact stations of a general config (docs/theory.md §14); empty for a built-in formulation.
+
+    Every task of a study has the same stations: its axes change values, never the structure.
+    """
+    from rubdyn import model
+    from rubdyn.post.stations import is_general
+
+    system = model.build(cfg)
+    return tuple(system.station_names) if is_general(system) else ()
 
 
 def _dim(name: str) -> str:
@@ -330,6 +355,7 @@ def run_task(config_json: str, speeds: list[float], direction: str, task: int) -
         }
     codes = {name: k for k, name in enumerate(REGIMES)}
     out = {name: ds[name].values for name in TASK_VARIABLES}
+    out.update({name: ds[name].values for name in STATION_TASK_VARIABLES if name in ds})
     out["regime"] = np.vectorize(lambda r: codes.get(str(r), codes["failed"]))(ds.regime.values).astype(np.int8)
     out["period_multiple"] = ds.period_multiple.values.astype(np.int16)
     return {"task": task, "status": DONE, "message": "", "data": out, "compute_s": _time.perf_counter() - start}
@@ -352,6 +378,8 @@ def _template(study: Study) -> xr.Dataset:
     data: dict[str, tuple] = {}
     for name in TASK_VARIABLES:
         data[name] = ((*dims, "direction", "speed"), np.full(full, np.nan))
+    for name in study.station_variables:
+        data[name] = ((*dims, "direction", "speed", "station"), np.full((*full, len(study.station_names)), np.nan))
     data["regime"] = (
         (*dims, "direction", "speed"),
         np.full(full, REGIMES.index("not-run"), dtype=np.int8),
@@ -369,6 +397,8 @@ def _template(study: Study) -> xr.Dataset:
         "direction": ("direction", list(study.directions)),
         "speed": ("speed", study.speeds, {"units": "omega_r", "long_name": "Omega/omega_r"}),
     }
+    if study.station_names:
+        coords["station"] = ("station", list(study.station_names), {"long_name": "contact station"})
     if study.sampled:
         coords["sample"] = ("sample", np.arange(shape[0]))
         for k, name in enumerate(study.names):
@@ -500,7 +530,7 @@ def _verified_status(study: Study, store: Path) -> tuple[np.ndarray, int]:
         regime = regime.reshape(count, n_points)
         ok &= ((regime >= 0) & (regime < len(REGIMES)) & (regime != codes["not-run"])).all(axis=1)
         ran = ~np.isin(regime, stopped)
-        for name in (*TASK_VARIABLES, "period_multiple"):
+        for name in (*TASK_VARIABLES, *study.station_variables, "period_multiple"):
             data, readable_var = _read_flat(group[name], study, block, first, count)
             ok &= readable_var
             if name in FINITE_IF_RUN:

@@ -35,6 +35,7 @@ from rubdyn.config.limits import MAX_SPEEDS, check_speed_count, check_step_budge
 from rubdyn.config.schema import Config, as_config
 from rubdyn.errors import ConfigError, shown
 from rubdyn.io import LENGTH_UNITS, provenance
+from rubdyn.post import stations as st
 from rubdyn.post.metrics import window_metrics
 from rubdyn.post.spectrum import full_spectrum_lines
 from rubdyn.timeint.args import control_args, method_args, steady_args
@@ -174,19 +175,29 @@ class _Store:
         }
         self.floats = {k: np.full(shape, np.nan) for k in ("steady_residual", "wall_time_s", "status_time")}
         n_dof = system.n_dof
-        self.strobe = np.full((*shape, s.record_periods, len(STROBE_DOFS)), np.nan)
+        self.general = st.is_general(system)
+        # the built-in formulations' DOFs are the first of STROBE_DOFS; a general system names its own
+        self.dof_names = system.dof_names if self.general else STROBE_DOFS[:n_dof]
+        self.strobe = np.full((*shape, s.record_periods, max(len(STROBE_DOFS), n_dof)), np.nan)
         self.final = np.full((*shape, system.n_state), np.nan)
         self.state_names = system.state_names
         self.n_dof = n_dof
+        if self.general:
+            # per station and per node (docs/theory.md §14): (direction, speed, station | node)
+            self.nodes = list(st.node_maps(system))
+            self.per_part = {
+                key: np.full((*shape, value.size), np.nan) for key, value in st.empty_metrics(system).items()
+            }
+            self.text["hardest_station"] = np.full(shape, "", dtype=object)
         if "spectra" in keep:
             order = full_spectrum_lines(
                 np.zeros(s.samples_per_period * s.record_periods, complex), s.samples_per_period
             )[0]
             self.order_mask = np.abs(order) <= SPECTRUM_MAX_ORDER + 1e-12
             self.order = order[self.order_mask]
-            self.spectra = {
-                p: np.full((*shape, self.order.size), np.nan, dtype=np.float32) for p in ("rotor", "stator")
-            }
+            parts = ("node",) if self.general else ("rotor", "stator")
+            width = (len(self.nodes),) if self.general else ()
+            self.spectra = {p: np.full((*shape, *width, self.order.size), np.nan, dtype=np.float32) for p in parts}
         if "orbits" in keep:
             self.orbits = np.full((*shape, s.record_periods * s.samples_per_period, n_dof), np.nan, dtype=np.float32)
 
@@ -216,6 +227,10 @@ class _Store:
             cfg, omega, t0, record if ok else record[:0], status, converged, system=self.system, lyapunov=lyapunov
         )
         self.text["regime"][j, i] = metrics.pop("regime")
+        if self.general:
+            self.text["hardest_station"][j, i] = metrics.pop("hardest_station")
+            for key, values in self.per_part.items():
+                values[j, i] = metrics.pop(key)
         for key, value in metrics.items():
             if key not in self.scalars:
                 self.scalars[key] = np.full((len(self.directions), self.speeds.size), np.nan)
@@ -243,7 +258,12 @@ class _Store:
         self.strobe[j, i, :, : self.n_dof] = strobe
         if "spectra" in self.keep:
             spp = cfg.solver.samples_per_period
-            for part, cols in (("rotor", (0, 1)), ("stator", (2, 3))):
+            if self.general:
+                motion = st.node_motion(self.system, record)
+                z = (motion["displacement_x"] + 1j * motion["displacement_y"]).T
+                coeff = full_spectrum_lines(z, spp)[1]
+                self.spectra["node"][j, i] = np.abs(coeff[:, self.order_mask])
+            for part, cols in () if self.general else (("rotor", (0, 1)), ("stator", (2, 3))):
                 coeff = full_spectrum_lines(record[:, cols[0]] + 1j * record[:, cols[1]], spp)[1]
                 self.spectra[part][j, i] = np.abs(coeff[self.order_mask])
         if "orbits" in self.keep:
@@ -256,12 +276,16 @@ class _Store:
                 self.cfg, 1.0, 0.0, np.zeros((0, self.system.n_state)), ERROR_STATUS, False, system=self.system
             )
             del empty["regime"]
+            for key in ("hardest_station", *st.STATION_METRICS, *st.NODE_METRICS):
+                empty.pop(key, None)
             self.scalars = {key: np.full((len(self.directions), self.speeds.size), np.nan) for key in empty}
         self.text["regime"][j, i] = "failed"
         self.text["status"][j, i] = ERROR_STATUS
         self.text["message"][j, i] = f"{ERROR_STATUS}: {type(exc).__name__}: {exc}"
         self.floats["wall_time_s"][j, i] = wall
         for values in self.scalars.values():
+            values[j, i] = np.nan
+        for values in getattr(self, "per_part", {}).values():
             values[j, i] = np.nan
         self.final[j, i] = np.nan
 
@@ -284,7 +308,13 @@ class _Store:
             data[key] = (dims, values)
         for key, values in self.floats.items():
             data[key] = (dims, values)
-        for k, name in enumerate(STROBE_DOFS[: self.n_dof]):
+        for key, values in getattr(self, "per_part", {}).items():
+            units = st.FORCE_UNITS if "force" in key else st.TORQUE_UNITS if "torque" in key else LENGTH_UNITS
+            if key == "station_contact_fraction":
+                units = "1"
+            part = "station" if key in st.STATION_METRICS else "node"
+            data[key] = ((*dims, part), values, {"units": units, "long_name": st.TITLES[key]})
+        for k, name in enumerate(self.dof_names):
             data[f"strobe_{name}"] = (
                 (*dims, "strobe"),
                 self.strobe[..., k],
@@ -297,17 +327,20 @@ class _Store:
             "strobe": ("strobe", np.arange(self.strobe.shape[2])),
             "state": ("state", list(self.state_names)),
         }
+        if self.general:
+            coords["station"] = ("station", list(self.system.station_names), {"long_name": "contact station"})
+            coords["node"] = ("node", self.nodes, {"long_name": "named node"})
         if "spectra" in self.keep:
             for part, values in self.spectra.items():
                 data[f"{part}_spectrum"] = (
-                    (*dims, "order"),
+                    (*dims, *(("node",) if part == "node" else ()), "order"),
                     values,
                     {"units": LENGTH_UNITS, "long_name": "full-spectrum line amplitude"},
                 )
             coords["order"] = ("order", self.order, {"long_name": "omega/Omega (signed: forward > 0)"})
         if "orbits" in self.keep:
             data["orbit"] = ((*dims, "sample", "dof"), self.orbits, {"units": LENGTH_UNITS})
-            coords["dof"] = ("dof", list(STROBE_DOFS[: self.n_dof]))
+            coords["dof"] = ("dof", list(self.dof_names))
             spp = self.cfg.solver.samples_per_period
             coords["sample"] = (
                 "sample",

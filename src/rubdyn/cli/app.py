@@ -94,15 +94,24 @@ def _summary_table(ds, cfg) -> Table:
         rpm = speed_to_rpm(cfg, a["speed"])
         row("speed", a["speed"], f"{rpm:.6g} rpm ({a['speed'] * dim.omega_r:.6g} rad/s)")
         row("omega_r", 1.0, f"{dim.omega_r:.6g} rad/s ({rad_per_s_to_rpm(dim.omega_r):.6g} rpm)")
-    row("max |rotor|", a["rotor_max"], mm(a["rotor_max"]))
-    row("max |stator|", a["stator_max"], mm(a["stator_max"]))
-    row("max |wing|", a["wing_max"], mm(a["wing_max"]))
-    row("clearance h", cfg.contact.clearance, mm(cfg.contact.clearance))
-    row("contact fraction", a["contact_fraction"])
+    blank = [""] if dim is not None else []
+    general = "station" in ds.dims
+    if general:
+        for node, value in zip(ds.node.values, ds.node_max.values):
+            row(f"max |{node}|", float(value))
+        table.add_row("hardest-rubbing station", station_verdict(ds), *blank)
+        for k, station in enumerate(ds.station.values):
+            table.add_row(f"station {station}", station_line(ds, k), *blank)
+    else:
+        row("max |rotor|", a["rotor_max"], mm(a["rotor_max"]))
+        row("max |stator|", a["stator_max"], mm(a["stator_max"]))
+        row("max |wing|", a["wing_max"], mm(a["wing_max"]))
+        row("clearance h", cfg.contact.clearance, mm(cfg.contact.clearance))
+    row("contact fraction" + (" (any station)" if general else ""), a["contact_fraction"])
     force = None
     if dim is not None and not math.isnan(a["normal_force_max"]):
         force = f"{a['normal_force_max'] * dim.rotor_stiffness * 1e-3:.6g} N"
-    row("max normal force", a["normal_force_max"], force)
+    row("max normal force" + (" (all stations)" if general else ""), a["normal_force_max"], force)
     table.add_row("status", a["status"], *([""] if dim is not None else []))
     table.add_row("regime", a["regime"], *([""] if dim is not None else []))
     if math.isfinite(a["lyapunov"]):
@@ -123,12 +132,71 @@ def _summary_table(ds, cfg) -> Table:
             steady = f"NOT converged to a periodic orbit of <= 6 T (residual {a['steady_residual']:.1e})"
         table.add_row("steady state", steady, *([""] if dim is not None else []))
     table.add_row("transient", f"{a['transient_periods_used']} periods", *([""] if dim is not None else []))
-    blank = [""] if dim is not None else []
     table.add_row("steps", f"{a['n_steps']} (+{a['n_rejected']} rejected)", *blank)
     table.add_row("contact switches", str(a["n_events"]), *blank)
     table.add_row("f evaluations", str(a["n_rhs"]), *blank)
     table.add_row("wall time", f"{a['wall_time_s']:.3f} s", *([""] if dim is not None else []))
     return table
+
+
+def station_line(ds, k: int, *, extra: tuple[int, ...] = ()) -> str:
+    """The numbers of station ``k`` of a general system's time response: gap, contact, normal force, rub torque.
+
+    ``extra`` indexes the dimensions before ``station`` (a sweep's direction and speed).
+    """
+    at = (*extra, k)
+    return (
+        f"max |d| {_fmt(float(ds.station_gap_max.values[at]))}, "
+        f"contact {_fmt(float(ds.station_contact_fraction.values[at]))}, "
+        f"max normal force {_fmt(float(ds.station_normal_force_max.values[at]))}, "
+        f"max rub torque {_fmt(float(ds.station_rub_torque_max.values[at]))}"
+    )
+
+
+def station_verdict(ds) -> str:
+    """Which station of a general system's time response rubs hardest (largest max normal force), or none."""
+    name = str(ds.attrs.get("hardest_station", ""))
+    if not name:
+        return "none (no steady window)"
+    force = float(ds.station_normal_force_max.sel(station=name))
+    if not force > 0.0:
+        return f"none (no station touches; the rotor summary is of {name}, the first)"
+    return f"{name} (max normal force {_fmt(force)}; the regime and whirl are its rotor's)"
+
+
+def sweep_station_lines(ds) -> list[str]:
+    """Per direction of a general system's sweep: the station that rubs hardest over the sweep, then every station.
+
+    Hardest: the largest max normal force at any speed (docs/theory.md §14);
+    each station's line gives its own largest force, at which speed, and the
+    speeds where it touches.
+    """
+    import numpy as np
+
+    lines = []
+    for j, d in enumerate(ds.direction.values):
+        force = ds.station_normal_force_max.values[j]  # speed x station
+        share = np.nan_to_num(ds.station_contact_fraction.values[j])
+        parts = []
+        peaks = np.full(force.shape[1], -np.inf)
+        for k, station in enumerate(ds.station.values):
+            col = force[:, k]
+            if not np.isfinite(col).any() or not np.nanmax(col) > 0.0:
+                parts.append(f"{station} does not touch")
+                continue
+            i = int(np.nanargmax(col))
+            peaks[k] = col[i]
+            touching = ds.speed.values[share[:, k] > 0]
+            parts.append(
+                f"{station} max normal force {_fmt(float(col[i]))} at {ds.speed.values[i]:.4g}, "
+                f"touches {touching.min():.4g}-{touching.max():.4g}"
+            )
+        if np.isfinite(peaks).any():
+            hardest = str(ds.station.values[int(np.argmax(peaks))])
+        else:
+            hardest = "none (no station touches)"
+        lines.append(f"{d}: hardest-rubbing station {hardest}; " + "; ".join(parts))
+    return lines
 
 
 def _normalised_line(cfg) -> str:
@@ -447,6 +515,9 @@ def sweep(
         names, counts = np.unique(sel.regime.values, return_counts=True)
         table.add_row(str(d), peak, rng, ", ".join(f"{n} {c}" for n, c in zip(names, counts)))
     out.print(table)
+    if "station" in ds.dims:
+        for line in sweep_station_lines(ds):
+            out.print(line, highlight=False, soft_wrap=True)
     if strongest:
         out.print("largest Lyapunov exponent: " + "; ".join(strongest), highlight=False, soft_wrap=True)
     failed = int(np.isin(ds.regime.values, ("failed",)).sum())

@@ -148,7 +148,10 @@ def ramp(
         ds = run(cfg, prof, dt=dt, settle=settle, progress=lambda f: progress.update(task, completed=round(1000 * f)))
     wf = env = None
     no_waterfall = None
-    if ds.sizes["time"] > 1 and np.ptp(ds.speed.values) > 0:
+    general = "station" in ds.dims
+    if general:
+        no_waterfall = "no waterfall or envelope: they are of the built-in rotor and stator, not yet of named nodes"
+    elif ds.sizes["time"] > 1 and np.ptp(ds.speed.values) > 0:
         env = envelope(ds, bins=bins)
         try:
             wf = waterfall(ds, "rotor", window=window, max_frequency=MAX_ORDER * float(ds.speed.max()))
@@ -169,7 +172,11 @@ def ramp(
     seconds = f" ({ds.time.values[-1] / dim.omega_r:.4g} s)" if dim is not None else ""
     summary.add_row("duration", f"{ds.time.values[-1]:.6g} of {a['ramp_duration']:.6g}{seconds}")
     summary.add_row("samples", f"{ds.sizes['time']} (dt {a['sample_step']:.4g})")
-    summary.add_row("max |rotor|", f"{float(abs(ds.rotor_x + 1j * ds.rotor_y).max()):.5g}")
+    if general:
+        for line in ramp_station_rows(ds):
+            summary.add_row(*line)
+    else:
+        summary.add_row("max |rotor|", f"{float(abs(ds.rotor_x + 1j * ds.rotor_y).max()):.5g}")
     if env is not None:
         k = int(np.nanargmax(env.rotor_max.values))
         at = float(env.speed[k])
@@ -177,8 +184,9 @@ def ramp(
             "at speed",
             f"{at:.4g}" + (f" ({speed_to_rpm(cfg, at):.5g} rpm)" if dim is not None else ""),
         )
-    summary.add_row("contact fraction", f"{float(ds.contact.mean()):.3g}")
-    summary.add_row("max normal force", f"{float(ds.normal_force.max()):.5g}")
+    if not general:
+        summary.add_row("contact fraction", f"{float(ds.contact.mean()):.3g}")
+        summary.add_row("max normal force", f"{float(ds.normal_force.max()):.5g}")
     summary.add_row("steps", f"{a['n_steps']} (+{a['n_rejected']} rejected), {a['n_events']} contact switches")
     summary.add_row("wall time", f"{a['wall_time_s']:.2f} s")
     out.print(summary)
@@ -198,3 +206,30 @@ def ramp(
         out.print(f"wrote {envelope_plot}")
     if a["status"] != "ok":
         raise typer.Exit(EXIT_ENDED_EARLY)
+
+
+def ramp_station_rows(ds) -> list[tuple[str, str]]:
+    """Summary rows of a general system's ramp: every node's max amplitude, the hardest-rubbing station, each station.
+
+    Hardest: the largest normal force over the ramp (docs/theory.md §14).
+    """
+    import numpy as np
+
+    rows = []
+    amplitude = np.hypot(ds.displacement_x.values, ds.displacement_y.values)  # time x node
+    for k, node in enumerate(ds.node.values):
+        rows.append((f"max |{node}|", f"{float(np.nanmax(amplitude[:, k], initial=0.0)):.5g}"))
+    force = ds.normal_force.values  # time x station
+    peak = np.nanmax(force, axis=0, initial=0.0)
+    share = ds.contact.values.mean(axis=0) if ds.sizes["time"] else np.zeros(ds.sizes["station"])
+    if (peak > 0.0).any():
+        k = int(np.argmax(peak))
+        at = float(ds.speed.values[int(np.nanargmax(force[:, k]))])
+        rows.append(
+            ("hardest-rubbing station", f"{ds.station.values[k]} (max normal force {peak[k]:.5g} at speed {at:.4g})")
+        )
+    else:
+        rows.append(("hardest-rubbing station", "none (no station touches)"))
+    for k, station in enumerate(ds.station.values):
+        rows.append((f"station {station}", f"contact fraction {share[k]:.3g}, max normal force {peak[k]:.5g}"))
+    return rows

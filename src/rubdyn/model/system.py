@@ -25,7 +25,7 @@ parameter vector is `rubdyn.model.parameters`, the shaft's speed profile
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numba as nb
@@ -104,6 +104,9 @@ class System:
     steady_projection: np.ndarray
     names: tuple[str, ...] = DOF_NAMES
     station_names: tuple[str, ...] = ("contact",)
+    #: node name -> ``2 x n`` matrix of its ``(x, y)`` displacement from ``q`` (`rubdyn.model.assembly.Assembly`);
+    #: empty: the nodes are read from the DOF names (`rubdyn.post.stations.node_maps`)
+    node_maps: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def par(self) -> np.ndarray:
@@ -351,6 +354,7 @@ def from_assembly(formulation: str, assembly: Assembly, steady_projection: np.nd
         stations=np.ascontiguousarray(rows),
         names=tuple(assembly.dof_names),
         station_names=tuple(st.name for st in assembly.stations),
+        node_maps=dict(assembly.node_maps),
     )
 
 

@@ -63,14 +63,40 @@ def _exponent_panel(ax, ds: xr.Dataset) -> None:
     ax.grid(True, lw=0.3)
 
 
+#: the rows of a general system's sweep figure: one line per station (docs/theory.md §14)
+STATION_ROWS = (
+    ("station_gap_max", "max |d|"),
+    ("station_normal_force_max", "max normal force"),
+    ("station_contact_fraction", "contact fraction"),
+)
+STATION_MARKERS = ("o", "s", "^", "v", "D", "P", "X", "*")
+
+
+def _curves(ds: xr.Dataset, name: str, j: int) -> list[tuple[np.ndarray, str, dict]]:
+    """``(values, label suffix, extra style)`` of the lines of row ``name`` for direction ``j``: one per station."""
+    if "station" not in ds[name].dims:
+        return [(ds[name].values[j], "", {})]
+    return [
+        (ds[name].values[j, :, k], f", {station}", {"marker": STATION_MARKERS[k % len(STATION_MARKERS)]})
+        for k, station in enumerate(ds.station.values)
+    ]
+
+
 def sweep_figure(ds: xr.Dataset):
-    """Amplitude-speed curves of a sweep (up, down, cold), contact fraction and regime strip."""
+    """Amplitude-speed curves of a sweep (up, down, cold), contact fraction and regime strip.
+
+    For a general system (a ``station`` dimension) the rows are the gap,
+    normal force and contact fraction of every station, one line each.
+    """
     plt = pyplot()
-    has_wing = bool(np.isfinite(ds.wing_max.values).any())
-    rows = [("rotor_max", "max |rotor|"), ("stator_max", "max |stator|")]
-    if has_wing:
-        rows.append(("wing_max", "max |wing|"))
-    rows.append(("contact_fraction", "contact fraction"))
+    if "station" in ds.dims:
+        rows = list(STATION_ROWS)
+    else:
+        has_wing = bool(np.isfinite(ds.wing_max.values).any())
+        rows = [("rotor_max", "max |rotor|"), ("stator_max", "max |stator|")]
+        if has_wing:
+            rows.append(("wing_max", "max |wing|"))
+        rows.append(("contact_fraction", "contact fraction"))
     if "lyapunov" in ds and np.isfinite(ds.lyapunov.values).any():
         rows.append(("lyapunov", "largest Lyapunov exponent"))
     heights = [3] * len(rows) + [0.6]
@@ -88,8 +114,10 @@ def sweep_figure(ds: xr.Dataset):
             _exponent_panel(ax, ds)
             continue
         for j, direction in enumerate(ds.direction.values):
-            style = DIRECTION_STYLE[str(direction)]
-            ax.plot(ds.speed.values, ds[name].values[j], **style, lw=1.2, ms=3)
+            for values, suffix, extra in _curves(ds, name, j):
+                style = {**DIRECTION_STYLE[str(direction)], **extra}
+                style["label"] += suffix
+                ax.plot(ds.speed.values, values, **style, lw=1.2, ms=3)
             bad = np.isin(ds.regime.values[j], ("runaway", "failed"))
             if bad.any():
                 ax.plot(
@@ -100,7 +128,12 @@ def sweep_figure(ds: xr.Dataset):
                     ms=5,
                     label="runaway / failed" if j == 0 else None,
                 )
-        ax.set_ylabel(f"{label} {DIMENSIONLESS}" if name == "contact_fraction" else f"{label} [{unit}]")
+        if name.endswith("contact_fraction"):
+            ax.set_ylabel(f"{label} {DIMENSIONLESS}")
+        elif "force" in name:
+            ax.set_ylabel(f"{label} [{ds[name].attrs.get('units', '')}]")
+        else:
+            ax.set_ylabel(f"{label} [{unit}]")
         ax.grid(True, lw=0.3)
     axes[0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     axes[0].set_title(f"{ds.attrs['formulation']}: speed sweep ({ds.attrs.get('directions', '')})")

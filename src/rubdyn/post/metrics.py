@@ -11,7 +11,9 @@ import math
 import numpy as np
 
 from rubdyn.config.schema import Config
+from rubdyn.model.parameters import P_ERX, P_ERY
 from rubdyn.model.system import System, build, contact_record
+from rubdyn.post import stations as st
 from rubdyn.post.regimes import classify
 from rubdyn.post.spectrum import full_spectrum_lines
 
@@ -72,18 +74,30 @@ def window_metrics(
         "zero_one",
     ]
     keys += [f"line{k + 1}_{what}" for k in range(N_LINES) for what in ("frequency", "amplitude")]
+    system = system if system is not None else build(cfg)
+    general = st.is_general(system)
     if status != "ok" or record.shape[0] == 0:
         out.update({k: math.nan for k in keys})
+        if general:
+            out.update(st.empty_metrics(system))
+            out["hardest_station"] = ""
         out["regime"] = classify(status, False, math.nan).regime
         return out
     time = t0 + np.arange(record.shape[0]) * (2.0 * math.pi / speed) / spp
-    rr = record[:, 0] + 1j * record[:, 1]
-    rs = record[:, 2] + 1j * record[:, 3]
-    vr = record[:, n] + 1j * record[:, n + 1]
-    w = record[:, 4] if n > 4 else np.zeros(record.shape[0])
-    system = system if system is not None else build(cfg)
     if contact is None:
         contact = contact_record(system, speed, time, record)
+    rx, ry, sx, sy = 0, 1, 2, 3
+    if general:
+        per_station = st.station_metrics(system, contact)
+        hardest = st.hardest_station(per_station["station_normal_force_max"], per_station["station_contact_fraction"])
+        rx, ry, sx, sy = st.station_dofs(system, hardest)
+        out.update(per_station)
+        out.update(st.node_amplitudes(system, record))
+        out["hardest_station"] = system.station_names[hardest]
+    rr = record[:, rx] + 1j * record[:, ry]
+    rs = record[:, sx] + 1j * record[:, sy]
+    vr = record[:, n + rx] + 1j * record[:, n + ry]
+    w = record[:, 4] if n > 4 and not general else np.zeros(record.shape[0])
 
     def amp(z: np.ndarray, name: str) -> None:
         a = np.abs(z)
@@ -93,7 +107,7 @@ def window_metrics(
     amp(rr, "rotor")
     amp(rs, "stator")
     amp(w, "wing")
-    if n <= 4:
+    if n <= 4 or general:
         out["wing_max"] = out["wing_rms"] = math.nan
     amp(rr - 1j * w, "rotor_rel")
     amp(rs - 1j * w, "stator_rel")
@@ -114,19 +128,16 @@ def window_metrics(
     strobe = record[::spp]
     lam, lam_spread, section = lyapunov if lyapunov is not None else (math.nan, math.nan, None)
     if section is not None and section.shape[0]:
-        wing = section[:, 4] if n > 4 else 0.0
-        section = np.column_stack([section[:, 0], section[:, 1] - wing])  # rotor relative to the wing
-    verdict = classify(
-        status,
-        converged,
-        out["contact_fraction"],
-        strobe,
-        rr - 1j * w,
-        lam,
-        lam_spread,
-        section,
-        forced=bool(np.any(system.frc)) or cfg.rotor.eps_r != 0,  # an unbalance, or an offset that turns
-    )
+        wing = section[:, 4] if n > 4 and not general else 0.0
+        section = np.column_stack([section[:, rx], section[:, ry] - wing])  # rotor relative to the wing
+    if general:
+        # the regime of the hardest-rubbing station; an unbalance or a turning offset at any station forces
+        touching = float(out["station_contact_fraction"][hardest])
+        forced = bool(np.any(system.frc)) or bool(np.any(system.stations[:, [P_ERX, P_ERY]]))
+    else:
+        touching = out["contact_fraction"]
+        forced = bool(np.any(system.frc)) or cfg.rotor.eps_r != 0  # an unbalance, or an offset that turns
+    verdict = classify(status, converged, touching, strobe, rr - 1j * w, lam, lam_spread, section, forced=forced)
     out["regime"] = verdict.regime
     out["section_spread"] = verdict.section_spread
     out["spectral_spread"] = verdict.spectral_spread
