@@ -108,6 +108,29 @@ def test_simulate_gives_displacement_and_velocity_per_node_mount_points_included
     np.testing.assert_allclose(ds.velocity_x.values[:, p], ds[f"{parent}_vx"].values, rtol=0, atol=1e-15)
 
 
+def test_stations_carry_their_nodes_clearance_and_radius(runs):
+    ds = runs[FAN_HARDEST]
+    for name, st in TWO_STATIONS["stations"].items():
+        sel = ds.sel(station=name)
+        assert (sel.rotor_node.item(), sel.static_node.item()) == (st["rotor"], st["static"])
+        assert (float(sel.clearance), float(sel.radius)) == (st["clearance"], st["radius"])
+
+
+def test_full_spectrum_per_node(runs):
+    from rubdyn.post.spectrum import spectrum
+
+    ds = runs[SEAL_HARDEST]
+    spec = spectrum(ds)
+    assert spec.amplitude.dims == ("node", "frequency")
+    assert tuple(spec.node.values) == NODE_NAMES
+    for node in NODE_NAMES:
+        x, y = node_xy(ds, node)
+        coeff = np.fft.fft(x + 1j * y) / x.size
+        # the forward line at the speed: order 1, bin R of a window of R periods
+        line = spec.amplitude.sel(node=node).values[np.isclose(spec.order.values, 1.0)]
+        assert line == pytest.approx(abs(coeff[ds.attrs["record_periods"]]), rel=1e-12)
+
+
 def test_the_summary_describes_the_station_that_rubs_hardest(runs):
     for speed, ds in runs.items():
         force = [expected_station(ds, n)["normal_force"].max() for n in STATION_NAMES]
@@ -208,12 +231,14 @@ def test_study_stores_the_task_variables_per_station(two_stations, tmp_path):
     assert (again["skipped"], again["run"], again["repaired"]) == (1, 0, 0)
 
 
-def test_cli_simulate_names_the_hardest_station(two_stations, cli, tmp_path):
+def test_cli_simulate_names_the_hardest_station_and_draws_its_figures(two_stations, cli, tmp_path):
     cfg, _ = two_stations
     path = tmp_path / "two.toml"
     path.write_text(cfg.to_toml())
-    result = cli("simulate", path, "--speed", SEAL_HARDEST, env=WIDE)
+    plots = [tmp_path / "orbit.png", tmp_path / "spectrum.png"]
+    result = cli("simulate", path, "--speed", SEAL_HARDEST, "--plot", plots[0], "--spectrum-plot", plots[1], env=WIDE)
     assert result.returncode == 0, result.stderr
+    assert all(p.stat().st_size > 0 for p in plots)
     line = next(line for line in result.stdout.splitlines() if "hardest-rubbing station" in line)
     assert "seal (max normal force" in line
     for name in STATION_NAMES:
@@ -226,8 +251,10 @@ def test_cli_sweep_and_ramp_name_the_hardest_station(two_stations, cli, tmp_path
     cfg, _ = two_stations
     path = tmp_path / "two.toml"
     path.write_text(cfg.to_toml())
-    result = cli("sweep", path, "--start", SEAL_HARDEST, "--stop", SEAL_HARDEST, "--step", 0.1, "--direction", "up")
+    speeds = ("--start", FAN_HARDEST, "--stop", SEAL_HARDEST, "--step", 0.2, "--direction", "up")
+    result = cli("sweep", path, *speeds, "--spectrum-plot", tmp_path / "map.png")
     assert result.returncode == 0, result.stderr
+    assert (tmp_path / "map.png").stat().st_size > 0  # the map of the hardest station's rotor node
     assert "up: hardest-rubbing station seal; fan_tip max normal force" in result.stdout
     assert "seal max normal force" in result.stdout
     args = ("--profile", "linear", "--start", 1.12, "--stop", 1.08, "--rate", 0.005, "--no-settle")

@@ -266,7 +266,7 @@ def time_response_dataset(
 def general_coords(system: model.System) -> dict[str, tuple]:
     """The ``station`` and ``node`` coordinates of a general system's results (docs/theory.md §14)."""
     return {
-        "station": ("station", list(system.station_names), {"long_name": "contact station"}),
+        **stations.station_coords(system),
         "node": ("node", list(stations.node_maps(system)), {"long_name": "named node"}),
     }
 

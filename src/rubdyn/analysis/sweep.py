@@ -328,7 +328,7 @@ class _Store:
             "state": ("state", list(self.state_names)),
         }
         if self.general:
-            coords["station"] = ("station", list(self.system.station_names), {"long_name": "contact station"})
+            coords.update(st.station_coords(self.system))
             coords["node"] = ("node", self.nodes, {"long_name": "named node"})
         if "spectra" in self.keep:
             for part, values in self.spectra.items():

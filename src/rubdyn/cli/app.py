@@ -164,6 +164,15 @@ def station_verdict(ds) -> str:
     return f"{name} (max normal force {_fmt(force)}; the regime and whirl are its rotor's)"
 
 
+def hardest_rotor_node(ds) -> str:
+    """The rotor node of the station of a general system's sweep that rubs hardest over it (else the first)."""
+    import numpy as np
+
+    force = np.nan_to_num(ds.station_normal_force_max.values, nan=0.0)
+    peak = force.reshape(-1, force.shape[-1]).max(axis=0)
+    return str(ds.rotor_node.values[int(np.argmax(peak))])
+
+
 def sweep_station_lines(ds) -> list[str]:
     """Per direction of a general system's sweep: the station that rubs hardest over the sweep, then every station.
 
@@ -533,7 +542,8 @@ def sweep(
         save_figure(sweep_figure(ds), plot)
         out.print(f"wrote {plot}")
     if spectrum_plot is not None:
-        save_figure(spectrum_map_figure({cfg.formulation: ds}, "rotor", str(ds.direction.values[0])), spectrum_plot)
+        part = hardest_rotor_node(ds) if "station" in ds.dims else "rotor"
+        save_figure(spectrum_map_figure({cfg.formulation: ds}, part, str(ds.direction.values[0])), spectrum_plot)
         out.print(f"wrote {spectrum_plot}")
     if out_path is None and plot is None and spectrum_plot is None:
         err.print("nothing saved: give --out FILE.nc and/or --plot FILE.png to keep the results", highlight=False)

@@ -17,6 +17,8 @@ def orbit_figure(ds: xr.Dataset):
     the origin; contact is where the orbit leaves the circle. Phase-0 points
     (stroboscopic map) are black dots on both.
     """
+    if "station" in ds.dims:
+        return station_orbit_figure(ds)
     plt = pyplot()
     from rubdyn.io import config_from_dataset
 
@@ -71,6 +73,50 @@ def orbit_figure(ds: xr.Dataset):
         ax.set_ylabel(f"y [{unit}]")
         ax.grid(True, lw=0.3)
         # below the axes: a legend inside would cover the clearance circle or the orbit
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize=8, ncol=2, frameon=False)
+    return fig
+
+
+def station_orbit_figure(ds: xr.Dataset):
+    """Orbits of a general system's time response (docs/theory.md §14): every node, then every station's gap.
+
+    The first panel holds the absolute orbit of each named node; then one
+    panel per contact station with its gap ``d`` (eq. 1) and its clearance
+    circle ``|d| = h``. Phase-0 points are black dots.
+    """
+    plt = pyplot()
+    unit = ds.attrs.get("length_unit", "h-units")
+    n_panels = 1 + ds.sizes["station"]
+    fig, axes = plt.subplots(1, n_panels, figsize=(4.6 * n_panels, 5.4), constrained_layout=True, squeeze=False)
+    axes = axes[0]
+    fig.suptitle(f"{ds.attrs['formulation']}  Omega/omega_r = {ds.attrs['speed']:.4g}  ({ds.attrs['status']})")
+    if ds.sizes["time"] == 0:
+        for ax in axes:
+            ax.text(0.5, 0.5, ds.attrs.get("message", "no steady window"), ha="center", va="center", wrap=True)
+            ax.set_axis_off()
+        return fig
+    p0 = ds.phase0.values.astype(bool)
+    circle = np.exp(1j * np.linspace(0.0, 2.0 * np.pi, 361))
+    ax = axes[0]
+    for node in ds.node.values:
+        z = ds.displacement_x.sel(node=node).values + 1j * ds.displacement_y.sel(node=node).values
+        ax.plot(z.real, z.imag, lw=1, label=str(node))
+        ax.plot(z[p0].real, z[p0].imag, "o", color=PHASE0, ms=3)
+    ax.set_title("absolute orbits of the nodes")
+    for ax, station in zip(axes[1:], ds.station.values):
+        sel = ds.sel(station=station)
+        h = float(sel.clearance)
+        d = sel.gap_x.values + 1j * sel.gap_y.values
+        ax.plot((h * circle).real, (h * circle).imag, color="0.6", ls="--", lw=1, label=f"clearance h = {h:g}")
+        ax.plot(d.real, d.imag, color=ROTOR, lw=1, label=f"gap d, {sel.rotor_node.item()} - {sel.static_node.item()}")
+        ax.plot(d[p0].real, d[p0].imag, "o", color=PHASE0, ms=3, label="phase 0")
+        share = 100 * float(sel.contact.mean())
+        ax.set_title(f"station {station} (contact {share:.1f} % of the time)")
+    for ax in axes:
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel(f"x [{unit}]")
+        ax.set_ylabel(f"y [{unit}]")
+        ax.grid(True, lw=0.3)
         ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize=8, ncol=2, frameon=False)
     return fig
 

@@ -9,18 +9,22 @@ from rubdyn.plots.style import DIMENSIONLESS, ROTOR, SPEED_LABEL, STATOR, cell_e
 
 
 def spectrum_figure(spec: xr.Dataset, harmonics: int = 5):
-    """Full spectrum at one speed: rotor blue, stator green; integer harmonics of Omega dashed."""
+    """Full spectrum at one speed: rotor blue, stator green (or one line per node); integer harmonics of Omega dashed."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(9, 4.2), constrained_layout=True)
     speed = float(spec.attrs["speed"])
     for part, colour in (("rotor", ROTOR), ("stator", STATOR)):
         if f"{part}_db" in spec:
             ax.plot(spec.frequency.values, spec[f"{part}_db"].values, color=colour, lw=1, label=part)
+    if "node" in spec.dims:  # a general system: one line per named node
+        for node in spec.node.values:
+            ax.plot(spec.frequency.values, spec.db.sel(node=node).values, lw=1, label=str(node))
     for k in range(-harmonics, harmonics + 1):
         if k:
             ax.axvline(k * speed, color="0.5", ls="--", lw=0.6)
     ax.set_xlim(-harmonics * speed * 1.05, harmonics * speed * 1.05)
-    finite = np.concatenate([spec[f"{p}_db"].values for p in ("rotor", "stator") if f"{p}_db" in spec])
+    names = ("rotor_db", "stator_db", "db")
+    finite = np.concatenate([spec[name].values.ravel() for name in names if name in spec])
     top = np.nanmax(finite)
     ax.set_ylim(top - 120, top + 10)
     ax.set_xlabel(f"whirl frequency omega/omega_r (backward < 0 < forward) {DIMENSIONLESS}")
@@ -39,14 +43,23 @@ def spectrum_map_axes(
     max_frequency: float | None = None,
     dynamic_range: float = 100.0,
 ):
-    """Draw one full-spectrum map (speed across, signed whirl frequency up, dB colour) on ``ax``."""
+    """Draw one full-spectrum map (speed across, signed whirl frequency up, dB colour) on ``ax``.
+
+    ``part``: ``rotor`` or ``stator``, or for a general system's sweep a named node.
+    """
     from rubdyn.post.spectrum import to_db
 
-    if f"{part}_spectrum" not in ds:
+    if "node_spectrum" in ds:
+        if part not in ds.node.values:
+            raise ValueError(f"no node {part!r} in this sweep; its nodes: {', '.join(map(str, ds.node.values))}")
+        values = ds.node_spectrum.sel(direction=direction, node=part).values
+    elif f"{part}_spectrum" in ds:
+        values = ds.sel(direction=direction)[f"{part}_spectrum"].values
+    else:
         raise ValueError("this sweep has no spectra: run it with --keep spectra")
     speeds = ds.speed.values
     S, O = np.meshgrid(cell_edges(speeds), cell_edges(ds.order.values), indexing="ij")
-    db = to_db(ds.sel(direction=direction)[f"{part}_spectrum"].values.astype(float))
+    db = to_db(values.astype(float))
     top = np.nanmax(db)
     mesh = ax.pcolormesh(
         S, S * O, db, shading="flat", vmin=top - dynamic_range, vmax=top, cmap="viridis", rasterized=True

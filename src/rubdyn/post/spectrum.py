@@ -38,21 +38,32 @@ def full_spectrum_lines(z: np.ndarray, samples_per_period: int) -> tuple[np.ndar
     return order, coeff
 
 
-def spectrum(
-    ds: xr.Dataset, parts: tuple[str, ...] = ("rotor", "stator"), max_order: float | None = None
-) -> xr.Dataset:
+def spectrum(ds: xr.Dataset, parts: tuple[str, ...] | None = None, max_order: float | None = None) -> xr.Dataset:
     """Full spectra of a time-response Dataset (`rubdyn.simulate`), one per part.
 
     Returns a Dataset on ``frequency`` (``omega/omega_r``, signed) with
     ``{part}_amplitude`` and ``{part}_db`` for each part (``rotor``, ``stator``,
-    and ``wing`` for the vertical wing motion, which is a real signal and so
-    has a symmetric spectrum). ``max_order`` keeps ``|omega| <= max_order Omega``.
+    the default, and ``wing`` for the vertical wing motion, which is a real
+    signal and so has a symmetric spectrum). The time response of a general
+    system (a ``node`` dimension, docs/theory.md §14) gives ``amplitude`` and
+    ``db`` on ``(node, frequency)`` instead, one spectrum per named node
+    (``parts``: which nodes, default all). ``max_order`` keeps
+    ``|omega| <= max_order Omega``.
     """
     speed = float(ds.attrs["speed"])
     spp = int(ds.attrs["samples_per_period"])
     data = {}
     order = None
-    for part in parts:
+    if "node" in ds.dims:
+        nodes = list(ds.node.values) if parts is None else list(parts)
+        motion = ds.sel(node=nodes)
+        z = (motion.displacement_x + 1j * motion.displacement_y).transpose("node", "time").values
+        order, coeff = full_spectrum_lines(z, spp)
+        amp = np.abs(coeff)
+        data["amplitude"] = (("node", "frequency"), amp, {"units": ds.displacement_x.attrs.get("units", "")})
+        data["db"] = (("node", "frequency"), to_db(amp), {"units": "dB re 1 length unit"})
+        parts = ()
+    for part in ("rotor", "stator") if parts is None else parts:
         if part == "wing":
             z = ds.wing_y.values.astype(complex)
         else:
@@ -65,16 +76,16 @@ def spectrum(
             {"units": ds[f"{part}_x" if part != "wing" else "wing_y"].attrs.get("units", "")},
         )
         data[f"{part}_db"] = ("frequency", to_db(amp), {"units": "dB re 1 length unit"})
-    out = xr.Dataset(
-        data,
-        coords={
-            "frequency": (
-                "frequency",
-                order * speed,
-                {"units": "omega_r", "long_name": "signed whirl frequency (forward > 0)"},
-            )
-        },
-    )
+    coords = {
+        "frequency": (
+            "frequency",
+            order * speed,
+            {"units": "omega_r", "long_name": "signed whirl frequency (forward > 0)"},
+        )
+    }
+    if "node" in ds.dims:
+        coords["node"] = ("node", nodes)
+    out = xr.Dataset(data, coords=coords)
     out = out.assign_coords(order=("frequency", order, {"long_name": "omega/Omega"}))
     if max_order is not None:
         out = out.isel(frequency=np.abs(order) <= max_order + 1e-12)

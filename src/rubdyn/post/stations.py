@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rubdyn.model.parameters import P_RADIUS, P_RX, P_RY, P_SX, P_SY
+from rubdyn.model.parameters import P_H, P_RADIUS, P_RX, P_RY, P_SX, P_SY
 from rubdyn.model.system import System
 
 GENERAL = "general"
@@ -147,3 +147,24 @@ def station_dofs(system: System, k: int) -> tuple[int, int, int, int]:
     """The indices in ``q`` of station ``k``'s rotor node ``x, y`` and static node ``x, y``."""
     row = system.stations[k]
     return int(row[P_RX]), int(row[P_RY]), int(row[P_SX]), int(row[P_SY])
+
+
+def _node_at(maps: dict[str, np.ndarray], x: int, y: int) -> str:
+    """The node whose displacement is exactly ``(q[x], q[y])``: the node of a station's DOF pair."""
+    for name, m in maps.items():
+        if m[0, x] == 1.0 and m[1, y] == 1.0 and np.count_nonzero(m) == 2:
+            return name
+    return ""
+
+
+def station_coords(system: System) -> dict[str, tuple]:
+    """The ``station`` coordinate of a general system with each station's nodes, clearance and radius."""
+    maps = node_maps(system)
+    dofs = [station_dofs(system, k) for k in range(system.n_stations)]
+    return {
+        "station": ("station", list(system.station_names), {"long_name": "contact station"}),
+        "rotor_node": ("station", [_node_at(maps, rx, ry) for rx, ry, _, _ in dofs]),
+        "static_node": ("station", [_node_at(maps, sx, sy) for _, _, sx, sy in dofs]),
+        "clearance": ("station", system.stations[:, P_H].copy(), {"long_name": "clearance h"}),
+        "radius": ("station", system.stations[:, P_RADIUS].copy(), {"long_name": "rotor radius R"}),
+    }
