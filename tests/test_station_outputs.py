@@ -207,6 +207,16 @@ def test_ramp_reports_every_station_and_node(two_stations):
         np.testing.assert_allclose(ds.normal_force.values[:, k], want["normal_force"], rtol=1e-12, atol=1e-14)
     x, _ = node_xy(ds, "pylon")
     np.testing.assert_allclose(ds.displacement_x.sel(node="pylon").values, x, rtol=0, atol=1e-15)
+    # the waterfall of a named node is that of its displacement x + i y
+    from rubdyn.post.waterfall import waterfall
+
+    view = xr.Dataset(
+        {"rotor_x": ("time", ds.fan_x.values), "rotor_y": ("time", ds.fan_y.values), "speed": ds.speed},
+        coords={"time": ds.time},
+    )
+    np.testing.assert_array_equal(
+        waterfall(ds, "fan", window=4.0).amplitude.values, waterfall(view, "rotor", window=4.0).amplitude.values
+    )
 
 
 def test_study_stores_the_task_variables_per_station(two_stations, tmp_path):
@@ -257,9 +267,10 @@ def test_cli_sweep_and_ramp_name_the_hardest_station(two_stations, cli, tmp_path
     assert (tmp_path / "map.png").stat().st_size > 0  # the map of the hardest station's rotor node
     assert "up: hardest-rubbing station seal; fan_tip max normal force" in result.stdout
     assert "seal max normal force" in result.stdout
-    args = ("--profile", "linear", "--start", 1.12, "--stop", 1.08, "--rate", 0.005, "--no-settle")
-    result = cli("ramp", path, *args, env=WIDE)
+    args = ("--profile", "linear", "--start", 1.15, "--stop", 1.05, "--rate", 0.005, "--no-settle")
+    result = cli("ramp", path, *args, "--plot", tmp_path / "waterfall.png", env=WIDE)
     assert result.returncode == 0, result.stderr
+    assert (tmp_path / "waterfall.png").stat().st_size > 0  # of the hardest station's rotor node
     line = next(line for line in result.stdout.splitlines() if "hardest-rubbing station" in line)
     assert "seal (max normal force" in line
     assert "station fan_tip" in result.stdout and "station seal" in result.stdout

@@ -149,12 +149,12 @@ def ramp(
     wf = env = None
     no_waterfall = None
     general = "station" in ds.dims
-    if general:
-        no_waterfall = "no waterfall or envelope: they are of the built-in rotor and stator, not yet of named nodes"
-    elif ds.sizes["time"] > 1 and np.ptp(ds.speed.values) > 0:
-        env = envelope(ds, bins=bins)
+    if ds.sizes["time"] > 1 and np.ptp(ds.speed.values) > 0:
+        # a general system: the waterfall of the hardest-rubbing station's rotor node, no envelope yet
+        env = None if general else envelope(ds, bins=bins)
+        part = hardest_rotor_node(ds) if general else "rotor"
         try:
-            wf = waterfall(ds, "rotor", window=window, max_frequency=MAX_ORDER * float(ds.speed.max()))
+            wf = waterfall(ds, part, window=window, max_frequency=MAX_ORDER * float(ds.speed.max()))
         except ValueError as exc:
             if window is not None:
                 raise ConfigError(f"waterfall: {exc}") from None
@@ -194,6 +194,8 @@ def ramp(
         out.print(a["message"])
     if no_waterfall is not None:
         out.print(no_waterfall)
+    if general and envelope_plot is not None:
+        out.print("no speed envelope: it is of the built-in rotor, stator and wing, not yet of named nodes")
     if out_path is not None:
         groups = {name: part for name, part in (("waterfall", wf), ("envelope", env)) if part is not None}
         write_netcdf(ds.isel(time=slice(None, None, decimate)).assign_attrs(decimate=decimate), out_path, groups)
@@ -233,3 +235,11 @@ def ramp_station_rows(ds) -> list[tuple[str, str]]:
     for k, station in enumerate(ds.station.values):
         rows.append((f"station {station}", f"contact fraction {share[k]:.3g}, max normal force {peak[k]:.5g}"))
     return rows
+
+
+def hardest_rotor_node(ds) -> str:
+    """The rotor node of the station of a general system's ramp with the largest normal force (else the first)."""
+    import numpy as np
+
+    peak = np.nanmax(ds.normal_force.values, axis=0, initial=0.0)
+    return str(ds.rotor_node.values[int(np.argmax(peak))])

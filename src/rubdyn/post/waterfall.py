@@ -41,7 +41,18 @@ CHUNK_VALUES = 1 << 22
 DB_UNITS = "dB re 1 length unit"
 
 
-def _part_variables(part: str) -> tuple[str, ...]:
+def _is_node(ds: xr.Dataset, part: str) -> bool:
+    """Whether ``part`` is a named node of a general system's ramp (a ``node`` dimension, docs/theory.md §14)."""
+    return "node" in ds.dims and part in [str(v) for v in ds.node.values]
+
+
+def _part_variables(part: str, ds: xr.Dataset | None = None) -> tuple[str, ...]:
+    """The variables of ``part``: none of its own for a named node (``displacement_x/y`` on ``node``)."""
+    if ds is not None and "node" in ds.dims:
+        if _is_node(ds, part):
+            return ("displacement_x", "displacement_y")
+        nodes = ", ".join(map(str, ds.node.values))
+        raise ConfigError(f"part must be one of the nodes {nodes} of this general system, got {shown(part)}")
     if part not in PARTS:
         raise ConfigError(f"part must be one of {', '.join(PARTS)}, got {shown(part)}")
     return ("wing_y",) if part == "wing" else (f"{part}_x", f"{part}_y")
@@ -81,6 +92,9 @@ def _uniform_step(time: np.ndarray) -> float:
 
 def _signal(ds: xr.Dataset, part: str) -> tuple[np.ndarray, str]:
     """The signal of ``part`` (complex ``x + i y``, or the real ``wing_y``) and its units."""
+    if _is_node(ds, part):
+        node = ds.sel(node=part)
+        return node.displacement_x.values + 1j * node.displacement_y.values, ds.displacement_x.attrs.get("units", "")
     names = _part_variables(part)
     if part == "wing":
         return ds.wing_y.values.astype(complex), ds.wing_y.attrs.get("units", "")
@@ -119,7 +133,8 @@ def waterfall(
 
     ``part`` is ``rotor`` or ``stator`` (complex signal ``x + i y``, so
     positive frequencies are forward whirl and negative ones backward) or
-    ``wing`` (the real ``wing_y``, whose spectrum is symmetric). ``window`` is
+    ``wing`` (the real ``wing_y``, whose spectrum is symmetric); for a general
+    system's ramp, a named node (its ``displacement_x + i displacement_y``). ``window`` is
     the window duration in time units (``1/omega_r``), rounded to a whole
     number of samples; by default `default_window` (20 periods of the mean
     speed, at most a quarter of the record). Consecutive windows overlap by
@@ -149,8 +164,8 @@ def waterfall(
     amplitude, `rubdyn.post.spectrum.to_db`). The input's attributes are carried
     (provenance), with ``analysis = "waterfall"`` and the window settings.
     """
-    names = _part_variables(part)
-    _require(ds, (*names, "speed"), "waterfall")
+    names = _part_variables(part, ds)
+    _require(ds, ("speed",) if _is_node(ds, part) else (*names, "speed"), "waterfall")
     time = ds.time.values.astype(float)
     dt = _uniform_step(time)
     n = time.size
