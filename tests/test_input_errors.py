@@ -92,7 +92,7 @@ def test_huge_string_is_not_echoed(cli, tmp_path):
     path = tmp_path / "big.toml"
     path.write_text('formulation = "' + "x" * 10_000_000 + '"\n')
     code, _, stderr = cli("modes", path)
-    assert_one_line(code, stderr, "formulation", "'rotor-stator', 'paper' or 'coupled'", "...")
+    assert_one_line(code, stderr, "formulation", "'rotor-stator', 'paper', 'coupled' or 'general'", "...")
 
 
 def test_directory_as_config_says_directory(cli, tmp_path):

@@ -56,6 +56,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from rubdyn.analysis.sweep import check_workers, speed_grid, sweep
 from rubdyn.config.limits import MAX_STUDY_TASKS, check_study_size
 from rubdyn.config.schema import Config, _format_error, config_from_dict, read_toml
+from rubdyn.config.system import NAMED_TABLES
 from rubdyn.errors import ConfigError, RubdynError, shown
 from rubdyn.post.regimes import REGIMES
 
@@ -187,7 +188,19 @@ class StudySpec(_Strict):
 
 
 def _set(data: dict, dotted: str, value: float) -> None:
+    """Set the config value at the dotted path (``contact.clearance``; ``contact.fan_tip.clearance`` in a general config).
+
+    A named table of a general config (``[contact.NAME]``, ``[node.NAME]``, ...)
+    must exist: a misspelt name is an error, not a new table.
+    """
     parts = dotted.split(".")
+    if data.get("formulation") == "general" and len(parts) > 2 and parts[0] in NAMED_TABLES:
+        tables = data.get(parts[0])
+        if not isinstance(tables, dict) or parts[1] not in tables:
+            names = ", ".join(tables) if isinstance(tables, dict) else "none"
+            raise ConfigError(
+                f"parameter {shown(dotted)}: the config has no [{parts[0]}.{parts[1]}] ({parts[0]}: {names})"
+            )
     node = data
     for part in parts[:-1]:
         node = node.setdefault(part, {})

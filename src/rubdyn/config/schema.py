@@ -13,38 +13,49 @@ from __future__ import annotations
 
 import math
 import tomllib
+import typing
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import tomli_w
 from pydantic import (
-    AfterValidator,
     BaseModel,
     BeforeValidator,
-    ConfigDict,
+    Discriminator,
     Field,
+    Tag,
     ValidationError,
     model_validator,
 )
-from pydantic_core import PydanticCustomError
 
+from rubdyn.config.base import (
+    Complex2,
+    DampingFactors,
+    NonNegative,
+    Positive,
+    StiffnessFactors,
+    _Section,
+)
 from rubdyn.config.limits import LYAPUNOV_MIN_PERIODS, check_record_samples
+from rubdyn.config.system import (
+    BUILTIN_SECTIONS,
+    Loads,
+    Mode,
+    Name,
+    Node,
+    Spring,
+    Stations,
+    Unbalance,
+    Units,
+    check_general,
+    general_layout,
+    general_options,
+)
 from rubdyn.errors import ConfigError, shown
 
-Formulation = Literal["rotor-stator", "paper", "coupled"]
-FORMULATIONS: tuple[str, ...] = ("rotor-stator", "paper", "coupled")
+Formulation = Literal["rotor-stator", "paper", "coupled", "general"]
+FORMULATIONS: tuple[str, ...] = ("rotor-stator", "paper", "coupled", "general")
 
-
-def _pair(value: Any) -> Any:
-    """Accept a TOML array ``[x, y]`` for a complex value."""
-    if isinstance(value, list):
-        return tuple(value)
-    return value
-
-
-Complex2 = Annotated[tuple[float, float], BeforeValidator(_pair)]
-Positive = Annotated[float, Field(gt=0)]
-NonNegative = Annotated[float, Field(ge=0)]
 
 # Physical bounds of the mass and stiffness ratios (to the rotor's): six decades either way cover
 # every real engine, stator and wing; beyond them the modes are numerical noise (eigenvalues that
@@ -53,10 +64,6 @@ RATIO_MIN = 1e-6
 RATIO_MAX = 1e6
 Ratio = Annotated[float, Field(ge=RATIO_MIN, le=RATIO_MAX)]
 RATIO_RANGE = f"within [{RATIO_MIN:g}, {RATIO_MAX:g}]"
-
-
-class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
 
 
 class _Checked(_Section):
@@ -74,29 +81,6 @@ class _Checked(_Section):
             raise ConfigError(_format_error(exc)) from None
         except RecursionError:
             raise ConfigError(f"{type(self).__name__}: the input is nested too deeply") from None
-
-
-def _factors(lower: float, strict: bool):
-    """A validator of an ``(x, y)`` pair of support factors bounded below by ``lower``.
-
-    The error is raised on the whole field (not an element), so `_format_error`
-    names the field, shows the pair and says the bound in one line.
-    """
-    bound = f"> {lower:g}" if strict else f">= {lower:g}"
-
-    def check(value: tuple[float, float]) -> tuple[float, float]:
-        if any(not (v > lower if strict else v >= lower) for v in value):
-            raise PydanticCustomError(
-                "factor_pair", "each factor of [x, y] must be finite and {bound}", {"bound": bound}
-            )
-        return value
-
-    return AfterValidator(check)
-
-
-# per-axis factors ``[x, y]`` on a nominal support stiffness (> 0) or damping coefficient (>= 0)
-StiffnessFactors = Annotated[tuple[float, float], BeforeValidator(_pair), _factors(0.0, strict=True)]
-DampingFactors = Annotated[tuple[float, float], BeforeValidator(_pair), _factors(0.0, strict=False)]
 
 
 class Rotor(_Section):
@@ -182,6 +166,37 @@ class Contact(_Section):
     friction_law: Literal["paper", "sliding"] = "paper"
     radius: Positive = 100.0
     slip_regularisation: Annotated[float, Field(gt=0, le=10.0)] = 0.01
+
+
+class ContactStation(Contact):
+    """A contact station: the built-in contact law (`Contact`) between a ``rotor`` and a ``static`` node.
+
+    ``rotor_offset`` (``eps_r``) turns with the shaft; ``static_offset``
+    (``eps_s``) is fixed. The defaults are those of the built-in ``[contact]``;
+    the offsets default to zero.
+    """
+
+    rotor: Name
+    static: Name
+    rotor_offset: Complex2 = (0.0, 0.0)
+    static_offset: Complex2 = (0.0, 0.0)
+
+
+def _contact_kind(value: Any) -> str:
+    """``[contact]`` is one table in a built-in formulation, named stations in a general config."""
+    if isinstance(value, Stations) or (
+        isinstance(value, dict) and value and all(isinstance(v, ContactStation) for v in value.values())
+    ):
+        return STATIONS_TAG
+    return CONTACT_TAG
+
+
+# the tags of the two forms of [contact]; in brackets, so error locations drop them (`_format_error`)
+CONTACT_TAG, STATIONS_TAG = "[contact]", "[stations]"
+ContactTables = Annotated[
+    Annotated[Contact, Tag(CONTACT_TAG)] | Annotated[dict[str, ContactStation], Tag(STATIONS_TAG)],
+    Discriminator(_contact_kind),
+]
 
 
 class Wing(_Section):
@@ -348,7 +363,7 @@ DERIVED_FROM: dict[tuple[str, str], tuple[str, ...]] = {
 
 def _check_derived(dim: Dimensional, section: str, values: dict[str, Any], merged: dict[str, Any]) -> None:
     """Raise a ValueError naming the user's [dimensional] keys if a derived value of ``section`` is out of range."""
-    model = Config.model_fields[section].annotation
+    model = _submodel(Config.model_fields[section].annotation)[0]
     try:
         model.model_validate(merged)
     except ValidationError as exc:
@@ -375,14 +390,22 @@ class Config(_Checked):
     formulation: Formulation = "coupled"
     rotor: Rotor = Rotor()
     stator: Stator = Stator()
-    contact: Contact = Contact()
+    contact: ContactTables = Contact()
     wing: Wing = Wing()
     solver: Solver = Solver()
     dimensional: Dimensional | None = None
+    # the tables of formulation = "general" (rubdyn.config.system)
+    node: dict[str, Node] | None = None
+    spring: dict[str, Spring] | None = None
+    mode: dict[str, Mode] | None = None
+    unbalance: dict[str, Unbalance] | None = None
+    loads: Loads | None = None
+    system: Units | None = None
 
     @model_validator(mode="before")
     @classmethod
     def _from_dimensional(cls, data: Any) -> Any:
+        data = general_layout(data)
         if not isinstance(data, dict) or data.get("dimensional") is None:
             return data
         raw = data["dimensional"]
@@ -415,8 +438,26 @@ class Config(_Checked):
         merged["dimensional"] = dim
         return merged
 
+    @model_validator(mode="after")
+    def _general_checks(self) -> Config:
+        if self.formulation == "general":
+            check_general(self)
+        return self
+
+    @property
+    def is_general(self) -> bool:
+        """Whether the config is a general system (named nodes, springs, modes and stations)."""
+        return self.formulation == "general"
+
+    @property
+    def stations(self) -> dict[str, ContactStation]:
+        """The contact stations of a general config by name (empty for a built-in formulation)."""
+        return self.contact if isinstance(self.contact, dict) else {}
+
     def options(self) -> list[str]:
         """The options beyond the paper that are on, as short phrases (empty for the paper's model)."""
+        if self.is_general:
+            return general_options(self)
         out = []
         for part in ("rotor", "stator"):
             sec = getattr(self, part)
@@ -433,6 +474,8 @@ class Config(_Checked):
 
     @property
     def has_wing(self) -> bool:
+        if self.is_general:
+            return bool(self.mode)
         return self.formulation != "rotor-stator"
 
     def replace(self, **changes: Any) -> Config:
@@ -444,6 +487,12 @@ class Config(_Checked):
     def to_dict(self) -> dict[str, Any]:
         """The config as it would be written to TOML (reloads to an equal Config)."""
         data = self.model_dump(mode="json", exclude_none=True)
+        if self.is_general:
+            for section in BUILTIN_SECTIONS:
+                data.pop(section, None)
+            # the order of the documentation: parts first, solver settings last
+            order = ("formulation", "system", "node", "spring", "mode", "contact", "unbalance", "loads")
+            data = {**{k: data[k] for k in order if k in data}, **{k: v for k, v in data.items() if k not in order}}
         if self.dimensional is not None:
             derived = self.dimensional.normalised(self.stator.damping_convention)
             for section, values in derived.items():
@@ -601,27 +650,63 @@ def _format_error(exc: ValidationError, source: str | None = None, prefix: str |
     return f"{source}: {msg}" if source else msg
 
 
+def _submodel(annotation: Any) -> tuple[type[BaseModel] | None, bool]:
+    """The model a field's annotation holds, and whether it holds it by name (``dict[str, Model]``)."""
+    leaves = [annotation]
+    models: list[type[BaseModel]] = []
+    keyed: list[type[BaseModel]] = []
+    while leaves:
+        ann = leaves.pop(0)
+        if isinstance(ann, type) and issubclass(ann, BaseModel):
+            models.append(ann)
+        elif typing.get_origin(ann) is dict:
+            inner, _ = _submodel(typing.get_args(ann)[1])
+            if inner is not None:
+                keyed.append(inner)
+        elif typing.get_origin(ann) is typing.Annotated:
+            leaves.append(typing.get_args(ann)[0])
+        else:
+            leaves.extend(a for a in typing.get_args(ann) if not isinstance(a, (str, int, float)))
+    if models:
+        return models[0], False
+    return (keyed[0], True) if keyed else (None, False)
+
+
+def _walk(parts: list[str]) -> tuple[Any, type[BaseModel] | None, bool] | None:
+    """The field at the dotted location ``parts`` of a Config, the model it holds and whether by name.
+
+    Names of ``[node.NAME]``-like tables and the tags of ``[contact]``'s two
+    forms are stepped over; None if the location leaves the schema.
+    """
+    tagged = {CONTACT_TAG: (Contact, False), STATIONS_TAG: (ContactStation, True)}
+    model: type[BaseModel] | None = Config
+    keyed = False
+    field = None
+    for part in parts:
+        if part in tagged:
+            model, keyed = tagged[part]
+            continue
+        if keyed:
+            keyed = False
+            continue
+        if model is None:
+            return None
+        field = model.model_fields.get(part)
+        if field is None:
+            return None
+        model, keyed = _submodel(field.annotation)
+    return field, model, keyed
+
+
 def _bounds(loc: tuple, prefix: str | None) -> str | None:
     """``must be >= a and <= b`` for a bounded number of the Config at ``loc``, else None."""
     parts = [str(p) for p in loc if not isinstance(p, int)]
     if prefix:
         parts.insert(0, prefix)
-    model: type[BaseModel] = Config
-    field = None
-    for k, part in enumerate(parts):
-        field = model.model_fields.get(part)
-        if field is None:
-            return None
-        if k < len(parts) - 1:
-            ann = field.annotation
-            model = next(
-                (c for c in (ann, *getattr(ann, "__args__", ())) if isinstance(c, type) and issubclass(c, BaseModel)),
-                None,
-            )
-            if model is None:
-                return None
-    if field is None:
+    found = _walk(parts)
+    if found is None or found[0] is None:
         return None
+    field = found[0]
     words = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}
     # an optional bounded number (``Mass | None``) keeps its bounds on the union's member
     metadata = list(field.metadata)
@@ -642,35 +727,18 @@ def _number(bound: float) -> str:
 
 def _is_pair(loc: tuple) -> bool:
     """Whether the field at ``loc`` (ending in an element index) is an ``[x, y]`` pair of the Config."""
-    parts = [str(p) for p in loc if not isinstance(p, int)]
-    model: type[BaseModel] = Config
-    for part in parts:
-        field = model.model_fields.get(part)
-        if field is None:
-            return False
-        ann = field.annotation
-        nxt = next(
-            (c for c in (ann, *getattr(ann, "__args__", ())) if isinstance(c, type) and issubclass(c, BaseModel)), None
-        )
-        if nxt is None:
-            return getattr(ann, "__origin__", None) is tuple or tuple in getattr(ann, "__args__", ())
-        model = nxt
-    return False
+    found = _walk([str(p) for p in loc if not isinstance(p, int)])
+    if found is None or found[0] is None or found[1] is not None:
+        return False
+    ann = found[0].annotation
+    return getattr(ann, "__origin__", None) is tuple or tuple in getattr(ann, "__args__", ())
 
 
 def _allowed_keys(loc: tuple) -> list[str]:
-    model: type[BaseModel] = Config
-    for part in loc:
-        field = model.model_fields.get(str(part))
-        if field is None:
-            return []
-        ann = field.annotation
-        candidates = [ann, *getattr(ann, "__args__", ())]
-        nxt = next((c for c in candidates if isinstance(c, type) and issubclass(c, BaseModel)), None)
-        if nxt is None:
-            return []
-        model = nxt
-    return list(model.model_fields)
+    found = _walk([str(p) for p in loc])
+    if found is None or found[1] is None or found[2]:
+        return []
+    return list(found[1].model_fields)
 
 
 def config_from_dict(data: dict[str, Any], source: str = "config") -> Config:

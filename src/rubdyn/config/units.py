@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 
+from rubdyn.config.system import reference_factors
 from rubdyn.errors import ConfigError
 
 SECONDS_PER_MINUTE = 60.0
@@ -16,7 +17,18 @@ RPM_TO_RAD_PER_S = RAD_PER_REV / SECONDS_PER_MINUTE
 
 
 def omega_r(cfg, what: str = "a speed in rpm") -> float:
-    """The rotor's natural frequency in rad/s, or a ConfigError saying ``what`` needs a [dimensional] config."""
+    """The rotor's natural frequency in rad/s, or a ConfigError saying ``what`` needs a [dimensional] config.
+
+    A general config in SI units has ``omega_ref = sqrt(k_ref/m_ref)`` instead
+    (`rubdyn.config.system.reference_scales`).
+    """
+    if getattr(cfg, "formulation", None) == "general":
+        if cfg.system is None or cfg.system.units != "SI":
+            raise ConfigError(
+                f"{what} needs a general config in SI units ([system] units = \"SI\"; omega_ref is unknown); "
+                "give Omega/omega_r instead"
+            )
+        return reference_factors(cfg)["omega_ref"]
     if cfg.dimensional is None:
         raise ConfigError(f"{what} needs a [dimensional] config (omega_r is unknown); give Omega/omega_r instead")
     return cfg.dimensional.omega_r

@@ -11,9 +11,15 @@ the compiled solvers.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from typing import Any, NamedTuple
 
 import numpy as np
+
+from rubdyn.config.schema import Config
+from rubdyn.config.system import GROUND, MASSIVE_PARTS, reference_factors
+from rubdyn.errors import ConfigError
 
 
 @dataclass(frozen=True)
@@ -65,3 +71,305 @@ class Assembly:
     node_dofs: dict[str, tuple[int, int]] = field(default_factory=dict)
     node_maps: dict[str, np.ndarray] = field(default_factory=dict)
     static_state: np.ndarray | None = None
+
+
+#: the node, dof and station names of the built-in formulations' assemblies (`preset`)
+PRESET_ROTOR, PRESET_STATOR, PRESET_MOUNT = "rotor", "stator", "pylon"
+PRESET_MODE = "wing_y"
+PRESET_STATION = "contact"
+#: phases (degrees) of a quarter turn: their cosine and sine are taken exactly (0, 1, -1)
+QUARTER_TURN = 90.0
+
+
+@dataclass(frozen=True)
+class _Spring:
+    ends: tuple[str, str]
+    stiffness: tuple[float, float]
+    damping: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class _Mode:
+    name: str
+    mass: float
+    stiffness: float
+    damping: float
+    participation: dict[str, tuple[float, float]]
+
+
+@dataclass(frozen=True)
+class _Structure:
+    """A general system in normalised numbers: what `_assemble` turns into an `Assembly`."""
+
+    nodes: dict[str, tuple[str, float]]  # name -> (part, mass); mounts have mass 0
+    springs: tuple[_Spring, ...]
+    modes: tuple[_Mode, ...]
+    unbalances: tuple[tuple[str, complex], ...]
+    stations: tuple[tuple[str, Any, str, str, tuple[float, float], tuple[float, float]], ...]
+    weight: float = 0.0  # load_factor * gravity (normalised acceleration along -y)
+    forces: tuple[tuple[str, tuple[float, float]], ...] = ()
+
+
+def assemble(cfg: Config) -> Assembly:
+    """The `Assembly` of a config: a general system's tables, or the built-in formulation's (`preset`).
+
+    Degrees of freedom: the x, y of every rotor and static node (config
+    order), then one modal coordinate per wing mode. A spring between nodes
+    ``i`` and ``j`` with stiffness ``k_a`` on axis ``a`` adds
+    ``k_a (T_i,a - T_j,a)^T (T_i,a - T_j,a)`` to ``K`` (the ground's map is
+    zero), and likewise to ``C``; a mode adds its modal mass, ``m omega^2``
+    and ``2 zeta omega m`` on its coordinate. Under static loads the
+    dynamics is about the static equilibrium ``q_s`` (`Assembly.static_state`)
+    and each station's fixed offset takes the relative static deflection
+    (docs/theory.md §14). SI input is normalised here (`rubdyn.config.system.Units`).
+    """
+    if cfg.formulation != "general":
+        return preset(cfg)
+    return _assemble(_general_structure(cfg))
+
+
+def preset(cfg: Config) -> Assembly:
+    """The `Assembly` of the built-in ``rotor-stator`` or ``coupled`` formulation.
+
+    Nodes ``rotor`` and ``stator`` on their supports; in ``coupled`` the
+    supports end on a mount ``pylon`` that the one wing mode (coordinate
+    ``wing_y``) moves in y with participation 1. The matrices equal
+    `rubdyn.model.system.linear_matrices` and its unbalance load bit for bit
+    (the same numbers added in the same order). ``paper`` is not a physical
+    assembly (its rows are written for the motion relative to the wing,
+    docs/theory.md §2.1): it raises a ConfigError.
+    """
+    if cfg.formulation == "paper":
+        raise ConfigError(
+            "formulation 'paper' is not a physical assembly (its rotor and stator rows act on the motion "
+            "relative to the wing, docs/theory.md §2.1); it has no preset"
+        )
+    if cfg.formulation not in ("rotor-stator", "coupled"):
+        raise ConfigError(f"formulation {cfg.formulation!r} has no preset; use assemble(cfg)")
+    zr = 2.0 * cfg.rotor.zeta
+    gm, gk, cs = cfg.stator.mass_ratio, cfg.stator.stiffness_ratio, cfg.stator.damping
+    kxr, kyr = cfg.rotor.stiffness_xy
+    cxr, cyr = zr * cfg.rotor.damping_xy[0], zr * cfg.rotor.damping_xy[1]
+    kxs, kys = gk * cfg.stator.stiffness_xy[0], gk * cfg.stator.stiffness_xy[1]
+    cxs, cys = cs * cfg.stator.damping_xy[0], cs * cfg.stator.damping_xy[1]
+    coupled = cfg.formulation == "coupled"
+    support = PRESET_MOUNT if coupled else GROUND
+    nodes = {PRESET_ROTOR: ("rotor", 1.0), PRESET_STATOR: ("static", gm)}
+    modes: tuple[_Mode, ...] = ()
+    if coupled:
+        nodes[PRESET_MOUNT] = ("mount", 0.0)
+        w = cfg.wing
+        modes = (_Mode(PRESET_MODE, w.mass_ratio, w.stiffness_ratio, w.damping, {PRESET_MOUNT: (0.0, 1.0)}),)
+    springs = (
+        _Spring((PRESET_ROTOR, support), (kxr, kyr), (cxr, cyr)),
+        _Spring((PRESET_STATOR, support), (kxs, kys), (cxs, cys)),
+    )
+    ex, ey = cfg.rotor.unbalance
+    station = (PRESET_STATION, cfg.contact, PRESET_ROTOR, PRESET_STATOR, cfg.rotor.offset, cfg.stator.offset)
+    return _assemble(_Structure(nodes, springs, modes, ((PRESET_ROTOR, complex(ex, ey)),), (station,)))
+
+
+def _eps(amount: float, phase_deg: float) -> complex:
+    """``amount e^{i phase}``; quarter turns exactly (``phase = 90`` is ``i amount``, not ``6e-17 + i``)."""
+    turns = phase_deg / QUARTER_TURN
+    if turns == round(turns):
+        c, s = ((1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0))[int(round(turns)) % 4]
+    else:
+        c, s = math.cos(math.radians(phase_deg)), math.sin(math.radians(phase_deg))
+    return complex(amount * c, amount * s)
+
+
+def _general_structure(cfg: Config) -> _Structure:
+    """The tables of a general config as a normalised `_Structure` (SI input scaled by `reference_factors`)."""
+    f = reference_factors(cfg)
+    nodes = {
+        name: (node.part, (node.mass or 0.0) * f["mass"] if node.part != "mount" else 0.0)
+        for name, node in cfg.node.items()
+    }
+    springs = tuple(
+        _Spring(
+            s.ends,
+            (s.stiffness[0] * f["stiffness"], s.stiffness[1] * f["stiffness"]),
+            (s.damping[0] * f["damping"], s.damping[1] * f["damping"]),
+        )
+        for s in (cfg.spring or {}).values()
+    )
+    modes = []
+    for name, m in (cfg.mode or {}).items():
+        omega = m.frequency * f["frequency"]
+        mass = m.mass * f["mass"]
+        modes.append(_Mode(name, mass, mass * omega**2, 2.0 * m.damping_ratio * omega * mass, dict(m.participation)))
+    unbalances = tuple((u.node, _eps(u.amount * f["length"], u.phase)) for u in (cfg.unbalance or {}).values())
+    stations = []
+    for name, st in cfg.stations.items():
+        law = st.model_copy(
+            update={
+                "clearance": st.clearance * f["length"],
+                "damping": st.damping * f["damping"],
+                "radius": st.radius * f["length"],
+            }
+        )
+        stations.append((name, law, st.rotor, st.static, st.rotor_offset, st.static_offset))
+    loads = cfg.loads
+    weight = 0.0 if loads is None else loads.load_factor * loads.gravity * f["acceleration"]
+    forces = (
+        ()
+        if loads is None
+        else tuple((node, (fx * f["force"], fy * f["force"])) for node, (fx, fy) in loads.forces.items())
+    )
+    return _Structure(nodes, springs, tuple(modes), unbalances, tuple(stations), weight, forces)
+
+
+def _assemble(s: _Structure) -> Assembly:
+    """``M, C, K, a, b``, the stations and the static state of a `_Structure` (see `assemble`).
+
+    Modes enter before springs, and every term is added to a zero matrix in
+    the order of the tables, so a built-in formulation gives exactly the
+    numbers of `rubdyn.model.system.linear_matrices`.
+    """
+    massive = [name for name, (part, _) in s.nodes.items() if part in MASSIVE_PARTS]
+    names = tuple(f"{name}_{axis}" for name in massive for axis in "xy") + tuple(m.name for m in s.modes)
+    n = len(names)
+    node_dofs = {name: (2 * k, 2 * k + 1) for k, name in enumerate(massive)}
+    first_mode = 2 * len(massive)
+    maps: dict[str, np.ndarray] = {}
+    for name in s.nodes:
+        T = np.zeros((2, n))
+        if name in node_dofs:
+            ix, iy = node_dofs[name]
+            T[0, ix] = T[1, iy] = 1.0
+        maps[name] = T
+    for r, mode in enumerate(s.modes):
+        for node, (px, py) in mode.participation.items():
+            maps[node][0, first_mode + r] = px
+            maps[node][1, first_mode + r] = py
+    M = np.zeros((n, n))
+    C = np.zeros((n, n))
+    K = np.zeros((n, n))
+    for name, (ix, iy) in node_dofs.items():
+        mass = s.nodes[name][1]
+        M[ix, ix] += mass
+        M[iy, iy] += mass
+    for r, mode in enumerate(s.modes):
+        k = first_mode + r
+        M[k, k] += mode.mass
+        K[k, k] += mode.stiffness
+        C[k, k] += mode.damping
+    ground = np.zeros((2, n))
+    for spring in s.springs:
+        Ta = maps[spring.ends[0]]
+        Tb = maps[spring.ends[1]] if spring.ends[1] != GROUND else ground
+        for axis in range(2):
+            d = Ta[axis] - Tb[axis]
+            dd = np.outer(d, d)
+            K += spring.stiffness[axis] * dd
+            C += spring.damping[axis] * dd
+    a = np.zeros(n)
+    b = np.zeros(n)
+    for node, eps in s.unbalances:
+        ix, iy = node_dofs[node]
+        a[ix] += eps.real
+        b[ix] -= eps.imag
+        a[iy] += eps.imag
+        b[iy] += eps.real
+    q_s = _static_state(s, K, maps, node_dofs)
+    stations = []
+    for name, law, rotor, static, rotor_offset, static_offset in s.stations:
+        if q_s is not None:
+            rel = (maps[rotor] - maps[static]) @ q_s
+            static_offset = (static_offset[0] - rel[0], static_offset[1] - rel[1])
+        stations.append(
+            Station(
+                name=name,
+                rotor_dofs=node_dofs[rotor],
+                static_dofs=node_dofs[static],
+                clearance=law.clearance,
+                stiffness=law.stiffness_ratio,
+                damping=law.damping,
+                friction=law.friction,
+                exponent=law.exponent,
+                no_pull=law.damping_law == "no-pull",
+                sliding=law.friction_law == "sliding",
+                radius=law.radius,
+                slip_regularisation=law.slip_regularisation,
+                rotor_offset=tuple(rotor_offset),
+                static_offset=tuple(static_offset),
+            )
+        )
+    return Assembly(
+        M=M,
+        C=C,
+        K=K,
+        a=a,
+        b=b,
+        stations=tuple(stations),
+        dof_names=names,
+        node_dofs=node_dofs,
+        node_maps=maps,
+        static_state=q_s if q_s is not None else np.zeros(n),
+    )
+
+
+def _static_state(
+    s: _Structure, K: np.ndarray, maps: dict[str, np.ndarray], node_dofs: dict[str, tuple[int, int]]
+) -> np.ndarray | None:
+    """``q_s`` with ``K q_s = f_0`` (weights along -y and the constant forces), or None without loads."""
+    if s.weight == 0.0 and not s.forces:
+        return None
+    f0 = np.zeros(K.shape[0])
+    if s.weight != 0.0:
+        for name, (_, iy) in node_dofs.items():
+            f0[iy] -= s.nodes[name][1] * s.weight
+    for node, force in s.forces:
+        f0 += maps[node].T @ np.asarray(force, dtype=float)
+    return np.linalg.solve(K, f0)
+
+
+class StaticGap(NamedTuple):
+    """A station at rest under the static loads: its gap vector, its size and whether it touches."""
+
+    name: str
+    gap: tuple[float, float]
+    size: float
+    clearance: float
+    touches: bool
+
+
+def static_gaps(assembly: Assembly) -> tuple[StaticGap, ...]:
+    """Each station's gap ``d`` at the static equilibrium, without unbalance (eq. 1 with ``q = 0``).
+
+    The static deflection is already in each station's ``static_offset``
+    (`assemble`), so the gap at rest is ``eps_r - eps_s_eff`` at phase 0
+    (the rotor offset turns; its size does not). ``touches`` says the station
+    is in contact at rest: ``|d| >= h`` for a rotor that does not whirl.
+    """
+    out = []
+    for st in assembly.stations:
+        dx = st.rotor_offset[0] - st.static_offset[0]
+        dy = st.rotor_offset[1] - st.static_offset[1]
+        size = math.hypot(dx, dy)
+        out.append(StaticGap(st.name, (float(dx), float(dy)), float(size), st.clearance, bool(size >= st.clearance)))
+    return tuple(out)
+
+
+def node_histories(
+    assembly: Assembly, record: np.ndarray, static: bool = False
+) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Every node's displacement and velocity, each ``(n_t, 2)`` (x, y), from a state history.
+
+    ``record`` is ``(n_t, 2 n)``: ``[q, q']`` per sample, as the solvers
+    record it. ``q`` is measured from the static equilibrium; ``static=True``
+    adds it (``T q_s``) to the displacements.
+    """
+    record = np.asarray(record, dtype=float)
+    n = len(assembly.dof_names)
+    if record.ndim != 2 or record.shape[1] != 2 * n:
+        raise ValueError(f"record: expected shape (n_t, {2 * n}), got {record.shape}")
+    q, v = record[:, :n], record[:, n:]
+    out = {}
+    for name, T in assembly.node_maps.items():
+        disp = q @ T.T
+        if static and assembly.static_state is not None:
+            disp = disp + T @ assembly.static_state
+        out[name] = (disp, v @ T.T)
+    return out

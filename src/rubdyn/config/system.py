@@ -1,0 +1,399 @@
+"""The input of a general system (``formulation = "general"``, docs/theory.md §14).
+
+A general config names its parts in TOML tables whose keys are the names:
+
+- ``[node.NAME]``: a ``rotor`` node (spins; carries unbalances and is the rotor
+  side of a station), a ``static`` node (a casing, a stator ring), or a
+  ``mount``, a massless point of the wing that moves with the wing modes;
+- ``[spring.NAME]``: a spring and damper per axis between two nodes, or a node
+  and the ground;
+- ``[mode.NAME]``: a wing mode (frequency, damping ratio, modal mass and the
+  displacement of each mount per unit modal coordinate);
+- ``[contact.NAME]``: a contact station between a rotor node and a static node
+  (every key of the built-in ``[contact]`` plus the two offsets);
+- ``[unbalance.NAME]``: an unbalance on a rotor node;
+- ``[loads]``: gravity times a load factor on every mass, and constant forces;
+- ``[system]``: the units of the input (normalised by default, or SI with a
+  reference mass and stiffness).
+
+The models here check each table alone; `check_general` checks the tables
+against each other (names, parts, static equilibrium), in one line per error.
+Nothing here assembles the equations (that is `rubdyn.model.assembly`),
+except the stiffness matrix the static-equilibrium check needs.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, BeforeValidator, Field, model_validator
+
+from rubdyn.config.base import Complex2, DampingFactors, NonNegative, Positive, _pair, _Section
+from rubdyn.errors import shown
+
+GROUND = "ground"
+PARTS = ("rotor", "static", "mount")
+#: the parts whose nodes carry degrees of freedom (and so need a mass)
+MASSIVE_PARTS = ("rotor", "static")
+#: the tables of a general config (and the built-in sections it must not have)
+GENERAL_TABLES = ("node", "spring", "mode", "unbalance", "loads", "system")
+#: the tables of a general config whose keys are names (``[contact.NAME]`` ...)
+NAMED_TABLES = ("node", "spring", "mode", "contact", "unbalance")
+BUILTIN_SECTIONS = {
+    "rotor": 'give rotor nodes as [node.NAME] with part = "rotor", their bearings as [spring.NAME] '
+    "and unbalances as [unbalance.NAME]",
+    "stator": 'give static nodes as [node.NAME] with part = "static" and their supports as [spring.NAME]',
+    "wing": 'give the wing as [mode.NAME] tables and its attachment points as [node.NAME] with part = "mount"',
+    "dimensional": 'give [system] units = "SI" and the values in SI units in the tables themselves',
+}
+#: relative size (to the largest stiffness) below which an eigenvalue of K counts as zero
+SINGULAR_RTOL = 1e-12
+#: SI input: lengths are in mm, so a length in metres is this many normalised length units
+MM_PER_M = 1e3
+RAD_PER_CYCLE = 2.0 * math.pi
+
+Pair = Annotated[tuple[float, float], BeforeValidator(_pair)]
+Name = Annotated[str, Field(min_length=1, max_length=64)]
+
+
+def _names(value: Any) -> Any:
+    if isinstance(value, list):
+        return tuple(value)
+    return value
+
+
+class Node(_Section):
+    """A named point: ``part`` is ``rotor``, ``static`` or ``mount``; ``mass`` (> 0 unless a mount)."""
+
+    part: Literal["rotor", "static", "mount"]
+    mass: NonNegative | None = None
+
+
+class Spring(_Section):
+    """A spring and a viscous damper per axis ``[x, y]`` between ``nodes`` (one node: to the ground)."""
+
+    nodes: Annotated[tuple[Name] | tuple[Name, Name], BeforeValidator(_names)]
+    stiffness: DampingFactors
+    damping: DampingFactors = (0.0, 0.0)
+
+    @property
+    def ends(self) -> tuple[str, str]:
+        """The two ends, the ground for a one-node spring."""
+        return (self.nodes[0], self.nodes[1] if len(self.nodes) == 2 else GROUND)
+
+
+class Mode(_Section):
+    """A wing mode: natural ``frequency``, ``damping_ratio``, modal ``mass``, mount ``participation`` ``[x, y]``.
+
+    The mode adds ``mass`` to the mass matrix, ``mass omega^2`` to the
+    stiffness and ``2 zeta omega mass`` to the damping of its modal coordinate.
+    """
+
+    frequency: Positive
+    damping_ratio: NonNegative = 0.0
+    mass: Positive
+    participation: dict[Name, Complex2] = {}
+
+
+class Unbalance(_Section):
+    """An unbalance ``eps = amount e^{i phase}`` (phase in degrees) on a rotor ``node``."""
+
+    node: Name
+    amount: NonNegative
+    phase: Annotated[float, Field(ge=-360.0, le=360.0)] = 0.0
+
+    @property
+    def eps(self) -> complex:
+        phase = math.radians(self.phase)
+        return complex(self.amount * math.cos(phase), self.amount * math.sin(phase))
+
+
+class Loads(_Section):
+    """Static loads: ``load_factor * gravity`` on every mass along ``-y``, plus constant ``forces`` ``[x, y]``."""
+
+    gravity: float = 0.0
+    load_factor: float = 1.0
+    forces: dict[Name, Complex2] = {}
+
+
+class Units(_Section):
+    """The units of a general config's values (``[system]``).
+
+    ``units = "normalised"`` (default): the values are the normalised set
+    (docs/theory.md §1). ``units = "SI"``: masses in kg, stiffnesses in N/m,
+    damping coefficients in N s/m, lengths (clearances, offsets, unbalances,
+    radii) in mm, mode frequencies in Hz, gravity in m/s^2, forces in N. They
+    are normalised by a reference mass and stiffness: ``reference_mass``
+    and ``reference_stiffness`` if given, else the total mass of the rotor
+    nodes and the sum of the y stiffnesses of the springs attached to them
+    (other rotor nodes excepted); ``omega_ref = sqrt(k_ref/m_ref)``.
+    """
+
+    units: Literal["normalised", "SI"] = "normalised"
+    reference_mass: Annotated[float, Field(ge=1e-9, le=1e12)] | None = None
+    reference_stiffness: Annotated[float, Field(ge=1e-6, le=1e18)] | None = None
+
+    @model_validator(mode="after")
+    def _si_only(self) -> Units:
+        if self.units != "SI":
+            for key in ("reference_mass", "reference_stiffness"):
+                if getattr(self, key) is not None:
+                    raise ValueError(f'system.{key} applies to units = "SI" only (the input is normalised)')
+        return self
+
+
+def _msg(where: str, text: str) -> ValueError:
+    return ValueError(f"{where}: {text}")
+
+
+def check_general(cfg: Any) -> None:
+    """Check the tables of a general config against each other; raise a one-line ValueError naming the input."""
+    nodes: dict[str, Node] = cfg.node or {}
+    if not nodes:
+        raise ValueError("a general config needs [node.NAME] tables (rotor, static and mount nodes)")
+    if GROUND in nodes:
+        raise _msg(f"node.{GROUND}", f"'{GROUND}' is the fixed ground a spring may end on; give the node another name")
+    for name, node in nodes.items():
+        if node.part in MASSIVE_PARTS and not (node.mass or 0.0) > 0.0:
+            raise _msg(
+                f"node.{name}",
+                f"a {node.part} node needs a mass > 0, got {shown(node.mass) if node.mass is not None else 'none'}",
+            )
+        if node.part == "mount" and node.mass is not None:
+            raise _msg(
+                f"node.{name}.mass",
+                "a mount is a massless point of the wing (it moves with the wing modes); give the wing's mass "
+                "as the modal masses of [mode.NAME]",
+            )
+
+    def known(where: str, name: str, parts: tuple[str, ...] = PARTS, ground: bool = False) -> None:
+        if ground and name == GROUND:
+            return
+        if name not in nodes:
+            raise _msg(where, f"unknown node {shown(name)} (nodes: {', '.join(nodes)})")
+        if nodes[name].part not in parts:
+            raise _msg(
+                where, f"node {shown(name)} is a {nodes[name].part} node; it must be a {' or '.join(parts)} node"
+            )
+
+    for name, spring in (cfg.spring or {}).items():
+        for end in spring.nodes:
+            known(f"spring.{name}.nodes", end, ground=True)
+        a, b = spring.ends
+        if a == b or a == GROUND:
+            raise _msg(
+                f"spring.{name}.nodes",
+                f"{shown(list(spring.nodes))}: a spring joins two different nodes, or one node and the ground",
+            )
+    moved: set[str] = set()
+    for name, mode in (cfg.mode or {}).items():
+        for node, phi in mode.participation.items():
+            known(f"mode.{name}.participation", node, parts=("mount",))
+            if phi != (0.0, 0.0):
+                moved.add(node)
+    for name, node in nodes.items():
+        if node.part == "mount" and name not in moved:
+            raise _msg(
+                f"node.{name}",
+                "no mode moves this mount, so it would be the ground: give it a participation in a [mode.NAME] "
+                "or attach its springs to the ground",
+            )
+    stations = cfg.stations
+    if not stations:
+        raise ValueError(
+            "a general config needs at least one contact station [contact.NAME] (rotor, static, clearance, ...)"
+        )
+    for name, st in stations.items():
+        known(f"contact.{name}.rotor", st.rotor, parts=("rotor",))
+        known(f"contact.{name}.static", st.static, parts=("static",))
+    for name, unb in (cfg.unbalance or {}).items():
+        known(f"unbalance.{name}.node", unb.node, parts=("rotor",))
+    if cfg.loads is not None:
+        for node in cfg.loads.forces:
+            known("loads.forces", node)
+    _check_equilibrium(cfg, nodes)
+
+
+def node_maps(cfg: Any) -> tuple[list[str], dict[str, np.ndarray]]:
+    """The names of ``q`` and, for every node, the ``2 x n`` map from ``q`` to its ``(x, y)`` displacement.
+
+    ``q`` is the x, y of every rotor and static node (config order), then one
+    coordinate per mode; a mount's rows are its participations.
+    """
+    nodes: dict[str, Node] = cfg.node or {}
+    modes: dict[str, Mode] = cfg.mode or {}
+    names = [f"{n}_{axis}" for n, node in nodes.items() if node.part in MASSIVE_PARTS for axis in "xy"]
+    names += list(modes)
+    size = len(names)
+    maps: dict[str, np.ndarray] = {}
+    k = 0
+    for name, node in nodes.items():
+        T = np.zeros((2, size))
+        if node.part in MASSIVE_PARTS:
+            T[0, k] = T[1, k + 1] = 1.0
+            k += 2
+        maps[name] = T
+    for r, mode in enumerate(modes.values()):
+        for node, (px, py) in mode.participation.items():
+            maps[node][0, k + r] = px
+            maps[node][1, k + r] = py
+    return names, maps
+
+
+def _check_equilibrium(cfg: Any, nodes: dict[str, Node]) -> None:
+    """A structure without static equilibrium (a singular K) is an error naming the node it leaves free."""
+    names, maps = node_maps(cfg)
+    factors = reference_factors(cfg)
+    K = np.zeros((len(names), len(names)))
+    for spring in (cfg.spring or {}).values():
+        a, b = spring.ends
+        Ta = maps[a]
+        Tb = maps[b] if b != GROUND else np.zeros_like(Ta)
+        for axis in range(2):
+            d = Ta[axis] - Tb[axis]
+            K += spring.stiffness[axis] * np.outer(d, d)
+    first_mode = len(names) - len(cfg.mode or {})
+    for r, mode in enumerate((cfg.mode or {}).values()):
+        omega = mode.frequency * factors["frequency"]
+        K[first_mode + r, first_mode + r] += mode.mass * omega**2
+    scale = float(np.max(np.abs(K))) if K.size else 0.0
+    values, vectors = np.linalg.eigh(K)
+    free = values <= SINGULAR_RTOL * max(scale, 1.0 if scale == 0.0 else scale)
+    if not np.any(free):
+        return
+    v = vectors[:, int(np.argmax(free))]
+    dof = int(np.argmax(np.abs(v)))
+    what = names[dof]
+    node = what.rpartition("_")[0] if dof < first_mode else None
+    axis = what.rpartition("_")[2] if node else None
+    if node is not None:
+        raise _msg(
+            f"node.{node}",
+            f"no spring holds it in {axis} (to the ground, directly or through other nodes): the structure has no "
+            "static equilibrium (its stiffness matrix is singular); add a [spring.NAME] with a stiffness > 0 in "
+            f"{axis}",
+        )
+    raise _msg(f"mode.{what}", "the structure has no static equilibrium along this mode (singular stiffness)")
+
+
+def reference_factors(cfg: Any) -> dict[str, float]:
+    """Factors from the input's units to the normalised set (all 1 for normalised input).
+
+    Keys: ``mass``, ``stiffness``, ``damping``, ``frequency`` (Hz to
+    ``Omega/omega_ref`` in SI), ``length`` (mm stay mm), ``force`` and
+    ``acceleration``; plus ``reference_mass``, ``reference_stiffness`` and
+    ``omega_ref`` (rad/s) in SI.
+    """
+    units = cfg.system
+    if units is None or units.units != "SI":
+        return dict.fromkeys(("mass", "stiffness", "damping", "frequency", "length", "force", "acceleration"), 1.0)
+    m_ref, k_ref = reference_scales(cfg)
+    omega = math.sqrt(k_ref) / math.sqrt(m_ref)
+    return {
+        "mass": 1.0 / m_ref,
+        "stiffness": 1.0 / k_ref,
+        "damping": 1.0 / (math.sqrt(k_ref) * math.sqrt(m_ref)),
+        "frequency": RAD_PER_CYCLE / omega,
+        "length": 1.0,
+        "force": MM_PER_M / k_ref,
+        "acceleration": MM_PER_M / omega**2,
+        "reference_mass": m_ref,
+        "reference_stiffness": k_ref,
+        "omega_ref": omega,
+    }
+
+
+def reference_scales(cfg: Any) -> tuple[float, float]:
+    """The reference mass (kg) and stiffness (N/m) of an SI general config (`Units`)."""
+    units = cfg.system
+    nodes: dict[str, Node] = cfg.node or {}
+    rotors = [n for n, node in nodes.items() if node.part == "rotor"]
+    m_ref = units.reference_mass
+    if m_ref is None:
+        m_ref = sum(nodes[n].mass or 0.0 for n in rotors)
+    k_ref = units.reference_stiffness
+    if k_ref is None:
+        k_ref = 0.0
+        for spring in (cfg.spring or {}).values():
+            a, b = spring.ends
+            if (a in rotors) != (b in rotors):
+                k_ref += spring.stiffness[1]
+    if not m_ref > 0.0:
+        raise ValueError('system: units = "SI" needs a rotor node with a mass, or system.reference_mass')
+    if not k_ref > 0.0:
+        raise ValueError(
+            'system: units = "SI" needs springs with a y stiffness > 0 on the rotor nodes, or system.reference_stiffness'
+        )
+    return m_ref, k_ref
+
+
+class Stations(dict):
+    """The ``[contact.NAME]`` tables of a general config, marked so that `Config` reads them as stations."""
+
+
+def general_layout(data: Any) -> Any:
+    """The raw config ``data`` checked for the layout of its formulation; a ValueError names a misplaced table.
+
+    A general config has no built-in ``[rotor]``, ``[stator]``, ``[wing]`` or
+    ``[dimensional]`` (the message says where their values go) and its
+    ``[contact]`` holds named stations; a built-in formulation has none of the
+    general tables.
+    """
+    if not isinstance(data, dict):
+        return data
+    if data.get("formulation") == "general":
+        for section, where in BUILTIN_SECTIONS.items():
+            if data.get(section) is not None:
+                raise ValueError(f'[{section}] does not apply to formulation = "general": {where}')
+        contact = data.get("contact")
+        if isinstance(contact, dict) and not isinstance(contact, Stations):
+            loose = [k for k, v in contact.items() if not isinstance(v, (dict, BaseModel))]
+            if loose:
+                raise ValueError(
+                    f"contact.{loose[0]}: a general config's [contact] holds named stations "
+                    f"([contact.NAME] tables with rotor, static, clearance, ...), not keys"
+                )
+            data = {**data, "contact": Stations(contact)}
+        return data
+    given = [t for t in GENERAL_TABLES if data.get(t) is not None]
+    if given:
+        formulation = data.get("formulation", "coupled")
+        raise ValueError(
+            f'[{given[0]}] tables apply to formulation = "general" only (this config is {shown(formulation)})'
+        )
+    contact = data.get("contact")
+    if isinstance(contact, dict) and contact and all(isinstance(v, dict) for v in contact.values()):
+        name = next(iter(contact))
+        raise ValueError(
+            f'contact.{name}: named contact stations apply to formulation = "general" only; '
+            "a built-in formulation has one [contact] table"
+        )
+    return data
+
+
+def general_options(cfg: Any) -> list[str]:
+    """The parts of a general system as short phrases (what `Config.options` lists for it)."""
+    nodes = cfg.node or {}
+    counts = {part: sum(1 for n in nodes.values() if n.part == part) for part in PARTS}
+    out = [
+        f"general system: {counts['rotor']} rotor, {counts['static']} static, {counts['mount']} mount nodes, "
+        f"{len(cfg.spring or {})} springs, {len(cfg.mode or {})} wing modes, {len(cfg.stations)} contact stations, "
+        f"{len(cfg.unbalance or {})} unbalances"
+    ]
+    if cfg.loads is not None and (cfg.loads.gravity != 0.0 or cfg.loads.forces):
+        out.append(
+            f"static loads (gravity {cfg.loads.gravity:g} x {cfg.loads.load_factor:g}, {len(cfg.loads.forces)} forces)"
+        )
+    if cfg.system is not None and cfg.system.units == "SI":
+        m_ref, k_ref = reference_scales(cfg)
+        out.append(f"SI input, reference mass {m_ref:g} kg and stiffness {k_ref:g} N/m")
+    for name, st in cfg.stations.items():
+        if st.exponent != 1.0:
+            out.append(f"{name}: Hertz exponent {st.exponent:g}")
+        if st.damping > 0.0:
+            out.append(f"{name}: contact damping {st.damping:g} ({st.damping_law})")
+        if st.friction_law == "sliding":
+            out.append(f"{name}: sliding friction, R = {st.radius:g}, v_reg = {st.slip_regularisation:g}")
+    return out
