@@ -618,8 +618,11 @@ def _format_error(exc: ValidationError, source: str | None = None, prefix: str |
     full_loc = tuple(err["loc"])
     # pydantic names the branches of a union in the location ("list[float]"); they are not fields
     parts = [str(part) for part in full_loc if not isinstance(part, int) and "[" not in str(part)]
+    # the location with the tags of tagged unions, which `_walk` follows
+    tagged = [str(part) for part in full_loc if not isinstance(part, int)]
     if prefix:
         parts.insert(0, prefix)
+        tagged.insert(0, prefix)
     loc = ".".join(parts) or "value"
     last = full_loc[-1] if full_loc else None
     kind = err["type"]
@@ -628,7 +631,7 @@ def _format_error(exc: ValidationError, source: str | None = None, prefix: str |
         msg = str(err["msg"]).removeprefix("Value error, ")
     elif kind in ("model_type", "model_attributes_type", "dict_type"):
         msg = f"{loc} = {value}: must be a table of keys"
-        allowed = _allowed_keys(tuple(parts[1:] if prefix else parts))
+        allowed = _allowed_keys(tuple(tagged[1:] if prefix else tagged))
         if allowed:
             msg += f" (allowed: {', '.join(allowed)})"
     elif kind.startswith("tuple") or (isinstance(last, int) and kind != "extra_forbidden" and _is_pair(full_loc)):
@@ -637,7 +640,7 @@ def _format_error(exc: ValidationError, source: str | None = None, prefix: str |
         msg = f"{loc}[{last}] = {value}: {err['msg']}"
     elif kind == "extra_forbidden":
         msg = f"unknown key '{shown(loc)[1:-1]}'"
-        allowed = _allowed_keys(tuple(parts[:-1]))
+        allowed = _allowed_keys(tuple(tagged[:-1]))
         if allowed:
             msg += f" (allowed: {', '.join(allowed)})"
     elif kind == "missing":
@@ -685,6 +688,8 @@ def _walk(parts: list[str]) -> tuple[Any, type[BaseModel] | None, bool] | None:
     for part in parts:
         if part in tagged:
             model, keyed = tagged[part]
+            continue
+        if "[" in part:  # a branch of an untagged union ("list[float]")
             continue
         if keyed:
             keyed = False

@@ -25,7 +25,7 @@ def omega_r(cfg, what: str = "a speed in rpm") -> float:
     if getattr(cfg, "formulation", None) == "general":
         if cfg.system is None or cfg.system.units != "SI":
             raise ConfigError(
-                f"{what} needs a general config in SI units ([system] units = \"SI\"; omega_ref is unknown); "
+                f'{what} needs a general config in SI units ([system] units = "SI"; omega_ref is unknown); '
                 "give Omega/omega_r instead"
             )
         return reference_factors(cfg)["omega_ref"]
