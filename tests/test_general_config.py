@@ -216,6 +216,18 @@ def test_a_station_between_two_static_nodes():
         config_from_dict(data)
 
 
+def test_a_rotor_held_only_by_its_shaft_has_no_equilibrium():
+    """Two rotor nodes joined by a shaft, neither on a bearing: a free rigid body, named by one of its nodes."""
+    data = base()
+    data["node"]["core"] = {"part": "rotor", "mass": 0.6}
+    data["spring"]["shaft"] = {"nodes": ["core", "fan"], "stiffness": [5.0, 5.0]}
+    data["spring"]["fan_bearing"]["stiffness"] = [1.0, 0.0]
+    with pytest.raises(ConfigError, match=r"node\.(fan|core): no spring holds it in y"):
+        config_from_dict(data)
+    data["spring"]["core_bearing"] = {"nodes": ["core", "casing"], "stiffness": [1e-6, 1e-6]}
+    assert config_from_dict(data).node["core"].mass == 0.6  # a soft bearing is a bearing
+
+
 def test_named_stations_in_a_built_in_formulation():
     data = {"formulation": "coupled", "contact": {"fan_tip": {"clearance": 1.0}}}
     with pytest.raises(ConfigError, match=r"contact\.fan_tip: named contact stations apply to formulation"):

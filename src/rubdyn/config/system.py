@@ -48,8 +48,9 @@ BUILTIN_SECTIONS = {
     "wing": 'give the wing as [mode.NAME] tables and its attachment points as [node.NAME] with part = "mount"',
     "dimensional": 'give [system] units = "SI" and the values in SI units in the tables themselves',
 }
-#: relative size (to the largest stiffness) below which an eigenvalue of K counts as zero
-SINGULAR_RTOL = 1e-12
+#: relative size (to the largest stiffness) below which an eigenvalue of K counts as zero: a few
+#: hundred times the rounding of the eigenvalues (n eps |K|), far below any physical stiffness ratio
+SINGULAR_RTOL = 1e-13
 #: SI input: lengths are in mm, so a length in metres is this many normalised length units
 MM_PER_M = 1e3
 RAD_PER_CYCLE = 2.0 * math.pi
@@ -260,7 +261,7 @@ def _check_equilibrium(cfg: Any, nodes: dict[str, Node]) -> None:
         K[first_mode + r, first_mode + r] += mode.mass * omega**2
     scale = float(np.max(np.abs(K))) if K.size else 0.0
     values, vectors = np.linalg.eigh(K)
-    free = values <= SINGULAR_RTOL * max(scale, 1.0 if scale == 0.0 else scale)
+    free = values <= SINGULAR_RTOL * (scale if scale > 0.0 else 1.0)
     if not np.any(free):
         return
     v = vectors[:, int(np.argmax(free))]
