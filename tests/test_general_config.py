@@ -177,6 +177,7 @@ BAD = {
         ("spring.fan_bearing.nodes", "two different nodes"),
     ),
     "a spring of three nodes": ("spring.fan_bearing.nodes", ["fan", "pylon", "casing"], ("spring.fan_bearing.nodes",)),
+    "mode named as a displacement": ("mode.fan_y", {"frequency": 1.0, "mass": 1.0}, ("mode.fan_y", "rename the mode")),
     "node called ground": ("node.ground", {"part": "static", "mass": 1.0}, ("node.ground", "fixed ground")),
     "negative stiffness": ("spring.fan_bearing.stiffness", [1.0, -1.0], ("spring.fan_bearing.stiffness", ">= 0")),
     "negative damping": ("spring.casing_mount.damping", [-0.1, 0.1], ("spring.casing_mount.damping", ">= 0")),

@@ -76,8 +76,8 @@ def test_default_sweeps_and_examples_pass_the_checks(formulation) -> None:
     check_sweep(rubdyn.Config(formulation=formulation), grid, "both")
     check_sweep(rubdyn.Config(formulation=formulation), speed_grid(0.2, 2.0, 0.001), "cold", workers=2)
     for path in sorted(EXAMPLES.glob("*.toml")):
-        if path.name.startswith("study"):
-            continue
+        if path.name.startswith("study") or rubdyn.load_config(path).formulation == "general":
+            continue  # a study file, or a general system (a built-in formulation does not apply to it)
         check_sweep(rubdyn.load_config(path, formulation=formulation), grid, "both")
 
 

@@ -189,7 +189,10 @@ def check_general(cfg: Any) -> None:
                 f"{shown(list(spring.nodes))}: a spring joins two different nodes, or one node and the ground",
             )
     moved: set[str] = set()
+    dofs = {f"{n}_{axis}" for n, node in nodes.items() if node.part in MASSIVE_PARTS for axis in "xy"}
     for name, mode in (cfg.mode or {}).items():
+        if name in dofs:
+            raise _msg(f"mode.{name}", f"the name {shown(name)} is that of a node's displacement; rename the mode")
         for node, phi in mode.participation.items():
             known(f"mode.{name}.participation", node, parts=("mount",))
             if phi != (0.0, 0.0):
