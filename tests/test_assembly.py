@@ -394,3 +394,15 @@ def test_generated_structures_are_symmetric_and_positive(k, c, masses, phi):
     assert np.all(np.linalg.eigvalsh(A.K) > 0.0)
     assert np.all(np.linalg.eigvalsh(A.C) > -1e-12 * max(1.0, np.max(np.abs(A.C))))
     assert np.all(np.diag(A.M) > 0.0) and np.count_nonzero(A.M - np.diag(np.diag(A.M))) == 0
+
+
+@pytest.mark.parametrize("exponent", [1.0, 1.5])
+def test_si_contact_stiffness_in_newtons_per_metre(exponent):
+    """``k_c`` in N/m^e on a penetration in m, normalised: ``k_c/k_ref * (1 mm in m)^(e - 1)``."""
+    k_c, k = 2.0e8 if exponent == 1.0 else 1.0e10, 4.0e6
+    data = gravity_case(g=0.0, m=20.0, k=k, mc=8.0, kc=1.0e7, units={"units": "SI"})
+    data["contact"]["tip"].update(stiffness=k_c, exponent=exponent, damping=500.0)
+    (station,) = assemble(config_from_dict(data)).stations
+    assert station.stiffness == pytest.approx(k_c / k * 1e-3 ** (exponent - 1.0), rel=1e-14)
+    assert station.damping == pytest.approx(500.0 / math.sqrt(k * 20.0), rel=1e-14)
+    assert station.exponent == exponent and station.clearance == 1.0

@@ -191,6 +191,11 @@ BAD = {
     "loose key in [contact]": ("contact.clearance", 2.0, ("contact.clearance", "named stations")),
     "reference without SI": ("system", {"reference_mass": 1.0}, ("system.reference_mass", "SI")),
     "unknown units": ("system", {"units": "imperial"}, ("system.units", "'normalised' or 'SI'")),
+    "station stiffness in normalised input": (
+        "contact.fan_tip.stiffness",
+        1.0e6,
+        ("contact.fan_tip.stiffness", "SI", "stiffness_ratio"),
+    ),
     "negative unbalance": ("unbalance.fan.amount", -1.0, ("unbalance.fan.amount = -1.0", ">= 0")),
     "infinite gravity": ("loads.gravity", math.inf, ("loads.gravity",)),
 }
@@ -206,6 +211,22 @@ def test_bad_input_is_one_line_naming_it(case):
     assert line.startswith("bad.toml: "), line
     for needle in needles:
         assert needle in line, line
+
+
+def test_si_station_stiffness_checks():
+    data = {**base(), "system": {"units": "SI"}}
+    data["contact"]["fan_tip"]["stiffness"] = 2.0e7
+    with pytest.raises(ConfigError, match=r"contact\.fan_tip: give either stiffness .* or stiffness_ratio, not both"):
+        config_from_dict(data)
+    del data["contact"]["fan_tip"]["stiffness_ratio"]
+    # k_ref = 1 N/m (the fan bearing's y stiffness in SI): 2e7 N/m is a ratio of 2e7, beyond the bounds
+    with pytest.raises(
+        ConfigError,
+        match=r"contact\.fan_tip\.stiffness: 20000000.0 N/m\^1 gives stiffness_ratio = 20000000.0 .* within \[1e-06, 1e\+06\]",
+    ):
+        config_from_dict(data)
+    data["contact"]["fan_tip"]["stiffness"] = 20.0
+    assert config_from_dict(data).stations["fan_tip"].stiffness == 20.0
 
 
 def test_a_station_between_two_static_nodes():
@@ -243,7 +264,7 @@ def test_the_cli_exits_2_with_one_line(tmp_path, cli_process):
     (tmp_path / "twice.toml").write_text(twice, encoding="utf-8")
     for name, needles in (
         ("bad.toml", ("contact.fan_tip.static", "unknown node 'shroud'")),
-        ("twice.toml", ("twice.toml", "invalid TOML", "node", "fan")),
+        ("twice.toml", ("twice.toml", "invalid TOML", "table [node.fan] is given twice", "each name may appear once")),
     ):
         proc = subprocess.run(
             cli_process.command("simulate", name, "--speed", "1.0"),

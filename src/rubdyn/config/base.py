@@ -7,6 +7,12 @@ from typing import Annotated, Any
 from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field
 from pydantic_core import PydanticCustomError
 
+# Physical bounds of the mass and stiffness ratios (to the rotor's): six decades either way cover
+# every real engine, stator and wing; beyond them the modes are numerical noise (eigenvalues that
+# span more than the digits of a double), not physics.
+RATIO_MIN = 1e-6
+RATIO_MAX = 1e6
+
 
 def _pair(value: Any) -> Any:
     """Accept a TOML array ``[x, y]`` for a complex value."""

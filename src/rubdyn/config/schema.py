@@ -12,6 +12,7 @@ set here and kept for reporting.
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 import typing
 from pathlib import Path
@@ -29,6 +30,8 @@ from pydantic import (
 )
 
 from rubdyn.config.base import (
+    RATIO_MAX,
+    RATIO_MIN,
     Complex2,
     DampingFactors,
     NonNegative,
@@ -57,11 +60,6 @@ Formulation = Literal["rotor-stator", "paper", "coupled", "general"]
 FORMULATIONS: tuple[str, ...] = ("rotor-stator", "paper", "coupled", "general")
 
 
-# Physical bounds of the mass and stiffness ratios (to the rotor's): six decades either way cover
-# every real engine, stator and wing; beyond them the modes are numerical noise (eigenvalues that
-# span more than the digits of a double), not physics.
-RATIO_MIN = 1e-6
-RATIO_MAX = 1e6
 Ratio = Annotated[float, Field(ge=RATIO_MIN, le=RATIO_MAX)]
 RATIO_RANGE = f"within [{RATIO_MIN:g}, {RATIO_MAX:g}]"
 
@@ -173,13 +171,15 @@ class ContactStation(Contact):
 
     ``rotor_offset`` (``eps_r``) turns with the shaft; ``static_offset``
     (``eps_s``) is fixed. The defaults are those of the built-in ``[contact]``;
-    the offsets default to zero.
+    the offsets default to zero. In SI input (`rubdyn.config.system.Units`)
+    ``stiffness`` may give ``k_c`` in N/m^exponent instead of ``stiffness_ratio``.
     """
 
     rotor: Name
     static: Name
     rotor_offset: Complex2 = (0.0, 0.0)
     static_offset: Complex2 = (0.0, 0.0)
+    stiffness: Annotated[float, Field(ge=1e-6, le=1e18)] | None = None
 
 
 def _contact_kind(value: Any) -> str:
@@ -770,6 +770,13 @@ def parse_toml(text: str, source: str) -> dict[str, Any]:
     try:
         return tomllib.loads(text.removeprefix("\ufeff"))
     except tomllib.TOMLDecodeError as exc:
+        twice = re.fullmatch(r"Cannot declare \((.*)\) twice (\(at line \d+, column \d+\))", str(exc))
+        if twice:
+            # a named table ([node.fan], [contact.fan_tip]) given twice: say which, in TOML's own spelling
+            table = ".".join(p.strip().strip("'\"") for p in twice[1].split(",") if p.strip())
+            raise ConfigError(
+                f"{source}: invalid TOML: table [{table}] is given twice {twice[2]}; each name may appear once"
+            ) from None
         raise ConfigError(f"{source}: invalid TOML: {exc}") from None
     except RecursionError:
         raise ConfigError(f"{source}: invalid TOML: arrays or tables nested too deeply") from None

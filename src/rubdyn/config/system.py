@@ -30,7 +30,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, BeforeValidator, Field, model_validator
 
-from rubdyn.config.base import Complex2, DampingFactors, NonNegative, Positive, _pair, _Section
+from rubdyn.config.base import RATIO_MAX, RATIO_MIN, Complex2, DampingFactors, NonNegative, Positive, _pair, _Section
 from rubdyn.errors import shown
 
 GROUND = "ground"
@@ -212,12 +212,46 @@ def check_general(cfg: Any) -> None:
     for name, st in stations.items():
         known(f"contact.{name}.rotor", st.rotor, parts=("rotor",))
         known(f"contact.{name}.static", st.static, parts=("static",))
+        _check_station_stiffness(cfg, name, st)
     for name, unb in (cfg.unbalance or {}).items():
         known(f"unbalance.{name}.node", unb.node, parts=("rotor",))
     if cfg.loads is not None:
         for node in cfg.loads.forces:
             known("loads.forces", node)
     _check_equilibrium(cfg, nodes)
+
+
+def _check_station_stiffness(cfg: Any, name: str, station: Any) -> None:
+    """``stiffness`` (SI, N/m^exponent) or ``stiffness_ratio``, not both; the ratio it gives in the ratio bounds."""
+    if station.stiffness is None:
+        return
+    si = cfg.system is not None and cfg.system.units == "SI"
+    if not si:
+        raise _msg(
+            f"contact.{name}.stiffness",
+            'applies to units = "SI" only; in normalised input give stiffness_ratio = k_c/k_r',
+        )
+    if "stiffness_ratio" in station.model_fields_set:
+        raise _msg(f"contact.{name}", "give either stiffness (N/m^exponent) or stiffness_ratio, not both")
+    ratio = station_stiffness(cfg, station)
+    if not RATIO_MIN <= ratio <= RATIO_MAX:
+        raise _msg(
+            f"contact.{name}.stiffness",
+            f"{shown(station.stiffness)} N/m^{station.exponent:g} gives stiffness_ratio = {shown(ratio)} "
+            f"(to the reference stiffness); it must be within [{RATIO_MIN:g}, {RATIO_MAX:g}]",
+        )
+
+
+def station_stiffness(cfg: Any, station: Any) -> float:
+    """A station's normalised contact stiffness: ``stiffness_ratio``, or from ``stiffness`` in SI input.
+
+    ``k_c`` in N/m^e acts on a penetration in m; normalised, lengths are mm
+    and forces ``k_ref`` times 1 mm, so the ratio is ``k_c/k_ref 1e-3^(e-1)``.
+    """
+    if station.stiffness is None:
+        return station.stiffness_ratio
+    m_ref, k_ref = reference_scales(cfg)
+    return station.stiffness / k_ref * (1.0 / MM_PER_M) ** (station.exponent - 1.0)
 
 
 def node_maps(cfg: Any) -> tuple[list[str], dict[str, np.ndarray]]:

@@ -18,7 +18,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from rubdyn.config.schema import Config
-from rubdyn.config.system import GROUND, MASSIVE_PARTS, reference_factors
+from rubdyn.config.system import GROUND, MASSIVE_PARTS, reference_factors, station_stiffness
 from rubdyn.errors import ConfigError
 
 
@@ -207,6 +207,7 @@ def _general_structure(cfg: Config) -> _Structure:
                 "clearance": st.clearance * f["length"],
                 "damping": st.damping * f["damping"],
                 "radius": st.radius * f["length"],
+                "stiffness_ratio": station_stiffness(cfg, st),
             }
         )
         stations.append((name, law, st.rotor, st.static, st.rotor_offset, st.static_offset))
