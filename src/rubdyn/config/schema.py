@@ -6,7 +6,9 @@ in ``1/omega_r``, lengths in the unit of the clearance ``h``), the formulation
 and the solver settings. Every field has the Table 1 default, so ``Config()``
 and an empty TOML file are the paper's case. A ``[dimensional]`` table (kg,
 N/m, N s/m, mm) is the alternative input; it is converted to the normalised
-set here and kept for reporting.
+set here and kept for reporting. ``formulation = "general"`` takes named
+tables instead (nodes, springs, wing modes, contact stations, unbalances,
+loads: `rubdyn.config.system`).
 """
 
 from __future__ import annotations
@@ -384,7 +386,10 @@ class Config(_Checked):
     """A whole rub problem: formulation, physical sections, solver settings.
 
     ``Config(...)`` and `replace` raise `rubdyn.ConfigError` with one line
-    naming the field for a bad value.
+    naming the field for a bad value. A general config (``formulation =
+    "general"``) has the tables ``node``, ``spring``, ``mode``, ``unbalance``,
+    ``loads``, ``system`` and named stations in ``contact`` instead of the
+    built-in ``rotor``, ``stator``, ``wing`` (`rubdyn.config.system`).
     """
 
     formulation: Formulation = "coupled"
