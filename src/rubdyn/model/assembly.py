@@ -83,6 +83,8 @@ QUARTER_TURN = 90.0
 
 @dataclass(frozen=True)
 class _Spring:
+    """A spring and damper per axis between two nodes (the second may be the ground), normalised."""
+
     ends: tuple[str, str]
     stiffness: tuple[float, float]
     damping: tuple[float, float]
@@ -90,11 +92,24 @@ class _Spring:
 
 @dataclass(frozen=True)
 class _Mode:
+    """A wing mode as it enters the matrices: modal mass, stiffness, damping, mount participations."""
+
     name: str
     mass: float
     stiffness: float
     damping: float
     participation: dict[str, tuple[float, float]]
+
+
+class _StationSpec(NamedTuple):
+    """A station before the static deflection: its contact law (a `Contact`-like model), nodes, offsets."""
+
+    name: str
+    law: Any
+    rotor: str
+    static: str
+    rotor_offset: tuple[float, float]
+    static_offset: tuple[float, float]
 
 
 @dataclass(frozen=True)
@@ -105,7 +120,7 @@ class _Structure:
     springs: tuple[_Spring, ...]
     modes: tuple[_Mode, ...]
     unbalances: tuple[tuple[str, complex], ...]
-    stations: tuple[tuple[str, Any, str, str, tuple[float, float], tuple[float, float]], ...]
+    stations: tuple[_StationSpec, ...]
     weight: float = 0.0  # load_factor * gravity (normalised acceleration along -y)
     forces: tuple[tuple[str, tuple[float, float]], ...] = ()
 
@@ -165,7 +180,9 @@ def preset(cfg: Config) -> Assembly:
         _Spring((PRESET_STATOR, support), (kxs, kys), (cxs, cys)),
     )
     ex, ey = cfg.rotor.unbalance
-    station = (PRESET_STATION, cfg.contact, PRESET_ROTOR, PRESET_STATOR, cfg.rotor.offset, cfg.stator.offset)
+    station = _StationSpec(
+        PRESET_STATION, cfg.contact, PRESET_ROTOR, PRESET_STATOR, cfg.rotor.offset, cfg.stator.offset
+    )
     return _assemble(_Structure(nodes, springs, modes, ((PRESET_ROTOR, complex(ex, ey)),), (station,)))
 
 
@@ -210,7 +227,7 @@ def _general_structure(cfg: Config) -> _Structure:
                 "stiffness_ratio": station_stiffness(cfg, st),
             }
         )
-        stations.append((name, law, st.rotor, st.static, st.rotor_offset, st.static_offset))
+        stations.append(_StationSpec(name, law, st.rotor, st.static, st.rotor_offset, st.static_offset))
     loads = cfg.loads
     weight = 0.0 if loads is None else loads.load_factor * loads.gravity * f["acceleration"]
     forces = (
