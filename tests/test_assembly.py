@@ -15,7 +15,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from rubdyn.config.schema import Config, config_from_dict
+from rubdyn.config.schema import Config, config_from_dict, load_config
 from rubdyn.errors import ConfigError
 from rubdyn.model.assembly import assemble, node_histories, preset, static_gaps
 from rubdyn.model.system import _unbalance_load, linear_matrices
@@ -297,8 +297,17 @@ def test_gravity_on_a_mass_on_a_spring():
 def test_a_large_static_deflection_touches_at_rest():
     A = assemble(config_from_dict(gravity_case(g=2.0, lf=1.0, m=1.0, k=1.0, mc=0.1, kc=100.0, offset=(0.0, 0.0))))
     (gap,) = static_gaps(A)
-    assert gap.size == pytest.approx(2.0 - 0.1 * 2.0 / 100.0, rel=1e-14)
-    assert gap.touches
+    assert gap.largest == pytest.approx(2.0 - 0.1 * 2.0 / 100.0, rel=1e-14)  # the rotor sags 2, the casing 0.002
+    assert gap.touches and gap.clearance == 1.0
+
+
+def test_a_turning_rotor_offset_touches_at_some_angle():
+    """``|eps_r| + |eps_s|`` reaches the clearance although the gap at angle 0 does not."""
+    data = gravity_case(g=0.0, offset=(0.0, 0.6))
+    data["contact"]["tip"]["rotor_offset"] = [0.0, 0.5]
+    (gap,) = static_gaps(assemble(config_from_dict(data)))
+    assert gap.gap == pytest.approx((0.0, -0.1), rel=1e-14)
+    assert gap.largest == pytest.approx(1.1, rel=1e-14) and gap.touches
 
 
 def test_constant_force_on_a_static_node():
@@ -406,3 +415,65 @@ def test_si_contact_stiffness_in_newtons_per_metre(exponent):
     assert station.stiffness == pytest.approx(k_c / k * 1e-3 ** (exponent - 1.0), rel=1e-14)
     assert station.damping == pytest.approx(500.0 / math.sqrt(k * 20.0), rel=1e-14)
     assert station.exponent == exponent and station.clearance == 1.0
+
+
+TABLE_1_GENERAL = """
+# Table 1's coupled case written out as a general system
+formulation = "general"
+[node.rotor]
+part = "rotor"
+mass = 1.0
+[node.stator]
+part = "static"
+mass = 0.5
+[node.pylon]
+part = "mount"
+[spring.bearing]
+nodes = ["rotor", "pylon"]
+stiffness = [1.0, 1.0]
+damping = [0.1, 0.1]                            # 2 zeta_r, zeta_r = 0.05
+[spring.stator_support]
+nodes = ["stator", "pylon"]
+stiffness = [2.0, 2.0]
+damping = [0.1414213562373095, 0.1414213562373095]  # 2 zeta_s sqrt(gamma_k), the paper's convention
+[mode.wing]
+frequency = 0.7302967433402214                  # sqrt(kappa_w / gamma_w) = sqrt(1.6 / 3)
+mass = 3.0
+participation = { pylon = [0.0, 1.0] }
+[contact.tip]
+rotor = "rotor"
+static = "stator"
+static_offset = [0.0, 1.0]
+[unbalance.u]
+node = "rotor"
+amount = 1.0
+phase = 90.0
+"""
+
+
+#: the same without the wing: the supports end on the ground
+TABLE_1_ROTOR_STATOR = (
+    TABLE_1_GENERAL.replace('"pylon"]', '"ground"]')
+    .replace('[node.pylon]\npart = "mount"\n', "")
+    .replace(
+        "[mode.wing]\nfrequency = 0.7302967433402214                  # sqrt(kappa_w / gamma_w) = sqrt(1.6 / 3)\n"
+        "mass = 3.0\nparticipation = { pylon = [0.0, 1.0] }\n",
+        "",
+    )
+)
+
+
+@pytest.mark.parametrize("formulation", ["coupled", "rotor-stator"])
+def test_table_1_written_as_general_toml(formulation, tmp_path):
+    text = TABLE_1_GENERAL if formulation == "coupled" else TABLE_1_ROTOR_STATOR
+    assert ("[mode.wing]" in text) == (formulation == "coupled")
+    path = tmp_path / "table1.toml"
+    path.write_text(text, encoding="utf-8")
+    A = assemble(load_config(path))
+    cfg = Config(formulation=formulation)
+    M, C, K = linear_matrices(cfg)
+    a, b = _unbalance_load(cfg, M.shape[0])
+    for name, got, want in (("M", A.M, M), ("C", A.C, C), ("K", A.K, K), ("a", A.a, a), ("b", A.b, b)):
+        np.testing.assert_allclose(got, want, rtol=0.0, atol=RTOL * np.max(np.abs(want)) * 10, err_msg=name)
+    (station,) = A.stations
+    assert (station.clearance, station.stiffness, station.friction) == (2.0, 20.0, 0.1)

@@ -344,29 +344,30 @@ def _static_state(
 
 
 class StaticGap(NamedTuple):
-    """A station at rest under the static loads: its gap vector, its size and whether it touches."""
+    """A station at rest under the static loads: its gap, the largest gap over a turn, whether it touches."""
 
     name: str
     gap: tuple[float, float]
-    size: float
+    largest: float
     clearance: float
     touches: bool
 
 
 def static_gaps(assembly: Assembly) -> tuple[StaticGap, ...]:
-    """Each station's gap ``d`` at the static equilibrium, without unbalance (eq. 1 with ``q = 0``).
+    """Each station's gap ``d`` of eq. 1 at the static equilibrium (``q = 0``, no unbalance response).
 
     The static deflection is already in each station's ``static_offset``
-    (`assemble`), so the gap at rest is ``eps_r - eps_s_eff`` at phase 0
-    (the rotor offset turns; its size does not). ``touches`` says the station
-    is in contact at rest: ``|d| >= h`` for a rotor that does not whirl.
+    (`assemble`), so ``d = eps_r e^{i phi} - eps_s_eff``; ``gap`` is its value
+    at shaft angle 0. The rotor offset turns with the shaft, so the largest
+    ``|d|`` over a turn is ``|eps_r| + |eps_s_eff|``; ``touches`` says it
+    reaches the clearance: the station is in contact at rest at some angle.
     """
     out = []
     for st in assembly.stations:
         dx = st.rotor_offset[0] - st.static_offset[0]
         dy = st.rotor_offset[1] - st.static_offset[1]
-        size = math.hypot(dx, dy)
-        out.append(StaticGap(st.name, (float(dx), float(dy)), float(size), st.clearance, bool(size >= st.clearance)))
+        largest = math.hypot(*st.rotor_offset) + math.hypot(*st.static_offset)
+        out.append(StaticGap(st.name, (float(dx), float(dy)), float(largest), st.clearance, largest >= st.clearance))
     return tuple(out)
 
 
