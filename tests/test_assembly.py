@@ -331,7 +331,15 @@ def test_si_input_is_normalised_by_the_reference():
     from rubdyn.config.units import rpm_to_speed
 
     omega_ref = math.sqrt(k / m)
+    assert "SI input, reference mass 20 kg and stiffness 4e+06 N/m" in cfg.options()
     assert rpm_to_speed(cfg, 3000.0) == pytest.approx(3000.0 * 2 * math.pi / 60.0 / omega_ref, rel=1e-14)
+
+
+def test_rpm_needs_si_input():
+    from rubdyn.config.units import rpm_to_speed
+
+    with pytest.raises(ConfigError, match=r"needs a general config in SI units \(\[system\] units = \"SI\""):
+        rpm_to_speed(config_from_dict(gravity_case()), 3000.0)
 
 
 def test_si_mode_frequency_in_hz():
