@@ -315,6 +315,8 @@ def _station_names(cfg: Config) -> tuple[str, ...]:
 
     Every task of a study has the same stations: its axes change values, never the structure.
     """
+    if cfg.formulation == "general":
+        return tuple(cfg.stations)  # the config's order, which is the assembly's
     from rubdyn import model
     from rubdyn.post.stations import is_general
 
