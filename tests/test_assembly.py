@@ -485,3 +485,16 @@ def test_table_1_written_as_general_toml(formulation, tmp_path):
         np.testing.assert_allclose(got, want, rtol=0.0, atol=RTOL * np.max(np.abs(want)) * 10, err_msg=name)
     (station,) = A.stations
     assert (station.clearance, station.stiffness, station.friction) == (2.0, 20.0, 0.1)
+
+
+@pytest.mark.parametrize("case", list(PRESET_CASES), ids=list(PRESET_CASES))
+def test_the_system_of_a_preset_equals_build(case):
+    """`from_assembly` on the preset gives the compiled solvers' arrays of `build`, bit for bit."""
+    from rubdyn.model.system import _steady_projection, build, from_assembly
+
+    cfg = config_from_dict(PRESET_CASES[case])
+    built = build(cfg)
+    system = from_assembly(cfg.formulation, preset(cfg), _steady_projection(cfg, built.n_dof))
+    for name in ("M", "C", "K", "B", "a", "b", "lin", "frc", "cin", "par", "steady_projection"):
+        assert np.array_equal(getattr(system, name), getattr(built, name)), name
+    assert system.dof_names == built.dof_names
