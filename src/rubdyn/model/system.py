@@ -32,7 +32,7 @@ import numba as nb
 import numpy as np
 
 from rubdyn.config.schema import Config
-from rubdyn.model.assembly import Assembly, Station
+from rubdyn.model.assembly import Assembly, Station, assemble, preset
 from rubdyn.model.contact import contact_force_cs, contact_series, gap_cs, gap_series, gap_velocity_cs, paper_law
 from rubdyn.model.jit import KERNEL
 from rubdyn.model.parameters import (
@@ -359,7 +359,18 @@ def from_assembly(formulation: str, assembly: Assembly, steady_projection: np.nd
 
 
 def build(cfg: Config) -> System:
-    """Assemble the `System` of a config (speed-independent)."""
+    """Assemble the `System` of a config (speed-independent, docs/theory.md §14).
+
+    A ``general`` config and the built-in ``rotor-stator`` and ``coupled``
+    formulations go through the one assembler (`rubdyn.model.assembly`; the
+    built-in ones as its presets). The ``paper`` formulation is not the
+    assembly of a structure (§2.1) and keeps its own matrices.
+    """
+    if cfg.formulation == "general":
+        return from_assembly("general", assemble(cfg))
+    if cfg.formulation != "paper":
+        assembly = preset(cfg)
+        return from_assembly(cfg.formulation, assembly, _steady_projection(cfg, assembly.M.shape[0]))
     M, C, K = linear_matrices(cfg)
     n = M.shape[0]
     a, b = _unbalance_load(cfg, n)
