@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from rubdyn.config.schema import Config, config_from_dict, parse_toml
+from rubdyn.config.units import output_scales
 from rubdyn.errors import ConfigError, RubdynError
 
 if TYPE_CHECKING:
@@ -66,8 +67,9 @@ def provenance(cfg: Config) -> dict[str, str | int | float]:
         "conventions": "lengths in clearance units, time in 1/omega_r, speed as Omega/omega_r (docs/theory.md §1)",
     }
     attrs["model_options"] = "; ".join(cfg.options()) or "none (the paper's model)"
-    if cfg.dimensional is not None:
-        attrs["omega_r_rad_per_s"] = cfg.dimensional.omega_r
+    scales = output_scales(cfg)
+    if scales is not None:
+        attrs["omega_r_rad_per_s"] = scales.omega_r
         attrs["length_unit"] = "mm"
     return attrs
 

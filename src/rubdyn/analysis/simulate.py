@@ -268,6 +268,7 @@ def general_coords(system: model.System) -> dict[str, tuple]:
     return {
         **stations.station_coords(system),
         "node": ("node", list(stations.node_maps(system)), {"long_name": "named node"}),
+        **stations.static_displacements(system),
     }
 
 

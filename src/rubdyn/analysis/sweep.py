@@ -330,6 +330,7 @@ class _Store:
         if self.general:
             coords.update(st.station_coords(self.system))
             coords["node"] = ("node", self.nodes, {"long_name": "named node"})
+            coords.update(st.static_displacements(self.system))
         if "spectra" in self.keep:
             for part, values in self.spectra.items():
                 data[f"{part}_spectrum"] = (

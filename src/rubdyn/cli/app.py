@@ -74,7 +74,9 @@ def _summary_table(ds, cfg) -> Table:
     from rich.table import Table
 
     a = ds.attrs
-    dim = cfg.dimensional
+    from rubdyn.config.units import output_scales
+
+    dim = output_scales(cfg)
     table = Table(title=f"rubdyn simulate: {a['formulation']} at Omega/omega_r = {a['speed']:.6g}", show_header=True)
     table.add_column("quantity")
     table.add_column("normalised", justify="right")
@@ -99,6 +101,7 @@ def _summary_table(ds, cfg) -> Table:
     if general:
         for node, value in zip(ds.node.values, ds.node_max.values):
             row(f"max |{node}|", float(value))
+        table.add_row("at rest (static loads)", rest_line(ds), *blank)
         table.add_row("hardest-rubbing station", station_verdict(ds), *blank)
         for k, station in enumerate(ds.station.values):
             table.add_row(f"station {station}", station_line(ds, k), *blank)
@@ -151,6 +154,17 @@ def station_line(ds, k: int, *, extra: tuple[int, ...] = ()) -> str:
         f"max normal force {_fmt(float(ds.station_normal_force_max.values[at]))}, "
         f"max rub torque {_fmt(float(ds.station_rub_torque_max.values[at]))}"
     )
+
+
+def rest_line(ds) -> str:
+    """Every station of a general system at the static equilibrium: its largest gap over a turn against the clearance."""
+    parts = []
+    for k, station in enumerate(ds.station.values):
+        touches = " (touches at rest)" if bool(ds.touches_at_rest.values[k]) else ""
+        parts.append(
+            f"{station} |d| {_fmt(float(ds.rest_gap_max.values[k]))} of h {_fmt(float(ds.clearance.values[k]))}{touches}"
+        )
+    return "; ".join(parts)
 
 
 def station_verdict(ds) -> str:
@@ -321,7 +335,9 @@ def modes(
     check_outputs(out_path)
     cfg = _load(config, formulation)
     ds = linear_modes(cfg)
-    dim = cfg.dimensional
+    from rubdyn.config.units import output_scales
+
+    dim = output_scales(cfg)
     table = Table(title=f"linear modes (no contact): {cfg.formulation}")
     for col in ("w_n/w_r", "w_d/w_r", "zeta", "whirl", "fwd", "mult.", "dominant"):
         table.add_column(col, justify="right")

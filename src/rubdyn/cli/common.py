@@ -194,9 +194,13 @@ def speed_value(cfg, value: float, argument: str, rpm: bool) -> float:
         return check_speed(value, argument)
     if not (math.isfinite(value) and value > 0.0):
         raise ConfigError(f"{argument} must be a finite number > 0 (rpm), got {shown(value)}", argument)
-    if cfg.dimensional is None:
+    from rubdyn.config.units import output_scales
+
+    if output_scales(cfg) is None:
         raise ConfigError(
-            f"--rpm needs a [dimensional] config (omega_r is unknown); give {argument} as Omega/omega_r", argument
+            f"--rpm needs a [dimensional] config or a general config in SI units (omega_r is unknown); "
+            f"give {argument} as Omega/omega_r",
+            argument,
         )
     return rpm_to_speed(cfg, value)
 

@@ -168,7 +168,9 @@ def ramp(
     summary.add_row("started from", a["start_from"])
     for option in cfg.options():
         summary.add_row("model option", option)
-    dim = cfg.dimensional
+    from rubdyn.config.units import output_scales
+
+    dim = output_scales(cfg)
     seconds = f" ({ds.time.values[-1] / dim.omega_r:.4g} s)" if dim is not None else ""
     summary.add_row("duration", f"{ds.time.values[-1]:.6g} of {a['ramp_duration']:.6g}{seconds}")
     summary.add_row("samples", f"{ds.sizes['time']} (dt {a['sample_step']:.4g})")

@@ -7,6 +7,7 @@ config with a ``[dimensional]`` table knows (docs/theory.md §1).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 from rubdyn.config.system import reference_factors
 from rubdyn.errors import ConfigError
@@ -32,6 +33,28 @@ def omega_r(cfg, what: str = "a speed in rpm") -> float:
     if cfg.dimensional is None:
         raise ConfigError(f"{what} needs a [dimensional] config (omega_r is unknown); give Omega/omega_r instead")
     return cfg.dimensional.omega_r
+
+
+class Scales(NamedTuple):
+    """What one normalised unit is in SI: the unit speed ``omega_r`` (rad/s) and the unit stiffness (N/m)."""
+
+    omega_r: float
+    rotor_stiffness: float
+
+
+def output_scales(cfg) -> Scales | None:
+    """The SI scales of a dimensional config or of a general config in SI units, else ``None`` (normalised input).
+
+    Lengths are in mm in both, so a force is the unit stiffness times 1e-3.
+    """
+    if getattr(cfg, "formulation", None) == "general":
+        if cfg.system is None or cfg.system.units != "SI":
+            return None
+        ref = reference_factors(cfg)
+        return Scales(ref["omega_ref"], ref["reference_stiffness"])
+    if cfg.dimensional is None:
+        return None
+    return Scales(cfg.dimensional.omega_r, cfg.dimensional.rotor_stiffness)
 
 
 def speed_per_rpm(cfg) -> float:

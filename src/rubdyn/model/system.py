@@ -107,6 +107,8 @@ class System:
     #: node name -> ``2 x n`` matrix of its ``(x, y)`` displacement from ``q`` (`rubdyn.model.assembly.Assembly`);
     #: empty: the nodes are read from the DOF names (`rubdyn.post.stations.node_maps`)
     node_maps: dict[str, np.ndarray] = field(default_factory=dict)
+    #: static equilibrium ``q_0`` of the linear structure under the steady loads (eq. 38); ``q`` is measured from it
+    static_state: np.ndarray | None = None
 
     @property
     def par(self) -> np.ndarray:
@@ -355,6 +357,7 @@ def from_assembly(formulation: str, assembly: Assembly, steady_projection: np.nd
         names=tuple(assembly.dof_names),
         station_names=tuple(st.name for st in assembly.stations),
         node_maps=dict(assembly.node_maps),
+        static_state=assembly.static_state,
     )
 
 

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rubdyn.model.parameters import P_H, P_RADIUS, P_RX, P_RY, P_SX, P_SY
+from rubdyn.model.parameters import P_ERX, P_ERY, P_ESX, P_ESY, P_H, P_RADIUS, P_RX, P_RY, P_SX, P_SY
 from rubdyn.model.system import System
 
 GENERAL = "general"
@@ -167,4 +167,37 @@ def station_coords(system: System) -> dict[str, tuple]:
         "static_node": ("station", [_node_at(maps, sx, sy) for _, _, sx, sy in dofs]),
         "clearance": ("station", system.stations[:, P_H].copy(), {"long_name": "clearance h"}),
         "radius": ("station", system.stations[:, P_RADIUS].copy(), {"long_name": "rotor radius R"}),
+        **rest_coords(system),
+    }
+
+
+def rest_coords(system: System) -> dict[str, tuple]:
+    """Each station at the static equilibrium (docs/theory.md §14, eq. 38): its gap at shaft angle 0 and over a turn.
+
+    At rest ``q = 0`` (``q`` is measured from the static equilibrium), so the
+    gap of eq. 1 is ``eps_r e^{i phi} - eps_s_eff``, whose largest modulus
+    over a turn is ``|eps_r| + |eps_s_eff|``; a station touches at rest where
+    that reaches the clearance.
+    """
+    rows = system.stations
+    eps_r = rows[:, P_ERX] + 1j * rows[:, P_ERY]
+    eps_s = rows[:, P_ESX] + 1j * rows[:, P_ESY]
+    rest = eps_r - eps_s
+    largest = np.abs(eps_r) + np.abs(eps_s)
+    return {
+        "rest_gap_x": ("station", rest.real, {"long_name": "gap d (eq. 1) at the static equilibrium, shaft angle 0"}),
+        "rest_gap_y": ("station", rest.imag),
+        "rest_gap_max": ("station", largest, {"long_name": "largest |d| at the static equilibrium over a turn"}),
+        "touches_at_rest": ("station", largest >= rows[:, P_H], {"long_name": "the station touches at rest"}),
+    }
+
+
+def static_displacements(system: System) -> dict[str, tuple]:
+    """The ``node`` coordinates of every node's static displacement under the steady loads (eq. 38)."""
+    maps = node_maps(system)
+    q0 = system.static_state if system.static_state is not None else np.zeros(system.n_dof)
+    values = np.array([maps[name] @ q0 for name in maps]).reshape(len(maps), 2)
+    return {
+        "static_x": ("node", values[:, 0], {"long_name": "static displacement under the steady loads"}),
+        "static_y": ("node", values[:, 1]),
     }
