@@ -75,8 +75,18 @@ def test_the_base_and_the_example_validate():
         {**base(), "system": {"units": "SI", "reference_mass": 2.0, "reference_stiffness": 3.0e5}},
         {**base(), "loads": {"gravity": 9.81, "load_factor": 2.5}, "system": {"units": "SI"}},
         {**base(), "solver": {"rtol": 1e-6, "record_periods": 20}},
+        {
+            **base(),
+            "system": {"units": "SI", "reference_mass": 2.0, "reference_stiffness": 3.0e5},
+            "contact": {
+                "fan_tip": {
+                    **{k: v for k, v in base()["contact"]["fan_tip"].items() if k != "stiffness_ratio"},
+                    "stiffness": 6.0e6,
+                }
+            },
+        },
     ],
-    ids=["normalised", "SI with references", "SI gravity", "solver"],
+    ids=["normalised", "SI with references", "SI gravity", "solver", "SI station stiffness"],
 )
 def test_round_trip_through_toml(data, tmp_path):
     cfg = config_from_dict(data)

@@ -100,7 +100,7 @@ def _summary_table(ds, cfg) -> Table:
     general = "station" in ds.dims
     if general:
         for node, value in zip(ds.node.values, ds.node_max.values):
-            row(f"max |{node}|", float(value))
+            row(f"max |{node}|", float(value), mm(float(value)))
         table.add_row("at rest (static loads)", rest_line(ds), *blank)
         table.add_row("hardest-rubbing station", station_verdict(ds), *blank)
         for k, station in enumerate(ds.station.values):

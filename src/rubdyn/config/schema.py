@@ -495,6 +495,10 @@ class Config(_Checked):
         if self.is_general:
             for section in BUILTIN_SECTIONS:
                 data.pop(section, None)
+            for station in data.get("contact", {}).values():
+                if "stiffness" in station:
+                    # SI: the ratio is derived from the stiffness in N/m^exponent, which is what the user gave
+                    station.pop("stiffness_ratio", None)
             # the order of the documentation: parts first, solver settings last
             order = ("formulation", "system", "node", "spring", "mode", "contact", "unbalance", "loads")
             data = {**{k: data[k] for k in order if k in data}, **{k: v for k, v in data.items() if k not in order}}

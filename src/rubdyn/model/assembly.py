@@ -364,11 +364,17 @@ def static_gaps(assembly: Assembly) -> tuple[StaticGap, ...]:
     """
     out = []
     for st in assembly.stations:
-        dx = st.rotor_offset[0] - st.static_offset[0]
-        dy = st.rotor_offset[1] - st.static_offset[1]
-        largest = math.hypot(*st.rotor_offset) + math.hypot(*st.static_offset)
-        out.append(StaticGap(st.name, (float(dx), float(dy)), float(largest), st.clearance, largest >= st.clearance))
+        gap, largest = rest_gap(complex(*st.rotor_offset), complex(*st.static_offset))
+        out.append(StaticGap(st.name, (gap.real, gap.imag), largest, st.clearance, largest >= st.clearance))
     return tuple(out)
+
+
+def rest_gap(eps_r, eps_s):
+    """The gap of eq. 1 at rest (``q = 0``), ``eps_r - eps_s``, and its largest modulus over a turn, ``|eps_r| + |eps_s|``.
+
+    Works on numbers and on numpy arrays alike (one entry per station).
+    """
+    return eps_r - eps_s, abs(eps_r) + abs(eps_s)
 
 
 def node_histories(

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from rubdyn.model.assembly import rest_gap
 from rubdyn.model.parameters import P_ERX, P_ERY, P_ESX, P_ESY, P_H, P_RADIUS, P_RX, P_RY, P_SX, P_SY
 from rubdyn.model.system import System
 
@@ -182,8 +183,7 @@ def rest_coords(system: System) -> dict[str, tuple]:
     rows = system.stations
     eps_r = rows[:, P_ERX] + 1j * rows[:, P_ERY]
     eps_s = rows[:, P_ESX] + 1j * rows[:, P_ESY]
-    rest = eps_r - eps_s
-    largest = np.abs(eps_r) + np.abs(eps_s)
+    rest, largest = rest_gap(eps_r, eps_s)
     return {
         "rest_gap_x": ("station", rest.real, {"long_name": "gap d (eq. 1) at the static equilibrium, shaft angle 0"}),
         "rest_gap_y": ("station", rest.imag),

@@ -1,0 +1,161 @@
+"""General systems end to end, as a user runs them: the two-station example through the CLI, static loads, SI units.
+
+The expected values are closed forms (static deflection of a mass on a spring)
+or come from the config itself (station names, clearances), never from the code
+under test.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from rubdyn.config.schema import config_from_dict, load_config
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "two_stations.toml"
+SHORT = ["--transient", "40"]
+
+
+def _short_example(tmp_path: Path, **solver) -> Path:
+    """The example with a short solver setup (the physics unchanged)."""
+    text = EXAMPLE.read_text()
+    head, _, _ = text.partition("[solver]")
+    settings = {"transient_periods": 40, "max_transient_periods": 200, "record_periods": 8, **solver}
+    body = "\n".join(f"{k} = {v}" for k, v in settings.items())
+    path = tmp_path / "two_stations.toml"
+    path.write_text(f"{head}[solver]\n{body}\n")
+    return path
+
+
+def test_the_example_simulates_from_the_cli_with_one_variable_per_station(cli_process, tmp_path):
+    config = _short_example(tmp_path)
+    out = tmp_path / "run.nc"
+    res = cli_process("simulate", config, "--speed", "1.2", "--out", out, "--plot", tmp_path / "orbit.png")
+    assert res.returncode == 0, res.stderr
+    assert "hardest-rubbing station" in res.stdout and "at rest (static loads)" in res.stdout
+    cfg = load_config(config)
+    with xr.open_dataset(out) as ds:
+        assert list(ds.station.values) == list(cfg.contact)
+        assert list(ds.clearance.values) == [cfg.contact[name].clearance for name in cfg.contact]
+        assert ds.gap_x.dims == ("time", "station")
+        assert set(ds.node.values) == set(cfg.node)
+        assert ds.displacement_x.dims == ("time", "node")
+        assert np.all(np.isfinite(ds.normal_force.values))
+        assert ds.attrs["hardest_station"] in cfg.contact
+    assert (tmp_path / "orbit.png").stat().st_size > 0
+
+
+def test_the_example_sweeps_and_its_modes_name_the_nodes(cli, tmp_path):
+    config = _short_example(tmp_path)
+    out = tmp_path / "sweep.nc"
+    res = cli("sweep", config, "--start", "0.8", "--stop", "1.2", "--step", "0.2", "--out", out)
+    assert res.returncode == 0, res.stderr
+    with xr.open_dataset(out) as ds:
+        assert ds.station_normal_force_max.dims == ("direction", "speed", "station")
+        assert ds.node_max.dims == ("direction", "speed", "node")
+    res = cli("modes", config)
+    assert res.returncode == 0, res.stderr
+    # the wing modes are coordinates of their own: the dominant DOF of some mode is a named mode
+    assert "bending" in res.stdout or "torsion" in res.stdout
+
+
+def test_a_study_axis_on_a_named_station_runs(cli, tmp_path):
+    config = _short_example(tmp_path)
+    study = tmp_path / "study.toml"
+    study.write_text(
+        f'base = "{config.name}"\n[speed]\nstart = 1.0\nstop = 1.2\nstep = 0.2\ndirection = "up"\n'
+        '[[axis]]\nname = "contact.seal.clearance"\nvalues = [0.4, 0.6]\n'
+    )
+    out = tmp_path / "study.zarr"
+    res = cli("study", study, "--out", out, "--workers", "1")
+    assert res.returncode == 0, res.stderr
+    ds = xr.open_zarr(out)
+    assert list(ds["contact_seal_clearance"].values) == [0.4, 0.6]
+    assert ds["contact_seal_clearance"].attrs["parameter"] == "contact.seal.clearance"
+    assert "station" in ds.station_normal_force_max.dims
+
+
+def _gravity_config(g: float, units: dict | None = None):
+    """A rotor on a bearing in a casing on a support, loaded by gravity (one station)."""
+    m, k, mc, kc = 2.0, 4.0, 1.0, 10.0
+    data = {
+        "formulation": "general",
+        "node": {"rotor": {"part": "rotor", "mass": m}, "casing": {"part": "static", "mass": mc}},
+        "spring": {
+            "bearing": {"nodes": ["rotor", "casing"], "stiffness": [k, k], "damping": [0.1, 0.1]},
+            "support": {"nodes": ["casing"], "stiffness": [kc, kc], "damping": [0.2, 0.2]},
+        },
+        "contact": {"tip": {"rotor": "rotor", "static": "casing", "clearance": 1.0, "static_offset": [0.0, 0.3]}},
+        "unbalance": {"rotor": {"node": "rotor", "amount": 0.1, "phase": 0.0}},
+        "loads": {"gravity": g},
+        "solver": {"transient_periods": 20, "record_periods": 4},
+    }
+    if units:
+        data["system"] = units
+    return config_from_dict(data), (m, k, mc, kc)
+
+
+def test_the_static_equilibrium_is_reported_per_node_and_station(cli, tmp_path):
+    cfg, (m, k, mc, kc) = _gravity_config(0.2)
+    config = tmp_path / "gravity.toml"
+    config.write_text(cfg.to_toml())
+    out = tmp_path / "run.nc"
+    res = cli("simulate", config, "--speed", "0.5", "--out", out)
+    assert res.returncode == 0, res.stderr
+    g = 0.2
+    casing = -(m + mc) * g / kc  # the support carries both weights
+    rotor = casing - m * g / k  # the bearing carries the rotor's
+    with xr.open_dataset(out) as ds:
+        assert float(ds.static_y.sel(node="rotor")) == pytest.approx(rotor, rel=1e-12)
+        assert float(ds.static_y.sel(node="casing")) == pytest.approx(casing, rel=1e-12)
+        # the gap at rest is -eps_s plus the relative sag (eq. 38), here along y
+        assert float(ds.rest_gap_y.sel(station="tip")) == pytest.approx(-0.3 + (rotor - casing), rel=1e-12)
+        assert not bool(ds.touches_at_rest.sel(station="tip"))
+
+
+def test_a_sag_that_closes_the_gap_is_said_at_rest(cli, tmp_path):
+    cfg, _ = _gravity_config(3.0)
+    config = tmp_path / "sag.toml"
+    config.write_text(cfg.to_toml())
+    res = cli("simulate", config, "--speed", "0.5")
+    assert res.returncode == 0, res.stderr
+    assert "touches at rest" in res.stdout
+
+
+def test_an_si_general_config_takes_rpm_and_reports_mm_and_newtons(cli, tmp_path):
+    units = {"units": "SI"}
+    data = {
+        "formulation": "general",
+        "system": units,
+        "node": {"rotor": {"part": "rotor", "mass": 50.0}, "casing": {"part": "static", "mass": 25.0}},
+        "spring": {
+            "bearing": {"nodes": ["rotor"], "stiffness": [2.0e6, 2.0e6], "damping": [1000.0, 1000.0]},
+            "support": {"nodes": ["casing"], "stiffness": [4.0e6, 4.0e6], "damping": [2000.0, 2000.0]},
+        },
+        "contact": {"tip": {"rotor": "rotor", "static": "casing", "clearance": 2.0, "stiffness": 4.0e7}},
+        "unbalance": {"rotor": {"node": "rotor", "amount": 0.5, "phase": 0.0}},
+        "solver": {"transient_periods": 20, "record_periods": 4},
+    }
+    cfg = config_from_dict(data)
+    config = tmp_path / "si.toml"
+    config.write_text(cfg.to_toml())
+    omega_r = math.sqrt(2.0e6 / 50.0)  # the reference: the rotor's mass and its bearing's stiffness
+    rpm = 0.8 * omega_r * 60.0 / (2.0 * math.pi)
+    out = tmp_path / "run.nc"
+    res = cli("simulate", config, "--speed", f"{rpm:.10g}", "--rpm", "--out", out)
+    assert res.returncode == 0, res.stderr
+    assert " mm" in res.stdout and "rpm" in res.stdout
+    with xr.open_dataset(out) as ds:
+        assert ds.attrs["speed"] == pytest.approx(0.8, rel=1e-9)
+        assert ds.attrs["omega_r_rad_per_s"] == pytest.approx(omega_r, rel=1e-12)
+        assert ds.attrs["length_unit"] == "mm"
+
+
+def test_rpm_on_a_normalised_general_config_is_one_line(cli):
+    res = cli("simulate", EXAMPLE, "--speed", "3000", "--rpm")
+    assert res.returncode == 2
+    assert "--rpm" in res.stderr and len(res.stderr.strip().splitlines()) == 1
