@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 import rubdyn
-from oracles.general import GeneralOracle, rotor_chain
+from oracles.general import GeneralOracle, rotor_chain, station_switch
 from rubdyn import model
 from rubdyn.model.assembly import Assembly, Station
-from rubdyn.model.contact import contact_mask_cs
+from rubdyn.model.contact import contact_mask_cs, switch_slope
 from rubdyn.model.system import from_assembly
 from rubdyn.timeint.args import method_args
 from rubdyn.timeint.integrate import N_INFO, OK, S_EVENTS, Control, advance
@@ -256,3 +256,48 @@ def test_forty_dofs_four_stations_run_and_match_the_reference():
     assert np.all(switches > 0), switches
     assert stats[S_EVENTS] == switches.sum()
     assert orbit_error(mine, ref) < AGREEMENT
+
+
+def test_switch_slope_reads_the_station_s_own_nodes():
+    """``g'`` of a no-pull damped station on DOFs 4-7 is the time derivative of its eq. 21 along the flow.
+
+    The reference differentiates the independent switching function by a
+    central difference along the reference right-hand side.
+    """
+    law = dict(damping=0.3, no_pull=True)
+    assembly = two_station_rotor(**law)
+    system = from_assembly("general", assembly)
+    omega = TWO_STATION_SPEED
+    oracle = GeneralOracle(assembly, omega)
+    rng = np.random.default_rng(7)
+    n = 8
+    station = 1
+    st = assembly.stations[station]
+    checked = 0
+    for _ in range(50):
+        y = rng.normal(scale=1.0, size=2 * n)
+        t = float(rng.uniform(0.0, 10.0))
+        f = oracle.branch_rhs(1 << station)(t, y)
+        g, dg = switch_slope(t, y, f, n, omega, system.stations[station])
+        d, dd = oracle._gap(st, t, y)
+        pen = abs(d) - st.clearance
+        if abs(pen) < 0.05 or station_switch(st, d, dd) != g:
+            continue  # near the kink of |d|, or on the geometric part of the min
+        dt = 1e-6
+        g_plus = oracle.switch(station, t + dt, y + dt * f)
+        g_minus = oracle.switch(station, t - dt, y - dt * f)
+        assert dg == pytest.approx((g_plus - g_minus) / (2 * dt), rel=1e-5, abs=1e-6)
+        checked += 1
+    assert checked > 10
+
+
+def test_no_pull_damping_from_coinciding_centres():
+    """No-pull contact damping, rotor and stator starting at rest with coinciding centres (``d = 0``)."""
+    cfg = rubdyn.Config(
+        stator={"offset": (0.0, 0.0)},
+        contact={"damping": 0.3},
+        solver={"initial": "rest", "transient_periods": 20, "max_transient_periods": 20, "record_periods": 2},
+    )
+    ds = rubdyn.simulate(cfg, 1.0)
+    assert ds.attrs["status"] == "ok"
+    assert np.all(np.isfinite(ds.rotor_x.values))

@@ -311,15 +311,19 @@ def switch_slope(t, y, f, n, omega, par):
     if no_pull_damped(par):
         fr = normal_force(y, n, c, s, w, par)
         if fr < g:
-            # f_n' = k_c (pen^e)' pen' + c_c pen'', with d'' including the turning offset's acceleration
+            g = fr
+            rad = math.sqrt(dx * dx + dy * dy)
+            if rad == 0.0:
+                # the centres coincide: |d| has no derivative there, and contact is far (g < 0)
+                return g, 0.0
+            # f_n' = k_c (pen^e)' pen' + c_c pen'', with d'' the station's rotor minus static node
+            # acceleration plus the turning offset's
             erx, ery = par[P_ERX], par[P_ERY]
             ox, oy = erx * c - ery * s, erx * s + ery * c
-            ax = f[n] - f[n + 2] - w * w * ox - dw * oy
-            ay = f[n + 1] - f[n + 3] - w * w * oy + dw * ox
-            rad = math.sqrt(dx * dx + dy * dy)
+            ax = f[n + int(par[P_RX])] - f[n + int(par[P_SX])] - w * w * ox - dw * oy
+            ay = f[n + int(par[P_RY])] - f[n + int(par[P_SY])] - w * w * oy + dw * ox
             rdot = (dx * vx + dy * vy) / rad
             rddot = (vx * vx + vy * vy + dx * ax + dy * ay) / rad - rdot * rdot / rad
-            g = fr
             dg = par[P_KC] * _elastic(rad - h, par[P_EXP])[1] * rdot + par[P_CC] * rddot
     return g, dg
 
