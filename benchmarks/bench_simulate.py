@@ -69,10 +69,10 @@ RHS_REPEATS = 5  # timings of the tight loop; the least is reported (the others 
 
 
 @numba.njit(cache=True)
-def _rhs_loop(n_calls, q, contact, omega, lin, frc, cin, par, out):
+def _rhs_loop(n_calls, q, contact, omega, lin, frc, cin, stations, out):
     acc = 0.0
     for k in range(n_calls):
-        model.rhs(0.001 * k, q, contact, omega, lin, frc, cin, par, out)
+        model.rhs(0.001 * k, q, contact, omega, lin, frc, cin, stations, out)
         acc += out[-1]
     return acc
 
@@ -82,7 +82,8 @@ def rhs_floor_ns(cfg: rubdyn.Config, contact: bool = True) -> float:
     sys_ = model.build(cfg)
     q = model.initial_state(cfg.replace(solver={**cfg.solver.model_dump(), "initial": "linear"}), 1.0, sys_)
     out = np.zeros_like(q)
-    args = (q, contact, 1.0, sys_.lin, sys_.frc, sys_.cin, sys_.par, out)
+    mask = (1 << sys_.n_stations) - 1 if contact else 0  # every station on the contact branch, or none
+    args = (q, mask, 1.0, *sys_.arrays, out)
     _rhs_loop(10, *args)
     best = math.inf
     for _ in range(RHS_REPEATS):

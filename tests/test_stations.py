@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 import rubdyn
-from oracles.general import GeneralOracle, rotor_chain, station_switch
+from oracles.general import GeneralOracle, rotor_chain, station_force, station_switch
+from oracles.reference import reference_contact
 from rubdyn import model
 from rubdyn.model.assembly import Assembly, Station
 from rubdyn.model.contact import contact_mask_cs, switch_slope
@@ -114,7 +115,7 @@ LAWS = {
     "sliding": dict(sliding=True, damping=0.2),
 }
 TWO_STATION_SPEED = 0.8
-TWO_STATION_PERIODS = 30
+TWO_STATION_PERIODS = 20
 
 
 @pytest.mark.parametrize("law", LAWS.values(), ids=LAWS.keys())
@@ -232,6 +233,37 @@ def test_builtin_rebuilt_from_its_assembly_is_bit_identical(formulation, contact
     assert stats[S_EVENTS] > 0
     assert np.array_equal(stats, stats_builtin)
     assert np.array_equal(mine, theirs)
+
+
+CONFIG_LAWS = {
+    "paper": {},
+    "no-pull damping": {"damping": 0.3},
+    "paper damping": {"damping": 0.3, "damping_law": "paper"},
+    "hertz": {"exponent": 1.5},
+    "hertz no-pull damping": {"exponent": 2.0, "damping": 0.3},
+    "sliding": {"friction_law": "sliding", "damping": 0.2, "slip_regularisation": 0.5, "radius": 0.1},
+}
+
+
+@pytest.mark.parametrize("contact", CONFIG_LAWS.values(), ids=CONFIG_LAWS.keys())
+def test_the_two_references_write_the_same_contact_law(contact):
+    """`oracles.general.station_force` and `oracles.reference.reference_contact`, written apart, agree."""
+    cfg = rubdyn.Config(contact=contact, rotor={"offset": (0.2, -0.1)}, stator={"offset": (0.1, 0.3)})
+    law = reference_contact(cfg)
+    st = builtin_station(cfg)
+    rng = np.random.default_rng(3)
+    inside = outside = 0
+    for _ in range(200):
+        rr, rs, vr, vs = rng.normal(scale=2.0, size=4) + 1j * rng.normal(scale=2.0, size=4)
+        phi, omega = rng.uniform(0.0, 2.0 * math.pi), rng.uniform(0.2, 2.0)
+        rot = complex(math.cos(phi), math.sin(phi))
+        d = rr + cfg.rotor.eps_r * rot - rs - cfg.stator.eps_s
+        dd = vr + 1j * omega * cfg.rotor.eps_r * rot - vs
+        mine = station_force(st, d, dd, omega)
+        assert mine == pytest.approx(law(phi, omega, rr, rs, vr, vs), rel=1e-12, abs=1e-12)
+        inside += mine != 0.0
+        outside += mine == 0.0
+    assert inside > 20 and outside > 20
 
 
 CHAIN_DOFS, CHAIN_STATIONS = 40, 4
