@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,7 +18,8 @@ import rubdyn
 from oracles.general import GeneralOracle, rotor_chain, station_force, station_switch
 from oracles.reference import reference_contact
 from rubdyn import model
-from rubdyn.model.assembly import Assembly, Station
+from rubdyn.config.schema import load_config
+from rubdyn.model.assembly import Assembly, Station, assemble
 from rubdyn.model.contact import contact_mask_cs, switch_slope
 from rubdyn.model.system import from_assembly
 from rubdyn.timeint.args import method_args
@@ -131,6 +133,27 @@ def test_two_stations_match_the_reference(law):
     )
     assert status == OK
     ref, switches = GeneralOracle(assembly, omega).integrate(
+        y0, np.arange(mine.shape[0]) * period / SAMPLES, rtol=RTOL, atol=ATOL
+    )
+    assert switches.min() > MIN_SWITCHES, switches
+    assert stats[S_EVENTS] == switches.sum()
+    assert orbit_error(mine, ref) < AGREEMENT
+
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "two_stations.toml"
+EXAMPLE_SPEED = 1.0  # both stations rub, many times each
+
+
+def test_the_two_station_example_matches_the_reference():
+    """``examples/two_stations.toml`` built as a user runs it: the reference integrates its assembly."""
+    cfg = load_config(EXAMPLE)
+    system = model.build(cfg)
+    omega = EXAMPLE_SPEED
+    period = 2.0 * math.pi / omega
+    y0 = np.zeros(system.n_state)
+    mine, stats, status = run_rubdyn(system, omega, y0, 20 * period, period / SAMPLES)
+    assert status == OK
+    ref, switches = GeneralOracle(assemble(cfg), omega).integrate(
         y0, np.arange(mine.shape[0]) * period / SAMPLES, rtol=RTOL, atol=ATOL
     )
     assert switches.min() > MIN_SWITCHES, switches
