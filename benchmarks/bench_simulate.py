@@ -69,10 +69,11 @@ RHS_REPEATS = 5  # timings of the tight loop; the least is reported (the others 
 
 
 @numba.njit(cache=True)
-def _rhs_loop(n_calls, q, contact, omega, lin, frc, cin, stations, out):
+def rhs_loop(n_calls, q, contact, omega, lin, cols, frc, cin, stations, out):
+    """``n_calls`` compiled right-hand sides in a tight loop (``system.arrays`` after ``omega``)."""
     acc = 0.0
     for k in range(n_calls):
-        model.rhs(0.001 * k, q, contact, omega, lin, frc, cin, stations, out)
+        model.rhs(0.001 * k, q, contact, omega, lin, cols, frc, cin, stations, out)
         acc += out[-1]
     return acc
 
@@ -84,11 +85,11 @@ def rhs_floor_ns(cfg: rubdyn.Config, contact: bool = True) -> float:
     out = np.zeros_like(q)
     mask = (1 << sys_.n_stations) - 1 if contact else 0  # every station on the contact branch, or none
     args = (q, mask, 1.0, *sys_.arrays, out)
-    _rhs_loop(10, *args)
+    rhs_loop(10, *args)
     best = math.inf
     for _ in range(RHS_REPEATS):
         start = time.process_time()
-        _rhs_loop(RHS_CALLS, *args)
+        rhs_loop(RHS_CALLS, *args)
         best = min(best, time.process_time() - start)
     return best / RHS_CALLS * 1e9
 

@@ -36,6 +36,7 @@ from scipy.integrate import solve_ivp
 
 import oracle_path  # noqa: F401  (tests/ on sys.path for the oracles)
 import rubdyn
+from bench_simulate import rhs_loop
 from oracles.general import CHAIN_SPEED, GeneralOracle, rotor_chain
 from rubdyn import model
 from rubdyn.model.system import from_assembly
@@ -52,24 +53,15 @@ IVP_PERIODS = 20  # periods of the solve_ivp stretch
 QUICK = dict(dofs=(4, 20, 40), stations=(1, 2), transient=30, record=10, ivp_periods=5)
 
 
-@numba.njit(cache=True)
-def _rhs_loop(n_calls, q, contact, omega, lin, frc, cin, stations, out):
-    acc = 0.0
-    for k in range(n_calls):
-        model.rhs(0.001 * k, q, contact, omega, lin, frc, cin, stations, out)
-        acc += out[-1]
-    return acc
-
-
 def rhs_ns(system, q: np.ndarray, mask: int) -> float:
     """CPU time of one compiled right-hand-side evaluation in a tight loop, stations in ``mask`` in contact."""
     out = np.zeros_like(q)
     args = (q, mask, CHAIN_SPEED, *system.arrays, out)
-    _rhs_loop(10, *args)
+    rhs_loop(10, *args)
     best = math.inf
     for _ in range(RHS_REPEATS):
         start = time.process_time()
-        _rhs_loop(RHS_CALLS, *args)
+        rhs_loop(RHS_CALLS, *args)
         best = min(best, time.process_time() - start)
     return best / RHS_CALLS * 1e9
 

@@ -389,8 +389,8 @@ def _saltation(problem: PeriodicOrbitProblem, Q, omega: float, theta: float, ent
     t = theta / omega
     f_free = np.empty(sys.n_state)
     f_cont = np.empty(sys.n_state)
-    model.rhs(t, y, 0, omega, sys.lin, sys.frc, sys.cin, sys.stations, f_free)
-    model.rhs(t, y, 1, omega, sys.lin, sys.frc, sys.cin, sys.stations, f_cont)
+    model.rhs(t, y, 0, omega, *sys.arrays, f_free)
+    model.rhs(t, y, 1, omega, *sys.arrays, f_cont)
     grad = np.zeros(sys.n_state)
     explicit = model.switch_gradient_cs(y, sys.n_dof, math.cos(theta), math.sin(theta), omega, sys.par, grad)
     before, after = (f_free, f_cont) if entering else (f_cont, f_free)

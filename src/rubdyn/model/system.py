@@ -73,6 +73,7 @@ class SystemArrays(NamedTuple):
     """What the compiled solvers take as ``system`` (a numba named tuple): see `System`."""
 
     lin: np.ndarray
+    cols: np.ndarray
     frc: np.ndarray
     cin: np.ndarray
     stations: np.ndarray
@@ -83,7 +84,9 @@ class System:
     """The linear matrices and contact data of one config, ready for the solvers.
 
     ``lin = -M^-1 [K | C]``, ``frc = M^-1 [a | b]``, ``cin = M^-1 B`` are what
-    the compiled right-hand side multiplies. ``stations`` holds one parameter
+    the compiled right-hand side multiplies; it takes ``lin`` packed by rows
+    (`pack_rows`: ``lin_values``, ``lin_cols``), so that its cost grows with
+    the couplings a DOF has, not with the size of the system. ``stations`` holds one parameter
     row (`rubdyn.model.parameters`) per contact station; station ``k``'s force
     enters through columns ``2k, 2k + 1`` of ``B`` (minus at its rotor node,
     plus at its static node, docs/theory.md §14). ``par`` is the first row,
@@ -102,6 +105,8 @@ class System:
     cin: np.ndarray
     stations: np.ndarray
     steady_projection: np.ndarray
+    lin_values: np.ndarray
+    lin_cols: np.ndarray
     names: tuple[str, ...] = DOF_NAMES
     station_names: tuple[str, ...] = ("contact",)
     #: node name -> ``2 x n`` matrix of its ``(x, y)`` displacement from ``q`` (`rubdyn.model.assembly.Assembly`);
@@ -121,8 +126,8 @@ class System:
 
     @property
     def arrays(self) -> SystemArrays:
-        """``(lin, frc, cin, stations)``: what the compiled solvers take as ``system``."""
-        return SystemArrays(self.lin, self.frc, self.cin, self.stations)
+        """``(lin, cols, frc, cin, stations)``: what the compiled solvers take as ``system`` (``lin`` packed)."""
+        return SystemArrays(self.lin_values, self.lin_cols, self.frc, self.cin, self.stations)
 
     @property
     def n_dof(self) -> int:
@@ -333,6 +338,25 @@ def incidence(stations: tuple[Station, ...], n: int) -> np.ndarray:
     return B
 
 
+def pack_rows(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Row ``i`` of ``matrix`` as its nonzero entries ``values[i]`` at the columns ``cols[i]``, in column order.
+
+    Rows with fewer nonzeros are padded with zeros at column 0. The products
+    ``sum_k values[i, k] q[cols[i, k]]`` add the same nonzero terms in the
+    same order as the dense row, so they are the same numbers (a term
+    ``0 q_j`` adds nothing); a structure's DOF couples to a few others, so
+    for large systems the packed rows are much shorter than ``2 n``.
+    """
+    rows = [np.flatnonzero(row) for row in matrix]
+    width = max((len(r) for r in rows), default=0)
+    values = np.zeros((matrix.shape[0], max(width, 1)))
+    cols = np.zeros((matrix.shape[0], max(width, 1)), dtype=np.int64)
+    for i, nz in enumerate(rows):
+        values[i, : nz.size] = matrix[i, nz]
+        cols[i, : nz.size] = nz
+    return values, cols
+
+
 def from_assembly(formulation: str, assembly: Assembly, steady_projection: np.ndarray | None = None) -> System:
     """The `System` of an assembled structure and its stations (docs/theory.md §14)."""
     M, C, K, a, b = assembly.M, assembly.C, assembly.K, assembly.a, assembly.b
@@ -340,6 +364,7 @@ def from_assembly(formulation: str, assembly: Assembly, steady_projection: np.nd
     B = incidence(assembly.stations, n)
     Minv = np.linalg.inv(M)
     lin = -Minv @ np.hstack([K, C])
+    lin_values, lin_cols = pack_rows(lin)
     rows = np.array([station_row(st) for st in assembly.stations]).reshape(len(assembly.stations), N_PAR)
     return System(
         steady_projection=np.eye(2 * n) if steady_projection is None else steady_projection,
@@ -351,6 +376,8 @@ def from_assembly(formulation: str, assembly: Assembly, steady_projection: np.nd
         a=a,
         b=b,
         lin=np.ascontiguousarray(lin),
+        lin_values=lin_values,
+        lin_cols=lin_cols,
         frc=np.ascontiguousarray(Minv @ np.column_stack([a, b])),
         cin=np.ascontiguousarray(Minv @ B),
         stations=np.ascontiguousarray(rows),
@@ -382,9 +409,10 @@ def build(cfg: Config) -> System:
 
 
 @nb.njit(**KERNEL)
-def rhs(t, q, contact, omega, lin, frc, cin, stations, out):
-    """First-order right-hand side ``out = f(t, q)``; bit ``k`` of ``contact`` selects station ``k``'s branch of eq. 2.
+def rhs(t, q, contact, omega, lin, cols, frc, cin, stations, out):
+    """First-order right-hand side ``out = f(t, q)`` of eq. 37; bit ``k`` of ``contact`` selects station ``k``'s branch of eq. 2.
 
+    ``lin``, ``cols`` are ``-M^-1 [K | C]`` packed by rows (`pack_rows`).
     The unbalance load is ``m eps_m (Omega^2 - i Omega') e^{i phi}``, the
     second derivative of the unbalance position; at constant speed the
     ``i Omega'`` (tangential) term is zero. The speed profile is read from
@@ -405,18 +433,25 @@ def rhs(t, q, contact, omega, lin, frc, cin, stations, out):
         w2s -= dw * c
     for i in range(n):
         out[i] = q[n + i]
+    width = cols.shape[1]
     for i in range(n):
         acc = frc[i, 0] * w2c + frc[i, 1] * w2s
-        for j in range(2 * n):
-            acc += lin[i, j] * q[j]
+        for k in range(width):
+            acc += lin[i, k] * q[cols[i, k]]
         out[n + i] = acc
-    if contact:
-        # kept out of the linear loop above, which the compiler then unrolls
-        for k in range(stations.shape[0]):
-            if (contact >> k) & 1:
-                fx, fy = contact_force_cs(q, n, c, s, w, stations[k])
-                for i in range(n):
-                    out[n + i] += cin[i, 2 * k] * fx + cin[i, 2 * k + 1] * fy
+    if not contact:
+        return
+    if stations.shape[0] == 1:
+        # one station (every built-in formulation): no loop over the bits
+        fx, fy = contact_force_cs(q, n, c, s, w, par)
+        for i in range(n):
+            out[n + i] += cin[i, 0] * fx + cin[i, 1] * fy
+        return
+    for k in range(stations.shape[0]):
+        if (contact >> k) & 1:
+            fx, fy = contact_force_cs(q, n, c, s, w, stations[k])
+            for i in range(n):
+                out[n + i] += cin[i, 2 * k] * fx + cin[i, 2 * k + 1] * fy
 
 
 def contact_record(system: System, omega: float, time: np.ndarray, states: np.ndarray) -> dict[str, np.ndarray]:

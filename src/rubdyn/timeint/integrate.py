@@ -175,10 +175,10 @@ def _combine(y, hstep, A, s, K, out):
 @nb.njit(**KERNEL)
 def _stages(t, y, hstep, first, last, K, contact, omega, system, A, c, ytmp):
     """Evaluate stages ``first .. last-1`` into ``K`` (``K[0] = f(t, y)`` given)."""
-    lin, frc, cin, stations = system
+    lin, cols, frc, cin, stations = system
     for s in range(first, last):
         _combine(y, hstep, A, s, K, ytmp)
-        rhs(t + c[s] * hstep, ytmp, contact, omega, lin, frc, cin, stations, K[s])
+        rhs(t + c[s] * hstep, ytmp, contact, omega, lin, cols, frc, cin, stations, K[s])
 
 
 @nb.njit(**KERNEL)
@@ -279,7 +279,7 @@ def _first_switch(t, hs, contact, g0, dg0, g1, dg1, y, K, p, w, tmp, n, omega, s
     change of ``g`` (located on the dense output) or an excursion and back
     (`_excursion`). ``x = 0``: a branch was already wrong at the step start.
     """
-    stations = system[3]
+    stations = system.stations
     x_cross = -1.0
     k_cross = -1
     extras = False
@@ -376,7 +376,7 @@ def _next_step(hs, fac, h_max, switched, contact, h_branch):
 def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, method, control, stats, info):
     """Integrate from ``t`` to ``t_end`` (landing on it), writing ``out[k] = y(t_out0 + k dt_out)``.
 
-    ``system`` is the model (`rubdyn.model.system.SystemArrays`: ``lin, frc, cin, stations``),
+    ``system`` is the model (`rubdyn.model.system.SystemArrays`: ``lin, cols, frc, cin, stations``),
     ``method`` a `Method`, ``control`` a `Control`; ``stats`` (``S_*``) and
     ``info`` (``I_*``) collect the counters and the times of note.
     ``y`` is updated in place. Returns ``(status, t, contact, h_next)``.
@@ -394,7 +394,7 @@ def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, met
     work = np.empty((5, m))  # a stage's argument, the new state, a dense-output state, the two error sums
     w = np.empty(n_dense)  # the interpolant's stage weights
     h_branch = np.array([-1.0, -1.0])  # last good step size on each branch (`_next_step`)
-    switches = np.empty((4, system[3].shape[0]))  # every station's g, g' at the step's start and end
+    switches = np.empty((4, system.stations.shape[0]))  # every station's g, g' at the step's start and end
     return _integrate(
         t,
         y,
@@ -441,7 +441,7 @@ def _integrate(
     switches,
 ):
     """The stepping loop of `advance`, in the work arrays it allocates: ``K`` the stages, ``work`` five states, ``w`` the interpolant's weights."""
-    lin, frc, cin, stations = system
+    lin, cols, frc, cin, stations = system
     g0, dg0, g1, dg1 = switches[0], switches[1], switches[2], switches[3]
     A, c, e5, e3, p = method.a, method.c, method.e5, method.e3, method.p
     n_stages, use_e3 = method.n_stages, method.use_e3
@@ -456,7 +456,7 @@ def _integrate(
     if hstep <= 0.0:
         hstep = FIRST_STEP_PERIODS * period
     hstep = min(hstep, h_max)
-    rhs(t, y, contact, omega, lin, frc, cin, stations, K[0])
+    rhs(t, y, contact, omega, lin, cols, frc, cin, stations, K[0])
     stats[S_RHS] += 1
     err_old = ERR_FLOOR
     rejected_last = False
@@ -477,7 +477,7 @@ def _integrate(
         # the step: stages, new state, FSAL stage, error
         _stages(t, y, hs, 1, n_stages, K, contact, omega, system, A, c, ytmp)
         _combine(y, hs, A, n_stages, K, ynew)
-        rhs(t + hs, ynew, contact, omega, lin, frc, cin, stations, K[n_stages])
+        rhs(t + hs, ynew, contact, omega, lin, cols, frc, cin, stations, K[n_stages])
         stats[S_RHS] += n_stages
         err = _error_norm(y, ynew, K, hs, e5, e3, use_e3, n_stages, rtol, atol, err5, err3)
         if not math.isfinite(err):
@@ -507,7 +507,7 @@ def _integrate(
             contact ^= 1 << k_cross
             stats[S_REDONE] += 1
             stats[S_EVENTS] += 1
-            rhs(t, y, contact, omega, lin, frc, cin, stations, K[0])
+            rhs(t, y, contact, omega, lin, cols, frc, cin, stations, K[0])
             stats[S_RHS] += 1
             continue
         stats[S_STEPS] += 1
@@ -533,7 +533,7 @@ def _integrate(
             t = t_new
             contact ^= 1 << k_cross
             stats[S_EVENTS] += 1
-            rhs(t, y, contact, omega, lin, frc, cin, stations, K[0])
+            rhs(t, y, contact, omega, lin, cols, frc, cin, stations, K[0])
             stats[S_RHS] += 1
         else:
             for i in range(m):
