@@ -159,3 +159,29 @@ def test_rpm_on_a_normalised_general_config_is_one_line(cli):
     res = cli("simulate", EXAMPLE, "--speed", "3000", "--rpm")
     assert res.returncode == 2
     assert "--rpm" in res.stderr and len(res.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("formulation", ["rotor-stator", "coupled"])
+def test_the_paper_case_written_with_nodes_sweeps_like_the_built_in(formulation, tmp_path):
+    """Table 1 as a general config (nodes, springs, a one-mode wing) gives the built-in sweep's amplitudes and regimes."""
+    from test_assembly import TABLE_1_GENERAL, TABLE_1_ROTOR_STATOR
+
+    import rubdyn
+
+    solver = {"transient_periods": 100, "max_transient_periods": 600, "record_periods": 20}
+    path = tmp_path / "table1.toml"
+    text = TABLE_1_GENERAL if formulation == "coupled" else TABLE_1_ROTOR_STATOR
+    path.write_text(text + "[solver]\n" + "\n".join(f"{k} = {v}" for k, v in solver.items()) + "\n")
+    general = rubdyn.sweep(load_config(path), start=0.6, stop=1.8, step=0.4, direction="up")
+    builtin = rubdyn.sweep(load_config(None, formulation=formulation, solver=solver), 0.6, 1.8, 0.4, direction="up")
+    regimes = builtin.regime.values.ravel()
+    assert list(general.regime.values.ravel()) == list(regimes)
+    # a periodic response is the same to rounding; a chaotic one only in its regime (it amplifies the rounding)
+    periodic = np.array([r in ("no-contact", "full-annular-rub", "periodic-partial-rub") for r in regimes])
+    assert periodic.sum() >= 2, regimes
+    for name in ("rotor_max", "stator_max", "contact_fraction", "normal_force_max"):
+        got, want = general[name].values.ravel()[periodic], builtin[name].values.ravel()[periodic]
+        np.testing.assert_allclose(got, want, rtol=1e-7, atol=1e-9, err_msg=name)
+    # the one station of the general config is the built-in contact
+    got = general.station_normal_force_max.values[..., 0].ravel()[periodic]
+    np.testing.assert_allclose(got, builtin.normal_force_max.values.ravel()[periodic], rtol=1e-7, atol=1e-9)
