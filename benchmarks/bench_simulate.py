@@ -82,16 +82,21 @@ def rhs_floor_ns(cfg: rubdyn.Config, contact: bool = True) -> float:
     """CPU time of one compiled right-hand-side evaluation in a tight loop, on the contact or the free branch."""
     sys_ = model.build(cfg)
     q = model.initial_state(cfg.replace(solver={**cfg.solver.model_dump(), "initial": "linear"}), 1.0, sys_)
-    out = np.zeros_like(q)
     mask = (1 << sys_.n_stations) - 1 if contact else 0  # every station on the contact branch, or none
-    args = (q, mask, 1.0, *sys_.arrays, out)
+    return rhs_ns(sys_, q, mask, 1.0)
+
+
+def rhs_ns(system, q: np.ndarray, mask: int, omega: float, calls: int = RHS_CALLS, repeats: int = RHS_REPEATS) -> float:
+    """CPU time of one compiled right-hand side at ``q`` in a tight loop, the stations in ``mask`` in contact."""
+    out = np.zeros_like(q)
+    args = (q, mask, omega, *system.arrays, out)
     rhs_loop(10, *args)
     best = math.inf
-    for _ in range(RHS_REPEATS):
+    for _ in range(repeats):
         start = time.process_time()
-        rhs_loop(RHS_CALLS, *args)
+        rhs_loop(calls, *args)
         best = min(best, time.process_time() - start)
-    return best / RHS_CALLS * 1e9
+    return best / calls * 1e9
 
 
 def core_cpu(cfg: rubdyn.Config, speeds: np.ndarray) -> tuple[float, int]:

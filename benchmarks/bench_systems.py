@@ -36,7 +36,7 @@ from scipy.integrate import solve_ivp
 
 import oracle_path  # noqa: F401  (tests/ on sys.path for the oracles)
 import rubdyn
-from bench_simulate import rhs_loop
+from bench_simulate import rhs_ns
 from oracles.general import CHAIN_SPEED, GeneralOracle, rotor_chain
 from rubdyn import model
 from rubdyn.model.system import from_assembly
@@ -53,17 +53,9 @@ IVP_PERIODS = 20  # periods of the solve_ivp stretch
 QUICK = dict(dofs=(4, 20, 40), stations=(1, 2), transient=30, record=10, ivp_periods=5)
 
 
-def rhs_ns(system, q: np.ndarray, mask: int) -> float:
-    """CPU time of one compiled right-hand-side evaluation in a tight loop, stations in ``mask`` in contact."""
-    out = np.zeros_like(q)
-    args = (q, mask, CHAIN_SPEED, *system.arrays, out)
-    rhs_loop(10, *args)
-    best = math.inf
-    for _ in range(RHS_REPEATS):
-        start = time.process_time()
-        rhs_loop(RHS_CALLS, *args)
-        best = min(best, time.process_time() - start)
-    return best / RHS_CALLS * 1e9
+def chain_rhs_ns(system, q: np.ndarray, mask: int) -> float:
+    """`bench_simulate.rhs_ns` at the chain's speed, with this benchmark's loop length."""
+    return rhs_ns(system, q, mask, CHAIN_SPEED, RHS_CALLS, RHS_REPEATS)
 
 
 def sweep_point(cfg: rubdyn.Config, system, y0: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, int]:
@@ -162,8 +154,8 @@ def main() -> None:
             sweep_point(cfg, system, y0)  # compile or load the caches outside the timing
             rubdyn_stretch(cfg, system, y0, period)
             t_point, stats, y_end, status = sweep_point(cfg, system, y0)
-            contact = rhs_ns(system, y_end, (1 << n_st) - 1)
-            free = rhs_ns(system, y_end, 0)
+            contact = chain_rhs_ns(system, y_end, (1 << n_st) - 1)
+            free = chain_rhs_ns(system, y_end, 0)
             t_mine, y_mine, _ = rubdyn_stretch(cfg, system, y0, ivp_periods * period)
             t_ivp, y_ivp, n_ivp = ivp_stretch(cfg, assembly, y0, ivp_periods * period)
             per_point = (transient + record) / ivp_periods

@@ -48,6 +48,26 @@ class Station:
     rotor_offset: tuple[float, float] = (0.0, 0.0)
     static_offset: tuple[float, float] = (0.0, 0.0)
 
+    @classmethod
+    def of_law(cls, name, rotor_dofs, static_dofs, law, rotor_offset, static_offset) -> Station:
+        """The station between two DOF pairs with the contact law of a config's ``[contact]`` table ``law``."""
+        return cls(
+            name=name,
+            rotor_dofs=tuple(rotor_dofs),
+            static_dofs=tuple(static_dofs),
+            clearance=law.clearance,
+            stiffness=law.stiffness_ratio,
+            damping=law.damping,
+            friction=law.friction,
+            exponent=law.exponent,
+            no_pull=law.damping_law == "no-pull",
+            sliding=law.friction_law == "sliding",
+            radius=law.radius,
+            slip_regularisation=law.slip_regularisation,
+            rotor_offset=tuple(rotor_offset),
+            static_offset=tuple(static_offset),
+        )
+
 
 @dataclass(frozen=True)
 class Assembly:
@@ -296,24 +316,7 @@ def _assemble(s: _Structure) -> Assembly:
         if q_s is not None:
             rel = (maps[rotor] - maps[static]) @ q_s
             static_offset = (static_offset[0] - rel[0], static_offset[1] - rel[1])
-        stations.append(
-            Station(
-                name=name,
-                rotor_dofs=node_dofs[rotor],
-                static_dofs=node_dofs[static],
-                clearance=law.clearance,
-                stiffness=law.stiffness_ratio,
-                damping=law.damping,
-                friction=law.friction,
-                exponent=law.exponent,
-                no_pull=law.damping_law == "no-pull",
-                sliding=law.friction_law == "sliding",
-                radius=law.radius,
-                slip_regularisation=law.slip_regularisation,
-                rotor_offset=tuple(rotor_offset),
-                static_offset=tuple(static_offset),
-            )
-        )
+        stations.append(Station.of_law(name, node_dofs[rotor], node_dofs[static], law, rotor_offset, static_offset))
     return Assembly(
         M=M,
         C=C,

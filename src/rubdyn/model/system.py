@@ -309,23 +309,7 @@ def station_row(station: Station) -> np.ndarray:
 
 def _builtin_station(cfg: Config) -> Station:
     """The one contact station of the built-in formulations: rotor DOFs 0, 1 against stator DOFs 2, 3."""
-    con = cfg.contact
-    return Station(
-        name="contact",
-        rotor_dofs=(0, 1),
-        static_dofs=(2, 3),
-        clearance=con.clearance,
-        stiffness=con.stiffness_ratio,
-        damping=con.damping,
-        friction=con.friction,
-        exponent=con.exponent,
-        no_pull=con.damping_law == "no-pull",
-        sliding=con.friction_law == "sliding",
-        radius=con.radius,
-        slip_regularisation=con.slip_regularisation,
-        rotor_offset=cfg.rotor.offset,
-        static_offset=cfg.stator.offset,
-    )
+    return Station.of_law("contact", (0, 1), (2, 3), cfg.contact, cfg.rotor.offset, cfg.stator.offset)
 
 
 def incidence(stations: tuple[Station, ...], n: int) -> np.ndarray:

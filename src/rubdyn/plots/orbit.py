@@ -67,13 +67,7 @@ def orbit_figure(ds: xr.Dataset):
     ax.plot(d.real, d.imag, color=ROTOR, lw=1, label="gap d = r_r + eps_r e^{i Omega t} - r_s - eps_s")
     ax.plot(d[p0].real, d[p0].imag, "o", color=PHASE0, ms=3, label="phase 0")
     ax.set_title(f"rotor relative to stator (contact {100 * ds.attrs['contact_fraction']:.1f} % of the time)")
-    for ax in axes:
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.set_xlabel(f"x [{unit}]")
-        ax.set_ylabel(f"y [{unit}]")
-        ax.grid(True, lw=0.3)
-        # below the axes: a legend inside would cover the clearance circle or the orbit
-        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize=8, ncol=2, frameon=False)
+    _orbit_axes(axes, unit)
     return fig
 
 
@@ -112,13 +106,18 @@ def station_orbit_figure(ds: xr.Dataset):
         ax.plot(d[p0].real, d[p0].imag, "o", color=PHASE0, ms=3, label="phase 0")
         share = 100 * float(sel.contact.mean())
         ax.set_title(f"station {station} (contact {share:.1f} % of the time)")
+    _orbit_axes(axes, unit)
+    return fig
+
+
+def _orbit_axes(axes, unit: str) -> None:
+    """Equal axes in ``unit``, a grid, and the legend below each panel (inside it would cover the circle or the orbit)."""
     for ax in axes:
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel(f"x [{unit}]")
         ax.set_ylabel(f"y [{unit}]")
         ax.grid(True, lw=0.3)
         ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize=8, ncol=2, frameon=False)
-    return fig
 
 
 #: what ``orbit_grid_figure`` can draw: state columns (x, y) of each body in the recorded orbit, and its colour
