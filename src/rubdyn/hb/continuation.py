@@ -45,6 +45,7 @@ import numpy as np
 import scipy.linalg
 import xarray as xr
 
+from rubdyn import model
 from rubdyn.config.checks import check_speed
 from rubdyn.config.schema import Config, as_config
 from rubdyn.errors import ConfigError, shown
@@ -710,6 +711,7 @@ def continuation(
     guess=None,
     check_harmonics: bool = False,
     progress: Callable[[str, int, int, float, int], None] | None = None,
+    system: model.System | None = None,
 ) -> xr.Dataset:
     """The periodic response branch from ``start`` to ``stop`` (``Omega/omega_r``) by HB and pseudo-arclength.
 
@@ -740,6 +742,11 @@ def continuation(
     ``stop_speed`` (where it ended). BLAS runs on one thread meanwhile
     (`rubdyn.hb.stability.solver_threads`): the many small dense solves are
     fastest so, and do not slow down on a busy machine.
+
+    ``system``: the model to follow instead of the config's
+    (`rubdyn.hb.problem.make_problem`); a general system of several contact
+    stations (docs/theory.md §14) adds each station's measures on a
+    ``station`` dimension (``station_gap_max`` ...).
     """
     cfg = as_config(cfg)
     t_begin = _time.perf_counter()
@@ -756,10 +763,10 @@ def continuation(
         max_points=max_points,
         tol=tol,
     )
-    problem = _hb.make_problem(cfg, harmonics, samples, quadrature=quadrature)
+    problem = _hb.make_problem(cfg, harmonics, samples, quadrature=quadrature, system=system)
     guess = _hb.as_guess(problem, guess)
     first, how = _hb.solve(problem, w0, guess, tol=tol)
-    sp = SpeedProblem(problem, cfg.contact.clearance)
+    sp = SpeedProblem(problem, problem.length_scale)
     window = SpeedWindow(w0, w1)
     settings = {
         "harmonics": problem.basis.harmonics,
@@ -843,6 +850,14 @@ MEASURE_NAMES = {
     "normal_force_max": ("max |k_c delta|", "k_r * h-units"),
     "contact_fraction": ("share of the period with |d| > h", "1"),
 }
+STATION_MEASURE_NAMES = {
+    "rotor_max": ("max |rotor node| of each station", LENGTH_UNITS),
+    "stator_max": ("max |static node| of each station", LENGTH_UNITS),
+    "gap_max": ("max |d| of each station", LENGTH_UNITS),
+    "normal_force_max": ("max normal force of each station", "k_r * h-units"),
+    "contact_fraction": ("share of the period each station is in contact", "1"),
+    "contact_arcs": ("contact arcs per period of each station (0 with permanent contact)", "1"),
+}
 BIFURCATION_KINDS = (_stab.FOLD, _stab.BRANCH_POINT, _stab.PERIOD_DOUBLING, _stab.NEIMARK_SACKER)
 
 
@@ -873,11 +888,24 @@ def branch_dataset(
     speeds = np.array([z[-1] for z in br.points], dtype=float)
     meas = {k: np.full(n_pts, math.nan) for k in MEASURES}
     n_arcs = np.zeros(n_pts, dtype=np.int32)
+    general = problem.system.formulation == _hb.GENERAL
+    n_st = problem.n_stations
+    per = {k: np.zeros((n_pts, n_st), dtype=np.int32 if k == "contact_arcs" else float) for k in _hb.STATION_MEASURES}
     for i, Q in enumerate(Qs):
-        for k, v in _hb.measures(problem, Q, speeds[i]).items():
+        if general:
+            values = _hb.station_measures(problem, Q, speeds[i])
+            for k, v in values.items():
+                per[k][i] = v
+            overall = _hb.overall_measures(problem, Q, speeds[i], values)
+        else:
+            overall = _hb.measures(problem, Q, speeds[i])
+        for k, v in overall.items():
             meas[k][i] = v
-        arcs, full = problem.arcs(Q, speeds[i])
-        n_arcs[i] = 0 if full else len(arcs)
+        if general:
+            n_arcs[i] = int(per["contact_arcs"][i].sum())
+        else:
+            arcs, full = problem.arcs(Q, speeds[i])
+            n_arcs[i] = 0 if full else len(arcs)
     t_stab = _time.perf_counter()
     mult = np.full((n_pts, m), complex(math.nan, math.nan))
     if method != "none":
@@ -898,8 +926,12 @@ def branch_dataset(
     arc = np.cumsum(np.array(br.steps, dtype=float)) if n_pts else np.zeros(0)
     tan_w = np.array([t[-1] for t in br.tangents], dtype=float) if n_pts else np.zeros(0)
     labels = [(_stab.label(mult[i]) if method != "none" else "unknown") for i in range(n_pts)]
-    full = meas["contact_fraction"] >= 1.0
-    bif = _bifurcations(speeds, arc, tan_w, mult, meas, method, n_arcs, full)
+    if general:
+        # the contact of every station: a change of any station's arcs is a grazing event
+        signature = np.hstack([per["contact_arcs"], per["contact_fraction"] >= 1.0])
+    else:
+        signature = np.column_stack([n_arcs, meas["contact_fraction"] >= 1.0])
+    bif = _bifurcations(speeds, arc, tan_w, mult, meas, method, signature)
     cos = np.zeros((n_pts, n, H + 1))
     sin = np.zeros((n_pts, n, H + 1))
     for i, Q in enumerate(Qs):
@@ -960,6 +992,10 @@ def branch_dataset(
     for k in MEASURES:
         long_name, units = MEASURE_NAMES[k]
         data[k] = (dims, meas[k], {"units": units, "long_name": long_name})
+    if general:
+        for k in _hb.STATION_MEASURES:
+            long_name, units = STATION_MEASURE_NAMES[k]
+            data[f"station_{k}"] = (("arc_length", "station"), per[k], {"units": units, "long_name": long_name})
     bdim = ("bifurcation",)
 
     def column(key, dtype=float):
@@ -1006,6 +1042,8 @@ def branch_dataset(
         "multiplier": ("multiplier", np.arange(m)),
         "bifurcation": ("bifurcation", np.arange(len(bif))),
     }
+    if general:
+        coords["station"] = ("station", list(problem.system.station_names))
     attrs = provenance(cfg)
     attrs.update({"analysis": "harmonic balance continuation", **settings})
     stop_speed = float(speeds[-1]) if n_pts else math.nan
@@ -1037,12 +1075,14 @@ def branch_dataset(
     return xr.Dataset(data, coords=coords, attrs=attrs)
 
 
-def _bifurcations(speeds, arc, tan_w, mult, meas, method, n_arcs, full) -> list[dict]:
+def _bifurcations(speeds, arc, tan_w, mult, meas, method, contact) -> list[dict]:
     """Folds from the speed-tangent sign, and the multiplier crossings, merged and located.
 
     A multiplier crossing ``+1`` within one step of a fold of the tangent is
     that fold; elsewhere it is a branch point. ``grazing`` marks events across
-    which the contact arcs change (discontinuity-induced rather than smooth).
+    which the contact arcs change (discontinuity-induced rather than smooth):
+    ``contact[i]`` is point ``i``'s number of contact arcs and permanent-contact
+    flag (of every station).
     """
     events: list[dict] = []
     n = speeds.size
@@ -1050,7 +1090,7 @@ def _bifurcations(speeds, arc, tan_w, mult, meas, method, n_arcs, full) -> list[
     def event(i: int, u: float, speed: float, kind: str, mu: complex) -> dict:
         vals = {k: float((1 - u) * meas[k][i] + u * meas[k][i + 1]) for k in ("rotor_max", "stator_max", "wing_max")}
         freq = abs(math.atan2(mu.imag, mu.real)) * speed / (2 * math.pi)
-        grazing = bool(n_arcs[i] != n_arcs[i + 1] or full[i] != full[i + 1])
+        grazing = bool(np.any(contact[i] != contact[i + 1]))
         return {
             "type": kind,
             "speed": float(speed),
@@ -1117,7 +1157,7 @@ def add_harmonic_check(
     """
     H = problem.basis.harmonics
     fine = problem.with_harmonics(min(factor * H, _hb.MAX_HARMONICS))
-    q_scale = problem.cfg.contact.clearance
+    q_scale = problem.length_scale
     coarse_sp = SpeedProblem(problem, q_scale)
     fine_sp = SpeedProblem(fine, q_scale)
     n_pts = ds.sizes["arc_length"]

@@ -68,7 +68,7 @@ from rubdyn.errors import ConfigError, shown
 from rubdyn.hb import stability as _stability
 from rubdyn.io import LENGTH_UNITS, provenance
 from rubdyn.model.contact import aft_contact
-from rubdyn.model.parameters import P_CC, P_ERX, P_ERY, P_ESX, P_ESY
+from rubdyn.model.parameters import P_CC, P_ERX, P_ERY, P_ESX, P_ESY, P_EXP, P_H, P_KC, P_RX, P_RY, P_SX, P_SY
 
 MAX_HARMONICS = 200
 LADDER_HARMONICS = 8  # one-point solves without a guess start with this many harmonics
@@ -372,21 +372,24 @@ class Quadrature:
 
 
 @nb.njit(cache=True)
-def contact_weights(JF, E, dE, omega, n, damped, W):
+def contact_weights(JF, E, dE, omega, n, damped, rx, ry, W):
     """``W[j, (a, b, l)] = (df_a/dd_b) E_l + Omega (df_a/dd'_b) dE_l`` at the phases ``j`` (second term if ``damped``).
 
-    ``JF[j]`` is the state Jacobian of the contact force (rotor columns:
-    ``df/dd``, ``df/dd'``); ``W`` (``N x 4L``) is what the projection ``P``
-    turns into the contact part of ``dR/dQ`` (`HarmonicBalance.evaluate`).
+    ``JF[j]`` is the state Jacobian of one station's contact force; its
+    columns ``rx, ry`` (the station's rotor node) are ``df/dd`` and
+    ``n + rx, n + ry`` are ``df/dd'``. ``W`` (``N x 4L``) is what the
+    projection ``P`` turns into the station's part of ``dR/dQ``
+    (`HarmonicBalance.evaluate`).
     """
     N, L = E.shape
     for j in range(N):
         for a in range(2):
             for b in range(2):
                 base = (2 * a + b) * L
-                jq = JF[j, a, b]
+                col = rx if b == 0 else ry
+                jq = JF[j, a, col]
                 if damped:
-                    jv = omega * JF[j, a, n + b]
+                    jv = omega * JF[j, a, n + col]
                     for k in range(L):
                         W[j, base + k] = jq * E[j, k] + jv * dE[j, k]
                 else:
@@ -395,29 +398,33 @@ def contact_weights(JF, E, dE, omega, n, damped, W):
 
 
 @nb.njit(cache=True)
-def assemble_jacobian(w, lin_ptr, lin_cols, lin_m, lin_c, lin_k, G, Gb, S, B, contact, contact_scale, scale, out):
-    """``out[:nL, :nL] = scale (w^2 K_M + w K_C + K_K - contact_scale B (G S + Gb))``: ``dR/dQ`` (DOF-major).
+def assemble_jacobian(
+    w, lin_ptr, lin_cols, lin_m, lin_c, lin_k, G, Gb, S, B, active, boundary, contact_scale, scale, out
+):
+    """``out[:nL, :nL] = scale (w^2 K_M + w K_C + K_K - contact_scale sum_s B_s (G_s S_s + Gb_s))``: ``dR/dQ`` (DOF-major).
 
     The linear part is given by its nonzero entries, row by row (row ``r``
-    has ``lin_*[lin_ptr[r]:lin_ptr[r + 1]]`` in columns ``lin_cols``);
-    ``G[k, (a, b, l)]`` is the projected ``df_a/dd_b`` against basis
-    function ``l`` (``P W``), ``S`` the gap map, ``B`` the force input,
-    ``Gb`` (``L x 2 x n x L``, or empty) the Leibniz terms of the moving arc
-    ends. Without ``contact`` only the linear part is written. Each row is
-    written in one pass.
+    has ``lin_*[lin_ptr[r]:lin_ptr[r + 1]]`` in columns ``lin_cols``). Per
+    contact station ``s`` (those with ``active[s]``): ``G[s, k, (a, b, l)]``
+    is the projected ``df_a/dd_b`` against basis function ``l`` (``P W``),
+    ``S[s]`` its gap map, ``B[:, 2s:2s+2]`` its force input, and where
+    ``boundary[s]`` ``Gb[s]`` (``L x 2 x n x L``) the Leibniz terms of its
+    moving arc ends. Each row is written in one pass.
     """
     n = B.shape[0]
+    n_st = S.shape[0]
     nL = out.shape[0]
     L = nL // n
     w2 = w * w
-    boundary = contact and Gb.shape[0] > 0
     coupled = np.zeros((n, n), dtype=np.bool_)
-    if contact:
+    for s in range(n_st):
+        if not active[s]:
+            continue
         for i in range(n):
             for m in range(n):
                 for a in range(2):
                     for b in range(2):
-                        coupled[i, m] |= B[i, a] != 0.0 and (S[b, m] != 0.0 or boundary)
+                        coupled[i, m] |= B[i, 2 * s + a] != 0.0 and (S[s, b, m] != 0.0 or boundary[s])
     acc = np.empty(L)
     gm = np.empty(L)
     for i in range(n):
@@ -431,22 +438,25 @@ def assemble_jacobian(w, lin_ptr, lin_cols, lin_m, lin_c, lin_k, G, Gb, S, B, co
                 if not coupled[i, m]:
                     continue
                 acc[:] = 0.0
-                for a in range(2):
-                    if B[i, a] == 0.0:
+                for s in range(n_st):
+                    if not active[s]:
                         continue
-                    gm[:] = 0.0
-                    for b in range(2):
-                        smb = S[b, m]
-                        if smb != 0.0:
-                            col = (2 * a + b) * L
+                    for a in range(2):
+                        bia = B[i, 2 * s + a]
+                        if bia == 0.0:
+                            continue
+                        gm[:] = 0.0
+                        for b in range(2):
+                            smb = S[s, b, m]
+                            if smb != 0.0:
+                                col = (2 * a + b) * L
+                                for l in range(L):
+                                    gm[l] += G[s, k, col + l] * smb
+                        if boundary[s]:
                             for l in range(L):
-                                gm[l] += G[k, col + l] * smb
-                    if boundary:
+                                gm[l] += Gb[s, k, a, m, l]
                         for l in range(L):
-                            gm[l] += Gb[k, a, m, l]
-                    bia = B[i, a]
-                    for l in range(L):
-                        acc[l] += bia * gm[l]
+                            acc[l] += bia * gm[l]
                 for l in range(L):
                     out[r, m * L + l] -= contact_scale * acc[l]
             if scale != 1.0:
@@ -454,15 +464,48 @@ def assemble_jacobian(w, lin_ptr, lin_cols, lin_m, lin_c, lin_k, G, Gb, S, B, co
                     out[r, c] *= scale
 
 
-_NO_PROJECTION = np.zeros((0, 0))  # `assemble_jacobian` arguments when there is no contact / no Leibniz term
-_NO_BOUNDARY = np.zeros((0, 2, 1, 1))
+# `assemble_jacobian`'s ``G`` when no station is in contact, ``Gb`` when none has Leibniz terms
+_NO_PROJECTION = np.zeros((0, 1, 1))
+_NO_BOUNDARY = np.zeros((0, 1, 2, 1, 1))
+
+
+def _stacked(parts: dict[int, np.ndarray], n_st: int, shape: tuple[int, ...], empty: np.ndarray) -> np.ndarray:
+    """The per-station arrays ``parts[s]`` stacked on a leading station axis (zeros for the others; ``empty`` if none)."""
+    if not parts:
+        return empty
+    if n_st == 1:
+        return np.ascontiguousarray(parts[0])[None]
+    out = np.zeros((n_st, *shape))
+    for s, value in parts.items():
+        out[s] = value
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class StationAFT:
+    """One station's part of an `Evaluation`: its quadrature and the contact force and Jacobians there.
+
+    ``P`` is the projection onto the basis, ``JF``/``dF`` the state and
+    speed derivatives of the force at the phases, ``count`` the phases in
+    contact.
+    """
+
+    station: int
+    quad: Quadrature
+    E: np.ndarray
+    dE: np.ndarray
+    P: np.ndarray
+    JF: np.ndarray
+    dF: np.ndarray
+    count: int
 
 
 @dataclass(eq=False)
 class Evaluation:
     """The residual ``R`` of `HarmonicBalance.evaluation` at one point and the pieces of its Jacobians.
 
-    ``count`` is the number of phases in contact.
+    ``count`` is the number of phases in contact (over all stations);
+    ``stations`` holds the part of each station that has phases in contact.
     """
 
     problem: HarmonicBalance
@@ -474,42 +517,44 @@ class Evaluation:
     R: np.ndarray | None = None
     count: int = 0
     scale: float = 1.0  # `HarmonicBalance.residual_scale` at this point
-    _quad: Quadrature | None = field(default=None, repr=False)
-    _E: np.ndarray | None = field(default=None, repr=False)
-    _dE: np.ndarray | None = field(default=None, repr=False)
-    _P: np.ndarray | None = field(default=None, repr=False)
-    _JF: np.ndarray | None = field(default=None, repr=False)
-    _dF: np.ndarray | None = field(default=None, repr=False)
+    stations: list[StationAFT] = field(default_factory=list, repr=False)
 
     def jacobians(self, scale: float = 1.0, out: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """``(scale dR/dQ, dR/dOmega)`` (flat); with ``out`` (``size x (size + 1)``) written into it, side by side.
 
-        The contact part is the exact Jacobian of the AFT force (module doc):
-        ``- B P [J_q(t_j) E + Omega J_v(t_j) dE] S``.
+        The contact part is the exact Jacobian of the AFT force (module doc),
+        summed over the stations: ``- B_s P_s [J_q(t_j) E + Omega J_v(t_j) dE] S_s``.
         """
         pb = self.problem
         sys = pb.system
         n, L = pb.n_dof, pb.basis.size
         nL = n * L
+        n_st = sys.n_stations
         w = self.omega
         cs = self.contact_scale
         if out is None:
             out = np.empty((nL, nL + 1))
         J = out[:, :nL]
         dRdw = 2.0 * w * (sys.M @ self._QDD) + sys.C @ self._QD - 2.0 * w * pb._load
-        contact = self.count > 0
-        G, Gb = _NO_PROJECTION, _NO_BOUNDARY
-        damped = model.velocity_dependent(sys.par)
-        if contact:
-            E, dE, P, quad = self._E, self._dE, self._P, self._quad
-            N = E.shape[0]
+        active = np.zeros(n_st, dtype=np.bool_)
+        boundary = np.zeros(n_st, dtype=np.bool_)
+        parts = [part for part in self.stations if part.count > 0]
+        G_of, Gb_of = {}, {}
+        for part in parts:
+            k = part.station
+            par = sys.stations[k]
             # the force depends on the state through the gap d = S q (and d' = S q'): project
-            # df/dd and df/dd' (the rotor columns of the state Jacobian), then spread with S
-            W = np.empty((N, 4 * L))
-            contact_weights(self._JF, E, dE, w, n, damped, W)
-            G = P @ W
-            if sys.par[P_CC] != 0.0 and quad.arcs.shape[0] and not quad.full:
-                Gb = np.ascontiguousarray(pb._boundary_terms(self.Q, w, quad))
+            # df/dd and df/dd' (the rotor-node columns of the state Jacobian), then spread with S
+            W = np.empty((part.E.shape[0], 4 * L))
+            contact_weights(part.JF, part.E, part.dE, w, n, model.velocity_dependent(par), *pb._rotor_cols[k], W)
+            G_of[k] = part.P @ W
+            active[k] = True
+            quad = part.quad
+            if par[P_CC] != 0.0 and quad.arcs.shape[0] and not quad.full:
+                Gb_of[k] = pb._boundary_terms(self.Q, w, quad, k)
+                boundary[k] = True
+        G = _stacked(G_of, n_st, (L, 4 * L), _NO_PROJECTION)
+        Gb = _stacked(Gb_of, n_st, (L, 2, n, L), _NO_BOUNDARY)
         assemble_jacobian(
             w,
             pb._lin_ptr,
@@ -521,13 +566,15 @@ class Evaluation:
             Gb,
             pb._gap_map,
             sys.B,
-            contact,
+            active,
+            boundary,
             cs,
             float(scale),
             J,
         )
-        if contact and damped:
-            dRdw -= cs * (sys.B @ (self._P @ self._dF).T)
+        for part in parts:
+            if model.velocity_dependent(sys.stations[part.station]):
+                dRdw -= cs * (pb._B_blocks[part.station] @ (part.P @ part.dF).T)
         out[:, nL] = dRdw.ravel()
         return J, out[:, nL]
 
@@ -538,14 +585,15 @@ class HarmonicBalance:
 
     ``Q`` is an ``(n_dof, L)`` array or its DOF-major flattening.
     ``contact_scale`` multiplies the contact force (1: the model; 0: linear),
-    used by the contact homotopy of `solve`.
+    used by the contact homotopy of `solve`. Every contact station of the
+    system contributes its force on its own contact arcs (docs/theory.md §14).
     """
 
     cfg: Config
     system: model.System
     basis: FourierBasis
     kind: str
-    _gap_map: np.ndarray = field(repr=False)  # S with d = S q + offsets (from model.gap_cs)
+    _gap_map: np.ndarray = field(repr=False)  # S[s] with d_s = S[s] q + offsets (from model.gap_cs), per station
     # nonzero entries of the linear part of dR/dQ, w^2 kron(M, D^2^T) + w kron(C, D^T) + kron(K, I)
     _lin_ptr: np.ndarray = field(repr=False)
     _lin_cols: np.ndarray = field(repr=False)
@@ -553,11 +601,22 @@ class HarmonicBalance:
     _lin_c: np.ndarray = field(repr=False)
     _lin_k: np.ndarray = field(repr=False)
     _load: np.ndarray = field(repr=False)
+    _B_blocks: tuple[np.ndarray, ...] = field(repr=False)  # B[:, 2s:2s+2]: station s's force input
+    _rotor_cols: tuple[tuple[int, int], ...] = field(repr=False)  # the indices of station s's rotor node in q
     _arc_memo: dict = field(default_factory=dict, repr=False)
 
     @property
     def n_dof(self) -> int:
         return self.system.n_dof
+
+    @property
+    def n_stations(self) -> int:
+        return self.system.n_stations
+
+    @property
+    def length_scale(self) -> float:
+        """The clearance ``h`` (the smallest of the stations'): the length unit of tolerances and continuation."""
+        return float(self.system.stations[:, P_H].min())
 
     @property
     def size(self) -> int:
@@ -582,29 +641,30 @@ class HarmonicBalance:
         e = synthesis_matrix(self.basis.harmonics, np.array([theta]))[0]
         return np.concatenate([Q @ e, omega * (Q @ self.basis.D) @ e])
 
-    def arcs(self, Q, omega: float | None = None) -> tuple[tuple[tuple[float, float], ...], bool]:
-        """Contact arcs ``((start, end), ...)`` of the orbit and whether the contact is permanent.
+    def arcs(self, Q, omega: float | None = None, station: int = 0) -> tuple[tuple[tuple[float, float], ...], bool]:
+        """Contact arcs ``((start, end), ...)`` of one station along the orbit and whether its contact is permanent.
 
         With ``no-pull`` contact damping the arcs end where the normal force
         falls to zero (which needs ``omega``); otherwise where ``|d| = h``.
         """
         Q = np.ascontiguousarray(self.shape(Q))
         key = (Q.tobytes(), None if omega is None else float(omega))
-        memo = self._arc_memo  # the last orbit asked for: post-processing asks for it several times
+        # the last orbit asked for, per station: post-processing asks for it several times
+        memo = self._arc_memo.setdefault(station, {})
         if memo.get("key") != key:
-            arcs, full = self._arcs(Q, omega)
+            arcs, full = self._arcs(Q, omega, station)
             memo["key"], memo["value"] = key, (tuple((float(a), float(b)) for a, b in arcs), bool(full))
         return memo["value"]
 
-    def _arcs(self, Q, omega: float | None = None) -> tuple[np.ndarray, bool]:
-        gx, gy = gap_coefficients(self, Q)
-        arcs, full = contact_arcs_of(gx, gy, self.cfg.contact.clearance**2, self.basis.ET, self.basis.dET)
-        par = self.system.par
+    def _arcs(self, Q, omega: float | None = None, station: int = 0) -> tuple[np.ndarray, bool]:
+        par = self.system.stations[station]
+        gx, gy = gap_coefficients(self, Q, station)
+        arcs, full = contact_arcs_of(gx, gy, par[P_H] ** 2, self.basis.ET, self.basis.dET)
         if omega is not None and model.no_pull_damped(par) and arcs.shape[0]:
-            arcs, full = self._pushing(Q, float(omega), arcs, full)
+            arcs, full = self._pushing(Q, float(omega), arcs, full, station)
         return arcs, full
 
-    def _pushing(self, Q, omega: float, arcs: np.ndarray, full: bool) -> tuple[np.ndarray, bool]:
+    def _pushing(self, Q, omega: float, arcs: np.ndarray, full: bool, station: int = 0) -> tuple[np.ndarray, bool]:
         """The parts of the geometric arcs where a no-pull normal force pushes (`rubdyn.model.contact.normal_force` > 0).
 
         There the force is continuous (it falls to zero), so these ends add no
@@ -613,7 +673,7 @@ class HarmonicBalance:
         from scipy.optimize import brentq
 
         Q = self.shape(Q)
-        n, par = self.n_dof, self.system.par
+        n, par = self.n_dof, self.system.stations[station]
         H = self.basis.harmonics
 
         def force(theta: float) -> float:
@@ -648,13 +708,13 @@ class HarmonicBalance:
                 pieces = [(pieces[-1][0], pieces[0][1] + 2.0 * np.pi)] + pieces[1:-1]
         return np.array(pieces, dtype=float).reshape(-1, 2), False
 
-    def quadrature(self, Q, omega: float | None = None) -> Quadrature:
-        """Where the contact force is sampled (see the module doc, ``quadrature``)."""
+    def quadrature(self, Q, omega: float | None = None, station: int = 0) -> Quadrature:
+        """Where one station's contact force is sampled (see the module doc, ``quadrature``)."""
         b = self.basis
         uniform = np.full(b.samples, 1.0 / b.samples)
         if self.kind == "uniform":
             return Quadrature(b.theta, uniform, np.zeros((0, 2)), False)
-        arcs, full = self._arcs(Q, omega)
+        arcs, full = self._arcs(Q, omega, station)
         if full:
             return Quadrature(b.theta, uniform, arcs, True)
         if arcs.shape[0] == 0:
@@ -678,7 +738,8 @@ class HarmonicBalance:
 
         A solver that may not need the Jacobian of a trial point (a rejected
         Newton step) computes the residual only and the Jacobian on demand,
-        without evaluating the contact force again.
+        without evaluating the contact force again. Each station's force is
+        sampled on its own quadrature and enters through its columns of ``B``.
         """
         b = self.basis
         sys = self.system
@@ -692,44 +753,54 @@ class HarmonicBalance:
         R = w * w * MQDD + w * (sys.C @ QD) + KQ - w * w * self._load
         ev = Evaluation(self, Q, w, contact_scale, QD, QDD)
         ev.scale = self._scale_of(KQ, MQDD, w)
-        quad = self.quadrature(Q, w)
-        N = quad.theta.size
-        if N == 0:
-            ev.R = R.ravel()
-            return ev
-        if quad.theta is b.theta:
-            E, dE = b.E, b.dE
-            cs, sn = b.cos1, b.sin1
-        else:
-            E, dE = basis_at(b.harmonics, quad.theta)
-            cs, sn = np.ascontiguousarray(E[:, 1]), np.ascontiguousarray(E[:, 2])
+        on_grid = None  # the uniform phases' basis, projection and states, shared by the stations that use them
+        for k in range(sys.n_stations):
+            quad = self.quadrature(Q, w, k)
+            N = quad.theta.size
+            if N == 0:
+                continue
+            if quad.theta is b.theta:
+                if on_grid is None:
+                    on_grid = self._sampled(Q, w, quad, b.E, b.dE, b.cos1, b.sin1)
+                E, dE, cs, sn, P, Y = on_grid
+            else:
+                E, dE = basis_at(b.harmonics, quad.theta)
+                cs, sn = np.ascontiguousarray(E[:, 1]), np.ascontiguousarray(E[:, 2])
+                E, dE, cs, sn, P, Y = self._sampled(Q, w, quad, E, dE, cs, sn)
+            F = np.empty((N, 2))
+            JF = np.empty((N, 2, 2 * self.n_dof))
+            dF = np.empty((N, 2))
+            count = aft_contact(Y, self.n_dof, cs, sn, w, sys.stations[k], F, JF, dF)
+            R -= contact_scale * (self._B_blocks[k] @ (P @ F).T)
+            ev.count += count
+            ev.stations.append(StationAFT(k, quad, E, dE, P, JF, dF, count))
+        ev.R = R.ravel()
+        return ev
+
+    @staticmethod
+    def _sampled(Q, w, quad, E, dE, cs, sn):
+        """``(E, dE, cos, sin, P, Y)`` at the phases of ``quad``: basis, projection onto it and the states there."""
         # projection: coefficient k of f is (1/pi) int f e_k (k >= 1), (1/2 pi) int f (k = 0)
         P = (E * (2.0 * quad.weights)[:, None]).T
         P[0] *= 0.5
         Y = np.ascontiguousarray(np.hstack([E @ Q.T, w * (dE @ Q.T)]))
-        F = np.empty((N, 2))
-        JF = np.empty((N, 2, 2 * self.n_dof))
-        dF = np.empty((N, 2))
-        ev.count = aft_contact(Y, self.n_dof, cs, sn, w, sys.par, F, JF, dF)
-        R -= contact_scale * (sys.B @ (P @ F).T)
-        ev.R = R.ravel()
-        ev._quad, ev._E, ev._dE, ev._P, ev._JF, ev._dF = quad, E, dE, P, JF, dF
-        return ev
+        return E, dE, cs, sn, P, Y
 
-    def _boundary_terms(self, Q, omega: float, quad: Quadrature) -> np.ndarray:
-        """Leibniz terms of the moving arc ends, ``+- f(theta_r) e_k(theta_r) d theta_r / dQ`` (``c_c > 0``).
+    def _boundary_terms(self, Q, omega: float, quad: Quadrature, station: int = 0) -> np.ndarray:
+        """Leibniz terms of one station's moving arc ends, ``+- f(theta_r) e_k(theta_r) d theta_r / dQ`` (``c_c > 0``).
 
         The force jumps there by its damping part; ``d theta_r/dQ = -(dg/dQ)/(dg/dtheta)``
         with ``g = |d|^2 - h^2``.
         """
-        sys = self.system
+        par = self.system.stations[station]
         b = self.basis
         n, L = self.n_dof, b.size
-        h2 = self.cfg.contact.clearance**2
-        gx, gy = gap_coefficients(self, Q)
+        h2 = par[P_H] ** 2
+        gx, gy = gap_coefficients(self, Q, station)
         G = np.zeros((L, 2, n, L))
         sel = np.zeros((2, n))
-        sel[0, 0], sel[0, 2], sel[1, 1], sel[1, 3] = 1.0, -1.0, 1.0, -1.0
+        sel[0, int(par[P_RX])], sel[0, int(par[P_SX])] = 1.0, -1.0
+        sel[1, int(par[P_RY])], sel[1, int(par[P_SY])] = 1.0, -1.0
         norm = np.full(L, 1.0 / np.pi)
         norm[0] = 0.5 / np.pi
         for a, e in quad.arcs:
@@ -740,9 +811,9 @@ class HarmonicBalance:
                 basis = synthesis_matrix(b.harmonics, np.array([th]))[0]
                 y = np.concatenate([Q @ basis, omega * (Q @ b.D) @ basis])
                 cth, sth = math.cos(th), math.sin(th)
-                if model.no_pull_damped(sys.par) and model.normal_force(y, n, cth, sth, omega, sys.par) <= 0.0:
+                if model.no_pull_damped(par) and model.normal_force(y, n, cth, sth, omega, par) <= 0.0:
                     continue  # a no-pull force has already fallen to zero (continuously) at this end
-                fx, fy = model.contact_force_cs(y, n, cth, sth, omega, sys.par)
+                fx, fy = model.contact_force_cs(y, n, cth, sth, omega, par)
                 dx, dy = basis @ gx, basis @ gy
                 dgdq = 2.0 * (dx * sel[0] + dy * sel[1])  # (n,), times basis over l
                 dtheta = -np.outer(dgdq, basis) / g1  # (n, L)
@@ -799,7 +870,10 @@ def make_problem(
 
     ``samples`` is the number of uniform AFT phases (``"uniform"``) or of the
     grid that brackets the contact switches and sets the density of the Gauss
-    rules (``"events"``); default `default_samples`.
+    rules (``"events"``); default `default_samples`. ``system``: the model to
+    balance (default ``rubdyn.model.build(cfg)``), e.g. a system of several
+    contact stations from `rubdyn.model.system.from_assembly`; ``cfg`` then
+    gives the solver settings and provenance only.
     """
     H = check_harmonics(harmonics)
     if quadrature not in QUADRATURES:
@@ -826,24 +900,31 @@ def make_problem(
         _lin_c=np.ascontiguousarray(k_c[rows, cols]),
         _lin_k=np.ascontiguousarray(k_k[rows, cols]),
         _load=load,
+        _B_blocks=tuple(np.ascontiguousarray(sys.B[:, 2 * k : 2 * k + 2]) for k in range(sys.n_stations)),
+        _rotor_cols=tuple((int(par[P_RX]), int(par[P_RY])) for par in sys.stations),
     )
 
 
 def gap_map(system: model.System) -> np.ndarray:
-    """``S`` (2 x n_dof) with ``d = S q + offsets``, read off `rubdyn.model.contact.gap_cs` (which is affine in ``q``).
+    """``S`` (``n_stations x 2 x n_dof``) with ``d_s = S[s] q + offsets``, read off `rubdyn.model.contact.gap_cs`.
 
-    The contact Jacobian's columns for the rotor DOF are then ``df/dd``.
+    ``gap_cs`` is affine in ``q``; a station's gap is its rotor node's
+    position minus its static node's, so the contact Jacobian's columns for
+    the rotor node are ``df/dd``.
     """
     n = system.n_dof
-    y = np.zeros(2 * n)
-    base = np.array(model.gap_cs(y, 1.0, 0.0, system.par))
-    S = np.zeros((2, n))
-    for m in range(n):
-        y[:] = 0.0
-        y[m] = 1.0
-        S[:, m] = np.array(model.gap_cs(y, 1.0, 0.0, system.par)) - base
-    if not (S[0, 0] == 1.0 and S[1, 1] == 1.0 and S[0, 1] == 0.0 and S[1, 0] == 0.0):
-        raise AssertionError("gap d must be rotor position minus stator position")
+    S = np.zeros((system.n_stations, 2, n))
+    for k, row in enumerate(system.stations):
+        par = row.copy()
+        par[[P_ERX, P_ERY, P_ESX, P_ESY]] = 0.0  # the linear part alone: no rounding of offset + 1 - offset
+        y = np.zeros(2 * n)
+        for m in range(n):
+            y[:] = 0.0
+            y[m] = 1.0
+            S[k, :, m] = model.gap_cs(y, 1.0, 0.0, par)
+        rx, ry = int(par[P_RX]), int(par[P_RY])
+        if not (S[k, 0, rx] == 1.0 and S[k, 1, ry] == 1.0 and S[k, 0, ry] == 0.0 and S[k, 1, rx] == 0.0):
+            raise AssertionError("gap d must be rotor position minus stator position")
     return S
 
 
@@ -895,7 +976,7 @@ def newton(
     are taken and convergence is quadratic.
     """
     Q = problem.shape(Q0).copy()
-    h = problem.cfg.contact.clearance
+    h = problem.length_scale
     residuals: list[float] = []
     steps: list[float] = []
     R, J, _, _ = problem.evaluate(Q, omega, contact_scale=contact_scale)
@@ -988,15 +1069,15 @@ def solve(
 # --------------------------------------------------------------------------
 
 
-def gap_coefficients(problem: HarmonicBalance, Q) -> tuple[np.ndarray, np.ndarray]:
-    """Fourier coefficients of the gap ``d`` of eq. 1 (x and y), offsets included."""
-    return _gap_series(np.ascontiguousarray(problem.shape(Q)), problem.system.par)
+def gap_coefficients(problem: HarmonicBalance, Q, station: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Fourier coefficients of one station's gap ``d`` of eq. 1 (x and y), offsets included."""
+    return _gap_series(np.ascontiguousarray(problem.shape(Q)), problem.system.stations[station])
 
 
 @nb.njit(cache=True)
 def _gap_series(Q, par):
-    gx = Q[0] - Q[2]
-    gy = Q[1] - Q[3]
+    gx = Q[int(par[P_RX])] - Q[int(par[P_SX])]
+    gy = Q[int(par[P_RY])] - Q[int(par[P_SY])]
     gx[0] -= par[P_ESX]
     gy[0] -= par[P_ESY]
     # eps_r e^{i theta}: x = erx cos - ery sin, y = erx sin + ery cos
@@ -1057,6 +1138,12 @@ def _max_modulus(cx: np.ndarray, cy: np.ndarray | None, harmonics: int) -> tuple
     return max_modulus(cx, cy, max(256, 16 * harmonics))
 
 
+MEASURES = ("rotor_max", "stator_max", "wing_max", "gap_max", "normal_force_max", "contact_fraction")
+#: what `station_measures` gives per contact station (and a general system's datasets carry on ``station``)
+STATION_MEASURES = ("rotor_max", "stator_max", "gap_max", "normal_force_max", "contact_fraction", "contact_arcs")
+GENERAL = "general"  # the formulation of an assembled system of any number of stations (docs/theory.md §14)
+
+
 def measures(problem: HarmonicBalance, Q, omega: float | None = None) -> dict[str, float]:
     """Max amplitudes of rotor, stator, wing, max ``|d|``, normal force and the contact fraction of one orbit.
 
@@ -1064,8 +1151,14 @@ def measures(problem: HarmonicBalance, Q, omega: float | None = None) -> dict[st
     absolute positions, ``|rotor_x + i rotor_y|`` etc.; the contact fraction is
     the share of the period in contact (from the located switches). The normal
     force is `rubdyn.model.contact.normal_force` on the AFT grid given ``omega``, else
-    its elastic part ``k_c pen^e`` at the largest ``|d|``.
+    its elastic part ``k_c pen^e`` at the largest ``|d|``. A general system
+    (several stations, docs/theory.md §14) gives the largest over its
+    stations (``rotor_max``, ``stator_max``: of the stations' rotor and
+    static nodes; no wing) and the share of the period in which any station
+    is in contact; `station_measures` gives each station's.
     """
+    if problem.system.formulation == GENERAL:
+        return overall_measures(problem, Q, omega, station_measures(problem, Q, omega))
     Q = problem.shape(Q)
     H = problem.basis.harmonics
     c = problem.cfg.contact
@@ -1090,6 +1183,74 @@ def measures(problem: HarmonicBalance, Q, omega: float | None = None) -> dict[st
         "normal_force_max": float(force),
         "contact_fraction": contact,
     }
+
+
+def station_measures(problem: HarmonicBalance, Q, omega: float | None = None) -> dict[str, np.ndarray]:
+    """`STATION_MEASURES` of every contact station (arrays over the stations), as `measures` defines them.
+
+    ``rotor_max``/``stator_max`` are the largest ``|x + i y|`` of the
+    station's rotor and static node; ``contact_arcs`` the number of its
+    contact arcs per period (0 with permanent contact).
+    """
+    Q = problem.shape(Q)
+    H = problem.basis.harmonics
+    b = problem.basis
+    Y = problem.states(Q, omega) if omega is not None else None
+    out = {
+        key: np.zeros(problem.n_stations, dtype=np.int32 if key == "contact_arcs" else float)
+        for key in STATION_MEASURES
+    }
+    for k, par in enumerate(problem.system.stations):
+        rx, ry, sx, sy = (int(par[i]) for i in (P_RX, P_RY, P_SX, P_SY))
+        out["rotor_max"][k] = _max_modulus(Q[rx], Q[ry], H)[0]
+        out["stator_max"][k] = _max_modulus(Q[sx], Q[sy], H)[0]
+        gx, gy = gap_coefficients(problem, Q, k)
+        gap_max = _max_modulus(gx, gy, H)[0]
+        out["gap_max"][k] = gap_max
+        arcs, full = problem.arcs(Q, omega, k)
+        out["contact_fraction"][k] = float(sum(e - a for a, e in arcs) / (2.0 * np.pi))
+        out["contact_arcs"][k] = 0 if full else len(arcs)
+        if Y is None:
+            out["normal_force_max"][k] = par[P_KC] * max(gap_max - par[P_H], 0.0) ** par[P_EXP]
+        else:
+            out["normal_force_max"][k] = max_normal_force(Y, problem.n_dof, b.cos1, b.sin1, float(omega), par)
+    return out
+
+
+def overall_measures(problem: HarmonicBalance, Q, omega: float | None, per: dict[str, np.ndarray]) -> dict[str, float]:
+    """`measures` of a general system from its `station_measures`: the largest, and the share of any contact."""
+    arcs = [problem.arcs(Q, omega, k)[0] for k in range(problem.n_stations)]
+    return {
+        "rotor_max": float(per["rotor_max"].max()),
+        "stator_max": float(per["stator_max"].max()),
+        "wing_max": math.nan,
+        "gap_max": float(per["gap_max"].max()),
+        "normal_force_max": float(per["normal_force_max"].max()),
+        "contact_fraction": union_share(arcs),
+    }
+
+
+def union_share(arc_lists) -> float:
+    """Share of the period ``[0, 2 pi)`` covered by the union of arcs ``(start, end)`` (``end`` may pass ``2 pi``)."""
+    two_pi = 2.0 * np.pi
+    pieces = []
+    for arcs in arc_lists:
+        for a, e in arcs:
+            if e - a >= two_pi:
+                return 1.0
+            a0 = a % two_pi
+            e0 = a0 + (e - a)
+            if e0 > two_pi:
+                pieces.extend([(a0, two_pi), (0.0, e0 - two_pi)])
+            else:
+                pieces.append((a0, e0))
+    total, reach = 0.0, -math.inf
+    for a, e in sorted(pieces):
+        if e <= reach:
+            continue
+        total += e - max(a, reach)
+        reach = e
+    return min(total / two_pi, 1.0)
 
 
 def state_at(problem: HarmonicBalance, Q, omega: float, theta: float = 0.0) -> np.ndarray:
@@ -1149,6 +1310,7 @@ def harmonic_balance(
     stability: str = "floquet",
     tol: float = 1e-10,
     max_iter: int = 30,
+    system: model.System | None = None,
 ) -> xr.Dataset:
     """Periodic (period ``2 pi/Omega``) response at ``speed = Omega/omega_r`` by AFT harmonic balance.
 
@@ -1161,6 +1323,9 @@ def harmonic_balance(
     ``harmonic``), the Newton history (``newton_residual`` on ``iteration``),
     Floquet multipliers, and attributes: ``converged``, max amplitudes,
     contact fraction, ``stability`` label, settings and provenance.
+    ``system``: the model to balance instead of the config's (`make_problem`);
+    a general system (docs/theory.md §14) adds each station's measures on a
+    ``station`` dimension (`station_measures`).
     """
     cfg = as_config(cfg)
     omega = check_speed(speed)
@@ -1168,7 +1333,7 @@ def harmonic_balance(
         raise ConfigError(
             f"stability must be one of {', '.join(_stability.STABILITY_METHODS)}, got {shown(stability)}", "stability"
         )
-    problem = make_problem(cfg, harmonics, samples, quadrature=quadrature)
+    problem = make_problem(cfg, harmonics, samples, quadrature=quadrature, system=system)
     res, how = solve(problem, omega, as_guess(problem, guess), tol=tol, max_iter=max_iter)
     mult = (
         _stability.floquet_multipliers(problem, res.Q, omega, method=stability)
@@ -1230,12 +1395,16 @@ def point_dataset(problem: HarmonicBalance, omega: float, res: NewtonResult, how
     if res.converged:
         attrs.update(measures(problem, res.Q, omega))
     else:
-        attrs.update(
-            {
-                k: math.nan
-                for k in ("rotor_max", "stator_max", "wing_max", "gap_max", "normal_force_max", "contact_fraction")
-            }
+        attrs.update({k: math.nan for k in MEASURES})
+    general = problem.system.formulation == GENERAL
+    if general:
+        per = (
+            station_measures(problem, res.Q, omega)
+            if res.converged
+            else {k: np.full(problem.n_stations, math.nan) for k in STATION_MEASURES}
         )
+        for k in STATION_MEASURES:
+            data[f"station_{k}"] = ("station", per[k], {"long_name": f"{k.replace('_', ' ')} of each contact station"})
     if mult is not None:
         data["multiplier_x"] = ("multiplier", mult.real, {"long_name": "Floquet multiplier, real part"})
         data["multiplier_y"] = ("multiplier", mult.imag, {"long_name": "Floquet multiplier, imaginary part"})
@@ -1244,6 +1413,8 @@ def point_dataset(problem: HarmonicBalance, omega: float, res: NewtonResult, how
     else:
         attrs["stability"] = "unknown"
     coords = {"dof": dofs, "harmonic": np.arange(H + 1), "iteration": np.arange(len(res.residuals))}
+    if general:
+        coords["station"] = list(problem.system.station_names)
     if mult is not None:
         coords["multiplier"] = np.arange(mult.size)
     return xr.Dataset(data, coords=coords, attrs=attrs)

@@ -56,7 +56,7 @@ import scipy.linalg
 from threadpoolctl import ThreadpoolController
 
 from rubdyn import model
-from rubdyn.model.parameters import P_CC, P_H
+from rubdyn.model.parameters import P_CC, P_H, P_RX
 from rubdyn.timeint.tableaux import get_tableau
 
 STABILITY_METHODS = ("floquet", "hill", "none")
@@ -185,23 +185,47 @@ class FreeFlow:
 
 
 def contact_radius(system: model.System) -> float:
-    """Spectral radius of ``A`` deep in contact (``|d| >> h``): the step-size scale of the contact arcs."""
+    """Spectral radius of ``A`` deep in contact (``|d| >> h``): the step-size scale of the contact arcs.
+
+    With several stations: the largest of every station deep in contact
+    alone and of all of them at once.
+    """
     n = system.n_dof
-    if not model.bounded_contact_stiffness(system.par):
+    rows = system.stations
+    if not all(model.bounded_contact_stiffness(par) for par in rows):
         # no finite deep-contact limit (Hertz stiffness, sliding friction ~ f_n): `orbit_radius`
         # gives the scale along each orbit instead
         return float(np.abs(np.linalg.eigvals(free_matrix(system))).max())
-    y = np.zeros(2 * n)
-    y[0] = DEEP_CONTACT * system.par[P_H]
-    J = np.zeros((2, 2 * n))
-    model.contact_jacobian_cs(y, n, 1.0, 0.0, 1.0, system.par, J)
+    deep = []
+    for k, par in enumerate(rows):
+        y = np.zeros(2 * n)
+        y[int(par[P_RX])] = DEEP_CONTACT * par[P_H]
+        J = np.zeros((2, 2 * n))
+        model.contact_jacobian_cs(y, n, 1.0, 0.0, 1.0, par, J)
+        deep.append(_station_cin(system, k) @ J)
     A = free_matrix(system)
-    A[n:] += system.cin @ J
-    return float(max(np.abs(np.linalg.eigvals(A)).max(), np.abs(np.linalg.eigvals(free_matrix(system))).max()))
+    A[n:] += deep[0]
+    rho = np.abs(np.linalg.eigvals(A)).max()
+    if len(deep) > 1:
+        for term in deep[1:]:
+            A[n:] += term
+        rho = max(rho, np.abs(np.linalg.eigvals(A)).max())
+        for term in deep:
+            alone = free_matrix(system)
+            alone[n:] += term
+            rho = max(rho, np.abs(np.linalg.eigvals(alone)).max())
+    return float(max(rho, np.abs(np.linalg.eigvals(free_matrix(system))).max()))
+
+
+def _station_cin(system: model.System, station: int) -> np.ndarray:
+    """``M^-1 B`` of one station (its two columns of ``cin``)."""
+    if system.n_stations == 1:
+        return system.cin
+    return system.cin[:, 2 * station : 2 * station + 2]
 
 
 def orbit_radius(problem: PeriodicOrbitProblem, Q, omega: float) -> float:
-    """Largest spectral radius of the contact-branch ``A(theta)`` along the orbit.
+    """Largest spectral radius of the contact-branch ``A(theta)`` along the orbit (every station in contact there).
 
     With a Hertz exponent the contact stiffness grows without bound with the
     penetration, and sliding friction is stiff near zero slip, so the
@@ -216,12 +240,16 @@ def orbit_radius(problem: PeriodicOrbitProblem, Q, omega: float) -> float:
     rho = 0.0
     for j in range(Y.shape[0]):
         c, s = math.cos(theta[j]), math.sin(theta[j])
-        if not model.in_contact_cs(Y[j], n, c, s, omega, sys.par):
-            continue
-        model.contact_jacobian_cs(Y[j], n, c, s, omega, sys.par, J)
-        A = A0.copy()
-        A[n:] += sys.cin @ J
-        rho = max(rho, float(np.abs(np.linalg.eigvals(A)).max()))
+        A = None
+        for k, par in enumerate(sys.stations):
+            if not model.in_contact_cs(Y[j], n, c, s, omega, par):
+                continue
+            model.contact_jacobian_cs(Y[j], n, c, s, omega, par, J)
+            if A is None:
+                A = A0.copy()
+            A[n:] += _station_cin(sys, k) @ J
+        if A is not None:
+            rho = max(rho, float(np.abs(np.linalg.eigvals(A)).max()))
     return rho
 
 
@@ -245,25 +273,46 @@ def _orbit_state(Q, dQ, omega, theta, y):
 
 
 @nb.njit(cache=True)
-def _apply(lin, cin, J, X, out, JX):
-    """``out = A X`` with ``A = [[0, I], [lin + cin J]]``, without forming ``A`` (``JX``: ``2 x 2n`` scratch)."""
+def _apply(lin, cin, J, mask, X, out, JX):
+    """``out = A X`` with ``A = [[0, I], [lin + sum_s cin_s J_s]]`` over the stations ``s`` in ``mask``, without forming ``A``.
+
+    ``J[s]`` is station ``s``'s contact Jacobian (``2 x 2n``), ``cin_s`` its
+    two columns of ``cin``; ``JX`` (``n_stations x 2 x 2n``) is scratch.
+    """
     n = lin.shape[0]
     m = 2 * n
+    n_st = J.shape[0]
     for i in range(n):
         for k in range(m):
             out[i, k] = X[n + i, k]
-    JX[:, :] = 0.0
-    for a in range(2):
-        for j in range(m):
-            jaj = J[a, j]
-            if jaj != 0.0:
-                for k in range(m):
-                    JX[a, k] += jaj * X[j, k]
+    for st in range(n_st):
+        if not (mask >> st) & 1:
+            continue
+        for a in range(2):
+            for k in range(m):
+                JX[st, a, k] = 0.0
+            for j in range(m):
+                jaj = J[st, a, j]
+                if jaj != 0.0:
+                    for k in range(m):
+                        JX[st, a, k] += jaj * X[j, k]
     # (column-inner loops: every entry sums its terms in the same order as a row-times-column product)
     for i in range(n):
-        c0, c1 = cin[i, 0], cin[i, 1]
-        for k in range(m):
-            out[n + i, k] = c0 * JX[0, k] + c1 * JX[1, k]
+        first = True
+        for st in range(n_st):
+            if not (mask >> st) & 1:
+                continue
+            c0, c1 = cin[i, 2 * st], cin[i, 2 * st + 1]
+            if first:
+                for k in range(m):
+                    out[n + i, k] = c0 * JX[st, 0, k] + c1 * JX[st, 1, k]
+                first = False
+            else:
+                for k in range(m):
+                    out[n + i, k] += c0 * JX[st, 0, k] + c1 * JX[st, 1, k]
+        if first:
+            for k in range(m):
+                out[n + i, k] = 0.0
         for j in range(m):
             lij = lin[i, j]
             for k in range(m):
@@ -271,18 +320,20 @@ def _apply(lin, cin, J, X, out, JX):
 
 
 @nb.njit(cache=True)
-def variational_rk(Q, dQ, omega, t0, t1, n_steps, lin, cin, par, a, b, c, Phi):
-    """``Phi' = A(t) Phi`` (contact branch) from ``t0`` to ``t1`` in ``n_steps`` fixed steps of the explicit
-    Runge-Kutta method ``(a, b, c)`` (a `rubdyn.timeint.tableaux` tableau), in place."""
+def variational_rk(Q, dQ, omega, t0, t1, n_steps, lin, cin, stations, mask, a, b, c, Phi):
+    """``Phi' = A(t) Phi`` from ``t0`` to ``t1`` in ``n_steps`` fixed steps of the explicit Runge-Kutta method
+    ``(a, b, c)`` (a `rubdyn.timeint.tableaux` tableau), in place, with the stations of the bitmask ``mask``
+    on their contact branch (`rubdyn.model.contact.contact_mask_cs`)."""
     n = lin.shape[0]
     m = 2 * n
     mm = m * m
     s = b.shape[0]
+    n_st = stations.shape[0]
     y = np.empty(m)
-    J = np.empty((2, m))
+    J = np.zeros((n_st, 2, m))
     K = np.empty((s, m, m))
     X = np.empty((m, m))
-    JX = np.empty((2, m))
+    JX = np.empty((n_st, 2, m))
     P = Phi.reshape(mm)  # flat views: the stage sums run over all m*m entries at once
     Kf = K.reshape(s, mm)
     Xf = X.reshape(mm)
@@ -298,8 +349,10 @@ def variational_rk(Q, dQ, omega, t0, t1, n_steps, lin, cin, par, a, b, c, Phi):
                     for e in range(mm):
                         Xf[e] += aij * Kf[j, e]
             c1, s1 = _orbit_state(Q, dQ, omega, omega * (t + c[i] * hs), y)
-            model.contact_jacobian_cs(y, n, c1, s1, omega, par, J)
-            _apply(lin, cin, J, X, K[i], JX)
+            for st in range(n_st):
+                if (mask >> st) & 1:
+                    model.contact_jacobian_cs(y, n, c1, s1, omega, stations[st], J[st])
+            _apply(lin, cin, J, mask, X, K[i], JX)
         for i in range(s):
             bi = hs * b[i]
             if bi != 0.0:
@@ -312,21 +365,25 @@ def variational_rk(Q, dQ, omega, t0, t1, n_steps, lin, cin, par, a, b, c, Phi):
 # --------------------------------------------------------------------------
 
 
-def contact_arcs(problem: PeriodicOrbitProblem, Q, omega: float | None = None) -> list[tuple[float, float, bool]]:
-    """The period cut at the contact switches: ``[(theta_a, theta_b, in_contact), ...]`` covering ``[0, 2 pi]``."""
-    arcs, full = problem.arcs(Q, omega)
-    if full:
-        return [(0.0, 2.0 * np.pi, True)]
-    if not arcs:
-        return [(0.0, 2.0 * np.pi, False)]
-    cuts = sorted({0.0, 2.0 * np.pi, *(a % (2.0 * np.pi) for arc in arcs for a in arc)})
+def contact_arcs(problem: PeriodicOrbitProblem, Q, omega: float | None = None) -> list[tuple[float, float, int]]:
+    """The period cut at every station's contact switches: ``[(theta_a, theta_b, mask), ...]`` covering ``[0, 2 pi]``.
+
+    ``mask`` has bit ``s`` set where station ``s`` is in contact (as
+    `rubdyn.model.contact.contact_mask_cs`); with one station it is ``1`` or ``0``.
+    """
+    two_pi = 2.0 * np.pi
+    stations = [problem.arcs(Q, omega, k) for k in range(problem.system.n_stations)]
+    cuts = sorted({0.0, two_pi, *(a % two_pi for arcs, full in stations if not full for arc in arcs for a in arc)})
     out = []
     for a, b in zip(cuts[:-1], cuts[1:]):
         if b - a <= 0.0:
             continue
         mid = 0.5 * (a + b)
-        inside = any(lo <= mid <= hi or lo <= mid + 2.0 * np.pi <= hi for lo, hi in arcs)
-        out.append((a, b, inside))
+        mask = 0
+        for k, (arcs, full) in enumerate(stations):
+            if full or any(lo <= mid <= hi or lo <= mid + two_pi <= hi for lo, hi in arcs):
+                mask |= 1 << k
+        out.append((a, b, mask))
     return out
 
 
@@ -337,7 +394,12 @@ def contact_arcs(problem: PeriodicOrbitProblem, Q, omega: float | None = None) -
 
 @with_solver_threads
 def monodromy(problem: PeriodicOrbitProblem, Q, omega: float) -> np.ndarray:
-    """Monodromy matrix of the orbit ``Q`` at ``omega`` (state at phase 0 to one period later)."""
+    """Monodromy matrix of the orbit ``Q`` at ``omega`` (state at phase 0 to one period later).
+
+    The period is cut at the union of all stations' switches; at each, the
+    saltation matrix of the station that switches there is applied
+    (`_switch_jumps`).
+    """
     sys = problem.system
     Q = np.ascontiguousarray(problem.shape(Q))
     dQ = np.ascontiguousarray(Q @ problem.basis.D)
@@ -345,27 +407,44 @@ def monodromy(problem: PeriodicOrbitProblem, Q, omega: float) -> np.ndarray:
     free, rho = _linear_parts(problem)
     Phi = np.eye(m)
     arcs = contact_arcs(problem, Q, omega)
-    damped = sys.par[P_CC] != 0.0
-    no_pull = model.no_pull_damped(sys.par)
-    if not model.bounded_contact_stiffness(sys.par):
+    if not all(model.bounded_contact_stiffness(par) for par in sys.stations):
         rho = max(rho, orbit_radius(problem, Q, omega))
     ta, tb, tc = _tableau()
-    for idx, (a, b, contact) in enumerate(arcs):
+    for idx, (a, b, mask) in enumerate(arcs):
         t0, t1 = a / omega, b / omega
-        if contact:
+        if mask:
             steps = max(2, int(math.ceil((t1 - t0) * rho / STEP_H_RHO)))
             seg = np.eye(m)
-            variational_rk(Q, dQ, omega, t0, t1, steps, sys.lin, sys.cin, sys.par, ta, tb, tc, seg)
+            variational_rk(Q, dQ, omega, t0, t1, steps, sys.lin, sys.cin, sys.stations, mask, ta, tb, tc, seg)
         else:
             seg = free(t1 - t0)
         Phi = seg @ Phi
-        # the force jumps (by its damping part) on entering, and on leaving unless it cannot pull
-        if damped and idx < len(arcs) - 1 and (not contact or not no_pull):
-            Phi = _saltation(problem, Q, omega, b, entering=not contact) @ Phi
-    if damped and len(arcs) > 1:
-        # the switch at phase 0 (= 2 pi) closes the period
-        if arcs[0][2] != arcs[-1][2] and (arcs[0][2] or not no_pull):
-            Phi = _saltation(problem, Q, omega, 2.0 * np.pi, entering=arcs[0][2]) @ Phi
+        if idx < len(arcs) - 1:
+            Phi = _switch_jumps(problem, Q, omega, b, mask, arcs[idx + 1][2], Phi)
+    if len(arcs) > 1:
+        # the switches at phase 0 (= 2 pi) close the period
+        Phi = _switch_jumps(problem, Q, omega, 2.0 * np.pi, arcs[-1][2], arcs[0][2], Phi)
+    return Phi
+
+
+def _switch_jumps(problem: PeriodicOrbitProblem, Q, omega: float, theta: float, before: int, after: int, Phi):
+    """``Phi`` after the saltation matrices of the stations that switch at ``theta`` (branches ``before -> after``).
+
+    A station's force jumps (by its damping part) on entering contact, and
+    on leaving unless it cannot pull (``no-pull``); with ``c_c = 0`` it is
+    continuous and nothing is applied. Stations switching at the same phase
+    are taken one after the other, in station order.
+    """
+    mask = before
+    for k, par in enumerate(problem.system.stations):
+        bit = 1 << k
+        if (before ^ after) & bit == 0:
+            continue
+        nxt = mask ^ bit
+        entering = bool(nxt & bit)
+        if par[P_CC] != 0.0 and (entering or not model.no_pull_damped(par)):
+            Phi = _saltation(problem, Q, omega, theta, entering, k, mask, nxt) @ Phi
+        mask = nxt
     return Phi
 
 
@@ -382,23 +461,40 @@ def _tableau(name: str = STEP_METHOD) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return np.ascontiguousarray(tab.a[:s, :s]), np.ascontiguousarray(tab.b[:s]), np.ascontiguousarray(tab.c[:s])
 
 
-def _saltation(problem: PeriodicOrbitProblem, Q, omega: float, theta: float, entering: bool) -> np.ndarray:
-    """Saltation matrix at a contact switch (entering or leaving contact) of the orbit at phase ``theta``."""
+def _saltation(
+    problem: PeriodicOrbitProblem,
+    Q,
+    omega: float,
+    theta: float,
+    entering: bool,
+    station: int = 0,
+    before: int | None = None,
+    after: int | None = None,
+) -> np.ndarray:
+    """Saltation matrix where ``station`` enters or leaves contact along the orbit at phase ``theta``.
+
+    ``before``/``after`` are the contact bitmasks on either side (default:
+    that station alone, in and out of contact).
+    """
     sys = problem.system
+    bit = 1 << station
+    if before is None or after is None:
+        before, after = (0, bit) if entering else (bit, 0)
     y = problem.state_at(Q, omega, theta)
     t = theta / omega
-    f_free = np.empty(sys.n_state)
-    f_cont = np.empty(sys.n_state)
-    model.rhs(t, y, 0, omega, *sys.arrays, f_free)
-    model.rhs(t, y, 1, omega, *sys.arrays, f_cont)
+    f_before = np.empty(sys.n_state)
+    f_after = np.empty(sys.n_state)
+    model.rhs(t, y, before, omega, *sys.arrays, f_before)
+    model.rhs(t, y, after, omega, *sys.arrays, f_after)
     grad = np.zeros(sys.n_state)
-    explicit = model.switch_gradient_cs(y, sys.n_dof, math.cos(theta), math.sin(theta), omega, sys.par, grad)
-    before, after = (f_free, f_cont) if entering else (f_cont, f_free)
+    explicit = model.switch_gradient_cs(
+        y, sys.n_dof, math.cos(theta), math.sin(theta), omega, sys.stations[station], grad
+    )
     # dg/dt along the flow: grad g . f plus the explicit rate of the turning rotor offset
-    rate = float(grad @ before) + explicit
+    rate = float(grad @ f_before) + explicit
     if rate == 0.0:
         return np.eye(sys.n_state)
-    return np.eye(sys.n_state) + np.outer(after - before, grad) / rate
+    return np.eye(sys.n_state) + np.outer(f_after - f_before, grad) / rate
 
 
 @with_solver_threads
@@ -411,9 +507,10 @@ def hill_exponents(problem: PeriodicOrbitProblem, Q, omega: float) -> np.ndarray
     F = np.empty((N, 2))
     JF = np.empty((N, 2, m))
     dF = np.empty((N, 2))
-    model.aft_contact(Y, n, b.cos1, b.sin1, float(omega), sys.par, F, JF, dF)
     A = np.broadcast_to(free_matrix(sys), (N, m, m)).copy()
-    A[:, n:, :] += np.einsum("ia,jab->jib", sys.cin, JF)
+    for k, par in enumerate(sys.stations):
+        model.aft_contact(Y, n, b.cos1, b.sin1, float(omega), par, F, JF, dF)
+        A[:, n:, :] += np.einsum("ia,jab->jib", _station_cin(sys, k), JF)
     Ahat = np.fft.fft(A, axis=0) / N  # Ahat[k mod N] multiplies e^{i k theta}
     size = m * (2 * H + 1)
     hill = np.zeros((size, size), dtype=complex)
