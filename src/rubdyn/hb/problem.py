@@ -56,6 +56,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
@@ -405,11 +406,11 @@ def assemble_jacobian(
 
     The linear part is given by its nonzero entries, row by row (row ``r``
     has ``lin_*[lin_ptr[r]:lin_ptr[r + 1]]`` in columns ``lin_cols``). Per
-    contact station ``s`` (those with ``active[s]``): ``G[s, k, (a, b, l)]``
+    contact station ``s`` (those with bit ``s`` of the integer ``active`` set): ``G[s L + k, (a, b, l)]``
     is the projected ``df_a/dd_b`` against basis function ``l`` (``P W``),
     ``S[s]`` its gap map, ``B[:, 2s:2s+2]`` its force input, and where
-    ``boundary[s]`` ``Gb[s]`` (``L x 2 x n x L``) the Leibniz terms of its
-    moving arc ends. Each row is written in one pass.
+    bit ``s`` of ``boundary`` ``Gb[s L + k]`` (``2 x n x L``) the Leibniz terms of its
+    moving arc ends (the stations' blocks stacked). Each row is written in one pass.
     """
     n = B.shape[0]
     n_st = S.shape[0]
@@ -418,13 +419,14 @@ def assemble_jacobian(
     w2 = w * w
     coupled = np.zeros((n, n), dtype=np.bool_)
     for s in range(n_st):
-        if not active[s]:
+        if not (active >> s) & 1:
             continue
+        moving_ends = (boundary >> s) & 1 == 1
         for i in range(n):
             for m in range(n):
                 for a in range(2):
                     for b in range(2):
-                        coupled[i, m] |= B[i, 2 * s + a] != 0.0 and (S[s, b, m] != 0.0 or boundary[s])
+                        coupled[i, m] |= B[i, 2 * s + a] != 0.0 and (S[s, b, m] != 0.0 or moving_ends)
     acc = np.empty(L)
     gm = np.empty(L)
     for i in range(n):
@@ -439,7 +441,7 @@ def assemble_jacobian(
                     continue
                 acc[:] = 0.0
                 for s in range(n_st):
-                    if not active[s]:
+                    if not (active >> s) & 1:
                         continue
                     for a in range(2):
                         bia = B[i, 2 * s + a]
@@ -451,10 +453,10 @@ def assemble_jacobian(
                             if smb != 0.0:
                                 col = (2 * a + b) * L
                                 for l in range(L):
-                                    gm[l] += G[s, k, col + l] * smb
-                        if boundary[s]:
+                                    gm[l] += G[s * L + k, col + l] * smb
+                        if (boundary >> s) & 1:
                             for l in range(L):
-                                gm[l] += Gb[s, k, a, m, l]
+                                gm[l] += Gb[s * L + k, a, m, l]
                         for l in range(L):
                             acc[l] += bia * gm[l]
                 for l in range(L):
@@ -465,24 +467,26 @@ def assemble_jacobian(
 
 
 # `assemble_jacobian`'s ``G`` when no station is in contact, ``Gb`` when none has Leibniz terms
-_NO_PROJECTION = np.zeros((0, 1, 1))
-_NO_BOUNDARY = np.zeros((0, 1, 2, 1, 1))
+_NO_PROJECTION = np.zeros((0, 1))
+_NO_BOUNDARY = np.zeros((0, 2, 1, 1))
 
 
 def _stacked(parts: dict[int, np.ndarray], n_st: int, shape: tuple[int, ...], empty: np.ndarray) -> np.ndarray:
-    """The per-station arrays ``parts[s]`` stacked on a leading station axis (zeros for the others; ``empty`` if none)."""
+    """The per-station arrays ``parts[s]`` (``shape``) stacked along their first axis, station by station.
+
+    Zeros for the stations not in ``parts``; ``empty`` if none is.
+    """
     if not parts:
         return empty
     if n_st == 1:
-        return np.ascontiguousarray(parts[0])[None]
+        return np.ascontiguousarray(parts[0])
     out = np.zeros((n_st, *shape))
     for s, value in parts.items():
         out[s] = value
-    return out
+    return out.reshape(n_st * shape[0], *shape[1:])
 
 
-@dataclass(frozen=True, eq=False)
-class StationAFT:
+class StationAFT(NamedTuple):
     """One station's part of an `Evaluation`: its quadrature and the contact force and Jacobians there.
 
     ``P`` is the projection onto the basis, ``JF``/``dF`` the state and
@@ -536,23 +540,22 @@ class Evaluation:
             out = np.empty((nL, nL + 1))
         J = out[:, :nL]
         dRdw = 2.0 * w * (sys.M @ self._QDD) + sys.C @ self._QD - 2.0 * w * pb._load
-        active = np.zeros(n_st, dtype=np.bool_)
-        boundary = np.zeros(n_st, dtype=np.bool_)
+        active = boundary = 0  # bitmasks of the stations in contact, and of those with Leibniz terms
         parts = [part for part in self.stations if part.count > 0]
         G_of, Gb_of = {}, {}
         for part in parts:
             k = part.station
-            par = sys.stations[k]
             # the force depends on the state through the gap d = S q (and d' = S q'): project
             # df/dd and df/dd' (the rotor-node columns of the state Jacobian), then spread with S
             W = np.empty((part.E.shape[0], 4 * L))
-            contact_weights(part.JF, part.E, part.dE, w, n, model.velocity_dependent(par), *pb._rotor_cols[k], W)
+            rx, ry = pb._rotor_cols[k]
+            contact_weights(part.JF, part.E, part.dE, w, n, pb._moving[k], rx, ry, W)
             G_of[k] = part.P @ W
-            active[k] = True
+            active |= 1 << k
             quad = part.quad
-            if par[P_CC] != 0.0 and quad.arcs.shape[0] and not quad.full:
+            if pb._damped[k] and quad.arcs.shape[0] and not quad.full:
                 Gb_of[k] = pb._boundary_terms(self.Q, w, quad, k)
-                boundary[k] = True
+                boundary |= 1 << k
         G = _stacked(G_of, n_st, (L, 4 * L), _NO_PROJECTION)
         Gb = _stacked(Gb_of, n_st, (L, 2, n, L), _NO_BOUNDARY)
         assemble_jacobian(
@@ -573,7 +576,7 @@ class Evaluation:
             J,
         )
         for part in parts:
-            if model.velocity_dependent(sys.stations[part.station]):
+            if pb._moving[part.station]:
                 dRdw -= cs * (pb._B_blocks[part.station] @ (part.P @ part.dF).T)
         out[:, nL] = dRdw.ravel()
         return J, out[:, nL]
@@ -603,6 +606,8 @@ class HarmonicBalance:
     _load: np.ndarray = field(repr=False)
     _B_blocks: tuple[np.ndarray, ...] = field(repr=False)  # B[:, 2s:2s+2]: station s's force input
     _rotor_cols: tuple[tuple[int, int], ...] = field(repr=False)  # the indices of station s's rotor node in q
+    _moving: tuple[bool, ...] = field(repr=False)  # station s's force depends on the velocities
+    _damped: tuple[bool, ...] = field(repr=False)  # station s has contact damping (its force jumps at a switch)
     _arc_memo: dict = field(default_factory=dict, repr=False)
 
     @property
@@ -798,9 +803,7 @@ class HarmonicBalance:
         h2 = par[P_H] ** 2
         gx, gy = gap_coefficients(self, Q, station)
         G = np.zeros((L, 2, n, L))
-        sel = np.zeros((2, n))
-        sel[0, int(par[P_RX])], sel[0, int(par[P_SX])] = 1.0, -1.0
-        sel[1, int(par[P_RY])], sel[1, int(par[P_SY])] = 1.0, -1.0
+        sel = self._gap_map[station]  # d = sel q + offsets
         norm = np.full(L, 1.0 / np.pi)
         norm[0] = 0.5 / np.pi
         for a, e in quad.arcs:
@@ -902,6 +905,8 @@ def make_problem(
         _load=load,
         _B_blocks=tuple(np.ascontiguousarray(sys.B[:, 2 * k : 2 * k + 2]) for k in range(sys.n_stations)),
         _rotor_cols=tuple((int(par[P_RX]), int(par[P_RY])) for par in sys.stations),
+        _moving=tuple(bool(model.velocity_dependent(par)) for par in sys.stations),
+        _damped=tuple(bool(par[P_CC] != 0.0) for par in sys.stations),
     )
 
 

@@ -238,16 +238,17 @@ def orbit_radius(problem: PeriodicOrbitProblem, Q, omega: float) -> float:
     J = np.zeros((2, 2 * n))
     A0 = free_matrix(sys)
     rho = 0.0
+    stations = [(par, _station_cin(sys, k)) for k, par in enumerate(sys.stations)]
     for j in range(Y.shape[0]):
         c, s = math.cos(theta[j]), math.sin(theta[j])
         A = None
-        for k, par in enumerate(sys.stations):
+        for par, cin in stations:
             if not model.in_contact_cs(Y[j], n, c, s, omega, par):
                 continue
             model.contact_jacobian_cs(Y[j], n, c, s, omega, par, J)
             if A is None:
                 A = A0.copy()
-            A[n:] += _station_cin(sys, k) @ J
+            A[n:] += cin @ J
         if A is not None:
             rho = max(rho, float(np.abs(np.linalg.eigvals(A)).max()))
     return rho
@@ -273,8 +274,34 @@ def _orbit_state(Q, dQ, omega, theta, y):
 
 
 @nb.njit(cache=True)
-def _apply(lin, cin, J, mask, X, out, JX):
-    """``out = A X`` with ``A = [[0, I], [lin + sum_s cin_s J_s]]`` over the stations ``s`` in ``mask``, without forming ``A``.
+def _apply(lin, cin, J, X, out, JX):
+    """``out = A X`` with ``A = [[0, I], [lin + cin J]]`` (one station), without forming ``A`` (``JX``: ``2 x 2n`` scratch)."""
+    n = lin.shape[0]
+    m = 2 * n
+    for i in range(n):
+        for k in range(m):
+            out[i, k] = X[n + i, k]
+    JX[:, :] = 0.0
+    for a in range(2):
+        for j in range(m):
+            jaj = J[a, j]
+            if jaj != 0.0:
+                for k in range(m):
+                    JX[a, k] += jaj * X[j, k]
+    # (column-inner loops: every entry sums its terms in the same order as a row-times-column product)
+    for i in range(n):
+        c0, c1 = cin[i, 0], cin[i, 1]
+        for k in range(m):
+            out[n + i, k] = c0 * JX[0, k] + c1 * JX[1, k]
+        for j in range(m):
+            lij = lin[i, j]
+            for k in range(m):
+                out[n + i, k] += lij * X[j, k]
+
+
+@nb.njit(cache=True)
+def _apply_stations(lin, cin, J, mask, X, out, JX):
+    """`_apply` with ``A = [[0, I], [lin + sum_s cin_s J_s]]`` over the stations ``s`` in the bitmask ``mask``.
 
     ``J[s]`` is station ``s``'s contact Jacobian (``2 x 2n``), ``cin_s`` its
     two columns of ``cin``; ``JX`` (``n_stations x 2 x 2n``) is scratch.
@@ -296,23 +323,14 @@ def _apply(lin, cin, J, mask, X, out, JX):
                 if jaj != 0.0:
                     for k in range(m):
                         JX[st, a, k] += jaj * X[j, k]
-    # (column-inner loops: every entry sums its terms in the same order as a row-times-column product)
     for i in range(n):
-        first = True
+        for k in range(m):
+            out[n + i, k] = 0.0
         for st in range(n_st):
-            if not (mask >> st) & 1:
-                continue
-            c0, c1 = cin[i, 2 * st], cin[i, 2 * st + 1]
-            if first:
-                for k in range(m):
-                    out[n + i, k] = c0 * JX[st, 0, k] + c1 * JX[st, 1, k]
-                first = False
-            else:
+            if (mask >> st) & 1:
+                c0, c1 = cin[i, 2 * st], cin[i, 2 * st + 1]
                 for k in range(m):
                     out[n + i, k] += c0 * JX[st, 0, k] + c1 * JX[st, 1, k]
-        if first:
-            for k in range(m):
-                out[n + i, k] = 0.0
         for j in range(m):
             lij = lin[i, j]
             for k in range(m):
@@ -329,11 +347,15 @@ def variational_rk(Q, dQ, omega, t0, t1, n_steps, lin, cin, stations, mask, a, b
     mm = m * m
     s = b.shape[0]
     n_st = stations.shape[0]
+    single = n_st == 1  # one station: the plain `_apply`
+    par = stations[0]
     y = np.empty(m)
-    J = np.zeros((n_st, 2, m))
+    J = np.empty((2, m))
+    JX = np.empty((2, m))
+    Js = np.zeros((n_st, 2, m))
+    JXs = np.empty((n_st, 2, m))
     K = np.empty((s, m, m))
     X = np.empty((m, m))
-    JX = np.empty((n_st, 2, m))
     P = Phi.reshape(mm)  # flat views: the stage sums run over all m*m entries at once
     Kf = K.reshape(s, mm)
     Xf = X.reshape(mm)
@@ -349,10 +371,14 @@ def variational_rk(Q, dQ, omega, t0, t1, n_steps, lin, cin, stations, mask, a, b
                     for e in range(mm):
                         Xf[e] += aij * Kf[j, e]
             c1, s1 = _orbit_state(Q, dQ, omega, omega * (t + c[i] * hs), y)
-            for st in range(n_st):
-                if (mask >> st) & 1:
-                    model.contact_jacobian_cs(y, n, c1, s1, omega, stations[st], J[st])
-            _apply(lin, cin, J, mask, X, K[i], JX)
+            if single:
+                model.contact_jacobian_cs(y, n, c1, s1, omega, par, J)
+                _apply(lin, cin, J, X, K[i], JX)
+            else:
+                for st in range(n_st):
+                    if (mask >> st) & 1:
+                        model.contact_jacobian_cs(y, n, c1, s1, omega, stations[st], Js[st])
+                _apply_stations(lin, cin, Js, mask, X, K[i], JXs)
         for i in range(s):
             bi = hs * b[i]
             if bi != 0.0:
@@ -404,10 +430,10 @@ def monodromy(problem: PeriodicOrbitProblem, Q, omega: float) -> np.ndarray:
     Q = np.ascontiguousarray(problem.shape(Q))
     dQ = np.ascontiguousarray(Q @ problem.basis.D)
     m = sys.n_state
-    free, rho = _linear_parts(problem)
+    free, rho, bounded, jumps = _linear_parts(problem)
     Phi = np.eye(m)
     arcs = contact_arcs(problem, Q, omega)
-    if not all(model.bounded_contact_stiffness(par) for par in sys.stations):
+    if not bounded:
         rho = max(rho, orbit_radius(problem, Q, omega))
     ta, tb, tc = _tableau()
     for idx, (a, b, mask) in enumerate(arcs):
@@ -419,39 +445,51 @@ def monodromy(problem: PeriodicOrbitProblem, Q, omega: float) -> np.ndarray:
         else:
             seg = free(t1 - t0)
         Phi = seg @ Phi
-        if idx < len(arcs) - 1:
-            Phi = _switch_jumps(problem, Q, omega, b, mask, arcs[idx + 1][2], Phi)
-    if len(arcs) > 1:
+        if jumps and idx < len(arcs) - 1:
+            Phi = _switch_jumps(problem, Q, omega, b, mask, arcs[idx + 1][2], Phi, jumps)
+    if jumps and len(arcs) > 1:
         # the switches at phase 0 (= 2 pi) close the period
-        Phi = _switch_jumps(problem, Q, omega, 2.0 * np.pi, arcs[-1][2], arcs[0][2], Phi)
+        Phi = _switch_jumps(problem, Q, omega, 2.0 * np.pi, arcs[-1][2], arcs[0][2], Phi, jumps)
     return Phi
 
 
-def _switch_jumps(problem: PeriodicOrbitProblem, Q, omega: float, theta: float, before: int, after: int, Phi):
+def _switch_jumps(
+    problem: PeriodicOrbitProblem, Q, omega: float, theta: float, before: int, after: int, Phi, jumps: dict
+):
     """``Phi`` after the saltation matrices of the stations that switch at ``theta`` (branches ``before -> after``).
 
-    A station's force jumps (by its damping part) on entering contact, and
-    on leaving unless it cannot pull (``no-pull``); with ``c_c = 0`` it is
-    continuous and nothing is applied. Stations switching at the same phase
-    are taken one after the other, in station order.
+    ``jumps`` maps each station whose force can jump (contact damping: by its
+    damping part) to whether it jumps on entering contact only (``no-pull``,
+    which falls to zero before it leaves); the force of any other station is
+    continuous at its switches. Stations switching at the same phase are
+    taken one after the other, in station order.
     """
     mask = before
-    for k, par in enumerate(problem.system.stations):
+    changed = before ^ after
+    for k in range(problem.system.n_stations):
         bit = 1 << k
-        if (before ^ after) & bit == 0:
+        if not changed & bit:
             continue
         nxt = mask ^ bit
         entering = bool(nxt & bit)
-        if par[P_CC] != 0.0 and (entering or not model.no_pull_damped(par)):
+        if k in jumps and (entering or not jumps[k]):
             Phi = _saltation(problem, Q, omega, theta, entering, k, mask, nxt) @ Phi
         mask = nxt
     return Phi
 
 
 @functools.lru_cache(maxsize=8)
-def _linear_parts(problem: PeriodicOrbitProblem) -> tuple[FreeFlow, float]:
-    """The free flow and the contact step scale of a problem (a `rubdyn.hb.problem.HarmonicBalance`, hashed by identity)."""
-    return FreeFlow(free_matrix(problem.system)), contact_radius(problem.system)
+def _linear_parts(problem: PeriodicOrbitProblem) -> tuple[FreeFlow, float, bool, dict[int, bool]]:
+    """What the monodromy of a problem needs of its system (a `rubdyn.hb.problem.HarmonicBalance`, hashed by identity).
+
+    The free flow, the contact step scale, whether every station's contact
+    stiffness is bounded, and the stations whose force jumps at a switch
+    (`_switch_jumps`).
+    """
+    sys = problem.system
+    bounded = all(model.bounded_contact_stiffness(par) for par in sys.stations)
+    jumps = {k: bool(model.no_pull_damped(par)) for k, par in enumerate(sys.stations) if par[P_CC] != 0.0}
+    return FreeFlow(free_matrix(sys)), contact_radius(sys), bounded, jumps
 
 
 @functools.lru_cache(maxsize=2)
