@@ -323,3 +323,13 @@ def test_continuation_follows_a_two_station_branch():
         assert point.attrs["stability"] == br.stability.values[i]
     # the onset of contact at a station is a grazing event on the branch (here: a complex pair leaves, returns)
     assert np.any(br.bifurcation_grazing.values == 1)
+
+
+def test_offsets_that_do_not_round_exactly():
+    """Offsets such as 0.3 (not a binary fraction): the gap map is exact and the built-in HB solves (it used to stop
+    on an internal assertion); a built-in result carries no ``station`` dimension."""
+    cfg = rubdyn.Config(formulation="rotor-stator", rotor=dict(offset=(0.3, 0.1)), stator=dict(offset=(0.2, -0.1)))
+    S = hb.gap_map(model.build(cfg))
+    assert S.tolist() == [[[1.0, 0.0, -1.0, 0.0], [0.0, 1.0, 0.0, -1.0]]]
+    ds = hb.harmonic_balance(cfg, 1.5, harmonics=8)
+    assert ds.attrs["converged"] and "station" not in ds.dims

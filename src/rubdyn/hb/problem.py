@@ -48,6 +48,11 @@ well (the damping force is linear in the velocities, which scale with
 ``Omega`` at fixed ``Q``). So the Jacobian is exact to the accuracy of the
 quadrature, and Newton's method converges quadratically down to rounding.
 
+With several contact stations (docs/theory.md §14) every station has its own
+contact arcs and quadrature; its force enters through its two columns of
+``B`` and its gap map ``S_s`` (``d_s = S_s q + offsets``), and the contact
+terms of ``R`` and of the Jacobians are sums over the stations.
+
 Unknowns are ordered DOF-major: ``x[i * L + k] = Q[i, k]``, ``L = 2H + 1``.
 """
 

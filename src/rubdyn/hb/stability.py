@@ -18,11 +18,16 @@ with ``J_c`` the exact contact Jacobian `rubdyn.model.contact.contact_jacobian_c
   ``c_c > 0`` the vector field jumps at a switch and the saltation matrix
   ``I + (f+ - f-) grad g^T / (dg/dt)`` is applied there (with ``c_c = 0``
   the force is continuous and it is ``I``). About a millisecond per orbit.
+  With several contact stations (docs/theory.md §14) the period is cut at
+  the switches of all of them (each piece has a contact bitmask, as the
+  integrator's), ``A`` sums the Jacobians of the stations in contact, and
+  at each cut the saltation matrix of the station that switches is applied.
 - ``"hill"``: Hill's method, the eigenvalues of the truncated Hill matrix
   ``[A_{p-q} - i p Omega delta_pq]`` (``p, q = -H..H``, ``A_m`` the Fourier
   coefficients of ``A`` at the uniform AFT samples), of which the ``2 n``
   whose eigenvectors are centred on the zeroth harmonic are kept (Lazarus &
-  Thomas 2010); multipliers ``exp(lambda T)``. Exact for permanent or no
+  Thomas 2010); multipliers ``exp(lambda T)``. Every station's Jacobian is
+  summed into ``A`` at each sample. Exact for permanent or no
   contact; with partial rub the jumps of ``A`` converge slowly in ``H``
   (Gibbs), and the dense eigenproblem of size ``2 n (2H + 1)`` costs some
   0.1 s. An alternative and a cross-check, not the default.
