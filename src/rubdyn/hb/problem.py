@@ -698,17 +698,17 @@ class HarmonicBalance:
             )
             E, dE = basis_at(H, theta)
             Y = np.ascontiguousarray(np.hstack([E @ Q.T, omega * (dE @ Q.T)]))
-            values = np.array([model.normal_force(Y[j], n, E[j, 1], E[j, 2], omega, par) for j in range(theta.size)])
+            values = np.empty(theta.size)
+            normal_forces(Y, n, E, omega, par, values)
             push = values > 0.0
             start = a if push[0] else None
-            for j in range(1, theta.size):
-                if push[j] != push[j - 1]:
-                    root = brentq(force, theta[j - 1], theta[j], xtol=1e-14)
-                    if push[j]:
-                        start = root
-                    else:
-                        pieces.append((start, root))
-                        start = None
+            for j in np.flatnonzero(push[1:] != push[:-1]) + 1:
+                root = brentq(force, theta[j - 1], theta[j], xtol=1e-14)
+                if push[j]:
+                    start = root
+                else:
+                    pieces.append((start, root))
+                    start = None
             if start is not None:
                 pieces.append((start, b))
         if full:
@@ -1140,6 +1140,13 @@ def max_normal_force(Y, n, cs, sn, omega, par):
                 best = f
                 found = True
     return best
+
+
+@nb.njit(cache=True)
+def normal_forces(Y, n, E, omega, par, out):
+    """`rubdyn.model.contact.normal_force` at the states ``Y[j]``, phase ``cos, sin = E[j, 1], E[j, 2]``, into ``out``."""
+    for j in range(Y.shape[0]):
+        out[j] = model.normal_force(Y[j], n, E[j, 1], E[j, 2], omega, par)
 
 
 def _max_modulus(cx: np.ndarray, cy: np.ndarray | None, harmonics: int) -> tuple[float, float]:
