@@ -13,6 +13,7 @@ stiffness built from a config.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -333,3 +334,22 @@ def test_offsets_that_do_not_round_exactly():
     assert S.tolist() == [[[1.0, 0.0, -1.0, 0.0], [0.0, 1.0, 0.0, -1.0]]]
     ds = hb.harmonic_balance(cfg, 1.5, harmonics=8)
     assert ds.attrs["converged"] and "station" not in ds.dims
+
+
+def test_general_config_against_its_time_response():
+    """`examples/two_stations.toml` as a user runs it: the HB orbit of every node against `rubdyn.simulate`'s
+    settled window (the fan tip rubs on two arcs a period, the seal on four)."""
+    cfg = rubdyn.load_config(Path(__file__).resolve().parents[1] / "examples" / "two_stations.toml")
+    speed, H = 1.45, 40
+    ds = rubdyn.harmonic_balance(cfg, speed, harmonics=H)
+    assert ds.attrs["converged"] and ds.attrs["stability"] == "stable"
+    assert list(ds.station.values) == ["fan_tip", "seal"] and list(ds.station_contact_arcs.values) == [2, 4]
+    sim = rubdyn.simulate(cfg.replace(solver=dict(rtol=1e-10, atol=1e-12)), speed)
+    assert sim.attrs["steady_converged"]
+    nodes = [f"{node}_{axis}" for node in ("fan", "core", "casing", "seal") for axis in "xy"]
+    record = np.stack([sim[name].values for name in nodes], axis=1)
+    theta = 2.0 * np.pi * np.arange(record.shape[0]) / cfg.solver.samples_per_period
+    columns = [list(ds.dof.values).index(name) for name in nodes]
+    q = (hb.synthesis_matrix(H, theta) @ hb.coefficients(ds).T)[:, columns]
+    # 40 harmonics: 9e-5 of the largest displacement (20: 9e-4; the error falls as H^-3)
+    assert np.abs(q - record).max() < 2e-4 * np.abs(record).max()
