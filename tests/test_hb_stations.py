@@ -145,6 +145,12 @@ def test_both_stations_rub_part_of_the_period(two_rotor):
     assert max(frac) < ds.attrs["contact_fraction"] <= frac.sum()
     assert ds.attrs["gap_max"] == max(ds.station_gap_max.values) > 1.0
     assert np.isnan(ds.attrs["wing_max"])
+    # rotor_max / stator_max: of the station with the largest normal force, as a time response reports them
+    hardest = int(np.argmax(ds.station_normal_force_max.values))
+    assert ds.attrs["hardest_station"] == ds.station.values[hardest]
+    assert ds.attrs["rotor_max"] == ds.station_rotor_max.values[hardest]
+    assert ds.attrs["stator_max"] == ds.station_stator_max.values[hardest]
+    assert list(ds.rotor_node.values) == ["r1", "r2"] and list(ds.static_node.values) == ["s1", "s2"]
 
 
 def test_orbit_matches_settled_time_integration(two_rotor):

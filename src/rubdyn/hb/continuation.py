@@ -52,6 +52,7 @@ from rubdyn.errors import ConfigError, shown
 from rubdyn.hb import problem as _hb
 from rubdyn.hb import stability as _stab
 from rubdyn.io import LENGTH_UNITS, provenance
+from rubdyn.post import stations as _stations
 
 # --------------------------------------------------------------------------
 # problem
@@ -850,13 +851,13 @@ MEASURE_NAMES = {
     "normal_force_max": ("max |k_c delta|", "k_r * h-units"),
     "contact_fraction": ("share of the period with |d| > h", "1"),
 }
-STATION_MEASURE_NAMES = {
-    "rotor_max": ("max |rotor node| of each station", LENGTH_UNITS),
-    "stator_max": ("max |static node| of each station", LENGTH_UNITS),
-    "gap_max": ("max |d| of each station", LENGTH_UNITS),
-    "normal_force_max": ("max normal force of each station", "k_r * h-units"),
-    "contact_fraction": ("share of the period each station is in contact", "1"),
-    "contact_arcs": ("contact arcs per period of each station (0 with permanent contact)", "1"),
+STATION_MEASURE_UNITS = {
+    "rotor_max": LENGTH_UNITS,
+    "stator_max": LENGTH_UNITS,
+    "gap_max": LENGTH_UNITS,
+    "normal_force_max": "k_r * h-units",
+    "contact_fraction": "1",
+    "contact_arcs": "1",
 }
 BIFURCATION_KINDS = (_stab.FOLD, _stab.BRANCH_POINT, _stab.PERIOD_DOUBLING, _stab.NEIMARK_SACKER)
 
@@ -891,12 +892,14 @@ def branch_dataset(
     general = problem.system.formulation == _hb.GENERAL
     n_st = problem.n_stations
     per = {k: np.zeros((n_pts, n_st), dtype=np.int32 if k == "contact_arcs" else float) for k in _hb.STATION_MEASURES}
+    hardest = np.zeros(n_pts, dtype=int)
     for i, Q in enumerate(Qs):
         if general:
             values = _hb.station_measures(problem, Q, speeds[i])
             for k, v in values.items():
                 per[k][i] = v
             overall = _hb.overall_measures(problem, Q, speeds[i], values)
+            hardest[i] = _hb.hardest_station(values)
         else:
             overall = _hb.measures(problem, Q, speeds[i])
         for k, v in overall.items():
@@ -994,8 +997,16 @@ def branch_dataset(
         data[k] = (dims, meas[k], {"units": units, "long_name": long_name})
     if general:
         for k in _hb.STATION_MEASURES:
-            long_name, units = STATION_MEASURE_NAMES[k]
-            data[f"station_{k}"] = (("arc_length", "station"), per[k], {"units": units, "long_name": long_name})
+            data[f"station_{k}"] = (
+                ("arc_length", "station"),
+                per[k],
+                {"units": STATION_MEASURE_UNITS[k], "long_name": _hb.STATION_MEASURE_NAMES[k]},
+            )
+        data["hardest_station"] = (
+            dims,
+            np.array([problem.system.station_names[k] for k in hardest], dtype=object),
+            {"long_name": "the station that rubs hardest (largest max normal force): rotor_max, stator_max are its"},
+        )
     bdim = ("bifurcation",)
 
     def column(key, dtype=float):
@@ -1043,7 +1054,7 @@ def branch_dataset(
         "bifurcation": ("bifurcation", np.arange(len(bif))),
     }
     if general:
-        coords["station"] = ("station", list(problem.system.station_names))
+        coords.update(_stations.station_coords(problem.system))
     attrs = provenance(cfg)
     attrs.update({"analysis": "harmonic balance continuation", **settings})
     stop_speed = float(speeds[-1]) if n_pts else math.nan

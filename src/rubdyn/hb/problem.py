@@ -75,6 +75,7 @@ from rubdyn.hb import stability as _stability
 from rubdyn.io import LENGTH_UNITS, provenance
 from rubdyn.model.contact import aft_contact
 from rubdyn.model.parameters import P_CC, P_ERX, P_ERY, P_ESX, P_ESY, P_EXP, P_H, P_KC, P_RX, P_RY, P_SX, P_SY
+from rubdyn.post import stations as _stations
 
 MAX_HARMONICS = 200
 LADDER_HARMONICS = 8  # one-point solves without a guess start with this many harmonics
@@ -1158,7 +1159,15 @@ def _max_modulus(cx: np.ndarray, cy: np.ndarray | None, harmonics: int) -> tuple
 MEASURES = ("rotor_max", "stator_max", "wing_max", "gap_max", "normal_force_max", "contact_fraction")
 #: what `station_measures` gives per contact station (and a general system's datasets carry on ``station``)
 STATION_MEASURES = ("rotor_max", "stator_max", "gap_max", "normal_force_max", "contact_fraction", "contact_arcs")
-GENERAL = "general"  # the formulation of an assembled system of any number of stations (docs/theory.md §14)
+STATION_MEASURE_NAMES = {
+    "rotor_max": "max |rotor node| of the station",
+    "stator_max": "max |static node| of the station",
+    "gap_max": "max |d| (eq. 1) at the station",
+    "normal_force_max": "largest radial normal force at the station",
+    "contact_fraction": "share of the period in contact at the station",
+    "contact_arcs": "contact arcs per period at the station (0 with permanent contact)",
+}
+GENERAL = _stations.GENERAL  # the formulation of an assembled system of any number of stations (docs/theory.md §14)
 
 
 def measures(problem: HarmonicBalance, Q, omega: float | None = None) -> dict[str, float]:
@@ -1169,10 +1178,12 @@ def measures(problem: HarmonicBalance, Q, omega: float | None = None) -> dict[st
     the share of the period in contact (from the located switches). The normal
     force is `rubdyn.model.contact.normal_force` on the AFT grid given ``omega``, else
     its elastic part ``k_c pen^e`` at the largest ``|d|``. A general system
-    (several stations, docs/theory.md §14) gives the largest over its
-    stations (``rotor_max``, ``stator_max``: of the stations' rotor and
-    static nodes; no wing) and the share of the period in which any station
-    is in contact; `station_measures` gives each station's.
+    (several stations, docs/theory.md §14) gives, as its time response does
+    (`rubdyn.post.stations`), ``rotor_max`` and ``stator_max`` of the rotor
+    and static node of the station that rubs hardest (`hardest_station`), the
+    largest ``|d|`` and normal force over the stations, no wing, and the
+    share of the period in which any station is in contact;
+    `station_measures` gives each station's.
     """
     if problem.system.formulation == GENERAL:
         return overall_measures(problem, Q, omega, station_measures(problem, Q, omega))
@@ -1234,12 +1245,18 @@ def station_measures(problem: HarmonicBalance, Q, omega: float | None = None) ->
     return out
 
 
+def hardest_station(per: dict[str, np.ndarray]) -> int:
+    """The station that rubs hardest, from its `station_measures` (`rubdyn.post.stations.hardest_station`)."""
+    return _stations.hardest_station(per["normal_force_max"], per["contact_fraction"])
+
+
 def overall_measures(problem: HarmonicBalance, Q, omega: float | None, per: dict[str, np.ndarray]) -> dict[str, float]:
-    """`measures` of a general system from its `station_measures`: the largest, and the share of any contact."""
+    """`measures` of a general system from its `station_measures`."""
     arcs = [problem.arcs(Q, omega, k)[0] for k in range(problem.n_stations)]
+    hardest = hardest_station(per)
     return {
-        "rotor_max": float(per["rotor_max"].max()),
-        "stator_max": float(per["stator_max"].max()),
+        "rotor_max": float(per["rotor_max"][hardest]),
+        "stator_max": float(per["stator_max"][hardest]),
         "wing_max": math.nan,
         "gap_max": float(per["gap_max"].max()),
         "normal_force_max": float(per["normal_force_max"].max()),
@@ -1421,7 +1438,8 @@ def point_dataset(problem: HarmonicBalance, omega: float, res: NewtonResult, how
             else {k: np.full(problem.n_stations, math.nan) for k in STATION_MEASURES}
         )
         for k in STATION_MEASURES:
-            data[f"station_{k}"] = ("station", per[k], {"long_name": f"{k.replace('_', ' ')} of each contact station"})
+            data[f"station_{k}"] = ("station", per[k], {"long_name": STATION_MEASURE_NAMES[k]})
+        attrs["hardest_station"] = problem.system.station_names[hardest_station(per)] if res.converged else ""
     if mult is not None:
         data["multiplier_x"] = ("multiplier", mult.real, {"long_name": "Floquet multiplier, real part"})
         data["multiplier_y"] = ("multiplier", mult.imag, {"long_name": "Floquet multiplier, imaginary part"})
@@ -1431,7 +1449,7 @@ def point_dataset(problem: HarmonicBalance, omega: float, res: NewtonResult, how
         attrs["stability"] = "unknown"
     coords = {"dof": dofs, "harmonic": np.arange(H + 1), "iteration": np.arange(len(res.residuals))}
     if general:
-        coords["station"] = list(problem.system.station_names)
+        coords.update(_stations.station_coords(problem.system))
     if mult is not None:
         coords["multiplier"] = np.arange(mult.size)
     return xr.Dataset(data, coords=coords, attrs=attrs)
