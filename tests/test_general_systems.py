@@ -46,6 +46,10 @@ def test_the_example_simulates_from_the_cli_with_one_variable_per_station(cli_pr
         assert ds.displacement_x.dims == ("time", "node")
         assert np.all(np.isfinite(ds.normal_force.values))
         assert ds.attrs["hardest_station"] in cfg.contact
+        # every DOF and its velocity are variables of their own (a modal coordinate too)
+        assert len(set(ds.state.values)) == ds.sizes["state"]
+        assert not np.array_equal(ds["bending"].values, ds["bending_v"].values)
+        assert "fan_vx" in ds and "seal_vy" in ds
     assert (tmp_path / "orbit.png").stat().st_size > 0
 
 
@@ -164,9 +168,8 @@ def test_rpm_on_a_normalised_general_config_is_one_line(cli):
 @pytest.mark.parametrize("formulation", ["rotor-stator", "coupled"])
 def test_the_paper_case_written_with_nodes_sweeps_like_the_built_in(formulation, tmp_path):
     """Table 1 as a general config (nodes, springs, a one-mode wing) gives the built-in sweep's amplitudes and regimes."""
-    from test_assembly import TABLE_1_GENERAL, TABLE_1_ROTOR_STATOR
-
     import rubdyn
+    from test_assembly import TABLE_1_GENERAL, TABLE_1_ROTOR_STATOR
 
     solver = {"transient_periods": 100, "max_transient_periods": 600, "record_periods": 20}
     path = tmp_path / "table1.toml"

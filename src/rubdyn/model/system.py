@@ -153,8 +153,16 @@ class System:
 
     @property
     def state_names(self) -> tuple[str, ...]:
-        vel = tuple(name.replace("_", "_v") for name in self.dof_names)
-        return self.dof_names + vel
+        """Names of ``[q, q']``: a velocity is its DOF's name with ``v`` before the axis (``rotor_vx``), or ``_v`` after a modal coordinate."""
+        return self.dof_names + tuple(velocity_name(name) for name in self.dof_names)
+
+
+def velocity_name(dof: str) -> str:
+    """The state name of a DOF's velocity: ``fan_tip_x`` -> ``fan_tip_vx``, ``bending`` -> ``bending_v``."""
+    node, sep, axis = dof.rpartition("_")
+    if sep and axis in ("x", "y"):
+        return f"{node}_v{axis}"
+    return f"{dof}_v"
 
 
 def linear_matrices(cfg: Config) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
