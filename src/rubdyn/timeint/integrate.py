@@ -535,12 +535,20 @@ def _integrate(
             stats[S_EVENTS] += 1
             rhs(t, y, contact, omega, lin, cols, frc, cin, stations, K[0])
             stats[S_RHS] += 1
+            _switch_all(t, y, K[0], n, omega, stations, g0, dg0)
         else:
             for i in range(m):
                 y[i] = ynew[i]
                 K[0, i] = K[n_stages, i]
-            t = t + hs if not last else t_end
-        _switch_all(t, y, K[0], n, omega, stations, g0, dg0)
+            if last:
+                t = t_end
+                _switch_all(t, y, K[0], n, omega, stations, g0, dg0)
+            else:
+                # the step's end is the next step's start: its switching values are already known
+                t = t + hs
+                for k in range(g0.shape[0]):
+                    g0[k] = g1[k]
+                    dg0[k] = dg1[k]
         status = _state_check(t, y, g0, omega, stations, control.runaway_amplitude, info)
         if status != OK:
             return status, t, contact, hstep
