@@ -34,7 +34,7 @@ import numpy as np
 from rubdyn.config.schema import Config
 from rubdyn.model.assembly import Assembly, Station, assemble, preset
 from rubdyn.model.contact import contact_force_cs, contact_series, gap_cs, gap_series, gap_velocity_cs, paper_law
-from rubdyn.model.jit import KERNEL
+from rubdyn.model.jit import KERNEL, KERNEL_INLINE
 from rubdyn.model.parameters import (
     N_PAR,
     P_CC,
@@ -405,6 +405,9 @@ def rhs(t, q, contact, omega, lin, cols, frc, cin, stations, out):
     """First-order right-hand side ``out = f(t, q)`` of eq. 37; bit ``k`` of ``contact`` selects station ``k``'s branch of eq. 2.
 
     ``lin``, ``cols`` are ``-M^-1 [K | C]`` packed by rows (`pack_rows`).
+    `rhs_inlined` is the same function compiled inline, for the integrator's
+    stage loop, where the call itself (the arrays passed as arguments) cost
+    some 5 % of a run.
     The unbalance load is ``m eps_m (Omega^2 - i Omega') e^{i phi}``, the
     second derivative of the unbalance position; at constant speed the
     ``i Omega'`` (tangential) term is zero. The speed profile is read from
@@ -444,6 +447,12 @@ def rhs(t, q, contact, omega, lin, cols, frc, cin, stations, out):
             fx, fy = contact_force_cs(q, n, c, s, w, stations[k])
             for i in range(n):
                 out[n + i] += cin[i, 2 * k] * fx + cin[i, 2 * k + 1] * fy
+
+
+#: `rhs` compiled inline into its caller (the integrator's stages): the same equations, without the call.
+#: Not cached itself (its code lives in the caller's cache, and a second cache entry of the same
+#: function would share `rhs`'s index).
+rhs_inlined = nb.njit(**{**KERNEL_INLINE, "cache": False})(rhs.py_func)
 
 
 def contact_record(system: System, omega: float, time: np.ndarray, states: np.ndarray) -> dict[str, np.ndarray]:

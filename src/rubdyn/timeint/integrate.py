@@ -35,7 +35,7 @@ import numpy as np
 
 from rubdyn.model.contact import gap_radius, switch_components, switch_slope, switch_value
 from rubdyn.model.jit import KERNEL, KERNEL_INLINE
-from rubdyn.model.system import rhs
+from rubdyn.model.system import rhs, rhs_inlined
 from rubdyn.timeint.status import BELOW_FRACTION, STATUS, Status  # noqa: F401  (STATUS: the former table here)
 
 # Status codes as compile-time integer constants of the compiled loop.
@@ -178,7 +178,7 @@ def _stages(t, y, hstep, first, last, K, contact, omega, system, A, c, ytmp):
     lin, cols, frc, cin, stations = system
     for s in range(first, last):
         _combine(y, hstep, A, s, K, ytmp)
-        rhs(t + c[s] * hstep, ytmp, contact, omega, lin, cols, frc, cin, stations, K[s])
+        rhs_inlined(t + c[s] * hstep, ytmp, contact, omega, lin, cols, frc, cin, stations, K[s])
 
 
 @nb.njit(**KERNEL)
