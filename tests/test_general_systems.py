@@ -188,3 +188,45 @@ def test_the_paper_case_written_with_nodes_sweeps_like_the_built_in(formulation,
     # the one station of the general config is the built-in contact
     got = general.station_normal_force_max.values[..., 0].ravel()[periodic]
     np.testing.assert_allclose(got, builtin.normal_force_max.values.ravel()[periodic], rtol=1e-7, atol=1e-9)
+
+
+def test_the_ramp_envelope_of_a_general_system_is_per_node_and_station(cli, tmp_path):
+    """Each bin holds the largest node amplitude and station normal force of the samples whose speed falls in it."""
+    from rubdyn.analysis.ramp import ramp
+    from rubdyn.config.schema import ramp_profile
+    from rubdyn.post.waterfall import envelope
+
+    cfg = load_config(_short_example(tmp_path))
+    ds = ramp(cfg, ramp_profile(kind="linear", start=1.6, stop=0.9, rate=0.01), settle=False)
+    env = envelope(ds, bins=7)
+    assert env.node_max.dims == ("speed", "node") and env.station_normal_force_max.dims == ("speed", "station")
+    speed = ds.speed.values
+    amplitude = np.hypot(ds.displacement_x.values, ds.displacement_y.values)
+    for k in range(env.sizes["speed"]):
+        lower, upper = float(env.speed_lower[k]), float(env.speed_upper[k])
+        inside = (speed >= lower) & ((speed < upper) if k < env.sizes["speed"] - 1 else (speed <= upper))
+        np.testing.assert_allclose(env.node_max.values[k], amplitude[inside].max(axis=0), rtol=1e-14)
+        np.testing.assert_array_equal(
+            env.station_normal_force_max.values[k], ds.normal_force.values[inside].max(axis=0)
+        )
+    config = _short_example(tmp_path)
+    res = cli(
+        "ramp",
+        config,
+        "--profile",
+        "linear",
+        "--start",
+        "1.6",
+        "--stop",
+        "0.9",
+        "--rate",
+        "0.01",
+        "--envelope-plot",
+        tmp_path / "env.png",
+        "--out",
+        tmp_path / "ramp.nc",
+    )
+    assert res.returncode == 0, res.stderr
+    assert (tmp_path / "env.png").stat().st_size > 0
+    with xr.open_dataset(tmp_path / "ramp.nc", group="envelope") as saved:
+        assert "node_max" in saved and list(saved.station.values) == list(cfg.contact)

@@ -150,8 +150,8 @@ def ramp(
     no_waterfall = None
     general = "station" in ds.dims
     if ds.sizes["time"] > 1 and np.ptp(ds.speed.values) > 0:
-        # a general system: the waterfall of the hardest-rubbing station's rotor node, no envelope yet
-        env = None if general else envelope(ds, bins=bins)
+        # a general system: the waterfall of the hardest-rubbing station's rotor node
+        env = envelope(ds, bins=bins)
         part = hardest_rotor_node(ds) if general else "rotor"
         try:
             wf = waterfall(ds, part, window=window, max_frequency=MAX_ORDER * float(ds.speed.max()))
@@ -179,7 +179,7 @@ def ramp(
             summary.add_row(*line)
     else:
         summary.add_row("max |rotor|", f"{float(abs(ds.rotor_x + 1j * ds.rotor_y).max()):.5g}")
-    if env is not None:
+    if env is not None and not general:
         k = int(np.nanargmax(env.rotor_max.values))
         at = float(env.speed[k])
         summary.add_row(
@@ -196,8 +196,6 @@ def ramp(
         out.print(a["message"])
     if no_waterfall is not None:
         out.print(no_waterfall)
-    if general and envelope_plot is not None:
-        out.print("no speed envelope: it is of the built-in rotor, stator and wing, not yet of named nodes")
     if out_path is not None:
         groups = {name: part for name, part in (("waterfall", wf), ("envelope", env)) if part is not None}
         write_netcdf(ds.isel(time=slice(None, None, decimate)).assign_attrs(decimate=decimate), out_path, groups)

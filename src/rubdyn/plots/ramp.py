@@ -121,10 +121,12 @@ def envelope_figure(env: xr.Dataset, sweep: xr.Dataset | None = None):
     direction are overlaid in grey, so the lag and overshoot of the ramp
     against the quasi-static branches show.
     """
-    if "rotor_max" not in env or env.attrs.get("analysis") != "ramp envelope":
+    if env.attrs.get("analysis") != "ramp envelope" or not ("rotor_max" in env or "node_max" in env):
         raise ValueError("envelope_figure needs the Dataset of rubdyn.post.waterfall.envelope (variable 'rotor_max')")
     if sweep is not None:
         check_sweep_dataset(sweep)
+    if "node_max" in env:
+        return _general_envelope_figure(env, sweep)
     parts = [p for p in ("rotor", "stator", "wing") if f"{p}_max" in env]
     plt = pyplot()
     fig, axes = plt.subplots(
@@ -162,4 +164,43 @@ def envelope_figure(env: xr.Dataset, sweep: xr.Dataset | None = None):
         ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     axes[-1, 0].set_xlabel(f"instantaneous speed Omega/omega_r {DIMENSIONLESS}")
     axes[0, 0].set_title(_title(env, f"envelope over the ramp ({env.sizes['speed']} speed bins)"))
+    return fig
+
+
+def _general_envelope_figure(env: xr.Dataset, sweep: xr.Dataset | None):
+    """`envelope_figure` of a general system: every node's amplitude, then every station's normal force.
+
+    With ``sweep`` (a general system's sweep, ``node_max`` on ``direction x
+    speed x node``) each node's steady amplitude is overlaid as thin dashed
+    lines in the node's colour.
+    """
+    plt = pyplot()
+    fig, axes = plt.subplots(2, 1, figsize=(11, 6.0), sharex=True, constrained_layout=True)
+    unit = env.attrs.get("length_unit", "h-units")
+    speed = env.speed.values
+    for k, node in enumerate(env.node.values):
+        colour = f"C{k % 10}"
+        axes[0].plot(speed, env.node_max.sel(node=node).values, color=colour, lw=1.5, label=str(node))
+        if sweep is not None and "node_max" in sweep and node in sweep.node.values:
+            for d in sweep.direction.values:
+                axes[0].plot(
+                    sweep.speed.values, sweep.node_max.sel(direction=d, node=node).values, color=colour, lw=0.7, ls="--"
+                )
+    for k, station in enumerate(env.station.values):
+        axes[1].plot(
+            speed,
+            env.station_normal_force_max.sel(station=station).values,
+            color=f"C{k % 10}",
+            lw=1.5,
+            label=str(station),
+        )
+    axes[0].set_ylabel(f"max |node| [{unit}]")
+    axes[1].set_ylabel(f"max normal force [{env.station_normal_force_max.attrs.get('units', '')}]")
+    for ax in axes:
+        ax.grid(True, lw=0.3)
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+    if sweep is not None:
+        axes[0].text(1.01, 0.0, "dashed: steady sweep", transform=axes[0].transAxes, fontsize=8, va="bottom")
+    axes[1].set_xlabel(f"instantaneous speed Omega/omega_r {DIMENSIONLESS}")
+    axes[0].set_title(_title(env, f"envelope over the ramp ({env.sizes['speed']} speed bins), per node and station"))
     return fig

@@ -58,8 +58,11 @@ def _part_variables(part: str, ds: xr.Dataset | None = None) -> tuple[str, ...]:
     return ("wing_y",) if part == "wing" else (f"{part}_x", f"{part}_y")
 
 
-def _require(ds: xr.Dataset, names: Sequence[str], what: str) -> None:
-    """Raise a one-line error naming every variable of ``names`` that ``ds`` lacks."""
+def _require(ds: xr.Dataset, names: Sequence[str], what: str, along: tuple[str, ...] = ()) -> None:
+    """Raise a one-line error naming every variable of ``names`` that ``ds`` lacks.
+
+    Each must be on ``time`` alone, or on ``time`` and one of ``along`` (a general system's ``node``, ``station``).
+    """
     if "time" not in ds.dims:
         raise ConfigError(f"{what} needs a ramp Dataset with a 'time' dimension; got dimensions {tuple(ds.dims)}")
     missing = [name for name in names if name not in ds.variables]
@@ -68,8 +71,9 @@ def _require(ds: xr.Dataset, names: Sequence[str], what: str) -> None:
             f"{what} needs the variable(s) {', '.join(missing)}, missing from the Dataset (has {', '.join(map(str, ds.data_vars))})"
         )
     for name in names:
-        if ds[name].dims != ("time",):
-            raise ConfigError(f"{what}: variable {name!r} must be on the single dimension 'time', got {ds[name].dims}")
+        dims = ds[name].dims
+        if dims != ("time",) and not (len(dims) == 2 and dims[0] == "time" and dims[1] in along):
+            raise ConfigError(f"{what}: variable {name!r} must be on the single dimension 'time', got {dims}")
 
 
 def _uniform_step(time: np.ndarray) -> float:
@@ -320,16 +324,19 @@ def envelope(ds: xr.Dataset, bins: int | Sequence[float] | np.ndarray | None = N
     down) pools both passes in that bin; ``attrs["ramp_direction"]`` says
     whether the record's speed only rises (``up``), only falls (``down``) or
     both (``mixed``). The time step need not be uniform here.
+
+    A general system's ramp (docs/theory.md §14) gives instead, per bin, the
+    largest amplitude of every node (``node_max``, on ``speed x node``) and
+    the largest gap and normal force of every station (``station_gap_max``,
+    ``station_normal_force_max``, on ``speed x station``), under the names of
+    its sweep's variables.
     """
+    if "node" in ds.dims:
+        return _general_envelope(ds, bins)
     has_wing = "wing_y" in ds.variables
     names = ("rotor_x", "rotor_y", "stator_x", "stator_y", "speed", *(("wing_y",) if has_wing else ()))
     _require(ds, names, "envelope")
-    speed = ds.speed.values.astype(float)
-    edges = _edges(speed, bins)
-    count = edges.size - 1
-    index = np.searchsorted(edges, speed, side="right") - 1
-    index[speed == edges[-1]] = count - 1
-    index[~np.isfinite(speed) | (index < 0) | (index >= count)] = -1
+    edges, index, count = _bins(ds, bins)
 
     rr = ds.rotor_x.values + 1j * ds.rotor_y.values
     rs = ds.stator_x.values + 1j * ds.stator_y.values
@@ -362,9 +369,26 @@ def envelope(ds: xr.Dataset, bins: int | Sequence[float] | np.ndarray | None = N
         np.bincount(index[index >= 0], minlength=count),
         {"long_name": "number of samples in the bin"},
     )
+    return _envelope_dataset(ds, data, {}, edges)
+
+
+def _bins(ds: xr.Dataset, bins) -> tuple[np.ndarray, np.ndarray, int]:
+    """The bin edges over the record's speed, each sample's bin (-1 outside them) and the number of bins."""
+    speed = ds.speed.values.astype(float)
+    edges = _edges(speed, bins)
+    count = edges.size - 1
+    index = np.searchsorted(edges, speed, side="right") - 1
+    index[speed == edges[-1]] = count - 1
+    index[~np.isfinite(speed) | (index < 0) | (index >= count)] = -1
+    return edges, index, count
+
+
+def _envelope_dataset(ds: xr.Dataset, data: dict, coords: dict, edges: np.ndarray) -> xr.Dataset:
+    """The envelope's Dataset: ``data`` on the speed bins (``coords`` besides), with the ramp's attributes."""
     out = xr.Dataset(
         data,
         coords={
+            **coords,
             "speed": (
                 "speed",
                 0.5 * (edges[1:] + edges[:-1]),
@@ -377,9 +401,43 @@ def envelope(ds: xr.Dataset, bins: int | Sequence[float] | np.ndarray | None = N
     attrs = {k: v for k, v in ds.attrs.items() if k != "analysis"}
     if "analysis" in ds.attrs:
         attrs["source_analysis"] = ds.attrs["analysis"]
-    attrs.update({"analysis": "ramp envelope", "bins": count, "ramp_direction": _direction(speed)})
+    attrs.update({"analysis": "ramp envelope", "bins": edges.size - 1, "ramp_direction": _direction(ds.speed.values)})
     out.attrs = attrs
     return out
+
+
+def _general_envelope(ds: xr.Dataset, bins) -> xr.Dataset:
+    """`envelope` of a general system: every node's amplitude and every station's gap and normal force per bin."""
+    names = ("displacement_x", "displacement_y", "gap_x", "gap_y", "normal_force", "speed")
+    _require(ds, names, "envelope", along=("node", "station"))
+    edges, index, count = _bins(ds, bins)
+    units = ds.displacement_x.attrs.get("units", "")
+
+    def per(values: np.ndarray) -> np.ndarray:
+        return np.array([_bin_max(index, values[:, k], count)[0] for k in range(values.shape[1])]).T
+
+    nodes = np.abs(
+        ds.displacement_x.transpose("time", "node").values + 1j * ds.displacement_y.transpose("time", "node").values
+    )
+    gaps = np.abs(ds.gap_x.transpose("time", "station").values + 1j * ds.gap_y.transpose("time", "station").values)
+    force = ds.normal_force.transpose("time", "station").values
+    samples = np.bincount(index[index >= 0], minlength=count)
+    data = {
+        "node_max": (("speed", "node"), per(nodes), {"units": units, "long_name": "max |x + i y| of the node"}),
+        "station_gap_max": (
+            ("speed", "station"),
+            per(gaps),
+            {"units": units, "long_name": "max |d| (eq. 1)"},
+        ),
+        "station_normal_force_max": (
+            ("speed", "station"),
+            per(force),
+            {"units": ds.normal_force.attrs.get("units", ""), "long_name": "largest radial normal force"},
+        ),
+        "samples": ("speed", samples, {"long_name": "number of samples in the bin"}),
+    }
+    coords = {"node": ds.node.values, "station": ds.station.values}
+    return _envelope_dataset(ds, data, coords, edges)
 
 
 ramp_waterfall = waterfall
