@@ -174,6 +174,7 @@ def test_scheduler_that_is_no_address(cli, tmp_path):
     assert_one_line(code, stderr, "--scheduler = 'foo'", "tcp://HOST:8786")
 
 
+@pytest.mark.slow  # waits out the scheduler's connect timeout (about 12 s)
 def test_unreachable_scheduler_is_reported_soon(tmp_path):
     path = tmp_path / "study.toml"
     path.write_text(SPEED + AXIS)

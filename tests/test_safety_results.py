@@ -245,6 +245,7 @@ def _values(store: Path) -> dict[str, np.ndarray]:
     return {name: ds[name].values for name in ("rotor_max", "regime", "contact_fraction", "task_status")}
 
 
+@pytest.mark.slow  # three serial studies through the CLI (about 12 s)
 def test_study_resume_repairs_damaged_chunks(tmp_path: Path) -> None:
     study = tmp_path / "study.toml"
     study.write_text(STUDY)
