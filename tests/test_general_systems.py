@@ -230,3 +230,20 @@ def test_the_ramp_envelope_of_a_general_system_is_per_node_and_station(cli, tmp_
     assert (tmp_path / "env.png").stat().st_size > 0
     with xr.open_dataset(tmp_path / "ramp.nc", group="envelope") as saved:
         assert "node_max" in saved and list(saved.station.values) == list(cfg.contact)
+
+
+def test_the_hb_branch_figure_has_a_panel_of_station_forces(cli, tmp_path):
+    from rubdyn.plots.branch import branch_figure
+
+    config = _short_example(tmp_path)
+    out = tmp_path / "branch.nc"
+    res = cli("hb", config, "--start", "0.4", "--stop", "0.6", "--harmonics", "6", "--out", out)
+    assert res.returncode == 0, res.stderr
+    with xr.open_dataset(out) as ds:
+        fig = branch_figure(ds.load())
+    last = fig.axes[-1]
+    labels = [line.get_label() for line in last.get_lines() if not line.get_label().startswith("_")]
+    assert labels == list(load_config(config).contact)
+    # the seal touches near the wing mode (0.52), the fan tip does not: the panel shows the seal's force
+    seal = max(float(np.nanmax(line.get_ydata())) for line in last.get_lines() if line.get_color() == "C1")
+    assert seal > 0.0

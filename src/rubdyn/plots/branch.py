@@ -50,11 +50,17 @@ def _runs(labels: np.ndarray) -> list[tuple[int, int, str]]:
 
 
 def branch_figure(ds: xr.Dataset, overlay: xr.Dataset | None = None):
-    """The branch figure of a continuation Dataset (and a sweep ``overlay``)."""
+    """The branch figure of a continuation Dataset (and a sweep ``overlay``).
+
+    A general system's branch (docs/theory.md §14) gets a last panel with
+    every station's largest normal force along the branch.
+    """
     plt = pyplot()
     bodies = [b for b in BODIES if b[0] in ds and np.any(np.isfinite(ds[b[0]].values))]
+    per_station = "station_normal_force_max" in ds and "station" in ds.dims
+    rows = len(bodies) + int(per_station)
     fig, axes = plt.subplots(
-        len(bodies), 1, figsize=(11, 2.6 * len(bodies) + 1.0), sharex=True, constrained_layout=True, squeeze=False
+        rows, 1, figsize=(11, 2.6 * rows + 1.0), sharex=True, constrained_layout=True, squeeze=False
     )
     axes = axes[:, 0]
     a = ds.attrs
@@ -110,8 +116,28 @@ def branch_figure(ds: xr.Dataset, overlay: xr.Dataset | None = None):
         ax.grid(True, lw=0.3)
         # right of the axes: inside, the legend would cover the branch
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
+    if per_station:
+        _station_panel(axes[-1], ds, labels)
     axes[-1].set_xlabel(SPEED_LABEL)
     return fig
+
+
+def _station_panel(ax, ds: xr.Dataset, labels: np.ndarray) -> None:
+    """Every station's largest normal force along the branch, in its own colour (dashed where unstable)."""
+    speed = ds.speed.values
+    force = ds.station_normal_force_max.transpose(..., "station").values
+    for k, station in enumerate(ds.station.values):
+        named = False
+        for first, last, lab in _runs(labels):
+            seg = slice(first, last + 1)
+            style = {"stable": "-", "unstable": "--"}.get(lab, ":")
+            ax.plot(speed[seg], force[seg, k], style, color=f"C{k % 10}", lw=1.2, label=None if named else str(station))
+            named = True
+    ax.set_ylabel(f"max normal force [{ds.station_normal_force_max.attrs.get('units', 'k_r * h-units')}]")
+    ax.grid(True, lw=0.3)
+    ax.legend(
+        loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False, title="station (dashed: unstable)"
+    )
 
 
 def _bifurcation_markers(ax, ds: xr.Dataset, name: str) -> None:
