@@ -51,3 +51,15 @@ def _factors(lower: float, strict: bool):
 # per-axis factors ``[x, y]`` on a nominal support stiffness (> 0) or damping coefficient (>= 0)
 StiffnessFactors = Annotated[tuple[float, float], BeforeValidator(_pair), _factors(0.0, strict=True)]
 DampingFactors = Annotated[tuple[float, float], BeforeValidator(_pair), _factors(0.0, strict=False)]
+
+
+def contact_law_options(law: Any) -> list[str]:
+    """The contact-law options beyond the paper's that a ``[contact]`` table (or a station) turns on, as phrases."""
+    out = []
+    if law.exponent != 1.0:
+        out.append(f"Hertz exponent {law.exponent:g}")
+    if law.damping > 0.0:
+        out.append(f"contact damping {law.damping:g} ({law.damping_law})")
+    if law.friction_law == "sliding":
+        out.append(f"sliding friction, R = {law.radius:g}, v_reg = {law.slip_regularisation:g}")
+    return out

@@ -40,6 +40,7 @@ from rubdyn.config.base import (
     Positive,
     StiffnessFactors,
     _Section,
+    contact_law_options,
 )
 from rubdyn.config.limits import LYAPUNOV_MIN_PERIODS, check_record_samples
 from rubdyn.config.system import (
@@ -468,13 +469,7 @@ class Config(_Checked):
             sec = getattr(self, part)
             if sec.stiffness_xy != (1.0, 1.0) or sec.damping_xy != (1.0, 1.0):
                 out.append(f"{part} supports k_xy {list(sec.stiffness_xy)}, c_xy {list(sec.damping_xy)}")
-        c = self.contact
-        if c.exponent != 1.0:
-            out.append(f"Hertz exponent {c.exponent:g}")
-        if c.damping > 0.0:
-            out.append(f"contact damping {c.damping:g} ({c.damping_law})")
-        if c.friction_law == "sliding":
-            out.append(f"sliding friction, R = {c.radius:g}, v_reg = {c.slip_regularisation:g}")
+        out.extend(contact_law_options(self.contact))
         return out
 
     @property

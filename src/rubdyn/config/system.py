@@ -30,7 +30,17 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, BeforeValidator, Field, model_validator
 
-from rubdyn.config.base import RATIO_MAX, RATIO_MIN, Complex2, DampingFactors, NonNegative, Positive, _pair, _Section
+from rubdyn.config.base import (
+    RATIO_MAX,
+    RATIO_MIN,
+    Complex2,
+    DampingFactors,
+    NonNegative,
+    Positive,
+    _pair,
+    _Section,
+    contact_law_options,
+)
 from rubdyn.errors import shown
 
 GROUND = "ground"
@@ -428,10 +438,5 @@ def general_options(cfg: Any) -> list[str]:
         m_ref, k_ref = reference_scales(cfg)
         out.append(f"SI input, reference mass {m_ref:g} kg and stiffness {k_ref:g} N/m")
     for name, st in cfg.stations.items():
-        if st.exponent != 1.0:
-            out.append(f"{name}: Hertz exponent {st.exponent:g}")
-        if st.damping > 0.0:
-            out.append(f"{name}: contact damping {st.damping:g} ({st.damping_law})")
-        if st.friction_law == "sliding":
-            out.append(f"{name}: sliding friction, R = {st.radius:g}, v_reg = {st.slip_regularisation:g}")
+        out.extend(f"{name}: {phrase}" for phrase in contact_law_options(st))
     return out
