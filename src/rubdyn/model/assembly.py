@@ -163,6 +163,31 @@ def assemble(cfg: Config) -> Assembly:
     return _assemble(_general_structure(cfg))
 
 
+class Supports(NamedTuple):
+    """The built-in formulations' stator mass ratio and the (kx, ky, cx, cy) of the rotor's and the stator's supports."""
+
+    stator_mass: float
+    rotor: tuple[float, float, float, float]
+    stator: tuple[float, float, float, float]
+
+
+def builtin_supports(cfg: Config) -> Supports:
+    """The support coefficients of the built-in formulations (docs/theory.md §2, §3, §12).
+
+    The nominal ``k_r = 1``, ``c_r = 2 zeta_r``, ``k_s``, ``c_s`` (§3) times the
+    per-axis factors ``stiffness_xy``, ``damping_xy``; `preset` and
+    `rubdyn.model.system.linear_matrices` both read them here, so the two
+    give the same numbers.
+    """
+    zr = 2.0 * cfg.rotor.zeta
+    gk, cs = cfg.stator.stiffness_ratio, cfg.stator.damping
+    kxr, kyr = cfg.rotor.stiffness_xy
+    cxr, cyr = zr * cfg.rotor.damping_xy[0], zr * cfg.rotor.damping_xy[1]
+    kxs, kys = gk * cfg.stator.stiffness_xy[0], gk * cfg.stator.stiffness_xy[1]
+    cxs, cys = cs * cfg.stator.damping_xy[0], cs * cfg.stator.damping_xy[1]
+    return Supports(cfg.stator.mass_ratio, (kxr, kyr, cxr, cyr), (kxs, kys, cxs, cys))
+
+
 def preset(cfg: Config) -> Assembly:
     """The `Assembly` of the built-in ``rotor-stator`` or ``coupled`` formulation.
 
@@ -181,12 +206,7 @@ def preset(cfg: Config) -> Assembly:
         )
     if cfg.formulation not in ("rotor-stator", "coupled"):
         raise ConfigError(f"formulation {cfg.formulation!r} has no preset; use assemble(cfg)")
-    zr = 2.0 * cfg.rotor.zeta
-    gm, gk, cs = cfg.stator.mass_ratio, cfg.stator.stiffness_ratio, cfg.stator.damping
-    kxr, kyr = cfg.rotor.stiffness_xy
-    cxr, cyr = zr * cfg.rotor.damping_xy[0], zr * cfg.rotor.damping_xy[1]
-    kxs, kys = gk * cfg.stator.stiffness_xy[0], gk * cfg.stator.stiffness_xy[1]
-    cxs, cys = cs * cfg.stator.damping_xy[0], cs * cfg.stator.damping_xy[1]
+    gm, (kxr, kyr, cxr, cyr), (kxs, kys, cxs, cys) = builtin_supports(cfg)
     coupled = cfg.formulation == "coupled"
     support = PRESET_MOUNT if coupled else GROUND
     nodes = {PRESET_ROTOR: ("rotor", 1.0), PRESET_STATOR: ("static", gm)}

@@ -32,7 +32,7 @@ import numba as nb
 import numpy as np
 
 from rubdyn.config.schema import Config
-from rubdyn.model.assembly import Assembly, Station, assemble, preset
+from rubdyn.model.assembly import Assembly, Station, assemble, builtin_supports, preset
 from rubdyn.model.contact import contact_force_cs, contact_series, gap_cs, gap_series, gap_velocity_cs, paper_law
 from rubdyn.model.jit import KERNEL, KERNEL_INLINE
 from rubdyn.model.parameters import (
@@ -173,12 +173,7 @@ def linear_matrices(cfg: Config) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     ``stiffness_xy``, ``damping_xy``; the support terms that couple with the
     (vertical) wing are y terms and take the y factors.
     """
-    zr = 2.0 * cfg.rotor.zeta
-    gm, gk, cs = cfg.stator.mass_ratio, cfg.stator.stiffness_ratio, cfg.stator.damping
-    kxr, kyr = cfg.rotor.stiffness_xy
-    cxr, cyr = zr * cfg.rotor.damping_xy[0], zr * cfg.rotor.damping_xy[1]
-    kxs, kys = gk * cfg.stator.stiffness_xy[0], gk * cfg.stator.stiffness_xy[1]
-    cxs, cys = cs * cfg.stator.damping_xy[0], cs * cfg.stator.damping_xy[1]
+    gm, (kxr, kyr, cxr, cyr), (kxs, kys, cxs, cys) = builtin_supports(cfg)
     if cfg.formulation == "rotor-stator":
         return (
             np.diag([1.0, 1.0, gm, gm]),
