@@ -23,16 +23,15 @@ def omega_r(cfg, what: str = "a speed in rpm") -> float:
     A general config in SI units has ``omega_ref = sqrt(k_ref/m_ref)`` instead
     (`rubdyn.config.system.reference_scales`).
     """
+    scales = output_scales(cfg)
+    if scales is not None:
+        return scales.omega_r
     if getattr(cfg, "formulation", None) == "general":
-        if cfg.system is None or cfg.system.units != "SI":
-            raise ConfigError(
-                f'{what} needs a general config in SI units ([system] units = "SI"; omega_ref is unknown); '
-                "give Omega/omega_r instead"
-            )
-        return reference_factors(cfg)["omega_ref"]
-    if cfg.dimensional is None:
-        raise ConfigError(f"{what} needs a [dimensional] config (omega_r is unknown); give Omega/omega_r instead")
-    return cfg.dimensional.omega_r
+        raise ConfigError(
+            f'{what} needs a general config in SI units ([system] units = "SI"; omega_ref is unknown); '
+            "give Omega/omega_r instead"
+        )
+    raise ConfigError(f"{what} needs a [dimensional] config (omega_r is unknown); give Omega/omega_r instead")
 
 
 class Scales(NamedTuple):
