@@ -17,7 +17,6 @@ import xarray as xr
 from rubdyn.config.schema import config_from_dict, load_config
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "two_stations.toml"
-SHORT = ["--transient", "40"]
 
 
 def _short_example(tmp_path: Path, **solver) -> Path:
