@@ -191,10 +191,12 @@ def _two_station_assembly():
 def two_stations(monkeypatch):
     """A general system with two contact stations (``fan_tip``, ``seal``) and a mount point, and its config.
 
-    Until general configs are read from TOML, the system is assembled by hand
-    (`TWO_STATIONS`) and every ``build`` the analyses call returns it for the
+    The system is assembled by hand (`TWO_STATIONS`), apart from the config
+    layer and with a mount that moves with half the casing (no wing mode
+    gives that), and every ``build`` the analyses call returns it for the
     config given here (a short solver setup); the tests read the station data
-    from `TWO_STATIONS`. Returns ``(cfg, system)``.
+    from `TWO_STATIONS`. The same analyses on a general TOML config are in
+    tests/test_general_systems.py. Returns ``(cfg, system)``.
     """
     import rubdyn.model
     import rubdyn.model.system
