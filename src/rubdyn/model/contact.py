@@ -5,7 +5,7 @@ functions: time integration (`rubdyn.model.system.rhs`), harmonic balance
 (`aft_contact`), stability (`contact_jacobian_cs`, `switch_gradient_cs`) and
 the records (`contact_series`). ``par`` is the parameter vector of
 `rubdyn.model.parameters`; ``c, s`` are ``cos, sin`` of the shaft phase
-(`rubdyn.model.shaft.speed_at`) and ``omega`` its speed.
+(`rubdyn.model.shaft.shaft_state`) and ``omega`` its speed.
 
 Which law holds is read off ``par`` by three predicates: `paper_law` (eq. 2-3
 as printed, docs/theory.md §4.1), `paper_normal_law` (its normal part) and
@@ -32,6 +32,7 @@ from rubdyn.model.parameters import (
     P_MU,
     P_NOPULL,
     P_OPTIONS,
+    P_PROFILE,
     P_RADIUS,
     P_RX,
     P_RY,
@@ -39,8 +40,9 @@ from rubdyn.model.parameters import (
     P_SX,
     P_SY,
     P_VREG,
+    PROFILE_FREE,
 )
-from rubdyn.model.shaft import speed_at
+from rubdyn.model.shaft import free_dofs, shaft_state
 
 # --------------------------------------------------------------------------
 # gap (eq. 1)
@@ -62,7 +64,7 @@ def gap_cs(q, c, s, par):
 @nb.njit(**KERNEL)
 def gap(t, q, omega, par):
     """The gap vector ``d`` of eq. 1 at time ``t``."""
-    c, s, _, _ = speed_at(t, omega, par)
+    c, s, _, _ = shaft_state(t, q, omega, par)
     return gap_cs(q, c, s, par)
 
 
@@ -222,9 +224,29 @@ def contact_force_cs(q, n, c, s, omega, par):
 
 
 @nb.njit(**KERNEL)
+def contact_torque_cs(q, c, s, fx, fy, par):
+    """Torque on the shaft of the contact force ``f_c = (fx, fy)`` (eq. 55): its friction at the radius, and at the turning offset.
+
+    The rotor feels ``-f_c`` at its surface point ``R d/|d|``, which the spin
+    moves along ``i d/|d|``, and through the gap at the turning offset
+    ``eps_r e^{i phi}``; the torque is the work of ``-f_c`` per radian of
+    ``phi``, so that the rub dissipates ``f_c`` times the slip velocity and no
+    more (docs/theory.md §16). Positive drives the shaft.
+    """
+    dx, dy = gap_cs(q, c, s, par)
+    rad = math.sqrt(dx * dx + dy * dy)
+    torque = 0.0
+    if rad > 0.0:
+        torque -= par[P_RADIUS] * (dx * fy - dy * fx) / rad
+    erx, ery = par[P_ERX], par[P_ERY]
+    torque -= fx * -(erx * s + ery * c) + fy * (erx * c - ery * s)
+    return torque
+
+
+@nb.njit(**KERNEL)
 def contact_force(t, q, n, omega, par):
     """The contact force at time ``t`` (contact branch)."""
-    c, s, w, _ = speed_at(t, omega, par)
+    c, s, w, _ = shaft_state(t, q, omega, par)
     return contact_force_cs(q, n, c, s, w, par)
 
 
@@ -275,7 +297,7 @@ def switch_value(t, y, n, omega, par):
     ``min(|d|^2 - h^2, f_n)``, since contact then ends where ``f_n = 0``,
     before ``|d| = h``. Continuous, so its roots can be bracketed.
     """
-    c, s, w, _ = speed_at(t, omega, par)
+    c, s, w, _ = shaft_state(t, y, omega, par)
     dx, dy = gap_cs(y, c, s, par)
     h = par[P_H]
     g = dx * dx + dy * dy - h * h
@@ -291,8 +313,12 @@ def switch_components(n, par):
     The gap reads the positions of the station's two nodes (``q`` up to the
     highest of its indices); with ``no-pull`` contact damping the normal force
     also reads their velocities, which come after all ``n`` positions. The
-    integrator interpolates only these when it locates a switch.
+    integrator interpolates only these when it locates a switch. A free
+    shaft's phase and speed are the state's last two components, so then it
+    reads the whole state.
     """
+    if par[P_PROFILE] == PROFILE_FREE:
+        return 2 * n + 2
     top = max(max(par[P_RX], par[P_RY]), max(par[P_SX], par[P_SY]))
     if no_pull_damped(par):
         return n + int(top) + 1
@@ -302,7 +328,9 @@ def switch_components(n, par):
 @nb.njit(**KERNEL)
 def switch_slope(t, y, f, n, omega, par):
     """`switch_value` and its time derivative along ``y' = f``."""
-    c, s, w, dw = speed_at(t, omega, par)
+    c, s, w, dw = shaft_state(t, y, omega, par)
+    if par[P_PROFILE] == PROFILE_FREE:
+        dw = f[f.shape[0] - 1]
     dx, dy = gap_cs(y, c, s, par)
     vx, vy = gap_velocity_cs(y, n, c, s, w, par)
     h = par[P_H]
@@ -513,11 +541,11 @@ def contact_series(time, states, omega, par, out):
     The same law and branch test the integrator uses (`contact_force_cs`,
     `switch_value`), so reported forces and contact fractions are the model's.
     """
-    n = states.shape[1] // 2
+    n = free_dofs(states.shape[1], par)
     for k in range(time.shape[0]):
         y = states[k]
         if switch_value(time[k], y, n, omega, par) > 0.0:
-            c, s, w, _ = speed_at(time[k], omega, par)
+            c, s, w, _ = shaft_state(time[k], y, omega, par)
             fx, fy = contact_force_cs(y, n, c, s, w, par)
             out[k, 0] = fx
             out[k, 1] = fy

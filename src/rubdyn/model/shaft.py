@@ -1,18 +1,29 @@
-"""The shaft's phase, speed and acceleration at time ``t``: constant speed or a ramp profile (docs/theory.md §11)."""
+"""The shaft's phase, speed and acceleration: constant speed, a ramp profile (docs/theory.md §11), or free (§16).
+
+A free shaft (``PROFILE_FREE``) carries its phase and speed as the last two
+components of the state; its acceleration is the torque balance of
+`rubdyn.model.system.rhs`, and this module gives the torques that do not
+depend on the lateral motion (`free_torque`) and the blade release
+(`release_fraction`).
+"""
 
 import math
 
 import numba as nb
 
 from rubdyn.model.parameters import (
+    N_DRAG,
     P_NODES,
     P_PROFILE,
     P_RATE,
+    P_RELEASE,
+    P_RELEASE_DURATION,
     P_T1,
     P_W0,
     P_W1,
     PROFILE_CONSTANT,
     PROFILE_EXPONENTIAL,
+    PROFILE_FREE,
     PROFILE_LINEAR,
 )
 
@@ -76,3 +87,73 @@ def speed_at(t, omega, par):
     """``(cos phi, sin phi, Omega, Omega')`` at time ``t`` (`shaft_motion`)."""
     phi, w, dw = shaft_motion(t, omega, par)
     return math.cos(phi), math.sin(phi), w, dw
+
+
+@nb.njit(cache=True)
+def shaft_state(t, y, omega, par):
+    """``(cos phi, sin phi, Omega, Omega')`` in state ``y`` at time ``t``: `speed_at`, or read off a free shaft's state.
+
+    A free shaft's ``phi, Omega`` are ``y[-2], y[-1]``; its ``Omega'`` is not a
+    function of the state alone (it is the torque balance, eq. 53) and is
+    returned as zero here: the callers that need it take it from ``y'``.
+    """
+    if par[P_PROFILE] == PROFILE_FREE:
+        m = y.shape[0]
+        return math.cos(y[m - 2]), math.sin(y[m - 2]), y[m - 1], 0.0
+    return speed_at(t, omega, par)
+
+
+@nb.njit(cache=True)
+def free_dofs(m, par):
+    """The number ``n`` of degrees of freedom in a state of length ``m`` (``[q, q']``, or ``[q, q', phi, Omega]`` when free)."""
+    if par[P_PROFILE] == PROFILE_FREE:
+        return (m - 2) // 2
+    return m // 2
+
+
+@nb.njit(cache=True)
+def free_torque(w, par):
+    """Driving minus resisting torque at speed ``w`` (eq. 52): the table, linear in between and beyond its ends, minus the drag.
+
+    The table is the windmilling torque of the fan as the air drives it; its
+    slope is extrapolated beyond the ends (a windmilling torque keeps falling
+    past the free-windmilling speed, where it becomes a drag). The drag law is
+    ``d_0 + d_1 Omega + d_2 Omega^2`` (bearing friction, oil churning, windage).
+    """
+    m = int(par[P_NODES])
+    w_at = P_NODES + 1
+    t_at = w_at + m
+    d_at = t_at + m
+    if m == 1:
+        drive = par[t_at]
+    else:
+        lo = 0
+        hi = m - 1
+        if w <= par[w_at]:
+            hi = 1
+        elif w >= par[w_at + m - 1]:
+            lo = m - 2
+        else:
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                if par[w_at + mid] <= w:
+                    lo = mid
+                else:
+                    hi = mid
+        w0, w1 = par[w_at + lo], par[w_at + hi]
+        drive = par[t_at + lo] + (par[t_at + hi] - par[t_at + lo]) * (w - w0) / (w1 - w0)
+    drag = 0.0
+    for k in range(N_DRAG - 1, -1, -1):
+        drag = drag * w + par[d_at + k]
+    return drive - drag
+
+
+@nb.njit(cache=True)
+def release_fraction(t, par):
+    """How much of the blade-off unbalance has replaced the residual one at time ``t`` (eq. 50): 0 before the release, then 1."""
+    t0, dur = par[P_RELEASE], par[P_RELEASE_DURATION]
+    if t < t0:
+        return 0.0
+    if dur <= 0.0 or t >= t0 + dur:
+        return 1.0
+    return (t - t0) / dur

@@ -33,7 +33,15 @@ import numpy as np
 
 from rubdyn.config.schema import Config
 from rubdyn.model.assembly import Assembly, Station, assemble, builtin_supports, preset
-from rubdyn.model.contact import contact_force_cs, contact_series, gap_cs, gap_series, gap_velocity_cs, paper_law
+from rubdyn.model.contact import (
+    contact_force_cs,
+    contact_series,
+    contact_torque_cs,
+    gap_cs,
+    gap_series,
+    gap_velocity_cs,
+    paper_law,
+)
 from rubdyn.model.jit import KERNEL, KERNEL_INLINE
 from rubdyn.model.parameters import (
     N_PAR,
@@ -44,6 +52,7 @@ from rubdyn.model.parameters import (
     P_ESY,
     P_EXP,
     P_H,
+    P_INERTIA,
     P_KC,
     P_MU,
     P_NOPULL,
@@ -57,9 +66,13 @@ from rubdyn.model.parameters import (
     P_SY,
     P_VREG,
     PROFILE_CONSTANT,
+    PROFILE_FREE,
 )
-from rubdyn.model.shaft import speed_at
+from rubdyn.model.shaft import free_torque, release_fraction, shaft_state, speed_at
 
+#: columns of the compiled drive array ``frc`` (`System.drive`): ``M^-1 [a | b]``, then ``[a | b]`` from ``F_LOAD``,
+#: then the same four of the change that a blade release makes (eq. 50) from ``F_RELEASE``
+F_LOAD, F_RELEASE, N_DRIVE = 2, 4, 8
 ORBIT_SAMPLES = 256  # phases of a period at which a linear orbit is tested for contact
 DOF_NAMES = ("rotor_x", "rotor_y", "stator_x", "stator_y", "wing_y")
 WING = DOF_NAMES.index("wing_y")
@@ -77,6 +90,7 @@ class SystemArrays(NamedTuple):
     frc: np.ndarray
     cin: np.ndarray
     stations: np.ndarray
+    speeds: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -114,6 +128,11 @@ class System:
     node_maps: dict[str, np.ndarray] = field(default_factory=dict)
     #: static equilibrium ``q_0`` of the linear structure under the steady loads (eq. 38); ``q`` is measured from it
     static_state: np.ndarray | None = None
+    #: the speeds at which ``lin_values`` is tabulated (one: the linear part does not change with the speed, eq. 39)
+    speeds: np.ndarray = field(default_factory=lambda: np.zeros(1))
+    #: what the compiled right-hand side takes as ``frc`` (`F_LOAD`, `F_RELEASE`): ``frc``, ``[a | b]``, and the
+    #: change of both at a blade release (zero unless an event sets it, `rubdyn.analysis.event`)
+    drive: np.ndarray | None = None
 
     @property
     def par(self) -> np.ndarray:
@@ -126,8 +145,9 @@ class System:
 
     @property
     def arrays(self) -> SystemArrays:
-        """``(lin, cols, frc, cin, stations)``: what the compiled solvers take as ``system`` (``lin`` packed)."""
-        return SystemArrays(self.lin_values, self.lin_cols, self.frc, self.cin, self.stations)
+        """``(lin, cols, frc, cin, stations, speeds)``: what the compiled solvers take as ``system`` (``lin`` packed)."""
+        drive = self.drive if self.drive is not None else drive_columns(self.frc, self.a, self.b)
+        return SystemArrays(self.lin_values, self.lin_cols, drive, self.cin, self.stations, self.speeds)
 
     @property
     def n_dof(self) -> int:
@@ -344,14 +364,53 @@ def pack_rows(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return values, cols
 
 
+def pack_tables(tables: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`pack_rows` of a stack of matrices on their common pattern: ``values[g]`` of ``tables[g]`` at the one ``cols``.
+
+    One matrix gives exactly `pack_rows` (the values with a leading axis of one).
+    """
+    pattern = np.abs(tables).sum(axis=0)
+    _, cols = pack_rows(pattern)
+    rows = np.arange(tables.shape[1])[:, None]
+    values = tables[:, rows, cols]
+    # the padding (column 0 of the short rows) multiplies nothing
+    width = (pattern != 0).sum(axis=1)
+    pad = np.arange(cols.shape[1])[None, :] >= width[:, None]
+    values[:, pad] = 0.0
+    return np.ascontiguousarray(values), cols
+
+
+def drive_columns(frc: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The compiled drive array (`F_LOAD`, `F_RELEASE`) of a system without a blade release."""
+    drive = np.zeros((frc.shape[0], N_DRIVE))
+    drive[:, :F_LOAD] = frc
+    drive[:, F_LOAD] = a
+    drive[:, F_LOAD + 1] = b
+    return drive
+
+
 def from_assembly(formulation: str, assembly: Assembly, steady_projection: np.ndarray | None = None) -> System:
-    """The `System` of an assembled structure and its stations (docs/theory.md §14)."""
+    """The `System` of an assembled structure and its stations (docs/theory.md §14).
+
+    An assembly tabulated over speed (``assembly.speeds``, ``K_table``,
+    ``C_table``: gyroscopic and bearing terms, eq. 39) gives one packed
+    ``-M^-1 [K | C]`` per speed, on one pattern; ``lin`` is then the first.
+    """
     M, C, K, a, b = assembly.M, assembly.C, assembly.K, assembly.a, assembly.b
     n = M.shape[0]
     B = incidence(assembly.stations, n)
     Minv = np.linalg.inv(M)
     lin = -Minv @ np.hstack([K, C])
-    lin_values, lin_cols = pack_rows(lin)
+    speeds = getattr(assembly, "speeds", None)
+    if speeds is None:
+        speeds = np.zeros(1)
+        lin_values, lin_cols = pack_rows(lin)
+        lin_values = lin_values[None]
+    else:
+        speeds = np.asarray(speeds, dtype=float)
+        tables = np.array([-Minv @ np.hstack([Kg, Cg]) for Kg, Cg in zip(assembly.K_table, assembly.C_table)])
+        lin_values, lin_cols = pack_tables(tables)
+        lin = tables[0]
     rows = np.array([station_row(st) for st in assembly.stations]).reshape(len(assembly.stations), N_PAR)
     return System(
         steady_projection=np.eye(2 * n) if steady_projection is None else steady_projection,
@@ -372,6 +431,7 @@ def from_assembly(formulation: str, assembly: Assembly, steady_projection: np.nd
         station_names=tuple(st.name for st in assembly.stations),
         node_maps=dict(assembly.node_maps),
         static_state=assembly.static_state,
+        speeds=speeds,
     )
 
 
@@ -396,23 +456,34 @@ def build(cfg: Config) -> System:
 
 
 @nb.njit(**KERNEL)
-def rhs(t, q, contact, omega, lin, cols, frc, cin, stations, out):
+def rhs(t, q, contact, omega, lin, cols, frc, cin, stations, speeds, out):
     """First-order right-hand side ``out = f(t, q)`` of eq. 37; bit ``k`` of ``contact`` selects station ``k``'s branch of eq. 2.
 
-    ``lin``, ``cols`` are ``-M^-1 [K | C]`` packed by rows (`pack_rows`).
+    ``lin``, ``cols`` are ``-M^-1 [K | C]`` packed by rows (`pack_rows`), one
+    table per speed of ``speeds`` (one table: the linear part does not change
+    with the speed; several: linear interpolation in the speed, eq. 39).
     `rhs_inlined` is the same function compiled inline, for the integrator's
     stage loop, where the call itself (the arrays passed as arguments) cost
     some 5 % of a run.
     The unbalance load is ``m eps_m (Omega^2 - i Omega') e^{i phi}``, the
     second derivative of the unbalance position; at constant speed the
     ``i Omega'`` (tangential) term is zero. The speed profile is read from
-    the first station's row.
+    the first station's row. A free shaft (docs/theory.md §16) has its phase
+    and speed in the state ``[q, q', phi, Omega]`` and its acceleration from
+    the torque balance (eq. 53), solved with the lateral accelerations it
+    drives (`free_shaft`).
     """
-    n = lin.shape[0]
+    n = cols.shape[0]
     par = stations[0]
-    if par[P_PROFILE] == PROFILE_CONSTANT:
+    kind = par[P_PROFILE]
+    free = kind == PROFILE_FREE
+    release = 0.0
+    if kind == PROFILE_CONSTANT:
         wt = omega * t
         c, s, w, dw = math.cos(wt), math.sin(wt), omega, 0.0
+    elif free:
+        c, s, w, dw = shaft_state(t, q, omega, par)
+        release = release_fraction(t, par)
     else:
         c, s, w, dw = speed_at(t, omega, par)
     w2c = w * w * c
@@ -423,25 +494,93 @@ def rhs(t, q, contact, omega, lin, cols, frc, cin, stations, out):
         w2s -= dw * c
     for i in range(n):
         out[i] = q[n + i]
+    j, theta = speed_node(w, speeds)
     width = cols.shape[1]
     for i in range(n):
         acc = frc[i, 0] * w2c + frc[i, 1] * w2s
+        if release != 0.0:
+            acc += release * (frc[i, F_RELEASE] * w2c + frc[i, F_RELEASE + 1] * w2s)
         for k in range(width):
-            acc += lin[i, k] * q[cols[i, k]]
+            acc += lin[j, i, k] * q[cols[i, k]]
+        if theta != 0.0:
+            step = 0.0
+            for k in range(width):
+                step += (lin[j + 1, i, k] - lin[j, i, k]) * q[cols[i, k]]
+            acc += theta * step
         out[n + i] = acc
-    if not contact:
-        return
-    if stations.shape[0] == 1:
-        # one station (every built-in formulation): no loop over the bits
-        fx, fy = contact_force_cs(q, n, c, s, w, par)
-        for i in range(n):
-            out[n + i] += cin[i, 0] * fx + cin[i, 1] * fy
-        return
-    for k in range(stations.shape[0]):
-        if (contact >> k) & 1:
-            fx, fy = contact_force_cs(q, n, c, s, w, stations[k])
+    torque = 0.0
+    if contact:
+        if stations.shape[0] == 1:
+            # one station (every built-in formulation): no loop over the bits
+            fx, fy = contact_force_cs(q, n, c, s, w, par)
             for i in range(n):
-                out[n + i] += cin[i, 2 * k] * fx + cin[i, 2 * k + 1] * fy
+                out[n + i] += cin[i, 0] * fx + cin[i, 1] * fy
+            if free:
+                torque += contact_torque_cs(q, c, s, fx, fy, par)
+        else:
+            for k in range(stations.shape[0]):
+                if (contact >> k) & 1:
+                    fx, fy = contact_force_cs(q, n, c, s, w, stations[k])
+                    for i in range(n):
+                        out[n + i] += cin[i, 2 * k] * fx + cin[i, 2 * k + 1] * fy
+                    if free:
+                        torque += contact_torque_cs(q, c, s, fx, fy, stations[k])
+    if free:
+        free_shaft(q, out, n, c, s, w, torque + free_torque(w, par), release, frc, par)
+
+
+@nb.njit(**KERNEL_INLINE)
+def speed_node(w, speeds):
+    """The table ``j`` and weight ``theta`` of speed ``w`` in ``speeds`` (eq. 39): ``lin(w) = lin_j + theta (lin_j+1 - lin_j)``.
+
+    One table: ``(0, 0)``. Beyond the ends the end interval is extrapolated
+    (exact for the gyroscopic term, which is linear in the speed).
+    """
+    g = speeds.shape[0]
+    if g == 1:
+        return 0, 0.0
+    lo, hi = 0, g - 1
+    if w <= speeds[0]:
+        hi = 1
+    elif w >= speeds[g - 1]:
+        lo = g - 2
+    else:
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            if speeds[mid] <= w:
+                lo = mid
+            else:
+                hi = mid
+    return lo, (w - speeds[lo]) / (speeds[hi] - speeds[lo])
+
+
+@nb.njit(**KERNEL_INLINE)
+def free_shaft(q, out, n, c, s, w, torque, release, frc, par):
+    """Complete ``out`` for a free shaft (eq. 53): ``phi' = Omega`` and ``Omega'`` with the lateral accelerations it drives.
+
+    On entry ``out[n:2n]`` holds the lateral accelerations ``a_0`` at
+    ``Omega' = 0``; the unbalance adds ``Omega' M^-1 v`` to them, with
+    ``v = a sin phi - b cos phi`` (the columns of ``frc``), and the shaft
+    feels ``v . q''`` back. Solving the two together,
+    ``Omega' = (T + v . a_0) / (J - v . M^-1 v)``: the coupling that conserves
+    the energy of the lateral and rotational motion exactly (eq. 54).
+    """
+    va = 0.0
+    vu = 0.0
+    for i in range(n):
+        vi = (frc[i, F_LOAD] + release * frc[i, F_RELEASE + F_LOAD]) * s - (
+            frc[i, F_LOAD + 1] + release * frc[i, F_RELEASE + F_LOAD + 1]
+        ) * c
+        ui = (frc[i, 0] + release * frc[i, F_RELEASE]) * s - (frc[i, 1] + release * frc[i, F_RELEASE + 1]) * c
+        va += vi * out[n + i]
+        vu += vi * ui
+    dw = (torque + va) / (par[P_INERTIA] - vu)
+    for i in range(n):
+        ui = (frc[i, 0] + release * frc[i, F_RELEASE]) * s - (frc[i, 1] + release * frc[i, F_RELEASE + 1]) * c
+        out[n + i] += ui * dw
+    m = q.shape[0]
+    out[m - 2] = w
+    out[m - 1] = dw
 
 
 #: `rhs` compiled inline into its caller (the integrator's stages): the same equations, without the call.
@@ -598,7 +737,7 @@ def runaway_cause(cfg: Config, system: System, omega: float, t: float, state: np
     for par in system.stations:
         if par[P_MU] <= 0.0:
             continue
-        c, s, w, _ = speed_at(float(t), float(omega), par)
+        c, s, w, _ = shaft_state(float(t), y, float(omega), par)
         dx, dy = gap_cs(y, c, s, par)
         vx, vy = gap_velocity_cs(y, system.n_dof, c, s, w, par)
         in_contact = math.hypot(dx, dy) > par[P_H]

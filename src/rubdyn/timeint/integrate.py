@@ -175,10 +175,10 @@ def _combine(y, hstep, A, s, K, out):
 @nb.njit(**KERNEL)
 def _stages(t, y, hstep, first, last, K, contact, omega, system, A, c, ytmp):
     """Evaluate stages ``first .. last-1`` into ``K`` (``K[0] = f(t, y)`` given)."""
-    lin, cols, frc, cin, stations = system
+    lin, cols, frc, cin, stations, speeds = system
     for s in range(first, last):
         _combine(y, hstep, A, s, K, ytmp)
-        rhs_inlined(t + c[s] * hstep, ytmp, contact, omega, lin, cols, frc, cin, stations, K[s])
+        rhs_inlined(t + c[s] * hstep, ytmp, contact, omega, lin, cols, frc, cin, stations, speeds, K[s])
 
 
 @nb.njit(**KERNEL)
@@ -336,15 +336,20 @@ def _land(out, k_next, t_out0, dt_out, t_end, y):
 
 
 @nb.njit(**KERNEL)
-def _state_check(t, y, g0, omega, stations, runaway, info):
-    """`NOT_FINITE`, `RUNAWAY` (amplitude or a station's ``|d|`` beyond ``runaway``) or `OK` after a step; notes the times."""
-    n = y.shape[0] // 2
+def _state_check(t, y, n, g0, omega, stations, runaway, info):
+    """`NOT_FINITE`, `RUNAWAY` (amplitude or a station's ``|d|`` beyond ``runaway``) or `OK` after a step; notes the times.
+
+    ``n`` degrees of freedom; a free shaft's phase and speed (after ``[q, q']``) are checked for finiteness only.
+    """
     finite = True
     amp = 0.0
     for i in range(n):
         if not math.isfinite(y[i]) or not math.isfinite(y[n + i]):
             finite = False
         amp = max(amp, abs(y[i]))
+    for i in range(2 * n, y.shape[0]):
+        if not math.isfinite(y[i]):
+            finite = False
     if not finite:
         info[I_T_STATUS] = t
         return NOT_FINITE
@@ -376,7 +381,7 @@ def _next_step(hs, fac, h_max, switched, contact, h_branch):
 def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, method, control, stats, info):
     """Integrate from ``t`` to ``t_end`` (landing on it), writing ``out[k] = y(t_out0 + k dt_out)``.
 
-    ``system`` is the model (`rubdyn.model.system.SystemArrays`: ``lin, cols, frc, cin, stations``),
+    ``system`` is the model (`rubdyn.model.system.SystemArrays`: ``lin, cols, frc, cin, stations, speeds``),
     ``method`` a `Method`, ``control`` a `Control`; ``stats`` (``S_*``) and
     ``info`` (``I_*``) collect the counters and the times of note.
     ``y`` is updated in place. Returns ``(status, t, contact, h_next)``.
@@ -441,13 +446,13 @@ def _integrate(
     switches,
 ):
     """The stepping loop of `advance`, in the work arrays it allocates: ``K`` the stages, ``work`` five states, ``w`` the interpolant's weights."""
-    lin, cols, frc, cin, stations = system
+    lin, cols, frc, cin, stations, speeds = system
     g0, dg0, g1, dg1 = switches[0], switches[1], switches[2], switches[3]
     A, c, e5, e3, p = method.a, method.c, method.e5, method.e3, method.p
     n_stages, use_e3 = method.n_stages, method.use_e3
     rtol, atol = control.rtol, control.atol
     m = y.shape[0]
-    n = m // 2
+    n = cols.shape[0]  # degrees of freedom: the state is [q, q'], or [q, q', phi, Omega] with a free shaft
     ytmp, ynew, tmp, err5, err3 = work[0], work[1], work[2], work[3], work[4]
     n_out = out.shape[0]
     k_next = _first_sample(t, t_out0, dt_out, n_out)
@@ -456,7 +461,7 @@ def _integrate(
     if hstep <= 0.0:
         hstep = FIRST_STEP_PERIODS * period
     hstep = min(hstep, h_max)
-    rhs(t, y, contact, omega, lin, cols, frc, cin, stations, K[0])
+    rhs(t, y, contact, omega, lin, cols, frc, cin, stations, speeds, K[0])
     stats[S_RHS] += 1
     err_old = ERR_FLOOR
     rejected_last = False
@@ -477,7 +482,7 @@ def _integrate(
         # the step: stages, new state, FSAL stage, error
         _stages(t, y, hs, 1, n_stages, K, contact, omega, system, A, c, ytmp)
         _combine(y, hs, A, n_stages, K, ynew)
-        rhs(t + hs, ynew, contact, omega, lin, cols, frc, cin, stations, K[n_stages])
+        rhs(t + hs, ynew, contact, omega, lin, cols, frc, cin, stations, speeds, K[n_stages])
         stats[S_RHS] += n_stages
         err = _error_norm(y, ynew, K, hs, e5, e3, use_e3, n_stages, rtol, atol, err5, err3)
         if not math.isfinite(err):
@@ -507,7 +512,7 @@ def _integrate(
             contact ^= 1 << k_cross
             stats[S_REDONE] += 1
             stats[S_EVENTS] += 1
-            rhs(t, y, contact, omega, lin, cols, frc, cin, stations, K[0])
+            rhs(t, y, contact, omega, lin, cols, frc, cin, stations, speeds, K[0])
             stats[S_RHS] += 1
             continue
         stats[S_STEPS] += 1
@@ -533,7 +538,7 @@ def _integrate(
             t = t_new
             contact ^= 1 << k_cross
             stats[S_EVENTS] += 1
-            rhs(t, y, contact, omega, lin, cols, frc, cin, stations, K[0])
+            rhs(t, y, contact, omega, lin, cols, frc, cin, stations, speeds, K[0])
             stats[S_RHS] += 1
             _switch_all(t, y, K[0], n, omega, stations, g0, dg0)
         else:
@@ -549,7 +554,7 @@ def _integrate(
                 for k in range(g0.shape[0]):
                     g0[k] = g1[k]
                     dg0[k] = dg1[k]
-        status = _state_check(t, y, g0, omega, stations, control.runaway_amplitude, info)
+        status = _state_check(t, y, n, g0, omega, stations, control.runaway_amplitude, info)
         if status != OK:
             return status, t, contact, hstep
         hstep = _next_step(hs, fac, h_max, x_cross >= 0.0, contact, h_branch)
