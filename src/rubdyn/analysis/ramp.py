@@ -24,7 +24,7 @@ import xarray as xr
 from rubdyn import model
 from rubdyn.analysis.simulate import general_coords, simulate
 from rubdyn.config import units
-from rubdyn.config.schema import Config, RampProfile, as_config, ramp_profile, read_text
+from rubdyn.config.schema import Config, RampProfile, as_config, ramp_profile, read_pairs_csv
 from rubdyn.errors import ConfigError, shown
 from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
 from rubdyn.post import stations
@@ -126,27 +126,7 @@ def normalised_fields(cfg: Config, **fields) -> dict:
 
 def read_table_csv(path: str | Path) -> tuple[tuple[float, float], ...]:
     """``(time, speed)`` rows of a CSV file (a header row and ``#`` comments are allowed)."""
-    p = Path(path)
-    text = read_text(p, "ramp table", "a CSV of 'time, speed' rows").removeprefix("\ufeff")
-    rows = []
-    header_allowed = True
-    for number, line in enumerate(text.splitlines(), start=1):
-        text = line.split("#", 1)[0].strip()
-        if not text:
-            continue
-        cells = [c.strip() for c in text.replace(";", ",").split(",") if c.strip()]
-        try:
-            values = [float(c) for c in cells]
-        except ValueError:
-            if header_allowed:
-                header_allowed = False
-                continue  # the header: the first line that is not a comment
-            raise ConfigError(f"{p}:{number}: expected two numbers 'time, speed', got {shown(line.strip())}") from None
-        header_allowed = False
-        if len(values) != 2:
-            raise ConfigError(f"{p}:{number}: expected two numbers 'time, speed', got {len(values)}")
-        rows.append((values[0], values[1]))
-    return tuple(rows)
+    return read_pairs_csv(path, "ramp table", ("time", "speed"))
 
 
 def read_profile_csv(path: str | Path) -> RampProfile:

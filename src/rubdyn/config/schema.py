@@ -42,6 +42,7 @@ from rubdyn.config.base import (
     _Section,
     contact_law_options,
 )
+from rubdyn.config.event import Event
 from rubdyn.config.limits import LYAPUNOV_MIN_PERIODS, check_record_samples
 from rubdyn.config.system import (
     BUILTIN_SECTIONS,
@@ -407,6 +408,8 @@ class Config(_Checked):
     unbalance: dict[str, Unbalance] | None = None
     loads: Loads | None = None
     system: Units | None = None
+    # a blade release and run-down (rubdyn.config.event, rubdyn event)
+    event: Event | None = None
 
     @model_validator(mode="before")
     @classmethod
@@ -786,6 +789,35 @@ def parse_toml(text: str, source: str) -> dict[str, Any]:
         raise ConfigError(f"{source}: invalid TOML: arrays or tables nested too deeply") from None
 
 
+def read_pairs_csv(path: str | Path, what: str, columns: tuple[str, str]) -> tuple[tuple[float, float], ...]:
+    """Rows of two numbers from a CSV file (``what``: "ramp table"; ``columns``: their names), ``,`` or ``;`` separated.
+
+    A header row (the first line that is not a comment) and ``#`` comments are allowed.
+    """
+    p = Path(path)
+    pair = f"'{columns[0]}, {columns[1]}'"
+    text = read_text(p, what, f"a CSV of {pair} rows").removeprefix("\ufeff")
+    rows = []
+    header_allowed = True
+    for number, line in enumerate(text.splitlines(), start=1):
+        body = line.split("#", 1)[0].strip()
+        if not body:
+            continue
+        cells = [c.strip() for c in body.replace(";", ",").split(",") if c.strip()]
+        try:
+            values = [float(c) for c in cells]
+        except ValueError:
+            if header_allowed:
+                header_allowed = False
+                continue  # the header: the first line that is not a comment
+            raise ConfigError(f"{p}:{number}: expected two numbers {pair}, got {shown(line.strip())}") from None
+        header_allowed = False
+        if len(values) != 2:
+            raise ConfigError(f"{p}:{number}: expected two numbers {pair}, got {len(values)}")
+        rows.append((values[0], values[1]))
+    return tuple(rows)
+
+
 def read_text(path: str | Path, what: str, expected: str = "") -> str:
     """The UTF-8 text of a user's input file, or a ConfigError naming the file and the problem.
 
@@ -811,6 +843,13 @@ def read_toml(path: str | Path, what: str = "config") -> dict[str, Any]:
     return parse_toml(read_text(path, what), str(Path(path)))
 
 
+def _files_beside(data: dict[str, Any], folder: Path) -> None:
+    """Relative file names in a config (``event.torque``) are relative to the config file's folder."""
+    event = data.get("event")
+    if isinstance(event, dict) and isinstance(event.get("torque"), str) and not Path(event["torque"]).is_absolute():
+        data["event"] = {**event, "torque": str(folder / event["torque"])}
+
+
 def load_config(path: str | Path | None = None, **overrides: Any) -> Config:
     """Read a TOML config file (``None``: the Table 1 defaults).
 
@@ -821,5 +860,6 @@ def load_config(path: str | Path | None = None, **overrides: Any) -> Config:
     if path is not None:
         source = str(path)
         data = read_toml(path, "config")
+        _files_beside(data, Path(path).parent)
     data.update({k: v for k, v in overrides.items() if v is not None})
     return config_from_dict(data, source)

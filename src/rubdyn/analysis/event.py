@@ -1,0 +1,525 @@
+"""A blade-release event: the shaft speed decided by the torques (docs/theory.md §16).
+
+At the release the unbalance of the fan jumps from its residual value to the
+blade-off value (eq. 50). The shaft is then free: its phase and speed are
+states, its polar inertia turns under the windmilling torque of the air
+against the drag and the rub of every station, and it exchanges torque with
+the lateral motion through the unbalance (eq. 53-54), the coupling that can
+hold a torque-limited rotor at a resonance (the Sommerfeld effect). The run
+starts from the steady state at the release speed (`rubdyn.simulate`) and is
+integrated by the same compiled integrator as every other run, on the state
+``[q, q', phi, Omega]`` (`rubdyn.model.system.rhs`).
+
+The result is a Dataset on ``time``: the state, speed, phase, the torques,
+the station gaps and forces, the rub heat; `event_summary` reads off the
+settled windmilling speed (or the resonance it is captured at), the rub
+energy and the time spent in each rub regime.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from collections.abc import Callable
+from typing import NamedTuple
+
+import numba as nb
+import numpy as np
+import xarray as xr
+from pydantic import ValidationError
+from scipy.integrate import trapezoid
+
+from rubdyn import model
+from rubdyn.analysis.simulate import general_coords, simulate
+from rubdyn.config import units
+from rubdyn.config.event import Event, read_torque_csv
+from rubdyn.config.schema import Config, _format_error, as_config
+from rubdyn.config.system import reference_factors
+from rubdyn.errors import ConfigError
+from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
+from rubdyn.model.assembly import PRESET_ROTOR
+from rubdyn.model.system import F_LOAD, F_RELEASE
+from rubdyn.post import stations
+from rubdyn.timeint.args import control_args, method_args
+from rubdyn.timeint.integrate import I_T_STATUS, N_INFO, S_EVENTS, S_REJECTED, S_RHS, S_STEPS, advance
+from rubdyn.timeint.status import Status, status_message
+from rubdyn.timeint.steady import new_stats
+
+MM_PER_M = 1e3
+CHUNKS = 200  # progress granularity
+#: the last stretch of the run that decides whether the speed has settled: this share of the run ...
+SETTLE_SHARE = 0.1
+#: ... and at least these many revolutions at the final speed
+SETTLE_REVOLUTIONS = 20
+#: the speed has settled where it varies by less than this share of its mean over that stretch
+SETTLED_SPREAD = 0.01
+#: a revolution in contact for at least this share of its samples is a full annular rub
+FULL_RUB_SHARE = 0.95
+REGIMES = ("no contact", "partial rub", "full annular rub")
+
+
+class EventRun(NamedTuple):
+    """An `Event` in normalised numbers (docs/theory.md §1): what the compiled model takes."""
+
+    inertia: float
+    release_speed: float
+    release_time: float
+    release_duration: float
+    blade_node: str
+    residual: complex
+    blade_off: complex
+    torque_speeds: np.ndarray
+    torque_values: np.ndarray
+    drag: tuple[float, float, float]
+    duration: float
+    dt: float
+
+
+def _scales(cfg: Config) -> tuple[float, float] | None:
+    """``(omega_r, torque unit)`` in rad/s and N m for a config in physical units, else ``None``."""
+    sc = units.output_scales(cfg)
+    if sc is None:
+        return None
+    length = 1.0 / MM_PER_M
+    return sc.omega_r, sc.rotor_stiffness * length * length
+
+
+def _blade(cfg: Config, node: str | None) -> tuple[str, complex]:
+    """The blade's rotor node and its residual unbalance (normalised, the sum of the unbalances at that node)."""
+    if not cfg.is_general:
+        if node not in (None, PRESET_ROTOR):
+            raise ConfigError(
+                f"event.blade_node = {node!r}: a built-in formulation has one rotor node, {PRESET_ROTOR!r}",
+                "blade_node",
+            )
+        ex, ey = cfg.rotor.unbalance
+        return PRESET_ROTOR, complex(ex, ey)
+    unb = cfg.unbalance or {}
+    rotors = [name for name, nd in (cfg.node or {}).items() if nd.part == "rotor"]
+    if node is None:
+        node = next(iter(unb.values())).node if unb else rotors[0]
+    if node not in rotors:
+        raise ConfigError(f"event.blade_node = {node!r}: not a rotor node; allowed: {', '.join(rotors)}", "blade_node")
+    f = reference_factors(cfg)["length"]
+    return node, sum((u.eps * f for u in unb.values() if u.node == node), 0j)
+
+
+def normalised_event(cfg: Config, spec: Event) -> EventRun:
+    """The event of ``spec`` in normalised numbers, with its torque table read and scaled; ConfigError if incomplete."""
+    if not spec.has_torque:
+        raise ConfigError(
+            "the event needs a driving torque: event.torque (a CSV of speed, torque rows), "
+            "event.torque_table or event.windmill (or --torque FILE)",
+            "torque",
+        )
+    if spec.release_speed is None:
+        raise ConfigError("the event needs a release speed: event.release_speed or --release-speed", "release_speed")
+    sc = _scales(cfg)
+    w_r, t_unit = (1.0, 1.0) if sc is None else sc
+    per_rpm = 1.0 if sc is None else units.speed_per_rpm(cfg)
+    time_factor = 1.0 if sc is None else w_r
+    inertia = spec.inertia if sc is None else spec.inertia * w_r * w_r / t_unit
+    if spec.torque is not None:
+        rows = read_torque_csv(spec.torque)
+    elif spec.torque_table is not None:
+        rows = spec.torque_table
+    else:
+        law = spec.windmill
+        rows = ((0.0, law.stall_torque), (law.free_speed, 0.0))
+    table = np.array(rows, dtype=float)
+    speeds = table[:, 0] * per_rpm
+    torques = table[:, 1] * spec.torque_scale / t_unit
+    d0, d1, d2 = spec.drag
+    drag = (d0 / t_unit, d1 * w_r / t_unit, d2 * w_r * w_r / t_unit)
+    w0 = spec.release_speed * per_rpm
+    node, residual = _blade(cfg, spec.blade_node)
+    if spec.blade_off is None:
+        blade_off = residual
+    else:
+        f = reference_factors(cfg)["length"] if cfg.is_general else 1.0
+        phase = math.radians(spec.blade_angle)
+        blade_off = complex(spec.blade_off * f * math.cos(phase), spec.blade_off * f * math.sin(phase))
+    period = 2.0 * math.pi / w0
+    release_time = spec.release_time * time_factor
+    duration = spec.duration * time_factor if spec.duration is not None else None
+    if duration is None:
+        raise ConfigError("the event needs a duration: event.duration or --duration", "duration")
+    if not release_time < duration:
+        raise ConfigError(
+            f"event.release_time = {spec.release_time:g} is outside the run: it must be before the end of the run "
+            f"(duration {spec.duration:g})",
+            "release_time",
+        )
+    return EventRun(
+        inertia=inertia,
+        release_speed=w0,
+        release_time=release_time,
+        release_duration=spec.release_duration * time_factor,
+        blade_node=node,
+        residual=residual,
+        blade_off=blade_off,
+        torque_speeds=speeds,
+        torque_values=torques,
+        drag=drag,
+        duration=duration,
+        dt=period / spec.samples_per_period,
+    )
+
+
+def free_parameters(run: EventRun) -> np.ndarray:
+    """The profile part of a station row for a free shaft (`rubdyn.model.parameters`, from ``P_PROFILE`` on)."""
+    tail = np.zeros(model.N_PAR - model.P_PROFILE)
+
+    def put(index: int, value: float) -> None:
+        tail[index - model.P_PROFILE] = value
+
+    put(model.P_PROFILE, model.PROFILE_FREE)
+    put(model.P_INERTIA, run.inertia)
+    put(model.P_RELEASE, run.release_time)
+    put(model.P_RELEASE_DURATION, run.release_duration)
+    put(model.P_NODES, run.torque_speeds.size)
+    return np.concatenate([tail, run.torque_speeds, run.torque_values, np.array(run.drag)])
+
+
+def event_system(cfg: Config, run: EventRun) -> model.System:
+    """The model of ``cfg`` with a free shaft (eq. 53) and the blade release in its drive columns (eq. 50)."""
+    sys = model.build(cfg)
+    tail = free_parameters(run)
+    rows = np.hstack([sys.stations[:, : model.P_PROFILE], np.tile(tail, (sys.n_stations, 1))])
+    T = stations.node_maps(sys)[run.blade_node]
+    change = run.blade_off - run.residual
+    da = T[0] * change.real + T[1] * change.imag
+    db = -T[0] * change.imag + T[1] * change.real
+    drive = np.array(sys.arrays.frc)
+    Minv = np.linalg.inv(sys.M)
+    drive[:, F_RELEASE] = Minv @ da
+    drive[:, F_RELEASE + 1] = Minv @ db
+    drive[:, F_RELEASE + F_LOAD] = da
+    drive[:, F_RELEASE + F_LOAD + 1] = db
+    return model.System(**{**sys.__dict__, "stations": np.ascontiguousarray(rows), "drive": drive})
+
+
+def resolve(cfg: Config, spec: Event | None = None, **fields) -> Event:
+    """The event of ``cfg``'s ``[event]`` table (or ``spec``) with the given fields replaced; ConfigError if none."""
+    base = spec if spec is not None else cfg.event
+    given = {k: v for k, v in fields.items() if v is not None}
+    if base is None:
+        if "inertia" not in given:
+            raise ConfigError("the config has no [event] table: give one, or at least event.inertia", "inertia")
+        data = {}
+    else:
+        data = base.model_dump(exclude_none=True)
+    data.update(given)
+    try:
+        return Event.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(_format_error(exc, prefix="event")) from None
+
+
+def event(
+    cfg: Config,
+    spec: Event | None = None,
+    *,
+    state0: np.ndarray | None = None,
+    progress: Callable[[float], None] | None = None,
+    **fields,
+) -> xr.Dataset:
+    """Integrate a blade-release event (docs/theory.md §16); a Dataset on ``time``.
+
+    ``spec`` (default: the config's ``[event]`` table) with ``fields``
+    replaced (``release_speed=``, ``blade_off=``, ``torque=``, ``duration=``, ...).
+    The run starts from ``state0`` (``[q, q']``) or from the steady state at
+    the release speed under the residual unbalance. A runaway or a numerical
+    failure ends the record where it happened (``status`` attribute); what
+    was integrated is kept. ``progress(fraction)`` is called as it advances.
+    """
+    cfg = as_config(cfg)
+    if cfg.formulation == "paper":
+        raise ConfigError(
+            "formulation 'paper' cannot run an event: its rows act on the motion relative to the wing "
+            "(docs/theory.md §2.1), not on a structure whose energy the shaft exchanges; use 'coupled'",
+            "formulation",
+        )
+    spec = resolve(cfg, spec, **fields)
+    run = normalised_event(cfg, spec)
+    system = event_system(cfg, run)
+    n_dof = system.n_dof
+    w0 = run.release_speed
+    settled = None
+    if state0 is not None:
+        q0 = np.array(state0, dtype=float)
+        if q0.shape != (2 * n_dof,):
+            raise ConfigError(f"state0 must have {2 * n_dof} entries for '{cfg.formulation}', got {q0.shape}")
+        start_from = "state0"
+    else:
+        settled = simulate(cfg, w0)
+        if settled.attrs["status"] == "ok":
+            q0 = settled.state_final.values.copy()
+            start_from = f"steady state at the release speed {w0:g} ({settled.attrs['regime']})"
+        else:
+            q0 = model.initial_state(cfg, w0)
+            start_from = f"initial state at {w0:g}; the steady run failed: {settled.attrs['message']}"
+    # the steady window ends at phase 0 (`rubdyn.simulate`): the free shaft starts there
+    y = np.concatenate([q0, [0.0, w0]])
+    y_start = y.copy()
+    dt = run.dt
+    n = int(math.floor(run.duration / dt + 1e-9)) + 1
+    record = np.full((n, y.size), np.nan)
+    record[0] = y
+    stats = new_stats()
+    info = np.zeros(N_INFO)
+    method = method_args(cfg.solver.method)
+    control = control_args(cfg)
+    contact = int(model.contact_mask_cs(y, n_dof, 1.0, 0.0, w0, system.stations))
+    # chunk ends: sample instants for progress, and the release's kinks, where the load changes its law
+    ends = set(np.linspace(0.0, run.duration, min(CHUNKS, n - 1) + 1)[1:].tolist())
+    for kink in (run.release_time, run.release_time + run.release_duration):
+        if 0.0 < kink < run.duration:
+            ends.add(kink)
+    t = 0.0
+    hstep = -1.0
+    status = Status.OK
+    wall = _time.perf_counter()
+    arrays = system.arrays
+    for t_end in sorted(ends):
+        k_a = int(math.ceil(t / dt - 1e-9))
+        k_b = min(int(math.floor(t_end / dt + 1e-9)), n - 1)
+        status, t, contact, hstep = advance(
+            t, y, contact, hstep, t_end, k_a * dt, dt, record[k_a : k_b + 1], w0, arrays, method, control, stats, info
+        )
+        if status != Status.OK:
+            break
+        if progress is not None:
+            progress(t_end / run.duration)
+    wall = _time.perf_counter() - wall
+    status = Status(status)
+    valid = n if status == Status.OK else int(np.isfinite(record[:, 0]).sum())
+    record = record[:valid]
+    return event_dataset(cfg, spec, run, system, record, y_start, status, t, info, stats, wall, start_from, settled)
+
+
+@nb.njit(cache=True)
+def _torque_series(time, states, arrays, per_station, out):
+    """Along a record: ``out[k] = (Omega', T_air - T_drag, T_contact, v . q'', rub heat)``, ``per_station[k, j] = (torque, heat)``.
+
+    The same right-hand side as the integrator (`rubdyn.model.system.rhs`), on
+    the branch that holds at each sample (`rubdyn.model.contact.contact_mask_cs`).
+    The heat is the friction force times the slip velocity ``R Omega + (d x d')/|d|``.
+    """
+    lin, cols, frc, cin, rows, speeds = arrays
+    n = cols.shape[0]
+    m = states.shape[1]
+    f = np.empty(m)
+    for k in range(time.shape[0]):
+        y = states[k]
+        c, s, w, _ = model.shaft_state(time[k], y, 0.0, rows[0])
+        contact = model.contact_mask_cs(y, n, c, s, w, rows)
+        model.rhs(time[k], y, contact, 0.0, lin, cols, frc, cin, rows, speeds, f)
+        release = model.release_fraction(time[k], rows[0])
+        coupling = 0.0
+        for i in range(n):
+            vi = (frc[i, F_LOAD] + release * frc[i, F_RELEASE + F_LOAD]) * s - (
+                frc[i, F_LOAD + 1] + release * frc[i, F_RELEASE + F_LOAD + 1]
+            ) * c
+            coupling += vi * f[n + i]
+        torque = 0.0
+        heat = 0.0
+        for j in range(rows.shape[0]):
+            per_station[k, j, 0] = 0.0
+            per_station[k, j, 1] = 0.0
+            if (contact >> j) & 1:
+                par = rows[j]
+                fx, fy = model.contact_force_cs(y, n, c, s, w, par)
+                tj = model.contact_torque_cs(y, c, s, fx, fy, par)
+                dx, dy = model.gap_cs(y, c, s, par)
+                vx, vy = model.gap_velocity_cs(y, n, c, s, w, par)
+                rad = math.sqrt(dx * dx + dy * dy)
+                hj = 0.0
+                if rad > 0.0:
+                    ft = (dx * fy - dy * fx) / rad
+                    hj = ft * (par[model.P_RADIUS] * w + (dx * vy - dy * vx) / rad)
+                per_station[k, j, 0] = tj
+                per_station[k, j, 1] = hj
+                torque += tj
+                heat += hj
+        out[k, 0] = f[m - 1]
+        out[k, 1] = model.free_torque(w, rows[0])
+        out[k, 2] = torque
+        out[k, 3] = coupling
+        out[k, 4] = heat
+
+
+def torque_record(system: model.System, time: np.ndarray, record: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`_torque_series` of a record: ``(time x 5, time x station x 2)``."""
+    out = np.zeros((time.size, 5))
+    per = np.zeros((time.size, system.n_stations, 2))
+    if time.size:
+        _torque_series(np.ascontiguousarray(time), np.ascontiguousarray(record), system.arrays, per, out)
+    return out, per
+
+
+def balance_speed(run: EventRun) -> float | None:
+    """The lowest speed above zero where the air torque equals the drag (no rub, no unbalance), or ``None``."""
+    par = free_parameters(run)
+    grid = np.linspace(0.0, 4.0 * max(run.release_speed, run.torque_speeds.max()), 4001)
+    values = np.array([model.free_torque(w, np.concatenate([np.zeros(model.P_PROFILE), par])) for w in grid])
+    sign = np.flatnonzero(np.sign(values[1:]) != np.sign(values[:-1]))
+    if sign.size == 0:
+        return None
+    k = sign[0]
+    return float(grid[k] - values[k] * (grid[k + 1] - grid[k]) / (values[k + 1] - values[k]))
+
+
+def natural_speeds(system: model.System) -> np.ndarray:
+    """Undamped natural frequencies of the linear structure (``Omega/omega_r``), the speeds a 1x unbalance excites."""
+    w2 = np.linalg.eigvals(np.linalg.solve(system.M, system.K)).real
+    return np.sqrt(np.sort(w2[w2 > 0.0]))
+
+
+def _resonance_between(natural: np.ndarray, settled: float, balance: float | None) -> float | None:
+    """The natural frequency between the settled speed and the torque balance, nearest the settled speed, if any.
+
+    A shaft that settles short of a resonance it would pass on the air and drag
+    torques alone is held there by the lateral motion (the Sommerfeld effect).
+    """
+    if balance is None:
+        return None
+    lo, hi = sorted((settled, balance))
+    between = natural[(natural > lo) & (natural < hi)]
+    if between.size == 0:
+        return None
+    return float(between[np.argmin(abs(between - settled))])
+
+
+def event_dataset(cfg, spec, run, system, record, y_start, status, t_stop, info, stats, wall, start_from, settled):
+    """Assemble the event record into a Dataset with units and provenance (and the summary in its attributes)."""
+    n_dof = system.n_dof
+    time = np.arange(record.shape[0]) * run.dt
+    data = {}
+    names = system.state_names
+    for k, name in enumerate(names):
+        data[name] = ("time", record[:, k], {"units": LENGTH_UNITS if k < n_dof else VELOCITY_UNITS})
+    data["phase"] = ("time", record[:, 2 * n_dof], {"units": "rad", "long_name": "shaft phase phi (a state)"})
+    data["speed"] = ("time", record[:, 2 * n_dof + 1], {"units": "omega_r", "long_name": "shaft speed Omega/omega_r"})
+    torques, per = torque_record(system, time, record)
+    tq = {"units": "k_r L^2", "note": "normalised torque (docs/theory.md §1): k_r times the length unit squared"}
+    data["acceleration"] = ("time", torques[:, 0], {"units": "omega_r^2", "long_name": "dOmega/dt (eq. 53)"})
+    data["air_torque"] = ("time", torques[:, 1], {**tq, "long_name": "windmilling torque minus drag (eq. 52)"})
+    data["rub_torque"] = (
+        "time",
+        torques[:, 2],
+        {**tq, "long_name": "torque of the contact forces on the shaft (eq. 55)"},
+    )
+    data["unbalance_torque"] = ("time", torques[:, 3], {**tq, "long_name": "torque of the unbalance v . q'' (eq. 54)"})
+    data["rub_heat"] = (
+        "time",
+        torques[:, 4],
+        {"units": "k_r L^2 omega_r", "long_name": "friction power at the stations"},
+    )
+    data["release_fraction"] = (
+        "time",
+        np.array([model.release_fraction(t, system.par) for t in time]),
+        {"long_name": "share of the blade-off unbalance in place (eq. 50)"},
+    )
+    rec = model.station_records(system, model.contact_record(system, 0.0, time, record))
+    general = stations.is_general(system)
+    along = ("time", "station") if general else "time"
+    data["gap_x"] = (along, rec["gap_x"], {"units": LENGTH_UNITS, "long_name": "gap d (eq. 1)"})
+    data["gap_y"] = (along, rec["gap_y"], {"units": LENGTH_UNITS})
+    data["contact"] = (along, rec["contact"].astype(np.int8), {"long_name": "1 where the contact branch holds"})
+    data["normal_force"] = (along, rec["normal_force"], {"units": "k_r * h-units", "long_name": "radial normal force"})
+    data["force_x"] = (
+        along,
+        rec["force_x"],
+        {"units": "k_r * h-units", "long_name": "contact force on the static side"},
+    )
+    data["force_y"] = (along, rec["force_y"], {"units": "k_r * h-units"})
+    station_torque = per[:, :, 0] if general else per[:, 0, 0]
+    station_heat = per[:, :, 1] if general else per[:, 0, 1]
+    data["station_rub_torque"] = (along, station_torque, tq)
+    data["station_rub_heat"] = (along, station_heat, {"units": "k_r L^2 omega_r"})
+    coords = {"time": ("time", time, {"units": TIME_UNITS}), "state": ("state", list(names) + ["phase", "speed"])}
+    if general:
+        motion = stations.node_motion(system, record[:, : 2 * n_dof])
+        for key in ("displacement_x", "displacement_y"):
+            data[key] = (("time", "node"), motion[key], {"units": LENGTH_UNITS})
+        coords.update(general_coords(system))
+    data["state_initial"] = ("state", y_start)
+    ds = xr.Dataset(data, coords=coords)
+    attrs = provenance(cfg)
+    attrs.update(
+        {
+            "analysis": "event",
+            "event_json": spec.model_dump_json(exclude_none=True),
+            "torque_table_speed": run.torque_speeds,
+            "torque_table_torque": run.torque_values,
+            "inertia": run.inertia,
+            "release_speed": run.release_speed,
+            "release_time": run.release_time,
+            "release_duration": run.release_duration,
+            "blade_node": run.blade_node,
+            "sample_step": run.dt,
+            "start_from": start_from,
+            "status": status.label,
+            "n_steps": int(stats[S_STEPS]),
+            "n_rejected": int(stats[S_REJECTED]),
+            "n_rhs": int(stats[S_RHS]),
+            "n_events": int(stats[S_EVENTS]),
+            "wall_time_s": wall,
+        }
+    )
+    if settled is not None:
+        attrs["start_regime"] = settled.attrs["regime"]
+    where = float(info[I_T_STATUS]) if status != Status.OK else t_stop
+    w_stop = float(record[-1, -1]) if record.shape[0] else run.release_speed
+    attrs["message"] = status_message(status, where, "ramp", speed=w_stop)
+    ds.attrs = attrs
+    ds.attrs.update(event_summary(ds, system, run))
+    return ds
+
+
+def event_summary(ds: xr.Dataset, system: model.System, run: EventRun) -> dict:
+    """The settled speed (or the resonance that holds the shaft), the rub energy, and the time in each rub regime."""
+    speed = ds.speed.values
+    time = ds.time.values
+    out: dict = {}
+    if speed.size < 2:
+        return {"settled": "no", "verdict": "the run stopped before it could settle"}
+    w_end = float(speed[-1])
+    span = max(SETTLE_SHARE * time[-1], SETTLE_REVOLUTIONS * 2.0 * math.pi / max(w_end, 1e-12))
+    tail = time >= time[-1] - span
+    mean = float(speed[tail].mean())
+    spread = float(np.ptp(speed[tail])) / mean if mean > 0 else math.inf
+    balance = balance_speed(run)
+    out["final_speed"] = w_end
+    out["balance_speed"] = balance if balance is not None else math.nan
+    stationary = spread < SETTLED_SPREAD and time[-1] - time[0] > span
+    out["settled"] = "yes" if stationary else "no"
+    out["settled_speed"] = mean if stationary else math.nan
+    if not stationary:
+        out["verdict"] = f"not settled: the speed still moves by {spread:.1%} over the last {span:g} time units"
+    elif (near := _resonance_between(natural_speeds(system), mean, balance)) is not None:
+        out["captured_near"] = near
+        out["verdict"] = (
+            f"captured at {mean:.4g}, near the natural frequency {near:.4g}: the air and drag torques alone "
+            f"balance at {balance:.4g} (Sommerfeld effect, docs/theory.md §16)"
+        )
+    else:
+        out["verdict"] = f"settled at {mean:.4g} (the torques balance at {out['balance_speed']:.4g})"
+    heat = ds.rub_heat.values
+    out["rub_energy"] = float(trapezoid(heat, time)) if heat.size > 1 else 0.0
+    contact = ds.contact.values
+    if contact.ndim == 2:
+        contact = contact.max(axis=1)
+    phase = ds.phase.values
+    rev = np.floor((phase - phase[0]) / (2.0 * math.pi)).astype(int)
+    spent = dict.fromkeys(REGIMES, 0.0)
+    dt = float(time[1] - time[0])
+    for r in np.unique(rev):
+        inside = rev == r
+        share = float(contact[inside].mean())
+        regime = REGIMES[0] if share == 0.0 else REGIMES[2] if share >= FULL_RUB_SHARE else REGIMES[1]
+        spent[regime] += dt * int(inside.sum())
+    for regime, value in spent.items():
+        out[f"time_{regime.replace(' ', '_')}"] = value
+    return out
