@@ -25,6 +25,7 @@ _API = {
     "continuation": "hb.continuation",
     "sweep": "analysis.sweep",
     "ramp": "analysis.ramp",
+    "event": "analysis.event",
     "run_study": "analysis.study",
     "load_study": "analysis.study",
     "ramp_profile": "config.schema",

@@ -1,0 +1,148 @@
+"""`rubdyn event`: a blade release and the run-down that the torques decide (a thin layer over `rubdyn.event`)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from rubdyn.cli.common import (
+    EXIT_ENDED_EARLY,
+    ConfigArg,
+    FormulationOpt,
+    check_outputs,
+    flag_errors,
+    load,
+    out,
+    out_option,
+    plot_option,
+    progress_bar,
+    rpm_flag,
+)
+
+
+@flag_errors
+def event(
+    config: ConfigArg = None,
+    release_speed: Annotated[
+        float | None, typer.Option(help="Shaft speed at the release, Omega/omega_r (rpm with --rpm).", show_default=False)
+    ] = None,
+    release_time: Annotated[
+        float | None, typer.Option(help="When the blade leaves, 1/omega_r after the start (s with --rpm).", show_default=False)
+    ] = None,
+    release_duration: Annotated[
+        float | None, typer.Option(help="How long the unbalance takes to change (0: at once).", show_default=False)
+    ] = None,
+    blade_off: Annotated[
+        float | None, typer.Option(help="Blade-off unbalance, in the unit of the config's unbalance.", show_default=False)
+    ] = None,
+    blade_angle: Annotated[float | None, typer.Option(help="Its angle in degrees.", show_default=False)] = None,
+    torque: Annotated[
+        Path | None, typer.Option(help="CSV of 'speed, torque' rows: the windmilling torque of the air.", show_default=False)
+    ] = None,
+    torque_scale: Annotated[float | None, typer.Option(help="Factor on the torque table.", show_default=False)] = None,
+    inertia: Annotated[float | None, typer.Option(help="Polar inertia of the shaft.", show_default=False)] = None,
+    duration: Annotated[
+        float | None, typer.Option(help="Length of the run, 1/omega_r (s with --rpm).", show_default=False)
+    ] = None,
+    diversion: Annotated[
+        float | None, typer.Option(help="Diversion flight for the fatigue estimate, minutes.", show_default=False)
+    ] = None,
+    rpm: rpm_flag(" Here also --release-time, --release-duration and --duration in s.") = False,
+    formulation: FormulationOpt = None,
+    out_path: out_option("the time history, with groups 'envelope' and 'fatigue',") = None,
+    plot: plot_option("the speed, torques and rub over time") = None,
+) -> None:
+    """Integrate a blade release: the unbalance jumps, and the shaft speed follows the torques.
+
+    The shaft turns under the windmilling torque of the air (the [event] table or --torque)
+    against the drag, the rub of every station and the torque the unbalance exchanges with the
+    lateral motion, and settles where they balance -- or is held near a critical speed (the
+    Sommerfeld effect). The run starts from the steady state at the release speed. Reports the
+    settled speed, the peak load per support and when, the time in each rub regime, the rub
+    energy and, with a [fatigue] table, the damage of a diversion flight spent windmilling.
+    Options replace the keys of the config's [event] table (docs/config.md). Example:
+    rubdyn event examples/windmilling_event.toml --out event.nc --plot event.png
+    """
+    from rich.table import Table
+
+    from rubdyn.analysis.event import event as run
+    from rubdyn.analysis.event import event_products
+    from rubdyn.config import units
+    from rubdyn.io import write_netcdf
+    from rubdyn.plots.event import event_figure
+    from rubdyn.plots.style import save_figure
+
+    check_outputs(out_path, plot=plot)
+    cfg = load(config, formulation)
+    fields = dict(
+        release_speed=release_speed,
+        release_time=release_time,
+        release_duration=release_duration,
+        blade_off=blade_off,
+        blade_angle=blade_angle,
+        torque=str(torque) if torque is not None else None,
+        torque_scale=torque_scale,
+        inertia=inertia,
+        duration=duration,
+    )
+    fields = event_units(cfg, fields, rpm)
+    with progress_bar() as progress:
+        task = progress.add_task(f"{cfg.formulation} event", total=1000, rate="")
+        ds = run(cfg, progress=lambda f: progress.update(task, completed=round(1000 * f)), **fields)
+    groups, rows = event_products(cfg, ds, diversion_minutes=diversion)
+    a = ds.attrs
+    summary = Table(title=f"rubdyn event: {cfg.formulation}")
+    summary.add_column("quantity")
+    summary.add_column("value", justify="right")
+    summary.add_row("status", a["status"])
+    summary.add_row("started from", a["start_from"])
+    summary.add_row("verdict", a["verdict"])
+    sc = units.output_scales(cfg)
+    for key in ("final_speed", "settled_speed", "balance_speed"):
+        value = float(a[key])
+        text = f"{value:.5g}" + (f" ({units.speed_to_rpm(cfg, value):.5g} rpm)" if sc is not None and value == value else "")
+        summary.add_row(key.replace("_", " "), text)
+    summary.add_row("rub energy", f"{a['rub_energy']:.5g} (k_r L^2)")
+    for key in ("time_no_contact", "time_partial_rub", "time_full_annular_rub"):
+        summary.add_row(key.replace("_", " "), f"{a[key]:.5g}")
+    for row in rows:
+        summary.add_row(*row)
+    summary.add_row("steps", f"{a['n_steps']} (+{a['n_rejected']} rejected), {a['n_events']} contact switches")
+    summary.add_row("wall time", f"{a['wall_time_s']:.2f} s")
+    out.print(summary)
+    if a["status"] != "ok":
+        out.print(a["message"])
+    if out_path is not None:
+        write_netcdf(ds, out_path, groups)
+        out.print(f"wrote {out_path}")
+    if plot is not None:
+        save_figure(event_figure(ds), plot)
+        out.print(f"wrote {plot}")
+    if a["status"] != "ok":
+        raise typer.Exit(EXIT_ENDED_EARLY)
+
+
+def event_units(cfg, fields: dict, rpm: bool) -> dict:
+    """Command-line event values in the units of the config's [event] table (docs/config.md).
+
+    Without ``--rpm`` speeds and times are normalised; a config in physical
+    units takes its [event] table in rpm and s, so they are converted to those.
+    With ``--rpm`` they are in rpm and s already (which needs such a config).
+    """
+    from rubdyn.config import units
+
+    scales = units.output_scales(cfg)
+    if rpm:
+        units.omega_r(cfg, "--rpm")
+        return fields
+    if scales is None:
+        return fields
+    out = dict(fields)
+    if out.get("release_speed") is not None:
+        out["release_speed"] = units.speed_to_rpm(cfg, out["release_speed"])
+    for key in ("release_time", "release_duration", "duration"):
+        if out.get(key) is not None:
+            out[key] = out[key] / scales.omega_r
+    return out

@@ -1,0 +1,48 @@
+"""The figure of a blade-release event (docs/theory.md §16): speed, torques and rub over time.
+
+It draws the Dataset of `rubdyn.analysis.event.event` with the conventions of
+`rubdyn.plots.style` and returns the Figure (`rubdyn.plots.style.save_figure`
+writes it).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from rubdyn.plots.style import DIMENSIONLESS, ROTOR, STATOR, WING, pyplot
+
+
+def event_figure(ds: xr.Dataset):
+    """Three panels on time: the shaft speed (release marked), the torques on the shaft, the rub at each station."""
+    plt = pyplot()
+    fig, axes = plt.subplots(3, 1, figsize=(8.0, 8.0), sharex=True, constrained_layout=True)
+    t = ds.time.values
+    ax = axes[0]
+    ax.plot(t, ds.speed.values, color=ROTOR, lw=1.2, label="shaft speed")
+    release = float(ds.attrs.get("release_time", 0.0))
+    ax.axvline(release, color="0.4", ls="--", lw=0.8, label="blade release")
+    settled = ds.attrs.get("settled_speed", float("nan"))
+    if np.isfinite(settled):
+        ax.axhline(settled, color=STATOR, ls=":", lw=1.0, label=f"settled {settled:.4g}")
+    ax.set_ylabel(f"Omega/omega_r {DIMENSIONLESS}")
+    ax.set_title(f"{ds.attrs.get('formulation', '?')} event: {ds.attrs.get('verdict', '')}", fontsize=9)
+    ax.legend(fontsize=8, loc="best")
+    ax = axes[1]
+    for name, colour in (("air_torque", STATOR), ("rub_torque", WING), ("unbalance_torque", ROTOR)):
+        ax.plot(t, ds[name].values, color=colour, lw=0.8, label=name.replace("_", " "))
+    ax.set_ylabel("torque on the shaft (k_r L^2)")
+    ax.legend(fontsize=8, loc="best")
+    ax = axes[2]
+    force = ds.normal_force.values
+    if force.ndim == 1:
+        force = force[:, None]
+        names = ["contact"]
+    else:
+        names = [str(s) for s in ds.station.values]
+    for k, name in enumerate(names):
+        ax.plot(t, force[:, k], lw=0.7, label=name)
+    ax.set_ylabel("normal force (k_r h-units)")
+    ax.set_xlabel("time (1/omega_r)")
+    ax.legend(fontsize=8, loc="best")
+    return fig
