@@ -33,6 +33,10 @@ _API = {
     "ramp_envelope": "post.waterfall",
     "config_from_dataset": "io",
     "write_netcdf": "io",
+    "mount_loads": "post.loads",
+    "load_envelope": "post.loads",
+    "load_spectrum": "post.loads",
+    "fatigue": "post.fatigue",
 }
 
 __all__ = ["__version__", *_API]

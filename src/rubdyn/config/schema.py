@@ -42,6 +42,7 @@ from rubdyn.config.base import (
     _Section,
     contact_law_options,
 )
+from rubdyn.config.fatigue import Fatigue
 from rubdyn.config.limits import LYAPUNOV_MIN_PERIODS, check_record_samples
 from rubdyn.config.system import (
     BUILTIN_SECTIONS,
@@ -407,6 +408,8 @@ class Config(_Checked):
     unbalance: dict[str, Unbalance] | None = None
     loads: Loads | None = None
     system: Units | None = None
+    # the S-N curve of the mounts and the diversion time (rubdyn.config.fatigue), any formulation
+    fatigue: Fatigue | None = None
 
     @model_validator(mode="before")
     @classmethod

@@ -91,12 +91,32 @@ class Assembly:
     node_dofs: dict[str, tuple[int, int]] = field(default_factory=dict)
     node_maps: dict[str, np.ndarray] = field(default_factory=dict)
     static_state: np.ndarray | None = None
+    springs: tuple[SupportSpring, ...] = ()
+
+
+@dataclass(frozen=True)
+class SupportSpring:
+    """A named spring and damper of an `Assembly`, per axis, normalised (docs/theory.md §14, §17).
+
+    ``ends`` names its two nodes (the second may be ``"ground"``, whose
+    displacement is zero); ``stiffness`` and ``damping`` are ``(x, y)`` in
+    units of ``k_r`` and ``m_r omega_r``. These are the numbers `_assemble`
+    added to ``K`` and ``C``, so a support load computed from them
+    (`rubdyn.post.loads`) is the force of the assembled model itself.
+    """
+
+    name: str
+    ends: tuple[str, str]
+    stiffness: tuple[float, float]
+    damping: tuple[float, float]
 
 
 #: the node, dof and station names of the built-in formulations' assemblies (`preset`)
 PRESET_ROTOR, PRESET_STATOR, PRESET_MOUNT = "rotor", "stator", "pylon"
 PRESET_MODE = "wing_y"
 PRESET_STATION = "contact"
+#: the names of the built-in formulations' two supports (`Assembly.springs`)
+PRESET_ROTOR_SUPPORT, PRESET_STATOR_SUPPORT = "rotor_support", "stator_support"
 #: phases (degrees) of a quarter turn: their cosine and sine are taken exactly (0, 1, -1)
 QUARTER_TURN = 90.0
 
@@ -108,6 +128,7 @@ class _Spring:
     ends: tuple[str, str]
     stiffness: tuple[float, float]
     damping: tuple[float, float]
+    name: str = ""
 
 
 @dataclass(frozen=True)
@@ -193,7 +214,9 @@ def preset(cfg: Config) -> Assembly:
 
     Nodes ``rotor`` and ``stator`` on their supports; in ``coupled`` the
     supports end on a mount ``pylon`` that the one wing mode (coordinate
-    ``wing_y``) moves in y with participation 1. The matrices equal
+    ``wing_y``) moves in y with participation 1. The two supports are the
+    springs `PRESET_ROTOR_SUPPORT` and `PRESET_STATOR_SUPPORT`
+    (`Assembly.springs`). The matrices equal
     `rubdyn.model.system.linear_matrices` and its unbalance load bit for bit
     (the same numbers added in the same order). ``paper`` is not a physical
     assembly (its rows are written for the motion relative to the wing,
@@ -216,8 +239,8 @@ def preset(cfg: Config) -> Assembly:
         w = cfg.wing
         modes = (_Mode(PRESET_MODE, w.mass_ratio, w.stiffness_ratio, w.damping, {PRESET_MOUNT: (0.0, 1.0)}),)
     springs = (
-        _Spring((PRESET_ROTOR, support), (kxr, kyr), (cxr, cyr)),
-        _Spring((PRESET_STATOR, support), (kxs, kys), (cxs, cys)),
+        _Spring((PRESET_ROTOR, support), (kxr, kyr), (cxr, cyr), PRESET_ROTOR_SUPPORT),
+        _Spring((PRESET_STATOR, support), (kxs, kys), (cxs, cys), PRESET_STATOR_SUPPORT),
     )
     ex, ey = cfg.rotor.unbalance
     station = _StationSpec(
@@ -248,8 +271,9 @@ def _general_structure(cfg: Config) -> _Structure:
             s.ends,
             (s.stiffness[0] * f["stiffness"], s.stiffness[1] * f["stiffness"]),
             (s.damping[0] * f["damping"], s.damping[1] * f["damping"]),
+            name,
         )
-        for s in (cfg.spring or {}).values()
+        for name, s in (cfg.spring or {}).items()
     )
     modes = []
     for name, m in (cfg.mode or {}).items():
@@ -348,6 +372,7 @@ def _assemble(s: _Structure) -> Assembly:
         node_dofs=node_dofs,
         node_maps=maps,
         static_state=q_s if q_s is not None else np.zeros(n),
+        springs=tuple(SupportSpring(sp.name, sp.ends, sp.stiffness, sp.damping) for sp in s.springs),
     )
 
 

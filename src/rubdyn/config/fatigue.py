@@ -1,0 +1,95 @@
+"""The ``[fatigue]`` table: a Basquin S-N curve of a mount in load terms and the diversion time (docs/theory.md §17).
+
+The curve gives the number of cycles to failure of a load amplitude ``S``,
+
+    N(S) = N_ref (S_ref / S)^m        (eq. 61)
+
+with slope ``m > 0`` (``slope``), reference amplitude ``S_ref`` (``reference_load``)
+and its life ``N_ref`` (``reference_cycles``). An optional ``endurance_limit`` is an
+amplitude at or below which a cycle does no damage (a plain cut-off). Loads are in
+newtons for a dimensional config or a general config in SI units, else in the
+normalised force unit ``k_r`` times one length unit (docs/theory.md §1); the curve is
+given in the same unit as the loads it is applied to. ``diversion_minutes`` is the
+time spent windmilling at the analysed state (the diversion flight, default 180 min).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydantic import model_validator
+
+from rubdyn.config.base import _Section
+from rubdyn.errors import shown
+
+#: the default time of a diversion flight spent windmilling (minutes)
+DIVERSION_MINUTES = 180.0
+
+
+class Fatigue(_Section):
+    """A Basquin S-N curve ``N = N_ref (S_ref/S)^m`` on the load amplitude, and the diversion duration.
+
+    Every error names the key and says the allowed range in one line
+    (``fatigue.slope = 0: an S-N curve with a non-positive slope ...``).
+    """
+
+    slope: float
+    reference_load: float
+    reference_cycles: float
+    endurance_limit: float | None = None
+    diversion_minutes: float = DIVERSION_MINUTES
+
+    @model_validator(mode="after")
+    def _physical(self) -> Fatigue:
+        checks = (
+            ("slope", self.slope > 0.0, "an S-N curve with a non-positive slope; the Basquin exponent m must be > 0"),
+            (
+                "reference_load",
+                self.reference_load > 0.0,
+                "an S-N curve with a non-positive reference load; the amplitude S_ref must be > 0",
+            ),
+            (
+                "reference_cycles",
+                self.reference_cycles > 0.0,
+                "an S-N curve with a non-positive number of reference cycles; N_ref must be > 0",
+            ),
+            (
+                "endurance_limit",
+                self.endurance_limit is None or self.endurance_limit >= 0.0,
+                "an S-N curve with a negative endurance limit; it must be >= 0 (or unset: no limit)",
+            ),
+            (
+                "diversion_minutes",
+                self.diversion_minutes > 0.0,
+                "a diversion must last a time > 0 (minutes)",
+            ),
+        )
+        for key, ok, text in checks:
+            if not ok:
+                raise ValueError(f"fatigue.{key} = {shown(getattr(self, key))}: {text}")
+        return self
+
+    def cycles_to_failure(self, amplitude: np.ndarray) -> np.ndarray:
+        """``N(S)`` of eq. 61 for each amplitude ``S``; infinite at or below the endurance limit and at ``S = 0``."""
+        return 1.0 / self.damage_per_cycle(amplitude)
+
+    def damage_per_cycle(self, amplitude: np.ndarray) -> np.ndarray:
+        """``1/N(S) = (S/S_ref)^m / N_ref`` for each amplitude (0 at or below the endurance limit).
+
+        Taken as ``exp(m log(S/S_ref))`` so that a steep slope on a small
+        amplitude underflows to 0 instead of raising.
+        """
+        s = np.abs(np.asarray(amplitude, dtype=float))
+        with np.errstate(divide="ignore"):
+            out = np.exp(self.slope * np.log(s / self.reference_load)) / self.reference_cycles
+        limit = self.endurance_limit
+        if limit is not None:
+            out = np.where(s <= limit, 0.0, out)
+        return out
+
+    def describe(self) -> str:
+        """One line for reports: the curve and the diversion time."""
+        text = f"N = {self.reference_cycles:g} ({self.reference_load:g}/S)^{self.slope:g}"
+        if self.endurance_limit is not None:
+            text += f", no damage at S <= {self.endurance_limit:g}"
+        return f"{text}; diversion {self.diversion_minutes:g} min"
+

@@ -1,0 +1,250 @@
+"""Support and mount loads: the force every spring and damper passes on, along a time history (docs/theory.md §17).
+
+A spring of the assembly (`rubdyn.model.assembly.Assembly.springs`) joins its
+ends ``i`` and ``j`` (``j`` may be the ground). Per axis ``a`` it carries
+
+    F_a = k_a (u_i,a - u_j,a) + c_a (v_i,a - v_j,a)        (eq. 60)
+
+where ``u`` is the node's displacement *including* the static deflection
+under the steady loads, so ``F`` is the static preload ``k (T_i - T_j) q_s``
+plus the dynamic part. ``F`` is the force on the second end ``j``, the one
+a mount or the ground receives (the first end feels ``-F``). For a general
+config these are its ``[spring.NAME]`` tables; for the built-in
+``rotor-stator`` and ``coupled`` formulations the rotor support and the
+stator support (in ``coupled`` they end on the pylon, so these are the loads
+the pylon passes to the wing).
+
+Any time-history dataset rubdyn writes works: its ``state`` coordinate names
+the recorded state variables ``[q, q']`` and its ``config_toml`` attribute
+holds the config (`rubdyn.io.config_from_dataset`). Loads are in newtons for
+a dimensional config or a general config in SI units
+(`rubdyn.config.units.output_scales`), else normalised (force/``k_r``, a
+length, docs/theory.md §1); the attributes say which.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from rubdyn.config.system import GROUND, MM_PER_M
+from rubdyn.config.units import output_scales
+from rubdyn.errors import RubdynError
+from rubdyn.io import TIME_UNITS, config_from_dataset
+from rubdyn.model.assembly import Assembly, assemble
+from rubdyn.post.spectrum import full_spectrum_lines, to_db
+
+NEWTON = "N"
+NORMALISED_FORCE = "k_r * h-units"
+LOAD_VARIABLES = ("load_x", "load_y", "load")
+#: equal speed bins of `load_envelope` by default
+DEFAULT_SPEED_BINS = 100
+#: the attribute of a loads dataset giving one unit of its time coordinate in seconds (NaN: unknown)
+SECONDS_ATTR = "seconds_per_time_unit"
+
+
+def state_record(ds: xr.Dataset, assembly: Assembly) -> np.ndarray:
+    """The ``(n_t, 2 n)`` state history ``[q, q']`` of a time-history dataset, checked against the assembly."""
+    if "state" not in ds.coords or "time" not in ds.dims:
+        raise RubdynError("mount loads need a time history with a 'state' coordinate (simulate, ramp or event)")
+    names = [str(name) for name in ds.state.values]
+    n = len(assembly.dof_names)
+    if len(names) != 2 * n or tuple(names[:n]) != tuple(assembly.dof_names):
+        raise RubdynError(
+            f"the dataset's states {names[: min(len(names), 6)]}... do not match the config's degrees of "
+            f"freedom {list(assembly.dof_names)}"
+        )
+    missing = [name for name in names if name not in ds.data_vars]
+    if missing:
+        raise RubdynError(f"the dataset has no time history of the state {missing[0]!r}")
+    return np.stack([ds[name].transpose("time").values for name in names], axis=1).astype(float)
+
+
+def force_scale(cfg) -> tuple[float, str]:
+    """The factor from a normalised force to the reported unit, and that unit's name (N, or normalised)."""
+    scales = output_scales(cfg)
+    if scales is None:
+        return 1.0, NORMALISED_FORCE
+    return scales.rotor_stiffness / MM_PER_M, NEWTON
+
+
+def seconds_per_time_unit(cfg) -> float:
+    """One unit of rubdyn's time (``1/omega_r``) in seconds, NaN when the config is normalised."""
+    scales = output_scales(cfg)
+    return float("nan") if scales is None else 1.0 / scales.omega_r
+
+
+def support_loads(assembly: Assembly, record: np.ndarray) -> dict[str, np.ndarray]:
+    """Eq. 60 for every spring of ``assembly`` along ``record``: ``load_x``, ``load_y`` (``time x support``), normalised.
+
+    Also the static preloads ``preload_x``, ``preload_y`` (per support).
+    """
+    record = np.asarray(record, dtype=float)
+    n = len(assembly.dof_names)
+    q, v = record[:, :n], record[:, n:]
+    q_s = assembly.static_state if assembly.static_state is not None else np.zeros(n)
+    ground = np.zeros((2, n))
+    count = len(assembly.springs)
+    out = {key: np.zeros((record.shape[0], count)) for key in ("load_x", "load_y")}
+    out.update({key: np.zeros(count) for key in ("preload_x", "preload_y")})
+    for k, spring in enumerate(assembly.springs):
+        first, second = spring.ends
+        D = assembly.node_maps[first] - (assembly.node_maps[second] if second != GROUND else ground)
+        for axis, name in enumerate("xy"):
+            preload = spring.stiffness[axis] * float(D[axis] @ q_s)
+            out[f"preload_{name}"][k] = preload
+            out[f"load_{name}"][:, k] = preload + spring.stiffness[axis] * (q @ D[axis]) + spring.damping[axis] * (
+                v @ D[axis]
+            )
+    return out
+
+
+def mount_loads(ds: xr.Dataset) -> xr.Dataset:
+    """The load every support spring and damper passes on, along a time history (eq. 60, docs/theory.md §17).
+
+    ``ds`` is a time-history dataset of rubdyn (`rubdyn.simulate`,
+    `rubdyn.ramp`, ...). Returns a Dataset on ``time`` x ``support`` with
+    ``load_x``, ``load_y`` (the force on the support's second end: the mount,
+    the pylon, the ground) and ``load``, their magnitude; the coordinates
+    ``first_end``, ``second_end``, ``preload_x`` and ``preload_y`` (the static
+    part, under the config's ``[loads]``); and ``speed`` when ``ds`` has a
+    speed history. Units: N for dimensional and SI configs, else force/``k_r``
+    (``attrs["force_units"]``). The attributes keep the config
+    (``config_toml``) and say how long one time unit is (``seconds_per_time_unit``,
+    NaN for a normalised config).
+    """
+    cfg = config_from_dataset(ds)
+    assembly = assemble(cfg)
+    if not assembly.springs:
+        raise RubdynError("the config has no support springs, so there are no mount loads")
+    record = state_record(ds, assembly)
+    scale, unit = force_scale(cfg)
+    raw = support_loads(assembly, record)
+    load_x, load_y = raw["load_x"] * scale, raw["load_y"] * scale
+    along = ("time", "support")
+    data = {
+        "load_x": (along, load_x, {"units": unit, "long_name": "support load in x, on the second end (eq. 60)"}),
+        "load_y": (along, load_y, {"units": unit, "long_name": "support load in y, on the second end (eq. 60)"}),
+        "load": (along, np.hypot(load_x, load_y), {"units": unit, "long_name": "magnitude of the support load"}),
+    }
+    if "speed" in ds.data_vars and ds.speed.dims == ("time",):
+        data["speed"] = ds.speed.variable.copy()
+    coords = {
+        "time": ("time", ds.time.values, dict(ds.time.attrs) or {"units": TIME_UNITS}),
+        "support": ("support", [s.name for s in assembly.springs], {"long_name": "support spring and damper"}),
+        "first_end": ("support", [s.ends[0] for s in assembly.springs]),
+        "second_end": ("support", [s.ends[1] for s in assembly.springs], {"long_name": "the end the load acts on"}),
+        "preload_x": ("support", raw["preload_x"] * scale, {"units": unit, "long_name": "static preload in x"}),
+        "preload_y": ("support", raw["preload_y"] * scale, {"units": unit, "long_name": "static preload in y"}),
+    }
+    out = xr.Dataset(data, coords=coords)
+    out.attrs = {k: v for k, v in ds.attrs.items() if k != "analysis"}
+    out.attrs.update(
+        {
+            "analysis": "mount loads",
+            "source_analysis": ds.attrs.get("analysis", ""),
+            "force_units": unit,
+            "load_convention": "force of each spring and damper on its second end: static preload + k du + c dv",
+            SECONDS_ATTR: seconds_per_time_unit(cfg),
+        }
+    )
+    return out
+
+
+def _loads_of(ds: xr.Dataset) -> xr.Dataset:
+    """``ds`` if it is already a loads dataset (`mount_loads`), else its mount loads."""
+    if "support" in ds.dims and all(name in ds.data_vars for name in LOAD_VARIABLES):
+        return ds
+    return mount_loads(ds)
+
+
+def load_envelope(ds: xr.Dataset, bins: int | np.ndarray | None = None) -> xr.Dataset:
+    """The largest support loads per bin of instantaneous shaft speed (a ramp's or an event's speed history).
+
+    ``bins`` is a number of equal bins over the speeds of the record
+    (default `DEFAULT_SPEED_BINS`) or increasing bin edges. Returns
+    ``load_max``, ``load_x_max`` and ``load_y_max`` (largest ``|load_x|``,
+    ``|load_y|``) on ``speed_bin`` x ``support`` with the bin centres and
+    edges; a bin no sample falls in is NaN.
+    """
+    loads = _loads_of(ds)
+    if "speed" not in loads.data_vars:
+        raise RubdynError("a load envelope over speed needs a speed history (a ramp or an event), not a steady run")
+    speed = loads.speed.values.astype(float)
+    edges = _speed_edges(speed, bins)
+    count = edges.size - 1
+    index = np.searchsorted(edges, speed, side="right") - 1
+    index[speed == edges[-1]] = count - 1
+    inside = (index >= 0) & (index < count)
+    data = {}
+    for name, values in (
+        ("load_max", loads["load"].values),
+        ("load_x_max", np.abs(loads.load_x.values)),
+        ("load_y_max", np.abs(loads.load_y.values)),
+    ):
+        best = np.full((count, values.shape[1]), -np.inf)
+        np.maximum.at(best, index[inside], values[inside])
+        best[np.isinf(best)] = np.nan
+        data[name] = (("speed_bin", "support"), best, {"units": loads["load"].attrs.get("units", "")})
+    coords = {
+        "speed_bin": ("speed_bin", 0.5 * (edges[:-1] + edges[1:]), {"units": "omega_r", "long_name": "bin centre"}),
+        "speed_low": ("speed_bin", edges[:-1]),
+        "speed_high": ("speed_bin", edges[1:]),
+        "support": loads.support.values,
+    }
+    out = xr.Dataset(data, coords=coords)
+    out.attrs = {**loads.attrs, "analysis": "mount load envelope", "bins": count}
+    return out
+
+
+def _speed_edges(speed: np.ndarray, bins) -> np.ndarray:
+    """Equal bins over the record's speeds, or the given edges (checked increasing)."""
+    if bins is None or isinstance(bins, (int, np.integer)):
+        count = DEFAULT_SPEED_BINS if bins is None else int(bins)
+        if count < 1:
+            raise RubdynError(f"bins must be a positive number of speed bins, got {count}")
+        low, high = float(np.nanmin(speed)), float(np.nanmax(speed))
+        if high == low:
+            high = low + abs(low) * np.finfo(float).eps * count + np.finfo(float).tiny
+        return np.linspace(low, high, count + 1)
+    edges = np.asarray(bins, dtype=float)
+    if edges.ndim != 1 or edges.size < 2 or not np.all(np.isfinite(edges)) or np.any(np.diff(edges) <= 0):
+        raise RubdynError("bins given as edges must be at least two finite, strictly increasing speeds")
+    return edges
+
+
+def load_spectrum(ds: xr.Dataset, max_order: float | None = None) -> xr.Dataset:
+    """Full spectrum of each support's load vector ``load_x + i load_y`` over a steady window (docs/theory.md §7).
+
+    The window holds whole forcing periods (`rubdyn.simulate`), so every
+    harmonic falls on a bin (`rubdyn.post.spectrum.full_spectrum_lines`);
+    positive frequencies turn with the shaft. Returns ``amplitude`` and ``db``
+    on ``support`` x ``frequency`` (``omega/omega_r``, signed, with its
+    ``order`` ``omega/Omega``). The static preload is the line at 0.
+    """
+    loads = _loads_of(ds)
+    if "samples_per_period" not in loads.attrs or "speed" not in loads.attrs:
+        raise RubdynError("a load spectrum needs a steady window of whole periods (rubdyn.simulate's time response)")
+    z = (loads.load_x + 1j * loads.load_y).transpose("support", "time").values
+    order, coeff = full_spectrum_lines(z, int(loads.attrs["samples_per_period"]))
+    amp = np.abs(coeff)
+    unit = loads["load"].attrs.get("units", "")
+    out = xr.Dataset(
+        {
+            "amplitude": (("support", "frequency"), amp, {"units": unit, "long_name": "line amplitude"}),
+            "db": (("support", "frequency"), to_db(amp), {"units": f"dB re 1 {unit}"}),
+        },
+        coords={
+            "support": loads.support.values,
+            "frequency": (
+                "frequency",
+                order * float(loads.attrs["speed"]),
+                {"units": "omega_r", "long_name": "signed frequency (turning with the shaft > 0)"},
+            ),
+            "order": ("frequency", order, {"long_name": "omega/Omega"}),
+        },
+    )
+    if max_order is not None:
+        out = out.isel(frequency=np.abs(order) <= max_order + 1e-12)
+    out.attrs = {**loads.attrs, "analysis": "mount load spectrum"}
+    return out
