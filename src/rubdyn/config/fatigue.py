@@ -92,4 +92,3 @@ class Fatigue(_Section):
         if self.endurance_limit is not None:
             text += f", no damage at S <= {self.endurance_limit:g}"
         return f"{text}; diversion {self.diversion_minutes:g} min"
-

@@ -41,6 +41,8 @@ LOAD_VARIABLES = ("load_x", "load_y", "load")
 DEFAULT_SPEED_BINS = 100
 #: the attribute of a loads dataset giving one unit of its time coordinate in seconds (NaN: unknown)
 SECONDS_ATTR = "seconds_per_time_unit"
+#: slack on `load_spectrum`'s max_order, so an order on the bound (in floating point) is kept
+ORDER_TOLERANCE = 1e-12
 
 
 def state_record(ds: xr.Dataset, assembly: Assembly) -> np.ndarray:
@@ -93,8 +95,8 @@ def support_loads(assembly: Assembly, record: np.ndarray) -> dict[str, np.ndarra
         for axis, name in enumerate("xy"):
             preload = spring.stiffness[axis] * float(D[axis] @ q_s)
             out[f"preload_{name}"][k] = preload
-            out[f"load_{name}"][:, k] = preload + spring.stiffness[axis] * (q @ D[axis]) + spring.damping[axis] * (
-                v @ D[axis]
+            out[f"load_{name}"][:, k] = (
+                preload + spring.stiffness[axis] * (q @ D[axis]) + spring.damping[axis] * (v @ D[axis])
             )
     return out
 
@@ -245,6 +247,6 @@ def load_spectrum(ds: xr.Dataset, max_order: float | None = None) -> xr.Dataset:
         },
     )
     if max_order is not None:
-        out = out.isel(frequency=np.abs(order) <= max_order + 1e-12)
+        out = out.isel(frequency=np.abs(order) <= max_order + ORDER_TOLERANCE)
     out.attrs = {**loads.attrs, "analysis": "mount load spectrum"}
     return out
