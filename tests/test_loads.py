@@ -84,6 +84,24 @@ def test_coupled_loads_in_newtons_equal_the_support_forces():
     np.testing.assert_allclose(loads["load"].sel(support="rotor_support").values, magnitude, rtol=1e-9)
 
 
+def test_ramp_loads_follow_the_run_down():
+    """A ramp's record: ground supports of ``rotor-stator`` give F = k x + c v (N), with the speed history."""
+    k_r, m_r = 2.5e7, 250.0
+    cfg = rubdyn.config_from_dict(
+        {"formulation": "rotor-stator", "dimensional": {"rotor_mass": m_r, "rotor_stiffness": k_r}, "solver": SHORT}
+    )
+    ds = rubdyn.ramp(cfg, rubdyn.ramp_profile(kind="linear", start=0.9, stop=0.5, rate=0.01))
+    loads = rubdyn.mount_loads(ds)
+    omega_r = math.sqrt(k_r / m_r)
+    c_r = 2.0 * 0.05 * math.sqrt(k_r * m_r)  # the default zeta_r = 0.05
+    expected = k_r * ds.rotor_y.values * MM + c_r * ds.rotor_vy.values * MM * omega_r
+    got = loads.load_y.sel(support="rotor_support").values
+    np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
+    np.testing.assert_array_equal(loads.speed.values, ds.speed.values)
+    envelope = rubdyn.load_envelope(loads, bins=1)
+    assert float(envelope.load_max.sel(support="rotor_support")[0]) == loads["load"].sel(support="rotor_support").max()
+
+
 def _general_expected(cfg: rubdyn.Config, ds: xr.Dataset) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Every [spring.NAME]'s force on its second end, from the config's tables and the run's states.
 

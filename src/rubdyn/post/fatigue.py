@@ -27,7 +27,7 @@ import rainflow
 import xarray as xr
 
 from rubdyn.config.fatigue import Fatigue
-from rubdyn.config.schema import _format_error
+from rubdyn.config.schema import config_from_dict
 from rubdyn.errors import ConfigError, RubdynError, shown
 from rubdyn.io import config_from_dataset
 from rubdyn.post.loads import SECONDS_ATTR, _loads_of
@@ -47,17 +47,16 @@ STEADY_ANALYSES = ("time response",)
 
 
 def fatigue_curve(value: Any) -> Fatigue:
-    """``value`` as a `Fatigue` S-N curve (a model, or a dict of the ``[fatigue]`` keys); ConfigError otherwise."""
-    from pydantic import ValidationError
+    """``value`` as a `Fatigue` S-N curve (a model, or a dict of the ``[fatigue]`` keys); ConfigError otherwise.
 
+    A dict is validated as a config's ``[fatigue]`` table, so its errors are
+    those of a config file (``sn_curve: fatigue.slope = 0.0: ...``).
+    """
     if isinstance(value, Fatigue):
         return value
     if not isinstance(value, dict):
         raise ConfigError(f"sn_curve = {shown(value)}: must be a [fatigue] table (slope, reference_load, ...)")
-    try:
-        return Fatigue.model_validate(value)
-    except ValidationError as exc:
-        raise ConfigError(_format_error(exc, prefix="fatigue")) from None
+    return config_from_dict({"fatigue": value}, "sn_curve").fatigue
 
 
 def count_cycles(series: np.ndarray, closed: bool = False) -> np.ndarray:
