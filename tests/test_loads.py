@@ -242,6 +242,22 @@ def test_spectrum_of_a_rotating_load_is_one_forward_line():
     assert lines[-speed] == pytest.approx(0.0, abs=RTOL)
 
 
+def test_states_after_the_structure_are_ignored():
+    """A record with the shaft speed as one more state (after ``[q, q']``) gives the same loads."""
+    cfg = rubdyn.config_from_dict({"formulation": "coupled"})
+    names = _state_names(cfg)
+    rng = np.random.default_rng(7)
+    values = {name: ("time", rng.normal(size=5)) for name in names}
+    base = xr.Dataset(values, coords={"time": np.arange(5.0), "state": names}, attrs=provenance(cfg))
+    extended = base.assign({"shaft_speed": ("time", np.full(5, 0.4))}).assign_coords(state=[*names, "shaft_speed"])
+    xr.testing.assert_identical(
+        rubdyn.mount_loads(base)[["load_x", "load_y"]], rubdyn.mount_loads(extended)[["load_x", "load_y"]]
+    )
+    shuffled = base.assign_coords(state=names[::-1])
+    with pytest.raises(RubdynError, match="degrees of freedom"):
+        rubdyn.mount_loads(shuffled)
+
+
 def test_loads_need_a_rubdyn_time_history():
     with pytest.raises(RubdynError, match="config_toml"):
         rubdyn.mount_loads(xr.Dataset({"x": ("time", [0.0])}))

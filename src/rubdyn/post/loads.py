@@ -46,16 +46,22 @@ ORDER_TOLERANCE = 1e-12
 
 
 def state_record(ds: xr.Dataset, assembly: Assembly) -> np.ndarray:
-    """The ``(n_t, 2 n)`` state history ``[q, q']`` of a time-history dataset, checked against the assembly."""
+    """The ``(n_t, 2 n)`` state history ``[q, q']`` of a time-history dataset, checked against the assembly.
+
+    The first ``n`` states must be the assembly's degrees of freedom and the
+    next ``n`` their velocities; states after them (a shaft speed or phase
+    integrated with the motion) are not part of the structure and are ignored.
+    """
     if "state" not in ds.coords or "time" not in ds.dims:
         raise RubdynError("mount loads need a time history with a 'state' coordinate (simulate, ramp or event)")
     names = [str(name) for name in ds.state.values]
     n = len(assembly.dof_names)
-    if len(names) != 2 * n or tuple(names[:n]) != tuple(assembly.dof_names):
+    if len(names) < 2 * n or tuple(names[:n]) != tuple(assembly.dof_names):
         raise RubdynError(
-            f"the dataset's states {names[: min(len(names), 6)]}... do not match the config's degrees of "
-            f"freedom {list(assembly.dof_names)}"
+            f"the dataset's states {names[: min(len(names), n)]} do not start with the config's degrees of "
+            f"freedom {list(assembly.dof_names)} and their velocities"
         )
+    names = names[: 2 * n]
     missing = [name for name in names if name not in ds.data_vars]
     if missing:
         raise RubdynError(f"the dataset has no time history of the state {missing[0]!r}")
