@@ -79,6 +79,8 @@ class Assembly:
     points included) to the ``2 x n`` matrix giving its ``(x, y)``
     displacement from ``q``. ``static_state`` is the static equilibrium of
     the linear structure under the steady loads (zero without loads).
+    ``springs`` are the named spring-dampers `K` and `C` were assembled from
+    (`SupportSpring`; empty for an assembly built by hand).
     """
 
     M: np.ndarray
