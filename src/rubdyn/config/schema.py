@@ -43,6 +43,7 @@ from rubdyn.config.base import (
     contact_law_options,
 )
 from rubdyn.config.event import Event
+from rubdyn.config.fatigue import Fatigue
 from rubdyn.config.limits import LYAPUNOV_MIN_PERIODS, check_record_samples
 from rubdyn.config.system import (
     BUILTIN_SECTIONS,
@@ -410,6 +411,8 @@ class Config(_Checked):
     system: Units | None = None
     # a blade release and run-down (rubdyn.config.event, rubdyn event)
     event: Event | None = None
+    # the S-N curve of the mounts and the diversion time (rubdyn.config.fatigue), any formulation
+    fatigue: Fatigue | None = None
 
     @model_validator(mode="before")
     @classmethod
