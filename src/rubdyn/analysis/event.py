@@ -470,6 +470,13 @@ def event_dataset(cfg, spec, run, system, record, y_start, status, t_stop, info,
     )
     if settled is not None:
         attrs["start_regime"] = settled.attrs["regime"]
+    sc = _scales(cfg)
+    if sc is not None:
+        # what one normalised unit is (docs/theory.md §1), for the figure and the summary
+        attrs["seconds_per_time_unit"] = 1.0 / sc[0]
+        attrs["rpm_per_speed_unit"] = units.speed_to_rpm(cfg, 1.0)
+        attrs["newton_metres_per_torque_unit"] = sc[1]
+        attrs["newtons_per_force_unit"] = sc[1] * MM_PER_M
     where = float(info[I_T_STATUS]) if status != Status.OK else t_stop
     w_stop = float(record[-1, -1]) if record.shape[0] else run.release_speed
     attrs["message"] = status_message(status, where, "ramp", speed=w_stop)
@@ -523,3 +530,69 @@ def event_summary(ds: xr.Dataset, system: model.System, run: EventRun) -> dict:
     for regime, value in spent.items():
         out[f"time_{regime.replace(' ', '_')}"] = value
     return out
+
+
+#: the settled window that the fatigue estimate counts: this many whole revolutions at the settled speed
+FATIGUE_REVOLUTIONS = 10
+
+
+def settled_window(ds: xr.Dataset, revolutions: int = FATIGUE_REVOLUTIONS) -> xr.Dataset | None:
+    """The last ``revolutions`` whole shaft revolutions of a settled event (one period of its windmilling state), or ``None``."""
+    if ds.attrs.get("settled") != "yes":
+        return None
+    phase = ds.phase.values
+    turns = (phase[-1] - phase) / (2.0 * math.pi)
+    inside = np.flatnonzero(turns < revolutions)
+    if inside.size < 2 or turns[0] < revolutions:
+        return None
+    # end the window one sample short of a whole number of turns after its start, so that it closes on itself
+    return ds.isel(time=slice(int(inside[0]), ds.sizes["time"] - 1))
+
+
+def event_products(cfg: Config, ds: xr.Dataset, *, diversion_minutes: float | None = None):
+    """The groups of an event file and the summary rows: support loads and their envelope, and the diversion damage.
+
+    Returns ``(groups, rows)``: ``groups["envelope"]``, the largest load of each
+    support per speed bin (`rubdyn.post.loads.load_envelope`), and with a
+    ``[fatigue]`` table ``groups["fatigue"]``: rainflow counts and Miner damage
+    of the settled windmilling state, per hour and over the diversion
+    (`rubdyn.post.fatigue.fatigue`; docs/theory.md §17 says why a settled
+    window extrapolates). ``rows`` say the peak load of each support and when,
+    and each support's diversion damage.
+    """
+    from rubdyn.post.fatigue import fatigue
+    from rubdyn.post.loads import load_envelope, mount_loads
+
+    groups: dict[str, xr.Dataset] = {}
+    rows: list[tuple[str, str]] = []
+    if ds.sizes["time"] < 2:
+        return groups, rows
+    loads = mount_loads(ds)
+    unit = loads.attrs.get("force_units", "")
+    sc = units.output_scales(cfg)
+    magnitude = loads["load"].values
+    for k, support in enumerate(loads.support.values):
+        i = int(np.nanargmax(magnitude[:, k]))
+        when = float(ds.time.values[i])
+        at = f"t = {when:.5g}" + (f" ({when / sc.omega_r:.4g} s)" if sc is not None else "")
+        rows.append((f"peak load {support}", f"{magnitude[i, k]:.5g} {unit} at {at}"))
+    if np.ptp(ds.speed.values) > 0:
+        groups["envelope"] = load_envelope(loads)
+    if cfg.fatigue is None:
+        rows.append(("diversion damage", "no [fatigue] table (an S-N curve of the mounts)"))
+        return groups, rows
+    window = settled_window(ds)
+    if sc is None:
+        rows.append(("diversion damage", "needs a config in physical units (a time scale in seconds)"))
+    elif window is None:
+        rows.append(("diversion damage", "the speed has not settled: no windmilling state to extrapolate"))
+    else:
+        fat = fatigue(mount_loads(window), cfg.fatigue, diversion_minutes, closed=True)
+        groups["fatigue"] = fat
+        minutes = fat.attrs.get("diversion_minutes", diversion_minutes)
+        damage = fat.diversion_damage.values  # support x component
+        for k, support in enumerate(fat.support.values):
+            j = int(np.nanargmax(damage[k])) if np.isfinite(damage[k]).any() else 0
+            component = str(fat.component.values[j])
+            rows.append((f"diversion damage {support}", f"{damage[k, j]:.4g} over {minutes:g} min (load {component})"))
+    return groups, rows

@@ -26,20 +26,24 @@ from rubdyn.cli.common import (
 def event(
     config: ConfigArg = None,
     release_speed: Annotated[
-        float | None, typer.Option(help="Shaft speed at the release, Omega/omega_r (rpm with --rpm).", show_default=False)
+        float | None,
+        typer.Option(help="Shaft speed at the release, Omega/omega_r (rpm with --rpm).", show_default=False),
     ] = None,
     release_time: Annotated[
-        float | None, typer.Option(help="When the blade leaves, 1/omega_r after the start (s with --rpm).", show_default=False)
+        float | None,
+        typer.Option(help="When the blade leaves, 1/omega_r after the start (s with --rpm).", show_default=False),
     ] = None,
     release_duration: Annotated[
         float | None, typer.Option(help="How long the unbalance takes to change (0: at once).", show_default=False)
     ] = None,
     blade_off: Annotated[
-        float | None, typer.Option(help="Blade-off unbalance, in the unit of the config's unbalance.", show_default=False)
+        float | None,
+        typer.Option(help="Blade-off unbalance, in the unit of the config's unbalance.", show_default=False),
     ] = None,
     blade_angle: Annotated[float | None, typer.Option(help="Its angle in degrees.", show_default=False)] = None,
     torque: Annotated[
-        Path | None, typer.Option(help="CSV of 'speed, torque' rows: the windmilling torque of the air.", show_default=False)
+        Path | None,
+        typer.Option(help="CSV of 'speed, torque' rows: the windmilling torque of the air.", show_default=False),
     ] = None,
     torque_scale: Annotated[float | None, typer.Option(help="Factor on the torque table.", show_default=False)] = None,
     inertia: Annotated[float | None, typer.Option(help="Polar inertia of the shaft.", show_default=False)] = None,
@@ -102,11 +106,19 @@ def event(
     sc = units.output_scales(cfg)
     for key in ("final_speed", "settled_speed", "balance_speed"):
         value = float(a[key])
-        text = f"{value:.5g}" + (f" ({units.speed_to_rpm(cfg, value):.5g} rpm)" if sc is not None and value == value else "")
+        text = f"{value:.5g}" + (
+            f" ({units.speed_to_rpm(cfg, value):.5g} rpm)" if sc is not None and value == value else ""
+        )
         summary.add_row(key.replace("_", " "), text)
-    summary.add_row("rub energy", f"{a['rub_energy']:.5g} (k_r L^2)")
+    torque_unit = a.get("newton_metres_per_torque_unit")
+    energy = f"{a['rub_energy']:.5g} (k_r L^2)"
+    if torque_unit is not None:
+        energy = f"{a['rub_energy'] * torque_unit:.5g} J"
+    summary.add_row("rub energy", energy)
+    seconds = a.get("seconds_per_time_unit")
     for key in ("time_no_contact", "time_partial_rub", "time_full_annular_rub"):
-        summary.add_row(key.replace("_", " "), f"{a[key]:.5g}")
+        value = float(a[key])
+        summary.add_row(key.replace("_", " "), f"{value * seconds:.4g} s" if seconds is not None else f"{value:.5g}")
     for row in rows:
         summary.add_row(*row)
     summary.add_row("steps", f"{a['n_steps']} (+{a['n_rejected']} rejected), {a['n_events']} contact switches")
