@@ -106,6 +106,12 @@ def _blade(cfg: Config, node: str | None) -> tuple[str, complex]:
 
 def normalised_event(cfg: Config, spec: Event) -> EventRun:
     """The event of ``spec`` in normalised numbers, with its torque table read and scaled; ConfigError if incomplete."""
+    if cfg.formulation == "paper":
+        raise ConfigError(
+            "formulation 'paper' cannot run an event: its rows act on the motion relative to the wing "
+            "(docs/theory.md §2.1), not on a structure whose energy the shaft exchanges; use 'coupled'",
+            "formulation",
+        )
     if not spec.has_torque:
         raise ConfigError(
             "the event needs a driving torque: event.torque (a CSV of speed, torque rows), "
@@ -234,12 +240,6 @@ def event(
     was integrated is kept. ``progress(fraction)`` is called as it advances.
     """
     cfg = as_config(cfg)
-    if cfg.formulation == "paper":
-        raise ConfigError(
-            "formulation 'paper' cannot run an event: its rows act on the motion relative to the wing "
-            "(docs/theory.md §2.1), not on a structure whose energy the shaft exchanges; use 'coupled'",
-            "formulation",
-        )
     spec = resolve(cfg, spec, **fields)
     run = normalised_event(cfg, spec)
     system = event_system(cfg, run)
@@ -490,6 +490,11 @@ def event_summary(ds: xr.Dataset, system: model.System, run: EventRun) -> dict:
     speed = ds.speed.values
     time = ds.time.values
     out: dict = {}
+    rpm = ds.attrs.get("rpm_per_speed_unit")
+
+    def said(w: float) -> str:
+        return f"{w:.4g}" + (f" ({w * rpm:.5g} rpm)" if rpm is not None else "")
+
     if speed.size < 2:
         return {"settled": "no", "verdict": "the run stopped before it could settle"}
     w_end = float(speed[-1])
@@ -508,11 +513,11 @@ def event_summary(ds: xr.Dataset, system: model.System, run: EventRun) -> dict:
     elif (near := _resonance_between(natural_speeds(system), mean, balance)) is not None:
         out["captured_near"] = near
         out["verdict"] = (
-            f"captured at {mean:.4g}, near the natural frequency {near:.4g}: the air and drag torques alone "
-            f"balance at {balance:.4g} (Sommerfeld effect, docs/theory.md §16)"
+            f"captured at {said(mean)}, near the natural frequency {said(near)}: the air and drag torques alone "
+            f"balance at {said(balance)} (Sommerfeld effect, docs/theory.md §16)"
         )
     else:
-        out["verdict"] = f"settled at {mean:.4g} (the torques balance at {out['balance_speed']:.4g})"
+        out["verdict"] = f"settled at {said(mean)} (the air and drag torques balance at {said(out['balance_speed'])})"
     heat = ds.rub_heat.values
     out["rub_energy"] = float(trapezoid(heat, time)) if heat.size > 1 else 0.0
     contact = ds.contact.values

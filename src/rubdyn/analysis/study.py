@@ -53,9 +53,11 @@ import numpy as np
 import xarray as xr
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from rubdyn.analysis import study_event
 from rubdyn.analysis.sweep import check_workers, speed_grid, sweep
+from rubdyn.config.event import read_torque_csv
 from rubdyn.config.limits import MAX_STUDY_TASKS, check_study_size
-from rubdyn.config.schema import Config, _format_error, config_from_dict, read_toml
+from rubdyn.config.schema import Config, _format_error, config_from_dict, files_beside, read_toml
 from rubdyn.config.system import NAMED_TABLES
 from rubdyn.errors import ConfigError, RubdynError, shown
 from rubdyn.post.regimes import REGIMES
@@ -176,6 +178,8 @@ class Sampling(_Strict):
 class StudySpec(_Strict):
     base: str | None = None
     config: dict[str, Any] = {}
+    #: what each parameter set runs: a speed sweep, or a blade-release event (`rubdyn.analysis.study_event`)
+    task: Literal["sweep", "event"] = "sweep"
     speed: SpeedAxis = SpeedAxis()
     axis: list[GridAxis] = []
     sampling: Sampling | None = None
@@ -184,6 +188,8 @@ class StudySpec(_Strict):
     def _grid_or_sample(self):
         if bool(self.axis) == (self.sampling is not None):
             raise ValueError("a study needs either [[axis]] tables (a grid) or a [sampling] table, not both")
+        if self.task == "event" and "speed" in self.model_fields_set:
+            raise ValueError("an event study has no [speed] axis: the speeds of an event are in the config's [event]")
         return self
 
 
@@ -217,8 +223,12 @@ class Study:
         self.source = source
         base: dict[str, Any] = {}
         if spec.base is not None:
-            base = read_toml((base_dir / spec.base).resolve(), "base config")
-        self.base_data = _merge(base, spec.config)
+            path = (base_dir / spec.base).resolve()
+            base = read_toml(path, "base config")
+            files_beside(base, path.parent)
+        over = json.loads(json.dumps(spec.config))
+        files_beside(over, base_dir)
+        self.base_data = _embed_files(_merge(base, over))
         self.base_config = config_from_dict(self.base_data, source)
         self.station_names = _station_names(self.base_config)
         s = spec.speed
@@ -228,6 +238,12 @@ class Study:
             names = {k: f"speed.{k}" for k in ("start", "stop", "step")}
             raise ConfigError(f"{source}: {exc.renamed(names)}") from None
         self.directions = ("up", "down") if s.direction == "both" else (s.direction,)
+        self.event = spec.task == "event"
+        self.supports: tuple[str, ...] = ()
+        if self.event:
+            if self.base_config.event is None:
+                raise ConfigError(f"{source}: an event study needs an [event] table in its base config or [config]")
+            self.supports = study_event.support_names(self.base_config)
         names = [a.name for a in spec.axis] if spec.sampling is None else [p.name for p in spec.sampling.parameter]
         twice = sorted({n for n in names if names.count(n) > 1})
         if twice:
@@ -264,6 +280,10 @@ class Study:
 
     def _check_size(self, n_tasks: int) -> None:
         """Refuse a study too large to hold its task list and store template (`rubdyn.config.limits`)."""
+        if self.event:
+            n_variables = len(study_event.EVENT_VARIABLES) + len(study_event.SUPPORT_VARIABLES) * len(self.supports)
+            check_study_size(self.source, n_tasks, 1, 1, n_variables)
+            return
         n_variables = len(TASK_VARIABLES) + len(self.station_variables) * max(1, len(self.station_names))
         check_study_size(self.source, n_tasks, len(self.directions), self.speeds.size, n_variables)
 
@@ -298,6 +318,15 @@ class Study:
 
     def fingerprint(self) -> str:
         return json.dumps({"spec": self.spec.model_dump(mode="json"), "base": self.base_data}, sort_keys=True)
+
+
+def _embed_files(data: dict) -> dict:
+    """The config with the files it names read in (``event.torque`` as ``event.torque_table``): a task travels alone."""
+    event = data.get("event")
+    if isinstance(event, dict) and isinstance(event.get("torque"), str):
+        rows = read_torque_csv(event["torque"])
+        data = {**data, "event": {**{k: v for k, v in event.items() if k != "torque"}, "torque_table": rows}}
+    return data
 
 
 def _merge(base: dict, over: dict) -> dict:
@@ -356,6 +385,13 @@ def run_task(config_json: str, speeds: list[float], direction: str, task: int) -
     Runs on a worker, which needs only rubdyn installed: the config travels as JSON.
     """
     start = _time.perf_counter()
+    if direction == study_event.EVENT:
+        try:
+            out = study_event.run_event_task(Config.model_validate(json.loads(config_json)))
+        except Exception as exc:  # recorded for this task; the study goes on
+            message = f"{type(exc).__name__}: {exc}"
+            return {"task": task, "status": FAILED, "message": message, "compute_s": _time.perf_counter() - start}
+        return {"task": task, "status": DONE, "message": "", "data": out, "compute_s": _time.perf_counter() - start}
     try:
         cfg = Config.model_validate(json.loads(config_json))
         ds = sweep(cfg, speeds=speeds, direction=direction, workers=1)
@@ -388,19 +424,13 @@ def _payloads(study: Study, tasks: list[int]):
 def _template(study: Study) -> xr.Dataset:
     dims = study.dims()
     shape = study.shape
-    n_dir, n_speed = len(study.directions), study.speeds.size
-    full = (*shape, n_dir, n_speed)
     data: dict[str, tuple] = {}
-    for name in TASK_VARIABLES:
-        data[name] = ((*dims, "direction", "speed"), np.full(full, np.nan))
-    for name in study.station_variables:
-        data[name] = ((*dims, "direction", "speed", "station"), np.full((*full, len(study.station_names)), np.nan))
-    data["regime"] = (
-        (*dims, "direction", "speed"),
-        np.full(full, REGIMES.index("not-run"), dtype=np.int8),
-        {"flag_values": list(range(len(REGIMES))), "flag_meanings": " ".join(REGIMES)},
-    )
-    data["period_multiple"] = ((*dims, "direction", "speed"), np.zeros(full, dtype=np.int16))
+    coords: dict[str, Any] = {}
+    if study.event:
+        data.update(study_event.template_variables(dims, shape, len(study.supports)))
+        coords["support"] = ("support", list(study.supports), {"long_name": "support spring (rubdyn.mount_loads)"})
+    else:
+        _sweep_template(study, data, coords)
     data["task_status"] = (
         dims,
         np.zeros(shape, dtype=np.int8),
@@ -408,12 +438,6 @@ def _template(study: Study) -> xr.Dataset:
     )
     data["task_message"] = (dims, np.full(shape, "", dtype=f"<U{MESSAGE_CHARS}"))
     data["task_compute_s"] = (dims, np.full(shape, np.nan))
-    coords: dict[str, Any] = {
-        "direction": ("direction", list(study.directions)),
-        "speed": ("speed", study.speeds, {"units": "omega_r", "long_name": "Omega/omega_r"}),
-    }
-    if study.station_names:
-        coords["station"] = ("station", list(study.station_names), {"long_name": "contact station"})
     if study.sampled:
         coords["sample"] = ("sample", np.arange(shape[0]))
         for k, name in enumerate(study.names):
@@ -428,12 +452,33 @@ def _template(study: Study) -> xr.Dataset:
     ds.attrs.update(
         {
             "analysis": "parameter study",
+            "task": study.spec.task,
             "study": study.fingerprint(),
             "parameters": " ".join(study.names),
             "regime_labels": " ".join(REGIMES),
         }
     )
     return ds
+
+
+def _sweep_template(study: Study, data: dict, coords: dict) -> None:
+    """The variables on ``direction`` x ``speed`` (and ``station``) of a sweep study, and those coordinates."""
+    dims = study.dims()
+    full = (*study.shape, len(study.directions), study.speeds.size)
+    for name in TASK_VARIABLES:
+        data[name] = ((*dims, "direction", "speed"), np.full(full, np.nan))
+    for name in study.station_variables:
+        data[name] = ((*dims, "direction", "speed", "station"), np.full((*full, len(study.station_names)), np.nan))
+    data["regime"] = (
+        (*dims, "direction", "speed"),
+        np.full(full, REGIMES.index("not-run"), dtype=np.int8),
+        {"flag_values": list(range(len(REGIMES))), "flag_meanings": " ".join(REGIMES)},
+    )
+    data["period_multiple"] = ((*dims, "direction", "speed"), np.zeros(full, dtype=np.int16))
+    coords["direction"] = ("direction", list(study.directions))
+    coords["speed"] = ("speed", study.speeds, {"units": "omega_r", "long_name": "Omega/omega_r"})
+    if study.station_names:
+        coords["station"] = ("station", list(study.station_names), {"long_name": "contact station"})
 
 
 def _encoding(study: Study, ds: xr.Dataset) -> dict:
@@ -523,7 +568,7 @@ def _verified_status(study: Study, store: Path) -> tuple[np.ndarray, int]:
     import zarr
 
     group = zarr.open_group(str(store), mode="r", zarr_format=ZARR_FORMAT)
-    n_points = len(study.directions) * study.speeds.size
+    n_points = 1 if study.event else len(study.directions) * study.speeds.size
     status = np.zeros(study.n_tasks, dtype=np.int8)
     damaged = np.zeros(study.n_tasks, dtype=bool)
     codes = {name: k for k, name in enumerate(REGIMES)}
@@ -540,6 +585,14 @@ def _verified_status(study: Study, store: Path) -> tuple[np.ndarray, int]:
             damaged[part] |= bad
         done = finished & (values == DONE) & ~damaged[part]
         if not done.any():
+            continue
+        if study.event:
+            ok = study_event.verified_event_tasks(
+                lambda name, b=block, f=first, c=count: _read_flat(group[name], study, b, f, c), done, count
+            )
+            bad = done & ~ok
+            status[part][bad] = NOT_DONE
+            damaged[part] |= bad
             continue
         regime, ok = _read_flat(group["regime"], study, block, first, count)
         regime = regime.reshape(count, n_points)
@@ -733,7 +786,7 @@ def run_study(
     todo = [int(t) for t in np.flatnonzero(status == NOT_DONE)]
     done0 = study.n_tasks - len(todo)
     speeds = [float(v) for v in study.speeds]
-    direction = study.spec.speed.direction
+    direction = study_event.EVENT if study.event else study.spec.speed.direction
     where, key = str(store.resolve()), study_key(study)  # absolute: a worker's working directory is not ours
     summary = {
         "tasks": study.n_tasks,

@@ -698,6 +698,9 @@ def _study_results(store: Path) -> None:
     from rubdyn.post.regimes import REGIMES
 
     ds = xr.open_zarr(store, zarr_format=2)
+    if ds.attrs.get("task") == "event":
+        _event_study_results(ds, store)
+        return
     regime = ds.regime.values
     codes, counts = np.unique(regime, return_counts=True)
     points = ", ".join(f"{REGIMES[int(c)]} {n}" for c, n in zip(codes, counts))
@@ -723,6 +726,46 @@ def _study_results(store: Path) -> None:
         soft_wrap=True,
     )
     out.print(f"results in {store} (draw them with: rubdyn plot-study {store})", highlight=False, soft_wrap=True)
+
+
+def _event_study_results(ds, store: Path) -> None:
+    """A short account of an event study: the range of settled speeds, the captured tasks, the largest damage."""
+    import numpy as np
+
+    from rubdyn.analysis.study import FAILED, NOT_DONE
+
+    status = ds.task_status.values
+    settled = ds.settled_speed.values
+    captured = np.isfinite(ds.captured_near.values)
+    if np.isfinite(settled).any():
+        out.print(
+            f"settled speed: {_fmt(float(np.nanmin(settled)))} to {_fmt(float(np.nanmax(settled)))} (Omega/omega_r) "
+            f"in {int(np.isfinite(settled).sum())} of {status.size} tasks; captured at a resonance: {int(captured.sum())}",
+            highlight=False,
+            soft_wrap=True,
+        )
+    else:
+        out.print(f"settled speed: no task settled ({status.size} tasks)", highlight=False, soft_wrap=True)
+    for name in ("peak_load", "diversion_damage"):
+        values = ds[name].values
+        if np.isfinite(values).any():
+            flat = int(np.nanargmax(values))
+            where = np.unravel_index(flat, values.shape)
+            at = ", ".join(
+                f"{dim} = {_fmt(ds[dim].values[i]) if ds[dim].dtype.kind == 'f' else ds[dim].values[i]}"
+                for dim, i in zip(ds[name].dims, where)
+                if dim in ds.coords
+            )
+            out.print(
+                f"largest {name.replace('_', ' ')}: {_fmt(float(values.flat[flat]))} ({at})",
+                highlight=False,
+                soft_wrap=True,
+            )
+    out.print(
+        f"failed tasks: {int((status == FAILED).sum())}; not run: {int((status == NOT_DONE).sum())}; results in {store}",
+        highlight=False,
+        soft_wrap=True,
+    )
 
 
 @app.command("plot-study")

@@ -72,7 +72,7 @@ def event(
     from rich.table import Table
 
     from rubdyn.analysis.event import event as run
-    from rubdyn.analysis.event import event_products
+    from rubdyn.analysis.event import event_products, normalised_event, resolve
     from rubdyn.config import units
     from rubdyn.io import write_netcdf
     from rubdyn.plots.event import event_figure
@@ -91,10 +91,11 @@ def event(
         inertia=inertia,
         duration=duration,
     )
-    fields = event_units(cfg, fields, rpm)
+    spec = resolve(cfg, None, **event_units(cfg, fields, rpm))
+    normalised_event(cfg, spec)  # every input checked (and the torque table read) before the run starts
     with progress_bar() as progress:
         task = progress.add_task(f"{cfg.formulation} event", total=1000, rate="")
-        ds = run(cfg, progress=lambda f: progress.update(task, completed=round(1000 * f)), **fields)
+        ds = run(cfg, spec, progress=lambda f: progress.update(task, completed=round(1000 * f)))
     groups, rows = event_products(cfg, ds, diversion_minutes=diversion)
     a = ds.attrs
     summary = Table(title=f"rubdyn event: {cfg.formulation}")

@@ -846,7 +846,7 @@ def read_toml(path: str | Path, what: str = "config") -> dict[str, Any]:
     return parse_toml(read_text(path, what), str(Path(path)))
 
 
-def _files_beside(data: dict[str, Any], folder: Path) -> None:
+def files_beside(data: dict[str, Any], folder: Path) -> None:
     """Relative file names in a config (``event.torque``) are relative to the config file's folder."""
     event = data.get("event")
     if isinstance(event, dict) and isinstance(event.get("torque"), str) and not Path(event["torque"]).is_absolute():
@@ -863,6 +863,6 @@ def load_config(path: str | Path | None = None, **overrides: Any) -> Config:
     if path is not None:
         source = str(path)
         data = read_toml(path, "config")
-        _files_beside(data, Path(path).parent)
+        files_beside(data, Path(path).parent)
     data.update({k: v for k, v in overrides.items() if v is not None})
     return config_from_dict(data, source)
