@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 import time as _time
 from collections.abc import Callable
+from pathlib import Path
 from typing import NamedTuple
 
 import numba as nb
@@ -32,8 +33,8 @@ from scipy.integrate import trapezoid
 from rubdyn import model
 from rubdyn.analysis.simulate import general_coords, simulate
 from rubdyn.config import units
-from rubdyn.config.event import Event, read_torque_csv
-from rubdyn.config.schema import Config, _format_error, as_config
+from rubdyn.config.event import Event, check_torque_table
+from rubdyn.config.schema import Config, _format_error, as_config, read_pairs_csv
 from rubdyn.config.system import reference_factors
 from rubdyn.errors import ConfigError
 from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
@@ -102,6 +103,16 @@ def _blade(cfg: Config, node: str | None) -> tuple[str, complex]:
         raise ConfigError(f"event.blade_node = {node!r}: not a rotor node; allowed: {', '.join(rotors)}", "blade_node")
     f = reference_factors(cfg)["length"]
     return node, sum((u.eps * f for u in unb.values() if u.node == node), 0j)
+
+
+def read_torque_csv(path: str | Path) -> tuple[tuple[float, float], ...]:
+    """``(speed, torque)`` rows of a CSV file (a header row and ``#`` comments are allowed), checked."""
+    rows = read_pairs_csv(path, "torque table", ("speed", "torque"))
+    try:
+        check_torque_table(rows, str(path))
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    return rows
 
 
 def normalised_event(cfg: Config, spec: Event) -> EventRun:

@@ -55,7 +55,6 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from rubdyn.analysis import study_event
 from rubdyn.analysis.sweep import check_workers, speed_grid, sweep
-from rubdyn.config.event import read_torque_csv
 from rubdyn.config.limits import MAX_STUDY_TASKS, check_study_size
 from rubdyn.config.schema import Config, _format_error, config_from_dict, files_beside, read_toml
 from rubdyn.config.system import NAMED_TABLES
@@ -324,6 +323,8 @@ def _embed_files(data: dict) -> dict:
     """The config with the files it names read in (``event.torque`` as ``event.torque_table``): a task travels alone."""
     event = data.get("event")
     if isinstance(event, dict) and isinstance(event.get("torque"), str):
+        from rubdyn.analysis.event import read_torque_csv
+
         rows = read_torque_csv(event["torque"])
         data = {**data, "event": {**{k: v for k, v in event.items() if k != "torque"}, "torque_table": rows}}
     return data

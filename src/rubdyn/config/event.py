@@ -18,13 +18,11 @@ config's unbalance.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import Annotated
 
 from pydantic import BeforeValidator, Field, model_validator
 
 from rubdyn.config.base import NonNegative, Positive, _Section
-from rubdyn.errors import ConfigError
 
 MIN_TABLE_ROWS = 2  # a torque table is linear between its rows: it needs two at least
 DEFAULT_SAMPLES_PER_PERIOD = 32  # output samples per shaft period at the release speed
@@ -96,15 +94,3 @@ def check_torque_table(rows, where: str) -> None:
                 f"{where}: speeds must increase strictly (a torque table is a function of speed), "
                 f"got {w} after {rows[k - 1][0]} at row {k + 1}"
             )
-
-
-def read_torque_csv(path: str | Path) -> tuple[tuple[float, float], ...]:
-    """``(speed, torque)`` rows of a CSV file (a header row and ``#`` comments are allowed), checked."""
-    from rubdyn.config.schema import read_pairs_csv
-
-    rows = read_pairs_csv(path, "torque table", ("speed", "torque"))
-    try:
-        check_torque_table(rows, str(path))
-    except ValueError as exc:
-        raise ConfigError(str(exc)) from None
-    return rows
