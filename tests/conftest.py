@@ -212,3 +212,22 @@ def two_stations(monkeypatch):
         solver={"transient_periods": 60, "max_transient_periods": 120, "record_periods": 4, "samples_per_period": 32},
     )
     return cfg, system
+
+
+def synthetic_loads(time, load_x, load_y=None, **attrs):
+    """A one-support loads dataset (N) laid out as `rubdyn.mount_loads` writes it, from given load histories."""
+    import numpy as np
+    import xarray as xr
+
+    load_x = np.asarray(load_x, dtype=float)
+    load_y = np.zeros_like(load_x) if load_y is None else np.asarray(load_y, dtype=float)
+    along = ("time", "support")
+    return xr.Dataset(
+        {
+            "load_x": (along, load_x[:, None], {"units": "N"}),
+            "load_y": (along, load_y[:, None], {"units": "N"}),
+            "load": (along, np.hypot(load_x, load_y)[:, None], {"units": "N"}),
+        },
+        coords={"time": np.asarray(time, dtype=float), "support": ["mount"]},
+        attrs=attrs,
+    )

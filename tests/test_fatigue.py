@@ -13,6 +13,7 @@ import pytest
 import xarray as xr
 
 import rubdyn
+from conftest import synthetic_loads
 from rubdyn.cli.app import main
 from rubdyn.io import provenance
 from rubdyn.post.fatigue import count_cycles
@@ -29,18 +30,9 @@ ASTM_COUNTS = {3: 0.5, 4: 1.5, 6: 0.5, 8: 1.0, 9: 0.5}
 
 
 def loads_dataset(time, load_x, load_y=None, **attrs) -> xr.Dataset:
-    """A one-support loads dataset as `rubdyn.mount_loads` writes it (N, ``SECONDS`` per time unit)."""
-    load_x = np.asarray(load_x, dtype=float)
-    load_y = np.zeros_like(load_x) if load_y is None else np.asarray(load_y, dtype=float)
-    along = ("time", "support")
-    return xr.Dataset(
-        {
-            "load_x": (along, load_x[:, None], {"units": "N"}),
-            "load_y": (along, load_y[:, None], {"units": "N"}),
-            "load": (along, np.hypot(load_x, load_y)[:, None], {"units": "N"}),
-        },
-        coords={"time": np.asarray(time, dtype=float), "support": ["mount"]},
-        attrs={"seconds_per_time_unit": SECONDS, "source_analysis": "time response", **attrs},
+    """`conftest.synthetic_loads` of a steady window, ``SECONDS`` per time unit."""
+    return synthetic_loads(
+        time, load_x, load_y, seconds_per_time_unit=SECONDS, source_analysis="time response", **attrs
     )
 
 

@@ -16,6 +16,7 @@ import pytest
 import xarray as xr
 
 import rubdyn
+from conftest import synthetic_loads
 from rubdyn.errors import RubdynError
 from rubdyn.io import provenance
 
@@ -198,27 +199,11 @@ def test_rotor_stator_support_is_to_the_ground():
     assert float(loads.load_y.sel(support="rotor_support")[0]) == 0.0
 
 
-def _synthetic_loads(time, load_x, load_y=None, **attrs) -> xr.Dataset:
-    """A one-support loads dataset as `mount_loads` writes it."""
-    load_x = np.asarray(load_x, dtype=float)
-    load_y = np.zeros_like(load_x) if load_y is None else np.asarray(load_y, dtype=float)
-    along = ("time", "support")
-    return xr.Dataset(
-        {
-            "load_x": (along, load_x[:, None], {"units": "N"}),
-            "load_y": (along, load_y[:, None], {"units": "N"}),
-            "load": (along, np.hypot(load_x, load_y)[:, None], {"units": "N"}),
-        },
-        coords={"time": time, "support": ["mount"]},
-        attrs=attrs,
-    )
-
-
 def test_envelope_is_the_largest_load_per_speed_bin():
     t = np.linspace(0.0, 50.0, 2001)
     speed = 2.0 - t / 50.0
     load_x = np.sin(3.0 * t) * (1.0 + t)
-    loads = _synthetic_loads(t, load_x, 0.5 * load_x)
+    loads = synthetic_loads(t, load_x, 0.5 * load_x)
     loads["speed"] = ("time", speed)
     env = rubdyn.load_envelope(loads, bins=[1.0, 1.25, 1.5, 2.0])
     for k, (lo, hi) in enumerate([(1.0, 1.25), (1.25, 1.5), (1.5, 2.0)]):
@@ -226,7 +211,7 @@ def test_envelope_is_the_largest_load_per_speed_bin():
         assert float(env.load_x_max[k, 0]) == np.abs(load_x[inside]).max()
         assert float(env.load_max[k, 0]) == pytest.approx(np.hypot(1.0, 0.5) * np.abs(load_x[inside]).max())
     with pytest.raises(RubdynError, match="speed history"):
-        rubdyn.load_envelope(_synthetic_loads(t, load_x))
+        rubdyn.load_envelope(synthetic_loads(t, load_x))
 
 
 def test_spectrum_of_a_rotating_load_is_one_forward_line():
@@ -234,7 +219,7 @@ def test_spectrum_of_a_rotating_load_is_one_forward_line():
     spp, periods, speed, amplitude, preload = 32, 4, 1.5, 3.0, -2.0
     t = np.arange(spp * periods) * (2.0 * math.pi / speed / spp)
     load = amplitude * np.exp(1j * speed * t) + 1j * preload
-    loads = _synthetic_loads(t, load.real, load.imag, samples_per_period=spp, speed=speed)
+    loads = synthetic_loads(t, load.real, load.imag, samples_per_period=spp, speed=speed)
     spectrum = rubdyn.load_spectrum(loads).sel(support="mount")
     lines = dict(zip(np.round(spectrum.frequency.values, 9), spectrum.amplitude.values))
     assert lines[speed] == pytest.approx(amplitude, rel=RTOL)

@@ -42,7 +42,7 @@ from rubdyn.model.assembly import PRESET_ROTOR
 from rubdyn.model.system import F_LOAD, F_RELEASE
 from rubdyn.post import stations
 from rubdyn.timeint.args import control_args, method_args
-from rubdyn.timeint.integrate import I_T_STATUS, N_INFO, S_EVENTS, S_REJECTED, S_RHS, S_STEPS, advance
+from rubdyn.timeint.integrate import I_T_STATUS, N_INFO, advance, run_counts
 from rubdyn.timeint.status import Status, status_message
 from rubdyn.timeint.steady import new_stats
 
@@ -472,10 +472,7 @@ def event_dataset(cfg, spec, run, system, record, y_start, status, t_stop, info,
             "sample_step": run.dt,
             "start_from": start_from,
             "status": status.label,
-            "n_steps": int(stats[S_STEPS]),
-            "n_rejected": int(stats[S_REJECTED]),
-            "n_rhs": int(stats[S_RHS]),
-            "n_events": int(stats[S_EVENTS]),
+            **run_counts(stats),
             "wall_time_s": wall,
         }
     )

@@ -33,11 +33,8 @@ from rubdyn.timeint.integrate import (
     I_T_BELOW,
     I_T_STATUS,
     N_INFO,
-    S_EVENTS,
-    S_REJECTED,
-    S_RHS,
-    S_STEPS,
     advance,
+    run_counts,
 )
 from rubdyn.timeint.status import Status, status_message
 from rubdyn.timeint.steady import new_stats
@@ -284,10 +281,7 @@ def ramp_dataset(
             "sample_step": dt,
             "start_from": start_from,
             "status": status.label,
-            "n_steps": int(stats[S_STEPS]),
-            "n_rejected": int(stats[S_REJECTED]),
-            "n_rhs": int(stats[S_RHS]),
-            "n_events": int(stats[S_EVENTS]),
+            **run_counts(stats),
             "wall_time_s": wall,
         }
     )

@@ -29,6 +29,27 @@ from rubdyn.model.parameters import (
 
 
 @nb.njit(cache=True)
+def table_interval(par, at, m, x):
+    """The interval ``k`` (``0 .. m - 2``) of the ``m`` increasing nodes ``par[at:at + m]`` that holds ``x``, or the end one.
+
+    Bisection: ``par[at + k] <= x < par[at + k + 1]`` inside the table; below
+    it the first interval, above it the last.
+    """
+    if x <= par[at]:
+        return 0
+    if x >= par[at + m - 1]:
+        return m - 2
+    lo, hi = 0, m - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if par[at + mid] <= x:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+@nb.njit(cache=True)
 def shaft_motion(t, omega, par):
     """``(phi, Omega, Omega')`` at time ``t``: the shaft's phase, speed and acceleration.
 
@@ -68,13 +89,7 @@ def shaft_motion(t, omega, par):
             phi = par[p_at + m - 1] + par[w_at + m - 1] * (t - par[t_at + m - 1])
             w, dw = par[w_at + m - 1], 0.0
         else:
-            lo, hi = 0, m - 1
-            while hi - lo > 1:
-                mid = (lo + hi) // 2
-                if par[t_at + mid] <= t:
-                    lo = mid
-                else:
-                    hi = mid
+            lo = table_interval(par, t_at, m, t)
             tau = t - par[t_at + lo]
             dw = (par[w_at + lo + 1] - par[w_at + lo]) / (par[t_at + lo + 1] - par[t_at + lo])
             w = par[w_at + lo] + dw * tau
@@ -127,19 +142,8 @@ def free_torque(w, par):
     if m == 1:
         drive = par[t_at]
     else:
-        lo = 0
-        hi = m - 1
-        if w <= par[w_at]:
-            hi = 1
-        elif w >= par[w_at + m - 1]:
-            lo = m - 2
-        else:
-            while hi - lo > 1:
-                mid = (lo + hi) // 2
-                if par[w_at + mid] <= w:
-                    lo = mid
-                else:
-                    hi = mid
+        lo = table_interval(par, w_at, m, w)
+        hi = lo + 1
         w0, w1 = par[w_at + lo], par[w_at + hi]
         drive = par[t_at + lo] + (par[t_at + hi] - par[t_at + lo]) * (w - w0) / (w1 - w0)
     drag = 0.0

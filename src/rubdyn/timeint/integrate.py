@@ -70,6 +70,16 @@ HERMITE_PROBES = 8  # an excursion is probed at x = q / HERMITE_PROBES, q = 1 ..
 HERMITE_MARGIN = 0.1  # probe where the Hermite cubic falls below this share of the smaller end value
 
 
+def run_counts(stats) -> dict[str, int]:
+    """The counters of a run (``S_*``) as a result's attributes: steps, rejected steps, f-evaluations, switches."""
+    return {
+        "n_steps": int(stats[S_STEPS]),
+        "n_rejected": int(stats[S_REJECTED]),
+        "n_rhs": int(stats[S_RHS]),
+        "n_events": int(stats[S_EVENTS]),
+    }
+
+
 class Method(NamedTuple):
     """An embedded RK tableau as the compiled loop takes it (`rubdyn.timeint.tableaux.Tableau`)."""
 
