@@ -226,7 +226,7 @@ def synthetic_loads(time, load_x, load_y=None, **attrs):
         {
             "load_x": (along, load_x[:, None], {"units": "N"}),
             "load_y": (along, load_y[:, None], {"units": "N"}),
-            "load": (along, np.hypot(load_x, load_y)[:, None], {"units": "N"}),
+            "load_magnitude": (along, np.hypot(load_x, load_y)[:, None], {"units": "N"}),
         },
         coords={"time": np.asarray(time, dtype=float), "support": ["mount"]},
         attrs=attrs,

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,6 +17,7 @@ from rubdyn.analysis.event import event
 from rubdyn.config.schema import config_from_dict
 
 FAR = 1000.0  # a clearance the orbit never reaches: no rub
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
 def jeffcott_event(torque, drag, *, inertia=20.0, release_speed=0.5, duration=600.0, **extra):
@@ -170,27 +173,39 @@ def test_energy_balance_with_rub_with_and_without_the_wing(formulation):
     assert np.ptp(coupling) > 100 * 1e-4 * scale
 
 
-def test_very_large_inertia_is_the_ramp_of_the_same_speed_history():
+def _two_stations_sliding():
+    """`examples/two_stations.toml` (a general system) with sliding friction at both stations."""
+    data = tomllib.loads((EXAMPLES / "two_stations.toml").read_text())
+    for station in data["contact"].values():
+        station["friction_law"] = "sliding"
+    return data
+
+
+@pytest.mark.parametrize("system", ["coupled", "two_stations"])
+def test_very_large_inertia_is_the_ramp_of_the_same_speed_history(system):
     """J -> infinity with T = J rate: Omega' -> rate, and the event is `rubdyn.ramp` of that linear profile."""
-    inertia, rate = 1e10, -0.01
-    cfg = config_from_dict(
-        {
-            "formulation": "coupled",
-            "event": {
-                "inertia": inertia,
-                "release_speed": 2.0,
-                "torque_table": [[0.0, inertia * rate], [1.0, inertia * rate]],
-                "duration": 50.0,
-            },
-        },
-        "test",
-    )
+    inertia, rate = 1e13, -0.01  # the rub torque / J (up to 1e-9 here) is what the event adds to the ramp
+    data = {"formulation": "coupled"} if system == "coupled" else _two_stations_sliding()
+    data["event"] = {
+        "inertia": inertia,
+        "release_speed": 2.0 if system == "coupled" else 1.48,
+        "torque_table": [[0.0, inertia * rate], [1.0, inertia * rate]],
+        "duration": 50.0,
+    }
+    data["solver"] = {**data.get("solver", {}), "rtol": 1e-10, "atol": 1e-12}
+    cfg = config_from_dict(data, "test")
     ds = event(cfg)
-    profile = rubdyn.ramp_profile(kind="linear", start=2.0, stop=1.5, rate=-rate)
+    w0 = float(ds.speed[0])
+    profile = rubdyn.ramp_profile(kind="linear", start=w0, stop=w0 - 0.5, rate=-rate)
     rp = rubdyn.ramp(cfg, profile, dt=float(ds.attrs["sample_step"]), state0=ds.state_initial.values[:-2])
     k = ds.time.size
     np.testing.assert_allclose(ds.speed.values, rp.speed.values[:k], rtol=1e-6)
-    assert np.max(np.abs(ds.rotor_x.values - rp.rotor_x.values[:k])) < 1e-6 * float(np.abs(rp.rotor_x).max())
+    names = [name for name in ds.state.values[: ds.sizes["state"] // 2 - 1]]
+    scale = max(float(np.abs(rp[name]).max()) for name in names)
+    worst = max(float(np.abs(ds[name].values - rp[name].values[:k]).max()) for name in names)
+    assert worst < 1e-6 * scale
+    if system == "two_stations":
+        assert ds.contact.values.any()  # the rub at the stations is part of the comparison
 
 
 def test_no_unbalance_torque_means_a_free_shaft_keeps_the_energy_of_its_torques():

@@ -54,7 +54,7 @@ def test_example_runs_end_to_end_and_writes_the_file_and_figure(cli, example, tm
     env = xr.open_dataset(tmp_path / "event.nc", group="envelope")
     assert "support" in env.dims
     loads = rubdyn.mount_loads(ds)
-    assert float(loads["load"].max()) > 1e5  # newtons: the blade-off rub loads of the example
+    assert float(loads["load_magnitude"].max()) > 1e5  # newtons: the blade-off rub loads of the example
 
 
 def test_options_replace_the_table(cli, example, tmp_path):

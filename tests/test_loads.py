@@ -82,7 +82,7 @@ def test_coupled_loads_in_newtons_equal_the_support_forces():
         got = loads[f"load_{axis}"].sel(support=support).values
         np.testing.assert_allclose(got, force, rtol=1e-9, atol=1e-9 * np.abs(force).max())
     magnitude = np.hypot(expected[("rotor_support", "x")], expected[("rotor_support", "y")])
-    np.testing.assert_allclose(loads["load"].sel(support="rotor_support").values, magnitude, rtol=1e-9)
+    np.testing.assert_allclose(loads["load_magnitude"].sel(support="rotor_support").values, magnitude, rtol=1e-9)
 
 
 def test_ramp_loads_follow_the_run_down():
@@ -100,7 +100,10 @@ def test_ramp_loads_follow_the_run_down():
     np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
     np.testing.assert_array_equal(loads.speed.values, ds.speed.values)
     envelope = rubdyn.load_envelope(loads, bins=1)
-    assert float(envelope.load_max.sel(support="rotor_support")[0]) == loads["load"].sel(support="rotor_support").max()
+    assert (
+        float(envelope.load_max.sel(support="rotor_support")[0])
+        == loads["load_magnitude"].sel(support="rotor_support").max()
+    )
 
 
 def _general_expected(cfg: rubdyn.Config, ds: xr.Dataset) -> dict[str, tuple[np.ndarray, np.ndarray]]:

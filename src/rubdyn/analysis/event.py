@@ -490,7 +490,22 @@ def event_dataset(cfg, spec, run, system, record, y_start, status, t_stop, info,
     attrs["message"] = status_message(status, where, "ramp", speed=w_stop)
     ds.attrs = attrs
     ds.attrs.update(event_summary(ds, system, run))
-    return ds
+    return _with_loads(ds)
+
+
+def _with_loads(ds: xr.Dataset) -> xr.Dataset:
+    """The event with the load history of every support (`rubdyn.mount_loads`: ``load_x``, ``load_y``, ``load_magnitude``)."""
+    from rubdyn.post.loads import mount_loads
+
+    if ds.sizes["time"] == 0:
+        return ds
+    loads = mount_loads(ds)
+    names = ("load_x", "load_y", "load_magnitude")
+    extra = {name: loads[name] for name in names}
+    for name in loads.coords:
+        if name not in ds.coords and "time" not in loads[name].dims:
+            extra[name] = loads[name]
+    return ds.assign(extra).assign_attrs(force_units=loads.attrs.get("force_units", ""))
 
 
 def event_summary(ds: xr.Dataset, system: model.System, run: EventRun) -> dict:
@@ -503,8 +518,12 @@ def event_summary(ds: xr.Dataset, system: model.System, run: EventRun) -> dict:
     def said(w: float) -> str:
         return f"{w:.4g}" + (f" ({w * rpm:.5g} rpm)" if rpm is not None else "")
 
-    if speed.size < 2:
-        return {"settled": "no", "verdict": "the run stopped before it could settle"}
+    if speed.size < 2 or ds.attrs.get("status", "ok") != "ok":
+        stopped = {"settled": "no", "settled_speed": math.nan, "balance_speed": math.nan, "final_speed": math.nan}
+        if speed.size:
+            stopped["final_speed"] = float(speed[-1])
+        stopped["verdict"] = f"the run ended before it could settle: {ds.attrs.get('message', 'no record')}"
+        return {**stopped, **_rub_summary(ds)}
     w_end = float(speed[-1])
     span = max(SETTLE_SHARE * time[-1], SETTLE_REVOLUTIONS * 2.0 * math.pi / max(w_end, 1e-12))
     tail = time >= time[-1] - span
@@ -526,6 +545,14 @@ def event_summary(ds: xr.Dataset, system: model.System, run: EventRun) -> dict:
         )
     else:
         out["verdict"] = f"settled at {said(mean)} (the air and drag torques balance at {said(out['balance_speed'])})"
+    out.update(_rub_summary(ds))
+    return out
+
+
+def _rub_summary(ds: xr.Dataset) -> dict:
+    """The rub energy (the friction heat integrated over the record) and the time in each rub regime (per revolution)."""
+    time = ds.time.values
+    out: dict = {}
     heat = ds.rub_heat.values
     out["rub_energy"] = float(trapezoid(heat, time)) if heat.size > 1 else 0.0
     contact = ds.contact.values
@@ -534,7 +561,7 @@ def event_summary(ds: xr.Dataset, system: model.System, run: EventRun) -> dict:
     phase = ds.phase.values
     rev = np.floor((phase - phase[0]) / (2.0 * math.pi)).astype(int)
     spent = dict.fromkeys(REGIMES, 0.0)
-    dt = float(time[1] - time[0])
+    dt = float(time[1] - time[0]) if time.size > 1 else 0.0
     for r in np.unique(rev):
         inside = rev == r
         share = float(contact[inside].mean())
@@ -580,17 +607,17 @@ def event_products(cfg: Config, ds: xr.Dataset, *, diversion_minutes: float | No
     rows: list[tuple[str, str]] = []
     if ds.sizes["time"] < 2:
         return groups, rows
-    loads = mount_loads(ds)
+    loads = ds if "load_magnitude" in ds.data_vars else mount_loads(ds)
     unit = loads.attrs.get("force_units", "")
     sc = units.output_scales(cfg)
-    magnitude = loads["load"].values
+    magnitude = loads["load_magnitude"].values
     for k, support in enumerate(loads.support.values):
         i = int(np.nanargmax(magnitude[:, k]))
         when = float(ds.time.values[i])
         at = f"t = {when:.5g}" + (f" ({when / sc.omega_r:.4g} s)" if sc is not None else "")
         rows.append((f"peak load {support}", f"{magnitude[i, k]:.5g} {unit} at {at}"))
     if np.ptp(ds.speed.values) > 0:
-        groups["envelope"] = load_envelope(loads)
+        groups["envelope"] = load_envelope(mount_loads(ds))
     if cfg.fatigue is None:
         rows.append(("diversion damage", "no [fatigue] table (an S-N curve of the mounts)"))
         return groups, rows

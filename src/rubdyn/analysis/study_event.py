@@ -73,7 +73,7 @@ def run_event_task(cfg: Config) -> dict[str, Any]:
     peak = np.full(len(names), np.nan)
     damage = np.full(len(names), np.nan)
     if ds.sizes["time"] > 1:
-        peak = np.nanmax(mount_loads(ds)["load"].values, axis=0)
+        peak = np.nanmax(mount_loads(ds)["load_magnitude"].values, axis=0)
         window = settled_window(ds)
         if cfg.fatigue is not None and window is not None:
             fat = fatigue(mount_loads(window), cfg.fatigue, closed=True)

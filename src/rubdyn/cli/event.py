@@ -57,6 +57,14 @@ def event(
     formulation: FormulationOpt = None,
     out_path: out_option("the time history, with groups 'envelope' and 'fatigue',") = None,
     plot: plot_option("the speed, torques and rub over time") = None,
+    envelope_plot: Annotated[
+        Path | None,
+        typer.Option(
+            "--envelope-plot",
+            help="Save the envelope of every support's load over speed (an existing file is replaced).",
+            show_default=False,
+        ),
+    ] = None,
 ) -> None:
     """Integrate a blade release: the unbalance jumps, and the shaft speed follows the torques.
 
@@ -75,10 +83,10 @@ def event(
     from rubdyn.analysis.event import event_products, normalised_event, resolve
     from rubdyn.config import units
     from rubdyn.io import write_netcdf
-    from rubdyn.plots.event import event_figure
+    from rubdyn.plots.event import event_figure, load_envelope_figure
     from rubdyn.plots.style import save_figure
 
-    check_outputs(out_path, plot=plot)
+    check_outputs(out_path, plot=plot, envelope_plot=envelope_plot)
     cfg = load(config, formulation)
     fields = dict(
         release_speed=release_speed,
@@ -133,6 +141,9 @@ def event(
     if plot is not None:
         save_figure(event_figure(ds), plot)
         out.print(f"wrote {plot}")
+    if envelope_plot is not None and "envelope" in groups:
+        save_figure(load_envelope_figure(groups["envelope"], a.get("rpm_per_speed_unit")), envelope_plot)
+        out.print(f"wrote {envelope_plot}")
     if a["status"] != "ok":
         raise typer.Exit(EXIT_ENDED_EARLY)
 

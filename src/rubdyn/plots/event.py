@@ -51,3 +51,20 @@ def event_figure(ds: xr.Dataset):
     ax.set_xlabel("time (s)" if physical else "time (1/omega_r)")
     ax.legend(fontsize=8, loc="best")
     return fig
+
+
+def load_envelope_figure(env: xr.Dataset, rpm_per_speed_unit: float | None = None):
+    """The largest load of every support per bin of shaft speed (`rubdyn.post.loads.load_envelope`), speed in rpm if known."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(8.0, 4.5), constrained_layout=True)
+    scale = rpm_per_speed_unit if rpm_per_speed_unit is not None else 1.0
+    speed = env.speed_bin.values * scale
+    for support in env.support.values:
+        ax.plot(speed, env.load_max.sel(support=support).values, lw=1.2, label=str(support))
+    ax.set_xlabel("shaft speed (rpm)" if rpm_per_speed_unit is not None else f"Omega/omega_r {DIMENSIONLESS}")
+    unit = env.load_max.attrs.get("units", "")
+    ax.set_ylabel(f"largest support load ({unit})" if unit else "largest support load")
+    ax.set_yscale("log")
+    ax.set_title("support loads over the run-down: envelope per speed bin", fontsize=9)
+    ax.legend(fontsize=8)
+    return fig

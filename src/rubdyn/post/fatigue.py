@@ -36,7 +36,7 @@ SECONDS_PER_HOUR = 3600.0
 MINUTES_PER_HOUR = 60.0
 COMPONENTS = ("x", "y", "magnitude")
 #: the load variable of each counted component
-COMPONENT_VARIABLES = {"x": "load_x", "y": "load_y", "magnitude": "load"}
+COMPONENT_VARIABLES = {"x": "load_x", "y": "load_y", "magnitude": "load_magnitude"}
 #: the default numbers of range and mean bins of the cycle histogram
 RANGE_BINS = 32
 MEAN_BINS = 16
@@ -205,7 +205,7 @@ def fatigue(
             histogram[i, j], _, _ = np.histogram2d(
                 cycles[:, 0], cycles[:, 1], bins=(range_edges[i], mean_edges[i]), weights=cycles[:, 2]
             )
-    unit = loads["load"].attrs.get("units", "")
+    unit = loads["load_magnitude"].attrs.get("units", "")
     per_support = ("support", "component")
     data = {
         "damage_window": (per_support, damage, {"units": "1", "long_name": "Miner damage of the analysed window"}),

@@ -36,7 +36,7 @@ from rubdyn.post.spectrum import full_spectrum_lines, to_db
 
 NEWTON = "N"
 NORMALISED_FORCE = "k_r * h-units"
-LOAD_VARIABLES = ("load_x", "load_y", "load")
+LOAD_VARIABLES = ("load_x", "load_y", "load_magnitude")
 #: equal speed bins of `load_envelope` by default
 DEFAULT_SPEED_BINS = 100
 #: the attribute of a loads dataset giving one unit of its time coordinate in seconds (NaN: unknown)
@@ -113,7 +113,7 @@ def mount_loads(ds: xr.Dataset) -> xr.Dataset:
     ``ds`` is a time-history dataset of rubdyn (`rubdyn.simulate`,
     `rubdyn.ramp`, ...). Returns a Dataset on ``time`` x ``support`` with
     ``load_x``, ``load_y`` (the force on the support's second end: the mount,
-    the pylon, the ground) and ``load``, their magnitude; the coordinates
+    the pylon, the ground) and ``load_magnitude``, their magnitude; the coordinates
     ``first_end``, ``second_end``, ``preload_x`` and ``preload_y`` (the static
     part, under the config's ``[loads]``); and ``speed`` when ``ds`` has a
     speed history. Units: N for dimensional and SI configs, else force/``k_r``
@@ -133,7 +133,11 @@ def mount_loads(ds: xr.Dataset) -> xr.Dataset:
     data = {
         "load_x": (along, load_x, {"units": unit, "long_name": "support load in x, on the second end (eq. 60)"}),
         "load_y": (along, load_y, {"units": unit, "long_name": "support load in y, on the second end (eq. 60)"}),
-        "load": (along, np.hypot(load_x, load_y), {"units": unit, "long_name": "magnitude of the support load"}),
+        "load_magnitude": (
+            along,
+            np.hypot(load_x, load_y),
+            {"units": unit, "long_name": "magnitude of the support load"},
+        ),
     }
     if "speed" in ds.data_vars and ds.speed.dims == ("time",):
         data["speed"] = ds.speed.variable.copy()
@@ -186,14 +190,14 @@ def load_envelope(ds: xr.Dataset, bins: int | np.ndarray | None = None) -> xr.Da
     inside = (index >= 0) & (index < count)
     data = {}
     for name, values in (
-        ("load_max", loads["load"].values),
+        ("load_max", loads["load_magnitude"].values),
         ("load_x_max", np.abs(loads.load_x.values)),
         ("load_y_max", np.abs(loads.load_y.values)),
     ):
         best = np.full((count, values.shape[1]), -np.inf)
         np.maximum.at(best, index[inside], values[inside])
         best[np.isinf(best)] = np.nan
-        data[name] = (("speed_bin", "support"), best, {"units": loads["load"].attrs.get("units", "")})
+        data[name] = (("speed_bin", "support"), best, {"units": loads["load_magnitude"].attrs.get("units", "")})
     coords = {
         "speed_bin": ("speed_bin", 0.5 * (edges[:-1] + edges[1:]), {"units": "omega_r", "long_name": "bin centre"}),
         "speed_low": ("speed_bin", edges[:-1]),
@@ -236,7 +240,7 @@ def load_spectrum(ds: xr.Dataset, max_order: float | None = None) -> xr.Dataset:
     z = (loads.load_x + 1j * loads.load_y).transpose("support", "time").values
     order, coeff = full_spectrum_lines(z, int(loads.attrs["samples_per_period"]))
     amp = np.abs(coeff)
-    unit = loads["load"].attrs.get("units", "")
+    unit = loads["load_magnitude"].attrs.get("units", "")
     out = xr.Dataset(
         {
             "amplitude": (("support", "frequency"), amp, {"units": unit, "long_name": "line amplitude"}),
