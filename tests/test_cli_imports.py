@@ -32,6 +32,7 @@ HELP_MODULES = {
     "rubdyn.cli.common",
     "rubdyn.cli.hb",
     "rubdyn.cli.ramp",
+    "rubdyn.cli.event",
 }
 
 #: run ARGV (``rubdyn`` command line) through RUNNER in this interpreter, then print the imported modules
