@@ -83,6 +83,16 @@ def test_negative_inertia(cli, example, tmp_path):
     one_line(cli("event", example, "--inertia", "-3", cwd=tmp_path), "event.inertia", "> 0")
 
 
+def test_inertia_below_the_unbalance_own(cli, tmp_path):
+    """A polar inertia smaller than the unbalance mass at its radius cannot turn the shaft (eq. 54)."""
+    path = tmp_path / "small.toml"
+    path.write_text(
+        'formulation = "rotor-stator"\n[event]\ninertia = 0.5\nrelease_speed = 1.0\n'
+        "torque_table = [[0.0, 1.0], [1.0, 1.0]]\nduration = 10.0\n"
+    )
+    one_line(cli("event", path, cwd=tmp_path), "event.inertia", "unbalance's own inertia")
+
+
 def test_non_positive_sn_slope(cli, example, tmp_path):
     text = example.read_text().replace("slope = 5.0", "slope = 0.0")
     example.write_text(text)

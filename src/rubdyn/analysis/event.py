@@ -213,7 +213,25 @@ def event_system(cfg: Config, run: EventRun) -> model.System:
     drive[:, F_RELEASE + 1] = Minv @ db
     drive[:, F_RELEASE + F_LOAD] = da
     drive[:, F_RELEASE + F_LOAD + 1] = db
+    for a, b in ((sys.a, sys.b), (sys.a + da, sys.b + db)):
+        own = unbalance_inertia(a, b, Minv)
+        if not run.inertia > own:
+            raise ConfigError(
+                f"event.inertia = {run.inertia:.6g} (normalised) is not above the unbalance's own inertia {own:.6g}: "
+                "the polar inertia includes the unbalance mass at its radius (eq. 54)",
+                "inertia",
+            )
     return model.System(**{**sys.__dict__, "stations": np.ascontiguousarray(rows), "drive": drive})
+
+
+def unbalance_inertia(a: np.ndarray, b: np.ndarray, Minv: np.ndarray) -> float:
+    """The largest ``v . M^-1 v`` over the phase (eq. 54): the inertia the unbalance adds, which ``J`` must exceed.
+
+    ``v = a sin(phi) - b cos(phi)``, so ``v . M^-1 v`` is a quadratic form in
+    ``(sin, cos)``; its largest value is the top eigenvalue of that form.
+    """
+    form = np.array([[a @ Minv @ a, -(a @ Minv @ b)], [-(b @ Minv @ a), b @ Minv @ b]])
+    return float(np.linalg.eigvalsh(0.5 * (form + form.T))[-1])
 
 
 def resolve(cfg: Config, spec: Event | None = None, **fields) -> Event:

@@ -80,7 +80,7 @@ def event(
     from rich.table import Table
 
     from rubdyn.analysis.event import event as run
-    from rubdyn.analysis.event import event_products, normalised_event, resolve
+    from rubdyn.analysis.event import event_products, event_system, normalised_event, resolve
     from rubdyn.config import units
     from rubdyn.io import write_netcdf
     from rubdyn.plots.event import event_figure, load_envelope_figure
@@ -100,7 +100,7 @@ def event(
         duration=duration,
     )
     spec = resolve(cfg, None, **event_units(cfg, fields, rpm))
-    normalised_event(cfg, spec)  # every input checked (and the torque table read) before the run starts
+    event_system(cfg, normalised_event(cfg, spec))  # every input checked (the torque table read) before the run
     with progress_bar() as progress:
         task = progress.add_task(f"{cfg.formulation} event", total=1000, rate="")
         ds = run(cfg, spec, progress=lambda f: progress.update(task, completed=round(1000 * f)))
