@@ -130,6 +130,9 @@ def test_event_study_maps_the_settled_speed_and_resumes(cli, tmp_path):
     assert peak[1] > peak[0]
     again = cli("study", study, "--out", "s.zarr", "--scheduler", "serial", cwd=tmp_path)
     assert again.returncode == 0 and "2 already done" in again.stdout
+    drawn = cli("plot-study", "s.zarr", "--out", "plots", cwd=tmp_path)
+    assert drawn.returncode == 0, drawn.stderr
+    assert (tmp_path / "plots" / "study_events.png").stat().st_size > 10_000
 
 
 def test_event_study_refuses_a_speed_axis(cli, tmp_path):

@@ -802,6 +802,14 @@ def plot_study(
         ds = xr.open_zarr(store, zarr_format=2).load()
     except Exception as exc:  # noqa: BLE001 - zarr and its codecs raise many kinds for a damaged chunk
         raise ConfigError(f"{store}: the store is damaged ({type(exc).__name__}: {exc}); {repair}") from None
+    if ds.attrs.get("task") == "event":
+        from rubdyn.plots.study import event_study_figure
+
+        out_dir.mkdir(parents=True, exist_ok=True)
+        path = out_dir / "study_events.png"
+        save_figure(event_study_figure(ds), path)
+        out.print(f"wrote {path}")
+        return
     if not np.isin(ds.regime.values, np.arange(len(REGIMES))).all():
         raise ConfigError(f"{store}: the store is damaged (regime codes out of range); {repair}")
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -225,3 +225,58 @@ def study_distribution_figure(ds: xr.Dataset, threshold: float | None = None, di
     )
     fig.suptitle(f"{ds.attrs['formulation']}: {counts} of {ds.attrs['parameters']} ({direction} sweeps)")
     return fig
+
+
+#: what an event study's figure shows, per task (`rubdyn.analysis.study_event`)
+EVENT_PANELS = (
+    ("settled_speed", "settled speed Omega/omega_r"),
+    ("peak_load", "peak support load"),
+    ("diversion_damage", "diversion damage (Miner)"),
+)
+
+
+def event_study_figure(ds: xr.Dataset):
+    """An event study over its parameters: the settled speed, each support's peak load and diversion damage.
+
+    Against the first parameter: one curve per value of the other grid
+    parameters (the line style) and per support (the colour); a sampled
+    study shows its samples as points.
+    """
+    plt = pyplot()
+    parameter = ds.attrs.get("parameters", "").split()[0]
+    x_name = [c for c in ds.coords if ds[c].attrs.get("parameter") == parameter][0]
+    sampled = "sample" in ds.dims
+    along = "sample" if sampled else x_name
+    others = [] if sampled else [d for d in ds.task_status.dims if d != along]
+    combos = [{}]
+    for d in others:
+        combos = [{**c, d: v} for c in combos for v in ds[d].values]
+    styles = ("-", "--", ":", "-.")
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    fig, axes = plt.subplots(1, len(EVENT_PANELS), figsize=(4.0 * len(EVENT_PANELS), 3.8), constrained_layout=True)
+    x = ds[x_name].values
+    for ax, (name, label) in zip(axes, EVENT_PANELS):
+        var = ds[name]
+        supports = list(ds.support.values) if "support" in var.dims else [None]
+        for j, support in enumerate(supports):
+            values = var if support is None else var.sel(support=support)
+            for k, combo in enumerate(combos):
+                y = values.sel(combo).values if combo else values.values
+                tag = ", ".join(f"{d} {v:g}" for d, v in combo.items())
+                text = ", ".join(t for t in (str(support) if support is not None else "", tag) if t)
+                ax.plot(
+                    x,
+                    y,
+                    ls="none" if sampled else styles[k % len(styles)],
+                    marker="o",
+                    ms=3,
+                    color=colours[j % len(colours)],
+                    label=text or None,
+                )
+        if name == "diversion_damage" and np.nanmax(var.values, initial=0.0) > 0:
+            ax.set_yscale("log")
+        ax.set_xlabel(parameter)
+        ax.set_title(label, fontsize=9)
+        if ax.get_legend_handles_labels()[1]:
+            ax.legend(fontsize=6)
+    return fig
