@@ -43,6 +43,7 @@ from rubdyn.config.base import (
     contact_law_options,
 )
 from rubdyn.config.limits import LYAPUNOV_MIN_PERIODS, check_record_samples
+from rubdyn.config.rotor_model import RotorModel, resolve_paths
 from rubdyn.config.system import (
     BUILTIN_SECTIONS,
     Loads,
@@ -407,6 +408,7 @@ class Config(_Checked):
     unbalance: dict[str, Unbalance] | None = None
     loads: Loads | None = None
     system: Units | None = None
+    rotor_model: RotorModel | None = None
 
     @model_validator(mode="before")
     @classmethod
@@ -820,6 +822,6 @@ def load_config(path: str | Path | None = None, **overrides: Any) -> Config:
     source = "config"
     if path is not None:
         source = str(path)
-        data = read_toml(path, "config")
+        data = resolve_paths(read_toml(path, "config"), path)
     data.update({k: v for k, v in overrides.items() if v is not None})
     return config_from_dict(data, source)

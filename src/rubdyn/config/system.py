@@ -48,7 +48,7 @@ PARTS = ("rotor", "static", "mount")
 #: the parts whose nodes carry degrees of freedom (and so need a mass)
 MASSIVE_PARTS = ("rotor", "static")
 #: the tables of a general config (and the built-in sections it must not have)
-GENERAL_TABLES = ("node", "spring", "mode", "unbalance", "loads", "system")
+GENERAL_TABLES = ("node", "spring", "mode", "unbalance", "loads", "system", "rotor_model")
 #: the tables of a general config whose keys are names (``[contact.NAME]`` ...)
 NAMED_TABLES = ("node", "spring", "mode", "contact", "unbalance")
 BUILTIN_SECTIONS = {
@@ -214,6 +214,10 @@ def check_general(cfg: Any) -> None:
                 "no mode moves this mount, so it would be the ground: give it a participation in a [mode.NAME] "
                 "or attach its springs to the ground",
             )
+    if getattr(cfg, "rotor_model", None) is not None:
+        from rubdyn.config.rotor_model import shaft_nodes
+
+        nodes = {**nodes, **shaft_nodes(cfg)}  # stations and unbalances may name ROSS nodes (docs/theory.md §15)
     stations = cfg.stations
     if not stations:
         raise ValueError(
@@ -228,6 +232,11 @@ def check_general(cfg: Any) -> None:
     if cfg.loads is not None:
         for node in cfg.loads.forces:
             known("loads.forces", node)
+    if getattr(cfg, "rotor_model", None) is not None:
+        from rubdyn.config.rotor_model import check_rotor_model
+
+        check_rotor_model(cfg)
+        return
     _check_equilibrium(cfg, nodes)
 
 
@@ -368,6 +377,12 @@ def reference_scales(cfg: Any) -> tuple[float, float]:
             a, b = spring.ends
             if (a in rotors) != (b in rotors):
                 k_ref += spring.stiffness[1]
+    if getattr(cfg, "rotor_model", None) is not None:
+        from rubdyn.config.rotor_model import rotor_mass_stiffness
+
+        rotor_mass, bearing_stiffness = rotor_mass_stiffness(cfg)
+        m_ref += rotor_mass if units.reference_mass is None else 0.0
+        k_ref += bearing_stiffness if units.reference_stiffness is None else 0.0
     if not m_ref > 0.0:
         raise ValueError('system: units = "SI" needs a rotor node with a mass, or system.reference_mass')
     if not k_ref > 0.0:

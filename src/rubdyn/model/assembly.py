@@ -143,6 +143,7 @@ class _Structure:
     stations: tuple[_StationSpec, ...]
     weight: float = 0.0  # load_factor * gravity (normalised acceleration along -y)
     forces: tuple[tuple[str, tuple[float, float]], ...] = ()
+    rotor_block: Any = None  # a ROSS rotor's reduced block (`rubdyn.model.ross.RotorBlock`), docs/theory.md §15
 
 
 def assemble(cfg: Config) -> Assembly:
@@ -161,6 +162,24 @@ def assemble(cfg: Config) -> Assembly:
     if cfg.formulation != "general":
         return preset(cfg)
     return _assemble(_general_structure(cfg))
+
+
+def assemble_at(cfg: Config, speed: float, reduce: bool = True) -> Assembly:
+    """The `Assembly` with a ROSS rotor's speed-dependent matrices taken at normalised ``speed`` (docs/theory.md §15).
+
+    ``K(Omega)`` and ``C(Omega) + Omega G`` of the rotor and its casing
+    bearings at ``speed``; ``reduce=False`` keeps every lateral DOF of the
+    rotor (no Craig-Bampton reduction). Without ``[rotor_model]`` it is `assemble`.
+    """
+    if cfg.formulation != "general" or cfg.rotor_model is None:
+        return assemble(cfg)
+    from dataclasses import replace
+
+    from rubdyn.model.ross import reduced_block
+
+    s = _general_structure(cfg)
+    block = (s.rotor_block if reduce else reduced_block(cfg, reduce=False)).at(speed)
+    return _assemble(replace(s, rotor_block=block))
 
 
 class Supports(NamedTuple):
@@ -275,7 +294,12 @@ def _general_structure(cfg: Config) -> _Structure:
         if loads is None
         else tuple((node, (fx * f["force"], fy * f["force"])) for node, (fx, fy) in loads.forces.items())
     )
-    return _Structure(nodes, springs, tuple(modes), unbalances, tuple(stations), weight, forces)
+    block = None
+    if cfg.rotor_model is not None:
+        from rubdyn.model.ross import reduced_block
+
+        block = reduced_block(cfg)
+    return _Structure(nodes, springs, tuple(modes), unbalances, tuple(stations), weight, forces, block)
 
 
 def _assemble(s: _Structure) -> Assembly:
@@ -287,11 +311,17 @@ def _assemble(s: _Structure) -> Assembly:
     """
     massive = [name for name, (part, _) in s.nodes.items() if part in MASSIVE_PARTS]
     names = tuple(f"{name}_{axis}" for name in massive for axis in "xy") + tuple(m.name for m in s.modes)
+    block = s.rotor_block
+    first_block = len(names)
+    if block is not None:
+        names += block.names
     n = len(names)
     node_dofs = {name: (2 * k, 2 * k + 1) for k, name in enumerate(massive)}
+    if block is not None:
+        node_dofs.update({name: (first_block + i, first_block + j) for name, (i, j) in block.interface.items()})
     first_mode = 2 * len(massive)
     maps: dict[str, np.ndarray] = {}
-    for name in s.nodes:
+    for name in (*s.nodes, *(block.interface if block is not None else ())):
         T = np.zeros((2, n))
         if name in node_dofs:
             ix, iy = node_dofs[name]
@@ -304,7 +334,8 @@ def _assemble(s: _Structure) -> Assembly:
     M = np.zeros((n, n))
     C = np.zeros((n, n))
     K = np.zeros((n, n))
-    for name, (ix, iy) in node_dofs.items():
+    for name in massive:
+        ix, iy = node_dofs[name]
         mass = s.nodes[name][1]
         M[ix, ix] += mass
         M[iy, iy] += mass
@@ -322,6 +353,8 @@ def _assemble(s: _Structure) -> Assembly:
             dd = np.outer(d, d)
             K += spring.stiffness[axis] * dd
             C += spring.damping[axis] * dd
+    if block is not None:
+        _add_rotor_block(block, first_block, maps, M, K, C)
     a = np.zeros(n)
     b = np.zeros(n)
     for node, eps in s.unbalances:
@@ -360,10 +393,27 @@ def _static_state(
     f0 = np.zeros(K.shape[0])
     if s.weight != 0.0:
         for name, (_, iy) in node_dofs.items():
-            f0[iy] -= s.nodes[name][1] * s.weight
+            if name in s.nodes:
+                f0[iy] -= s.nodes[name][1] * s.weight
+        if s.rotor_block is not None:
+            f0[K.shape[0] - s.rotor_block.size :] += s.weight * s.rotor_block.weight()
     for node, force in s.forces:
         f0 += maps[node].T @ np.asarray(force, dtype=float)
     return np.linalg.solve(K, f0)
+
+
+def _add_rotor_block(block: Any, first: int, maps: dict[str, np.ndarray], M, K, C) -> None:
+    """Add a ROSS rotor's block at its speed, and its casing bearings ``t^T k_b t``, ``t = T_shaft - T_static``."""
+    Mb, Kb, Cb = block.matrices()
+    sl = slice(first, first + block.size)
+    M[sl, sl] += Mb
+    K[sl, sl] += Kb
+    C[sl, sl] += Cb
+    for tag, shaft, static in block.mapped:
+        kb, cb = block.bearing(tag)
+        t = maps[shaft] - maps[static]
+        K += t.T @ kb @ t
+        C += t.T @ cb @ t
 
 
 class StaticGap(NamedTuple):

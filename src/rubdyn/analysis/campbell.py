@@ -1,0 +1,166 @@
+"""The Campbell diagram: whirl frequencies, damping and critical speeds over the shaft speed (docs/theory.md §15).
+
+At every speed the linear system without contact, ``M q'' + (C(Omega) +
+Omega G) q' + K(Omega) q = 0``, gives its eigenvalues ``lambda``; each mode's
+damped frequency ``Im lambda``, damping ratio ``-Re lambda/|lambda|``,
+logarithmic decrement and whirl direction (forward fraction of its rotor
+motion, eq. (33)) are recorded. A critical speed is where a mode's damped
+frequency crosses the synchronous line ``omega = Omega`` (the unbalance
+excites it there). Modes are sorted by frequency at each speed: the k-th
+frequency is a continuous function of the speed, so its crossings with the
+1x line are found by sign changes and linear interpolation.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import xarray as xr
+
+from rubdyn.model.assembly import assemble_at
+from rubdyn.model.modal import whirl_fractions
+
+RAD_PER_CYCLE = 2.0 * math.pi
+#: modes reported per speed by default (the lowest by damped frequency)
+DEFAULT_MODES = 12
+#: a mode with |Im lambda| below this fraction of |lambda| is overdamped (no whirl, no crossing)
+OVERDAMPED_RTOL = 1e-8
+
+
+def eigen(M: np.ndarray, K: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The oscillating eigenvalues (``Im lambda > 0``) of ``M q'' + C q' + K q = 0``, by ``Im lambda``, and their displacement vectors."""
+    n = M.shape[0]
+    A = np.zeros((2 * n, 2 * n))
+    A[:n, n:] = np.eye(n)
+    A[n:, :n] = -np.linalg.solve(M, K)
+    A[n:, n:] = -np.linalg.solve(M, C)
+    lam, vec = np.linalg.eig(A)
+    keep = lam.imag > OVERDAMPED_RTOL * np.abs(lam)
+    lam, vec = lam[keep], vec[:n, keep]
+    order = np.argsort(lam.imag, kind="stable")
+    return lam[order], vec[:, order]
+
+
+def log_decrement(zeta: np.ndarray) -> np.ndarray:
+    """``delta = 2 pi zeta / sqrt(1 - zeta^2)``: the log of the ratio of successive peaks of a free decay."""
+    zeta = np.asarray(zeta, dtype=float)
+    return RAD_PER_CYCLE * zeta / np.sqrt(np.maximum(1.0 - zeta**2, np.finfo(float).tiny))
+
+
+def _rotor_planes(assembly, block) -> tuple[np.ndarray | None, tuple[tuple[int, int], ...], np.ndarray]:
+    """What the whirl is measured on: the rotor's ``(x, y)`` planes, and a map to them from ``q``.
+
+    With a ROSS rotor: every ROSS node's ``x, y`` (from the block's basis, so
+    interior nodes count too), weighted alike. Otherwise the rotor and static
+    node planes of the assembly, weighted by their masses (as ``rubdyn modes``).
+    """
+    if block is None:
+        names = assembly.dof_names
+        planes = tuple(
+            (i, i + 1)
+            for i in range(len(names) - 1)
+            if names[i].endswith("_x") and names[i + 1] == names[i][:-2] + "_y"
+        )
+        return None, planes, np.diag(assembly.M).copy()
+    first = len(assembly.dof_names) - block.size
+    n_nodes = len(block.fe.nodes)
+    R = np.zeros((2 * n_nodes, len(assembly.dof_names)))
+    T = block.basis.T
+    for k in range(n_nodes):
+        R[2 * k, first:] = T[4 * k]
+        R[2 * k + 1, first:] = T[4 * k + 1]
+    return R, tuple((2 * k, 2 * k + 1) for k in range(n_nodes)), np.ones(2 * n_nodes)
+
+
+def campbell(cfg, speeds: np.ndarray, n_modes: int = DEFAULT_MODES) -> xr.Dataset:
+    """The Campbell diagram of ``cfg`` over normalised ``speeds`` (``Omega/omega_ref``).
+
+    Variables over ``(speed, mode)``: ``damped_frequency`` and
+    ``natural_frequency`` (``omega_ref`` units, and in Hz for SI input),
+    ``damping_ratio``, ``log_decrement``, ``forward_fraction``, ``whirl``;
+    over ``critical``: the critical speeds, the mode, its whirl and damping
+    there. A speed with fewer oscillating modes than ``n_modes`` fills NaN.
+    """
+    from rubdyn.config.units import output_scales
+
+    speeds = np.asarray(speeds, dtype=float)
+    g = speeds.size
+    wd = np.full((g, n_modes), np.nan)
+    wn = np.full((g, n_modes), np.nan)
+    zeta = np.full((g, n_modes), np.nan)
+    fwd = np.full((g, n_modes), np.nan)
+    whirl = np.full((g, n_modes), "", dtype=object)
+    for j, w in enumerate(speeds):
+        a = assemble_at(cfg, float(w))
+        block = _block_of(cfg)
+        R, planes, masses = _rotor_planes(a, block)
+        lam, vec = eigen(a.M, a.K, a.C)
+        m = min(n_modes, lam.size)
+        lam, vec = lam[:m], vec[:, :m]
+        phi = vec if R is None else R @ vec
+        fraction, planar = whirl_fractions(phi, masses, lam, planes)
+        wd[j, :m] = lam.imag
+        wn[j, :m] = np.abs(lam)
+        zeta[j, :m] = -lam.real / np.abs(lam)
+        fwd[j, :m] = fraction
+        whirl[j, :m] = np.where(planar, "planar", np.where(fraction > 0.5, "forward", "backward"))
+    crit = critical_speeds(speeds, wd, zeta, whirl)
+    scales = output_scales(cfg)
+    data = {
+        "damped_frequency": (("speed", "mode"), wd, {"units": "omega_ref", "long_name": "Im(lambda)"}),
+        "natural_frequency": (("speed", "mode"), wn, {"units": "omega_ref", "long_name": "|lambda|"}),
+        "damping_ratio": (("speed", "mode"), zeta, {"units": "1", "long_name": "-Re(lambda)/|lambda|"}),
+        "log_decrement": (("speed", "mode"), log_decrement(zeta), {"units": "1", "long_name": "2 pi zeta/sqrt(1-zeta^2)"}),
+        "forward_fraction": (("speed", "mode"), fwd, {"units": "1", "long_name": "forward share of the rotor whirl"}),
+        "whirl": (("speed", "mode"), whirl.astype(str), {"long_name": "forward, backward or planar"}),
+        "critical_speed": ("critical", crit["speed"], {"units": "omega_ref", "long_name": "Im(lambda) = Omega"}),
+        "critical_mode": ("critical", crit["mode"], {"long_name": "index of the mode (by frequency) crossing 1x"}),
+        "critical_whirl": ("critical", crit["whirl"]),
+        "critical_damping_ratio": ("critical", crit["zeta"], {"units": "1"}),
+    }
+    coords = {"speed": ("speed", speeds, {"units": "omega_ref"}), "mode": np.arange(n_modes)}
+    attrs = {"analysis": "campbell", "formulation": cfg.formulation}
+    if scales is not None:
+        hz = scales.omega_r / RAD_PER_CYCLE
+        data["damped_frequency_hz"] = (("speed", "mode"), wd * hz, {"units": "Hz"})
+        data["critical_speed_rpm"] = ("critical", crit["speed"] * hz * 60.0, {"units": "rpm"})
+        coords["speed_rpm"] = ("speed", speeds * hz * 60.0, {"units": "rpm"})
+        attrs["omega_ref"] = scales.omega_r
+    return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def _block_of(cfg):
+    if cfg.formulation != "general" or cfg.rotor_model is None:
+        return None
+    from rubdyn.model.ross import reduced_block
+
+    return reduced_block(cfg)
+
+
+def critical_speeds(speeds: np.ndarray, wd: np.ndarray, zeta: np.ndarray, whirl: np.ndarray) -> dict[str, np.ndarray]:
+    """Where each mode's damped frequency crosses ``omega = Omega``: speed (linear interpolation), mode, whirl, damping."""
+    out: dict[str, list] = {"speed": [], "mode": [], "whirl": [], "zeta": []}
+    diff = wd - speeds[:, None]
+    for k in range(wd.shape[1]):
+        for j in range(speeds.size - 1):
+            a, b = diff[j, k], diff[j + 1, k]
+            if not (np.isfinite(a) and np.isfinite(b)) or a == 0.0 or (a > 0) == (b > 0):
+                if a == 0.0 and np.isfinite(a):
+                    out["speed"].append(speeds[j])
+                    out["mode"].append(k)
+                    out["whirl"].append(str(whirl[j, k]))
+                    out["zeta"].append(zeta[j, k])
+                continue
+            s = a / (a - b)
+            out["speed"].append(speeds[j] + s * (speeds[j + 1] - speeds[j]))
+            out["mode"].append(k)
+            out["whirl"].append(str(whirl[j if s < 0.5 else j + 1, k]))
+            out["zeta"].append(zeta[j, k] + s * (zeta[j + 1, k] - zeta[j, k]))
+    order = np.argsort(out["speed"], kind="stable")
+    return {
+        "speed": np.asarray(out["speed"], dtype=float)[order],
+        "mode": np.asarray(out["mode"], dtype=int)[order],
+        "whirl": np.asarray(out["whirl"], dtype=str)[order] if out["whirl"] else np.zeros(0, dtype=str),
+        "zeta": np.asarray(out["zeta"], dtype=float)[order],
+    }

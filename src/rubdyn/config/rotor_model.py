@@ -1,0 +1,163 @@
+"""The ``[rotor_model]`` table: a ROSS finite-element rotor in a general config (docs/theory.md §15).
+
+::
+
+    formulation = "general"
+    [system]
+    units = "SI"
+    [rotor_model]
+    ross = "fan_rotor.toml"       # a rotor as ROSS saves it (Rotor.save), relative to the config file
+    top_speed = 5200              # rpm: the top speed of interest
+    cutoff = 400                  # Hz: fixed-interface modes kept up to here (default 5 x top_speed)
+    bearings_to = { "fan_bearing" = "casing" }   # a bearing acts between its node and a static node
+
+ROSS node ``k`` is named ``shaft_<k>`` (`rubdyn.model.ross.node_name`):
+contact stations (``rotor = "shaft_3"``) and unbalances (``node = "shaft_0"``)
+name them like any rotor node. Bearings not in ``bearings_to`` act between
+their node and the ground, as in ROSS. The ROSS package is imported only when
+a config has this table.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any
+
+from pydantic import Field
+
+from rubdyn.config.base import Positive, _Section
+from rubdyn.errors import shown
+
+#: the default cutoff: this many times the top shaft frequency (rpm / 60 in Hz). The rub excites the
+#: rotor at the shaft frequency, its low multiples and the rotor's own modes near them; five times the
+#: top speed keeps the modes up to the fifth engine order
+CUTOFF_PER_TOP_SPEED = 5.0
+SECONDS_PER_MINUTE = 60.0
+#: the largest number of fixed-interface modes a reduction keeps
+MAX_MODES = 200
+
+Name = Annotated[str, Field(min_length=1, max_length=64)]
+
+
+class RotorModel(_Section):
+    """A ROSS rotor in a general config: its file, the top speed (rpm), the cutoff (Hz), the casing bearings."""
+
+    ross: Annotated[str, Field(min_length=1, max_length=4096)]
+    top_speed: Annotated[float, Field(gt=0.0, le=1e6)]
+    cutoff: Positive | None = None
+    bearings_to: dict[Name, Name] = {}
+
+    @property
+    def cutoff_hz(self) -> float:
+        """The cutoff frequency (Hz): ``cutoff``, or `CUTOFF_PER_TOP_SPEED` times the top shaft frequency."""
+        if self.cutoff is not None:
+            return self.cutoff
+        return CUTOFF_PER_TOP_SPEED * self.top_speed / SECONDS_PER_MINUTE
+
+
+def resolve_paths(data: dict[str, Any], config_path: str | Path | None) -> dict[str, Any]:
+    """``data`` with a relative ``rotor_model.ross`` made relative to the config file's folder."""
+    table = data.get("rotor_model")
+    if config_path is None or not isinstance(table, dict) or not isinstance(table.get("ross"), str):
+        return data
+    p = Path(table["ross"])
+    if p.is_absolute():
+        return data
+    return {**data, "rotor_model": {**table, "ross": str(Path(config_path).parent / p)}}
+
+
+def _msg(where: str, text: str) -> ValueError:
+    return ValueError(f"{where}: {text}")
+
+
+def shaft_nodes(cfg: Any) -> dict[str, Any]:
+    """The ROSS nodes of a config's rotor model as rotor `Node` s by name (empty without ``[rotor_model]``)."""
+    if getattr(cfg, "rotor_model", None) is None:
+        return {}
+    from rubdyn.config.system import Node
+    from rubdyn.model.ross import node_name
+
+    fe = _read(cfg)
+    return {node_name(n): Node(part="rotor", mass=None) for n in fe.nodes}
+
+
+def _read(cfg: Any):
+    from rubdyn.model.ross import read_rotor
+
+    try:
+        return read_rotor(cfg.rotor_model.ross)
+    except ValueError as exc:
+        raise ValueError(str(exc)) from None
+
+
+def check_rotor_model(cfg: Any) -> None:
+    """Check ``[rotor_model]`` against the ROSS rotor and the config's tables (one line per error).
+
+    ``bearings_to`` names ROSS bearings to the ground and static nodes of the
+    config; forces and springs do not act on shaft nodes (they reach the
+    rotor through its bearings); the cutoff keeps at least one mode.
+    """
+    model = cfg.rotor_model
+    if cfg.system is None or cfg.system.units != "SI":
+        raise _msg("rotor_model", 'a ROSS rotor is in SI units: give [system] units = "SI"')
+    fe = _read(cfg)
+    nodes = cfg.node or {}
+    tags = [b.tag for b in fe.bearings]
+    for tag, static in model.bearings_to.items():
+        if tag not in tags:
+            raise _msg(
+                "rotor_model.bearings_to",
+                f"unknown bearing {shown(tag)} (the ROSS rotor's bearings: {', '.join(tags) or 'none'})",
+            )
+        if static not in nodes or nodes[static].part != "static":
+            raise _msg(f"rotor_model.bearings_to.{tag}", f"{shown(static)} must be a static node of the config")
+        b = fe.bearing_by_tag(tag)
+        if b.linked is not None:
+            raise _msg(
+                f"rotor_model.bearings_to.{tag}",
+                f"the bearing links ROSS nodes {b.node} and {b.linked}; only a bearing to the ground can be moved "
+                "onto a static node",
+            )
+        if list(b.rows) != [0, 1]:
+            raise _msg(
+                f"rotor_model.bearings_to.{tag}",
+                "the bearing has rotational coefficients; only an x, y bearing can be moved onto a static node",
+            )
+    names = set(shaft_nodes(cfg))
+    for name, spring in (cfg.spring or {}).items():
+        for end in spring.nodes:
+            if end in names:
+                raise _msg(
+                    f"spring.{name}.nodes",
+                    f"{shown(end)} is a node of the ROSS rotor: connect it through its bearings "
+                    "(rotor_model.bearings_to)",
+                )
+    if cfg.loads is not None:
+        for node in cfg.loads.forces:
+            if node in names:
+                raise _msg("loads.forces", f"{shown(node)} is a node of the ROSS rotor; forces act on config nodes")
+    from rubdyn.model.ross import reduced_block
+
+    block = reduced_block(cfg)
+    if block.basis.n_modes == 0 and block.basis.T.shape[0] > block.basis.interface.size:
+        raise _msg(
+            "rotor_model.cutoff",
+            f"{shown(model.cutoff_hz)} Hz keeps no fixed-interface mode (the lowest is "
+            f"{block.basis.dropped:.4g} Hz); give a cutoff above it",
+        )
+
+
+def rotor_mass_stiffness(cfg: Any) -> tuple[float, float]:
+    """The ROSS rotor's total mass (kg) and its bearings' summed ``k_yy`` at rest (N/m): its share of the references.
+
+    The mass is ``e^T M e`` for a rigid translation ``e`` in x (the mass the
+    elements carry); the stiffness that of every bearing, on the ground or a
+    casing node, as a point rotor's springs count (`rubdyn.config.system.Units`).
+    """
+    import numpy as np
+
+    fe = _read(cfg)
+    e = np.zeros(fe.n_dof)
+    e[0::4] = 1.0
+    stiffness = sum(float(b.coefficients(0.0)[0][1, 1]) for b in fe.bearings)
+    return float(e @ fe.M @ e), stiffness
