@@ -26,6 +26,8 @@ RAD_PER_CYCLE = 2.0 * math.pi
 DEFAULT_MODES = 12
 #: a mode with |Im lambda| below this fraction of |lambda| is overdamped (no whirl, no crossing)
 OVERDAMPED_RTOL = 1e-8
+#: a mode whose forward fraction is within this of 1/2 whirls neither way: planar (a wing mode seen on the rotor)
+PLANAR_BAND = 0.05
 
 
 def eigen(M: np.ndarray, K: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -100,6 +102,7 @@ def campbell(cfg, speeds: np.ndarray, n_modes: int = DEFAULT_MODES) -> xr.Datase
         lam, vec = lam[:m], vec[:, :m]
         phi = vec if R is None else R @ vec
         fraction, planar = whirl_fractions(phi, masses, lam, planes)
+        planar = planar | (np.abs(fraction - 0.5) < PLANAR_BAND)
         wd[j, :m] = lam.imag
         wn[j, :m] = np.abs(lam)
         zeta[j, :m] = -lam.real / np.abs(lam)

@@ -775,11 +775,13 @@ def plot_study(
 
 
 def _register() -> None:
+    from rubdyn.cli.campbell import campbell
     from rubdyn.cli.hb import hb
     from rubdyn.cli.ramp import ramp
 
     app.command(name="hb")(hb)
     app.command(name="ramp")(ramp)
+    app.command(name="campbell")(campbell)
 
 
 _register()

@@ -1,0 +1,62 @@
+"""The Campbell diagram figure and the mode shape along a finite-element shaft (docs/theory.md §15)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rubdyn.plots.style import pyplot
+
+WHIRL_STYLE = {
+    "forward": dict(color="tab:blue", marker="^", label="forward whirl"),
+    "backward": dict(color="tab:red", marker="v", label="backward whirl"),
+    "planar": dict(color="0.4", marker="o", label="planar"),
+}
+SYNCHRONOUS_STYLE = dict(color="black", ls="--", lw=1.0, label="1x (synchronous)")
+
+
+def campbell_figure(ds, title: str | None = None):
+    """Damped frequencies over speed, coloured by whirl, with the 1x line and the critical speeds marked.
+
+    In rpm and Hz when ``ds`` has them (SI input), else in ``omega_ref`` units.
+    Marker size grows with the damping ratio's smallness: a lightly damped
+    mode is drawn larger.
+    """
+    plt = pyplot()
+    si = "speed_rpm" in ds.coords
+    x = ds.speed_rpm.values if si else ds.speed.values
+    y = ds.damped_frequency_hz.values if si else ds.damped_frequency.values
+    to_y = (1.0 / 60.0) if si else 1.0
+    fig, ax = plt.subplots(figsize=(7.0, 4.8), layout="constrained")
+    whirl = ds.whirl.values
+    for kind, style in WHIRL_STYLE.items():
+        mask = whirl == kind
+        if mask.any():
+            xs = np.broadcast_to(x[:, None], y.shape)[mask]
+            ax.scatter(xs, y[mask], s=10, marker=style["marker"], color=style["color"], label=style["label"])
+    ax.plot(x, x * to_y, **SYNCHRONOUS_STYLE)
+    crit = ds.critical_speed_rpm.values if si else ds.critical_speed.values
+    if crit.size:
+        ax.plot(crit, crit * to_y, "ko", mfc="none", ms=8, label="critical speeds")
+    top = np.nanmax(y) if np.isfinite(y).any() else 1.0
+    ax.set_ylim(0.0, 1.05 * top)
+    ax.set_xlim(x.min(), x.max())
+    ax.set_xlabel("shaft speed [rpm]" if si else "shaft speed Omega/omega_ref [-]")
+    ax.set_ylabel("damped natural frequency [Hz]" if si else "damped frequency omega/omega_ref [-]")
+    ax.set_title(title or "Campbell diagram")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper left", fontsize=8)
+    return fig
+
+
+def mode_shape_figure(positions: np.ndarray, shapes: np.ndarray, labels: list[str], title: str | None = None):
+    """The forward/backward whirl radius of each mode along the shaft (``shapes``: nodes x modes, complex x + i y)."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(7.0, 4.0), layout="constrained")
+    for k, label in enumerate(labels):
+        ax.plot(positions, np.abs(shapes[:, k]), marker=".", label=label)
+    ax.set_xlabel("axial position along the shaft [m]")
+    ax.set_ylabel("whirl radius |x + i y| (normalised) [-]")
+    ax.set_title(title or "mode shapes along the shaft")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
