@@ -15,6 +15,7 @@ from rubdyn.config.limits import check_step_budget
 from rubdyn.config.schema import Config, as_config
 from rubdyn.errors import ConfigError
 from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
+from rubdyn.model.ross import system_for
 from rubdyn.post import stations
 from rubdyn.post.metrics import window_metrics
 from rubdyn.timeint.args import control_args, method_args, steady_args
@@ -64,7 +65,7 @@ def simulate(cfg: Config, speed: float, *, state0: np.ndarray | None = None) -> 
     """
     cfg = as_config(cfg)
     omega = check_speed(speed)
-    system = model.build(cfg)
+    system = system_for(cfg, omega)  # a ROSS rotor's linear part at this speed
     _check_budget(cfg, system, omega)
     y = model.initial_state(cfg, omega, system) if state0 is None else np.array(state0, dtype=float)
     if y.shape != (system.n_state,):
@@ -99,7 +100,7 @@ def simulate_batch(cfg: Config, speeds, *, states0: np.ndarray | None = None) ->
     """
     cfg = as_config(cfg)
     omegas = np.array([check_speed(v) for v in np.atleast_1d(speeds)], dtype=float)
-    system = model.build(cfg)
+    system = system_for(cfg, omegas) if omegas.size else model.build(cfg)
     if omegas.size:
         _check_budget(cfg, system, float(omegas.min()))
     if states0 is None:

@@ -35,6 +35,7 @@ from rubdyn.config.limits import MAX_SPEEDS, check_speed_count, check_step_budge
 from rubdyn.config.schema import Config, as_config
 from rubdyn.errors import ConfigError, shown
 from rubdyn.io import LENGTH_UNITS, provenance
+from rubdyn.model.ross import system_for
 from rubdyn.post import stations as st
 from rubdyn.post.metrics import window_metrics
 from rubdyn.post.spectrum import full_spectrum_lines
@@ -564,7 +565,7 @@ def sweep(
     directions = _directions(direction)
     keep = _keep(keep)
     workers = check_workers(workers, numba.config.NUMBA_NUM_THREADS)
-    system = model.build(cfg)
+    system = system_for(cfg, grid)  # a ROSS rotor's bearings and gyroscopics exact at every sweep speed
     check_sweep(cfg, grid, direction, keep, workers, system)
     store = _Store(cfg, system, grid, directions, keep)
     stop_event = cancel if cancel is not None else InterruptGuard.active_event() or threading.Event()

@@ -91,6 +91,11 @@ class Assembly:
     node_dofs: dict[str, tuple[int, int]] = field(default_factory=dict)
     node_maps: dict[str, np.ndarray] = field(default_factory=dict)
     static_state: np.ndarray | None = None
+    #: a linear part that changes with the speed (a ROSS rotor, docs/theory.md §15): ``K_table[g]`` and
+    #: ``C_table[g]`` (``C(Omega) + Omega G``) at normalised ``speeds[g]``, ascending; ``K``, ``C`` are the first
+    speeds: np.ndarray | None = None
+    K_table: np.ndarray | None = None
+    C_table: np.ndarray | None = None
 
 
 #: the node, dof and station names of the built-in formulations' assemblies (`preset`)
@@ -161,7 +166,31 @@ def assemble(cfg: Config) -> Assembly:
     """
     if cfg.formulation != "general":
         return preset(cfg)
+    if cfg.rotor_model is not None:
+        from rubdyn.model.ross import table_speeds
+
+        return assemble_table(cfg, table_speeds(cfg))
     return _assemble(_general_structure(cfg))
+
+
+def assemble_table(cfg: Config, speeds, reduce: bool = True) -> Assembly:
+    """The `Assembly` of a config with a ROSS rotor, its linear part tabulated at the normalised ``speeds``.
+
+    ``speeds`` are sorted and made unique; ``K``, ``C`` (and the static state,
+    whose bearings are taken at the first speed) are those of the first.
+    """
+    from dataclasses import replace
+
+    grid = np.unique(np.asarray(speeds, dtype=float))
+    if grid.size == 0:
+        raise ConfigError("assemble_table: no speeds")
+    parts = [assemble_at(cfg, float(w), reduce) for w in grid]
+    return replace(
+        parts[0],
+        speeds=grid,
+        K_table=np.array([p.K for p in parts]),
+        C_table=np.array([p.C for p in parts]),
+    )
 
 
 def assemble_at(cfg: Config, speed: float, reduce: bool = True) -> Assembly:

@@ -400,3 +400,32 @@ def reduction_error(cfg: Any, speeds: np.ndarray) -> dict[str, float]:
         scale = float(np.abs(full[:, k]).max())
         out[name] = float(np.abs(red[:, k] - full[:, k]).max() / scale) if scale > 0 else 0.0
     return out
+
+
+#: the default speed table of a ROSS rotor's linear part: this many speeds from rest to
+#: `TABLE_SPAN` times the top speed (linear interpolation in between, docs/theory.md §15)
+TABLE_NODES = 65
+TABLE_SPAN = 1.5
+
+
+def table_speeds(cfg: Any) -> np.ndarray:
+    """The default normalised speeds at which a ROSS rotor's ``K(Omega)``, ``C(Omega) + Omega G`` are tabulated."""
+    from rubdyn.config.units import rpm_to_speed
+
+    return np.linspace(0.0, TABLE_SPAN * rpm_to_speed(cfg, cfg.rotor_model.top_speed), TABLE_NODES)
+
+
+def system_for(cfg: Any, speeds) -> Any:
+    """`rubdyn.model.system.build`, a ROSS rotor's linear part tabulated at exactly ``speeds``.
+
+    A sweep evaluates the bearings and gyroscopic terms at each of its
+    speeds (the table's nodes, where the interpolation is exact), a
+    fixed-speed run at its one speed. Without ``[rotor_model]`` it is ``build(cfg)``.
+    """
+    from rubdyn.model import system as model
+
+    if cfg.formulation != "general" or cfg.rotor_model is None:
+        return model.build(cfg)
+    from rubdyn.model.assembly import assemble_table
+
+    return model.from_assembly("general", assemble_table(cfg, np.atleast_1d(np.asarray(speeds, dtype=float))))
