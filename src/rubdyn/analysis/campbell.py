@@ -75,7 +75,7 @@ def _rotor_planes(assembly, block) -> tuple[np.ndarray | None, tuple[tuple[int, 
     return R, tuple((2 * k, 2 * k + 1) for k in range(n_nodes)), np.ones(2 * n_nodes)
 
 
-def campbell(cfg, speeds: np.ndarray, n_modes: int = DEFAULT_MODES) -> xr.Dataset:
+def campbell(cfg, speeds: np.ndarray, n_modes: int = DEFAULT_MODES, reduce: bool = True) -> xr.Dataset:
     """The Campbell diagram of ``cfg`` over normalised ``speeds`` (``Omega/omega_ref``).
 
     Variables over ``(speed, mode)``: ``damped_frequency`` and
@@ -83,6 +83,7 @@ def campbell(cfg, speeds: np.ndarray, n_modes: int = DEFAULT_MODES) -> xr.Datase
     ``damping_ratio``, ``log_decrement``, ``forward_fraction``, ``whirl``;
     over ``critical``: the critical speeds, the mode, its whirl and damping
     there. A speed with fewer oscillating modes than ``n_modes`` fills NaN.
+    ``reduce=False`` keeps every lateral DOF of a ROSS rotor (no reduction).
     """
     from rubdyn.config.units import output_scales
 
@@ -93,9 +94,9 @@ def campbell(cfg, speeds: np.ndarray, n_modes: int = DEFAULT_MODES) -> xr.Datase
     zeta = np.full((g, n_modes), np.nan)
     fwd = np.full((g, n_modes), np.nan)
     whirl = np.full((g, n_modes), "", dtype=object)
+    block = _block_of(cfg, reduce)
     for j, w in enumerate(speeds):
-        a = assemble_at(cfg, float(w))
-        block = _block_of(cfg)
+        a = assemble_at(cfg, float(w), reduce)
         R, planes, masses = _rotor_planes(a, block)
         lam, vec = eigen(a.M, a.K, a.C)
         m = min(n_modes, lam.size)
@@ -114,7 +115,11 @@ def campbell(cfg, speeds: np.ndarray, n_modes: int = DEFAULT_MODES) -> xr.Datase
         "damped_frequency": (("speed", "mode"), wd, {"units": "omega_ref", "long_name": "Im(lambda)"}),
         "natural_frequency": (("speed", "mode"), wn, {"units": "omega_ref", "long_name": "|lambda|"}),
         "damping_ratio": (("speed", "mode"), zeta, {"units": "1", "long_name": "-Re(lambda)/|lambda|"}),
-        "log_decrement": (("speed", "mode"), log_decrement(zeta), {"units": "1", "long_name": "2 pi zeta/sqrt(1-zeta^2)"}),
+        "log_decrement": (
+            ("speed", "mode"),
+            log_decrement(zeta),
+            {"units": "1", "long_name": "2 pi zeta/sqrt(1-zeta^2)"},
+        ),
         "forward_fraction": (("speed", "mode"), fwd, {"units": "1", "long_name": "forward share of the rotor whirl"}),
         "whirl": (("speed", "mode"), whirl.astype(str), {"long_name": "forward, backward or planar"}),
         "critical_speed": ("critical", crit["speed"], {"units": "omega_ref", "long_name": "Im(lambda) = Omega"}),
@@ -133,12 +138,12 @@ def campbell(cfg, speeds: np.ndarray, n_modes: int = DEFAULT_MODES) -> xr.Datase
     return xr.Dataset(data, coords=coords, attrs=attrs)
 
 
-def _block_of(cfg):
+def _block_of(cfg, reduce: bool = True):
     if cfg.formulation != "general" or cfg.rotor_model is None:
         return None
     from rubdyn.model.ross import reduced_block
 
-    return reduced_block(cfg)
+    return reduced_block(cfg, reduce=reduce)
 
 
 def critical_speeds(speeds: np.ndarray, wd: np.ndarray, zeta: np.ndarray, whirl: np.ndarray) -> dict[str, np.ndarray]:

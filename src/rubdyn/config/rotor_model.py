@@ -142,7 +142,7 @@ def check_rotor_model(cfg: Any) -> None:
     if block.basis.n_modes == 0 and block.basis.T.shape[0] > block.basis.interface.size:
         raise _msg(
             "rotor_model.cutoff",
-            f"{shown(model.cutoff_hz)} Hz keeps no fixed-interface mode (the lowest is "
+            f"{model.cutoff_hz:g} Hz keeps no fixed-interface mode (the lowest is "
             f"{block.basis.dropped:.4g} Hz); give a cutoff above it",
         )
 

@@ -193,7 +193,12 @@ def from_rotor(rotor: Any) -> FERotor:
         b = FEBearing(str(elm.tag), int(elm.n), getattr(elm, "n_link", None), rows, dofs, elm)
         M0[np.ix_(idx, idx)] += np.asarray(elm.M(0.0), dtype=float)
         bearings.append(b)
-    full = {"M": M0, "K": np.asarray(rotor.K0, float), "C": np.asarray(rotor.C0, float), "G": np.asarray(rotor.G0, float)}
+    full = {
+        "M": M0,
+        "K": np.asarray(rotor.K0, float),
+        "C": np.asarray(rotor.C0, float),
+        "G": np.asarray(rotor.G0, float),
+    }
     coupling = 0.0
     for A in full.values():
         scale = float(np.max(np.abs(A))) or 1.0
