@@ -302,3 +302,42 @@ def test_campbell_cli_writes_the_diagram(cli, tmp_path):
     assert ds.sizes["critical"] > 0
     assert set(np.unique(ds.whirl.values)) <= {"forward", "backward", "planar"}
     assert fig.stat().st_size > 10_000
+
+
+HB_SPEED = 0.2209  # a stable full annular rub of the example engine at both stations (about 880 rpm)
+
+
+def test_hb_matches_time_integration_on_the_engine():
+    """The HB orbit (K, C and G at the speed) equals the settled time response sample by sample (1e-8)."""
+    from rubdyn.analysis.simulate import simulate
+    from rubdyn.hb.problem import harmonic_balance, time_series
+
+    cfg = load_config(ENGINE)
+    sim = simulate(cfg, HB_SPEED)
+    assert sim.attrs["steady_converged"]
+    hb = harmonic_balance(cfg, HB_SPEED, system=system_for(cfg, HB_SPEED))
+    assert hb.attrs["converged"] and hb.attrs["stability"] == "stable"
+    samples = sim.attrs["samples_per_period"]
+    period = 2.0 * math.pi / HB_SPEED
+    assert abs(sim.time.values[0] / period - round(sim.time.values[0] / period)) < 1e-9  # the window starts at phase 0
+    ts = time_series(hb, samples_per_period=samples)
+    names = [str(d) for d in hb.dof.values]
+    mine = np.array([sim[name].values[:samples] for name in names])
+    theirs = np.array([ts[name].values for name in names])
+    assert np.all(hb.station_contact_fraction.values > 0)  # both stations rub
+    assert np.abs(mine - theirs).max() / np.abs(theirs).max() < 1e-8
+
+
+def test_hb_residual_derivative_in_speed_includes_the_tabulated_bearings_and_gyroscopics():
+    """dR/dOmega of the HB residual on a speed-tabulated engine equals a central difference (1e-6)."""
+    from rubdyn.hb.problem import make_problem
+    from rubdyn.model.system import build
+
+    cfg = load_config(ENGINE)
+    problem = make_problem(cfg, 6, system=build(cfg))
+    Q = np.random.default_rng(3).normal(size=(problem.n_dof, problem.basis.size)) * 0.3
+    w, h = 0.3, 1e-6  # inside one interval of the default table
+    _, _, dRdw, _ = problem.evaluate(Q, w)
+    plus = problem.evaluate(Q, w + h, jacobian=False)[0]
+    minus = problem.evaluate(Q, w - h, jacobian=False)[0]
+    assert np.abs((plus - minus) / (2 * h) - dRdw).max() < 1e-6 * np.abs(dRdw).max()

@@ -61,7 +61,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numba as nb
 import numpy as np
@@ -75,6 +75,7 @@ from rubdyn.hb import stability as _stability
 from rubdyn.io import LENGTH_UNITS, provenance
 from rubdyn.model.contact import aft_contact
 from rubdyn.model.parameters import P_CC, P_ERX, P_ERY, P_ESX, P_ESY, P_EXP, P_H, P_KC, P_RX, P_RY, P_SX, P_SY
+from rubdyn.model.tables import SpeedTables
 from rubdyn.post import stations as _stations
 
 MAX_HARMONICS = 200
@@ -545,7 +546,11 @@ class Evaluation:
         if out is None:
             out = np.empty((nL, nL + 1))
         J = out[:, :nL]
-        dRdw = 2.0 * w * (sys.M @ self._QDD) + sys.C @ self._QD - 2.0 * w * pb._load
+        dRdw = 2.0 * w * (sys.M @ self._QDD) + pb.linear_at(w)[1] @ self._QD - 2.0 * w * pb._load
+        if pb._tables is not None:
+            dK, dC = pb._tables.slopes(w)
+            dRdw += w * (dC @ self._QD) + dK @ self.Q
+        lin_c, lin_k = pb._lin_values(w)
         active = boundary = 0  # bitmasks of the stations in contact, and of those with Leibniz terms
         parts = [part for part in self.stations if part.count > 0]
         G_of, Gb_of = {}, {}
@@ -569,8 +574,8 @@ class Evaluation:
             pb._lin_ptr,
             pb._lin_cols,
             pb._lin_m,
-            pb._lin_c,
-            pb._lin_k,
+            lin_c,
+            lin_k,
             G,
             Gb,
             pb._gap_map,
@@ -615,6 +620,24 @@ class HarmonicBalance:
     _moving: tuple[bool, ...] = field(repr=False)  # station s's force depends on the velocities
     _damped: tuple[bool, ...] = field(repr=False)  # station s has contact damping (its force jumps at a switch)
     _arc_memo: dict = field(default_factory=dict, repr=False)
+    #: a linear part tabulated over speed (`rubdyn.model.tables.SpeedTables`, docs/theory.md §15), else None
+    _tables: Any = field(default=None, repr=False)
+    _lin_index: tuple | None = field(default=None, repr=False)  # (i, m, k, l) of each nonzero of the linear part
+
+    def linear_at(self, w: float) -> tuple[np.ndarray, np.ndarray]:
+        """``K(w)``, ``C(w)``: the system's, or their interpolation in its speed table."""
+        if self._tables is None:
+            return self.system.K, self.system.C
+        return self._tables.at(w)
+
+    def _lin_values(self, w: float) -> tuple[np.ndarray, np.ndarray]:
+        """The nonzero entries of ``kron(C(w), D^T)`` and ``kron(K(w), I)`` (those of the problem at one speed)."""
+        if self._tables is None:
+            return self._lin_c, self._lin_k
+        i, m, k, l = self._lin_index
+        K, C = self._tables.at(w)
+        D = self.basis.D
+        return np.ascontiguousarray(C[i, m] * D.T[k, l]), np.ascontiguousarray(K[i, m] * (k == l))
 
     @property
     def n_dof(self) -> int:
@@ -759,9 +782,10 @@ class HarmonicBalance:
         D = b.D
         QD = Q @ D
         QDD = QD @ D
-        KQ = sys.K @ Q
+        K, C = self.linear_at(w)
+        KQ = K @ Q
         MQDD = sys.M @ QDD
-        R = w * w * MQDD + w * (sys.C @ QD) + KQ - w * w * self._load
+        R = w * w * MQDD + w * (C @ QD) + KQ - w * w * self._load
         ev = Evaluation(self, Q, w, contact_scale, QD, QDD)
         ev.scale = self._scale_of(KQ, MQDD, w)
         on_grid = None  # the uniform phases' basis, projection and states, shared by the stations that use them
@@ -835,7 +859,7 @@ class HarmonicBalance:
         Q = self.shape(Q)
         w = float(omega)
         D = self.basis.D
-        return self._scale_of(self.system.K @ Q, self.system.M @ (Q @ D @ D), w)
+        return self._scale_of(self.linear_at(w)[0] @ Q, self.system.M @ (Q @ D @ D), w)
 
     def _scale_of(self, KQ: np.ndarray, MQDD: np.ndarray, w: float) -> float:
         terms = (np.abs(KQ).max(), w * w * np.abs(MQDD).max(), w * w * np.abs(self._load).max())
@@ -848,7 +872,12 @@ class HarmonicBalance:
         singular): the guess is then zero, the HB counterpart of a start from rest.
         """
         Q = np.zeros((self.n_dof, self.basis.size))
-        X = model.linear_response(self.cfg, omega, self.system, finite=True)
+        if self._tables is not None:
+            from rubdyn.model.tables import system_at_speed
+
+            X = model.linear_response(self.cfg, omega, system_at_speed(self.system, omega), finite=True)
+        else:
+            X = model.linear_response(self.cfg, omega, self.system, finite=True)
         if X is not None:
             Q[:, 1] = X.real  # Re(X e^{i theta}) = Re X cos - Im X sin
             Q[:, 2] = -X.imag
@@ -895,7 +924,9 @@ def make_problem(
     load = np.zeros((sys.n_dof, L))
     load[:, 1] = sys.a
     load[:, 2] = sys.b
-    k_m, k_c, k_k = np.kron(sys.M, (D @ D).T), np.kron(sys.C, D.T), np.kron(sys.K, eye)
+    tables = SpeedTables.of_system(sys)
+    K, C = (sys.K, sys.C) if tables is None else tables.pattern()
+    k_m, k_c, k_k = np.kron(sys.M, (D @ D).T), np.kron(C, D.T), np.kron(K, eye)
     rows, cols = np.nonzero((k_m != 0.0) | (k_c != 0.0) | (k_k != 0.0))
     return HarmonicBalance(
         cfg=cfg,
@@ -913,6 +944,8 @@ def make_problem(
         _rotor_cols=tuple((int(par[P_RX]), int(par[P_RY])) for par in sys.stations),
         _moving=tuple(bool(model.velocity_dependent(par)) for par in sys.stations),
         _damped=tuple(bool(par[P_CC] != 0.0) for par in sys.stations),
+        _tables=tables,
+        _lin_index=None if tables is None else (rows // L, cols // L, rows % L, cols % L),
     )
 
 

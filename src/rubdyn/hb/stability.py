@@ -48,6 +48,7 @@ complex pair Neimark-Sacker.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import functools
 import math
 import threading
@@ -573,7 +574,11 @@ def hill_exponents(problem: PeriodicOrbitProblem, Q, omega: float) -> np.ndarray
 
 @with_solver_threads
 def floquet_multipliers(problem: PeriodicOrbitProblem, Q, omega: float, method: str = "floquet") -> np.ndarray:
-    """Floquet multipliers of the orbit, sorted by modulus (largest first)."""
+    """Floquet multipliers of the orbit, sorted by modulus (largest first).
+
+    A linear part tabulated over speed (docs/theory.md §15) is frozen at ``omega`` first.
+    """
+    problem = _at_speed(problem, omega)
     if method == "floquet":
         mult = np.linalg.eigvals(monodromy(problem, Q, omega))
     elif method == "hill":
@@ -581,6 +586,15 @@ def floquet_multipliers(problem: PeriodicOrbitProblem, Q, omega: float, method: 
     else:
         raise ValueError(f"unknown stability method {method!r}")
     return mult[np.argsort(-np.abs(mult), kind="stable")]
+
+
+def _at_speed(problem: PeriodicOrbitProblem, omega: float) -> PeriodicOrbitProblem:
+    """``problem`` with its system's linear part at ``omega`` (the same problem if it has one speed)."""
+    if getattr(problem, "_tables", None) is None:
+        return problem
+    from rubdyn.model.tables import system_at_speed
+
+    return dataclasses.replace(problem, system=system_at_speed(problem.system, omega), _tables=None, _arc_memo={})
 
 
 def max_modulus(mult: np.ndarray) -> float:
