@@ -172,3 +172,37 @@ def critical_speeds(speeds: np.ndarray, wd: np.ndarray, zeta: np.ndarray, whirl:
         "whirl": np.asarray(out["whirl"], dtype=str)[order] if out["whirl"] else np.zeros(0, dtype=str),
         "zeta": np.asarray(out["zeta"], dtype=float)[order],
     }
+
+
+def shaft_mode_shapes(cfg, speed: float = 0.0, n_modes: int = 6) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """The lowest modes' whirl along a ROSS rotor's shaft at normalised ``speed``: positions (m), shapes, labels.
+
+    ``shapes[j, k]`` is the whirl radius ``sqrt(|x|^2 + |y|^2)`` of mode ``k``
+    at ROSS node ``j`` (interior nodes through the reduction basis), scaled to
+    a largest radius of 1; each label gives the damped frequency (Hz for SI
+    input) and the whirl of the rotor's motion.
+    """
+    from rubdyn.config.units import output_scales
+
+    block = _block_of(cfg)
+    if block is None:
+        raise ValueError("mode shapes along the shaft need a [rotor_model] (a ROSS rotor)")
+    a = assemble_at(cfg, float(speed))
+    R, planes, masses = _rotor_planes(a, block)
+    lam, vec = eigen(a.M, a.K, a.C)
+    lam, vec = lam[:n_modes], vec[:, :n_modes]
+    phi = R @ vec
+    fraction, planar = whirl_fractions(phi, masses, lam, planes)
+    radius = np.sqrt(np.abs(phi[0::2]) ** 2 + np.abs(phi[1::2]) ** 2)
+    radius /= np.maximum(radius.max(axis=0, keepdims=True), np.finfo(float).tiny)
+    scales = output_scales(cfg)
+    labels = []
+    for k in range(lam.size):
+        kind = (
+            "planar"
+            if planar[k] or abs(fraction[k] - 0.5) < PLANAR_BAND
+            else ("forward" if fraction[k] > 0.5 else "backward")
+        )
+        f = f"{lam[k].imag * scales.omega_r / RAD_PER_CYCLE:.4g} Hz" if scales else f"{lam[k].imag:.4g} omega_ref"
+        labels.append(f"{f}, {kind}")
+    return block.fe.positions, radius, labels

@@ -305,6 +305,7 @@ def modes(
     config: ConfigArg = None,
     formulation: FormulationOpt = None,
     out_path: out_option("the modes") = None,
+    plot: plot_option("the lowest modes' whirl along the shaft (a config with a ROSS [rotor_model])") = None,
 ) -> None:
     """Linear natural frequencies and damping ratios without contact.
 
@@ -332,8 +333,10 @@ def modes(
     from rubdyn.config.units import hz_to_rpm
     from rubdyn.model.modal import modes as linear_modes
 
-    check_outputs(out_path)
+    check_outputs(out_path, plot=plot)
     cfg = _load(config, formulation)
+    if plot is not None and (cfg.formulation != "general" or cfg.rotor_model is None):
+        raise ConfigError("--plot draws mode shapes along a ROSS rotor's shaft: it needs a config with [rotor_model]")
     ds = linear_modes(cfg)
     from rubdyn.config.units import output_scales
 
@@ -395,6 +398,13 @@ def modes(
             f"{math.sqrt(cfg.wing.stiffness_ratio / cfg.wing.mass_ratio):.4f}",
             highlight=False,
         )
+    if plot is not None:
+        from rubdyn.analysis.campbell import shaft_mode_shapes
+        from rubdyn.plots.campbell import mode_shape_figure
+        from rubdyn.plots.style import save_figure
+
+        save_figure(mode_shape_figure(*shaft_mode_shapes(cfg), title="lowest modes at rest"), plot)
+        out.print(f"wrote {plot}", highlight=False)
     if out_path is not None:
         from rubdyn.io import provenance, write_netcdf
 
