@@ -40,7 +40,8 @@ from rubdyn import model
 from rubdyn.config.schema import load_config
 from rubdyn.config.units import rpm_to_speed
 from rubdyn.model.assembly import assemble_at
-from rubdyn.model.ross import import_ross, reduced_block, system_for
+from rubdyn.model.ross import import_ross, reduced_block
+from rubdyn.model.tables import system_for
 from rubdyn.timeint.args import control_args, method_args, steady_args
 from rubdyn.timeint.integrate import N_INFO, S_EVENTS, S_RHS, advance
 from rubdyn.timeint.steady import N_RESULT, R_STATUS, new_stats, run_point

@@ -29,6 +29,7 @@ HELP_MODULES = {
     "rubdyn.errors",
     "rubdyn.cli",
     "rubdyn.cli.app",
+    "rubdyn.cli.campbell",
     "rubdyn.cli.common",
     "rubdyn.cli.hb",
     "rubdyn.cli.ramp",

@@ -18,12 +18,13 @@ from scipy.linalg import expm
 
 from oracles.engine import TabledOracle, rigid_overhung, small_rotor, write_config
 from oracles.general import GeneralOracle
-from rubdyn.analysis.campbell import campbell
+from rubdyn.analysis.campbell import campbell, reduction_error
 from rubdyn.config.schema import load_config
 from rubdyn.config.units import rpm_to_speed
 from rubdyn.model.assembly import assemble_at, assemble_table
-from rubdyn.model.ross import from_rotor, import_ross, reduction_error, system_for
+from rubdyn.model.ross import from_rotor, import_ross
 from rubdyn.model.system import from_assembly
+from rubdyn.model.tables import system_for
 from test_stations import OK, orbit_error, run_rubdyn
 
 ENGINE = Path(__file__).resolve().parents[1] / "examples" / "engine" / "engine.toml"

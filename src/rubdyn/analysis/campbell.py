@@ -206,3 +206,33 @@ def shaft_mode_shapes(cfg, speed: float = 0.0, n_modes: int = 6) -> tuple[np.nda
         f = f"{lam[k].imag * scales.omega_r / RAD_PER_CYCLE:.4g} Hz" if scales else f"{lam[k].imag:.4g} omega_ref"
         labels.append(f"{f}, {kind}")
     return block.fe.positions, radius, labels
+
+
+def unbalance_responses(cfg, speeds: np.ndarray, reduce: bool = True) -> np.ndarray:
+    """The linear (no contact) unbalance response ``X`` of every station's rotor node, ``(speed, station, 2)``.
+
+    ``X`` is the complex amplitude of ``(x, y)`` (normalised, mm) with the rotor
+    at each speed (``K(Omega)``, ``C(Omega) + Omega G``), reduced or not.
+    """
+    out = np.zeros((len(speeds), len(cfg.stations), 2), dtype=complex)
+    for j, w in enumerate(speeds):
+        a = assemble_at(cfg, float(w), reduce=reduce)
+        X = np.linalg.solve(a.K - w * w * a.M + 1j * w * a.C, w * w * (a.a - 1j * a.b))
+        for k, st in enumerate(cfg.stations.values()):
+            out[j, k] = a.node_maps[st.rotor] @ X
+    return out
+
+
+def reduction_error(cfg, speeds: np.ndarray) -> dict[str, float]:
+    """Per station: the largest ``|X_reduced - X_full|`` over ``speeds``, relative to the largest ``|X_full|``.
+
+    The unbalance response of the station's rotor node with the Craig-Bampton
+    basis against every lateral DOF kept (`unbalance_responses`).
+    """
+    red = unbalance_responses(cfg, speeds, reduce=True)
+    full = unbalance_responses(cfg, speeds, reduce=False)
+    out = {}
+    for k, name in enumerate(cfg.stations):
+        scale = float(np.abs(full[:, k]).max())
+        out[name] = float(np.abs(red[:, k] - full[:, k]).max() / scale) if scale > 0 else 0.0
+    return out

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from typing import Annotated
 
-import numpy as np
 import typer
 
 from rubdyn.cli.common import (
@@ -50,6 +49,8 @@ def campbell(
     log decrement and whirl (forward with the shaft, backward, planar). The critical speeds, where a
     mode's frequency crosses the 1x line, are listed with their whirl and damping.
     """
+    import numpy as np
+
     from rubdyn.analysis.campbell import campbell as campbell_diagram
 
     check_outputs(out_path, plot=plot)
@@ -71,7 +72,8 @@ def campbell(
     ds = campbell_diagram(cfg, speeds, modes)
     si = "speed_rpm" in ds.coords
     if cfg.formulation == "general" and cfg.rotor_model is not None:
-        from rubdyn.model.ross import reduced_block, reduction_error
+        from rubdyn.analysis.campbell import reduction_error
+        from rubdyn.model.ross import reduced_block
 
         block = reduced_block(cfg)
         errors = reduction_error(cfg, speeds)

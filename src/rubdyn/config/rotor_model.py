@@ -70,19 +70,17 @@ def _msg(where: str, text: str) -> ValueError:
     return ValueError(f"{where}: {text}")
 
 
-def shaft_nodes(cfg: Any) -> dict[str, Any]:
-    """The ROSS nodes of a config's rotor model as rotor `Node` s by name (empty without ``[rotor_model]``)."""
+def shaft_nodes(cfg: Any) -> list[str]:
+    """The names of the ROSS nodes of a config's rotor model (empty without ``[rotor_model]``)."""
     if getattr(cfg, "rotor_model", None) is None:
-        return {}
-    from rubdyn.config.system import Node
-    from rubdyn.model.ross import node_name
+        return []
+    from rubdyn.config.ross_file import node_name
 
-    fe = _read(cfg)
-    return {node_name(n): Node(part="rotor", mass=None) for n in fe.nodes}
+    return [node_name(n) for n in _read(cfg).nodes]
 
 
 def _read(cfg: Any):
-    from rubdyn.model.ross import read_rotor
+    from rubdyn.config.ross_file import read_rotor
 
     try:
         return read_rotor(cfg.rotor_model.ross)
@@ -95,7 +93,8 @@ def check_rotor_model(cfg: Any) -> None:
 
     ``bearings_to`` names ROSS bearings to the ground and static nodes of the
     config; forces and springs do not act on shaft nodes (they reach the
-    rotor through its bearings); the cutoff keeps at least one mode.
+    rotor through its bearings). Whether the cutoff keeps a mode is checked
+    where the rotor is reduced (`rubdyn.model.ross.reduced_block`).
     """
     model = cfg.rotor_model
     if cfg.system is None or cfg.system.units != "SI":
@@ -136,15 +135,6 @@ def check_rotor_model(cfg: Any) -> None:
         for node in cfg.loads.forces:
             if node in names:
                 raise _msg("loads.forces", f"{shown(node)} is a node of the ROSS rotor; forces act on config nodes")
-    from rubdyn.model.ross import reduced_block
-
-    block = reduced_block(cfg)
-    if block.basis.n_modes == 0 and block.basis.T.shape[0] > block.basis.interface.size:
-        raise _msg(
-            "rotor_model.cutoff",
-            f"{model.cutoff_hz:g} Hz keeps no fixed-interface mode (the lowest is "
-            f"{block.basis.dropped:.4g} Hz); give a cutoff above it",
-        )
 
 
 def rotor_mass_stiffness(cfg: Any) -> tuple[float, float]:

@@ -217,7 +217,8 @@ def check_general(cfg: Any) -> None:
     if getattr(cfg, "rotor_model", None) is not None:
         from rubdyn.config.rotor_model import shaft_nodes
 
-        nodes = {**nodes, **shaft_nodes(cfg)}  # stations and unbalances may name ROSS nodes (docs/theory.md §15)
+        # stations and unbalances may name ROSS nodes (docs/theory.md §15)
+        nodes = {**nodes, **{name: Node(part="rotor") for name in shaft_nodes(cfg)}}
     stations = cfg.stations
     if not stations:
         raise ValueError(

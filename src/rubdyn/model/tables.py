@@ -77,3 +77,18 @@ def system_at_speed(system, w: float):
     return dataclasses.replace(
         system, K=K, C=C, lin=np.ascontiguousarray(lin), lin_values=values[None], lin_cols=cols, speeds=np.array([w])
     )
+
+
+def system_for(cfg, speeds):
+    """`rubdyn.model.system.build`, a ROSS rotor's linear part tabulated at exactly ``speeds``.
+
+    A sweep evaluates the bearings and gyroscopic terms at each of its
+    speeds (the table's nodes, where the interpolation is exact), a
+    fixed-speed run at its one speed. Without ``[rotor_model]`` it is ``build(cfg)``.
+    """
+    from rubdyn.model import system as model
+    from rubdyn.model.assembly import assemble_table
+
+    if cfg.formulation != "general" or cfg.rotor_model is None:
+        return model.build(cfg)
+    return model.from_assembly("general", assemble_table(cfg, np.atleast_1d(np.asarray(speeds, dtype=float))))

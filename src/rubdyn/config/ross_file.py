@@ -1,0 +1,261 @@
+"""Reading a ROSS finite-element rotor file: its lateral matrices in SI (docs/theory.md §15).
+
+ROSS (``ross-rotordynamics``, the optional extra ``rubdyn[ross]``) builds the
+shaft, disk and bearing elements and assembles them; this module only reads
+its assembled matrices. ROSS 2.x carries six degrees of freedom per node,
+``(x, y, z, alpha, beta, theta)``; its linear shaft, disk and bearing
+elements do not couple the axial ``z`` and torsional ``theta`` motion to the
+lateral one (`FERotor.uncoupled` measures it), so rubdyn keeps the lateral
+four, ``(x, y, alpha, beta)`` per node, in node order.
+
+The matrices stay in SI (kg, N/m, N s/m, m, rad); `FERotor.matrices` gives
+``K(Omega)`` and ``C(Omega) + Omega G`` at a shaft speed in rad/s, the
+bearings' coefficients taken at that speed as ROSS interpolates them.
+Bearings that a config mounts on a casing node are left out of these
+matrices and read one by one (`FERotor.bearing_by_tag`). This is the input
+side (the config checks read the rotor's nodes and bearings here);
+`rubdyn.model.ross` reduces and assembles it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib
+import os
+import warnings
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rubdyn.errors import ConfigError
+
+#: the lateral degrees of freedom of a ROSS node kept by rubdyn, in this order
+LATERAL = ("x", "y", "alpha", "beta")
+#: the degrees of freedom of a ROSS 2.x node (`Rotor.number_dof`)
+ROSS_DOFS = ("x", "y", "z", "alpha", "beta", "theta")
+INSTALL_HINT = "pip install 'rubdyn[ross]'"
+#: the name of ROSS node ``k`` in a config (contact stations, unbalances)
+NODE_PREFIX = "shaft_"
+
+
+def import_ross() -> Any:
+    """The ``ross`` package, imported quietly; a ConfigError with the install line if it is missing.
+
+    Its dependency ccp prints a notice about the optional REFPROP library on
+    the process's standard output and error streams and warns about it; both
+    are silenced here (file descriptors 1 and 2 redirected for the import).
+    """
+    try:
+        with warnings.catch_warnings(), _quiet_descriptors():
+            warnings.simplefilter("ignore")
+            return importlib.import_module("ross")
+    except ImportError as exc:
+        raise ConfigError(
+            f"a [rotor_model] needs the ROSS package ({exc.name or 'ross'} is not installed): {INSTALL_HINT}"
+        ) from None
+
+
+@contextlib.contextmanager
+def _quiet_descriptors():
+    """Redirect the process's file descriptors 1 and 2 to the null device for the duration."""
+    saved = []
+    with open(os.devnull, "w") as null:
+        try:
+            for fd in (1, 2):
+                try:
+                    saved.append((fd, os.dup(fd)))
+                    os.dup2(null.fileno(), fd)
+                except OSError:
+                    continue
+            yield
+        finally:
+            for fd, copy in saved:
+                os.dup2(copy, fd)
+                os.close(copy)
+
+
+def node_name(node: int) -> str:
+    """The config name of ROSS node ``node``: ``shaft_<node>``."""
+    return f"{NODE_PREFIX}{node}"
+
+
+def parse_node(name: str) -> int | None:
+    """The ROSS node number of a name ``shaft_<k>``, or ``None`` if the name has not that form."""
+    if not name.startswith(NODE_PREFIX):
+        return None
+    tail = name[len(NODE_PREFIX) :]
+    return int(tail) if tail.isdigit() else None
+
+
+@dataclass(frozen=True)
+class FEBearing:
+    """A ROSS bearing element: its tag, node, the lateral indices it acts on, and the element itself."""
+
+    tag: str
+    node: int
+    linked: int | None
+    rows: np.ndarray  # local rows of the element's matrices kept (lateral)
+    dofs: np.ndarray  # their indices in the lateral model
+    element: Any
+
+    def coefficients(self, speed: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The element's lateral ``K``, ``C`` and ``M`` at ``speed`` (rad/s), as ROSS interpolates them."""
+        r = np.ix_(self.rows, self.rows)
+        return (
+            np.asarray(self.element.K(speed), dtype=float)[r],
+            np.asarray(self.element.C(speed), dtype=float)[r],
+            np.asarray(self.element.M(speed), dtype=float)[r],
+        )
+
+
+@dataclass(frozen=True)
+class FERotor:
+    """The lateral matrices of a ROSS rotor, in SI, with its bearings kept apart.
+
+    ``M``, ``K0``, ``C0`` and ``G`` are the speed-independent parts
+    (shaft and disk elements, plus bearing masses taken at speed 0); each
+    bearing adds its ``K(Omega)``, ``C(Omega)``. ``nodes`` are the ROSS node
+    numbers and ``positions`` their axial coordinates (m); DOF ``4 k + j``
+    is `LATERAL` ``[j]`` of ``nodes[k]``.
+    """
+
+    rotor: Any
+    nodes: tuple[int, ...]
+    positions: np.ndarray
+    M: np.ndarray
+    K0: np.ndarray
+    C0: np.ndarray
+    G: np.ndarray
+    bearings: tuple[FEBearing, ...]
+    keep: np.ndarray  # the ROSS global DOF index of each lateral DOF
+    uncoupled: float  # the largest |entry| coupling lateral to axial/torsional DOFs, relative to each matrix's largest
+
+    @property
+    def n_dof(self) -> int:
+        return self.M.shape[0]
+
+    @property
+    def dof_names(self) -> tuple[str, ...]:
+        return tuple(f"{node_name(n)}_{d}" for n in self.nodes for d in LATERAL)
+
+    def index(self, node: int) -> int:
+        """The lateral index of ``x`` of ROSS node ``node`` (``y``, ``alpha``, ``beta`` follow)."""
+        return 4 * self.nodes.index(node)
+
+    def bearing_by_tag(self, tag: str) -> FEBearing:
+        for b in self.bearings:
+            if b.tag == tag:
+                return b
+        raise KeyError(tag)
+
+    def matrices(self, speed: float, without: tuple[str, ...] = ()) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``M``, ``K(Omega)``, ``C(Omega) + Omega G`` at ``speed`` (rad/s), the bearings tagged ``without`` left out."""
+        M, K, C = self.M.copy(), self.K0.copy(), self.C0 + speed * self.G
+        for b in self.bearings:
+            if b.tag in without:
+                continue
+            kb, cb, mb = b.coefficients(speed)
+            ix = np.ix_(b.dofs, b.dofs)
+            K[ix] += kb
+            C[ix] += cb
+            M[ix] += mb - b.coefficients(0.0)[2]
+        return M, K, C
+
+
+def _lateral_index(rotor: Any) -> np.ndarray:
+    per = int(rotor.number_dof)
+    if per != len(ROSS_DOFS):
+        raise ConfigError(
+            f"ROSS rotor: {per} degrees of freedom per node; rubdyn reads ROSS 2.x rotors with "
+            f"{len(ROSS_DOFS)} ({', '.join(ROSS_DOFS)})"
+        )
+    local = [ROSS_DOFS.index(d) for d in LATERAL]
+    n_nodes = int(rotor.ndof) // per
+    return np.array([per * k + j for k in range(n_nodes) for j in local])
+
+
+def from_rotor(rotor: Any) -> FERotor:
+    """The `FERotor` of a ``ross.Rotor`` (its elements and assembly are ROSS's own)."""
+    keep = _lateral_index(rotor)
+    n_nodes = int(rotor.ndof) // int(rotor.number_dof)
+    drop = np.setdiff1d(np.arange(int(rotor.ndof)), keep)
+    position = {int(n): float(p) for n, p in zip(rotor.nodes, rotor.nodes_pos)}
+    nodes = tuple(range(n_nodes))
+    positions = np.array([position.get(n, np.nan) for n in nodes])
+    lateral = {int(g): i for i, g in enumerate(keep)}
+    bearings = []
+    M0 = np.asarray(rotor.M0, dtype=float).copy()
+    for elm in rotor.bearing_elements:
+        idx = list(elm.dof_global_index.values())
+        rows = np.array([i for i, g in enumerate(idx) if int(g) in lateral])
+        dofs = np.array([lateral[int(idx[i])] for i in rows])
+        b = FEBearing(str(elm.tag), int(elm.n), getattr(elm, "n_link", None), rows, dofs, elm)
+        M0[np.ix_(idx, idx)] += np.asarray(elm.M(0.0), dtype=float)
+        bearings.append(b)
+    full = {
+        "M": M0,
+        "K": np.asarray(rotor.K0, float),
+        "C": np.asarray(rotor.C0, float),
+        "G": np.asarray(rotor.G0, float),
+    }
+    coupling = 0.0
+    for A in full.values():
+        scale = float(np.max(np.abs(A))) or 1.0
+        if drop.size:
+            coupling = max(coupling, float(np.max(np.abs(A[np.ix_(keep, drop)]))) / scale)
+    for elm in rotor.bearing_elements:
+        idx = np.array(list(elm.dof_global_index.values()))
+        for fn in (elm.K, elm.C):
+            A = np.asarray(fn(0.0), dtype=float)
+            lat = np.isin(idx, keep)
+            if (~lat).any() and lat.any():
+                scale = float(np.max(np.abs(A))) or 1.0
+                coupling = max(coupling, float(np.max(np.abs(A[np.ix_(lat, ~lat)]))) / scale)
+    sub = np.ix_(keep, keep)
+    return FERotor(
+        rotor=rotor,
+        nodes=nodes,
+        positions=positions,
+        M=full["M"][sub],
+        K0=full["K"][sub],
+        C0=full["C"][sub],
+        G=full["G"][sub],
+        bearings=tuple(bearings),
+        keep=keep,
+        uncoupled=coupling,
+    )
+
+
+def load_rotor(path: str | Path) -> Any:
+    """A ``ross.Rotor`` from a file ROSS saved (``Rotor.save``); a ConfigError naming the file if it does not load."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"rotor_model.ross: {p}: file not found")
+    rs = import_ross()
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            rotor = rs.Rotor.load(str(p))
+    except Exception as exc:  # ROSS raises what its TOML reader and element constructors raise
+        raise ConfigError(
+            f"rotor_model.ross: {p}: not a rotor ROSS can load ({type(exc).__name__}: {str(exc)[:120]})"
+        ) from None
+    if not hasattr(rotor, "shaft_elements") or not rotor.shaft_elements:
+        raise ConfigError(f"rotor_model.ross: {p}: ROSS loaded no shaft elements")
+    return rotor
+
+
+@lru_cache(maxsize=8)
+def _cached(path: str, mtime_ns: int) -> FERotor:
+    return from_rotor(load_rotor(path))
+
+
+def read_rotor(path: str | Path) -> FERotor:
+    """The `FERotor` of a ROSS rotor file, cached by path and modification time (the same file is read once)."""
+    p = Path(path).resolve()
+    if not p.is_file():
+        raise ConfigError(f"rotor_model.ross: {p}: file not found")
+    return _cached(str(p), p.stat().st_mtime_ns)
