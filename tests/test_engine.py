@@ -342,3 +342,18 @@ def test_hb_residual_derivative_in_speed_includes_the_tabulated_bearings_and_gyr
     plus = problem.evaluate(Q, w + h, jacobian=False)[0]
     minus = problem.evaluate(Q, w - h, jacobian=False)[0]
     assert np.abs((plus - minus) / (2 * h) - dRdw).max() < 1e-6 * np.abs(dRdw).max()
+
+
+def test_without_ross_a_rotor_model_says_how_to_install_it(cli, tmp_path, monkeypatch):
+    """ROSS missing: one line with the install command, exit 2 (ROSS is imported only for a [rotor_model])."""
+    import rubdyn.config.ross_file as ross_file
+
+    def missing(name, *args, **kwargs):
+        raise ModuleNotFoundError(f"No module named {name!r}", name=name)
+
+    path = _engine_config(tmp_path, lambda t: t)  # a new path: the rotor is not in the reader's cache
+    monkeypatch.setattr(ross_file.importlib, "import_module", missing)
+    res = cli("campbell", path, "--rpm", "--start", "300", "--stop", "5200", cwd=tmp_path)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "pip install 'rubdyn[ross]'" in lines[0], res.stderr

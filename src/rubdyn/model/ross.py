@@ -84,11 +84,6 @@ class RotorBlock:
         ey[1::4] = 1.0
         return -self.basis.T.T @ (self.fe.M @ ey) / self.m_ref
 
-    def full_index(self, name: str) -> tuple[int, int]:
-        """The full lateral indices of ``x``, ``y`` of shaft node ``name``."""
-        i = self.fe.index(parse_node(name))
-        return i, i + 1
-
 
 def interface_nodes(cfg: Any) -> tuple[int, ...]:
     """The ROSS nodes kept physical: station rotor nodes, unbalance nodes and casing-bearing nodes, in order."""
