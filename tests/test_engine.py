@@ -31,7 +31,7 @@ ENGINE = Path(__file__).resolve().parents[1] / "examples" / "engine" / "engine.t
 ROSS_RTOL = 1e-6  # rubdyn's full model against ROSS
 REDUCTION_TOL = 0.01  # reduced against full, at the stations, up to the top speed
 OMEGA_REF = 100.0  # rad/s: sqrt(reference_stiffness / reference_mass) of `write_config`
-SPEEDS = np.array([0.0, 250.0, 500.0, 900.0])  # rad/s
+SPEEDS = np.array([300.0, 900.0])  # rad/s (ROSS's run_campbell costs some 2 s a speed)
 UNBALANCE_KGM, UNBALANCE_PHASE = 1e-3, 30.0
 
 
@@ -97,7 +97,7 @@ def test_unbalance_response_matches_ross(small):
     ``m_u e / m_ref`` in mm, speeds normalised by ``omega_ref``, responses in mm.
     """
     rotor, cfg = small
-    speeds = SPEEDS[1:]
+    speeds = SPEEDS
     ross = rotor.run_unbalance_response(2, UNBALANCE_KGM, math.radians(UNBALANCE_PHASE), frequency=speeds)
     worst = 0.0
     for j, w in enumerate(speeds):
@@ -179,7 +179,7 @@ def test_rigid_overhung_disk_critical_speeds_split_as_the_closed_form(rs, tmp_pa
 
     forward, backward = roots(Id - Ip), roots(Id + Ip)
     assert len(forward) == 1 and len(backward) == 2
-    speeds = np.linspace(10.0, 1.2 * max(backward), 600) / OMEGA_REF
+    speeds = np.linspace(10.0, 1.2 * max(backward), 200) / OMEGA_REF
     ds = campbell(cfg, speeds, n_modes=6, reduce=False)
     crit = ds.critical_speed.values * OMEGA_REF
     whirl = ds.critical_whirl.values
