@@ -271,6 +271,11 @@ BAD = {
         None,
         "rotor_model.bearings_to: unknown bearing 'fan_bearings'",
     ),
+    "casing on no mount": (
+        lambda t: t.replace('nodes = ["casing", "pylon"]', 'nodes = ["seal", "fan_case"]'),
+        None,
+        "has no static equilibrium",
+    ),
 }
 
 
@@ -357,3 +362,14 @@ def test_without_ross_a_rotor_model_says_how_to_install_it(cli, tmp_path, monkey
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and "pip install 'rubdyn[ross]'" in lines[0], res.stderr
+
+
+def test_modes_plot_draws_the_shaft_mode_shapes(cli, tmp_path):
+    """``rubdyn modes --plot`` on a ROSS rotor writes the figure; on a config without one it is one line, exit 2."""
+    fig = tmp_path / "modes.png"
+    res = cli("modes", ENGINE, "-p", fig)
+    assert res.returncode == 0, res.stderr
+    assert fig.stat().st_size > 10_000
+    res = cli("modes", ENGINE.parents[1] / "two_stations.toml", "-p", tmp_path / "no.png")
+    assert res.returncode == 2 and "[rotor_model]" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1

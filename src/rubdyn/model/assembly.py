@@ -193,6 +193,18 @@ def assemble_table(cfg: Config, speeds, reduce: bool = True) -> Assembly:
     )
 
 
+def _check_held(K: np.ndarray) -> None:
+    """A structure with a ROSS rotor must have a static equilibrium: a ConfigError if its stiffness is singular."""
+    from rubdyn.config.system import SINGULAR_RTOL
+
+    values = np.linalg.eigvalsh(0.5 * (K + K.T))
+    if values.min() <= SINGULAR_RTOL * max(abs(values).max(), 1.0):
+        raise ConfigError(
+            "the structure with its ROSS rotor has no static equilibrium (its stiffness matrix is singular): "
+            "hold every static node by springs to the ground or the wing, and the rotor by its bearings"
+        )
+
+
 def assemble_at(cfg: Config, speed: float, reduce: bool = True) -> Assembly:
     """The `Assembly` with a ROSS rotor's speed-dependent matrices taken at normalised ``speed`` (docs/theory.md §15).
 
@@ -208,7 +220,9 @@ def assemble_at(cfg: Config, speed: float, reduce: bool = True) -> Assembly:
 
     s = _general_structure(cfg)
     block = (s.rotor_block if reduce else reduced_block(cfg, reduce=False)).at(speed)
-    return _assemble(replace(s, rotor_block=block))
+    out = _assemble(replace(s, rotor_block=block))
+    _check_held(out.K)
+    return out
 
 
 class Supports(NamedTuple):
