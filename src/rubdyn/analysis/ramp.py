@@ -24,7 +24,7 @@ import xarray as xr
 from rubdyn import model
 from rubdyn.analysis.simulate import general_coords, simulate
 from rubdyn.config import units
-from rubdyn.config.schema import Config, RampProfile, as_config, ramp_profile, read_text
+from rubdyn.config.schema import Config, RampProfile, as_config, ramp_profile, read_pairs_csv
 from rubdyn.errors import ConfigError, shown
 from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
 from rubdyn.post import stations
@@ -33,11 +33,8 @@ from rubdyn.timeint.integrate import (
     I_T_BELOW,
     I_T_STATUS,
     N_INFO,
-    S_EVENTS,
-    S_REJECTED,
-    S_RHS,
-    S_STEPS,
     advance,
+    run_counts,
 )
 from rubdyn.timeint.status import Status, status_message
 from rubdyn.timeint.steady import new_stats
@@ -126,27 +123,7 @@ def normalised_fields(cfg: Config, **fields) -> dict:
 
 def read_table_csv(path: str | Path) -> tuple[tuple[float, float], ...]:
     """``(time, speed)`` rows of a CSV file (a header row and ``#`` comments are allowed)."""
-    p = Path(path)
-    text = read_text(p, "ramp table", "a CSV of 'time, speed' rows").removeprefix("\ufeff")
-    rows = []
-    header_allowed = True
-    for number, line in enumerate(text.splitlines(), start=1):
-        text = line.split("#", 1)[0].strip()
-        if not text:
-            continue
-        cells = [c.strip() for c in text.replace(";", ",").split(",") if c.strip()]
-        try:
-            values = [float(c) for c in cells]
-        except ValueError:
-            if header_allowed:
-                header_allowed = False
-                continue  # the header: the first line that is not a comment
-            raise ConfigError(f"{p}:{number}: expected two numbers 'time, speed', got {shown(line.strip())}") from None
-        header_allowed = False
-        if len(values) != 2:
-            raise ConfigError(f"{p}:{number}: expected two numbers 'time, speed', got {len(values)}")
-        rows.append((values[0], values[1]))
-    return tuple(rows)
+    return read_pairs_csv(path, "ramp table", ("time", "speed"))
 
 
 def read_profile_csv(path: str | Path) -> RampProfile:
@@ -304,10 +281,7 @@ def ramp_dataset(
             "sample_step": dt,
             "start_from": start_from,
             "status": status.label,
-            "n_steps": int(stats[S_STEPS]),
-            "n_rejected": int(stats[S_REJECTED]),
-            "n_rhs": int(stats[S_RHS]),
-            "n_events": int(stats[S_EVENTS]),
+            **run_counts(stats),
             "wall_time_s": wall,
         }
     )
