@@ -151,3 +151,13 @@ def rotor_mass_stiffness(cfg: Any) -> tuple[float, float]:
     e[0::4] = 1.0
     stiffness = sum(float(b.coefficients(0.0)[0][1, 1]) for b in fe.bearings)
     return float(e @ fe.M @ e), stiffness
+
+
+def rotor_model_option(cfg: Any) -> str:
+    """The ROSS rotor as a short phrase for `Config.options`: file, nodes, bearings, cutoff."""
+    fe = _read(cfg)
+    model = cfg.rotor_model
+    return (
+        f"ROSS rotor {Path(model.ross).name}: {len(fe.nodes)} nodes, {len(fe.bearings)} bearings "
+        f"({len(model.bearings_to)} on casing nodes), reduced with modes up to {model.cutoff_hz:g} Hz"
+    )

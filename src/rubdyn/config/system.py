@@ -453,6 +453,10 @@ def general_options(cfg: Any) -> list[str]:
     if cfg.system is not None and cfg.system.units == "SI":
         m_ref, k_ref = reference_scales(cfg)
         out.append(f"SI input, reference mass {m_ref:g} kg and stiffness {k_ref:g} N/m")
+    if getattr(cfg, "rotor_model", None) is not None:
+        from rubdyn.config.rotor_model import rotor_model_option
+
+        out.append(rotor_model_option(cfg))
     for name, st in cfg.stations.items():
         out.extend(f"{name}: {phrase}" for phrase in contact_law_options(st))
     return out
