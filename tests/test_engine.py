@@ -367,9 +367,18 @@ def test_without_ross_a_rotor_model_says_how_to_install_it(cli, tmp_path, monkey
 def test_modes_plot_draws_the_shaft_mode_shapes(cli, tmp_path):
     """``rubdyn modes --plot`` on a ROSS rotor writes the figure; on a config without one it is one line, exit 2."""
     fig = tmp_path / "modes.png"
-    res = cli("modes", ENGINE, "-p", fig)
+    res = cli("modes", ENGINE, "--rpm", "--speed", "3000", "-p", fig)
     assert res.returncode == 0, res.stderr
     assert fig.stat().st_size > 10_000
     res = cli("modes", ENGINE.parents[1] / "two_stations.toml", "-p", tmp_path / "no.png")
     assert res.returncode == 2 and "[rotor_model]" in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1
+
+
+def test_modes_at_speed_split_forward_and_backward_whirl(cli):
+    """At rest the engine's supports make every mode planar; spinning, the gyroscopic terms make them whirl."""
+    rest = cli("modes", ENGINE)
+    spinning = cli("modes", ENGINE, "--rpm", "--speed", "3000")
+    assert rest.returncode == 0 and spinning.returncode == 0, spinning.stderr
+    assert "forward" not in rest.stdout and "backw" not in rest.stdout
+    assert "forwa" in spinning.stdout and "backw" in spinning.stdout

@@ -306,6 +306,16 @@ def modes(
     formulation: FormulationOpt = None,
     out_path: out_option("the modes") = None,
     plot: plot_option("the lowest modes' whirl along the shaft (a config with a ROSS [rotor_model])") = None,
+    speed: Annotated[
+        float | None,
+        typer.Option(
+            "--speed",
+            "-s",
+            help="A ROSS rotor's speed for its gyroscopic and bearing terms (default: at rest); rpm with --rpm.",
+            show_default=False,
+        ),
+    ] = None,
+    rpm: RpmFlag = False,
 ) -> None:
     """Linear natural frequencies and damping ratios without contact.
 
@@ -335,9 +345,12 @@ def modes(
 
     check_outputs(out_path, plot=plot)
     cfg = _load(config, formulation)
-    if plot is not None and (cfg.formulation != "general" or cfg.rotor_model is None):
-        raise ConfigError("--plot draws mode shapes along a ROSS rotor's shaft: it needs a config with [rotor_model]")
-    ds = linear_modes(cfg)
+    fe = cfg.formulation == "general" and cfg.rotor_model is not None
+    if (plot is not None or speed is not None) and not fe:
+        flag = "--plot" if plot is not None else "--speed"
+        raise ConfigError(f"{flag} applies to a ROSS rotor (a config with [rotor_model])", flag)
+    w = 0.0 if speed is None else speed_value(cfg, speed, "--speed", rpm)
+    ds = linear_modes(cfg, speed=w) if fe else linear_modes(cfg)
     from rubdyn.config.units import output_scales
 
     dim = output_scales(cfg)
@@ -403,7 +416,8 @@ def modes(
         from rubdyn.plots.campbell import mode_shape_figure
         from rubdyn.plots.style import save_figure
 
-        save_figure(mode_shape_figure(*shaft_mode_shapes(cfg), title="lowest modes at rest"), plot)
+        title = "lowest modes at rest" if speed is None else f"lowest modes at {speed:g}{' rpm' if rpm else ''}"
+        save_figure(mode_shape_figure(*shaft_mode_shapes(cfg, w), title=title), plot)
         out.print(f"wrote {plot}", highlight=False)
     if out_path is not None:
         from rubdyn.io import provenance, write_netcdf

@@ -11,7 +11,7 @@ from rubdyn.config.schema import Config, as_config
 from rubdyn.model.system import build, system_state_matrix
 
 
-def modes(cfg: Config) -> xr.Dataset:
+def modes(cfg: Config, speed: float | None = None) -> xr.Dataset:
     """Linear modes without contact: natural frequency, damped frequency, damping ratio.
 
     Frequencies are in ``omega/omega_r``; one row per conjugate pair (the x and
@@ -27,9 +27,16 @@ def modes(cfg: Config) -> xr.Dataset:
     (an isotropic part: the x and y modes at the same eigenvalue, which
     numpy returns in an arbitrary basis) is rotated to its purely forward and
     purely backward circular combinations (`circular_modes`), forward first.
+    ``speed``: a speed-dependent system's (a ROSS rotor's, docs/theory.md §15)
+    linear part at this normalised speed; default its first tabulated speed (rest).
     """
     cfg = as_config(cfg)
-    system = build(cfg)
+    if speed is None:
+        system = build(cfg)
+    else:
+        from rubdyn.model.tables import system_for
+
+        system = system_for(cfg, float(speed))
     A = system_state_matrix(system)
     n = A.shape[0] // 2
     lam, vec = np.linalg.eig(A)
