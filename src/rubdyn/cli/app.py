@@ -305,6 +305,17 @@ def modes(
     config: ConfigArg = None,
     formulation: FormulationOpt = None,
     out_path: out_option("the modes") = None,
+    plot: plot_option("the lowest modes' whirl along the shaft (a config with a ROSS [rotor_model])") = None,
+    speed: Annotated[
+        float | None,
+        typer.Option(
+            "--speed",
+            "-s",
+            help="A ROSS rotor's speed for its gyroscopic and bearing terms (default: at rest); rpm with --rpm.",
+            show_default=False,
+        ),
+    ] = None,
+    rpm: RpmFlag = False,
 ) -> None:
     """Linear natural frequencies and damping ratios without contact.
 
@@ -332,9 +343,14 @@ def modes(
     from rubdyn.config.units import hz_to_rpm
     from rubdyn.model.modal import modes as linear_modes
 
-    check_outputs(out_path)
+    check_outputs(out_path, plot=plot)
     cfg = _load(config, formulation)
-    ds = linear_modes(cfg)
+    fe = cfg.formulation == "general" and cfg.rotor_model is not None
+    if (plot is not None or speed is not None) and not fe:
+        flag = "--plot" if plot is not None else "--speed"
+        raise ConfigError(f"{flag} applies to a ROSS rotor (a config with [rotor_model])", flag)
+    w = 0.0 if speed is None else speed_value(cfg, speed, "--speed", rpm)
+    ds = linear_modes(cfg, speed=w) if fe else linear_modes(cfg)
     from rubdyn.config.units import output_scales
 
     dim = output_scales(cfg)
@@ -395,6 +411,14 @@ def modes(
             f"{math.sqrt(cfg.wing.stiffness_ratio / cfg.wing.mass_ratio):.4f}",
             highlight=False,
         )
+    if plot is not None:
+        from rubdyn.analysis.campbell import shaft_mode_shapes
+        from rubdyn.plots.campbell import mode_shape_figure
+        from rubdyn.plots.style import save_figure
+
+        title = "lowest modes at rest" if speed is None else f"lowest modes at {speed:g}{' rpm' if rpm else ''}"
+        save_figure(mode_shape_figure(*shaft_mode_shapes(cfg, w), title=title), plot)
+        out.print(f"wrote {plot}", highlight=False)
     if out_path is not None:
         from rubdyn.io import provenance, write_netcdf
 
@@ -826,6 +850,7 @@ def plot_study(
 
 
 def _register() -> None:
+    from rubdyn.cli.campbell import campbell
     from rubdyn.cli.event import event
     from rubdyn.cli.hb import hb
     from rubdyn.cli.ramp import ramp
@@ -833,6 +858,7 @@ def _register() -> None:
     app.command(name="hb")(hb)
     app.command(name="ramp")(ramp)
     app.command(name="event")(event)
+    app.command(name="campbell")(campbell)
 
 
 _register()

@@ -45,6 +45,7 @@ from rubdyn.config.base import (
 from rubdyn.config.event import Event
 from rubdyn.config.fatigue import Fatigue
 from rubdyn.config.limits import LYAPUNOV_MIN_PERIODS, check_record_samples
+from rubdyn.config.rotor_model import RotorModel, resolve_paths
 from rubdyn.config.system import (
     BUILTIN_SECTIONS,
     Loads,
@@ -409,6 +410,7 @@ class Config(_Checked):
     unbalance: dict[str, Unbalance] | None = None
     loads: Loads | None = None
     system: Units | None = None
+    rotor_model: RotorModel | None = None
     # a blade release and run-down (rubdyn.config.event, rubdyn event)
     event: Event | None = None
     # the S-N curve of the mounts and the diversion time (rubdyn.config.fatigue), any formulation
@@ -862,7 +864,7 @@ def load_config(path: str | Path | None = None, **overrides: Any) -> Config:
     source = "config"
     if path is not None:
         source = str(path)
-        data = read_toml(path, "config")
+        data = resolve_paths(read_toml(path, "config"), path)
         files_beside(data, Path(path).parent)
     data.update({k: v for k, v in overrides.items() if v is not None})
     return config_from_dict(data, source)

@@ -93,6 +93,11 @@ class Assembly:
     node_dofs: dict[str, tuple[int, int]] = field(default_factory=dict)
     node_maps: dict[str, np.ndarray] = field(default_factory=dict)
     static_state: np.ndarray | None = None
+    #: a linear part that changes with the speed (a ROSS rotor, docs/theory.md §15): ``K_table[g]`` and
+    #: ``C_table[g]`` (``C(Omega) + Omega G``) at normalised ``speeds[g]``, ascending; ``K``, ``C`` are the first
+    speeds: np.ndarray | None = None
+    K_table: np.ndarray | None = None
+    C_table: np.ndarray | None = None
     springs: tuple[SupportSpring, ...] = ()
 
 
@@ -166,6 +171,7 @@ class _Structure:
     stations: tuple[_StationSpec, ...]
     weight: float = 0.0  # load_factor * gravity (normalised acceleration along -y)
     forces: tuple[tuple[str, tuple[float, float]], ...] = ()
+    rotor_block: Any = None  # a ROSS rotor's reduced block (`rubdyn.model.ross.RotorBlock`), docs/theory.md §15
 
 
 def assemble(cfg: Config) -> Assembly:
@@ -183,7 +189,63 @@ def assemble(cfg: Config) -> Assembly:
     """
     if cfg.formulation != "general":
         return preset(cfg)
+    if cfg.rotor_model is not None:
+        from rubdyn.model.ross import table_speeds
+
+        return assemble_table(cfg, table_speeds(cfg))
     return _assemble(_general_structure(cfg))
+
+
+def assemble_table(cfg: Config, speeds, reduce: bool = True) -> Assembly:
+    """The `Assembly` of a config with a ROSS rotor, its linear part tabulated at the normalised ``speeds``.
+
+    ``speeds`` are sorted and made unique; ``K``, ``C`` (and the static state,
+    whose bearings are taken at the first speed) are those of the first.
+    """
+    from dataclasses import replace
+
+    grid = np.unique(np.asarray(speeds, dtype=float))
+    if grid.size == 0:
+        raise ConfigError("assemble_table: no speeds")
+    parts = [assemble_at(cfg, float(w), reduce) for w in grid]
+    return replace(
+        parts[0],
+        speeds=grid,
+        K_table=np.array([p.K for p in parts]),
+        C_table=np.array([p.C for p in parts]),
+    )
+
+
+def _check_held(K: np.ndarray) -> None:
+    """A structure with a ROSS rotor must have a static equilibrium: a ConfigError if its stiffness is singular."""
+    from rubdyn.config.system import SINGULAR_RTOL
+
+    values = np.linalg.eigvalsh(0.5 * (K + K.T))
+    if values.min() <= SINGULAR_RTOL * max(abs(values).max(), 1.0):
+        raise ConfigError(
+            "the structure with its ROSS rotor has no static equilibrium (its stiffness matrix is singular): "
+            "hold every static node by springs to the ground or the wing, and the rotor by its bearings"
+        )
+
+
+def assemble_at(cfg: Config, speed: float, reduce: bool = True) -> Assembly:
+    """The `Assembly` with a ROSS rotor's speed-dependent matrices taken at normalised ``speed`` (docs/theory.md §15).
+
+    ``K(Omega)`` and ``C(Omega) + Omega G`` of the rotor and its casing
+    bearings at ``speed``; ``reduce=False`` keeps every lateral DOF of the
+    rotor (no Craig-Bampton reduction). Without ``[rotor_model]`` it is `assemble`.
+    """
+    if cfg.formulation != "general" or cfg.rotor_model is None:
+        return assemble(cfg)
+    from dataclasses import replace
+
+    from rubdyn.model.ross import reduced_block
+
+    s = _general_structure(cfg)
+    block = (s.rotor_block if reduce else reduced_block(cfg, reduce=False)).at(speed)
+    out = _assemble(replace(s, rotor_block=block))
+    _check_held(out.K)
+    return out
 
 
 class Supports(NamedTuple):
@@ -301,7 +363,12 @@ def _general_structure(cfg: Config) -> _Structure:
         if loads is None
         else tuple((node, (fx * f["force"], fy * f["force"])) for node, (fx, fy) in loads.forces.items())
     )
-    return _Structure(nodes, springs, tuple(modes), unbalances, tuple(stations), weight, forces)
+    block = None
+    if cfg.rotor_model is not None:
+        from rubdyn.model.ross import reduced_block
+
+        block = reduced_block(cfg)
+    return _Structure(nodes, springs, tuple(modes), unbalances, tuple(stations), weight, forces, block)
 
 
 def _assemble(s: _Structure) -> Assembly:
@@ -313,11 +380,17 @@ def _assemble(s: _Structure) -> Assembly:
     """
     massive = [name for name, (part, _) in s.nodes.items() if part in MASSIVE_PARTS]
     names = tuple(f"{name}_{axis}" for name in massive for axis in "xy") + tuple(m.name for m in s.modes)
+    block = s.rotor_block
+    first_block = len(names)
+    if block is not None:
+        names += block.names
     n = len(names)
     node_dofs = {name: (2 * k, 2 * k + 1) for k, name in enumerate(massive)}
+    if block is not None:
+        node_dofs.update({name: (first_block + i, first_block + j) for name, (i, j) in block.interface.items()})
     first_mode = 2 * len(massive)
     maps: dict[str, np.ndarray] = {}
-    for name in s.nodes:
+    for name in (*s.nodes, *(block.interface if block is not None else ())):
         T = np.zeros((2, n))
         if name in node_dofs:
             ix, iy = node_dofs[name]
@@ -330,7 +403,8 @@ def _assemble(s: _Structure) -> Assembly:
     M = np.zeros((n, n))
     C = np.zeros((n, n))
     K = np.zeros((n, n))
-    for name, (ix, iy) in node_dofs.items():
+    for name in massive:
+        ix, iy = node_dofs[name]
         mass = s.nodes[name][1]
         M[ix, ix] += mass
         M[iy, iy] += mass
@@ -348,6 +422,8 @@ def _assemble(s: _Structure) -> Assembly:
             dd = np.outer(d, d)
             K += spring.stiffness[axis] * dd
             C += spring.damping[axis] * dd
+    if block is not None:
+        _add_rotor_block(block, first_block, maps, M, K, C)
     a = np.zeros(n)
     b = np.zeros(n)
     for node, eps in s.unbalances:
@@ -387,10 +463,27 @@ def _static_state(
     f0 = np.zeros(K.shape[0])
     if s.weight != 0.0:
         for name, (_, iy) in node_dofs.items():
-            f0[iy] -= s.nodes[name][1] * s.weight
+            if name in s.nodes:
+                f0[iy] -= s.nodes[name][1] * s.weight
+        if s.rotor_block is not None:
+            f0[K.shape[0] - s.rotor_block.size :] += s.weight * s.rotor_block.weight()
     for node, force in s.forces:
         f0 += maps[node].T @ np.asarray(force, dtype=float)
     return np.linalg.solve(K, f0)
+
+
+def _add_rotor_block(block: Any, first: int, maps: dict[str, np.ndarray], M, K, C) -> None:
+    """Add a ROSS rotor's block at its speed, and its casing bearings ``t^T k_b t``, ``t = T_shaft - T_static``."""
+    Mb, Kb, Cb = block.matrices()
+    sl = slice(first, first + block.size)
+    M[sl, sl] += Mb
+    K[sl, sl] += Kb
+    C[sl, sl] += Cb
+    for tag, shaft, static in block.mapped:
+        kb, cb = block.bearing(tag)
+        t = maps[shaft] - maps[static]
+        K += t.T @ kb @ t
+        C += t.T @ cb @ t
 
 
 class StaticGap(NamedTuple):
