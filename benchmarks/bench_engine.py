@@ -35,6 +35,7 @@ from scipy.integrate import solve_ivp
 
 import oracle_path  # noqa: F401  (tests/ on sys.path for the oracles)
 import rubdyn
+from bench_simulate import rhs_ns
 from oracles.general import GeneralOracle
 from rubdyn import model
 from rubdyn.config.schema import load_config
@@ -55,29 +56,6 @@ SWEEP_RPM = (400.0, 1600.0, 40.0)  # start, stop, step of the up/down sweep
 ROSS_SECONDS, ROSS_DT = 0.5, 1e-4  # duration and step of ROSS's rub run
 ROSS_RPM = 880.0
 QUICK = dict(cutoffs=(170.0, 300.0), transient=30, record=10, ivp_periods=3, sweep=(600.0, 1200.0, 100.0))
-
-
-@numba.njit(cache=True)
-def rhs_loop(n_calls, q, contact, omega, lin, cols, frc, cin, stations, speeds, out):
-    """``n_calls`` compiled right-hand sides in a tight loop (``system.arrays`` after ``omega``)."""
-    acc = 0.0
-    for k in range(n_calls):
-        model.rhs(0.001 * k, q, contact, omega, lin, cols, frc, cin, stations, speeds, out)
-        acc += out[-1]
-    return acc
-
-
-def rhs_ns(system, q, mask, omega, calls=200_000, repeats=3) -> float:
-    """CPU ns of one compiled right-hand side at ``q`` in a tight loop, the stations in ``mask`` in contact."""
-    out = np.zeros_like(q)
-    args = (q, mask, omega, *system.arrays, out)
-    rhs_loop(10, *args)
-    best = math.inf
-    for _ in range(repeats):
-        start = time.process_time()
-        rhs_loop(calls, *args)
-        best = min(best, time.process_time() - start)
-    return best / calls * 1e9
 
 
 def load() -> str:

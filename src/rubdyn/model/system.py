@@ -128,7 +128,7 @@ class System:
     node_maps: dict[str, np.ndarray] = field(default_factory=dict)
     #: static equilibrium ``q_0`` of the linear structure under the steady loads (eq. 38); ``q`` is measured from it
     static_state: np.ndarray | None = None
-    #: the speeds at which ``lin_values`` is tabulated (one: the linear part does not change with the speed, eq. 39)
+    #: the speeds at which ``lin_values`` is tabulated (one: the linear part does not change with the speed, eq. 47)
     speeds: np.ndarray = field(default_factory=lambda: np.zeros(1))
     #: what the compiled right-hand side takes as ``frc`` (`F_LOAD`, `F_RELEASE`): ``frc``, ``[a | b]``, and the
     #: change of both at a blade release (zero unless an event sets it, `rubdyn.analysis.event`)
@@ -393,7 +393,7 @@ def from_assembly(formulation: str, assembly: Assembly, steady_projection: np.nd
     """The `System` of an assembled structure and its stations (docs/theory.md §14).
 
     An assembly tabulated over speed (``assembly.speeds``, ``K_table``,
-    ``C_table``: gyroscopic and bearing terms, eq. 39) gives one packed
+    ``C_table``: gyroscopic and bearing terms, eq. 47) gives one packed
     ``-M^-1 [K | C]`` per speed, on one pattern; ``lin`` is then the first.
     """
     M, C, K, a, b = assembly.M, assembly.C, assembly.K, assembly.a, assembly.b
@@ -461,7 +461,7 @@ def rhs(t, q, contact, omega, lin, cols, frc, cin, stations, speeds, out):
 
     ``lin``, ``cols`` are ``-M^-1 [K | C]`` packed by rows (`pack_rows`), one
     table per speed of ``speeds`` (one table: the linear part does not change
-    with the speed; several: linear interpolation in the speed, eq. 39).
+    with the speed; several: linear interpolation in the speed, eq. 47).
     `rhs_inlined` is the same function compiled inline, for the integrator's
     stage loop, where the call itself (the arrays passed as arguments) cost
     some 5 % of a run.
@@ -531,7 +531,7 @@ def rhs(t, q, contact, omega, lin, cols, frc, cin, stations, speeds, out):
 
 @nb.njit(**KERNEL_INLINE)
 def speed_node(w, speeds):
-    """The table ``j`` and weight ``theta`` of speed ``w`` in ``speeds`` (eq. 39): ``lin(w) = lin_j + theta (lin_j+1 - lin_j)``.
+    """The table ``j`` and weight ``theta`` of speed ``w`` in ``speeds`` (eq. 47): ``lin(w) = lin_j + theta (lin_j+1 - lin_j)``.
 
     One table: ``(0, 0)``. Beyond the ends the end interval is extrapolated
     (exact for the gyroscopic term, which is linear in the speed).
