@@ -294,7 +294,6 @@ def test_rub_transient_matches_reference_equations(formulation):
         assert relative_errors(states(ds), scipy_states(swapped, speed, ds))[0] > 1e-2
 
 
-@pytest.mark.slow  # 13 s; HB against time integration is also checked on the two-station general system
 def test_hb_agrees_with_time_integration_on_anisotropic_rub():
     """A stable period-1 rub orbit (most anisotropic rub speeds are not periodic; 1.8 is).
 

@@ -210,7 +210,6 @@ def test_runaway_exits_1_in_ramp(whip, tmp_path):
     assert "runaway" in res.stdout and (tmp_path / "r.nc").is_file()
 
 
-@pytest.mark.slow  # 18 s; exit 1 on a runaway is also checked for simulate and ramp
 def test_runaway_points_exit_1_in_sweep(whip, tmp_path):
     res = rubdyn("sweep", whip, "--start", "1.0", "--stop", "1.0", "--direction", "cold", "--out", "s.nc", cwd=tmp_path)
     assert res.returncode == 1, res.stderr

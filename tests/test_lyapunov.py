@@ -68,7 +68,6 @@ def test_periodic_orbit_exponent_is_the_floquet_rate(formulation, speed):
     assert a["lyapunov"] == pytest.approx(floquet, abs=1e-3)
 
 
-@pytest.mark.slow  # 10 s; the exponent's sign is also checked on periodic and chaotic points
 def test_quasi_periodic_torus_has_zero_exponent():
     cfg = config("rotor-stator")
     ds = rubdyn.simulate(cfg, 1.2)

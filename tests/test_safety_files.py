@@ -59,7 +59,7 @@ def project(tmp_path: Path) -> Path:
     return folder
 
 
-@pytest.mark.parametrize("overwrite", [False, pytest.param(True, marks=pytest.mark.slow)])  # True: 7.5 s
+@pytest.mark.parametrize("overwrite", [False, True])
 def test_study_never_deletes_a_folder_it_did_not_write(tmp_path: Path, project: Path, overwrite: bool) -> None:
     study = tmp_path / "study.toml"
     study.write_text(STUDY)

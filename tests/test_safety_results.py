@@ -53,7 +53,7 @@ CLI_AFTER_IMPORTS = (
 )
 
 
-@pytest.mark.parametrize("direction", [pytest.param("up", marks=pytest.mark.slow), "both"])  # "up": 7 s, as "both"
+@pytest.mark.parametrize("direction", ["up", "both"])
 def test_repeated_ctrl_c_still_writes_the_finished_points(tmp_path: Path, direction: str) -> None:
     """Three Ctrl-C, a second apart: the first asks to finish, the later ones must not discard the finished points."""
     out = tmp_path / "sweep.nc"

@@ -122,7 +122,6 @@ def test_interrupted_and_resumed_equals_uninterrupted(serial, tmp_path) -> None:
     assert_same(open_store(tmp_path / "resume.zarr"), serial)
 
 
-@pytest.mark.slow  # 8 s; a resumed study is also checked after SIGTERM and after an interruption
 def test_killed_worker_loses_and_duplicates_nothing(serial, tmp_path) -> None:
     from distributed import Client, LocalCluster
 
