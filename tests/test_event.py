@@ -181,22 +181,47 @@ def _two_stations_sliding():
     return data
 
 
-@pytest.mark.parametrize("system", ["coupled", "two_stations"])
+def _engine_event(inertia: float, rate: float):
+    """The finite-element engine example (ROSS rotor, reduced, speed tables) with a constant torque ``J rate``, SI units."""
+    from rubdyn.config import units
+    from rubdyn.config.event import Event
+
+    cfg = rubdyn.load_config(EXAMPLES / "engine" / "engine.toml")
+    w_r = units.omega_r(cfg)
+    torque = inertia * rate * w_r * w_r  # N m: rate in omega_r^2 units
+    seconds = 50.0 / w_r
+    spec = Event(inertia=inertia, release_speed=900.0, torque_table=((0.0, torque), (1.0, torque)), duration=seconds)
+    return cfg.model_copy(
+        update={"event": spec, "solver": cfg.solver.model_copy(update={"rtol": 1e-10, "atol": 1e-12})}
+    )
+
+
+@pytest.mark.parametrize("system", ["coupled", "two_stations", "engine"])
 def test_very_large_inertia_is_the_ramp_of_the_same_speed_history(system):
-    """J -> infinity with T = J rate: Omega' -> rate, and the event is `rubdyn.ramp` of that linear profile."""
+    """J -> infinity with T = J rate: Omega' -> rate, and the event is `rubdyn.ramp` of that linear profile.
+
+    On a built-in formulation, a general system with two rubbing stations, and the finite-element engine
+    (whose gyroscopic and bearing terms follow the speed through its tables in both runs).
+    """
     inertia, rate = 1e13, -0.01  # the rub torque / J (up to 1e-9 here) is what the event adds to the ramp
-    data = {"formulation": "coupled"} if system == "coupled" else _two_stations_sliding()
-    data["event"] = {
-        "inertia": inertia,
-        "release_speed": 2.0 if system == "coupled" else 1.48,
-        "torque_table": [[0.0, inertia * rate], [1.0, inertia * rate]],
-        "duration": 50.0,
-    }
-    data["solver"] = {**data.get("solver", {}), "rtol": 1e-10, "atol": 1e-12}
-    cfg = config_from_dict(data, "test")
+    if system == "engine":
+        rate = -0.001  # from about 900 rpm (0.226 omega_ref): the speed stays positive over the run
+        cfg = _engine_event(inertia, rate)
+    else:
+        data = {"formulation": "coupled"} if system == "coupled" else _two_stations_sliding()
+        data["event"] = {
+            "inertia": inertia,
+            "release_speed": 2.0 if system == "coupled" else 1.48,
+            "torque_table": [[0.0, inertia * rate], [1.0, inertia * rate]],
+            "duration": 50.0,
+        }
+        data["solver"] = {**data.get("solver", {}), "rtol": 1e-10, "atol": 1e-12}
+        cfg = config_from_dict(data, "test")
     ds = event(cfg)
     w0 = float(ds.speed[0])
-    profile = rubdyn.ramp_profile(kind="linear", start=w0, stop=w0 - 0.5, rate=-rate)
+    profile = rubdyn.ramp_profile(
+        kind="linear", start=w0, stop=w0 + 1.2 * rate * 50.0, rate=-rate
+    )  # outlasts the event
     rp = rubdyn.ramp(cfg, profile, dt=float(ds.attrs["sample_step"]), state0=ds.state_initial.values[:-2])
     k = ds.time.size
     np.testing.assert_allclose(ds.speed.values, rp.speed.values[:k], rtol=1e-6)

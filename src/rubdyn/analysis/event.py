@@ -96,11 +96,16 @@ def _blade(cfg: Config, node: str | None) -> tuple[str, complex]:
         ex, ey = cfg.rotor.unbalance
         return PRESET_ROTOR, complex(ex, ey)
     unb = cfg.unbalance or {}
+    # the rotor nodes of the tables, and those that carry an unbalance (a finite-element rotor's, kept physical)
     rotors = [name for name, nd in (cfg.node or {}).items() if nd.part == "rotor"]
+    rotors += [u.node for u in unb.values() if u.node not in rotors]
     if node is None:
         node = next(iter(unb.values())).node if unb else rotors[0]
     if node not in rotors:
-        raise ConfigError(f"event.blade_node = {node!r}: not a rotor node; allowed: {', '.join(rotors)}", "blade_node")
+        raise ConfigError(
+            f"event.blade_node = {node!r}: not a rotor node or a node with an unbalance; allowed: {', '.join(rotors)}",
+            "blade_node",
+        )
     f = reference_factors(cfg)["length"]
     return node, sum((u.eps * f for u in unb.values() if u.node == node), 0j)
 
