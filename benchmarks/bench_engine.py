@@ -36,6 +36,7 @@ from scipy.integrate import solve_ivp
 import oracle_path  # noqa: F401  (tests/ on sys.path for the oracles)
 import rubdyn
 from bench_simulate import rhs_ns
+from bench_systems import sweep_point
 from oracles.general import GeneralOracle
 from rubdyn import model
 from rubdyn.config.schema import load_config
@@ -43,9 +44,9 @@ from rubdyn.config.units import rpm_to_speed
 from rubdyn.model.assembly import assemble_at
 from rubdyn.model.ross import import_ross, reduced_block
 from rubdyn.model.tables import system_for
-from rubdyn.timeint.args import control_args, method_args, steady_args
+from rubdyn.timeint.args import control_args, method_args
 from rubdyn.timeint.integrate import N_INFO, S_EVENTS, S_RHS, advance
-from rubdyn.timeint.steady import N_RESULT, R_STATUS, new_stats, run_point
+from rubdyn.timeint.steady import new_stats
 
 ENGINE = Path(__file__).resolve().parents[1] / "examples" / "engine" / "engine.toml"
 POINT_RPM = 880.0  # a stable full annular rub at both stations
@@ -78,15 +79,8 @@ def fastest(assembly) -> float:
 
 
 def point(cfg, system, w, y0):
-    s = cfg.solver
-    y = y0.copy()
-    record = np.zeros((s.record_periods * s.samples_per_period, system.n_state))
-    result = np.zeros(N_RESULT)
-    stats = new_stats()
-    args = (system.arrays, method_args(s.method), control_args(cfg), steady_args(cfg, system))
-    start = time.process_time()
-    run_point(w, y, *args, record, result, stats)
-    return time.process_time() - start, stats, y, int(result[R_STATUS])
+    """`bench_systems.sweep_point` at the engine's speed ``w``."""
+    return sweep_point(cfg, system, y0, w)
 
 
 def stretch(cfg, system, w, y0, t_end):

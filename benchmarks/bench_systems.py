@@ -58,8 +58,10 @@ def chain_rhs_ns(system, q: np.ndarray, mask: int) -> float:
     return rhs_ns(system, q, mask, CHAIN_SPEED, RHS_CALLS, RHS_REPEATS)
 
 
-def sweep_point(cfg: rubdyn.Config, system, y0: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, int]:
-    """CPU time, counters, final state and status of one `run_point` from ``y0``."""
+def sweep_point(
+    cfg: rubdyn.Config, system, y0: np.ndarray, speed: float = CHAIN_SPEED
+) -> tuple[float, np.ndarray, np.ndarray, int]:
+    """CPU time, counters, final state and status of one `run_point` from ``y0`` at ``speed``."""
     s = cfg.solver
     y = y0.copy()
     record = np.zeros((s.record_periods * s.samples_per_period, system.n_state))
@@ -67,7 +69,7 @@ def sweep_point(cfg: rubdyn.Config, system, y0: np.ndarray) -> tuple[float, np.n
     stats = new_stats()
     args = (system.arrays, method_args(s.method), control_args(cfg), steady_args(cfg, system))
     start = time.process_time()
-    run_point(CHAIN_SPEED, y, *args, record, result, stats)
+    run_point(speed, y, *args, record, result, stats)
     return time.process_time() - start, stats, y, int(result[R_STATUS])
 
 

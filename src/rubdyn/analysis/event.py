@@ -31,7 +31,7 @@ from pydantic import ValidationError
 from scipy.integrate import trapezoid
 
 from rubdyn import model
-from rubdyn.analysis.simulate import general_coords, simulate
+from rubdyn.analysis.simulate import add_node_motion, simulate
 from rubdyn.config import units
 from rubdyn.config.event import Event, check_torque_table
 from rubdyn.config.schema import Config, _format_error, as_config, read_pairs_csv
@@ -474,10 +474,7 @@ def event_dataset(cfg, spec, run, system, record, y_start, status, t_stop, info,
     data["station_rub_heat"] = (along, station_heat, {"units": "k_r L^2 omega_r"})
     coords = {"time": ("time", time, {"units": TIME_UNITS}), "state": ("state", list(names) + ["phase", "speed"])}
     if general:
-        motion = stations.node_motion(system, record[:, : 2 * n_dof])
-        for key in ("displacement_x", "displacement_y"):
-            data[key] = (("time", "node"), motion[key], {"units": LENGTH_UNITS})
-        coords.update(general_coords(system))
+        add_node_motion(system, record[:, : 2 * n_dof], data, coords)
     data["state_initial"] = ("state", y_start)
     ds = xr.Dataset(data, coords=coords)
     attrs = provenance(cfg)

@@ -22,7 +22,7 @@ import numpy as np
 import xarray as xr
 
 from rubdyn import model
-from rubdyn.analysis.simulate import general_coords, simulate
+from rubdyn.analysis.simulate import add_node_motion, simulate
 from rubdyn.config import units
 from rubdyn.config.schema import Config, RampProfile, as_config, ramp_profile, read_pairs_csv
 from rubdyn.errors import ConfigError, shown
@@ -263,11 +263,7 @@ def ramp_dataset(
     )
     coords = {"time": ("time", time, {"units": TIME_UNITS}), "state": ("state", list(system.state_names))}
     if general:
-        # per node (docs/theory.md §14): the displacements, mount points included
-        motion = stations.node_motion(system, record)
-        for key in ("displacement_x", "displacement_y"):
-            data[key] = (("time", "node"), motion[key], {"units": LENGTH_UNITS})
-        coords.update(general_coords(system))
+        add_node_motion(system, record, data, coords)  # per node, mount points included
     data["state_initial"] = ("state", y_start)
     ds = xr.Dataset(data, coords=coords)
     attrs = provenance(cfg)

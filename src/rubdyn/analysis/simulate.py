@@ -264,6 +264,14 @@ def time_response_dataset(
     return ds
 
 
+def add_node_motion(system: model.System, record: np.ndarray, data: dict, coords: dict) -> None:
+    """A general system's time history per node (docs/theory.md §14): the displacements and the node and station coordinates."""
+    motion = stations.node_motion(system, record)
+    for key in ("displacement_x", "displacement_y"):
+        data[key] = (("time", "node"), motion[key], {"units": LENGTH_UNITS})
+    coords.update(general_coords(system))
+
+
 def general_coords(system: model.System) -> dict[str, tuple]:
     """The ``station`` and ``node`` coordinates of a general system's results (docs/theory.md §14)."""
     return {
