@@ -36,7 +36,7 @@ from scipy.integrate import solve_ivp
 import oracle_path  # noqa: F401  (tests/ on sys.path for the oracles)
 import rubdyn
 from bench_simulate import rhs_ns
-from bench_systems import sweep_point
+from bench_systems import rubdyn_stretch, sweep_point
 from oracles.general import GeneralOracle
 from rubdyn import model
 from rubdyn.config.schema import load_config
@@ -44,9 +44,7 @@ from rubdyn.config.units import rpm_to_speed
 from rubdyn.model.assembly import assemble_at
 from rubdyn.model.ross import import_ross, reduced_block
 from rubdyn.model.tables import system_for
-from rubdyn.timeint.args import control_args, method_args
-from rubdyn.timeint.integrate import N_INFO, S_EVENTS, S_RHS, advance
-from rubdyn.timeint.steady import new_stats
+from rubdyn.timeint.integrate import S_EVENTS, S_RHS
 
 ENGINE = Path(__file__).resolve().parents[1] / "examples" / "engine" / "engine.toml"
 POINT_RPM = 880.0  # a stable full annular rub at both stations
@@ -84,27 +82,8 @@ def point(cfg, system, w, y0):
 
 
 def stretch(cfg, system, w, y0, t_end):
-    y = y0.copy()
-    mask = int(model.contact_mask_cs(y, y.size // 2, 1.0, 0.0, w, system.stations))
-    stats = new_stats()
-    start = time.process_time()
-    advance(
-        0.0,
-        y,
-        mask,
-        -1.0,
-        t_end,
-        0.0,
-        1.0,
-        np.zeros((0, y.size)),
-        w,
-        system.arrays,
-        method_args(cfg.solver.method),
-        control_args(cfg),
-        stats,
-        np.zeros(N_INFO),
-    )
-    return time.process_time() - start, y, int(stats[S_RHS])
+    """`bench_systems.rubdyn_stretch` at the engine's speed ``w``."""
+    return rubdyn_stretch(cfg, system, y0, t_end, w)
 
 
 def ivp(cfg, assembly, w, y0, t_end):

@@ -73,10 +73,12 @@ def sweep_point(
     return time.process_time() - start, stats, y, int(result[R_STATUS])
 
 
-def rubdyn_stretch(cfg: rubdyn.Config, system, y0: np.ndarray, t_end: float) -> tuple[float, np.ndarray, int]:
+def rubdyn_stretch(
+    cfg: rubdyn.Config, system, y0: np.ndarray, t_end: float, speed: float = CHAIN_SPEED
+) -> tuple[float, np.ndarray, int]:
     """CPU time, final state and evaluations of rubdyn's `advance` from ``y0`` over ``[0, t_end]`` (no samples)."""
     y = y0.copy()
-    mask = int(model.contact_mask_cs(y, y.size // 2, 1.0, 0.0, CHAIN_SPEED, system.stations))
+    mask = int(model.contact_mask_cs(y, y.size // 2, 1.0, 0.0, speed, system.stations))
     stats = new_stats()
     out = np.zeros((0, y.size))
     start = time.process_time()
@@ -89,7 +91,7 @@ def rubdyn_stretch(cfg: rubdyn.Config, system, y0: np.ndarray, t_end: float) -> 
         0.0,
         1.0,
         out,
-        CHAIN_SPEED,
+        speed,
         system.arrays,
         method_args(cfg.solver.method),
         control_args(cfg),
