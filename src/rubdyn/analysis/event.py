@@ -556,7 +556,9 @@ def event_summary(ds: xr.Dataset, system: model.System, run: EventRun) -> dict:
     out["settled"] = "yes" if stationary else "no"
     out["settled_speed"] = mean if stationary else math.nan
     if not stationary:
-        out["verdict"] = f"not settled: the speed still moves by {spread:.1%} over the last {span:g} time units"
+        seconds = ds.attrs.get("seconds_per_time_unit")
+        stretch = f"{span * seconds:.3g} s" if seconds is not None else f"{span:.4g} time units (1/omega_r)"
+        out["verdict"] = f"not settled: the speed still moves by {spread:.1%} over the last {stretch}"
     elif (near := _resonance_between(natural_speeds(system), mean, balance)) is not None:
         out["captured_near"] = near
         out["verdict"] = (
