@@ -43,7 +43,7 @@ from rubdyn.config.schema import load_config
 from rubdyn.config.units import rpm_to_speed
 from rubdyn.model.assembly import assemble_at
 from rubdyn.model.ross import import_ross, reduced_block
-from rubdyn.model.tables import system_for
+from rubdyn.model.system import system_for
 from rubdyn.timeint.integrate import S_EVENTS, S_RHS
 
 ENGINE = Path(__file__).resolve().parents[1] / "examples" / "engine" / "engine.toml"

@@ -23,8 +23,7 @@ from rubdyn.config.schema import load_config
 from rubdyn.config.units import rpm_to_speed
 from rubdyn.model.assembly import assemble_at, assemble_table
 from rubdyn.model.ross import from_rotor, import_ross
-from rubdyn.model.system import from_assembly
-from rubdyn.model.tables import system_for
+from rubdyn.model.system import from_assembly, system_for
 from test_stations import OK, orbit_error, run_rubdyn
 
 ENGINE = Path(__file__).resolve().parents[1] / "examples" / "engine" / "engine.toml"

@@ -15,7 +15,7 @@ from rubdyn.config.limits import check_step_budget
 from rubdyn.config.schema import Config, as_config
 from rubdyn.errors import ConfigError
 from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
-from rubdyn.model.tables import system_for
+from rubdyn.model.system import system_for
 from rubdyn.post import stations
 from rubdyn.post.metrics import window_metrics
 from rubdyn.timeint.args import control_args, method_args, steady_args

@@ -35,7 +35,7 @@ from rubdyn.config.limits import MAX_SPEEDS, check_speed_count, check_step_budge
 from rubdyn.config.schema import Config, as_config
 from rubdyn.errors import ConfigError, shown
 from rubdyn.io import LENGTH_UNITS, provenance
-from rubdyn.model.tables import system_for
+from rubdyn.model.system import system_for
 from rubdyn.post import stations as st
 from rubdyn.post.metrics import window_metrics
 from rubdyn.post.spectrum import full_spectrum_lines

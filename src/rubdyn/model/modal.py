@@ -34,7 +34,7 @@ def modes(cfg: Config, speed: float | None = None) -> xr.Dataset:
     if speed is None:
         system = build(cfg)
     else:
-        from rubdyn.model.tables import system_for
+        from rubdyn.model.system import system_for
 
         system = system_for(cfg, float(speed))
     A = system_state_matrix(system)

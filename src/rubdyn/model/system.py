@@ -32,7 +32,7 @@ import numba as nb
 import numpy as np
 
 from rubdyn.config.schema import Config
-from rubdyn.model.assembly import Assembly, Station, assemble, builtin_supports, preset
+from rubdyn.model.assembly import Assembly, Station, assemble, assemble_table, builtin_supports, preset
 from rubdyn.model.contact import (
     contact_force_cs,
     contact_series,
@@ -69,6 +69,7 @@ from rubdyn.model.parameters import (
     PROFILE_FREE,
 )
 from rubdyn.model.shaft import free_torque, release_fraction, shaft_state, speed_at
+from rubdyn.model.tables import pack_rows, pack_tables, system_at_speed
 
 #: columns of the compiled drive array ``frc`` (`System.drive`): ``M^-1 [a | b]``, then ``[a | b]`` from ``F_LOAD``,
 #: then the same four of the change that a blade release makes (eq. 50) from ``F_RELEASE``
@@ -345,41 +346,6 @@ def incidence(stations: tuple[Station, ...], n: int) -> np.ndarray:
     return B
 
 
-def pack_rows(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Row ``i`` of ``matrix`` as its nonzero entries ``values[i]`` at the columns ``cols[i]``, in column order.
-
-    Rows with fewer nonzeros are padded with zeros at column 0. The products
-    ``sum_k values[i, k] q[cols[i, k]]`` add the same nonzero terms in the
-    same order as the dense row, so they are the same numbers (a term
-    ``0 q_j`` adds nothing); a structure's DOF couples to a few others, so
-    for large systems the packed rows are much shorter than ``2 n``.
-    """
-    rows = [np.flatnonzero(row) for row in matrix]
-    width = max((len(r) for r in rows), default=0)
-    values = np.zeros((matrix.shape[0], max(width, 1)))
-    cols = np.zeros((matrix.shape[0], max(width, 1)), dtype=np.int64)
-    for i, nz in enumerate(rows):
-        values[i, : nz.size] = matrix[i, nz]
-        cols[i, : nz.size] = nz
-    return values, cols
-
-
-def pack_tables(tables: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """`pack_rows` of a stack of matrices on their common pattern: ``values[g]`` of ``tables[g]`` at the one ``cols``.
-
-    One matrix gives exactly `pack_rows` (the values with a leading axis of one).
-    """
-    pattern = np.abs(tables).sum(axis=0)
-    _, cols = pack_rows(pattern)
-    rows = np.arange(tables.shape[1])[:, None]
-    values = tables[:, rows, cols]
-    # the padding (column 0 of the short rows) multiplies nothing
-    width = (pattern != 0).sum(axis=1)
-    pad = np.arange(cols.shape[1])[None, :] >= width[:, None]
-    values[:, pad] = 0.0
-    return np.ascontiguousarray(values), cols
-
-
 def drive_columns(frc: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """The compiled drive array (`F_LOAD`, `F_RELEASE`) of a system without a blade release."""
     drive = np.zeros((frc.shape[0], N_DRIVE))
@@ -453,6 +419,18 @@ def build(cfg: Config) -> System:
     a, b = _unbalance_load(cfg, n)
     assembly = Assembly(M=M, C=C, K=K, a=a, b=b, stations=(_builtin_station(cfg),), dof_names=DOF_NAMES[:n])
     return from_assembly(cfg.formulation, assembly, _steady_projection(cfg, n))
+
+
+def system_for(cfg, speeds):
+    """`rubdyn.model.system.build`, a ROSS rotor's linear part tabulated at exactly ``speeds``.
+
+    A sweep evaluates the bearings and gyroscopic terms at each of its
+    speeds (the table's nodes, where the interpolation is exact), a
+    fixed-speed run at its one speed. Without ``[rotor_model]`` it is ``build(cfg)``.
+    """
+    if cfg.formulation != "general" or cfg.rotor_model is None:
+        return build(cfg)
+    return from_assembly("general", assemble_table(cfg, np.atleast_1d(np.asarray(speeds, dtype=float))))
 
 
 @nb.njit(**KERNEL)
@@ -632,6 +610,9 @@ def linear_response(cfg: Config, speed: float, system: System | None = None, *, 
     """
     sys = system if system is not None else build(cfg)
     w = float(speed)
+    if sys.speeds.size > 1:
+        # a linear part tabulated over speed (docs/theory.md §15): its K and C at this speed, as the runs integrate them
+        sys = system_at_speed(sys, w)
     dyn = sys.K - w * w * sys.M + 1j * w * sys.C
     if not finite:
         return np.linalg.solve(dyn, w * w * (sys.a - 1j * sys.b))

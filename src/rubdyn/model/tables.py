@@ -5,7 +5,8 @@ the tabulated speeds (docs/theory.md §15, eq. 47). `SpeedTables` gives the
 same interpolation of ``K`` and ``C`` themselves, and their slopes in the
 speed, for the harmonic-balance residual and its Jacobian;
 `system_at_speed` freezes a tabulated system at one speed (what the
-monodromy of a periodic orbit at that speed integrates).
+monodromy of a periodic orbit at that speed integrates). `pack_rows` and
+`pack_tables` give the packed row layout the compiled right-hand side reads.
 """
 
 from __future__ import annotations
@@ -69,8 +70,6 @@ def system_at_speed(system, w: float):
     tables = SpeedTables.of_system(system)
     if tables is None:
         return system
-    from rubdyn.model.system import pack_rows
-
     K, C = tables.at(float(w))
     lin = -np.linalg.solve(system.M, np.hstack([K, C]))
     values, cols = pack_rows(lin)
@@ -79,16 +78,36 @@ def system_at_speed(system, w: float):
     )
 
 
-def system_for(cfg, speeds):
-    """`rubdyn.model.system.build`, a ROSS rotor's linear part tabulated at exactly ``speeds``.
+def pack_rows(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Row ``i`` of ``matrix`` as its nonzero entries ``values[i]`` at the columns ``cols[i]``, in column order.
 
-    A sweep evaluates the bearings and gyroscopic terms at each of its
-    speeds (the table's nodes, where the interpolation is exact), a
-    fixed-speed run at its one speed. Without ``[rotor_model]`` it is ``build(cfg)``.
+    Rows with fewer nonzeros are padded with zeros at column 0. The products
+    ``sum_k values[i, k] q[cols[i, k]]`` add the same nonzero terms in the
+    same order as the dense row, so they are the same numbers (a term
+    ``0 q_j`` adds nothing); a structure's DOF couples to a few others, so
+    for large systems the packed rows are much shorter than ``2 n``.
     """
-    from rubdyn.model import system as model
-    from rubdyn.model.assembly import assemble_table
+    rows = [np.flatnonzero(row) for row in matrix]
+    width = max((len(r) for r in rows), default=0)
+    values = np.zeros((matrix.shape[0], max(width, 1)))
+    cols = np.zeros((matrix.shape[0], max(width, 1)), dtype=np.int64)
+    for i, nz in enumerate(rows):
+        values[i, : nz.size] = matrix[i, nz]
+        cols[i, : nz.size] = nz
+    return values, cols
 
-    if cfg.formulation != "general" or cfg.rotor_model is None:
-        return model.build(cfg)
-    return model.from_assembly("general", assemble_table(cfg, np.atleast_1d(np.asarray(speeds, dtype=float))))
+
+def pack_tables(tables: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`pack_rows` of a stack of matrices on their common pattern: ``values[g]`` of ``tables[g]`` at the one ``cols``.
+
+    One matrix gives exactly `pack_rows` (the values with a leading axis of one).
+    """
+    pattern = np.abs(tables).sum(axis=0)
+    _, cols = pack_rows(pattern)
+    rows = np.arange(tables.shape[1])[:, None]
+    values = tables[:, rows, cols]
+    # the padding (column 0 of the short rows) multiplies nothing
+    width = (pattern != 0).sum(axis=1)
+    pad = np.arange(cols.shape[1])[None, :] >= width[:, None]
+    values[:, pad] = 0.0
+    return np.ascontiguousarray(values), cols
