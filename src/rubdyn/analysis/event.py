@@ -48,6 +48,7 @@ from rubdyn.timeint.steady import new_stats
 
 MM_PER_M = 1e3
 CHUNKS = 200  # progress granularity
+SAMPLE_ROUNDING = 1e-9  # a time this close (in samples) to a sample instant is on it
 #: the last stretch of the run that decides whether the speed has settled: this share of the run ...
 SETTLE_SHARE = 0.1
 #: ... and at least these many revolutions at the final speed
@@ -297,7 +298,7 @@ def event(
     y = np.concatenate([q0, [0.0, w0]])
     y_start = y.copy()
     dt = run.dt
-    n = int(math.floor(run.duration / dt + 1e-9)) + 1
+    n = int(math.floor(run.duration / dt + SAMPLE_ROUNDING)) + 1
     record = np.full((n, y.size), np.nan)
     record[0] = y
     stats = new_stats()
@@ -306,7 +307,7 @@ def event(
     control = control_args(cfg)
     contact = int(model.contact_mask_cs(y, n_dof, 1.0, 0.0, w0, system.stations))
     # chunk ends: sample instants for progress, and the release's kinks, where the load changes its law
-    ends = set(np.linspace(0.0, run.duration, min(CHUNKS, n - 1) + 1)[1:].tolist())
+    ends = set(np.linspace(0.0, run.duration, min(CHUNKS, n - 1) + 1)[1:].tolist()) | {run.duration}
     for kink in (run.release_time, run.release_time + run.release_duration):
         if 0.0 < kink < run.duration:
             ends.add(kink)
@@ -316,8 +317,8 @@ def event(
     wall = _time.perf_counter()
     arrays = system.arrays
     for t_end in sorted(ends):
-        k_a = int(math.ceil(t / dt - 1e-9))
-        k_b = min(int(math.floor(t_end / dt + 1e-9)), n - 1)
+        k_a = int(math.ceil(t / dt - SAMPLE_ROUNDING))
+        k_b = min(int(math.floor(t_end / dt + SAMPLE_ROUNDING)), n - 1)
         status, t, contact, hstep = advance(
             t, y, contact, hstep, t_end, k_a * dt, dt, record[k_a : k_b + 1], w0, arrays, method, control, stats, info
         )
@@ -542,7 +543,10 @@ def event_summary(ds: xr.Dataset, system: model.System, run: EventRun) -> dict:
         stopped = {"settled": "no", "settled_speed": math.nan, "balance_speed": math.nan, "final_speed": math.nan}
         if speed.size:
             stopped["final_speed"] = float(speed[-1])
-        stopped["verdict"] = f"the run ended before it could settle: {ds.attrs.get('message', 'no record')}"
+        if ds.attrs.get("status", "ok") != "ok":
+            stopped["verdict"] = f"the run ended before it could settle: {ds.attrs.get('message', 'no record')}"
+        else:
+            stopped["verdict"] = "the run is shorter than one sample step: there is no history to settle"
         return {**stopped, **_rub_summary(ds)}
     w_end = float(speed[-1])
     span = max(SETTLE_SHARE * time[-1], SETTLE_REVOLUTIONS * 2.0 * math.pi / max(w_end, 1e-12))
