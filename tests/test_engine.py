@@ -381,3 +381,65 @@ def test_modes_at_speed_split_forward_and_backward_whirl(cli):
     assert rest.returncode == 0 and spinning.returncode == 0, spinning.stderr
     assert "forward" not in rest.stdout and "backw" not in rest.stdout
     assert "forwa" in spinning.stdout and "backw" in spinning.stdout
+
+
+def test_casing_bearing_loads_are_the_ross_bearing_forces():
+    """`rubdyn.mount_loads` on the engine: each casing bearing's load is ROSS's own k(Omega), c(Omega) on the relative motion."""
+    import rubdyn
+
+    ross = import_ross()
+    cfg = load_config(ENGINE)
+    rpm = 880.0
+    ds = rubdyn.simulate(cfg, rpm_to_speed(cfg, rpm))
+    loads = rubdyn.mount_loads(ds)
+    rotor = ross.Rotor.load(str(ENGINE.parent / "fan_rotor.toml"))
+    w_ref = float(ds.attrs["omega_r_rad_per_s"])  # one normalised velocity is mm times this, per second
+    omega = rpm * 2.0 * math.pi / 60.0
+    for bearing in rotor.bearing_elements:
+        shaft = f"shaft_{bearing.n}"
+        K = np.asarray(bearing.K(omega))[:2, :2]  # N/m on (x, y)
+        C = np.asarray(bearing.C(omega))[:2, :2]  # N s/m
+        du = np.stack(
+            [
+                (ds[f"displacement_{a}"].sel(node=shaft) - ds[f"displacement_{a}"].sel(node="casing")).values
+                for a in "xy"
+            ]
+        )
+        dv = np.stack(
+            [(ds[f"velocity_{a}"].sel(node=shaft) - ds[f"velocity_{a}"].sel(node="casing")).values for a in "xy"]
+        )
+        force = K @ du * 1e-3 + C @ dv * 1e-3 * w_ref  # mm -> m, normalised velocity -> m/s
+        got = np.stack([loads[f"load_{a}"].sel(support=bearing.tag).values for a in "xy"])
+        assert np.abs(got - force).max() < 1e-6 * np.abs(force).max(), bearing.tag
+    assert set(loads.second_end.sel(support=[b.tag for b in rotor.bearing_elements]).values) == {"casing"}
+
+
+def test_casing_bearing_loads_follow_the_speed_over_a_ramp():
+    """Over a run-down the bearing loads take k(Omega(t)), c(Omega(t)): ROSS's coefficients at each sample's speed (1e-4)."""
+    import rubdyn
+
+    ross = import_ross()
+    cfg = load_config(ENGINE)
+    w0 = rpm_to_speed(cfg, 900.0)
+    profile = rubdyn.ramp_profile(kind="linear", start=w0, stop=0.8 * w0, rate=0.2 * w0 / 20.0)
+    ds = rubdyn.ramp(cfg, profile, settle=False)
+    loads = rubdyn.mount_loads(ds)
+    rotor = ross.Rotor.load(str(ENGINE.parent / "fan_rotor.toml"))
+    bearing = next(b for b in rotor.bearing_elements if b.tag == "lpt_bearing")  # the speed-dependent one
+    w_ref = float(ds.attrs["omega_r_rad_per_s"])
+    shaft = f"shaft_{bearing.n}"
+    # the bearing's node and the casing are physical DOFs of the reduced model: their states are in the record
+    du = np.stack([(ds[f"{shaft}_{a}"] - ds[f"casing_{a}"]).values for a in "xy"])
+    dv = np.stack([(ds[f"{shaft}_v{a}"] - ds[f"casing_v{a}"]).values for a in "xy"])
+    omega = ds.speed.values * w_ref
+    force = np.stack(
+        [
+            np.asarray(bearing.K(w))[:2, :2] @ du[:, k] * 1e-3
+            + np.asarray(bearing.C(w))[:2, :2] @ dv[:, k] * 1e-3 * w_ref
+            for k, w in enumerate(omega)
+        ],
+        axis=1,
+    )
+    got = np.stack([loads[f"load_{a}"].sel(support="lpt_bearing").values for a in "xy"])
+    assert np.ptp(omega) > 0.1 * omega.max()
+    assert np.abs(got - force).max() < 1e-4 * np.abs(force).max()

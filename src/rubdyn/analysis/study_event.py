@@ -44,8 +44,9 @@ FINITE_IF_DONE = ("final_speed", "rub_energy")
 def support_names(cfg: Config) -> tuple[str, ...]:
     """The supports whose loads an event study stores (`rubdyn.model.assembly.Assembly.springs`)."""
     from rubdyn.model.assembly import assemble
+    from rubdyn.post.loads import support_names as names
 
-    return tuple(s.name for s in assemble(cfg).springs)
+    return tuple(names(assemble(cfg)))
 
 
 def template_variables(dims: tuple[str, ...], shape: tuple[int, ...], n_supports: int) -> dict[str, tuple]:

@@ -99,6 +99,8 @@ class Assembly:
     K_table: np.ndarray | None = None
     C_table: np.ndarray | None = None
     springs: tuple[SupportSpring, ...] = ()
+    #: the casing bearings of a ROSS rotor (speed-dependent, with cross terms), the other load paths of §17
+    bearings: tuple[BearingSupport, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -116,6 +118,23 @@ class SupportSpring:
     ends: tuple[str, str]
     stiffness: tuple[float, float]
     damping: tuple[float, float]
+
+
+@dataclass(frozen=True, eq=False)
+class BearingSupport:
+    """A ROSS rotor's bearing that acts on a casing node (``bearings_to``, docs/theory.md §15): its load path.
+
+    ``ends`` are the shaft node and the static node; ``coefficients(speed)``
+    gives its normalised ``2 x 2`` stiffness and damping at a normalised
+    speed, the numbers `_add_rotor_block` adds to ``K`` and ``C`` there.
+    """
+
+    name: str
+    ends: tuple[str, str]
+    block: Any = field(repr=False)
+
+    def coefficients(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
+        return self.block.at(float(speed)).bearing(self.name)
 
 
 #: the node, dof and station names of the built-in formulations' assemblies (`preset`)
@@ -451,6 +470,9 @@ def _assemble(s: _Structure) -> Assembly:
         node_maps=maps,
         static_state=q_s if q_s is not None else np.zeros(n),
         springs=tuple(SupportSpring(sp.name, sp.ends, sp.stiffness, sp.damping) for sp in s.springs),
+        bearings=()
+        if s.rotor_block is None
+        else tuple(BearingSupport(tag, (shaft, static), s.rotor_block) for tag, shaft, static in s.rotor_block.mapped),
     )
 
 

@@ -32,6 +32,7 @@ from rubdyn.config.units import output_scales
 from rubdyn.errors import RubdynError
 from rubdyn.io import TIME_UNITS, config_from_dataset
 from rubdyn.model.assembly import Assembly, assemble
+from rubdyn.model.ross import table_speeds
 from rubdyn.post.spectrum import full_spectrum_lines, to_db
 
 NEWTON = "N"
@@ -82,17 +83,34 @@ def seconds_per_time_unit(cfg) -> float:
     return float("nan") if scales is None else 1.0 / scales.omega_r
 
 
-def support_loads(assembly: Assembly, record: np.ndarray) -> dict[str, np.ndarray]:
-    """Eq. 60 for every spring of ``assembly`` along ``record``: ``load_x``, ``load_y`` (``time x support``), normalised.
+def support_names(assembly: Assembly) -> list[str]:
+    """The supports whose loads `support_loads` gives: the springs, then a ROSS rotor's casing bearings."""
+    return [s.name for s in assembly.springs] + [b.name for b in assembly.bearings]
 
-    Also the static preloads ``preload_x``, ``preload_y`` (per support).
+
+def support_ends(assembly: Assembly) -> list[tuple[str, str]]:
+    """The two ends of every support of `support_names` (the load acts on the second)."""
+    return [s.ends for s in assembly.springs] + [b.ends for b in assembly.bearings]
+
+
+def support_loads(assembly: Assembly, record: np.ndarray, speed=0.0, table=None) -> dict[str, np.ndarray]:
+    """Eq. 60 for every support of ``assembly`` along ``record``: ``load_x``, ``load_y`` (``time x support``), normalised.
+
+    Also the static preloads ``preload_x``, ``preload_y`` (per support). A
+    ROSS rotor's casing bearings (``assembly.bearings``) pass on
+    ``k_b(Omega) t q + c_b(Omega) t q'`` with their ``2 x 2`` coefficients at
+    the shaft speed ``speed`` (normalised; one number, or one per sample of
+    ``record``), as the runs integrate them: exactly at one speed, and over a
+    speed history interpolated linearly in the rotor's speed ``table``
+    (docs/theory.md §15, eq. 47). Their preload takes the bearings at rest,
+    as the static state does.
     """
     record = np.asarray(record, dtype=float)
     n = len(assembly.dof_names)
     q, v = record[:, :n], record[:, n:]
     q_s = assembly.static_state if assembly.static_state is not None else np.zeros(n)
     ground = np.zeros((2, n))
-    count = len(assembly.springs)
+    count = len(assembly.springs) + len(assembly.bearings)
     out = {key: np.zeros((record.shape[0], count)) for key in ("load_x", "load_y")}
     out.update({key: np.zeros(count) for key in ("preload_x", "preload_y")})
     for k, spring in enumerate(assembly.springs):
@@ -104,7 +122,40 @@ def support_loads(assembly: Assembly, record: np.ndarray) -> dict[str, np.ndarra
             out[f"load_{name}"][:, k] = (
                 preload + spring.stiffness[axis] * (q @ D[axis]) + spring.damping[axis] * (v @ D[axis])
             )
+    speeds = np.broadcast_to(np.asarray(speed, dtype=float), (record.shape[0],))
+    for j, bearing in enumerate(assembly.bearings):
+        k = len(assembly.springs) + j
+        shaft, static = bearing.ends
+        D = assembly.node_maps[shaft] - assembly.node_maps[static]
+        du, dv = q @ D.T, v @ D.T  # time x 2
+        kb0, _ = bearing.coefficients(0.0)
+        pre = kb0 @ (D @ q_s)
+        out["preload_x"][k], out["preload_y"][k] = pre
+        force = _bearing_force(bearing, speeds, du, dv, table)
+        out["load_x"][:, k] = pre[0] + force[:, 0]
+        out["load_y"][:, k] = pre[1] + force[:, 1]
     return out
+
+
+def _bearing_force(bearing, speeds: np.ndarray, du: np.ndarray, dv: np.ndarray, table) -> np.ndarray:
+    """``k_b(Omega) du + c_b(Omega) dv`` per sample; at one speed exactly, over a speed history on the table."""
+    unique = np.unique(speeds)
+    if unique.size == 1 or table is None:
+        out = np.empty_like(du)
+        for w in unique:
+            at = speeds == w
+            kb, cb = bearing.coefficients(float(w))
+            out[at] = du[at] @ kb.T + dv[at] @ cb.T
+        return out
+    nodes = np.asarray(table, dtype=float)
+    coef = [bearing.coefficients(float(w)) for w in nodes]
+    kb = np.array([c[0] for c in coef])
+    cb = np.array([c[1] for c in coef])
+    j = np.clip(np.searchsorted(nodes, speeds, side="right") - 1, 0, nodes.size - 2)
+    theta = (speeds - nodes[j]) / (nodes[j + 1] - nodes[j])
+    K = kb[j] + theta[:, None, None] * (kb[j + 1] - kb[j])
+    C = cb[j] + theta[:, None, None] * (cb[j + 1] - cb[j])
+    return np.einsum("tab,tb->ta", K, du) + np.einsum("tab,tb->ta", C, dv)
 
 
 def mount_loads(ds: xr.Dataset) -> xr.Dataset:
@@ -123,11 +174,14 @@ def mount_loads(ds: xr.Dataset) -> xr.Dataset:
     """
     cfg = config_from_dataset(ds)
     assembly = assemble(cfg)
-    if not assembly.springs:
+    if not assembly.springs and not assembly.bearings:
         raise RubdynError("the config has no support springs, so there are no mount loads")
     record = state_record(ds, assembly)
     scale, unit = force_scale(cfg)
-    raw = support_loads(assembly, record)
+    history = "speed" in ds.data_vars and ds.speed.dims == ("time",)
+    speed = ds.speed.values if history else float(ds.attrs.get("speed", 0.0))
+    table = table_speeds(cfg) if getattr(cfg, "rotor_model", None) is not None else None
+    raw = support_loads(assembly, record, speed, table)
     load_x, load_y = raw["load_x"] * scale, raw["load_y"] * scale
     along = ("time", "support")
     data = {
@@ -143,9 +197,13 @@ def mount_loads(ds: xr.Dataset) -> xr.Dataset:
         data["speed"] = ds.speed.variable.copy()
     coords = {
         "time": ("time", ds.time.values, dict(ds.time.attrs) or {"units": TIME_UNITS}),
-        "support": ("support", [s.name for s in assembly.springs], {"long_name": "support spring and damper"}),
-        "first_end": ("support", [s.ends[0] for s in assembly.springs]),
-        "second_end": ("support", [s.ends[1] for s in assembly.springs], {"long_name": "the end the load acts on"}),
+        "support": ("support", support_names(assembly), {"long_name": "support spring and damper, or casing bearing"}),
+        "first_end": ("support", [ends[0] for ends in support_ends(assembly)]),
+        "second_end": (
+            "support",
+            [ends[1] for ends in support_ends(assembly)],
+            {"long_name": "the end the load acts on"},
+        ),
         "preload_x": ("support", raw["preload_x"] * scale, {"units": unit, "long_name": "static preload in x"}),
         "preload_y": ("support", raw["preload_y"] * scale, {"units": unit, "long_name": "static preload in y"}),
     }
