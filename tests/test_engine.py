@@ -275,6 +275,13 @@ BAD = {
         None,
         "has no static equilibrium",
     ),
+    "casing on no mount, under gravity": (
+        lambda t: (
+            t.replace('nodes = ["casing", "pylon"]', 'nodes = ["seal", "fan_case"]') + "\n[loads]\ngravity = 9.81\n"
+        ),
+        None,
+        "has no static equilibrium",
+    ),
 }
 
 
