@@ -31,7 +31,7 @@ from pydantic import ValidationError
 from scipy.integrate import trapezoid
 
 from rubdyn import model
-from rubdyn.analysis.simulate import add_node_motion, simulate
+from rubdyn.analysis.simulate import add_node_motion, settled_start
 from rubdyn.config import units
 from rubdyn.config.event import Event, check_torque_table
 from rubdyn.config.schema import Config, _format_error, as_config, read_pairs_csv
@@ -287,13 +287,7 @@ def event(
             raise ConfigError(f"state0 must have {2 * n_dof} entries for '{cfg.formulation}', got {q0.shape}")
         start_from = "state0"
     else:
-        settled = simulate(cfg, w0)
-        if settled.attrs["status"] == "ok":
-            q0 = settled.state_final.values.copy()
-            start_from = f"steady state at the release speed {w0:g} ({settled.attrs['regime']})"
-        else:
-            q0 = model.initial_state(cfg, w0)
-            start_from = f"initial state at {w0:g}; the steady run failed: {settled.attrs['message']}"
+        q0, start_from, settled = settled_start(cfg, w0)
     # the steady window ends at phase 0 (`rubdyn.simulate`): the free shaft starts there
     y = np.concatenate([q0, [0.0, w0]])
     y_start = y.copy()
@@ -353,10 +347,7 @@ def _torque_series(time, states, arrays, per_station, out):
         release = model.release_fraction(time[k], rows[0])
         coupling = 0.0
         for i in range(n):
-            vi = (frc[i, F_LOAD] + release * frc[i, F_RELEASE + F_LOAD]) * s - (
-                frc[i, F_LOAD + 1] + release * frc[i, F_RELEASE + F_LOAD + 1]
-            ) * c
-            coupling += vi * f[n + i]
+            coupling += model.unbalance_lever(frc, i, F_LOAD, c, s, release) * f[n + i]
         torque = 0.0
         heat = 0.0
         for j in range(rows.shape[0]):
@@ -627,13 +618,13 @@ def event_products(cfg: Config, ds: xr.Dataset, *, diversion_minutes: float | No
     and each support's diversion damage.
     """
     from rubdyn.post.fatigue import fatigue
-    from rubdyn.post.loads import load_envelope, mount_loads
+    from rubdyn.post.loads import load_envelope
 
     groups: dict[str, xr.Dataset] = {}
     rows: list[tuple[str, str]] = []
     if ds.sizes["time"] < 2:
         return groups, rows
-    loads = ds if "load_magnitude" in ds.data_vars else mount_loads(ds)
+    loads = ds  # the event carries its support loads (`_with_loads`): counted and binned as they are
     unit = loads.attrs.get("force_units", "")
     sc = units.output_scales(cfg)
     magnitude = loads["load_magnitude"].values
@@ -643,7 +634,7 @@ def event_products(cfg: Config, ds: xr.Dataset, *, diversion_minutes: float | No
         at = f"t = {when:.5g}" + (f" ({when / sc.omega_r:.4g} s)" if sc is not None else "")
         rows.append((f"peak load {support}", f"{magnitude[i, k]:.5g} {unit} at {at}"))
     if np.ptp(ds.speed.values) > 0:
-        groups["envelope"] = load_envelope(mount_loads(ds))
+        groups["envelope"] = load_envelope(loads)
     if cfg.fatigue is None:
         rows.append(("diversion damage", "no [fatigue] table (an S-N curve of the mounts)"))
         return groups, rows
@@ -653,7 +644,7 @@ def event_products(cfg: Config, ds: xr.Dataset, *, diversion_minutes: float | No
     elif window is None:
         rows.append(("diversion damage", "the speed has not settled: no windmilling state to extrapolate"))
     else:
-        fat = fatigue(mount_loads(window), cfg.fatigue, diversion_minutes, closed=True)
+        fat = fatigue(window, cfg.fatigue, diversion_minutes, closed=True)
         groups["fatigue"] = fat
         minutes = fat.attrs.get("diversion_minutes", diversion_minutes)
         damage = fat.diversion_damage.values  # support x component

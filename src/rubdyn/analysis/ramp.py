@@ -22,7 +22,7 @@ import numpy as np
 import xarray as xr
 
 from rubdyn import model
-from rubdyn.analysis.simulate import add_node_motion, simulate
+from rubdyn.analysis.simulate import add_node_motion, settled_start
 from rubdyn.config import units
 from rubdyn.config.schema import Config, RampProfile, as_config, ramp_profile, read_pairs_csv
 from rubdyn.errors import ConfigError, shown
@@ -173,19 +173,8 @@ def ramp(
         if y.shape != (system.n_state,):
             raise ConfigError(f"state0 must have {system.n_state} entries for '{cfg.formulation}', got {y.shape}")
         start_from = "state0"
-    elif settle:
-        settled = simulate(cfg, w0)
-        if settled.attrs["status"] == "ok":
-            y = settled.state_final.values.copy()
-            start_from = f"steady state at {w0:g} ({settled.attrs['regime']})"
-        else:
-            y = model.initial_state(cfg, w0)
-            start_from = (
-                f"initial state at {w0:g} ({cfg.solver.initial}); the steady run failed: {settled.attrs['message']}"
-            )
     else:
-        y = model.initial_state(cfg, w0)
-        start_from = f"initial state at {w0:g} ({cfg.solver.initial})"
+        y, start_from, settled = settled_start(cfg, w0, settle=settle)
     y_start = y.copy()
     record = np.full((n, system.n_state), np.nan)
     stats = new_stats()

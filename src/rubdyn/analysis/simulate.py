@@ -42,6 +42,7 @@ __all__ = [
     "method_args",
     "simulate",
     "simulate_batch",
+    "settled_start",
     "steady_args",
     "time_response_dataset",
 ]
@@ -90,6 +91,22 @@ def simulate(cfg: Config, speed: float, *, state0: np.ndarray | None = None) -> 
     )
     wall = _time.perf_counter() - start
     return time_response_dataset(cfg, system, omega, y0, y, record, result, stats, wall)
+
+
+def settled_start(cfg: Config, speed: float, *, settle: bool = True) -> tuple[np.ndarray, str, xr.Dataset | None]:
+    """The start of a transient at ``speed`` (a ramp, an event): ``(state, how it was chosen, the steady run)``.
+
+    ``settle``: the steady state there (`simulate`, whose window ends at phase
+    0), or `rubdyn.model.system.initial_state` if that run failed; otherwise
+    the initial state at once (no steady run).
+    """
+    if not settle:
+        return model.initial_state(cfg, speed), f"initial state at {speed:g} ({cfg.solver.initial})", None
+    settled = simulate(cfg, speed)
+    if settled.attrs["status"] == "ok":
+        return settled.state_final.values.copy(), f"steady state at {speed:g} ({settled.attrs['regime']})", settled
+    failed = f"initial state at {speed:g} ({cfg.solver.initial}); the steady run failed: {settled.attrs['message']}"
+    return model.initial_state(cfg, speed), failed, settled
 
 
 def simulate_batch(cfg: Config, speeds, *, states0: np.ndarray | None = None) -> list[xr.Dataset]:

@@ -64,9 +64,8 @@ def run_event_task(cfg: Config) -> dict[str, Any]:
     """The stored values of one event task (`rubdyn.event` on ``cfg``, then its loads and damage)."""
     from rubdyn.analysis.event import event, settled_window
     from rubdyn.post.fatigue import fatigue
-    from rubdyn.post.loads import mount_loads
 
-    ds = event(cfg)
+    ds = event(cfg)  # with its support loads (`rubdyn.mount_loads`)
     out: dict[str, Any] = {name: np.asarray(float(ds.attrs.get(name, math.nan))) for name in EVENT_VARIABLES}
     out["normal_force_max"] = np.asarray(float(np.nanmax(ds.normal_force.values, initial=0.0)))
     out["settled"] = np.asarray(1 if ds.attrs.get("settled") == "yes" else 0, dtype=np.int8)
@@ -74,10 +73,10 @@ def run_event_task(cfg: Config) -> dict[str, Any]:
     peak = np.full(len(names), np.nan)
     damage = np.full(len(names), np.nan)
     if ds.sizes["time"] > 1:
-        peak = np.nanmax(mount_loads(ds)["load_magnitude"].values, axis=0)
+        peak = np.nanmax(ds["load_magnitude"].values, axis=0)
         window = settled_window(ds)
         if cfg.fatigue is not None and window is not None:
-            fat = fatigue(mount_loads(window), cfg.fatigue, closed=True)
+            fat = fatigue(window, cfg.fatigue, closed=True)
             damage = np.nanmax(fat.diversion_damage.values, axis=1)
     out["peak_load"] = peak
     out["diversion_damage"] = damage

@@ -139,13 +139,10 @@ def free_torque(w, par):
     w_at = P_NODES + 1
     t_at = w_at + m
     d_at = t_at + m
-    if m == 1:
-        drive = par[t_at]
-    else:
-        lo = table_interval(par, w_at, m, w)
-        hi = lo + 1
-        w0, w1 = par[w_at + lo], par[w_at + hi]
-        drive = par[t_at + lo] + (par[t_at + hi] - par[t_at + lo]) * (w - w0) / (w1 - w0)
+    # a torque table has two rows at least (`rubdyn.config.event.check_torque_table`)
+    lo = table_interval(par, w_at, m, w)
+    w0, w1 = par[w_at + lo], par[w_at + lo + 1]
+    drive = par[t_at + lo] + (par[t_at + lo + 1] - par[t_at + lo]) * (w - w0) / (w1 - w0)
     drag = 0.0
     for k in range(N_DRAG - 1, -1, -1):
         drag = drag * w + par[d_at + k]

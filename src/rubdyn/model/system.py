@@ -533,6 +533,18 @@ def speed_node(w, speeds):
 
 
 @nb.njit(**KERNEL_INLINE)
+def unbalance_lever(frc, i, first, c, s, release):
+    """Entry ``i`` of ``a sin phi - b cos phi`` from columns ``first``, ``first + 1`` of ``frc``, with the release's share.
+
+    ``first = F_LOAD``: ``v`` of eq. 51, the unbalance's lever on the shaft;
+    ``first = 0``: ``M^-1 v``, the lateral accelerations per unit ``Omega'``.
+    """
+    return (frc[i, first] + release * frc[i, F_RELEASE + first]) * s - (
+        frc[i, first + 1] + release * frc[i, F_RELEASE + first + 1]
+    ) * c
+
+
+@nb.njit(**KERNEL_INLINE)
 def free_shaft(q, out, n, c, s, w, torque, release, frc, par):
     """Complete ``out`` for a free shaft (eq. 53): ``phi' = Omega`` and ``Omega'`` with the lateral accelerations it drives.
 
@@ -546,16 +558,12 @@ def free_shaft(q, out, n, c, s, w, torque, release, frc, par):
     va = 0.0
     vu = 0.0
     for i in range(n):
-        vi = (frc[i, F_LOAD] + release * frc[i, F_RELEASE + F_LOAD]) * s - (
-            frc[i, F_LOAD + 1] + release * frc[i, F_RELEASE + F_LOAD + 1]
-        ) * c
-        ui = (frc[i, 0] + release * frc[i, F_RELEASE]) * s - (frc[i, 1] + release * frc[i, F_RELEASE + 1]) * c
+        vi = unbalance_lever(frc, i, F_LOAD, c, s, release)
         va += vi * out[n + i]
-        vu += vi * ui
+        vu += vi * unbalance_lever(frc, i, 0, c, s, release)
     dw = (torque + va) / (par[P_INERTIA] - vu)
     for i in range(n):
-        ui = (frc[i, 0] + release * frc[i, F_RELEASE]) * s - (frc[i, 1] + release * frc[i, F_RELEASE + 1]) * c
-        out[n + i] += ui * dw
+        out[n + i] += unbalance_lever(frc, i, 0, c, s, release) * dw
     m = q.shape[0]
     out[m - 2] = w
     out[m - 1] = dw
