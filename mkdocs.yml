@@ -49,9 +49,11 @@ markdown_extensions:
       base_path: ["."]
       check_paths: true
 
+# MathJax ships with the site (SVG output: no font files, nothing fetched), so the
+# theory page renders behind a firewall; docs/javascripts/vendor/mathjax/LICENSE.
 extra_javascript:
   - javascripts/mathjax.js
-  - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-chtml.js
+  - javascripts/vendor/mathjax/tex-svg-full.js
 
 plugins:
   - search

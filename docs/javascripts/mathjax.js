@@ -1,4 +1,6 @@
 // MathJax settings for pymdownx.arithmatex (generic mode): \(...\) inline, \[...\] display.
+// The renderer is the copy shipped in vendor/mathjax (tex-svg-full: every TeX extension built in,
+// SVG output), so nothing is loaded from the network.
 window.MathJax = {
   tex: {
     inlineMath: [["\\(", "\\)"]],
@@ -9,7 +11,10 @@ window.MathJax = {
   options: {
     ignoreHtmlClass: ".*|",
     processHtmlClass: "arithmatex",
+    enableMenu: false,
   },
+  loader: { load: [] },
+  svg: { fontCache: "global" },
 };
 
 document$.subscribe(() => {
