@@ -155,6 +155,64 @@ def test_sweep_figure_has_a_full_regime_key_below_the_x_label(small_sweep):
     plt.close(fig)
 
 
+AMPLITUDE_PANELS = ("max |rotor|", "max |stator|", "contact fraction")
+
+
+def test_sweep_figure_draws_no_amplitude_at_runaway_speeds(small_sweep):
+    ds = _with_regimes(small_sweep, {2: "runaway", 3: "failed"})
+    fig = sweep_figure(ds)
+    fig.canvas.draw()
+    unbounded = ds.speed.values[[2, 3]]
+    panels = [ax for ax in fig.axes if ax.get_ylabel().startswith(AMPLITUDE_PANELS)]
+    assert len(panels) == len(AMPLITUDE_PANELS)
+    for ax in panels:
+        for line in ax.get_lines():
+            x, y = (np.asarray(v, dtype=float) for v in line.get_data())
+            at = np.isin(x, unbounded)
+            # a stand-in 0 at a speed with no amplitude reads as no response where it is unbounded
+            assert not (at.any() and np.all(y[at] == 0)), line.get_label()
+        labels = [p.get_label() for p in ax.patches if p.get_hatch()]
+        assert "unbounded (runaway), up" in labels and "failed (no result), up" in labels
+        spans = [p for p in ax.patches if p.get_label() == "unbounded (runaway), up"]
+        x0, x1 = spans[0].get_x(), spans[0].get_x() + spans[0].get_width()
+        assert x0 < unbounded[0] < x1
+    assert_readable(fig)
+    plt.close(fig)
+
+
+def test_regime_key_has_one_white_entry_and_distinct_greys(small_sweep):
+    from matplotlib.colors import to_rgb
+
+    from rubdyn.plots.style import regime_key_handles
+
+    handles = regime_key_handles(nan_note="no data at this speed")
+    white = [h.get_label() for h in handles if to_rgb(h.get_facecolor()) == (1.0, 1.0, 1.0)]
+    assert white == ["not-run / no data at this speed (white)"]
+    assert len({h.get_label() for h in handles}) == len(handles) == len(REGIME_COLOURS)
+    # every pair of regime colours apart by at least a tenth of the RGB cube's diagonal
+    rgb = {name: np.array(to_rgb(c)) for name, c in REGIME_COLOURS.items()}
+    names = list(rgb)
+    close = [
+        (a, b)
+        for i, a in enumerate(names)
+        for b in names[i + 1 :]
+        if np.linalg.norm(rgb[a] - rgb[b]) < 0.1 * np.sqrt(3)
+    ]
+    assert close == []
+
+
+def test_exponent_panel_draws_only_computed_exponents(small_sweep):
+    fig = sweep_figure(small_sweep)
+    panels = [ax for ax in fig.axes if ax.get_ylabel().startswith("largest Lyapunov")]
+    computed = np.isfinite(small_sweep.lyapunov.values)
+    if panels:
+        for line in panels[0].get_lines():
+            x, y = (np.asarray(v, dtype=float) for v in line.get_data())
+            if x.size == small_sweep.speed.size:
+                assert np.isfinite(y).sum() <= computed.any(axis=0).sum()
+    plt.close(fig)
+
+
 @pytest.mark.parametrize("what", ["rotor", "stator", "both"])
 def test_orbit_grid(small_sweep, what):
     fig = orbit_grid_figure(small_sweep, "up", what)

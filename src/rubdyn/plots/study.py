@@ -99,7 +99,7 @@ def study_maps_figure(ds: xr.Dataset, direction: str | None = None):
             ax.set_ylabel(f"{params[0]} {PARAMETER_UNIT}")
             if names:
                 ax.set_yticks(y, [str(v) for v in ds[dims[0]].values])
-    add_regime_key(fig, "white in an amplitude map: no value (runaway, failed or not run)")
+    add_regime_key(fig, "no value in an amplitude map (runaway, failed)")
     fig.suptitle(f"{ds.attrs['formulation']} parameter study ({direction} sweeps)")
     return fig
 

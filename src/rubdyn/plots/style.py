@@ -28,14 +28,14 @@ REGIME_COLOURS = {
     "quasi-periodic": "#fdc086",
     "chaotic": "#e7298a",
     "self-excited-whirl": "#7570b3",
-    "undetermined": "#bdbdbd",
+    "undetermined": "#a6761d",
     "runaway": "#000000",
     "failed": "#7f0000",
     "not-run": "#ffffff",
 }
 
-#: what a regime colour means in a key (``not-run`` cells are white, like missing data)
-REGIME_KEY_LABELS = {"not-run": "not-run / no data (white)"}
+#: the regime whose cells are white, like missing data: the key shows one white swatch for both
+EMPTY_REGIME = "not-run"
 #: the unit marker of a dimensionless quantity (a ratio, a share, a probability)
 DIMENSIONLESS = "[-]"
 #: the unit of a study parameter: config values are normalised (lengths in h, the rest ratios; docs/theory.md §1)
@@ -50,18 +50,17 @@ def regime_key_handles(nan_note: str | None = None) -> list:
     """Legend handles for every regime colour, runaway and failed included, whether or not they occur.
 
     A fixed key lets a reader tell a regime that is absent from one that is
-    drawn in a colour they do not know; ``nan_note`` adds a white swatch that
-    says what an empty (NaN) cell means in that figure.
+    drawn in a colour they do not know. White appears once: ``not-run`` cells
+    and cells with no data look alike, so one swatch names both (``nan_note``
+    says what an empty cell means in that figure).
     """
     from matplotlib.patches import Patch
 
-    handles = [
-        Patch(facecolor=colour, edgecolor="0.4", lw=0.5, label=REGIME_KEY_LABELS.get(regime, regime))
+    empty = f"{EMPTY_REGIME} / {nan_note} (white)" if nan_note else f"{EMPTY_REGIME} (white)"
+    return [
+        Patch(facecolor=colour, edgecolor="0.4", lw=0.5, label=empty if regime == EMPTY_REGIME else regime)
         for regime, colour in REGIME_COLOURS.items()
     ]
-    if nan_note:
-        handles.append(Patch(facecolor="white", edgecolor="0.4", lw=0.5, label=nan_note))
-    return handles
 
 
 def add_regime_key(fig, nan_note: str) -> None:

@@ -17,14 +17,43 @@ from rubdyn.plots.style import (
 )
 
 
+#: how a speed whose response has no amplitude is drawn on the amplitude panels: regime -> label
+NO_AMPLITUDE = {"runaway": "unbounded (runaway)", "failed": "failed (no result)"}
+#: the hatch of each sweep direction's bands (two directions that both run away cross-hatch)
+DIRECTION_HATCH = {"up": "////", "down": "\\\\", "cold": "...."}
+
+
+def _speed_edges(speeds: np.ndarray) -> np.ndarray:
+    """Edges of the speed cells centred on ``speeds`` (the regime strip's and the unbounded bands')."""
+    if speeds.size > 1:
+        return np.concatenate([[speeds[0]], 0.5 * (speeds[1:] + speeds[:-1]), [speeds[-1]]])
+    return np.array([speeds[0] - 0.005, speeds[0] + 0.005])
+
+
+def _unbounded_bands(ax, ds: xr.Dataset) -> None:
+    """Hatched speed intervals where a direction ran away or failed, across the panel's full height.
+
+    Such a point has no amplitude: a marker at 0 would read as no response exactly
+    where the response is unbounded, so the speed interval is shaded and labelled instead.
+    """
+    edges = _speed_edges(ds.speed.values)
+    for j, direction in enumerate(ds.direction.values):
+        for regime, label in NO_AMPLITUDE.items():
+            for n, i in enumerate(np.flatnonzero(ds.regime.values[j] == regime)):
+                ax.axvspan(
+                    edges[i],
+                    edges[i + 1],
+                    facecolor="none",
+                    edgecolor=REGIME_COLOURS[regime],
+                    hatch=DIRECTION_HATCH[str(direction)],
+                    lw=0,
+                    label=f"{label}, {direction}" if n == 0 else None,
+                )
+
+
 def _regime_strip(ax, ds: xr.Dataset) -> None:
     """Colour bands of the regime label along speed, one row per direction."""
-    speeds = ds.speed.values
-    edges = (
-        np.concatenate([[speeds[0]], 0.5 * (speeds[1:] + speeds[:-1]), [speeds[-1]]])
-        if speeds.size > 1
-        else np.array([speeds[0] - 0.005, speeds[0] + 0.005])
-    )
+    edges = _speed_edges(ds.speed.values)
     for j, _direction in enumerate(ds.direction.values):
         for i, regime in enumerate(ds.regime.values[j]):
             ax.axvspan(
@@ -118,16 +147,7 @@ def sweep_figure(ds: xr.Dataset):
                 style = {**DIRECTION_STYLE[str(direction)], **extra}
                 style["label"] += suffix
                 ax.plot(ds.speed.values, values, **style, lw=1.2, ms=3)
-            bad = np.isin(ds.regime.values[j], ("runaway", "failed"))
-            if bad.any():
-                ax.plot(
-                    ds.speed.values[bad],
-                    np.zeros(bad.sum()),
-                    "x",
-                    color="k",
-                    ms=5,
-                    label="runaway / failed" if j == 0 else None,
-                )
+        _unbounded_bands(ax, ds)
         if name.endswith("contact_fraction"):
             ax.set_ylabel(f"{label} {DIMENSIONLESS}")
         elif "force" in name:
@@ -140,5 +160,5 @@ def sweep_figure(ds: xr.Dataset):
     _regime_strip(axes[-1], ds)
     axes[-1].set_xlabel(SPEED_LABEL)
     # below the x label, outside every axes: the key never covers data or labels
-    add_regime_key(fig, "white: no data at this speed")
+    add_regime_key(fig, "no data at this speed")
     return fig
