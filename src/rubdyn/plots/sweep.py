@@ -16,7 +16,6 @@ from rubdyn.plots.style import (
     pyplot,
 )
 
-
 #: how a speed whose response has no amplitude is drawn on the amplitude panels: regime -> label
 NO_AMPLITUDE = {"runaway": "unbounded (runaway)", "failed": "failed (no result)"}
 #: the hatch of each sweep direction's bands (two directions that both run away cross-hatch)
