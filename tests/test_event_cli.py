@@ -40,6 +40,9 @@ def test_example_runs_end_to_end_and_writes_the_file_and_figure(cli, example, tm
     assert (tmp_path / "event.png").stat().st_size > 10_000
     ds = xr.open_dataset(tmp_path / "event.nc")
     assert ds.attrs["analysis"] == "event" and ds.attrs["settled"] == "yes"
+    # the verdict names the speed once, in the config's units
+    assert ds.attrs["verdict"].startswith("settled at 677.") and ds.attrs["verdict"].count("rpm") == 1
+    assert ds.attrs["verdict"].endswith("rpm, where the air and drag torques balance")
     # the settled speed is where the air torque table minus the drag balances (no rub, small unbalance): 678 rpm
     table = np.loadtxt(EXAMPLES / "windmilling_torque.csv", delimiter=",", skiprows=4)
     drag = lambda rpm: 20.0 + 0.5 * rpm * 2 * np.pi / 60  # noqa: E731

@@ -414,3 +414,105 @@ def test_reproduce_fig3(small_sweep):
     fig = fig3_figure(runs, "paper")
     assert_readable(fig)
     plt.close(fig)
+
+
+def _event_dataset() -> xr.Dataset:
+    """A hand-made physical event: release at t = 1, a rub burst after it, the speed decaying through 0.6."""
+    time = np.linspace(0.0, 400.0, 8001)
+    speed = 0.2 + 1.0 * np.exp(-time / 60.0)
+    burst = (time > 1.0) & (time < 30.0)
+    normal = np.where(burst, 20.0 * np.abs(np.sin(3.0 * time)), 0.0)
+    loads = 1e5 * np.stack([np.exp(-time / 80.0), 0.5 * np.exp(-time / 80.0)], axis=1)
+    return xr.Dataset(
+        {
+            "speed": (("time",), speed),
+            "air_torque": (("time",), -speed),
+            "rub_torque": (("time",), -normal * 0.1),
+            "unbalance_torque": (("time",), 0.01 * np.sin(time)),
+            "normal_force": (("time",), normal),
+            "load_magnitude": (("time", "support"), loads),
+        },
+        coords={"time": time, "support": ["rotor_support", "stator_support"]},
+        attrs={
+            "formulation": "coupled",
+            "verdict": "settled at 603.95 rpm, where the air and drag torques balance",
+            "release_time": 1.0,
+            "release_speed": 1.2,
+            "settled_speed": 0.2,
+            "natural_speeds": np.array([0.6, 3.0]),
+            "seconds_per_time_unit": 0.01,
+            "rpm_per_speed_unit": 3019.75,
+            "newton_metres_per_torque_unit": 25.0,
+            "newtons_per_force_unit": 25000.0,
+        },
+    )
+
+
+def test_event_figure_zooms_on_the_release_and_the_passages_in_units_of_the_trade():
+    from rubdyn.plots.event import event_figure
+
+    ds = _event_dataset()
+    fig = event_figure(ds)
+    assert_readable(fig)
+    titles = [ax.get_title() for ax in fig.axes]
+    assert sum(t.startswith("zoom: the release") for t in titles) == 1
+    passages = [t for t in titles if t.startswith("zoom: passage")]
+    assert len(passages) == 1 and "1811.8 rpm" in passages[0].replace("\n", " ")  # 0.6 x 3019.75 rpm
+    labels = [ax.get_ylabel() for ax in fig.axes]
+    assert "support load [kN]" in labels  # 1e5 N peaks
+    assert "normal force [kN]" in labels  # 20 x 25 kN = 500 kN
+    assert "shaft speed [rpm]" in labels and "torque on the shaft [N m]" in labels
+    assert fig.axes[0].get_title().count("rpm") == 1
+    # the release zoom covers the rub burst that the release starts
+    zoom = next(ax for ax in fig.axes if ax.get_title().startswith("zoom: the release"))
+    lo, hi = zoom.get_xlim()
+    assert lo < 1.0 * 0.01 and hi >= 30.0 * 0.01
+    plt.close(fig)
+
+
+def test_load_envelope_marks_criticals_the_limit_and_the_sense_of_time():
+    from rubdyn.plots.event import load_envelope_figure
+
+    edges = np.linspace(0.2, 1.2, 11)
+    env = xr.Dataset(
+        {"load_max": (("speed_bin", "support"), np.linspace(1e3, 1e5, 20).reshape(10, 2), {"units": "N"})},
+        coords={
+            "speed_bin": 0.5 * (edges[:-1] + edges[1:]),
+            "speed_low": ("speed_bin", edges[:-1]),
+            "speed_high": ("speed_bin", edges[1:]),
+            "support": ["rotor_support", "stator_support"],
+        },
+    )
+    fig = load_envelope_figure(env, 3000.0, critical_speeds=[0.5, 3.0], limit=5e4, run_down=True)
+    assert_readable(fig)
+    ax = fig.axes[0]
+    vertical = [line.get_xdata()[0] for line in ax.get_lines() if line.get_label().startswith("natural")]
+    assert vertical == [pytest.approx(1500.0)]  # 3.0 lies outside the speeds of the run
+    assert any(line.get_label().startswith("limit load 5e+04 N") for line in ax.get_lines())
+    assert "run-down" in ax.get_title() and any(
+        a.arrow_patch is not None for a in ax.texts if hasattr(a, "arrow_patch")
+    )
+    plt.close(fig)
+
+
+def test_campbell_tells_forward_from_backward_crossings():
+    from rubdyn.plots.campbell import CROSSING_STYLE, campbell_figure
+
+    speed = np.linspace(0.1, 2.0, 20)
+    forward = 1.0 + 0.2 * speed
+    backward = 1.0 - 0.2 * speed
+    ds = xr.Dataset(
+        {
+            "damped_frequency": (("speed", "mode"), np.stack([backward, forward], axis=1)),
+            "whirl": (("speed", "mode"), np.array([["backward", "forward"]] * speed.size)),
+            "critical_speed": (("critical",), np.array([1.0 / 1.2, 1.0 / 0.8])),
+            "critical_whirl": (("critical",), np.array(["backward", "forward"])),
+        },
+        coords={"speed": speed},
+    )
+    fig = campbell_figure(ds)
+    assert_readable(fig)
+    marks = {line.get_label(): line.get_marker() for line in fig.axes[0].get_lines() if line.get_marker() != "None"}
+    assert marks["critical speed, forward whirl"] != marks["critical speed, backward whirl"]
+    assert set(marks) >= {CROSSING_STYLE["forward"]["label"], CROSSING_STYLE["backward"]["label"]}
+    plt.close(fig)

@@ -55,6 +55,8 @@ SETTLE_SHARE = 0.1
 SETTLE_REVOLUTIONS = 20
 #: the speed has settled where it varies by less than this share of its mean over that stretch
 SETTLED_SPREAD = 0.01
+#: a settled speed this close (relative) to the torque balance is said to be at it (one speed in the verdict)
+SAME_SPEED = 1e-3
 #: a revolution in contact for at least this share of its samples is a full annular rub
 FULL_RUB_SHARE = 0.95
 REGIMES = ("no contact", "partial rub", "full annular rub")
@@ -528,7 +530,7 @@ def event_summary(ds: xr.Dataset, system: model.System, run: EventRun) -> dict:
     rpm = ds.attrs.get("rpm_per_speed_unit")
 
     def said(w: float) -> str:
-        return f"{w:.4g}" + (f" ({w * rpm:.5g} rpm)" if rpm is not None else "")
+        return f"{w * rpm:.5g} rpm" if rpm is not None else f"{w:.4g}"
 
     if speed.size < 2 or ds.attrs.get("status", "ok") != "ok":
         stopped = {"settled": "no", "settled_speed": math.nan, "balance_speed": math.nan, "final_speed": math.nan}
@@ -545,6 +547,8 @@ def event_summary(ds: xr.Dataset, system: model.System, run: EventRun) -> dict:
     mean = float(speed[tail].mean())
     spread = float(np.ptp(speed[tail])) / mean if mean > 0 else math.inf
     balance = balance_speed(run)
+    natural = natural_speeds(system)
+    out["natural_speeds"] = natural
     out["final_speed"] = w_end
     out["balance_speed"] = balance if balance is not None else math.nan
     stationary = spread < SETTLED_SPREAD and time[-1] - time[0] > span
@@ -554,12 +558,14 @@ def event_summary(ds: xr.Dataset, system: model.System, run: EventRun) -> dict:
         seconds = ds.attrs.get("seconds_per_time_unit")
         stretch = f"{span * seconds:.3g} s" if seconds is not None else f"{span:.4g} time units (1/omega_r)"
         out["verdict"] = f"not settled: the speed still moves by {spread:.1%} over the last {stretch}"
-    elif (near := _resonance_between(natural_speeds(system), mean, balance)) is not None:
+    elif (near := _resonance_between(natural, mean, balance)) is not None:
         out["captured_near"] = near
         out["verdict"] = (
             f"captured at {said(mean)}, near the natural frequency {said(near)}: the air and drag torques alone "
             f"balance at {said(balance)} (Sommerfeld effect, docs/theory.md §16)"
         )
+    elif balance is not None and abs(mean - balance) <= SAME_SPEED * balance:
+        out["verdict"] = f"settled at {said(mean)}, where the air and drag torques balance"
     else:
         out["verdict"] = f"settled at {said(mean)} (the air and drag torques balance at {said(out['balance_speed'])})"
     out.update(_rub_summary(ds))

@@ -142,7 +142,14 @@ def event(
         save_figure(event_figure(ds), plot)
         out.print(f"wrote {plot}")
     if envelope_plot is not None and "envelope" in groups:
-        save_figure(load_envelope_figure(groups["envelope"], a.get("rpm_per_speed_unit")), envelope_plot)
+        speed = ds.speed.values
+        figure = load_envelope_figure(
+            groups["envelope"],
+            a.get("rpm_per_speed_unit"),
+            critical_speeds=a.get("natural_speeds", ()),
+            run_down=bool(speed[-1] < speed[0]) if speed.size > 1 else None,
+        )
+        save_figure(figure, envelope_plot)
         out.print(f"wrote {envelope_plot}")
     if a["status"] != "ok":
         raise typer.Exit(EXIT_ENDED_EARLY)

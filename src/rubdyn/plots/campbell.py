@@ -12,6 +12,13 @@ WHIRL_STYLE = {
     "planar": dict(color="0.4", marker="o", label="planar"),
 }
 SYNCHRONOUS_STYLE = dict(color="black", ls="--", lw=1.0, label="1x (synchronous)")
+#: the critical speeds (1x crossings) by the whirl of the mode crossed: an unbalance drives forward whirl
+#: hard, backward whirl only through anisotropy, so a reader must tell them apart
+CROSSING_STYLE = {
+    "forward": dict(marker="o", color="tab:blue", label="critical speed, forward whirl"),
+    "backward": dict(marker="s", color="tab:red", label="critical speed, backward whirl"),
+    "planar": dict(marker="D", color="0.3", label="critical speed, planar mode"),
+}
 
 
 def campbell_figure(ds, title: str | None = None):
@@ -26,7 +33,7 @@ def campbell_figure(ds, title: str | None = None):
     x = ds.speed_rpm.values if si else ds.speed.values
     y = ds.damped_frequency_hz.values if si else ds.damped_frequency.values
     to_y = (1.0 / 60.0) if si else 1.0
-    fig, ax = plt.subplots(figsize=(7.0, 4.8), layout="constrained")
+    fig, ax = plt.subplots(figsize=(9.0, 4.8), layout="constrained")
     whirl = ds.whirl.values
     for kind, style in WHIRL_STYLE.items():
         mask = whirl == kind
@@ -35,8 +42,11 @@ def campbell_figure(ds, title: str | None = None):
             ax.scatter(xs, y[mask], s=10, marker=style["marker"], color=style["color"], label=style["label"])
     ax.plot(x, x * to_y, **SYNCHRONOUS_STYLE)
     crit = ds.critical_speed_rpm.values if si else ds.critical_speed.values
-    if crit.size:
-        ax.plot(crit, crit * to_y, "ko", mfc="none", ms=8, label="critical speeds")
+    kinds = ds.critical_whirl.values if "critical_whirl" in ds else np.full(crit.shape, "forward")
+    for kind, style in CROSSING_STYLE.items():
+        mask = kinds == kind
+        if mask.any():
+            ax.plot(crit[mask], crit[mask] * to_y, ls="", mfc="none", mew=1.4, ms=9, **style)
     top = np.nanmax(y) if np.isfinite(y).any() else 1.0
     ax.set_ylim(0.0, 1.05 * top)
     ax.set_xlim(x.min(), x.max())
@@ -44,7 +54,7 @@ def campbell_figure(ds, title: str | None = None):
     ax.set_ylabel("damped natural frequency [Hz]" if si else "damped frequency omega/omega_ref [-]")
     ax.set_title(title or "Campbell diagram")
     ax.grid(alpha=0.3)
-    ax.legend(loc="upper left", fontsize=8)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
     return fig
 
 
