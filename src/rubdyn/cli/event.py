@@ -43,7 +43,11 @@ def event(
     blade_angle: Annotated[float | None, typer.Option(help="Its angle in degrees.", show_default=False)] = None,
     torque: Annotated[
         Path | None,
-        typer.Option(help="CSV of 'speed, torque' rows: the windmilling torque of the air.", show_default=False),
+        typer.Option(
+            help="CSV of 'speed, torque' rows: the windmilling torque of the air. A path given here is "
+            "resolved from the working directory; one in the config's [event] table from the config's folder.",
+            show_default=False,
+        ),
     ] = None,
     torque_scale: Annotated[float | None, typer.Option(help="Factor on the torque table.", show_default=False)] = None,
     inertia: Annotated[float | None, typer.Option(help="Polar inertia of the shaft.", show_default=False)] = None,
