@@ -33,7 +33,7 @@ from scipy.integrate import trapezoid
 from rubdyn import model
 from rubdyn.analysis.simulate import add_node_motion, settled_start
 from rubdyn.config import units
-from rubdyn.config.event import Event, check_torque_table
+from rubdyn.config.event import Event, check_event, check_torque_table
 from rubdyn.config.schema import Config, _format_error, as_config, read_pairs_csv
 from rubdyn.config.system import reference_factors
 from rubdyn.errors import ConfigError
@@ -252,9 +252,13 @@ def resolve(cfg: Config, spec: Event | None = None, **fields) -> Event:
         data = base.model_dump(exclude_none=True)
     data.update(given)
     try:
-        return Event.model_validate(data)
+        spec = Event.model_validate(data)
+        check_event(cfg, spec)  # the bounds relative to the config's references, for the replaced fields too
     except ValidationError as exc:
         raise ConfigError(_format_error(exc, prefix="event")) from None
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    return spec
 
 
 def event(

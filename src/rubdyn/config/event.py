@@ -13,16 +13,34 @@ torques in N m (the drag coefficients in N m, N m s, N m s^2 per rad/s
 powers); otherwise normalised (``Omega/omega_r``, ``1/omega_r``, ``m_r L^2``,
 ``k_r L^2``, docs/theory.md §1). The blade-off amount is in the unit of the
 config's unbalance.
+
+Every value is bounded relative to the references of the config
+(`rubdyn.config.limits`, `check_event`): speeds to ``omega_r``, the inertia
+to ``m_r L^2``, torques and the drag to ``k_r L^2``, the blade-off amount in
+the length unit, the torque scale as a ratio.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Annotated
+from typing import Annotated, Any
 
 from pydantic import BeforeValidator, Field, model_validator
 
 from rubdyn.config.base import NonNegative, Positive, _Section
+from rubdyn.config.limits import (
+    FREQUENCY_MAX,
+    FREQUENCY_MIN,
+    INERTIA_MAX,
+    INERTIA_MIN,
+    LENGTH_MAX,
+    MAX_RECORD_SAMPLES,
+    SCALE_MAX,
+    SCALE_MIN,
+    TORQUE_MAX,
+    check_within,
+)
+from rubdyn.errors import shown
 
 MIN_TABLE_ROWS = 2  # a torque table is linear between its rows: it needs two at least
 DEFAULT_SAMPLES_PER_PERIOD = 32  # output samples per shaft period at the release speed
@@ -35,10 +53,28 @@ def _rows(value):
     return value
 
 
+DRAG_TERMS = 3  # d0 + d1 Omega + d2 Omega^2
+MM_PER_M = 1e3
+RAD_PER_REV = 2.0 * math.pi
+
+
+def _drag(value: Any) -> Any:
+    """The three drag coefficients ``[d0, d1, d2]``, each a finite number >= 0, or a ValueError saying so."""
+    ok = (
+        isinstance(value, (list, tuple))
+        and len(value) == DRAG_TERMS
+        and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value)
+    )
+    if not ok or any(v < 0.0 for v in value):
+        raise ValueError(
+            f"event.drag = {shown(value)}: takes three coefficients [d0, d1, d2] of the drag d0 + d1 Omega + "
+            "d2 Omega^2, each a finite number >= 0"
+        )
+    return tuple(float(v) for v in value)
+
+
 TorqueRows = Annotated[tuple[tuple[float, float], ...], BeforeValidator(_rows)]
-Drag = Annotated[
-    tuple[NonNegative, NonNegative, NonNegative], BeforeValidator(lambda v: tuple(v) if isinstance(v, list) else v)
-]
+Drag = Annotated[tuple[float, float, float], BeforeValidator(_drag)]
 
 
 class Windmill(_Section):
@@ -55,13 +91,13 @@ class Event(_Section):
     release_speed: Positive | None = None
     release_time: NonNegative = 0.0
     release_duration: NonNegative = 0.0
-    blade_off: NonNegative | None = None
+    blade_off: Annotated[float, Field(ge=0.0, le=LENGTH_MAX)] | None = None
     blade_angle: Annotated[float, Field(ge=-360.0, le=360.0)] = 0.0
     blade_node: str | None = None
     torque: str | None = None
     torque_table: TorqueRows | None = None
     windmill: Windmill | None = None
-    torque_scale: Positive = 1.0
+    torque_scale: Annotated[float, Field(ge=SCALE_MIN, le=SCALE_MAX)] = 1.0
     drag: Drag = (0.0, 0.0, 0.0)
     duration: Positive | None = None
     samples_per_period: Annotated[int, Field(ge=4, le=1024)] = DEFAULT_SAMPLES_PER_PERIOD
@@ -93,4 +129,75 @@ def check_torque_table(rows, where: str) -> None:
             raise ValueError(
                 f"{where}: speeds must increase strictly (a torque table is a function of speed), "
                 f"got {w} after {rows[k - 1][0]} at row {k + 1}"
+            )
+
+
+def check_event(cfg: Any, spec: Event) -> None:
+    """The values of ``spec`` within their bounds relative to ``cfg``'s references; one ValueError line naming the key.
+
+    Speeds are ratios to ``omega_r`` (rpm in physical units), the inertia and
+    torques in ``m_r L^2`` and ``k_r L^2`` (kg m^2 and N m): the conversions
+    of `rubdyn.analysis.event.normalised_event`. The run's record (duration
+    over the sample step at the release speed) must fit `MAX_RECORD_SAMPLES`.
+    A torque table in a CSV file is read, and checked, where the event runs.
+    """
+    from rubdyn.config import units
+
+    sc = units.output_scales(cfg)
+    physical = sc is not None
+    w_r = sc.omega_r if physical else 1.0
+    t_unit = sc.rotor_stiffness / MM_PER_M**2 if physical else 1.0  # N m per normalised torque
+    per_rpm = units.speed_per_rpm(cfg) if physical else 1.0
+    speed = f"a ratio to omega_r ({w_r:g} rad/s)" if physical else "a speed Omega/omega_r"
+    rpm = "rpm" if physical else ""
+    torque_unit = f"a torque in k_r L^2 ({t_unit:g} N m)" if physical else "a torque in k_r L^2"
+    newton_metres = "N m" if physical else ""
+    if spec.release_speed is not None:
+        w0 = spec.release_speed * per_rpm
+        check_within("event.release_speed", spec.release_speed, w0, FREQUENCY_MIN, FREQUENCY_MAX, speed, rpm)
+    inertia = spec.inertia * w_r * w_r / t_unit
+    check_within(
+        "event.inertia",
+        spec.inertia,
+        inertia,
+        INERTIA_MIN,
+        INERTIA_MAX,
+        f"an inertia in m_r L^2{f' ({t_unit / w_r**2:g} kg m^2)' if physical else ''}",
+        "kg m^2" if physical else "",
+    )
+    for k, d in enumerate(spec.drag):
+        value = d * w_r**k / t_unit
+        unit = f"N m{' s' * k}" if physical else ""
+        check_within(f"event.drag[{k}]", d, value, 0.0, TORQUE_MAX, f"a coefficient in k_r L^2 / omega_r^{k}", unit)
+    torque = f"{torque_unit}, times event.torque_scale,"
+    for w, t in spec.torque_table or ():
+        check_within("event.torque_table", [w, t], w * per_rpm, 0.0, FREQUENCY_MAX, speed, rpm)
+        scaled = abs(t) * spec.torque_scale / t_unit
+        check_within("event.torque_table", [w, t], scaled, 0.0, TORQUE_MAX, torque, newton_metres)
+    law = spec.windmill
+    if law is not None:
+        check_within(
+            "event.windmill.free_speed",
+            law.free_speed,
+            law.free_speed * per_rpm,
+            FREQUENCY_MIN,
+            FREQUENCY_MAX,
+            speed,
+            rpm,
+        )
+        scaled = law.stall_torque * spec.torque_scale / t_unit
+        check_within("event.windmill.stall_torque", law.stall_torque, scaled, 0.0, TORQUE_MAX, torque, newton_metres)
+    if spec.duration is not None and spec.release_speed is not None:
+        duration = spec.duration * w_r
+        samples = duration * w0 / RAD_PER_REV * spec.samples_per_period
+        if not samples <= MAX_RECORD_SAMPLES:
+            raise ValueError(
+                f"event.duration = {shown(spec.duration)}: {samples:.3g} samples at event.samples_per_period = "
+                f"{spec.samples_per_period} of the release speed; at most {MAX_RECORD_SAMPLES} (the record is held "
+                "in memory): a shorter run"
+            )
+        if not spec.release_duration <= spec.duration:
+            raise ValueError(
+                f"event.release_duration = {shown(spec.release_duration)}: must be within [0, {spec.duration:g}] "
+                "(event.duration): the unbalance changes within the run"
             )

@@ -11,18 +11,33 @@ newtons for a dimensional config or a general config in SI units, else in the
 normalised force unit ``k_r`` times one length unit (docs/theory.md §1); the curve is
 given in the same unit as the loads it is applied to. ``diversion_minutes`` is the
 time spent windmilling at the analysed state (the diversion flight, default 180 min).
+
+Bounds (one line naming the key): ``0 < slope <= 100``, ``1 <= reference_cycles
+<= 1e30``, ``0 < diversion_minutes <= 1e4``, and, relative to the config's
+force unit (`check_fatigue`), ``reference_load`` within ``[1e-12, 1e12]`` and
+``endurance_limit`` at most ``1e12`` of it.
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 import numpy as np
 from pydantic import model_validator
 
 from rubdyn.config.base import _Section
+from rubdyn.config.limits import LOAD_MAX, LOAD_MIN, check_within
 from rubdyn.errors import shown
 
 #: the default time of a diversion flight spent windmilling (minutes)
 DIVERSION_MINUTES = 180.0
+#: the longest diversion (minutes): about a week, past any flight
+DIVERSION_MINUTES_MAX = 1e4
+#: the steepest Basquin exponent: measured S-N curves of metals and composites stay below 30
+SLOPE_MAX = 100.0
+#: the life at the reference load: at least one cycle, at most far past any S-N test
+CYCLES_MIN, CYCLES_MAX = 1.0, 1e30
+MM_PER_M = 1e3
 
 
 class Fatigue(_Section):
@@ -62,6 +77,17 @@ class Fatigue(_Section):
                 self.diversion_minutes > 0.0,
                 "a diversion must last a time > 0 (minutes)",
             ),
+            ("slope", self.slope <= SLOPE_MAX, f"the Basquin exponent m must be within (0, {SLOPE_MAX:g}]"),
+            (
+                "reference_cycles",
+                CYCLES_MIN <= self.reference_cycles <= CYCLES_MAX,
+                f"N_ref must be within [{CYCLES_MIN:g}, {CYCLES_MAX:g}] cycles",
+            ),
+            (
+                "diversion_minutes",
+                self.diversion_minutes <= DIVERSION_MINUTES_MAX,
+                f"a diversion must last a time within (0, {DIVERSION_MINUTES_MAX:g}] minutes",
+            ),
         )
         for key, ok, text in checks:
             if not ok:
@@ -76,10 +102,10 @@ class Fatigue(_Section):
         """``1/N(S) = (S/S_ref)^m / N_ref`` for each amplitude (0 at or below the endurance limit).
 
         Taken as ``exp(m log(S/S_ref))`` so that a steep slope on a small
-        amplitude underflows to 0 instead of raising.
+        amplitude underflows to 0 instead of raising, and a huge one is inf.
         """
         s = np.abs(np.asarray(amplitude, dtype=float))
-        with np.errstate(divide="ignore"):
+        with np.errstate(divide="ignore", over="ignore"):  # a cycle far above S_ref breaks the part: inf
             out = np.exp(self.slope * np.log(s / self.reference_load)) / self.reference_cycles
         limit = self.endurance_limit
         if limit is not None:
@@ -92,3 +118,22 @@ class Fatigue(_Section):
         if self.endurance_limit is not None:
             text += f", no damage at S <= {self.endurance_limit:g}"
         return f"{text}; diversion {self.diversion_minutes:g} min"
+
+
+def check_fatigue(cfg: Any, curve: Fatigue) -> None:
+    """The curve's loads within `LOAD_MIN` ... `LOAD_MAX` of ``cfg``'s force unit (``k_r`` times the length unit).
+
+    In N for a dimensional config or a general config in SI units (the unit
+    is ``k_r`` times 1 mm); one ValueError line naming the key.
+    """
+    from rubdyn.config import units
+
+    sc = units.output_scales(cfg)
+    newtons = sc.rotor_stiffness / MM_PER_M if sc is not None else 1.0
+    quantity = f"a load in k_r L ({newtons:g} N)" if sc is not None else "a load in k_r L"
+    unit = "N" if sc is not None else ""
+    load = curve.reference_load
+    check_within("fatigue.reference_load", load, load / newtons, LOAD_MIN, LOAD_MAX, quantity, unit)
+    limit = curve.endurance_limit
+    if limit is not None:
+        check_within("fatigue.endurance_limit", limit, limit / newtons, 0.0, LOAD_MAX, quantity, unit)

@@ -16,6 +16,15 @@ too big and the limit, before anything large is allocated or computed:
   run whose duration needs more steps than that even at the largest step the
   explicit integrator can keep stable is refused instead of running into the
   step limit after minutes or hours.
+
+The physical bounds of the inputs are here too (`check_within`): every mass,
+stiffness, frequency, damping, length, force, torque and time of a general
+system, an engine, an event or a fatigue curve is bounded relative to the
+reference mass ``m_ref``, stiffness ``k_ref`` and frequency
+``omega_ref = sqrt(k_ref/m_ref)`` (the units of the normalised set,
+docs/theory.md §1) and the length unit, as the built-in formulations bound
+their mass and stiffness ratios (`RATIO_MIN`, `RATIO_MAX`). Beyond them the
+modes and responses are rounding noise or overflow, not physics.
 """
 
 from __future__ import annotations
@@ -24,7 +33,8 @@ import math
 
 import numpy as np
 
-from rubdyn.errors import ConfigError
+from rubdyn.config.base import RATIO_MAX, RATIO_MIN
+from rubdyn.errors import ConfigError, shown
 
 MAX_SPEEDS = 1_000_000
 MAX_RECORD_SAMPLES = 2**22  # 65536 periods at the default 64 samples; 335 MB for the 10 states of a wing model
@@ -50,6 +60,75 @@ STABILITY_RADIUS = {"dop853": 6.8, "dopri5": 4.0}
 # even with steps this many times longer than the stability bound (measured averages at very
 # low speed stay below the bound itself), so a run that could finish is never refused.
 STEP_BOUND_SAFETY = 4.0
+
+
+# Physical bounds, relative to the references (see the module docstring). Masses and stiffnesses
+# span RATIO_MIN ... RATIO_MAX, so the natural frequencies sqrt(k/m) span the square root of that
+# spread either side of omega_ref; speeds and mode frequencies share those bounds.
+FREQUENCY_MIN = math.sqrt(RATIO_MIN / RATIO_MAX)
+FREQUENCY_MAX = math.sqrt(RATIO_MAX / RATIO_MIN)
+# A damping coefficient, in units of sqrt(k_ref m_ref) = m_ref omega_ref, is bounded as a stiffness ratio.
+DAMPING_MAX = RATIO_MAX
+# A mode's damping ratio: a hundred times critical puts its slow root 4e4 times below its frequency,
+# far past the damping of any real structure.
+DAMPING_RATIO_MAX = 100.0
+# Lengths (clearances, radii, offsets, unbalances) in the length unit (h-units, mm in SI): a nanometre
+# to a kilometre in mm. Static forces (in k_ref times the length unit) and accelerations (in the length
+# unit times omega_ref^2) are bounded by the deflection they give the reference spring, LENGTH_MAX.
+LENGTH_MIN, LENGTH_MAX = 1e-6, 1e6
+FORCE_MAX = LENGTH_MAX
+ACCELERATION_MAX = LENGTH_MAX
+# A manoeuvre's or a crash's load factor is a few tens; a thousand is past any aircraft.
+LOAD_FACTOR_MAX = 1e3
+# A mount's displacement per unit modal coordinate: its square multiplies the stiffness a spring adds
+# to the mode, which then spans the ratio bounds.
+PARTICIPATION_MAX = math.sqrt(RATIO_MAX)
+# Coulomb friction coefficients of real rubs are below 1; ten is past any.
+FRICTION_MAX = 10.0
+# A polar inertia (in m_ref times the length unit squared) and a torque (k_ref times the length unit
+# squared): a mass ratio at a radius, a stiffness ratio at a lever, both within the bounds above.
+INERTIA_MIN = RATIO_MIN * LENGTH_MIN**2
+INERTIA_MAX = RATIO_MAX * LENGTH_MAX**2
+TORQUE_MAX = RATIO_MAX * LENGTH_MAX**2
+# A load amplitude (a fatigue curve's, in k_ref times the length unit): a stiffness ratio times a length.
+LOAD_MIN = RATIO_MIN * LENGTH_MIN
+LOAD_MAX = RATIO_MAX * LENGTH_MAX
+# A dimensionless factor on an input (the event's torque_scale) spans the ratio bounds.
+SCALE_MIN, SCALE_MAX = RATIO_MIN, RATIO_MAX
+# SI input: masses (kg) and stiffnesses (N/m), from a micro-rig to a wing, with decades to spare
+MASS_MIN_KG, MASS_MAX_KG = 1e-9, 1e12
+STIFFNESS_MIN, STIFFNESS_MAX = 1e-6, 1e18
+
+
+def within(low: float, high: float, zero: bool = False) -> str:
+    """How a message says a range: ``within [1e-06, 1e+06]``, ``0 or within [...]`` if 0 is allowed too."""
+    return f"{'0 or ' if zero else ''}within [{low:g}, {high:g}]"
+
+
+def check_within(
+    where: str,
+    given: object,
+    value: float,
+    low: float,
+    high: float,
+    quantity: str = "a finite number",
+    unit: str = "",
+    zero: bool = False,
+) -> None:
+    """Raise a one-line ValueError naming ``where`` if ``value`` is outside ``[low, high]`` (or 0 with ``zero``).
+
+    ``given`` is the number the user wrote, ``value`` the same in the bounded
+    (normalised) unit, ``quantity`` what that is (``"a ratio to the reference
+    mass"``). ``unit`` is the unit of ``given`` when it is not ``value``
+    itself (SI input): the message then shows both.
+    """
+    if (zero and value == 0.0) or low <= value <= high:
+        return
+    if unit:
+        raise ValueError(
+            f"{where} = {shown(given)} {unit} is {quantity} of {value:.6g}; it must be {within(low, high, zero)}"
+        )
+    raise ValueError(f"{where} = {shown(given)}: must be {quantity} {within(low, high, zero)}")
 
 
 def _gib(nbytes: float) -> str:

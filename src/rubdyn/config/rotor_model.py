@@ -20,12 +20,14 @@ a config has this table.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Annotated, Any
 
 from pydantic import Field
 
 from rubdyn.config.base import Positive, _Section
+from rubdyn.config.limits import FREQUENCY_MAX, FREQUENCY_MIN, check_within
 from rubdyn.errors import shown
 
 #: the default cutoff: this many times the top shaft frequency (rpm / 60 in Hz). The rub excites the
@@ -33,6 +35,7 @@ from rubdyn.errors import shown
 #: top speed keeps the modes up to the fifth engine order
 CUTOFF_PER_TOP_SPEED = 5.0
 SECONDS_PER_MINUTE = 60.0
+RAD_PER_REV = 2.0 * math.pi
 #: the largest number of fixed-interface modes a reduction keeps
 MAX_MODES = 200
 
@@ -135,6 +138,20 @@ def check_rotor_model(cfg: Any) -> None:
         for node in cfg.loads.forces:
             if node in names:
                 raise _msg("loads.forces", f"{shown(node)} is a node of the ROSS rotor; forces act on config nodes")
+
+
+def check_rotor_model_bounds(model: RotorModel, omega_ref: float) -> None:
+    """The top speed and the cutoff within the frequency bounds relative to ``omega_ref`` (rad/s), one line each.
+
+    The default cutoff (`CUTOFF_PER_TOP_SPEED` times the top speed) is not
+    checked: a top speed in bounds gives one the reduction can keep modes at.
+    """
+    quantity = f"a ratio to the reference frequency ({omega_ref:g} rad/s)"
+    top = model.top_speed * RAD_PER_REV / SECONDS_PER_MINUTE / omega_ref
+    check_within("rotor_model.top_speed", model.top_speed, top, FREQUENCY_MIN, FREQUENCY_MAX, quantity, "rpm")
+    if model.cutoff is not None:
+        cutoff = model.cutoff * RAD_PER_REV / omega_ref
+        check_within("rotor_model.cutoff", model.cutoff, cutoff, FREQUENCY_MIN, FREQUENCY_MAX, quantity, "Hz")
 
 
 def rotor_mass_stiffness(cfg: Any) -> tuple[float, float]:

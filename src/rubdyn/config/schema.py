@@ -42,9 +42,16 @@ from rubdyn.config.base import (
     _Section,
     contact_law_options,
 )
-from rubdyn.config.event import Event
-from rubdyn.config.fatigue import Fatigue
-from rubdyn.config.limits import LYAPUNOV_MIN_PERIODS, check_record_samples
+from rubdyn.config.event import Event, check_event
+from rubdyn.config.fatigue import Fatigue, check_fatigue
+from rubdyn.config.limits import (
+    LYAPUNOV_MIN_PERIODS,
+    MASS_MAX_KG,
+    MASS_MIN_KG,
+    STIFFNESS_MAX,
+    STIFFNESS_MIN,
+    check_record_samples,
+)
 from rubdyn.config.rotor_model import RotorModel, resolve_paths
 from rubdyn.config.system import (
     BUILTIN_SECTIONS,
@@ -185,7 +192,7 @@ class ContactStation(Contact):
     static: Name
     rotor_offset: Complex2 = (0.0, 0.0)
     static_offset: Complex2 = (0.0, 0.0)
-    stiffness: Annotated[float, Field(ge=1e-6, le=1e18)] | None = None
+    stiffness: Annotated[float, Field(ge=STIFFNESS_MIN, le=STIFFNESS_MAX)] | None = None
 
 
 def _contact_kind(value: Any) -> str:
@@ -261,10 +268,8 @@ class Solver(_Section):
         return self
 
 
-# Physical bounds of dimensional masses (kg) and stiffnesses (N/m): from a micro-rig to a wing, with
-# decades to spare; the ratios derived from them are bounded too (RATIO_MIN, RATIO_MAX).
-MASS_MIN_KG, MASS_MAX_KG = 1e-9, 1e12
-STIFFNESS_MIN, STIFFNESS_MAX = 1e-6, 1e18
+# Physical bounds of dimensional masses (kg) and stiffnesses (N/m) (`rubdyn.config.limits`); the ratios
+# derived from them are bounded too (RATIO_MIN, RATIO_MAX).
 Mass = Annotated[float, Field(ge=MASS_MIN_KG, le=MASS_MAX_KG)]
 Stiffness = Annotated[float, Field(ge=STIFFNESS_MIN, le=STIFFNESS_MAX)]
 
@@ -456,6 +461,11 @@ class Config(_Checked):
     def _general_checks(self) -> Config:
         if self.formulation == "general":
             check_general(self)
+        # bounds relative to the references of this config (its units), once they are known
+        if self.event is not None:
+            check_event(self, self.event)
+        if self.fatigue is not None:
+            check_fatigue(self, self.fatigue)
         return self
 
     @property

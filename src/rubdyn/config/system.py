@@ -41,6 +41,24 @@ from rubdyn.config.base import (
     _Section,
     contact_law_options,
 )
+from rubdyn.config.limits import (
+    ACCELERATION_MAX,
+    DAMPING_MAX,
+    DAMPING_RATIO_MAX,
+    FORCE_MAX,
+    FREQUENCY_MAX,
+    FREQUENCY_MIN,
+    FRICTION_MAX,
+    LENGTH_MAX,
+    LENGTH_MIN,
+    LOAD_FACTOR_MAX,
+    MASS_MAX_KG,
+    MASS_MIN_KG,
+    PARTICIPATION_MAX,
+    STIFFNESS_MAX,
+    STIFFNESS_MIN,
+    check_within,
+)
 from rubdyn.errors import shown
 
 GROUND = "ground"
@@ -143,8 +161,8 @@ class Units(_Section):
     """
 
     units: Literal["normalised", "SI"] = "normalised"
-    reference_mass: Annotated[float, Field(ge=1e-9, le=1e12)] | None = None
-    reference_stiffness: Annotated[float, Field(ge=1e-6, le=1e18)] | None = None
+    reference_mass: Annotated[float, Field(ge=MASS_MIN_KG, le=MASS_MAX_KG)] | None = None
+    reference_stiffness: Annotated[float, Field(ge=STIFFNESS_MIN, le=STIFFNESS_MAX)] | None = None
 
     @model_validator(mode="after")
     def _si_only(self) -> Units:
@@ -233,12 +251,181 @@ def check_general(cfg: Any) -> None:
     if cfg.loads is not None:
         for node in cfg.loads.forces:
             known("loads.forces", node)
+    check_bounds(cfg)
     if getattr(cfg, "rotor_model", None) is not None:
         from rubdyn.config.rotor_model import check_rotor_model
 
         check_rotor_model(cfg)
         return
     _check_equilibrium(cfg, nodes)
+
+
+def _each(
+    where: str, pair: tuple[float, ...], factor: float, low: float, high: float, quantity: str, unit: str, zero=False
+):
+    """`check_within` on every element of a pair ``[x, y]``, the message showing the whole pair."""
+    for v in pair:
+        check_within(where, list(pair), v * factor, low, high, quantity, unit, zero)
+
+
+def check_bounds(cfg: Any) -> None:
+    """Every physical value of a general config within its bounds relative to the references (`rubdyn.config.limits`).
+
+    Masses and stiffnesses are ratios to ``m_ref`` and ``k_ref`` (1 in
+    normalised input), frequencies to ``omega_ref``, damping coefficients to
+    ``m_ref omega_ref``, lengths in the length unit (h-units, mm in SI),
+    forces in ``k_ref`` times it. SI values are first checked in their own
+    units, so a huge mass is named before it becomes the reference. One
+    ValueError line naming the key and its range.
+    """
+    nodes: dict[str, Node] = cfg.node or {}
+    modes: dict[str, Mode] = cfg.mode or {}
+    si = cfg.system is not None and cfg.system.units == "SI"
+    if si:
+        for name, node in nodes.items():
+            if node.mass is not None:
+                check_within(f"node.{name}.mass", node.mass, node.mass, MASS_MIN_KG, MASS_MAX_KG, "a mass in kg")
+        for name, mode in modes.items():
+            check_within(f"mode.{name}.mass", mode.mass, mode.mass, MASS_MIN_KG, MASS_MAX_KG, "a mass in kg")
+        for name, spring in (cfg.spring or {}).items():
+            _each(
+                f"spring.{name}.stiffness",
+                spring.stiffness,
+                1.0,
+                STIFFNESS_MIN,
+                STIFFNESS_MAX,
+                "a stiffness in N/m",
+                "",
+                True,
+            )
+        m_ref, k_ref = reference_scales(cfg)
+        check_within("system: the reference mass", m_ref, m_ref, MASS_MIN_KG, MASS_MAX_KG, "a mass in kg")
+        check_within(
+            "system: the reference stiffness", k_ref, k_ref, STIFFNESS_MIN, STIFFNESS_MAX, "a stiffness in N/m"
+        )
+    f = reference_factors(cfg)
+    ref = {
+        "mass": f" ({f['reference_mass']:g} kg)" if si else "",
+        "stiffness": f" ({f['reference_stiffness']:g} N/m)" if si else "",
+        "frequency": f" ({f['omega_ref']:g} rad/s)" if si else "",
+    }
+    unit = {
+        "mass": "kg" if si else "",
+        "stiffness": "N/m" if si else "",
+        "damping": "N s/m" if si else "",
+        "frequency": "Hz" if si else "",
+        "length": "mm" if si else "",
+        "force": "N" if si else "",
+        "acceleration": "m/s^2" if si else "",
+    }
+    mass_ratio = f"a ratio to the reference mass{ref['mass']}"
+    length = "a length in mm" if si else "a length in h-units"
+    for name, node in nodes.items():
+        if node.mass is not None:
+            check_within(
+                f"node.{name}.mass", node.mass, node.mass * f["mass"], RATIO_MIN, RATIO_MAX, mass_ratio, unit["mass"]
+            )
+    for name, spring in (cfg.spring or {}).items():
+        _each(
+            f"spring.{name}.stiffness",
+            spring.stiffness,
+            f["stiffness"],
+            RATIO_MIN,
+            RATIO_MAX,
+            f"a ratio to the reference stiffness{ref['stiffness']}",
+            unit["stiffness"],
+            zero=True,
+        )
+        _each(
+            f"spring.{name}.damping",
+            spring.damping,
+            f["damping"],
+            0.0,
+            DAMPING_MAX,
+            "a damping coefficient in m_ref omega_ref",
+            unit["damping"],
+        )
+    for name, mode in modes.items():
+        where = f"mode.{name}"
+        omega = mode.frequency * f["frequency"]
+        check_within(
+            f"{where}.frequency",
+            mode.frequency,
+            omega,
+            FREQUENCY_MIN,
+            FREQUENCY_MAX,
+            f"a ratio to the reference frequency{ref['frequency']}",
+            unit["frequency"],
+        )
+        mass = mode.mass * f["mass"]
+        check_within(f"{where}.mass", mode.mass, mass, RATIO_MIN, RATIO_MAX, mass_ratio, unit["mass"])
+        stiffness = mass * omega * omega
+        if not RATIO_MIN <= stiffness <= RATIO_MAX:
+            raise _msg(
+                where,
+                f"its modal stiffness mass x omega^2 = {stiffness:.6g} (to the reference stiffness) must be within "
+                f"[{RATIO_MIN:g}, {RATIO_MAX:g}]: a lighter or heavier modal mass, or another frequency",
+            )
+        check_within(
+            f"{where}.damping_ratio", mode.damping_ratio, mode.damping_ratio, 0.0, DAMPING_RATIO_MAX, "a damping ratio"
+        )
+        for node, phi in mode.participation.items():
+            _each(
+                f"{where}.participation.{node}",
+                phi,
+                1.0,
+                -PARTICIPATION_MAX,
+                PARTICIPATION_MAX,
+                "a displacement per unit modal coordinate",
+                "",
+            )
+    for name, st in cfg.stations.items():
+        where = f"contact.{name}"
+        for key in ("clearance", "radius"):
+            value = getattr(st, key)
+            check_within(f"{where}.{key}", value, value * f["length"], LENGTH_MIN, LENGTH_MAX, length)
+        for key in ("rotor_offset", "static_offset"):
+            _each(f"{where}.{key}", getattr(st, key), f["length"], -LENGTH_MAX, LENGTH_MAX, length, "")
+        check_within(
+            f"{where}.damping",
+            st.damping,
+            st.damping * f["damping"],
+            0.0,
+            DAMPING_MAX,
+            "a damping coefficient in m_ref omega_ref",
+            unit["damping"],
+        )
+        check_within(f"{where}.friction", st.friction, st.friction, 0.0, FRICTION_MAX, "a friction coefficient")
+    for name, unb in (cfg.unbalance or {}).items():
+        check_within(f"unbalance.{name}.amount", unb.amount, unb.amount * f["length"], 0.0, LENGTH_MAX, length)
+    if si and getattr(cfg, "rotor_model", None) is not None:
+        from rubdyn.config.rotor_model import check_rotor_model_bounds
+
+        check_rotor_model_bounds(cfg.rotor_model, f["omega_ref"])
+    loads = cfg.loads
+    if loads is not None:
+        check_within(
+            "loads.gravity",
+            loads.gravity,
+            loads.gravity * f["acceleration"],
+            -ACCELERATION_MAX,
+            ACCELERATION_MAX,
+            "an acceleration in length units x omega_ref^2",
+            unit["acceleration"],
+        )
+        check_within(
+            "loads.load_factor", loads.load_factor, loads.load_factor, -LOAD_FACTOR_MAX, LOAD_FACTOR_MAX, "a factor"
+        )
+        for node, force in loads.forces.items():
+            _each(
+                f"loads.forces.{node}",
+                force,
+                f["force"],
+                -FORCE_MAX,
+                FORCE_MAX,
+                "a force in k_ref x length units",
+                unit["force"],
+            )
 
 
 def _check_station_stiffness(cfg: Any, name: str, station: Any) -> None:

@@ -26,7 +26,7 @@ import numpy as np
 import rainflow
 import xarray as xr
 
-from rubdyn.config.fatigue import Fatigue
+from rubdyn.config.fatigue import DIVERSION_MINUTES_MAX, Fatigue
 from rubdyn.config.schema import config_from_dict
 from rubdyn.errors import ConfigError, RubdynError, shown
 from rubdyn.io import config_from_dataset
@@ -172,8 +172,11 @@ def fatigue(
     loads = _loads_of(ds_or_loads)
     curve = _curve_of(loads, sn_curve)
     minutes = curve.diversion_minutes if duration is None else duration
-    if not (isinstance(minutes, (int, float)) and np.isfinite(minutes) and minutes > 0):
-        raise ConfigError(f"duration = {shown(minutes)}: a diversion must last a time > 0 (minutes)", "duration")
+    if not (isinstance(minutes, (int, float)) and np.isfinite(minutes) and 0 < minutes <= DIVERSION_MINUTES_MAX):
+        raise ConfigError(
+            f"duration = {shown(minutes)}: a diversion must last a time within (0, {DIVERSION_MINUTES_MAX:g}] minutes",
+            "duration",
+        )
     for name, count in (("range_bins", range_bins), ("mean_bins", mean_bins)):
         if not isinstance(count, (int, np.integer)) or count < 1:
             raise ConfigError(f"{name} = {shown(count)}: must be a whole number of bins >= 1", name)
