@@ -100,9 +100,9 @@ MASS_MIN_KG, MASS_MAX_KG = 1e-9, 1e12
 STIFFNESS_MIN, STIFFNESS_MAX = 1e-6, 1e18
 
 
-def within(low: float, high: float, zero: bool = False) -> str:
-    """How a message says a range: ``within [1e-06, 1e+06]``, ``0 or within [...]`` if 0 is allowed too."""
-    return f"{'0 or ' if zero else ''}within [{low:g}, {high:g}]"
+def within(low: float, high: float) -> str:
+    """How a message says a range: ``within [1e-06, 1e+06]``."""
+    return f"within [{low:g}, {high:g}]"
 
 
 def check_within(
@@ -126,9 +126,10 @@ def check_within(
         return
     if unit:
         raise ValueError(
-            f"{where} = {shown(given)} {unit} is {quantity} of {value:.6g}; it must be {within(low, high, zero)}"
+            f"{where} = {shown(given)} {unit} is {quantity} of {value:.6g}; it must be {'0 or ' if zero else ''}"
+            f"{within(low, high)}"
         )
-    raise ValueError(f"{where} = {shown(given)}: must be {quantity} {within(low, high, zero)}")
+    raise ValueError(f"{where} = {shown(given)}: must be {'0 or ' if zero else ''}{quantity} {within(low, high)}")
 
 
 def _gib(nbytes: float) -> str:
