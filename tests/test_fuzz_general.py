@@ -48,7 +48,23 @@ SHORT_SOLVER = {
     "lyapunov": "off",
 }
 # beyond every bound, and at the bounds themselves (1e-6, 1e6: the ratio bounds; 100: a damping ratio)
-EXTREMES = [0.0, -1.0, 1e-300, 1e300, 5e-324, 1.7e308, -1e300, 1e-7, 1e7, 1e-6, 1e6, 100.0, math.inf, -math.inf, math.nan]
+EXTREMES = [
+    0.0,
+    -1.0,
+    1e-300,
+    1e300,
+    5e-324,
+    1.7e308,
+    -1e300,
+    1e-7,
+    1e7,
+    1e-6,
+    1e6,
+    100.0,
+    math.inf,
+    -math.inf,
+    math.nan,
+]
 
 MASSES = st.sampled_from([0.5, 1.0, 2.0])
 STIFFNESSES = st.sampled_from([1.0, 2.0, 5.0])
