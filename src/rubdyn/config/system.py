@@ -17,7 +17,9 @@ A general config names its parts in TOML tables whose keys are the names:
   reference mass and stiffness).
 
 The models here check each table alone; `check_general` checks the tables
-against each other (names, parts, static equilibrium), in one line per error.
+against each other (names, parts, static equilibrium) and every value against
+its physical bounds relative to the references (`check_bounds`), in one line
+per error.
 Nothing here assembles the equations (that is `rubdyn.model.assembly`),
 except the stiffness matrix the static-equilibrium check needs.
 """
@@ -261,8 +263,15 @@ def check_general(cfg: Any) -> None:
 
 
 def _each(
-    where: str, pair: tuple[float, ...], factor: float, low: float, high: float, quantity: str, unit: str, zero=False
-):
+    where: str,
+    pair: tuple[float, ...],
+    factor: float,
+    low: float,
+    high: float,
+    quantity: str,
+    unit: str,
+    zero: bool = False,
+) -> None:
     """`check_within` on every element of a pair ``[x, y]``, the message showing the whole pair."""
     for v in pair:
         check_within(where, list(pair), v * factor, low, high, quantity, unit, zero)
