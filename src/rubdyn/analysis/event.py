@@ -113,6 +113,8 @@ def _blade(cfg: Config, node: str | None) -> tuple[str, complex]:
 
 def read_torque_csv(path: str | Path) -> tuple[tuple[float, float], ...]:
     """``(speed, torque)`` rows of a CSV file (a header row and ``#`` comments are allowed), checked."""
+    if not str(path).strip():
+        raise ConfigError("event.torque is empty: give the torque table's CSV file (speed, torque rows)", "torque")
     rows = read_pairs_csv(path, "torque table", ("speed", "torque"))
     try:
         check_torque_table(rows, str(path))

@@ -40,6 +40,8 @@ from rubdyn.timeint.status import Status, status_message
 from rubdyn.timeint.steady import new_stats
 
 SAMPLES_PER_PERIOD = 32  # default output sampling, per period at the highest speed
+MIN_SAMPLES_PER_PERIOD = 4  # the coarsest sampling of a record, per period at the highest speed
+MAX_RECORD_SAMPLES = 50_000_000  # the most samples a record holds (8 bytes each per state variable)
 CHUNKS = 200  # progress granularity
 
 
@@ -131,6 +133,33 @@ def read_profile_csv(path: str | Path) -> RampProfile:
     return ramp_profile(str(path), kind="table", table=read_table_csv(path))
 
 
+def record_grid(profile: RampProfile, dt: float | None = None) -> tuple[float, int]:
+    """The sample step and the number of samples of a ramp's record, or a ConfigError if they are out of range.
+
+    ``dt`` defaults to `SAMPLES_PER_PERIOD` samples per period at the
+    highest speed; it may be at most `MIN_SAMPLES_PER_PERIOD` per period, and
+    the record at most `MAX_RECORD_SAMPLES` long. `ramp` records on this grid;
+    the CLI checks it before the run starts.
+    """
+    w_high = profile.speeds[1]
+    if dt is None:
+        dt = 2.0 * math.pi / w_high / SAMPLES_PER_PERIOD
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise ConfigError(f"dt must be a finite number > 0, got {shown(dt)}", "dt")
+    if dt > 2.0 * math.pi / w_high / MIN_SAMPLES_PER_PERIOD:
+        raise ConfigError(
+            f"dt = {dt:g} is coarser than {MIN_SAMPLES_PER_PERIOD} samples per period at the highest speed {w_high:g}"
+        )
+    intervals = profile.length / dt + 1e-9  # a float: a tiny dt gives more intervals than an int prints sensibly
+    if not intervals < MAX_RECORD_SAMPLES:
+        needs = f"{intervals:.3g}" if math.isfinite(intervals) else "more than 1e308"
+        raise ConfigError(
+            f"the ramp ({profile.length:.4g} time units) needs {needs} samples at dt = {dt:g}, at most "
+            f"{MAX_RECORD_SAMPLES} are allowed: use a larger dt or a shorter ramp"
+        )
+    return dt, int(math.floor(intervals)) + 1
+
+
 def ramp(
     cfg: Config,
     profile: RampProfile,
@@ -156,16 +185,7 @@ def ramp(
         raise ConfigError("profile must be a rubdyn.config.schema.RampProfile (see rubdyn.ramp_profile)")
     system = ramp_system(cfg, profile)
     w_low, w_high = profile.speeds
-    length = profile.length
-    if dt is None:
-        dt = 2.0 * math.pi / w_high / SAMPLES_PER_PERIOD
-    if not (math.isfinite(dt) and dt > 0.0):
-        raise ConfigError(f"dt must be a finite number > 0, got {shown(dt)}", "dt")
-    if dt > 2.0 * math.pi / w_high / 4.0:
-        raise ConfigError(f"dt = {dt:g} is coarser than 4 samples per period at the highest speed {w_high:g}")
-    n = int(math.floor(length / dt + 1e-9)) + 1
-    if n > 50_000_000:
-        raise ConfigError(f"the ramp needs {n} samples at dt = {dt:g}; use a larger dt or a shorter ramp")
+    dt, n = record_grid(profile, dt)
     w0 = profile.initial_speed
     settled = None
     if state0 is not None:

@@ -490,6 +490,32 @@ def _encoding(study: Study, ds: xr.Dataset) -> dict:
     return enc
 
 
+def open_store(store: str | Path) -> xr.Dataset:
+    """A study store, opened lazily with its consolidated metadata (``.zmetadata``) or, if that is gone, without.
+
+    Asking for what the store has keeps xarray from trying one, warning and
+    falling back to the other: the data read are the same.
+    """
+    consolidated = (Path(store) / ".zmetadata").is_file()
+    return xr.open_zarr(store, zarr_format=ZARR_FORMAT, consolidated=consolidated)
+
+
+def check_store(study: Study, store: str | Path) -> None:
+    """A RubdynError unless an existing, non-empty ``store`` holds ``study`` (the CLI asks before its progress display)."""
+    store = Path(store)
+    if not store.is_dir() or not any(store.iterdir()):
+        return
+    try:
+        existing = open_store(store)
+    except Exception as exc:  # noqa: BLE001 - any unreadable store is reported the same way
+        raise RubdynError(
+            f"{store}: a rubdyn study store whose metadata cannot be read ({type(exc).__name__}: {exc}); "
+            "give another --out, or --overwrite to start it afresh"
+        ) from None
+    if existing.attrs.get("study") != study.fingerprint():
+        raise RubdynError(f"{store} holds a different study; give another --out or --overwrite")
+
+
 def _open_or_create(study: Study, store: Path, overwrite: bool) -> tuple[np.ndarray, int]:
     """Create the store (or check it belongs to this study); return the flat task status and the repairs.
 
@@ -502,15 +528,7 @@ def _open_or_create(study: Study, store: Path, overwrite: bool) -> tuple[np.ndar
 
     check_output_path(store, kind="store")
     if store.exists() and any(store.iterdir()) and not overwrite:
-        try:
-            existing = xr.open_zarr(store, zarr_format=ZARR_FORMAT)
-        except Exception as exc:  # noqa: BLE001 - any unreadable store is reported the same way
-            raise RubdynError(
-                f"{store}: a rubdyn study store whose metadata cannot be read ({type(exc).__name__}: {exc}); "
-                "give another --out, or --overwrite to start it afresh"
-            ) from None
-        if existing.attrs.get("study") != study.fingerprint():
-            raise RubdynError(f"{store} holds a different study; give another --out or --overwrite")
+        check_store(study, store)
         return _verified_status(study, store)
     template = _template(study)
     template.to_zarr(store, mode="w", encoding=_encoding(study, template), consolidated=True, zarr_format=ZARR_FORMAT)
@@ -739,15 +757,43 @@ def check_run_options(scheduler: str | None, workers: int | None) -> int:
     return check_workers(workers, numba.config.NUMBA_NUM_THREADS)
 
 
+def _unreachable(scheduler: str, exc: BaseException) -> RubdynError:
+    return RubdynError(
+        f"could not reach the Dask scheduler at {shown(scheduler)} within {SCHEDULER_CONNECT_TIMEOUT_S} s "
+        f"({type(exc).__name__}); start it (dask scheduler), or leave the scheduler out for a local cluster"
+    )
+
+
+def check_scheduler(scheduler: str | None) -> None:
+    """A RubdynError, before any work, if nothing accepts a connection at a ``tcp://`` or ``tls://`` scheduler address.
+
+    Only the port is tried (`run_study` connects the client itself); the CLI
+    asks before its progress display. Other protocols are left to the client.
+    """
+    if scheduler in (None, "serial"):
+        return
+    _check_address(scheduler)
+    import socket
+
+    from distributed.comm import parse_address
+    from distributed.comm.addressing import parse_host_port
+
+    protocol, location = parse_address(scheduler)
+    if protocol not in ("tcp", "tls"):
+        return
+    host, port = parse_host_port(location)
+    try:
+        socket.create_connection((host, port), timeout=SCHEDULER_CONNECT_TIMEOUT_S).close()
+    except OSError as exc:  # refused, unreachable, unknown host, timed out
+        raise _unreachable(scheduler, exc) from None
+
+
 def _connect(client_class, scheduler: str):
     """A client of the scheduler at ``scheduler``, or a RubdynError saying it could not be reached."""
     try:
         return client_class(scheduler, timeout=SCHEDULER_CONNECT_TIMEOUT_S)
     except (OSError, TimeoutError) as exc:
-        raise RubdynError(
-            f"could not reach the Dask scheduler at {shown(scheduler)} within {SCHEDULER_CONNECT_TIMEOUT_S} s "
-            f"({type(exc).__name__}); start it (dask scheduler), or leave the scheduler out for a local cluster"
-        ) from None
+        raise _unreachable(scheduler, exc) from None
 
 
 def run_study(

@@ -48,7 +48,9 @@ from rubdyn.cli.common import (  # noqa: E402
     EXIT_INTERNAL,
     EXIT_INTERRUPTED,
     ConfigArg,
+    Field,
     FormulationOpt,
+    OutputFormat,
     RpmFlag,
     StartOpt,
     StopOpt,
@@ -57,10 +59,13 @@ from rubdyn.cli.common import (  # noqa: E402
     click_exceptions,
     err,
     flag_errors,
+    folded,
+    format_option,
     keeps_finished_work,
     out,
     out_option,
     plot_option,
+    print_rows,
     speed_value,
     usage_line,
     use_file_backend,
@@ -139,7 +144,7 @@ def _summary_table(ds, cfg) -> Table:
     table.add_row("contact switches", str(a["n_events"]), *blank)
     table.add_row("f evaluations", str(a["n_rhs"]), *blank)
     table.add_row("wall time", f"{a['wall_time_s']:.3f} s", *([""] if dim is not None else []))
-    return table
+    return folded(table)
 
 
 def station_line(ds, k: int, *, extra: tuple[int, ...] = ()) -> str:
@@ -316,6 +321,7 @@ def modes(
         ),
     ] = None,
     rpm: RpmFlag = False,
+    output_format: format_option("the modes") = OutputFormat.table,
 ) -> None:
     """Linear natural frequencies and damping ratios without contact.
 
@@ -333,13 +339,16 @@ def modes(
       f_n Hz    natural frequency in Hz (with a [dimensional] config)
       rpm       the shaft speed in rpm equal to that frequency (with a [dimensional] config)
 
+    --format csv or json gives the same rows with every number in full, under the keys
+    natural_frequency, damped_frequency, damping_ratio, whirl, forward_fraction,
+    multiplicity, dominant_dofs (a list; space-separated in csv), natural_frequency_hz and
+    speed_rpm (with a [dimensional] config).
+
     Planar modes are wing modes, or the x and y modes of anisotropic supports (rotor/stator
     stiffness_xy). An isotropic part has one forward and one backward mode at the same frequency;
     without gyroscopic terms x and y modes only combine into whirl when they share a frequency, so
     anisotropic supports, or the coupled wing (vertical only), give planar modes.
     """
-    from rich.table import Table
-
     from rubdyn.config.units import hz_to_rpm
     from rubdyn.model.modal import modes as linear_modes
 
@@ -354,17 +363,27 @@ def modes(
     from rubdyn.config.units import output_scales
 
     dim = output_scales(cfg)
-    table = Table(title=f"linear modes (no contact): {cfg.formulation}")
-    for col in ("w_n/w_r", "w_d/w_r", "zeta", "whirl", "fwd", "mult.", "dominant"):
-        table.add_column(col, justify="right")
+    notes = out if output_format is OutputFormat.table else err  # csv and json: stdout holds the rows only
+    fields = [
+        Field("natural_frequency", "w_n/w_r", lambda v: f"{v:.6g}"),
+        Field("damped_frequency", "w_d/w_r", lambda v: f"{v:.6g}"),
+        Field("damping_ratio", "zeta", lambda v: f"{0.0 if abs(v) < 1e-12 else v:.4g}"),
+        Field("whirl", "whirl"),
+        Field("forward_fraction", "fwd", lambda v: f"{v:.3f}"),
+        Field("multiplicity", "mult."),
+        Field("dominant_dofs", "dominant", ", ".join),
+    ]
     if dim is not None:
-        table.add_column("f_n Hz", justify="right")
-        table.add_column("rpm", justify="right")
+        fields += [
+            Field("natural_frequency_hz", "f_n Hz", lambda v: f"{v:.5g}"),
+            Field("speed_rpm", "rpm", lambda v: f"{v:.5g}"),
+        ]
     wn = ds.natural_frequency.values
     zeta = ds.damping_ratio.values
     whirl = ds.whirl.values
     fwd = ds.forward_fraction.values
     used = [False] * wn.size
+    rows = []
     for k in range(wn.size):
         if used[k]:
             continue
@@ -378,34 +397,32 @@ def modes(
         ]
         for j in same:
             used[j] = True
-        dofs = sorted({str(ds.dominant_dof.values[j]) for j in same})
-        z = 0.0 if abs(zeta[k]) < 1e-12 else zeta[k]
-        cells = [
-            f"{wn[k]:.6g}",
-            f"{ds.damped_frequency.values[k]:.6g}",
-            f"{z:.4g}",
-            str(whirl[k]),
-            f"{fwd[k]:.3f}",
-            str(len(same)),
-            ", ".join(dofs),
-        ]
+        row = {
+            "natural_frequency": wn[k],
+            "damped_frequency": ds.damped_frequency.values[k],
+            "damping_ratio": zeta[k],
+            "whirl": str(whirl[k]),
+            "forward_fraction": fwd[k],
+            "multiplicity": len(same),
+            "dominant_dofs": sorted({str(ds.dominant_dof.values[j]) for j in same}),
+        }
         if dim is not None:
             hz = wn[k] * dim.omega_r / (2 * math.pi)
-            cells += [f"{hz:.5g}", f"{hz_to_rpm(hz):.5g}"]
-        table.add_row(*cells)
-    out.print(table)
+            row.update(natural_frequency_hz=hz, speed_rpm=hz_to_rpm(hz))
+        rows.append(row)
+    print_rows(f"linear modes (no contact): {cfg.formulation}", fields, rows, output_format)
     anisotropic = any(
         f[0] != f[1]
         for f in (cfg.rotor.stiffness_xy, cfg.rotor.damping_xy, cfg.stator.stiffness_xy, cfg.stator.damping_xy)
     )
     if anisotropic and "planar" in set(whirl):
-        out.print(
+        notes.print(
             "planar modes: the x and y supports differ, so x and y vibrate separately; between the two "
             "planar critical speeds of a part its unbalance response whirls backward",
             highlight=False,
         )
     if cfg.formulation == "paper":
-        out.print(
+        notes.print(
             "paper formulation: rotor/stator motion relative to the wing is the rotor-stator motion; "
             f"the wing is an independent oscillator at sqrt(kappa_w/gamma_w) = "
             f"{math.sqrt(cfg.wing.stiffness_ratio / cfg.wing.mass_ratio):.4f}",
@@ -418,14 +435,14 @@ def modes(
 
         title = "lowest modes at rest" if speed is None else f"lowest modes at {speed:g}{' rpm' if rpm else ''}"
         save_figure(mode_shape_figure(*shaft_mode_shapes(cfg, w), title=title), plot)
-        out.print(f"wrote {plot}", highlight=False)
+        notes.print(f"wrote {plot}", highlight=False)
     if out_path is not None:
         from rubdyn.io import provenance, write_netcdf
 
         ds.attrs.update(provenance(cfg))
         ds.attrs["analysis"] = "linear modes"
         write_netcdf(ds, out_path)
-        out.print(f"wrote {out_path}", highlight=False)
+        notes.print(f"wrote {out_path}", highlight=False)
 
 
 class DirectionChoice(str, Enum):
@@ -670,12 +687,15 @@ def study(
     """
     import signal
 
-    from rubdyn.analysis.study import check_run_options, load_study, run_study
+    from rubdyn.analysis.study import check_run_options, check_scheduler, check_store, load_study, run_study
     from rubdyn.io import check_output_path
 
     check_output_path(out_path, kind="store")
     spec = load_study(study_file)
     check_run_options(scheduler, workers)
+    if not overwrite:
+        check_store(spec, out_path)  # a store of another study is refused before the progress display
+    check_scheduler(scheduler)
 
     def _terminate(signum, frame):
         raise KeyboardInterrupt
@@ -716,12 +736,11 @@ def study(
 def _study_results(store: Path) -> None:
     """A short account of what a study store holds: regimes, the largest amplitude, runaway and failed tasks."""
     import numpy as np
-    import xarray as xr
 
-    from rubdyn.analysis.study import FAILED, NOT_DONE
+    from rubdyn.analysis.study import FAILED, NOT_DONE, open_store
     from rubdyn.post.regimes import REGIMES
 
-    ds = xr.open_zarr(store, zarr_format=2)
+    ds = open_store(store)
     if ds.attrs.get("task") == "event":
         _event_study_results(ds, store)
         return
@@ -807,8 +826,8 @@ def plot_study(
 ) -> None:
     """Regime and amplitude maps (grid studies) or distributions and probabilities over speed (sampled studies)."""
     import numpy as np
-    import xarray as xr
 
+    from rubdyn.analysis.study import open_store
     from rubdyn.io import check_output_path, is_study_store
     from rubdyn.plots.study import study_distribution_figure, study_maps_figure
     from rubdyn.plots.style import save_figure
@@ -823,7 +842,7 @@ def plot_study(
         raise ConfigError(f"{store}: not a study store (the Zarr folder written by 'rubdyn study')")
     repair = "run the same 'rubdyn study' command again to repair it"
     try:
-        ds = xr.open_zarr(store, zarr_format=2).load()
+        ds = open_store(store).load()
     except Exception as exc:  # noqa: BLE001 - zarr and its codecs raise many kinds for a damaged chunk
         raise ConfigError(f"{store}: the store is damaged ({type(exc).__name__}: {exc}); {repair}") from None
     if ds.attrs.get("task") == "event":

@@ -8,16 +8,21 @@ import typer
 
 from rubdyn.cli.common import (
     ConfigArg,
+    Field,
+    OutputFormat,
     RpmFlag,
     StartOpt,
     StopOpt,
     check_outputs,
+    err,
     flag_errors,
     fmt,
+    format_option,
     load,
     out,
     out_option,
     plot_option,
+    print_rows,
     speed_value,
 )
 from rubdyn.errors import ConfigError
@@ -26,6 +31,7 @@ from rubdyn.errors import ConfigError
 DEFAULT_POINTS = 101
 #: the most speeds a diagram takes
 MAX_POINTS = 20001
+SECONDS_PER_MINUTE = 60.0
 
 
 @flag_errors
@@ -41,6 +47,7 @@ def campbell(
     modes: Annotated[int, typer.Option("--modes", help="Modes per speed, the lowest by frequency (1 ... 200).")] = 12,
     out_path: out_option("the diagram") = None,
     plot: plot_option("the Campbell diagram") = None,
+    output_format: format_option("the critical speeds") = OutputFormat.table,
 ) -> None:
     """Campbell diagram: the damped natural frequencies over the shaft speed, with the 1x line.
 
@@ -48,6 +55,9 @@ def campbell(
     bearings at that speed, docs/theory.md §15) gives its modes: damped frequency, damping ratio,
     log decrement and whirl (forward with the shaft, backward, planar). The critical speeds, where a
     mode's frequency crosses the 1x line, are listed with their whirl and damping.
+    --format csv or json gives them with every number in full, under the keys speed
+    (Omega/omega_r), speed_rpm and frequency_hz (with a dimensional or SI config), mode, whirl,
+    damping_ratio and log_decrement.
     """
     import numpy as np
 
@@ -71,6 +81,7 @@ def campbell(
         speeds = lo + dw * np.arange(count)
     ds = campbell_diagram(cfg, speeds, modes)
     si = "speed_rpm" in ds.coords
+    notes = out if output_format is OutputFormat.table else err  # csv and json: stdout holds the rows only
     if cfg.formulation == "general" and cfg.rotor_model is not None:
         from rubdyn.analysis.campbell import reduction_error
         from rubdyn.model.ross import reduced_block
@@ -81,41 +92,50 @@ def campbell(
         ds.attrs["full_size"] = block.fe.n_dof
         for name, e in errors.items():
             ds.attrs[f"reduction_error_{name}"] = e
-        out.print(
+        notes.print(
             f"rotor model: {block.fe.n_dof} lateral DOFs reduced to {block.size} ({block.basis.interface.size} "
             f"interface, {block.basis.n_modes} fixed-interface modes up to {cfg.rotor_model.cutoff_hz:g} Hz); "
             "unbalance response error at the stations: "
             + ", ".join(f"{name} {100 * e:.2g} %" for name, e in errors.items()),
             highlight=False,
         )
-    from rich.table import Table
+    from rubdyn.analysis.campbell import log_decrement
 
-    table = Table(title="critical speeds (damped frequency = 1x)")
-    for col in ("speed", *(("rpm", "Hz") if si else ()), "mode", "whirl", "zeta", "log dec."):
-        table.add_column(col, justify="right")
+    fields = [Field("speed", "speed", fmt)]
+    if si:
+        fields += [Field("speed_rpm", "rpm", fmt), Field("frequency_hz", "Hz", fmt)]
+    fields += [
+        Field("mode", "mode"),
+        Field("whirl", "whirl"),
+        Field("damping_ratio", "zeta", lambda v: fmt(v, 4)),
+        Field("log_decrement", "log dec.", lambda v: fmt(v, 4)),
+    ]
+    rows = []
     for k in range(ds.sizes["critical"]):
         zeta = float(ds.critical_damping_ratio.values[k])
-        cells = [fmt(float(ds.critical_speed.values[k]))]
+        row = {"speed": float(ds.critical_speed.values[k])}
         if si:
             r = float(ds.critical_speed_rpm.values[k])
-            cells += [fmt(r), fmt(r / 60.0)]
-        from rubdyn.analysis.campbell import log_decrement
-
-        cells += [str(int(ds.critical_mode.values[k])), str(ds.critical_whirl.values[k]), fmt(zeta, 4)]
-        cells.append(fmt(float(log_decrement(zeta)), 4))
-        table.add_row(*cells)
-    out.print(table)
+            row.update(speed_rpm=r, frequency_hz=r / SECONDS_PER_MINUTE)
+        row.update(
+            mode=int(ds.critical_mode.values[k]),
+            whirl=str(ds.critical_whirl.values[k]),
+            damping_ratio=zeta,
+            log_decrement=float(log_decrement(zeta)),
+        )
+        rows.append(row)
+    print_rows("critical speeds (damped frequency = 1x)", fields, rows, output_format)
     if ds.sizes["critical"] == 0:
-        out.print("no mode crosses the 1x line in this speed range", highlight=False)
+        notes.print("no mode crosses the 1x line in this speed range", highlight=False)
     if out_path is not None:
         from rubdyn.io import provenance, write_netcdf
 
         ds.attrs.update(provenance(cfg))
         write_netcdf(ds, out_path)
-        out.print(f"wrote {out_path}", highlight=False)
+        notes.print(f"wrote {out_path}", highlight=False)
     if plot is not None:
         from rubdyn.plots.campbell import campbell_figure
         from rubdyn.plots.style import save_figure
 
         save_figure(campbell_figure(ds), plot)
-        out.print(f"wrote {plot}", highlight=False)
+        notes.print(f"wrote {plot}", highlight=False)

@@ -1,7 +1,7 @@
-"""What the CLI modules share: the consoles (no markup, so user text prints as it is), the options
-every command spells the same way (config argument, --formulation, --out, --plot, --workers, --rpm,
---start/--stop), the config loader, speeds in rpm, the mapping of library argument names to flags,
-the exit codes and the number format."""
+"""What the CLI modules share: the consoles (no markup and no emoji codes, so user text prints as it
+is), the options every command spells the same way (config argument, --formulation, --out, --plot,
+--workers, --rpm, --start/--stop), the config loader, speeds in rpm, the mapping of library argument
+names to flags, the exit codes, the number format and the tables of numbers (never cut)."""
 
 from __future__ import annotations
 
@@ -9,39 +9,61 @@ import functools
 import math
 import os
 import sys
+from collections.abc import Callable
+from dataclasses import dataclass
 from enum import Enum
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
-from rubdyn.errors import ConfigError, shown
+from rubdyn.errors import ConfigError, RubdynError, shown
+
+#: the width of a console that writes to a pipe or a file: lines break where the text does, tables keep every digit
+UNBOUNDED_WIDTH = 10_000
+
+
+def _console_class():
+    """`rich.console.Console` that is as wide as its text when it does not write to a terminal.
+
+    rich takes the width of a pipe from ``COLUMNS`` or the terminal the process
+    started in, and cuts table cells to fit it (``8.994...`` for ``8.9941e-11``).
+    """
+    from rich.console import Console, ConsoleDimensions
+
+    class UnboundedWhenPiped(Console):
+        @property
+        def size(self) -> ConsoleDimensions:
+            size = super().size
+            return size if self.is_terminal else ConsoleDimensions(UNBOUNDED_WIDTH, size.height)
+
+    return UnboundedWhenPiped
 
 
 class LazyConsole:
     """A `rich.console.Console` made at its first use, so that ``--help`` does not import rich (~40 ms).
 
     Every attribute is the console's; ``options`` are its constructor's.
+    The consoles print text as it is: no markup (``[red]``), no emoji codes
+    (``:x:``), no highlighting, whatever a file name or a user's value holds.
     """
 
     def __init__(self, **options) -> None:
-        self._options = options
+        self._options = {"markup": False, "emoji": False, "highlight": False, **options}
         self._console = None
 
     def get(self):
         """The console itself (made now if it is not yet), for what takes a `rich.console.Console`."""
         if self._console is None:
-            from rich.console import Console
-
-            self._console = Console(**self._options)
+            self._console = _console_class()(**self._options)
         return self._console
 
     def __getattr__(self, name: str):
         return getattr(self.get(), name)
 
 
-out = LazyConsole(markup=False, highlight=False)
-err = LazyConsole(stderr=True, markup=False, highlight=False)
+out = LazyConsole()
+err = LazyConsole(stderr=True)
 
 # exit codes of every command
 EXIT_DONE = 0
@@ -235,8 +257,31 @@ def fmt(value, digits: int = 5) -> str:
     return "n/a" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.{digits}g}"
 
 
+class ErasedOnError:
+    """A rich progress display that leaves nothing behind when bad input (a `RubdynError`) stops the command.
+
+    The error is then the one line on stderr: a pipe or a file gets a progress
+    display once, when it stops, and a terminal keeps its last state, unless
+    the display is transient. ``with`` gives the display itself.
+    """
+
+    def __init__(self, progress) -> None:
+        self.progress = progress
+
+    def __enter__(self):
+        return self.progress.__enter__()
+
+    def __exit__(self, kind, exc, traceback):
+        if kind is not None and issubclass(kind, RubdynError):
+            self.progress.live.transient = True
+        return self.progress.__exit__(kind, exc, traceback)
+
+
 def progress_bar():
-    """The progress display of the long commands (sweep, ramp, reproduce, study), on stderr."""
+    """The progress display of the long commands (sweep, ramp, reproduce, study), on stderr.
+
+    Descriptions print as they are (no markup): they may hold a file name.
+    """
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
@@ -246,17 +291,107 @@ def progress_bar():
         TimeRemainingColumn,
     )
 
-    return Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("{task.fields[rate]}"),
-        TimeElapsedColumn(),
-        TextColumn("ETA"),
-        TimeRemainingColumn(),
-        console=err.get(),
-        transient=False,
+    return ErasedOnError(
+        Progress(
+            TextColumn("{task.description}", markup=False),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("{task.fields[rate]}", markup=False),
+            TimeElapsedColumn(),
+            TextColumn("ETA", markup=False),
+            TimeRemainingColumn(),
+            console=err.get(),
+            transient=False,
+        )
     )
+
+
+def folded(table):
+    """``table`` with every column folding a cell that does not fit onto more lines: no number is cut to ``...``."""
+    for column in table.columns:
+        column.overflow = "fold"
+    return table
+
+
+class OutputFormat(str, Enum):
+    table = "table"
+    csv = "csv"
+    json = "json"
+
+
+def format_option(what: str):
+    """The ``--format`` option of a command that prints ``what`` as a table on stdout."""
+    return Annotated[
+        OutputFormat,
+        typer.Option(
+            "--format",
+            help=f"How stdout gives {what}: table (for reading), csv or json (one record per row, every number "
+            "in full, for programs; the notes and 'wrote FILE' lines then go to stderr).",
+        ),
+    ]
+
+
+@dataclass(frozen=True)
+class Field:
+    """A column of a printed table: its ``key`` in csv and json, its ``header`` and ``cell`` text in the table."""
+
+    key: str
+    header: str
+    cell: Callable[[Any], str] = str
+
+
+def _plain(value):
+    """A cell's value as csv and json write it: Python numbers, strings and lists (NaN and infinities as None)."""
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if hasattr(value, "item"):  # a numpy scalar
+        value = value.item()
+    if isinstance(value, bool | int | str):
+        return value
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    return str(value)
+
+
+def _csv_cell(value) -> str:
+    """A plain value (`_plain`) as a csv cell: floats in full (``repr``), lists space-separated, None empty."""
+    if value is None:
+        return ""
+    if isinstance(value, list):
+        return " ".join(_csv_cell(v) for v in value)
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def print_rows(title: str, fields: list[Field], rows: list[dict], output_format: OutputFormat) -> None:
+    """Print ``rows`` (dicts keyed by the fields' keys) on stdout as a table, csv or json (`OutputFormat`).
+
+    The table shows each value as its field's ``cell`` says, folded to fit a
+    narrow terminal; csv has a header of keys and json is a list of objects,
+    both with every number in full (``repr``): a program reads the values.
+    In csv a list is one cell, its items separated by spaces; a NaN is empty
+    in csv and null in json.
+    """
+    if output_format is OutputFormat.table:
+        from rich.table import Table
+
+        table = Table(title=title)
+        for field in fields:
+            table.add_column(field.header, justify="right")
+        for row in rows:
+            table.add_row(*(field.cell(row[field.key]) for field in fields))
+        out.print(folded(table))
+        return
+    records = [{field.key: _plain(row[field.key]) for field in fields} for row in rows]
+    if output_format is OutputFormat.json:
+        import json
+
+        sys.stdout.write(json.dumps(records, allow_nan=False) + "\n")
+        return
+    import csv
+
+    writer = csv.writer(sys.stdout, lineterminator="\n")
+    writer.writerow([field.key for field in fields])
+    writer.writerows([_csv_cell(value) for value in record.values()] for record in records)
 
 
 #: a command-line usage error (unknown option, unparsable value) is cut to this many characters

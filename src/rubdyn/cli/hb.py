@@ -19,6 +19,7 @@ import typer
 from rubdyn.cli.common import (
     EXIT_ENDED_EARLY,
     ConfigArg,
+    ErasedOnError,
     FormulationOpt,
     RpmFlag,
     StartOpt,
@@ -54,6 +55,8 @@ class Quadrature(str, Enum):
 
 EARLY_ENDS = ("no-start", "step-collapse", "runaway")  # the branch ended early: exit 1
 MAX_ROWS = 30  # bifurcations listed in the summary (all are in the Dataset)
+#: the finest AFT phase grid: 16 times the default at the most harmonics (200), ~100 MB per basis matrix
+MAX_SAMPLES = 65536
 
 
 @flag_errors
@@ -126,7 +129,7 @@ def hb(
     The solver runs BLAS on one thread (faster for its many small dense systems, and unaffected by
     other load on the machine).
     """
-    from rubdyn.hb.continuation import DEFAULT_DS, check_arguments, continuation
+    from rubdyn.hb.continuation import DEFAULT_DS, DEFAULT_DS_MIN, check_arguments, continuation
     from rubdyn.io import read_sweep
 
     check_outputs(out_path, plot=plot)
@@ -138,6 +141,12 @@ def hb(
     sweep = read_sweep(overlay) if overlay is not None else None
 
     first_step = min(DEFAULT_DS, ds_max)  # the first arc-length step
+    if isinstance(ds_max, float) and math.isfinite(ds_max) and 0.0 < ds_max < DEFAULT_DS_MIN:
+        raise ConfigError(
+            f"--ds-max must be >= {DEFAULT_DS_MIN:g} (the smallest step, where the branch stops), got {ds_max:g}"
+        )
+    if samples is not None and samples > MAX_SAMPLES:
+        raise ConfigError(f"--samples must be at most {MAX_SAMPLES} (AFT phases), got {samples}")
     check_arguments(
         first,
         last,
@@ -199,23 +208,24 @@ class _BranchProgress:
 
         self.start, self.span = start, stop - start
         self.progress = Progress(
-            TextColumn("{task.description}"),
+            TextColumn("{task.description}", markup=False),
             BarColumn(),
             TaskProgressColumn(),
-            TextColumn("{task.fields[info]}"),
+            TextColumn("{task.fields[info]}", markup=False),
             TimeElapsedColumn(),
             console=err.get(),
             transient=False,
         )
+        self.display = ErasedOnError(self.progress)
         self.tasks: dict[str, int] = {}
         self.reached = 0.0
 
     def __enter__(self):
-        self.progress.__enter__()
+        self.display.__enter__()
         return self
 
     def __exit__(self, *exc):
-        return self.progress.__exit__(*exc)
+        return self.display.__exit__(*exc)
 
     def report(self, stage: str, done: int, total: int, speed: float, found: int) -> None:
         """The ``progress`` callback of `continuation`."""

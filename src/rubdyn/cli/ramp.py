@@ -116,14 +116,14 @@ def ramp(
     import numpy as np
     from rich.table import Table
 
-    from rubdyn.analysis.ramp import normalised_fields, read_table_csv
+    from rubdyn.analysis.ramp import normalised_fields, read_table_csv, record_grid
     from rubdyn.analysis.ramp import ramp as run
     from rubdyn.config.schema import ramp_profile
     from rubdyn.config.units import speed_to_rpm
     from rubdyn.io import read_sweep, write_netcdf
     from rubdyn.plots.ramp import envelope_figure, waterfall_figure
     from rubdyn.plots.style import save_figure
-    from rubdyn.post.waterfall import envelope, waterfall
+    from rubdyn.post.waterfall import envelope, waterfall, window_samples
 
     check_outputs(out_path, plot=plot, envelope_plot=envelope_plot)
     cfg = load(config, formulation)
@@ -140,6 +140,13 @@ def ramp(
     if rpm:
         fields = normalised_fields(cfg, **fields)
     prof = ramp_profile(str(table) if table is not None else "ramp", **fields)
+    # the record's grid and the waterfall window are checked before the run (the run checks them again)
+    record_dt, samples = record_grid(prof, dt)
+    if window is not None:
+        try:
+            window_samples(window, record_dt, samples)
+        except ConfigError as exc:  # its message starts with "window": say the option
+            raise ConfigError(f"--{exc}") from None
     sweep_ds = None
     if overlay is not None:
         sweep_ds = read_sweep(overlay)

@@ -22,6 +22,7 @@ from __future__ import annotations
 import contextlib
 import importlib
 import os
+import re
 import warnings
 from dataclasses import dataclass
 from functools import lru_cache
@@ -30,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from rubdyn.config.files import check_input_file
 from rubdyn.errors import ConfigError
 
 #: the lateral degrees of freedom of a ROSS node kept by rubdyn, in this order
@@ -229,20 +231,37 @@ def from_rotor(rotor: Any) -> FERotor:
     )
 
 
+def _checked_file(path: str | Path) -> Path:
+    """``path`` if it is a regular file that is not empty, else a ConfigError that says what it is."""
+    try:
+        p = check_input_file(path, "ROSS rotor")
+        if p.stat().st_size == 0:
+            raise ConfigError(f"{p}: the ROSS rotor file is empty (a rotor ROSS saved, Rotor.save, is expected)")
+    except ConfigError as exc:
+        raise ConfigError(f"rotor_model.ross: {exc}") from None
+    return p
+
+
+def _load_problem(exc: Exception) -> str:
+    """What went wrong when ROSS loaded a file: the error's kind and, for TOML, where; never the file's text."""
+    where = re.search(r"line (\d+),? column (\d+)", str(exc))
+    return type(exc).__name__ + (f" at line {where[1]}, column {where[2]}" if where else "")
+
+
 def load_rotor(path: str | Path) -> Any:
-    """A ``ross.Rotor`` from a file ROSS saved (``Rotor.save``); a ConfigError naming the file if it does not load."""
-    p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"rotor_model.ross: {p}: file not found")
+    """A ``ross.Rotor`` from a file ROSS saved (``Rotor.save``); a ConfigError naming the file if it does not load.
+
+    The message says what kind of error ROSS raised (and where, for a TOML
+    error), not its text: that may quote the file.
+    """
+    p = _checked_file(path)
     rs = import_ross()
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             rotor = rs.Rotor.load(str(p))
     except Exception as exc:  # ROSS raises what its TOML reader and element constructors raise
-        raise ConfigError(
-            f"rotor_model.ross: {p}: not a rotor ROSS can load ({type(exc).__name__}: {str(exc)[:120]})"
-        ) from None
+        raise ConfigError(f"rotor_model.ross: {p}: not a rotor ROSS can load ({_load_problem(exc)})") from None
     if not hasattr(rotor, "shaft_elements") or not rotor.shaft_elements:
         raise ConfigError(f"rotor_model.ross: {p}: ROSS loaded no shaft elements")
     return rotor
@@ -255,7 +274,5 @@ def _cached(path: str, mtime_ns: int) -> FERotor:
 
 def read_rotor(path: str | Path) -> FERotor:
     """The `FERotor` of a ROSS rotor file, cached by path and modification time (the same file is read once)."""
-    p = Path(path).resolve()
-    if not p.is_file():
-        raise ConfigError(f"rotor_model.ross: {p}: file not found")
+    p = _checked_file(Path(path).resolve())
     return _cached(str(p), p.stat().st_mtime_ns)

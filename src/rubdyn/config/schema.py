@@ -44,6 +44,7 @@ from rubdyn.config.base import (
 )
 from rubdyn.config.event import Event
 from rubdyn.config.fatigue import Fatigue
+from rubdyn.config.files import read_input_bytes
 from rubdyn.config.limits import LYAPUNOV_MIN_PERIODS, check_record_samples
 from rubdyn.config.rotor_model import RotorModel, resolve_paths
 from rubdyn.config.system import (
@@ -797,11 +798,15 @@ def parse_toml(text: str, source: str) -> dict[str, Any]:
 def read_pairs_csv(path: str | Path, what: str, columns: tuple[str, str]) -> tuple[tuple[float, float], ...]:
     """Rows of two numbers from a CSV file (``what``: "ramp table"; ``columns``: their names), ``,`` or ``;`` separated.
 
-    A header row (the first line that is not a comment) and ``#`` comments are allowed.
+    A header row (the first line that is not a comment) and ``#`` comments are
+    allowed. A message names the file, the line and what is wrong with it,
+    never what the line holds (the file may not be the table the user meant).
     """
     p = Path(path)
     pair = f"'{columns[0]}, {columns[1]}'"
     text = read_text(p, what, f"a CSV of {pair} rows").removeprefix("\ufeff")
+    if not text.strip():
+        raise ConfigError(f"{p}: the {what} file is empty (a CSV of {pair} rows is expected)")
     rows = []
     header_allowed = True
     for number, line in enumerate(text.splitlines(), start=1):
@@ -815,7 +820,10 @@ def read_pairs_csv(path: str | Path, what: str, columns: tuple[str, str]) -> tup
             if header_allowed:
                 header_allowed = False
                 continue  # the header: the first line that is not a comment
-            raise ConfigError(f"{p}:{number}: expected two numbers {pair}, got {shown(line.strip())}") from None
+            column = next(k for k, c in enumerate(cells, start=1) if not _is_number(c))
+            raise ConfigError(
+                f"{p}:{number}: expected two numbers {pair}; column {column} of {len(cells)} is not a number"
+            ) from None
         header_allowed = False
         if len(values) != 2:
             raise ConfigError(f"{p}:{number}: expected two numbers {pair}, got {len(values)}")
@@ -823,24 +831,28 @@ def read_pairs_csv(path: str | Path, what: str, columns: tuple[str, str]) -> tup
     return tuple(rows)
 
 
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
 def read_text(path: str | Path, what: str, expected: str = "") -> str:
     """The UTF-8 text of a user's input file, or a ConfigError naming the file and the problem.
 
     ``what`` names the file ("config", "ramp table"); ``expected`` says what a
     file that is not text should have held. A leading byte-order mark stays
-    in the text (`parse_toml` accepts it).
+    in the text (`parse_toml` accepts it). Folders, devices and FIFOs are
+    refused before any read (`rubdyn.config.files.read_input_bytes`).
     """
     p = Path(path)
-    if p.is_dir():
-        raise ConfigError(f"{p}: is a directory, not a {what} file")
-    if not p.is_file():
-        raise ConfigError(f"{p}: {what} file not found")
+    data = read_input_bytes(path, what)
     try:
-        return p.read_text(encoding="utf-8")
+        return data.decode("utf-8").replace("\r\n", "\n").replace("\r", "\n")  # universal newlines, as open() reads
     except UnicodeDecodeError:
         raise ConfigError(f"{p}: not a UTF-8 text file{f' ({expected} is expected)' if expected else ''}") from None
-    except OSError as exc:
-        raise ConfigError(f"{p}: cannot read the {what} file ({exc.strerror or type(exc).__name__})") from None
 
 
 def read_toml(path: str | Path, what: str = "config") -> dict[str, Any]:
@@ -851,7 +863,8 @@ def read_toml(path: str | Path, what: str = "config") -> dict[str, Any]:
 def files_beside(data: dict[str, Any], folder: Path) -> None:
     """Relative file names in a config (``event.torque``) are relative to the config file's folder."""
     event = data.get("event")
-    if isinstance(event, dict) and isinstance(event.get("torque"), str) and not Path(event["torque"]).is_absolute():
+    torque = event.get("torque") if isinstance(event, dict) else None
+    if isinstance(torque, str) and torque.strip() and not Path(torque).is_absolute():  # "" stays: no file named
         data["event"] = {**event, "torque": str(folder / event["torque"])}
 
 

@@ -126,6 +126,33 @@ def _hann(n: int) -> np.ndarray:
     return 0.5 - 0.5 * np.cos(2.0 * np.pi * np.arange(n) / n)
 
 
+def window_samples(window: float, dt: float, n: int) -> int:
+    """The samples of a `waterfall` window of ``window`` time units on a record of ``n`` samples ``dt`` apart.
+
+    A ConfigError (its message starts with "window") unless the window is a
+    positive duration of at least `MIN_SAMPLES` samples that fits in the
+    record; the ramp command checks its ``--window`` so before the run.
+    """
+    if not (isinstance(window, (int, float, np.floating, np.integer)) and math.isfinite(window) and window > 0):
+        raise ConfigError(f"window must be a positive duration in time units (1/omega_r), got {shown(window)}")
+    record = (n - 1) * dt
+    ratio = window / dt
+    if not ratio <= n + 1:  # far longer than the record (or more samples than a float counts): no rounding
+        raise ConfigError(
+            f"window ({window:.6g} time units) is longer than the record ({record:.6g} time units, {n} samples)"
+        )
+    length = int(round(ratio))
+    if length > n:
+        raise ConfigError(
+            f"window ({window:.6g} time units, {length} samples) is longer than the record ({record:.6g} time units, {n} samples)"
+        )
+    if length < MIN_SAMPLES:
+        raise ConfigError(
+            f"window ({window:.6g} time units) holds {length} samples at dt = {dt:.6g}; at least {MIN_SAMPLES} are needed"
+        )
+    return length
+
+
 def waterfall(
     ds: xr.Dataset,
     part: str = "rotor",
@@ -173,24 +200,13 @@ def waterfall(
     time = ds.time.values.astype(float)
     dt = _uniform_step(time)
     n = time.size
-    record = (n - 1) * dt
     if window is None:
         window = default_window(ds)
-    elif not (isinstance(window, (int, float, np.floating, np.integer)) and math.isfinite(window) and window > 0):
-        raise ConfigError(f"window must be a positive duration in time units (1/omega_r), got {shown(window)}")
+    length = window_samples(window, dt, n)
     if not (isinstance(overlap, (int, float, np.floating, np.integer)) and 0.0 <= overlap < 1.0):
         raise ConfigError(f"overlap must be a fraction in [0, 1), got {shown(overlap)}")
     if max_frequency is not None and not (math.isfinite(max_frequency) and max_frequency > 0):
         raise ConfigError(f"max_frequency must be positive (omega/omega_r), got {shown(max_frequency)}")
-    length = int(round(window / dt))
-    if length > n:
-        raise ConfigError(
-            f"window ({window:.6g} time units, {length} samples) is longer than the record ({record:.6g} time units, {n} samples)"
-        )
-    if length < MIN_SAMPLES:
-        raise ConfigError(
-            f"window ({window:.6g} time units) holds {length} samples at dt = {dt:.6g}; at least {MIN_SAMPLES} are needed"
-        )
     hop = max(1, int(round(length * (1.0 - overlap))))
     starts = np.arange(0, n - length + 1, hop)
 
