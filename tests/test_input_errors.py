@@ -174,8 +174,8 @@ def test_scheduler_that_is_no_address(cli, tmp_path):
     assert_one_line(code, stderr, "--scheduler = 'foo'", "tcp://HOST:8786")
 
 
-@pytest.mark.slow  # waits out the scheduler's connect timeout (about 12 s)
 def test_unreachable_scheduler_is_reported_soon(tmp_path):
+    """A closed port is one line before any progress display, at once (the port is tried before the run)."""
     path = tmp_path / "study.toml"
     path.write_text(SPEED + AXIS)
     begin = time.monotonic()
@@ -187,8 +187,8 @@ def test_unreachable_scheduler_is_reported_soon(tmp_path):
         timeout=120,
     )
     elapsed = time.monotonic() - begin
-    last = proc.stderr.strip().splitlines()[-1]  # after the progress bar of the tasks
-    assert_one_line(proc.returncode, last, "could not reach the Dask scheduler at 'tcp://127.0.0.1:1'")
+    assert len(proc.stderr.splitlines()) == 1, proc.stderr
+    assert_one_line(proc.returncode, proc.stderr, "could not reach the Dask scheduler at 'tcp://127.0.0.1:1'")
     assert elapsed < 25, elapsed
 
 

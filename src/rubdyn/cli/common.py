@@ -273,7 +273,10 @@ class ErasedOnError:
 
     def __exit__(self, kind, exc, traceback):
         if kind is not None and issubclass(kind, RubdynError):
+            # stop the live display alone: `Progress.stop` would end a display on a pipe with an empty line
             self.progress.live.transient = True
+            self.progress.live.stop()
+            return False
         return self.progress.__exit__(kind, exc, traceback)
 
 
