@@ -146,7 +146,7 @@ def ramp(
         try:
             window_samples(window, record_dt, samples)
         except ConfigError as exc:  # its message starts with "window": say the option
-            raise ConfigError(f"--{exc}") from None
+            raise ConfigError(f"waterfall: --{exc}") from None
     sweep_ds = None
     if overlay is not None:
         sweep_ds = read_sweep(overlay)
