@@ -59,7 +59,6 @@ from rubdyn.cli.common import (  # noqa: E402
     click_exceptions,
     err,
     flag_errors,
-    folded,
     format_option,
     keeps_finished_work,
     out,
@@ -144,7 +143,7 @@ def _summary_table(ds, cfg) -> Table:
     table.add_row("contact switches", str(a["n_events"]), *blank)
     table.add_row("f evaluations", str(a["n_rhs"]), *blank)
     table.add_row("wall time", f"{a['wall_time_s']:.3f} s", *([""] if dim is not None else []))
-    return folded(table)
+    return table
 
 
 def station_line(ds, k: int, *, extra: tuple[int, ...] = ()) -> str:

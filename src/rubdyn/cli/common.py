@@ -24,20 +24,24 @@ UNBOUNDED_WIDTH = 10_000
 
 
 def _console_class():
-    """`rich.console.Console` that is as wide as its text when it does not write to a terminal.
+    """`rich.console.Console` that never cuts a table cell, and is as wide as its text when it does not write to a terminal.
 
     rich takes the width of a pipe from ``COLUMNS`` or the terminal the process
-    started in, and cuts table cells to fit it (``8.994...`` for ``8.9941e-11``).
+    started in, and cuts table cells to fit it (``8.994...`` for ``8.9941e-11``);
+    on a terminal the tables it prints fold a cell that does not fit (`folded`).
     """
     from rich.console import Console, ConsoleDimensions
 
-    class UnboundedWhenPiped(Console):
+    class NeverCut(Console):
         @property
         def size(self) -> ConsoleDimensions:
             size = super().size
             return size if self.is_terminal else ConsoleDimensions(UNBOUNDED_WIDTH, size.height)
 
-    return UnboundedWhenPiped
+        def print(self, *objects, **options) -> None:
+            super().print(*map(folded, objects), **options)
+
+    return NeverCut
 
 
 class LazyConsole:
@@ -309,11 +313,14 @@ def progress_bar():
     )
 
 
-def folded(table):
-    """``table`` with every column folding a cell that does not fit onto more lines: no number is cut to ``...``."""
-    for column in table.columns:
+def folded(renderable):
+    """``renderable`` with the columns of its tables (a `rich.console.Group` of them too) folding a cell that does
+    not fit onto more lines: no number is cut to ``...``. Anything else is returned as it is."""
+    for column in getattr(renderable, "columns", ()):
         column.overflow = "fold"
-    return table
+    for part in getattr(renderable, "renderables", ()):
+        folded(part)
+    return renderable
 
 
 class OutputFormat(str, Enum):
@@ -382,7 +389,7 @@ def print_rows(title: str, fields: list[Field], rows: list[dict], output_format:
             table.add_column(field.header, justify="right")
         for row in rows:
             table.add_row(*(field.cell(row[field.key]) for field in fields))
-        out.print(folded(table))
+        out.print(table)
         return
     records = [{field.key: _plain(row[field.key]) for field in fields} for row in rows]
     if output_format is OutputFormat.json:
