@@ -250,6 +250,12 @@ def test_a_store_without_consolidated_metadata_resumes_without_warnings(cli_proc
     np.testing.assert_array_equal(before.rotor_max.values, after.rotor_max.values)
 
 
+@pytest.mark.parametrize("step, needle", [("1e-300", "gives 1.95e+300 speeds"), ("5e-324", "more than 1e308 speeds")])
+def test_campbell_tiny_step_is_one_short_line(cli, step, needle):
+    line = one_line(cli("campbell", "--step", step), needle, "at most 20001")
+    assert not re.search(rf"\d{{{UNREADABLE_DIGITS}}}", line), line
+
+
 def test_hb_step_and_phase_limits_are_one_line(cli):
     one_line(cli("hb", "--ds-max", "1e-300"), "--ds-max must be >= 1e-06", "got 1e-300")
     one_line(cli("hb", "--samples", "100000000"), "--samples must be at most 65536")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Annotated
 
 import typer
@@ -25,7 +26,7 @@ from rubdyn.cli.common import (
     print_rows,
     speed_value,
 )
-from rubdyn.errors import ConfigError
+from rubdyn.errors import ConfigError, shown
 
 #: speeds of the diagram when --step is not given
 DEFAULT_POINTS = 101
@@ -70,15 +71,16 @@ def campbell(
     if not hi > lo:
         raise ConfigError(f"--stop must be > --start, got {stop:g} <= {start:g}", "--stop")
     if not 1 <= modes <= 200:
-        raise ConfigError(f"--modes must be within [1, 200], got {modes}", "--modes")
+        raise ConfigError(f"--modes must be within [1, 200], got {shown(modes)}", "--modes")
     if step is None:
         speeds = np.linspace(lo, hi, DEFAULT_POINTS)
     else:
         dw = speed_value(cfg, step, "--step", rpm)
-        count = int(np.floor((hi - lo) / dw + 1e-9)) + 1
-        if count > MAX_POINTS:
+        intervals = (hi - lo) / dw + 1e-9  # a float: a tiny step gives more speeds than an int prints sensibly
+        if not intervals < MAX_POINTS:
+            count = f"{intervals + 1:.3g}" if math.isfinite(intervals) else "more than 1e308"
             raise ConfigError(f"--step {step:g} gives {count} speeds; at most {MAX_POINTS}", "--step")
-        speeds = lo + dw * np.arange(count)
+        speeds = lo + dw * np.arange(int(np.floor(intervals)) + 1)
     ds = campbell_diagram(cfg, speeds, modes)
     si = "speed_rpm" in ds.coords
     notes = out if output_format is OutputFormat.table else err  # csv and json: stdout holds the rows only
