@@ -28,10 +28,8 @@ _SPECIAL = (
 
 
 def _kind(mode: int) -> str:
-    """What a file of ``mode`` is, in words, for a file that is not a regular file."""
-    if stat.S_ISDIR(mode):
-        return "a directory"
-    return next((name for test, name in _SPECIAL if test(mode)), "not a regular file")
+    """What a file of ``mode`` is, in words, for a file that is neither a regular file nor a folder."""
+    return next((name for test, name in _SPECIAL if test(mode)), "a special file")
 
 
 def _not_regular(p: Path, mode: int, what: str) -> ConfigError:
