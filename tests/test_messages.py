@@ -133,10 +133,11 @@ def _inputs(tmp_path: Path, name: str) -> dict[str, tuple]:
         "torque table": ("event", event, "--torque", name),
         "study": ("study", name, "--scheduler", "serial"),
         "ROSS rotor": ("modes", ross),
+        "sweep NetCDF": ("hb", "--overlay", name, "--max-points", "2"),
     }
 
 
-@pytest.mark.parametrize("what", ["config", "torque table", "study", "ROSS rotor"])
+@pytest.mark.parametrize("what", ["config", "torque table", "study", "ROSS rotor", "sweep NetCDF"])
 def test_a_fifo_as_input_is_refused_without_waiting(cli_process, tmp_path, fifo, what):
     args = _inputs(tmp_path, str(fifo))[what]
     result = cli_process(*args, cwd=tmp_path, timeout=PROMPT_TIMEOUT_S)

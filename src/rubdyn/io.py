@@ -283,9 +283,12 @@ def check_sweep_dataset(ds: xr.Dataset, source: str = "overlay") -> xr.Dataset:
 
 def read_sweep(path: str | Path, option: str = "--overlay") -> xr.Dataset:
     """A sweep written by ``rubdyn sweep`` read from ``path``, checked with `check_sweep_dataset`."""
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"{option}: {path}: file not found")
+    from rubdyn.config.files import check_input_file
+
+    try:
+        path = check_input_file(path, "sweep NetCDF")  # a FIFO or a device is named as such, not opened
+    except ConfigError as exc:
+        raise ConfigError(f"{option}: {exc}") from None
     import xarray as xr
 
     try:
