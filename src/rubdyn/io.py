@@ -10,8 +10,9 @@ are written atomically (`atomic_write`): into a hidden temporary file beside
 the target, then renamed onto it, so a crash never leaves a half-written file
 under the target's name. Only regular files are ever replaced; a replaced file
 keeps its mode, a new one gets the user's umask. Temporaries are named
-``.NAME.XXXXXXXX.tmp``; one left behind by a killed process is removed by the
-next write to the same target.
+``.NAME.XXXXXXXX.tmp``; an interrupted write removes its own
+(`remove_temporaries`), and one left behind by a killed process (SIGKILL) is
+removed by the next write to the same target.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import json
 import os
 import platform
 import re
+import shutil
 import stat
 import tempfile
 from collections.abc import Iterator
@@ -152,6 +154,107 @@ def is_study_store(path: str | Path) -> bool:
     return isinstance(attrs, dict) and attrs.get("analysis") == STUDY_ANALYSIS and "rubdyn_version" in attrs
 
 
+#: the metadata files of a Zarr (format 2) group, and of each of its arrays
+GROUP_METADATA = frozenset({".zattrs", ".zgroup", ".zmetadata"})
+ARRAY_METADATA = frozenset({".zarray", ".zattrs"})
+#: a chunk of an array of ``n`` dims is ``n`` indices joined by dots (the separator rubdyn's stores use)
+CHUNK_INDEX = re.compile(r"[0-9]+")
+#: what Zarr names a chunk or metadata file while it writes it: the name, a dot, 32 hex digits, ``.partial``
+ZARR_PARTIAL = re.compile(r"(?P<name>.+)\.[0-9a-f]{32}\.partial")
+#: the foreign entries a refusal names (the first few)
+FOREIGN_SHOWN = 3
+
+
+def _listed_arrays(store: Path) -> dict[str, int] | None:
+    """The arrays a Zarr store lists in its consolidated metadata (name: number of dims), or None if unreadable."""
+    try:
+        meta = json.loads((store / ".zmetadata").read_text(encoding="utf-8"))["metadata"]
+        return {key[: -len("/.zarray")]: len(value["shape"]) for key, value in meta.items() if key.endswith("/.zarray")}
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return None
+
+
+def _own_arrays(store: Path) -> dict[str, int]:
+    """The arrays of a store: those its ``.zmetadata`` lists; for a store whose creation was cut short
+    (no consolidated metadata yet), the sub-folders with a readable ``.zarray``."""
+    listed = _listed_arrays(store)
+    if listed is not None:
+        return listed
+    found = {}
+    for entry in store.iterdir():
+        if entry.is_dir() and not entry.is_symlink():
+            try:
+                found[entry.name] = len(json.loads((entry / ".zarray").read_text(encoding="utf-8"))["shape"])
+            except (OSError, ValueError, KeyError, TypeError):
+                continue
+    return found
+
+
+def _is_chunk(name: str, ndim: int) -> bool:
+    parts = name.split(".")
+    return len(parts) == max(ndim, 1) and all(CHUNK_INDEX.fullmatch(p) for p in parts)
+
+
+def foreign_entries(store: str | Path) -> list[str]:
+    """What a study store holds that is no part of its Zarr layout (paths relative to it; empty: nothing).
+
+    The layout: the group's metadata files, and for each array the store lists
+    (`_own_arrays`), a folder of its metadata files and chunks, plus any file
+    Zarr was writing when it was killed (`ZARR_PARTIAL`). Anything else (a
+    user's file, a symbolic link, another folder) is foreign.
+    """
+    root = Path(store)
+    arrays = _own_arrays(root)
+    foreign = []
+    for entry in sorted(root.iterdir()):
+        name = entry.name
+        partial = ZARR_PARTIAL.fullmatch(name)
+        if entry.is_symlink():
+            foreign.append(name)
+        elif entry.is_file() and (name in GROUP_METADATA or (partial and partial["name"] in GROUP_METADATA)):
+            continue
+        elif entry.is_dir() and name in arrays:
+            for item in sorted(entry.iterdir()):
+                part = ZARR_PARTIAL.fullmatch(item.name)
+                own = item.name in ARRAY_METADATA or _is_chunk(item.name, arrays[name])
+                if part:
+                    stem = part["name"]
+                    own = stem in ARRAY_METADATA or _is_chunk(stem, arrays[name]) or _is_chunk(stem, arrays[name] - 1)
+                if item.is_symlink() or not item.is_file() or not own:
+                    foreign.append(f"{name}/{item.name}")
+        else:
+            foreign.append(name)
+    return foreign
+
+
+def remove_study_store(store: str | Path, option: str = "--out") -> None:
+    """Delete a study store rubdyn wrote, and nothing else: refuse (`OutputPathError`) a symbolic link or a
+    folder that holds anything `foreign_entries` finds. Arrays go first and the root's metadata last, so
+    a removal cut short still leaves a folder this accepts."""
+    root = Path(store)
+    what = f"{option} {root}"
+    if root.is_symlink():
+        raise OutputPathError(
+            f"{what}: is a symbolic link (to {os.readlink(root)}); --overwrite deletes a study store only "
+            "at its own path: give that path"
+        )
+    if not is_study_store(root):
+        raise OutputPathError(f"{what}: exists and is not a study store written by rubdyn; it is left alone")
+    foreign = foreign_entries(root)
+    if foreign:
+        shown_names = ", ".join(foreign[:FOREIGN_SHOWN]) + (", ..." if len(foreign) > FOREIGN_SHOWN else "")
+        raise OutputPathError(
+            f"{what}: holds what is no part of a study store ({len(foreign)} in all: {shown_names}); "
+            "--overwrite deletes only what rubdyn wrote, so the folder is left alone"
+        )
+    entries = sorted(root.iterdir(), key=lambda e: (e.name in GROUP_METADATA, e.name == ".zattrs", e.name))
+    for entry in entries:
+        if entry.is_dir():
+            shutil.rmtree(entry)
+        else:
+            entry.unlink(missing_ok=True)
+
+
 def check_output_path(path: str | Path, *, kind: str, option: str = "--out") -> Path:
     """Check, before computing, that rubdyn can write ``path``; return it as a Path.
 
@@ -225,6 +328,22 @@ def _new_file_mode() -> int:
     return 0o666 & ~mask
 
 
+#: the temporaries of the `atomic_write` calls in progress in this process (their paths)
+_LIVE_TEMPORARIES: set[str] = set()
+
+
+def remove_temporaries() -> None:
+    """Remove every temporary of an `atomic_write` of this process that was not renamed onto its target.
+
+    `atomic_write` removes its own when a write ends without its rename (an
+    error, a KeyboardInterrupt from Ctrl-C or SIGTERM); the entry point of the
+    CLI calls this on the way out, for one whose removal a second signal cut short.
+    """
+    for tmp in list(_LIVE_TEMPORARIES):
+        Path(tmp).unlink(missing_ok=True)
+        _LIVE_TEMPORARIES.discard(tmp)
+
+
 @contextlib.contextmanager
 def atomic_write(path: str | Path, option: str = "--out") -> Iterator[Path]:
     """Write a file atomically: yield a temporary path beside ``path``, rename it onto ``path`` on success.
@@ -232,8 +351,8 @@ def atomic_write(path: str | Path, option: str = "--out") -> Iterator[Path]:
     Refuses (`OutputPathError`) to replace anything but a regular file. The
     result keeps the mode of the file it replaces, or the umask's for a new
     one. Stale temporaries of this same target (a killed earlier write) are
-    removed first; on an error the temporary is removed and ``path`` is left
-    as it was.
+    removed first; on an error or an interrupt (KeyboardInterrupt) the
+    temporary is removed and ``path`` is left as it was.
     """
     target = Path(path)
     if target.is_dir() or (target.exists() and not target.is_file()):
@@ -242,17 +361,21 @@ def atomic_write(path: str | Path, option: str = "--out") -> Iterator[Path]:
     for stale in _temporaries(target):
         stale.unlink(missing_ok=True)
     mode = stat.S_IMODE(target.stat().st_mode) if target.is_file() else _new_file_mode()
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=TMP_SUFFIX, dir=target.parent)
-    os.close(fd)
+    tmp = None
     try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=TMP_SUFFIX, dir=target.parent)
+        _LIVE_TEMPORARIES.add(tmp)
+        os.close(fd)
         yield Path(tmp)
         os.chmod(tmp, mode)
         if target.exists() and not target.is_file():  # appeared while writing
             check_output_path(target, kind="file", option=option)
         os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        _LIVE_TEMPORARIES.discard(tmp)
+    finally:
+        if tmp is not None and tmp in _LIVE_TEMPORARIES:  # not renamed: an error or an interrupt
+            Path(tmp).unlink(missing_ok=True)
+            _LIVE_TEMPORARIES.discard(tmp)
 
 
 def write_netcdf(ds: xr.Dataset, path: str | Path, groups: dict[str, xr.Dataset] | None = None) -> Path:

@@ -19,6 +19,7 @@ energy and the time spent in each rub regime.
 from __future__ import annotations
 
 import math
+import threading
 import time as _time
 from collections.abc import Callable
 from pathlib import Path
@@ -58,6 +59,7 @@ SETTLED_SPREAD = 0.01
 #: a revolution in contact for at least this share of its samples is a full annular rub
 FULL_RUB_SHARE = 0.95
 REGIMES = ("no contact", "partial rub", "full annular rub")
+INTERRUPTED = "interrupted"  # the status of an event stopped by `event`'s ``cancel``: its history so far
 
 
 class EventRun(NamedTuple):
@@ -263,6 +265,7 @@ def event(
     *,
     state0: np.ndarray | None = None,
     progress: Callable[[float], None] | None = None,
+    cancel: threading.Event | None = None,
     **fields,
 ) -> xr.Dataset:
     """Integrate a blade-release event (docs/theory.md §16); a Dataset on ``time``.
@@ -273,6 +276,9 @@ def event(
     the release speed under the residual unbalance. A runaway or a numerical
     failure ends the record where it happened (``status`` attribute); what
     was integrated is kept. ``progress(fraction)`` is called as it advances.
+    Setting ``cancel`` (a Ctrl-C under `rubdyn.analysis.sweep.InterruptGuard`)
+    stops the run at the end of the chunk in progress: the history so far is
+    returned, labelled ``status = "interrupted"`` and ``interrupted = 1``.
     """
     cfg = as_config(cfg)
     spec = resolve(cfg, spec, **fields)
@@ -310,7 +316,11 @@ def event(
     status = Status.OK
     wall = _time.perf_counter()
     arrays = system.arrays
+    interrupted = False
     for t_end in sorted(ends):
+        if cancel is not None and cancel.is_set():
+            interrupted = True
+            break
         k_a = int(math.ceil(t / dt - SAMPLE_ROUNDING))
         k_b = min(int(math.floor(t_end / dt + SAMPLE_ROUNDING)), n - 1)
         status, t, contact, hstep = advance(
@@ -322,9 +332,14 @@ def event(
             progress(t_end / run.duration)
     wall = _time.perf_counter() - wall
     status = Status(status)
-    valid = n if status == Status.OK else int(np.isfinite(record[:, 0]).sum())
+    if interrupted:  # the samples before the next chunk's first: final, as in the uninterrupted run
+        valid = max(1, int(math.ceil(t / dt - SAMPLE_ROUNDING)))
+    else:
+        valid = n if status == Status.OK else int(np.isfinite(record[:, 0]).sum())
     record = record[:valid]
-    return event_dataset(cfg, spec, run, system, record, y_start, status, t, info, stats, wall, start_from, settled)
+    return event_dataset(
+        cfg, spec, run, system, record, y_start, status, t, info, stats, wall, start_from, settled, interrupted
+    )
 
 
 @nb.njit(cache=True)
@@ -417,8 +432,14 @@ def _resonance_between(natural: np.ndarray, settled: float, balance: float | Non
     return float(between[np.argmin(abs(between - settled))])
 
 
-def event_dataset(cfg, spec, run, system, record, y_start, status, t_stop, info, stats, wall, start_from, settled):
-    """Assemble the event record into a Dataset with units and provenance (and the summary in its attributes)."""
+def event_dataset(
+    cfg, spec, run, system, record, y_start, status, t_stop, info, stats, wall, start_from, settled, interrupted=False
+):
+    """Assemble the event record into a Dataset with units and provenance (and the summary in its attributes).
+
+    An ``interrupted`` record (a prefix of the run) has ``status = "interrupted"``
+    and a message that says where it stops.
+    """
     n_dof = system.n_dof
     time = np.arange(record.shape[0]) * run.dt
     data = {}
@@ -500,6 +521,11 @@ def event_dataset(cfg, spec, run, system, record, y_start, status, t_stop, info,
     where = float(info[I_T_STATUS]) if status != Status.OK else t_stop
     w_stop = float(record[-1, -1]) if record.shape[0] else run.release_speed
     attrs["message"] = status_message(status, where, "ramp", speed=w_stop)
+    attrs["interrupted"] = int(interrupted)
+    if interrupted:
+        last = float(time[-1]) if time.size else 0.0
+        attrs["status"] = INTERRUPTED
+        attrs["message"] = f"interrupted at t = {last:.6g} of {run.duration:.6g}: the record is the history so far"
     ds.attrs = attrs
     ds.attrs.update(event_summary(ds, system, run))
     return _with_loads(ds)

@@ -494,13 +494,16 @@ def _open_or_create(study: Study, store: Path, overwrite: bool) -> tuple[np.ndar
     """Create the store (or check it belongs to this study); return the flat task status and the repairs.
 
     Only a store rubdyn wrote is ever reused or replaced (`rubdyn.io.check_output_path`):
-    ``overwrite`` never deletes anything else. On resume every task marked done
-    is checked against its data (`_verified_status`); one whose data is missing,
-    unreadable or incomplete is marked not done, to be computed again.
+    ``overwrite`` deletes a store only at its own path (not through a symbolic link) and
+    only if it holds nothing but its Zarr layout (`rubdyn.io.remove_study_store`). On
+    resume every task marked done is checked against its data (`_verified_status`); one
+    whose data is missing, unreadable or incomplete is marked not done, to be computed again.
     """
-    from rubdyn.io import check_output_path
+    from rubdyn.io import check_output_path, remove_study_store
 
     check_output_path(store, kind="store")
+    if overwrite and (store.is_symlink() or (store.exists() and any(store.iterdir()))):
+        remove_study_store(store)
     if store.exists() and any(store.iterdir()) and not overwrite:
         try:
             existing = xr.open_zarr(store, zarr_format=ZARR_FORMAT)

@@ -4,12 +4,15 @@
 commands, `hb` and `ramp` one command each, `common` the shared options.
 
 `main` is the entry point of the ``rubdyn`` process (the console script,
-``python -m rubdyn``): it keeps Dask out of the commands that do not use it
-(`keep_out_unused`), then runs `rubdyn.cli.app.main`.
+``python -m rubdyn``): it makes SIGTERM stop a command as Ctrl-C does
+(`terminate_as_interrupt`), keeps Dask out of the commands that do not use it
+(`keep_out_unused`), runs `rubdyn.cli.app.main`, and on the way out removes
+any temporary file an interrupted write left (`rubdyn.io.remove_temporaries`).
 """
 
 from __future__ import annotations
 
+import signal
 import sys
 from collections.abc import Sequence
 
@@ -17,6 +20,8 @@ from collections.abc import Sequence
 DASK_COMMANDS = frozenset({"study", "plot-study"})
 #: the packages the other commands keep out of the process
 DASK_PACKAGES = ("dask", "distributed")
+#: the exit code of an interrupted command (`rubdyn.cli.common.EXIT_INTERRUPTED`, not imported before it is needed)
+INTERRUPTED_EXIT = 130
 
 
 def command_name(args: Sequence[str]) -> str | None:
@@ -41,9 +46,44 @@ def keep_out_unused(args: Sequence[str]) -> None:
         sys.modules.setdefault(name, None)
 
 
-def main() -> None:
-    """The entry point of the ``rubdyn`` process: `keep_out_unused`, then `rubdyn.cli.app.main`."""
-    keep_out_unused(sys.argv[1:])
-    from rubdyn.cli.app import main as run
+def _terminate(signum: int, frame) -> None:
+    """SIGTERM handled as SIGINT is at this moment: by the handler in force, else as a KeyboardInterrupt."""
+    handler = signal.getsignal(signal.SIGINT)
+    if callable(handler):
+        handler(signum, frame)
+    else:  # SIGINT ignored (a background job) or not handled from Python: SIGTERM still stops the command
+        raise KeyboardInterrupt
 
-    run()
+
+def terminate_as_interrupt() -> None:
+    """Make SIGTERM do in this process what Ctrl-C does.
+
+    Batch schedulers, ``timeout``, systemd and container runtimes stop a
+    process with SIGTERM, whose default ends it at once, losing what it
+    finished and leaving temporary files. With this, a SIGTERM goes to the
+    SIGINT handler in force when it arrives: a command under
+    `rubdyn.analysis.sweep.InterruptGuard` (sweep, reproduce, event) stops at
+    the next finished piece of work and writes it; any other stops with a
+    KeyboardInterrupt (exit 130), which removes the temporary of a write in
+    progress. Worker threads are unaffected (Python runs signal handlers in
+    the main thread only), and so are Dask's worker processes (fresh
+    interpreters that do not run this entry point).
+    """
+    signal.signal(signal.SIGTERM, _terminate)
+
+
+def main() -> None:
+    """The entry point of the ``rubdyn`` process: `terminate_as_interrupt`, `keep_out_unused`, `rubdyn.cli.app.main`."""
+    terminate_as_interrupt()
+    try:
+        keep_out_unused(sys.argv[1:])
+        try:
+            from rubdyn.cli.app import main as run
+        except KeyboardInterrupt:  # before any command started: there is nothing to keep
+            sys.stderr.write("interrupted\n")
+            sys.exit(INTERRUPTED_EXIT)
+        run()
+    finally:
+        io = sys.modules.get("rubdyn.io")  # loaded only by a command that writes
+        if io is not None:
+            io.remove_temporaries()

@@ -668,19 +668,12 @@ def study(
     skipped and the final store equals an uninterrupted run. A task that fails is recorded with
     its message (task_status = 2), the study completes and the exit code is 1.
     """
-    import signal
-
     from rubdyn.analysis.study import check_run_options, load_study, run_study
     from rubdyn.io import check_output_path
 
     check_output_path(out_path, kind="store")
     spec = load_study(study_file)
     check_run_options(scheduler, workers)
-
-    def _terminate(signum, frame):
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGTERM, _terminate)
     with _progress_bar() as progress:
         task = progress.add_task("tasks", total=spec.n_tasks, rate="")
         first_done: list[int] = []  # tasks done before this run (known at the first report)
@@ -696,7 +689,7 @@ def study(
         summary = run_study(spec, out_path, scheduler=scheduler, workers=workers, overwrite=overwrite, progress=report)
         done = summary["skipped"] + summary["run"]
         progress.update(task, completed=done)
-        if not summary["run"]:
+        if not summary["run"] and not summary["interrupted"]:
             progress.update(task, rate="all done before this run")
     out.print(
         f"study: {summary['tasks']} tasks, {summary['skipped']} already done, {summary['repaired']} repaired "
@@ -864,20 +857,42 @@ def _register() -> None:
 _register()
 
 
+class _Interrupted(BaseException):
+    """A KeyboardInterrupt (Ctrl-C, SIGTERM) out of a command, carried past typer, which would make it a silent 130."""
+
+
+def _command():
+    """The click command of `app`, out of whose parsing and commands a KeyboardInterrupt comes as `_Interrupted`."""
+    group = typer.main.get_command(app)
+
+    def keeping_interrupts(method):
+        def run(*args, **kwargs):
+            try:
+                return method(*args, **kwargs)
+            except KeyboardInterrupt:
+                raise _Interrupted from None
+
+        return run
+
+    group.make_context = keeping_interrupts(group.make_context)
+    group.invoke = keeping_interrupts(group.invoke)
+    return group
+
+
 def main() -> None:
-    """Entry point: run the app, turning library errors into one line and exit 2."""
+    """Entry point: run the app, turning library errors into one line and exit 2, an interrupt into exit 130."""
     use_file_backend()
     clicks = click_exceptions()
     try:
-        code = app(standalone_mode=False)
+        code = _command().main(standalone_mode=False)
     except getattr(clicks, "NoArgsIsHelpError", ()) as exc:  # click >= 8.2: bare `rubdyn` shows the help
         exc.show()
         sys.exit(EXIT_DONE)
     except clicks.ClickException as exc:  # usage errors: an unknown option, a value that does not parse
         err.print(f"error: {usage_line(exc)}", highlight=False, soft_wrap=True)
         sys.exit(EXIT_BAD_INPUT)
-    except (typer.Abort, KeyboardInterrupt):
-        err.print("interrupted", highlight=False)
+    except (typer.Abort, KeyboardInterrupt, _Interrupted):
+        err.print("interrupted: nothing more is written (a file reported as written is complete)", highlight=False)
         sys.exit(EXIT_INTERRUPTED)
     except RubdynError as exc:
         err.print(f"error: {exc}", highlight=False, soft_wrap=True)

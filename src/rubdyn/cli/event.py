@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 from typing import Annotated
 
@@ -9,9 +10,11 @@ import typer
 
 from rubdyn.cli.common import (
     EXIT_ENDED_EARLY,
+    EXIT_INTERRUPTED,
     ConfigArg,
     FormulationOpt,
     check_outputs,
+    err,
     flag_errors,
     load,
     out,
@@ -21,7 +24,28 @@ from rubdyn.cli.common import (
     rpm_flag,
 )
 
+#: what the first Ctrl-C (or SIGTERM) of an event says, and what any later one says
+FIRST_INTERRUPT = "interrupted: the integration stops at the end of its current chunk; what is done will be written\n"
+LATER_INTERRUPT = "still writing what is done (kill the process to drop it)\n"
 
+
+def keeps_the_history(command):
+    """Run the event command under `rubdyn.analysis.sweep.InterruptGuard`: Ctrl-C or SIGTERM stops the
+    integration at the end of a chunk, and neither that nor a later one loses what is done."""
+
+    @functools.wraps(command)
+    def guarded(*args, **kwargs):
+        from rubdyn.analysis.sweep import InterruptGuard
+
+        guard = InterruptGuard()
+        guard.FIRST, guard.AGAIN = FIRST_INTERRUPT, LATER_INTERRUPT
+        with guard:
+            return command(*args, **kwargs)
+
+    return guarded
+
+
+@keeps_the_history
 @flag_errors
 def event(
     config: ConfigArg = None,
@@ -74,13 +98,16 @@ def event(
     Sommerfeld effect). The run starts from the steady state at the release speed. Reports the
     settled speed, the peak load per support and when, the time in each rub regime, the rub
     energy and, with a [fatigue] table, the damage of a diversion flight spent windmilling.
-    Options replace the keys of the config's [event] table (docs/config.md). Example:
+    Options replace the keys of the config's [event] table (docs/config.md). Ctrl-C or SIGTERM
+    stops the integration and writes the history so far, labelled interrupted (its status);
+    once the run is done, the whole event is written. Example:
     rubdyn event examples/windmilling_event.toml --out event.nc --plot event.png
     """
     from rich.table import Table
 
     from rubdyn.analysis.event import event as run
     from rubdyn.analysis.event import event_products, event_system, normalised_event, resolve
+    from rubdyn.analysis.sweep import InterruptGuard
     from rubdyn.config import units
     from rubdyn.io import write_netcdf
     from rubdyn.plots.event import event_figure, load_envelope_figure
@@ -103,9 +130,13 @@ def event(
     event_system(cfg, normalised_event(cfg, spec))  # every input checked (the torque table read) before the run
     with progress_bar() as progress:
         task = progress.add_task(f"{cfg.formulation} event", total=1000, rate="")
-        ds = run(cfg, spec, progress=lambda f: progress.update(task, completed=round(1000 * f)))
-    groups, rows = event_products(cfg, ds, diversion_minutes=diversion)
+        cancel = InterruptGuard.active_event()
+        ds = run(cfg, spec, progress=lambda f: progress.update(task, completed=round(1000 * f)), cancel=cancel)
     a = ds.attrs
+    if a["interrupted"] and ds.sizes["time"] < 2:
+        err.print("interrupted before the first step of the event: nothing written", highlight=False)
+        raise typer.Exit(EXIT_INTERRUPTED)
+    groups, rows = event_products(cfg, ds, diversion_minutes=diversion)
     summary = Table(title=f"rubdyn event: {cfg.formulation}")
     summary.add_column("quantity")
     summary.add_column("value", justify="right")
@@ -144,6 +175,12 @@ def event(
     if envelope_plot is not None and "envelope" in groups:
         save_figure(load_envelope_figure(groups["envelope"], a.get("rpm_per_speed_unit")), envelope_plot)
         out.print(f"wrote {envelope_plot}")
+    if a["interrupted"]:
+        kept = f"{out_path} holds" if out_path is not None else "nothing saved (no --out); the summary is of"
+        err.print(f"{a['message']}; {kept} the history up to there, labelled interrupted", highlight=False)
+        raise typer.Exit(EXIT_INTERRUPTED)
+    if cancel is not None and cancel.is_set():
+        err.print("interrupted after the run was done: the outputs hold the whole event", highlight=False)
     if a["status"] != "ok":
         raise typer.Exit(EXIT_ENDED_EARLY)
 
