@@ -13,6 +13,7 @@ import xarray as xr
 
 from rubdyn.analysis.study import TASK_INTS, TASK_VARIABLES, load_study, run_study
 from rubdyn.errors import ConfigError
+from rubdyn.post.regimes import REGIMES
 
 # the fast rotor-stator base every study here shares
 BASE = """
@@ -306,10 +307,51 @@ def test_study_cli_and_plots(cli, tmp_path) -> None:
     assert (plots / "study_maps_up.png").stat().st_size > 10_000
 
 
-def test_sigterm_then_same_command_resumes(serial, cli_process, tmp_path) -> None:
+#: a study of well-conditioned tasks only: low friction and mid clearances, bounded at every speed, whose
+#: regimes stay the same and amplitudes move by ~1e-9 for a 1e-9 change of a parameter (and stay
+#: bounded for +-3 %); STUDY's higher friction has dry-whip points that a last-bit difference of
+#: process state flips between runaway and bounded, so a bit-for-bit comparison of those is a coin toss
+STEADY_STUDY = (
+    BASE
+    + """[speed]
+start = 0.6
+stop = 1.6
+step = 0.2
+[[axis]]
+name = "contact.friction"
+values = [0.03, 0.05]
+[[axis]]
+name = "contact.clearance"
+values = [1.5, 1.75, 2.0]
+"""
+)
+
+
+def differing_tasks(a: xr.Dataset, b: xr.Dataset) -> str:
+    """The tasks where two stores differ in `VARS`: their parameters, regimes and task messages in each."""
+    dims = a.task_status.dims
+    lines = []
+    for index in np.ndindex(a.task_status.shape):
+        at = dict(zip(dims, index))
+        names = [n for n in VARS if not np.array_equal(a[n].isel(at).values, b[n].isel(at).values, equal_nan=True)]
+        if not names:
+            continue
+        where = ", ".join(f"{dim} = {a[dim].values[i]}" for dim, i in at.items())
+        lines.append(f"{where}: {', '.join(names)} differ")
+        for label, ds in (("resumed", a), ("fresh", b)):
+            regimes = [REGIMES[int(r)] for r in ds.regime.isel(at).values.ravel()]
+            lines.append(f"{where} {label}: regimes {regimes}; message {str(ds.task_message.isel(at).values)!r}")
+    return "\n".join(lines)
+
+
+def test_sigterm_then_same_command_resumes(cli_process, tmp_path) -> None:
+    """SIGTERM (a batch scheduler's stop) mid-study, then the same command: the done tasks are skipped and
+    the store equals that of a fresh, uninterrupted run of the same command, bit for bit."""
     import time
 
-    path = write(tmp_path, STUDY)
+    path = write(tmp_path, STEADY_STUDY)
+    fresh = cli_process("study", path, "--out", tmp_path / "fresh.zarr", "--scheduler", "serial")
+    assert fresh.returncode == 0, fresh.stderr
     store = tmp_path / "term.zarr"
     args = ("study", path, "--out", store, "--scheduler", "serial")
     proc = subprocess.Popen(
@@ -332,8 +374,11 @@ def test_sigterm_then_same_command_resumes(serial, cli_process, tmp_path) -> Non
         assert "resume" in stderr
     again = cli_process(*args)
     assert again.returncode == 0, again.stderr
-    assert f"{done} already done" in again.stdout
-    assert_same(open_store(store), serial)
+    assert f"{done} already done" in again.stdout and f"{6 - done} run" in again.stdout
+    resumed, uninterrupted = open_store(store), open_store(tmp_path / "fresh.zarr")
+    assert not (resumed.regime.values == REGIMES.index("runaway")).any()
+    different = differing_tasks(resumed, uninterrupted)
+    assert not different, f"the resumed store differs from a fresh run in:\n{different}"
 
 
 @pytest.mark.slow

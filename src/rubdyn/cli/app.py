@@ -659,7 +659,11 @@ def study(
     workers: WorkersOpt = None,
     overwrite: Annotated[
         bool,
-        typer.Option("--overwrite", help="Start afresh: delete an existing store (only one written by rubdyn study)."),
+        typer.Option(
+            "--overwrite",
+            help="Start afresh: delete an existing store (only one written by rubdyn study, at its own path, "
+            "holding nothing else).",
+        ),
     ] = False,
 ) -> None:
     """Run a parameter study: one speed sweep per parameter set, on Dask, streamed into a Zarr store.

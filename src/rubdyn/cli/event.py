@@ -134,7 +134,7 @@ def event(
         ds = run(cfg, spec, progress=lambda f: progress.update(task, completed=round(1000 * f)), cancel=cancel)
     a = ds.attrs
     if a["interrupted"] and ds.sizes["time"] < 2:
-        err.print("interrupted before the first step of the event: nothing written", highlight=False)
+        err.print("interrupted before the first step of the event: nothing written", highlight=False, soft_wrap=True)
         raise typer.Exit(EXIT_INTERRUPTED)
     groups, rows = event_products(cfg, ds, diversion_minutes=diversion)
     summary = Table(title=f"rubdyn event: {cfg.formulation}")
@@ -177,10 +177,14 @@ def event(
         out.print(f"wrote {envelope_plot}")
     if a["interrupted"]:
         kept = f"{out_path} holds" if out_path is not None else "nothing saved (no --out); the summary is of"
-        err.print(f"{a['message']}; {kept} the history up to there, labelled interrupted", highlight=False)
+        err.print(
+            f"{a['message']}; {kept} the history up to there, labelled interrupted", highlight=False, soft_wrap=True
+        )
         raise typer.Exit(EXIT_INTERRUPTED)
     if cancel is not None and cancel.is_set():
-        err.print("interrupted after the run was done: the outputs hold the whole event", highlight=False)
+        err.print(
+            "interrupted after the run was done: the outputs hold the whole event", highlight=False, soft_wrap=True
+        )
     if a["status"] != "ok":
         raise typer.Exit(EXIT_ENDED_EARLY)
 
