@@ -15,6 +15,7 @@ from __future__ import annotations
 import os
 import random
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -35,6 +36,8 @@ ANSI = re.compile(r"\x1b\[[0-9;?]*[A-Za-z]")
 PROGRESS = re.compile(r"(\d+)/(\d+)")
 BAR = re.compile("[\u2501\u2578\u257a]")  # the characters rich draws a bar with: its label is before them
 SIGNALS = [pytest.param(signal.SIGINT, id="SIGINT"), pytest.param(signal.SIGTERM, id="SIGTERM")]
+#: SIGTERM in the default run, SIGINT (which tests/test_safety_results.py covers for a sweep) with the slow ones
+SIGTERM_FIRST = [pytest.param(signal.SIGINT, id="SIGINT", marks=pytest.mark.slow), SIGNALS[1]]
 WAIT_S = 300  # a generous bound on any one wait (a loaded machine, a cold numba cache)
 POLL_S = 0.02
 
@@ -134,7 +137,7 @@ def full_sweep(cli_process, tmp_path_factory) -> xr.Dataset:
     return xr.open_dataset(tmp / "full.nc", engine="h5netcdf").load()
 
 
-@pytest.mark.parametrize("sig", SIGNALS)
+@pytest.mark.parametrize("sig", SIGTERM_FIRST)
 def test_sweep_stopped_by_a_signal_writes_its_finished_points(cli_process, tmp_path, full_sweep, sig) -> None:
     """Both chains stop at their next finished point and the file holds them, equal to a full run's."""
     out = tmp_path / "sweep.nc"
@@ -170,7 +173,7 @@ def full_event(cli_process, event_dir) -> xr.Dataset:
     return xr.open_dataset(event_dir / "full.nc", engine="h5netcdf").load()
 
 
-@pytest.mark.parametrize("sig", SIGNALS)
+@pytest.mark.parametrize("sig", SIGTERM_FIRST)
 def test_event_stopped_by_a_signal_writes_the_history_so_far(cli_process, tmp_path, event_dir, full_event, sig):
     """The integration stops at the end of a chunk; the file holds the history up to there, labelled
     interrupted, and it is the start of the uninterrupted event's, bit for bit."""
@@ -246,6 +249,7 @@ def test_event_signalled_while_writing_is_written_whole(cli_process, tmp_path, e
         pytest.param(
             ("ramp", "--profile", "linear", "--start", "1.2", "--stop", "1.0", "--rate", "0.02"),
             id="ramp",
+            marks=pytest.mark.slow,
         ),
         pytest.param(("campbell", "--stop", "1.0", "--step", "0.25"), id="campbell", marks=pytest.mark.slow),
         pytest.param(("hb", "--start", "1.0", "--stop", "1.1"), id="hb", marks=pytest.mark.slow),
@@ -258,6 +262,36 @@ def test_sigterm_while_writing_leaves_no_temporary(cli_process, tmp_path, args) 
     res = signalled_during_write(cli_process, "SIGTERM", *args, "--out", out, cwd=tmp_path)
     assert res.returncode == INTERRUPTED_EXIT, res.stderr
     assert res.stderr.strip().splitlines()[-1].startswith("interrupted: nothing more is written")
+    assert not out.exists()
+    assert temporaries(tmp_path) == []
+
+
+# As SIGNAL_DURING_WRITE, and a second SIGTERM comes while the first one's cleanup removes the temporary.
+SECOND_SIGNAL_IN_CLEANUP = (
+    "import os, pathlib, signal, sys; import rubdyn.io as io; ready, unlink = io.netcdf_ready, pathlib.Path.unlink\n"
+    "def signalled(ds):\n"
+    "    os.kill(os.getpid(), signal.SIGTERM); return ready(ds)\n"
+    "def cut_short(path, missing_ok=False):\n"
+    "    if path.suffix == '.tmp' and not sys.modules.get('second'):\n"
+    "        sys.modules['second'] = sys; os.kill(os.getpid(), signal.SIGTERM)\n"
+    "    return unlink(path, missing_ok=missing_ok)\n"
+    "io.netcdf_ready, pathlib.Path.unlink = signalled, cut_short; sys.argv = ['rubdyn', *sys.argv[1:]]\n"
+    "from rubdyn.cli import main; main()\n"
+)
+
+
+def test_a_second_sigterm_during_the_cleanup_still_leaves_no_temporary(cli_process, tmp_path) -> None:
+    """The entry point removes, on the way out, a temporary whose removal a second signal cut short."""
+    out = tmp_path / "result.nc"
+    res = subprocess.run(
+        [sys.executable, "-c", SECOND_SIGNAL_IN_CLEANUP, "simulate", "--speed", "1.2", "--out", str(out)],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        env=cli_process.env(),
+        timeout=WAIT_S,
+    )
+    assert res.returncode == INTERRUPTED_EXIT, res.stderr
     assert not out.exists()
     assert temporaries(tmp_path) == []
 
@@ -331,9 +365,13 @@ def test_reproduce_stopped_by_sigterm_keeps_its_finished_data(cli_process, tmp_p
     assert "interrupted: wrote the" in res.stderr
     assert temporaries(tmp_path) == []
     assert not (out / "report.md").exists()
+    labels = []
     for path in sorted((out / "data").glob("*.nc")):
         ds = xr.open_dataset(path, engine="h5netcdf").load()
-        assert ds.attrs["interrupted"] == 0, path  # only whole sweeps are written
+        done = ds.regime.values != "not-run"
+        assert done.any() and np.all(ds.status.values[done] != ""), path
+        labels.append(int(ds.attrs["interrupted"]))
+    assert labels and labels.count(1) <= 1  # whole sweeps, and the one the signal stopped, labelled so
 
 
 # --- study --overwrite: only what rubdyn wrote ------------------------------------------------------
@@ -360,15 +398,21 @@ def test_overwrite_leaves_a_folder_that_only_claims_to_be_a_store(cli, tmp_path)
     assert (folder / "thesis.tex").read_text() == "four years" and (folder / "data" / "runs.csv").exists()
 
 
-@pytest.fixture
-def tiny_store(cli, tmp_path) -> tuple[Path, Path]:
-    """A study file and the store rubdyn wrote for it."""
-    study = tmp_path / "study.toml"
-    study.write_text(TINY_STUDY)
-    store = tmp_path / "tiny.zarr"
-    res = cli("study", study, "--out", store, "--scheduler", "serial")
+@pytest.fixture(scope="module")
+def tiny_template(cli, tmp_path_factory) -> Path:
+    """A folder with a study file and the store rubdyn wrote for it (copied by `tiny_store`)."""
+    tmp = tmp_path_factory.mktemp("tiny")
+    (tmp / "study.toml").write_text(TINY_STUDY)
+    res = cli("study", tmp / "study.toml", "--out", tmp / "tiny.zarr", "--scheduler", "serial")
     assert res.returncode == 0, res.stderr
-    return study, store
+    return tmp
+
+
+@pytest.fixture
+def tiny_store(tiny_template, tmp_path) -> tuple[Path, Path]:
+    """A study file and a copy of the store rubdyn wrote for it, this test's own."""
+    shutil.copytree(tiny_template, tmp_path, dirs_exist_ok=True)
+    return tmp_path / "study.toml", tmp_path / "tiny.zarr"
 
 
 @pytest.mark.parametrize("extra", ["notes.txt", "rotor_max/mine.csv", "rotor_max/0.0.0.0.0"])
