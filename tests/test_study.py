@@ -360,7 +360,7 @@ def test_sigterm_then_same_command_resumes(cli_process, tmp_path) -> None:
     deadline = time.time() + 300
     while time.time() < deadline:
         try:
-            if int((xr.open_zarr(store, zarr_format=2).task_status.values == 1).sum()) >= 1:
+            if int((xr.open_zarr(store, zarr_format=2, consolidated=True).task_status.values == 1).sum()) >= 1:
                 break
         except Exception:  # the store is not created yet
             pass
