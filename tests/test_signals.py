@@ -162,6 +162,7 @@ def test_sweep_stopped_by_a_signal_writes_its_finished_points(cli_process, tmp_p
 @pytest.fixture(scope="module")
 def event_dir(tmp_path_factory) -> Path:
     tmp = tmp_path_factory.mktemp("event")
+    assert "samples_per_period = 4" in SLOW_EVENT and str(EXAMPLES) in SLOW_EVENT  # the example's lines were found
     (tmp / "event.toml").write_text(SLOW_EVENT)
     return tmp
 
