@@ -311,7 +311,8 @@ def _check_equilibrium(cfg: Any, nodes: dict[str, Node]) -> None:
         Tb = maps[b] if b != GROUND else np.zeros_like(Ta)
         for axis in range(2):
             d = Ta[axis] - Tb[axis]
-            K += spring.stiffness[axis] * np.outer(d, d)
+            at = np.flatnonzero(d)  # the DOFs the spring moves: the other products are zeros
+            K[np.ix_(at, at)] += spring.stiffness[axis] * np.outer(d[at], d[at])
     first_mode = len(names) - len(cfg.mode or {})
     for r, mode in enumerate((cfg.mode or {}).values()):
         omega = mode.frequency * factors["frequency"]

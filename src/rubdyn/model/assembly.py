@@ -438,9 +438,12 @@ def _assemble(s: _Structure) -> Assembly:
         Tb = maps[spring.ends[1]] if spring.ends[1] != GROUND else ground
         for axis in range(2):
             d = Ta[axis] - Tb[axis]
-            dd = np.outer(d, d)
-            K += spring.stiffness[axis] * dd
-            C += spring.damping[axis] * dd
+            # only the DOFs the spring moves: the other products are zeros, which leave K and C as they are
+            at = np.flatnonzero(d)
+            dd = np.outer(d[at], d[at])
+            pair = np.ix_(at, at)
+            K[pair] += spring.stiffness[axis] * dd
+            C[pair] += spring.damping[axis] * dd
     if block is not None:
         _add_rotor_block(block, first_block, maps, M, K, C)
     a = np.zeros(n)

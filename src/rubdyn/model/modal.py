@@ -7,8 +7,23 @@ import math
 import numpy as np
 import xarray as xr
 
+from rubdyn.config.checks import check_number
 from rubdyn.config.schema import Config, as_config
+from rubdyn.errors import ConfigError
 from rubdyn.model.system import build, system_state_matrix
+
+#: the most degrees of freedom whose modes are computed: the dense eigenproblem of the 2n states costs
+#: O(n^3) time (about a minute on one core at this size) and O(n^2) memory
+MAX_MODE_DOFS = 1600
+
+
+def check_mode_size(n_dof: int) -> None:
+    """Refuse, before the eigenproblem, a system of more than `MAX_MODE_DOFS` degrees of freedom."""
+    if n_dof > MAX_MODE_DOFS:
+        raise ConfigError(
+            f"the system has {n_dof} degrees of freedom; the modes are computed for at most {MAX_MODE_DOFS} "
+            f"(a dense eigenproblem of {2 * n_dof} states): use fewer nodes, or reduce the model"
+        )
 
 
 def modes(cfg: Config, speed: float | None = None) -> xr.Dataset:
@@ -36,7 +51,8 @@ def modes(cfg: Config, speed: float | None = None) -> xr.Dataset:
     else:
         from rubdyn.model.system import system_for
 
-        system = system_for(cfg, float(speed))
+        system = system_for(cfg, check_number(speed, "speed", "a speed >= 0 (Omega/omega_r)", low=0.0))
+    check_mode_size(system.n_dof)
     A = system_state_matrix(system)
     n = A.shape[0] // 2
     lam, vec = np.linalg.eig(A)
@@ -140,7 +156,8 @@ def circular_modes(
     for k in range(lam.size):
         if done[k] or abs(lam[k].imag) <= DEGENERATE_RTOL * abs(lam[k]):
             continue
-        group = [j for j in range(k, lam.size) if not done[j] and abs(lam[j] - lam[k]) <= DEGENERATE_RTOL * abs(lam[k])]
+        near = ~done[k:] & (np.abs(lam[k:] - lam[k]) <= DEGENERATE_RTOL * abs(lam[k]))
+        group = (k + np.flatnonzero(near)).tolist()
         done[group] = True
         if len(group) < 2:
             continue
