@@ -33,7 +33,9 @@ from scipy.integrate import trapezoid
 from rubdyn import model
 from rubdyn.analysis.simulate import add_node_motion, settled_start
 from rubdyn.config import units
+from rubdyn.config.checks import as_states, check_callable, check_instance
 from rubdyn.config.event import Event, check_torque_table
+from rubdyn.config.limits import MAX_RESULT_BYTES, excited_frequency, min_steps
 from rubdyn.config.schema import Config, _format_error, as_config, read_pairs_csv
 from rubdyn.config.system import reference_factors
 from rubdyn.errors import ConfigError
@@ -42,7 +44,7 @@ from rubdyn.model.assembly import PRESET_ROTOR
 from rubdyn.model.system import F_LOAD, F_RELEASE
 from rubdyn.post import stations
 from rubdyn.timeint.args import control_args, method_args
-from rubdyn.timeint.integrate import I_T_STATUS, N_INFO, advance, run_counts
+from rubdyn.timeint.integrate import I_T_STATUS, N_INFO, STEPS_PER_PERIOD_MIN, advance, run_counts
 from rubdyn.timeint.status import Status, status_message
 from rubdyn.timeint.steady import new_stats
 
@@ -58,6 +60,15 @@ SETTLED_SPREAD = 0.01
 #: a revolution in contact for at least this share of its samples is a full annular rub
 FULL_RUB_SHARE = 0.95
 REGIMES = ("no contact", "partial rub", "full annular rub")
+#: the model's validity range in speed: up to this factor times the larger of the release speed and the torque
+#: table's last speed (docs/theory.md §16). The table holds no data beyond its last row, and a shaft at twice
+#: its top speed has left every regime the model describes; a run that passes it stops (`Status.SPEED_RANGE`)
+SPEED_REACH = 2.0
+#: output words per sample of an event's record and result: the state twice (record and dataset), the words
+#: of each station (gap, forces, torque, heat, flags and their work arrays), of each node (motion, loads),
+#: and the torques, release fraction and time
+WORDS_PER_STATE, WORDS_PER_STATION, WORDS_PER_NODE, WORDS_PER_SAMPLE = 2, 12, 4, 16
+WORD_BYTES = 8
 
 
 class EventRun(NamedTuple):
@@ -75,6 +86,7 @@ class EventRun(NamedTuple):
     drag: tuple[float, float, float]
     duration: float
     dt: float
+    speed_limit: float = 0.0  # the top of the validity range (`SPEED_REACH`); 0: none
 
 
 def _scales(cfg: Config) -> tuple[float, float] | None:
@@ -186,6 +198,7 @@ def normalised_event(cfg: Config, spec: Event) -> EventRun:
         drag=drag,
         duration=duration,
         dt=period / spec.samples_per_period,
+        speed_limit=SPEED_REACH * max(w0, float(speeds[-1])),
     )
 
 
@@ -201,11 +214,16 @@ def free_parameters(run: EventRun) -> np.ndarray:
     put(model.P_RELEASE, run.release_time)
     put(model.P_RELEASE_DURATION, run.release_duration)
     put(model.P_NODES, run.torque_speeds.size)
+    put(model.P_SPEED_LIMIT, run.speed_limit)
     return np.concatenate([tail, run.torque_speeds, run.torque_values, np.array(run.drag)])
 
 
 def event_system(cfg: Config, run: EventRun) -> model.System:
-    """The model of ``cfg`` with a free shaft (eq. 53) and the blade release in its drive columns (eq. 50)."""
+    """The model of ``cfg`` with a free shaft (eq. 53) and the blade release in its drive columns (eq. 50).
+
+    ConfigError if the inertia is too small, or if the run does not fit the memory and step budgets
+    (`check_event_budget`): every check an event makes before it runs.
+    """
     sys = model.build(cfg)
     tail = free_parameters(run)
     rows = np.hstack([sys.stations[:, : model.P_PROFILE], np.tile(tail, (sys.n_stations, 1))])
@@ -227,7 +245,62 @@ def event_system(cfg: Config, run: EventRun) -> model.System:
                 "the polar inertia includes the unbalance mass at its radius (eq. 54)",
                 "inertia",
             )
-    return model.System(**{**sys.__dict__, "stations": np.ascontiguousarray(rows), "drive": drive})
+    system = model.System(**{**sys.__dict__, "stations": np.ascontiguousarray(rows), "drive": drive})
+    check_event_budget(cfg, run, system)
+    return system
+
+
+def event_samples(run: EventRun) -> int:
+    """The samples of an event's record: one every ``dt`` from 0 to the duration."""
+    return int(math.floor(run.duration / run.dt + SAMPLE_ROUNDING)) + 1
+
+
+def event_sample_bytes(system: model.System) -> int:
+    """Bytes per sample that an event's record and result hold in memory (`WORDS_PER_STATE` and the others)."""
+    nodes = len(stations.node_maps(system)) if stations.is_general(system) else 0
+    words = WORDS_PER_STATE * (system.n_state + 2) + WORDS_PER_STATION * system.n_stations
+    return WORD_BYTES * (words + WORDS_PER_NODE * nodes + WORDS_PER_SAMPLE)
+
+
+def check_event_budget(cfg: Config, run: EventRun, system: model.System) -> None:
+    """Refuse an event whose record does not fit `MAX_RESULT_BYTES` or whose steps cannot fit ``solver.max_steps``.
+
+    The samples are counted exactly (`event_samples`); the steps from below:
+    the integrator's step is at most 1/`STEPS_PER_PERIOD_MIN` of a period at
+    the release speed, and no longer than the stability bound of the excited
+    modes allows (`rubdyn.config.limits.min_steps`), so a run refused here
+    would run out of memory or steps, after minutes or hours. The message
+    gives the longest duration that fits.
+    """
+    sc = _scales(cfg)
+    time_factor = 1.0 if sc is None else sc[0]
+    unit = " s" if sc is not None else " (1/omega_r)"
+    seconds = run.duration / time_factor
+    n = event_samples(run)
+    per_sample = event_sample_bytes(system)
+    if n * per_sample > MAX_RESULT_BYTES:
+        longest = (MAX_RESULT_BYTES // per_sample - 1) * run.dt / time_factor
+        raise ConfigError(
+            f"event.duration = {seconds:.6g}{unit} needs {n:.4g} samples ({round(2.0 * math.pi / run.dt / run.release_speed)} "
+            f"per period at the release speed) and {n * per_sample / 2**30:.4g} GiB of memory; at most "
+            f"{MAX_RESULT_BYTES / 2**30:g} GiB: use a duration <= {longest:.4g}{unit} or fewer event.samples_per_period",
+            "duration",
+        )
+    s = cfg.solver
+    period = 2.0 * math.pi / run.release_speed
+    need = max(
+        run.duration * STEPS_PER_PERIOD_MIN / period,
+        min_steps(s.method, excited_frequency(system.lin, system.frc), run.duration),
+    )
+    if need > s.max_steps:
+        longest = seconds * s.max_steps / need
+        raise ConfigError(
+            f"event.duration = {seconds:.6g}{unit} needs at least {need:.4g} integration steps (a step spans at "
+            f"most 1/{STEPS_PER_PERIOD_MIN:g} of a period at the release speed, or the stability bound of the "
+            f"excited modes), more than solver.max_steps = {s.max_steps}: use a duration <= {longest:.4g}{unit} "
+            "or a larger solver.max_steps",
+            "duration",
+        )
 
 
 def unbalance_inertia(a: np.ndarray, b: np.ndarray, Minv: np.ndarray) -> float:
@@ -242,6 +315,8 @@ def unbalance_inertia(a: np.ndarray, b: np.ndarray, Minv: np.ndarray) -> float:
 
 def resolve(cfg: Config, spec: Event | None = None, **fields) -> Event:
     """The event of ``cfg``'s ``[event]`` table (or ``spec``) with the given fields replaced; ConfigError if none."""
+    if spec is not None:
+        check_instance(spec, Event, "spec", "a rubdyn.config.event.Event (an [event] table) or None")
     base = spec if spec is not None else cfg.event
     given = {k: v for k, v in fields.items() if v is not None}
     if base is None:
@@ -275,6 +350,7 @@ def event(
     was integrated is kept. ``progress(fraction)`` is called as it advances.
     """
     cfg = as_config(cfg)
+    check_callable(progress, "progress")
     spec = resolve(cfg, spec, **fields)
     run = normalised_event(cfg, spec)
     system = event_system(cfg, run)
@@ -282,9 +358,7 @@ def event(
     w0 = run.release_speed
     settled = None
     if state0 is not None:
-        q0 = np.array(state0, dtype=float)
-        if q0.shape != (2 * n_dof,):
-            raise ConfigError(f"state0 must have {2 * n_dof} entries for '{cfg.formulation}', got {q0.shape}")
+        q0 = as_states(state0, "state0", (2 * n_dof,), f"{2 * n_dof} entries for '{cfg.formulation}'")
         start_from = "state0"
     else:
         q0, start_from, settled = settled_start(cfg, w0)
@@ -292,7 +366,7 @@ def event(
     y = np.concatenate([q0, [0.0, w0]])
     y_start = y.copy()
     dt = run.dt
-    n = int(math.floor(run.duration / dt + SAMPLE_ROUNDING)) + 1
+    n = event_samples(run)
     record = np.full((n, y.size), np.nan)
     record[0] = y
     stats = new_stats()
@@ -499,7 +573,14 @@ def event_dataset(cfg, spec, run, system, record, y_start, status, t_stop, info,
         attrs["newtons_per_force_unit"] = sc[1] * MM_PER_M
     where = float(info[I_T_STATUS]) if status != Status.OK else t_stop
     w_stop = float(record[-1, -1]) if record.shape[0] else run.release_speed
+    if status == Status.SPEED_RANGE:
+        w_stop = run.speed_limit  # the speed it passed (the record's last sample is below it)
     attrs["message"] = status_message(status, where, "ramp", speed=w_stop)
+    attrs["speed_limit"] = run.speed_limit
+    if status == Status.SPEED_RANGE:
+        attrs["message"] += (
+            f" (its top: {SPEED_REACH:g} x the larger of the release speed and the torque table's last speed)"
+        )
     ds.attrs = attrs
     ds.attrs.update(event_summary(ds, system, run))
     return _with_loads(ds)

@@ -25,5 +25,8 @@ PROFILE_FREE = 4.0
 #: with ``PROFILE_FREE``: polar inertia ``J``, release start and duration (eq. 50); after ``P_NODES`` (the number
 #: ``m`` of torque-table nodes) the table's speeds, its torques, then the drag coefficients ``d_0, d_1, d_2`` (eq. 52)
 P_INERTIA, P_RELEASE, P_RELEASE_DURATION = P_W0, P_W1, P_RATE
+#: with ``PROFILE_FREE``: the highest shaft speed of the model's validity range (0: none); the integrator stops a
+#: run whose speed passes it (`rubdyn.timeint.status.Status.SPEED_RANGE`, docs/theory.md §16)
+P_SPEED_LIMIT = P_T1
 N_DRAG = 3
 MAX_STATIONS = 62  # the stations in contact are the bits of one int64 (`rubdyn.model.contact.contact_mask_cs`)

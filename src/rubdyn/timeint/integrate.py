@@ -35,6 +35,7 @@ import numpy as np
 
 from rubdyn.model.contact import gap_radius, switch_components, switch_slope, switch_value
 from rubdyn.model.jit import KERNEL, KERNEL_INLINE
+from rubdyn.model.parameters import P_SPEED_LIMIT
 from rubdyn.model.system import rhs, rhs_inlined
 from rubdyn.timeint.status import BELOW_FRACTION, STATUS, Status  # noqa: F401  (STATUS: the former table here)
 
@@ -44,6 +45,7 @@ RUNAWAY = int(Status.RUNAWAY)
 STEP_COLLAPSE = int(Status.STEP_COLLAPSE)
 MAX_STEPS = int(Status.MAX_STEPS)
 NOT_FINITE = int(Status.NOT_FINITE)
+SPEED_RANGE = int(Status.SPEED_RANGE)
 
 # Statistics counters (int64 array) and run information (float64 array).
 S_STEPS, S_REJECTED, S_RHS, S_EVENTS, S_REDONE, N_STATS = 0, 1, 2, 3, 4, 5
@@ -347,9 +349,10 @@ def _land(out, k_next, t_out0, dt_out, t_end, y):
 
 @nb.njit(**KERNEL)
 def _state_check(t, y, n, g0, omega, stations, runaway, info):
-    """`NOT_FINITE`, `RUNAWAY` (amplitude or a station's ``|d|`` beyond ``runaway``) or `OK` after a step; notes the times.
+    """`NOT_FINITE`, `RUNAWAY` (amplitude or a station's ``|d|`` beyond ``runaway``), `SPEED_RANGE` or `OK` after a step.
 
-    ``n`` degrees of freedom; a free shaft's phase and speed (after ``[q, q']``) are checked for finiteness only.
+    ``n`` degrees of freedom; a free shaft's phase and speed (after ``[q, q']``) are checked for finiteness, and
+    its speed against the limit of the model's validity range (``P_SPEED_LIMIT``, if > 0). Notes the times.
     """
     finite = True
     amp = 0.0
@@ -363,6 +366,11 @@ def _state_check(t, y, n, g0, omega, stations, runaway, info):
     if not finite:
         info[I_T_STATUS] = t
         return NOT_FINITE
+    if y.shape[0] > 2 * n and stations.shape[0] > 0:
+        limit = stations[0, P_SPEED_LIMIT]
+        if limit > 0.0 and y[2 * n + 1] > limit:
+            info[I_T_STATUS] = t
+            return SPEED_RANGE
     for k in range(stations.shape[0]):
         amp = max(amp, gap_radius(t, y, g0[k], omega, stations[k]))
     if amp < BELOW_FRACTION * runaway:

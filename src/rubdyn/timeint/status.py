@@ -19,6 +19,7 @@ class Status(IntEnum):
     STEP_COLLAPSE = 2
     MAX_STEPS = 3
     NOT_FINITE = 4
+    SPEED_RANGE = 5
 
     @property
     def label(self) -> str:
@@ -32,6 +33,7 @@ _LABELS = {
     Status.STEP_COLLAPSE: "step-size collapse",
     Status.MAX_STEPS: "step limit reached",
     Status.NOT_FINITE: "non-finite state",
+    Status.SPEED_RANGE: "speed out of range",
 }
 
 #: label of each status code (the former ``STATUS`` table of `rubdyn.timeint.integrate`)
@@ -59,7 +61,7 @@ def status_message(
     ``speed``; a runaway names ``runaway_amplitude`` and ``t_below``, the
     last time below `BELOW_FRACTION` of it), ``"sweep"`` (one point of a
     sweep: empty when ``ok``) or ``"ramp"`` (``speed`` is the shaft speed at
-    ``t``, where the record ends). A runaway names its ``cause`` only when one
+    ``t``, where the record ends; for `Status.SPEED_RANGE` the limit it passed). A runaway names its ``cause`` only when one
     is known (`rubdyn.model.system.runaway_cause`).
     """
     status = Status(status)
@@ -75,6 +77,11 @@ def status_message(
     if context == "ramp":
         if status == Status.RUNAWAY:
             return f"{runaway} at t = {t:.6g}, Omega = {speed:.4g}; record ends there"
+        if status == Status.SPEED_RANGE:
+            return (
+                f"the shaft speed passed Omega = {speed:.4g}, the top of the model's validity range "
+                f"(docs/theory.md §16), at t = {t:.6g}; record ends there"
+            )
         return f"integration failed: {status.label} at t = {t:.6g}; record ends there"
     if context != "point":
         raise ValueError(f"context must be one of {', '.join(CONTEXTS)}, got {context!r}")
