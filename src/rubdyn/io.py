@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from rubdyn.config.checks import as_dataset, check_instance, check_path
 from rubdyn.config.schema import Config, config_from_dict, parse_toml
 from rubdyn.config.units import output_scales
 from rubdyn.errors import ConfigError, RubdynError
@@ -75,7 +76,8 @@ def provenance(cfg: Config) -> dict[str, str | int | float]:
 
 
 def config_from_dataset(ds: xr.Dataset) -> Config:
-    """The config a result was computed with (from its ``config_toml`` attribute)."""
+    """The config a result was computed with (from its ``config_toml`` attribute); ``ds`` may be a result file's path."""
+    ds = as_dataset(ds, "ds")
     text = ds.attrs.get("config_toml")
     if text is None:
         raise RubdynError("this dataset has no 'config_toml' attribute: not a rubdyn result")
@@ -257,6 +259,11 @@ def atomic_write(path: str | Path, option: str = "--out") -> Iterator[Path]:
 
 def write_netcdf(ds: xr.Dataset, path: str | Path, groups: dict[str, xr.Dataset] | None = None) -> Path:
     """Write ``ds`` (and optional NetCDF ``groups``) with h5netcdf, atomically (`atomic_write`)."""
+    import xarray as xr
+
+    for name, value in (("ds", ds), *((f"groups[{key!r}]", g) for key, g in dict(groups or {}).items())):
+        check_instance(value, xr.Dataset, name, "an xarray Dataset")
+    check_path(path, "path")
     target = Path(path)
     with atomic_write(target) as tmp:
         netcdf_ready(ds).to_netcdf(tmp, engine="h5netcdf")

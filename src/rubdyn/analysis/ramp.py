@@ -24,6 +24,7 @@ import xarray as xr
 from rubdyn import model
 from rubdyn.analysis.simulate import add_node_motion, settled_start
 from rubdyn.config import units
+from rubdyn.config.checks import as_states, check_callable, check_flag, check_instance, check_number
 from rubdyn.config.schema import Config, RampProfile, as_config, ramp_profile, read_pairs_csv
 from rubdyn.errors import ConfigError, shown
 from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
@@ -152,8 +153,11 @@ def ramp(
     is called as the run advances.
     """
     cfg = as_config(cfg)
-    if not isinstance(profile, RampProfile):
-        raise ConfigError("profile must be a rubdyn.config.schema.RampProfile (see rubdyn.ramp_profile)")
+    check_instance(profile, RampProfile, "profile", "a rubdyn.config.schema.RampProfile (see rubdyn.ramp_profile)")
+    settle = check_flag(settle, "settle")
+    check_callable(progress, "progress")
+    if dt is not None:
+        dt = check_number(dt, "dt", "a finite number > 0 (1/omega_r)")
     system = ramp_system(cfg, profile)
     w_low, w_high = profile.speeds
     length = profile.length
@@ -169,9 +173,7 @@ def ramp(
     w0 = profile.initial_speed
     settled = None
     if state0 is not None:
-        y = np.array(state0, dtype=float)
-        if y.shape != (system.n_state,):
-            raise ConfigError(f"state0 must have {system.n_state} entries for '{cfg.formulation}', got {y.shape}")
+        y = as_states(state0, "state0", (system.n_state,), f"{system.n_state} entries for '{cfg.formulation}'")
         start_from = "state0"
     else:
         y, start_from, settled = settled_start(cfg, w0, settle=settle)

@@ -10,10 +10,9 @@ import numpy as np
 import xarray as xr
 
 from rubdyn import model
-from rubdyn.config.checks import check_speed
+from rubdyn.config.checks import as_states, check_speed
 from rubdyn.config.limits import check_step_budget
 from rubdyn.config.schema import Config, as_config
-from rubdyn.errors import ConfigError
 from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
 from rubdyn.model.system import system_for
 from rubdyn.post import stations
@@ -68,9 +67,10 @@ def simulate(cfg: Config, speed: float, *, state0: np.ndarray | None = None) -> 
     omega = check_speed(speed)
     system = system_for(cfg, omega)  # a ROSS rotor's linear part at this speed
     _check_budget(cfg, system, omega)
-    y = model.initial_state(cfg, omega, system) if state0 is None else np.array(state0, dtype=float)
-    if y.shape != (system.n_state,):
-        raise ConfigError(f"state0 must have {system.n_state} entries for '{cfg.formulation}', got {y.shape}")
+    if state0 is None:
+        y = model.initial_state(cfg, omega, system)
+    else:
+        y = as_states(state0, "state0", (system.n_state,), f"{system.n_state} entries for '{cfg.formulation}'")
     s = cfg.solver
     n_samples = s.record_periods * s.samples_per_period
     record = np.zeros((n_samples, system.n_state))
@@ -123,9 +123,7 @@ def simulate_batch(cfg: Config, speeds, *, states0: np.ndarray | None = None) ->
     if states0 is None:
         y = np.array([model.initial_state(cfg, w, system) for w in omegas])
     else:
-        y = np.array(states0, dtype=float)
-        if y.shape != (omegas.size, system.n_state):
-            raise ConfigError(f"states0 must have shape ({omegas.size}, {system.n_state}), got {y.shape}")
+        y = as_states(states0, "states0", (omegas.size, system.n_state), f"one state per speed for '{cfg.formulation}'")
     y0 = y.copy()
     s = cfg.solver
     records = np.zeros((omegas.size, s.record_periods * s.samples_per_period, system.n_state))

@@ -55,6 +55,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from rubdyn.analysis import study_event
 from rubdyn.analysis.sweep import check_workers, speed_grid, sweep
+from rubdyn.config.checks import check_callable, check_flag, check_instance, check_path
 from rubdyn.config.limits import MAX_STUDY_TASKS, check_study_size
 from rubdyn.config.schema import Config, _format_error, config_from_dict, files_beside, read_toml
 from rubdyn.config.system import NAMED_TABLES
@@ -369,6 +370,7 @@ def _uniforms(method: str, n: int, d: int, seed: int) -> np.ndarray:
 
 def load_study(path: str | Path) -> Study:
     """Read and validate a study file, or raise ConfigError naming the problem."""
+    check_path(path, "path")
     p = Path(path)
     data = read_toml(p, "study")
     try:
@@ -781,6 +783,10 @@ def run_study(
         raise ConfigError(
             f"tasks_per_block must be a whole number >= 1, got {shown(tasks_per_block)}", "tasks_per_block"
         )
+    check_instance(study, Study, "study", "a rubdyn study (rubdyn.load_study)")
+    check_path(store, "store")
+    overwrite = check_flag(overwrite, "overwrite")
+    check_callable(progress, "progress")
     store = Path(store)
     workers = check_run_options(scheduler, workers)
     status, repaired = _open_or_create(study, store, overwrite)

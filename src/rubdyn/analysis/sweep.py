@@ -30,7 +30,7 @@ import numpy as np
 import xarray as xr
 
 from rubdyn import model
-from rubdyn.config.checks import check_speed
+from rubdyn.config.checks import check_callable, check_instance, check_speed
 from rubdyn.config.limits import MAX_SPEEDS, check_speed_count, check_step_budget, check_sweep_size
 from rubdyn.config.schema import Config, as_config
 from rubdyn.errors import ConfigError, shown
@@ -132,6 +132,8 @@ def _directions(direction: str) -> tuple[str, ...]:
 
 
 def _keep(keep: Iterable[str]) -> set[str]:
+    if isinstance(keep, str) or not isinstance(keep, Iterable):
+        keep = check_instance(keep, (list, tuple, set, frozenset), "keep", f"a list among {', '.join(KEEP_CHOICES)}")
     keep = set(keep)
     unknown = keep - set(KEEP_CHOICES)
     if unknown:
@@ -552,6 +554,7 @@ def sweep(
     Returns a Dataset on ``(direction, speed)``; see the README for its variables.
     """
     cfg = as_config(cfg)
+    check_callable(progress, "progress")
     if speeds is None:
         grid = speed_grid(start, stop, step)
     else:

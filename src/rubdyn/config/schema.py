@@ -42,6 +42,7 @@ from rubdyn.config.base import (
     _Section,
     contact_law_options,
 )
+from rubdyn.config.checks import check_path
 from rubdyn.config.event import Event
 from rubdyn.config.fatigue import Fatigue
 from rubdyn.config.limits import LYAPUNOV_MIN_PERIODS, check_record_samples
@@ -863,6 +864,7 @@ def load_config(path: str | Path | None = None, **overrides: Any) -> Config:
     data: dict[str, Any] = {}
     source = "config"
     if path is not None:
+        check_path(path, "path")
         source = str(path)
         data = resolve_paths(read_toml(path, "config"), path)
         files_beside(data, Path(path).parent)

@@ -26,6 +26,7 @@ import numpy as np
 import rainflow
 import xarray as xr
 
+from rubdyn.config.checks import check_count, check_flag
 from rubdyn.config.fatigue import Fatigue
 from rubdyn.config.schema import config_from_dict
 from rubdyn.errors import ConfigError, RubdynError, shown
@@ -40,6 +41,8 @@ COMPONENT_VARIABLES = {"x": "load_x", "y": "load_y", "magnitude": "load_magnitud
 #: the default numbers of range and mean bins of the cycle histogram
 RANGE_BINS = 32
 MEAN_BINS = 16
+#: at most this many range (and mean) bins: the histogram holds range x mean bins per support and component
+MAX_BINS = 1000
 #: relative spread of the time steps below which a record counts as uniformly sampled
 UNIFORM_RTOL = 1e-6
 #: the analyses whose record is one steady window (counted as a closed loop by default)
@@ -152,14 +155,15 @@ def fatigue(
     """Rainflow histograms and Miner damage of every support load, per hour and over a diversion (docs/theory.md §17).
 
     ``ds_or_loads`` is a time-history dataset of rubdyn or its
-    `rubdyn.mount_loads`. ``sn_curve`` is a `rubdyn.config.fatigue.Fatigue`
+    `rubdyn.mount_loads`, or the path of a result file holding one. ``sn_curve`` is a `rubdyn.config.fatigue.Fatigue`
     or a dict of the ``[fatigue]`` keys (default: the config's ``[fatigue]``
     table), in the unit of the loads (N for dimensional and SI configs).
     ``duration`` is the diversion in minutes (default: the curve's
     ``diversion_minutes``, 180). ``closed`` counts the record as one period
     of a periodic signal (default: for a steady time response, not for a
     ramp or an event). ``omega_r`` (rad/s) gives the time scale of a
-    normalised config, which has none.
+    normalised config, which has none. ``range_bins`` and ``mean_bins``
+    are whole numbers from 1 to `MAX_BINS`.
 
     Returns a Dataset on ``support`` x ``component`` (``x``, ``y``,
     ``magnitude``) with ``damage_window``, ``damage_per_hour`` and
@@ -169,14 +173,15 @@ def fatigue(
     the bin edges ``range_low``/``range_high`` from 0 to the largest range
     and ``mean_low``/``mean_high`` over the means of its cycles).
     """
-    loads = _loads_of(ds_or_loads)
+    for name, count in (("range_bins", range_bins), ("mean_bins", mean_bins)):
+        check_count(count, name, 1, MAX_BINS, "bins")
+    if closed is not None:
+        closed = check_flag(closed, "closed")
+    loads = _loads_of(ds_or_loads, "ds_or_loads")
     curve = _curve_of(loads, sn_curve)
     minutes = curve.diversion_minutes if duration is None else duration
     if not (isinstance(minutes, (int, float)) and np.isfinite(minutes) and minutes > 0):
         raise ConfigError(f"duration = {shown(minutes)}: a diversion must last a time > 0 (minutes)", "duration")
-    for name, count in (("range_bins", range_bins), ("mean_bins", mean_bins)):
-        if not isinstance(count, (int, np.integer)) or count < 1:
-            raise ConfigError(f"{name} = {shown(count)}: must be a whole number of bins >= 1", name)
     if closed is None:
         closed = loads.attrs.get("source_analysis", loads.attrs.get("analysis")) in STEADY_ANALYSES
     window = _window_seconds(loads, closed, _seconds(loads, omega_r))

@@ -27,6 +27,7 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
+from rubdyn.config.checks import as_dataset, check_count
 from rubdyn.config.system import GROUND, MM_PER_M
 from rubdyn.config.units import output_scales
 from rubdyn.errors import RubdynError
@@ -40,6 +41,8 @@ NORMALISED_FORCE = "k_r * h-units"
 LOAD_VARIABLES = ("load_x", "load_y", "load_magnitude")
 #: equal speed bins of `load_envelope` by default
 DEFAULT_SPEED_BINS = 100
+#: at most this many speed bins (the envelope holds three numbers per bin and support)
+MAX_SPEED_BINS = 1_000_000
 #: the attribute of a loads dataset giving one unit of its time coordinate in seconds (NaN: unknown)
 SECONDS_ATTR = "seconds_per_time_unit"
 #: slack on `load_spectrum`'s max_order, so an order on the bound (in floating point) is kept
@@ -162,7 +165,8 @@ def mount_loads(ds: xr.Dataset) -> xr.Dataset:
     """The load every support spring and damper passes on, along a time history (eq. 60, docs/theory.md §17).
 
     ``ds`` is a time-history dataset of rubdyn (`rubdyn.simulate`,
-    `rubdyn.ramp`, ...). Returns a Dataset on ``time`` x ``support`` with
+    `rubdyn.ramp`, ...) or the path of a result file holding one (opened,
+    `rubdyn.config.checks.as_dataset`). Returns a Dataset on ``time`` x ``support`` with
     ``load_x``, ``load_y`` (the force on the support's second end: the mount,
     the pylon, the ground) and ``load_magnitude``, their magnitude; the coordinates
     ``first_end``, ``second_end``, ``preload_x`` and ``preload_y`` (the static
@@ -172,6 +176,7 @@ def mount_loads(ds: xr.Dataset) -> xr.Dataset:
     (``config_toml``) and say how long one time unit is (``seconds_per_time_unit``,
     NaN for a normalised config).
     """
+    ds = as_dataset(ds, "ds")
     cfg = config_from_dataset(ds)
     assembly = assemble(cfg)
     if not assembly.springs and not assembly.bearings:
@@ -221,8 +226,9 @@ def mount_loads(ds: xr.Dataset) -> xr.Dataset:
     return out
 
 
-def _loads_of(ds: xr.Dataset) -> xr.Dataset:
-    """``ds`` if it is already a loads dataset (`mount_loads`), else its mount loads."""
+def _loads_of(ds: xr.Dataset, name: str = "ds") -> xr.Dataset:
+    """``ds`` (or the result file at that path) if it is already a loads dataset (`mount_loads`), else its mount loads."""
+    ds = as_dataset(ds, name)
     if "support" in ds.dims and all(name in ds.data_vars for name in LOAD_VARIABLES):
         return ds
     return mount_loads(ds)
@@ -231,8 +237,10 @@ def _loads_of(ds: xr.Dataset) -> xr.Dataset:
 def load_envelope(ds: xr.Dataset, bins: int | np.ndarray | None = None) -> xr.Dataset:
     """The largest support loads per bin of instantaneous shaft speed (a ramp's or an event's speed history).
 
-    ``bins`` is a number of equal bins over the speeds of the record
-    (default `DEFAULT_SPEED_BINS`) or increasing bin edges. Returns
+    ``ds`` is a time history, its `mount_loads`, or the path of a result
+    file holding one. ``bins`` is a number of equal bins over the speeds of
+    the record (default `DEFAULT_SPEED_BINS`, at most `MAX_SPEED_BINS`) or
+    increasing bin edges. Returns
     ``load_max``, ``load_x_max`` and ``load_y_max`` (largest ``|load_x|``,
     ``|load_y|``) on ``speed_bin`` x ``support`` with the bin centres and
     edges; a bin no sample falls in is NaN.
@@ -270,9 +278,7 @@ def load_envelope(ds: xr.Dataset, bins: int | np.ndarray | None = None) -> xr.Da
 def _speed_edges(speed: np.ndarray, bins) -> np.ndarray:
     """Equal bins over the record's speeds, or the given edges (checked increasing)."""
     if bins is None or isinstance(bins, (int, np.integer)):
-        count = DEFAULT_SPEED_BINS if bins is None else int(bins)
-        if count < 1:
-            raise RubdynError(f"bins must be a positive number of speed bins, got {count}")
+        count = DEFAULT_SPEED_BINS if bins is None else check_count(bins, "bins", 1, MAX_SPEED_BINS, "speed bins")
         low, high = float(np.nanmin(speed)), float(np.nanmax(speed))
         if high == low:
             high = low + abs(low) * np.finfo(float).eps * count + np.finfo(float).tiny
@@ -291,6 +297,7 @@ def load_spectrum(ds: xr.Dataset, max_order: float | None = None) -> xr.Dataset:
     positive frequencies turn with the shaft. Returns ``amplitude`` and ``db``
     on ``support`` x ``frequency`` (``omega/omega_r``, signed, with its
     ``order`` ``omega/Omega``). The static preload is the line at 0.
+    ``ds`` may also be the path of a result file holding the window.
     """
     loads = _loads_of(ds)
     if "samples_per_period" not in loads.attrs or "speed" not in loads.attrs:

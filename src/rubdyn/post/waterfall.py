@@ -28,6 +28,7 @@ from collections.abc import Sequence
 import numpy as np
 import xarray as xr
 
+from rubdyn.config.checks import as_dataset
 from rubdyn.errors import ConfigError, shown
 from rubdyn.post.spectrum import to_db
 
@@ -168,6 +169,7 @@ def waterfall(
     amplitude, `rubdyn.post.spectrum.to_db`). The input's attributes are carried
     (provenance), with ``analysis = "waterfall"`` and the window settings.
     """
+    ds = as_dataset(ds, "ds")
     names = _part_variables(part, ds)
     _require(ds, ("speed",) if _is_node(ds, part) else (*names, "speed"), "waterfall")
     time = ds.time.values.astype(float)
@@ -331,6 +333,7 @@ def envelope(ds: xr.Dataset, bins: int | Sequence[float] | np.ndarray | None = N
     ``station_normal_force_max``, on ``speed x station``), under the names of
     its sweep's variables.
     """
+    ds = as_dataset(ds, "ds")
     if "node" in ds.dims:
         return _general_envelope(ds, bins)
     has_wing = "wing_y" in ds.variables
