@@ -60,9 +60,10 @@ SETTLED_SPREAD = 0.01
 #: a revolution in contact for at least this share of its samples is a full annular rub
 FULL_RUB_SHARE = 0.95
 REGIMES = ("no contact", "partial rub", "full annular rub")
-#: the model's validity range in speed: up to this factor times the larger of the release speed and the torque
-#: table's last speed (docs/theory.md §16). The table holds no data beyond its last row, and a shaft at twice
-#: its top speed has left every regime the model describes; a run that passes it stops (`Status.SPEED_RANGE`)
+#: the model's validity range in speed: up to this factor times the largest of the release speed, the torque
+#: table's last speed and the speed where the air torque and the drag balance (docs/theory.md §16). The table
+#: holds no data beyond its last row, and a shaft at twice all three has no torque balance in reach and has
+#: left every regime the model describes; a run that passes it stops (`Status.SPEED_RANGE`)
 SPEED_REACH = 2.0
 #: output words per sample of an event's record and result: the state twice (record and dataset), the words
 #: of each station (gap, forces, torque, heat, flags and their work arrays), of each node (motion, loads),
@@ -185,7 +186,7 @@ def normalised_event(cfg: Config, spec: Event) -> EventRun:
             f"(duration {spec.duration:g})",
             "release_time",
         )
-    return EventRun(
+    run = EventRun(
         inertia=inertia,
         release_speed=w0,
         release_time=release_time,
@@ -198,8 +199,14 @@ def normalised_event(cfg: Config, spec: Event) -> EventRun:
         drag=drag,
         duration=duration,
         dt=period / spec.samples_per_period,
-        speed_limit=SPEED_REACH * max(w0, float(speeds[-1])),
     )
+    return run._replace(speed_limit=speed_limit(run))
+
+
+def speed_limit(run: EventRun) -> float:
+    """The top of the model's validity range in speed (`SPEED_REACH`): where a run stops as out of range."""
+    balance = balance_speed(run)
+    return SPEED_REACH * max(run.release_speed, float(run.torque_speeds[-1]), balance or 0.0)
 
 
 def free_parameters(run: EventRun) -> np.ndarray:
@@ -579,7 +586,8 @@ def event_dataset(cfg, spec, run, system, record, y_start, status, t_stop, info,
     attrs["speed_limit"] = run.speed_limit
     if status == Status.SPEED_RANGE:
         attrs["message"] += (
-            f" (its top: {SPEED_REACH:g} x the larger of the release speed and the torque table's last speed)"
+            f" (its top: {SPEED_REACH:g} x the largest of the release speed, the torque table's last speed and "
+            "the speed where the air torque and the drag balance)"
         )
     ds.attrs = attrs
     ds.attrs.update(event_summary(ds, system, run))

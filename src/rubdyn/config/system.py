@@ -318,10 +318,11 @@ def _check_equilibrium(cfg: Any, nodes: dict[str, Node]) -> None:
         omega = mode.frequency * factors["frequency"]
         K[first_mode + r, first_mode + r] += mode.mass * omega**2
     scale = float(np.max(np.abs(K))) if K.size else 0.0
-    values, vectors = np.linalg.eigh(K)
-    free = values <= SINGULAR_RTOL * (scale if scale > 0.0 else 1.0)
-    if not np.any(free):
+    bound = SINGULAR_RTOL * (scale if scale > 0.0 else 1.0)
+    if not np.any(np.linalg.eigvalsh(K) <= bound):  # the eigenvalues alone, a third of the work
         return
+    values, vectors = np.linalg.eigh(K)
+    free = values <= bound
     v = vectors[:, int(np.argmax(free))]
     dof = int(np.argmax(np.abs(v)))
     what = names[dof]

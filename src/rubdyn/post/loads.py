@@ -245,6 +245,8 @@ def load_envelope(ds: xr.Dataset, bins: int | np.ndarray | None = None) -> xr.Da
     ``|load_y|``) on ``speed_bin`` x ``support`` with the bin centres and
     edges; a bin no sample falls in is NaN.
     """
+    if bins is not None and np.ndim(bins) == 0:
+        bins = check_count(bins, "bins", 1, MAX_SPEED_BINS, "speed bins")
     loads = _loads_of(ds)
     if "speed" not in loads.data_vars:
         raise RubdynError("a load envelope over speed needs a speed history (a ramp or an event), not a steady run")
@@ -278,7 +280,7 @@ def load_envelope(ds: xr.Dataset, bins: int | np.ndarray | None = None) -> xr.Da
 def _speed_edges(speed: np.ndarray, bins) -> np.ndarray:
     """Equal bins over the record's speeds, or the given edges (checked increasing)."""
     if bins is None or isinstance(bins, (int, np.integer)):
-        count = DEFAULT_SPEED_BINS if bins is None else check_count(bins, "bins", 1, MAX_SPEED_BINS, "speed bins")
+        count = DEFAULT_SPEED_BINS if bins is None else int(bins)
         low, high = float(np.nanmin(speed)), float(np.nanmax(speed))
         if high == low:
             high = low + abs(low) * np.finfo(float).eps * count + np.finfo(float).tiny
