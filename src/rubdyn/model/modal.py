@@ -9,6 +9,7 @@ import xarray as xr
 
 from rubdyn.config.checks import check_number
 from rubdyn.config.schema import Config, as_config
+from rubdyn.config.system import MASSIVE_PARTS
 from rubdyn.errors import ConfigError
 from rubdyn.model.system import build, system_state_matrix
 
@@ -46,6 +47,10 @@ def modes(cfg: Config, speed: float | None = None) -> xr.Dataset:
     linear part at this normalised speed; default its first tabulated speed (rest).
     """
     cfg = as_config(cfg)
+    if cfg.is_general and cfg.rotor_model is None:
+        # the DOFs of the tables (two per node with a mass, one per wing mode): refused before the assembly
+        nodes = sum(node.part in MASSIVE_PARTS for node in (cfg.node or {}).values())
+        check_mode_size(2 * nodes + len(cfg.mode or {}))
     if speed is None:
         system = build(cfg)
     else:
