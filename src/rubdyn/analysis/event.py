@@ -283,14 +283,16 @@ def check_event_budget(cfg: Config, run: EventRun, system: model.System) -> None
     time_factor = 1.0 if sc is None else sc[0]
     unit = " s" if sc is not None else " (1/omega_r)"
     seconds = run.duration / time_factor
+    speed = f"{units.speed_to_rpm(cfg, run.release_speed):.6g} rpm" if sc else f"{run.release_speed:.6g}"
+    per_period = round(2.0 * math.pi / run.dt / run.release_speed)
     n = event_samples(run)
     per_sample = event_sample_bytes(system)
     if n * per_sample > MAX_RESULT_BYTES:
         longest = (MAX_RESULT_BYTES // per_sample - 1) * run.dt / time_factor
         raise ConfigError(
-            f"event.duration = {seconds:.6g}{unit} needs {n:.4g} samples ({round(2.0 * math.pi / run.dt / run.release_speed)} "
-            f"per period at the release speed) and {n * per_sample / 2**30:.4g} GiB of memory; at most "
-            f"{MAX_RESULT_BYTES / 2**30:g} GiB: use a duration <= {longest:.4g}{unit} or fewer event.samples_per_period",
+            f"event.duration = {seconds:.6g}{unit} needs {n:.4g} samples ({per_period} per period at the release "
+            f"speed {speed}) and {n * per_sample / 2**30:.4g} GiB of memory; at most {MAX_RESULT_BYTES / 2**30:g} "
+            f"GiB: use a duration <= {longest:.4g}{unit}, fewer event.samples_per_period or a lower release speed",
             "duration",
         )
     s = cfg.solver
@@ -303,7 +305,7 @@ def check_event_budget(cfg: Config, run: EventRun, system: model.System) -> None
         longest = seconds * s.max_steps / need
         raise ConfigError(
             f"event.duration = {seconds:.6g}{unit} needs at least {need:.4g} integration steps (a step spans at "
-            f"most 1/{STEPS_PER_PERIOD_MIN:g} of a period at the release speed, or the stability bound of the "
+            f"most 1/{STEPS_PER_PERIOD_MIN:g} of a period at the release speed {speed}, or the stability bound of the "
             f"excited modes), more than solver.max_steps = {s.max_steps}: use a duration <= {longest:.4g}{unit} "
             "or a larger solver.max_steps",
             "duration",
