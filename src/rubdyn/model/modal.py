@@ -45,6 +45,8 @@ def modes(cfg: Config, speed: float | None = None) -> xr.Dataset:
     purely backward circular combinations (`circular_modes`), forward first.
     ``speed``: a speed-dependent system's (a ROSS rotor's, docs/theory.md §15)
     linear part at this normalised speed; default its first tabulated speed (rest).
+    A system of more than `MAX_MODE_DOFS` degrees of freedom is refused before
+    the dense eigenproblem (`check_mode_size`).
     """
     cfg = as_config(cfg)
     if cfg.is_general and cfg.rotor_model is None:
