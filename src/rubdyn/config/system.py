@@ -507,16 +507,18 @@ def _check_equilibrium(cfg: Any, nodes: dict[str, Node]) -> None:
         Tb = maps[b] if b != GROUND else np.zeros_like(Ta)
         for axis in range(2):
             d = Ta[axis] - Tb[axis]
-            K += spring.stiffness[axis] * np.outer(d, d)
+            at = np.flatnonzero(d)  # the DOFs the spring moves: the other products are zeros
+            K[np.ix_(at, at)] += spring.stiffness[axis] * np.outer(d[at], d[at])
     first_mode = len(names) - len(cfg.mode or {})
     for r, mode in enumerate((cfg.mode or {}).values()):
         omega = mode.frequency * factors["frequency"]
         K[first_mode + r, first_mode + r] += mode.mass * omega**2
     scale = float(np.max(np.abs(K))) if K.size else 0.0
-    values, vectors = np.linalg.eigh(K)
-    free = values <= SINGULAR_RTOL * (scale if scale > 0.0 else 1.0)
-    if not np.any(free):
+    bound = SINGULAR_RTOL * (scale if scale > 0.0 else 1.0)
+    if not np.any(np.linalg.eigvalsh(K) <= bound):  # the eigenvalues alone, a third of the work
         return
+    values, vectors = np.linalg.eigh(K)
+    free = values <= bound
     v = vectors[:, int(np.argmax(free))]
     dof = int(np.argmax(np.abs(v)))
     what = names[dof]

@@ -7,8 +7,24 @@ import math
 import numpy as np
 import xarray as xr
 
+from rubdyn.config.checks import check_number
 from rubdyn.config.schema import Config, as_config
+from rubdyn.config.system import MASSIVE_PARTS
+from rubdyn.errors import ConfigError
 from rubdyn.model.system import build, system_state_matrix
+
+#: the most degrees of freedom whose modes are computed: the dense eigenproblem of the 2n states costs
+#: O(n^3) time (about a minute on one core at this size) and O(n^2) memory
+MAX_MODE_DOFS = 1600
+
+
+def check_mode_size(n_dof: int) -> None:
+    """Refuse, before the eigenproblem, a system of more than `MAX_MODE_DOFS` degrees of freedom."""
+    if n_dof > MAX_MODE_DOFS:
+        raise ConfigError(
+            f"the system has {n_dof} degrees of freedom; the modes are computed for at most {MAX_MODE_DOFS} "
+            f"(a dense eigenproblem of {2 * n_dof} states): use fewer nodes, or reduce the model"
+        )
 
 
 def modes(cfg: Config, speed: float | None = None) -> xr.Dataset:
@@ -29,14 +45,21 @@ def modes(cfg: Config, speed: float | None = None) -> xr.Dataset:
     purely backward circular combinations (`circular_modes`), forward first.
     ``speed``: a speed-dependent system's (a ROSS rotor's, docs/theory.md §15)
     linear part at this normalised speed; default its first tabulated speed (rest).
+    A system of more than `MAX_MODE_DOFS` degrees of freedom is refused before
+    the dense eigenproblem (`check_mode_size`).
     """
     cfg = as_config(cfg)
+    if cfg.is_general and cfg.rotor_model is None:
+        # the DOFs of the tables (two per node with a mass, one per wing mode): refused before the assembly
+        nodes = sum(node.part in MASSIVE_PARTS for node in (cfg.node or {}).values())
+        check_mode_size(2 * nodes + len(cfg.mode or {}))
     if speed is None:
         system = build(cfg)
     else:
         from rubdyn.model.system import system_for
 
-        system = system_for(cfg, float(speed))
+        system = system_for(cfg, check_number(speed, "speed", "a speed >= 0 (Omega/omega_r)", low=0.0))
+    check_mode_size(system.n_dof)
     A = system_state_matrix(system)
     n = A.shape[0] // 2
     lam, vec = np.linalg.eig(A)
@@ -140,7 +163,8 @@ def circular_modes(
     for k in range(lam.size):
         if done[k] or abs(lam[k].imag) <= DEGENERATE_RTOL * abs(lam[k]):
             continue
-        group = [j for j in range(k, lam.size) if not done[j] and abs(lam[j] - lam[k]) <= DEGENERATE_RTOL * abs(lam[k])]
+        near = ~done[k:] & (np.abs(lam[k:] - lam[k]) <= DEGENERATE_RTOL * abs(lam[k]))
+        group = (k + np.flatnonzero(near)).tolist()
         done[group] = True
         if len(group) < 2:
             continue
