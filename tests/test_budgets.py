@@ -70,10 +70,14 @@ def flat_torque_event(torque, *, release_speed=0.5, duration=50.0, max_steps=Non
 
 
 def test_an_event_record_larger_than_memory_is_one_line_before_the_run(cli, example, tmp_path):
-    """1e12 s at 3500 rpm is 1.9e15 samples (the old code: an internal MemoryError of hundreds of TiB)."""
+    """1e6 s at 3500 rpm is 1.9e9 samples (the old code: an internal MemoryError); 1e12 s is past the duration bound."""
     start = time.perf_counter()
-    result = cli("event", example, "--rpm", "--duration", "1e12", cwd=tmp_path)
-    line = one_line(result, "event.duration = 1e+12 s", "GiB", "at most 2 GiB", "use a duration <=")
+    result = cli("event", example, "--rpm", "--duration", "1e6", cwd=tmp_path)
+    line = one_line(result, "event.duration = 1e+06 s", "GiB", "at most 2 GiB", "use a duration <=")
+    far = one_line(
+        cli("event", example, "--rpm", "--duration", "1e12", cwd=tmp_path), "event.duration = 1000000000000.0 s"
+    )
+    assert "within [0, 1e+12]" in far
     assert time.perf_counter() - start < 60.0
     # the longest duration it offers: 32 samples per period of 3500 rpm, 2 GiB at the bytes of each sample
     longest = float(re.search(r"duration <= ([0-9.e+]+) s", line)[1])

@@ -290,7 +290,7 @@ EVENT_BOUNDS = {
     "inertia": (1e300, ("event.inertia = 1e+300 kg m^2", "within [1e-18, 1e+18]")),
     "torque_scale": (1e300, ("event.torque_scale", "<= 1e+06")),
     "drag": ([0.0, 1e300, 0.0], ("event.drag[1] = 1e+300 N m s", "within [0, 1e+18]")),
-    "duration": (1e300, ("event.duration = 1e+300", "samples", str(MAX_RECORD_SAMPLES))),
+    "duration": (1e300, ("event.duration = 1e+300 s", "within [0, 1e+12]")),
     "release_duration": (30.0, ("event.release_duration = 30.0", "within [0, 20]")),
     "windmill": ({"stall_torque": 1e300, "free_speed": 3000.0}, ("event.windmill.stall_torque = 1e+300 N m",)),
 }

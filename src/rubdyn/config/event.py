@@ -29,12 +29,12 @@ from pydantic import BeforeValidator, Field, model_validator
 
 from rubdyn.config.base import NonNegative, Positive, _Section
 from rubdyn.config.limits import (
+    DURATION_MAX,
     FREQUENCY_MAX,
     FREQUENCY_MIN,
     INERTIA_MAX,
     INERTIA_MIN,
     LENGTH_MAX,
-    MAX_RECORD_SAMPLES,
     SCALE_MAX,
     SCALE_MIN,
     TORQUE_MAX,
@@ -137,8 +137,9 @@ def check_event(cfg: Any, spec: Event) -> None:
 
     Speeds are ratios to ``omega_r`` (rpm in physical units), the inertia and
     torques in ``m_r L^2`` and ``k_r L^2`` (kg m^2 and N m): the conversions
-    of `rubdyn.analysis.event.normalised_event`. The run's record (duration
-    over the sample step at the release speed) must fit `MAX_RECORD_SAMPLES`.
+    of `rubdyn.analysis.event.normalised_event`. The duration is at most
+    `DURATION_MAX`; whether its record and steps fit memory and the step
+    budget is checked with the system (`rubdyn.analysis.event.check_event_budget`).
     A torque table in a CSV file is read, and checked, where the event runs.
     """
     from rubdyn.config import units
@@ -187,15 +188,13 @@ def check_event(cfg: Any, spec: Event) -> None:
         )
         scaled = law.stall_torque * spec.torque_scale / t_unit
         check_within("event.windmill.stall_torque", law.stall_torque, scaled, 0.0, TORQUE_MAX, torque, newton_metres)
+    if spec.duration is not None:
+        # the record's size and the step budget are checked with the system (rubdyn.analysis.event.check_event_budget)
+        time = f"a time in 1/omega_r ({1.0 / w_r:g} s)" if physical else "a time in 1/omega_r"
+        check_within(
+            "event.duration", spec.duration, spec.duration * w_r, 0.0, DURATION_MAX, time, "s" if physical else ""
+        )
     if spec.duration is not None and spec.release_speed is not None:
-        duration = spec.duration * w_r
-        samples = duration * w0 / RAD_PER_REV * spec.samples_per_period
-        if not samples <= MAX_RECORD_SAMPLES:
-            raise ValueError(
-                f"event.duration = {shown(spec.duration)}: {samples:.3g} samples at event.samples_per_period = "
-                f"{spec.samples_per_period} of the release speed; at most {MAX_RECORD_SAMPLES} (the record is held "
-                "in memory): a shorter run"
-            )
         if not spec.release_duration <= spec.duration:
             raise ValueError(
                 f"event.release_duration = {shown(spec.release_duration)}: must be within [0, {spec.duration:g}] "

@@ -91,6 +91,9 @@ INERTIA_MIN = RATIO_MIN * LENGTH_MIN**2
 INERTIA_MAX = RATIO_MAX * LENGTH_MAX**2
 TORQUE_MAX = RATIO_MAX * LENGTH_MAX**2
 # A load amplitude (a fatigue curve's, in k_ref times the length unit): a stiffness ratio times a length.
+#: the longest run of an event, in 1/omega_r (about 1.6e11 revolutions at omega_r): beyond it a count of
+#: samples or steps overflows before the record and step budgets can say what fits
+DURATION_MAX = 1e12
 LOAD_MIN = RATIO_MIN * LENGTH_MIN
 LOAD_MAX = RATIO_MAX * LENGTH_MAX
 # A dimensionless factor on an input (the event's torque_scale) spans the ratio bounds.
