@@ -261,7 +261,7 @@ BAD = {
         "unbalance.lpt.node: unknown node 'shaft_12'",
     ),
     "cutoff that keeps no mode": (
-        lambda t: t.replace("cutoff = 300 ", "cutoff = 10 "),
+        lambda t: t.replace("tolerance = 1e-3 ", "cutoff = 10 "),
         None,
         "rotor_model.cutoff: 10 Hz keeps no fixed-interface mode",
     ),

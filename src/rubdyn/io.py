@@ -67,6 +67,10 @@ def provenance(cfg: Config) -> dict[str, str | int | float]:
         "conventions": "lengths in clearance units, time in 1/omega_r, speed as Omega/omega_r (docs/theory.md §1)",
     }
     attrs["model_options"] = "; ".join(cfg.options()) or "none (the paper's model)"
+    if cfg.formulation == "general" and getattr(cfg, "rotor_model", None) is not None:
+        from rubdyn.model.ross import rotor_provenance
+
+        attrs.update(rotor_provenance(cfg))
     scales = output_scales(cfg)
     if scales is not None:
         attrs["omega_r_rad_per_s"] = scales.omega_r

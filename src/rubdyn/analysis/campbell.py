@@ -17,11 +17,15 @@ import math
 
 import numpy as np
 import xarray as xr
+from threadpoolctl import threadpool_limits
 
 from rubdyn.model.assembly import assemble_at
 from rubdyn.model.modal import whirl_fractions
 
 RAD_PER_CYCLE = 2.0 * math.pi
+#: BLAS threads while a Campbell diagram is computed (one: the same numbers on every run, and no thread
+#: contention on the many small eigenproblems)
+CAMPBELL_BLAS_THREADS = 1
 #: modes reported per speed by default (the lowest by damped frequency)
 DEFAULT_MODES = 12
 #: a mode with |Im lambda| below this fraction of |lambda| is overdamped (no whirl, no crossing)
@@ -83,11 +87,19 @@ def campbell(cfg, speeds: np.ndarray, n_modes: int = DEFAULT_MODES, reduce: bool
     ``damping_ratio``, ``log_decrement``, ``forward_fraction``, ``whirl``;
     over ``critical``: the critical speeds, the mode, its whirl and damping
     there. A speed with fewer oscillating modes than ``n_modes`` fills NaN.
-    ``reduce=False`` keeps every lateral DOF of a ROSS rotor (no reduction).
+    ``reduce=False`` keeps every lateral DOF of a ROSS rotor (no reduction);
+    the reduction's sizes and error are attributes (`rubdyn.model.ross.Reduction.attrs`).
+    The eigenproblems run on one BLAS thread: the same numbers every run (a
+    threaded LAPACK may split its sums differently from one run to the next).
     """
+
+    with threadpool_limits(limits=CAMPBELL_BLAS_THREADS, user_api="blas"):
+        return _campbell(cfg, np.asarray(speeds, dtype=float), n_modes, reduce)
+
+
+def _campbell(cfg, speeds: np.ndarray, n_modes: int, reduce: bool) -> xr.Dataset:
     from rubdyn.config.units import output_scales
 
-    speeds = np.asarray(speeds, dtype=float)
     g = speeds.size
     wd = np.full((g, n_modes), np.nan)
     wn = np.full((g, n_modes), np.nan)
@@ -129,6 +141,12 @@ def campbell(cfg, speeds: np.ndarray, n_modes: int = DEFAULT_MODES, reduce: bool
     }
     coords = {"speed": ("speed", speeds, {"units": "omega_ref"}), "mode": np.arange(n_modes)}
     attrs = {"analysis": "campbell", "formulation": cfg.formulation}
+    if block is not None:
+        from rubdyn.model.ross import reduction_of, unreduced
+
+        attrs.update(reduction_of(cfg if reduce else unreduced(cfg)).attrs())
+        attrs["reduced_size"] = block.size
+        attrs["full_size"] = block.fe.n_dof
     if scales is not None:
         hz = scales.omega_r / RAD_PER_CYCLE
         data["damped_frequency_hz"] = (("speed", "mode"), wd * hz, {"units": "Hz"})

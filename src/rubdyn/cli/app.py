@@ -273,6 +273,9 @@ def simulate(
     if cfg.dimensional is not None:
         out.print(f"normalised parameters: {_normalised_line(cfg)}")
     out.print(_summary_table(ds, cfg))
+    from rubdyn.cli.common import print_reduction
+
+    print_reduction(ds.attrs)
     if ds.attrs["message"] != "ok":
         (out if ds.attrs["status"] == "runaway" else err).print(ds.attrs["message"], highlight=False)
     if out_path is not None:
@@ -394,6 +397,11 @@ def modes(
             cells += [f"{hz:.5g}", f"{hz_to_rpm(hz):.5g}"]
         table.add_row(*cells)
     out.print(table)
+    if fe:
+        from rubdyn.cli.common import print_reduction
+        from rubdyn.model.ross import reduction_of
+
+        print_reduction(reduction_of(cfg).attrs())
     anisotropic = any(
         f[0] != f[1]
         for f in (cfg.rotor.stiffness_xy, cfg.rotor.damping_xy, cfg.stator.stiffness_xy, cfg.stator.damping_xy)
@@ -564,6 +572,9 @@ def sweep(
         names, counts = np.unique(sel.regime.values, return_counts=True)
         table.add_row(str(d), peak, rng, ", ".join(f"{n} {c}" for n, c in zip(names, counts)))
     out.print(table)
+    from rubdyn.cli.common import print_reduction
+
+    print_reduction(ds.attrs)
     if "station" in ds.dims:
         for line in sweep_station_lines(ds):
             out.print(line, highlight=False, soft_wrap=True)

@@ -18,6 +18,7 @@ from rubdyn.cli.common import (
     out,
     out_option,
     plot_option,
+    print_reduction,
     speed_value,
 )
 from rubdyn.errors import ConfigError
@@ -71,21 +72,17 @@ def campbell(
         speeds = lo + dw * np.arange(count)
     ds = campbell_diagram(cfg, speeds, modes)
     si = "speed_rpm" in ds.coords
-    if cfg.formulation == "general" and cfg.rotor_model is not None:
+    if "rotor_reduction_summary" in ds.attrs:
+        print_reduction(ds.attrs)
+    if ds.attrs.get("rotor_reduction", "none") != "none":
         from rubdyn.analysis.campbell import reduction_error
-        from rubdyn.model.ross import reduced_block
 
-        block = reduced_block(cfg)
         errors = reduction_error(cfg, speeds)
-        ds.attrs["reduced_size"] = block.size
-        ds.attrs["full_size"] = block.fe.n_dof
         for name, e in errors.items():
             ds.attrs[f"reduction_error_{name}"] = e
         out.print(
-            f"rotor model: {block.fe.n_dof} lateral DOFs reduced to {block.size} ({block.basis.interface.size} "
-            f"interface, {block.basis.n_modes} fixed-interface modes up to {cfg.rotor_model.cutoff_hz:g} Hz); "
-            "unbalance response error at the stations: "
-            + ", ".join(f"{name} {100 * e:.2g} %" for name, e in errors.items()),
+            "unbalance response error at the stations over these speeds: "
+            + ", ".join(f"{name} {e:.2g}" for name, e in errors.items()),
             highlight=False,
         )
     from rich.table import Table

@@ -279,3 +279,12 @@ def usage_line(exc) -> str:
     command = ctx.info_name if ctx is not None and ctx.parent is not None else None
     text = f"rubdyn {command}: {message}" if command else message
     return text if len(text) <= USAGE_MESSAGE_LENGTH else text[: USAGE_MESSAGE_LENGTH - 3] + "..."
+
+
+def print_reduction(attrs) -> None:
+    """A ROSS rotor's reduction line (sizes and error) from a result's attributes, and its warning on stderr."""
+    line = attrs.get("rotor_reduction_summary")
+    if line:
+        out.print(line, highlight=False, soft_wrap=True)
+    if attrs.get("rotor_reduction_warning"):
+        err.print(attrs["rotor_reduction_warning"], highlight=False, soft_wrap=True)

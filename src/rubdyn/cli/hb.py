@@ -165,6 +165,9 @@ def hb(
             progress=progress.report,
         )
     out.print(_summary(ds))
+    from rubdyn.cli.common import print_reduction
+
+    print_reduction(ds.attrs)
     if out_path is not None:
         from rubdyn.io import write_netcdf
 

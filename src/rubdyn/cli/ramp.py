@@ -192,6 +192,9 @@ def ramp(
     summary.add_row("steps", f"{a['n_steps']} (+{a['n_rejected']} rejected), {a['n_events']} contact switches")
     summary.add_row("wall time", f"{a['wall_time_s']:.2f} s")
     out.print(summary)
+    from rubdyn.cli.common import print_reduction
+
+    print_reduction(a)
     if a["status"] != "ok":
         out.print(a["message"])
     if no_waterfall is not None:

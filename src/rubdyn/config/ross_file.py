@@ -24,7 +24,7 @@ import importlib
 import os
 import warnings
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -110,6 +110,11 @@ class FEBearing:
             np.asarray(self.element.M(speed), dtype=float)[r],
         )
 
+    @cached_property
+    def at_rest(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """`coefficients` at speed 0, evaluated once (the mass at rest is in `FERotor.M`, the reference scales read ``k_yy``)."""
+        return self.coefficients(0.0)
+
 
 @dataclass(frozen=True)
 class FERotor:
@@ -161,8 +166,19 @@ class FERotor:
             ix = np.ix_(b.dofs, b.dofs)
             K[ix] += kb
             C[ix] += cb
-            M[ix] += mb - b.coefficients(0.0)[2]
+            M[ix] += mb - b.at_rest[2]
         return M, K, C
+
+    @cached_property
+    def mass_and_rest_stiffness(self) -> tuple[float, float]:
+        """The rotor's total mass (kg) and its bearings' summed ``k_yy`` at rest (N/m), computed once per rotor.
+
+        The mass is ``e^T M e`` for a rigid translation ``e`` in x (the mass the elements carry).
+        """
+        e = np.zeros(self.n_dof)
+        e[0::4] = 1.0
+        stiffness = sum(float(b.at_rest[0][1, 1]) for b in self.bearings)
+        return float(e @ self.M @ e), stiffness
 
 
 def _lateral_index(rotor: Any) -> np.ndarray:

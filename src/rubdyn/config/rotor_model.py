@@ -8,7 +8,9 @@
     [rotor_model]
     ross = "fan_rotor.toml"       # a rotor as ROSS saves it (Rotor.save), relative to the config file
     top_speed = 5200              # rpm: the top speed of interest
-    cutoff = 400                  # Hz: fixed-interface modes kept up to here (default 5 x top_speed)
+    reduction = "auto"            # "auto": error-controlled; "cutoff": modes up to `cutoff`; "none": full model
+    tolerance = 1e-3              # "auto": the largest relative error of the linear response it accepts
+    cutoff = 400                  # Hz: fixed-interface modes kept up to here at least (default 5 x top_speed)
     bearings_to = { "fan_bearing" = "casing" }   # a bearing acts between its node and a static node
 
 ROSS node ``k`` is named ``shaft_<k>`` (`rubdyn.model.ross.node_name`):
@@ -21,7 +23,7 @@ a config has this table.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import Field
 
@@ -35,17 +37,40 @@ CUTOFF_PER_TOP_SPEED = 5.0
 SECONDS_PER_MINUTE = 60.0
 #: the largest number of fixed-interface modes a reduction keeps
 MAX_MODES = 200
+#: the default tolerance of ``reduction = "auto"``: the relative error of the linear response it accepts
+DEFAULT_TOLERANCE = 1e-3
+#: the default size limit of an "auto" reduction (interface DOFs plus modes)
+DEFAULT_MAX_SIZE = 200
 
 Name = Annotated[str, Field(min_length=1, max_length=64)]
 
 
 class RotorModel(_Section):
-    """A ROSS rotor in a general config: its file, the top speed (rpm), the cutoff (Hz), the casing bearings."""
+    """A ROSS rotor in a general config: its file, the top speed (rpm), the reduction, the casing bearings.
+
+    ``reduction = "auto"`` (the default without a ``cutoff``) picks the
+    retained modes and interface DOFs so that the linear response is within
+    ``tolerance`` of the full model's (`rubdyn.model.ross.select_reduction`),
+    with at most ``max_size`` coordinates and at least the modes below a
+    given ``cutoff``; ``"cutoff"`` (the default with a ``cutoff``, as before)
+    keeps the fixed-interface modes up to ``cutoff`` Hz on an x, y
+    interface; ``"none"`` keeps every lateral DOF.
+    """
 
     ross: Annotated[str, Field(min_length=1, max_length=4096)]
     top_speed: Annotated[float, Field(gt=0.0, le=1e6)]
+    reduction: Literal["auto", "cutoff", "none"] | None = None
+    tolerance: Annotated[float, Field(gt=0.0, lt=1.0)] = DEFAULT_TOLERANCE
+    max_size: Annotated[int, Field(ge=1, le=10_000)] = DEFAULT_MAX_SIZE
     cutoff: Positive | None = None
     bearings_to: dict[Name, Name] = {}
+
+    @property
+    def method(self) -> str:
+        """``reduction`` as given; if not given, ``"cutoff"`` when a ``cutoff`` is, else ``"auto"``."""
+        if self.reduction is not None:
+            return self.reduction
+        return "cutoff" if self.cutoff is not None else "auto"
 
     @property
     def cutoff_hz(self) -> float:
@@ -142,22 +167,22 @@ def rotor_mass_stiffness(cfg: Any) -> tuple[float, float]:
 
     The mass is ``e^T M e`` for a rigid translation ``e`` in x (the mass the
     elements carry); the stiffness that of every bearing, on the ground or a
-    casing node, as a point rotor's springs count (`rubdyn.config.system.Units`).
+    casing node, as a point rotor's springs count (`rubdyn.config.system.Units`). Both are computed
+    once per rotor file (`FERotor.mass_and_rest_stiffness`): the references are read many times a run.
     """
-    import numpy as np
-
-    fe = _read(cfg)
-    e = np.zeros(fe.n_dof)
-    e[0::4] = 1.0
-    stiffness = sum(float(b.coefficients(0.0)[0][1, 1]) for b in fe.bearings)
-    return float(e @ fe.M @ e), stiffness
+    return _read(cfg).mass_and_rest_stiffness
 
 
 def rotor_model_option(cfg: Any) -> str:
-    """The ROSS rotor as a short phrase for `Config.options`: file, nodes, bearings, cutoff."""
+    """The ROSS rotor as a short phrase for `Config.options`: file, nodes, bearings, how it is reduced."""
     fe = _read(cfg)
     model = cfg.rotor_model
+    reduced = {
+        "auto": f"reduced to a tolerance of {model.tolerance:g}",
+        "cutoff": f"reduced with modes up to {model.cutoff_hz:g} Hz",
+        "none": "unreduced",
+    }[model.method]
     return (
         f"ROSS rotor {Path(model.ross).name}: {len(fe.nodes)} nodes, {len(fe.bearings)} bearings "
-        f"({len(model.bearings_to)} on casing nodes), reduced with modes up to {model.cutoff_hz:g} Hz"
+        f"({len(model.bearings_to)} on casing nodes), {reduced}"
     )
