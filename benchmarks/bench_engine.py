@@ -96,7 +96,7 @@ def ivp(cfg, assembly, w, y0, t_end):
 def ross_comparison(cfg) -> None:
     """ROSS's run_rubbing against rubdyn on the ROSS rotor alone, bearings on the ground, a rub at the fan."""
     rs = import_ross()
-    block = reduced_block(cfg)
+    block = reduced_block(cfg, assemble=assemble_at)
     rotor = block.fe.rotor
     station = cfg.stations["fan_tip"]
     unb = cfg.unbalance["fan"]

@@ -382,11 +382,19 @@ def test_modes_plot_draws_the_shaft_mode_shapes(cli, tmp_path):
 
 
 def test_modes_at_speed_split_forward_and_backward_whirl(cli):
-    """At rest the engine's supports make every mode planar; spinning, the gyroscopic terms make them whirl."""
-    rest = cli("modes", ENGINE)
+    """At rest the engine's supports make every mode below the top speed planar; spinning, they whirl.
+
+    (Above it, the reduced rotor's pairs of equal frequency at rest whirl either way: x and y
+    modes of one frequency combine into any orbit.)
+    """
+    from rubdyn.model.modal import modes as linear_modes
+
+    cfg = load_config(ENGINE)
+    ds = linear_modes(cfg, speed=0.0)
+    low = ds.natural_frequency.values < rpm_to_speed(cfg, cfg.rotor_model.top_speed)
+    assert low.sum() >= 6 and set(ds.whirl.values[low]) == {"planar"}
     spinning = cli("modes", ENGINE, "--rpm", "--speed", "3000")
-    assert rest.returncode == 0 and spinning.returncode == 0, spinning.stderr
-    assert "forward" not in rest.stdout and "backw" not in rest.stdout
+    assert spinning.returncode == 0, spinning.stderr
     assert "forwa" in spinning.stdout and "backw" in spinning.stdout
 
 

@@ -68,9 +68,10 @@ def provenance(cfg: Config) -> dict[str, str | int | float]:
     }
     attrs["model_options"] = "; ".join(cfg.options()) or "none (the paper's model)"
     if cfg.formulation == "general" and getattr(cfg, "rotor_model", None) is not None:
+        from rubdyn.model.assembly import assemble_at
         from rubdyn.model.ross import rotor_provenance
 
-        attrs.update(rotor_provenance(cfg))
+        attrs.update(rotor_provenance(cfg, assemble_at))
     scales = output_scales(cfg)
     if scales is not None:
         attrs["omega_r_rad_per_s"] = scales.omega_r

@@ -144,7 +144,7 @@ def _campbell(cfg, speeds: np.ndarray, n_modes: int, reduce: bool) -> xr.Dataset
     if block is not None:
         from rubdyn.model.ross import reduction_of, unreduced
 
-        attrs.update(reduction_of(cfg if reduce else unreduced(cfg)).attrs())
+        attrs.update(reduction_of(cfg if reduce else unreduced(cfg), assemble_at).attrs())
         attrs["reduced_size"] = block.size
         attrs["full_size"] = block.fe.n_dof
     if scales is not None:
@@ -161,7 +161,7 @@ def _block_of(cfg, reduce: bool = True):
         return None
     from rubdyn.model.ross import reduced_block
 
-    return reduced_block(cfg, reduce=reduce)
+    return reduced_block(cfg, reduce=reduce, assemble=assemble_at)
 
 
 def critical_speeds(speeds: np.ndarray, wd: np.ndarray, zeta: np.ndarray, whirl: np.ndarray) -> dict[str, np.ndarray]:

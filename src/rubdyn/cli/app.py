@@ -399,9 +399,10 @@ def modes(
     out.print(table)
     if fe:
         from rubdyn.cli.common import print_reduction
+        from rubdyn.model.assembly import assemble_at
         from rubdyn.model.ross import reduction_of
 
-        print_reduction(reduction_of(cfg).attrs())
+        print_reduction(reduction_of(cfg, assemble_at).attrs())
     anisotropic = any(
         f[0] != f[1]
         for f in (cfg.rotor.stiffness_xy, cfg.rotor.damping_xy, cfg.stator.stiffness_xy, cfg.stator.damping_xy)

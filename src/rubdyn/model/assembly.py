@@ -386,7 +386,7 @@ def _general_structure(cfg: Config) -> _Structure:
     if cfg.rotor_model is not None:
         from rubdyn.model.ross import reduced_block
 
-        block = reduced_block(cfg)
+        block = reduced_block(cfg, assemble=assemble_at)
     return _Structure(nodes, springs, tuple(modes), unbalances, tuple(stations), weight, forces, block)
 
 

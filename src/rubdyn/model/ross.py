@@ -105,14 +105,22 @@ def interface_nodes(cfg: Any) -> tuple[int, ...]:
     return tuple(sorted(picked))
 
 
-def reduced_block(cfg: Any, reduce: bool = True, cutoff_hz: float | None = None, max_modes: int | None = None):
+def reduced_block(
+    cfg: Any,
+    reduce: bool = True,
+    cutoff_hz: float | None = None,
+    max_modes: int | None = None,
+    assemble: Any = None,
+):
     """The `RotorBlock` of a config's ``[rotor_model]``, reduced as its ``reduction`` says (docs/theory.md §15).
 
     ``"auto"``: the layout `select_reduction` picks to meet the tolerance;
     ``"cutoff"`` (or a ``cutoff_hz``/``max_modes`` given here): the
     fixed-interface modes up to the cutoff on the x, y interface; ``"none"``
     or ``reduce=False``: every lateral DOF. The basis is built from the
-    stiffness at the top speed (`RotorModel.top_speed`).
+    stiffness at the top speed (`RotorModel.top_speed`). ``assemble`` is
+    `rubdyn.model.assembly.assemble_at`, which the "auto" check needs (passed
+    in: the assembly imports this module).
     """
     model = cfg.rotor_model
     if not reduce or model.method == "none":
@@ -120,7 +128,7 @@ def reduced_block(cfg: Any, reduce: bool = True, cutoff_hz: float | None = None,
     if cutoff_hz is not None or max_modes is not None or model.method == "cutoff":
         cutoff = model.cutoff_hz if cutoff_hz is None else cutoff_hz
         return _block_of_layout(cfg, Layout(cutoff, MAX_MODES if max_modes is None else max_modes, (), True))
-    return _block_of_layout(cfg, select_reduction(cfg).layout)
+    return _block_of_layout(cfg, select_reduction(cfg, assemble).layout)
 
 
 def _block_of_layout(cfg: Any, layout: Layout | None) -> RotorBlock:
@@ -292,13 +300,13 @@ class Reduction:
         }
 
 
-def rotor_provenance(cfg: Any) -> dict[str, Any]:
+def rotor_provenance(cfg: Any, assemble: Any) -> dict[str, Any]:
     """A result file's record of a ROSS rotor: the reduction (`Reduction.attrs`), the rotor file and its SHA-256."""
     import hashlib
 
     path = Path(cfg.rotor_model.ross)
     return {
-        **reduction_of(cfg).attrs(),
+        **reduction_of(cfg, assemble).attrs(),
         "rotor_model_file": path.name,
         "rotor_model_sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
     }
@@ -324,16 +332,18 @@ def _key(cfg: Any) -> tuple[str, int, str]:
     return str(p), p.stat().st_mtime_ns, cfg.model_dump_json(include=_KEY_TABLES)
 
 
-def reduction_of(cfg: Any) -> Reduction:
+def reduction_of(cfg: Any, assemble: Any) -> Reduction:
     """The `Reduction` a config's rotor is run with (its error estimated against the full model), cached."""
+    if assemble is None and cfg.rotor_model.method != "none":
+        raise ValueError("reduction_of: the reduction's check needs assemble (rubdyn.model.assembly.assemble_at)")
     key = _key(cfg)
     if key not in _REDUCTIONS:
         with threadpool_limits(limits=CHECK_BLAS_THREADS, user_api="blas"):
-            _REDUCTIONS[key] = _reduce(cfg, key)
+            _REDUCTIONS[key] = _reduce(cfg, key, assemble)
     return _REDUCTIONS[key]
 
 
-def select_reduction(cfg: Any) -> Reduction:
+def select_reduction(cfg: Any, assemble: Any) -> Reduction:
     """The smallest layout meeting ``rotor_model.tolerance`` (``reduction = "auto"``), with its error.
 
     Two interfaces are tried: the x, y of the interface nodes, and those plus
@@ -346,15 +356,14 @@ def select_reduction(cfg: Any) -> Reduction:
     ``max_size`` the tolerance met: the most accurate of that size, its error
     reported (`Reduction.warning`).
     """
-    return reduction_of(_with_method(cfg, "auto") if cfg.rotor_model.method != "auto" else cfg)
+    return reduction_of(_with_method(cfg, "auto") if cfg.rotor_model.method != "auto" else cfg, assemble)
 
 
-def _check(cfg: Any, key) -> tuple[Any, Any]:
+def _check(cfg: Any, key, assemble_at) -> tuple[Any, Any]:
     """The full model's `ResponseCheck` and critical speeds ``(speed, zeta)`` over the config's speed range."""
     if key in _CHECKS:
         return _CHECKS[key]
     from rubdyn.config.units import rpm_to_speed
-    from rubdyn.model.assembly import assemble_at
     from rubdyn.model.reduction import ResponseCheck, oscillating_eigenvalues, synchronous_crossings
 
     full = _with_method(cfg, "none")
@@ -397,7 +406,7 @@ def _interfaces(fe: FERotor, nodes: tuple[int, ...]) -> list[tuple[tuple[int, ..
     ]
 
 
-def _reduce(cfg: Any, key) -> Reduction:
+def _reduce(cfg: Any, key, assemble) -> Reduction:
     from rubdyn.config.system import reference_scales
     from rubdyn.model.reduction import craig_bampton
 
@@ -423,7 +432,7 @@ def _reduce(cfg: Any, key) -> Reduction:
             empty,
             model.max_size,
         )
-    check, criticals = _check(cfg, key)
+    check, criticals = _check(cfg, key, assemble)
     first = check.D.shape[1] - fe.n_dof
     tags = tuple(model.bearings_to)
     M, K, _ = fe.matrices(model.top_speed * RPM_TO_RAD_PER_S, without=tags)
