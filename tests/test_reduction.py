@@ -249,14 +249,37 @@ def test_reference_scales_read_the_bearings_once(impeller, monkeypatch):
     assert calls == []
 
 
+#: two hash seeds under which ROSS's own sums of the element matrices (over a set, ordered by the hash
+#: of the element tags) differ in the last bits
+HASH_SEEDS = ("0", "5")
+
+
 def test_campbell_is_bit_identical_in_separate_processes(cli_process, tmp_path):
-    """Two fresh processes give the same diagram to the last bit (one BLAS thread for the eigenproblems)."""
+    """Two fresh processes (string hashes seeded apart) give the same diagram to the last bit.
+
+    rubdyn sums the element matrices in the rotor's own order (ROSS's order
+    follows the per-process string hash) and solves the eigenproblems on one
+    BLAS thread.
+    """
     import xarray as xr
 
     runs = []
-    for k in range(2):
-        out = tmp_path / f"c{k}.nc"
-        res = cli_process("campbell", ENGINE, "--rpm", "--start", "300", "--stop", "1500", "--step", "40", "-o", out)
+    for seed in HASH_SEEDS:
+        out = tmp_path / f"c{seed}.nc"
+        res = cli_process(
+            "campbell",
+            ENGINE,
+            "--rpm",
+            "--start",
+            "300",
+            "--stop",
+            "1500",
+            "--step",
+            "40",
+            "-o",
+            out,
+            env={"PYTHONHASHSEED": seed},
+        )
         assert res.returncode == 0, res.stderr
         runs.append(xr.open_dataset(out))
     for name in ("damped_frequency", "natural_frequency", "damping_ratio", "forward_fraction", "critical_speed"):

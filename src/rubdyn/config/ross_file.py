@@ -193,6 +193,30 @@ def _lateral_index(rotor: Any) -> np.ndarray:
     return np.array([per * k + j for k in range(n_nodes) for j in local])
 
 
+def _base_matrices(rotor: Any) -> dict[str, np.ndarray]:
+    """ROSS's speed-independent ``M0``, ``K0``, ``C0``, ``G0``, summed again over its elements in their list order.
+
+    ROSS sums them over a ``set`` of its elements, whose order follows the
+    hash of their tags, which Python randomises per process: the same rotor
+    gives matrices that differ in the last bits from one run to the next. The
+    same element matrices summed in the rotor's own order are the same
+    numbers every run.
+    """
+    n = int(rotor.ndof)
+    out = {key: np.zeros((n, n)) for key in "MKCG"}
+    bearing_ids = {id(b) for b in rotor.bearing_elements}
+    for elm in rotor.elements:
+        if id(elm) in bearing_ids:
+            continue
+        dofs = list(elm.dof_global_index.values())
+        ix = np.ix_(dofs, dofs)
+        out["M"][ix] += elm.M()
+        out["C"][ix] += elm.C()
+        out["K"][ix] += elm.K()
+        out["G"][ix] += elm.G()
+    return out
+
+
 def from_rotor(rotor: Any) -> FERotor:
     """The `FERotor` of a ``ross.Rotor`` (its elements and assembly are ROSS's own)."""
     keep = _lateral_index(rotor)
@@ -203,7 +227,8 @@ def from_rotor(rotor: Any) -> FERotor:
     positions = np.array([position.get(n, np.nan) for n in nodes])
     lateral = {int(g): i for i, g in enumerate(keep)}
     bearings = []
-    M0 = np.asarray(rotor.M0, dtype=float).copy()
+    base = _base_matrices(rotor)
+    M0 = base["M"].copy()
     for elm in rotor.bearing_elements:
         idx = list(elm.dof_global_index.values())
         rows = np.array([i for i, g in enumerate(idx) if int(g) in lateral])
@@ -211,12 +236,7 @@ def from_rotor(rotor: Any) -> FERotor:
         b = FEBearing(str(elm.tag), int(elm.n), getattr(elm, "n_link", None), rows, dofs, elm)
         M0[np.ix_(idx, idx)] += np.asarray(elm.M(0.0), dtype=float)
         bearings.append(b)
-    full = {
-        "M": M0,
-        "K": np.asarray(rotor.K0, float),
-        "C": np.asarray(rotor.C0, float),
-        "G": np.asarray(rotor.G0, float),
-    }
+    full = {"M": M0, "K": base["K"], "C": base["C"], "G": base["G"]}
     coupling = 0.0
     for A in full.values():
         scale = float(np.max(np.abs(A))) or 1.0
