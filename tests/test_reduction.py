@@ -144,7 +144,8 @@ def test_unreduced_model_matches_ross(impeller):
     """``reduction = "none"``: Campbell and unbalance response equal ROSS's own (1e-8) on the impeller rotor.
 
     ROSS lists the modes of all six DOFs per node; every lateral frequency of
-    rubdyn below ROSS's highest is one of ROSS's.
+    rubdyn below ROSS's highest is one of ROSS's, and its ``whirl_ross`` label
+    is ROSS's (forward, backward or mixed: the sense of every node's orbit).
     """
     rotor, path = impeller
     folder = path.parent / "none"
@@ -158,10 +159,18 @@ def test_unreduced_model_matches_ross(impeller):
     ds = campbell(cfg, np.array([w / OMEGA_REF]), n_modes=12)
     assert ds.attrs["reduced_size"] == ds.attrs["full_size"] == 4 * len(rotor.nodes)
     mine = ds.damped_frequency.values[0] * OMEGA_REF
-    theirs = rotor.run_campbell(np.array([w]), frequencies=16).wd[0]
-    theirs = theirs[theirs > 1.0]
-    for f in mine[mine <= theirs.max()]:
-        assert np.abs(theirs - f).min() / f < ROSS_RTOL, f
+    ross = rotor.run_campbell(np.array([w]), frequencies=16)
+    theirs = ross.wd[0]
+    kinds = {0.0: "forward", 0.5: "mixed", 1.0: "backward"}
+    labels = set()
+    for f, whirl in zip(mine, ds.whirl_ross.values[0]):
+        if f > theirs.max():
+            continue
+        k = int(np.argmin(np.abs(theirs - f)))
+        assert abs(theirs[k] - f) / f < ROSS_RTOL, f
+        assert whirl == kinds[float(ross.whirl_values[0][k])], (f, whirl)  # ROSS's label of the same mode
+        labels.add(whirl)
+    assert labels == {"forward", "mixed", "backward"}
     speeds = np.array([250.0, 600.0, 900.0])
     resp = rotor.run_unbalance_response(0, UNBALANCE_KGM, 0.0, frequency=speeds)
     for j, w in enumerate(speeds):
@@ -284,3 +293,13 @@ def test_campbell_is_bit_identical_in_separate_processes(cli_process, tmp_path):
         runs.append(xr.open_dataset(out))
     for name in ("damped_frequency", "natural_frequency", "damping_ratio", "forward_fraction", "critical_speed"):
         assert np.array_equal(runs[0][name].values, runs[1][name].values, equal_nan=True), name
+
+
+def test_full_model_switch_runs_the_unreduced_rotor(cli):
+    """``rubdyn campbell --full-model``: every lateral DOF, said in the summary; ROSS's whirl labels beside rubdyn's."""
+    res = cli("campbell", ENGINE, "--full-model", "--rpm", "--start", "1000", "--stop", "2000", "--step", "500")
+    assert res.returncode == 0, res.stderr
+    text = res.stdout.replace("\n", " ")
+    assert "48 lateral DOFs, unreduced" in text and "ROSS" in text
+    res = cli("campbell", ENGINE.parents[1] / "two_stations.toml", "--full-model")
+    assert res.returncode == 2 and "--full-model" in res.stderr

@@ -48,6 +48,21 @@ def eigen(M: np.ndarray, K: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, np.n
     return lam[order], vec[:, order]
 
 
+def node_whirl(phi: np.ndarray) -> np.ndarray:
+    """ROSS's whirl of each mode ``phi[:, k]`` (rows ``x, y`` of every node in turn): forward, backward or mixed.
+
+    A node's orbit turns forward when its ``y`` lags its ``x`` (``0 < arg x -
+    arg y < pi``), backward otherwise (a straight line counts backward, as in
+    ROSS's ``Orbit``); a mode is forward or backward if every node's is, else
+    mixed. Unlike the forward fraction (an energy share, which calls planar a
+    mode whose elliptical orbits are nearly lines), this follows only the sense
+    of each orbit, as ROSS's Campbell diagram labels its modes.
+    """
+    lag = np.angle(phi[0::2]) - np.angle(phi[1::2])
+    forward = np.sin(lag) > 0.0
+    return np.where(forward.all(axis=0), "forward", np.where((~forward).all(axis=0), "backward", "mixed"))
+
+
 def log_decrement(zeta: np.ndarray) -> np.ndarray:
     """``delta = 2 pi zeta / sqrt(1 - zeta^2)``: the log of the ratio of successive peaks of a free decay."""
     zeta = np.asarray(zeta, dtype=float)
@@ -106,6 +121,7 @@ def _campbell(cfg, speeds: np.ndarray, n_modes: int, reduce: bool) -> xr.Dataset
     zeta = np.full((g, n_modes), np.nan)
     fwd = np.full((g, n_modes), np.nan)
     whirl = np.full((g, n_modes), "", dtype=object)
+    ross_whirl = np.full((g, n_modes), "", dtype=object)
     block = _block_of(cfg, reduce)
     for j, w in enumerate(speeds):
         a = assemble_at(cfg, float(w), reduce)
@@ -121,6 +137,8 @@ def _campbell(cfg, speeds: np.ndarray, n_modes: int, reduce: bool) -> xr.Dataset
         zeta[j, :m] = -lam.real / np.abs(lam)
         fwd[j, :m] = fraction
         whirl[j, :m] = np.where(planar, "planar", np.where(fraction > 0.5, "forward", "backward"))
+        if block is not None:
+            ross_whirl[j, :m] = node_whirl(phi)
     crit = critical_speeds(speeds, wd, zeta, whirl)
     scales = output_scales(cfg)
     data = {
@@ -139,6 +157,13 @@ def _campbell(cfg, speeds: np.ndarray, n_modes: int, reduce: bool) -> xr.Dataset
         "critical_whirl": ("critical", crit["whirl"]),
         "critical_damping_ratio": ("critical", crit["zeta"], {"units": "1"}),
     }
+    if block is not None:
+        data["whirl_ross"] = (
+            ("speed", "mode"),
+            ross_whirl.astype(str),
+            {"long_name": "ROSS's whirl: forward or backward if every node's orbit turns that way, else mixed"},
+        )
+        data["critical_whirl_ross"] = ("critical", critical_speeds(speeds, wd, zeta, ross_whirl)["whirl"])
     coords = {"speed": ("speed", speeds, {"units": "omega_ref"}), "mode": np.arange(n_modes)}
     attrs = {"analysis": "campbell", "formulation": cfg.formulation}
     if block is not None:

@@ -40,6 +40,12 @@ def campbell(
     ] = None,
     rpm: RpmFlag = False,
     modes: Annotated[int, typer.Option("--modes", help="Modes per speed, the lowest by frequency (1 ... 200).")] = 12,
+    full_model: Annotated[
+        bool,
+        typer.Option(
+            "--full-model", help='A ROSS rotor unreduced (as [rotor_model] reduction = "none"): every lateral DOF.'
+        ),
+    ] = False,
     out_path: out_option("the diagram") = None,
     plot: plot_option("the Campbell diagram") = None,
 ) -> None:
@@ -56,6 +62,12 @@ def campbell(
 
     check_outputs(out_path, plot=plot)
     cfg = load(config, None)
+    if full_model:
+        if cfg.formulation != "general" or cfg.rotor_model is None:
+            raise ConfigError("--full-model applies to a ROSS rotor (a config with [rotor_model])", "--full-model")
+        from rubdyn.model.ross import unreduced
+
+        cfg = unreduced(cfg)
     lo = speed_value(cfg, start, "--start", rpm)
     hi = speed_value(cfg, stop, "--stop", rpm)
     if not hi > lo:
@@ -88,8 +100,10 @@ def campbell(
     from rich.table import Table
 
     table = Table(title="critical speeds (damped frequency = 1x)")
-    for col in ("speed", *(("rpm", "Hz") if si else ()), "mode", "whirl", "zeta", "log dec."):
+    ross = "critical_whirl_ross" in ds
+    for col in ("speed", *(("rpm", "Hz") if si else ()), "mode", "whirl", *(("ROSS",) if ross else ()), "zeta"):
         table.add_column(col, justify="right")
+    table.add_column("log dec.", justify="right")
     for k in range(ds.sizes["critical"]):
         zeta = float(ds.critical_damping_ratio.values[k])
         cells = [fmt(float(ds.critical_speed.values[k]))]
@@ -98,7 +112,9 @@ def campbell(
             cells += [fmt(r), fmt(r / 60.0)]
         from rubdyn.analysis.campbell import log_decrement
 
-        cells += [str(int(ds.critical_mode.values[k])), str(ds.critical_whirl.values[k]), fmt(zeta, 4)]
+        cells += [str(int(ds.critical_mode.values[k])), str(ds.critical_whirl.values[k])]
+        cells += [str(ds.critical_whirl_ross.values[k])] if ross else []
+        cells.append(fmt(zeta, 4))
         cells.append(fmt(float(log_decrement(zeta)), 4))
         table.add_row(*cells)
     out.print(table)
