@@ -303,3 +303,29 @@ def test_full_model_switch_runs_the_unreduced_rotor(cli):
     assert "48 lateral DOFs, unreduced" in text and "ROSS" in text
     res = cli("campbell", ENGINE.parents[1] / "two_stations.toml", "--full-model")
     assert res.returncode == 2 and "--full-model" in res.stderr
+
+
+BARE_ROTOR = """formulation = "general"
+[system]
+units = "SI"
+[rotor_model]
+ross = "fan_rotor.toml"
+top_speed = 5200
+[unbalance.fan]
+node = "shaft_0"
+amount = 0.15
+"""
+
+
+def test_a_rotor_alone_runs_campbell_without_casing_or_station(cli, tmp_path):
+    """A config of the ROSS rotor and an unbalance only: its Campbell diagram; a rub analysis says what it lacks."""
+    (tmp_path / "fan_rotor.toml").write_text((ENGINE.parent / "fan_rotor.toml").read_text())
+    path = tmp_path / "rotor.toml"
+    path.write_text(BARE_ROTOR)
+    res = cli("campbell", path, "--rpm", "--start", "300", "--stop", "5200", "--step", "100")
+    assert res.returncode == 0, res.stderr
+    assert "critical speeds" in res.stdout and "reduced to" in res.stdout.replace("\n", " ")
+    res = cli("simulate", path, "--speed", "0.3")
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "contact station" in lines[0], res.stderr

@@ -162,7 +162,9 @@ def _msg(where: str, text: str) -> ValueError:
 def check_general(cfg: Any) -> None:
     """Check the tables of a general config against each other; raise a one-line ValueError naming the input."""
     nodes: dict[str, Node] = cfg.node or {}
-    if not nodes:
+    # a ROSS rotor alone is a structure: its Campbell diagram and modes need no casing and no station
+    rotor_alone = getattr(cfg, "rotor_model", None) is not None
+    if not nodes and not rotor_alone:
         raise ValueError("a general config needs [node.NAME] tables (rotor, static and mount nodes)")
     if GROUND in nodes:
         raise _msg(f"node.{GROUND}", f"'{GROUND}' is the fixed ground a spring may end on; give the node another name")
@@ -220,7 +222,7 @@ def check_general(cfg: Any) -> None:
         # stations and unbalances may name ROSS nodes (docs/theory.md §15)
         nodes = {**nodes, **{name: Node(part="rotor") for name in shaft_nodes(cfg)}}
     stations = cfg.stations
-    if not stations:
+    if not stations and not rotor_alone:
         raise ValueError(
             "a general config needs at least one contact station [contact.NAME] (rotor, static, clearance, ...)"
         )

@@ -347,7 +347,7 @@ def _general_structure(cfg: Config) -> _Structure:
     f = reference_factors(cfg)
     nodes = {
         name: (node.part, (node.mass or 0.0) * f["mass"] if node.part != "mount" else 0.0)
-        for name, node in cfg.node.items()
+        for name, node in (cfg.node or {}).items()
     }
     springs = tuple(
         _Spring(

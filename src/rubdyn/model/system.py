@@ -32,6 +32,7 @@ import numba as nb
 import numpy as np
 
 from rubdyn.config.schema import Config
+from rubdyn.errors import ConfigError
 from rubdyn.model.assembly import Assembly, Station, assemble, assemble_table, builtin_supports, preset
 from rubdyn.model.contact import (
     contact_force_cs,
@@ -361,7 +362,13 @@ def from_assembly(formulation: str, assembly: Assembly, steady_projection: np.nd
     An assembly tabulated over speed (``assembly.speeds``, ``K_table``,
     ``C_table``: gyroscopic and bearing terms, eq. 47) gives one packed
     ``-M^-1 [K | C]`` per speed, on one pattern; ``lin`` is then the first.
+    A structure without a station (a ROSS rotor alone) has no rub to solve: a ConfigError.
     """
+    if not assembly.stations:
+        raise ConfigError(
+            "this analysis needs at least one contact station [contact.NAME]; a ROSS rotor without one "
+            "runs `rubdyn campbell` only"
+        )
     M, C, K, a, b = assembly.M, assembly.C, assembly.K, assembly.a, assembly.b
     n = M.shape[0]
     B = incidence(assembly.stations, n)
