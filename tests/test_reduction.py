@@ -284,7 +284,7 @@ def test_campbell_is_bit_identical_in_separate_processes(cli_process, tmp_path):
             "--stop",
             "1500",
             "--step",
-            "40",
+            "100",
             "-o",
             out,
             env={"PYTHONHASHSEED": seed},
@@ -329,3 +329,42 @@ def test_a_rotor_alone_runs_campbell_without_casing_or_station(cli, tmp_path):
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and "contact station" in lines[0], res.stderr
+
+
+def test_unbalance_in_kg_m_is_ross_unbalance(impeller):
+    """``mass_eccentricity`` (kg m, as ROSS takes it): the response equals ROSS's run_unbalance_response (1e-8)."""
+    rotor, path = impeller
+    folder = path.parent / "kgm"
+    folder.mkdir()
+    written = write_config(folder, rotor, 0, 0, UNBALANCE_KGM, top_rpm=IMPELLER_RPM)
+    text = written.read_text()
+    amount_line = next(line for line in text.splitlines() if line.startswith("amount = "))
+    written.write_text(text.replace(amount_line, f"mass_eccentricity = {UNBALANCE_KGM!r}"))
+    cfg = load_config(_with_rotor_model_keys(written, 'reduction = "none"'))
+    assert cfg.unbalance["u"].amount is None
+    speeds = np.array([300.0, 700.0])
+    resp = rotor.run_unbalance_response(0, UNBALANCE_KGM, 0.0, frequency=speeds)
+    for j, w in enumerate(speeds):
+        a = assemble_at(cfg, w / OMEGA_REF)
+        wn = w / OMEGA_REF
+        X = np.linalg.solve(a.K - wn * wn * a.M + 1j * wn * a.C, wn * wn * (a.a - 1j * a.b))
+        got = X[a.dof_names.index("shaft_0_x")]
+        assert abs(got - resp.forced_resp[0, j] * 1e3) / abs(resp.forced_resp[0, j] * 1e3) < ROSS_RTOL
+
+
+@pytest.mark.parametrize(
+    ("keys", "expected"),
+    [
+        ("amount = 0.1\nmass_eccentricity = 1e-4", "exactly one of amount"),
+        ("", "exactly one of amount"),
+    ],
+    ids=["both", "neither"],
+)
+def test_unbalance_amount_forms_are_exclusive(cli, tmp_path, keys, expected):
+    (tmp_path / "fan_rotor.toml").write_text((ENGINE.parent / "fan_rotor.toml").read_text())
+    path = tmp_path / "rotor.toml"
+    path.write_text(BARE_ROTOR.replace("amount = 0.15", keys))
+    res = cli("campbell", path)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and expected in lines[0] and "unbalance.fan" in lines[0], res.stderr

@@ -35,7 +35,7 @@ from rubdyn.analysis.simulate import add_node_motion, settled_start
 from rubdyn.config import units
 from rubdyn.config.event import Event, check_torque_table
 from rubdyn.config.schema import Config, _format_error, as_config, read_pairs_csv
-from rubdyn.config.system import reference_factors
+from rubdyn.config.system import reference_factors, unbalance_amount
 from rubdyn.errors import ConfigError
 from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
 from rubdyn.model.assembly import PRESET_ROTOR
@@ -108,7 +108,13 @@ def _blade(cfg: Config, node: str | None) -> tuple[str, complex]:
             "blade_node",
         )
     f = reference_factors(cfg)["length"]
-    return node, sum((u.eps * f for u in unb.values() if u.node == node), 0j)
+    return node, sum((_unbalance_eps(cfg, u) * f for u in unb.values() if u.node == node), 0j)
+
+
+def _unbalance_eps(cfg: Config, u) -> complex:
+    """`Unbalance.eps` with the amount of `unbalance_amount` (the same numbers when ``amount`` is given)."""
+    amount, phase = unbalance_amount(cfg, u), math.radians(u.phase)
+    return complex(amount * math.cos(phase), amount * math.sin(phase))
 
 
 def read_torque_csv(path: str | Path) -> tuple[tuple[float, float], ...]:

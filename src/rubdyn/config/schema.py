@@ -498,6 +498,8 @@ class Config(_Checked):
         if self.is_general:
             for section in BUILTIN_SECTIONS:
                 data.pop(section, None)
+            if not isinstance(self.contact, dict):
+                data.pop("contact", None)  # a ROSS rotor alone has no station: the built-in contact law is not its
             for station in data.get("contact", {}).values():
                 if "stiffness" in station:
                     # SI: the ratio is derived from the stiffness in N/m^exponent, which is what the user gave

@@ -109,16 +109,30 @@ class Mode(_Section):
 
 
 class Unbalance(_Section):
-    """An unbalance ``eps = amount e^{i phase}`` (phase in degrees) on a rotor ``node``."""
+    """An unbalance ``eps = amount e^{i phase}`` (phase in degrees) on a rotor ``node``.
+
+    ``amount`` is ``m_u e / m_ref`` (mm in SI); an SI config may give instead
+    ``mass_eccentricity``, ``m_u e`` in kg m as ROSS and balancing write it
+    (`unbalance_amount` turns it into ``amount``). Exactly one of the two.
+    """
 
     node: Name
-    amount: NonNegative
+    amount: NonNegative | None = None
+    mass_eccentricity: NonNegative | None = None
     phase: Annotated[float, Field(ge=-360.0, le=360.0)] = 0.0
 
     @property
     def eps(self) -> complex:
         phase = math.radians(self.phase)
         return complex(self.amount * math.cos(phase), self.amount * math.sin(phase))
+
+
+def unbalance_amount(cfg: Any, unbalance: Unbalance) -> float:
+    """An unbalance's ``amount`` in the config's length unit: as given, or ``mass_eccentricity / m_ref`` in mm (SI)."""
+    if unbalance.amount is not None:
+        return unbalance.amount
+    m_ref, _ = reference_scales(cfg)
+    return unbalance.mass_eccentricity / m_ref * MM_PER_M
 
 
 class Loads(_Section):
@@ -232,6 +246,13 @@ def check_general(cfg: Any) -> None:
         _check_station_stiffness(cfg, name, st)
     for name, unb in (cfg.unbalance or {}).items():
         known(f"unbalance.{name}.node", unb.node, parts=("rotor",))
+        if (unb.amount is None) == (unb.mass_eccentricity is None):
+            raise _msg(
+                f"unbalance.{name}",
+                "give exactly one of amount (m_u e / m_ref, mm) and mass_eccentricity (m_u e, kg m)",
+            )
+        if unb.mass_eccentricity is not None and (cfg.system is None or cfg.system.units != "SI"):
+            raise _msg(f"unbalance.{name}.mass_eccentricity", 'kg m needs [system] units = "SI"; give amount')
     if cfg.loads is not None:
         for node in cfg.loads.forces:
             known("loads.forces", node)

@@ -18,7 +18,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from rubdyn.config.schema import Config
-from rubdyn.config.system import GROUND, MASSIVE_PARTS, reference_factors, station_stiffness
+from rubdyn.config.system import GROUND, MASSIVE_PARTS, reference_factors, station_stiffness, unbalance_amount
 from rubdyn.errors import ConfigError
 
 
@@ -363,7 +363,9 @@ def _general_structure(cfg: Config) -> _Structure:
         omega = m.frequency * f["frequency"]
         mass = m.mass * f["mass"]
         modes.append(_Mode(name, mass, mass * omega**2, 2.0 * m.damping_ratio * omega * mass, dict(m.participation)))
-    unbalances = tuple((u.node, _eps(u.amount * f["length"], u.phase)) for u in (cfg.unbalance or {}).values())
+    unbalances = tuple(
+        (u.node, _eps(unbalance_amount(cfg, u) * f["length"], u.phase)) for u in (cfg.unbalance or {}).values()
+    )
     stations = []
     for name, st in cfg.stations.items():
         law = st.model_copy(
