@@ -3,7 +3,9 @@
 On one core (CPU time of this process, `time.process_time`), in one run:
 
 - the reduced model's size, its fastest eigenvalue (what sets an explicit
-  step) and the compiled right-hand side's cost, for several cutoffs;
+  step), the compiled right-hand side's cost and the reduction error (against
+  the full model, at its critical speeds), for several cutoffs, the default
+  error-controlled reduction and the unreduced rotor;
 - one sweep point (`run_point` at a rubbing speed, default solver settings,
   a fixed transient and window) against scipy's `solve_ivp` (DOP853, same
   tolerances) on the same reduced equations (`oracles.general.GeneralOracle.rhs`)
@@ -42,7 +44,7 @@ from rubdyn import model
 from rubdyn.config.schema import load_config
 from rubdyn.config.units import rpm_to_speed
 from rubdyn.model.assembly import assemble_at
-from rubdyn.model.ross import import_ross, reduced_block
+from rubdyn.model.ross import import_ross, reduced_block, reduction_of
 from rubdyn.model.system import system_for
 from rubdyn.timeint.integrate import S_EVENTS, S_RHS
 
@@ -63,6 +65,11 @@ def load() -> str:
 
 def with_cutoff(cfg, cutoff):
     return cfg.model_copy(update={"rotor_model": cfg.rotor_model.model_copy(update={"cutoff": cutoff})})
+
+
+def with_reduction(cfg, method):
+    """The config with ``rotor_model.reduction = method`` ("auto": to its tolerance; "none": unreduced)."""
+    return cfg.model_copy(update={"rotor_model": cfg.rotor_model.model_copy(update={"reduction": method})})
 
 
 def fastest(assembly) -> float:
@@ -193,16 +200,19 @@ def main() -> None:
         f"rubdyn {rubdyn.__version__}: examples/engine at {POINT_RPM:g} rpm (Omega/omega_ref {w:.4f}), one core, CPU time"
     )
     print(load())
-    print(f"{'cutoff Hz':>9} {'size':>4} {'modes':>5} {'|lam| max':>9} {'RHS ns':>7} {'free ns':>7}")
-    for cutoff in quick.get("cutoffs", CUTOFFS):
-        c = with_cutoff(cfg, cutoff)
-        block = reduced_block(c)
+    print(f"{'cutoff Hz':>9} {'size':>4} {'modes':>5} {'|lam| max':>9} {'RHS ns':>7} {'free ns':>7} {'error':>8}")
+    reductions = [(f"{c:9.0f}", with_cutoff(cfg, c)) for c in quick.get("cutoffs", CUTOFFS)]
+    reductions += [(f"{m:>9}", with_reduction(cfg, m)) for m in ("auto", "none")]
+    for label, c in reductions:
+        block = reduced_block(c, assemble=assemble_at)
         system = system_for(c, w)
         y = np.zeros(system.n_state)
         both = rhs_ns(system, y, 3, w, 200_000, 3)
         free = rhs_ns(system, y, 0, w, 200_000, 3)
+        error = reduction_of(c, assemble_at).error
         print(
-            f"{cutoff:9.0f} {system.n_dof:4d} {block.basis.n_modes:5d} {fastest(assemble_at(c, w)):9.2f} {both:7.0f} {free:7.0f}"
+            f"{label} {system.n_dof:4d} {block.basis.n_modes:5d} {fastest(assemble_at(c, w)):9.2f} {both:7.0f} "
+            f"{free:7.0f} {error:8.1e}"
         )
     system = system_for(cfg, w)
     assembly = assemble_at(cfg, w)
