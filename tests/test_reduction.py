@@ -368,3 +368,19 @@ def test_unbalance_amount_forms_are_exclusive(cli, tmp_path, keys, expected):
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and expected in lines[0] and "unbalance.fan" in lines[0], res.stderr
+
+
+def test_simulate_summary_and_file_report_the_reduction(cli, tmp_path):
+    """``rubdyn simulate`` on the engine: the reduction's line in the summary, its error in the result file."""
+    import xarray as xr
+
+    (tmp_path / "fan_rotor.toml").write_text((ENGINE.parent / "fan_rotor.toml").read_text())
+    text = ENGINE.read_text().replace("transient_periods = 100", "transient_periods = 10")
+    path = tmp_path / "engine.toml"
+    path.write_text(text.replace("record_periods = 30", "record_periods = 2"))
+    out = tmp_path / "s.nc"
+    res = cli("simulate", path, "--rpm", "--speed", "880", "-o", out)
+    assert res.returncode in (0, 1), res.stderr
+    assert "linear response error" in res.stdout.replace("\n", " ")
+    attrs = xr.open_dataset(out).attrs
+    assert 0.0 < attrs["rotor_reduction_error"] <= attrs["rotor_reduction_tolerance"]
