@@ -317,14 +317,17 @@ amount = 0.15
 """
 
 
-def test_a_rotor_alone_runs_campbell_without_casing_or_station(cli, tmp_path):
-    """A config of the ROSS rotor and an unbalance only: its Campbell diagram; a rub analysis says what it lacks."""
+def test_a_rotor_alone_runs_campbell_and_modes_without_casing_or_station(cli, tmp_path):
+    """A config of the ROSS rotor and an unbalance only: its Campbell diagram and modes; a rub analysis says what it lacks."""
     (tmp_path / "fan_rotor.toml").write_text((ENGINE.parent / "fan_rotor.toml").read_text())
     path = tmp_path / "rotor.toml"
     path.write_text(BARE_ROTOR)
     res = cli("campbell", path, "--rpm", "--start", "300", "--stop", "5200", "--step", "100")
     assert res.returncode == 0, res.stderr
     assert "critical speeds" in res.stdout and "reduced to" in res.stdout.replace("\n", " ")
+    res = cli("modes", path, "--rpm", "--speed", "3000")
+    assert res.returncode == 0, res.stderr
+    assert "forwa" in res.stdout and "backw" in res.stdout  # the whirl column (its words cut by the width)
     res = cli("simulate", path, "--speed", "0.3")
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()

@@ -3,12 +3,39 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import xarray as xr
 
 from rubdyn.config.schema import Config, as_config
 from rubdyn.model.system import build, system_state_matrix
+
+
+@dataclass(frozen=True)
+class _LinearPart:
+    """The linear structure of a ROSS rotor without contact stations (no `System`: nothing to rub), at a speed."""
+
+    M: np.ndarray
+    C: np.ndarray
+    K: np.ndarray
+    dof_names: tuple[str, ...]
+
+    @property
+    def planes(self) -> tuple[tuple[int, int], ...]:
+        names = self.dof_names
+        return tuple(
+            (i, i + 1)
+            for i in range(len(names) - 1)
+            if names[i].endswith("_x") and names[i + 1] == names[i][:-2] + "_y"
+        )
+
+
+def _rotor_alone(cfg, speed: float) -> _LinearPart:
+    from rubdyn.model.assembly import assemble_at
+
+    a = assemble_at(cfg, speed)
+    return _LinearPart(a.M, a.C, a.K, a.dof_names)
 
 
 def modes(cfg: Config, speed: float | None = None) -> xr.Dataset:
@@ -31,7 +58,9 @@ def modes(cfg: Config, speed: float | None = None) -> xr.Dataset:
     linear part at this normalised speed; default its first tabulated speed (rest).
     """
     cfg = as_config(cfg)
-    if speed is None:
+    if cfg.formulation == "general" and cfg.rotor_model is not None and not cfg.stations:
+        system = _rotor_alone(cfg, 0.0 if speed is None else float(speed))
+    elif speed is None:
         system = build(cfg)
     else:
         from rubdyn.model.system import system_for

@@ -367,7 +367,7 @@ def from_assembly(formulation: str, assembly: Assembly, steady_projection: np.nd
     if not assembly.stations:
         raise ConfigError(
             "this analysis needs at least one contact station [contact.NAME]; a ROSS rotor without one "
-            "runs `rubdyn campbell` only"
+            "runs `rubdyn campbell` and `rubdyn modes` only"
         )
     M, C, K, a, b = assembly.M, assembly.C, assembly.K, assembly.a, assembly.b
     n = M.shape[0]
