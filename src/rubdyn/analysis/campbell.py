@@ -17,11 +17,15 @@ import math
 
 import numpy as np
 import xarray as xr
+from threadpoolctl import threadpool_limits
 
 from rubdyn.model.assembly import assemble_at
 from rubdyn.model.modal import whirl_fractions
 
 RAD_PER_CYCLE = 2.0 * math.pi
+#: BLAS threads while a Campbell diagram is computed (one: the same numbers on every run, and no thread
+#: contention on the many small eigenproblems)
+CAMPBELL_BLAS_THREADS = 1
 #: modes reported per speed by default (the lowest by damped frequency)
 DEFAULT_MODES = 12
 #: a mode with |Im lambda| below this fraction of |lambda| is overdamped (no whirl, no crossing)
@@ -42,6 +46,21 @@ def eigen(M: np.ndarray, K: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, np.n
     lam, vec = lam[keep], vec[:n, keep]
     order = np.argsort(lam.imag, kind="stable")
     return lam[order], vec[:, order]
+
+
+def node_whirl(phi: np.ndarray) -> np.ndarray:
+    """ROSS's whirl of each mode ``phi[:, k]`` (rows ``x, y`` of every node in turn): forward, backward or mixed.
+
+    A node's orbit turns forward when its ``y`` lags its ``x`` (``0 < arg x -
+    arg y < pi``), backward otherwise (a straight line counts backward, as in
+    ROSS's ``Orbit``); a mode is forward or backward if every node's is, else
+    mixed. Unlike the forward fraction (an energy share, which calls planar a
+    mode whose elliptical orbits are nearly lines), this follows only the sense
+    of each orbit, as ROSS's Campbell diagram labels its modes.
+    """
+    lag = np.angle(phi[0::2]) - np.angle(phi[1::2])
+    forward = np.sin(lag) > 0.0
+    return np.where(forward.all(axis=0), "forward", np.where((~forward).all(axis=0), "backward", "mixed"))
 
 
 def log_decrement(zeta: np.ndarray) -> np.ndarray:
@@ -83,17 +102,26 @@ def campbell(cfg, speeds: np.ndarray, n_modes: int = DEFAULT_MODES, reduce: bool
     ``damping_ratio``, ``log_decrement``, ``forward_fraction``, ``whirl``;
     over ``critical``: the critical speeds, the mode, its whirl and damping
     there. A speed with fewer oscillating modes than ``n_modes`` fills NaN.
-    ``reduce=False`` keeps every lateral DOF of a ROSS rotor (no reduction).
+    ``reduce=False`` keeps every lateral DOF of a ROSS rotor (no reduction);
+    the reduction's sizes and error are attributes (`rubdyn.model.ross.Reduction.attrs`).
+    The eigenproblems run on one BLAS thread: the same numbers every run (a
+    threaded LAPACK may split its sums differently from one run to the next).
     """
+
+    with threadpool_limits(limits=CAMPBELL_BLAS_THREADS, user_api="blas"):
+        return _campbell(cfg, np.asarray(speeds, dtype=float), n_modes, reduce)
+
+
+def _campbell(cfg, speeds: np.ndarray, n_modes: int, reduce: bool) -> xr.Dataset:
     from rubdyn.config.units import output_scales
 
-    speeds = np.asarray(speeds, dtype=float)
     g = speeds.size
     wd = np.full((g, n_modes), np.nan)
     wn = np.full((g, n_modes), np.nan)
     zeta = np.full((g, n_modes), np.nan)
     fwd = np.full((g, n_modes), np.nan)
     whirl = np.full((g, n_modes), "", dtype=object)
+    ross_whirl = np.full((g, n_modes), "", dtype=object)
     block = _block_of(cfg, reduce)
     for j, w in enumerate(speeds):
         a = assemble_at(cfg, float(w), reduce)
@@ -109,6 +137,8 @@ def campbell(cfg, speeds: np.ndarray, n_modes: int = DEFAULT_MODES, reduce: bool
         zeta[j, :m] = -lam.real / np.abs(lam)
         fwd[j, :m] = fraction
         whirl[j, :m] = np.where(planar, "planar", np.where(fraction > 0.5, "forward", "backward"))
+        if block is not None:
+            ross_whirl[j, :m] = node_whirl(phi)
     crit = critical_speeds(speeds, wd, zeta, whirl)
     scales = output_scales(cfg)
     data = {
@@ -127,8 +157,21 @@ def campbell(cfg, speeds: np.ndarray, n_modes: int = DEFAULT_MODES, reduce: bool
         "critical_whirl": ("critical", crit["whirl"]),
         "critical_damping_ratio": ("critical", crit["zeta"], {"units": "1"}),
     }
+    if block is not None:
+        data["whirl_ross"] = (
+            ("speed", "mode"),
+            ross_whirl.astype(str),
+            {"long_name": "ROSS's whirl: forward or backward if every node's orbit turns that way, else mixed"},
+        )
+        data["critical_whirl_ross"] = ("critical", critical_speeds(speeds, wd, zeta, ross_whirl)["whirl"])
     coords = {"speed": ("speed", speeds, {"units": "omega_ref"}), "mode": np.arange(n_modes)}
     attrs = {"analysis": "campbell", "formulation": cfg.formulation}
+    if block is not None:
+        from rubdyn.model.ross import reduction_of, unreduced
+
+        attrs.update(reduction_of(cfg if reduce else unreduced(cfg), assemble_at).attrs())
+        attrs["reduced_size"] = block.size
+        attrs["full_size"] = block.fe.n_dof
     if scales is not None:
         hz = scales.omega_r / RAD_PER_CYCLE
         data["damped_frequency_hz"] = (("speed", "mode"), wd * hz, {"units": "Hz"})
@@ -143,7 +186,7 @@ def _block_of(cfg, reduce: bool = True):
         return None
     from rubdyn.model.ross import reduced_block
 
-    return reduced_block(cfg, reduce=reduce)
+    return reduced_block(cfg, reduce=reduce, assemble=assemble_at)
 
 
 def critical_speeds(speeds: np.ndarray, wd: np.ndarray, zeta: np.ndarray, whirl: np.ndarray) -> dict[str, np.ndarray]:

@@ -23,6 +23,7 @@ from rubdyn.cli.common import (
     out,
     out_option,
     plot_option,
+    print_reduction,
     print_rows,
     speed_value,
 )
@@ -46,6 +47,12 @@ def campbell(
     ] = None,
     rpm: RpmFlag = False,
     modes: Annotated[int, typer.Option("--modes", help="Modes per speed, the lowest by frequency (1 ... 200).")] = 12,
+    full_model: Annotated[
+        bool,
+        typer.Option(
+            "--full-model", help='A ROSS rotor unreduced (as [rotor_model] reduction = "none"): every lateral DOF.'
+        ),
+    ] = False,
     out_path: out_option("the diagram") = None,
     plot: plot_option("the Campbell diagram") = None,
     output_format: format_option("the critical speeds") = OutputFormat.table,
@@ -66,6 +73,12 @@ def campbell(
 
     check_outputs(out_path, plot=plot)
     cfg = load(config, None)
+    if full_model:
+        if cfg.formulation != "general" or cfg.rotor_model is None:
+            raise ConfigError("--full-model applies to a ROSS rotor (a config with [rotor_model])", "--full-model")
+        from rubdyn.model.ross import unreduced
+
+        cfg = unreduced(cfg)
     lo = speed_value(cfg, start, "--start", rpm)
     hi = speed_value(cfg, stop, "--stop", rpm)
     if not hi > lo:
@@ -84,31 +97,29 @@ def campbell(
     ds = campbell_diagram(cfg, speeds, modes)
     si = "speed_rpm" in ds.coords
     notes = out if output_format is OutputFormat.table else err  # csv and json: stdout holds the rows only
-    if cfg.formulation == "general" and cfg.rotor_model is not None:
+    if "rotor_reduction_summary" in ds.attrs:
+        print_reduction(ds.attrs, notes)
+    if ds.attrs.get("rotor_reduction", "none") != "none":
         from rubdyn.analysis.campbell import reduction_error
-        from rubdyn.model.ross import reduced_block
 
-        block = reduced_block(cfg)
         errors = reduction_error(cfg, speeds)
-        ds.attrs["reduced_size"] = block.size
-        ds.attrs["full_size"] = block.fe.n_dof
         for name, e in errors.items():
             ds.attrs[f"reduction_error_{name}"] = e
         notes.print(
-            f"rotor model: {block.fe.n_dof} lateral DOFs reduced to {block.size} ({block.basis.interface.size} "
-            f"interface, {block.basis.n_modes} fixed-interface modes up to {cfg.rotor_model.cutoff_hz:g} Hz); "
-            "unbalance response error at the stations: "
-            + ", ".join(f"{name} {100 * e:.2g} %" for name, e in errors.items()),
+            "unbalance response error at the stations over these speeds: "
+            + ", ".join(f"{name} {e:.2g}" for name, e in errors.items()),
             highlight=False,
         )
     from rubdyn.analysis.campbell import log_decrement
 
+    ross = "critical_whirl_ross" in ds
     fields = [Field("speed", "speed", fmt)]
     if si:
         fields += [Field("speed_rpm", "rpm", fmt), Field("frequency_hz", "Hz", fmt)]
+    fields += [Field("mode", "mode"), Field("whirl", "whirl")]
+    if ross:
+        fields.append(Field("whirl_ross", "ROSS"))
     fields += [
-        Field("mode", "mode"),
-        Field("whirl", "whirl"),
         Field("damping_ratio", "zeta", lambda v: fmt(v, 4)),
         Field("log_decrement", "log dec.", lambda v: fmt(v, 4)),
     ]
@@ -119,12 +130,10 @@ def campbell(
         if si:
             r = float(ds.critical_speed_rpm.values[k])
             row.update(speed_rpm=r, frequency_hz=r / SECONDS_PER_MINUTE)
-        row.update(
-            mode=int(ds.critical_mode.values[k]),
-            whirl=str(ds.critical_whirl.values[k]),
-            damping_ratio=zeta,
-            log_decrement=float(log_decrement(zeta)),
-        )
+        row.update(mode=int(ds.critical_mode.values[k]), whirl=str(ds.critical_whirl.values[k]))
+        if ross:
+            row.update(whirl_ross=str(ds.critical_whirl_ross.values[k]))
+        row.update(damping_ratio=zeta, log_decrement=float(log_decrement(zeta)))
         rows.append(row)
     print_rows("critical speeds (damped frequency = 1x)", fields, rows, output_format)
     if ds.sizes["critical"] == 0:

@@ -424,3 +424,15 @@ def usage_line(exc) -> str:
     command = ctx.info_name if ctx is not None and ctx.parent is not None else None
     text = f"rubdyn {command}: {message}" if command else message
     return text if len(text) <= USAGE_MESSAGE_LENGTH else text[: USAGE_MESSAGE_LENGTH - 3] + "..."
+
+
+def print_reduction(attrs, console=None) -> None:
+    """A ROSS rotor's reduction line (sizes and error) from a result's attributes, and its warning on stderr.
+
+    ``console``: where the line goes (default stdout; stderr where stdout holds csv or json rows).
+    """
+    line = attrs.get("rotor_reduction_summary")
+    if line:
+        (console or out).print(line, highlight=False, soft_wrap=True)
+    if attrs.get("rotor_reduction_warning"):
+        err.print(attrs["rotor_reduction_warning"], highlight=False, soft_wrap=True)

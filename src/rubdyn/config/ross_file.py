@@ -25,7 +25,7 @@ import os
 import re
 import warnings
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -112,6 +112,11 @@ class FEBearing:
             np.asarray(self.element.M(speed), dtype=float)[r],
         )
 
+    @cached_property
+    def at_rest(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """`coefficients` at speed 0, evaluated once (the mass at rest is in `FERotor.M`, the reference scales read ``k_yy``)."""
+        return self.coefficients(0.0)
+
 
 @dataclass(frozen=True)
 class FERotor:
@@ -163,8 +168,19 @@ class FERotor:
             ix = np.ix_(b.dofs, b.dofs)
             K[ix] += kb
             C[ix] += cb
-            M[ix] += mb - b.coefficients(0.0)[2]
+            M[ix] += mb - b.at_rest[2]
         return M, K, C
+
+    @cached_property
+    def mass_and_rest_stiffness(self) -> tuple[float, float]:
+        """The rotor's total mass (kg) and its bearings' summed ``k_yy`` at rest (N/m), computed once per rotor.
+
+        The mass is ``e^T M e`` for a rigid translation ``e`` in x (the mass the elements carry).
+        """
+        e = np.zeros(self.n_dof)
+        e[0::4] = 1.0
+        stiffness = sum(float(b.at_rest[0][1, 1]) for b in self.bearings)
+        return float(e @ self.M @ e), stiffness
 
 
 def _lateral_index(rotor: Any) -> np.ndarray:
@@ -179,6 +195,30 @@ def _lateral_index(rotor: Any) -> np.ndarray:
     return np.array([per * k + j for k in range(n_nodes) for j in local])
 
 
+def _base_matrices(rotor: Any) -> dict[str, np.ndarray]:
+    """ROSS's speed-independent ``M0``, ``K0``, ``C0``, ``G0``, summed again over its elements in their list order.
+
+    ROSS sums them over a ``set`` of its elements, whose order follows the
+    hash of their tags, which Python randomises per process: the same rotor
+    gives matrices that differ in the last bits from one run to the next. The
+    same element matrices summed in the rotor's own order are the same
+    numbers every run.
+    """
+    n = int(rotor.ndof)
+    out = {key: np.zeros((n, n)) for key in "MKCG"}
+    bearing_ids = {id(b) for b in rotor.bearing_elements}
+    for elm in rotor.elements:
+        if id(elm) in bearing_ids:
+            continue
+        dofs = list(elm.dof_global_index.values())
+        ix = np.ix_(dofs, dofs)
+        out["M"][ix] += elm.M()
+        out["C"][ix] += elm.C()
+        out["K"][ix] += elm.K()
+        out["G"][ix] += elm.G()
+    return out
+
+
 def from_rotor(rotor: Any) -> FERotor:
     """The `FERotor` of a ``ross.Rotor`` (its elements and assembly are ROSS's own)."""
     keep = _lateral_index(rotor)
@@ -189,7 +229,8 @@ def from_rotor(rotor: Any) -> FERotor:
     positions = np.array([position.get(n, np.nan) for n in nodes])
     lateral = {int(g): i for i, g in enumerate(keep)}
     bearings = []
-    M0 = np.asarray(rotor.M0, dtype=float).copy()
+    base = _base_matrices(rotor)
+    M0 = base["M"].copy()
     for elm in rotor.bearing_elements:
         idx = list(elm.dof_global_index.values())
         rows = np.array([i for i, g in enumerate(idx) if int(g) in lateral])
@@ -197,12 +238,7 @@ def from_rotor(rotor: Any) -> FERotor:
         b = FEBearing(str(elm.tag), int(elm.n), getattr(elm, "n_link", None), rows, dofs, elm)
         M0[np.ix_(idx, idx)] += np.asarray(elm.M(0.0), dtype=float)
         bearings.append(b)
-    full = {
-        "M": M0,
-        "K": np.asarray(rotor.K0, float),
-        "C": np.asarray(rotor.C0, float),
-        "G": np.asarray(rotor.G0, float),
-    }
+    full = {"M": M0, "K": base["K"], "C": base["C"], "G": base["G"]}
     coupling = 0.0
     for A in full.values():
         scale = float(np.max(np.abs(A))) or 1.0

@@ -129,16 +129,30 @@ class Mode(_Section):
 
 
 class Unbalance(_Section):
-    """An unbalance ``eps = amount e^{i phase}`` (phase in degrees) on a rotor ``node``."""
+    """An unbalance ``eps = amount e^{i phase}`` (phase in degrees) on a rotor ``node``.
+
+    ``amount`` is ``m_u e / m_ref`` (mm in SI); an SI config may give instead
+    ``mass_eccentricity``, ``m_u e`` in kg m as ROSS and balancing write it
+    (`unbalance_amount` turns it into ``amount``). Exactly one of the two.
+    """
 
     node: Name
-    amount: NonNegative
+    amount: NonNegative | None = None
+    mass_eccentricity: NonNegative | None = None
     phase: Annotated[float, Field(ge=-360.0, le=360.0)] = 0.0
 
     @property
     def eps(self) -> complex:
         phase = math.radians(self.phase)
         return complex(self.amount * math.cos(phase), self.amount * math.sin(phase))
+
+
+def unbalance_amount(cfg: Any, unbalance: Unbalance) -> float:
+    """An unbalance's ``amount`` in the config's length unit: as given, or ``mass_eccentricity / m_ref`` in mm (SI)."""
+    if unbalance.amount is not None:
+        return unbalance.amount
+    m_ref, _ = reference_scales(cfg)
+    return unbalance.mass_eccentricity / m_ref * MM_PER_M
 
 
 class Loads(_Section):
@@ -182,7 +196,9 @@ def _msg(where: str, text: str) -> ValueError:
 def check_general(cfg: Any) -> None:
     """Check the tables of a general config against each other; raise a one-line ValueError naming the input."""
     nodes: dict[str, Node] = cfg.node or {}
-    if not nodes:
+    # a ROSS rotor alone is a structure: its Campbell diagram and modes need no casing and no station
+    rotor_alone = getattr(cfg, "rotor_model", None) is not None
+    if not nodes and not rotor_alone:
         raise ValueError("a general config needs [node.NAME] tables (rotor, static and mount nodes)")
     if GROUND in nodes:
         raise _msg(f"node.{GROUND}", f"'{GROUND}' is the fixed ground a spring may end on; give the node another name")
@@ -240,7 +256,7 @@ def check_general(cfg: Any) -> None:
         # stations and unbalances may name ROSS nodes (docs/theory.md §15)
         nodes = {**nodes, **{name: Node(part="rotor") for name in shaft_nodes(cfg)}}
     stations = cfg.stations
-    if not stations:
+    if not stations and not rotor_alone:
         raise ValueError(
             "a general config needs at least one contact station [contact.NAME] (rotor, static, clearance, ...)"
         )
@@ -250,6 +266,13 @@ def check_general(cfg: Any) -> None:
         _check_station_stiffness(cfg, name, st)
     for name, unb in (cfg.unbalance or {}).items():
         known(f"unbalance.{name}.node", unb.node, parts=("rotor",))
+        if (unb.amount is None) == (unb.mass_eccentricity is None):
+            raise _msg(
+                f"unbalance.{name}",
+                "give exactly one of amount (m_u e / m_ref, mm) and mass_eccentricity (m_u e, kg m)",
+            )
+        if unb.mass_eccentricity is not None and (cfg.system is None or cfg.system.units != "SI"):
+            raise _msg(f"unbalance.{name}.mass_eccentricity", 'kg m needs [system] units = "SI"; give amount')
     if cfg.loads is not None:
         for node in cfg.loads.forces:
             known("loads.forces", node)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import xarray as xr
@@ -25,6 +26,32 @@ def check_mode_size(n_dof: int) -> None:
             f"the system has {n_dof} degrees of freedom; the modes are computed for at most {MAX_MODE_DOFS} "
             f"(a dense eigenproblem of {2 * n_dof} states): use fewer nodes, or reduce the model"
         )
+
+
+@dataclass(frozen=True)
+class _LinearPart:
+    """The linear structure of a ROSS rotor without contact stations (no `System`: nothing to rub), at a speed."""
+
+    M: np.ndarray
+    C: np.ndarray
+    K: np.ndarray
+    dof_names: tuple[str, ...]
+
+    @property
+    def planes(self) -> tuple[tuple[int, int], ...]:
+        names = self.dof_names
+        return tuple(
+            (i, i + 1)
+            for i in range(len(names) - 1)
+            if names[i].endswith("_x") and names[i + 1] == names[i][:-2] + "_y"
+        )
+
+
+def _rotor_alone(cfg, speed: float) -> _LinearPart:
+    from rubdyn.model.assembly import assemble_at
+
+    a = assemble_at(cfg, speed)
+    return _LinearPart(a.M, a.C, a.K, a.dof_names)
 
 
 def modes(cfg: Config, speed: float | None = None) -> xr.Dataset:
@@ -53,7 +80,9 @@ def modes(cfg: Config, speed: float | None = None) -> xr.Dataset:
         # the DOFs of the tables (two per node with a mass, one per wing mode): refused before the assembly
         nodes = sum(node.part in MASSIVE_PARTS for node in (cfg.node or {}).values())
         check_mode_size(2 * nodes + len(cfg.mode or {}))
-    if speed is None:
+    if cfg.formulation == "general" and cfg.rotor_model is not None and not cfg.stations:
+        system = _rotor_alone(cfg, 0.0 if speed is None else float(speed))
+    elif speed is None:
         system = build(cfg)
     else:
         from rubdyn.model.system import system_for
