@@ -23,14 +23,16 @@ from rubdyn.timeint.status import STATUS, Status, status_message
 
 
 def test_status_codes_are_the_integers_the_runs_store():
-    """`Status` keeps the codes of the result vectors: 0 ok, 1 runaway, 2 step collapse, 3 step limit, 4 non-finite."""
-    assert [int(s) for s in Status] == [0, 1, 2, 3, 4]
+    """`Status` keeps the codes of the result vectors: 0 ok, 1 runaway, 2 step collapse, 3 step limit, 4 non-finite,
+    5 an event's shaft speed beyond its validity range."""
+    assert [int(s) for s in Status] == [0, 1, 2, 3, 4, 5]
     assert STATUS == {
         0: "ok",
         1: "runaway",
         2: "step-size collapse",
         3: "step limit reached",
         4: "non-finite state",
+        5: "speed out of range",
     }
 
 

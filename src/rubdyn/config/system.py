@@ -429,7 +429,9 @@ def check_bounds(cfg: Any) -> None:
         )
         check_within(f"{where}.friction", st.friction, st.friction, 0.0, FRICTION_MAX, "a friction coefficient")
     for name, unb in (cfg.unbalance or {}).items():
-        check_within(f"unbalance.{name}.amount", unb.amount, unb.amount * f["length"], 0.0, LENGTH_MAX, length)
+        key, given = ("amount", unb.amount) if unb.amount is not None else ("mass_eccentricity", unb.mass_eccentricity)
+        amount = unbalance_amount(cfg, unb)  # m_u e / m_ref in the length unit, whichever form was given
+        check_within(f"unbalance.{name}.{key}", given, amount * f["length"], 0.0, LENGTH_MAX, length)
     if si and getattr(cfg, "rotor_model", None) is not None:
         from rubdyn.config.rotor_model import check_rotor_model_bounds
 

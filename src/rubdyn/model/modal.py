@@ -88,7 +88,7 @@ def modes(cfg: Config, speed: float | None = None) -> xr.Dataset:
         from rubdyn.model.system import system_for
 
         system = system_for(cfg, check_number(speed, "speed", "a speed >= 0 (Omega/omega_r)", low=0.0))
-    check_mode_size(system.n_dof)
+    check_mode_size(system.M.shape[0])
     A = system_state_matrix(system)
     n = A.shape[0] // 2
     lam, vec = np.linalg.eig(A)
