@@ -458,3 +458,22 @@ def test_casing_bearing_loads_follow_the_speed_over_a_ramp():
     got = np.stack([loads[f"load_{a}"].sel(support="lpt_bearing").values for a in "xy"])
     assert np.ptp(omega) > 0.1 * omega.max()
     assert np.abs(got - force).max() < 1e-4 * np.abs(force).max()
+
+
+def test_a_rotor_file_that_needs_a_missing_module_names_it(cli, tmp_path, monkeypatch):
+    """ROSS's loader failing on an import is one line naming the module and the install line."""
+    import rubdyn.config.ross_file as ross_file
+
+    rs = ross_file.import_ross()
+
+    def needs(*args, **kwargs):
+        raise ModuleNotFoundError("No module named 'ccp'", name="ccp")
+
+    path = _engine_config(tmp_path, lambda t: t)
+    monkeypatch.setattr(rs.Rotor, "load", needs)
+    res = cli("modes", path, cwd=tmp_path)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1, res.stderr
+    assert "needs the Python module ccp, which is not installed" in lines[0] and "rubdyn[ross]" in lines[0]
+    assert "ModuleNotFoundError" not in lines[0]

@@ -279,7 +279,13 @@ def _checked_file(path: str | Path) -> Path:
 
 
 def _load_problem(exc: Exception) -> str:
-    """What went wrong when ROSS loaded a file: the error's kind and, for TOML, where; never the file's text."""
+    """What went wrong when ROSS loaded a file: the error's kind and, for TOML, where; never the file's text.
+
+    A module ROSS needs for the file and cannot import is named, with the
+    install line: that is the real cause, and no text of the file.
+    """
+    if isinstance(exc, ImportError):
+        return f"it needs the Python module {exc.name or 'that ROSS imports'}, which is not installed: {INSTALL_HINT}"
     where = re.search(r"line (\d+),? column (\d+)", str(exc))
     return type(exc).__name__ + (f" at line {where[1]}, column {where[2]}" if where else "")
 
