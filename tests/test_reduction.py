@@ -387,3 +387,36 @@ def test_simulate_summary_and_file_report_the_reduction(cli, tmp_path):
     assert "linear response error" in res.stdout.replace("\n", " ")
     attrs = xr.open_dataset(out).attrs
     assert 0.0 < attrs["rotor_reduction_error"] <= attrs["rotor_reduction_tolerance"]
+
+
+def test_result_file_records_the_rotor_file_relative_to_its_config(cli, tmp_path):
+    """A rotor in a folder beside the config is recorded as the config names it, from any working directory."""
+    import shutil
+
+    import xarray as xr
+
+    (tmp_path / "rotors").mkdir()
+    shutil.copy(ENGINE.parent / "fan_rotor.toml", tmp_path / "rotors" / "fan_rotor.toml")
+    text = ENGINE.read_text().replace('ross = "fan_rotor.toml"', 'ross = "rotors/fan_rotor.toml"')
+    assert 'ross = "rotors/fan_rotor.toml"' in text
+    (tmp_path / "cfg").mkdir()
+    config = tmp_path / "cfg" / "engine.toml"
+    config.write_text(text.replace('ross = "rotors/', 'ross = "../rotors/'))
+    out = tmp_path / "c.nc"
+    res = cli(
+        "campbell",
+        "cfg/engine.toml",
+        "--rpm",
+        "--start",
+        "1000",
+        "--stop",
+        "2000",
+        "--step",
+        "500",
+        "-o",
+        out,
+        cwd=tmp_path,
+    )
+    assert res.returncode == 0, res.stderr
+    attrs = xr.open_dataset(out).attrs
+    assert attrs["rotor_model_file"] == "../rotors/fan_rotor.toml"

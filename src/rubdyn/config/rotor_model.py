@@ -26,7 +26,7 @@ import math
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import Field
+from pydantic import Field, PrivateAttr
 
 from rubdyn.config.base import Positive, _Section
 from rubdyn.config.limits import FREQUENCY_MAX, FREQUENCY_MIN, check_within
@@ -67,6 +67,18 @@ class RotorModel(_Section):
     max_size: Annotated[int, Field(ge=1, le=10_000)] = DEFAULT_MAX_SIZE
     cutoff: Positive | None = None
     bearings_to: dict[Name, Name] = {}
+    #: the folder of the config file that named ``ross`` (set by `rubdyn.load_config`; None for a config built
+    #: in Python), so a result can record the rotor file relative to its config, as the user wrote it
+    _config_dir: str | None = PrivateAttr(default=None)
+
+    @property
+    def file_as_written(self) -> str:
+        """The rotor file relative to its config's folder where that is known, else its name."""
+        import os
+
+        if self._config_dir is None:
+            return Path(self.ross).name
+        return os.path.relpath(Path(self.ross).resolve(), self._config_dir)
 
     @property
     def method(self) -> str:

@@ -894,4 +894,7 @@ def load_config(path: str | Path | None = None, **overrides: Any) -> Config:
         data = resolve_paths(read_toml(path, "config"), path)
         files_beside(data, Path(path).parent)
     data.update({k: v for k, v in overrides.items() if v is not None})
-    return config_from_dict(data, source)
+    cfg = config_from_dict(data, source)
+    if path is not None and getattr(cfg, "rotor_model", None) is not None:
+        cfg.rotor_model._config_dir = str(Path(path).resolve().parent)
+    return cfg

@@ -307,7 +307,7 @@ def rotor_provenance(cfg: Any, assemble: Any) -> dict[str, Any]:
     path = Path(cfg.rotor_model.ross)
     return {
         **reduction_of(cfg, assemble).attrs(),
-        "rotor_model_file": path.name,
+        "rotor_model_file": cfg.rotor_model.file_as_written,
         "rotor_model_sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
     }
 
