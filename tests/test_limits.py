@@ -360,3 +360,18 @@ def test_every_example_loads() -> None:
         if "engine" in path.parts and importlib.util.find_spec("ross") is None:
             continue
         assert rubdyn.load_config(path) is not None
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["simulate", "--speed", "1e300"],
+        ["simulate", "--speed", "1e200"],
+        ["sweep", "--start", "1e300", "--stop", "1e300"],
+        ["simulate", str(EXAMPLES / "dimensional.toml"), "--rpm", "--speed", "1e300"],
+    ],
+)
+def test_a_speed_beyond_every_frequency_bound_is_one_line(cli, argv) -> None:
+    """``simulate --speed 1e300`` printed a summary with exit 0 (amplitudes 0 at an infinite speed, numpy warnings)."""
+    line = _one_error_line(cli(*argv))
+    assert "(0, 1e+06]" in line
