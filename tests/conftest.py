@@ -23,6 +23,32 @@ from typer.testing import CliRunner
 
 import rubdyn
 
+#: the quick rotor-stator solver of the CLI study tests (a study file's ``[config]`` table)
+QUICK_STUDY_CONFIG = """[config]
+formulation = "rotor-stator"
+[config.solver]
+transient_periods = 40
+warm_transient_periods = 20
+record_periods = 16
+"""
+#: a study of six tasks well away from dry whip: at friction 0.03-0.05 a 1e-9 change of a parameter moves the
+#: amplitudes by about 1e-9 and none runs away under +-3 %, so stores of separate runs compare bit for bit
+#: (at higher friction some points are knife-edge: a last-bit difference flips them between runaway and bounded)
+STEADY_STUDY = (
+    QUICK_STUDY_CONFIG
+    + """[speed]
+start = 0.6
+stop = 1.6
+step = 0.2
+[[axis]]
+name = "contact.friction"
+values = [0.03, 0.05]
+[[axis]]
+name = "contact.clearance"
+values = [1.5, 1.75, 2.0]
+"""
+)
+
 #: the folder whose ``rubdyn`` package this test run imported: the fresh process imports the same one
 SOURCE_ROOT = Path(rubdyn.__file__).resolve().parents[1]
 #: a generous bound on one CLI run in a fresh process (a cold numba cache compiles for a minute)

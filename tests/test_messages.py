@@ -19,6 +19,8 @@ from pathlib import Path
 
 import pytest
 
+from conftest import QUICK_STUDY_CONFIG
+
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 #: a number printed with this many digits or more in a row is one nobody can read
 UNREADABLE_DIGITS = 20
@@ -205,13 +207,9 @@ def test_ramp_bad_sampling_is_one_line_before_the_run(cli_process, tmp_path, ext
     assert not re.search(rf"\d{{{UNREADABLE_DIGITS}}}", line), line
 
 
-STUDY = """[config]
-formulation = "rotor-stator"
-[config.solver]
-transient_periods = 40
-warm_transient_periods = 20
-record_periods = 16
-[speed]
+STUDY = (
+    QUICK_STUDY_CONFIG
+    + """[speed]
 start = 0.6
 stop = 0.8
 step = 0.2
@@ -219,6 +217,7 @@ step = 0.2
 name = "contact.friction"
 values = [0.1]
 """
+)
 
 
 def test_a_store_of_another_study_is_one_line(cli_process, tmp_path):

@@ -27,6 +27,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from conftest import STEADY_STUDY
+
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 INTERRUPTED_EXIT = 130
 BAD_INPUT_EXIT = 2
@@ -299,23 +301,7 @@ def test_a_second_sigterm_during_the_cleanup_still_leaves_no_temporary(cli_proce
 
 # --- study: the finished tasks kept, on a local cluster whose workers get the signal too -----------
 
-STUDY = """[config]
-formulation = "rotor-stator"
-[config.solver]
-transient_periods = 40
-warm_transient_periods = 20
-record_periods = 16
-[speed]
-start = 0.6
-stop = 1.6
-step = 0.2
-[[axis]]
-name = "contact.friction"
-values = [0.03, 0.05]
-[[axis]]
-name = "contact.clearance"
-values = [1.5, 1.75, 2.0]
-"""
+STUDY = STEADY_STUDY
 STUDY_TASKS = 6
 STUDY_VARS = ("rotor_max", "stator_max", "contact_fraction", "regime", "period_multiple", "task_status")
 

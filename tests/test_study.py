@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from conftest import STEADY_STUDY
 from rubdyn.analysis.study import TASK_INTS, TASK_VARIABLES, load_study, run_study
 from rubdyn.errors import ConfigError
 from rubdyn.post.regimes import REGIMES
@@ -305,26 +306,6 @@ def test_study_cli_and_plots(cli, tmp_path) -> None:
     res = cli("plot-study", store, "--out", plots)
     assert res.returncode == 0, res.stderr
     assert (plots / "study_maps_up.png").stat().st_size > 10_000
-
-
-#: a study of well-conditioned tasks only: low friction and mid clearances, bounded at every speed, whose
-#: regimes stay the same and amplitudes move by ~1e-9 for a 1e-9 change of a parameter (and stay
-#: bounded for +-3 %); STUDY's higher friction has dry-whip points that a last-bit difference of
-#: process state flips between runaway and bounded, so a bit-for-bit comparison of those is a coin toss
-STEADY_STUDY = (
-    BASE
-    + """[speed]
-start = 0.6
-stop = 1.6
-step = 0.2
-[[axis]]
-name = "contact.friction"
-values = [0.03, 0.05]
-[[axis]]
-name = "contact.clearance"
-values = [1.5, 1.75, 2.0]
-"""
-)
 
 
 def differing_tasks(a: xr.Dataset, b: xr.Dataset) -> str:

@@ -39,12 +39,9 @@ class _LinearPart:
 
     @property
     def planes(self) -> tuple[tuple[int, int], ...]:
-        names = self.dof_names
-        return tuple(
-            (i, i + 1)
-            for i in range(len(names) - 1)
-            if names[i].endswith("_x") and names[i + 1] == names[i][:-2] + "_y"
-        )
+        from rubdyn.model.system import planes_of
+
+        return planes_of(self.dof_names)
 
 
 def _rotor_alone(cfg, speed: float) -> _LinearPart:

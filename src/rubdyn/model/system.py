@@ -84,6 +84,13 @@ UNBOUNDED_WING = (
 )
 
 
+def planes_of(names) -> tuple[tuple[int, int], ...]:
+    """``(x, y)`` index pairs of the DOF ``names`` that are a node's ``<node>_x`` followed by its ``<node>_y``."""
+    return tuple(
+        (i, i + 1) for i in range(len(names) - 1) if names[i].endswith("_x") and names[i + 1] == names[i][:-2] + "_y"
+    )
+
+
 class SystemArrays(NamedTuple):
     """What the compiled solvers take as ``system`` (a numba named tuple): see `System`."""
 
@@ -166,12 +173,7 @@ class System:
     @property
     def planes(self) -> tuple[tuple[int, int], ...]:
         """``(x, y)`` DOF index pairs of every node with both (``<node>_x``, ``<node>_y``): the planes whose whirl is classified."""
-        names = self.dof_names
-        return tuple(
-            (i, i + 1)
-            for i in range(len(names) - 1)
-            if names[i].endswith("_x") and names[i + 1] == names[i][:-2] + "_y"
-        )
+        return planes_of(self.dof_names)
 
     @property
     def state_names(self) -> tuple[str, ...]:
