@@ -11,20 +11,13 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from conftest import STEADY_STUDY
+from conftest import QUICK_STUDY_CONFIG, STEADY_STUDY
 from rubdyn.analysis.study import TASK_INTS, TASK_VARIABLES, load_study, run_study
 from rubdyn.errors import ConfigError
 from rubdyn.post.regimes import REGIMES
 
 # the fast rotor-stator base every study here shares
-BASE = """
-[config]
-formulation = "rotor-stator"
-[config.solver]
-transient_periods = 40
-warm_transient_periods = 20
-record_periods = 16
-"""
+BASE = QUICK_STUDY_CONFIG
 STUDY = (
     BASE
     + """[speed]
