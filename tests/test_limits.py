@@ -369,9 +369,12 @@ def test_every_example_loads() -> None:
         ["simulate", "--speed", "1e200"],
         ["sweep", "--start", "1e300", "--stop", "1e300"],
         ["simulate", str(EXAMPLES / "dimensional.toml"), "--rpm", "--speed", "1e300"],
+        ["sweep", "--start", "1e-300"],
+        ["simulate", "--speed", "1e-300"],
     ],
 )
 def test_a_speed_beyond_every_frequency_bound_is_one_line(cli, argv) -> None:
-    """``simulate --speed 1e300`` printed a summary with exit 0 (amplitudes 0 at an infinite speed, numpy warnings)."""
+    """``simulate --speed 1e300`` printed a summary with exit 0 (amplitudes 0 at an infinite speed, numpy warnings);
+    ``sweep --start 1e-300`` was an internal ZeroDivisionError."""
     line = _one_error_line(cli(*argv))
-    assert "(0, 1e+06]" in line
+    assert "[1e-06, 1e+06]" in line

@@ -4,24 +4,27 @@ from __future__ import annotations
 
 import math
 
-from rubdyn.config.limits import FREQUENCY_MAX
+from rubdyn.config.limits import FREQUENCY_MAX, FREQUENCY_MIN
 from rubdyn.errors import ConfigError, shown
 
 
 def check_speed(speed: float, name: str = "speed") -> float:
-    """A speed ``Omega/omega_r`` must be a finite number in ``(0, FREQUENCY_MAX]``.
+    """A speed ``Omega/omega_r`` must be a finite number in ``[FREQUENCY_MIN, FREQUENCY_MAX]``.
 
-    The top is the bound of every frequency of a config (`rubdyn.config.limits`):
-    beyond it ``Omega^2`` times a mass overflows, and a run would print
-    amplitudes of 0 at an infinite speed with exit 0.
+    These are the bounds of every frequency of a config (`rubdyn.config.limits`):
+    beyond the top ``Omega^2`` times a mass overflows, and a run would print
+    amplitudes of 0 at an infinite speed with exit 0; below the bottom a
+    period overflows.
     """
     try:
         value = float(speed)
     except (TypeError, ValueError, OverflowError):
         raise ConfigError(f"{name} must be a number > 0 (Omega/omega_r), got {shown(speed)}", name) from None
-    if not math.isfinite(value) or not 0.0 < value <= FREQUENCY_MAX:
+    if not math.isfinite(value) or not FREQUENCY_MIN <= value <= FREQUENCY_MAX:
         raise ConfigError(
-            f"{name} must be a finite number in (0, {FREQUENCY_MAX:g}] (Omega/omega_r), got {shown(speed)}", name
+            f"{name} must be a finite number in [{FREQUENCY_MIN:g}, {FREQUENCY_MAX:g}] (Omega/omega_r), "
+            f"got {shown(speed)}",
+            name,
         )
     return value
 
