@@ -196,7 +196,9 @@ def _engine_event(inertia: float, rate: float):
     )
 
 
-@pytest.mark.parametrize("system", ["coupled", "two_stations", "engine"])
+# the engine case (35 s: the error-controlled reduction keeps 24 coordinates) runs with -m slow; the other two
+# check the same identity in the default suite
+@pytest.mark.parametrize("system", ["coupled", "two_stations", pytest.param("engine", marks=pytest.mark.slow)])
 def test_very_large_inertia_is_the_ramp_of_the_same_speed_history(system):
     """J -> infinity with T = J rate: Omega' -> rate, and the event is `rubdyn.ramp` of that linear profile.
 

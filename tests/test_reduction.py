@@ -10,6 +10,7 @@ finite-element model, itself checked against ROSS's ``run_campbell`` and
 from __future__ import annotations
 
 import hashlib
+import os
 from pathlib import Path
 
 import numpy as np
@@ -263,8 +264,8 @@ def test_reference_scales_read_the_bearings_once(impeller, monkeypatch):
 HASH_SEEDS = ("0", "5")
 
 
-def test_campbell_is_bit_identical_in_separate_processes(cli_process, tmp_path):
-    """Two fresh processes (string hashes seeded apart) give the same diagram to the last bit.
+def test_campbell_is_bit_identical_in_separate_processes(cli, cli_process, tmp_path):
+    """This process and a fresh one whose string hashes are seeded apart give the same diagram to the last bit.
 
     rubdyn sums the element matrices in the rotor's own order (ROSS's order
     follows the per-process string hash) and solves the eigenproblems on one
@@ -272,25 +273,14 @@ def test_campbell_is_bit_identical_in_separate_processes(cli_process, tmp_path):
     """
     import xarray as xr
 
-    runs = []
-    for seed in HASH_SEEDS:
-        out = tmp_path / f"c{seed}.nc"
-        res = cli_process(
-            "campbell",
-            ENGINE,
-            "--rpm",
-            "--start",
-            "300",
-            "--stop",
-            "1500",
-            "--step",
-            "100",
-            "-o",
-            out,
-            env={"PYTHONHASHSEED": seed},
-        )
-        assert res.returncode == 0, res.stderr
-        runs.append(xr.open_dataset(out))
+    args = ["campbell", ENGINE, "--rpm", "--start", "300", "--stop", "1500", "--step", "100", "-o"]
+    other = HASH_SEEDS[1] if os.environ.get("PYTHONHASHSEED") == HASH_SEEDS[0] else HASH_SEEDS[0]
+    here, there = tmp_path / "here.nc", tmp_path / "there.nc"
+    res = cli(*args, here)
+    assert res.returncode == 0, res.stderr
+    res = cli_process(*args, there, env={"PYTHONHASHSEED": other})
+    assert res.returncode == 0, res.stderr
+    runs = [xr.open_dataset(here), xr.open_dataset(there)]
     for name in ("damped_frequency", "natural_frequency", "damping_ratio", "forward_fraction", "critical_speed"):
         assert np.array_equal(runs[0][name].values, runs[1][name].values, equal_nan=True), name
 

@@ -59,7 +59,8 @@ def project(tmp_path: Path) -> Path:
     return folder
 
 
-@pytest.mark.parametrize("overwrite", [False, True])
+# with --overwrite: -m slow here; tests/test_signals.py checks --overwrite on foreign files in the default suite
+@pytest.mark.parametrize("overwrite", [False, pytest.param(True, marks=pytest.mark.slow)])
 def test_study_never_deletes_a_folder_it_did_not_write(tmp_path: Path, project: Path, overwrite: bool) -> None:
     study = tmp_path / "study.toml"
     study.write_text(STUDY)

@@ -53,7 +53,8 @@ CLI_AFTER_IMPORTS = (
 )
 
 
-@pytest.mark.parametrize("direction", ["up", "both"])
+# both directions (the second sweep chain too) with -m slow; one direction in the default suite
+@pytest.mark.parametrize("direction", ["up", pytest.param("both", marks=pytest.mark.slow)])
 def test_repeated_ctrl_c_still_writes_the_finished_points(tmp_path: Path, direction: str) -> None:
     """Three Ctrl-C, a second apart: the first asks to finish, the later ones must not discard the finished points."""
     out = tmp_path / "sweep.nc"

@@ -67,7 +67,7 @@ def speed_grid(start: float, stop: float, step: float) -> np.ndarray:
     """Speeds ``start, start + step, ..., stop`` (inclusive within a tenth of a step)."""
     start = check_speed(start, "start")
     stop = check_speed(stop, "stop")
-    step = check_speed(step, "step")
+    step = check_speed(step, "step", step=True)
     if stop < start:
         raise ConfigError(f"stop ({stop:g}) must be >= start ({start:g}); direction sets the order", "stop")
     ratio = (stop - start) / step  # inf if the step is too small to divide the range at all

@@ -543,7 +543,8 @@ def sweep(
     if spectrum_plot is not None:
         kept.add("spectra")
     start, stop, step = (
-        speed_value(cfg, v, name, rpm) for v, name in ((start, "start"), (stop, "stop"), (step, "step"))
+        speed_value(cfg, v, name, rpm, step=name == "step")
+        for v, name in ((start, "start"), (stop, "stop"), (step, "step"))
     )
     grid = speed_grid(start, stop, step)
     check_sweep(cfg, grid, direction.value, kept, workers)

@@ -88,7 +88,7 @@ def campbell(
     if step is None:
         speeds = np.linspace(lo, hi, DEFAULT_POINTS)
     else:
-        dw = speed_value(cfg, step, "--step", rpm)
+        dw = speed_value(cfg, step, "--step", rpm, step=True)
         intervals = (hi - lo) / dw + 1e-9  # a float: a tiny step gives more speeds than an int prints sensibly
         if not intervals < MAX_POINTS:
             count = f"{intervals + 1:.3g}" if math.isfinite(intervals) else "more than 1e308"

@@ -211,13 +211,13 @@ def load(config: Path | None, formulation: FormulationChoice | None):
     return load_config(config, formulation=formulation.value if formulation else None)
 
 
-def speed_value(cfg, value: float, argument: str, rpm: bool) -> float:
-    """A speed from the command line as ``Omega/omega_r``: checked, and converted from rpm with ``--rpm``."""
+def speed_value(cfg, value: float, argument: str, rpm: bool, *, step: bool = False) -> float:
+    """A speed (or a speed ``step``) from the command line as ``Omega/omega_r``: checked, converted from rpm with ``--rpm``."""
     from rubdyn.config.checks import check_speed
     from rubdyn.config.units import rpm_to_speed
 
     if not rpm:
-        return check_speed(value, argument)
+        return check_speed(value, argument, step=step)
     if not (math.isfinite(value) and value > 0.0):
         raise ConfigError(f"{argument} must be a finite number > 0 (rpm), got {shown(value)}", argument)
     from rubdyn.config.units import output_scales

@@ -8,24 +8,23 @@ from rubdyn.config.limits import FREQUENCY_MAX, FREQUENCY_MIN
 from rubdyn.errors import ConfigError, shown
 
 
-def check_speed(speed: float, name: str = "speed") -> float:
+def check_speed(speed: float, name: str = "speed", *, step: bool = False) -> float:
     """A speed ``Omega/omega_r`` must be a finite number in ``[FREQUENCY_MIN, FREQUENCY_MAX]``.
 
     These are the bounds of every frequency of a config (`rubdyn.config.limits`):
     beyond the top ``Omega^2`` times a mass overflows, and a run would print
     amplitudes of 0 at an infinite speed with exit 0; below the bottom a
-    period overflows.
+    period overflows. A ``step`` (of a sweep, a diagram) has no lower bound but 0:
+    too small a step is refused by the count of speeds it gives.
     """
     try:
         value = float(speed)
     except (TypeError, ValueError, OverflowError):
         raise ConfigError(f"{name} must be a number > 0 (Omega/omega_r), got {shown(speed)}", name) from None
-    if not math.isfinite(value) or not FREQUENCY_MIN <= value <= FREQUENCY_MAX:
-        raise ConfigError(
-            f"{name} must be a finite number in [{FREQUENCY_MIN:g}, {FREQUENCY_MAX:g}] (Omega/omega_r), "
-            f"got {shown(speed)}",
-            name,
-        )
+    low = 0.0 if step else FREQUENCY_MIN
+    if not math.isfinite(value) or not low <= value <= FREQUENCY_MAX or value == 0.0:
+        interval = f"(0, {FREQUENCY_MAX:g}]" if step else f"[{FREQUENCY_MIN:g}, {FREQUENCY_MAX:g}]"
+        raise ConfigError(f"{name} must be a finite number in {interval} (Omega/omega_r), got {shown(speed)}", name)
     return value
 
 
