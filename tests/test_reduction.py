@@ -63,6 +63,17 @@ def impeller_rotor(rs):
     return rs.Rotor(shaft, disks, bearings)
 
 
+def _impeller_variant(impeller, name: str, keys: str) -> Path:
+    """A copy of the impeller's config and rotor in folder ``name`` beside it, with ``keys`` in its ``[rotor_model]``."""
+    _, path = impeller
+    folder = path.parent / name
+    folder.mkdir()
+    (folder / "rotor.toml").write_text((path.parent / "rotor.toml").read_text())
+    config = folder / "config.toml"
+    config.write_text(path.read_text())
+    return _with_rotor_model_keys(config, keys)
+
+
 def _with_rotor_model_keys(path: Path, keys: str) -> Path:
     """The config at ``path`` with TOML lines ``keys`` added to its ``[rotor_model]`` table."""
     text = path.read_text().replace("[rotor_model]\n", f"[rotor_model]\n{keys}\n", 1)
@@ -187,13 +198,7 @@ def test_unreduced_model_matches_ross(impeller):
 
 def test_unmet_tolerance_is_one_warning_line_with_the_error(cli, impeller):
     """A size limit too small for the tolerance: the run goes on, stderr says so in one line with the error."""
-    _, path = impeller
-    folder = path.parent / "small"
-    folder.mkdir()
-    (folder / "rotor.toml").write_text((path.parent / "rotor.toml").read_text())
-    small = folder / "config.toml"
-    small.write_text(path.read_text())
-    _with_rotor_model_keys(small, "max_size = 4")
+    small = _impeller_variant(impeller, "small", "max_size = 4")
     res = cli("campbell", small, "--start", "1", "--stop", "5", "--step", "1")
     assert res.returncode == 0, res.stderr
     lines = [line for line in res.stderr.splitlines() if line.strip()]
@@ -226,13 +231,7 @@ def test_modes_summary_reports_the_reduction(cli):
 
 
 def test_unknown_reduction_is_one_line_exit_2(cli, impeller):
-    _, path = impeller
-    folder = path.parent / "bad"
-    folder.mkdir()
-    (folder / "rotor.toml").write_text((path.parent / "rotor.toml").read_text())
-    bad = folder / "config.toml"
-    bad.write_text(path.read_text())
-    _with_rotor_model_keys(bad, 'reduction = "guess"')
+    bad = _impeller_variant(impeller, "bad", 'reduction = "guess"')
     res = cli("campbell", bad)
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()

@@ -154,7 +154,8 @@ def event_figure(ds: xr.Dataset):
     plt = pyplot()
     scales = _Scales.of(ds)
     windows = [(release_window(ds), "zoom: the release\nand the rub it starts")]
-    for wn, _, start, end in passages(ds):
+    crossed = passages(ds)
+    for wn, _, start, end in crossed:
         said = f"{wn * scales.speed:.5g} rpm" if scales.physical else f"{wn:.4g}"
         windows.append(((start, end), f"zoom: passage through\nthe natural frequency {said}"))
     has_loads = "load_magnitude" in ds
@@ -172,7 +173,7 @@ def event_figure(ds: xr.Dataset):
     settled = ds.attrs.get("settled_speed", float("nan"))
     if np.isfinite(settled):
         ax.axhline(settled * scales.speed, color=STATOR, ls=":", lw=1.0, label="settled speed")
-    for wn, *_ in passages(ds):
+    for wn, *_ in crossed:
         ax.axhline(wn * scales.speed, color="0.5", ls="-.", lw=0.6)
     ax.set_ylabel(scales.speed_label)
     ax.set_title(f"{ds.attrs.get('formulation', '?')} event: {ds.attrs.get('verdict', '')}", fontsize=9)
