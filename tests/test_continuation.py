@@ -278,7 +278,8 @@ def test_branch_dataset_schema_and_roundtrip(default_branch, tmp_path):
     assert ds.multiplier_x.dims == ("arc_length", "multiplier") and ds.exponent_x.dims == ("arc_length", "multiplier")
     assert ds.bifurcation_type.dims == ("bifurcation",)
     assert set(ds.bifurcation_type.values.astype(str)) <= {"fold", "branch-point", "period-doubling", "neimark-sacker"}
-    assert ds.speed.attrs["units"] == "omega_r" and ds.rotor_max.attrs["units"].startswith("h-units")
+    assert ds.speed.attrs["units"] == "1" and "Omega / omega_ref" in ds.speed.attrs["normalisation"]
+    assert ds.rotor_max.attrs["units"] == "1" and "clearance" in ds.rotor_max.attrs["normalisation"]
     for key in (
         "harmonics",
         "aft_samples",

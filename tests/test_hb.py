@@ -269,7 +269,7 @@ def test_point_dataset_schema_and_roundtrip(tmp_path):
     assert ds.fourier_cos.dims == ("dof", "harmonic")
     assert list(ds.dof.values) == ["rotor_x", "rotor_y", "stator_x", "stator_y", "wing_y"]
     assert ds.sizes["harmonic"] == 7 and ds.sizes["multiplier"] == 10
-    assert ds.fourier_cos.attrs["units"].startswith("h-units")
+    assert ds.fourier_cos.attrs["units"] == "1" and "clearance" in ds.fourier_cos.attrs["normalisation"]
     assert ds.attrs["analysis"] == "harmonic balance" and ds.attrs["harmonics"] == 6
     assert rubdyn.config_from_dataset(ds) == cfg
     path = rubdyn.write_netcdf(ds, tmp_path / "point.nc")

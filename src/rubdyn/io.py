@@ -34,7 +34,6 @@ import numpy as np
 
 from rubdyn.config.checks import as_dataset, check_instance, check_path
 from rubdyn.config.schema import Config, config_from_dict, parse_toml
-from rubdyn.config.units import output_scales
 from rubdyn.errors import ConfigError, RubdynError
 
 if TYPE_CHECKING:
@@ -67,7 +66,8 @@ def provenance(cfg: Config) -> dict[str, str | int | float]:
         "scipy_version": scipy.__version__,
         "numba_version": numba.__version__,
         "xarray_version": xr.__version__,
-        "conventions": "lengths in clearance units, time in 1/omega_r, speed as Omega/omega_r (docs/theory.md §1)",
+        "conventions": "each variable's units attribute (UDUNITS, pint-parseable); the normalised set, the scales "
+        "and the physical units in docs/theory.md §1",
     }
     attrs["model_options"] = "; ".join(cfg.options()) or "none (the paper's model)"
     if cfg.formulation == "general" and getattr(cfg, "rotor_model", None) is not None:
@@ -75,10 +75,6 @@ def provenance(cfg: Config) -> dict[str, str | int | float]:
         from rubdyn.model.ross import rotor_provenance
 
         attrs.update(rotor_provenance(cfg, assemble_at))
-    scales = output_scales(cfg)
-    if scales is not None:
-        attrs["omega_r_rad_per_s"] = scales.omega_r
-        attrs["length_unit"] = "mm"
     return attrs
 
 

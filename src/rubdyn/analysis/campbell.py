@@ -19,6 +19,7 @@ import numpy as np
 import xarray as xr
 from threadpoolctl import threadpool_limits
 
+from rubdyn.config import units
 from rubdyn.model.assembly import assemble_at
 from rubdyn.model.modal import whirl_fractions
 
@@ -113,8 +114,6 @@ def campbell(cfg, speeds: np.ndarray, n_modes: int = DEFAULT_MODES, reduce: bool
 
 
 def _campbell(cfg, speeds: np.ndarray, n_modes: int, reduce: bool) -> xr.Dataset:
-    from rubdyn.config.units import output_scales
-
     g = speeds.size
     wd = np.full((g, n_modes), np.nan)
     wn = np.full((g, n_modes), np.nan)
@@ -140,22 +139,25 @@ def _campbell(cfg, speeds: np.ndarray, n_modes: int, reduce: bool) -> xr.Dataset
         if block is not None:
             ross_whirl[j, :m] = node_whirl(phi)
     crit = critical_speeds(speeds, wd, zeta, whirl)
-    scales = output_scales(cfg)
     data = {
-        "damped_frequency": (("speed", "mode"), wd, {"units": "omega_ref", "long_name": "Im(lambda)"}),
-        "natural_frequency": (("speed", "mode"), wn, {"units": "omega_ref", "long_name": "|lambda|"}),
-        "damping_ratio": (("speed", "mode"), zeta, {"units": "1", "long_name": "-Re(lambda)/|lambda|"}),
+        "damped_frequency": (("speed", "mode"), wd, {"quantity": "frequency", "long_name": "Im(lambda)"}),
+        "natural_frequency": (("speed", "mode"), wn, {"quantity": "frequency", "long_name": "|lambda|"}),
+        "damping_ratio": (("speed", "mode"), zeta, {"quantity": "dimensionless", "long_name": "-Re(lambda)/|lambda|"}),
         "log_decrement": (
             ("speed", "mode"),
             log_decrement(zeta),
-            {"units": "1", "long_name": "2 pi zeta/sqrt(1-zeta^2)"},
+            {"quantity": "dimensionless", "long_name": "2 pi zeta/sqrt(1-zeta^2)"},
         ),
-        "forward_fraction": (("speed", "mode"), fwd, {"units": "1", "long_name": "forward share of the rotor whirl"}),
+        "forward_fraction": (
+            ("speed", "mode"),
+            fwd,
+            {"quantity": "dimensionless", "long_name": "forward share of the rotor whirl"},
+        ),
         "whirl": (("speed", "mode"), whirl.astype(str), {"long_name": "forward, backward or planar"}),
-        "critical_speed": ("critical", crit["speed"], {"units": "omega_ref", "long_name": "Im(lambda) = Omega"}),
+        "critical_speed": ("critical", crit["speed"], {"quantity": "speed", "long_name": "Im(lambda) = Omega"}),
         "critical_mode": ("critical", crit["mode"], {"long_name": "index of the mode (by frequency) crossing 1x"}),
         "critical_whirl": ("critical", crit["whirl"]),
-        "critical_damping_ratio": ("critical", crit["zeta"], {"units": "1"}),
+        "critical_damping_ratio": ("critical", crit["zeta"], {"quantity": "dimensionless"}),
     }
     if block is not None:
         data["whirl_ross"] = (
@@ -164,7 +166,7 @@ def _campbell(cfg, speeds: np.ndarray, n_modes: int, reduce: bool) -> xr.Dataset
             {"long_name": "ROSS's whirl: forward or backward if every node's orbit turns that way, else mixed"},
         )
         data["critical_whirl_ross"] = ("critical", critical_speeds(speeds, wd, zeta, ross_whirl)["whirl"])
-    coords = {"speed": ("speed", speeds, {"units": "omega_ref"}), "mode": np.arange(n_modes)}
+    coords = {"speed": ("speed", speeds, {"quantity": "speed"}), "mode": np.arange(n_modes)}
     attrs = {"analysis": "campbell", "formulation": cfg.formulation}
     if block is not None:
         from rubdyn.model.ross import reduction_of, unreduced
@@ -172,13 +174,7 @@ def _campbell(cfg, speeds: np.ndarray, n_modes: int, reduce: bool) -> xr.Dataset
         attrs.update(reduction_of(cfg if reduce else unreduced(cfg), assemble_at).attrs())
         attrs["reduced_size"] = block.size
         attrs["full_size"] = block.fe.n_dof
-    if scales is not None:
-        hz = scales.omega_r / RAD_PER_CYCLE
-        data["damped_frequency_hz"] = (("speed", "mode"), wd * hz, {"units": "Hz"})
-        data["critical_speed_rpm"] = ("critical", crit["speed"] * hz * 60.0, {"units": "rpm"})
-        coords["speed_rpm"] = ("speed", speeds * hz * 60.0, {"units": "rpm"})
-        attrs["omega_ref"] = scales.omega_r
-    return xr.Dataset(data, coords=coords, attrs=attrs)
+    return units.finish(xr.Dataset(data, coords=coords, attrs=attrs), units.scales_of(cfg))
 
 
 def _block_of(cfg, reduce: bool = True):
@@ -225,8 +221,6 @@ def shaft_mode_shapes(cfg, speed: float = 0.0, n_modes: int = 6) -> tuple[np.nda
     a largest radius of 1; each label gives the damped frequency (Hz for SI
     input) and the whirl of the rotor's motion.
     """
-    from rubdyn.config.units import output_scales
-
     block = _block_of(cfg)
     if block is None:
         raise ValueError("mode shapes along the shaft need a [rotor_model] (a ROSS rotor)")
@@ -238,7 +232,7 @@ def shaft_mode_shapes(cfg, speed: float = 0.0, n_modes: int = 6) -> tuple[np.nda
     fraction, planar = whirl_fractions(phi, masses, lam, planes)
     radius = np.sqrt(np.abs(phi[0::2]) ** 2 + np.abs(phi[1::2]) ** 2)
     radius /= np.maximum(radius.max(axis=0, keepdims=True), np.finfo(float).tiny)
-    scales = output_scales(cfg)
+    scales = units.scales_of(cfg)
     labels = []
     for k in range(lam.size):
         kind = (
@@ -246,8 +240,7 @@ def shaft_mode_shapes(cfg, speed: float = 0.0, n_modes: int = 6) -> tuple[np.nda
             if planar[k] or abs(fraction[k] - 0.5) < PLANAR_BAND
             else ("forward" if fraction[k] > 0.5 else "backward")
         )
-        f = f"{lam[k].imag * scales.omega_r / RAD_PER_CYCLE:.4g} Hz" if scales else f"{lam[k].imag:.4g} omega_ref"
-        labels.append(f"{f}, {kind}")
+        labels.append(f"{units.said(lam[k].imag, 'frequency', scales, 4)}, {kind}")
     return block.fe.positions, radius, labels
 
 

@@ -32,7 +32,7 @@ from pydantic import ValidationError
 from scipy.integrate import trapezoid
 
 from rubdyn import model
-from rubdyn.analysis.simulate import add_node_motion, settled_start
+from rubdyn.analysis.simulate import STATE_ATTRS, add_node_motion, settled_start
 from rubdyn.config import units
 from rubdyn.config.checks import as_states, check_callable, check_instance
 from rubdyn.config.event import Event, check_event, check_torque_table
@@ -40,7 +40,7 @@ from rubdyn.config.limits import MAX_RESULT_BYTES, excited_frequency, min_steps
 from rubdyn.config.schema import Config, _format_error, as_config, read_pairs_csv
 from rubdyn.config.system import reference_factors, unbalance_amount
 from rubdyn.errors import ConfigError
-from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
+from rubdyn.io import provenance
 from rubdyn.model.assembly import PRESET_ROTOR
 from rubdyn.model.system import F_LOAD, F_RELEASE
 from rubdyn.post import stations
@@ -63,6 +63,19 @@ SAME_SPEED = 1e-3
 #: a revolution in contact for at least this share of its samples is a full annular rub
 FULL_RUB_SHARE = 0.95
 REGIMES = ("no contact", "partial rub", "full annular rub")
+#: the quantities of an event's scalar attributes (`rubdyn.config.units.finish`)
+EVENT_ATTRIBUTES = {
+    **dict.fromkeys(
+        ("release_speed", "speed_limit", "natural_speeds", "final_speed", "balance_speed", "settled_speed"), "speed"
+    ),
+    "captured_near": "speed",
+    "torque_table_speed": "speed",
+    "torque_table_torque": "torque",
+    "inertia": "inertia",
+    **dict.fromkeys(("release_time", "release_duration", "sample_step"), "time"),
+    **{f"time_{regime.replace(' ', '_')}": "time" for regime in REGIMES},
+    "rub_energy": "energy",
+}
 INTERRUPTED = "interrupted"  # the status of an event stopped by `event`'s ``cancel``: its history so far
 #: the model's validity range in speed: up to this factor times the largest of the release speed, the torque
 #: table's last speed and the speed where the air torque and the drag balance (docs/theory.md §16). The table
@@ -542,12 +555,12 @@ def event_dataset(
     data = {}
     names = system.state_names
     for k, name in enumerate(names):
-        data[name] = ("time", record[:, k], {"units": LENGTH_UNITS if k < n_dof else VELOCITY_UNITS})
-    data["phase"] = ("time", record[:, 2 * n_dof], {"units": "rad", "long_name": "shaft phase phi (a state)"})
-    data["speed"] = ("time", record[:, 2 * n_dof + 1], {"units": "omega_r", "long_name": "shaft speed Omega/omega_r"})
+        data[name] = ("time", record[:, k], {"quantity": "length" if k < n_dof else "velocity"})
+    data["phase"] = ("time", record[:, 2 * n_dof], {"quantity": "angle", "long_name": "shaft phase phi (a state)"})
+    data["speed"] = ("time", record[:, 2 * n_dof + 1], {"quantity": "speed", "long_name": "shaft speed Omega"})
     torques, per = torque_record(system, time, record)
-    tq = {"units": "k_r L^2", "note": "normalised torque (docs/theory.md §1): k_r times the length unit squared"}
-    data["acceleration"] = ("time", torques[:, 0], {"units": "omega_r^2", "long_name": "dOmega/dt (eq. 53)"})
+    tq = {"quantity": "torque"}
+    data["acceleration"] = ("time", torques[:, 0], {"quantity": "speed_rate", "long_name": "dOmega/dt (eq. 53)"})
     data["air_torque"] = ("time", torques[:, 1], {**tq, "long_name": "windmilling torque minus drag (eq. 52)"})
     data["rub_torque"] = (
         "time",
@@ -558,34 +571,34 @@ def event_dataset(
     data["rub_heat"] = (
         "time",
         torques[:, 4],
-        {"units": "k_r L^2 omega_r", "long_name": "friction power at the stations"},
+        {"quantity": "power", "long_name": "friction power at the stations"},
     )
     data["release_fraction"] = (
         "time",
         np.array([model.release_fraction(t, system.par) for t in time]),
-        {"long_name": "share of the blade-off unbalance in place (eq. 50)"},
+        {"quantity": "dimensionless", "long_name": "share of the blade-off unbalance in place (eq. 50)"},
     )
     rec = model.station_records(system, model.contact_record(system, 0.0, time, record))
     general = stations.is_general(system)
     along = ("time", "station") if general else "time"
-    data["gap_x"] = (along, rec["gap_x"], {"units": LENGTH_UNITS, "long_name": "gap d (eq. 1)"})
-    data["gap_y"] = (along, rec["gap_y"], {"units": LENGTH_UNITS})
+    data["gap_x"] = (along, rec["gap_x"], {"quantity": "length", "long_name": "gap d (eq. 1)"})
+    data["gap_y"] = (along, rec["gap_y"], {"quantity": "length"})
     data["contact"] = (along, rec["contact"].astype(np.int8), {"long_name": "1 where the contact branch holds"})
-    data["normal_force"] = (along, rec["normal_force"], {"units": "k_r * h-units", "long_name": "radial normal force"})
+    data["normal_force"] = (along, rec["normal_force"], {"quantity": "force", "long_name": "radial normal force"})
     data["force_x"] = (
         along,
         rec["force_x"],
-        {"units": "k_r * h-units", "long_name": "contact force on the static side"},
+        {"quantity": "force", "long_name": "contact force on the static side"},
     )
-    data["force_y"] = (along, rec["force_y"], {"units": "k_r * h-units"})
+    data["force_y"] = (along, rec["force_y"], {"quantity": "force"})
     station_torque = per[:, :, 0] if general else per[:, 0, 0]
     station_heat = per[:, :, 1] if general else per[:, 0, 1]
     data["station_rub_torque"] = (along, station_torque, tq)
-    data["station_rub_heat"] = (along, station_heat, {"units": "k_r L^2 omega_r"})
-    coords = {"time": ("time", time, {"units": TIME_UNITS}), "state": ("state", list(names) + ["phase", "speed"])}
+    data["station_rub_heat"] = (along, station_heat, {"quantity": "power"})
+    coords = {"time": ("time", time, {"quantity": "time"}), "state": ("state", list(names) + ["phase", "speed"])}
     if general:
         add_node_motion(system, record[:, : 2 * n_dof], data, coords)
-    data["state_initial"] = ("state", y_start)
+    data["state_initial"] = ("state", y_start, STATE_ATTRS)
     ds = xr.Dataset(data, coords=coords)
     attrs = provenance(cfg)
     attrs.update(
@@ -608,13 +621,6 @@ def event_dataset(
     )
     if settled is not None:
         attrs["start_regime"] = settled.attrs["regime"]
-    sc = _scales(cfg)
-    if sc is not None:
-        # what one normalised unit is (docs/theory.md §1), for the figure and the summary
-        attrs["seconds_per_time_unit"] = 1.0 / sc[0]
-        attrs["rpm_per_speed_unit"] = units.speed_to_rpm(cfg, 1.0)
-        attrs["newton_metres_per_torque_unit"] = sc[1]
-        attrs["newtons_per_force_unit"] = sc[1] * MM_PER_M
     where = float(info[I_T_STATUS]) if status != Status.OK else t_stop
     w_stop = float(record[-1, -1]) if record.shape[0] else run.release_speed
     if status == Status.SPEED_RANGE:
@@ -632,34 +638,38 @@ def event_dataset(
         attrs["status"] = INTERRUPTED
         attrs["message"] = f"interrupted at t = {last:.6g} of {run.duration:.6g}: the record is the history so far"
     ds.attrs = attrs
-    ds.attrs.update(event_summary(ds, system, run))
-    return _with_loads(ds)
+    scales = units.scales_of(cfg)
+    ds.attrs.update(event_summary(ds, system, run, scales))
+    return units.finish(_with_loads(ds, cfg), scales, EVENT_ATTRIBUTES)
 
 
-def _with_loads(ds: xr.Dataset) -> xr.Dataset:
+def _with_loads(ds: xr.Dataset, cfg: Config) -> xr.Dataset:
     """The event with the load history of every support (`rubdyn.mount_loads`: ``load_x``, ``load_y``, ``load_magnitude``)."""
-    from rubdyn.post.loads import mount_loads
+    from rubdyn.post.loads import loads_dataset
 
     if ds.sizes["time"] == 0:
         return ds
-    loads = mount_loads(ds)
+    loads = loads_dataset(ds, cfg)
     names = ("load_x", "load_y", "load_magnitude")
     extra = {name: loads[name] for name in names}
     for name in loads.coords:
         if name not in ds.coords and "time" not in loads[name].dims:
             extra[name] = loads[name]
-    return ds.assign(extra).assign_attrs(force_units=loads.attrs.get("force_units", ""))
+    return ds.assign(extra)
 
 
-def event_summary(ds: xr.Dataset, system: model.System, run: EventRun) -> dict:
-    """The settled speed (or the resonance that holds the shaft), the rub energy, and the time in each rub regime."""
+def event_summary(ds: xr.Dataset, system: model.System, run: EventRun, scales: units.Scales) -> dict:
+    """The settled speed (or the resonance that holds the shaft), the rub energy, and the time in each rub regime.
+
+    Numbers in normalised units (`rubdyn.config.units.finish` converts them);
+    the verdict says speeds and times in the config's own units.
+    """
     speed = ds.speed.values
     time = ds.time.values
     out: dict = {}
-    rpm = ds.attrs.get("rpm_per_speed_unit")
 
     def said(w: float) -> str:
-        return f"{w * rpm:.5g} rpm" if rpm is not None else f"{w:.4g}"
+        return units.said(w, "speed", scales)
 
     if speed.size < 2 or ds.attrs.get("status", "ok") != "ok":
         stopped = {"settled": "no", "settled_speed": math.nan, "balance_speed": math.nan, "final_speed": math.nan}
@@ -684,8 +694,7 @@ def event_summary(ds: xr.Dataset, system: model.System, run: EventRun) -> dict:
     out["settled"] = "yes" if stationary else "no"
     out["settled_speed"] = mean if stationary else math.nan
     if not stationary:
-        seconds = ds.attrs.get("seconds_per_time_unit")
-        stretch = f"{span * seconds:.3g} s" if seconds is not None else f"{span:.4g} time units (1/omega_r)"
+        stretch = units.said(span, "time", scales, 3)
         out["verdict"] = f"not settled: the speed still moves by {spread:.1%} over the last {stretch}"
     elif (near := _resonance_between(natural, mean, balance)) is not None:
         out["captured_near"] = near
@@ -760,21 +769,21 @@ def event_products(cfg: Config, ds: xr.Dataset, *, diversion_minutes: float | No
     if ds.sizes["time"] < 2:
         return groups, rows
     loads = ds  # the event carries its support loads (`_with_loads`): counted and binned as they are
-    unit = loads.attrs.get("force_units", "")
-    sc = units.output_scales(cfg)
+    physical = units.is_physical(ds)
+    unit = f" {loads['load_magnitude'].attrs['units']}" if physical else ""
     magnitude = loads["load_magnitude"].values
     for k, support in enumerate(loads.support.values):
         i = int(np.nanargmax(magnitude[:, k]))
         when = float(ds.time.values[i])
-        at = f"t = {when:.5g}" + (f" ({when / sc.omega_r:.4g} s)" if sc is not None else "")
-        rows.append((f"peak load {support}", f"{magnitude[i, k]:.5g} {unit} at {at}"))
+        at = f"t = {when:.4g} s" if physical else f"t = {when:.5g}"
+        rows.append((f"peak load {support}", f"{magnitude[i, k]:.5g}{unit} at {at}"))
     if np.ptp(ds.speed.values) > 0:
         groups["envelope"] = load_envelope(loads)
     if cfg.fatigue is None:
         rows.append(("diversion damage", "no [fatigue] table (an S-N curve of the mounts)"))
         return groups, rows
     window = settled_window(ds)
-    if sc is None:
+    if not physical:
         rows.append(("diversion damage", "needs a config in physical units (a time scale in seconds)"))
     elif window is None:
         rows.append(("diversion damage", "the speed has not settled: no windmilling state to extrapolate"))

@@ -27,7 +27,7 @@ from rubdyn.config import units
 from rubdyn.config.checks import as_states, check_callable, check_flag, check_instance, check_number
 from rubdyn.config.schema import Config, RampProfile, as_config, ramp_profile, read_pairs_csv
 from rubdyn.errors import ConfigError, shown
-from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
+from rubdyn.io import provenance
 from rubdyn.post import stations
 from rubdyn.timeint.args import control_args, method_args
 from rubdyn.timeint.integrate import (
@@ -44,6 +44,16 @@ SAMPLES_PER_PERIOD = 32  # default output sampling, per period at the highest sp
 MIN_SAMPLES_PER_PERIOD = 4  # the coarsest sampling of a record, per period at the highest speed
 MAX_RECORD_SAMPLES = 50_000_000  # the most samples a record holds (8 bytes each per state variable)
 CHUNKS = 200  # progress granularity
+
+
+#: the quantities of a ramp's scalar attributes (`rubdyn.config.units.finish`)
+RAMP_ATTRIBUTES = {
+    "sample_step": "time",
+    "ramp_duration": "time",
+    "status_time": "time",
+    "runaway_time": "time",
+    "runaway_onset_time": "time",
+}
 
 
 def profile_parameters(profile: RampProfile) -> np.ndarray:
@@ -253,26 +263,26 @@ def ramp_dataset(
     speed, accel, phase = speed_history(system, time)
     data = {}
     for k, name in enumerate(system.state_names):
-        data[name] = ("time", record[:, k], {"units": LENGTH_UNITS if k < system.n_dof else VELOCITY_UNITS})
-    data["speed"] = ("time", speed, {"units": "omega_r", "long_name": "instantaneous shaft speed Omega/omega_r"})
-    data["acceleration"] = ("time", accel, {"units": "omega_r^2", "long_name": "dOmega/dt"})
-    data["phase"] = ("time", phase, {"units": "rad", "long_name": "shaft phase phi = int Omega dt"})
+        data[name] = ("time", record[:, k], {"quantity": "length" if k < system.n_dof else "velocity"})
+    data["speed"] = ("time", speed, {"quantity": "speed", "long_name": "instantaneous shaft speed Omega"})
+    data["acceleration"] = ("time", accel, {"quantity": "speed_rate", "long_name": "dOmega/dt"})
+    data["phase"] = ("time", phase, {"quantity": "angle", "long_name": "shaft phase phi = int Omega dt"})
     rec = model.station_records(system, model.contact_record(system, 0.0, time, record))
     general = stations.is_general(system)
     along = ("time", "station") if general else "time"
     data["gap_x"] = (
         along,
         rec["gap_x"],
-        {"units": LENGTH_UNITS, "long_name": "d = r_r + eps_r e^{i phi} - r_s - eps_s (eq. 1)"},
+        {"quantity": "length", "long_name": "d = r_r + eps_r e^{i phi} - r_s - eps_s (eq. 1)"},
     )
-    data["gap_y"] = (along, rec["gap_y"], {"units": LENGTH_UNITS})
+    data["gap_y"] = (along, rec["gap_y"], {"quantity": "length"})
     data["contact"] = (along, rec["contact"].astype(np.int8), {"long_name": "1 where the contact branch holds"})
     data["normal_force"] = (
         along,
         rec["normal_force"],
-        {"units": "k_r * h-units", "long_name": "radial normal force, 0 out of contact"},
+        {"quantity": "force", "long_name": "radial normal force, 0 out of contact"},
     )
-    coords = {"time": ("time", time, {"units": TIME_UNITS}), "state": ("state", list(system.state_names))}
+    coords = {"time": ("time", time, {"quantity": "time"}), "state": ("state", list(system.state_names))}
     if general:
         add_node_motion(system, record, data, coords)  # per node, mount points included
     data["state_initial"] = ("state", y_start)
@@ -305,4 +315,5 @@ def ramp_dataset(
     else:
         attrs["message"] = status_message(status, t_stop, "ramp")
     ds.attrs = attrs
-    return ds
+    # labelled and kept normalised: `rubdyn.config.units.physical` converts it on demand
+    return units.finish(ds, units.scales_of(cfg), RAMP_ATTRIBUTES, convert=False)

@@ -10,13 +10,14 @@ import numpy as np
 import xarray as xr
 
 from rubdyn import model
+from rubdyn.config import units
 from rubdyn.config.checks import as_states, check_speed
 from rubdyn.config.limits import check_step_budget
 from rubdyn.config.schema import Config, as_config
-from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
+from rubdyn.io import provenance
 from rubdyn.model.system import system_for
 from rubdyn.post import stations
-from rubdyn.post.metrics import window_metrics
+from rubdyn.post.metrics import metric_quantity, window_metrics
 from rubdyn.timeint.args import control_args, method_args, steady_args
 from rubdyn.timeint.integrate import S_EVENTS, S_REDONE, S_REJECTED, S_RHS, S_STEPS
 from rubdyn.timeint.lyapunov import wanted, window_exponent
@@ -33,6 +34,16 @@ from rubdyn.timeint.steady import (
     run_point,
     window_verdict,
 )
+
+#: the quantities of a time response's scalar attributes other than the window numbers (`rubdyn.config.units.finish`)
+TIME_RESPONSE_ATTRIBUTES = {
+    "speed": "speed",
+    "status_time": "time",
+    "end_time": "time",
+    "runaway_time": "time",
+    "runaway_onset_time": "time",
+}
+STATE_ATTRS = {"units": units.DIMENSIONLESS, "long_name": "solver state, in normalised units (docs/theory.md §1)"}
 
 # former homes of the argument builders and the speed check, kept importable from here
 __all__ = [
@@ -104,7 +115,8 @@ def settled_start(cfg: Config, speed: float, *, settle: bool = True) -> tuple[np
         return model.initial_state(cfg, speed), f"initial state at {speed:g} ({cfg.solver.initial})", None
     settled = simulate(cfg, speed)
     if settled.attrs["status"] == "ok":
-        return settled.state_final.values.copy(), f"steady state at {speed:g} ({settled.attrs['regime']})", settled
+        at = units.said(speed, "speed", units.scales_of(cfg), 6)
+        return settled.state_final.values.copy(), f"steady state at {at} ({settled.attrs['regime']})", settled
     failed = f"initial state at {speed:g} ({cfg.solver.initial}); the steady run failed: {settled.attrs['message']}"
     return model.initial_state(cfg, speed), failed, settled
 
@@ -176,17 +188,16 @@ def time_response_dataset(
     time = t0 + np.arange(n) * period / s.samples_per_period
     data: dict[str, tuple] = {}
     for k, name in enumerate(system.state_names):
-        units = LENGTH_UNITS if k < system.n_dof else VELOCITY_UNITS
-        data[name] = ("time", record[:, k], {"units": units})
+        data[name] = ("time", record[:, k], {"quantity": "length" if k < system.n_dof else "velocity"})
     rec = model.station_records(system, model.contact_record(system, omega, time, record))
     general = stations.is_general(system)
     along = ("time", "station") if general else "time"
     data["gap_x"] = (
         along,
         rec["gap_x"],
-        {"units": LENGTH_UNITS, "long_name": "d = r_r + eps_r e^{i Omega t} - r_s - eps_s (eq. 1)"},
+        {"quantity": "length", "long_name": "d = r_r + eps_r e^{i Omega t} - r_s - eps_s (eq. 1)"},
     )
-    data["gap_y"] = (along, rec["gap_y"], {"units": LENGTH_UNITS})
+    data["gap_y"] = (along, rec["gap_y"], {"quantity": "length"})
     data["contact"] = (
         along,
         rec["contact"].astype(np.int8),
@@ -195,14 +206,14 @@ def time_response_dataset(
     data["normal_force"] = (
         along,
         rec["normal_force"],
-        {"units": "k_r * h-units", "long_name": "radial normal force k_c pen^e + c_c pen' (eq. 2), 0 out of contact"},
+        {"quantity": "force", "long_name": "radial normal force k_c pen^e + c_c pen' (eq. 2), 0 out of contact"},
     )
     data["contact_force_x"] = (
         along,
         rec["force_x"],
-        {"units": "k_r * h-units", "long_name": "f_c (eq. 3), acting with - on the rotor"},
+        {"quantity": "force", "long_name": "f_c (eq. 3), acting with - on the rotor"},
     )
-    data["contact_force_y"] = (along, rec["force_y"], {"units": "k_r * h-units"})
+    data["contact_force_y"] = (along, rec["force_y"], {"quantity": "force"})
     if general:
         data.update(_station_node_variables(system, rec, record))
     data["phase0"] = (
@@ -210,10 +221,10 @@ def time_response_dataset(
         (np.arange(n) % s.samples_per_period == 0).astype(np.int8),
         {"long_name": "1 at excitation phase 0"},
     )
-    data["state_initial"] = ("state", y0)
-    data["state_final"] = ("state", y_final if valid else np.full_like(y_final, np.nan))
+    data["state_initial"] = ("state", y0, STATE_ATTRS)
+    data["state_final"] = ("state", y_final if valid else np.full_like(y_final, np.nan), STATE_ATTRS)
     coords = {
-        "time": ("time", time, {"units": TIME_UNITS}),
+        "time": ("time", time, {"quantity": "time"}),
         "state": ("state", list(system.state_names)),
     }
     if general:
@@ -276,14 +287,15 @@ def time_response_dataset(
     attrs.update(metrics)
     attrs["lyapunov_periods"] = exponent.periods if exponent is not None else 0
     ds.attrs = attrs
-    return ds
+    quantities = {key: q for key in metrics if (q := metric_quantity(key)) is not None}
+    return units.finish(ds, units.scales_of(cfg), {**TIME_RESPONSE_ATTRIBUTES, **quantities})
 
 
 def add_node_motion(system: model.System, record: np.ndarray, data: dict, coords: dict) -> None:
     """A general system's time history per node (docs/theory.md §14): the displacements and the node and station coordinates."""
     motion = stations.node_motion(system, record)
     for key in ("displacement_x", "displacement_y"):
-        data[key] = (("time", "node"), motion[key], {"units": LENGTH_UNITS})
+        data[key] = (("time", "node"), motion[key], {"quantity": "length"})
     coords.update(general_coords(system))
 
 
@@ -303,13 +315,13 @@ def _station_node_variables(system: model.System, rec: dict[str, np.ndarray], re
             ("time", "station"),
             stations.rub_torque(system, rec),
             {
-                "units": stations.TORQUE_UNITS,
+                "quantity": "torque",
                 "long_name": "friction torque R f_t on the rotor, positive braking (docs/theory.md §4.4)",
             },
         )
     }
     motion = stations.node_motion(system, record)
     for key in ("displacement_x", "displacement_y", "velocity_x", "velocity_y"):
-        units = LENGTH_UNITS if key.startswith("displacement") else VELOCITY_UNITS
-        data[key] = (("time", "node"), motion[key], {"units": units})
+        quantity = "length" if key.startswith("displacement") else "velocity"
+        data[key] = (("time", "node"), motion[key], {"quantity": quantity})
     return data

@@ -55,6 +55,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from rubdyn.analysis import study_event
 from rubdyn.analysis.sweep import check_workers, speed_grid, sweep
+from rubdyn.config import units
 from rubdyn.config.checks import check_callable, check_flag, check_instance, check_path
 from rubdyn.config.limits import MAX_STUDY_TASKS, check_study_size
 from rubdyn.config.schema import Config, _format_error, config_from_dict, files_beside, read_toml
@@ -461,7 +462,16 @@ def _template(study: Study) -> xr.Dataset:
             "regime_labels": " ".join(REGIMES),
         }
     )
-    return ds
+    # the tasks' results are in the config's own units (`rubdyn.sweep`, `rubdyn.event`): so is the store
+    return units.finish(ds, units.scales_of(study.base_config))
+
+
+def _quantity(name: str) -> dict:
+    """The attributes naming the quantity of a stored sweep number (`rubdyn.post.metrics.metric_quantity`)."""
+    from rubdyn.post.metrics import metric_quantity
+
+    quantity = metric_quantity(name)
+    return {"quantity": quantity} if quantity else {}
 
 
 def _sweep_template(study: Study, data: dict, coords: dict) -> None:
@@ -469,9 +479,13 @@ def _sweep_template(study: Study, data: dict, coords: dict) -> None:
     dims = study.dims()
     full = (*study.shape, len(study.directions), study.speeds.size)
     for name in TASK_VARIABLES:
-        data[name] = ((*dims, "direction", "speed"), np.full(full, np.nan))
+        data[name] = ((*dims, "direction", "speed"), np.full(full, np.nan), _quantity(name))
     for name in study.station_variables:
-        data[name] = ((*dims, "direction", "speed", "station"), np.full((*full, len(study.station_names)), np.nan))
+        data[name] = (
+            (*dims, "direction", "speed", "station"),
+            np.full((*full, len(study.station_names)), np.nan),
+            _quantity(name),
+        )
     data["regime"] = (
         (*dims, "direction", "speed"),
         np.full(full, REGIMES.index("not-run"), dtype=np.int8),
@@ -479,7 +493,7 @@ def _sweep_template(study: Study, data: dict, coords: dict) -> None:
     )
     data["period_multiple"] = ((*dims, "direction", "speed"), np.zeros(full, dtype=np.int16))
     coords["direction"] = ("direction", list(study.directions))
-    coords["speed"] = ("speed", study.speeds, {"units": "omega_r", "long_name": "Omega/omega_r"})
+    coords["speed"] = ("speed", study.speeds, {"quantity": "speed", "long_name": "shaft speed Omega"})
     if study.station_names:
         coords["station"] = ("station", list(study.station_names), {"long_name": "contact station"})
 

@@ -20,22 +20,25 @@ from rubdyn.config.schema import Config
 
 #: the sentinel passed as a task's sweep direction for an event study
 EVENT = "event"
-#: per task: the summary of `rubdyn.analysis.event.event_summary` (speeds in Omega/omega_r)
+#: per task: the summary of `rubdyn.analysis.event.event_summary` (its quantity, in the event's own units)
 EVENT_VARIABLES = {
-    "final_speed": ("omega_r", "shaft speed at the end of the run"),
-    "settled_speed": ("omega_r", "windmilling speed the shaft settles at (NaN: not settled)"),
-    "balance_speed": ("omega_r", "speed where the air torque equals the drag (eq. 52)"),
-    "captured_near": ("omega_r", "natural frequency that holds the shaft below its balance (NaN: none)"),
-    "rub_energy": ("k_r L^2", "friction heat of all stations over the run"),
-    "time_no_contact": ("1/omega_r", "time in revolutions without contact"),
-    "time_partial_rub": ("1/omega_r", "time in revolutions of partial rub"),
-    "time_full_annular_rub": ("1/omega_r", "time in revolutions of full annular rub"),
-    "normal_force_max": ("k_r * h-units", "largest normal force at any station"),
+    "final_speed": ("speed", "shaft speed at the end of the run"),
+    "settled_speed": ("speed", "windmilling speed the shaft settles at (NaN: not settled)"),
+    "balance_speed": ("speed", "speed where the air torque equals the drag (eq. 52)"),
+    "captured_near": ("speed", "natural frequency that holds the shaft below its balance (NaN: none)"),
+    "rub_energy": ("energy", "friction heat of all stations over the run"),
+    "time_no_contact": ("time", "time in revolutions without contact"),
+    "time_partial_rub": ("time", "time in revolutions of partial rub"),
+    "time_full_annular_rub": ("time", "time in revolutions of full annular rub"),
+    "normal_force_max": ("force", "largest normal force at any station"),
 }
 #: per task and support (`rubdyn.mount_loads`): the peak load and the diversion damage (largest over x, y, |F|)
 SUPPORT_VARIABLES = {
-    "peak_load": ("N or k_r * h-units", "largest load the support passes on"),
-    "diversion_damage": ("1", "Miner damage of the diversion at the settled state (NaN: no [fatigue] or not settled)"),
+    "peak_load": ("force", "largest load the support passes on"),
+    "diversion_damage": (
+        "dimensionless",
+        "Miner damage of the diversion at the settled state (NaN: no [fatigue] or not settled)",
+    ),
 }
 #: a done event task has these finite
 FINITE_IF_DONE = ("final_speed", "rub_energy")
@@ -52,10 +55,14 @@ def support_names(cfg: Config) -> tuple[str, ...]:
 def template_variables(dims: tuple[str, ...], shape: tuple[int, ...], n_supports: int) -> dict[str, tuple]:
     """The store's data variables of an event study, filled with NaN (not run)."""
     data: dict[str, tuple] = {}
-    for name, (unit, meaning) in EVENT_VARIABLES.items():
-        data[name] = (dims, np.full(shape, np.nan), {"units": unit, "long_name": meaning})
-    for name, (unit, meaning) in SUPPORT_VARIABLES.items():
-        data[name] = ((*dims, "support"), np.full((*shape, n_supports), np.nan), {"units": unit, "long_name": meaning})
+    for name, (quantity, meaning) in EVENT_VARIABLES.items():
+        data[name] = (dims, np.full(shape, np.nan), {"quantity": quantity, "long_name": meaning})
+    for name, (quantity, meaning) in SUPPORT_VARIABLES.items():
+        data[name] = (
+            (*dims, "support"),
+            np.full((*shape, n_supports), np.nan),
+            {"quantity": quantity, "long_name": meaning},
+        )
     data["settled"] = (dims, np.zeros(shape, dtype=np.int8), {"flag_values": [0, 1], "flag_meanings": "no yes"})
     return data
 

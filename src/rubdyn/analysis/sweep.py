@@ -30,14 +30,15 @@ import numpy as np
 import xarray as xr
 
 from rubdyn import model
+from rubdyn.config import units
 from rubdyn.config.checks import check_callable, check_instance, check_speed
 from rubdyn.config.limits import MAX_SPEEDS, check_speed_count, check_step_budget, check_sweep_size
 from rubdyn.config.schema import Config, as_config
 from rubdyn.errors import ConfigError, shown
-from rubdyn.io import LENGTH_UNITS, provenance
+from rubdyn.io import provenance
 from rubdyn.model.system import system_for
 from rubdyn.post import stations as st
-from rubdyn.post.metrics import window_metrics
+from rubdyn.post.metrics import metric_quantity, window_metrics
 from rubdyn.post.spectrum import full_spectrum_lines
 from rubdyn.timeint.args import control_args, method_args, steady_args
 from rubdyn.timeint.integrate import S_EVENTS, S_STEPS
@@ -61,6 +62,10 @@ STROBE_DOFS = ("rotor_x", "rotor_y", "stator_x", "stator_y", "wing_y")
 ERROR_STATUS = "error"  # the status of a point that raised an exception (regime "failed")
 
 Progress = Callable[[str, int], None]
+
+
+#: the quantities of a sweep's scalar attributes (`rubdyn.config.units.finish`)
+SWEEP_ATTRIBUTES = {"start": "speed", "stop": "speed", "step": "speed"}
 
 
 def speed_grid(start: float, stop: float, step: float) -> np.ndarray:
@@ -296,14 +301,10 @@ class _Store:
         dims = ("direction", "speed")
         data: dict[str, tuple] = {}
         for key, values in self.scalars.items():
-            units = LENGTH_UNITS if key.endswith(("_max", "_rms")) and "force" not in key else "1"
-            if key.endswith("_frequency") or key == "whirl_speed":
-                units = "omega_r"
-            if key == "normal_force_max":
-                units = "k_r * h-units"
-            attrs = {"units": units}
+            quantity = metric_quantity(key)
+            attrs = {"quantity": quantity} if quantity else {}
             if key in LYAPUNOV_NAMES:
-                attrs = {"units": "omega_r", "long_name": LYAPUNOV_NAMES[key]}
+                attrs["long_name"] = LYAPUNOV_NAMES[key]
             data[key] = (dims, values, attrs)
         for key, values in self.text.items():
             data[key] = (dims, values.astype(str))
@@ -312,21 +313,18 @@ class _Store:
         for key, values in self.floats.items():
             data[key] = (dims, values)
         for key, values in getattr(self, "per_part", {}).items():
-            units = st.FORCE_UNITS if "force" in key else st.TORQUE_UNITS if "torque" in key else LENGTH_UNITS
-            if key == "station_contact_fraction":
-                units = "1"
             part = "station" if key in st.STATION_METRICS else "node"
-            data[key] = ((*dims, part), values, {"units": units, "long_name": st.TITLES[key]})
+            data[key] = ((*dims, part), values, {"quantity": metric_quantity(key), "long_name": st.TITLES[key]})
         for k, name in enumerate(self.dof_names):
             data[f"strobe_{name}"] = (
                 (*dims, "strobe"),
                 self.strobe[..., k],
-                {"units": LENGTH_UNITS, "long_name": f"{name} at excitation phase 0"},
+                {"quantity": "length", "long_name": f"{name} at excitation phase 0"},
             )
         data["state_final"] = ((*dims, "state"), self.final)
         coords = {
             "direction": ("direction", list(self.directions)),
-            "speed": ("speed", self.speeds, {"units": "omega_r", "long_name": "Omega/omega_r"}),
+            "speed": ("speed", self.speeds, {"quantity": "speed", "long_name": "shaft speed Omega"}),
             "strobe": ("strobe", np.arange(self.strobe.shape[2])),
             "state": ("state", list(self.state_names)),
         }
@@ -339,11 +337,11 @@ class _Store:
                 data[f"{part}_spectrum"] = (
                     (*dims, *(("node",) if part == "node" else ()), "order"),
                     values,
-                    {"units": LENGTH_UNITS, "long_name": "full-spectrum line amplitude"},
+                    {"quantity": "length", "long_name": "full-spectrum line amplitude"},
                 )
             coords["order"] = ("order", self.order, {"long_name": "omega/Omega (signed: forward > 0)"})
         if "orbits" in self.keep:
-            data["orbit"] = ((*dims, "sample", "dof"), self.orbits, {"units": LENGTH_UNITS})
+            data["orbit"] = ((*dims, "sample", "dof"), self.orbits, {"quantity": "length"})
             coords["dof"] = ("dof", list(self.dof_names))
             spp = self.cfg.solver.samples_per_period
             coords["sample"] = (
@@ -371,7 +369,7 @@ class _Store:
             }
         )
         ds.attrs = attrs
-        return ds
+        return units.finish(ds, units.scales_of(self.cfg), SWEEP_ATTRIBUTES)
 
 
 def _chain(store, j, order, cfg, system, progress, stop) -> None:

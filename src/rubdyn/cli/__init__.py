@@ -77,6 +77,9 @@ def main() -> None:
     terminate_as_interrupt()
     try:
         keep_out_unused(sys.argv[1:])
+        from rubdyn.cli import clock
+
+        clock.start(sys.argv[1:])
         try:
             from rubdyn.cli.app import main as run
         except KeyboardInterrupt:  # before any command started: there is nothing to keep

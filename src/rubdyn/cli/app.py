@@ -65,6 +65,7 @@ from rubdyn.cli.common import (  # noqa: E402
     out_option,
     plot_option,
     print_rows,
+    say_notes,
     speed_value,
     usage_line,
     use_file_backend,
@@ -75,111 +76,18 @@ from rubdyn.cli.common import progress_bar as _progress_bar  # noqa: E402
 
 
 def _summary_table(ds, cfg) -> Table:
+    """The one-screen summary of a time response (`rubdyn.analysis.summary`), as a table."""
     from rich.table import Table
 
-    a = ds.attrs
-    from rubdyn.config.units import output_scales
+    from rubdyn.analysis.summary import time_response_rows, time_response_title
+    from rubdyn.config.units import is_physical
 
-    dim = output_scales(cfg)
-    table = Table(title=f"rubdyn simulate: {a['formulation']} at Omega/omega_r = {a['speed']:.6g}", show_header=True)
+    table = Table(title=time_response_title(ds), show_header=True)
     table.add_column("quantity")
-    table.add_column("normalised", justify="right")
-    if dim is not None:
-        table.add_column("dimensional", justify="right")
-
-    def row(name: str, value: float, dimensional: str | None = None) -> None:
-        cells = [name, _fmt(value)]
-        if dim is not None:
-            cells.append(dimensional if dimensional is not None else "")
-        table.add_row(*cells)
-
-    mm = (lambda v: f"{_fmt(v)} mm") if dim is not None else (lambda v: "")
-    if dim is not None:
-        from rubdyn.config.units import rad_per_s_to_rpm, speed_to_rpm
-
-        rpm = speed_to_rpm(cfg, a["speed"])
-        row("speed", a["speed"], f"{rpm:.6g} rpm ({a['speed'] * dim.omega_r:.6g} rad/s)")
-        row("omega_r", 1.0, f"{dim.omega_r:.6g} rad/s ({rad_per_s_to_rpm(dim.omega_r):.6g} rpm)")
-    blank = [""] if dim is not None else []
-    general = "station" in ds.dims
-    if general:
-        for node, value in zip(ds.node.values, ds.node_max.values):
-            row(f"max |{node}|", float(value), mm(float(value)))
-        table.add_row("at rest (static loads)", rest_line(ds), *blank)
-        table.add_row("hardest-rubbing station", station_verdict(ds), *blank)
-        for k, station in enumerate(ds.station.values):
-            table.add_row(f"station {station}", station_line(ds, k), *blank)
-    else:
-        row("max |rotor|", a["rotor_max"], mm(a["rotor_max"]))
-        row("max |stator|", a["stator_max"], mm(a["stator_max"]))
-        row("max |wing|", a["wing_max"], mm(a["wing_max"]))
-        row("clearance h", cfg.contact.clearance, mm(cfg.contact.clearance))
-    row("contact fraction" + (" (any station)" if general else ""), a["contact_fraction"])
-    force = None
-    if dim is not None and not math.isnan(a["normal_force_max"]):
-        force = f"{a['normal_force_max'] * dim.rotor_stiffness * 1e-3:.6g} N"
-    row("max normal force" + (" (all stations)" if general else ""), a["normal_force_max"], force)
-    table.add_row("status", a["status"], *([""] if dim is not None else []))
-    table.add_row("regime", a["regime"], *([""] if dim is not None else []))
-    if math.isfinite(a["lyapunov"]):
-        per_s = None
-        if dim is not None:
-            per_s = f"{a['lyapunov'] * dim.omega_r:+.3g} +- {a['lyapunov_spread'] * dim.omega_r:.2g} 1/s"
-        exponent = f"{a['lyapunov']:+.3g} +- {a['lyapunov_spread']:.2g} omega_r (over {a['lyapunov_periods']} periods)"
-        table.add_row("Lyapunov exponent", exponent, *([per_s] if dim is not None else []))
-    else:
-        why = "not computed (periodic)" if a["steady_converged"] or a["status"] != "ok" else "not computed"
-        table.add_row("Lyapunov exponent", why, *([""] if dim is not None else []))
-    for option in cfg.options():
-        table.add_row("model option", option, *([""] if dim is not None else []))
-    if a["status"] == "ok":
-        if a["steady_converged"]:
-            steady = f"periodic, {a['steady_period_multiple']} x T (residual {a['steady_residual']:.1e})"
-        else:
-            steady = f"NOT converged to a periodic orbit of <= 6 T (residual {a['steady_residual']:.1e})"
-        table.add_row("steady state", steady, *([""] if dim is not None else []))
-    table.add_row("transient", f"{a['transient_periods_used']} periods", *([""] if dim is not None else []))
-    table.add_row("steps", f"{a['n_steps']} (+{a['n_rejected']} rejected)", *blank)
-    table.add_row("contact switches", str(a["n_events"]), *blank)
-    table.add_row("f evaluations", str(a["n_rhs"]), *blank)
-    table.add_row("wall time", f"{a['wall_time_s']:.3f} s", *([""] if dim is not None else []))
+    table.add_column("value" if is_physical(ds) else "normalised", justify="right")
+    for row in time_response_rows(ds, cfg):
+        table.add_row(*row)
     return table
-
-
-def station_line(ds, k: int, *, extra: tuple[int, ...] = ()) -> str:
-    """The numbers of station ``k`` of a general system's time response: gap, contact, normal force, rub torque.
-
-    ``extra`` indexes the dimensions before ``station`` (a sweep's direction and speed).
-    """
-    at = (*extra, k)
-    return (
-        f"max |d| {_fmt(float(ds.station_gap_max.values[at]))}, "
-        f"contact {_fmt(float(ds.station_contact_fraction.values[at]))}, "
-        f"max normal force {_fmt(float(ds.station_normal_force_max.values[at]))}, "
-        f"max rub torque {_fmt(float(ds.station_rub_torque_max.values[at]))}"
-    )
-
-
-def rest_line(ds) -> str:
-    """Every station of a general system at the static equilibrium: its largest gap over a turn against the clearance."""
-    parts = []
-    for k, station in enumerate(ds.station.values):
-        touches = " (touches at rest)" if bool(ds.touches_at_rest.values[k]) else ""
-        parts.append(
-            f"{station} |d| {_fmt(float(ds.rest_gap_max.values[k]))} of h {_fmt(float(ds.clearance.values[k]))}{touches}"
-        )
-    return "; ".join(parts)
-
-
-def station_verdict(ds) -> str:
-    """Which station of a general system's time response rubs hardest (largest max normal force), or none."""
-    name = str(ds.attrs.get("hardest_station", ""))
-    if not name:
-        return "none (no steady window)"
-    force = float(ds.station_normal_force_max.sel(station=name))
-    if not force > 0.0:
-        return f"none (no station touches; the rotor summary is of {name}, the first)"
-    return f"{name} (max normal force {_fmt(force)}; the regime and whirl are its rotor's)"
 
 
 def hardest_rotor_node(ds) -> str:
@@ -272,10 +180,15 @@ def simulate(
     if speed is None:
         raise ConfigError("give --speed (Omega/omega_r, or rpm with --rpm)", "speed")
     omega = speed_value(cfg, speed, "speed", rpm)
+    from rubdyn.cli.clock import compile_seconds, stamp
+
+    compiled_before = compile_seconds()
     with err.status("integrating (the first run compiles the solver, ~10 s)"):
         ds = run(cfg, omega)
     if cfg.dimensional is not None:
         out.print(f"normalised parameters: {_normalised_line(cfg)}")
+    stamp(ds, compiled_before)
+    say_notes()
     out.print(_summary_table(ds, cfg))
     from rubdyn.cli.common import print_reduction
 

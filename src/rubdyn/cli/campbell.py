@@ -33,7 +33,6 @@ from rubdyn.errors import ConfigError, shown
 DEFAULT_POINTS = 101
 #: the most speeds a diagram takes
 MAX_POINTS = 20001
-SECONDS_PER_MINUTE = 60.0
 
 
 @flag_errors
@@ -94,8 +93,10 @@ def campbell(
             count = f"{intervals + 1:.3g}" if math.isfinite(intervals) else "more than 1e308"
             raise ConfigError(f"--step {step:g} gives {count} speeds; at most {MAX_POINTS}", "--step")
         speeds = lo + dw * np.arange(int(np.floor(intervals)) + 1)
+    from rubdyn.config.units import SECONDS_PER_MINUTE, is_physical
+
     ds = campbell_diagram(cfg, speeds, modes)
-    si = "speed_rpm" in ds.coords
+    si = is_physical(ds)
     notes = out if output_format is OutputFormat.table else err  # csv and json: stdout holds the rows only
     if "rotor_reduction_summary" in ds.attrs:
         print_reduction(ds.attrs, notes)
@@ -113,9 +114,9 @@ def campbell(
     from rubdyn.analysis.campbell import log_decrement
 
     ross = "critical_whirl_ross" in ds
-    fields = [Field("speed", "speed", fmt)]
-    if si:
-        fields += [Field("speed_rpm", "rpm", fmt), Field("frequency_hz", "Hz", fmt)]
+    fields = (
+        [Field("speed_rpm", "rpm", fmt), Field("frequency_hz", "Hz", fmt)] if si else [Field("speed", "speed", fmt)]
+    )
     fields += [Field("mode", "mode"), Field("whirl", "whirl")]
     if ross:
         fields.append(Field("whirl_ross", "ROSS"))
@@ -126,10 +127,8 @@ def campbell(
     rows = []
     for k in range(ds.sizes["critical"]):
         zeta = float(ds.critical_damping_ratio.values[k])
-        row = {"speed": float(ds.critical_speed.values[k])}
-        if si:
-            r = float(ds.critical_speed_rpm.values[k])
-            row.update(speed_rpm=r, frequency_hz=r / SECONDS_PER_MINUTE)
+        speed = float(ds.critical_speed.values[k])
+        row = {"speed_rpm": speed, "frequency_hz": speed / SECONDS_PER_MINUTE} if si else {"speed": speed}
         row.update(mode=int(ds.critical_mode.values[k]), whirl=str(ds.critical_whirl.values[k]))
         if ross:
             row.update(whirl_ross=str(ds.critical_whirl_ross.values[k]))

@@ -149,8 +149,9 @@ def rpm_flag(extra: str = ""):
         bool,
         typer.Option(
             "--rpm",
-            help="The speeds on this command line are in rpm (needs a [dimensional] config); without it they "
-            f"are Omega/omega_r.{extra}",
+            help="Not needed: the numbers on the command line are in the config's own units, rpm and s for a "
+            "config in physical units ([dimensional] or SI), Omega/omega_r and 1/omega_r for a normalised one. "
+            f"Kept for older command lines (an error with a normalised config).{extra}",
         ),
     ]
 
@@ -165,7 +166,7 @@ WorkersOpt = Annotated[
         show_default=False,
     ),
 ]
-START_HELP = "Lowest speed of the range, > 0 (Omega/omega_r, or rpm with --rpm)."
+START_HELP = "Lowest speed of the range, > 0 (rpm for a physical config, else Omega/omega_r)."
 STOP_HELP = "Highest speed of the range, > --start; --direction sets the order."
 StartOpt = Annotated[float, typer.Option("--start", help=START_HELP)]
 StopOpt = Annotated[float, typer.Option("--stop", help=STOP_HELP)]
@@ -211,24 +212,59 @@ def load(config: Path | None, formulation: FormulationChoice | None):
     return load_config(config, formulation=formulation.value if formulation else None)
 
 
-def speed_value(cfg, value: float, argument: str, rpm: bool, *, step: bool = False) -> float:
-    """A speed (or a speed ``step``) from the command line as ``Omega/omega_r``: checked, converted from rpm with ``--rpm``."""
-    from rubdyn.config.checks import check_speed
-    from rubdyn.config.units import rpm_to_speed
+def physical_numbers(cfg, rpm: bool) -> bool:
+    """Whether the numbers on this command line are in physical units (rpm, s, rpm/s): those of a physical config.
 
-    if not rpm:
+    One rule for every command: numbers are in the config's own units.
+    ``--rpm`` on a physical config is accepted and not needed (said once);
+    on a normalised config it is an error, never a reinterpretation.
+    """
+    from rubdyn.config.units import output_scales
+
+    physical = output_scales(cfg) is not None
+    if rpm and not physical:
+        raise ConfigError(
+            "--rpm needs a [dimensional] config or a general config in SI units (omega_r is unknown); numbers on "
+            "the command line of a normalised config are normalised (Omega/omega_r, 1/omega_r): leave --rpm out",
+            "rpm",
+        )
+    if rpm and RPM_NOTE not in _NOTES:
+        _NOTES.append(RPM_NOTE)
+    return physical
+
+
+RPM_NOTE = (
+    "note: --rpm is not needed: the config is in physical units, so the numbers on the command line are in its "
+    "units (rpm, s, rpm/s) with or without it"
+)
+_NOTES: list[str] = []  # said once the inputs are checked (`say_notes`): an error stays one line
+
+
+def say_notes() -> None:
+    """Print the notes on the command line's input (once each), now that every input is checked."""
+    while _NOTES:
+        err.print(_NOTES.pop(0), highlight=False, soft_wrap=True)
+
+
+def speed_value(cfg, value: float, argument: str, rpm: bool, *, step: bool = False) -> float:
+    """A speed (or a speed ``step``) from the command line as ``Omega/omega_r``: in rpm for a physical config."""
+    from rubdyn.config.checks import check_speed
+    from rubdyn.config.limits import FREQUENCY_MAX, FREQUENCY_MIN
+    from rubdyn.config.units import rpm_to_speed, speed_to_rpm
+
+    if not physical_numbers(cfg, rpm):
         return check_speed(value, argument, step=step)
     if not (math.isfinite(value) and value > 0.0):
         raise ConfigError(f"{argument} must be a finite number > 0 (rpm), got {shown(value)}", argument)
-    from rubdyn.config.units import output_scales
-
-    if output_scales(cfg) is None:
+    speed = rpm_to_speed(cfg, value)
+    if not step and not FREQUENCY_MIN <= speed <= FREQUENCY_MAX:
+        low, high = speed_to_rpm(cfg, FREQUENCY_MIN), speed_to_rpm(cfg, FREQUENCY_MAX)
         raise ConfigError(
-            f"--rpm needs a [dimensional] config or a general config in SI units (omega_r is unknown); "
-            f"give {argument} as Omega/omega_r",
+            f"{argument} must be a finite number in [{low:.6g}, {high:.6g}] rpm for this config "
+            f"({FREQUENCY_MIN:g} to {FREQUENCY_MAX:g} times omega_r), got {shown(value)}",
             argument,
         )
-    return rpm_to_speed(cfg, value)
+    return speed
 
 
 def check_outputs(out_path: Path | None, **plots: Path | None) -> None:
@@ -288,7 +324,9 @@ def progress_bar():
     """The progress display of the long commands (sweep, ramp, reproduce, study), on stderr.
 
     Descriptions print as they are (no markup): they may hold a file name.
+    The inputs are checked by then: the notes on them are said first.
     """
+    say_notes()
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
@@ -378,9 +416,11 @@ def print_rows(title: str, fields: list[Field], rows: list[dict], output_format:
     The table shows each value as its field's ``cell`` says, folded to fit a
     narrow terminal; csv has a header of keys and json is a list of objects,
     both with every number in full (``repr``): a program reads the values.
+    The notes on the inputs are said first (on stderr).
     In csv a list is one cell, its items separated by spaces; a NaN is empty
     in csv and null in json.
     """
+    say_notes()
     if output_format is OutputFormat.table:
         from rich.table import Table
 

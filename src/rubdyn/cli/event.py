@@ -13,15 +13,16 @@ from rubdyn.cli.common import (
     EXIT_INTERRUPTED,
     ConfigArg,
     FormulationOpt,
+    RpmFlag,
     check_outputs,
     err,
     flag_errors,
     load,
     out,
     out_option,
+    physical_numbers,
     plot_option,
     progress_bar,
-    rpm_flag,
 )
 
 #: what the first Ctrl-C (or SIGTERM) of an event says, and what any later one says
@@ -51,11 +52,15 @@ def event(
     config: ConfigArg = None,
     release_speed: Annotated[
         float | None,
-        typer.Option(help="Shaft speed at the release, Omega/omega_r (rpm with --rpm).", show_default=False),
+        typer.Option(
+            help="Shaft speed at the release: rpm for a physical config, else Omega/omega_r.", show_default=False
+        ),
     ] = None,
     release_time: Annotated[
         float | None,
-        typer.Option(help="When the blade leaves, 1/omega_r after the start (s with --rpm).", show_default=False),
+        typer.Option(
+            help="When the blade leaves after the start: s for a physical config, else 1/omega_r.", show_default=False
+        ),
     ] = None,
     release_duration: Annotated[
         float | None, typer.Option(help="How long the unbalance takes to change (0: at once).", show_default=False)
@@ -76,12 +81,13 @@ def event(
     torque_scale: Annotated[float | None, typer.Option(help="Factor on the torque table.", show_default=False)] = None,
     inertia: Annotated[float | None, typer.Option(help="Polar inertia of the shaft.", show_default=False)] = None,
     duration: Annotated[
-        float | None, typer.Option(help="Length of the run, 1/omega_r (s with --rpm).", show_default=False)
+        float | None,
+        typer.Option(help="Length of the run: s for a physical config, else 1/omega_r.", show_default=False),
     ] = None,
     diversion: Annotated[
         float | None, typer.Option(help="Diversion flight for the fatigue estimate, minutes.", show_default=False)
     ] = None,
-    rpm: rpm_flag(" Here also --release-time, --release-duration and --duration in s.") = False,
+    rpm: RpmFlag = False,
     formulation: FormulationOpt = None,
     out_path: out_option("the time history, with groups 'envelope' and 'fatigue',") = None,
     plot: plot_option("the speed, torques and rub over time") = None,
@@ -112,7 +118,6 @@ def event(
     from rubdyn.analysis.event import event as run
     from rubdyn.analysis.event import event_products, event_system, normalised_event, resolve
     from rubdyn.analysis.sweep import InterruptGuard
-    from rubdyn.config import units
     from rubdyn.io import write_netcdf
     from rubdyn.plots.event import event_figure, load_envelope_figure
     from rubdyn.plots.style import save_figure
@@ -132,6 +137,9 @@ def event(
     )
     spec = resolve(cfg, None, **event_units(cfg, fields, rpm))
     event_system(cfg, normalised_event(cfg, spec))  # every input checked (the torque table read) before the run
+    from rubdyn.cli.clock import compile_seconds, stamp
+
+    compiled_before = compile_seconds()
     with progress_bar() as progress:
         task = progress.add_task(f"{cfg.formulation} event", total=1000, rate="")
         cancel = InterruptGuard.active_event()
@@ -141,32 +149,14 @@ def event(
         err.print("interrupted before the first step of the event: nothing written", highlight=False, soft_wrap=True)
         raise typer.Exit(EXIT_INTERRUPTED)
     groups, rows = event_products(cfg, ds, diversion_minutes=diversion)
+    from rubdyn.analysis.summary import event_rows
+
+    stamp(ds, compiled_before)
     summary = Table(title=f"rubdyn event: {cfg.formulation}")
     summary.add_column("quantity")
     summary.add_column("value", justify="right")
-    summary.add_row("status", a["status"])
-    summary.add_row("started from", a["start_from"])
-    summary.add_row("verdict", a["verdict"])
-    sc = units.output_scales(cfg)
-    for key in ("final_speed", "settled_speed", "balance_speed"):
-        value = float(a[key])
-        text = f"{value:.5g}" + (
-            f" ({units.speed_to_rpm(cfg, value):.5g} rpm)" if sc is not None and value == value else ""
-        )
-        summary.add_row(key.replace("_", " "), text)
-    torque_unit = a.get("newton_metres_per_torque_unit")
-    energy = f"{a['rub_energy']:.5g} (k_r L^2)"
-    if torque_unit is not None:
-        energy = f"{a['rub_energy'] * torque_unit:.5g} J"
-    summary.add_row("rub energy", energy)
-    seconds = a.get("seconds_per_time_unit")
-    for key in ("time_no_contact", "time_partial_rub", "time_full_annular_rub"):
-        value = float(a[key])
-        summary.add_row(key.replace("_", " "), f"{value * seconds:.4g} s" if seconds is not None else f"{value:.5g}")
-    for row in rows:
+    for row in event_rows(ds, rows):
         summary.add_row(*row)
-    summary.add_row("steps", f"{a['n_steps']} (+{a['n_rejected']} rejected), {a['n_events']} contact switches")
-    summary.add_row("wall time", f"{a['wall_time_s']:.2f} s")
     out.print(summary)
     from rubdyn.cli.common import print_reduction
 
@@ -183,7 +173,6 @@ def event(
         speed = ds.speed.values
         figure = load_envelope_figure(
             groups["envelope"],
-            a.get("rpm_per_speed_unit"),
             critical_speeds=a.get("natural_speeds", ()),
             run_down=bool(speed[-1] < speed[0]) if speed.size > 1 else None,
         )
@@ -204,24 +193,10 @@ def event(
 
 
 def event_units(cfg, fields: dict, rpm: bool) -> dict:
-    """Command-line event values in the units of the config's [event] table (docs/config.md).
+    """Command-line event values: in the config's own units, those of its [event] table (docs/config.md).
 
-    Without ``--rpm`` speeds and times are normalised; a config in physical
-    units takes its [event] table in rpm and s, so they are converted to those.
-    With ``--rpm`` they are in rpm and s already (which needs such a config).
+    rpm and s for a config in physical units, normalised otherwise; ``--rpm``
+    is not needed (`rubdyn.cli.common.physical_numbers`).
     """
-    from rubdyn.config import units
-
-    scales = units.output_scales(cfg)
-    if rpm:
-        units.omega_r(cfg, "--rpm")
-        return fields
-    if scales is None:
-        return fields
-    out = dict(fields)
-    if out.get("release_speed") is not None:
-        out["release_speed"] = units.speed_to_rpm(cfg, out["release_speed"])
-    for key in ("release_time", "release_duration", "duration"):
-        if out.get(key) is not None:
-            out[key] = out[key] / scales.omega_r
-    return out
+    physical_numbers(cfg, rpm)
+    return fields

@@ -1,28 +1,180 @@
-"""Shaft speeds in rpm and the normalised speed ``Omega/omega_r`` (one conversion for the whole package).
+"""The one boundary between the user's units and rubdyn's normalised ones (docs/theory.md §1).
 
-A normalised speed needs ``omega_r = sqrt(k_r/m_r)`` in rad/s, which only a
-config with a ``[dimensional]`` table knows (docs/theory.md §1).
+A config in physical units (a ``[dimensional]`` table, or a general config with
+``[system] units = "SI"``) is normalised once, on loading: lengths stay in mm,
+a unit of time is ``1/omega_ref`` and a unit of speed ``omega_ref`` (rad/s),
+forces are in units of the reference stiffness times 1 mm. `Scales` records
+what one normalised unit of each quantity is in SI, computed once per config
+(`scales_of`). Solvers see only normalised numbers.
+
+Results are labelled here, at the way out (`finish`): each variable names its
+*quantity* (``length``, ``force``, ``speed``, ...) in its ``quantity``
+attribute, and `finish` writes its ``units`` (UDUNITS strings that pint
+parses) and, for a physical config, multiplies it by its scale. A normalised
+config keeps normalised numbers with ``units = "1"`` and a ``normalisation``
+attribute saying what they are relative to. Every file carries its `Scales`
+once, as JSON in the ``rubdyn_scales`` attribute, so `normalised` and
+`physical` go either way. Numbers on the command line are in the config's own
+units too (`command_line_value`).
 """
 
 from __future__ import annotations
 
+import json
 import math
-from typing import NamedTuple
+from dataclasses import asdict, dataclass
+from typing import Any, NamedTuple
 
-from rubdyn.config.system import reference_factors
 from rubdyn.errors import ConfigError
 
 SECONDS_PER_MINUTE = 60.0
 RAD_PER_REV = 2.0 * math.pi
 RPM_TO_RAD_PER_S = RAD_PER_REV / SECONDS_PER_MINUTE
+MM_PER_M = 1e3
+
+#: the dataset attribute that holds a result's `Scales` (JSON)
+SCALES_ATTR = "rubdyn_scales"
+#: the dataset attribute that says which units a result is in
+SYSTEM_ATTR = "unit_system"
+PHYSICAL = "physical"
+NORMALISED = "normalised"
+#: the attribute of a result that maps each converted scalar attribute to its units (JSON)
+ATTRIBUTE_UNITS = "attribute_units"
+#: the variable attribute that names a variable's quantity (a key of `QUANTITIES`)
+QUANTITY = "quantity"
+DIMENSIONLESS = "1"
+
+
+@dataclass(frozen=True)
+class Scales:
+    """What one normalised unit is in SI: ``frequency`` (rad/s), ``stiffness`` (N/m) and ``length`` (m).
+
+    The others follow: force ``stiffness * length`` (N), time
+    ``1/frequency`` (s), torque and energy ``force * length`` (N m, J),
+    inertia ``torque / frequency^2`` (kg m^2), and the shaft speed
+    ``frequency`` rad/s in rpm. A normalised config has all of them 1 and
+    ``physical = False``.
+    """
+
+    physical: bool
+    frequency: float
+    stiffness: float
+    length: float
+
+    @property
+    def force(self) -> float:
+        return self.stiffness * self.length
+
+    @property
+    def time(self) -> float:
+        return 1.0 / self.frequency
+
+    @property
+    def torque(self) -> float:
+        return self.force * self.length
+
+    @property
+    def energy(self) -> float:
+        return self.force * self.length
+
+    @property
+    def inertia(self) -> float:
+        return self.force * self.length / self.frequency**2
+
+    @property
+    def rpm(self) -> float:
+        """The rpm of one unit of shaft speed."""
+        return self.frequency / RPM_TO_RAD_PER_S
+
+    @property
+    def omega_r(self) -> float:
+        """The unit speed in rad/s (``omega_r`` of the Jeffcott model, ``omega_ref`` of a general one)."""
+        return self.frequency
+
+    @property
+    def rotor_stiffness(self) -> float:
+        """The unit stiffness in N/m (``k_r`` of the Jeffcott model, ``k_ref`` of a general one)."""
+        return self.stiffness
+
+    def to_json(self) -> str:
+        return json.dumps(asdict(self))
+
+    @classmethod
+    def from_json(cls, text: str) -> Scales:
+        return cls(**json.loads(text))
+
+
+NORMALISED_SCALES = Scales(physical=False, frequency=1.0, stiffness=1.0, length=1.0)
+
+
+class Quantity(NamedTuple):
+    """How one kind of result is labelled: its physical units, its scale, and what its normalised value is relative to."""
+
+    units: str
+    factor: Any  # Scales -> float: SI units of the physical unit per normalised unit
+    normalisation: str
+
+
+def _per_mm(s: Scales) -> float:
+    return s.length * MM_PER_M
+
+
+#: every kind of result rubdyn writes; lengths are in mm (the unit of a physical config's lengths)
+QUANTITIES: dict[str, Quantity] = {
+    "length": Quantity("mm", _per_mm, "length / clearance unit (h, or 1 mm for a physical config)"),
+    "velocity": Quantity("mm/s", lambda s: _per_mm(s) * s.frequency, "velocity / (length unit * omega_ref)"),
+    "acceleration": Quantity(
+        "m/s^2", lambda s: s.length * s.frequency**2, "acceleration / (length unit * omega_ref^2)"
+    ),
+    "time": Quantity("s", lambda s: s.time, "time * omega_ref"),
+    "speed": Quantity("rpm", lambda s: s.rpm, "shaft speed Omega / omega_ref"),
+    "speed_rate": Quantity("rpm/s", lambda s: s.rpm * s.frequency, "dOmega/dt / omega_ref^2"),
+    "angular_frequency": Quantity("rad/s", lambda s: s.frequency, "angular frequency / omega_ref"),
+    "frequency": Quantity("Hz", lambda s: s.frequency / RAD_PER_REV, "angular frequency / omega_ref"),
+    "rate": Quantity("1/s", lambda s: s.frequency, "rate / omega_ref"),
+    "force": Quantity("N", lambda s: s.force, "force / (reference stiffness * length unit)"),
+    "torque": Quantity("N m", lambda s: s.torque, "torque / (reference stiffness * length unit^2)"),
+    "energy": Quantity("J", lambda s: s.energy, "energy / (reference stiffness * length unit^2)"),
+    "power": Quantity(
+        "W", lambda s: s.energy * s.frequency, "power / (reference stiffness * length unit^2 * omega_ref)"
+    ),
+    "inertia": Quantity("kg m^2", lambda s: s.inertia, "polar inertia / (reference mass * length unit^2)"),
+    "angle": Quantity("rad", lambda s: 1.0, ""),
+    "dimensionless": Quantity(DIMENSIONLESS, lambda s: 1.0, ""),
+}
+
+
+def _reference_factors(cfg: Any) -> dict[str, float]:
+    from rubdyn.config.system import reference_factors
+
+    return reference_factors(cfg)
+
+
+def output_scales(cfg: Any) -> Scales | None:
+    """The `Scales` of a dimensional config or of a general config in SI units, else ``None`` (normalised input)."""
+    scales = scales_of(cfg)
+    return scales if scales.physical else None
+
+
+def scales_of(cfg: Any) -> Scales:
+    """The `Scales` of ``cfg``: SI for a config in physical units, `NORMALISED_SCALES` otherwise.
+
+    Lengths are in mm in both physical kinds, so a force unit is the unit
+    stiffness times 1 mm.
+    """
+    length = 1.0 / MM_PER_M
+    if getattr(cfg, "formulation", None) == "general":
+        if cfg.system is None or cfg.system.units != "SI":
+            return NORMALISED_SCALES
+        ref = _reference_factors(cfg)
+        return Scales(True, ref["omega_ref"], ref["reference_stiffness"], length)
+    if getattr(cfg, "dimensional", None) is None:
+        return NORMALISED_SCALES
+    return Scales(True, cfg.dimensional.omega_r, cfg.dimensional.rotor_stiffness, length)
 
 
 def omega_r(cfg, what: str = "a speed in rpm") -> float:
-    """The rotor's natural frequency in rad/s, or a ConfigError saying ``what`` needs a [dimensional] config.
-
-    A general config in SI units has ``omega_ref = sqrt(k_ref/m_ref)`` instead
-    (`rubdyn.config.system.reference_scales`).
-    """
+    """The unit speed in rad/s, or a ConfigError saying ``what`` needs a config in physical units."""
     scales = output_scales(cfg)
     if scales is not None:
         return scales.omega_r
@@ -32,28 +184,6 @@ def omega_r(cfg, what: str = "a speed in rpm") -> float:
             "give Omega/omega_r instead"
         )
     raise ConfigError(f"{what} needs a [dimensional] config (omega_r is unknown); give Omega/omega_r instead")
-
-
-class Scales(NamedTuple):
-    """What one normalised unit is in SI: the unit speed ``omega_r`` (rad/s) and the unit stiffness (N/m)."""
-
-    omega_r: float
-    rotor_stiffness: float
-
-
-def output_scales(cfg) -> Scales | None:
-    """The SI scales of a dimensional config or of a general config in SI units, else ``None`` (normalised input).
-
-    Lengths are in mm in both, so a force is the unit stiffness times 1e-3.
-    """
-    if getattr(cfg, "formulation", None) == "general":
-        if cfg.system is None or cfg.system.units != "SI":
-            return None
-        ref = reference_factors(cfg)
-        return Scales(ref["omega_ref"], ref["reference_stiffness"])
-    if cfg.dimensional is None:
-        return None
-    return Scales(cfg.dimensional.omega_r, cfg.dimensional.rotor_stiffness)
 
 
 def speed_per_rpm(cfg) -> float:
@@ -79,3 +209,192 @@ def rad_per_s_to_rpm(value: float) -> float:
 def hz_to_rpm(hz: float) -> float:
     """A frequency in Hz as revolutions per minute."""
     return hz * SECONDS_PER_MINUTE
+
+
+# --- numbers on the command line -------------------------------------------------------------------------------
+
+#: the unit suffixes a command-line number may carry, by quantity; a physical config's own unit comes first
+COMMAND_LINE_UNITS = {"speed": ("rpm",), "time": ("s",), "speed_rate": ("rpm/s",)}
+
+
+def split_unit(text: str) -> tuple[str, str]:
+    """``"700rpm"`` -> ``("700", "rpm")``; a bare number has the unit ``""``."""
+    text = text.strip()
+    for unit in sorted({u for units in COMMAND_LINE_UNITS.values() for u in units}, key=len, reverse=True):
+        if text.lower().endswith(unit):
+            return text[: -len(unit)].strip(), unit
+    return text, ""
+
+
+def command_line_unit(cfg, quantity: str) -> str:
+    """The unit a command-line number of ``quantity`` is read in: the config's own (``""`` for normalised)."""
+    return QUANTITIES[quantity].units if scales_of(cfg).physical else ""
+
+
+def check_unit(cfg, quantity: str, given: str, option: str) -> None:
+    """A ConfigError (one line, naming ``option``) if ``given`` is not the config's own unit of ``quantity``."""
+    own = command_line_unit(cfg, quantity)
+    if given == own or not given:
+        return
+    if own:
+        raise ConfigError(f"{option} is read in {own} for this config (physical units), not in {given}", option)
+    raise ConfigError(
+        f"{option} is read as a normalised number for this config (it has no [dimensional] table or SI units), "
+        f"not in {given}; give it without a unit",
+        option,
+    )
+
+
+def to_normalised(cfg, quantity: str, value: float) -> float:
+    """A number in the config's own units of ``quantity`` as a normalised one (identity for a normalised config)."""
+    scales = scales_of(cfg)
+    if not scales.physical:
+        return value
+    return value / QUANTITIES[quantity].factor(scales)
+
+
+# --- results ---------------------------------------------------------------------------------------------------
+
+
+def tag(quantity: str, **attrs) -> dict:
+    """Variable attributes naming ``quantity`` (`finish` adds the units)."""
+    if quantity not in QUANTITIES:
+        raise KeyError(quantity)
+    return {QUANTITY: quantity, **attrs}
+
+
+def _label(attrs: dict, scales: Scales) -> float:
+    """Set ``units`` (and ``normalisation``) of a tagged variable's attributes; the factor to apply."""
+    q = QUANTITIES[attrs[QUANTITY]]
+    if scales.physical:
+        attrs["units"] = q.units
+        attrs.pop("normalisation", None)
+        return float(q.factor(scales))
+    attrs["units"] = q.units if q.units in ("rad", DIMENSIONLESS) else DIMENSIONLESS
+    if q.normalisation:
+        attrs["normalisation"] = q.normalisation
+    return 1.0
+
+
+def _scaled(value, factor: float):
+    import numpy as np
+
+    if factor == 1.0:
+        return value
+    if isinstance(value, (list, tuple)):
+        return [v * factor for v in value]
+    return np.asarray(value) * factor if not isinstance(value, float) else value * factor
+
+
+def finish(ds, scales: Scales, attributes: dict[str, str] | None = None, *, convert: bool = True):
+    """Label ``ds`` (units on every tagged variable, ``rubdyn_scales``) and, for a physical config, convert it.
+
+    ``attributes`` maps scalar attributes to their quantity; they are
+    converted alike and their units listed in ``attribute_units``. A
+    normalised config's values are left untouched (bit for bit). Returns a
+    new dataset; ``ds`` must be in normalised units. ``convert=False`` labels
+    the result as normalised but keeps the scales, so `physical` converts it
+    on demand (the analyses whose results are not yet written physical).
+    """
+    if ds.attrs.get(SYSTEM_ATTR) == PHYSICAL:
+        raise ValueError("finish() takes a normalised dataset")
+    if not convert:
+        labelled = finish(ds, NORMALISED_SCALES, attributes)
+        labelled.attrs[SCALES_ATTR] = scales.to_json()
+        return labelled
+    out = ds.copy()
+    for name in list(out.variables):
+        attrs = dict(out[name].attrs)
+        if QUANTITY not in attrs:
+            continue
+        factor = _label(attrs, scales)
+        if factor != 1.0:
+            out[name] = out[name].copy(data=out[name].values * factor)
+        out[name].attrs = attrs
+    _finish_attributes(out, scales, attributes or {}, 1)
+    out.attrs[SCALES_ATTR] = scales.to_json()
+    out.attrs[SYSTEM_ATTR] = PHYSICAL if scales.physical else NORMALISED
+    return out
+
+
+def _finish_attributes(ds, scales: Scales, attributes: dict[str, str], direction: int) -> None:
+    """Convert the listed scalar attributes (``direction`` 1: to physical, -1: back) and list their units."""
+    listed = json.loads(ds.attrs.get(ATTRIBUTE_UNITS, "{}"))
+    quantities = {**{k: v["quantity"] for k, v in listed.items()}, **attributes}
+    for name, quantity in quantities.items():
+        if name not in ds.attrs:
+            continue
+        q = QUANTITIES[quantity]
+        factor = float(q.factor(scales)) if scales.physical else 1.0
+        if factor != 1.0:
+            ds.attrs[name] = _scaled(ds.attrs[name], factor if direction > 0 else 1.0 / factor)
+        physical = scales.physical and direction > 0
+        listed[name] = {"quantity": quantity, "units": q.units if physical else DIMENSIONLESS}
+    if listed:
+        ds.attrs[ATTRIBUTE_UNITS] = json.dumps(listed, sort_keys=True)
+
+
+def finish_like(out, source, attributes: dict[str, str] | None = None):
+    """`finish` a result derived from ``source``: in physical units if ``source`` is, with its scales."""
+    return finish(out, scales_in(source), attributes, convert=is_physical(source))
+
+
+def scales_in(ds) -> Scales:
+    """The `Scales` a result carries (`NORMALISED_SCALES` for a result without them)."""
+    text = ds.attrs.get(SCALES_ATTR)
+    return Scales.from_json(text) if text else NORMALISED_SCALES
+
+
+def is_physical(ds) -> bool:
+    return ds.attrs.get(SYSTEM_ATTR) == PHYSICAL
+
+
+def normalised(ds):
+    """``ds`` in rubdyn's normalised units (itself if it already is)."""
+    if not is_physical(ds):
+        return ds
+    scales = scales_in(ds)
+    out = ds.copy()
+    for name in list(out.variables):
+        attrs = dict(out[name].attrs)
+        if QUANTITY not in attrs:
+            continue
+        factor = float(QUANTITIES[attrs[QUANTITY]].factor(scales))
+        if factor != 1.0:
+            out[name] = out[name].copy(data=out[name].values / factor)
+        _label(attrs, NORMALISED_SCALES)
+        out[name].attrs = attrs
+    _finish_attributes(out, scales, {}, -1)
+    out.attrs[SYSTEM_ATTR] = NORMALISED
+    return out
+
+
+def physical(ds):
+    """``ds`` in the config's physical units (itself if it already is, or if its config is normalised)."""
+    if is_physical(ds):
+        return ds
+    scales = scales_in(ds)
+    if not scales.physical:
+        return ds
+    found = json.loads(ds.attrs.get(ATTRIBUTE_UNITS, "{}"))
+    return finish(ds, scales, {k: v["quantity"] for k, v in found.items()})
+
+
+def factors(ds) -> dict[str, float]:
+    """Per quantity, what a figure multiplies the normalised numbers of ``ds`` by to draw them in its config's units."""
+    scales = scales_in(ds)
+    return {name: float(q.factor(scales)) if scales.physical else 1.0 for name, q in QUANTITIES.items()}
+
+
+def said(value: float, quantity: str, scales: Scales, digits: int = 5) -> str:
+    """A normalised number for a message, in the config's own units (``"677.81 rpm"``, or ``"0.2245"``)."""
+    if not scales.physical:
+        return f"{value:.{digits}g}"
+    q = QUANTITIES[quantity]
+    return f"{value * q.factor(scales):.{digits}g} {q.units}"
+
+
+def attribute_units(ds, name: str) -> str | None:
+    """The units of a converted scalar attribute of ``ds``, or ``None``."""
+    entry = json.loads(ds.attrs.get(ATTRIBUTE_UNITS, "{}")).get(name)
+    return entry["units"] if entry else None

@@ -46,12 +46,13 @@ import scipy.linalg
 import xarray as xr
 
 from rubdyn import model
+from rubdyn.config import units
 from rubdyn.config.checks import check_speed
 from rubdyn.config.schema import Config, as_config
 from rubdyn.errors import ConfigError, shown
 from rubdyn.hb import problem as _hb
 from rubdyn.hb import stability as _stab
-from rubdyn.io import LENGTH_UNITS, provenance
+from rubdyn.io import provenance
 from rubdyn.post import stations as _stations
 
 # --------------------------------------------------------------------------
@@ -790,7 +791,7 @@ def continuation(
         br = Branch()
         br.stop_reason = f"no periodic solution found at the start speed {w0:g}: {first.message}"
         br.stop_kind = "no-start"
-        return branch_dataset(cfg, sp, br, stability, settings=settings, t_begin=t_begin)
+        return _labelled(branch_dataset(cfg, sp, br, stability, settings=settings, t_begin=t_begin), cfg)
     z0 = sp.pack(first.Q, w0)
     _, Jz = sp.evaluate(z0)
     e = np.zeros_like(z0)
@@ -817,7 +818,16 @@ def continuation(
     if check_harmonics and out.sizes["arc_length"]:
         add_harmonic_check(out, problem, tol=tol, tangents=br.tangents)
         out.attrs["wall_time_s"] = _time.perf_counter() - t_begin
-    return out
+    return _labelled(out, cfg)
+
+
+#: the quantities of a branch's scalar attributes (`rubdyn.config.units.finish`)
+BRANCH_ATTRIBUTES = {"harmonic_check_speed": "speed"}
+
+
+def _labelled(ds: xr.Dataset, cfg) -> xr.Dataset:
+    """A branch labelled with its units and scales, kept normalised (`rubdyn.config.units.physical` converts it)."""
+    return units.finish(ds, units.scales_of(cfg), BRANCH_ATTRIBUTES, convert=False)
 
 
 def _hermite_fold(w0: float, w1: float, dw0: float, dw1: float, length: float) -> float:
@@ -844,20 +854,21 @@ def _hermite_value(w0: float, w1: float, dw0: float, dw1: float, length: float, 
 
 MEASURES = ("rotor_max", "stator_max", "wing_max", "gap_max", "normal_force_max", "contact_fraction")
 MEASURE_NAMES = {
-    "rotor_max": ("max |rotor|", LENGTH_UNITS),
-    "stator_max": ("max |stator|", LENGTH_UNITS),
-    "wing_max": ("max |wing|", LENGTH_UNITS),
-    "gap_max": ("max |d|", LENGTH_UNITS),
-    "normal_force_max": ("max |k_c delta|", "k_r * h-units"),
-    "contact_fraction": ("share of the period with |d| > h", "1"),
+    "rotor_max": ("max |rotor|", "length"),
+    "stator_max": ("max |stator|", "length"),
+    "wing_max": ("max |wing|", "length"),
+    "gap_max": ("max |d|", "length"),
+    "normal_force_max": ("max |k_c delta|", "force"),
+    "contact_fraction": ("share of the period with |d| > h", "dimensionless"),
 }
-STATION_MEASURE_UNITS = {
-    "rotor_max": LENGTH_UNITS,
-    "stator_max": LENGTH_UNITS,
-    "gap_max": LENGTH_UNITS,
-    "normal_force_max": "k_r * h-units",
-    "contact_fraction": "1",
-    "contact_arcs": "1",
+#: the quantity (`rubdyn.config.units.QUANTITIES`) of each per-station measure
+STATION_MEASURE_QUANTITIES = {
+    "rotor_max": "length",
+    "stator_max": "length",
+    "gap_max": "length",
+    "normal_force_max": "force",
+    "contact_fraction": "dimensionless",
+    "contact_arcs": "dimensionless",
 }
 BIFURCATION_KINDS = (_stab.FOLD, _stab.BRANCH_POINT, _stab.PERIOD_DOUBLING, _stab.NEIMARK_SACKER)
 
@@ -941,16 +952,16 @@ def branch_dataset(
         cos[i], sin[i] = _hb.split_coefficients(Q)
     dims = ("arc_length",)
     data = {
-        "speed": (dims, speeds, {"units": "omega_r", "long_name": "Omega/omega_r"}),
+        "speed": (dims, speeds, {"quantity": "speed", "long_name": "shaft speed Omega"}),
         "fourier_cos": (
             ("arc_length", "dof", "harmonic"),
             cos,
-            {"units": LENGTH_UNITS, "long_name": "cos(k Omega t) coefficient (k = 0: mean)"},
+            {"quantity": "length", "long_name": "cos(k Omega t) coefficient (k = 0: mean)"},
         ),
         "fourier_sin": (
             ("arc_length", "dof", "harmonic"),
             sin,
-            {"units": LENGTH_UNITS, "long_name": "sin(k Omega t) coefficient"},
+            {"quantity": "length", "long_name": "sin(k Omega t) coefficient"},
         ),
         "contact_arcs": (dims, n_arcs, {"long_name": "contact arcs per period (0 with permanent contact)"}),
         "multiplier_x": (
@@ -966,14 +977,18 @@ def branch_dataset(
         "exponent_x": (
             ("arc_length", "multiplier"),
             expo.real,
-            {"units": "omega_r", "long_name": "Floquet exponent log(mu)/T, real part (growth rate)"},
+            {"quantity": "rate", "long_name": "Floquet exponent log(mu)/T, real part (growth rate)"},
         ),
         "exponent_y": (
             ("arc_length", "multiplier"),
             expo.imag,
-            {"units": "omega_r", "long_name": "Floquet exponent, imaginary part (mod Omega)"},
+            {"quantity": "angular_frequency", "long_name": "Floquet exponent, imaginary part (mod Omega)"},
         ),
-        "max_multiplier_modulus": (dims, np.abs(mult).max(axis=1) if n_pts else np.zeros(0), {"units": "1"}),
+        "max_multiplier_modulus": (
+            dims,
+            np.abs(mult).max(axis=1) if n_pts else np.zeros(0),
+            {"quantity": "dimensionless"},
+        ),
         "stability": (
             dims,
             np.array(labels, dtype=object),
@@ -983,24 +998,24 @@ def branch_dataset(
         "tangent_speed": (
             dims,
             tan_w,
-            {"units": "1", "long_name": "speed component of the unit tangent (sign change: fold)"},
+            {"quantity": "dimensionless", "long_name": "speed component of the unit tangent (sign change: fold)"},
         ),
         "newton_iterations": (dims, np.array(br.iterations, dtype=np.int32)),
         "step_length": (
             dims,
             np.array(br.steps, dtype=float),
-            {"units": "1", "long_name": "chord to the previous point, scaled unknowns"},
+            {"quantity": "dimensionless", "long_name": "chord to the previous point, scaled unknowns"},
         ),
     }
     for k in MEASURES:
-        long_name, units = MEASURE_NAMES[k]
-        data[k] = (dims, meas[k], {"units": units, "long_name": long_name})
+        long_name, quantity = MEASURE_NAMES[k]
+        data[k] = (dims, meas[k], {"quantity": quantity, "long_name": long_name})
     if general:
         for k in _hb.STATION_MEASURES:
             data[f"station_{k}"] = (
                 ("arc_length", "station"),
                 per[k],
-                {"units": STATION_MEASURE_UNITS[k], "long_name": _hb.STATION_MEASURE_NAMES[k]},
+                {"quantity": STATION_MEASURE_QUANTITIES[k], "long_name": _hb.STATION_MEASURE_NAMES[k]},
             )
         data["hardest_station"] = (
             dims,
@@ -1019,18 +1034,18 @@ def branch_dataset(
                 column("type", object),
                 {"long_name": "fold | branch-point | period-doubling | neimark-sacker"},
             ),
-            "bifurcation_speed": (bdim, column("speed"), {"units": "omega_r"}),
-            "bifurcation_arc_length": (bdim, column("arc_length"), {"units": "1"}),
-            "bifurcation_rotor_max": (bdim, column("rotor_max"), {"units": LENGTH_UNITS}),
-            "bifurcation_stator_max": (bdim, column("stator_max"), {"units": LENGTH_UNITS}),
-            "bifurcation_wing_max": (bdim, column("wing_max"), {"units": LENGTH_UNITS}),
+            "bifurcation_speed": (bdim, column("speed"), {"quantity": "speed"}),
+            "bifurcation_arc_length": (bdim, column("arc_length"), {"quantity": "dimensionless"}),
+            "bifurcation_rotor_max": (bdim, column("rotor_max"), {"quantity": "length"}),
+            "bifurcation_stator_max": (bdim, column("stator_max"), {"quantity": "length"}),
+            "bifurcation_wing_max": (bdim, column("wing_max"), {"quantity": "length"}),
             "bifurcation_multiplier_x": (bdim, np.array([b["multiplier"].real for b in bif], dtype=float)),
             "bifurcation_multiplier_y": (bdim, np.array([b["multiplier"].imag for b in bif], dtype=float)),
             "bifurcation_frequency": (
                 bdim,
                 column("frequency"),
                 {
-                    "units": "omega_r",
+                    "quantity": "angular_frequency",
                     "long_name": "|arg mu| Omega / 2 pi: frequency of the critical Floquet mode (mod Omega)",
                 },
             ),
@@ -1047,7 +1062,11 @@ def branch_dataset(
         }
     )
     coords = {
-        "arc_length": ("arc_length", arc, {"units": "1", "long_name": "pseudo-arclength in (Q / h, Omega/omega_r)"}),
+        "arc_length": (
+            "arc_length",
+            arc,
+            {"quantity": "dimensionless", "long_name": "pseudo-arclength in (Q / h, Omega/omega_r)"},
+        ),
         "dof": ("dof", list(problem.system.dof_names)),
         "harmonic": ("harmonic", np.arange(H + 1)),
         "multiplier": ("multiplier", np.arange(m)),
@@ -1209,17 +1228,20 @@ def add_harmonic_check(
         ds[f"{k}_refined"] = (
             "arc_length",
             v,
-            {"units": LENGTH_UNITS, "long_name": f"{MEASURE_NAMES[k][0]} with {Hf} harmonics"},
+            {"quantity": "length", "long_name": f"{MEASURE_NAMES[k][0]} with {Hf} harmonics"},
         )
     ds["speed_refined"] = (
         "arc_length",
         speed_refined,
-        {"units": "omega_r", "long_name": f"speed of the point with {Hf} harmonics"},
+        {"quantity": "speed", "long_name": f"speed of the point with {Hf} harmonics"},
     )
     ds["max_amplitude_change"] = (
         "arc_length",
         change,
-        {"units": "1", "long_name": f"largest relative change of the max amplitudes, {H} -> {Hf} harmonics"},
+        {
+            "quantity": "dimensionless",
+            "long_name": f"largest relative change of the max amplitudes, {H} -> {Hf} harmonics",
+        },
     )
     ds.attrs["harmonic_check_harmonics"] = Hf
     ds.attrs["harmonic_check_failed_points"] = int(np.count_nonzero(~np.isfinite(change)))

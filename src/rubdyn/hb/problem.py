@@ -68,11 +68,12 @@ import numpy as np
 import xarray as xr
 
 from rubdyn import model
+from rubdyn.config import units
 from rubdyn.config.checks import check_speed
 from rubdyn.config.schema import Config, as_config
 from rubdyn.errors import ConfigError, shown
 from rubdyn.hb import stability as _stability
-from rubdyn.io import LENGTH_UNITS, provenance
+from rubdyn.io import provenance
 from rubdyn.model.contact import aft_contact
 from rubdyn.model.parameters import P_CC, P_ERX, P_ERY, P_ESX, P_ESY, P_EXP, P_H, P_KC, P_RX, P_RY, P_SX, P_SY
 from rubdyn.model.tables import SpeedTables
@@ -1333,8 +1334,8 @@ def time_series(ds: xr.Dataset, samples_per_period: int = 64, periods: int = 1) 
     theta = 2.0 * np.pi * np.arange(n_t) / samples_per_period
     E = synthesis_matrix(H, theta)
     Q = coefficients(ds)
-    data = {name: ("time", E @ Q[i], {"units": LENGTH_UNITS}) for i, name in enumerate(ds.dof.values)}
-    return xr.Dataset(data, coords={"time": ("time", theta / omega, {"units": "1/omega_r"})}, attrs={"speed": omega})
+    data = {name: ("time", E @ Q[i], {"quantity": "length"}) for i, name in enumerate(ds.dof.values)}
+    return xr.Dataset(data, coords={"time": ("time", theta / omega, {"quantity": "time"})}, attrs={"speed": omega})
 
 
 def coefficients(ds: xr.Dataset) -> np.ndarray:
@@ -1436,13 +1437,13 @@ def point_dataset(problem: HarmonicBalance, omega: float, res: NewtonResult, how
         "fourier_cos": (
             ("dof", "harmonic"),
             cos,
-            {"units": LENGTH_UNITS, "long_name": "cos(k Omega t) coefficient (k = 0: mean)"},
+            {"quantity": "length", "long_name": "cos(k Omega t) coefficient (k = 0: mean)"},
         ),
-        "fourier_sin": (("dof", "harmonic"), sin, {"units": LENGTH_UNITS, "long_name": "sin(k Omega t) coefficient"}),
+        "fourier_sin": (("dof", "harmonic"), sin, {"quantity": "length", "long_name": "sin(k Omega t) coefficient"}),
         "newton_residual": (
             "iteration",
             np.array(res.residuals),
-            {"units": "1", "long_name": "max |R| / size of its terms"},
+            {"quantity": "dimensionless", "long_name": "max |R| / size of its terms"},
         ),
     }
     attrs = provenance(cfg)
@@ -1485,4 +1486,7 @@ def point_dataset(problem: HarmonicBalance, omega: float, res: NewtonResult, how
         coords.update(_stations.station_coords(problem.system))
     if mult is not None:
         coords["multiplier"] = np.arange(mult.size)
-    return xr.Dataset(data, coords=coords, attrs=attrs)
+    # labelled and kept normalised: `rubdyn.config.units.physical` converts it on demand
+    return units.finish(
+        xr.Dataset(data, coords=coords, attrs=attrs), units.scales_of(cfg), {"speed": "speed"}, convert=False
+    )

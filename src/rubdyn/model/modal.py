@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
+from rubdyn.config import units
 from rubdyn.config.checks import check_number
 from rubdyn.config.schema import Config, as_config
 from rubdyn.config.system import MASSIVE_PARTS
@@ -104,14 +105,22 @@ def modes(cfg: Config, speed: float | None = None) -> xr.Dataset:
     share /= share.sum(axis=0, keepdims=True)
     # rounded: the equal x and y shares of a circular mode go to x, not to the rounding error
     dominant = [system.dof_names[int(np.argmax(np.round(share[:, k], 12)))] for k in range(lam.size)]
-    return xr.Dataset(
+    ds = xr.Dataset(
         {
-            "natural_frequency": ("mode", wn, {"units": "omega_r", "long_name": "undamped natural frequency |lambda|"}),
-            "damped_frequency": ("mode", lam.imag, {"units": "omega_r", "long_name": "damped frequency Im(lambda)"}),
-            "damping_ratio": ("mode", zeta, {"units": "1", "long_name": "-Re(lambda)/|lambda|"}),
-            "growth_rate": ("mode", lam.real, {"units": "omega_r", "long_name": "Re(lambda)"}),
+            "natural_frequency": (
+                "mode",
+                wn,
+                {"quantity": "frequency", "long_name": "undamped natural frequency |lambda|"},
+            ),
+            "damped_frequency": (
+                "mode",
+                lam.imag,
+                {"quantity": "frequency", "long_name": "damped frequency Im(lambda)"},
+            ),
+            "damping_ratio": ("mode", zeta, {"quantity": "dimensionless", "long_name": "-Re(lambda)/|lambda|"}),
+            "growth_rate": ("mode", lam.real, {"quantity": "rate", "long_name": "Re(lambda)"}),
             "dominant_dof": ("mode", np.array(dominant, dtype=object)),
-            "energy_share": ("mode", share.max(axis=0), {"units": "1"}),
+            "energy_share": ("mode", share.max(axis=0), {"quantity": "dimensionless"}),
             "whirl": (
                 "mode",
                 whirl,
@@ -121,7 +130,7 @@ def modes(cfg: Config, speed: float | None = None) -> xr.Dataset:
                 "mode",
                 fraction,
                 {
-                    "units": "1",
+                    "quantity": "dimensionless",
                     "long_name": "forward share sum m|phi_x + i phi_y|^2 / sum m(|phi_x + i phi_y|^2 + |phi_x - i phi_y|^2)",
                 },
             ),
@@ -129,6 +138,8 @@ def modes(cfg: Config, speed: float | None = None) -> xr.Dataset:
         coords={"mode": np.arange(lam.size)},
         attrs={"formulation": cfg.formulation},
     )
+    # labelled and kept normalised: `rubdyn.config.units.physical` converts it on demand
+    return units.finish(ds, units.scales_of(cfg), convert=False)
 
 
 # planes whose whirl is classified in the built-in formulations: (x DOF, y DOF) of rotor and stator

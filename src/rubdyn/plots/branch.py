@@ -13,7 +13,7 @@ import numpy as np
 import xarray as xr
 
 from rubdyn.io import check_sweep_dataset
-from rubdyn.plots.style import ROTOR, SPEED_LABEL, STATOR, WING, pyplot
+from rubdyn.plots.style import ROTOR, SPEED_LABEL, STATOR, WING, length_unit, pyplot
 
 BODIES = (("rotor_max", "max |rotor|", ROTOR), ("stator_max", "max |stator|", STATOR), ("wing_max", "max |wing|", WING))
 BIFURCATION_STYLE = {
@@ -73,7 +73,7 @@ def branch_figure(ds: xr.Dataset, overlay: xr.Dataset | None = None):
     fig.suptitle(title, fontsize=9)
     speed = ds.speed.values
     labels = ds.stability.values.astype(str) if "stability" in ds else np.full(speed.size, "unknown")
-    unit = a.get("length_unit", "h-units")
+    unit = length_unit(ds)
     if overlay is not None:
         check_sweep_dataset(overlay)
     for ax, (name, label, color) in zip(axes, bodies):

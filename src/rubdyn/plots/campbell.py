@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from rubdyn.config import units
 from rubdyn.plots.style import pyplot
 
 WHIRL_STYLE = {
@@ -24,15 +25,15 @@ CROSSING_STYLE = {
 def campbell_figure(ds, title: str | None = None):
     """Damped frequencies over speed, coloured by whirl, with the 1x line and the critical speeds marked.
 
-    In rpm and Hz when ``ds`` has them (SI input), else in ``omega_ref`` units.
+    In rpm and Hz for a config in physical units, else in ``omega_ref`` units.
     Marker size grows with the damping ratio's smallness: a lightly damped
     mode is drawn larger.
     """
     plt = pyplot()
-    si = "speed_rpm" in ds.coords
-    x = ds.speed_rpm.values if si else ds.speed.values
-    y = ds.damped_frequency_hz.values if si else ds.damped_frequency.values
-    to_y = (1.0 / 60.0) if si else 1.0
+    si = units.is_physical(ds)
+    x = ds.speed.values
+    y = ds.damped_frequency.values
+    to_y = (1.0 / units.SECONDS_PER_MINUTE) if si else 1.0  # the 1x line: a speed in rpm is rpm/60 Hz
     fig, ax = plt.subplots(figsize=(9.0, 4.8), layout="constrained")
     whirl = ds.whirl.values
     for kind, style in WHIRL_STYLE.items():
@@ -41,7 +42,7 @@ def campbell_figure(ds, title: str | None = None):
             xs = np.broadcast_to(x[:, None], y.shape)[mask]
             ax.scatter(xs, y[mask], s=10, marker=style["marker"], color=style["color"], label=style["label"])
     ax.plot(x, x * to_y, **SYNCHRONOUS_STYLE)
-    crit = ds.critical_speed_rpm.values if si else ds.critical_speed.values
+    crit = ds.critical_speed.values
     kinds = ds.critical_whirl.values if "critical_whirl" in ds else np.full(crit.shape, "forward")
     for kind, style in CROSSING_STYLE.items():
         mask = kinds == kind

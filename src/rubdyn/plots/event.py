@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
+from rubdyn.config import units
 from rubdyn.plots.style import DIMENSIONLESS, ROTOR, STATOR, WING, pyplot
 
 #: the zoom of the release: from this many revolutions (at the release speed) before it ...
@@ -41,16 +42,8 @@ class _Scales:
 
     @classmethod
     def of(cls, ds: xr.Dataset) -> _Scales:
-        seconds = ds.attrs.get("seconds_per_time_unit")
-        if seconds is None:
-            return cls(1.0, 1.0, 1.0, 1.0, False)
-        return cls(
-            seconds,
-            ds.attrs["rpm_per_speed_unit"],
-            ds.attrs["newton_metres_per_torque_unit"],
-            ds.attrs["newtons_per_force_unit"],
-            True,
-        )
+        f = units.factors(ds)
+        return cls(f["time"], f["speed"], f["torque"], f["force"], units.scales_in(ds).physical)
 
     @property
     def time_label(self) -> str:
@@ -124,21 +117,21 @@ def passages(ds: xr.Dataset) -> list[tuple[float, float, float, float]]:
     return sorted(found, key=lambda p: p[1])[:MAX_PASSAGES]
 
 
-def _zoom(ax, ds: xr.Dataset, window: tuple[float, float], scales: _Scales, title: str, key: bool) -> None:
+def _zoom(ax, ds: xr.Dataset, window: tuple[float, float], draw: _Scales, title: str, key: bool) -> None:
     """Normal forces and support loads over one window of time, in one force unit."""
     t = ds.time.values
     inside = (t >= window[0]) & (t <= window[1])
     force, names = _normal_forces(ds)
-    force = force[inside] * scales.force
-    loads = ds.load_magnitude.values[inside] if "load_magnitude" in ds else np.zeros((inside.sum(), 0))
-    unit, size = force_unit(np.concatenate([force.ravel(), loads.ravel()]), scales.physical)
+    force = force[inside] * draw.force
+    loads = ds.load_magnitude.values[inside] * draw.force if "load_magnitude" in ds else np.zeros((inside.sum(), 0))
+    unit, size = force_unit(np.concatenate([force.ravel(), loads.ravel()]), draw.physical)
     for k, name in enumerate(names):
-        ax.plot(t[inside] * scales.time, force[:, k] / size, lw=0.8, label=f"normal force {name}")
+        ax.plot(t[inside] * draw.time, force[:, k] / size, lw=0.8, label=f"normal force {name}")
     if "load_magnitude" in ds:
         for k, support in enumerate(ds.support.values):
-            ax.plot(t[inside] * scales.time, loads[:, k] / size, lw=0.8, ls="--", label=f"load {support}")
+            ax.plot(t[inside] * draw.time, loads[:, k] / size, lw=0.8, ls="--", label=f"load {support}")
     ax.set_title(title, fontsize=8)
-    ax.set_xlabel(scales.time_label)
+    ax.set_xlabel(draw.time_label)
     ax.set_ylabel(f"force [{unit}]")
     ax.grid(True, lw=0.3)
     if key:
@@ -152,11 +145,12 @@ def event_figure(ds: xr.Dataset):
     their size; the title says the verdict once, in the config's own units.
     """
     plt = pyplot()
-    scales = _Scales.of(ds)
+    ds = units.normalised(ds)  # drawn from the normalised numbers, labelled in the config's units
+    draw = _Scales.of(ds)
     windows = [(release_window(ds), "zoom: the release\nand the rub it starts")]
     crossed = passages(ds)
     for wn, _, start, end in crossed:
-        said = f"{wn * scales.speed:.5g} rpm" if scales.physical else f"{wn:.4g}"
+        said = f"{wn * draw.speed:.5g} rpm" if draw.physical else f"{wn:.4g}"
         windows.append(((start, end), f"zoom: passage through\nthe natural frequency {said}"))
     has_loads = "load_magnitude" in ds
     rows = 4 if has_loads else 3
@@ -164,55 +158,54 @@ def event_figure(ds: xr.Dataset):
     grid = fig.add_gridspec(rows + 1, len(windows), height_ratios=[1.0] * rows + [1.4])
     full = [fig.add_subplot(grid[0, :])]
     full += [fig.add_subplot(grid[r, :], sharex=full[0]) for r in range(1, rows)]
-    t = ds.time.values * scales.time
+    t = ds.time.values * draw.time
 
     ax = full[0]
-    ax.plot(t, ds.speed.values * scales.speed, color=ROTOR, lw=1.2, label="shaft speed")
-    release = float(ds.attrs.get("release_time", 0.0)) * scales.time
+    ax.plot(t, ds.speed.values * draw.speed, color=ROTOR, lw=1.2, label="shaft speed")
+    release = float(ds.attrs.get("release_time", 0.0)) * draw.time
     ax.axvline(release, color="0.4", ls="--", lw=0.8, label="blade release")
     settled = ds.attrs.get("settled_speed", float("nan"))
     if np.isfinite(settled):
-        ax.axhline(settled * scales.speed, color=STATOR, ls=":", lw=1.0, label="settled speed")
+        ax.axhline(settled * draw.speed, color=STATOR, ls=":", lw=1.0, label="settled speed")
     for wn, *_ in crossed:
-        ax.axhline(wn * scales.speed, color="0.5", ls="-.", lw=0.6)
-    ax.set_ylabel(scales.speed_label)
+        ax.axhline(wn * draw.speed, color="0.5", ls="-.", lw=0.6)
+    ax.set_ylabel(draw.speed_label)
     ax.set_title(f"{ds.attrs.get('formulation', '?')} event: {ds.attrs.get('verdict', '')}", fontsize=9)
 
     ax = full[1]
     for name, colour in (("air_torque", STATOR), ("rub_torque", WING), ("unbalance_torque", ROTOR)):
-        ax.plot(t, ds[name].values * scales.torque, color=colour, lw=0.8, label=name.replace("_", " "))
-    ax.set_ylabel(scales.torque_label)
+        ax.plot(t, ds[name].values * draw.torque, color=colour, lw=0.8, label=name.replace("_", " "))
+    ax.set_ylabel(draw.torque_label)
 
     ax = full[2]
     force, names = _normal_forces(ds)
-    unit, size = force_unit(force * scales.force, scales.physical)
+    unit, size = force_unit(force * draw.force, draw.physical)
     for k, name in enumerate(names):
-        ax.plot(t, force[:, k] * scales.force / size, lw=0.7, label=name)
+        ax.plot(t, force[:, k] * draw.force / size, lw=0.7, label=name)
     ax.set_ylabel(f"normal force [{unit}]")
 
     if has_loads:
         ax = full[3]
-        loads = ds.load_magnitude.values
-        unit, size = force_unit(loads, scales.physical)
+        loads = ds.load_magnitude.values * draw.force
+        unit, size = force_unit(loads, draw.physical)
         for k, support in enumerate(ds.support.values):
             ax.plot(t, loads[:, k] / size, lw=0.7, label=str(support))
         ax.set_ylabel(f"support load [{unit}]")
-    full[-1].set_xlabel(scales.time_label)
+    full[-1].set_xlabel(draw.time_label)
     for ax in full[:-1]:
         ax.tick_params(labelbottom=False)
     for ax in full:
         for (start, end), _ in windows:
-            ax.axvspan(start * scales.time, end * scales.time, **ZOOM_SHADE)
+            ax.axvspan(start * draw.time, end * draw.time, **ZOOM_SHADE)
         ax.grid(True, lw=0.3)
         ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     for k, (window, title) in enumerate(windows):
-        _zoom(fig.add_subplot(grid[rows, k]), ds, window, scales, title, key=k == len(windows) - 1)
+        _zoom(fig.add_subplot(grid[rows, k]), ds, window, draw, title, key=k == len(windows) - 1)
     return fig
 
 
 def load_envelope_figure(
     env: xr.Dataset,
-    rpm_per_speed_unit: float | None = None,
     *,
     critical_speeds=(),
     limit: float | None = None,
@@ -220,23 +213,22 @@ def load_envelope_figure(
 ):
     """The largest load of every support per bin of shaft speed (`rubdyn.post.loads.load_envelope`).
 
-    Speeds in rpm if ``rpm_per_speed_unit`` is known. ``critical_speeds`` (stored
-    speed units: the natural frequencies a 1x unbalance excites) are drawn as
+    In the envelope's units (rpm for a physical config). ``critical_speeds`` (the
+    same speed units: the natural frequencies a 1x unbalance excites) are drawn as
     vertical lines, ``limit`` (the loads' unit) as a horizontal limit-load line,
     and ``run_down`` marks the sense in which time runs along the speed axis
     (a run-down reads right to left).
     """
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(8.0, 4.5), constrained_layout=True)
-    scale = rpm_per_speed_unit if rpm_per_speed_unit is not None else 1.0
-    speed = env.speed_bin.values * scale
+    speed = env.speed_bin.values
     for support in env.support.values:
         ax.plot(speed, env.load_max.sel(support=support).values, lw=1.2, label=str(support))
-    low, high = float(np.nanmin(env.speed_low.values)) * scale, float(np.nanmax(env.speed_high.values)) * scale
-    shown = [w * scale for w in np.atleast_1d(critical_speeds) if low <= w * scale <= high]
+    low, high = float(np.nanmin(env.speed_low.values)), float(np.nanmax(env.speed_high.values))
+    shown = [w for w in np.atleast_1d(critical_speeds) if low <= w <= high]
     for k, w in enumerate(shown):
         ax.axvline(w, color="0.4", ls="-.", lw=0.8, label="natural frequency (1x critical)" if k == 0 else None)
-    unit = env.load_max.attrs.get("units", "")
+    unit = env.load_max.attrs.get("units", "") if units.is_physical(env) else ""
     if limit is not None:
         ax.axhline(limit, color="tab:red", lw=1.2, label=f"limit load {limit:.4g} {unit}".rstrip())
     if run_down is not None:
@@ -249,8 +241,9 @@ def load_envelope_figure(
             arrowprops=dict(arrowstyle="->", color="0.3"),
         )
         ax.text(0.775, 0.07, "time", transform=ax.transAxes, ha="center", fontsize=8, color="0.3")
-    ax.set_xlabel("shaft speed [rpm]" if rpm_per_speed_unit is not None else f"Omega/omega_r {DIMENSIONLESS}")
-    ax.set_ylabel(f"largest support load [{unit}]" if unit else f"largest support load {DIMENSIONLESS}")
+    physical = units.is_physical(env)
+    ax.set_xlabel(f"shaft speed [{env.speed_bin.attrs['units']}]" if physical else f"Omega/omega_r {DIMENSIONLESS}")
+    ax.set_ylabel(f"largest support load [{unit}]" if physical else f"largest support load {DIMENSIONLESS}")
     ax.set_yscale("log")
     sense = {True: " (a run-down: time runs right to left)", False: " (a run-up)", None: ""}[run_down]
     ax.set_title(f"support loads: envelope per speed bin{sense}", fontsize=9)

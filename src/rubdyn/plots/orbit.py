@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from rubdyn.plots.style import PHASE0, ROTOR, STATOR, pyplot
+from rubdyn.plots.style import PHASE0, ROTOR, STATOR, length_unit, pyplot, speed_said
 
 
 def orbit_figure(ds: xr.Dataset):
@@ -25,9 +25,9 @@ def orbit_figure(ds: xr.Dataset):
     cfg = config_from_dataset(ds)
     h = cfg.contact.clearance
     eps_s = cfg.stator.eps_s
-    unit = ds.attrs.get("length_unit", "h-units")
+    unit = length_unit(ds)
     fig, axes = plt.subplots(1, 2, figsize=(11, 6.0), constrained_layout=True)
-    title = f"{ds.attrs['formulation']}  Omega/omega_r = {ds.attrs['speed']:.4g}  ({ds.attrs['status']})"
+    title = f"{ds.attrs['formulation']}  {speed_said(ds, ds.attrs['speed'])}  ({ds.attrs['status']})"
     fig.suptitle(title)
     circle = np.exp(1j * np.linspace(0.0, 2.0 * np.pi, 361))
     if ds.sizes["time"] == 0:
@@ -79,11 +79,11 @@ def station_orbit_figure(ds: xr.Dataset):
     circle ``|d| = h``. Phase-0 points are black dots.
     """
     plt = pyplot()
-    unit = ds.attrs.get("length_unit", "h-units")
+    unit = length_unit(ds)
     n_panels = 1 + ds.sizes["station"]
     fig, axes = plt.subplots(1, n_panels, figsize=(4.6 * n_panels, 5.4), constrained_layout=True, squeeze=False)
     axes = axes[0]
-    fig.suptitle(f"{ds.attrs['formulation']}  Omega/omega_r = {ds.attrs['speed']:.4g}  ({ds.attrs['status']})")
+    fig.suptitle(f"{ds.attrs['formulation']}  {speed_said(ds, ds.attrs['speed'])}  ({ds.attrs['status']})")
     if ds.sizes["time"] == 0:
         for ax in axes:
             ax.text(0.5, 0.5, ds.attrs.get("message", "no steady window"), ha="center", va="center", wrap=True)
@@ -146,7 +146,7 @@ def orbit_grid_figure(ds: xr.Dataset, direction: str = "up", what: str = "rotor"
     from rubdyn.io import config_from_dataset
 
     h = config_from_dataset(ds).contact.clearance
-    unit = ds.attrs.get("length_unit", "h-units")
+    unit = length_unit(ds)
     sel = ds.sel(direction=direction)
     speeds = ds.speed.values
     ncol = min(GRID_COLUMNS, speeds.size)
@@ -175,7 +175,7 @@ def orbit_grid_figure(ds: xr.Dataset, direction: str = "up", what: str = "rotor"
             ax.plot(orbit[:, cx], orbit[:, cy], color=colour, lw=0.6)
             ax.plot(orbit[::spp, cx], orbit[::spp, cy], "o", color=PHASE0, ms=2)
         ax.set_aspect("equal", adjustable="datalim")
-        ax.set_title(f"Omega/omega_r = {speed:.3g}\n{sel.regime.values[i]}", fontsize=7)
+        ax.set_title(f"{speed_said(ds, speed, 3)}\n{sel.regime.values[i]}", fontsize=7)
         ax.set_xlabel(f"x [{unit}]", fontsize=6, labelpad=1)
         ax.set_ylabel(f"y [{unit}]", fontsize=6, labelpad=1)
         ax.tick_params(labelsize=6)

@@ -14,7 +14,7 @@ import numpy as np
 import xarray as xr
 
 from rubdyn.io import check_sweep_dataset
-from rubdyn.plots.style import DIMENSIONLESS, ROTOR, STATOR, WING, cell_edges, pyplot
+from rubdyn.plots.style import DIMENSIONLESS, ROTOR, STATOR, WING, cell_edges, length_unit, pyplot
 
 PART_COLOURS = {"rotor": ROTOR, "stator": STATOR, "wing": WING}
 SWEEP_STYLE = {
@@ -132,7 +132,7 @@ def envelope_figure(env: xr.Dataset, sweep: xr.Dataset | None = None):
     fig, axes = plt.subplots(
         len(parts), 1, figsize=(11, 2.6 * len(parts) + 0.8), sharex=True, squeeze=False, constrained_layout=True
     )
-    unit = env.attrs.get("length_unit", "h-units")
+    unit = length_unit(env)
     direction = env.attrs.get("ramp_direction", "")
     speed = env.speed.values
     for ax, part in zip(axes[:, 0], parts):
@@ -176,7 +176,7 @@ def _general_envelope_figure(env: xr.Dataset, sweep: xr.Dataset | None):
     """
     plt = pyplot()
     fig, axes = plt.subplots(2, 1, figsize=(11, 6.0), sharex=True, constrained_layout=True)
-    unit = env.attrs.get("length_unit", "h-units")
+    unit = length_unit(env)
     speed = env.speed.values
     for k, node in enumerate(env.node.values):
         colour = f"C{k % 10}"

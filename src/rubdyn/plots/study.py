@@ -13,6 +13,7 @@ from rubdyn.plots.style import (
     SPEED_LABEL,
     WING,
     add_regime_key,
+    length_unit,
     pyplot,
 )
 
@@ -72,7 +73,7 @@ def study_maps_figure(ds: xr.Dataset, direction: str | None = None):
         constrained_layout=True,
     )
     cmap, norm = _regime_cmap()
-    unit = ds.attrs.get("length_unit", "h-units")
+    unit = length_unit(ds)
     y = ds[dims[0]].values
     names = y.dtype.kind in "USO"  # a categorical axis (e.g. contact.friction_law): one row each
     if names:
@@ -177,7 +178,7 @@ def study_distribution_figure(ds: xr.Dataset, threshold: float | None = None, di
     n = max(n_ok, 1)
     unbounded = _unbounded_samples(sel, ok)
     n_runaway = int(unbounded.sum())
-    unit = ds.attrs.get("length_unit", "h-units")
+    unit = length_unit(ds)
     fig, axes = plt.subplots(2, 2, figsize=(11, 7.6), constrained_layout=True)
     for ax, name in zip(axes[0], ("rotor_max", "wing_max")):
         peaks = sel[name].max("speed").values[ok][~unbounded]

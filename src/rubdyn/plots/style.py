@@ -107,3 +107,26 @@ def cell_edges(values: np.ndarray) -> np.ndarray:
         return np.array([values[0] - 0.5, values[0] + 0.5])
     mid = 0.5 * (values[1:] + values[:-1])
     return np.concatenate([[2 * values[0] - mid[0]], mid, [2 * values[-1] - mid[-1]]])
+
+
+def length_unit(ds) -> str:
+    """The length unit a figure of ``ds`` labels: mm for a config in physical units (its lengths are mm), else h-units."""
+    from rubdyn.config.units import scales_in
+
+    return "mm" if scales_in(ds).physical else "h-units"
+
+
+def speed_label(ds) -> str:
+    """The speed axis label of a figure of ``ds``: in its units (rpm) when it is physical, else ``Omega/omega_r``."""
+    from rubdyn.config.units import is_physical
+
+    return f"shaft speed [{ds.speed.attrs['units']}]" if is_physical(ds) else SPEED_LABEL
+
+
+def speed_said(ds, value: float, digits: int = 4) -> str:
+    """A speed for a figure's title: ``Omega = 3000 rpm`` for a physical result, else ``Omega/omega_r = 0.75``."""
+    from rubdyn.config.units import attribute_units, is_physical
+
+    if is_physical(ds):
+        return f"Omega = {value:.{digits}g} {attribute_units(ds, 'speed') or ds.speed.attrs.get('units', '')}"
+    return f"Omega/omega_r = {value:.{digits}g}"

@@ -11,9 +11,10 @@ from rubdyn.plots.style import (
     DIMENSIONLESS,
     DIRECTION_STYLE,
     REGIME_COLOURS,
-    SPEED_LABEL,
     add_regime_key,
+    length_unit,
     pyplot,
+    speed_label,
 )
 
 #: how a speed whose response has no amplitude is drawn on the amplitude panels: regime -> label
@@ -136,7 +137,7 @@ def sweep_figure(ds: xr.Dataset):
         gridspec_kw={"height_ratios": heights},
         constrained_layout=True,
     )
-    unit = ds.attrs.get("length_unit", "h-units")
+    unit = length_unit(ds)
     for ax, (name, label) in zip(axes, rows):
         if name == "lyapunov":
             _exponent_panel(ax, ds)
@@ -157,7 +158,7 @@ def sweep_figure(ds: xr.Dataset):
     axes[0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     axes[0].set_title(f"{ds.attrs['formulation']}: speed sweep ({ds.attrs.get('directions', '')})")
     _regime_strip(axes[-1], ds)
-    axes[-1].set_xlabel(SPEED_LABEL)
+    axes[-1].set_xlabel(speed_label(ds))
     # below the x label, outside every axes: the key never covers data or labels
     add_regime_key(fig, "no data at this speed")
     return fig

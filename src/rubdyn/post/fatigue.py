@@ -26,12 +26,13 @@ import numpy as np
 import rainflow
 import xarray as xr
 
+from rubdyn.config import units
 from rubdyn.config.checks import check_count, check_flag
 from rubdyn.config.fatigue import DIVERSION_MINUTES_MAX, Fatigue
 from rubdyn.config.schema import config_from_dict
 from rubdyn.errors import ConfigError, RubdynError, shown
 from rubdyn.io import config_from_dataset
-from rubdyn.post.loads import SECONDS_ATTR, _loads_of
+from rubdyn.post.loads import _loads_of
 
 SECONDS_PER_HOUR = 3600.0
 MINUTES_PER_HOUR = 60.0
@@ -105,19 +106,23 @@ def _window_seconds(loads: xr.Dataset, closed: bool, seconds: float) -> float:
 
 
 def _seconds(loads: xr.Dataset, omega_r: float | None) -> float:
-    """One time unit in seconds: ``1/omega_r`` of the argument, else of the config (dimensional or SI)."""
+    """One unit of the loads' time in seconds: 1 for loads in physical units, else ``1/omega_r`` of the argument."""
+    if units.is_physical(loads):
+        if omega_r is not None:
+            raise ConfigError(
+                f"omega_r = {shown(omega_r)}: these loads are in physical units (time in s) already; leave it out",
+                "omega_r",
+            )
+        return 1.0
     if omega_r is not None:
         if not (isinstance(omega_r, (int, float)) and np.isfinite(omega_r) and omega_r > 0):
             raise ConfigError(f"omega_r = {shown(omega_r)}: must be a finite number > 0 (rad/s)", "omega_r")
         return 1.0 / float(omega_r)
-    seconds = float(loads.attrs.get(SECONDS_ATTR, np.nan))
-    if not np.isfinite(seconds) or seconds <= 0.0:
-        raise ConfigError(
-            "damage per hour needs the time scale: the config is normalised (time in 1/omega_r); use a "
-            "[dimensional] config or a general config in SI units, or give omega_r (rad/s)",
-            "omega_r",
-        )
-    return seconds
+    raise ConfigError(
+        "damage per hour needs the time scale: the config is normalised (time in 1/omega_r); use a "
+        "[dimensional] config or a general config in SI units, or give omega_r (rad/s)",
+        "omega_r",
+    )
 
 
 def _edges(values: np.ndarray, count: int, low: float | None = None) -> np.ndarray:
@@ -216,19 +221,23 @@ def fatigue(
     unit = loads["load_magnitude"].attrs.get("units", "")
     per_support = ("support", "component")
     data = {
-        "damage_window": (per_support, damage, {"units": "1", "long_name": "Miner damage of the analysed window"}),
+        "damage_window": (
+            per_support,
+            damage,
+            {"quantity": "dimensionless", "long_name": "Miner damage of the analysed window"},
+        ),
         "damage_per_hour": (per_support, damage * per_hour, {"units": "1/h", "long_name": "Miner damage per hour"}),
         "diversion_damage": (
             per_support,
             damage * per_hour * minutes / MINUTES_PER_HOUR,
-            {"units": "1", "long_name": f"Miner damage of a {minutes:g} min diversion"},
+            {"quantity": "dimensionless", "long_name": f"Miner damage of a {minutes:g} min diversion"},
         ),
         "cycles_per_hour": (per_support, cycles_total * per_hour, {"units": "1/h", "long_name": "rainflow cycles"}),
         "largest_amplitude": (per_support, largest, {"units": unit, "long_name": "largest cycle amplitude"}),
         "cycles": (
             ("support", "component", "range_bin", "mean_bin"),
             histogram,
-            {"units": "1", "long_name": "rainflow cycles of the window per load range and mean bin"},
+            {"quantity": "dimensionless", "long_name": "rainflow cycles of the window per load range and mean bin"},
         ),
     }
     coords = {

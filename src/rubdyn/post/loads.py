@@ -16,10 +16,10 @@ the pylon passes to the wing).
 
 Any time-history dataset rubdyn writes works: its ``state`` coordinate names
 the recorded state variables ``[q, q']`` and its ``config_toml`` attribute
-holds the config (`rubdyn.io.config_from_dataset`). Loads are in newtons for
-a dimensional config or a general config in SI units
-(`rubdyn.config.units.output_scales`), else normalised (force/``k_r``, a
-length, docs/theory.md §1); the attributes say which.
+holds the config (`rubdyn.io.config_from_dataset`). Loads are computed in
+normalised units and written in the units of the input, like every result
+(`rubdyn.config.units.finish`): newtons for a dimensional config or a general
+config in SI units, else normalised (docs/theory.md §1).
 """
 
 from __future__ import annotations
@@ -27,24 +27,20 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
+from rubdyn.config import units
 from rubdyn.config.checks import as_dataset, check_count
-from rubdyn.config.system import GROUND, MM_PER_M
-from rubdyn.config.units import output_scales
+from rubdyn.config.system import GROUND
 from rubdyn.errors import RubdynError
-from rubdyn.io import TIME_UNITS, config_from_dataset
+from rubdyn.io import config_from_dataset
 from rubdyn.model.assembly import Assembly, assemble
 from rubdyn.model.ross import table_speeds
 from rubdyn.post.spectrum import full_spectrum_lines, to_db
 
-NEWTON = "N"
-NORMALISED_FORCE = "k_r * h-units"
 LOAD_VARIABLES = ("load_x", "load_y", "load_magnitude")
 #: equal speed bins of `load_envelope` by default
 DEFAULT_SPEED_BINS = 100
 #: at most this many speed bins (the envelope holds three numbers per bin and support)
 MAX_SPEED_BINS = 1_000_000
-#: the attribute of a loads dataset giving one unit of its time coordinate in seconds (NaN: unknown)
-SECONDS_ATTR = "seconds_per_time_unit"
 #: slack on `load_spectrum`'s max_order, so an order on the bound (in floating point) is kept
 ORDER_TOLERANCE = 1e-12
 
@@ -70,20 +66,6 @@ def state_record(ds: xr.Dataset, assembly: Assembly) -> np.ndarray:
     if missing:
         raise RubdynError(f"the dataset has no time history of the state {missing[0]!r}")
     return np.stack([ds[name].transpose("time").values for name in names], axis=1).astype(float)
-
-
-def force_scale(cfg) -> tuple[float, str]:
-    """The factor from a normalised force to the reported unit, and that unit's name (N, or normalised)."""
-    scales = output_scales(cfg)
-    if scales is None:
-        return 1.0, NORMALISED_FORCE
-    return scales.rotor_stiffness / MM_PER_M, NEWTON
-
-
-def seconds_per_time_unit(cfg) -> float:
-    """One unit of rubdyn's time (``1/omega_r``) in seconds, NaN when the config is normalised."""
-    scales = output_scales(cfg)
-    return float("nan") if scales is None else 1.0 / scales.omega_r
 
 
 def support_names(assembly: Assembly) -> list[str]:
@@ -171,37 +153,35 @@ def mount_loads(ds: xr.Dataset) -> xr.Dataset:
     the pylon, the ground) and ``load_magnitude``, their magnitude; the coordinates
     ``first_end``, ``second_end``, ``preload_x`` and ``preload_y`` (the static
     part, under the config's ``[loads]``); and ``speed`` when ``ds`` has a
-    speed history. Units: N for dimensional and SI configs, else force/``k_r``
-    (``attrs["force_units"]``). The attributes keep the config
-    (``config_toml``) and say how long one time unit is (``seconds_per_time_unit``,
-    NaN for a normalised config).
+    speed history. In the units of the input (N for dimensional and SI
+    configs); the attributes keep the config (``config_toml``).
     """
     ds = as_dataset(ds, "ds")
     cfg = config_from_dataset(ds)
+    return units.finish(loads_dataset(units.normalised(ds), cfg), units.scales_of(cfg))
+
+
+def loads_dataset(ds: xr.Dataset, cfg) -> xr.Dataset:
+    """`mount_loads` of a time history in normalised units, in normalised units (for the analyses that add them)."""
     assembly = assemble(cfg)
     if not assembly.springs and not assembly.bearings:
         raise RubdynError("the config has no support springs, so there are no mount loads")
     record = state_record(ds, assembly)
-    scale, unit = force_scale(cfg)
     history = "speed" in ds.data_vars and ds.speed.dims == ("time",)
     speed = ds.speed.values if history else float(ds.attrs.get("speed", 0.0))
     table = table_speeds(cfg) if getattr(cfg, "rotor_model", None) is not None else None
     raw = support_loads(assembly, record, speed, table)
-    load_x, load_y = raw["load_x"] * scale, raw["load_y"] * scale
+    load_x, load_y = raw["load_x"], raw["load_y"]
     along = ("time", "support")
     data = {
-        "load_x": (along, load_x, {"units": unit, "long_name": "support load in x, on the second end (eq. 60)"}),
-        "load_y": (along, load_y, {"units": unit, "long_name": "support load in y, on the second end (eq. 60)"}),
-        "load_magnitude": (
-            along,
-            np.hypot(load_x, load_y),
-            {"units": unit, "long_name": "magnitude of the support load"},
-        ),
+        "load_x": (along, load_x, units.tag("force", long_name="support load in x, on the second end (eq. 60)")),
+        "load_y": (along, load_y, units.tag("force", long_name="support load in y, on the second end (eq. 60)")),
+        "load_magnitude": (along, np.hypot(load_x, load_y), units.tag("force", long_name="support load magnitude")),
     }
-    if "speed" in ds.data_vars and ds.speed.dims == ("time",):
+    if history:
         data["speed"] = ds.speed.variable.copy()
     coords = {
-        "time": ("time", ds.time.values, dict(ds.time.attrs) or {"units": TIME_UNITS}),
+        "time": ("time", ds.time.values, dict(ds.time.attrs) or units.tag("time")),
         "support": ("support", support_names(assembly), {"long_name": "support spring and damper, or casing bearing"}),
         "first_end": ("support", [ends[0] for ends in support_ends(assembly)]),
         "second_end": (
@@ -209,8 +189,8 @@ def mount_loads(ds: xr.Dataset) -> xr.Dataset:
             [ends[1] for ends in support_ends(assembly)],
             {"long_name": "the end the load acts on"},
         ),
-        "preload_x": ("support", raw["preload_x"] * scale, {"units": unit, "long_name": "static preload in x"}),
-        "preload_y": ("support", raw["preload_y"] * scale, {"units": unit, "long_name": "static preload in y"}),
+        "preload_x": ("support", raw["preload_x"], units.tag("force", long_name="static preload in x")),
+        "preload_y": ("support", raw["preload_y"], units.tag("force", long_name="static preload in y")),
     }
     out = xr.Dataset(data, coords=coords)
     out.attrs = {k: v for k, v in ds.attrs.items() if k != "analysis"}
@@ -218,9 +198,7 @@ def mount_loads(ds: xr.Dataset) -> xr.Dataset:
         {
             "analysis": "mount loads",
             "source_analysis": ds.attrs.get("analysis", ""),
-            "force_units": unit,
             "load_convention": "force of each spring and damper on its second end: static preload + k du + c dv",
-            SECONDS_ATTR: seconds_per_time_unit(cfg),
         }
     )
     return out
@@ -247,7 +225,7 @@ def load_envelope(ds: xr.Dataset, bins: int | np.ndarray | None = None) -> xr.Da
     """
     if bins is not None and np.ndim(bins) == 0:
         bins = check_count(bins, "bins", 1, MAX_SPEED_BINS, "speed bins")
-    loads = _loads_of(ds)
+    loads = units.normalised(_loads_of(ds))
     if "speed" not in loads.data_vars:
         raise RubdynError("a load envelope over speed needs a speed history (a ramp or an event), not a steady run")
     speed = loads.speed.values.astype(float)
@@ -265,16 +243,16 @@ def load_envelope(ds: xr.Dataset, bins: int | np.ndarray | None = None) -> xr.Da
         best = np.full((count, values.shape[1]), -np.inf)
         np.maximum.at(best, index[inside], values[inside])
         best[np.isinf(best)] = np.nan
-        data[name] = (("speed_bin", "support"), best, {"units": loads["load_magnitude"].attrs.get("units", "")})
+        data[name] = (("speed_bin", "support"), best, units.tag("force"))
     coords = {
-        "speed_bin": ("speed_bin", 0.5 * (edges[:-1] + edges[1:]), {"units": "omega_r", "long_name": "bin centre"}),
-        "speed_low": ("speed_bin", edges[:-1]),
-        "speed_high": ("speed_bin", edges[1:]),
+        "speed_bin": ("speed_bin", 0.5 * (edges[:-1] + edges[1:]), units.tag("speed", long_name="bin centre")),
+        "speed_low": ("speed_bin", edges[:-1], units.tag("speed")),
+        "speed_high": ("speed_bin", edges[1:], units.tag("speed")),
         "support": loads.support.values,
     }
     out = xr.Dataset(data, coords=coords)
     out.attrs = {**loads.attrs, "analysis": "mount load envelope", "bins": count}
-    return out
+    return units.finish(out, units.scales_in(loads))
 
 
 def _speed_edges(speed: np.ndarray, bins) -> np.ndarray:
@@ -301,24 +279,20 @@ def load_spectrum(ds: xr.Dataset, max_order: float | None = None) -> xr.Dataset:
     ``order`` ``omega/Omega``). The static preload is the line at 0.
     ``ds`` may also be the path of a result file holding the window.
     """
-    loads = _loads_of(ds)
+    loads = units.normalised(_loads_of(ds))
     if "samples_per_period" not in loads.attrs or "speed" not in loads.attrs:
         raise RubdynError("a load spectrum needs a steady window of whole periods (rubdyn.simulate's time response)")
     z = (loads.load_x + 1j * loads.load_y).transpose("support", "time").values
     order, coeff = full_spectrum_lines(z, int(loads.attrs["samples_per_period"]))
     amp = np.abs(coeff)
-    unit = loads["load_magnitude"].attrs.get("units", "")
     out = xr.Dataset(
-        {
-            "amplitude": (("support", "frequency"), amp, {"units": unit, "long_name": "line amplitude"}),
-            "db": (("support", "frequency"), to_db(amp), {"units": f"dB re 1 {unit}"}),
-        },
+        {"amplitude": (("support", "frequency"), amp, units.tag("force", long_name="line amplitude"))},
         coords={
             "support": loads.support.values,
             "frequency": (
                 "frequency",
                 order * float(loads.attrs["speed"]),
-                {"units": "omega_r", "long_name": "signed frequency (turning with the shaft > 0)"},
+                units.tag("frequency", long_name="signed frequency (turning with the shaft > 0)"),
             ),
             "order": ("frequency", order, {"long_name": "omega/Omega"}),
         },
@@ -326,4 +300,7 @@ def load_spectrum(ds: xr.Dataset, max_order: float | None = None) -> xr.Dataset:
     if max_order is not None:
         out = out.isel(frequency=np.abs(order) <= max_order + ORDER_TOLERANCE)
     out.attrs = {**loads.attrs, "analysis": "mount load spectrum"}
+    out = units.finish(out, units.scales_in(loads))
+    unit = out.amplitude.attrs["units"]
+    out["db"] = (("support", "frequency"), to_db(out.amplitude.values), {"units": "dB", "reference": f"1 {unit}"})
     return out

@@ -20,6 +20,34 @@ from rubdyn.post.spectrum import full_spectrum_lines
 N_LINES = 3
 
 
+#: the quantity (`rubdyn.config.units.QUANTITIES`) of each window number that has one
+METRIC_QUANTITIES = {
+    "contact_fraction": "dimensionless",
+    "forward_fraction": "dimensionless",
+    "section_spread": "dimensionless",
+    "spectral_spread": "dimensionless",
+    "zero_one": "dimensionless",
+    "normal_force_max": "force",
+    "station_normal_force_max": "force",
+    "station_rub_torque_max": "torque",
+    "station_contact_fraction": "dimensionless",
+    "whirl_speed": "angular_frequency",
+    "lyapunov": "rate",
+    "lyapunov_spread": "rate",
+}
+
+
+def metric_quantity(key: str) -> str | None:
+    """The quantity of the window number ``key`` (lengths for amplitudes), or ``None`` (a label or a count)."""
+    if key in METRIC_QUANTITIES:
+        return METRIC_QUANTITIES[key]
+    if key.startswith("line") and key.endswith("_frequency"):
+        return "frequency"
+    if key.endswith(("_max", "_rms", "_amplitude")):
+        return "length"
+    return None
+
+
 def window_metrics(
     cfg: Config,
     speed: float,

@@ -15,7 +15,13 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
+from rubdyn.config import units
+
 DB_FLOOR = -200.0
+
+
+#: decibels re 1 length unit (1 mm in a physical config, whose lengths are mm in either units)
+DB_ATTRS = {"units": "dB", "reference": "1 length unit (1 mm for a physical config)"}
 
 
 def to_db(amplitude: np.ndarray) -> np.ndarray:
@@ -50,6 +56,8 @@ def spectrum(ds: xr.Dataset, parts: tuple[str, ...] | None = None, max_order: fl
     (``parts``: which nodes, default all). ``max_order`` keeps
     ``|omega| <= max_order Omega``.
     """
+    source = ds
+    ds = units.normalised(ds)
     speed = float(ds.attrs["speed"])
     spp = int(ds.attrs["samples_per_period"])
     data = {}
@@ -60,8 +68,8 @@ def spectrum(ds: xr.Dataset, parts: tuple[str, ...] | None = None, max_order: fl
         z = (motion.displacement_x + 1j * motion.displacement_y).transpose("node", "time").values
         order, coeff = full_spectrum_lines(z, spp)
         amp = np.abs(coeff)
-        data["amplitude"] = (("node", "frequency"), amp, {"units": ds.displacement_x.attrs.get("units", "")})
-        data["db"] = (("node", "frequency"), to_db(amp), {"units": "dB re 1 length unit"})
+        data["amplitude"] = (("node", "frequency"), amp, units.tag("length"))
+        data["db"] = (("node", "frequency"), to_db(amp), DB_ATTRS)
         parts = ()
     for part in ("rotor", "stator") if parts is None else parts:
         if part == "wing":
@@ -70,17 +78,13 @@ def spectrum(ds: xr.Dataset, parts: tuple[str, ...] | None = None, max_order: fl
             z = ds[f"{part}_x"].values + 1j * ds[f"{part}_y"].values
         order, coeff = full_spectrum_lines(z, spp)
         amp = np.abs(coeff)
-        data[f"{part}_amplitude"] = (
-            "frequency",
-            amp,
-            {"units": ds[f"{part}_x" if part != "wing" else "wing_y"].attrs.get("units", "")},
-        )
-        data[f"{part}_db"] = ("frequency", to_db(amp), {"units": "dB re 1 length unit"})
+        data[f"{part}_amplitude"] = ("frequency", amp, units.tag("length"))
+        data[f"{part}_db"] = ("frequency", to_db(amp), DB_ATTRS)
     coords = {
         "frequency": (
             "frequency",
             order * speed,
-            {"units": "omega_r", "long_name": "signed whirl frequency (forward > 0)"},
+            units.tag("frequency", long_name="signed whirl frequency (forward > 0)"),
         )
     }
     if "node" in ds.dims:
@@ -91,4 +95,4 @@ def spectrum(ds: xr.Dataset, parts: tuple[str, ...] | None = None, max_order: fl
         out = out.isel(frequency=np.abs(order) <= max_order + 1e-12)
     out.attrs = {k: v for k, v in ds.attrs.items() if k not in ("analysis",)}
     out.attrs["analysis"] = "full spectrum"
-    return out
+    return units.finish_like(out, source)

@@ -35,8 +35,6 @@ STATION_METRICS = (
 )
 #: per-node numbers of a window (`node_amplitudes`), each an array over the nodes
 NODE_METRICS = ("node_max", "node_rms")
-FORCE_UNITS = "k_r * h-units"
-TORQUE_UNITS = "k_r * h-units^2"
 TITLES = {
     "station_gap_max": "max |d| (eq. 1) at the station",
     "station_gap_rms": "rms |d| (eq. 1) at the station",

@@ -28,6 +28,7 @@ from collections.abc import Sequence
 import numpy as np
 import xarray as xr
 
+from rubdyn.config import units
 from rubdyn.config.checks import as_dataset
 from rubdyn.errors import ConfigError, shown
 from rubdyn.post.spectrum import to_db
@@ -39,7 +40,7 @@ MIN_SAMPLES = 16
 DEFAULT_BINS = 200
 UNIFORM_RTOL = 1e-6
 CHUNK_VALUES = 1 << 22
-DB_UNITS = "dB re 1 length unit"
+from rubdyn.post.spectrum import DB_ATTRS  # noqa: E402
 
 
 def _is_node(ds: xr.Dataset, part: str) -> bool:
@@ -216,7 +217,7 @@ def waterfall(
     keep = np.ones(length, bool) if max_frequency is None else np.abs(frequency) <= max_frequency * (1.0 + 1e-12)
     taper = _hann(length)
     gain = taper.sum()
-    z, units = _signal(ds, part)
+    z, _ = _signal(ds, part)
     frames = np.lib.stride_tricks.sliding_window_view(z, length)[::hop]
     amplitude = np.empty((starts.size, int(keep.sum())))
     per_chunk = max(1, CHUNK_VALUES // length)
@@ -234,12 +235,12 @@ def waterfall(
             "amplitude": (
                 ("window", "frequency"),
                 amplitude,
-                {"units": units, "long_name": f"{part} full-spectrum line amplitude (Hann, coherent-gain corrected)"},
+                units.tag("length", long_name=f"{part} full-spectrum line amplitude (Hann, coherent-gain corrected)"),
             ),
             "level_db": (
                 ("window", "frequency"),
                 to_db(amplitude),
-                {"units": DB_UNITS, "long_name": f"{part} full-spectrum level"},
+                {**DB_ATTRS, "long_name": f"{part} full-spectrum level"},
             ),
         },
         coords={
@@ -247,13 +248,13 @@ def waterfall(
             "time": (
                 "window",
                 centre,
-                {"units": ds.time.attrs.get("units", "1/omega_r"), "long_name": "time at the window centre"},
+                units.tag("time", long_name="time at the window centre"),
             ),
-            "speed": ("window", centre_speed, {"units": "omega_r", "long_name": "Omega/omega_r at the window centre"}),
+            "speed": ("window", centre_speed, units.tag("speed", long_name="shaft speed at the window centre")),
             "frequency": (
                 "frequency",
                 frequency[keep],
-                {"units": "omega_r", "long_name": "signed whirl frequency (forward > 0)"},
+                units.tag("angular_frequency", long_name="signed whirl frequency (forward > 0)"),
             ),
         },
     )
@@ -275,7 +276,7 @@ def waterfall(
         }
     )
     out.attrs = attrs
-    return out
+    return units.finish_like(out, ds)
 
 
 def _edges(speed: np.ndarray, bins: int | Sequence[float] | np.ndarray | None) -> np.ndarray:
@@ -359,7 +360,6 @@ def envelope(ds: xr.Dataset, bins: int | Sequence[float] | np.ndarray | None = N
 
     rr = ds.rotor_x.values + 1j * ds.rotor_y.values
     rs = ds.stator_x.values + 1j * ds.stator_y.values
-    units = ds.rotor_x.attrs.get("units", "")
     quantities = {
         "rotor_max": (np.abs(rr), "max |r_r| (rotor centre)"),
         "stator_max": (np.abs(rs), "max |r_s| (stator centre)"),
@@ -373,13 +373,13 @@ def envelope(ds: xr.Dataset, bins: int | Sequence[float] | np.ndarray | None = N
     time = ds.time.values.astype(float)
     for name, (values, long_name) in quantities.items():
         best, where = _bin_max(index, values, count)
-        data[name] = ("speed", best, {"units": units, "long_name": long_name})
+        data[name] = ("speed", best, units.tag("length", long_name=long_name))
         if name == "rotor_max":
             data["time_at_max"] = (
                 "speed",
                 np.where(where >= 0, time[np.maximum(where, 0)], np.nan),
                 {
-                    "units": ds.time.attrs.get("units", "1/omega_r"),
+                    "quantity": "time",
                     "long_name": "time of the rotor's largest amplitude in the bin",
                 },
             )
@@ -411,10 +411,10 @@ def _envelope_dataset(ds: xr.Dataset, data: dict, coords: dict, edges: np.ndarra
             "speed": (
                 "speed",
                 0.5 * (edges[1:] + edges[:-1]),
-                {"units": "omega_r", "long_name": "Omega/omega_r (bin centre)"},
+                units.tag("speed", long_name="shaft speed (bin centre)"),
             ),
-            "speed_lower": ("speed", edges[:-1], {"units": "omega_r", "long_name": "lower bin edge"}),
-            "speed_upper": ("speed", edges[1:], {"units": "omega_r", "long_name": "upper bin edge"}),
+            "speed_lower": ("speed", edges[:-1], units.tag("speed", long_name="lower bin edge")),
+            "speed_upper": ("speed", edges[1:], units.tag("speed", long_name="upper bin edge")),
         },
     )
     attrs = {k: v for k, v in ds.attrs.items() if k != "analysis"}
@@ -422,7 +422,7 @@ def _envelope_dataset(ds: xr.Dataset, data: dict, coords: dict, edges: np.ndarra
         attrs["source_analysis"] = ds.attrs["analysis"]
     attrs.update({"analysis": "ramp envelope", "bins": edges.size - 1, "ramp_direction": _direction(ds.speed.values)})
     out.attrs = attrs
-    return out
+    return units.finish_like(out, ds)
 
 
 def _general_envelope(ds: xr.Dataset, bins) -> xr.Dataset:
@@ -430,7 +430,6 @@ def _general_envelope(ds: xr.Dataset, bins) -> xr.Dataset:
     names = ("displacement_x", "displacement_y", "gap_x", "gap_y", "normal_force", "speed")
     _require(ds, names, "envelope", along=("node", "station"))
     edges, index, count = _bins(ds, bins)
-    units = ds.displacement_x.attrs.get("units", "")
 
     def per(values: np.ndarray) -> np.ndarray:
         return np.array([_bin_max(index, values[:, k], count)[0] for k in range(values.shape[1])]).T
@@ -442,16 +441,16 @@ def _general_envelope(ds: xr.Dataset, bins) -> xr.Dataset:
     force = ds.normal_force.transpose("time", "station").values
     samples = np.bincount(index[index >= 0], minlength=count)
     data = {
-        "node_max": (("speed", "node"), per(nodes), {"units": units, "long_name": "max |x + i y| of the node"}),
+        "node_max": (("speed", "node"), per(nodes), units.tag("length", long_name="max |x + i y| of the node")),
         "station_gap_max": (
             ("speed", "station"),
             per(gaps),
-            {"units": units, "long_name": "max |d| (eq. 1)"},
+            units.tag("length", long_name="max |d| (eq. 1)"),
         ),
         "station_normal_force_max": (
             ("speed", "station"),
             per(force),
-            {"units": ds.normal_force.attrs.get("units", ""), "long_name": "largest radial normal force"},
+            units.tag("force", long_name="largest radial normal force"),
         ),
         "samples": ("speed", samples, {"long_name": "number of samples in the bin"}),
     }

@@ -1,0 +1,195 @@
+"""Results in the user's units: every unit string parses with pint, and a physical result is the normalised one
+times scales this file computes from the config's own kg and N/m (not from rubdyn's `Scales`).
+
+The oracle for simulate and sweep is the config's normalised twin: the same problem written without its
+``[dimensional]`` table, whose results are normalised. Its numbers times the SI value of each normalised unit
+(``omega_r = sqrt(k_r/m_r)``, lengths in mm, forces in ``k_r`` times 1 mm) must equal the physical results
+converted to SI base units by pint.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import rubdyn
+from rubdyn.config import units
+from rubdyn.config.schema import load_config
+
+pint = pytest.importorskip("pint")
+UREG = pint.UnitRegistry()
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+SRC = Path(rubdyn.__file__).resolve().parent
+
+
+def si_per_normalised(k_r: float, m_r: float) -> dict[str, float]:
+    """The SI base value of one normalised unit of each quantity, from the rotor's N/m and kg."""
+    w = math.sqrt(k_r / m_r)
+    mm = 1e-3
+    return {
+        "length": mm,
+        "velocity": mm * w,
+        "acceleration": mm * w * w,
+        "time": 1.0 / w,
+        "speed": w,  # rpm parses as revolution/minute, whose base is rad/s
+        "angular_frequency": w,
+        "frequency": w / (2.0 * math.pi),  # Hz: cycles per second of an angular omega/omega_r
+        "rate": w,
+        "force": k_r * mm,
+        "torque": k_r * mm * mm,
+        "energy": k_r * mm * mm,
+        "power": k_r * mm * mm * w,
+        "inertia": k_r * mm * mm / (w * w),
+        "dimensionless": 1.0,
+        "angle": 1.0,
+    }
+
+
+def base_magnitude(values: np.ndarray, unit: str) -> np.ndarray:
+    return np.asarray(UREG.Quantity(np.asarray(values, dtype=float), unit).to_base_units().magnitude)
+
+
+def all_units(ds) -> list[tuple[str, str]]:
+    """Every ``units`` string of a result: its variables, coordinates and listed scalar attributes."""
+    found = [(str(name), var.attrs["units"]) for name, var in ds.variables.items() if "units" in var.attrs]
+    listed = json.loads(ds.attrs.get(units.ATTRIBUTE_UNITS, "{}"))
+    found += [(f"attrs.{name}", entry["units"]) for name, entry in listed.items()]
+    return found
+
+
+def check_parses(ds) -> None:
+    for name, unit in all_units(ds):
+        try:
+            UREG.Quantity(1.0, unit)
+        except Exception as exc:  # noqa: BLE001 - the test reports which string pint rejects
+            raise AssertionError(f"{name}: pint cannot parse units {unit!r}: {exc}") from None
+
+
+def check_tagged(ds) -> None:
+    """Every float variable that is a physical quantity carries units (the solver state vectors too)."""
+    for name, var in ds.variables.items():
+        if var.dtype.kind == "f" and name not in ("wall_time_s", "task_compute_s"):
+            assert "units" in var.attrs, f"{name} has no units"
+
+
+@pytest.fixture(scope="module")
+def dimensional():
+    cfg = load_config(EXAMPLES / "dimensional.toml")
+    twin = cfg.model_copy(update={"dimensional": None})  # the same normalised sections, no [dimensional] table
+    assert twin.dimensional is None and twin.rotor == cfg.rotor and twin.wing == cfg.wing
+    return cfg, twin, si_per_normalised(cfg.dimensional.rotor_stiffness, cfg.dimensional.rotor_mass)
+
+
+def compare_with_twin(physical, normalised, si: dict[str, float]) -> int:
+    """Each tagged variable and listed attribute of ``physical`` in SI equals the twin's number times ``si``."""
+    checked = 0
+    for name, var in physical.variables.items():
+        quantity = var.attrs.get(units.QUANTITY)
+        if quantity is None:
+            continue
+        got = base_magnitude(var.values, var.attrs["units"])
+        want = np.asarray(normalised[name].values, dtype=float) * si[quantity]
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=0, equal_nan=True, err_msg=name)
+        checked += 1
+    for name, entry in json.loads(physical.attrs[units.ATTRIBUTE_UNITS]).items():
+        got = base_magnitude(physical.attrs[name], entry["units"])
+        want = np.asarray(normalised.attrs[name], dtype=float) * si[entry["quantity"]]
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=0, equal_nan=True, err_msg=f"attrs.{name}")
+        checked += 1
+    return checked
+
+
+def test_simulate_of_a_dimensional_config_is_its_normalised_twin_in_si(dimensional):
+    cfg, twin, si = dimensional
+    speed = 0.9
+    phys = rubdyn.simulate(cfg, speed)
+    norm = rubdyn.simulate(twin, speed)
+    assert phys.attrs[units.SYSTEM_ATTR] == units.PHYSICAL and norm.attrs[units.SYSTEM_ATTR] == units.NORMALISED
+    assert phys.time.attrs["units"] == "s" and phys.normal_force.attrs["units"] == "N"
+    assert compare_with_twin(phys, norm, si) > 20
+    check_parses(phys)
+    check_parses(norm)
+    check_tagged(phys)
+    np.testing.assert_allclose(phys.attrs["speed"], speed * si["speed"] * 60.0 / (2.0 * math.pi), rtol=1e-14)
+
+
+def test_sweep_of_a_dimensional_config_is_its_normalised_twin_in_si(dimensional):
+    cfg, twin, si = dimensional
+    speeds = [0.6, 0.9]
+    phys = rubdyn.sweep(cfg, speeds=speeds, direction="up", workers=1)
+    norm = rubdyn.sweep(twin, speeds=speeds, direction="up", workers=1)
+    assert phys.speed.attrs["units"] == "rpm" and norm.speed.attrs["units"] == "1"
+    assert compare_with_twin(phys, norm, si) > 20
+    check_parses(phys)
+    check_parses(norm)
+
+
+def test_a_normalised_result_is_untouched_and_says_so():
+    cfg = load_config(EXAMPLES / "paper.toml")
+    ds = rubdyn.simulate(cfg, 0.75)
+    assert ds.rotor_x.attrs["units"] == "1" and "clearance" in ds.rotor_x.attrs["normalisation"]
+    assert units.scales_in(ds) == units.NORMALISED_SCALES
+    assert units.physical(ds) is ds and units.normalised(ds) is ds
+    check_parses(ds)
+
+
+def test_physical_and_normalised_go_both_ways(dimensional):
+    cfg, twin, _ = dimensional
+    phys = rubdyn.simulate(cfg, 0.9)
+    back = units.normalised(phys)
+    norm = rubdyn.simulate(twin, 0.9)
+    for name in ("rotor_x", "rotor_vx", "normal_force", "time"):
+        np.testing.assert_allclose(back[name].values, norm[name].values, rtol=1e-13, atol=0)
+    np.testing.assert_allclose(back.attrs["speed"], 0.9, rtol=1e-14)
+    again = units.physical(back)
+    np.testing.assert_allclose(again.normal_force.values, phys.normal_force.values, rtol=1e-14)
+
+
+def test_event_campbell_loads_and_labelled_results_parse_with_pint():
+    event_cfg = load_config(EXAMPLES / "windmilling_event.toml")
+    event = rubdyn.event(event_cfg, duration=0.5)
+    assert event.speed.attrs["units"] == "rpm" and event.load_x.attrs["units"] == "N"
+    assert units.attribute_units(event, "rub_energy") == "J"
+    assert units.attribute_units(event, "release_time") == "s"
+    check_parses(event)
+    check_tagged(event)
+    # the event's SI numbers against the scales computed here from the config's kg and N/m
+    dim = event_cfg.dimensional
+    si = si_per_normalised(dim.rotor_stiffness, dim.rotor_mass)
+    back = units.normalised(event)
+    for name in ("speed", "time", "rub_torque", "load_magnitude", "acceleration", "rub_heat"):
+        quantity = event[name].attrs[units.QUANTITY]
+        got = base_magnitude(event[name].values, event[name].attrs["units"])
+        np.testing.assert_allclose(got, back[name].values * si[quantity], rtol=1e-12, atol=0, err_msg=name)
+    # the release speed of the config's [event] table, in rpm, comes back as written
+    assert event.attrs["release_speed"] == pytest.approx(event_cfg.event.release_speed, rel=1e-12)
+    loads = rubdyn.mount_loads(event)
+    np.testing.assert_allclose(loads.load_x.values, event.load_x.values, rtol=1e-13)
+    check_parses(rubdyn.load_envelope(event, bins=8))
+    check_parses(
+        rubdyn.ramp(
+            load_config(EXAMPLES / "coupled.toml"),
+            rubdyn.ramp_profile("r", kind="linear", start=1.2, stop=1.0, rate=0.05),
+        )
+    )
+    check_parses(rubdyn.modes(event_cfg))
+
+
+def test_no_module_converts_output_by_hand():
+    """The old per-file scale attributes are gone, and only the boundary module multiplies by a scale's fields."""
+    retired = re.compile(r"rpm_per_speed_unit|seconds_per_time_unit|newton_metres_per_torque_unit|omega_r_rad_per_s")
+    scale_fields = re.compile(r"\b(?:scales?|sc)\.(?:frequency|stiffness|force|torque|energy|inertia|rpm|time)\b")
+    allowed = {SRC / "config" / "units.py"}
+    offenders = []
+    for path in SRC.rglob("*.py"):
+        text = path.read_text(encoding="utf-8")
+        if retired.search(text):
+            offenders.append(f"{path.relative_to(SRC)}: a retired scale attribute")
+        if path not in allowed and scale_fields.search(text):
+            offenders.append(f"{path.relative_to(SRC)}: multiplies by a scale")
+    assert not offenders, offenders
