@@ -56,9 +56,9 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from rubdyn.analysis import study_event
 from rubdyn.analysis.sweep import check_workers, speed_grid, sweep
 from rubdyn.config.checks import check_callable, check_flag, check_instance, check_path
+from rubdyn.config.dotted import set_dotted
 from rubdyn.config.limits import MAX_STUDY_TASKS, check_study_size
 from rubdyn.config.schema import Config, _format_error, config_from_dict, files_beside, read_toml
-from rubdyn.config.system import NAMED_TABLES
 from rubdyn.errors import ConfigError, RubdynError, shown
 from rubdyn.post.regimes import REGIMES
 
@@ -193,28 +193,6 @@ class StudySpec(_Strict):
         return self
 
 
-def _set(data: dict, dotted: str, value: float) -> None:
-    """Set the config value at the dotted path (``contact.clearance``; ``contact.fan_tip.clearance`` in a general config).
-
-    A named table of a general config (``[contact.NAME]``, ``[node.NAME]``, ...)
-    must exist: a misspelt name is an error, not a new table.
-    """
-    parts = dotted.split(".")
-    if data.get("formulation") == "general" and len(parts) > 2 and parts[0] in NAMED_TABLES:
-        tables = data.get(parts[0])
-        if not isinstance(tables, dict) or parts[1] not in tables:
-            names = ", ".join(tables) if isinstance(tables, dict) else "none"
-            raise ConfigError(
-                f"parameter {shown(dotted)}: the config has no [{parts[0]}.{parts[1]}] ({parts[0]}: {names})"
-            )
-    node = data
-    for part in parts[:-1]:
-        node = node.setdefault(part, {})
-        if not isinstance(node, dict):
-            raise ConfigError(f"parameter {shown(dotted)} is not a config field")
-    node[parts[-1]] = value
-
-
 class Study:
     """A validated study: its base config, speeds and the parameter value of every task."""
 
@@ -271,7 +249,7 @@ class Study:
             for name, grid in self.axes.items():
                 for value in grid:
                     data = json.loads(json.dumps(self.base_data))
-                    _set(data, name, str(value) if isinstance(value, str) else float(value))
+                    set_dotted(data, name, str(value) if isinstance(value, str) else float(value))
                     try:
                         Config.model_validate(data)
                     except ValidationError as exc:
@@ -300,7 +278,7 @@ class Study:
         """The config of task ``task``."""
         data = json.loads(json.dumps(self.base_data))
         for name, value in zip(self.names, self.values[task]):
-            _set(data, name, str(value) if isinstance(value, str) else float(value))
+            set_dotted(data, name, str(value) if isinstance(value, str) else float(value))
         try:
             return Config.model_validate(data)
         except ValidationError as exc:
