@@ -18,6 +18,8 @@ _API = {
     "load_config": "config.schema",
     "ConfigError": "errors",
     "RubdynError": "errors",
+    "build": "model.handle",
+    "Model": "model.handle",
     "modes": "model.modal",
     "simulate": "analysis.simulate",
     "simulate_batch": "analysis.simulate",

@@ -430,6 +430,11 @@ def build(cfg: Config) -> System:
     return from_assembly(cfg.formulation, assembly, _steady_projection(cfg, n))
 
 
+def speed_dependent(cfg: Config) -> bool:
+    """Whether the linear part of ``cfg`` changes with the speed (a ROSS rotor's bearings and gyroscopics, §15)."""
+    return cfg.formulation == "general" and cfg.rotor_model is not None
+
+
 def system_for(cfg, speeds):
     """`rubdyn.model.system.build`, a ROSS rotor's linear part tabulated at exactly ``speeds``.
 
@@ -437,7 +442,7 @@ def system_for(cfg, speeds):
     speeds (the table's nodes, where the interpolation is exact), a
     fixed-speed run at its one speed. Without ``[rotor_model]`` it is ``build(cfg)``.
     """
-    if cfg.formulation != "general" or cfg.rotor_model is None:
+    if not speed_dependent(cfg):
         return build(cfg)
     return from_assembly("general", assemble_table(cfg, np.atleast_1d(np.asarray(speeds, dtype=float))))
 
