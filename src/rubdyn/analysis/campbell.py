@@ -19,7 +19,9 @@ import numpy as np
 import xarray as xr
 from threadpoolctl import threadpool_limits
 
+from rubdyn.config.schema import Config
 from rubdyn.model.assembly import assemble_at
+from rubdyn.model.handle import Model, config_of
 from rubdyn.model.modal import whirl_fractions
 
 RAD_PER_CYCLE = 2.0 * math.pi
@@ -94,7 +96,7 @@ def _rotor_planes(assembly, block) -> tuple[np.ndarray | None, tuple[tuple[int, 
     return R, tuple((2 * k, 2 * k + 1) for k in range(n_nodes)), np.ones(2 * n_nodes)
 
 
-def campbell(cfg, speeds: np.ndarray, n_modes: int = DEFAULT_MODES, reduce: bool = True) -> xr.Dataset:
+def campbell(cfg: Model | Config, speeds: np.ndarray, n_modes: int = DEFAULT_MODES, reduce: bool = True) -> xr.Dataset:
     """The Campbell diagram of ``cfg`` over normalised ``speeds`` (``Omega/omega_ref``).
 
     Variables over ``(speed, mode)``: ``damped_frequency`` and
@@ -106,8 +108,9 @@ def campbell(cfg, speeds: np.ndarray, n_modes: int = DEFAULT_MODES, reduce: bool
     the reduction's sizes and error are attributes (`rubdyn.model.ross.Reduction.attrs`).
     The eigenproblems run on one BLAS thread: the same numbers every run (a
     threaded LAPACK may split its sums differently from one run to the next).
+    ``cfg``: a `rubdyn.Model` or a Config (the linear part is assembled at each speed: no held system is used).
     """
-
+    cfg = config_of(cfg)
     with threadpool_limits(limits=CAMPBELL_BLAS_THREADS, user_api="blas"):
         return _campbell(cfg, np.asarray(speeds, dtype=float), n_modes, reduce)
 

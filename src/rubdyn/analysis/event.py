@@ -37,11 +37,12 @@ from rubdyn.config import units
 from rubdyn.config.checks import as_states, check_callable, check_instance
 from rubdyn.config.event import Event, check_event, check_torque_table
 from rubdyn.config.limits import MAX_RESULT_BYTES, excited_frequency, min_steps
-from rubdyn.config.schema import Config, _format_error, as_config, read_pairs_csv
+from rubdyn.config.schema import Config, _format_error, read_pairs_csv
 from rubdyn.config.system import reference_factors, unbalance_amount
 from rubdyn.errors import ConfigError
 from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
 from rubdyn.model.assembly import PRESET_ROTOR
+from rubdyn.model.handle import Model, as_model
 from rubdyn.model.system import F_LOAD, F_RELEASE
 from rubdyn.post import stations
 from rubdyn.timeint.args import control_args, method_args
@@ -237,13 +238,13 @@ def free_parameters(run: EventRun) -> np.ndarray:
     return np.concatenate([tail, run.torque_speeds, run.torque_values, np.array(run.drag)])
 
 
-def event_system(cfg: Config, run: EventRun) -> model.System:
+def event_system(cfg: Config, run: EventRun, system: model.System | None = None) -> model.System:
     """The model of ``cfg`` with a free shaft (eq. 53) and the blade release in its drive columns (eq. 50).
 
     ConfigError if the inertia is too small, or if the run does not fit the memory and step budgets
-    (`check_event_budget`): every check an event makes before it runs.
+    (`check_event_budget`): every check an event makes before it runs. ``system``: the model's (default built).
     """
-    sys = model.build(cfg)
+    sys = model.build(cfg) if system is None else system
     tail = free_parameters(run)
     rows = np.hstack([sys.stations[:, : model.P_PROFILE], np.tile(tail, (sys.n_stations, 1))])
     T = stations.node_maps(sys)[run.blade_node]
@@ -358,7 +359,7 @@ def resolve(cfg: Config, spec: Event | None = None, **fields) -> Event:
 
 
 def event(
-    cfg: Config,
+    cfg: Model | Config,
     spec: Event | None = None,
     *,
     state0: np.ndarray | None = None,
@@ -377,12 +378,14 @@ def event(
     Setting ``cancel`` (a Ctrl-C under `rubdyn.analysis.sweep.InterruptGuard`)
     stops the run at the end of the chunk in progress: the history so far is
     returned, labelled ``status = "interrupted"`` and ``interrupted = 1``.
+    ``cfg``: a `rubdyn.Model` (its system is not rebuilt) or a Config.
     """
-    cfg = as_config(cfg)
+    held = as_model(cfg)
+    cfg = held.config
     check_callable(progress, "progress")
     spec = resolve(cfg, spec, **fields)
     run = normalised_event(cfg, spec)
-    system = event_system(cfg, run)
+    system = event_system(cfg, run, held.system)
     n_dof = system.n_dof
     w0 = run.release_speed
     settled = None
@@ -390,7 +393,7 @@ def event(
         q0 = as_states(state0, "state0", (2 * n_dof,), f"{2 * n_dof} entries for '{cfg.formulation}'")
         start_from = "state0"
     else:
-        q0, start_from, settled = settled_start(cfg, w0)
+        q0, start_from, settled = settled_start(held, w0)
     # the steady window ends at phase 0 (`rubdyn.simulate`): the free shaft starts there
     y = np.concatenate([q0, [0.0, w0]])
     y_start = y.copy()

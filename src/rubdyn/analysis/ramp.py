@@ -25,9 +25,10 @@ from rubdyn import model
 from rubdyn.analysis.simulate import add_node_motion, settled_start
 from rubdyn.config import units
 from rubdyn.config.checks import as_states, check_callable, check_flag, check_instance, check_number
-from rubdyn.config.schema import Config, RampProfile, as_config, ramp_profile, read_pairs_csv
+from rubdyn.config.schema import Config, RampProfile, ramp_profile, read_pairs_csv
 from rubdyn.errors import ConfigError, shown
 from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
+from rubdyn.model.handle import Model, as_model
 from rubdyn.post import stations
 from rubdyn.timeint.args import control_args, method_args
 from rubdyn.timeint.integrate import (
@@ -79,9 +80,9 @@ def profile_parameters(profile: RampProfile) -> np.ndarray:
     return np.concatenate([tail, t, w, phi])
 
 
-def ramp_system(cfg: Config, profile: RampProfile) -> model.System:
-    """The model of ``cfg`` with the speed profile in its parameter vector."""
-    sys = model.build(cfg)
+def ramp_system(cfg: Config, profile: RampProfile, system: model.System | None = None) -> model.System:
+    """The model of ``cfg`` (its ``system``, default built) with the speed profile in its parameter vector."""
+    sys = model.build(cfg) if system is None else system
     tail = profile_parameters(profile)
     rows = np.hstack([sys.stations[:, : model.P_PROFILE], np.tile(tail, (sys.n_stations, 1))])
     return model.System(**{**sys.__dict__, "stations": np.ascontiguousarray(rows)})
@@ -162,7 +163,7 @@ def record_grid(profile: RampProfile, dt: float | None = None) -> tuple[float, i
 
 
 def ramp(
-    cfg: Config,
+    cfg: Model | Config,
     profile: RampProfile,
     *,
     dt: float | None = None,
@@ -179,15 +180,16 @@ def ramp(
     ``acceleration`` ``Omega'(t)``, ``phase`` ``phi(t)``, the gap, contact
     flag, normal and contact forces. A runaway or a numerical failure ends
     the record where it happened (``status`` attribute). ``progress(fraction)``
-    is called as the run advances.
+    is called as the run advances. ``cfg``: a `rubdyn.Model` (its system is not rebuilt) or a Config.
     """
-    cfg = as_config(cfg)
+    held = as_model(cfg)
+    cfg = held.config
     check_instance(profile, RampProfile, "profile", "a rubdyn.config.schema.RampProfile (see rubdyn.ramp_profile)")
     settle = check_flag(settle, "settle")
     check_callable(progress, "progress")
     if dt is not None:
         dt = check_number(dt, "dt", "a finite number > 0 (1/omega_r)")
-    system = ramp_system(cfg, profile)
+    system = ramp_system(cfg, profile, held.system)
     w_low, w_high = profile.speeds
     dt, n = record_grid(profile, dt)
     w0 = profile.initial_speed
@@ -196,7 +198,7 @@ def ramp(
         y = as_states(state0, "state0", (system.n_state,), f"{system.n_state} entries for '{cfg.formulation}'")
         start_from = "state0"
     else:
-        y, start_from, settled = settled_start(cfg, w0, settle=settle)
+        y, start_from, settled = settled_start(held, w0, settle=settle)
     y_start = y.copy()
     record = np.full((n, system.n_state), np.nan)
     stats = new_stats()

@@ -12,9 +12,9 @@ import xarray as xr
 from rubdyn import model
 from rubdyn.config.checks import as_states, check_speed
 from rubdyn.config.limits import check_step_budget
-from rubdyn.config.schema import Config, as_config
+from rubdyn.config.schema import Config
 from rubdyn.io import LENGTH_UNITS, TIME_UNITS, VELOCITY_UNITS, provenance
-from rubdyn.model.system import system_for
+from rubdyn.model.handle import Model, as_model, config_and_system
 from rubdyn.post import stations
 from rubdyn.post.metrics import window_metrics
 from rubdyn.timeint.args import control_args, method_args, steady_args
@@ -54,7 +54,7 @@ def _check_budget(cfg: Config, system: model.System, omega: float) -> None:
     check_step_budget(s.method, system.lin, system.frc, omega, periods, s.max_steps)
 
 
-def simulate(cfg: Config, speed: float, *, state0: np.ndarray | None = None) -> xr.Dataset:
+def simulate(cfg: Model | Config, speed: float, *, state0: np.ndarray | None = None) -> xr.Dataset:
     """Steady time response at ``speed = Omega/omega_r``.
 
     Starts from ``state0`` or from `model.initial_state`, integrates a
@@ -62,10 +62,10 @@ def simulate(cfg: Config, speed: float, *, state0: np.ndarray | None = None) -> 
     then records ``record_periods`` forcing periods at ``samples_per_period``
     points each. A runaway or a numerical failure is reported in the
     ``status`` attribute (with its time) and leaves the window empty.
+    ``cfg``: a `rubdyn.Model` (its system is not rebuilt) or a Config.
     """
-    cfg = as_config(cfg)
     omega = check_speed(speed)
-    system = system_for(cfg, omega)  # a ROSS rotor's linear part at this speed
+    cfg, system = config_and_system(cfg, omega)  # a ROSS rotor's linear part at this speed
     _check_budget(cfg, system, omega)
     if state0 is None:
         y = model.initial_state(cfg, omega, system)
@@ -93,31 +93,35 @@ def simulate(cfg: Config, speed: float, *, state0: np.ndarray | None = None) -> 
     return time_response_dataset(cfg, system, omega, y0, y, record, result, stats, wall)
 
 
-def settled_start(cfg: Config, speed: float, *, settle: bool = True) -> tuple[np.ndarray, str, xr.Dataset | None]:
+def settled_start(
+    cfg: Model | Config, speed: float, *, settle: bool = True
+) -> tuple[np.ndarray, str, xr.Dataset | None]:
     """The start of a transient at ``speed`` (a ramp, an event): ``(state, how it was chosen, the steady run)``.
 
     ``settle``: the steady state there (`simulate`, whose window ends at phase
     0), or `rubdyn.model.system.initial_state` if that run failed; otherwise
     the initial state at once (no steady run).
     """
+    held = as_model(cfg)
+    cfg, system = held.config, held.system
     if not settle:
-        return model.initial_state(cfg, speed), f"initial state at {speed:g} ({cfg.solver.initial})", None
-    settled = simulate(cfg, speed)
+        return model.initial_state(cfg, speed, system), f"initial state at {speed:g} ({cfg.solver.initial})", None
+    settled = simulate(held, speed)
     if settled.attrs["status"] == "ok":
         return settled.state_final.values.copy(), f"steady state at {speed:g} ({settled.attrs['regime']})", settled
     failed = f"initial state at {speed:g} ({cfg.solver.initial}); the steady run failed: {settled.attrs['message']}"
-    return model.initial_state(cfg, speed), failed, settled
+    return model.initial_state(cfg, speed, system), failed, settled
 
 
-def simulate_batch(cfg: Config, speeds, *, states0: np.ndarray | None = None) -> list[xr.Dataset]:
+def simulate_batch(cfg: Model | Config, speeds, *, states0: np.ndarray | None = None) -> list[xr.Dataset]:
     """`simulate` at many independent speeds, in parallel over all cores (numba threads).
 
     Each point starts from its own ``states0[k]`` or from `model.initial_state`.
     Returns one Dataset per speed, in order; the sweeps build on this.
+    ``cfg``: a `rubdyn.Model` (its system is not rebuilt) or a Config.
     """
-    cfg = as_config(cfg)
     omegas = np.array([check_speed(v) for v in np.atleast_1d(speeds)], dtype=float)
-    system = system_for(cfg, omegas) if omegas.size else model.build(cfg)
+    cfg, system = config_and_system(cfg, omegas if omegas.size else None)
     if omegas.size:
         _check_budget(cfg, system, float(omegas.min()))
     if states0 is None:

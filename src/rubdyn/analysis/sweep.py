@@ -32,10 +32,10 @@ import xarray as xr
 from rubdyn import model
 from rubdyn.config.checks import check_callable, check_instance, check_speed
 from rubdyn.config.limits import MAX_SPEEDS, check_speed_count, check_step_budget, check_sweep_size
-from rubdyn.config.schema import Config, as_config
+from rubdyn.config.schema import Config
 from rubdyn.errors import ConfigError, shown
 from rubdyn.io import LENGTH_UNITS, provenance
-from rubdyn.model.system import system_for
+from rubdyn.model.handle import Model, config_and_system
 from rubdyn.post import stations as st
 from rubdyn.post.metrics import window_metrics
 from rubdyn.post.spectrum import full_spectrum_lines
@@ -530,7 +530,7 @@ def check_sweep(
 
 
 def sweep(
-    cfg: Config,
+    cfg: Model | Config,
     start: float = 0.2,
     stop: float = 2.0,
     step: float = 0.01,
@@ -552,8 +552,8 @@ def sweep(
     the next finished point, as a KeyboardInterrupt does; either way the result holds the finished
     points and ``attrs["interrupted"] = 1`` if any was not run.
     Returns a Dataset on ``(direction, speed)``; see the README for its variables.
+    ``cfg``: a `rubdyn.Model` (its system is not rebuilt) or a Config.
     """
-    cfg = as_config(cfg)
     check_callable(progress, "progress")
     if speeds is None:
         grid = speed_grid(start, stop, step)
@@ -568,7 +568,7 @@ def sweep(
     directions = _directions(direction)
     keep = _keep(keep)
     workers = check_workers(workers, numba.config.NUMBA_NUM_THREADS)
-    system = system_for(cfg, grid)  # a ROSS rotor's bearings and gyroscopics exact at every sweep speed
+    cfg, system = config_and_system(cfg, grid)  # a ROSS rotor's bearings and gyroscopics exact at every sweep speed
     check_sweep(cfg, grid, direction, keep, workers, system)
     store = _Store(cfg, system, grid, directions, keep)
     stop_event = cancel if cancel is not None else InterruptGuard.active_event() or threading.Event()

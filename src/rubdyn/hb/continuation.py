@@ -47,11 +47,12 @@ import xarray as xr
 
 from rubdyn import model
 from rubdyn.config.checks import check_speed
-from rubdyn.config.schema import Config, as_config
+from rubdyn.config.schema import Config
 from rubdyn.errors import ConfigError, shown
 from rubdyn.hb import problem as _hb
 from rubdyn.hb import stability as _stab
 from rubdyn.io import LENGTH_UNITS, provenance
+from rubdyn.model.handle import Model, config_and_system
 from rubdyn.post import stations as _stations
 
 # --------------------------------------------------------------------------
@@ -695,7 +696,7 @@ def check_arguments(
 
 @_stab.with_solver_threads
 def continuation(
-    cfg: Config,
+    cfg: Model | Config,
     start: float = 0.2,
     stop: float = 2.0,
     *,
@@ -747,9 +748,9 @@ def continuation(
     ``system``: the model to follow instead of the config's
     (`rubdyn.hb.problem.make_problem`); a general system of several contact
     stations (docs/theory.md §14) adds each station's measures on a
-    ``station`` dimension (``station_gap_max`` ...).
+    ``station`` dimension (``station_gap_max`` ...). ``cfg``: a `rubdyn.Model` (its system is not rebuilt) or a Config.
     """
-    cfg = as_config(cfg)
+    cfg, system = config_and_system(cfg, system=system)
     t_begin = _time.perf_counter()
     w0, w1 = check_arguments(
         start,

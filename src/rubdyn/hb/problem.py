@@ -69,11 +69,12 @@ import xarray as xr
 
 from rubdyn import model
 from rubdyn.config.checks import check_speed
-from rubdyn.config.schema import Config, as_config
+from rubdyn.config.schema import Config
 from rubdyn.errors import ConfigError, shown
 from rubdyn.hb import stability as _stability
 from rubdyn.io import LENGTH_UNITS, provenance
 from rubdyn.model.contact import aft_contact
+from rubdyn.model.handle import Model, config_and_system
 from rubdyn.model.parameters import P_CC, P_ERX, P_ERY, P_ESX, P_ESY, P_EXP, P_H, P_KC, P_RX, P_RY, P_SX, P_SY
 from rubdyn.model.tables import SpeedTables
 from rubdyn.post import stations as _stations
@@ -1367,7 +1368,7 @@ def split_coefficients(Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 @_stability.with_solver_threads
 def harmonic_balance(
-    cfg: Config,
+    cfg: Model | Config,
     speed: float,
     *,
     harmonics: int = DEFAULT_HARMONICS,
@@ -1392,9 +1393,9 @@ def harmonic_balance(
     contact fraction, ``stability`` label, settings and provenance.
     ``system``: the model to balance instead of the config's (`make_problem`);
     a general system (docs/theory.md §14) adds each station's measures on a
-    ``station`` dimension (`station_measures`).
+    ``station`` dimension (`station_measures`). ``cfg``: a `rubdyn.Model` (its system is not rebuilt) or a Config.
     """
-    cfg = as_config(cfg)
+    cfg, system = config_and_system(cfg, system=system)
     omega = check_speed(speed)
     if stability not in _stability.STABILITY_METHODS:
         raise ConfigError(

@@ -9,10 +9,11 @@ import numpy as np
 import xarray as xr
 
 from rubdyn.config.checks import check_number
-from rubdyn.config.schema import Config, as_config
+from rubdyn.config.schema import Config
 from rubdyn.config.system import MASSIVE_PARTS
 from rubdyn.errors import ConfigError
-from rubdyn.model.system import build, system_state_matrix
+from rubdyn.model.handle import Model, config_and_system, config_of
+from rubdyn.model.system import system_state_matrix
 
 #: the most degrees of freedom whose modes are computed: the dense eigenproblem of the 2n states costs
 #: O(n^3) time (about a minute on one core at this size) and O(n^2) memory
@@ -51,7 +52,7 @@ def _rotor_alone(cfg, speed: float) -> _LinearPart:
     return _LinearPart(a.M, a.C, a.K, a.dof_names)
 
 
-def modes(cfg: Config, speed: float | None = None) -> xr.Dataset:
+def modes(cfg: Model | Config, speed: float | None = None) -> xr.Dataset:
     """Linear modes without contact: natural frequency, damped frequency, damping ratio.
 
     Frequencies are in ``omega/omega_r``; one row per conjugate pair (the x and
@@ -70,21 +71,18 @@ def modes(cfg: Config, speed: float | None = None) -> xr.Dataset:
     ``speed``: a speed-dependent system's (a ROSS rotor's, docs/theory.md §15)
     linear part at this normalised speed; default its first tabulated speed (rest).
     A system of more than `MAX_MODE_DOFS` degrees of freedom is refused before
-    the dense eigenproblem (`check_mode_size`).
+    the dense eigenproblem (`check_mode_size`). ``cfg``: a `rubdyn.Model` (its system is not rebuilt) or a Config.
     """
-    cfg = as_config(cfg)
+    given, cfg = cfg, config_of(cfg)
     if cfg.is_general and cfg.rotor_model is None:
         # the DOFs of the tables (two per node with a mass, one per wing mode): refused before the assembly
         nodes = sum(node.part in MASSIVE_PARTS for node in (cfg.node or {}).values())
         check_mode_size(2 * nodes + len(cfg.mode or {}))
     if cfg.formulation == "general" and cfg.rotor_model is not None and not cfg.stations:
         system = _rotor_alone(cfg, 0.0 if speed is None else float(speed))
-    elif speed is None:
-        system = build(cfg)
-    else:
-        from rubdyn.model.system import system_for
-
-        system = system_for(cfg, check_number(speed, "speed", "a speed >= 0 (Omega/omega_r)", low=0.0))
+    else:  # a Model's held system; a config's built (at the speed for a ROSS rotor)
+        at = None if speed is None else check_number(speed, "speed", "a speed >= 0 (Omega/omega_r)", low=0.0)
+        _, system = config_and_system(given if isinstance(given, Model) else cfg, at)
     check_mode_size(system.M.shape[0])
     A = system_state_matrix(system)
     n = A.shape[0] // 2
