@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import time as _time
+from typing import Any
 
 import numba
 import numpy as np
@@ -227,7 +228,7 @@ def time_response_dataset(
     start = _time.perf_counter()
     exponent = window_exponent(cfg, system, omega, t0, record, y_final) if wanted(cfg, valid, converged) else None
     wall += _time.perf_counter() - start
-    attrs = provenance(cfg)
+    attrs: dict[str, Any] = dict(provenance(cfg))  # the window's metrics add arrays (per-station numbers)
     attrs.update(
         {
             "analysis": "time response",

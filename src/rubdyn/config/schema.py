@@ -18,7 +18,7 @@ import re
 import tomllib
 import typing
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, TypeVar
 
 import tomli_w
 from pydantic import (
@@ -377,6 +377,8 @@ DERIVED_FROM: dict[tuple[str, str], tuple[str, ...]] = {
 def _check_derived(dim: Dimensional, section: str, values: dict[str, Any], merged: dict[str, Any]) -> None:
     """Raise a ValueError naming the user's [dimensional] keys if a derived value of ``section`` is out of range."""
     model = _submodel(Config.model_fields[section].annotation)[0]
+    if model is None:  # not a table of keys: nothing derived to check
+        return
     try:
         model.model_validate(merged)
     except ValidationError as exc:
@@ -532,6 +534,16 @@ class Config(_Checked):
         return tomli_w.dumps(self.to_dict())
 
 
+_T = TypeVar("_T")
+
+
+def _given(value: _T | None, key: str) -> _T:
+    """A ramp's ``key`` that its kind needs: `RampProfile` checks on validation that it is given."""
+    if value is None:
+        raise ValueError(f"the ramp has no '{key}'")
+    return value
+
+
 def _rows(value: Any) -> Any:
     """Accept a list of ``[time, speed]`` lists (TOML, JSON, Python) for a ramp table."""
     if isinstance(value, (list, tuple)):
@@ -585,7 +597,7 @@ class RampProfile(_Checked):
         if self.kind == "exponential" and self.start == self.stop:
             raise ValueError("an exponential ramp needs stop != start")
         if self.kind == "table":
-            rows = self.table
+            rows = _given(self.table, "table")
             if len(rows) < 2:
                 raise ValueError("a table ramp needs at least 2 (time, speed) rows")
             for k, (t, w) in enumerate(rows):
@@ -605,29 +617,32 @@ class RampProfile(_Checked):
     def length(self) -> float:
         """Duration of the ramp (``1/omega_r``)."""
         if self.kind == "linear":
-            return abs(self.stop - self.start) / self.rate
+            return abs(_given(self.stop, "stop") - _given(self.start, "start")) / _given(self.rate, "rate")
         if self.kind == "exponential":
-            return self.duration if self.duration is not None else 5.0 * self.tau
-        return self.table[-1][0] - self.table[0][0]
+            return self.duration if self.duration is not None else 5.0 * _given(self.tau, "tau")
+        rows = _given(self.table, "table")
+        return rows[-1][0] - rows[0][0]
 
     @property
     def speeds(self) -> tuple[float, float]:
         """Lowest and highest speed over the ramp."""
         if self.kind == "table":
-            values = [w for _, w in self.table]
+            values = [w for _, w in _given(self.table, "table")]
             return min(values), max(values)
-        return min(self.start, self.stop), max(self.start, self.stop)
+        start, stop = _given(self.start, "start"), _given(self.stop, "stop")
+        return min(start, stop), max(start, stop)
 
     @property
     def initial_speed(self) -> float:
-        return self.table[0][1] if self.kind == "table" else self.start
+        return _given(self.table, "table")[0][1] if self.kind == "table" else _given(self.start, "start")
 
     def describe(self) -> str:
         if self.kind == "linear":
             return f"linear {self.start:g} -> {self.stop:g} at {self.rate:g} omega_r^2"
         if self.kind == "exponential":
             return f"exponential {self.start:g} -> {self.stop:g}, tau {self.tau:g}, for {self.length:g}"
-        return f"table of {len(self.table)} nodes, {self.table[0][1]:g} -> {self.table[-1][1]:g} over {self.length:g}"
+        rows = _given(self.table, "table")
+        return f"table of {len(rows)} nodes, {rows[0][1]:g} -> {rows[-1][1]:g} over {self.length:g}"
 
 
 def ramp_profile(source: str = "ramp", **fields: Any) -> RampProfile:
@@ -707,7 +722,10 @@ def _walk(parts: list[str]) -> tuple[Any, type[BaseModel] | None, bool] | None:
     Names of ``[node.NAME]``-like tables and the tags of ``[contact]``'s two
     forms are stepped over; None if the location leaves the schema.
     """
-    tagged = {CONTACT_TAG: (Contact, False), STATIONS_TAG: (ContactStation, True)}
+    tagged: dict[str, tuple[type[BaseModel], bool]] = {
+        CONTACT_TAG: (Contact, False),
+        STATIONS_TAG: (ContactStation, True),
+    }
     model: type[BaseModel] | None = Config
     keyed = False
     field = None
@@ -876,9 +894,11 @@ def read_toml(path: str | Path, what: str = "config") -> dict[str, Any]:
 def files_beside(data: dict[str, Any], folder: Path) -> None:
     """Relative file names in a config (``event.torque``) are relative to the config file's folder."""
     event = data.get("event")
-    torque = event.get("torque") if isinstance(event, dict) else None
+    if not isinstance(event, dict):
+        return
+    torque = event.get("torque")
     if isinstance(torque, str) and torque.strip() and not Path(torque).is_absolute():  # "" stays: no file named
-        data["event"] = {**event, "torque": str(folder / event["torque"])}
+        data["event"] = {**event, "torque": str(folder / torque)}
 
 
 def load_config(path: str | Path | None = None, **overrides: Any) -> Config:
@@ -895,6 +915,6 @@ def load_config(path: str | Path | None = None, **overrides: Any) -> Config:
         files_beside(data, Path(path).parent)
     data.update({k: v for k, v in overrides.items() if v is not None})
     cfg = config_from_dict(data, source)
-    if path is not None and getattr(cfg, "rotor_model", None) is not None:
+    if path is not None and cfg.rotor_model is not None:
         cfg.rotor_model._config_dir = str(Path(path).resolve().parent)
     return cfg

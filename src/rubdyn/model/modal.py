@@ -13,7 +13,7 @@ from rubdyn.config.schema import Config
 from rubdyn.config.system import MASSIVE_PARTS
 from rubdyn.errors import ConfigError
 from rubdyn.model.handle import Model, config_and_system, config_of
-from rubdyn.model.system import system_state_matrix
+from rubdyn.model.system import System, system_state_matrix
 
 #: the most degrees of freedom whose modes are computed: the dense eigenproblem of the 2n states costs
 #: O(n^3) time (about a minute on one core at this size) and O(n^2) memory
@@ -78,6 +78,7 @@ def modes(cfg: Model | Config, speed: float | None = None) -> xr.Dataset:
         # the DOFs of the tables (two per node with a mass, one per wing mode): refused before the assembly
         nodes = sum(node.part in MASSIVE_PARTS for node in (cfg.node or {}).values())
         check_mode_size(2 * nodes + len(cfg.mode or {}))
+    system: _LinearPart | System
     if cfg.formulation == "general" and cfg.rotor_model is not None and not cfg.stations:
         system = _rotor_alone(cfg, 0.0 if speed is None else float(speed))
     else:  # a Model's held system; a config's built (at the speed for a ROSS rotor)

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import NamedTuple, Protocol
 
 import numba as nb
 import numpy as np
@@ -769,8 +769,21 @@ def state_matrix(cfg: Config) -> np.ndarray:
     return system_state_matrix(build(cfg))
 
 
-def system_state_matrix(system: System) -> np.ndarray:
-    """`state_matrix` of an assembled `System`."""
+class LinearPart(Protocol):
+    """What a state matrix is made of: the mass, damping and stiffness matrices (a `System`, a rotor alone)."""
+
+    @property
+    def M(self) -> np.ndarray: ...
+
+    @property
+    def C(self) -> np.ndarray: ...
+
+    @property
+    def K(self) -> np.ndarray: ...
+
+
+def system_state_matrix(system: LinearPart) -> np.ndarray:
+    """`state_matrix` of an assembled `System` (or of any `LinearPart`)."""
     M, C, K = system.M, system.C, system.K
     n = M.shape[0]
     Minv = np.linalg.inv(M)
