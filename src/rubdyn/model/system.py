@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import NamedTuple, Protocol
 
 import numba as nb
 import numpy as np
@@ -430,6 +430,11 @@ def build(cfg: Config) -> System:
     return from_assembly(cfg.formulation, assembly, _steady_projection(cfg, n))
 
 
+def speed_dependent(cfg: Config) -> bool:
+    """Whether the linear part of ``cfg`` changes with the speed (a ROSS rotor's bearings and gyroscopics, §15)."""
+    return cfg.formulation == "general" and cfg.rotor_model is not None
+
+
 def system_for(cfg, speeds):
     """`rubdyn.model.system.build`, a ROSS rotor's linear part tabulated at exactly ``speeds``.
 
@@ -437,7 +442,7 @@ def system_for(cfg, speeds):
     speeds (the table's nodes, where the interpolation is exact), a
     fixed-speed run at its one speed. Without ``[rotor_model]`` it is ``build(cfg)``.
     """
-    if cfg.formulation != "general" or cfg.rotor_model is None:
+    if not speed_dependent(cfg):
         return build(cfg)
     return from_assembly("general", assemble_table(cfg, np.atleast_1d(np.asarray(speeds, dtype=float))))
 
@@ -764,8 +769,21 @@ def state_matrix(cfg: Config) -> np.ndarray:
     return system_state_matrix(build(cfg))
 
 
-def system_state_matrix(system: System) -> np.ndarray:
-    """`state_matrix` of an assembled `System`."""
+class LinearPart(Protocol):
+    """What a state matrix is made of: the mass, damping and stiffness matrices (a `System`, a rotor alone)."""
+
+    @property
+    def M(self) -> np.ndarray: ...
+
+    @property
+    def C(self) -> np.ndarray: ...
+
+    @property
+    def K(self) -> np.ndarray: ...
+
+
+def system_state_matrix(system: LinearPart) -> np.ndarray:
+    """`state_matrix` of an assembled `System` (or of any `LinearPart`)."""
     M, C, K = system.M, system.C, system.K
     n = M.shape[0]
     Minv = np.linalg.inv(M)
