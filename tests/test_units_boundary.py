@@ -37,6 +37,7 @@ def si_per_normalised(k_r: float, m_r: float) -> dict[str, float]:
         "acceleration": mm * w * w,
         "time": 1.0 / w,
         "speed": w,  # rpm parses as revolution/minute, whose base is rad/s
+        "speed_rate": w * w,
         "angular_frequency": w,
         "frequency": w / (2.0 * math.pi),  # Hz: cycles per second of an angular omega/omega_r
         "rate": w,

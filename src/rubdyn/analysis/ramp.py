@@ -22,7 +22,7 @@ import numpy as np
 import xarray as xr
 
 from rubdyn import model
-from rubdyn.analysis.simulate import add_node_motion, settled_start
+from rubdyn.analysis.simulate import STATE_ATTRS, add_node_motion, settled_start
 from rubdyn.config import units
 from rubdyn.config.checks import as_states, check_callable, check_flag, check_instance, check_number
 from rubdyn.config.schema import Config, RampProfile, ramp_profile, read_pairs_csv
@@ -55,6 +55,25 @@ RAMP_ATTRIBUTES = {
     "runaway_time": "time",
     "runaway_onset_time": "time",
 }
+
+
+def describe_profile(profile: RampProfile, scales: units.Scales) -> str:
+    """`RampProfile.describe` in the config's own units (rpm, rpm/s, s for a physical config)."""
+    if not scales.physical:
+        return profile.describe()
+
+    def said(value: float, quantity: str) -> str:
+        return units.said(value, quantity, scales, 6)
+
+    if profile.kind == "linear":
+        return f"linear {said(profile.start, 'speed')} -> {said(profile.stop, 'speed')} at {said(profile.rate, 'speed_rate')}"
+    if profile.kind == "exponential":
+        return (
+            f"exponential {said(profile.start, 'speed')} -> {said(profile.stop, 'speed')}, tau "
+            f"{said(profile.tau, 'time')}, for {said(profile.length, 'time')}"
+        )
+    rows = profile.table or ()
+    return f"table of {len(rows)} nodes, {said(rows[0][1], 'speed')} -> {said(rows[-1][1], 'speed')} over {said(profile.length, 'time')}"
 
 
 def profile_parameters(profile: RampProfile) -> np.ndarray:
@@ -287,14 +306,14 @@ def ramp_dataset(
     coords = {"time": ("time", time, {"quantity": "time"}), "state": ("state", list(system.state_names))}
     if general:
         add_node_motion(system, record, data, coords)  # per node, mount points included
-    data["state_initial"] = ("state", y_start)
+    data["state_initial"] = ("state", y_start, STATE_ATTRS)
     ds = xr.Dataset(data, coords=coords)
     attrs = provenance(cfg)
     attrs.update(
         {
             "analysis": "ramp",
             "profile": profile.kind,
-            "profile_description": profile.describe(),
+            "profile_description": describe_profile(profile, units.scales_of(cfg)),
             "profile_json": profile.model_dump_json(exclude_none=True),
             "ramp_duration": profile.length,
             "sample_step": dt,
@@ -317,5 +336,4 @@ def ramp_dataset(
     else:
         attrs["message"] = status_message(status, t_stop, "ramp")
     ds.attrs = attrs
-    # labelled and kept normalised: `rubdyn.config.units.physical` converts it on demand
-    return units.finish(ds, units.scales_of(cfg), RAMP_ATTRIBUTES, convert=False)
+    return units.finish(ds, units.scales_of(cfg), RAMP_ATTRIBUTES)

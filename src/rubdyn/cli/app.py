@@ -180,14 +180,13 @@ def simulate(
     if speed is None:
         raise ConfigError("give --speed (Omega/omega_r, or rpm with --rpm)", "speed")
     omega = speed_value(cfg, speed, "speed", rpm)
-    from rubdyn.cli.clock import compile_seconds, stamp
+    from rubdyn.cli.clock import Timed, stamp
 
-    compiled_before = compile_seconds()
-    with err.status("integrating (the first run compiles the solver, ~10 s)"):
+    with Timed() as timed, err.status("integrating (the first run compiles the solver, ~10 s)"):
         ds = run(cfg, omega)
     if cfg.dimensional is not None:
         out.print(f"normalised parameters: {_normalised_line(cfg)}")
-    stamp(ds, compiled_before)
+    stamp(ds, timed)
     say_notes()
     out.print(_summary_table(ds, cfg))
     from rubdyn.cli.common import print_reduction

@@ -47,15 +47,23 @@ def compile_seconds() -> float | None:
     return float(listener.duration) if listener.done else 0.0
 
 
-def stamp(ds, compiled_before: float | None) -> None:
-    """Record in ``ds``'s attributes the command's time so far, its compile time, and the computation without it.
+class Timed:
+    """``with Timed() as run: ...``: the wall time of the block and the compiling done in it (``run.wall``, ``run.compile``)."""
 
-    ``compiled_before``: `compile_seconds` when the analysis started, so the
-    compiling done inside the analysis's own clock is taken out of it.
-    """
+    def __enter__(self) -> Timed:
+        self._compiled, self._started = compile_seconds() or 0.0, elapsed()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.wall = elapsed() - self._started
+        self.compile = (compile_seconds() or 0.0) - self._compiled
+
+
+def stamp(ds, run: Timed) -> None:
+    """Record in ``ds``'s attributes the command's time so far, its compile time, and the ``run`` without compiling."""
     seconds = compile_seconds()
-    if seconds is None or compiled_before is None:
+    if seconds is None:
         return
     ds.attrs["compile_time_s"] = seconds
     ds.attrs["command_wall_time_s"] = elapsed()
-    ds.attrs["computation_time_s"] = max(float(ds.attrs["wall_time_s"]) - (seconds - compiled_before), 0.0)
+    ds.attrs["computation_time_s"] = max(run.wall - run.compile, 0.0)

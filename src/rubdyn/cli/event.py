@@ -137,10 +137,9 @@ def event(
     )
     spec = resolve(cfg, None, **event_units(cfg, fields, rpm))
     event_system(cfg, normalised_event(cfg, spec))  # every input checked (the torque table read) before the run
-    from rubdyn.cli.clock import compile_seconds, stamp
+    from rubdyn.cli.clock import Timed, stamp
 
-    compiled_before = compile_seconds()
-    with progress_bar() as progress:
+    with Timed() as timed, progress_bar() as progress:
         task = progress.add_task(f"{cfg.formulation} event", total=1000, rate="")
         cancel = InterruptGuard.active_event()
         ds = run(cfg, spec, progress=lambda f: progress.update(task, completed=round(1000 * f)), cancel=cancel)
@@ -151,7 +150,7 @@ def event(
     groups, rows = event_products(cfg, ds, diversion_minutes=diversion)
     from rubdyn.analysis.summary import event_rows
 
-    stamp(ds, compiled_before)
+    stamp(ds, timed)
     summary = Table(title=f"rubdyn event: {cfg.formulation}")
     summary.add_column("quantity")
     summary.add_column("value", justify="right")

@@ -12,14 +12,15 @@ from rubdyn.cli.common import (
     EXIT_ENDED_EARLY,
     ConfigArg,
     FormulationOpt,
+    RpmFlag,
     check_outputs,
     flag_errors,
     load,
     out,
     out_option,
+    physical_numbers,
     plot_option,
     progress_bar,
-    rpm_flag,
 )
 from rubdyn.errors import ConfigError
 
@@ -42,7 +43,11 @@ def ramp(
         ),
     ] = ProfileChoice.linear,
     start: Annotated[
-        float | None, typer.Option(help="Initial speed Omega/omega_r (linear, exponential).", show_default=False)
+        float | None,
+        typer.Option(
+            help="Initial speed (linear, exponential): rpm for a physical config, else Omega/omega_r.",
+            show_default=False,
+        ),
     ] = None,
     stop: Annotated[
         float | None,
@@ -51,10 +56,17 @@ def ramp(
         ),
     ] = None,
     rate: Annotated[
-        float | None, typer.Option(help="|dOmega/dt| of a linear ramp, in omega_r^2 (e.g. 0.001).", show_default=False)
+        float | None,
+        typer.Option(
+            help="|dOmega/dt| of a linear ramp: rpm/s for a physical config, else in omega_r^2 (e.g. 0.001).",
+            show_default=False,
+        ),
     ] = None,
     tau: Annotated[
-        float | None, typer.Option(help="Time constant of an exponential ramp, in 1/omega_r.", show_default=False)
+        float | None,
+        typer.Option(
+            help="Time constant of an exponential ramp: s for a physical config, else 1/omega_r.", show_default=False
+        ),
     ] = None,
     duration: Annotated[
         float | None, typer.Option(help="Length of an exponential ramp (default 5 tau).", show_default=False)
@@ -65,12 +77,14 @@ def ramp(
             help="CSV file of 'time, speed' rows for --profile table (header row allowed).", show_default=False
         ),
     ] = None,
-    rpm: rpm_flag(" Here also --rate in rpm/s and the times (--tau, --duration, the table's) in s.") = False,
+    rpm: RpmFlag = False,
     formulation: FormulationOpt = None,
     dt: Annotated[
         float | None,
         typer.Option(
-            help="Sample step of the record (default: 32 samples per period at the highest speed).", show_default=False
+            help="Sample step of the record, in the config's time units (default: 32 samples per period at the "
+            "highest speed).",
+            show_default=False,
         ),
     ] = None,
     decimate: Annotated[
@@ -83,7 +97,9 @@ def ramp(
     window: Annotated[
         float | None,
         typer.Option(
-            help="Waterfall window length in 1/omega_r (default: 20 periods of the mean speed).", show_default=False
+            help="Waterfall window length: s for a physical config, else 1/omega_r (default: 20 periods of the "
+            "mean speed).",
+            show_default=False,
         ),
     ] = None,
     bins: Annotated[int, typer.Option(help="Speed bins of the envelope.", min=2)] = 200,
@@ -116,10 +132,10 @@ def ramp(
     import numpy as np
     from rich.table import Table
 
-    from rubdyn.analysis.ramp import normalised_fields, read_table_csv, record_grid
+    from rubdyn.analysis.ramp import describe_profile, normalised_fields, read_table_csv, record_grid
     from rubdyn.analysis.ramp import ramp as run
+    from rubdyn.config import units
     from rubdyn.config.schema import ramp_profile
-    from rubdyn.config.units import speed_to_rpm
     from rubdyn.io import read_sweep, write_netcdf
     from rubdyn.plots.ramp import envelope_figure, waterfall_figure
     from rubdyn.plots.style import save_figure
@@ -137,8 +153,10 @@ def ramp(
         fields = dict(kind="table", table=read_table_csv(table))
     elif table is not None:
         raise ConfigError(f"--table applies to --profile table only, not {profile.value}")
-    if rpm:
+    if physical_numbers(cfg, rpm):  # rpm, rpm/s and s, as the config's own units
         fields = normalised_fields(cfg, **fields)
+        dt = units.to_normalised(cfg, "time", dt) if dt is not None else None
+        window = units.to_normalised(cfg, "time", window) if window is not None else None
     prof = ramp_profile(str(table) if table is not None else "ramp", **fields)
     # the record's grid and the waterfall window are checked before the run (the run checks them again)
     record_dt, samples = record_grid(prof, dt)
@@ -150,18 +168,24 @@ def ramp(
     sweep_ds = None
     if overlay is not None:
         sweep_ds = read_sweep(overlay)
-    with progress_bar() as progress:
-        task = progress.add_task(f"{cfg.formulation} ramp {prof.describe()}", total=1000, rate="")
+    from rubdyn.analysis.summary import timing_rows
+    from rubdyn.cli.clock import Timed, stamp
+
+    with Timed() as timed, progress_bar() as progress:
+        task = progress.add_task(
+            f"{cfg.formulation} ramp {describe_profile(prof, units.scales_of(cfg))}", total=1000, rate=""
+        )
         ds = run(cfg, prof, dt=dt, settle=settle, progress=lambda f: progress.update(task, completed=round(1000 * f)))
     wf = env = None
     no_waterfall = None
     general = "station" in ds.dims
     if ds.sizes["time"] > 1 and np.ptp(ds.speed.values) > 0:
-        # a general system: the waterfall of the hardest-rubbing station's rotor node
-        env = envelope(ds, bins=bins)
+        # from the normalised record (the window is normalised by now), written in the record's units
+        norm = units.normalised(ds)
+        env = units.physical(envelope(norm, bins=bins))
         part = hardest_rotor_node(ds) if general else "rotor"
         try:
-            wf = waterfall(ds, part, window=window, max_frequency=MAX_ORDER * float(ds.speed.max()))
+            wf = units.physical(waterfall(norm, part, window=window, max_frequency=MAX_ORDER * float(norm.speed.max())))
         except ValueError as exc:
             if window is not None:
                 raise ConfigError(f"waterfall: {exc}") from None
@@ -175,29 +199,25 @@ def ramp(
     summary.add_row("started from", a["start_from"])
     for option in cfg.options():
         summary.add_row("model option", option)
-    from rubdyn.config.units import output_scales
-
-    dim = output_scales(cfg)
-    seconds = f" ({ds.time.values[-1] / dim.omega_r:.4g} s)" if dim is not None else ""
+    physical = units.is_physical(ds)
+    seconds = " s" if physical else ""
     summary.add_row("duration", f"{ds.time.values[-1]:.6g} of {a['ramp_duration']:.6g}{seconds}")
-    summary.add_row("samples", f"{ds.sizes['time']} (dt {a['sample_step']:.4g})")
+    summary.add_row("samples", f"{ds.sizes['time']} (dt {a['sample_step']:.4g}{seconds})")
     if general:
         for line in ramp_station_rows(ds):
             summary.add_row(*line)
     else:
-        summary.add_row("max |rotor|", f"{float(abs(ds.rotor_x + 1j * ds.rotor_y).max()):.5g}")
+        summary.add_row("max |rotor|", f"{float(abs(ds.rotor_x + 1j * ds.rotor_y).max()):.5g}{_units(ds, 'rotor_x')}")
     if env is not None and not general:
         k = int(np.nanargmax(env.rotor_max.values))
-        at = float(env.speed[k])
-        summary.add_row(
-            "at speed",
-            f"{at:.4g}" + (f" ({speed_to_rpm(cfg, at):.5g} rpm)" if dim is not None else ""),
-        )
+        summary.add_row("at speed", f"{float(env.speed[k]):.5g}{_units(env, 'speed')}")
     if not general:
         summary.add_row("contact fraction", f"{float(ds.contact.mean()):.3g}")
-        summary.add_row("max normal force", f"{float(ds.normal_force.max()):.5g}")
+        summary.add_row("max normal force", f"{float(ds.normal_force.max()):.5g}{_units(ds, 'normal_force')}")
     summary.add_row("steps", f"{a['n_steps']} (+{a['n_rejected']} rejected), {a['n_events']} contact switches")
-    summary.add_row("wall time", f"{a['wall_time_s']:.2f} s")
+    stamp(ds, timed)
+    for row in timing_rows(ds):
+        summary.add_row(*row)
     out.print(summary)
     from rubdyn.cli.common import print_reduction
 
@@ -230,7 +250,9 @@ def ramp_station_rows(ds) -> list[tuple[str, str]]:
     rows = []
     amplitude = np.hypot(ds.displacement_x.values, ds.displacement_y.values)  # time x node
     for k, node in enumerate(ds.node.values):
-        rows.append((f"max |{node}|", f"{float(np.nanmax(amplitude[:, k], initial=0.0)):.5g}"))
+        rows.append(
+            (f"max |{node}|", f"{float(np.nanmax(amplitude[:, k], initial=0.0)):.5g}{_units(ds, 'displacement_x')}")
+        )
     force = ds.normal_force.values  # time x station
     peak = np.nanmax(force, axis=0, initial=0.0)
     share = ds.contact.values.mean(axis=0) if ds.sizes["time"] else np.zeros(ds.sizes["station"])
@@ -238,13 +260,29 @@ def ramp_station_rows(ds) -> list[tuple[str, str]]:
         k = int(np.argmax(peak))
         at = float(ds.speed.values[int(np.nanargmax(force[:, k]))])
         rows.append(
-            ("hardest-rubbing station", f"{ds.station.values[k]} (max normal force {peak[k]:.5g} at speed {at:.4g})")
+            (
+                "hardest-rubbing station",
+                f"{ds.station.values[k]} (max normal force {peak[k]:.5g}{_units(ds, 'normal_force')} at speed "
+                f"{at:.4g}{_units(ds, 'speed')})",
+            )
         )
     else:
         rows.append(("hardest-rubbing station", "none (no station touches)"))
     for k, station in enumerate(ds.station.values):
-        rows.append((f"station {station}", f"contact fraction {share[k]:.3g}, max normal force {peak[k]:.5g}"))
+        rows.append(
+            (
+                f"station {station}",
+                f"contact fraction {share[k]:.3g}, max normal force {peak[k]:.5g}{_units(ds, 'normal_force')}",
+            )
+        )
     return rows
+
+
+def _units(ds, name: str) -> str:
+    """`` mm``, `` N``, `` rpm``: the units of a variable of a physical result, for a summary; nothing if normalised."""
+    from rubdyn.config.units import is_physical
+
+    return f" {ds[name].attrs['units']}" if is_physical(ds) else ""
 
 
 def hardest_rotor_node(ds) -> str:

@@ -334,6 +334,19 @@ def _finish_attributes(ds, scales: Scales, attributes: dict[str, str], direction
         ds.attrs[ATTRIBUTE_UNITS] = json.dumps(listed, sort_keys=True)
 
 
+def normalised_value(ds, quantity: str, value):
+    """A number (or array) in the units of result ``ds`` as a normalised one (itself for a normalised result)."""
+    if value is None or not is_physical(ds):
+        return value
+    import numpy as np
+
+    return (
+        np.asarray(value, dtype=float) / float(QUANTITIES[quantity].factor(scales_in(ds)))
+        if np.ndim(value)
+        else (float(value) / float(QUANTITIES[quantity].factor(scales_in(ds))))
+    )
+
+
 def finish_like(out, source, attributes: dict[str, str] | None = None):
     """`finish` a result derived from ``source``: in physical units if ``source`` is, with its scales."""
     return finish(out, scales_in(source), attributes, convert=is_physical(source))

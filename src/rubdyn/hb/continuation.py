@@ -511,10 +511,12 @@ def follow(
     max_iter: int = 12,
     iterations0: int = 0,
     on_point: Callable[[Branch], None] | None = None,
+    said: Callable[[float], str] = "{:g}".format,
 ) -> Branch:
     """Follow the branch from the solution ``z0`` with tangent ``t0`` until a stop criterion holds.
 
-    ``amplitude_of(z)`` gives the amplitude checked by ``amplitude``;
+    ``amplitude_of(z)`` gives the amplitude checked by ``amplitude``; ``said``
+    writes a speed for the stop reason (in the config's units);
     ``on_point(branch)`` is called after every accepted point (progress display). A point
     past an end of ``window`` is replaced by the solution at that end
     (fixed-speed corrector from the interpolated chord) and ends the branch.
@@ -592,9 +594,9 @@ def follow(
                 if on_point is not None:
                     on_point(br)
                 where = "the stop speed" if kind == "stop" else "the start speed (the branch turned back)"
-                br.stop_reason = f"reached {where} {end:g}"
+                br.stop_reason = f"reached {where} {said(end)}"
             else:
-                br.stop_reason = f"passed the {kind} speed {end:g} but the landing solve failed ({land.message})"
+                br.stop_reason = f"passed the {kind} speed {said(end)} but the landing solve failed ({land.message})"
             br.stop_kind = "reached-stop" if kind == "stop" else "left-range"
             return br
         br.points.append(res.z)
@@ -790,7 +792,10 @@ def continuation(
     }
     if not first.converged:
         br = Branch()
-        br.stop_reason = f"no periodic solution found at the start speed {w0:g}: {first.message}"
+        br.stop_reason = (
+            f"no periodic solution found at the start speed {units.said(w0, 'speed', units.scales_of(cfg), 6)}: "
+            f"{first.message}"
+        )
         br.stop_kind = "no-start"
         return _labelled(branch_dataset(cfg, sp, br, stability, settings=settings, t_begin=t_begin), cfg)
     z0 = sp.pack(first.Q, w0)
@@ -814,6 +819,7 @@ def continuation(
         on_point=None
         if progress is None
         else lambda b: progress("branch", len(b.points), max_points, b.points[-1][-1], _folds(b)),
+        said=lambda w: units.said(w, "speed", units.scales_of(cfg), 6),
     )
     out = branch_dataset(cfg, sp, br, stability, settings=settings, t_begin=t_begin, progress=progress)
     if check_harmonics and out.sizes["arc_length"]:
@@ -823,12 +829,12 @@ def continuation(
 
 
 #: the quantities of a branch's scalar attributes (`rubdyn.config.units.finish`)
-BRANCH_ATTRIBUTES = {"harmonic_check_speed": "speed"}
+BRANCH_ATTRIBUTES = {"harmonic_check_speed": "speed", "start": "speed", "stop": "speed", "stop_speed": "speed"}
 
 
 def _labelled(ds: xr.Dataset, cfg) -> xr.Dataset:
-    """A branch labelled with its units and scales, kept normalised (`rubdyn.config.units.physical` converts it)."""
-    return units.finish(ds, units.scales_of(cfg), BRANCH_ATTRIBUTES, convert=False)
+    """A branch in its config's units (`rubdyn.config.units.finish`)."""
+    return units.finish(ds, units.scales_of(cfg), BRANCH_ATTRIBUTES)
 
 
 def _hermite_fold(w0: float, w1: float, dw0: float, dw1: float, length: float) -> float:

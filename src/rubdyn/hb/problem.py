@@ -1328,7 +1328,12 @@ def state_at(problem: HarmonicBalance, Q, omega: float, theta: float = 0.0) -> n
 
 
 def time_series(ds: xr.Dataset, samples_per_period: int = 64, periods: int = 1) -> xr.Dataset:
-    """The orbit of a one-point HB result sampled in time, like a time response (rotor_x ... on ``time``)."""
+    """The orbit of a one-point HB result sampled in time, like a time response (rotor_x ... on ``time``).
+
+    In the result's units (s for a physical config).
+    """
+    source = ds
+    ds = units.normalised(ds)
     omega = float(ds.attrs["speed"])
     H = ds.sizes["harmonic"] - 1
     n_t = samples_per_period * periods
@@ -1336,7 +1341,8 @@ def time_series(ds: xr.Dataset, samples_per_period: int = 64, periods: int = 1) 
     E = synthesis_matrix(H, theta)
     Q = coefficients(ds)
     data = {name: ("time", E @ Q[i], {"quantity": "length"}) for i, name in enumerate(ds.dof.values)}
-    return xr.Dataset(data, coords={"time": ("time", theta / omega, {"quantity": "time"})}, attrs={"speed": omega})
+    out = xr.Dataset(data, coords={"time": ("time", theta / omega, {"quantity": "time"})}, attrs={"speed": omega})
+    return units.finish_like(out, source, {"speed": "speed"})
 
 
 def coefficients(ds: xr.Dataset) -> np.ndarray:
@@ -1420,7 +1426,7 @@ def as_guess(problem: HarmonicBalance, guess) -> np.ndarray | None:
     if isinstance(guess, xr.Dataset):
         if "arc_length" in guess.dims:
             raise ConfigError("guess: pass one branch point (ds.isel(arc_length=k)), not a whole branch")
-        guess = coefficients(guess)
+        guess = coefficients(units.normalised(guess))
     guess = np.asarray(guess, dtype=float)
     if guess.ndim != 2 or guess.shape[0] != problem.n_dof or guess.shape[1] % 2 != 1:
         raise ConfigError(f"guess must be an array of shape ({problem.n_dof}, 2H+1), got {guess.shape}")
@@ -1487,7 +1493,4 @@ def point_dataset(problem: HarmonicBalance, omega: float, res: NewtonResult, how
         coords.update(_stations.station_coords(problem.system))
     if mult is not None:
         coords["multiplier"] = np.arange(mult.size)
-    # labelled and kept normalised: `rubdyn.config.units.physical` converts it on demand
-    return units.finish(
-        xr.Dataset(data, coords=coords, attrs=attrs), units.scales_of(cfg), {"speed": "speed"}, convert=False
-    )
+    return units.finish(xr.Dataset(data, coords=coords, attrs=attrs), units.scales_of(cfg), {"speed": "speed"})

@@ -13,7 +13,7 @@ import numpy as np
 import xarray as xr
 
 from rubdyn.io import check_sweep_dataset
-from rubdyn.plots.style import ROTOR, SPEED_LABEL, STATOR, WING, length_unit, pyplot
+from rubdyn.plots.style import ROTOR, STATOR, WING, length_unit, pyplot, speed_label
 
 BODIES = (("rotor_max", "max |rotor|", ROTOR), ("stator_max", "max |stator|", STATOR), ("wing_max", "max |wing|", WING))
 BIFURCATION_STYLE = {
@@ -118,7 +118,7 @@ def branch_figure(ds: xr.Dataset, overlay: xr.Dataset | None = None):
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
     if per_station:
         _station_panel(axes[-1], ds, labels)
-    axes[-1].set_xlabel(SPEED_LABEL)
+    axes[-1].set_xlabel(speed_label(ds))
     return fig
 
 

@@ -13,6 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 import xarray as xr
 
+from rubdyn.config import units
 from rubdyn.io import check_sweep_dataset
 from rubdyn.plots.style import DIMENSIONLESS, ROTOR, STATOR, WING, cell_edges, length_unit, pyplot
 
@@ -71,8 +72,10 @@ def waterfall_figure(
     fmax = float(max_frequency) if max_frequency is not None else float(np.abs(frequency).max())
     ax.set_xlim(-fmax, fmax)
     low, high = float(np.min(V)), float(np.max(V))
+    physical = units.is_physical(wf)
+    per_speed = 1.0 / units.SECONDS_PER_MINUTE if physical else 1.0  # the order k Omega: rpm/60 Hz per rpm
     for k in orders:
-        line = k * speed
+        line = k * speed * per_speed
         inside = np.abs(line) <= fmax
         if not inside.any():
             continue
@@ -94,21 +97,32 @@ def waterfall_figure(
     box = dict(boxstyle="round", fc="white", alpha=0.7, lw=0)
     ax.text(-0.5 * fmax, 0.02, "backward whirl", transform=band, ha="center", va="bottom", fontsize=9, bbox=box)
     ax.text(0.5 * fmax, 0.02, "forward whirl", transform=band, ha="center", va="bottom", fontsize=9, bbox=box)
-    ax.set_xlabel(FREQUENCY_LABEL)
-    ax.set_ylabel(
-        f"Omega/omega_r at the window centre {DIMENSIONLESS}"
-        if y == "speed"
-        else f"time at the window centre [{wf.time.attrs.get('units', '1/omega_r')}]"
+    ax.set_xlabel(
+        f"whirl frequency (backward < 0 < forward) [{wf.frequency.attrs['units']}]" if physical else FREQUENCY_LABEL
     )
+    if y == "speed":
+        ax.set_ylabel(
+            f"shaft speed at the window centre [{wf.speed.attrs['units']}]"
+            if physical
+            else f"Omega/omega_r at the window centre {DIMENSIONLESS}"
+        )
+    else:
+        ax.set_ylabel(f"time at the window centre [{wf.time.attrs['units'] if physical else '1/omega_r'}]")
     window = wf.attrs.get("window_length", float("nan"))
     ax.set_title(
         _title(
             wf,
-            f"{wf.attrs.get('part', '')} waterfall (window {window:.4g}, overlap {100 * wf.attrs.get('overlap', 0):.0f} %; dashed: k Omega)",
+            f"{wf.attrs.get('part', '')} waterfall (window {window:.4g}{' s' if physical else ''}, overlap {100 * wf.attrs.get('overlap', 0):.0f} %; dashed: k Omega)",
         )
     )
-    fig.colorbar(mesh, ax=ax, label="level [dB re 1 length unit]")
+    fig.colorbar(mesh, ax=ax, label=f"level [dB re 1 {length_unit(wf)}]")
     return fig
+
+
+def _speed_axis(env: xr.Dataset) -> str:
+    if units.is_physical(env):
+        return f"instantaneous shaft speed [{env.speed.attrs['units']}]"
+    return f"instantaneous speed Omega/omega_r {DIMENSIONLESS}"
 
 
 def envelope_figure(env: xr.Dataset, sweep: xr.Dataset | None = None):
@@ -162,7 +176,7 @@ def envelope_figure(env: xr.Dataset, sweep: xr.Dataset | None = None):
         ax.grid(True, lw=0.3)
         # right of the axes: inside, the legend would cover the peak or the run-up
         ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
-    axes[-1, 0].set_xlabel(f"instantaneous speed Omega/omega_r {DIMENSIONLESS}")
+    axes[-1, 0].set_xlabel(_speed_axis(env))
     axes[0, 0].set_title(_title(env, f"envelope over the ramp ({env.sizes['speed']} speed bins)"))
     return fig
 
@@ -201,6 +215,6 @@ def _general_envelope_figure(env: xr.Dataset, sweep: xr.Dataset | None):
         ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     if sweep is not None:
         axes[0].text(1.01, 0.0, "dashed: steady sweep", transform=axes[0].transAxes, fontsize=8, va="bottom")
-    axes[1].set_xlabel(f"instantaneous speed Omega/omega_r {DIMENSIONLESS}")
+    axes[1].set_xlabel(_speed_axis(env))
     axes[0].set_title(_title(env, f"envelope over the ramp ({env.sizes['speed']} speed bins), per node and station"))
     return fig

@@ -168,12 +168,14 @@ def waterfall(
     positive frequencies are forward whirl and negative ones backward) or
     ``wing`` (the real ``wing_y``, whose spectrum is symmetric); for a general
     system's ramp, a named node (its ``displacement_x + i displacement_y``). ``window`` is
-    the window duration in time units (``1/omega_r``), rounded to a whole
+    the window duration in the record's time units (s for a physical config, else
+    ``1/omega_r``), rounded to a whole
     number of samples; by default `default_window` (20 periods of the mean
     speed, at most a quarter of the record). Consecutive windows overlap by
-    the fraction ``overlap`` (0 <= overlap < 1). ``max_frequency`` keeps
-    ``|omega/omega_r| <= max_frequency``; by default the whole band up to
-    the Nyquist frequency.
+    the fraction ``overlap`` (0 <= overlap < 1). ``max_frequency`` (in the
+    record's frequency units: Hz, or ``omega/omega_r``) keeps
+    ``|omega| <= max_frequency``; by default the whole band up to the Nyquist
+    frequency. The result is in the record's units.
 
     Each window is multiplied by a periodic Hann window and transformed with
     ``numpy.fft``; the coefficients are divided by the sum of the window (the
@@ -197,7 +199,10 @@ def waterfall(
     amplitude, `rubdyn.post.spectrum.to_db`). The input's attributes are carried
     (provenance), with ``analysis = "waterfall"`` and the window settings.
     """
-    ds = as_dataset(ds, "ds")
+    source = as_dataset(ds, "ds")
+    ds = units.normalised(source)
+    window = units.normalised_value(source, "time", window)
+    max_frequency = units.normalised_value(source, "frequency", max_frequency)
     names = _part_variables(part, ds)
     _require(ds, ("speed",) if _is_node(ds, part) else (*names, "speed"), "waterfall")
     time = ds.time.values.astype(float)
@@ -254,7 +259,7 @@ def waterfall(
             "frequency": (
                 "frequency",
                 frequency[keep],
-                units.tag("angular_frequency", long_name="signed whirl frequency (forward > 0)"),
+                units.tag("frequency", long_name="signed whirl frequency (forward > 0)"),
             ),
         },
     )
@@ -276,7 +281,16 @@ def waterfall(
         }
     )
     out.attrs = attrs
-    return units.finish_like(out, ds)
+    return units.finish_like(
+        out,
+        source,
+        {
+            "window_length": "time",
+            "sample_step": "time",
+            "frequency_resolution": "frequency",
+            "max_speed_change_in_window": "speed",
+        },
+    )
 
 
 def _edges(speed: np.ndarray, bins: int | Sequence[float] | np.ndarray | None) -> np.ndarray:
@@ -337,7 +351,8 @@ def envelope(ds: xr.Dataset, bins: int | Sequence[float] | np.ndarray | None = N
     largest amplitude in the bin and ``samples`` the number of samples in it.
 
     ``bins`` is a number of equal bins over the swept range (default 200) or
-    a sequence of increasing bin edges (samples outside them are ignored).
+    a sequence of increasing bin edges in the record's speed units (samples
+    outside them are ignored). The result is in the record's units.
     The last bin includes its upper edge. An empty bin, or one whose samples
     are all non-finite, is NaN. A profile that passes a speed twice (up then
     down) pools both passes in that bin; ``attrs["ramp_direction"]`` says
@@ -350,9 +365,12 @@ def envelope(ds: xr.Dataset, bins: int | Sequence[float] | np.ndarray | None = N
     ``station_normal_force_max``, on ``speed x station``), under the names of
     its sweep's variables.
     """
-    ds = as_dataset(ds, "ds")
+    source = as_dataset(ds, "ds")
+    ds = units.normalised(source)
+    if bins is not None and np.ndim(bins):
+        bins = units.normalised_value(source, "speed", bins)
     if "node" in ds.dims:
-        return _general_envelope(ds, bins)
+        return units.finish_like(_general_envelope(ds, bins), source)
     has_wing = "wing_y" in ds.variables
     names = ("rotor_x", "rotor_y", "stator_x", "stator_y", "speed", *(("wing_y",) if has_wing else ()))
     _require(ds, names, "envelope")
@@ -388,7 +406,7 @@ def envelope(ds: xr.Dataset, bins: int | Sequence[float] | np.ndarray | None = N
         np.bincount(index[index >= 0], minlength=count),
         {"long_name": "number of samples in the bin"},
     )
-    return _envelope_dataset(ds, data, {}, edges)
+    return units.finish_like(_envelope_dataset(ds, data, {}, edges), source)
 
 
 def _bins(ds: xr.Dataset, bins) -> tuple[np.ndarray, np.ndarray, int]:
@@ -422,7 +440,7 @@ def _envelope_dataset(ds: xr.Dataset, data: dict, coords: dict, edges: np.ndarra
         attrs["source_analysis"] = ds.attrs["analysis"]
     attrs.update({"analysis": "ramp envelope", "bins": edges.size - 1, "ramp_direction": _direction(ds.speed.values)})
     out.attrs = attrs
-    return units.finish_like(out, ds)
+    return out
 
 
 def _general_envelope(ds: xr.Dataset, bins) -> xr.Dataset:
