@@ -134,13 +134,13 @@ def test_cli_event_past_the_range_exits_1_and_writes_the_history(cli_process, ex
     """The reported case: a torque table of 1e12 N m to 4000 rpm stops at 8000 rpm, exit 1, the file written."""
     (tmp_path / "huge.csv").write_text("speed, torque\n0, 1e12\n4000, 1e12\n")
     result = cli_process(
-        "event", example, "--rpm", "--torque", "huge.csv", "--duration", "1", "--out", "e.nc", cwd=tmp_path, timeout=300
+        "event", example, "--torque", "huge.csv", "--duration", "1", "--out", "e.nc", cwd=tmp_path, timeout=300
     )
     assert result.returncode == 1, result.stderr
     assert "validity range" in result.stdout
     ds = xr.load_dataset(tmp_path / "e.nc")
     assert ds.attrs["status"] == "speed out of range"
-    assert ds.attrs["speed_limit"] * ds.attrs["rpm_per_speed_unit"] == pytest.approx(8000.0)
+    assert ds.attrs["speed_limit"] == pytest.approx(8000.0)  # rpm, the config's own units
     assert ds.sizes["time"] >= 1
 
 

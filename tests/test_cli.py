@@ -59,13 +59,14 @@ def test_formulation_override_and_defaults(cli, tmp_path: Path) -> None:
     assert "wing_y" not in ds
 
 
-def test_dimensional_summary_shows_both(cli) -> None:
-    res = cli("simulate", str(EXAMPLES / "dimensional.toml"), "--rpm", "--speed", "1500")
+def test_dimensional_summary_is_in_the_configs_units(cli) -> None:
+    """A dimensional config: --speed in rpm (--rpm not needed), the summary in rpm, mm and N."""
+    res = cli("simulate", str(EXAMPLES / "dimensional.toml"), "--speed", "1500")
     assert res.returncode == 0, res.stderr
-    assert "rpm" in res.stdout and "mm" in res.stdout
+    assert "at 1500 rpm" in res.stdout and " mm" in res.stdout and " N" in res.stdout
     assert "normalised parameters" in res.stdout
-    expected = 1500 * 2 * math.pi / 60 / math.sqrt(2.5e7 / 250.0)
-    assert f"{expected:.6g}" in res.stdout
+    old = cli("simulate", str(EXAMPLES / "dimensional.toml"), "--rpm", "--speed", "1500")
+    assert old.returncode == 0 and "--rpm is not needed" in old.stderr and "at 1500 rpm" in old.stdout
 
 
 def test_modes_lists_paper_wing_mode(cli) -> None:

@@ -20,7 +20,7 @@ from oracles.engine import TabledOracle, rigid_overhung, small_rotor, write_conf
 from oracles.general import GeneralOracle
 from rubdyn.analysis.campbell import campbell, reduction_error
 from rubdyn.config.schema import load_config
-from rubdyn.config.units import rpm_to_speed
+from rubdyn.config.units import normalised, rpm_to_speed
 from rubdyn.model.assembly import assemble_at, assemble_table
 from rubdyn.model.ross import from_rotor, import_ross
 from rubdyn.model.system import from_assembly, system_for
@@ -68,7 +68,7 @@ def test_campbell_matches_ross(small):
     keep = np.array([6 * k + j for k in range(len(rotor.nodes)) for j in (0, 1, 3, 4)])
     drop = np.setdiff1d(np.arange(rotor.ndof), keep)
     for j, w in enumerate(SPEEDS):
-        mine = ds.damped_frequency.values[j] * OMEGA_REF
+        mine = ds.damped_frequency.values[j] * 2.0 * math.pi  # Hz -> rad/s
         mine = mine[np.isfinite(mine)]
         d = np.ix_(drop, drop)
         M, K, C = rotor.M(w)[d], rotor.K(w)[d], (rotor.C(w) + w * rotor.G())[d]
@@ -180,7 +180,7 @@ def test_rigid_overhung_disk_critical_speeds_split_as_the_closed_form(rs, tmp_pa
     assert len(forward) == 1 and len(backward) == 2
     speeds = np.linspace(10.0, 1.2 * max(backward), 200) / OMEGA_REF
     ds = campbell(cfg, speeds, n_modes=6, reduce=False)
-    crit = ds.critical_speed.values * OMEGA_REF
+    crit = ds.critical_speed.values * 2.0 * math.pi / 60.0  # rpm -> rad/s
     whirl = ds.critical_whirl.values
     assert crit.size == 3
     for expected, kind in ((forward[0], "forward"), (backward[0], "backward"), (backward[1], "backward")):
@@ -309,8 +309,8 @@ def test_campbell_cli_writes_the_diagram(cli, tmp_path):
     assert "critical speeds" in res.stdout and "reduced to" in res.stdout
     ds = xr.open_dataset(out)
     assert ds.damped_frequency.dims == ("speed", "mode")
-    assert ds.damped_frequency_hz.attrs["units"] == "Hz"
-    assert ds.critical_speed_rpm.attrs["units"] == "rpm"
+    assert ds.damped_frequency.attrs["units"] == "Hz" and ds.speed.attrs["units"] == "rpm"
+    assert ds.critical_speed.attrs["units"] == "rpm"
     assert ds.sizes["critical"] > 0
     assert set(np.unique(ds.whirl.values)) <= {"forward", "backward", "planar"}
     assert fig.stat().st_size > 10_000
@@ -325,7 +325,7 @@ def test_hb_matches_time_integration_on_the_engine():
     from rubdyn.hb.problem import harmonic_balance, time_series
 
     cfg = load_config(ENGINE)
-    sim = simulate(cfg, HB_SPEED)
+    sim = normalised(simulate(cfg, HB_SPEED))
     assert sim.attrs["steady_converged"]
     hb = harmonic_balance(cfg, HB_SPEED, system=system_for(cfg, HB_SPEED))
     assert hb.attrs["converged"] and hb.attrs["stability"] == "stable"
@@ -391,7 +391,7 @@ def test_modes_at_speed_split_forward_and_backward_whirl(cli):
 
     cfg = load_config(ENGINE)
     ds = linear_modes(cfg, speed=0.0)
-    low = ds.natural_frequency.values < rpm_to_speed(cfg, cfg.rotor_model.top_speed)
+    low = ds.natural_frequency.values < cfg.rotor_model.top_speed / 60.0  # Hz against rpm/60
     assert low.sum() >= 6 and set(ds.whirl.values[low]) == {"planar"}
     spinning = cli("modes", ENGINE, "--rpm", "--speed", "3000")
     assert spinning.returncode == 0, spinning.stderr
@@ -408,7 +408,6 @@ def test_casing_bearing_loads_are_the_ross_bearing_forces():
     ds = rubdyn.simulate(cfg, rpm_to_speed(cfg, rpm))
     loads = rubdyn.mount_loads(ds)
     rotor = ross.Rotor.load(str(ENGINE.parent / "fan_rotor.toml"))
-    w_ref = float(ds.attrs["omega_r_rad_per_s"])  # one normalised velocity is mm times this, per second
     omega = rpm * 2.0 * math.pi / 60.0
     for bearing in rotor.bearing_elements:
         shaft = f"shaft_{bearing.n}"
@@ -423,7 +422,7 @@ def test_casing_bearing_loads_are_the_ross_bearing_forces():
         dv = np.stack(
             [(ds[f"velocity_{a}"].sel(node=shaft) - ds[f"velocity_{a}"].sel(node="casing")).values for a in "xy"]
         )
-        force = K @ du * 1e-3 + C @ dv * 1e-3 * w_ref  # mm -> m, normalised velocity -> m/s
+        force = K @ du * 1e-3 + C @ dv * 1e-3  # mm -> m, mm/s -> m/s
         got = np.stack([loads[f"load_{a}"].sel(support=bearing.tag).values for a in "xy"])
         assert np.abs(got - force).max() < 1e-6 * np.abs(force).max(), bearing.tag
     assert set(loads.second_end.sel(support=[b.tag for b in rotor.bearing_elements]).values) == {"casing"}
@@ -441,16 +440,14 @@ def test_casing_bearing_loads_follow_the_speed_over_a_ramp():
     loads = rubdyn.mount_loads(ds)
     rotor = ross.Rotor.load(str(ENGINE.parent / "fan_rotor.toml"))
     bearing = next(b for b in rotor.bearing_elements if b.tag == "lpt_bearing")  # the speed-dependent one
-    w_ref = float(ds.attrs["omega_r_rad_per_s"])
     shaft = f"shaft_{bearing.n}"
     # the bearing's node and the casing are physical DOFs of the reduced model: their states are in the record
     du = np.stack([(ds[f"{shaft}_{a}"] - ds[f"casing_{a}"]).values for a in "xy"])
     dv = np.stack([(ds[f"{shaft}_v{a}"] - ds[f"casing_v{a}"]).values for a in "xy"])
-    omega = ds.speed.values * w_ref
+    omega = ds.speed.values * 2.0 * math.pi / 60.0  # rpm -> rad/s
     force = np.stack(
         [
-            np.asarray(bearing.K(w))[:2, :2] @ du[:, k] * 1e-3
-            + np.asarray(bearing.C(w))[:2, :2] @ dv[:, k] * 1e-3 * w_ref
+            np.asarray(bearing.K(w))[:2, :2] @ du[:, k] * 1e-3 + np.asarray(bearing.C(w))[:2, :2] @ dv[:, k] * 1e-3
             for k, w in enumerate(omega)
         ],
         axis=1,

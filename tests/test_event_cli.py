@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import shutil
 from pathlib import Path
 
@@ -49,7 +50,8 @@ def test_example_runs_end_to_end_and_writes_the_file_and_figure(cli, example, tm
     grid = np.linspace(600.0, 700.0, 100001)
     net = np.interp(grid, table[:, 0], table[:, 1]) - drag(grid)
     balance = grid[np.argmin(abs(net))]
-    assert ds.attrs["settled_speed"] * ds.attrs["rpm_per_speed_unit"] == pytest.approx(balance, rel=2e-3)
+    assert ds.attrs["settled_speed"] == pytest.approx(balance, rel=2e-3)  # rpm, the config's own units
+    assert json.loads(ds.attrs["attribute_units"])["settled_speed"]["units"] == "rpm"
     fat = xr.open_dataset(tmp_path / "event.nc", group="fatigue")
     assert (
         float(fat.diversion_minutes) == 180.0 if "diversion_minutes" in fat else fat.attrs["diversion_minutes"] == 180.0

@@ -30,9 +30,14 @@ ASTM_COUNTS = {3: 0.5, 4: 1.5, 6: 0.5, 8: 1.0, 9: 0.5}
 
 
 def loads_dataset(time, load_x, load_y=None, **attrs) -> xr.Dataset:
-    """`conftest.synthetic_loads` of a steady window, ``SECONDS`` per time unit."""
+    """`conftest.synthetic_loads` of a steady window in physical units, ``SECONDS`` per unit of ``time``."""
     return synthetic_loads(
-        time, load_x, load_y, seconds_per_time_unit=SECONDS, source_analysis="time response", **attrs
+        np.asarray(time, dtype=float) * SECONDS,
+        load_x,
+        load_y,
+        unit_system="physical",
+        source_analysis="time response",
+        **attrs,
     )
 
 

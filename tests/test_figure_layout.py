@@ -20,6 +20,7 @@ import rubdyn
 from oracles.common import FORMULATIONS as FORMULATION_NAMES
 from oracles.common import SHORT
 from rubdyn.analysis.reproduce import fig3_figure
+from rubdyn.config import units
 from rubdyn.plots.branch import CLUSTER_SPEED_TOL, branch_figure, clusters
 from rubdyn.plots.orbit import orbit_figure, orbit_grid_figure
 from rubdyn.plots.ramp import envelope_figure, waterfall_figure
@@ -416,13 +417,17 @@ def test_reproduce_fig3(small_sweep):
     plt.close(fig)
 
 
+#: the scales of the hand-made event: 3019.75 rpm and 25 kN per normalised unit (k_r = 2.5e7 N/m)
+EVENT_SCALES = units.Scales(True, 3019.75 * units.RPM_TO_RAD_PER_S, 2.5e7, 1e-3)
+
+
 def _event_dataset() -> xr.Dataset:
     """A hand-made physical event: release at t = 1, a rub burst after it, the speed decaying through 0.6."""
     time = np.linspace(0.0, 400.0, 8001)
     speed = 0.2 + 1.0 * np.exp(-time / 60.0)
     burst = (time > 1.0) & (time < 30.0)
     normal = np.where(burst, 20.0 * np.abs(np.sin(3.0 * time)), 0.0)
-    loads = 1e5 * np.stack([np.exp(-time / 80.0), 0.5 * np.exp(-time / 80.0)], axis=1)
+    loads = 1e5 / EVENT_SCALES.force * np.stack([np.exp(-time / 80.0), 0.5 * np.exp(-time / 80.0)], axis=1)
     return xr.Dataset(
         {
             "speed": (("time",), speed),
@@ -440,10 +445,9 @@ def _event_dataset() -> xr.Dataset:
             "release_speed": 1.2,
             "settled_speed": 0.2,
             "natural_speeds": np.array([0.6, 3.0]),
-            "seconds_per_time_unit": 0.01,
-            "rpm_per_speed_unit": 3019.75,
-            "newton_metres_per_torque_unit": 25.0,
-            "newtons_per_force_unit": 25000.0,
+            # normalised numbers of a config whose unit speed is 3019.75 rpm and unit force 25 kN
+            units.SCALES_ATTR: EVENT_SCALES.to_json(),
+            units.SYSTEM_ATTR: units.NORMALISED,
         },
     )
 
@@ -466,28 +470,29 @@ def test_event_figure_zooms_on_the_release_and_the_passages_in_units_of_the_trad
     # the release zoom covers the rub burst that the release starts
     zoom = next(ax for ax in fig.axes if ax.get_title().startswith("zoom: the release"))
     lo, hi = zoom.get_xlim()
-    assert lo < 1.0 * 0.01 and hi >= 30.0 * 0.01
+    assert lo < 1.0 * EVENT_SCALES.time and hi >= 30.0 * EVENT_SCALES.time
     plt.close(fig)
 
 
 def test_load_envelope_marks_criticals_the_limit_and_the_sense_of_time():
     from rubdyn.plots.event import load_envelope_figure
 
-    edges = np.linspace(0.2, 1.2, 11)
+    edges = np.linspace(0.2, 1.2, 11) * 3000.0  # rpm
     env = xr.Dataset(
         {"load_max": (("speed_bin", "support"), np.linspace(1e3, 1e5, 20).reshape(10, 2), {"units": "N"})},
         coords={
-            "speed_bin": 0.5 * (edges[:-1] + edges[1:]),
+            "speed_bin": ("speed_bin", 0.5 * (edges[:-1] + edges[1:]), {"units": "rpm"}),
             "speed_low": ("speed_bin", edges[:-1]),
             "speed_high": ("speed_bin", edges[1:]),
             "support": ["rotor_support", "stator_support"],
         },
     )
-    fig = load_envelope_figure(env, 3000.0, critical_speeds=[0.5, 3.0], limit=5e4, run_down=True)
+    env.attrs[units.SYSTEM_ATTR] = units.PHYSICAL
+    fig = load_envelope_figure(env, critical_speeds=[1500.0, 9000.0], limit=5e4, run_down=True)
     assert_readable(fig)
     ax = fig.axes[0]
     vertical = [line.get_xdata()[0] for line in ax.get_lines() if line.get_label().startswith("natural")]
-    assert vertical == [pytest.approx(1500.0)]  # 3.0 lies outside the speeds of the run
+    assert vertical == [pytest.approx(1500.0)]  # 9000 rpm lies outside the speeds of the run
     assert any(line.get_label().startswith("limit load 5e+04 N") for line in ax.get_lines())
     assert "run-down" in ax.get_title() and any(
         a.arrow_patch is not None for a in ax.texts if hasattr(a, "arrow_patch")

@@ -7,6 +7,7 @@ under test.
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -149,13 +150,13 @@ def test_an_si_general_config_takes_rpm_and_reports_mm_and_newtons(cli, tmp_path
     omega_r = math.sqrt(2.0e6 / 50.0)  # the reference: the rotor's mass and its bearing's stiffness
     rpm = 0.8 * omega_r * 60.0 / (2.0 * math.pi)
     out = tmp_path / "run.nc"
-    res = cli("simulate", config, "--speed", f"{rpm:.10g}", "--rpm", "--out", out)
+    res = cli("simulate", config, "--speed", f"{rpm:.10g}", "--out", out)
     assert res.returncode == 0, res.stderr
-    assert " mm" in res.stdout and "rpm" in res.stdout
+    assert " mm" in res.stdout and "rpm" in res.stdout and " N" in res.stdout
     with xr.open_dataset(out) as ds:
-        assert ds.attrs["speed"] == pytest.approx(0.8, rel=1e-9)
-        assert ds.attrs["omega_r_rad_per_s"] == pytest.approx(omega_r, rel=1e-12)
-        assert ds.attrs["length_unit"] == "mm"
+        assert ds.attrs["speed"] == pytest.approx(rpm, rel=1e-9)
+        assert json.loads(ds.attrs["rubdyn_scales"])["frequency"] == pytest.approx(omega_r, rel=1e-12)
+        assert ds.node_max.attrs["units"] == "mm" and ds.time.attrs["units"] == "s"
 
 
 def test_rpm_on_a_normalised_general_config_is_one_line(cli):

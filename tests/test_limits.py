@@ -377,4 +377,4 @@ def test_a_speed_beyond_every_frequency_bound_is_one_line(cli, argv) -> None:
     """``simulate --speed 1e300`` printed a summary with exit 0 (amplitudes 0 at an infinite speed, numpy warnings);
     ``sweep --start 1e-300`` was an internal ZeroDivisionError."""
     line = _one_error_line(cli(*argv))
-    assert "[1e-06, 1e+06]" in line
+    assert "[1e-06, 1e+06]" in line or "(1e-06 to 1e+06 times omega_r)" in line

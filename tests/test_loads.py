@@ -17,6 +17,7 @@ import xarray as xr
 
 import rubdyn
 from conftest import synthetic_loads
+from rubdyn.config import units
 from rubdyn.errors import RubdynError
 from rubdyn.io import provenance
 
@@ -59,16 +60,16 @@ def test_coupled_loads_in_newtons_equal_the_support_forces():
     assert ds.attrs["status"] == "ok" and ds.sizes["time"] > 0
     loads = rubdyn.mount_loads(ds)
     omega_r = math.sqrt(K_R / M_R)
-    assert loads.attrs["force_units"] == "N" and loads["load_x"].attrs["units"] == "N"
-    assert loads.attrs["seconds_per_time_unit"] == pytest.approx(1.0 / omega_r, rel=RTOL)
+    assert loads["load_x"].attrs["units"] == "N" and loads.time.attrs["units"] == "s"
+    np.testing.assert_allclose(loads.time.values, units.normalised(ds).time.values / omega_r, rtol=RTOL)
     assert list(loads.support.values) == ["rotor_support", "stator_support"]
     assert list(loads.second_end.values) == ["pylon", "pylon"]
 
     def metres(name):  # h-units are mm in a dimensional config
         return ds[name].values * MM
 
-    def metres_per_s(name):  # velocities are mm * omega_r
-        return ds[name].values * MM * omega_r
+    def metres_per_s(name):  # velocities are mm/s
+        return ds[name].values * MM
 
     wing, wing_v = metres("wing_y"), metres_per_s("wing_vy")
     expected = {
@@ -93,9 +94,9 @@ def test_ramp_loads_follow_the_run_down():
     )
     ds = rubdyn.ramp(cfg, rubdyn.ramp_profile(kind="linear", start=0.9, stop=0.5, rate=0.01))
     loads = rubdyn.mount_loads(ds)
-    omega_r = math.sqrt(k_r / m_r)
     c_r = 2.0 * 0.05 * math.sqrt(k_r * m_r)  # the default zeta_r = 0.05
-    expected = k_r * ds.rotor_y.values * MM + c_r * ds.rotor_vy.values * MM * omega_r
+    assert ds.rotor_vy.attrs["units"] == "mm/s"
+    expected = k_r * ds.rotor_y.values * MM + c_r * ds.rotor_vy.values * MM
     got = loads.load_y.sel(support="rotor_support").values
     np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
     np.testing.assert_array_equal(loads.speed.values, ds.speed.values)
@@ -159,8 +160,7 @@ def test_general_loads_equal_the_spring_forces_with_the_static_preload():
     cfg = rubdyn.load_config(EXAMPLES / "two_stations.toml").replace(solver=SHORT)
     ds = rubdyn.simulate(cfg, 1.2)
     loads = rubdyn.mount_loads(ds)
-    assert loads.attrs["force_units"] == "k_r * h-units"
-    assert np.isnan(loads.attrs["seconds_per_time_unit"])
+    assert loads.load_x.attrs["units"] == "1" and loads.attrs["unit_system"] == "normalised"
     assert list(loads.support.values) == list(cfg.spring)
     expected = _general_expected(cfg, ds)
     for name, (fx, fy) in expected.items():

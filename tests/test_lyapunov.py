@@ -132,11 +132,12 @@ def test_slope_estimator_cancels_an_oscillating_growth():
 
 def test_off_switch_and_outputs():
     """``solver.lyapunov = "off"``: no exponent, a response that does not settle is ``undetermined``;
-    a sweep stores the exponent per direction and speed, in units of omega_r."""
+    a sweep stores the exponent per direction and speed, a rate in units of omega_r."""
     off = attrs(config("coupled", solver={"lyapunov": "off"}), 1.3)
     assert math.isnan(off["lyapunov"]) and off["regime"] == "undetermined"
     ds = rubdyn.sweep(config("coupled"), speeds=[1.3, 2.0], direction="cold")
-    assert ds.lyapunov.attrs["units"] == ds.lyapunov_spread.attrs["units"] == "omega_r"
+    assert ds.lyapunov.attrs["quantity"] == ds.lyapunov_spread.attrs["quantity"] == "rate"
+    assert ds.lyapunov.attrs["units"] == "1" and "omega_ref" in ds.lyapunov.attrs["normalisation"]
     assert ds.lyapunov.dims == ("direction", "speed")
     lam = ds.lyapunov.values[0]
     assert lam[0] > 0 and math.isnan(lam[1])  # 2.0 settles: no exponent in "auto"

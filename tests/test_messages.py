@@ -325,13 +325,14 @@ def test_campbell_csv_and_json_give_the_critical_speeds(cli, slow_rotor, tmp_pat
     assert as_csv.returncode == 0 and as_json.returncode == 0, as_csv.stderr + as_json.stderr
     records = json.loads(as_json.stdout)
     rows = list(csv.DictReader(io.StringIO(as_csv.stdout)))
-    assert [float(r["speed"]) for r in rows] == [r["speed"] for r in records]
+    assert [float(r["speed_rpm"]) for r in rows] == [r["speed_rpm"] for r in records]
     # the isotropic rotor without gyroscopic terms: its damped frequency sqrt(1 - zeta^2) meets 1x there
-    rotor = min(records, key=lambda r: abs(r["speed"] - math.sqrt(1.0 - ROTOR_ZETA**2)))
-    assert rotor["speed"] == pytest.approx(math.sqrt(1.0 - ROTOR_ZETA**2), rel=1e-6)
-    assert rotor["frequency_hz"] == pytest.approx(_slow_rotor_hz(rotor["speed"]), rel=1e-9)
+    crossing = 60.0 * _slow_rotor_hz(math.sqrt(1.0 - ROTOR_ZETA**2))  # rpm
+    rotor = min(records, key=lambda r: abs(r["speed_rpm"] - crossing))
+    assert rotor["speed_rpm"] == pytest.approx(crossing, rel=1e-6)
+    assert rotor["frequency_hz"] == pytest.approx(rotor["speed_rpm"] / 60.0, rel=1e-12)
     assert rotor["damping_ratio"] == pytest.approx(ROTOR_ZETA, rel=1e-9)
-    assert set(records[0]) == {"speed", "speed_rpm", "frequency_hz", "mode", "whirl", "damping_ratio", "log_decrement"}
+    assert set(records[0]) == {"speed_rpm", "frequency_hz", "mode", "whirl", "damping_ratio", "log_decrement"}
 
 
 def test_format_is_documented_in_help(cli):

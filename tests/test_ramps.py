@@ -163,7 +163,7 @@ def test_exponential_run_down_to_windmilling():
     ds = ramp(cfg, prof)
     assert ds.attrs["status"] == "ok"
     assert ds.speed.values[-1] == pytest.approx(0.4 + 1.2 * math.exp(-300.0 / 60.0), rel=1e-3)
-    assert "wing_y" in ds and ds.speed.attrs["units"] == "omega_r"
+    assert "wing_y" in ds and ds.speed.attrs["units"] == "1" and ds.speed.attrs["quantity"] == "speed"
     assert rubdyn.config_from_dataset(ds) == cfg
 
 
@@ -239,15 +239,23 @@ def test_cli_ramp_in_rpm_with_a_dimensional_config(cli, tmp_path):
     cfg = tmp_path / "dim.toml"
     cfg.write_text('formulation = "rotor-stator"\n[dimensional]\nrotor_mass = 250.0\nrotor_stiffness = 2.5e7\n')
     omega_r = math.sqrt(2.5e7 / 250.0)
-    res = cli("ramp", cfg, "--rpm", "--start", "4000", "--stop", "3000", "--rate", "100", "--out", "r.nc", cwd=tmp_path)
+    # the config's own units, rpm, rpm/s and s, with or without --rpm (which is said to be not needed)
+    res = cli("ramp", cfg, "--start", "4000", "--stop", "3000", "--rate", "100", "--out", "r.nc", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
-    assert "rpm" in res.stdout and " s)" in res.stdout
+    assert "rpm" in res.stdout and " s" in res.stdout
     ds = xr.open_dataset(tmp_path / "r.nc", engine="h5netcdf")
-    rpm = ds.speed.values * omega_r * 60.0 / (2.0 * math.pi)
-    seconds = ds.time.values / omega_r
+    assert ds.speed.attrs["units"] == "rpm" and ds.time.attrs["units"] == "s"
+    rpm, seconds = ds.speed.values, ds.time.values
     assert rpm[0] == pytest.approx(4000.0, rel=1e-12)
     assert np.allclose(rpm, 4000.0 - 100.0 * seconds, rtol=1e-12)
-    assert seconds[-1] == pytest.approx(10.0, abs=2 * float(ds.attrs["sample_step"]) / omega_r)
+    assert seconds[-1] == pytest.approx(10.0, abs=2 * float(ds.attrs["sample_step"]))
+    # the file's numbers are the normalised run's times the scales of the config's kg and N/m
+    back = rubdyn.config_from_dataset(ds)
+    assert back.dimensional.omega_r == pytest.approx(omega_r, rel=1e-15)
+    old = cli("ramp", cfg, "--rpm", "--start", "4000", "--stop", "3000", "--rate", "100", "--out", "o.nc", cwd=tmp_path)
+    assert old.returncode == 0 and "--rpm is not needed" in old.stderr
+    again = xr.open_dataset(tmp_path / "o.nc", engine="h5netcdf")
+    np.testing.assert_array_equal(again.speed.values, ds.speed.values)
     bad = cli("ramp", "--rpm", "--start", "4000", "--stop", "3000", "--rate", "100", cwd=tmp_path)
     assert bad.returncode == 2 and "[dimensional]" in bad.stderr
 

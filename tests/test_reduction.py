@@ -10,6 +10,7 @@ finite-element model, itself checked against ROSS's ``run_campbell`` and
 from __future__ import annotations
 
 import hashlib
+import math
 import os
 from pathlib import Path
 
@@ -102,7 +103,7 @@ def _critical_speeds(cfg) -> np.ndarray:
     """The full model's critical speeds up to the top speed (normalised), from its Campbell diagram."""
     top = rpm_to_speed(cfg, cfg.rotor_model.top_speed)
     ds = campbell(cfg, np.linspace(0.02 * top, top, 60), n_modes=16, reduce=False)
-    return ds.critical_speed.values
+    return rpm_to_speed(cfg, ds.critical_speed.values)  # the diagram of a physical config is in rpm
 
 
 def _responses(cfg, speeds, reduce: bool) -> dict[str, np.ndarray]:
@@ -145,9 +146,9 @@ def test_default_reduction_keeps_the_campbell_frequencies(impeller, rotor):
     cfg = _configs(impeller)[rotor]
     top = rpm_to_speed(cfg, cfg.rotor_model.top_speed)
     speeds = np.linspace(0.1 * top, top, 6)
-    mine = campbell(cfg, speeds, n_modes=10).damped_frequency.values
+    mine = campbell(cfg, speeds, n_modes=10).damped_frequency.values  # Hz
     full = campbell(cfg, speeds, n_modes=10, reduce=False).damped_frequency.values
-    below = full < top  # the modes the shaft speeds can excite
+    below = full < cfg.rotor_model.top_speed / 60.0  # the modes the shaft speeds can excite (rpm/60 Hz)
     assert below.sum() >= 3 * speeds.size
     assert np.max(np.abs(mine[below] - full[below]) / full[below]) < CAMPBELL_RTOL
 
@@ -170,7 +171,7 @@ def test_unreduced_model_matches_ross(impeller):
     w = 600.0  # rad/s
     ds = campbell(cfg, np.array([w / OMEGA_REF]), n_modes=12)
     assert ds.attrs["reduced_size"] == ds.attrs["full_size"] == 4 * len(rotor.nodes)
-    mine = ds.damped_frequency.values[0] * OMEGA_REF
+    mine = ds.damped_frequency.values[0] * 2.0 * math.pi  # Hz -> rad/s
     ross = rotor.run_campbell(np.array([w]), frequencies=16)
     theirs = ross.wd[0]
     kinds = {0.0: "forward", 0.5: "mixed", 1.0: "backward"}

@@ -21,7 +21,7 @@ def test_no_contact_sweep_matches_closed_form() -> None:
         got = ds.sel(direction=direction).rotor_max.values
         np.testing.assert_allclose(got, expected, rtol=1e-6)
     assert set(np.ravel(ds.regime.values)) == {"no-contact"}
-    assert ds.rotor_max.attrs["units"].startswith("h-units")
+    assert ds.rotor_max.attrs["units"] == "1" and "clearance" in ds.rotor_max.attrs["normalisation"]
 
 
 def test_hysteresis_range_of_the_default_rotor_stator_case() -> None:

@@ -134,7 +134,7 @@ def test_waterfall_carries_provenance_and_units() -> None:
     assert wf.attrs["analysis"] == "waterfall" and wf.attrs["source_analysis"] == "speed ramp"
     assert wf.attrs["overlap"] == 0.75 and wf.attrs["hop_samples"] == 500
     assert wf.amplitude.dims == ("window", "frequency")
-    assert wf.amplitude.attrs["units"] == "h-units" and wf.level_db.attrs["units"].startswith("dB")
+    assert wf.amplitude.attrs["quantity"] == "length" and wf.level_db.attrs["units"] == "dB"
     assert wf.speed.dims == ("window",) and wf.time.dims == ("window",)
 
 

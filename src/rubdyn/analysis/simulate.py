@@ -288,7 +288,12 @@ def time_response_dataset(
         # the per-station and per-node numbers are variables on those dimensions, not attributes
         for key in (*stations.STATION_METRICS, *stations.NODE_METRICS):
             dim = "station" if key in stations.STATION_METRICS else "node"
-            ds[key] = (dim, metrics.pop(key), {"long_name": stations.TITLES[key]})
+            quantity = metric_quantity(key)
+            ds[key] = (
+                dim,
+                metrics.pop(key),
+                {"long_name": stations.TITLES[key], **({"quantity": quantity} if quantity else {})},
+            )
     attrs.update(metrics)
     attrs["lyapunov_periods"] = exponent.periods if exponent is not None else 0
     ds.attrs = attrs

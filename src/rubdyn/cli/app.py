@@ -29,10 +29,10 @@ app = typer.Typer(
     name="rubdyn",
     help=(
         "Nonlinear rotor/stator rub of a windmilling aero-engine on a flexible wing.\n\n"
-        "Lengths are in units of the clearance h (mm with a [dimensional] config), time in 1/omega_r, "
-        "speeds as Omega/omega_r. A CONFIG is a TOML file; every key is optional and an empty file "
+        "A config in physical units ([dimensional], or a general config in SI) takes and gives numbers in its "
+        "units: mm, s, rpm, N; a normalised one in units of the clearance h, 1/omega_r and Omega/omega_r. A CONFIG is a TOML file; every key is optional and an empty file "
         "(or no file) is the reference paper's Table 1 case. See README.md for every key.\n\n"
-        "Speeds on the command line are Omega/omega_r, or rpm with --rpm (a [dimensional] config); "
+        "Numbers on the command line are in the config's units (--rpm is not needed); "
         "a speed range is --start < --stop and --direction sets the order."
     ),
     epilog=EXIT_CODES_HELP,
@@ -52,8 +52,6 @@ from rubdyn.cli.common import (  # noqa: E402
     FormulationOpt,
     OutputFormat,
     RpmFlag,
-    StartOpt,
-    StopOpt,
     WorkersOpt,
     check_outputs,
     click_exceptions,
@@ -67,12 +65,17 @@ from rubdyn.cli.common import (  # noqa: E402
     print_rows,
     say_notes,
     speed_value,
+    start_option,
+    stop_option,
     usage_line,
     use_file_backend,
 )
 from rubdyn.cli.common import fmt as _fmt  # noqa: E402
 from rubdyn.cli.common import load as _load  # noqa: E402
 from rubdyn.cli.common import progress_bar as _progress_bar  # noqa: E402
+
+#: the speed range of a sweep when --start, --stop, --step are not given (normalised: the same in rpm)
+SWEEP_START, SWEEP_STOP, SWEEP_STEP = 0.2, 2.0, 0.01
 
 
 def _summary_table(ds, cfg) -> Table:
@@ -149,7 +152,9 @@ def simulate(
     config: ConfigArg = None,
     speed: Annotated[
         float | None,
-        typer.Option("--speed", "-s", help="Shaft speed, > 0: Omega/omega_r, or rpm with --rpm.", show_default=False),
+        typer.Option(
+            "--speed", "-s", help="Shaft speed, > 0: rpm for a physical config, else Omega/omega_r.", show_default=False
+        ),
     ] = None,
     rpm: RpmFlag = False,
     formulation: FormulationOpt = None,
@@ -178,7 +183,7 @@ def simulate(
     check_outputs(out_path, plot=plot, spectrum_plot=spectrum_plot)
     cfg = _load(config, formulation)
     if speed is None:
-        raise ConfigError("give --speed (Omega/omega_r, or rpm with --rpm)", "speed")
+        raise ConfigError("give --speed (rpm for a physical config, else Omega/omega_r)", "speed")
     omega = speed_value(cfg, speed, "speed", rpm)
     from rubdyn.cli.clock import Timed, stamp
 
@@ -263,7 +268,7 @@ def modes(
     without gyroscopic terms x and y modes only combine into whirl when they share a frequency, so
     anisotropic supports, or the coupled wing (vertical only), give planar modes.
     """
-    from rubdyn.config.units import hz_to_rpm
+    from rubdyn.config import units
     from rubdyn.model.modal import modes as linear_modes
 
     check_outputs(out_path, plot=plot)
@@ -273,10 +278,9 @@ def modes(
         flag = "--plot" if plot is not None else "--speed"
         raise ConfigError(f"{flag} applies to a ROSS rotor (a config with [rotor_model])", flag)
     w = 0.0 if speed is None else speed_value(cfg, speed, "--speed", rpm)
-    ds = linear_modes(cfg, speed=w) if fe else linear_modes(cfg)
-    from rubdyn.config.units import output_scales
-
-    dim = output_scales(cfg)
+    result = linear_modes(cfg, speed=w) if fe else linear_modes(cfg)
+    ds = units.normalised(result)  # the table's first columns; a physical config's Hz are the result's own
+    dim = units.is_physical(result)
     notes = out if output_format is OutputFormat.table else err  # csv and json: stdout holds the rows only
     fields = [
         Field("natural_frequency", "w_n/w_r", lambda v: f"{v:.6g}"),
@@ -287,7 +291,7 @@ def modes(
         Field("multiplicity", "mult."),
         Field("dominant_dofs", "dominant", ", ".join),
     ]
-    if dim is not None:
+    if dim:
         fields += [
             Field("natural_frequency_hz", "f_n Hz", lambda v: f"{v:.5g}"),
             Field("speed_rpm", "rpm", lambda v: f"{v:.5g}"),
@@ -320,9 +324,9 @@ def modes(
             "multiplicity": len(same),
             "dominant_dofs": sorted({str(ds.dominant_dof.values[j]) for j in same}),
         }
-        if dim is not None:
-            hz = wn[k] * dim.omega_r / (2 * math.pi)
-            row.update(natural_frequency_hz=hz, speed_rpm=hz_to_rpm(hz))
+        if dim:
+            hz = float(result.natural_frequency.values[k])
+            row.update(natural_frequency_hz=hz, speed_rpm=units.hz_to_rpm(hz))
         rows.append(row)
     print_rows(f"linear modes (no contact): {cfg.formulation}", fields, rows, output_format)
     if fe:
@@ -400,9 +404,16 @@ class _Bars:
 @flag_errors
 def sweep(
     config: ConfigArg = None,
-    start: StartOpt = 0.2,
-    stop: StopOpt = 2.0,
-    step: Annotated[float, typer.Option(help="Speed step, > 0 (the paper's is 0.001; rpm with --rpm).")] = 0.01,
+    start: start_option(SWEEP_START) = None,
+    stop: stop_option(SWEEP_STOP) = None,
+    step: Annotated[
+        float | None,
+        typer.Option(
+            help=f"Speed step, > 0: rpm for a physical config, else Omega/omega_r (default {SWEEP_STEP:g} omega_r; "
+            "the paper's is 0.001).",
+            show_default=False,
+        ),
+    ] = None,
     rpm: RpmFlag = False,
     direction: Annotated[
         DirectionChoice,
@@ -455,8 +466,8 @@ def sweep(
     if spectrum_plot is not None:
         kept.add("spectra")
     start, stop, step = (
-        speed_value(cfg, v, name, rpm, step=name == "step")
-        for v, name in ((start, "start"), (stop, "stop"), (step, "step"))
+        speed_value(cfg, v, name, rpm, step=name == "step", default=default)
+        for v, name, default in ((start, "start", SWEEP_START), (stop, "stop", SWEEP_STOP), (step, "step", SWEEP_STEP))
     )
     grid = speed_grid(start, stop, step)
     check_sweep(cfg, grid, direction.value, kept, workers)
@@ -483,13 +494,16 @@ def sweep(
     table.add_column("contact range", justify="right")
     table.add_column("regimes")
     strongest = []
+    physical = ds.attrs.get("unit_system") == "physical"
+    rate = ds.lyapunov.attrs["units"] if physical else "omega_r"
+    at = f" {ds.speed.attrs['units']}" if physical else ""
     for d in ds.direction.values:
         sel = ds.sel(direction=d)
         lam = sel.lyapunov.values
         if np.isfinite(lam).any():
             k = int(np.nanargmax(lam))
             strongest.append(
-                f"{d} {lam[k]:+.3g} +- {sel.lyapunov_spread.values[k]:.2g} omega_r at {sel.speed.values[k]:.4g}"
+                f"{d} {lam[k]:+.3g} +- {sel.lyapunov_spread.values[k]:.2g} {rate} at {sel.speed.values[k]:.4g}{at}"
             )
         values = sel.rotor_max.values
         peak = (
@@ -703,7 +717,8 @@ def _event_study_results(ds, store: Path) -> None:
     captured = np.isfinite(ds.captured_near.values)
     if np.isfinite(settled).any():
         out.print(
-            f"settled speed: {_fmt(float(np.nanmin(settled)))} to {_fmt(float(np.nanmax(settled)))} (Omega/omega_r) "
+            f"settled speed: {_fmt(float(np.nanmin(settled)))} to {_fmt(float(np.nanmax(settled)))} "
+            f"({ds.settled_speed.attrs['units'] if ds.attrs.get('unit_system') == 'physical' else 'Omega/omega_r'}) "
             f"in {int(np.isfinite(settled).sum())} of {status.size} tasks; captured at a resonance: {int(captured.sum())}",
             highlight=False,
             soft_wrap=True,

@@ -12,8 +12,6 @@ from rubdyn.cli.common import (
     Field,
     OutputFormat,
     RpmFlag,
-    StartOpt,
-    StopOpt,
     check_outputs,
     err,
     flag_errors,
@@ -26,6 +24,8 @@ from rubdyn.cli.common import (
     print_reduction,
     print_rows,
     speed_value,
+    start_option,
+    stop_option,
 )
 from rubdyn.errors import ConfigError, shown
 
@@ -35,14 +35,20 @@ DEFAULT_POINTS = 101
 MAX_POINTS = 20001
 
 
+#: the speed range of a diagram when --start, --stop are not given (normalised: the same in rpm)
+CAMPBELL_START, CAMPBELL_STOP = 0.05, 2.0
+
+
 @flag_errors
 def campbell(
     config: ConfigArg = None,
-    start: StartOpt = 0.05,
-    stop: StopOpt = 2.0,
+    start: start_option(CAMPBELL_START) = None,
+    stop: stop_option(CAMPBELL_STOP) = None,
     step: Annotated[
         float | None,
-        typer.Option(help=f"Speed step, > 0 (rpm with --rpm; default: {DEFAULT_POINTS} speeds).", show_default=False),
+        typer.Option(
+            help=f"Speed step, > 0, in the config's units (default: {DEFAULT_POINTS} speeds).", show_default=False
+        ),
     ] = None,
     rpm: RpmFlag = False,
     modes: Annotated[int, typer.Option("--modes", help="Modes per speed, the lowest by frequency (1 ... 200).")] = 12,
@@ -78,10 +84,14 @@ def campbell(
         from rubdyn.model.ross import unreduced
 
         cfg = unreduced(cfg)
-    lo = speed_value(cfg, start, "--start", rpm)
-    hi = speed_value(cfg, stop, "--stop", rpm)
+    lo = speed_value(cfg, start, "--start", rpm, default=CAMPBELL_START)
+    hi = speed_value(cfg, stop, "--stop", rpm, default=CAMPBELL_STOP)
     if not hi > lo:
-        raise ConfigError(f"--stop must be > --start, got {stop:g} <= {start:g}", "--stop")
+        given = {
+            name: f"{value:g}" if value is not None else "its default"
+            for name, value in (("start", start), ("stop", stop))
+        }
+        raise ConfigError(f"--stop must be > --start, got {given['stop']} <= {given['start']}", "--stop")
     if not 1 <= modes <= 200:
         raise ConfigError(f"--modes must be within [1, 200], got {shown(modes)}", "--modes")
     if step is None:

@@ -166,10 +166,20 @@ WorkersOpt = Annotated[
         show_default=False,
     ),
 ]
-START_HELP = "Lowest speed of the range, > 0 (rpm for a physical config, else Omega/omega_r)."
-STOP_HELP = "Highest speed of the range, > --start; --direction sets the order."
-StartOpt = Annotated[float, typer.Option("--start", help=START_HELP)]
-StopOpt = Annotated[float, typer.Option("--stop", help=STOP_HELP)]
+START_HELP = "Lowest speed of the range, > 0 (rpm for a physical config, else Omega/omega_r)"
+STOP_HELP = "Highest speed of the range, > --start; --direction sets the order"
+
+
+def start_option(default: float):
+    """``--start``: a speed in the config's units; ``default`` (normalised) when not given."""
+    help_text = f"{START_HELP}; default {default:g} omega_r (in rpm for a physical config)."
+    return Annotated[float | None, typer.Option("--start", help=help_text, show_default=False)]
+
+
+def stop_option(default: float):
+    """``--stop``: a speed in the config's units; ``default`` (normalised) when not given."""
+    help_text = f"{STOP_HELP}; default {default:g} omega_r (in rpm for a physical config)."
+    return Annotated[float | None, typer.Option("--stop", help=help_text, show_default=False)]
 
 
 def out_option(what: str):
@@ -246,13 +256,23 @@ def say_notes() -> None:
         err.print(_NOTES.pop(0), highlight=False, soft_wrap=True)
 
 
-def speed_value(cfg, value: float, argument: str, rpm: bool, *, step: bool = False) -> float:
-    """A speed (or a speed ``step``) from the command line as ``Omega/omega_r``: in rpm for a physical config."""
+def speed_value(
+    cfg, value: float | None, argument: str, rpm: bool, *, step: bool = False, default: float | None = None
+) -> float:
+    """A speed (or a speed ``step``) from the command line as ``Omega/omega_r``: in rpm for a physical config.
+
+    ``value`` None: the command's ``default``, a normalised speed (the same shaft speed in either units).
+    """
     from rubdyn.config.checks import check_speed
     from rubdyn.config.limits import FREQUENCY_MAX, FREQUENCY_MIN
     from rubdyn.config.units import rpm_to_speed, speed_to_rpm
 
-    if not physical_numbers(cfg, rpm):
+    physical = physical_numbers(cfg, rpm)
+    if value is None:
+        if default is None:
+            raise ConfigError(f"give {argument}", argument)
+        return default
+    if not physical:
         return check_speed(value, argument, step=step)
     if not (math.isfinite(value) and value > 0.0):
         raise ConfigError(f"{argument} must be a finite number > 0 (rpm), got {shown(value)}", argument)

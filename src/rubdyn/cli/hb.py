@@ -22,8 +22,6 @@ from rubdyn.cli.common import (
     ErasedOnError,
     FormulationOpt,
     RpmFlag,
-    StartOpt,
-    StopOpt,
     check_outputs,
     err,
     flag_errors,
@@ -32,6 +30,8 @@ from rubdyn.cli.common import (
     out_option,
     plot_option,
     speed_value,
+    start_option,
+    stop_option,
 )
 from rubdyn.cli.common import fmt as _fmt
 from rubdyn.errors import ConfigError
@@ -59,11 +59,15 @@ MAX_ROWS = 30  # bifurcations listed in the summary (all are in the Dataset)
 MAX_SAMPLES = 65536
 
 
+#: the speed range of a branch when --start, --stop are not given (normalised: the same in rpm)
+HB_START, HB_STOP = 0.2, 2.0
+
+
 @flag_errors
 def hb(
     config: ConfigArg = None,
-    start: StartOpt = 0.2,
-    stop: StopOpt = 2.0,
+    start: start_option(HB_START) = None,
+    stop: stop_option(HB_STOP) = None,
     direction: Annotated[
         BranchDirection,
         typer.Option("--direction", help="up: follow the branch from --start to --stop; down: from --stop to --start."),
@@ -134,9 +138,16 @@ def hb(
 
     check_outputs(out_path, plot=plot)
     cfg = load(config, formulation)
-    low, high = speed_value(cfg, start, "start", rpm), speed_value(cfg, stop, "stop", rpm)
+    low = speed_value(cfg, start, "start", rpm, default=HB_START)
+    high = speed_value(cfg, stop, "stop", rpm, default=HB_STOP)
     if high < low:
-        raise ConfigError(f"--stop ({stop:g}) must be > --start ({start:g}); --direction down runs downwards")
+        given = {
+            name: f"{value:g}" if value is not None else "its default"
+            for name, value in (("start", start), ("stop", stop))
+        }
+        raise ConfigError(
+            f"--stop ({given['stop']}) must be > --start ({given['start']}); --direction down runs downwards"
+        )
     first, last = (low, high) if direction is BranchDirection.up else (high, low)
     sweep = read_sweep(overlay) if overlay is not None else None
 

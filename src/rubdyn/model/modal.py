@@ -137,8 +137,7 @@ def modes(cfg: Model | Config, speed: float | None = None) -> xr.Dataset:
         coords={"mode": np.arange(lam.size)},
         attrs={"formulation": cfg.formulation},
     )
-    # labelled and kept normalised: `rubdyn.config.units.physical` converts it on demand
-    return units.finish(ds, units.scales_of(cfg), convert=False)
+    return units.finish(ds, units.scales_of(cfg))
 
 
 # planes whose whirl is classified in the built-in formulations: (x DOF, y DOF) of rotor and stator
