@@ -59,6 +59,9 @@ KEEP_CHOICES = ("orbits", "spectra")
 SPECTRUM_MAX_ORDER = 5.0
 STROBE_DOFS = ("rotor_x", "rotor_y", "stator_x", "stator_y", "wing_y")
 ERROR_STATUS = "error"  # the status of a point that raised an exception (regime "failed")
+# a perturbed start moves every state component by up to its relative level times the state's largest
+# component, or times this (one length unit, or one per time unit) when the state is smaller, as at rest
+PERTURBATION_FLOOR = 1.0
 
 Progress = Callable[[str, int], None]
 
@@ -143,6 +146,17 @@ def _keep(keep: Iterable[str]) -> set[str]:
     return keep
 
 
+def perturb_state(state: np.ndarray, level: float, seed: tuple[int, ...]) -> np.ndarray:
+    """``state`` with each component moved by ``level`` times its scale, in a direction drawn from ``seed``.
+
+    The scale is the state's largest component (at least `PERTURBATION_FLOOR`); the direction is
+    uniform in ``[-1, 1]`` per component, the same for the same ``seed`` (docs/theory.md §7.3).
+    """
+    state = np.asarray(state, dtype=float)
+    scale = max(float(np.max(np.abs(state))), PERTURBATION_FLOOR) if state.size else PERTURBATION_FLOOR
+    return state + level * scale * np.random.default_rng(seed).uniform(-1.0, 1.0, state.size)
+
+
 def check_workers(workers: int | None, default: int) -> int:
     """The number of parallel workers: ``None`` is ``default`` (every core), else an integer >= 1."""
     if workers is None:
@@ -166,6 +180,7 @@ class _Store:
         self.speeds = speeds
         self.directions = directions
         self.keep = keep
+        self.perturbation = 0.0  # relative perturbation of every start (`perturb_state`); 0: none
         shape = (len(directions), speeds.size)
         s = cfg.solver
         self.scalars: dict[str, np.ndarray] = {}
@@ -370,6 +385,8 @@ class _Store:
                 "regime_counts": ", ".join(f"{r}: {c}" for r, c in zip(regimes, counts)),
             }
         )
+        if self.perturbation:
+            attrs["start_perturbation"] = self.perturbation
         ds.attrs = attrs
         return ds
 
@@ -396,6 +413,8 @@ def _chain(store, j, order, cfg, system, progress, stop) -> None:
                 state = model.warm_state(cfg, omega, y, system) if touches else linear
             else:
                 state = model.warm_state(cfg, omega, y, system) if warm else model.initial_state(cfg, omega, system)
+            if store.perturbation:
+                state = perturb_state(state, store.perturbation, (int(j), int(i)))
             result = np.zeros(N_RESULT)
             stats = new_stats()
             run_point(
@@ -473,6 +492,8 @@ def _cold_chunk(store, j, idx, cfg, system, steady, workers) -> int:
     for i in idx:
         try:
             starts[int(i)] = model.initial_state(cfg, float(store.speeds[i]), system)
+            if store.perturbation:
+                starts[int(i)] = perturb_state(starts[int(i)], store.perturbation, (int(j), int(i)))
         except Exception as exc:  # noqa: BLE001 - labelled, the other points go on
             store.fail(j, int(i), exc, 0.0)
     run = np.array(sorted(starts), dtype=np.int64)
@@ -541,6 +562,7 @@ def sweep(
     keep: Iterable[str] = (),
     progress: Progress | None = None,
     cancel: threading.Event | None = None,
+    _perturbation: float = 0.0,
 ) -> xr.Dataset:
     """Sweep the speed ``Omega/omega_r`` from ``start`` to ``stop`` by ``step`` (or over ``speeds``).
 
@@ -550,7 +572,8 @@ def sweep(
     samples. ``progress(direction, n)`` is called as points finish. Setting
     ``cancel`` (default: the event of an `InterruptGuard` in force) stops at
     the next finished point, as a KeyboardInterrupt does; either way the result holds the finished
-    points and ``attrs["interrupted"] = 1`` if any was not run.
+    points and ``attrs["interrupted"] = 1`` if any was not run. ``_perturbation`` (private, for
+    robustness checks): move every start by this relative level (`perturb_state`).
     Returns a Dataset on ``(direction, speed)``; see the README for its variables.
     """
     cfg = as_config(cfg)
@@ -571,6 +594,7 @@ def sweep(
     system = system_for(cfg, grid)  # a ROSS rotor's bearings and gyroscopics exact at every sweep speed
     check_sweep(cfg, grid, direction, keep, workers, system)
     store = _Store(cfg, system, grid, directions, keep)
+    store.perturbation = float(_perturbation)
     stop_event = cancel if cancel is not None else InterruptGuard.active_event() or threading.Event()
     begin = _time.perf_counter()
     interrupted = False
