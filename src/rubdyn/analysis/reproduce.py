@@ -10,6 +10,11 @@ figures (PNG and PDF), the data behind each (NetCDF, in ``data/``) and
 ``report.md``: one verdict per statement of the paper and damping convention
 (`VERDICTS`), with the measured numbers and the reason, each derived from the
 data by the ``_s*`` functions below.
+
+The points of each sweep that do not settle are rerun as a small ensemble of
+perturbed starts (`rubdyn.analysis.ensemble`); the report quotes the ensemble's
+statistics there and decides a comparison only when its difference exceeds the
+combined spread (docs/theory.md §7.3).
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from rubdyn.analysis.ensemble import ENSEMBLE_LEVEL, ENSEMBLE_MEMBERS, MEMBER_DIM, ensemble
 from rubdyn.analysis.sweep import speed_grid, sweep
 from rubdyn.config.schema import Config
 from rubdyn.io import config_from_dataset, write_netcdf, write_text
@@ -48,7 +54,8 @@ REPRODUCED = "reproduced"
 DIFFERS = "differs"
 CONTRADICTED = "contradicted"
 NOT_TESTABLE = "not testable in the paper's model"
-VERDICTS = (REPRODUCED, DIFFERS, CONTRADICTED, NOT_TESTABLE)
+INDISTINCT = "not distinguishable at this resolution"
+VERDICTS = (REPRODUCED, DIFFERS, CONTRADICTED, NOT_TESTABLE, INDISTINCT)
 PLURAL = {DIFFERS: "differ"}
 
 # what the paper states
@@ -86,11 +93,15 @@ def run_all(
     quick: bool,
     progress: Callable[[str, int], None] | None = None,
     total: Callable[[str, int], None] | None = None,
+    perturbation: float = 0.0,
+    members: int = ENSEMBLE_MEMBERS,
 ):
-    """All sweeps and orbit grids.
+    """All sweeps and orbit grids, and their ensembles of perturbed starts.
 
     ``{(formulation, convention): (sweep, orbits)}`` for the Table 1 defaults and
-    ``{(formulation, convention, ANISOTROPIC): (sweep, None)}`` for the anisotropic rotor.
+    ``{(formulation, convention, ANISOTROPIC): (sweep, None)}`` for the anisotropic rotor; and the
+    same keys with the `rubdyn.analysis.ensemble.ensemble` of each (``members`` trajectories).
+    ``perturbation``: every start of the sweeps moved by this relative level (a robustness check).
     """
     grid = speed_grid(START, STOP, step)
     jobs = []
@@ -99,7 +110,11 @@ def run_all(
         jobs += [
             ((formulation, convention, ANISOTROPIC), ANISOTROPIC_ROTOR) for formulation in ANISOTROPIC_FORMULATIONS
         ]
-    runs = {}
+    runs, ensembles = {}, {}
+
+    def members_of(ds):
+        return None if ds is None or ds.attrs["interrupted"] else ensemble(ds, members)
+
     for key, rotor in jobs:
         formulation, convention = key[:2]
         label = f"{formulation}, {convention} damping" + (", anisotropic rotor" if rotor is not None else "")
@@ -109,17 +124,21 @@ def run_all(
             total(label, 2 * grid.size + (len(ORBIT_SPEEDS) if with_orbits else 0))
         report = (lambda _d, n, label=label: progress(label, n)) if progress is not None else None
         keep = ("spectra",) if with_orbits else ()
-        sw = sweep(cfg, START, STOP, step, "both", keep=keep, progress=report)
+        sw = sweep(cfg, START, STOP, step, "both", keep=keep, progress=report, _perturbation=perturbation)
         if sw.attrs["interrupted"] or not with_orbits:
             runs[key] = (sw, None)
             if sw.attrs["interrupted"]:
-                return runs
+                return runs, ensembles
+            ensembles[key] = (members_of(sw), None)
             continue
-        orbits = sweep(cfg, direction="up", speeds=ORBIT_SPEEDS, keep=("orbits",), progress=report)
+        orbits = sweep(
+            cfg, direction="up", speeds=ORBIT_SPEEDS, keep=("orbits",), progress=report, _perturbation=perturbation
+        )
         runs[key] = (sw, orbits)
         if orbits.attrs["interrupted"]:
-            return runs
-    return runs
+            return runs, ensembles
+        ensembles[key] = (members_of(sw), members_of(orbits))
+    return runs, ensembles
 
 
 def _tag(key: tuple[str, ...]) -> str:
@@ -198,21 +217,102 @@ def _gaps(parts: list[tuple[float, float]], step: float) -> list[tuple[float, fl
     return [(round(hi + step, 10), round(lo - step, 10)) for (_, hi), (lo, _) in zip(parts, parts[1:])]
 
 
+# --- the ensemble of a point: its members' values, their mean and spread -----------------------------
+
+
+def _cube(ds: xr.Dataset, var: str) -> np.ndarray:
+    """``var`` as an array on (member, direction, speed, ...): one member and one direction if it has none."""
+    da = ds[var]
+    values = np.asarray(da.values)
+    if MEMBER_DIM not in da.dims:
+        values = values[None]
+    if "direction" not in da.dims:
+        values = values[:, None]
+    return values
+
+
+def _n_members(ds: xr.Dataset) -> int:
+    return int(ds.sizes.get(MEMBER_DIM, 1))
+
+
+@dataclass(frozen=True)
+class Spread:
+    """A quantity over the ensemble's members: their mean and half their range (the quoted uncertainty)."""
+
+    value: float
+    half: float = 0.0
+
+    @classmethod
+    def of(cls, values) -> Spread:
+        values = np.asarray(values, dtype=float)
+        values = values[np.isfinite(values)]
+        if not values.size:
+            return cls(math.nan)
+        return cls(float(values.mean()), float(values.max() - values.min()) / 2.0)
+
+    @property
+    def lo(self) -> float:
+        return self.value - self.half
+
+    @property
+    def hi(self) -> float:
+        return self.value + self.half
+
+    def text(self) -> str:
+        return f"{self.value:.3g}" + (f" +- {self.half:.2g}" if self.half > 0.0 else "")
+
+
+def _exceeds(a: Spread, b: Spread, ratio: float = 1.0, margin: float = 0.0) -> bool | None:
+    """Whether ``a > ratio * b + margin`` beyond both spreads: True, False, or None (not distinguishable)."""
+    if not (math.isfinite(a.value) and math.isfinite(b.value)):
+        return None
+    if a.lo > ratio * b.hi + margin:
+        return True
+    if a.hi <= ratio * b.lo + margin:
+        return False
+    return None
+
+
+def _envelope_members(ds: xr.Dataset, var: str) -> np.ndarray:
+    """Max over the directions of ``var`` per member and speed (NaN where no direction has a value)."""
+    return np.fmax.reduce(_cube(ds, var).astype(float), axis=1)
+
+
 def _envelope(ds: xr.Dataset, var: str) -> np.ndarray:
-    """Max over the directions of ``var`` at each speed (NaN where no direction has a value)."""
-    values = np.asarray(ds[var].values, dtype=float)
-    if values.ndim == 1:
-        return values
-    return np.fmax.reduce(values, axis=0)
+    """The ensemble mean of `_envelope_members` at each speed (over the members with a bounded value)."""
+    values = _envelope_members(ds, var)
+    finite = np.isfinite(values)
+    total = np.where(finite, values, 0.0).sum(axis=0)
+    count = finite.sum(axis=0)
+    return np.where(count > 0, total / np.maximum(count, 1), np.nan)
+
+
+def _envelope_half(ds: xr.Dataset, var: str) -> np.ndarray:
+    """Half the range over the bounded members of `_envelope_members` at each speed (0 for one member)."""
+    values = _envelope_members(ds, var)
+    finite = np.isfinite(values)
+    hi = np.where(finite, values, -np.inf).max(axis=0)
+    lo = np.where(finite, values, np.inf).min(axis=0)
+    return np.where(finite.any(axis=0), (hi - lo) / 2.0, np.nan)
+
+
+def _runaway_counts(ds: xr.Dataset) -> np.ndarray:
+    """At each speed, the most members of one direction that ran away (dry whip)."""
+    return (_cube(ds, "regime") == "runaway").sum(axis=0).max(axis=0)
 
 
 def _runaway_speeds(ds: xr.Dataset) -> np.ndarray:
-    """Speeds where some direction ran away (dry whip)."""
-    return ds.speed.values[(np.atleast_2d(ds.regime.values) == "runaway").any(axis=0)]
+    """Speeds where some member of some direction ran away."""
+    return ds.speed.values[_runaway_counts(ds) > 0]
+
+
+def _sure_runaway_speeds(ds: xr.Dataset) -> np.ndarray:
+    """Speeds where every member of some direction ran away."""
+    return ds.speed.values[_runaway_counts(ds) == _n_members(ds)]
 
 
 def _runaway_bands(ds: xr.Dataset) -> list[tuple[float, float]]:
-    """Intervals of speed where some direction ran away."""
+    """Intervals of speed where some member of some direction ran away."""
     return _intervals(_runaway_speeds(ds), _step(ds))
 
 
@@ -221,20 +321,49 @@ def _bands_near(bands: list[tuple[float, float]], speed: float, step: float) -> 
     return [(lo, hi) for lo, hi in bands if lo - reach <= speed <= hi + reach]
 
 
+def _inside(speeds: np.ndarray, bands) -> np.ndarray:
+    return np.array([any(lo - 1e-9 <= s <= hi + 1e-9 for lo, hi in bands) for s in speeds], dtype=bool)
+
+
+def runaway_text(ds: xr.Dataset, bands=None) -> str:
+    """Where ``ds`` runs away in every start and where only in some ("k of n starts"), within ``bands``."""
+    speeds, counts, n = ds.speed.values, _runaway_counts(ds), _n_members(ds)
+    keep = counts > 0 if bands is None else (counts > 0) & _inside(speeds, bands)
+    sure, some = keep & (counts == n), keep & (counts < n)
+    step = _step(ds)
+    parts = []
+    if sure.any():
+        parts.append(f"runs away (dry whip) over {_ranges(speeds[sure], step)}")
+    if some.any():
+        pieces = []
+        for lo, hi in _intervals(speeds[some], step):
+            k = counts[some & (speeds >= lo - 1e-9) & (speeds <= hi + 1e-9)]
+            ks = f"{k.min()}" if k.min() == k.max() else f"{k.min()}-{k.max()}"
+            pieces.append(f"{_format_intervals([(lo, hi)])} ({ks} of {n} starts)")
+        parts.append(f"{'and ' if parts else ''}may run away over {', '.join(pieces)}")
+    return " ".join(parts) if parts else "none"
+
+
 @dataclass(frozen=True)
 class Peak:
     """The largest value of a response over speed, with the runaway bands that make it unbounded.
 
-    ``runaway``: bands within `RUNAWAY_REACH` grid steps of the peak (the maximum is then
-    unbounded there); ``elsewhere``: the other runaway bands of the same data.
-    ``undamped``: the response has no damping, so its peak value is set by the speed grid.
+    ``value``: the ensemble's mean and spread at the peak; ``around``: the speeds whose value is as
+    high within the spreads (with half a grid step either side, the resolution of a location);
+    ``runaway``: bands within `RUNAWAY_REACH` grid steps of the peak, where some start runs away
+    (the maximum is then unbounded there); ``elsewhere``: the other runaway bands of the same data;
+    ``band_text``: their description in every start or some; ``undamped``: the response has no
+    damping, so its peak value is set by the speed grid.
     """
 
     speed: float
-    value: float
+    value: Spread
+    around: tuple[float, float] = (math.nan, math.nan)
     runaway: tuple[tuple[float, float], ...] = ()
     elsewhere: tuple[tuple[float, float], ...] = ()
     undamped: bool = False
+    near_text: str = ""
+    far_text: str = ""
 
     @property
     def unbounded(self) -> bool:
@@ -244,35 +373,59 @@ class Peak:
         if not math.isfinite(self.speed):
             return "no bounded response"
         if self.unbounded:
-            out = (
-                f"max UNBOUNDED: runs away (dry whip) over {_format_intervals(list(self.runaway))}, "
-                f"next to the bounded peak at {self.speed:.3g}"
-            )
+            out = f"max UNBOUNDED: {self.near_text}, next to the bounded peak at {self.speed:.3g}"
         else:
-            out = f"peak at {self.speed:.3g} (max {self.value:.3g})"
+            out = f"peak at {self.speed:.3g} (max {self.value.text()})"
+            lo, hi = self.around
+            if hi - lo > _LOCATION_SLACK:
+                out += f", as high within the spread over {lo:.3g}-{hi:.3g}"
             if self.undamped:
                 out += ", undamped: the peak value is set by the speed grid"
         if self.elsewhere:
-            out += f"; also runs away over {_format_intervals(list(self.elsewhere))}"
+            out += f"; also {self.far_text}"
         return out
+
+
+_LOCATION_SLACK = 1e-9  # speeds equal to this are one grid point
+ALSO_LABEL = "on the sweep's grid"  # the runaway bands a peak takes from another dataset (an orbit grid's sweep)
 
 
 def _peak(ds: xr.Dataset, var: str, undamped: bool = False, also: tuple[xr.Dataset, ...] = ()) -> Peak:
     """The peak of ``var`` over speed and directions; runaway bands from ``ds`` and the datasets ``also``."""
-    values = _envelope(ds, var)
+    values, halves = _envelope(ds, var), _envelope_half(ds, var)
     sources = (ds, *also)
     if not np.isfinite(values).any():
-        bands = [b for src in sources for b in _runaway_bands(src)]
-        return Peak(math.nan, math.nan, (), tuple(sorted(set(bands))), undamped)
+        bands = tuple(sorted({b for src in sources for b in _runaway_bands(src)}))
+        far = "; ".join(runaway_text(src) for src in sources if _runaway_bands(src))
+        return Peak(math.nan, Spread(math.nan), elsewhere=bands, undamped=undamped, far_text=far)
     i = int(np.nanargmax(values))
     speed = float(ds.speed.values[i])
-    near, far = set(), set()
-    for src in sources:
+    top = Spread(float(values[i]), float(halves[i]))
+    level = np.where(np.isfinite(values), values + halves, -np.inf)
+    close_speeds = ds.speed.values[level >= top.lo]
+    around = (float(close_speeds.min()), float(close_speeds.max()))
+    near, far, near_text, far_text = set(), set(), [], []
+    for k, src in enumerate(sources):
         bands = _runaway_bands(src)
         close = _bands_near(bands, speed, _step(src))
+        other = [b for b in bands if b not in close]
         near.update(close)
-        far.update(b for b in bands if b not in close)
-    return Peak(speed, float(values[i]), tuple(sorted(near)), tuple(sorted(far - near)), undamped)
+        far.update(other)
+        where = f"{ALSO_LABEL}: " if k else ""
+        if close:
+            near_text.append(where + runaway_text(src, close))
+        if other:
+            far_text.append(where + runaway_text(src, other))
+    return Peak(
+        speed,
+        top,
+        around,
+        tuple(sorted(near)),
+        tuple(sorted(far - near)),
+        undamped,
+        "; ".join(near_text),
+        "; ".join(far_text),
+    )
 
 
 def _undamped_wing(ds: xr.Dataset) -> bool:
@@ -283,7 +436,7 @@ def _undamped_wing(ds: xr.Dataset) -> bool:
 
 @dataclass(frozen=True)
 class Contact:
-    """Where the rotor touches the stator (either direction, or the response ran away)."""
+    """Where the rotor touches the stator (any start and direction, or the response ran away)."""
 
     intervals: tuple[tuple[float, float], ...]
     length: float
@@ -293,61 +446,80 @@ class Contact:
 
 
 def _contact(ds: xr.Dataset) -> Contact:
-    touching = (np.atleast_2d(ds.contact_fraction.fillna(0).values) > 0).any(axis=0)
-    touching |= (np.atleast_2d(ds.regime.values) == "runaway").any(axis=0)
+    touching = (np.nan_to_num(_cube(ds, "contact_fraction").astype(float)) > 0).any(axis=(0, 1))
+    touching |= _runaway_counts(ds) > 0
     step = _step(ds)
     return Contact(tuple(_intervals(ds.speed.values[touching], step)), float(touching.sum() * step))
 
 
+MIXED = "mixed"  # the ensemble label of a point whose members' labels differ
+
+
+def _labels(ds: xr.Dataset) -> np.ndarray:
+    """The regime of each (direction, speed) in every member, or `MIXED` where the members differ."""
+    regimes = _cube(ds, "regime").astype(str)
+    same = (regimes == regimes[:1]).all(axis=0)
+    return np.where(same, regimes[0], MIXED)
+
+
 def _regimes(ds: xr.Dataset) -> dict[str, int]:
-    names, counts = np.unique(ds.regime.values, return_counts=True)
+    names, counts = np.unique(_labels(ds), return_counts=True)
     return {str(n): int(c) for n, c in zip(names, counts)}
 
 
 def _hysteresis(ds: xr.Dataset, rel: float = HYSTERESIS) -> list[float]:
-    """Speeds where up and down sweeps differ by more than ``rel`` in max |rotor| (both periodic)."""
-    up, down = ds.sel(direction="up"), ds.sel(direction="down")
-    periodic = (up.converged.values == 1) & (down.converged.values == 1)
-    diff = np.abs(up.rotor_max.values - down.rotor_max.values) > rel * np.maximum(
-        up.rotor_max.values, down.rotor_max.values
-    )
+    """Speeds where up and down sweeps differ by more than ``rel`` in max |rotor| (both periodic in every start)."""
+    converged = (_cube(ds, "converged") == 1).all(axis=0)
+    rotor = _cube(ds, "rotor_max")[0].astype(float)
+    up, down = list(ds.direction.values).index("up"), list(ds.direction.values).index("down")
+    periodic = converged[up] & converged[down]
+    diff = np.abs(rotor[up] - rotor[down]) > rel * np.maximum(rotor[up], rotor[down])
     return [float(s) for s in ds.speed.values[periodic & diff]]
 
 
-def _spectral_lines(ds: xr.Dataset, part: str = "rotor") -> float:
-    """Mean number of full-spectrum bins above `LINE_LEVEL`, away from the synchronous lines +-1 x Omega.
+def _spectral_lines(ds: xr.Dataset, part: str = "rotor") -> Spread:
+    """Mean number of full-spectrum bins above `LINE_LEVEL`, away from the synchronous lines +-1 x Omega,
+    per member: their mean and spread.
 
     The synchronous lines are left out because the ``paper`` wing, a linear
     oscillator driven at Omega, adds only them to the absolute motion.
     """
-    spectrum = np.asarray(ds[f"{part}_spectrum"].values, dtype=float)
-    spectrum = spectrum.reshape(-1, spectrum.shape[-1])
     away = ~np.isclose(np.abs(ds.order.values), 1.0)
-    rows = np.isfinite(spectrum).all(axis=1)
-    if not rows.any():
-        return math.nan
-    return float((spectrum[rows][:, away] > LINE_LEVEL).sum(axis=1).mean())
+    means = []
+    for spectrum in _cube(ds, f"{part}_spectrum").astype(float):
+        spectrum = spectrum.reshape(-1, spectrum.shape[-1])
+        rows = np.isfinite(spectrum).all(axis=1)
+        if rows.any():
+            means.append(float((spectrum[rows][:, away] > LINE_LEVEL).sum(axis=1).mean()))
+    return Spread.of(means)
 
 
-def _stator_share(ds: xr.Dataset, relative: bool = False) -> float:
-    """Median over the points in contact of max |stator| / max |rotor|: absolute or relative to the wing."""
+def _stator_share(ds: xr.Dataset, relative: bool = False) -> Spread:
+    """Median over the points in contact of max |stator| / max |rotor|, absolute or relative to the wing,
+    per member: their mean and spread."""
     suffix = "_rel_max" if relative else "_max"
-    rotor = np.asarray(ds[f"rotor{suffix}"].values, dtype=float).ravel()
-    stator = np.asarray(ds[f"stator{suffix}"].values, dtype=float).ravel()
-    touching = np.asarray(ds.contact_fraction.values, dtype=float).ravel() > 0
-    ok = touching & np.isfinite(rotor) & np.isfinite(stator) & (rotor > 0)
-    return float(np.median(stator[ok] / rotor[ok])) if ok.any() else math.nan
+    shares = []
+    for rotor, stator, contact in zip(
+        _cube(ds, f"rotor{suffix}").astype(float),
+        _cube(ds, f"stator{suffix}").astype(float),
+        _cube(ds, "contact_fraction").astype(float),
+    ):
+        rotor, stator = rotor.ravel(), stator.ravel()
+        ok = (contact.ravel() > 0) & np.isfinite(rotor) & np.isfinite(stator) & (rotor > 0)
+        if ok.any():
+            shares.append(float(np.median(stator[ok] / rotor[ok])))
+    return Spread.of(shares)
 
 
 def _has_wing(ds: xr.Dataset) -> bool:
     return "wing_max" in ds and bool(np.isfinite(ds.wing_max.values).any())
 
 
-def _share_text(ds: xr.Dataset, against: float | None = None) -> str:
+def _share_text(ds: xr.Dataset, against: Spread | None = None) -> str:
     """The stator share, against the no-wing one if given, and relative to the wing where there is one."""
-    out = f"{_stator_share(ds):.3g}" + (f" against {against:.3g}" if against is not None else "")
+    out = _stator_share(ds).text() + (f" against {against.text()}" if against is not None else "")
     if _has_wing(ds) and "stator_rel_max" in ds:
-        out += f"; relative to the wing {_stator_share(ds, relative=True):.3g}"
+        out += f"; relative to the wing {_stator_share(ds, relative=True).text()}"
     return out
 
 
@@ -356,45 +528,83 @@ class Jump:
     """Fig. 4: max rotor amplitude of the orbit grid over `JUMP_RANGE` and its peak over the whole grid."""
 
     speeds: tuple[float, ...]
-    amplitudes: tuple[float, ...]
-    largest_step: float  # largest ratio of neighbouring amplitudes over JUMP_RANGE
+    amplitudes: tuple[Spread, ...]
+    largest_step: Spread  # largest ratio of neighbouring amplitudes over JUMP_RANGE, within the spreads
     peak: Peak
-    interior: bool  # the peak lies inside the grid (or the response runs away there): a maximum
+    interior: bool | None  # the peak lies inside the grid (or the response runs away there): a maximum
 
     @property
-    def jumps(self) -> bool:
-        return self.largest_step >= JUMP_RATIO
+    def jumps(self) -> bool | None:
+        return _exceeds(self.largest_step, Spread(JUMP_RATIO), margin=-_LOCATION_SLACK)
 
     def text(self) -> str:
-        values = ", ".join(f"{a:.3g}" for a in self.amplitudes)
+        values = ", ".join(a.text() for a in self.amplitudes)
         lo, hi = JUMP_RANGE
-        return f"{lo:g}..{hi:g}: {values} (largest step x{self.largest_step:.3g}); over the grid: {self.peak.text()}"
+        return f"{lo:g}..{hi:g}: {values} (largest step x{self.largest_step.text()}); over the grid: {self.peak.text()}"
+
+
+def _ratio(a: Spread, b: Spread) -> Spread:
+    """``a / b`` and the spread of its bounds (the larger over the smaller, so at least 1)."""
+    big, small = (a, b) if a.value >= b.value else (b, a)
+    value = big.value / small.value
+    lo = big.lo / small.hi if small.hi > 0 else math.nan
+    hi = big.hi / small.lo if small.lo > 0 else math.inf
+    return Spread(value, max(value - lo, hi - value))
 
 
 def _jump(orbits: xr.Dataset, sweep_ds: xr.Dataset | None = None) -> Jump:
-    amplitude = _envelope(orbits, "rotor_max")
+    amplitude, half = _envelope(orbits, "rotor_max"), _envelope_half(orbits, "rotor_max")
     speeds = orbits.speed.values
     lo, hi = JUMP_RANGE
     inside = (speeds >= lo - 1e-9) & (speeds <= hi + 1e-9)
-    a = amplitude[inside]
-    ratios = a[1:] / a[:-1] if a.size > 1 else np.array([])
-    ratios = ratios[np.isfinite(ratios)]
-    largest = float(max(np.max(ratios), 1.0 / np.min(ratios))) if ratios.size else math.nan
+    a = [Spread(float(v), float(h)) for v, h in zip(amplitude[inside], half[inside])]
+    ratios = [_ratio(x, y) for x, y in zip(a[1:], a[:-1]) if x.value > 0 and y.value > 0]
+    ratios = [r for r in ratios if math.isfinite(r.value)]
+    largest = max(ratios, key=lambda r: r.value) if ratios else Spread(math.nan)
     peak = _peak(orbits, "rotor_max", also=(sweep_ds,) if sweep_ds is not None else ())
-    interior = peak.unbounded or (math.isfinite(peak.speed) and speeds[0] < peak.speed < speeds[-1])
-    return Jump(tuple(float(s) for s in speeds[inside]), tuple(float(x) for x in a), largest, peak, interior)
+    if peak.unbounded:
+        interior = True
+    elif not math.isfinite(peak.speed):
+        interior = False
+    else:
+        first, last = peak.around
+        inner = speeds[0] < first and last < speeds[-1]
+        interior = True if inner else (False if not speeds[0] < peak.speed < speeds[-1] else None)
+    return Jump(tuple(float(s) for s in speeds[inside]), tuple(a), largest, peak, interior)
 
 
 # --- verdicts ----------------------------------------------------------------------------------------
 
 
-def _by_holds(holds: int, parts: int) -> str:
-    """All parts of a statement hold: reproduced; some: differs; none: contradicted."""
-    return REPRODUCED if holds == parts else (CONTRADICTED if holds == 0 else DIFFERS)
+def _by_parts(*parts: bool | None) -> str:
+    """Every part of a statement holds: reproduced; none: contradicted; some hold and some fail: differs;
+    otherwise a part is within the uncertainty and the rest agree: not distinguishable."""
+    if all(p is True for p in parts):
+        return REPRODUCED
+    if all(p is False for p in parts):
+        return CONTRADICTED
+    if any(p is True for p in parts) and any(p is False for p in parts):
+        return DIFFERS
+    return INDISTINCT
 
 
-def _near(peak: Peak, target: float) -> bool:
-    return math.isfinite(peak.speed) and abs(peak.speed - target) <= PEAK_TOLERANCE + 1e-9
+def _word(holds: bool | None, yes: str, no: str) -> str:
+    return yes if holds is True else (no if holds is False else f"not distinguishably {yes}")
+
+
+def _near(peak: Peak, target: float, step: float) -> bool | None:
+    """Whether the peak is within `PEAK_TOLERANCE` of ``target``: wherever in its location (its
+    ``around`` speeds, half a grid step either side), nowhere, or None (not distinguishable)."""
+    if not math.isfinite(peak.speed):
+        return False
+    lo, hi = peak.around[0] - step / 2.0, peak.around[1] + step / 2.0
+    farthest = max(abs(target - lo), abs(target - hi))
+    nearest = 0.0 if lo <= target <= hi else min(abs(target - lo), abs(target - hi))
+    if farthest <= PEAK_TOLERANCE + 1e-9:
+        return True
+    if nearest > PEAK_TOLERANCE + 1e-9:
+        return False
+    return None
 
 
 def contact_reading(with_wing: xr.Dataset, without: xr.Dataset) -> tuple[str, bool, str]:
@@ -419,36 +629,65 @@ def contact_reading(with_wing: xr.Dataset, without: xr.Dataset) -> tuple[str, bo
 
 @dataclass(frozen=True)
 class Chaos:
-    """Where a sweep is chaotic (the largest Lyapunov exponent positive beyond its uncertainty) and how strongly."""
+    """Where a sweep is chaotic (the largest Lyapunov exponent positive beyond its uncertainty) and how strongly.
+
+    ``intervals``/``length``: where every start of some direction is chaotic; ``some``/``some_length``:
+    where at least one is; ``exponent``: the ensemble's exponent where it is largest (NaN: no chaos).
+    """
 
     intervals: tuple[tuple[float, float], ...]
     length: float  # speed range, grid points times the step
-    exponent: float  # the largest exponent of the chaotic points (NaN: none)
+    some: tuple[tuple[float, float], ...]
+    some_length: float
+    exponent: Spread
     at: float  # ... and its speed
 
+    @property
+    def extent(self) -> Spread:
+        """The chaotic speed range, between every start chaotic and some."""
+        return Spread((self.length + self.some_length) / 2.0, (self.some_length - self.length) / 2.0)
+
     def text(self) -> str:
-        if not self.intervals:
+        if not self.some:
             return "none"
-        return f"{_format_intervals(list(self.intervals))} ({self.length:.3g} of speed)"
+        out = f"{_format_intervals(list(self.intervals))} ({self.length:.3g} of speed)" if self.intervals else "none"
+        if self.some != self.intervals:
+            out += f"; in some starts {_format_intervals(list(self.some))} ({self.some_length:.3g} of speed)"
+        return out
 
     def strongest(self) -> str:
-        return "none" if not self.intervals else f"{self.exponent:.3g} at {self.at:.3g}"
+        return "none" if not self.some else f"{self.exponent.text()} at {self.at:.3g}"
 
 
 def _chaos(ds: xr.Dataset) -> Chaos:
-    chaotic = np.atleast_2d(ds.regime.values) == "chaotic"
-    at_speed = chaotic.any(axis=0)
+    chaotic = _cube(ds, "regime") == "chaotic"
+    n = _n_members(ds)
+    sure = (chaotic.sum(axis=0) == n).any(axis=0)
+    some = chaotic.any(axis=(0, 1))
     step = _step(ds)
-    exponents = np.where(chaotic, np.atleast_2d(ds.lyapunov.values), -np.inf)
-    if not chaotic.any():
-        return Chaos((), 0.0, math.nan, math.nan)
-    j, i = np.unravel_index(int(np.argmax(exponents)), exponents.shape)
+    if not some.any():
+        return Chaos((), 0.0, (), 0.0, Spread(math.nan), math.nan)
+    lyapunov = np.where(chaotic, _cube(ds, "lyapunov").astype(float), np.nan)
+    count = chaotic.sum(axis=0)
+    mean = np.where(count > 0, np.nansum(lyapunov, axis=0) / np.maximum(count, 1), -np.inf)
+    j, i = np.unravel_index(int(np.argmax(mean)), mean.shape)
+    speeds = ds.speed.values
     return Chaos(
-        tuple(_intervals(ds.speed.values[at_speed], step)),
-        float(at_speed.sum() * step),
-        float(exponents[j, i]),
-        float(ds.speed.values[i]),
+        tuple(_intervals(speeds[sure], step)),
+        float(sure.sum() * step),
+        tuple(_intervals(speeds[some], step)),
+        float(some.sum() * step),
+        Spread.of(lyapunov[:, j, i]),
+        float(speeds[i]),
     )
+
+
+def _label_sets(ds: xr.Dataset) -> tuple[set[str], set[str]]:
+    """Regime labels that some point has in every start, and those that some start has anywhere."""
+    labels = _labels(ds)
+    every = {str(x) for x in np.unique(labels)} - {MIXED}
+    anywhere = {str(x) for x in np.unique(_cube(ds, "regime").astype(str))}
+    return every, anywhere
 
 
 def regime_reading(with_wing: xr.Dataset, without: xr.Dataset) -> tuple[str, bool, str]:
@@ -458,36 +697,74 @@ def regime_reading(with_wing: xr.Dataset, without: xr.Dataset) -> tuple[str, boo
     uncertainty (`rubdyn.post.regimes`). New behaviour: a regime label that
     the no-wing sweep lacks (``undetermined`` and missing responses aside),
     chaos over markedly more speed (`MORE_CHAOS`), or markedly stronger chaos
-    (`STRONGER_CHAOS`).
+    (`STRONGER_CHAOS`). Each is decided only beyond the ensemble's spread: a label some
+    point has in every start and no start without the wing has; an extent of chaos (between every
+    start chaotic and some) and an exponent apart by more than their spreads.
     """
-    w, wo = _regimes(with_wing), _regimes(without)
-    new = sorted(set(w) - set(wo) - set(NO_RESPONSE) - {"undetermined"})
+    ignore = set(NO_RESPONSE) | {"undetermined"}
+    (w_every, w_any), (wo_every, wo_any) = _label_sets(with_wing), _label_sets(without)
+    sure_new = sorted(w_every - wo_any - ignore)
+    maybe_new = sorted((w_any - wo_every - ignore) - set(sure_new))
+    new = True if sure_new else (None if maybe_new else False)
     cw, cwo = _chaos(with_wing), _chaos(without)
     step = _step(without)
-    more = cw.length > MORE_CHAOS * cwo.length + 2 * step
-    stronger = bool(cw.intervals) and (not cwo.intervals or cw.exponent > STRONGER_CHAOS * cwo.exponent)
+    more = _exceeds(cw.extent, cwo.extent, MORE_CHAOS, 2 * step)
+    if not cw.some:
+        stronger = False
+    elif not cwo.some:
+        stronger = True if cw.intervals else None
+    else:
+        stronger = _exceeds(cw.exponent, cwo.exponent, STRONGER_CHAOS)
     reason = (
         f"chaos over {cw.text()} with the wing against {cwo.text()} without;"
         f" largest exponent {cw.strongest()} against {cwo.strongest()}"
     )
-    if new:
-        reason += f"; new regimes: {', '.join(new)}"
-    if not (new or more or stronger):
+    if sure_new:
+        reason += f"; new regimes: {', '.join(sure_new)}"
+    if maybe_new:
+        reason += f"; in some starts only: {', '.join(maybe_new)}"
+    parts = (new, more, stronger)
+    if any(p is True for p in parts):
+        return CONTRADICTED, True, reason
+    if all(p is False for p in parts):
         return REPRODUCED, False, reason
-    return CONTRADICTED, True, reason
+    return INDISTINCT, False, reason + " (within the spread of the starts)"
 
 
 def spectrum_reading(with_wing: xr.Dataset, without: xr.Dataset) -> tuple[str, bool, str]:
-    """Statement 7, "denser spectrum and larger stator share with the wing" (Figs. 6-7)."""
+    """Statement 7, "denser spectrum and larger stator share with the wing" (Figs. 6-7), each beyond the
+    spread of the ensemble's members."""
     lines_w, lines_wo = _spectral_lines(with_wing), _spectral_lines(without)
     share_w, share_wo = _stator_share(with_wing), _stator_share(without)
-    denser = lines_w >= DENSER_RATIO * lines_wo and lines_w > lines_wo
-    larger = share_w >= (1.0 + SHARE_MARGIN) * share_wo
+    denser = _exceeds(lines_w, lines_wo, DENSER_RATIO) if lines_w.value > lines_wo.value else False
+    larger = _exceeds(share_w, share_wo, 1.0 + SHARE_MARGIN, -_LOCATION_SLACK)
     reason = (
-        f"{'denser' if denser else 'not denser'} ({lines_w:.3g} rotor lines against {lines_wo:.3g}), "
-        f"stator share {'larger' if larger else 'not larger'} ({_share_text(with_wing, share_wo)})"
+        f"{_word(denser, 'denser', 'not denser')} ({lines_w.text()} rotor lines against {lines_wo.text()}), "
+        f"stator share {_word(larger, 'larger', 'not larger')} ({_share_text(with_wing, share_wo)})"
     )
-    return _by_holds(int(denser) + int(larger), 2), bool(denser or larger), reason
+    return _by_parts(denser, larger), bool(denser or larger), reason
+
+
+def _runaway_start(ds: xr.Dataset) -> Spread:
+    """Where the response starts to run away: between the lowest speed some start runs away and the
+    lowest every start does (the lowest some does, if none does in every start)."""
+    some, sure = _runaway_speeds(ds), _sure_runaway_speeds(ds)
+    first = float(some.min())
+    last = float(sure.min()) if sure.size else first
+    return Spread((first + last) / 2.0, (last - first) / 2.0)
+
+
+def _runaway_length(ds: xr.Dataset) -> Spread:
+    """The speed range that runs away: between every start and some."""
+    step = _step(ds)
+    lo, hi = _sure_runaway_speeds(ds).size * step, _runaway_speeds(ds).size * step
+    return Spread((lo + hi) / 2.0, (hi - lo) / 2.0)
+
+
+def _location(peak: Peak, step: float) -> Spread:
+    """A peak's location: its ``around`` speeds, half a grid step either side."""
+    lo, hi = peak.around[0] - step / 2.0, peak.around[1] + step / 2.0
+    return Spread((lo + hi) / 2.0, (hi - lo) / 2.0)
 
 
 def anisotropy_reading(isotropic: xr.Dataset, anisotropic: xr.Dataset) -> tuple[str, str]:
@@ -497,33 +774,41 @@ def anisotropy_reading(isotropic: xr.Dataset, anisotropic: xr.Dataset) -> tuple[
     (`ANISOTROPY_VAR`; the absolute motion without a wing): the motion the anisotropic support acts on.
     A response that runs away somewhere has no bounded maximum: it counts as larger than a bounded
     one, two such compare by the length of speed that runs away, and its speed is where the runaway
-    begins (the lowest runaway speed, what a run-up meets first).
+    begins (what a run-up meets first). Each comparison is decided only beyond the ensemble's spread
+    and the grid step (`_exceeds`).
     """
     iso, aniso = _peak(isotropic, ANISOTROPY_VAR), _peak(anisotropic, ANISOTROPY_VAR)
     r_iso, r_aniso = _runaway_speeds(isotropic), _runaway_speeds(anisotropic)
     step = _step(isotropic)
     if r_iso.size and r_aniso.size:
-        l_iso, l_aniso = r_iso.size * step, r_aniso.size * _step(anisotropic)
-        larger = l_aniso > l_iso + 0.5 * step
-        size = f"runs away over {l_aniso:.3g} of speed against {l_iso:.3g}"
-    elif r_iso.size or r_aniso.size:
-        larger = bool(r_aniso.size)
-        size = "runs away against bounded" if larger else "bounded against runs away"
+        l_iso, l_aniso = _runaway_length(isotropic), _runaway_length(anisotropic)
+        larger = _exceeds(l_aniso, l_iso, margin=0.5 * step)
+        size = f"runs away over {l_aniso.text()} of speed against {l_iso.text()}"
+    elif r_aniso.size:
+        larger = True if _sure_runaway_speeds(anisotropic).size else None  # it may be bounded in every start
+        size = "runs away against bounded"
+    elif r_iso.size:
+        larger = False if _sure_runaway_speeds(isotropic).size else None
+        size = "bounded against runs away"
     else:
-        larger = aniso.value >= (1.0 + AMPLITUDE_MARGIN) * iso.value
-        size = f"max {aniso.value:.3g} against {iso.value:.3g}"
-    s_iso = float(r_iso.min()) if r_iso.size else iso.speed
-    s_aniso = float(r_aniso.min()) if r_aniso.size else aniso.speed
-    lower = s_aniso < s_iso - 0.5 * step
+        larger = _exceeds(aniso.value, iso.value, 1.0 + AMPLITUDE_MARGIN, -_LOCATION_SLACK)
+        size = f"max {aniso.value.text()} against {iso.value.text()}"
+    s_iso = _runaway_start(isotropic) if r_iso.size else _location(iso, step)
+    s_aniso = _runaway_start(anisotropic) if r_aniso.size else _location(aniso, step)
+    lower = _exceeds(s_iso, s_aniso, margin=0.5 * step)
 
-    def where(runaway: np.ndarray, speed: float) -> str:
-        return f"{'runaway from' if runaway.size else 'peak at'} {speed:.3g}"
+    def where(runaway: np.ndarray, peak: Peak, at: Spread) -> str:
+        if runaway.size:
+            return f"runaway from {at.lo:.3g}" + (f"-{at.hi:.3g}" if at.half > 0 else "")
+        lo, hi = peak.around
+        return f"peak at {peak.speed:.3g}" + (f" (as high over {lo:.3g}-{hi:.3g})" if hi - lo > _LOCATION_SLACK else "")
 
     reason = (
-        f"{'larger' if larger else 'not larger'} ({size}), "
-        f"{'at lower speed' if lower else 'not at lower speed'} ({where(r_aniso, s_aniso)} against {where(r_iso, s_iso)})"
+        f"{_word(larger, 'larger', 'not larger')} ({size}), "
+        f"{_word(lower, 'at lower speed', 'not at lower speed')} "
+        f"({where(r_aniso, aniso, s_aniso)} against {where(r_iso, iso, s_iso)})"
     )
-    return _by_holds(int(larger) + int(lower), 2), reason
+    return _by_parts(larger, lower), reason
 
 
 @dataclass(frozen=True)
@@ -551,6 +836,7 @@ class Runs:
 
     @classmethod
     def of(cls, runs: dict, convention: str) -> Runs:
+        """The runs of ``convention``: the ensembles of `run_all` (or the plain sweeps, as one member each)."""
         return cls(
             {f: runs[(f, convention)][0] for f in FORMULATIONS},
             {f: runs[(f, convention)][1] for f in FORMULATIONS},
@@ -568,7 +854,8 @@ def _wing_peaks(r: Runs) -> dict[str, Peak]:
 
 def _s1_wing_resonance(r: Runs) -> Row:
     wing = _wing_peaks(r)
-    verdict = REPRODUCED if _near(wing["paper"], PAPER_WING_PEAK) else DIFFERS
+    near = _near(wing["paper"], PAPER_WING_PEAK, _step(r.sweeps["paper"]))
+    verdict = {True: REPRODUCED, False: DIFFERS, None: INDISTINCT}[near]
     return Row(
         1,
         f"the wing/engine resonance is near Omega/omega_r = {PAPER_WING_PEAK} (Fig. 3)",
@@ -579,7 +866,8 @@ def _s1_wing_resonance(r: Runs) -> Row:
             "rotor-stator": "no wing",
         },
         f"the printed model's wing peaks at {wing['paper'].speed:.3g}"
-        f" ({'within' if verdict == REPRODUCED else 'not within'} {PEAK_TOLERANCE:g} of {PAPER_WING_PEAK});"
+        f" ({_word(near, 'within', 'not within')} {PEAK_TOLERANCE:g} of {PAPER_WING_PEAK} at a speed step of"
+        f" {_step(r.sweeps['paper']):g});"
         f" coupled to the engine (`coupled`) the engine mass loads the wing and its peak moves to"
         f" {wing['coupled'].speed:.3g}",
     )
@@ -589,18 +877,29 @@ def _s2_wing_frequency(r: Runs) -> Row:
     wing = _wing_peaks(r)
     cfg = config_from_dataset(r.sweeps["paper"])
     own = math.sqrt(cfg.wing.stiffness_ratio / cfg.wing.mass_ratio)
-    if _near(wing["paper"], PAPER_WING_FREQUENCY):
+    step = _step(r.sweeps["paper"])
+    printed, inverse = (
+        _near(wing["paper"], PAPER_WING_FREQUENCY, step),
+        _near(wing["paper"], 1.0 / PAPER_WING_FREQUENCY, step),
+    )
+    if printed:
         verdict, why = REPRODUCED, "the wing peaks at the printed frequency"
-    elif _near(wing["paper"], 1.0 / PAPER_WING_FREQUENCY):
+    elif printed is False and inverse:
         verdict = CONTRADICTED
         why = (
             f"the printed value is inverted: the wing's own frequency is sqrt(kappa_w/gamma_w) = {own:.3f}"
             f" = 1/{PAPER_WING_FREQUENCY:.3f}, and the wing peaks there ({wing['paper'].speed:.3g}), not at"
             f" {PAPER_WING_FREQUENCY:.3f}"
         )
-    else:
+    elif printed is False and inverse is False:
         verdict = DIFFERS
         why = f"the wing peaks at {wing['paper'].speed:.3g}, neither at {PAPER_WING_FREQUENCY:.3f} nor at its inverse"
+    else:
+        verdict = INDISTINCT
+        why = (
+            f"the wing peaks at {wing['paper'].speed:.3g}: at a speed step of {step:g} not distinguishable from"
+            f" {PAPER_WING_FREQUENCY:.3f} or its inverse {1.0 / PAPER_WING_FREQUENCY:.3f} within {PEAK_TOLERANCE:g}"
+        )
     return Row(
         2,
         f"the wing natural frequency is {PAPER_WING_FREQUENCY:.3f} (printed)",
@@ -617,17 +916,25 @@ def _s2_wing_frequency(r: Runs) -> Row:
 def _s3_no_wing_maximum(r: Runs) -> Row:
     rs = r.sweeps["rotor-stator"]
     rotor, stator = _peak(rs, "rotor_max"), _peak(rs, "stator_max")
+    near = _near(rotor, PAPER_NO_WING_PEAK, _step(rs))
     if rotor.unbounded:
         verdict = DIFFERS
         why = (
-            f"no bounded maximum: the no-wing response runs away (dry whip) over "
-            f"{_format_intervals(list(rotor.runaway))}, next to {rotor.speed:.3g} (the paper: near {PAPER_NO_WING_PEAK})"
+            f"no bounded maximum: the no-wing response {rotor.near_text}, next to {rotor.speed:.3g}"
+            f" (the paper: near {PAPER_NO_WING_PEAK})"
         )
-    elif _near(rotor, PAPER_NO_WING_PEAK):
+    elif near:
         verdict, why = REPRODUCED, f"the no-wing rotor peaks at {rotor.speed:.3g}"
-    else:
+    elif near is False:
         verdict = DIFFERS
         why = f"the no-wing rotor peaks at {rotor.speed:.3g}, {rotor.speed - PAPER_NO_WING_PEAK:+.2g} from {PAPER_NO_WING_PEAK}"
+    else:
+        verdict = INDISTINCT
+        lo, hi = rotor.around
+        why = (
+            f"the no-wing rotor peaks at {rotor.speed:.3g}, as high within the spread over {lo:.3g}-{hi:.3g}: not"
+            f" distinguishable from {PAPER_NO_WING_PEAK} within {PEAK_TOLERANCE:g}"
+        )
     return Row(
         3,
         f"without the wing the rotor/stator maximum is near {PAPER_NO_WING_PEAK}",
@@ -673,20 +980,26 @@ def _s5_no_new_behaviour(r: Runs) -> Row:
 def _s6_orbit_jump(r: Runs) -> Row:
     jumps = {f: _jump(r.orbits[f], r.sweeps[f]) for f in FORMULATIONS}
     jp, jr, jc = jumps["paper"], jumps["rotor-stator"], jumps["coupled"]
+    no_maximum = None if jp.interior is None else not jp.interior
+    interior = {True: "have an interior maximum", False: "have no interior maximum"}.get(
+        jp.interior, "have a maximum not distinguishable from the grid's ends"
+    )
     return Row(
         6,
         "with the wing the orbits jump between 0.4 and 0.8 and have no maximum over 0.4-2 (Fig. 4)",
-        _by_holds(int(jp.jumps) + int(not jp.interior), 2),
+        _by_parts(jp.jumps, no_maximum),
         {f: j.text() for f, j in jumps.items()},
-        f"the printed model's orbits {'jump' if jp.jumps else 'do not jump'} (x{jp.largest_step:.3g} in one step; "
-        f"without the wing x{jr.largest_step:.3g}) and "
-        + (f"have an interior maximum: {jp.peak.text()}" if jp.interior else "have no interior maximum")
-        + f"; `coupled`: x{jc.largest_step:.3g}, {jc.peak.text()}",
+        f"the printed model's orbits {_word(jp.jumps, 'jump', 'do not jump')} (x{jp.largest_step.text()} in one"
+        f" step; without the wing x{jr.largest_step.text()}) and {interior}"
+        + (f": {jp.peak.text()}" if jp.interior is not False else "")
+        + f"; `coupled`: x{jc.largest_step.text()}, {jc.peak.text()}",
     )
 
 
 def _s7_spectrum(r: Runs) -> Row:
-    cells = {f: f"{_spectral_lines(ds):.3g} rotor lines; stator/rotor {_share_text(ds)}" for f, ds in r.sweeps.items()}
+    cells = {
+        f: f"{_spectral_lines(ds).text()} rotor lines; stator/rotor {_share_text(ds)}" for f, ds in r.sweeps.items()
+    }
     statement = "with the wing the spectrum is denser and the stator's share larger (Figs. 6-7)"
     return _wing_effect(r, 7, statement, spectrum_reading, cells)
 
@@ -732,15 +1045,14 @@ def statement_rows(runs: dict, convention: str) -> list[Row]:
 
 
 def _unbounded_notes(runs: dict, convention: str) -> list[str]:
-    """Every runaway band of the convention's sweeps, by formulation."""
+    """Every runaway band of the convention's sweeps, by formulation: in every start or in some."""
     notes = []
     for key, (sw, _) in runs.items():
         if key[1] != convention:
             continue
-        bands = _runaway_bands(sw)
-        if bands:
+        if _runaway_bands(sw):
             what = f"`{key[0]}`" + (" with the anisotropic rotor" if len(key) > 2 else "")
-            notes.append(f"{what} {_format_intervals(bands)}")
+            notes.append(f"{what} {runaway_text(sw)}")
     return notes
 
 
@@ -751,10 +1063,13 @@ def _chaos_section(runs: dict) -> list[str]:
         "",
         "A response that does not settle is `chaotic` when its largest Lyapunov exponent is positive beyond three"
         " times its uncertainty, `quasi-periodic` when it is zero and the 0-1 test finds it regular, `undetermined`"
-        " otherwise (docs/theory.md §7). Exponents in units of omega_r; speeds where either sweep direction is chaotic.",
+        " otherwise (docs/theory.md §7). Exponents in units of omega_r, the mean over the starts that are chaotic"
+        " +- half their range. Chaotic over: speeds where every start of a sweep direction is chaotic, then those"
+        " where only some are; the point counts are of points whose starts all agree (`mixed`: they differ).",
         "",
-        "| convention | formulation | chaotic over | largest exponent | quasi-periodic points | undetermined points |",
-        "|---|---|---|---|---|---|",
+        "| convention | formulation | chaotic over | largest exponent | quasi-periodic points | undetermined points"
+        " | mixed points |",
+        "|---|---|---|---|---|---|---|",
     ]
     for convention in CONVENTIONS:
         for formulation in FORMULATIONS:
@@ -763,14 +1078,19 @@ def _chaos_section(runs: dict) -> list[str]:
             counts = _regimes(sw)
             lines.append(
                 f"| `{convention}` | `{formulation}` | {chaos.text()} | {chaos.strongest()} |"
-                f" {counts.get('quasi-periodic', 0)} | {counts.get('undetermined', 0)} |"
+                f" {counts.get('quasi-periodic', 0)} | {counts.get('undetermined', 0)} | {counts.get(MIXED, 0)} |"
             )
     return [*lines, ""]
 
 
 def report_text(runs: dict, step: float, quick: bool) -> str:
-    """The generated comparison of the paper's statements with rubdyn's numbers: one verdict per statement."""
+    """The generated comparison of the paper's statements with rubdyn's numbers: one verdict per statement.
+
+    ``runs``: the ensembles of `run_all` (plain sweeps are read as ensembles of one member).
+    """
     rows = {c: statement_rows(runs, c) for c in CONVENTIONS}
+    first = next(iter(runs.values()))[0]
+    members, level = _n_members(first), first.attrs.get("ensemble_level", ENSEMBLE_LEVEL)
     kx, ky = ANISOTROPIC_ROTOR["stiffness_xy"]
     lines = [
         "# rubdyn reproduction of the paper's results",
@@ -797,7 +1117,7 @@ def report_text(runs: dict, step: float, quick: bool) -> str:
             )
         notes = _unbounded_notes(runs, convention)
         if notes:
-            lines.append(f"  The response runs away (dry whip, unbounded) over: {'; '.join(notes)}.")
+            lines.append(f"  Where the response runs away (unbounded): {'; '.join(notes)}.")
     lines += [
         "",
         "Generated by `rubdyn reproduce`; the data behind every number is in `data/`.",
@@ -813,7 +1133,17 @@ def report_text(runs: dict, step: float, quick: bool) -> str:
         " not all of it; `contradicted`: the data show the opposite; `not testable in the paper's model`: its printed"
         " equations give the no-wing rub with the wing, so a statement about the wing's effect on the rub cannot show in"
         " it. The reason then gives what the physically consistent `coupled` model shows. The measured numbers of all"
-        " three formulations are in the columns.",
+        f" three formulations are in the columns. `{INDISTINCT}`: a difference the statement rests on is within the"
+        " uncertainty of the numbers.",
+        "",
+        f"Statistics of an attractor, not of one trajectory (docs/theory.md §7.3): every point of a sweep that does"
+        f" not settle is run from {members} starts, the sweep's own and {members - 1} perturbed by a relative"
+        f" {level:.0e}. Where they differ, an amplitude is quoted as the mean of their window maxima +- half their"
+        " range, a count or share likewise over the starts, and a peak's location as the speeds whose value is as"
+        " high within these spreads, with half a grid step either side (the step is the resolution of a location)."
+        " A comparison (larger, denser, lower, nearer) is decided only when the difference exceeds the combined"
+        ' spreads; whether a point runs away is given as in how many of the starts it does ("may run away ... (k of'
+        f' {members} starts)"). The starts are in `data/members_*.nc`.',
         "",
         f"A maximum next to speeds where the response runs away (within {RUNAWAY_REACH} grid steps) is written"
         " UNBOUNDED with the band: it has no finite value there (docs/theory.md §7). The `paper` formulation's wing"
@@ -859,8 +1189,15 @@ def report_text(runs: dict, step: float, quick: bool) -> str:
     return "\n".join(lines)
 
 
-def write_outputs(runs: dict, out_dir: str | Path, step: float, quick: bool) -> list[Path]:
-    """Figures, data and report for the runs of `run_all`."""
+def _members_data(ds: xr.Dataset) -> xr.Dataset:
+    """An ensemble as written to ``data/``: its per-point results, without the end states and sections."""
+    return ds.drop_vars([v for v in ds.data_vars if v == "state_final" or v.startswith("strobe_")])
+
+
+def write_outputs(
+    runs: dict, out_dir: str | Path, step: float, quick: bool, ensembles: dict | None = None
+) -> list[Path]:
+    """Figures, data and report for the runs of `run_all` (the report on their ``ensembles``, if given)."""
     from rubdyn.plots.orbit import orbit_grid_figure
     from rubdyn.plots.spectrum import spectrum_map_figure
     from rubdyn.plots.sweep import sweep_figure
@@ -873,6 +1210,9 @@ def write_outputs(runs: dict, out_dir: str | Path, step: float, quick: bool) -> 
         tag = _tag(key)
         written.append(write_netcdf(sw, data / f"sweep_{tag}.nc"))
         written += _save(sweep_figure(sw), out / f"sweep_{tag}")
+        for kind, members in zip(("sweep", "orbits"), (ensembles or {}).get(key, ())):
+            if members is not None:
+                written.append(write_netcdf(_members_data(members), data / f"members_{kind}_{tag}.nc"))
         if orbits is None:
             continue
         written.append(write_netcdf(orbits, data / f"orbits_{tag}.nc"))
@@ -884,7 +1224,7 @@ def write_outputs(runs: dict, out_dir: str | Path, step: float, quick: bool) -> 
         written += _save(spectrum_map_figure(maps, "rotor"), out / f"fig6_rotor_spectrum_map_{convention}")
         written += _save(spectrum_map_figure(maps, "stator"), out / f"fig7_stator_spectrum_map_{convention}")
     report = out / "report.md"
-    written.append(write_text(report_text(runs, step, quick), report))
+    written.append(write_text(report_text(ensembles or runs, step, quick), report))
     return written
 
 
@@ -893,21 +1233,27 @@ def _expected_runs() -> int:
 
 
 def reproduce(
-    out_dir: str | Path, step: float | None = None, quick: bool = False, progress=None, total=None
+    out_dir: str | Path,
+    step: float | None = None,
+    quick: bool = False,
+    progress=None,
+    total=None,
+    _perturbation: float = 0.0,
 ) -> list[Path]:
     """Run everything and write it to ``out_dir``; returns the files written (``report.md`` last).
 
     If interrupted (Ctrl-C; see `rubdyn.analysis.sweep.InterruptGuard`), only the data of the sweeps
-    finished so far is written.
+    finished so far is written. ``_perturbation`` (private, for robustness checks): every start of
+    the sweeps moved by this relative level.
     """
     step = (QUICK_STEP if quick else 0.01) if step is None else step
-    runs = run_all(step, quick, progress, total)
+    runs, ensembles = run_all(step, quick, progress, total, perturbation=_perturbation)
     complete = len(runs) == _expected_runs() and all(
         not s.attrs["interrupted"] and (len(key) > 2 or (o is not None and not o.attrs["interrupted"]))
         for key, (s, o) in runs.items()
     )
     if complete:
-        return write_outputs(runs, out_dir, step, quick)
+        return write_outputs(runs, out_dir, step, quick, ensembles)
     data = Path(out_dir) / "data"
     data.mkdir(parents=True, exist_ok=True)
     written = []
