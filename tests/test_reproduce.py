@@ -14,7 +14,14 @@ from rubdyn.analysis import reproduce as rep
 
 FORMULATIONS = ("paper", "coupled", "rotor-stator")
 CONVENTIONS = ("paper", "modal")
-VERDICTS = ("reproduced", "differs", "contradicted", "not testable in the paper's model")
+VERDICTS = (
+    "reproduced",
+    "differs",
+    "contradicted",
+    "not testable in the paper's model",
+    "not distinguishable at this resolution",
+)
+LABELS = ("reproduced", "differ", "contradicted", VERDICTS[3], VERDICTS[4])  # as counted in the summary
 COLUMNS = {"paper": 3, "coupled": 4, "rotor-stator": 5}  # table columns after "#", statement, verdict
 REACH = 2  # grid steps: a runaway band this close to a quoted peak makes it unbounded
 
@@ -46,8 +53,22 @@ def _tables(text: str) -> dict[str, dict[int, list[str]]]:
     return tables
 
 
+def _members(reproduction, name: str) -> xr.Dataset:
+    """The ensemble of perturbed starts behind the report's numbers for the sweep ``name``."""
+    return _open(reproduction, f"members_{name}")
+
+
 def _runaway_speeds(ds: xr.Dataset) -> np.ndarray:
-    return ds.speed.values[(ds.regime.values == "runaway").any(axis=0)]
+    """Speeds where some start of some direction ran away."""
+    runaway = ds.regime.values == "runaway"
+    return ds.speed.values[runaway.reshape(-1, runaway.shape[-1]).any(axis=0)]
+
+
+def _ensemble_envelope(ds: xr.Dataset, var: str) -> np.ndarray:
+    """Per speed: the mean over the starts (with a bounded value) of the max over the directions."""
+    per_member = np.fmax.reduce(ds[var].values, axis=1)
+    with np.errstate(invalid="ignore"):
+        return np.nanmean(np.where(np.isfinite(per_member), per_member, np.nan), axis=0)
 
 
 def test_every_figure_is_written(reproduction) -> None:
@@ -98,7 +119,7 @@ def test_report_has_a_summary_and_one_verdict_per_statement(reproduction) -> Non
             verdicts.append(cells[2].strip("*"))
         # the summary's counts are the table's
         line = next(x for x in summary.splitlines() if f"Stator damping `{conv}`" in x)
-        for verdict, label in zip(VERDICTS, ("reproduced", "differ", "contradicted", VERDICTS[3])):
+        for verdict, label in zip(VERDICTS, LABELS):
             assert f"{verdicts.count(verdict)} {label}" in line, (line, verdict)
     # the hysteresis remark is a note below the table, not a statement
     assert "(up/down differ" not in text
@@ -106,8 +127,10 @@ def test_report_has_a_summary_and_one_verdict_per_statement(reproduction) -> Non
 
 
 def test_chaos_section_is_the_sweeps_exponents(reproduction) -> None:
-    """The report's chaos table: per convention and formulation, the largest exponent of the chaotic points
-    of the sweep file, and its speed (docs/theory.md §7)."""
+    """The report's chaos table: per convention and formulation, the largest ensemble-mean exponent of the
+    chaotic points of the members file, and its speed (docs/theory.md §7, §7.3)."""
+    import warnings
+
     text = (reproduction / "report.md").read_text()
     section = text.split("## Chaos: where the largest Lyapunov exponent is positive", 1)[1].split("\n## ", 1)[0]
     rows = {}
@@ -117,27 +140,33 @@ def test_chaos_section_is_the_sweeps_exponents(reproduction) -> None:
             rows[(cells[0].strip("`"), cells[1].strip("`"))] = cells
     for conv in CONVENTIONS:
         for f in FORMULATIONS:
-            sw = _open(reproduction, f"sweep_{f}_{conv}")
-            chaotic = sw.regime.values == "chaotic"
+            ens = _members(reproduction, f"sweep_{f}_{conv}")
+            chaotic = ens.regime.values == "chaotic"
             cells = rows[(conv, f)]
             if not chaotic.any():
                 assert cells[2] == "none" and cells[3] == "none", cells
                 continue
-            lam = np.where(chaotic, sw.lyapunov.values, -np.inf)
-            j, i = np.unravel_index(int(np.argmax(lam)), lam.shape)
-            assert np.all(sw.lyapunov.values[chaotic] > 0)
-            assert cells[3] == f"{lam[j, i]:.3g} at {sw.speed.values[i]:.3g}", cells
-            assert cells[4] == str(int((sw.regime.values == "quasi-periodic").sum())), cells
+            assert np.all(ens.lyapunov.values[chaotic] > 0)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)  # points chaotic in no start
+                mean = np.nanmean(np.where(chaotic, ens.lyapunov.values, np.nan), axis=0)
+            j, i = np.unravel_index(int(np.nanargmax(mean)), mean.shape)
+            assert cells[3].startswith(f"{mean[j, i]:.3g}") and cells[3].endswith(f"at {ens.speed.values[i]:.3g}")
+            agree = (ens.regime.values == ens.regime.values[:1]).all(axis=0)
+            quasi = int((agree & (ens.regime.values[0] == "quasi-periodic")).sum())
+            assert cells[4] == str(quasi), cells
+            assert cells[6] == str(int((~agree).sum())), cells
 
 
 def _quoted(cell: str, speed: float, value: float, runaway: bool) -> bool:
     if runaway:
         return "UNBOUNDED" in cell
-    return f"peak at {speed:.3g} (max {value:.3g})" in cell
+    return f"peak at {speed:.3g} (max {value:.3g}" in cell
 
 
 def test_quoted_peaks_are_unbounded_where_the_response_runs_away(reproduction) -> None:
-    """Each quoted maximum, found again from the data files: UNBOUNDED if runaway lies next to it, else its value."""
+    """Each quoted maximum, found again from the members files: UNBOUNDED if some start runs away next to it,
+    else the ensemble mean of its starts' maxima."""
     tables = _tables((reproduction / "report.md").read_text())
     quoted = [  # statement, column, data file, variable, part of the cell
         (1, "paper", "sweep_paper_{}", "wing_max", 0),
@@ -153,8 +182,8 @@ def test_quoted_peaks_are_unbounded_where_the_response_runs_away(reproduction) -
     unbounded = 0
     for conv in CONVENTIONS:
         for number, column, name, var, part in quoted:
-            ds = _open(reproduction, name.format(conv))
-            values = np.fmax.reduce(ds[var].values, axis=0)
+            ds = _members(reproduction, name.format(conv))
+            values = _ensemble_envelope(ds, var)
             speed = ds.speed.values[int(np.nanargmax(values))]
             step = float(ds.speed.values[1] - ds.speed.values[0])
             runaway = bool((np.abs(_runaway_speeds(ds) - speed) <= REACH * step + 1e-9).any())
@@ -162,7 +191,7 @@ def test_quoted_peaks_are_unbounded_where_the_response_runs_away(reproduction) -
             assert _quoted(cell, speed, np.nanmax(values), runaway), (conv, number, column, part, cell)
             unbounded += runaway
             if number == 3 and column == "rotor-stator" and runaway:
-                assert "runs away" in tables[conv][3][6]  # the verdict's reason says so too
+                assert "run away" in tables[conv][3][6] or "runs away" in tables[conv][3][6]
     # the quick grid has runaway next to quoted peaks (modal convention): the check above is not vacuous
     assert unbounded >= 1
 
@@ -185,11 +214,10 @@ def test_contact_ranges_are_intervals_with_their_gaps(reproduction) -> None:
     gaps = 0
     for conv in CONVENTIONS:
         for f in FORMULATIONS:
-            ds = _open(reproduction, f"sweep_{f}_{conv}")
-            touching = (ds.contact_fraction.fillna(0).values > 0).any(axis=0) | (ds.regime.values == "runaway").any(
-                axis=0
-            )
-            speeds = ds.speed.values[touching]
+            ds = _members(reproduction, f"sweep_{f}_{conv}")
+            contact = ds.contact_fraction.fillna(0).values > 0
+            touching = contact.reshape(-1, contact.shape[-1]).any(axis=0)
+            speeds = np.union1d(ds.speed.values[touching], _runaway_speeds(ds))
             step = float(ds.speed.values[1] - ds.speed.values[0])
             breaks = np.flatnonzero(np.diff(speeds) > 1.5 * step)
             starts = np.r_[speeds[0], speeds[breaks + 1]]
@@ -357,7 +385,82 @@ def test_orbit_jump_and_interior_maximum() -> None:
     rising = np.linspace(1.0, 3.0, speeds.size)
     rising[2] = 0.3  # a dip at 0.6, a jump x4.6 to 0.7, then a steady rise: no interior maximum
     j = rep._jump(orbits(rising))
-    assert j.jumps and j.largest_step == pytest.approx(rising[3] / 0.3) and not j.interior
+    assert j.jumps and j.largest_step.value == pytest.approx(rising[3] / 0.3) and not j.interior
     peaked = 1.0 + np.exp(-(((speeds - 1.3) / 0.2) ** 2))
     j = rep._jump(orbits(peaked))
     assert not j.jumps and j.interior and j.peak.speed == pytest.approx(1.3)
+
+
+def test_comparisons_are_decided_only_beyond_the_spreads() -> None:
+    a, b = rep.Spread(10.0, 1.0), rep.Spread(7.0, 1.0)
+    assert rep._exceeds(a, b) is True and rep._exceeds(b, a) is False
+    assert rep._exceeds(rep.Spread(8.5, 1.0), b) is None  # 7.5 < 8.0: the spreads overlap
+    assert rep._exceeds(a, b, ratio=1.2) is None  # 9 against 9.6
+    assert rep._exceeds(rep.Spread(math.nan), b) is None
+    assert rep._by_parts(True, True) == "reproduced" and rep._by_parts(False, False) == "contradicted"
+    assert rep._by_parts(True, False) == "differs" and rep._by_parts(True, None) == rep.INDISTINCT
+    assert rep._by_parts(None, None) == rep.INDISTINCT
+
+
+def _ensemble(values_by_member, regimes_by_member) -> xr.Dataset:
+    """A two-direction ensemble, up and down the same, on a leading member axis."""
+    values = np.asarray(values_by_member, dtype=float)
+    regimes = np.asarray(regimes_by_member)
+    both = lambda a: np.stack([a, a], axis=1)  # noqa: E731 - (member, speed) -> (member, direction, speed)
+    data = {
+        "rotor_max": (("member", "direction", "speed"), both(values)),
+        "regime": (("member", "direction", "speed"), both(regimes)),
+        "contact_fraction": (("member", "direction", "speed"), both(np.full(values.shape, 0.5))),
+    }
+    coords = {"member": np.arange(values.shape[0]), "direction": ["up", "down"], "speed": SPEEDS[: values.shape[1]]}
+    return xr.Dataset(data, coords=coords)
+
+
+def test_runaway_in_some_starts_is_said_with_its_count() -> None:
+    n = SPEEDS.size
+    plain = np.array(["periodic-partial-rub"] * n, dtype=object)
+    regimes = np.array([plain.copy() for _ in range(3)])
+    values = np.array([_bump(1.05) for _ in range(3)])
+    regimes[:, 15] = "runaway"  # 1.15 in every start
+    regimes[1, 16] = "runaway"  # 1.16 in one start of three
+    values[:, 15] = np.nan
+    values[1, 16] = np.nan
+    ds = _ensemble(values, regimes)
+    assert rep.runaway_text(ds) == "runs away (dry whip) over 1.15 and may run away over 1.16 (1 of 3 starts)"
+    np.testing.assert_allclose(rep._sure_runaway_speeds(ds), [1.15])
+    np.testing.assert_allclose(rep._runaway_speeds(ds), [1.15, 1.16])
+
+
+def test_a_peak_on_a_spread_says_where_it_is_as_high() -> None:
+    n = SPEEDS.size
+    values = np.array([_bump(1.10) for _ in range(3)])
+    values[:, 8] = values[:, 10] - 0.05 + np.array([-0.2, 0.0, 0.2])  # 1.08: as high within its spread
+    peak = rep._peak(_ensemble(values, [["chaotic"] * n] * 3), "rotor_max")
+    assert peak.speed == pytest.approx(1.10) and peak.around == pytest.approx((1.08, 1.10))
+    assert "as high within the spread over 1.08-1.1" in peak.text()
+    # near a speed: decided only where the whole location (half a step either side) is or is not near it
+    assert rep._near(peak, 1.10, STEP) is True
+    assert rep._near(peak, 1.20, STEP) is False
+    assert rep._near(peak, 1.13, STEP) is None  # 1.105 is within 0.05 of it, 1.075 is not
+
+
+@pytest.mark.slow
+def test_verdicts_hold_when_every_start_is_perturbed(reproduction, tmp_path) -> None:
+    """`reproduce --quick` with every start moved by a relative 1e-12: the same verdict words, the same
+    contact ranges and up/down differences, the same settled peaks (docs/theory.md §7.3)."""
+    files = rep.reproduce(tmp_path, quick=True, _perturbation=1e-12)
+    assert files[-1].name == "report.md"
+    before = (reproduction / "report.md").read_text()
+    after = files[-1].read_text()
+    a, b = _tables(before), _tables(after)
+    for conv in CONVENTIONS:
+        for number in range(1, 9):
+            assert a[conv][number][2] == b[conv][number][2], (conv, number, a[conv][number], b[conv][number])
+        for f in FORMULATIONS:
+            assert a[conv][4][COLUMNS[f]] == b[conv][4][COLUMNS[f]], (conv, f)
+        assert a[conv][1][COLUMNS["paper"]].split(";")[0] == b[conv][1][COLUMNS["paper"]].split(";")[0]
+
+    def summary(text: str) -> list[str]:
+        return [x for x in text.splitlines() if x.startswith(("- Stator damping", "Note (not a statement"))]
+
+    assert summary(before) == summary(after)
