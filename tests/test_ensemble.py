@@ -10,9 +10,9 @@ from rubdyn.analysis.ensemble import ensemble
 from rubdyn.analysis.reproduce import QUICK_SOLVER
 from rubdyn.analysis.sweep import perturb_state
 
-# the modal-convention rotor-stator case, quick windows: settled below 1.2, chaotic at 1.25 and 1.7 on the quick grid
+# the modal-convention rotor-stator case, quick windows: no contact at 0.5, chaotic at 1.25 and 1.7 on the quick grid
 CONFIG = {"formulation": "rotor-stator", "stator": {"damping_convention": "modal"}, "solver": QUICK_SOLVER}
-SPEEDS = (0.9, 1.25, 1.7)
+SPEEDS = (0.5, 1.25, 1.7)
 MEMBERS = 3
 
 

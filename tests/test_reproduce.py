@@ -300,7 +300,7 @@ def test_runaway_far_from_the_peak_leaves_it_bounded_but_is_named() -> None:
     assert peak.elsewhere == ((1.08, 1.08), (1.19, 1.19))
     text = peak.text()
     assert text.startswith(f"peak at 1.05 (max {np.nanmax(values):.3g})")
-    assert "UNBOUNDED" not in text and "also runs away over 1.08, 1.19" in text
+    assert "UNBOUNDED" not in text and "also runs away (dry whip) over 1.08, 1.19" in text
 
 
 def test_undamped_peak_says_its_value_is_the_grid_s() -> None:

@@ -761,9 +761,9 @@ def _runaway_length(ds: xr.Dataset) -> Spread:
     return Spread((lo + hi) / 2.0, (hi - lo) / 2.0)
 
 
-def _location(peak: Peak, step: float) -> Spread:
-    """A peak's location: its ``around`` speeds, half a grid step either side."""
-    lo, hi = peak.around[0] - step / 2.0, peak.around[1] + step / 2.0
+def _location(peak: Peak) -> Spread:
+    """A peak's location: the span of its ``around`` speeds (compared with a margin of half a grid step)."""
+    lo, hi = peak.around
     return Spread((lo + hi) / 2.0, (hi - lo) / 2.0)
 
 
@@ -793,8 +793,8 @@ def anisotropy_reading(isotropic: xr.Dataset, anisotropic: xr.Dataset) -> tuple[
     else:
         larger = _exceeds(aniso.value, iso.value, 1.0 + AMPLITUDE_MARGIN, -_LOCATION_SLACK)
         size = f"max {aniso.value.text()} against {iso.value.text()}"
-    s_iso = _runaway_start(isotropic) if r_iso.size else _location(iso, step)
-    s_aniso = _runaway_start(anisotropic) if r_aniso.size else _location(aniso, step)
+    s_iso = _runaway_start(isotropic) if r_iso.size else _location(iso)
+    s_aniso = _runaway_start(anisotropic) if r_aniso.size else _location(aniso)
     lower = _exceeds(s_iso, s_aniso, margin=0.5 * step)
 
     def where(runaway: np.ndarray, peak: Peak, at: Spread) -> str:
