@@ -97,7 +97,7 @@ def compare_with_twin(physical, normalised, si: dict[str, float]) -> int:
         want = np.asarray(normalised[name].values, dtype=float) * si[quantity]
         np.testing.assert_allclose(got, want, rtol=1e-12, atol=0, equal_nan=True, err_msg=name)
         checked += 1
-    for name, entry in json.loads(physical.attrs[units.ATTRIBUTE_UNITS]).items():
+    for name, entry in json.loads(physical.attrs.get(units.ATTRIBUTE_UNITS, "{}")).items():
         got = base_magnitude(physical.attrs[name], entry["units"])
         want = np.asarray(normalised.attrs[name], dtype=float) * si[entry["quantity"]]
         np.testing.assert_allclose(got, want, rtol=1e-12, atol=0, equal_nan=True, err_msg=f"attrs.{name}")
@@ -126,6 +126,38 @@ def test_sweep_of_a_dimensional_config_is_its_normalised_twin_in_si(dimensional)
     norm = rubdyn.sweep(twin, speeds=speeds, direction="up", workers=1)
     assert phys.speed.attrs["units"] == "rpm" and norm.speed.attrs["units"] == "1"
     assert compare_with_twin(phys, norm, si) > 20
+    check_parses(phys)
+    check_parses(norm)
+
+
+def _hb(cfg):
+    return rubdyn.harmonic_balance(cfg, 0.9, harmonics=6)
+
+
+def _branch(cfg):
+    return rubdyn.continuation(cfg, 0.6, 0.8, harmonics=4, max_points=40)
+
+
+def _ramp(cfg):
+    profile = rubdyn.ramp_profile("r", kind="linear", start=1.0, stop=0.9, rate=0.01)
+    return rubdyn.ramp(cfg, profile, settle=False)
+
+
+def _campbell(cfg):
+    from rubdyn.analysis.campbell import campbell
+
+    return campbell(cfg, [0.5, 1.0, 1.5])
+
+
+ANALYSES = {"harmonic balance": _hb, "branch": _branch, "ramp": _ramp, "modes": rubdyn.modes, "campbell": _campbell}
+
+
+@pytest.mark.parametrize("analysis", sorted(ANALYSES))
+def test_every_analysis_of_a_dimensional_config_is_its_normalised_twin_in_si(dimensional, analysis):
+    cfg, twin, si = dimensional
+    phys, norm = ANALYSES[analysis](cfg), ANALYSES[analysis](twin)
+    assert phys.attrs[units.SYSTEM_ATTR] == units.PHYSICAL
+    assert compare_with_twin(phys, norm, si) >= 3
     check_parses(phys)
     check_parses(norm)
 
@@ -194,3 +226,70 @@ def test_no_module_converts_output_by_hand():
         if path not in allowed and scale_fields.search(text):
             offenders.append(f"{path.relative_to(SRC)}: multiplies by a scale")
     assert not offenders, offenders
+
+
+def test_the_accessor_reads_a_result_file_back(dimensional, tmp_path):
+    """``ds.rubdyn`` on a file opened with xarray: its config and model, both units, its summary and figure."""
+    import xarray as xr
+
+    cfg, twin, _ = dimensional
+    path = rubdyn.write_netcdf(rubdyn.simulate(cfg, 0.9), tmp_path / "run.nc")
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        assert ds.rubdyn.is_physical and ds.rubdyn.scales.omega_r == pytest.approx(cfg.dimensional.omega_r)
+        assert ds.rubdyn.config == cfg and ds.rubdyn.model.config == cfg
+        back = ds.rubdyn.normalised()
+        np.testing.assert_allclose(back.rotor_vx.values, rubdyn.simulate(twin, 0.9).rotor_vx.values, rtol=1e-13)
+        rows = dict(ds.rubdyn.summary_rows())
+        assert rows["max normal force"].endswith(" N") and rows["max |rotor|"].endswith(" mm")
+        assert "max normal force" in ds.rubdyn.summary()
+        fig = ds.rubdyn.plot()
+        assert fig.axes and "rpm" in fig._suptitle.get_text()
+
+
+def test_a_result_of_an_analysis_without_a_figure_says_so():
+    loads = rubdyn.mount_loads(rubdyn.simulate(load_config(EXAMPLES / "dimensional.toml"), 0.9))
+    with pytest.raises(rubdyn.RubdynError, match="no figure"):
+        loads.rubdyn.plot()
+
+
+def test_event_duration_on_the_command_line_is_in_seconds_for_a_physical_config(cli, tmp_path):
+    """``rubdyn event examples/windmilling_event.toml --duration T`` runs T seconds (it ran T/omega_r)."""
+    import xarray as xr
+
+    duration = 0.3
+    res = cli("event", EXAMPLES / "windmilling_event.toml", "--duration", str(duration), "--out", "e.nc", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    with xr.open_dataset(tmp_path / "e.nc", engine="h5netcdf") as ds:
+        assert ds.time.attrs["units"] == "s"
+        step = float(ds.attrs["sample_step"])
+        assert duration - step <= float(ds.time.values[-1]) <= duration
+    old = cli("event", EXAMPLES / "windmilling_event.toml", "--rpm", "--duration", str(duration), cwd=tmp_path)
+    assert old.returncode == 0 and "--rpm is not needed" in old.stderr
+
+
+def test_rpm_on_a_normalised_config_is_one_line_and_exit_2(cli):
+    res = cli("sweep", EXAMPLES / "coupled.toml", "--rpm", "--start", "1000", "--stop", "2000")
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "--rpm" in lines[0] and "normalised" in lines[0]
+
+
+def test_a_study_of_a_dimensional_config_stores_its_sweeps_in_rpm_mm_and_n(tmp_path):
+    """The store of a sweep study has the sweep's own physical numbers, its speeds in rpm."""
+    from rubdyn.analysis.study import load_study, open_store, run_study
+
+    base = EXAMPLES / "dimensional.toml"
+    spec = tmp_path / "study.toml"
+    spec.write_text(
+        f'base = "{base.as_posix()}"\n[speed]\nstart = 0.8\nstop = 0.9\nstep = 0.1\n'
+        '[[axis]]\nname = "contact.friction"\nvalues = [0.1, 0.2]\n'
+    )
+    run_study(load_study(spec), tmp_path / "s.zarr", scheduler="serial")
+    store = open_store(tmp_path / "s.zarr")
+    assert store.speed.attrs["units"] == "rpm" and store.normal_force_max.attrs["units"] == "N"
+    check_parses(store)
+    cfg = load_config(base).replace(contact={"friction": 0.2})
+    direct = rubdyn.sweep(cfg, speeds=[0.8, 0.9], direction="up", workers=1)
+    np.testing.assert_allclose(store.speed.values, direct.speed.values, rtol=1e-15)
+    got = store.normal_force_max.sel(contact_friction=0.2).sel(direction="up").values
+    np.testing.assert_array_equal(got, direct.normal_force_max.sel(direction="up").values)

@@ -2,7 +2,8 @@
 
 The public API is imported lazily (PEP 562), so that ``rubdyn --help`` and
 error messages do not pay for numba and xarray; so is ``__version__`` (reading
-the installed metadata costs some 30 ms).
+the installed metadata costs some 30 ms). The first use of the API also
+registers the ``ds.rubdyn`` accessor (`rubdyn.accessor`).
 """
 
 from importlib import import_module
@@ -61,6 +62,7 @@ def __getattr__(name: str):
         value = globals()["__version__"] = _version()
         return value
     if name in _API:
+        import_module(f"{__name__}.accessor")  # ds.rubdyn on every result (it imports xarray, as the API does)
         value = getattr(import_module(f".{_API[name]}", __name__), name)
         globals()[name] = value
         return value

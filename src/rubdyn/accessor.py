@@ -56,7 +56,7 @@ class RubdynAccessor:
 
     def summary_rows(self) -> list[tuple[str, str]]:
         """The command's one-screen summary as ``(quantity, value)`` rows, values with their units."""
-        from rubdyn.post.summary import summary_rows
+        from rubdyn.analysis.summary import summary_rows
 
         return summary_rows(self._ds, self.config)
 

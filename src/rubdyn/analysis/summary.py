@@ -100,8 +100,8 @@ def time_response_rows(ds, cfg) -> Rows:
     rows.append(("status", a["status"]))
     rows.append(("regime", a["regime"]))
     if math.isfinite(a["lyapunov"]):
-        unit = attribute_units(ds, "lyapunov") if physical else "omega_r"
-        exponent = f"{a['lyapunov']:+.3g} +- {a['lyapunov_spread']:.2g} {unit} (over {a['lyapunov_periods']} periods)"
+        rate = (attribute_units(ds, "lyapunov") if physical else None) or "omega_r"
+        exponent = f"{a['lyapunov']:+.3g} +- {a['lyapunov_spread']:.2g} {rate} (over {a['lyapunov_periods']} periods)"
         rows.append(("Lyapunov exponent", exponent))
     else:
         why = "not computed (periodic)" if a["steady_converged"] or a["status"] != "ok" else "not computed"
@@ -133,7 +133,7 @@ def timing_rows(ds) -> Rows:
     ]
 
 
-def event_rows(ds, product_rows: Rows = ()) -> Rows:
+def event_rows(ds, product_rows: Rows | None = None) -> Rows:
     """The summary of a blade-release event (`rubdyn.event`); ``product_rows`` from `rubdyn.analysis.event.event_products`."""
     a = ds.attrs
     rows: Rows = [("status", a["status"]), ("started from", a["start_from"]), ("verdict", a["verdict"])]
@@ -141,7 +141,7 @@ def event_rows(ds, product_rows: Rows = ()) -> Rows:
         rows.append((key.replace("_", " "), with_units(ds, key)))
     for key in ("time_no_contact", "time_partial_rub", "time_full_annular_rub"):
         rows.append((key.replace("_", " "), with_units(ds, key, 4)))
-    rows += list(product_rows)
+    rows += list(product_rows or [])
     rows.append(("steps", f"{a['n_steps']} (+{a['n_rejected']} rejected), {a['n_events']} contact switches"))
     rows += timing_rows(ds)
     return rows
