@@ -60,6 +60,7 @@ def test_a_hopeless_run_is_refused_at_once() -> None:
     assert "max_steps = 50000000" in line and "speed 1e-06" in line
 
 
+@pytest.mark.slow  # some 45 s; the refusal itself is checked in the default suite by the cases above
 def test_a_refused_run_would_have_hit_the_step_limit(monkeypatch) -> None:
     """Just below the refusal threshold, the run (check switched off) indeed stops at the step limit."""
     cfg = rubdyn.Config(formulation="coupled", solver={"max_steps": 20_000})

@@ -293,3 +293,18 @@ def test_a_study_of_a_dimensional_config_stores_its_sweeps_in_rpm_mm_and_n(tmp_p
     np.testing.assert_allclose(store.speed.values, direct.speed.values, rtol=1e-15)
     got = store.normal_force_max.sel(contact_friction=0.2).sel(direction="up").values
     np.testing.assert_array_equal(got, direct.normal_force_max.sel(direction="up").values)
+
+
+def test_the_summary_tells_the_command_time_the_compile_time_and_the_computation_apart(cli_process, tmp_path):
+    """The ``rubdyn`` process's summary: its total wall time, numba's compiling, and the computation without it."""
+    res = cli_process("simulate", EXAMPLES / "paper.toml", "--speed", "0.75", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    rows = {}
+    for line in res.stdout.splitlines():
+        cells = [cell.strip() for cell in line.strip("│ ").split("│")]
+        if len(cells) == 2:
+            rows[cells[0]] = cells[1]
+    seconds = {key: float(rows[key].split(" s")[0]) for key in ("command wall time", "compiling kernels", "computation")}
+    assert 0.0 <= seconds["compiling kernels"] < seconds["command wall time"]
+    assert 0.0 < seconds["computation"] < seconds["command wall time"]
+    assert seconds["computation"] + seconds["compiling kernels"] <= seconds["command wall time"]

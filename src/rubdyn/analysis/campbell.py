@@ -13,19 +13,17 @@ frequency is a continuous function of the speed, so its crossings with the
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import xarray as xr
 from threadpoolctl import threadpool_limits
 
 from rubdyn.config import units
+from rubdyn.config.constants import RAD_PER_REV
 from rubdyn.config.schema import Config
 from rubdyn.model.assembly import assemble_at
 from rubdyn.model.handle import Model, config_of
 from rubdyn.model.modal import whirl_fractions
 
-RAD_PER_CYCLE = 2.0 * math.pi
 #: BLAS threads while a Campbell diagram is computed (one: the same numbers on every run, and no thread
 #: contention on the many small eigenproblems)
 CAMPBELL_BLAS_THREADS = 1
@@ -69,7 +67,7 @@ def node_whirl(phi: np.ndarray) -> np.ndarray:
 def log_decrement(zeta: np.ndarray) -> np.ndarray:
     """``delta = 2 pi zeta / sqrt(1 - zeta^2)``: the log of the ratio of successive peaks of a free decay."""
     zeta = np.asarray(zeta, dtype=float)
-    return RAD_PER_CYCLE * zeta / np.sqrt(np.maximum(1.0 - zeta**2, np.finfo(float).tiny))
+    return RAD_PER_REV * zeta / np.sqrt(np.maximum(1.0 - zeta**2, np.finfo(float).tiny))
 
 
 def _rotor_planes(assembly, block) -> tuple[np.ndarray | None, tuple[tuple[int, int], ...], np.ndarray]:

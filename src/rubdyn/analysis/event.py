@@ -35,6 +35,7 @@ from rubdyn import model
 from rubdyn.analysis.simulate import STATE_ATTRS, add_node_motion, settled_start
 from rubdyn.config import units
 from rubdyn.config.checks import as_states, check_callable, check_instance
+from rubdyn.config.constants import MM_PER_M
 from rubdyn.config.event import Event, check_event, check_torque_table
 from rubdyn.config.limits import MAX_RESULT_BYTES, excited_frequency, min_steps
 from rubdyn.config.schema import Config, _format_error, read_pairs_csv
@@ -50,7 +51,6 @@ from rubdyn.timeint.integrate import I_T_STATUS, N_INFO, STEPS_PER_PERIOD_MIN, a
 from rubdyn.timeint.status import Status, status_message
 from rubdyn.timeint.steady import new_stats
 
-MM_PER_M = 1e3
 CHUNKS = 200  # progress granularity
 SAMPLE_ROUNDING = 1e-9  # a time this close (in samples) to a sample instant is on it
 #: the last stretch of the run that decides whether the speed has settled: this share of the run ...

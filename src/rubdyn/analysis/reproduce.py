@@ -44,6 +44,8 @@ QUICK_SOLVER = {
     "samples_per_period": 32,
 }
 QUICK_STEP = 0.05
+#: the ensemble of a quick run: its own trajectory and two perturbed starts (a check of the pipeline)
+QUICK_MEMBERS = 3
 # the extra sweeps for the abstract's rotor non-isotropy: the rotor support 20 % softer in x, 20 % stiffer in y
 ANISOTROPIC = "anisotropic"
 ANISOTROPIC_ROTOR = {"stiffness_xy": (0.8, 1.2)}
@@ -1247,7 +1249,8 @@ def reproduce(
     the sweeps moved by this relative level.
     """
     step = (QUICK_STEP if quick else 0.01) if step is None else step
-    runs, ensembles = run_all(step, quick, progress, total, perturbation=_perturbation)
+    members = QUICK_MEMBERS if quick else ENSEMBLE_MEMBERS
+    runs, ensembles = run_all(step, quick, progress, total, perturbation=_perturbation, members=members)
     complete = len(runs) == _expected_runs() and all(
         not s.attrs["interrupted"] and (len(key) > 2 or (o is not None and not o.attrs["interrupted"]))
         for key, (s, o) in runs.items()

@@ -28,6 +28,7 @@ from typing import Annotated, Any
 from pydantic import BeforeValidator, Field, model_validator
 
 from rubdyn.config.base import NonNegative, Positive, _Section
+from rubdyn.config.constants import MM_PER_M
 from rubdyn.config.limits import (
     DURATION_MAX,
     FREQUENCY_MAX,
@@ -54,8 +55,6 @@ def _rows(value):
 
 
 DRAG_TERMS = 3  # d0 + d1 Omega + d2 Omega^2
-MM_PER_M = 1e3
-RAD_PER_REV = 2.0 * math.pi
 
 
 def _drag(value: Any) -> Any:

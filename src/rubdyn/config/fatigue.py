@@ -26,6 +26,7 @@ import numpy as np
 from pydantic import model_validator
 
 from rubdyn.config.base import _Section
+from rubdyn.config.constants import MM_PER_M
 from rubdyn.config.limits import LOAD_MAX, LOAD_MIN, check_within
 from rubdyn.errors import shown
 
@@ -37,7 +38,6 @@ DIVERSION_MINUTES_MAX = 1e4
 SLOPE_MAX = 100.0
 #: the life at the reference load: at least one cycle, at most far past any S-N test
 CYCLES_MIN, CYCLES_MAX = 1.0, 1e30
-MM_PER_M = 1e3
 
 
 class Fatigue(_Section):

@@ -22,13 +22,13 @@ a config has this table.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from pydantic import Field, PrivateAttr
 
 from rubdyn.config.base import Positive, _Section
+from rubdyn.config.constants import RAD_PER_REV, SECONDS_PER_MINUTE
 from rubdyn.config.limits import FREQUENCY_MAX, FREQUENCY_MIN, check_within
 from rubdyn.errors import shown
 
@@ -36,8 +36,6 @@ from rubdyn.errors import shown
 #: rotor at the shaft frequency, its low multiples and the rotor's own modes near them; five times the
 #: top speed keeps the modes up to the fifth engine order
 CUTOFF_PER_TOP_SPEED = 5.0
-SECONDS_PER_MINUTE = 60.0
-RAD_PER_REV = 2.0 * math.pi
 #: the largest number of fixed-interface modes a reduction keeps
 MAX_MODES = 200
 #: the default tolerance of ``reduction = "auto"``: the relative error of the linear response it accepts

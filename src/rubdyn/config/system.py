@@ -43,6 +43,7 @@ from rubdyn.config.base import (
     _Section,
     contact_law_options,
 )
+from rubdyn.config.constants import MM_PER_M, RAD_PER_REV
 from rubdyn.config.limits import (
     ACCELERATION_MAX,
     DAMPING_MAX,
@@ -82,8 +83,6 @@ BUILTIN_SECTIONS = {
 #: hundred times the rounding of the eigenvalues (n eps |K|), far below any physical stiffness ratio
 SINGULAR_RTOL = 1e-13
 #: SI input: lengths are in mm, so a length in metres is this many normalised length units
-MM_PER_M = 1e3
-RAD_PER_CYCLE = 2.0 * math.pi
 
 Pair = Annotated[tuple[float, float], BeforeValidator(_pair)]
 Name = Annotated[str, Field(min_length=1, max_length=64)]
@@ -576,7 +575,7 @@ def reference_factors(cfg: Any) -> dict[str, float]:
         "mass": 1.0 / m_ref,
         "stiffness": 1.0 / k_ref,
         "damping": 1.0 / (math.sqrt(k_ref) * math.sqrt(m_ref)),
-        "frequency": RAD_PER_CYCLE / omega,
+        "frequency": RAD_PER_REV / omega,
         "length": 1.0,
         "force": MM_PER_M / k_ref,
         "acceleration": MM_PER_M / omega**2,

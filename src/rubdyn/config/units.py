@@ -21,16 +21,13 @@ units too (`command_line_value`).
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import asdict, dataclass
 from typing import Any, NamedTuple
 
+from rubdyn.config.constants import MM_PER_M, RAD_PER_REV, RPM_TO_RAD_PER_S, SECONDS_PER_MINUTE
 from rubdyn.errors import ConfigError
 
-SECONDS_PER_MINUTE = 60.0
-RAD_PER_REV = 2.0 * math.pi
-RPM_TO_RAD_PER_S = RAD_PER_REV / SECONDS_PER_MINUTE
-MM_PER_M = 1e3
+__all__ = ["MM_PER_M", "RAD_PER_REV", "RPM_TO_RAD_PER_S", "SECONDS_PER_MINUTE"]
 
 #: the dataset attribute that holds a result's `Scales` (JSON)
 SCALES_ATTR = "rubdyn_scales"

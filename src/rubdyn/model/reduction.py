@@ -19,9 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
+from rubdyn.config.constants import RAD_PER_REV
 from rubdyn.errors import ConfigError
-
-RAD_PER_CYCLE = 2.0 * math.pi
 
 
 @dataclass(frozen=True)
@@ -79,7 +78,7 @@ def craig_bampton(
             "rotor_model: with its interface nodes fixed the rotor's interior is not held (singular stiffness); "
             "keep a bearing on the ground or add interface nodes"
         ) from None
-    freq = np.sqrt(np.maximum(w2, 0.0)) / RAD_PER_CYCLE
+    freq = np.sqrt(np.maximum(w2, 0.0)) / RAD_PER_REV
     keep = freq <= cutoff_hz
     if max_modes is not None:
         keep &= np.arange(freq.size) < max_modes

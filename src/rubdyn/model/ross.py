@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from rubdyn.config.constants import RPM_TO_RAD_PER_S
 from rubdyn.config.ross_file import (  # noqa: F401  (re-exported: the reader's names are the model's too)
     INSTALL_HINT,
     LATERAL,
@@ -138,9 +139,6 @@ def _block_of_layout(cfg: Any, layout: Layout | None) -> RotorBlock:
     m_ref, k_ref = reference_scales(cfg)
     mapped = tuple((tag, static) for tag, static in model.bearings_to.items())
     return _block(model.ross, interface_nodes(cfg), mapped, model.top_speed, m_ref, k_ref, layout)
-
-
-RPM_TO_RAD_PER_S = 2.0 * np.pi / 60.0
 
 
 @dataclass(frozen=True)
