@@ -314,6 +314,10 @@ def test_campbell_cli_writes_the_diagram(cli, tmp_path):
     assert ds.sizes["critical"] > 0
     assert set(np.unique(ds.whirl.values)) <= {"forward", "backward", "planar"}
     assert fig.stat().st_size > 10_000
+    # the lowest mode is the wing's bending mode, lowered below its own 2.6 Hz by the engine hung on it
+    assert ds.mode_part.values[0, 0] == "structure mode bending" and ds.mode_part_share.values[0, 0] > 0.5
+    assert ds.damped_frequency.values[0, 0] < 2.6
+    assert {"rotor", "casing"} <= set(np.unique(ds.mode_part.values))
 
 
 HB_SPEED = 0.2209  # a stable full annular rub of the example engine at both stations (about 880 rpm)

@@ -38,6 +38,8 @@ def test_example_runs_end_to_end_and_writes_the_file_and_figure(cli, example, tm
     assert result.returncode == 0, result.stderr
     for needle in ("settled at", "rpm", "peak load rotor_support", "diversion damage rotor_support", "rub energy"):
         assert needle in result.stdout
+    # the config's limit load (3e5 N): each peak load as a share of it
+    assert "of the limit load 3e+05 N" in " ".join(result.stdout.split())
     assert (tmp_path / "event.png").stat().st_size > 10_000
     ds = xr.open_dataset(tmp_path / "event.nc")
     assert ds.attrs["analysis"] == "event" and ds.attrs["settled"] == "yes"

@@ -500,6 +500,29 @@ def test_load_envelope_marks_criticals_the_limit_and_the_sense_of_time():
     plt.close(fig)
 
 
+def test_campbell_names_the_structure_modes_at_its_right_edge():
+    from rubdyn.plots.campbell import campbell_figure
+
+    speeds = np.linspace(0.0, 1000.0, 5)
+    frequency = np.array([[2.0, 10.0, 30.0]] * 5)
+    ds = xr.Dataset(
+        {
+            "damped_frequency": (("speed", "mode"), frequency, {"units": "Hz"}),
+            "whirl": (("speed", "mode"), np.array([["planar", "forward", "planar"]] * 5)),
+            "mode_part": (("speed", "mode"), np.array([["structure mode bending", "rotor", "casing"]] * 5)),
+            "critical_speed": ("critical", np.array([600.0])),
+            "critical_whirl": ("critical", np.array(["forward"])),
+        },
+        coords={"speed": ("speed", speeds, {"units": "rpm"})},
+        attrs={units.SYSTEM_ATTR: units.PHYSICAL},
+    )
+    fig = campbell_figure(ds)
+    assert_readable(fig)
+    names = {text.get_text() for text in fig.axes[0].texts}
+    assert names == {"structure mode bending", "casing"}  # the rotor's modes are not named
+    plt.close(fig)
+
+
 def test_campbell_tells_forward_from_backward_crossings():
     from rubdyn.plots.campbell import CROSSING_STYLE, campbell_figure
 

@@ -49,6 +49,50 @@ def eigen(M: np.ndarray, K: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, np.n
     return lam[order], vec[:, order]
 
 
+#: the name of the rotor's part in `mode_part` (a ROSS rotor's coordinates, or the nodes of part "rotor")
+ROTOR_PART = "rotor"
+
+
+def dof_parts(cfg, dof_names, block) -> list[str]:
+    """The part each coordinate belongs to, by which modes are named: the rotor, a node, or a structure mode.
+
+    A ROSS rotor's coordinates (nodes and fixed-interface modes) and the
+    nodes of part ``rotor`` are the rotor; a ``[mode.NAME]`` coordinate (a
+    wing or airframe mode) is ``structure mode NAME``; any other coordinate
+    ``NODE_x``/``NODE_y`` is its node (casing, pylon, ...; ``stator`` and
+    ``wing`` in the built-in formulations).
+    """
+    rotor = set(block.names) if block is not None else set()
+    nodes = (cfg.node or {}) if cfg.formulation == "general" else {}
+    modes = set((cfg.mode or {}) if cfg.formulation == "general" else ())
+    parts = []
+    for name in dof_names:
+        node = name[:-2] if name.endswith(("_x", "_y")) else name
+        if name in rotor or node == ROTOR_PART or (node in nodes and nodes[node].part == ROTOR_PART):
+            parts.append(ROTOR_PART)
+        elif name in modes:
+            parts.append(f"structure mode {name}")
+        else:
+            parts.append(node)
+    return parts
+
+
+def mode_parts(M: np.ndarray, vec: np.ndarray, parts: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Per mode, the part holding the largest share of its kinetic energy ``phi^H M phi``, and that share.
+
+    The share of coordinate ``k`` is ``Re(conj(phi_k) (M phi)_k)``: the shares sum to the whole for any
+    symmetric ``M``, a reduced rotor's coupled mass matrix too.
+    """
+    energy = np.real(np.conj(vec) * (M @ vec))
+    names = sorted(set(parts))
+    index = np.array([names.index(p) for p in parts])
+    per_part = np.zeros((len(names), vec.shape[1]))
+    np.add.at(per_part, index, energy)
+    total = np.maximum(per_part.sum(axis=0), np.finfo(float).tiny)
+    best = np.argmax(per_part, axis=0)
+    return np.array(names, dtype=object)[best], per_part[best, np.arange(vec.shape[1])] / total
+
+
 def node_whirl(phi: np.ndarray) -> np.ndarray:
     """ROSS's whirl of each mode ``phi[:, k]`` (rows ``x, y`` of every node in turn): forward, backward or mixed.
 
@@ -122,6 +166,8 @@ def _campbell(cfg, speeds: np.ndarray, n_modes: int, reduce: bool) -> xr.Dataset
     fwd = np.full((g, n_modes), np.nan)
     whirl = np.full((g, n_modes), "", dtype=object)
     ross_whirl = np.full((g, n_modes), "", dtype=object)
+    part = np.full((g, n_modes), "", dtype=object)
+    part_share = np.full((g, n_modes), np.nan)
     block = _block_of(cfg, reduce)
     for j, w in enumerate(speeds):
         a = assemble_at(cfg, float(w), reduce)
@@ -139,6 +185,7 @@ def _campbell(cfg, speeds: np.ndarray, n_modes: int, reduce: bool) -> xr.Dataset
         whirl[j, :m] = np.where(planar, "planar", np.where(fraction > 0.5, "forward", "backward"))
         if block is not None:
             ross_whirl[j, :m] = node_whirl(phi)
+        part[j, :m], part_share[j, :m] = mode_parts(a.M, vec, dof_parts(cfg, a.dof_names, block))
     crit = critical_speeds(speeds, wd, zeta, whirl)
     data = {
         "damped_frequency": (("speed", "mode"), wd, {"quantity": "frequency", "long_name": "Im(lambda)"}),
@@ -155,6 +202,18 @@ def _campbell(cfg, speeds: np.ndarray, n_modes: int, reduce: bool) -> xr.Dataset
             {"quantity": "dimensionless", "long_name": "forward share of the rotor whirl"},
         ),
         "whirl": (("speed", "mode"), whirl.astype(str), {"long_name": "forward, backward or planar"}),
+        "mode_part": (
+            ("speed", "mode"),
+            part.astype(str),
+            {
+                "long_name": "the part with the largest share of the mode's kinetic energy (rotor, a node, a structure mode)"
+            },
+        ),
+        "mode_part_share": (
+            ("speed", "mode"),
+            part_share,
+            {"quantity": "dimensionless", "long_name": "that part's share of the kinetic energy"},
+        ),
         "critical_speed": ("critical", crit["speed"], {"quantity": "speed", "long_name": "Im(lambda) = Omega"}),
         "critical_mode": ("critical", crit["mode"], {"long_name": "index of the mode (by frequency) crossing 1x"}),
         "critical_whirl": ("critical", crit["whirl"]),

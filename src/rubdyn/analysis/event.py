@@ -775,11 +775,13 @@ def event_products(cfg: Config, ds: xr.Dataset, *, diversion_minutes: float | No
     physical = units.is_physical(ds)
     unit = f" {loads['load_magnitude'].attrs['units']}" if physical else ""
     magnitude = loads["load_magnitude"].values
+    limit = cfg.fatigue.limit_load if cfg.fatigue is not None else None
     for k, support in enumerate(loads.support.values):
         i = int(np.nanargmax(magnitude[:, k]))
         when = float(ds.time.values[i])
         at = f"t = {when:.4g} s" if physical else f"t = {when:.5g}"
-        rows.append((f"peak load {support}", f"{magnitude[i, k]:.5g}{unit} at {at}"))
+        against = "" if limit is None else f", {magnitude[i, k] / limit:.3g} of the limit load {limit:.5g}{unit}"
+        rows.append((f"peak load {support}", f"{magnitude[i, k]:.5g}{unit} at {at}{against}"))
     if np.ptp(ds.speed.values) > 0:
         groups["envelope"] = load_envelope(loads)
     if cfg.fatigue is None:

@@ -173,6 +173,7 @@ def event(
         figure = load_envelope_figure(
             groups["envelope"],
             critical_speeds=a.get("natural_speeds", ()),
+            limit=cfg.fatigue.limit_load if cfg.fatigue is not None else None,
             run_down=bool(speed[-1] < speed[0]) if speed.size > 1 else None,
         )
         save_figure(figure, envelope_plot)

@@ -41,8 +41,11 @@ CYCLES_MIN, CYCLES_MAX = 1.0, 1e30
 
 
 class Fatigue(_Section):
-    """A Basquin S-N curve ``N = N_ref (S_ref/S)^m`` on the load amplitude, and the diversion duration.
+    """A Basquin S-N curve ``N = N_ref (S_ref/S)^m`` on the load amplitude, the diversion duration, and a limit load.
 
+    ``limit_load`` (optional, the config's force units: N for a physical
+    config) is the supports' static allowable: an event draws it on its
+    load envelope and gives each support's peak load against it.
     Every error names the key and says the allowed range in one line
     (``fatigue.slope = 0: an S-N curve with a non-positive slope ...``).
     """
@@ -52,6 +55,7 @@ class Fatigue(_Section):
     reference_cycles: float
     endurance_limit: float | None = None
     diversion_minutes: float = DIVERSION_MINUTES
+    limit_load: float | None = None
 
     @model_validator(mode="after")
     def _physical(self) -> Fatigue:
@@ -76,6 +80,11 @@ class Fatigue(_Section):
                 "diversion_minutes",
                 self.diversion_minutes > 0.0,
                 "a diversion must last a time > 0 (minutes)",
+            ),
+            (
+                "limit_load",
+                self.limit_load is None or self.limit_load > 0.0,
+                "a limit load must be > 0 (the supports' static allowable, in the config's force units)",
             ),
             ("slope", self.slope <= SLOPE_MAX, f"the Basquin exponent m must be within (0, {SLOPE_MAX:g}]"),
             (
@@ -137,3 +146,6 @@ def check_fatigue(cfg: Any, curve: Fatigue) -> None:
     limit = curve.endurance_limit
     if limit is not None:
         check_within("fatigue.endurance_limit", limit, limit / newtons, 0.0, LOAD_MAX, quantity, unit)
+    if curve.limit_load is not None:
+        load = curve.limit_load
+        check_within("fatigue.limit_load", load, load / newtons, LOAD_MIN, LOAD_MAX, quantity, unit)

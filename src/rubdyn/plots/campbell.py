@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from rubdyn.analysis.campbell import ROTOR_PART
 from rubdyn.config import units
 from rubdyn.plots.style import pyplot
 
@@ -20,6 +21,11 @@ CROSSING_STYLE = {
     "backward": dict(marker="s", color="tab:red", label="critical speed, backward whirl"),
     "planar": dict(marker="D", color="0.3", label="critical speed, planar mode"),
 }
+
+
+#: the colour of the names of the structure modes at the right edge, and their least spacing (share of the axis)
+STRUCTURE_LABEL_COLOUR = "0.25"
+LABEL_GAP = 0.035
 
 
 def campbell_figure(ds, title: str | None = None):
@@ -51,12 +57,39 @@ def campbell_figure(ds, title: str | None = None):
     top = np.nanmax(y) if np.isfinite(y).any() else 1.0
     ax.set_ylim(0.0, 1.05 * top)
     ax.set_xlim(x.min(), x.max())
+    _name_structure_modes(ax, ds, y)
     ax.set_xlabel("shaft speed [rpm]" if si else "shaft speed Omega/omega_ref [-]")
     ax.set_ylabel("damped natural frequency [Hz]" if si else "damped frequency omega/omega_ref [-]")
     ax.set_title(title or "Campbell diagram")
     ax.grid(alpha=0.3)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+    # below the axes: the right edge names the structure modes
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=3, fontsize=8, frameon=False)
     return fig
+
+
+def _name_structure_modes(ax, ds, y: np.ndarray) -> None:
+    """Name, at the right edge, every mode that is not the rotor's (a wing or airframe mode, the casing, ...)."""
+    if "mode_part" not in ds:
+        return
+    parts = ds.mode_part.values[-1]
+    named = sorted(
+        (y[-1, k], str(p)) for k, p in enumerate(parts) if p not in ("", ROTOR_PART) and np.isfinite(y[-1, k])
+    )
+    low, high = ax.get_ylim()
+    gap = LABEL_GAP * (high - low)
+    placed = -np.inf
+    for value, part in named:
+        placed = max(value, placed + gap)  # stacked upwards where two names would overlap
+        ax.annotate(
+            part,
+            (1.0, placed),
+            xycoords=("axes fraction", "data"),
+            xytext=(3, 0),
+            textcoords="offset points",
+            va="center",
+            fontsize=7,
+            color=STRUCTURE_LABEL_COLOUR,
+        )
 
 
 def mode_shape_figure(positions: np.ndarray, shapes: np.ndarray, labels: list[str], title: str | None = None):
