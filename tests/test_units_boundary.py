@@ -16,6 +16,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import rubdyn
 from rubdyn.config import units
@@ -310,7 +312,31 @@ def test_the_summary_tells_the_command_time_the_compile_time_and_the_computation
         cells = [cell.strip() for cell in line.strip("│ ").split("│")]
         if len(cells) == 2:
             rows[cells[0]] = cells[1]
-    seconds = {key: float(rows[key].split(" s")[0]) for key in ("command wall time", "compiling kernels", "computation")}
+    seconds = {
+        key: float(rows[key].split(" s")[0]) for key in ("command wall time", "compiling kernels", "computation")
+    }
     assert 0.0 <= seconds["compiling kernels"] < seconds["command wall time"]
     assert 0.0 < seconds["computation"] < seconds["command wall time"]
     assert seconds["computation"] + seconds["compiling kernels"] <= seconds["command wall time"]
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    frequency=st.floats(1e-3, 1e6),
+    stiffness=st.floats(1e-3, 1e12),
+    values=st.lists(st.floats(-1e6, 1e6), min_size=1, max_size=8),
+    quantity=st.sampled_from(sorted(units.QUANTITIES)),
+)
+def test_to_physical_and_back_is_the_identity(frequency, stiffness, values, quantity):
+    """For any scales, `finish` then `normalised` gives the numbers back, and `physical` gives `finish`'s again."""
+    import xarray as xr
+
+    scales = units.Scales(True, frequency, stiffness, 1e-3)
+    ds = xr.Dataset({"v": ("i", np.array(values), units.tag(quantity))}, attrs={"x": float(values[0])})
+    phys = units.finish(ds, scales, {"x": quantity})
+    back = units.normalised(phys)
+    np.testing.assert_allclose(back.v.values, ds.v.values, rtol=1e-14, atol=0)
+    assert back.attrs["x"] == pytest.approx(ds.attrs["x"], rel=1e-14, abs=0)
+    again = units.physical(back)
+    np.testing.assert_allclose(again.v.values, phys.v.values, rtol=1e-14, atol=0)
+    assert phys.v.attrs["units"] == units.QUANTITIES[quantity].units and back.v.attrs["units"] in ("1", "rad")
