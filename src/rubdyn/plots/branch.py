@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
+from rubdyn.config import units
 from rubdyn.io import check_sweep_dataset
 from rubdyn.plots.style import ROTOR, STATOR, WING, length_unit, pyplot, speed_label
 
@@ -148,12 +149,13 @@ def _bifurcation_markers(ax, ds: xr.Dataset, name: str) -> None:
     """
     kinds = ds.bifurcation_type.values.astype(str)
     speeds = ds.bifurcation_speed.values
+    near = units.normalised(ds).bifurcation_speed.values  # the clusters' tolerance is a normalised speed
     values = ds[f"bifurcation_{name}"].values
     for kind, style in BIFURCATION_STYLE.items():
         sel = np.flatnonzero(kinds == kind)
         if not sel.size:
             continue
-        groups = clusters(speeds[sel])
+        groups = clusters(near[sel])
         xs = np.array([np.median(speeds[sel[g]]) for g in groups])
         ys = np.array([np.nanmedian(values[sel[g]]) if np.isfinite(values[sel[g]]).any() else np.nan for g in groups])
         label = style["label"] + (

@@ -230,7 +230,7 @@ def study_distribution_figure(ds: xr.Dataset, threshold: float | None = None, di
 
 #: what an event study's figure shows, per task (`rubdyn.analysis.study_event`)
 EVENT_PANELS = (
-    ("settled_speed", "settled speed Omega/omega_r"),
+    ("settled_speed", "settled speed"),
     ("peak_load", "peak support load"),
     ("diversion_damage", "diversion damage (Miner)"),
 )
@@ -277,7 +277,8 @@ def event_study_figure(ds: xr.Dataset):
         if name == "diversion_damage" and np.nanmax(var.values, initial=0.0) > 0:
             ax.set_yscale("log")
         ax.set_xlabel(parameter)
-        ax.set_title(label, fontsize=9)
+        unit = var.attrs.get("units", "")
+        ax.set_title(f"{label} [{unit}]" if unit and unit != "1" else label, fontsize=9)
         if ax.get_legend_handles_labels()[1]:
             ax.legend(fontsize=6)
     return fig

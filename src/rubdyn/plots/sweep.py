@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
+from rubdyn.config import units
 from rubdyn.plots.style import (
     CATEGORY,
     DIMENSIONLESS,
@@ -88,7 +89,7 @@ def _exponent_panel(ax, ds: xr.Dataset) -> None:
             lw=0.8,
             capsize=1.5,
         )
-    ax.set_ylabel("largest Lyapunov\nexponent [omega_r]")
+    ax.set_ylabel(f"largest Lyapunov\nexponent [{ds.lyapunov.attrs['units'] if units.is_physical(ds) else 'omega_r'}]")
     ax.grid(True, lw=0.3)
 
 
