@@ -70,6 +70,10 @@ ILLINOIS_MAX_ITER = 100
 ILLINOIS_XTOL = 1e-13  # root bracket width, in units of the step
 HERMITE_PROBES = 8  # an excursion is probed at x = q / HERMITE_PROBES, q = 1 .. HERMITE_PROBES - 1
 HERMITE_MARGIN = 0.1  # probe where the Hermite cubic falls below this share of the smaller end value
+# Arguments of a compiled call that are Python literals (``1``, ``False``) compile the callee once more for
+# the literal's type, beside the one for ``int64``/``bool``: these typed values share the one specialisation.
+FIRST_STAGE = np.int64(1)  # the stage after K[0], where a step's stage loop starts
+NO_EXTRAS = np.bool_(False)  # the interpolant's extra stages not evaluated yet
 
 
 def run_counts(stats) -> dict[str, int]:
@@ -294,7 +298,7 @@ def _first_switch(t, hs, contact, g0, dg0, g1, dg1, y, K, p, w, tmp, n, omega, s
     stations = system.stations
     x_cross = -1.0
     k_cross = -1
-    extras = False
+    extras = NO_EXTRAS
     for k in range(stations.shape[0]):
         on = (contact >> k) & 1 == 1
         xk = -1.0
@@ -498,7 +502,7 @@ def _integrate(
         last = hstep >= remaining
         hs = remaining if last else hstep
         # the step: stages, new state, FSAL stage, error
-        _stages(t, y, hs, 1, n_stages, K, contact, omega, system, A, c, ytmp)
+        _stages(t, y, hs, FIRST_STAGE, n_stages, K, contact, omega, system, A, c, ytmp)
         _combine(y, hs, A, n_stages, K, ynew)
         rhs(t + hs, ynew, contact, omega, lin, cols, frc, cin, stations, speeds, K[n_stages])
         stats[S_RHS] += n_stages
