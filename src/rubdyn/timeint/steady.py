@@ -27,6 +27,7 @@ from typing import NamedTuple
 
 import numba as nb
 import numpy as np
+from numba.core import types
 
 from rubdyn.model.contact import contact_mask_cs
 from rubdyn.timeint.integrate import I_T_BELOW, I_T_STATUS, N_INFO, N_STATS, OK, advance
@@ -46,6 +47,28 @@ STAGNATION_GAIN = 0.9  # a block improves the estimate when it brings it below t
 JUMP_SLACK = 3.0  # an extrapolated fixed point is taken within this factor of the geometric distance estimate
 MPE_MIN_WEIGHT = 1e-12  # MPE weights summing to less than this (in modulus) are degenerate
 TINY = 1e-300  # floor of a state's size, so that a zero state scales to zero differences
+
+#: LAPACK's least-squares solver ``dgelsd`` through numba's own wrapper (a workspace query, then the solve),
+#: the call ``np.linalg.lstsq`` makes: called directly, it compiles in a fraction of the time
+#: ``np.linalg.lstsq`` takes (its checks, copies and messages for every layout), to the same numbers
+GELSD = types.ExternalFunction(
+    "numba_ez_gelsd",
+    types.intc(
+        types.char,  # kind
+        types.intp,  # rows m
+        types.intp,  # columns n
+        types.intp,  # right-hand sides
+        types.CPointer(types.float64),  # the matrix, column-major, overwritten
+        types.intp,  # its leading dimension
+        types.CPointer(types.float64),  # the right-hand side, overwritten by the solution
+        types.intp,  # its leading dimension (>= max(m, n))
+        types.CPointer(types.float64),  # the singular values
+        types.float64,  # rcond (< 0: machine precision)
+        types.CPointer(types.intc),  # the effective rank
+    ),
+)
+GELSD_DOUBLE = ord("d")  # the kind of a float64 system
+GELSD_RCOND = -1.0  # np.linalg.lstsq's default
 
 # Layout of the per-point result vector (float64: the status code and counts are stored as floats).
 R_STATUS, R_T, R_CONTACT, R_TRANSIENT, R_RESIDUAL, R_PERIOD, R_T_BELOW, R_T_STATUS = range(8)
@@ -147,14 +170,26 @@ def extrapolate_fixed_point(points, last, m, k, out):
     n_c = k - 1
     if first < 0 or n_c < 1:
         return False
-    U = np.empty((width, n_c))
-    rhs = np.empty(width)
+    U = np.empty((n_c, width))  # the differences by columns: row j is column j of the least-squares matrix
+    c = np.empty(max(width, n_c))  # the right-hand side, then the solution in its first n_c entries
     for i in range(width):
         for j in range(n_c):
-            U[i, j] = points[first + (j + 1) * m, i] - points[first + j * m, i]
-        rhs[i] = -(points[first + k * m, i] - points[first + n_c * m, i])
-    c, _, rank, _ = np.linalg.lstsq(U, rhs)
-    if rank < n_c:
+            U[j, i] = points[first + (j + 1) * m, i] - points[first + j * m, i]
+        c[i] = -(points[first + k * m, i] - points[first + n_c * m, i])
+    for i in range(width):
+        for j in range(n_c):
+            if not math.isfinite(U[j, i]):
+                raise np.linalg.LinAlgError("Array must not contain infs or NaNs.")
+        if not math.isfinite(c[i]):
+            raise np.linalg.LinAlgError("Array must not contain infs or NaNs.")
+    singular = np.empty(min(width, n_c))
+    rank = np.empty(1, dtype=np.intc)
+    info = GELSD(
+        GELSD_DOUBLE, width, n_c, 1, U.ctypes, width, c.ctypes, c.shape[0], singular.ctypes, GELSD_RCOND, rank.ctypes
+    )
+    if info != 0:
+        raise ValueError("Internal algorithm failed to converge.")
+    if rank[0] < n_c:
         return False
     total = 1.0
     for j in range(n_c):
