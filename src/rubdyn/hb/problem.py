@@ -82,6 +82,9 @@ from rubdyn.post import stations as _stations
 
 MAX_HARMONICS = 200
 LADDER_HARMONICS = 8  # one-point solves without a guess start with this many harmonics
+# which root `_bracketed_root` finds, as int64 values: a Python literal would compile it once per value
+ROOT_OF_GAP = np.int64(0)  # of g = |d|^2 - h^2
+ROOT_OF_SLOPE = np.int64(1)  # of g'
 
 
 # --------------------------------------------------------------------------
@@ -209,7 +212,7 @@ def gap_function(gx, gy, h2, theta):
 
 @nb.njit(cache=True)
 def _bracketed_root(gx, gy, h2, a, b, which):
-    """Root of ``g`` (``which = 0``) or ``g'`` (``which = 1``) in ``[a, b]`` with a sign change: safeguarded Newton."""
+    """Root of ``g`` (``which = ROOT_OF_GAP``) or ``g'`` (``which = ROOT_OF_SLOPE``) in ``[a, b]`` with a sign change: safeguarded Newton."""
     fa = gap_function(gx, gy, h2, a)[which]
     x = 0.5 * (a + b)
     for _ in range(100):
@@ -269,19 +272,19 @@ def contact_switches(gx, gy, h2, ET, dET, roots):
         b = (j + 1) * dth
         ga, gb, da, db = g[j], g[j + 1], dg[j], dg[j + 1]
         if (ga > 0.0) != (gb > 0.0):
-            roots[count] = _bracketed_root(gx, gy, h2, a, b, 0)
+            roots[count] = _bracketed_root(gx, gy, h2, a, b, ROOT_OF_GAP)
             count += 1
         elif ga <= 0.0 and da > 0.0 and db < 0.0:
-            tm = _bracketed_root(gx, gy, h2, a, b, 1)
+            tm = _bracketed_root(gx, gy, h2, a, b, ROOT_OF_SLOPE)
             if gap_function(gx, gy, h2, tm)[0] > 0.0:
-                roots[count] = _bracketed_root(gx, gy, h2, a, tm, 0)
-                roots[count + 1] = _bracketed_root(gx, gy, h2, tm, b, 0)
+                roots[count] = _bracketed_root(gx, gy, h2, a, tm, ROOT_OF_GAP)
+                roots[count + 1] = _bracketed_root(gx, gy, h2, tm, b, ROOT_OF_GAP)
                 count += 2
         elif ga > 0.0 and da < 0.0 and db > 0.0:
-            tm = _bracketed_root(gx, gy, h2, a, b, 1)
+            tm = _bracketed_root(gx, gy, h2, a, b, ROOT_OF_SLOPE)
             if gap_function(gx, gy, h2, tm)[0] <= 0.0:
-                roots[count] = _bracketed_root(gx, gy, h2, a, tm, 0)
-                roots[count + 1] = _bracketed_root(gx, gy, h2, tm, b, 0)
+                roots[count] = _bracketed_root(gx, gy, h2, a, tm, ROOT_OF_GAP)
+                roots[count + 1] = _bracketed_root(gx, gy, h2, tm, b, ROOT_OF_GAP)
                 count += 2
     return count
 
