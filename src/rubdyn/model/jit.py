@@ -14,3 +14,8 @@ keeps numba's default and calls kernels. The results are the same either way.
 
 KERNEL = {"cache": True, "_nrt": False}
 KERNEL_INLINE = {**KERNEL, "inline": "always"}
+#: a thin function that allocates and calls the integrator (`rubdyn.timeint.integrate.advance`): its body is
+#: inlined into each compiled caller. numba compiles every compiled function it calls into a machine-code
+#: library of its own and links that into each caller's, which it compiles again: a wrapper as its own
+#: function cost one more compilation of the whole integrator (about 2 s). From Python it compiles as any.
+WRAPPER = {"cache": True, "inline": "always"}

@@ -34,7 +34,7 @@ import numba as nb
 import numpy as np
 
 from rubdyn.model.contact import gap_radius, switch_components, switch_slope, switch_value
-from rubdyn.model.jit import KERNEL, KERNEL_INLINE
+from rubdyn.model.jit import KERNEL, KERNEL_INLINE, WRAPPER
 from rubdyn.model.parameters import P_SPEED_LIMIT
 from rubdyn.model.system import rhs, rhs_inlined
 from rubdyn.timeint.status import BELOW_FRACTION, STATUS, Status  # noqa: F401  (STATUS: the former table here)
@@ -399,7 +399,7 @@ def _next_step(hs, fac, h_max, switched, contact, h_branch):
     return hstep
 
 
-@nb.njit(cache=True)
+@nb.njit(**WRAPPER)
 def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, method, control, stats, info):
     """Integrate from ``t`` to ``t_end`` (landing on it), writing ``out[k] = y(t_out0 + k dt_out)``.
 

@@ -27,6 +27,7 @@ import numpy as np
 
 from rubdyn.config.limits import LYAPUNOV_MIN_PERIODS
 from rubdyn.model.contact import contact_mask_cs
+from rubdyn.model.jit import WRAPPER
 from rubdyn.timeint.args import control_args, method_args
 from rubdyn.timeint.integrate import N_INFO, N_STATS, OK, advance
 
@@ -54,7 +55,7 @@ def _unit_start(direction):
         direction[i] /= math.sqrt(total)
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(**WRAPPER, nogil=True)
 def _one_period(t, period, y, contact, hstep, omega, system, method, control):
     """``y`` integrated in place over ``[t, t + period]``; returns ``(status, contact, next step)``."""
     stats = np.zeros(N_STATS, dtype=np.int64)
