@@ -310,7 +310,9 @@ def test_the_summary_tells_the_command_time_the_compile_time_and_the_computation
         cells = [cell.strip() for cell in line.strip("│ ").split("│")]
         if len(cells) == 2:
             rows[cells[0]] = cells[1]
-    seconds = {key: float(rows[key].split(" s")[0]) for key in ("command wall time", "compiling kernels", "computation")}
+    seconds = {
+        key: float(rows[key].split(" s")[0]) for key in ("command wall time", "compiling kernels", "computation")
+    }
     assert 0.0 <= seconds["compiling kernels"] < seconds["command wall time"]
     assert 0.0 < seconds["computation"] < seconds["command wall time"]
     assert seconds["computation"] + seconds["compiling kernels"] <= seconds["command wall time"]
