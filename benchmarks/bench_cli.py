@@ -11,6 +11,9 @@ Prints, with the machine load (`os.getloadavg`) beside each time:
   rubdyn's own kernels, counted by listeners on numba's ``numba:compile``
   event in the process (a kernel loaded from the cache is not compiled, so a
   warm call that compiles anything is a cache miss);
+- with ``--shared``, the same calls in turn on one cache, empty before the
+  first: the compiling left to a command after the others (the kernels
+  they share are in the cache by then);
 - with ``--kernels``, for each cold call of this tree, rubdyn's kernels by
   the compile time spent in them (numba's own helpers are counted in the
   kernel that called them), with their number of specialisations;
@@ -173,6 +176,18 @@ def first_calls(commands, trees: dict[str, Path], out: Path, repeat: int) -> dic
     return calls
 
 
+def shared_calls(commands, trees: dict[str, Path], out: Path) -> dict[str, dict[str, list]]:
+    """The commands in turn on one cache per tree, empty before the first: what a new user meets when the
+    commands share kernels (`first_calls`' layout, the call after the command's own being its warm one)."""
+    calls: dict[str, dict[str, list]] = {command: {name: [] for name in trees} for command in commands}
+    with tempfile.TemporaryDirectory(prefix="rubdyn-numba-") as scratch:
+        for command in commands:
+            for _ in range(2):
+                for name, tree in trees.items():
+                    calls[command][name].append(Call(tree, CALLS[command], out, Path(scratch) / name))
+    return calls
+
+
 def table(calls: dict[str, dict[str, list]]) -> None:
     """One row per command and tree: cold and warm (median) wall and CPU, compile seconds and counts."""
     print(
@@ -279,6 +294,7 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help=f"only {' and '.join(QUICK)}, one warm run")
     parser.add_argument("--repeat", type=int, default=3, help="warm runs per command and tree (the median is shown)")
     parser.add_argument("--kernels", action="store_true", help="the kernels each cold call of this tree compiled")
+    parser.add_argument("--shared", action="store_true", help="the commands in turn on one cache, too")
     parser.add_argument("--imports", action="store_true", help="an import-time profile and the help of every command")
     parser.add_argument("--baseline", type=Path, help="another checkout to time alternately with this one")
     options = parser.parse_args()
@@ -306,6 +322,9 @@ def main() -> None:
         print(f"first call (cold: an empty numba cache) and second call (warm: the median of {repeat})")
         calls = first_calls(commands, trees, out, repeat)
         table(calls)
+        if options.shared:
+            print(f"the commands in turn on one numba cache, empty before {commands[0]} (each call once, then again)")
+            table(shared_calls(commands, trees, out))
         if options.kernels:
             print("kernels compiled by the cold calls of this tree (own compile seconds, specialisations)")
             for command, per_tree in calls.items():
