@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 import pytest
 import xarray as xr
@@ -11,6 +13,11 @@ from oracles.common import FAR, SHORT
 from oracles.hb_oracles import jeffcott
 from rubdyn.analysis.sweep import speed_grid, sweep
 from rubdyn.errors import ConfigError
+
+#: how long a chain held at the making of a metric's array waits for the other one
+WAIT_FOR_THE_OTHER_CHAIN_S = 2.0
+#: how long the chain let go second waits: the first writes its value in the meantime
+LET_THE_OTHER_GO_FIRST_S = 0.2
 
 
 def test_no_contact_sweep_matches_closed_form() -> None:
@@ -159,3 +166,42 @@ def test_sweep_cli(cli, tmp_path) -> None:
     assert png.stat().st_size > 10_000 and spec.stat().st_size > 10_000
     bad = cli("sweep", "--step", "-1")
     assert bad.returncode == 2 and "--step" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_both_chains_making_a_metric_column_at_once_lose_no_value(monkeypatch) -> None:
+    """The up and down chains of a ``both`` sweep on two threads finish their first points together.
+
+    Each point's metrics go into per-metric arrays made at the first value. The two chains are held
+    at the making of the first one until both are there, and one is let go first: had each made its
+    own array, the second would replace the first and the first chain's value would be lost (NaN).
+    """
+    import threading
+    import time
+
+    import rubdyn.analysis.sweep as sweep_module
+
+    cfg = rubdyn.Config(formulation="rotor-stator", solver=SHORT)
+    speeds = [0.8, 1.0, 1.2]
+    alone = sweep(cfg, speeds=speeds, direction="both", workers=1)
+    real_full = np.full
+    both_there = threading.Barrier(2, timeout=WAIT_FOR_THE_OTHER_CHAIN_S)
+    held: set[int] = set()
+
+    def full(shape, value, *args, **kwargs):
+        # the store making a metric's array (in `_Store.column`, or in `put` itself as it did before)
+        making = sys._getframe(1).f_code.co_name in ("column", "put")
+        if making and threading.get_ident() not in held:
+            held.add(threading.get_ident())  # each chain held at the first array it makes
+            try:
+                if both_there.wait() == 0:
+                    time.sleep(LET_THE_OTHER_GO_FIRST_S)
+            except threading.BrokenBarrierError:  # the other chain waits for this one (as it should)
+                pass
+        return real_full(shape, value, *args, **kwargs)
+
+    monkeypatch.setattr(sweep_module.np, "full", full)
+    together = sweep(cfg, speeds=speeds, direction="both", workers=2)
+    assert held
+    for name in alone.data_vars:
+        if name not in ("wall_time_s", "status_time"):
+            np.testing.assert_array_equal(together[name].values, alone[name].values, err_msg=name)

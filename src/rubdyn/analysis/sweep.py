@@ -188,7 +188,8 @@ class _Store:
         self.perturbation = 0.0  # relative perturbation of every start (`perturb_state`); 0: none
         shape = (len(directions), speeds.size)
         s = cfg.solver
-        self.scalars: dict[str, np.ndarray] = {}
+        self.scalars: dict[str, np.ndarray] = {}  # one array per metric, made at its first value (`column`)
+        self._columns_lock = threading.Lock()  # the chains of a "both" sweep put points from two threads
         self.text = {
             k: np.full(shape, "not-run" if k == "regime" else "", dtype=object) for k in ("regime", "status", "message")
         }
@@ -224,6 +225,21 @@ class _Store:
         if "orbits" in keep:
             self.orbits = np.full((*shape, s.record_periods * s.samples_per_period, n_dof), np.nan, dtype=np.float32)
 
+    def column(self, key: str) -> np.ndarray:
+        """The ``(direction, speed)`` array of metric ``key``, made (all NaN) at its first use.
+
+        Made under a lock: two threads that both found it missing would each make one, and the
+        value the first wrote into its array would be lost when the second replaced it.
+        """
+        values = self.scalars.get(key)
+        if values is None:
+            with self._columns_lock:
+                values = self.scalars.get(key)
+                if values is None:
+                    values = np.full((len(self.directions), self.speeds.size), np.nan)
+                    self.scalars[key] = values
+        return values
+
     def put(
         self,
         j: int,
@@ -255,9 +271,7 @@ class _Store:
             for key, values in self.per_part.items():
                 values[j, i] = metrics.pop(key)
         for key, value in metrics.items():
-            if key not in self.scalars:
-                self.scalars[key] = np.full((len(self.directions), self.speeds.size), np.nan)
-            self.scalars[key][j, i] = value
+            self.column(key)[j, i] = value
         self.text["status"][j, i] = status
         if not ok:
             cause = None
@@ -301,12 +315,15 @@ class _Store:
             del empty["regime"]
             for key in ("hardest_station", *st.STATION_METRICS, *st.NODE_METRICS):
                 empty.pop(key, None)
-            self.scalars = {key: np.full((len(self.directions), self.speeds.size), np.nan) for key in empty}
+            for key in empty:
+                self.column(key)
         self.text["regime"][j, i] = "failed"
         self.text["status"][j, i] = ERROR_STATUS
         self.text["message"][j, i] = f"{ERROR_STATUS}: {type(exc).__name__}: {exc}"
         self.floats["wall_time_s"][j, i] = wall
-        for values in self.scalars.values():
+        with self._columns_lock:  # a column another thread adds later is NaN here already
+            columns = list(self.scalars.values())
+        for values in columns:
             values[j, i] = np.nan
         for values in getattr(self, "per_part", {}).values():
             values[j, i] = np.nan
