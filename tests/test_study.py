@@ -34,6 +34,8 @@ stop = 2.5
 num = 3
 """
 )
+#: the characters of a run's output a failure message quotes
+TAIL = 2000
 VARS = ("rotor_max", "stator_max", "contact_fraction", "regime", "period_multiple", "task_status")
 
 
@@ -343,16 +345,19 @@ def test_sigterm_then_same_command_resumes(cli_process, tmp_path) -> None:
     _, stderr = proc.communicate(timeout=300)
     partial = open_store(store)
     done = int((partial.task_status.values == 1).sum())
+    # what each run said, in every failure message: the moment of the signal is not reproducible
+    story = f"SIGTERM with {done} of 6 tasks done: exit {proc.returncode}, stderr:\n{stderr[-TAIL:]}"
     if done < 6:  # it was still running when the signal came
-        assert proc.returncode == 130, stderr
-        assert "resume" in stderr
+        assert proc.returncode == 130, story
+        assert "resume" in stderr, story
     again = cli_process(*args)
-    assert again.returncode == 0, again.stderr
-    assert f"{done} already done" in again.stdout and f"{6 - done} run" in again.stdout
+    story += f"\nthe same command again: exit {again.returncode}, stdout:\n{again.stdout[-TAIL:]}{again.stderr[-TAIL:]}"
+    assert again.returncode == 0, story
+    assert f"{done} already done" in again.stdout and f"{6 - done} run" in again.stdout, story
     resumed, uninterrupted = open_store(store), open_store(tmp_path / "fresh.zarr")
-    assert not (resumed.regime.values == REGIMES.index("runaway")).any()
+    assert not (resumed.regime.values == REGIMES.index("runaway")).any(), story
     different = differing_tasks(resumed, uninterrupted)
-    assert not different, f"the resumed store differs from a fresh run in:\n{different}"
+    assert not different, f"the resumed store differs from a fresh run in:\n{different}\n{story}"
 
 
 @pytest.mark.slow
