@@ -320,11 +320,16 @@ def test_the_summary_tells_the_command_time_the_compile_time_and_the_computation
     assert seconds["computation"] + seconds["compiling kernels"] <= seconds["command wall time"]
 
 
+#: the smallest magnitude of the property test's numbers (far from the subnormals, after any scale)
+NORMAL_ENOUGH = 1e-200
+
+
 @settings(max_examples=60, deadline=None)
 @given(
     frequency=st.floats(1e-3, 1e6),
     stiffness=st.floats(1e-3, 1e12),
-    values=st.lists(st.floats(-1e6, 1e6), min_size=1, max_size=8),
+    # normal numbers: a subnormal one keeps fewer digits than the round trip's 1e-14
+    values=st.lists(st.floats(-1e6, 1e6).filter(lambda v: v == 0.0 or abs(v) >= NORMAL_ENOUGH), min_size=1, max_size=8),
     quantity=st.sampled_from(sorted(units.QUANTITIES)),
 )
 def test_to_physical_and_back_is_the_identity(frequency, stiffness, values, quantity):

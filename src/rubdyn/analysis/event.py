@@ -35,7 +35,6 @@ from rubdyn import model
 from rubdyn.analysis.simulate import STATE_ATTRS, add_node_motion, settled_start
 from rubdyn.config import units
 from rubdyn.config.checks import as_states, check_callable, check_instance
-from rubdyn.config.constants import MM_PER_M
 from rubdyn.config.event import Event, check_event, check_torque_table
 from rubdyn.config.limits import MAX_RESULT_BYTES, excited_frequency, min_steps
 from rubdyn.config.schema import Config, _format_error, read_pairs_csv
@@ -108,15 +107,6 @@ class EventRun(NamedTuple):
     speed_limit: float = 0.0  # the top of the validity range (`SPEED_REACH`); 0: none
 
 
-def _scales(cfg: Config) -> tuple[float, float] | None:
-    """``(omega_r, torque unit)`` in rad/s and N m for a config in physical units, else ``None``."""
-    sc = units.output_scales(cfg)
-    if sc is None:
-        return None
-    length = 1.0 / MM_PER_M
-    return sc.omega_r, sc.rotor_stiffness * length * length
-
-
 def _blade(cfg: Config, node: str | None) -> tuple[str, complex]:
     """The blade's rotor node and its residual unbalance (normalised, the sum of the unbalances at that node)."""
     if not cfg.is_general:
@@ -176,11 +166,6 @@ def normalised_event(cfg: Config, spec: Event) -> EventRun:
         )
     if spec.release_speed is None:
         raise ConfigError("the event needs a release speed: event.release_speed or --release-speed", "release_speed")
-    sc = _scales(cfg)
-    w_r, t_unit = (1.0, 1.0) if sc is None else sc
-    per_rpm = 1.0 if sc is None else units.speed_per_rpm(cfg)
-    time_factor = 1.0 if sc is None else w_r
-    inertia = spec.inertia if sc is None else spec.inertia * w_r * w_r / t_unit
     if spec.torque is not None:
         rows = read_torque_csv(spec.torque)
     elif spec.torque_table is not None:
@@ -188,12 +173,8 @@ def normalised_event(cfg: Config, spec: Event) -> EventRun:
     else:
         law = spec.windmill
         rows = ((0.0, law.stall_torque), (law.free_speed, 0.0))
-    table = np.array(rows, dtype=float)
-    speeds = table[:, 0] * per_rpm
-    torques = table[:, 1] * spec.torque_scale / t_unit
-    d0, d1, d2 = spec.drag
-    drag = (d0 / t_unit, d1 * w_r / t_unit, d2 * w_r * w_r / t_unit)
-    w0 = spec.release_speed * per_rpm
+    given = units.event_inputs(cfg, spec, np.array(rows, dtype=float))
+    w0 = given.release_speed
     node, residual = _blade(cfg, spec.blade_node)
     if spec.blade_off is None:
         blade_off = residual
@@ -202,8 +183,7 @@ def normalised_event(cfg: Config, spec: Event) -> EventRun:
         phase = math.radians(spec.blade_angle)
         blade_off = complex(spec.blade_off * f * math.cos(phase), spec.blade_off * f * math.sin(phase))
     period = 2.0 * math.pi / w0
-    release_time = spec.release_time * time_factor
-    duration = spec.duration * time_factor if spec.duration is not None else None
+    release_time, duration = given.release_time, given.duration
     if duration is None:
         raise ConfigError("the event needs a duration: event.duration or --duration", "duration")
     if not release_time < duration:
@@ -213,16 +193,16 @@ def normalised_event(cfg: Config, spec: Event) -> EventRun:
             "release_time",
         )
     run = EventRun(
-        inertia=inertia,
+        inertia=given.inertia,
         release_speed=w0,
         release_time=release_time,
-        release_duration=spec.release_duration * time_factor,
+        release_duration=given.release_duration,
         blade_node=node,
         residual=residual,
         blade_off=blade_off,
-        torque_speeds=speeds,
-        torque_values=torques,
-        drag=drag,
+        torque_speeds=given.speeds,
+        torque_values=given.torques,
+        drag=given.drag,
         duration=duration,
         dt=period / spec.samples_per_period,
     )
@@ -305,20 +285,19 @@ def check_event_budget(cfg: Config, run: EventRun, system: model.System) -> None
     would run out of memory or steps, after minutes or hours. The message
     gives the longest duration that fits.
     """
-    sc = _scales(cfg)
-    time_factor = 1.0 if sc is None else sc[0]
-    unit = " s" if sc is not None else " (1/omega_r)"
-    seconds = run.duration / time_factor
-    speed = f"{units.speed_to_rpm(cfg, run.release_speed):.6g} rpm" if sc else f"{run.release_speed:.6g}"
+    scales = units.scales_of(cfg)
+    unit = "" if scales.physical else " (1/omega_r)"
+    duration = units.said(run.duration, "time", scales, 6) + unit
+    speed = units.said(run.release_speed, "speed", scales, 6)
     per_period = round(2.0 * math.pi / run.dt / run.release_speed)
     n = event_samples(run)
     per_sample = event_sample_bytes(system)
     if n * per_sample > MAX_RESULT_BYTES:
-        longest = (MAX_RESULT_BYTES // per_sample - 1) * run.dt / time_factor
+        longest = units.said((MAX_RESULT_BYTES // per_sample - 1) * run.dt, "time", scales, 4) + unit
         raise ConfigError(
-            f"event.duration = {seconds:.6g}{unit} needs {n:.4g} samples ({per_period} per period at the release "
+            f"event.duration = {duration} needs {n:.4g} samples ({per_period} per period at the release "
             f"speed {speed}) and {n * per_sample / 2**30:.4g} GiB of memory; at most {MAX_RESULT_BYTES / 2**30:g} "
-            f"GiB: use a duration <= {longest:.4g}{unit}, fewer event.samples_per_period or a lower release speed",
+            f"GiB: use a duration <= {longest}, fewer event.samples_per_period or a lower release speed",
             "duration",
         )
     s = cfg.solver
@@ -328,11 +307,11 @@ def check_event_budget(cfg: Config, run: EventRun, system: model.System) -> None
         min_steps(s.method, excited_frequency(system.lin, system.frc), run.duration),
     )
     if need > s.max_steps:
-        longest = seconds * s.max_steps / need
+        longest = units.said(run.duration * s.max_steps / need, "time", scales, 4) + unit
         raise ConfigError(
-            f"event.duration = {seconds:.6g}{unit} needs at least {need:.4g} integration steps (a step spans at "
+            f"event.duration = {duration} needs at least {need:.4g} integration steps (a step spans at "
             f"most 1/{STEPS_PER_PERIOD_MIN:g} of a period at the release speed {speed}, or the stability bound of the "
-            f"excited modes), more than solver.max_steps = {s.max_steps}: use a duration <= {longest:.4g}{unit} "
+            f"excited modes), more than solver.max_steps = {s.max_steps}: use a duration <= {longest} "
             "or a larger solver.max_steps",
             "duration",
         )

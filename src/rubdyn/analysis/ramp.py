@@ -132,26 +132,8 @@ def _shaft_series(time, par, out):
 
 
 def normalised_fields(cfg: Config, **fields) -> dict:
-    """Ramp fields given in rpm, rpm/s and s (a ``[dimensional]`` config) as normalised ones.
-
-    ``start``, ``stop`` in rpm become ``Omega/omega_r``; ``rate`` in rpm/s
-    becomes ``omega_r^2`` units; ``tau``, ``duration`` in s and a table of
-    ``(s, rpm)`` rows become ``1/omega_r`` and ``Omega/omega_r``.
-    """
-    w_r = units.omega_r(cfg, "a ramp in rpm")
-    per_rpm = units.speed_per_rpm(cfg)
-    out = dict(fields)
-    for key in ("start", "stop"):
-        if out.get(key) is not None:
-            out[key] = out[key] * per_rpm
-    if out.get("rate") is not None:
-        out["rate"] = out["rate"] * per_rpm / w_r
-    for key in ("tau", "duration"):
-        if out.get(key) is not None:
-            out[key] = out[key] * w_r
-    if out.get("table") is not None:
-        out["table"] = tuple((t * w_r, v * per_rpm) for t, v in out["table"])
-    return out
+    """Ramp fields given in rpm, rpm/s and s (a config in physical units) as normalised ones (`rubdyn.config.units.ramp_inputs`)."""
+    return units.ramp_inputs(cfg, **fields)
 
 
 def read_table_csv(path: str | Path) -> tuple[tuple[float, float], ...]:

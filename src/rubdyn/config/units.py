@@ -208,6 +208,71 @@ def hz_to_rpm(hz: float) -> float:
     return hz * SECONDS_PER_MINUTE
 
 
+# --- inputs in physical units, normalised (the config's own tables and the command line) ---------------------
+
+
+class EventInputs(NamedTuple):
+    """An ``[event]`` table's numbers normalised (`event_inputs`); ``duration`` None when not given."""
+
+    speeds: Any
+    torques: Any
+    drag: tuple[float, float, float]
+    inertia: float
+    release_speed: float
+    release_time: float
+    release_duration: float
+    duration: float | None
+
+
+def event_inputs(cfg, spec, table) -> EventInputs:
+    """The numbers of an ``[event]`` table (rpm, s, N m, kg m^2 for a physical config) and its torque ``table``.
+
+    ``table``: ``(speed, torque)`` rows in the same units. The drag
+    ``d0 + d1 Omega + d2 Omega^2`` has ``Omega`` in rad/s for a physical
+    config. A normalised config's numbers are returned as they are.
+    """
+    sc = output_scales(cfg)
+    length = 1.0 / MM_PER_M
+    w_r, t_unit = (1.0, 1.0) if sc is None else (sc.omega_r, sc.rotor_stiffness * length * length)
+    per_rpm = 1.0 if sc is None else speed_per_rpm(cfg)
+    time_factor = 1.0 if sc is None else w_r
+    inertia = spec.inertia if sc is None else spec.inertia * w_r * w_r / t_unit
+    d0, d1, d2 = spec.drag
+    return EventInputs(
+        speeds=table[:, 0] * per_rpm,
+        torques=table[:, 1] * spec.torque_scale / t_unit,
+        drag=(d0 / t_unit, d1 * w_r / t_unit, d2 * w_r * w_r / t_unit),
+        inertia=inertia,
+        release_speed=spec.release_speed * per_rpm,
+        release_time=spec.release_time * time_factor,
+        release_duration=spec.release_duration * time_factor,
+        duration=spec.duration * time_factor if spec.duration is not None else None,
+    )
+
+
+def ramp_inputs(cfg, **fields) -> dict:
+    """Ramp fields given in rpm, rpm/s and s (a config in physical units) as normalised ones.
+
+    ``start``, ``stop`` in rpm become ``Omega/omega_r``; ``rate`` in rpm/s
+    becomes ``omega_r^2`` units; ``tau``, ``duration`` in s and a table of
+    ``(s, rpm)`` rows become ``1/omega_r`` and ``Omega/omega_r``.
+    """
+    w_r = omega_r(cfg, "a ramp in rpm")
+    per_rpm = speed_per_rpm(cfg)
+    out = dict(fields)
+    for key in ("start", "stop"):
+        if out.get(key) is not None:
+            out[key] = out[key] * per_rpm
+    if out.get("rate") is not None:
+        out["rate"] = out["rate"] * per_rpm / w_r
+    for key in ("tau", "duration"):
+        if out.get(key) is not None:
+            out[key] = out[key] * w_r
+    if out.get("table") is not None:
+        out["table"] = tuple((t * w_r, v * per_rpm) for t, v in out["table"])
+    return out
+
+
 # --- numbers on the command line -------------------------------------------------------------------------------
 
 #: the unit suffixes a command-line number may carry, by quantity; a physical config's own unit comes first
