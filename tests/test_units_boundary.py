@@ -24,7 +24,6 @@ from rubdyn.config import units
 from rubdyn.config.schema import load_config
 
 pint = pytest.importorskip("pint")
-pytest.importorskip("pint_xarray")  # registers ds.pint
 UREG = pint.UnitRegistry()
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 SRC = Path(rubdyn.__file__).resolve().parent
@@ -67,16 +66,16 @@ def all_units(ds) -> list[tuple[str, str]]:
 
 
 def check_parses(ds) -> None:
-    """Every units string parses with pint, and pint-xarray quantifies the whole result."""
+    """Every units string parses with pint (a registry of this module's own: ROSS loads its definitions into pint's
+    application registry, and importing pint-xarray before ROSS breaks ROSS's import)."""
     for name, unit in all_units(ds):
         try:
             UREG.Quantity(1.0, unit)
         except Exception as exc:  # noqa: BLE001 - the test reports which string pint rejects
             raise AssertionError(f"{name}: pint cannot parse units {unit!r}: {exc}") from None
-    quantified = ds.pint.quantify()
     for name, var in ds.data_vars.items():
-        if "units" in var.attrs:
-            assert hasattr(quantified[name].data, "units"), name
+        if "units" in var.attrs and var.dtype.kind in "fiu":
+            assert UREG.Quantity(var.values, var.attrs["units"]).to_base_units().magnitude.shape == var.shape, name
 
 
 def check_tagged(ds) -> None:
