@@ -14,6 +14,7 @@ from scipy.optimize import brentq
 import rubdyn
 from oracles.event import free_shaft_rhs
 from rubdyn.analysis.event import event
+from rubdyn.config import units
 from rubdyn.config.schema import config_from_dict
 
 FAR = 1000.0  # a clearance the orbit never reaches: no rub
@@ -219,12 +220,13 @@ def test_very_large_inertia_is_the_ramp_of_the_same_speed_history(system):
         }
         data["solver"] = {**data.get("solver", {}), "rtol": 1e-10, "atol": 1e-12}
         cfg = config_from_dict(data, "test")
-    ds = event(cfg)
+    ds = units.normalised(event(cfg))  # the engine's event is in rpm and s: compared in the solver's units
     w0 = float(ds.speed[0])
     profile = rubdyn.ramp_profile(
         kind="linear", start=w0, stop=w0 + 1.2 * rate * 50.0, rate=-rate
     )  # outlasts the event
-    rp = rubdyn.ramp(cfg, profile, dt=float(ds.attrs["sample_step"]), state0=ds.state_initial.values[:-2])
+    dt = float(ds.attrs["sample_step"])
+    rp = units.normalised(rubdyn.ramp(cfg, profile, dt=dt, state0=ds.state_initial.values[:-2]))
     k = ds.time.size
     np.testing.assert_allclose(ds.speed.values, rp.speed.values[:k], rtol=1e-6)
     names = [name for name in ds.state.values[: ds.sizes["state"] // 2 - 1]]

@@ -445,12 +445,15 @@ def test_a_peak_on_a_spread_says_where_it_is_as_high() -> None:
 
 
 @pytest.mark.slow
-def test_verdicts_hold_when_every_start_is_perturbed(reproduction, tmp_path) -> None:
-    """`reproduce --quick` with every start moved by a relative 1e-12: the same verdict words, the same
-    contact ranges and up/down differences, the same settled peaks (docs/theory.md §7.3)."""
-    files = rep.reproduce(tmp_path, quick=True, _perturbation=1e-12)
-    assert files[-1].name == "report.md"
-    before = (reproduction / "report.md").read_text()
+def test_verdicts_hold_when_every_start_is_perturbed(tmp_path) -> None:
+    """The quick grid with the full run's ensembles (five starts), and again with every start moved by a
+    relative 1e-12: the same verdict words, contact ranges and up/down differences, the same settled peaks
+    (docs/theory.md §7.3). The quick run's own ensembles of three are a smoke test, not for conclusions."""
+    members = rep.ENSEMBLE_MEMBERS
+    plain = rep.reproduce(tmp_path / "plain", quick=True, _members=members)
+    files = rep.reproduce(tmp_path / "moved", quick=True, _perturbation=1e-12, _members=members)
+    assert files[-1].name == "report.md" and plain[-1].name == "report.md"
+    before = plain[-1].read_text()
     after = files[-1].read_text()
     a, b = _tables(before), _tables(after)
     for conv in CONVENTIONS:

@@ -1241,15 +1241,17 @@ def reproduce(
     progress=None,
     total=None,
     _perturbation: float = 0.0,
+    _members: int | None = None,
 ) -> list[Path]:
     """Run everything and write it to ``out_dir``; returns the files written (``report.md`` last).
 
     If interrupted (Ctrl-C; see `rubdyn.analysis.sweep.InterruptGuard`), only the data of the sweeps
     finished so far is written. ``_perturbation`` (private, for robustness checks): every start of
-    the sweeps moved by this relative level.
+    the sweeps moved by this relative level; ``_members``: the ensembles' size (default
+    `ENSEMBLE_MEMBERS`, `QUICK_MEMBERS` for a quick run).
     """
     step = (QUICK_STEP if quick else 0.01) if step is None else step
-    members = QUICK_MEMBERS if quick else ENSEMBLE_MEMBERS
+    members = _members if _members is not None else QUICK_MEMBERS if quick else ENSEMBLE_MEMBERS
     runs, ensembles = run_all(step, quick, progress, total, perturbation=_perturbation, members=members)
     complete = len(runs) == _expected_runs() and all(
         not s.attrs["interrupted"] and (len(key) > 2 or (o is not None and not o.attrs["interrupted"]))
