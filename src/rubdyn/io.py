@@ -39,10 +39,6 @@ from rubdyn.errors import ConfigError, RubdynError
 if TYPE_CHECKING:
     import xarray as xr
 
-LENGTH_UNITS = "h-units (normalised length, the unit of the clearance h)"
-TIME_UNITS = "1/omega_r"
-VELOCITY_UNITS = "h-units * omega_r"
-
 
 def provenance(cfg: Config) -> dict[str, str | int | float]:
     """Attributes that make a result file reproduce itself."""

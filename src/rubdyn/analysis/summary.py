@@ -28,7 +28,8 @@ def with_units(ds, key: str, digits: int = 5) -> str:
     return f"{text} {unit}" if unit and unit != DIMENSIONLESS and value == value else text
 
 
-def _variable_units(ds, name: str) -> str:
+def variable_units(ds, name: str) -> str:
+    """`` mm``, `` N``, `` rpm``: the units of a variable of a physical result, for a summary; nothing if normalised."""
     unit = ds[name].attrs.get("units", "")
     return f" {unit}" if is_physical(ds) and unit and unit != DIMENSIONLESS else ""
 
@@ -40,12 +41,12 @@ def station_line(ds, k: int, *, extra: tuple[int, ...] = ()) -> str:
     """
     at = (*extra, k)
     return (
-        f"max |d| {fmt(float(ds.station_gap_max.values[at]))}{_variable_units(ds, 'station_gap_max')}, "
+        f"max |d| {fmt(float(ds.station_gap_max.values[at]))}{variable_units(ds, 'station_gap_max')}, "
         f"contact {fmt(float(ds.station_contact_fraction.values[at]))}, "
         f"max normal force {fmt(float(ds.station_normal_force_max.values[at]))}"
-        f"{_variable_units(ds, 'station_normal_force_max')}, "
+        f"{variable_units(ds, 'station_normal_force_max')}, "
         f"max rub torque {fmt(float(ds.station_rub_torque_max.values[at]))}"
-        f"{_variable_units(ds, 'station_rub_torque_max')}"
+        f"{variable_units(ds, 'station_rub_torque_max')}"
     )
 
 
@@ -68,7 +69,7 @@ def station_verdict(ds) -> str:
     force = float(ds.station_normal_force_max.sel(station=name))
     if not force > 0.0:
         return f"none (no station touches; the rotor summary is of {name}, the first)"
-    unit = _variable_units(ds, "station_normal_force_max")
+    unit = variable_units(ds, "station_normal_force_max")
     return f"{name} (max normal force {fmt(force)}{unit}; the regime and whirl are its rotor's)"
 
 
@@ -85,7 +86,7 @@ def time_response_rows(ds, cfg) -> Rows:
     rows: Rows = []
     general = "station" in ds.dims
     if general:
-        unit = _variable_units(ds, "node_max")
+        unit = variable_units(ds, "node_max")
         for node, value in zip(ds.node.values, ds.node_max.values):
             rows.append((f"max |{node}|", f"{fmt(float(value))}{unit}"))
         rows.append(("at rest (static loads)", rest_line(ds)))

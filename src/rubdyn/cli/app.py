@@ -494,7 +494,9 @@ def sweep(
     table.add_column("contact range", justify="right")
     table.add_column("regimes")
     strongest = []
-    physical = ds.attrs.get("unit_system") == "physical"
+    from rubdyn.config.units import is_physical
+
+    physical = is_physical(ds)
     rate = ds.lyapunov.attrs["units"] if physical else "omega_r"
     at = f" {ds.speed.attrs['units']}" if physical else ""
     for d in ds.direction.values:
@@ -711,6 +713,7 @@ def _event_study_results(ds, store: Path) -> None:
     import numpy as np
 
     from rubdyn.analysis.study import FAILED, NOT_DONE
+    from rubdyn.config.units import is_physical
 
     status = ds.task_status.values
     settled = ds.settled_speed.values
@@ -718,7 +721,7 @@ def _event_study_results(ds, store: Path) -> None:
     if np.isfinite(settled).any():
         out.print(
             f"settled speed: {_fmt(float(np.nanmin(settled)))} to {_fmt(float(np.nanmax(settled)))} "
-            f"({ds.settled_speed.attrs['units'] if ds.attrs.get('unit_system') == 'physical' else 'Omega/omega_r'}) "
+            f"({ds.settled_speed.attrs['units'] if is_physical(ds) else 'Omega/omega_r'}) "
             f"in {int(np.isfinite(settled).sum())} of {status.size} tasks; captured at a resonance: {int(captured.sum())}",
             highlight=False,
             soft_wrap=True,

@@ -168,7 +168,7 @@ def ramp(
     sweep_ds = None
     if overlay is not None:
         sweep_ds = read_sweep(overlay)
-    from rubdyn.analysis.summary import timing_rows
+    from rubdyn.analysis.summary import timing_rows, variable_units
     from rubdyn.cli.clock import Timed, stamp
 
     with Timed() as timed, progress_bar() as progress:
@@ -207,13 +207,15 @@ def ramp(
         for line in ramp_station_rows(ds):
             summary.add_row(*line)
     else:
-        summary.add_row("max |rotor|", f"{float(abs(ds.rotor_x + 1j * ds.rotor_y).max()):.5g}{_units(ds, 'rotor_x')}")
+        summary.add_row(
+            "max |rotor|", f"{float(abs(ds.rotor_x + 1j * ds.rotor_y).max()):.5g}{variable_units(ds, 'rotor_x')}"
+        )
     if env is not None and not general:
         k = int(np.nanargmax(env.rotor_max.values))
-        summary.add_row("at speed", f"{float(env.speed[k]):.5g}{_units(env, 'speed')}")
+        summary.add_row("at speed", f"{float(env.speed[k]):.5g}{variable_units(env, 'speed')}")
     if not general:
         summary.add_row("contact fraction", f"{float(ds.contact.mean()):.3g}")
-        summary.add_row("max normal force", f"{float(ds.normal_force.max()):.5g}{_units(ds, 'normal_force')}")
+        summary.add_row("max normal force", f"{float(ds.normal_force.max()):.5g}{variable_units(ds, 'normal_force')}")
     summary.add_row("steps", f"{a['n_steps']} (+{a['n_rejected']} rejected), {a['n_events']} contact switches")
     stamp(ds, timed)
     for row in timing_rows(ds):
@@ -247,11 +249,16 @@ def ramp_station_rows(ds) -> list[tuple[str, str]]:
     """
     import numpy as np
 
+    from rubdyn.analysis.summary import variable_units
+
     rows = []
     amplitude = np.hypot(ds.displacement_x.values, ds.displacement_y.values)  # time x node
     for k, node in enumerate(ds.node.values):
         rows.append(
-            (f"max |{node}|", f"{float(np.nanmax(amplitude[:, k], initial=0.0)):.5g}{_units(ds, 'displacement_x')}")
+            (
+                f"max |{node}|",
+                f"{float(np.nanmax(amplitude[:, k], initial=0.0)):.5g}{variable_units(ds, 'displacement_x')}",
+            )
         )
     force = ds.normal_force.values  # time x station
     peak = np.nanmax(force, axis=0, initial=0.0)
@@ -262,8 +269,8 @@ def ramp_station_rows(ds) -> list[tuple[str, str]]:
         rows.append(
             (
                 "hardest-rubbing station",
-                f"{ds.station.values[k]} (max normal force {peak[k]:.5g}{_units(ds, 'normal_force')} at speed "
-                f"{at:.4g}{_units(ds, 'speed')})",
+                f"{ds.station.values[k]} (max normal force {peak[k]:.5g}{variable_units(ds, 'normal_force')} at speed "
+                f"{at:.4g}{variable_units(ds, 'speed')})",
             )
         )
     else:
@@ -272,17 +279,10 @@ def ramp_station_rows(ds) -> list[tuple[str, str]]:
         rows.append(
             (
                 f"station {station}",
-                f"contact fraction {share[k]:.3g}, max normal force {peak[k]:.5g}{_units(ds, 'normal_force')}",
+                f"contact fraction {share[k]:.3g}, max normal force {peak[k]:.5g}{variable_units(ds, 'normal_force')}",
             )
         )
     return rows
-
-
-def _units(ds, name: str) -> str:
-    """`` mm``, `` N``, `` rpm``: the units of a variable of a physical result, for a summary; nothing if normalised."""
-    from rubdyn.config.units import is_physical
-
-    return f" {ds[name].attrs['units']}" if is_physical(ds) else ""
 
 
 def hardest_rotor_node(ds) -> str:

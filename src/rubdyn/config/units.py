@@ -15,7 +15,7 @@ config keeps normalised numbers with ``units = "1"`` and a ``normalisation``
 attribute saying what they are relative to. Every file carries its `Scales`
 once, as JSON in the ``rubdyn_scales`` attribute, so `normalised` and
 `physical` go either way. Numbers on the command line are in the config's own
-units too (`command_line_value`).
+units too (`to_normalised`).
 """
 
 from __future__ import annotations
@@ -198,11 +198,6 @@ def speed_to_rpm(cfg, speed: float) -> float:
     return speed * omega_r(cfg) / RPM_TO_RAD_PER_S
 
 
-def rad_per_s_to_rpm(value: float) -> float:
-    """An angular frequency in rad/s as rpm."""
-    return value / RPM_TO_RAD_PER_S
-
-
 def hz_to_rpm(hz: float) -> float:
     """A frequency in Hz as revolutions per minute."""
     return hz * SECONDS_PER_MINUTE
@@ -273,38 +268,7 @@ def ramp_inputs(cfg, **fields) -> dict:
     return out
 
 
-# --- numbers on the command line -------------------------------------------------------------------------------
-
-#: the unit suffixes a command-line number may carry, by quantity; a physical config's own unit comes first
-COMMAND_LINE_UNITS = {"speed": ("rpm",), "time": ("s",), "speed_rate": ("rpm/s",)}
-
-
-def split_unit(text: str) -> tuple[str, str]:
-    """``"700rpm"`` -> ``("700", "rpm")``; a bare number has the unit ``""``."""
-    text = text.strip()
-    for unit in sorted({u for units in COMMAND_LINE_UNITS.values() for u in units}, key=len, reverse=True):
-        if text.lower().endswith(unit):
-            return text[: -len(unit)].strip(), unit
-    return text, ""
-
-
-def command_line_unit(cfg, quantity: str) -> str:
-    """The unit a command-line number of ``quantity`` is read in: the config's own (``""`` for normalised)."""
-    return QUANTITIES[quantity].units if scales_of(cfg).physical else ""
-
-
-def check_unit(cfg, quantity: str, given: str, option: str) -> None:
-    """A ConfigError (one line, naming ``option``) if ``given`` is not the config's own unit of ``quantity``."""
-    own = command_line_unit(cfg, quantity)
-    if given == own or not given:
-        return
-    if own:
-        raise ConfigError(f"{option} is read in {own} for this config (physical units), not in {given}", option)
-    raise ConfigError(
-        f"{option} is read as a normalised number for this config (it has no [dimensional] table or SI units), "
-        f"not in {given}; give it without a unit",
-        option,
-    )
+# --- numbers on the command line ------------------------------------------------------------------------------
 
 
 def to_normalised(cfg, quantity: str, value: float) -> float:
@@ -325,17 +289,30 @@ def tag(quantity: str, **attrs) -> dict:
     return {QUANTITY: quantity, **attrs}
 
 
-def _label(attrs: dict, scales: Scales) -> float:
-    """Set ``units`` (and ``normalisation``) of a tagged variable's attributes; the factor to apply."""
+def _label(attrs: dict, physical: bool) -> None:
+    """Set ``units`` (and ``normalisation``) of a tagged variable's attributes, physical or normalised."""
     q = QUANTITIES[attrs[QUANTITY]]
-    if scales.physical:
+    if physical:
         attrs["units"] = q.units
         attrs.pop("normalisation", None)
-        return float(q.factor(scales))
+        return
     attrs["units"] = q.units if q.units in ("rad", DIMENSIONLESS) else DIMENSIONLESS
     if q.normalisation:
         attrs["normalisation"] = q.normalisation
-    return 1.0
+
+
+def _rescale_variables(ds, scales: Scales, to_physical: bool) -> None:
+    """Label every tagged variable of ``ds`` (in place) and multiply it by its scale, or divide it going back."""
+    for name in list(ds.variables):
+        attrs = dict(ds[name].attrs)
+        if QUANTITY not in attrs:
+            continue
+        factor = float(QUANTITIES[attrs[QUANTITY]].factor(scales)) if scales.physical else 1.0
+        _label(attrs, scales.physical and to_physical)
+        if factor != 1.0:
+            values = ds[name].values
+            ds[name] = ds[name].copy(data=values * factor if to_physical else values / factor)
+        ds[name].attrs = attrs
 
 
 def _scaled(value, factor: float):
@@ -356,7 +333,7 @@ def finish(ds, scales: Scales, attributes: dict[str, str] | None = None, *, conv
     normalised config's values are left untouched (bit for bit). Returns a
     new dataset; ``ds`` must be in normalised units. ``convert=False`` labels
     the result as normalised but keeps the scales, so `physical` converts it
-    on demand (the analyses whose results are not yet written physical).
+    on demand (a result derived from a normalised copy, `finish_like`).
     """
     if ds.attrs.get(SYSTEM_ATTR) == PHYSICAL:
         raise ValueError("finish() takes a normalised dataset")
@@ -365,14 +342,7 @@ def finish(ds, scales: Scales, attributes: dict[str, str] | None = None, *, conv
         labelled.attrs[SCALES_ATTR] = scales.to_json()
         return labelled
     out = ds.copy()
-    for name in list(out.variables):
-        attrs = dict(out[name].attrs)
-        if QUANTITY not in attrs:
-            continue
-        factor = _label(attrs, scales)
-        if factor != 1.0:
-            out[name] = out[name].copy(data=out[name].values * factor)
-        out[name].attrs = attrs
+    _rescale_variables(out, scales, True)
     _finish_attributes(out, scales, attributes or {}, 1)
     out.attrs[SCALES_ATTR] = scales.to_json()
     out.attrs[SYSTEM_ATTR] = PHYSICAL if scales.physical else NORMALISED
@@ -402,11 +372,8 @@ def normalised_value(ds, quantity: str, value):
         return value
     import numpy as np
 
-    return (
-        np.asarray(value, dtype=float) / float(QUANTITIES[quantity].factor(scales_in(ds)))
-        if np.ndim(value)
-        else (float(value) / float(QUANTITIES[quantity].factor(scales_in(ds))))
-    )
+    factor = float(QUANTITIES[quantity].factor(scales_in(ds)))
+    return np.asarray(value, dtype=float) / factor if np.ndim(value) else float(value) / factor
 
 
 def finish_like(out, source, attributes: dict[str, str] | None = None):
@@ -430,15 +397,7 @@ def normalised(ds):
         return ds
     scales = scales_in(ds)
     out = ds.copy()
-    for name in list(out.variables):
-        attrs = dict(out[name].attrs)
-        if QUANTITY not in attrs:
-            continue
-        factor = float(QUANTITIES[attrs[QUANTITY]].factor(scales))
-        if factor != 1.0:
-            out[name] = out[name].copy(data=out[name].values / factor)
-        _label(attrs, NORMALISED_SCALES)
-        out[name].attrs = attrs
+    _rescale_variables(out, scales, False)
     _finish_attributes(out, scales, {}, -1)
     out.attrs[SYSTEM_ATTR] = NORMALISED
     return out
