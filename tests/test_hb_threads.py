@@ -13,7 +13,7 @@ import pytest
 from threadpoolctl import threadpool_info, threadpool_limits
 
 import rubdyn
-from rubdyn.hb import problem as hbp
+from rubdyn.hb import solver as hbp
 
 CALLER_THREADS = 2
 

@@ -1,4 +1,6 @@
-"""Harmonic balance: Fourier basis and AFT (`problem`), Floquet/Hill stability
+"""Harmonic balance: the Fourier basis (`basis`), the AFT evaluation (`aft`), the
+problem and its Jacobian (`problem`, `assembly`), Newton's method at fixed
+speed (`solver`), orbit measures (`orbit_measures`), Floquet/Hill stability
 (`stability`) and pseudo-arclength continuation (`continuation`).
 
 The names of `rubdyn.hb.problem` are re-exported here so that code written for

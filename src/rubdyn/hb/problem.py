@@ -54,6 +54,13 @@ contact arcs and quadrature; its force enters through its two columns of
 terms of ``R`` and of the Jacobians are sums over the stations.
 
 Unknowns are ordered DOF-major: ``x[i * L + k] = Q[i, k]``, ``L = 2H + 1``.
+
+The pieces live in modules of one job each: the Fourier basis
+(`rubdyn.hb.basis`), the AFT kernels (`rubdyn.hb.aft`), the Newton corrector
+(`rubdyn.hb.solver`) and the orbit measures (`rubdyn.hb.orbit_measures`); this
+module assembles the problem (`HarmonicBalance`, `make_problem`) and solves
+one point (`harmonic_balance`). It still gives every name it held before
+that split (the old import path is kept for one release).
 """
 
 from __future__ import annotations
@@ -61,9 +68,8 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple
+from typing import Any
 
-import numba as nb
 import numpy as np
 import xarray as xr
 
@@ -73,447 +79,74 @@ from rubdyn.config.checks import check_speed
 from rubdyn.config.schema import Config
 from rubdyn.errors import ConfigError, shown
 from rubdyn.hb import stability as _stability
+from rubdyn.hb.aft import (  # noqa: F401  (re-exported: the former names of this module)
+    _GAUSS_W,
+    _GAUSS_X,
+    GAUSS_ORDER,
+    QUADRATURES,
+    ROOT_OF_GAP,
+    ROOT_OF_SLOPE,
+    Quadrature,
+    StationAFT,
+    _bracketed_root,
+    _gap_series,
+    arc_nodes,
+    contact_arcs_of,
+    contact_switches,
+    contact_weights,
+    gap_coefficients,
+    gap_function,
+    normal_forces,
+)
+from rubdyn.hb.assembly import _NO_BOUNDARY, _NO_PROJECTION, _stacked, assemble_jacobian  # noqa: F401  (re-exported)
+from rubdyn.hb.basis import (  # noqa: F401  (re-exported: the former names of this module)
+    DEFAULT_HARMONICS,
+    MAX_HARMONICS,
+    FourierBasis,
+    basis_at,
+    check_harmonics,
+    coefficients,
+    default_samples,
+    fourier_basis,
+    series_modulus2,
+    split_coefficients,
+    synthesis_matrix,
+    time_series,
+)
+from rubdyn.hb.orbit_measures import (  # noqa: F401  (re-exported: the former names of this module)
+    GENERAL,
+    MEASURES,
+    STATION_MEASURE_NAMES,
+    STATION_MEASURES,
+    _max_modulus,
+    hardest_station,
+    max_modulus,
+    max_normal_force,
+    measures,
+    overall_measures,
+    station_measures,
+    union_share,
+)
+from rubdyn.hb.solver import LADDER_HARMONICS, NewtonResult, newton, solve  # noqa: F401  (re-exported)
 from rubdyn.io import provenance
 from rubdyn.model.contact import aft_contact
 from rubdyn.model.handle import Model, config_and_system
-from rubdyn.model.parameters import P_CC, P_ERX, P_ERY, P_ESX, P_ESY, P_EXP, P_H, P_KC, P_RX, P_RY, P_SX, P_SY
+from rubdyn.model.parameters import (  # noqa: F401  (P_EXP ... as before: imported here by former users)
+    P_CC,
+    P_ERX,
+    P_ERY,
+    P_ESX,
+    P_ESY,
+    P_EXP,
+    P_H,
+    P_KC,
+    P_RX,
+    P_RY,
+    P_SX,
+    P_SY,
+)
 from rubdyn.model.tables import SpeedTables
 from rubdyn.post import stations as _stations
-
-MAX_HARMONICS = 200
-LADDER_HARMONICS = 8  # one-point solves without a guess start with this many harmonics
-# which root `_bracketed_root` finds, as int64 values: a Python literal would compile it once per value
-ROOT_OF_GAP = np.int64(0)  # of g = |d|^2 - h^2
-ROOT_OF_SLOPE = np.int64(1)  # of g'
-
-
-# --------------------------------------------------------------------------
-# Fourier basis
-# --------------------------------------------------------------------------
-
-
-# Stability (Floquet) needs about 20 harmonics: with 10 the labels are wrong over much of the
-# default rub range (e.g. coupled at 1.0: |mu| 1.17 with 10, 0.991 with 20 and 40).
-DEFAULT_HARMONICS = 20
-
-
-def default_samples(harmonics: int) -> int:
-    """The phase grid: a power of two >= 16 (H + 1), at least 256.
-
-    With ``quadrature="uniform"`` these are the AFT samples: the contact force
-    has kinks (jumps with ``c_c > 0``), so its harmonics decay slowly and
-    alias back onto the retained ones, and many samples per harmonic keep
-    that below the truncation error. With ``"events"`` the grid brackets the
-    contact switches and sets the density of the Gauss rules (about that many
-    nodes per period in contact).
-    """
-    return max(256, 1 << math.ceil(math.log2(16 * (harmonics + 1))))
-
-
-@dataclass(frozen=True, eq=False)
-class FourierBasis:
-    """Real Fourier basis ``[1, cos theta, sin theta, ..., cos H theta, sin H theta]`` and its AFT matrices.
-
-    ``E[j, l]`` is basis function ``l`` at ``theta_j = 2 pi j / N`` and ``dE``
-    its ``theta``-derivative; ``D`` maps coefficients to those of the
-    ``theta``-derivative (``Q -> Q D``). The projection back onto the basis
-    is ``2 w_j E[j, l]`` (half that for ``l = 0``) with quadrature weights
-    ``w_j`` (``1/N`` here): see `HarmonicBalance.evaluate`.
-    """
-
-    harmonics: int
-    samples: int
-    theta: np.ndarray
-    E: np.ndarray
-    dE: np.ndarray
-    D: np.ndarray
-    cos1: np.ndarray  # cos(theta_j), sin(theta_j): the excitation phase at the samples
-    sin1: np.ndarray
-
-    @property
-    def size(self) -> int:
-        return 2 * self.harmonics + 1
-
-    @functools.cached_property
-    def ET(self) -> np.ndarray:
-        """``E`` transposed, contiguous (for sums over the basis at every phase at once)."""
-        return np.ascontiguousarray(self.E.T)
-
-    @functools.cached_property
-    def dET(self) -> np.ndarray:
-        return np.ascontiguousarray(self.dE.T)
-
-
-def fourier_basis(harmonics: int, samples: int | None = None) -> FourierBasis:
-    """The basis of ``harmonics`` harmonics with ``samples`` AFT phases (default `default_samples`)."""
-    H = int(harmonics)
-    try:
-        N = default_samples(H) if samples is None else int(samples)
-    except (TypeError, ValueError, OverflowError):
-        raise ConfigError(f"samples (AFT phases) must be an integer, got {shown(samples)}", "samples") from None
-    if N < 2 * H + 2:
-        raise ConfigError(
-            f"samples (AFT phases) must be at least 2 * harmonics + 2 = {2 * H + 2}, got {shown(N)}", "samples"
-        )
-    theta = 2.0 * np.pi * np.arange(N) / N
-    E = synthesis_matrix(H, theta)
-    L = 2 * H + 1
-    D = np.zeros((L, L))
-    for k in range(1, H + 1):
-        D[2 * k - 1, 2 * k] = -k  # d/dtheta cos k theta = -k sin k theta
-        D[2 * k, 2 * k - 1] = k
-    return FourierBasis(H, N, theta, E, E @ D.T, D, np.cos(theta), np.sin(theta))
-
-
-def synthesis_matrix(harmonics: int, theta: np.ndarray) -> np.ndarray:
-    """``E[j, l]``: the basis functions at the phases ``theta``."""
-    theta = np.asarray(theta, dtype=float)
-    k = np.arange(1, harmonics + 1)
-    E = np.empty((theta.size, 2 * harmonics + 1))
-    E[:, 0] = 1.0
-    E[:, 1::2] = np.cos(np.outer(theta, k))
-    E[:, 2::2] = np.sin(np.outer(theta, k))
-    return E
-
-
-# --------------------------------------------------------------------------
-# compiled AFT kernel
-# --------------------------------------------------------------------------
-
-
-@nb.njit(cache=True)
-def series_modulus2(cx, cy, theta):
-    """``x^2 + y^2`` of two real Fourier series ``cx, cy`` at ``theta``, and its first two ``theta``-derivatives."""
-    H = (cx.shape[0] - 1) // 2
-    c1 = math.cos(theta)
-    s1 = math.sin(theta)
-    x, y = cx[0], cy[0]
-    x1 = y1 = x2 = y2 = 0.0
-    ck, sk = 1.0, 0.0
-    for k in range(1, H + 1):
-        ck, sk = ck * c1 - sk * s1, sk * c1 + ck * s1
-        a, b = cx[2 * k - 1], cx[2 * k]
-        x += a * ck + b * sk
-        x1 += k * (b * ck - a * sk)
-        x2 -= k * k * (a * ck + b * sk)
-        a, b = cy[2 * k - 1], cy[2 * k]
-        y += a * ck + b * sk
-        y1 += k * (b * ck - a * sk)
-        y2 -= k * k * (a * ck + b * sk)
-    return x * x + y * y, 2.0 * (x * x1 + y * y1), 2.0 * (x1 * x1 + x * x2 + y1 * y1 + y * y2)
-
-
-@nb.njit(cache=True)
-def gap_function(gx, gy, h2, theta):
-    """``g = |d|^2 - h^2`` of the gap series ``gx, gy`` at ``theta`` and its first two derivatives."""
-    g, g1, g2 = series_modulus2(gx, gy, theta)
-    return g - h2, g1, g2
-
-
-@nb.njit(cache=True)
-def _bracketed_root(gx, gy, h2, a, b, which):
-    """Root of ``g`` (``which = ROOT_OF_GAP``) or ``g'`` (``which = ROOT_OF_SLOPE``) in ``[a, b]`` with a sign change: safeguarded Newton."""
-    fa = gap_function(gx, gy, h2, a)[which]
-    x = 0.5 * (a + b)
-    for _ in range(100):
-        vals = gap_function(gx, gy, h2, x)
-        f, df = vals[which], vals[which + 1]
-        if f == 0.0:
-            return x
-        if (f > 0.0) == (fa > 0.0):
-            a, fa = x, f
-        else:
-            b = x
-        step = f / df if df != 0.0 else 0.0
-        xn = x - step
-        if not (a < xn < b) or df == 0.0:
-            xn = 0.5 * (a + b)
-        if abs(xn - x) < 1e-15 * (1.0 + abs(x)) or b - a < 1e-15:
-            return xn
-        x = xn
-    return x
-
-
-@nb.njit(cache=True)
-def contact_switches(gx, gy, h2, ET, dET, roots):
-    """Phases in ``[0, 2 pi)`` where ``|d| = h``, in increasing order, written to ``roots``; returns their count.
-
-    ``ET``, ``dET`` are the basis and its derivative on a uniform grid of
-    phases, transposed (``ET[l, j]``: function ``l`` at phase ``j``), which
-    brackets the sign changes of ``g = |d|^2 - h^2``; a local maximum of
-    ``g`` between two free grid points that rises above zero (a short
-    grazing contact), or a local minimum between two contact points that
-    dips below it (a short free flight), gives its two roots too.
-    """
-    L, n_grid = ET.shape
-    x = np.zeros(n_grid)
-    y = np.zeros(n_grid)
-    x1 = np.zeros(n_grid)
-    y1 = np.zeros(n_grid)
-    for l in range(L):  # (phase-inner: the sums over l, in order, run side by side)
-        a, b = gx[l], gy[l]
-        for j in range(n_grid):
-            e, de = ET[l, j], dET[l, j]
-            x[j] += e * a
-            y[j] += e * b
-            x1[j] += de * a
-            y1[j] += de * b
-    g = np.empty(n_grid + 1)
-    dg = np.empty(n_grid + 1)
-    for j in range(n_grid):
-        g[j] = x[j] * x[j] + y[j] * y[j] - h2
-        dg[j] = 2.0 * (x[j] * x1[j] + y[j] * y1[j])
-    g[n_grid] = g[0]
-    dg[n_grid] = dg[0]
-    count = 0
-    dth = 2.0 * math.pi / n_grid
-    for j in range(n_grid):
-        a = j * dth
-        b = (j + 1) * dth
-        ga, gb, da, db = g[j], g[j + 1], dg[j], dg[j + 1]
-        if (ga > 0.0) != (gb > 0.0):
-            roots[count] = _bracketed_root(gx, gy, h2, a, b, ROOT_OF_GAP)
-            count += 1
-        elif ga <= 0.0 and da > 0.0 and db < 0.0:
-            tm = _bracketed_root(gx, gy, h2, a, b, ROOT_OF_SLOPE)
-            if gap_function(gx, gy, h2, tm)[0] > 0.0:
-                roots[count] = _bracketed_root(gx, gy, h2, a, tm, ROOT_OF_GAP)
-                roots[count + 1] = _bracketed_root(gx, gy, h2, tm, b, ROOT_OF_GAP)
-                count += 2
-        elif ga > 0.0 and da < 0.0 and db > 0.0:
-            tm = _bracketed_root(gx, gy, h2, a, b, ROOT_OF_SLOPE)
-            if gap_function(gx, gy, h2, tm)[0] <= 0.0:
-                roots[count] = _bracketed_root(gx, gy, h2, a, tm, ROOT_OF_GAP)
-                roots[count + 1] = _bracketed_root(gx, gy, h2, tm, b, ROOT_OF_GAP)
-                count += 2
-    return count
-
-
-@nb.njit(cache=True)
-def contact_arcs_of(gx, gy, h2, ET, dET):
-    """Contact arcs ``(start, end)`` (rows of the returned array, ``end`` may pass ``2 pi``) and a permanent-contact flag.
-
-    ``ET``, ``dET``: the transposed basis on the uniform grid of `contact_switches`.
-    """
-    roots = np.empty(2 * ET.shape[1] + 2)
-    count = contact_switches(gx, gy, h2, ET, dET, roots)
-    if count == 0:
-        full = gap_function(gx, gy, h2, 0.0)[0] > 0.0
-        arcs = np.empty((1 if full else 0, 2))
-        if full:
-            arcs[0, 0] = 0.0
-            arcs[0, 1] = 2.0 * math.pi
-        return arcs, full
-    tmp = np.empty((count, 2))
-    n_arcs = 0
-    for i in range(count):
-        a = roots[i]
-        b = roots[i + 1] if i + 1 < count else roots[0] + 2.0 * math.pi
-        if gap_function(gx, gy, h2, 0.5 * (a + b))[0] > 0.0:
-            tmp[n_arcs, 0] = a
-            tmp[n_arcs, 1] = b
-            n_arcs += 1
-    return tmp[:n_arcs].copy(), False
-
-
-@nb.njit(cache=True)
-def arc_nodes(arcs, per, gauss_x, gauss_w):
-    """Gauss-Legendre phases and weights (of ``(1/2 pi) int dtheta``) on sub-arcs of at most ``per`` rad."""
-    total = 0
-    for r in range(arcs.shape[0]):
-        total += max(1, int(math.ceil((arcs[r, 1] - arcs[r, 0]) / per))) * gauss_x.shape[0]
-    theta = np.empty(total)
-    weights = np.empty(total)
-    j = 0
-    for r in range(arcs.shape[0]):
-        a, e = arcs[r, 0], arcs[r, 1]
-        n_sub = max(1, int(math.ceil((e - a) / per)))
-        width = (e - a) / n_sub
-        for k in range(n_sub):
-            left = a + k * width
-            for g in range(gauss_x.shape[0]):
-                theta[j] = left + 0.5 * width * (gauss_x[g] + 1.0)
-                weights[j] = 0.25 * width * gauss_w[g] / math.pi
-                j += 1
-    return theta, weights
-
-
-@nb.njit(cache=True)
-def basis_at(harmonics, theta):
-    """``E`` and its ``theta``-derivative ``dE`` at the phases ``theta`` (cos/sin recurrences)."""
-    N = theta.shape[0]
-    L = 2 * harmonics + 1
-    E = np.empty((N, L))
-    dE = np.empty((N, L))
-    for j in range(N):
-        c1 = math.cos(theta[j])
-        s1 = math.sin(theta[j])
-        E[j, 0] = 1.0
-        dE[j, 0] = 0.0
-        ck, sk = 1.0, 0.0
-        for k in range(1, harmonics + 1):
-            ck, sk = ck * c1 - sk * s1, sk * c1 + ck * s1
-            E[j, 2 * k - 1] = ck
-            E[j, 2 * k] = sk
-            dE[j, 2 * k - 1] = -k * sk
-            dE[j, 2 * k] = k * ck
-    return E, dE
-
-
-GAUSS_ORDER = 16
-_GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(GAUSS_ORDER)
-QUADRATURES = ("events", "uniform")
-
-
-@dataclass(frozen=True, eq=False)
-class Quadrature:
-    """Phases and weights of the projection integral ``(1/2 pi) int_0^2pi f dtheta = sum w_j f(theta_j)``.
-
-    ``arcs`` are the contact arcs ``(start, end)`` (``end`` may pass ``2 pi``);
-    ``full`` is set for permanent contact (uniform phases then).
-    """
-
-    theta: np.ndarray
-    weights: np.ndarray
-    arcs: np.ndarray  # (n_arcs, 2)
-    full: bool
-
-
-# --------------------------------------------------------------------------
-# the discretised problem
-# --------------------------------------------------------------------------
-
-
-@nb.njit(cache=True)
-def contact_weights(JF, E, dE, omega, n, damped, rx, ry, W):
-    """``W[j, (a, b, l)] = (df_a/dd_b) E_l + Omega (df_a/dd'_b) dE_l`` at the phases ``j`` (second term if ``damped``).
-
-    ``JF[j]`` is the state Jacobian of one station's contact force; its
-    columns ``rx, ry`` (the station's rotor node) are ``df/dd`` and
-    ``n + rx, n + ry`` are ``df/dd'``. ``W`` (``N x 4L``) is what the
-    projection ``P`` turns into the station's part of ``dR/dQ``
-    (`HarmonicBalance.evaluate`).
-    """
-    N, L = E.shape
-    for j in range(N):
-        for a in range(2):
-            for b in range(2):
-                base = (2 * a + b) * L
-                col = rx if b == 0 else ry
-                jq = JF[j, a, col]
-                if damped:
-                    jv = omega * JF[j, a, n + col]
-                    for k in range(L):
-                        W[j, base + k] = jq * E[j, k] + jv * dE[j, k]
-                else:
-                    for k in range(L):
-                        W[j, base + k] = jq * E[j, k]
-
-
-@nb.njit(cache=True)
-def assemble_jacobian(
-    w, lin_ptr, lin_cols, lin_m, lin_c, lin_k, G, Gb, S, B, active, boundary, contact_scale, scale, out
-):
-    """``out[:nL, :nL] = scale (w^2 K_M + w K_C + K_K - contact_scale sum_s B_s (G_s S_s + Gb_s))``: ``dR/dQ`` (DOF-major).
-
-    The linear part is given by its nonzero entries, row by row (row ``r``
-    has ``lin_*[lin_ptr[r]:lin_ptr[r + 1]]`` in columns ``lin_cols``). Per
-    contact station ``s`` (those with bit ``s`` of the integer ``active`` set): ``G[s L + k, (a, b, l)]``
-    is the projected ``df_a/dd_b`` against basis function ``l`` (``P W``),
-    ``S[s]`` its gap map, ``B[:, 2s:2s+2]`` its force input, and where
-    bit ``s`` of ``boundary`` ``Gb[s L + k]`` (``2 x n x L``) the Leibniz terms of its
-    moving arc ends (the stations' blocks stacked). Each row is written in one pass.
-    """
-    n = B.shape[0]
-    n_st = S.shape[0]
-    nL = out.shape[0]
-    L = nL // n
-    w2 = w * w
-    coupled = np.zeros((n, n), dtype=np.bool_)
-    for s in range(n_st):
-        if not (active >> s) & 1:
-            continue
-        moving_ends = (boundary >> s) & 1 == 1
-        for i in range(n):
-            for m in range(n):
-                for a in range(2):
-                    for b in range(2):
-                        coupled[i, m] |= B[i, 2 * s + a] != 0.0 and (S[s, b, m] != 0.0 or moving_ends)
-    acc = np.empty(L)
-    gm = np.empty(L)
-    for i in range(n):
-        for k in range(L):
-            r = i * L + k
-            for c in range(nL):
-                out[r, c] = 0.0
-            for e in range(lin_ptr[r], lin_ptr[r + 1]):
-                out[r, lin_cols[e]] = w2 * lin_m[e] + w * lin_c[e] + lin_k[e]
-            for m in range(n):
-                if not coupled[i, m]:
-                    continue
-                acc[:] = 0.0
-                for s in range(n_st):
-                    if not (active >> s) & 1:
-                        continue
-                    for a in range(2):
-                        bia = B[i, 2 * s + a]
-                        if bia == 0.0:
-                            continue
-                        gm[:] = 0.0
-                        for b in range(2):
-                            smb = S[s, b, m]
-                            if smb != 0.0:
-                                col = (2 * a + b) * L
-                                for l in range(L):
-                                    gm[l] += G[s * L + k, col + l] * smb
-                        if (boundary >> s) & 1:
-                            for l in range(L):
-                                gm[l] += Gb[s * L + k, a, m, l]
-                        for l in range(L):
-                            acc[l] += bia * gm[l]
-                for l in range(L):
-                    out[r, m * L + l] -= contact_scale * acc[l]
-            if scale != 1.0:
-                for c in range(nL):
-                    out[r, c] *= scale
-
-
-# `assemble_jacobian`'s ``G`` when no station is in contact, ``Gb`` when none has Leibniz terms
-_NO_PROJECTION = np.zeros((0, 1))
-_NO_BOUNDARY = np.zeros((0, 2, 1, 1))
-
-
-def _stacked(parts: dict[int, np.ndarray], n_st: int, shape: tuple[int, ...], empty: np.ndarray) -> np.ndarray:
-    """The per-station arrays ``parts[s]`` (``shape``) stacked along their first axis, station by station.
-
-    Zeros for the stations not in ``parts``; ``empty`` if none is.
-    """
-    if not parts:
-        return empty
-    if n_st == 1:
-        return np.ascontiguousarray(parts[0])
-    out = np.zeros((n_st, *shape))
-    for s, value in parts.items():
-        out[s] = value
-    return out.reshape(n_st * shape[0], *shape[1:])
-
-
-class StationAFT(NamedTuple):
-    """One station's part of an `Evaluation`: its quadrature and the contact force and Jacobians there.
-
-    ``P`` is the projection onto the basis, ``JF``/``dF`` the state and
-    speed derivatives of the force at the phases, ``count`` the phases in
-    contact.
-    """
-
-    station: int
-    quad: Quadrature
-    E: np.ndarray
-    dE: np.ndarray
-    P: np.ndarray
-    JF: np.ndarray
-    dF: np.ndarray
-    count: int
 
 
 @dataclass(eq=False)
@@ -977,398 +610,9 @@ def gap_map(system: model.System) -> np.ndarray:
     return S
 
 
-def check_harmonics(harmonics) -> int:
-    try:
-        H = int(harmonics)
-    except (TypeError, ValueError, OverflowError):
-        raise ConfigError(f"harmonics must be an integer >= 1, got {shown(harmonics)}", "harmonics") from None
-    if H != harmonics or not 1 <= H <= MAX_HARMONICS:
-        raise ConfigError(
-            f"harmonics must be an integer from 1 to {MAX_HARMONICS}, got {shown(harmonics)}", "harmonics"
-        )
-    return H
-
-
-# --------------------------------------------------------------------------
-# Newton's method at fixed speed
-# --------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class NewtonResult:
-    """Outcome of a Newton solve: solution, convergence flag, history (residuals relative to the term size)."""
-
-    Q: np.ndarray
-    converged: bool
-    iterations: int
-    residuals: tuple[float, ...]
-    steps: tuple[float, ...]
-    message: str
-
-
-def newton(
-    problem: HarmonicBalance,
-    Q0,
-    omega: float,
-    *,
-    tol: float = 1e-10,
-    max_iter: int = 30,
-    line_search: bool = True,
-    contact_scale: float = 1.0,
-) -> NewtonResult:
-    """Solve ``R(Q, Omega) = 0`` at fixed ``Omega`` by Newton's method with the exact Jacobian.
-
-    Converged when the step is below ``tol`` relative to ``h + max |Q|`` or
-    the residual below ``tol`` relative to the size of its terms. With
-    ``line_search`` a full step that does not reduce ``|R|`` is halved (up to
-    six times), which helps from a far guess; near the solution full steps
-    are taken and convergence is quadratic.
-    """
-    Q = problem.shape(Q0).copy()
-    h = problem.length_scale
-    residuals: list[float] = []
-    steps: list[float] = []
-    R, J, _, _ = problem.evaluate(Q, omega, contact_scale=contact_scale)
-    for it in range(max_iter + 1):
-        scale = problem.residual_scale(Q, omega)
-        rel = float(np.abs(R).max() / scale)
-        residuals.append(rel)
-        if not np.isfinite(rel):
-            return NewtonResult(Q, False, it, tuple(residuals), tuple(steps), "non-finite residual")
-        if rel < tol * 1e-2 or (steps and steps[-1] < tol):
-            return NewtonResult(Q, True, it, tuple(residuals), tuple(steps), "converged")
-        if it == max_iter:
-            break
-        try:
-            dQ = np.linalg.solve(J, -R).reshape(Q.shape)
-        except (np.linalg.LinAlgError, ValueError):
-            return NewtonResult(Q, False, it, tuple(residuals), tuple(steps), "singular Jacobian")
-        alpha = 1.0
-        norm0 = float(np.linalg.norm(R))
-        for _ in range(7 if line_search else 1):
-            trial = Q + alpha * dQ
-            R_t, J_t, _, _ = problem.evaluate(trial, omega, contact_scale=contact_scale)
-            if not line_search or np.linalg.norm(R_t) < norm0 or alpha < 0.02:
-                break
-            alpha *= 0.5
-        Q, R, J = trial, R_t, J_t
-        steps.append(float(alpha * np.abs(dQ).max() / (h + np.abs(Q).max())))
-    return NewtonResult(Q, False, max_iter, tuple(residuals), tuple(steps), f"no convergence in {max_iter} iterations")
-
-
-def solve(
-    problem: HarmonicBalance,
-    omega: float,
-    guess=None,
-    *,
-    tol: float = 1e-10,
-    max_iter: int = 30,
-    homotopy: bool = True,
-) -> tuple[NewtonResult, str]:
-    """Periodic solution at ``omega`` from ``guess`` (default: the linear response).
-
-    If Newton's method fails from the guess and ``homotopy`` is set, the
-    contact force is switched on gradually (``contact_scale`` 0 -> 1, the
-    linear solution at 0) with adaptive steps. Without a guess and with more
-    than `LADDER_HARMONICS` harmonics the solution is found with that many
-    first and then polished with all of them (far cheaper, same branch).
-    Returns the result and how it was reached (``"guess"``, ``"linear"``,
-    ``"homotopy"``, with ``" via N harmonics"`` after a ladder).
-    """
-    H = problem.basis.harmonics
-    if guess is None and H > LADDER_HARMONICS:
-        coarse = problem.with_harmonics(LADDER_HARMONICS)
-        res_c, how_c = solve(coarse, omega, None, tol=tol, max_iter=max_iter, homotopy=homotopy)
-        if res_c.converged:
-            res = newton(problem, problem.resize(res_c.Q, H), omega, tol=tol, max_iter=max_iter)
-            if res.converged:
-                return res, f"{how_c} via {LADDER_HARMONICS} harmonics"
-    start = problem.linear_guess(omega) if guess is None else problem.shape(guess)
-    res = newton(problem, start, omega, tol=tol, max_iter=max_iter)
-    how = "linear" if guess is None else "guess"
-    if res.converged or not homotopy:
-        return res, how
-    Q = problem.linear_guess(omega)
-    lam, step = 0.0, 0.1
-    total = 0
-    while lam < 1.0 and step > 1e-4:
-        target = min(1.0, lam + step)
-        trial = newton(problem, Q, omega, tol=tol, max_iter=12, line_search=False, contact_scale=target)
-        total += trial.iterations
-        if trial.converged:
-            lam, Q = target, trial.Q
-            step = min(0.5, step * (2.0 if trial.iterations <= 4 else 1.0))
-        else:
-            step *= 0.5
-    if lam < 1.0:
-        return NewtonResult(
-            res.Q,
-            False,
-            res.iterations + total,
-            res.residuals,
-            res.steps,
-            f"{res.message}; contact homotopy stalled at {lam:.3g} of the contact force",
-        ), "homotopy"
-    final = newton(problem, Q, omega, tol=tol, max_iter=max_iter)
-    return final, "homotopy"
-
-
-# --------------------------------------------------------------------------
-# orbit measures from the coefficients
-# --------------------------------------------------------------------------
-
-
-def gap_coefficients(problem: HarmonicBalance, Q, station: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """Fourier coefficients of one station's gap ``d`` of eq. 1 (x and y), offsets included."""
-    return _gap_series(np.ascontiguousarray(problem.shape(Q)), problem.system.stations[station])
-
-
-@nb.njit(cache=True)
-def _gap_series(Q, par):
-    gx = Q[int(par[P_RX])] - Q[int(par[P_SX])]
-    gy = Q[int(par[P_RY])] - Q[int(par[P_SY])]
-    gx[0] -= par[P_ESX]
-    gy[0] -= par[P_ESY]
-    # eps_r e^{i theta}: x = erx cos - ery sin, y = erx sin + ery cos
-    gx[1] += par[P_ERX]
-    gx[2] -= par[P_ERY]
-    gy[1] += par[P_ERY]
-    gy[2] += par[P_ERX]
-    return gx, gy
-
-
-@nb.njit(cache=True)
-def max_modulus(cx, cy, n_grid):
-    """``(max_theta |x + i y|, theta)`` of two real Fourier series: a grid, then Newton's method on ``d|r|^2/dtheta``."""
-    best = -1.0
-    th = 0.0
-    for j in range(n_grid):
-        t = 2.0 * math.pi * j / n_grid
-        v = series_modulus2(cx, cy, t)[0]
-        if v > best:
-            best, th = v, t
-    step = 2.0 * math.pi / n_grid
-    lo, hi = th - step, th + step
-    x = th
-    for _ in range(30):
-        v, d1, d2 = series_modulus2(cx, cy, x)
-        if d2 >= 0.0:
-            break
-        xn = x - d1 / d2
-        if not (lo < xn < hi):
-            break
-        if abs(xn - x) < 1e-15:
-            x = xn
-            break
-        x = xn
-    v = series_modulus2(cx, cy, x)[0]
-    if v > best:
-        best, th = v, x
-    return math.sqrt(best), th % (2.0 * math.pi)
-
-
-@nb.njit(cache=True)
-def max_normal_force(Y, n, cs, sn, omega, par):
-    """Largest `rubdyn.model.contact.normal_force` over the states ``Y[j]`` in contact (0 if none is)."""
-    best = 0.0
-    found = False
-    for j in range(Y.shape[0]):
-        if model.in_contact_cs(Y[j], n, cs[j], sn[j], omega, par):
-            f = model.normal_force(Y[j], n, cs[j], sn[j], omega, par)
-            if not found or f > best:
-                best = f
-                found = True
-    return best
-
-
-@nb.njit(cache=True)
-def normal_forces(Y, n, E, omega, par, out):
-    """`rubdyn.model.contact.normal_force` at the states ``Y[j]``, phase ``cos, sin = E[j, 1], E[j, 2]``, into ``out``."""
-    for j in range(Y.shape[0]):
-        out[j] = model.normal_force(Y[j], n, E[j, 1], E[j, 2], omega, par)
-
-
-def _max_modulus(cx: np.ndarray, cy: np.ndarray | None, harmonics: int) -> tuple[float, float]:
-    cx = np.ascontiguousarray(cx, dtype=float)
-    cy = np.zeros_like(cx) if cy is None else np.ascontiguousarray(cy, dtype=float)
-    return max_modulus(cx, cy, max(256, 16 * harmonics))
-
-
-MEASURES = ("rotor_max", "stator_max", "wing_max", "gap_max", "normal_force_max", "contact_fraction")
-#: what `station_measures` gives per contact station (and a general system's datasets carry on ``station``)
-STATION_MEASURES = ("rotor_max", "stator_max", "gap_max", "normal_force_max", "contact_fraction", "contact_arcs")
-STATION_MEASURE_NAMES = {
-    "rotor_max": "max |rotor node| of the station",
-    "stator_max": "max |static node| of the station",
-    "gap_max": "max |d| (eq. 1) at the station",
-    "normal_force_max": "largest radial normal force at the station",
-    "contact_fraction": "share of the period in contact at the station",
-    "contact_arcs": "contact arcs per period at the station (0 with permanent contact)",
-}
-GENERAL = _stations.GENERAL  # the formulation of an assembled system of any number of stations (docs/theory.md §14)
-
-
-def measures(problem: HarmonicBalance, Q, omega: float | None = None) -> dict[str, float]:
-    """Max amplitudes of rotor, stator, wing, max ``|d|``, normal force and the contact fraction of one orbit.
-
-    Same definitions as the time response (`rubdyn.post.metrics.window_metrics`):
-    absolute positions, ``|rotor_x + i rotor_y|`` etc.; the contact fraction is
-    the share of the period in contact (from the located switches). The normal
-    force is `rubdyn.model.contact.normal_force` on the AFT grid given ``omega``, else
-    its elastic part ``k_c pen^e`` at the largest ``|d|``. A general system
-    (several stations, docs/theory.md §14) gives, as its time response does
-    (`rubdyn.post.stations`), ``rotor_max`` and ``stator_max`` of the rotor
-    and static node of the station that rubs hardest (`hardest_station`), the
-    largest ``|d|`` and normal force over the stations, no wing, and the
-    share of the period in which any station is in contact;
-    `station_measures` gives each station's.
-    """
-    if problem.system.formulation == GENERAL:
-        return overall_measures(problem, Q, omega, station_measures(problem, Q, omega))
-    Q = problem.shape(Q)
-    H = problem.basis.harmonics
-    c = problem.cfg.contact
-    rotor = _max_modulus(Q[0], Q[1], H)[0]
-    stator = _max_modulus(Q[2], Q[3], H)[0]
-    wing = _max_modulus(Q[4], None, H)[0] if problem.n_dof > 4 else math.nan
-    gx, gy = gap_coefficients(problem, Q)
-    gap_max = _max_modulus(gx, gy, H)[0]
-    arcs, _ = problem.arcs(Q, omega)
-    contact = float(sum(e - a for a, e in arcs) / (2.0 * np.pi))
-    force = c.stiffness_ratio * max(gap_max - c.clearance, 0.0) ** c.exponent
-    if omega is not None:
-        b = problem.basis
-        force = max_normal_force(
-            problem.states(Q, omega), problem.n_dof, b.cos1, b.sin1, float(omega), problem.system.par
-        )
-    return {
-        "rotor_max": rotor,
-        "stator_max": stator,
-        "wing_max": wing,
-        "gap_max": gap_max,
-        "normal_force_max": float(force),
-        "contact_fraction": contact,
-    }
-
-
-def station_measures(problem: HarmonicBalance, Q, omega: float | None = None) -> dict[str, np.ndarray]:
-    """`STATION_MEASURES` of every contact station (arrays over the stations), as `measures` defines them.
-
-    ``rotor_max``/``stator_max`` are the largest ``|x + i y|`` of the
-    station's rotor and static node; ``contact_arcs`` the number of its
-    contact arcs per period (0 with permanent contact).
-    """
-    Q = problem.shape(Q)
-    H = problem.basis.harmonics
-    b = problem.basis
-    Y = problem.states(Q, omega) if omega is not None else None
-    out = {
-        key: np.zeros(problem.n_stations, dtype=np.int32 if key == "contact_arcs" else float)
-        for key in STATION_MEASURES
-    }
-    for k, par in enumerate(problem.system.stations):
-        rx, ry, sx, sy = (int(par[i]) for i in (P_RX, P_RY, P_SX, P_SY))
-        out["rotor_max"][k] = _max_modulus(Q[rx], Q[ry], H)[0]
-        out["stator_max"][k] = _max_modulus(Q[sx], Q[sy], H)[0]
-        gx, gy = gap_coefficients(problem, Q, k)
-        gap_max = _max_modulus(gx, gy, H)[0]
-        out["gap_max"][k] = gap_max
-        arcs, full = problem.arcs(Q, omega, k)
-        out["contact_fraction"][k] = float(sum(e - a for a, e in arcs) / (2.0 * np.pi))
-        out["contact_arcs"][k] = 0 if full else len(arcs)
-        if Y is None:
-            out["normal_force_max"][k] = par[P_KC] * max(gap_max - par[P_H], 0.0) ** par[P_EXP]
-        else:
-            out["normal_force_max"][k] = max_normal_force(Y, problem.n_dof, b.cos1, b.sin1, float(omega), par)
-    return out
-
-
-def hardest_station(per: dict[str, np.ndarray]) -> int:
-    """The station that rubs hardest, from its `station_measures` (`rubdyn.post.stations.hardest_station`)."""
-    return _stations.hardest_station(per["normal_force_max"], per["contact_fraction"])
-
-
-def overall_measures(problem: HarmonicBalance, Q, omega: float | None, per: dict[str, np.ndarray]) -> dict[str, float]:
-    """`measures` of a general system from its `station_measures`."""
-    arcs = [problem.arcs(Q, omega, k)[0] for k in range(problem.n_stations)]
-    hardest = hardest_station(per)
-    return {
-        "rotor_max": float(per["rotor_max"][hardest]),
-        "stator_max": float(per["stator_max"][hardest]),
-        "wing_max": math.nan,
-        "gap_max": float(per["gap_max"].max()),
-        "normal_force_max": float(per["normal_force_max"].max()),
-        "contact_fraction": union_share(arcs),
-    }
-
-
-def union_share(arc_lists) -> float:
-    """Share of the period ``[0, 2 pi)`` covered by the union of arcs ``(start, end)`` (``end`` may pass ``2 pi``)."""
-    two_pi = 2.0 * np.pi
-    pieces = []
-    for arcs in arc_lists:
-        for a, e in arcs:
-            if e - a >= two_pi:
-                return 1.0
-            a0 = a % two_pi
-            e0 = a0 + (e - a)
-            if e0 > two_pi:
-                pieces.extend([(a0, two_pi), (0.0, e0 - two_pi)])
-            else:
-                pieces.append((a0, e0))
-    total, reach = 0.0, -math.inf
-    for a, e in sorted(pieces):
-        if e <= reach:
-            continue
-        total += e - max(a, reach)
-        reach = e
-    return min(total / two_pi, 1.0)
-
-
 def state_at(problem: HarmonicBalance, Q, omega: float, theta: float = 0.0) -> np.ndarray:
     """The first-order state ``[q, q']`` of the orbit at phase ``theta`` (`HarmonicBalance.state_at`)."""
     return problem.state_at(Q, omega, theta)
-
-
-def time_series(ds: xr.Dataset, samples_per_period: int = 64, periods: int = 1) -> xr.Dataset:
-    """The orbit of a one-point HB result sampled in time, like a time response (rotor_x ... on ``time``).
-
-    In the result's units (s for a physical config).
-    """
-    source = ds
-    ds = units.normalised(ds)
-    omega = float(ds.attrs["speed"])
-    H = ds.sizes["harmonic"] - 1
-    n_t = samples_per_period * periods
-    theta = 2.0 * np.pi * np.arange(n_t) / samples_per_period
-    E = synthesis_matrix(H, theta)
-    Q = coefficients(ds)
-    data = {name: ("time", E @ Q[i], {"quantity": "length"}) for i, name in enumerate(ds.dof.values)}
-    out = xr.Dataset(data, coords={"time": ("time", theta / omega, {"quantity": "time"})}, attrs={"speed": omega})
-    return units.finish_like(out, source, {"speed": "speed"})
-
-
-def coefficients(ds: xr.Dataset) -> np.ndarray:
-    """The ``(n_dof, 2H + 1)`` coefficient array of a one-point HB Dataset (or one branch point)."""
-    cos = ds.fourier_cos.values
-    sin = ds.fourier_sin.values
-    n, m = cos.shape
-    Q = np.zeros((n, 2 * m - 1))
-    Q[:, 0] = cos[:, 0]
-    Q[:, 1::2] = cos[:, 1:]
-    Q[:, 2::2] = sin[:, 1:]
-    return Q
-
-
-def split_coefficients(Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(cos, sin)`` arrays ``(n_dof, H + 1)`` of a coefficient array (``sin[:, 0] = 0``)."""
-    n, L = Q.shape
-    cos = np.zeros((n, (L + 1) // 2))
-    sin = np.zeros_like(cos)
-    cos[:, 0] = Q[:, 0]
-    cos[:, 1:] = Q[:, 1::2]
-    sin[:, 1:] = Q[:, 2::2]
-    return cos, sin
 
 
 # --------------------------------------------------------------------------
