@@ -100,13 +100,14 @@ def point_measures(
                 per[k][i] = v
             overall = _hb.overall_measures(problem, Q, speeds[i], values)
             out.hardest[i] = _hb.hardest_station(values)
-        else:
+        elif measures is None:
             overall = _hb.measures(problem, Q, speeds[i])
         if measures is not None:
             overall = measures(problem, Q, float(speeds[i]))
         for k, v in overall.items():
-            target = out.values if k in MEASURES else out.extra.setdefault(k, np.full(n_pts, math.nan))
-            target[k][i] = v
+            if k not in MEASURES:
+                out.extra.setdefault(k, np.full(n_pts, math.nan))
+            (out.values if k in MEASURES else out.extra)[k][i] = v
         if general:
             out.n_arcs[i] = int(per["contact_arcs"][i].sum())
         else:

@@ -128,6 +128,7 @@ from rubdyn.hb.orbit_measures import (  # noqa: F401  (re-exported: the former n
     union_share,
 )
 from rubdyn.hb.solver import LADDER_HARMONICS, NewtonResult, newton, solve  # noqa: F401  (re-exported)
+from rubdyn.hb.strategies import StabilityMethod, stability_of
 from rubdyn.io import provenance
 from rubdyn.model.contact import aft_contact
 from rubdyn.model.handle import Model, config_and_system
@@ -629,7 +630,7 @@ def harmonic_balance(
     samples: int | None = None,
     quadrature: str = "events",
     guess=None,
-    stability: str = "floquet",
+    stability: str | StabilityMethod = "floquet",
     tol: float = 1e-10,
     max_iter: int = 30,
     system: model.System | None = None,
@@ -639,7 +640,8 @@ def harmonic_balance(
     ``guess``: an ``(n_dof, 2H+1)`` coefficient array, or a Dataset from this
     function (any harmonic count); default the linear response, with a contact
     homotopy if Newton's method fails from it. ``stability``: ``"floquet"``
-    (monodromy matrix along the orbit), ``"hill"`` or ``"none"``.
+    (monodromy matrix along the orbit), ``"hill"`` or ``"none"``, or a
+    `rubdyn.hb.strategies.StabilityMethod` object (those strings are its aliases).
 
     Returns a Dataset with ``fourier_cos``/``fourier_sin`` (``dof``,
     ``harmonic``), the Newton history (``newton_residual`` on ``iteration``),
@@ -651,18 +653,11 @@ def harmonic_balance(
     """
     cfg, system = config_and_system(cfg, system=system)
     omega = check_speed(speed)
-    if stability not in _stability.STABILITY_METHODS:
-        raise ConfigError(
-            f"stability must be one of {', '.join(_stability.STABILITY_METHODS)}, got {shown(stability)}", "stability"
-        )
+    method = stability_of(stability)
     problem = make_problem(cfg, harmonics, samples, quadrature=quadrature, system=system)
     res, how = solve(problem, omega, as_guess(problem, guess), tol=tol, max_iter=max_iter)
-    mult = (
-        _stability.floquet_multipliers(problem, res.Q, omega, method=stability)
-        if stability != "none" and res.converged
-        else None
-    )
-    return point_dataset(problem, omega, res, how, mult, stability)
+    mult = method.multipliers(problem, res.Q, omega) if method.computes and res.converged else None
+    return point_dataset(problem, omega, res, how, mult, method.name)
 
 
 def as_guess(problem: HarmonicBalance, guess) -> np.ndarray | None:
