@@ -217,7 +217,6 @@ def follow(
     corrector = corrector or ArcLengthCorrector()
     rule = rule or IterationStepRule()
     max_points = max_points or MaxPoints(10_000)
-    landing = FixedSpeedCorrector()
     br = Branch(points=[z0], tangents=[t0], iterations=[iterations0], steps=[0.0])
     z, t = z0, t0
     try:
@@ -226,32 +225,9 @@ def follow(
         sign = 1.0
     corner_tried = False
     ds = min(ds0, rule.ds_max)
-    while True:
-        reason = max_points.reason(len(br.points))
-        if reason:
-            br.stop_reason, br.stop_kind = reason, "max-points"
-            return br
-        if amplitude is not None and amplitude_of is not None:
-            reason = amplitude.reason(amplitude_of(z))
-            if reason:
-                br.stop_reason, br.stop_kind = reason, "runaway"
-                return br
+    while not _stopped(br, z, max_points, amplitude, amplitude_of):
         d = predictor.direction(br.points, t)
-        res = correct(problem, z + ds * d, d, corrector, tol=tol, max_iter=max_iter)
-        failure = None if res.converged else res.message
-        t_new = None
-        turn = None
-        if failure is None:
-            try:
-                t_new = oriented_tangent(res.jacobian, t, sign)
-            except (np.linalg.LinAlgError, ValueError):
-                failure = "singular tangent system"
-        if failure is None:
-            turn = rule.angle(t, t_new)
-            if np.linalg.norm(res.z - z) > 3.0 * ds:
-                failure = "corrector jumped away from the prediction"
-            elif not rule.turn_ok(turn, ds):
-                failure = f"tangent turned by {turn:.3g} degrees"
+        res, t_new, turn, failure = _step(problem, z, t, d, ds, sign, corrector, rule, tol, max_iter)
         if failure is not None and ds <= rule.corner_ds and not corner_tried:
             corner_tried = True
             z_from = br.points[-2] if len(br.points) > 1 else z - ds * t
@@ -273,28 +249,8 @@ def follow(
             continue
         end = window.passed(res.z[-1])
         if end is not None:
-            frac = (end - z[-1]) / (res.z[-1] - z[-1]) if res.z[-1] != z[-1] else 1.0
-            guess = z + frac * (res.z - z)
-            guess[-1] = end
-            land = correct(problem, guess, d, landing, tol=tol, max_iter=2 * max_iter)
-            kind = "stop" if end == window.stop else "start"
-            if land.converged:
-                br.points.append(land.z)
-                br.tangents.append(oriented_tangent(land.jacobian, t, sign))
-                br.iterations.append(land.iterations)
-                br.steps.append(float(np.linalg.norm(land.z - z)))
-                if on_point is not None:
-                    on_point(br)
-                where = "the stop speed" if kind == "stop" else "the start speed (the branch turned back)"
-                br.stop_reason = f"reached {where} {said(end)}"
-            else:
-                br.stop_reason = f"passed the {kind} speed {said(end)} but the landing solve failed ({land.message})"
-            br.stop_kind = "reached-stop" if kind == "stop" else "left-range"
-            return br
-        br.points.append(res.z)
-        br.tangents.append(t_new)
-        br.iterations.append(res.iterations)
-        br.steps.append(float(np.linalg.norm(res.z - z)))
+            return _land(problem, br, z, res.z, (d, t, sign), window, end, tol, max_iter, on_point, said)
+        _append(br, res.z, t_new, res.iterations, z)
         if turn > rule.max_angle_deg:
             br.corners += 1
         ds = rule.accepted(ds, res.iterations, turn, float(np.abs(res.z).max()))
@@ -302,6 +258,80 @@ def follow(
         corner_tried = False
         if on_point is not None:
             on_point(br)
+    return br
+
+
+def _stopped(br: Branch, z: np.ndarray, max_points: MaxPoints, amplitude, amplitude_of) -> bool:
+    """Whether the point limit or the amplitude limit holds at the last point ``z`` (``br`` then says which)."""
+    reason = max_points.reason(len(br.points))
+    if reason:
+        br.stop_reason, br.stop_kind = reason, "max-points"
+        return True
+    if amplitude is not None and amplitude_of is not None:
+        reason = amplitude.reason(amplitude_of(z))
+        if reason:
+            br.stop_reason, br.stop_kind = reason, "runaway"
+            return True
+    return False
+
+
+def _step(problem, z, t, d, ds, sign, corrector, rule, tol, max_iter):
+    """One predicted and corrected step from ``z`` along ``d``: ``(correction, tangent, turn, failure)``.
+
+    ``failure`` (``None`` for an acceptable step) says why the step is
+    refused: the corrector failed, the tangent system is singular, the point
+    jumped away from the prediction or the tangent turned too much.
+    """
+    res = correct(problem, z + ds * d, d, corrector, tol=tol, max_iter=max_iter)
+    failure = None if res.converged else res.message
+    t_new = None
+    turn = None
+    if failure is None:
+        try:
+            t_new = oriented_tangent(res.jacobian, t, sign)
+        except (np.linalg.LinAlgError, ValueError):
+            failure = "singular tangent system"
+    if failure is None:
+        turn = rule.angle(t, t_new)
+        if np.linalg.norm(res.z - z) > 3.0 * ds:
+            failure = "corrector jumped away from the prediction"
+        elif not rule.turn_ok(turn, ds):
+            failure = f"tangent turned by {turn:.3g} degrees"
+    return res, t_new, turn, failure
+
+
+def _append(br: Branch, z_new: np.ndarray, tangent: np.ndarray, iterations: int, z: np.ndarray) -> None:
+    """Add an accepted point, its tangent, iterations and the chord from the previous point ``z``."""
+    br.points.append(z_new)
+    br.tangents.append(tangent)
+    br.iterations.append(iterations)
+    br.steps.append(float(np.linalg.norm(z_new - z)))
+
+
+def _land(
+    problem, br: Branch, z, z_past, way, window: SpeedWindow, end: float, tol, max_iter, on_point, said
+) -> Branch:
+    """End the branch on the end ``end`` of ``window`` that the step from ``z`` to ``z_past`` passed.
+
+    The point there is solved with the fixed-speed corrector from the
+    interpolated chord; ``way`` is the step's ``(direction, tangent, orientation)``.
+    """
+    d, t, sign = way
+    frac = (end - z[-1]) / (z_past[-1] - z[-1]) if z_past[-1] != z[-1] else 1.0
+    guess = z + frac * (z_past - z)
+    guess[-1] = end
+    land = correct(problem, guess, d, FixedSpeedCorrector(), tol=tol, max_iter=2 * max_iter)
+    kind = "stop" if end == window.stop else "start"
+    if land.converged:
+        _append(br, land.z, oriented_tangent(land.jacobian, t, sign), land.iterations, z)
+        if on_point is not None:
+            on_point(br)
+        where = "the stop speed" if kind == "stop" else "the start speed (the branch turned back)"
+        br.stop_reason = f"reached {where} {said(end)}"
+    else:
+        br.stop_reason = f"passed the {kind} speed {said(end)} but the landing solve failed ({land.message})"
+    br.stop_kind = "reached-stop" if kind == "stop" else "left-range"
+    return br
 
 
 def _through_corner(problem, z_from, z, t, sign, corrector, rule, tol, max_iter):
@@ -648,7 +678,13 @@ def add_harmonic_check(
             if math.isfinite(b) and b > 0:
                 rel.append(abs(vals[k] - b) / b)
         change[i] = max(rel) if rel else math.nan
-    Hf = fine.basis.harmonics
+    _store_harmonic_check(ds, refined, speed_refined, change, H, fine.basis.harmonics)
+    return ds
+
+
+def _store_harmonic_check(ds: xr.Dataset, refined: dict, speed_refined, change, H: int, Hf: int) -> None:
+    """The variables and attributes of `add_harmonic_check` (``H`` -> ``Hf`` harmonics), into ``ds``."""
+    speeds = ds.speed.values
     for k, v in refined.items():
         ds[f"{k}_refined"] = (
             "arc_length",
@@ -679,4 +715,3 @@ def add_harmonic_check(
         ds.attrs["harmonic_check_max_change"] = math.nan
         ds.attrs["harmonic_check_speed"] = math.nan
         ds.attrs["harmonic_check_median_change"] = math.nan
-    return ds
