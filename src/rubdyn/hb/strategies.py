@@ -77,13 +77,18 @@ class ProblemFactory(Protocol):
       size of its terms ``scale`` and ``jacobians(scale, out)`` writing
       ``[scale dR/dQ | dR/dOmega]`` into ``out`` (`rubdyn.hb.problem.Evaluation`);
     - the methods of `rubdyn.hb.solver.NewtonProblem` (``evaluate``,
-      ``residual_scale``, ``linear_guess``, ``with_harmonics``, ``resize``),
-      with which the first point is solved;
+      ``residual_scale``, ``linear_guess``, ``resize``), with which the first
+      point is solved, and ``with_harmonics`` where more than
+      `rubdyn.hb.solver.LADDER_HARMONICS` harmonics start without a guess or
+      ``check_harmonics`` is set;
     - ``arcs(Q, omega, station)``: the contact arcs of an orbit, and, for the
       stability methods, what `rubdyn.hb.stability.PeriodicOrbitProblem` lists.
 
     The orbit measures of the branch (``measures=`` of `continuation`) take
-    ``(problem, Q, omega)`` of this problem.
+    ``(problem, Q, omega)`` of this problem; the default ones, and a general
+    system's per-station ones, read the rub model's contact stations from it.
+    A one-harmonic Duffing oscillator written in ``tests/test_hb_strategies.py``
+    is a complete example of the contract with ``stability="none"``.
     """
 
     def __call__(
