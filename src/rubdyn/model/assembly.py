@@ -20,6 +20,18 @@ import numpy as np
 from rubdyn.config.schema import Config
 from rubdyn.config.system import GROUND, MASSIVE_PARTS, reference_factors, station_stiffness, unbalance_amount
 from rubdyn.errors import ConfigError
+from rubdyn.model.elements import (
+    BearingSupport,
+    Element,
+    Layout,
+    PointMass,
+    RotorBlockElement,
+    SupportSpring,
+    Tables,
+    WingMode,
+    build_elements,
+    register,
+)
 
 
 @dataclass(frozen=True)
@@ -79,8 +91,12 @@ class Assembly:
     points included) to the ``2 x n`` matrix giving its ``(x, y)``
     displacement from ``q``. ``static_state`` is the static equilibrium of
     the linear structure under the steady loads (zero without loads).
-    ``springs`` are the named spring-dampers `K` and `C` were assembled from
-    (`SupportSpring`; empty for an assembly built by hand).
+    ``elements`` are the structural elements (`rubdyn.model.elements`)
+    ``M``, ``C`` and ``K`` are the sum of, in assembly order; its supports
+    (`supports`) are the load paths of docs/theory.md §17. ``springs`` and
+    ``bearings`` are the spring-dampers and casing bearings among them
+    (all three empty for an assembly built by hand; an assembly given
+    ``springs`` or ``bearings`` alone takes them as its elements).
     """
 
     M: np.ndarray
@@ -101,40 +117,16 @@ class Assembly:
     springs: tuple[SupportSpring, ...] = ()
     #: the casing bearings of a ROSS rotor (speed-dependent, with cross terms), the other load paths of §17
     bearings: tuple[BearingSupport, ...] = ()
+    elements: tuple[Element, ...] = ()
 
+    def __post_init__(self) -> None:
+        if not self.elements and (self.springs or self.bearings):
+            object.__setattr__(self, "elements", (*self.springs, *self.bearings))
 
-@dataclass(frozen=True)
-class SupportSpring:
-    """A named spring and damper of an `Assembly`, per axis, normalised (docs/theory.md §14, §17).
-
-    ``ends`` names its two nodes (the second may be ``"ground"``, whose
-    displacement is zero); ``stiffness`` and ``damping`` are ``(x, y)`` in
-    units of ``k_r`` and ``m_r omega_r``. These are the numbers `_assemble`
-    added to ``K`` and ``C``, so a support load computed from them
-    (`rubdyn.post.loads`) is the force of the assembled model itself.
-    """
-
-    name: str
-    ends: tuple[str, str]
-    stiffness: tuple[float, float]
-    damping: tuple[float, float]
-
-
-@dataclass(frozen=True, eq=False)
-class BearingSupport:
-    """A ROSS rotor's bearing that acts on a casing node (``bearings_to``, docs/theory.md §15): its load path.
-
-    ``ends`` are the shaft node and the static node; ``coefficients(speed)``
-    gives its normalised ``2 x 2`` stiffness and damping at a normalised
-    speed, the numbers `_add_rotor_block` adds to ``K`` and ``C`` there.
-    """
-
-    name: str
-    ends: tuple[str, str]
-    block: Any = field(repr=False)
-
-    def coefficients(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
-        return self.block.at(float(speed)).bearing(self.name)
+    @property
+    def supports(self) -> tuple[Element, ...]:
+        """The elements that pass on a load (`rubdyn.model.elements.Element.transmits`), in assembly order."""
+        return tuple(e for e in self.elements if e.transmits)
 
 
 #: the node, dof and station names of the built-in formulations' assemblies (`preset`)
@@ -145,27 +137,6 @@ PRESET_STATION = "contact"
 PRESET_ROTOR_SUPPORT, PRESET_STATOR_SUPPORT = "rotor_support", "stator_support"
 #: phases (degrees) of a quarter turn: their cosine and sine are taken exactly (0, 1, -1)
 QUARTER_TURN = 90.0
-
-
-@dataclass(frozen=True)
-class _Spring:
-    """A spring and damper per axis between two nodes (the second may be the ground), normalised."""
-
-    ends: tuple[str, str]
-    stiffness: tuple[float, float]
-    damping: tuple[float, float]
-    name: str = ""
-
-
-@dataclass(frozen=True)
-class _Mode:
-    """A wing mode as it enters the matrices: modal mass, stiffness, damping, mount participations."""
-
-    name: str
-    mass: float
-    stiffness: float
-    damping: float
-    participation: dict[str, tuple[float, float]]
 
 
 class _StationSpec(NamedTuple):
@@ -181,16 +152,18 @@ class _StationSpec(NamedTuple):
 
 @dataclass(frozen=True)
 class _Structure:
-    """A general system in normalised numbers: what `_assemble` turns into an `Assembly`."""
+    """A general system in normalised numbers: what `_assemble` turns into an `Assembly`.
 
-    nodes: dict[str, tuple[str, float]]  # name -> (part, mass); mounts have mass 0
-    springs: tuple[_Spring, ...]
-    modes: tuple[_Mode, ...]
+    ``nodes`` names every node (mount points included), ``elements`` are the
+    structure's elements in assembly order (`rubdyn.model.elements`).
+    """
+
+    nodes: tuple[str, ...]
+    elements: tuple[Element, ...]
     unbalances: tuple[tuple[str, complex], ...]
     stations: tuple[_StationSpec, ...]
     weight: float = 0.0  # load_factor * gravity (normalised acceleration along -y)
     forces: tuple[tuple[str, tuple[float, float]], ...] = ()
-    rotor_block: Any = None  # a ROSS rotor's reduced block (`rubdyn.model.ross.RotorBlock`), docs/theory.md §15
 
 
 def assemble(cfg: Config) -> Assembly:
@@ -256,13 +229,7 @@ def assemble_at(cfg: Config, speed: float, reduce: bool = True) -> Assembly:
     """
     if cfg.formulation != "general" or cfg.rotor_model is None:
         return assemble(cfg)
-    from dataclasses import replace
-
-    from rubdyn.model.ross import reduced_block
-
-    s = _general_structure(cfg)
-    block = (s.rotor_block if reduce else reduced_block(cfg, reduce=False)).at(speed)
-    out = _assemble(replace(s, rotor_block=block))
+    out = _assemble(_general_structure(cfg, reduce), speed)
     _check_held(out.K)
     return out
 
@@ -315,21 +282,21 @@ def preset(cfg: Config) -> Assembly:
     gm, (kxr, kyr, cxr, cyr), (kxs, kys, cxs, cys) = builtin_supports(cfg)
     coupled = cfg.formulation == "coupled"
     support = PRESET_MOUNT if coupled else GROUND
-    nodes = {PRESET_ROTOR: ("rotor", 1.0), PRESET_STATOR: ("static", gm)}
-    modes: tuple[_Mode, ...] = ()
+    nodes: tuple[str, ...] = (PRESET_ROTOR, PRESET_STATOR)
+    elements: list[Element] = [PointMass(PRESET_ROTOR, 1.0), PointMass(PRESET_STATOR, gm)]
     if coupled:
-        nodes[PRESET_MOUNT] = ("mount", 0.0)
+        nodes += (PRESET_MOUNT,)
         w = cfg.wing
-        modes = (_Mode(PRESET_MODE, w.mass_ratio, w.stiffness_ratio, w.damping, {PRESET_MOUNT: (0.0, 1.0)}),)
-    springs = (
-        _Spring((PRESET_ROTOR, support), (kxr, kyr), (cxr, cyr), PRESET_ROTOR_SUPPORT),
-        _Spring((PRESET_STATOR, support), (kxs, kys), (cxs, cys), PRESET_STATOR_SUPPORT),
-    )
+        elements.append(WingMode(PRESET_MODE, w.mass_ratio, w.stiffness_ratio, w.damping, {PRESET_MOUNT: (0.0, 1.0)}))
+    elements += [
+        SupportSpring(PRESET_ROTOR_SUPPORT, (PRESET_ROTOR, support), (kxr, kyr), (cxr, cyr)),
+        SupportSpring(PRESET_STATOR_SUPPORT, (PRESET_STATOR, support), (kxs, kys), (cxs, cys)),
+    ]
     ex, ey = cfg.rotor.unbalance
     station = _StationSpec(
         PRESET_STATION, cfg.contact, PRESET_ROTOR, PRESET_STATOR, cfg.rotor.offset, cfg.stator.offset
     )
-    return _assemble(_Structure(nodes, springs, modes, ((PRESET_ROTOR, complex(ex, ey)),), (station,)))
+    return _assemble(_Structure(nodes, tuple(elements), ((PRESET_ROTOR, complex(ex, ey)),), (station,)))
 
 
 def _eps(amount: float, phase_deg: float) -> complex:
@@ -342,27 +309,15 @@ def _eps(amount: float, phase_deg: float) -> complex:
     return complex(amount * c, amount * s)
 
 
-def _general_structure(cfg: Config) -> _Structure:
-    """The tables of a general config as a normalised `_Structure` (SI input scaled by `reference_factors`)."""
+def _general_structure(cfg: Config, reduce: bool = True) -> _Structure:
+    """The tables of a general config as a normalised `_Structure` (SI input scaled by `reference_factors`).
+
+    Its elements are those of every registered kind (`rubdyn.model.elements.register`):
+    the node masses, the wing modes, the springs, a ROSS rotor's block and
+    casing bearings (reduced unless ``reduce=False``), then any kind
+    registered later.
+    """
     f = reference_factors(cfg)
-    nodes = {
-        name: (node.part, (node.mass or 0.0) * f["mass"] if node.part != "mount" else 0.0)
-        for name, node in (cfg.node or {}).items()
-    }
-    springs = tuple(
-        _Spring(
-            s.ends,
-            (s.stiffness[0] * f["stiffness"], s.stiffness[1] * f["stiffness"]),
-            (s.damping[0] * f["damping"], s.damping[1] * f["damping"]),
-            name,
-        )
-        for name, s in (cfg.spring or {}).items()
-    )
-    modes = []
-    for name, m in (cfg.mode or {}).items():
-        omega = m.frequency * f["frequency"]
-        mass = m.mass * f["mass"]
-        modes.append(_Mode(name, mass, mass * omega**2, 2.0 * m.damping_ratio * omega * mass, dict(m.participation)))
     unbalances = tuple(
         (u.node, _eps(unbalance_amount(cfg, u) * f["length"], u.phase)) for u in (cfg.unbalance or {}).values()
     )
@@ -384,70 +339,113 @@ def _general_structure(cfg: Config) -> _Structure:
         if loads is None
         else tuple((node, (fx * f["force"], fy * f["force"])) for node, (fx, fy) in loads.forces.items())
     )
-    block = None
-    if cfg.rotor_model is not None:
-        from rubdyn.model.ross import reduced_block
-
-        block = reduced_block(cfg, assemble=assemble_at)
-    return _Structure(nodes, springs, tuple(modes), unbalances, tuple(stations), weight, forces, block)
+    elements = build_elements(Tables(cfg, f, reduce))
+    return _Structure(tuple(cfg.node or {}), elements, unbalances, tuple(stations), weight, forces)
 
 
-def _assemble(s: _Structure) -> Assembly:
-    """``M, C, K, a, b``, the stations and the static state of a `_Structure` (see `assemble`).
+@register("node")
+def _node_masses(tables: Tables) -> tuple[PointMass, ...]:
+    """A `PointMass` per rotor and static node (mount points carry no mass and add no coordinates)."""
+    f = tables.factors
+    return tuple(
+        PointMass(name, (node.mass or 0.0) * f["mass"])
+        for name, node in (tables.cfg.node or {}).items()
+        if node.part in MASSIVE_PARTS
+    )
 
-    Modes enter before springs, and every term is added to a zero matrix in
-    the order of the tables, so a built-in formulation gives exactly the
-    numbers of `rubdyn.model.system.linear_matrices`.
+
+@register("mode")
+def _wing_modes(tables: Tables) -> tuple[WingMode, ...]:
+    """A `WingMode` per ``[mode.NAME]``: modal mass, ``m omega^2`` and ``2 zeta omega m``, normalised."""
+    f = tables.factors
+    modes = []
+    for name, m in (tables.cfg.mode or {}).items():
+        omega = m.frequency * f["frequency"]
+        mass = m.mass * f["mass"]
+        modes.append(WingMode(name, mass, mass * omega**2, 2.0 * m.damping_ratio * omega * mass, dict(m.participation)))
+    return tuple(modes)
+
+
+@register("spring")
+def _springs(tables: Tables) -> tuple[SupportSpring, ...]:
+    """A `SupportSpring` per ``[spring.NAME]``, normalised."""
+    f = tables.factors
+    return tuple(
+        SupportSpring(
+            name,
+            s.ends,
+            (s.stiffness[0] * f["stiffness"], s.stiffness[1] * f["stiffness"]),
+            (s.damping[0] * f["damping"], s.damping[1] * f["damping"]),
+        )
+        for name, s in (tables.cfg.spring or {}).items()
+    )
+
+
+#: the name of a ROSS rotor's block among the elements
+ROTOR_BLOCK = "rotor_model"
+
+
+@register("rotor_model")
+def _rotor_model(tables: Tables) -> tuple[Element, ...]:
+    """A ROSS rotor's block and its casing bearings (`BearingSupport`, ``bearings_to``), docs/theory.md §15."""
+    if getattr(tables.cfg, "rotor_model", None) is None:
+        return ()
+    from rubdyn.model.ross import reduced_block
+
+    block = (
+        reduced_block(tables.cfg, assemble=assemble_at) if tables.reduce else reduced_block(tables.cfg, reduce=False)
+    )
+    bearings = tuple(BearingSupport(tag, (shaft, static), block) for tag, shaft, static in block.mapped)
+    return (RotorBlockElement(ROTOR_BLOCK, block), *bearings)
+
+
+def _layout(nodes: tuple[str, ...], elements: tuple[Element, ...]) -> tuple[Layout, list[int]]:
+    """The coordinates the elements bring, in their order, and every node's map; each element's first coordinate.
+
+    A node's map picks its own (x, y) if an element gives it coordinates
+    (a point mass, a ROSS rotor's interface node), else it is zero (a mount
+    point, the ground) until a wing mode moves it (`Element.moves`).
     """
-    massive = [name for name, (part, _) in s.nodes.items() if part in MASSIVE_PARTS]
-    names = tuple(f"{name}_{axis}" for name in massive for axis in "xy") + tuple(m.name for m in s.modes)
-    block = s.rotor_block
-    first_block = len(names)
-    if block is not None:
-        names += block.names
+    names: list[str] = []
+    firsts = []
+    for element in elements:
+        firsts.append(len(names))
+        names.extend(element.coordinates)
     n = len(names)
-    node_dofs = {name: (2 * k, 2 * k + 1) for k, name in enumerate(massive)}
-    if block is not None:
-        node_dofs.update({name: (first_block + i, first_block + j) for name, (i, j) in block.interface.items()})
-    first_mode = 2 * len(massive)
+    node_dofs: dict[str, tuple[int, int]] = {}
+    for element, first in zip(elements, firsts):
+        node_dofs.update(element.node_dofs(first))
     maps: dict[str, np.ndarray] = {}
-    for name in (*s.nodes, *(block.interface if block is not None else ())):
+    for name in (*nodes, *node_dofs):
         T = np.zeros((2, n))
         if name in node_dofs:
             ix, iy = node_dofs[name]
             T[0, ix] = T[1, iy] = 1.0
         maps[name] = T
-    for r, mode in enumerate(s.modes):
-        for node, (px, py) in mode.participation.items():
-            maps[node][0, first_mode + r] = px
-            maps[node][1, first_mode + r] = py
+    for element, first in zip(elements, firsts):
+        for node, column, (px, py) in element.moves(first):
+            maps[node][0, column] = px
+            maps[node][1, column] = py
+    return Layout(tuple(names), node_dofs, maps), firsts
+
+
+def _assemble(s: _Structure, speed: float = 0.0) -> Assembly:
+    """``M, C, K, a, b``, the stations and the static state of a `_Structure` at normalised ``speed`` (see `assemble`).
+
+    ``M``, ``C`` and ``K`` are the sums of the elements' contributions
+    (`rubdyn.model.elements.Element.add_to`), added to zero matrices in the
+    elements' order (masses, modes, springs, a ROSS rotor, its bearings), so
+    a built-in formulation gives exactly the numbers of
+    `rubdyn.model.system.linear_matrices`.
+    """
+    layout, firsts = _layout(s.nodes, s.elements)
+    names, node_dofs, maps = layout
+    n = len(names)
     M = np.zeros((n, n))
     C = np.zeros((n, n))
     K = np.zeros((n, n))
-    for name in massive:
-        ix, iy = node_dofs[name]
-        mass = s.nodes[name][1]
-        M[ix, ix] += mass
-        M[iy, iy] += mass
-    for r, mode in enumerate(s.modes):
-        k = first_mode + r
-        M[k, k] += mode.mass
-        K[k, k] += mode.stiffness
-        C[k, k] += mode.damping
-    ground = np.zeros((2, n))
-    for spring in s.springs:
-        Ta = maps[spring.ends[0]]
-        Tb = maps[spring.ends[1]] if spring.ends[1] != GROUND else ground
-        for axis in range(2):
-            d = Ta[axis] - Tb[axis]
-            # only the DOFs the spring moves: the other products are zeros, which leave K and C as they are
-            at = np.flatnonzero(d)
-            dd = np.outer(d[at], d[at])
-            pair = np.ix_(at, at)
-            K[pair] += spring.stiffness[axis] * dd
-            C[pair] += spring.damping[axis] * dd
-    if block is not None:
-        _add_rotor_block(block, first_block, maps, M, K, C)
+    for element, first in zip(s.elements, firsts):
+        element.add_to(M, C, K, layout, first, speed)
     a = np.zeros(n)
     b = np.zeros(n)
     for node, eps in s.unbalances:
@@ -456,7 +454,7 @@ def _assemble(s: _Structure) -> Assembly:
         b[ix] -= eps.imag
         a[iy] += eps.imag
         b[iy] += eps.real
-    q_s = _static_state(s, K, maps, node_dofs)
+    q_s = _static_state(s, K, maps, firsts)
     stations = []
     for name, law, rotor, static, rotor_offset, static_offset in s.stations:
         if q_s is not None:
@@ -474,43 +472,26 @@ def _assemble(s: _Structure) -> Assembly:
         node_dofs=node_dofs,
         node_maps=maps,
         static_state=q_s if q_s is not None else np.zeros(n),
-        springs=tuple(SupportSpring(sp.name, sp.ends, sp.stiffness, sp.damping) for sp in s.springs),
-        bearings=()
-        if s.rotor_block is None
-        else tuple(BearingSupport(tag, (shaft, static), s.rotor_block) for tag, shaft, static in s.rotor_block.mapped),
+        springs=tuple(e for e in s.elements if isinstance(e, SupportSpring)),
+        bearings=tuple(e for e in s.elements if isinstance(e, BearingSupport)),
+        elements=s.elements,
     )
 
 
-def _static_state(
-    s: _Structure, K: np.ndarray, maps: dict[str, np.ndarray], node_dofs: dict[str, tuple[int, int]]
-) -> np.ndarray | None:
-    """``q_s`` with ``K q_s = f_0`` (weights along -y and the constant forces), or None without loads."""
+def _static_state(s: _Structure, K: np.ndarray, maps: dict[str, np.ndarray], firsts: list[int]) -> np.ndarray | None:
+    """``q_s`` with ``K q_s = f_0`` (the elements' weights along -y and the constant forces), or None without loads."""
     if s.weight == 0.0 and not s.forces:
         return None
     f0 = np.zeros(K.shape[0])
     if s.weight != 0.0:
-        for name, (_, iy) in node_dofs.items():
-            if name in s.nodes:
-                f0[iy] -= s.nodes[name][1] * s.weight
-        if s.rotor_block is not None:
-            f0[K.shape[0] - s.rotor_block.size :] += s.weight * s.rotor_block.weight()
+        for element, first in zip(s.elements, firsts):
+            weight = element.weight(first)
+            if weight is not None:
+                index, load = weight
+                f0[index] += s.weight * load
     for node, force in s.forces:
         f0 += maps[node].T @ np.asarray(force, dtype=float)
     return np.linalg.solve(K, f0)
-
-
-def _add_rotor_block(block: Any, first: int, maps: dict[str, np.ndarray], M, K, C) -> None:
-    """Add a ROSS rotor's block at its speed, and its casing bearings ``t^T k_b t``, ``t = T_shaft - T_static``."""
-    Mb, Kb, Cb = block.matrices()
-    sl = slice(first, first + block.size)
-    M[sl, sl] += Mb
-    K[sl, sl] += Kb
-    C[sl, sl] += Cb
-    for tag, shaft, static in block.mapped:
-        kb, cb = block.bearing(tag)
-        t = maps[shaft] - maps[static]
-        K += t.T @ kb @ t
-        C += t.T @ cb @ t
 
 
 class StaticGap(NamedTuple):

@@ -12,7 +12,10 @@ a mount or the ground receives (the first end feels ``-F``). For a general
 config these are its ``[spring.NAME]`` tables; for the built-in
 ``rotor-stator`` and ``coupled`` formulations the rotor support and the
 stator support (in ``coupled`` they end on the pylon, so these are the loads
-the pylon passes to the wing).
+the pylon passes to the wing). Every support of the assembly
+(`rubdyn.model.assembly.Assembly.supports`: these springs, a ROSS rotor's
+casing bearings, an element of any kind that passes on a load) gives its
+load through the one contract, `rubdyn.model.elements.Element.load`.
 
 Any time-history dataset rubdyn writes works: its ``state`` coordinate names
 the recorded state variables ``[q, q']`` and its ``config_toml`` attribute
@@ -29,7 +32,6 @@ import xarray as xr
 
 from rubdyn.config import units
 from rubdyn.config.checks import as_dataset, check_count
-from rubdyn.config.system import GROUND
 from rubdyn.errors import RubdynError
 from rubdyn.io import config_from_dataset
 from rubdyn.model.assembly import Assembly, assemble
@@ -69,78 +71,52 @@ def state_record(ds: xr.Dataset, assembly: Assembly) -> np.ndarray:
 
 
 def support_names(assembly: Assembly) -> list[str]:
-    """The supports whose loads `support_loads` gives: the springs, then a ROSS rotor's casing bearings."""
-    return [s.name for s in assembly.springs] + [b.name for b in assembly.bearings]
+    """The supports whose loads `support_loads` gives, in assembly order: the springs, then a ROSS rotor's casing bearings.
+
+    They are the assembly's elements that pass on a load
+    (`rubdyn.model.assembly.Assembly.supports`), of whatever kind.
+    """
+    return [support.name for support in assembly.supports]
 
 
 def support_ends(assembly: Assembly) -> list[tuple[str, str]]:
     """The two ends of every support of `support_names` (the load acts on the second)."""
-    return [s.ends for s in assembly.springs] + [b.ends for b in assembly.bearings]
+    return [support.ends for support in assembly.supports]
 
 
 def support_loads(assembly: Assembly, record: np.ndarray, speed=0.0, table=None) -> dict[str, np.ndarray]:
     """Eq. 60 for every support of ``assembly`` along ``record``: ``load_x``, ``load_y`` (``time x support``), normalised.
 
-    Also the static preloads ``preload_x``, ``preload_y`` (per support). A
-    ROSS rotor's casing bearings (``assembly.bearings``) pass on
-    ``k_b(Omega) t q + c_b(Omega) t q'`` with their ``2 x 2`` coefficients at
+    Also the static preloads ``preload_x``, ``preload_y`` (per support).
+    Each support computes its own load (`rubdyn.model.elements.Element.load`):
+    a spring per axis; a speed-dependent support such as a ROSS rotor's
+    casing bearing (``assembly.bearings``) passes on
+    ``k_b(Omega) t q + c_b(Omega) t q'`` with its ``2 x 2`` coefficients at
     the shaft speed ``speed`` (normalised; one number, or one per sample of
     ``record``), as the runs integrate them: exactly at one speed, and over a
     speed history interpolated linearly in the rotor's speed ``table``
-    (docs/theory.md §15, eq. 47). Their preload takes the bearings at rest,
-    as the static state does.
+    (docs/theory.md §15, eq. 47). Its preload takes the support at rest, as
+    the static state does.
     """
     record = np.asarray(record, dtype=float)
     n = len(assembly.dof_names)
     q, v = record[:, :n], record[:, n:]
     q_s = assembly.static_state if assembly.static_state is not None else np.zeros(n)
-    ground = np.zeros((2, n))
-    count = len(assembly.springs) + len(assembly.bearings)
-    out = {key: np.zeros((record.shape[0], count)) for key in ("load_x", "load_y")}
-    out.update({key: np.zeros(count) for key in ("preload_x", "preload_y")})
-    for k, spring in enumerate(assembly.springs):
-        first, second = spring.ends
-        D = assembly.node_maps[first] - (assembly.node_maps[second] if second != GROUND else ground)
-        for axis, name in enumerate("xy"):
-            preload = spring.stiffness[axis] * float(D[axis] @ q_s)
-            out[f"preload_{name}"][k] = preload
-            out[f"load_{name}"][:, k] = (
-                preload + spring.stiffness[axis] * (q @ D[axis]) + spring.damping[axis] * (v @ D[axis])
-            )
+    supports = assembly.supports
+    out = {key: np.zeros((record.shape[0], len(supports))) for key in ("load_x", "load_y")}
+    out.update({key: np.zeros(len(supports)) for key in ("preload_x", "preload_y")})
     speeds = np.broadcast_to(np.asarray(speed, dtype=float), (record.shape[0],))
-    for j, bearing in enumerate(assembly.bearings):
-        k = len(assembly.springs) + j
-        shaft, static = bearing.ends
-        D = assembly.node_maps[shaft] - assembly.node_maps[static]
-        du, dv = q @ D.T, v @ D.T  # time x 2
-        kb0, _ = bearing.coefficients(0.0)
-        pre = kb0 @ (D @ q_s)
-        out["preload_x"][k], out["preload_y"][k] = pre
-        force = _bearing_force(bearing, speeds, du, dv, table)
-        out["load_x"][:, k] = pre[0] + force[:, 0]
-        out["load_y"][:, k] = pre[1] + force[:, 1]
+    for k, support in enumerate(supports):
+        preload, load = support.load(assembly, q, v, q_s, speeds, table)
+        out["preload_x"][k], out["preload_y"][k] = preload
+        out["load_x"][:, k] = load[:, 0]
+        out["load_y"][:, k] = load[:, 1]
     return out
 
 
 def _bearing_force(bearing, speeds: np.ndarray, du: np.ndarray, dv: np.ndarray, table) -> np.ndarray:
-    """``k_b(Omega) du + c_b(Omega) dv`` per sample; at one speed exactly, over a speed history on the table."""
-    unique = np.unique(speeds)
-    if unique.size == 1 or table is None:
-        out = np.empty_like(du)
-        for w in unique:
-            at = speeds == w
-            kb, cb = bearing.coefficients(float(w))
-            out[at] = du[at] @ kb.T + dv[at] @ cb.T
-        return out
-    nodes = np.asarray(table, dtype=float)
-    coef = [bearing.coefficients(float(w)) for w in nodes]
-    kb = np.array([c[0] for c in coef])
-    cb = np.array([c[1] for c in coef])
-    j = np.clip(np.searchsorted(nodes, speeds, side="right") - 1, 0, nodes.size - 2)
-    theta = (speeds - nodes[j]) / (nodes[j + 1] - nodes[j])
-    K = kb[j] + theta[:, None, None] * (kb[j + 1] - kb[j])
-    C = cb[j] + theta[:, None, None] * (cb[j + 1] - cb[j])
-    return np.einsum("tab,tb->ta", K, du) + np.einsum("tab,tb->ta", C, dv)
+    """`rubdyn.model.elements.LinearSupport.force`, where it lives now (this name is kept for one release)."""
+    return bearing.force(speeds, du, dv, table)
 
 
 def mount_loads(ds: xr.Dataset) -> xr.Dataset:
@@ -164,7 +140,7 @@ def mount_loads(ds: xr.Dataset) -> xr.Dataset:
 def loads_dataset(ds: xr.Dataset, cfg) -> xr.Dataset:
     """`mount_loads` of a time history in normalised units, in normalised units (for the analyses that add them)."""
     assembly = assemble(cfg)
-    if not assembly.springs and not assembly.bearings:
+    if not assembly.supports:
         raise RubdynError("the config has no support springs, so there are no mount loads")
     record = state_record(ds, assembly)
     history = "speed" in ds.data_vars and ds.speed.dims == ("time",)
