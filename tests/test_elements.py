@@ -178,17 +178,23 @@ def _dense(T, n: int) -> np.ndarray:
     return dense
 
 
-@pytest.mark.parametrize("example", ["coupled.toml", "two_stations.toml"])
+@pytest.mark.parametrize("example", ["coupled.toml", "two_stations.toml", "engine/engine.toml"])
 def test_every_element_adds_what_its_matrices_and_dof_map_say(example):
     """``sum T^T X T`` over the elements' declared matrices and maps is the assembly; each support's load is
-    `LinearSupport.load` of its declared ``2 x 2`` coefficients (a spring computes both axis by axis)."""
+    `LinearSupport.load` of its declared ``2 x 2`` coefficients (a spring computes both axis by axis).
+
+    The engine's ROSS rotor is tabulated over speed: its ``K`` and ``C`` are those of the first speed.
+    """
+    if example.startswith("engine"):
+        pytest.importorskip("ross")
     asm = assemble(load_config(EXAMPLES / example))
+    speed = 0.0 if asm.speeds is None else float(asm.speeds[0])
     n = len(asm.dof_names)
     M, C, K = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))
     first = 0
     for element in asm.elements:
         T = _dense(element.dof_map(asm, first), n)
-        local = element.matrices(0.0)
+        local = element.matrices(speed)
         for A, X in ((M, local.M), (C, local.C), (K, local.K)):
             if X is not None:
                 A += T.T @ X @ T

@@ -7,6 +7,12 @@ its gap of eq. 1 is measured: a rotor node and a static node. The built-in
 ``rotor-stator`` and ``coupled`` formulations and every general config are
 assembled into one; `rubdyn.model.system.build` turns it into the arrays of
 the compiled solvers.
+
+The linear structure is the sum of its elements (`rubdyn.model.elements`):
+point masses, wing modes, springs, a ROSS rotor's block and its casing
+bearings, and any kind registered there. `SupportSpring` and
+`BearingSupport` live in `rubdyn.model.elements` now; this module's names
+for them are kept for one release.
 """
 
 from __future__ import annotations

@@ -92,8 +92,8 @@ class Relative:
         """``A += sum_a x_a t_a t_a^T`` for each ``(A, (x_x, x_y))``: a diagonal ``X``, axis by axis.
 
         Each axis updates only the DOFs its row ``t_a`` moves (a spring's two,
-        not all of them: a 1,500-node chain assembles in seconds); the other
-        products are zeros, which leave ``A`` as it is.
+        not all of them, so a spring costs the same in a large system); the
+        other products are zeros, which leave ``A`` as it is.
         """
         targets = tuple(targets)
         for axis in range(AXES):
