@@ -172,10 +172,10 @@ def _warm(config_json: str, speeds: list[float], direction: str, empty: bool) ->
     canned = study_module.run_task(config_json, speeds, direction, 0)
     if empty:
 
-        def no_physics(config_json: str, speeds: list[float], direction: str, task: int) -> dict:
-            return {**canned, "task": task, "compute_s": 0.0}
+        def no_physics(self, cfg) -> dict:
+            return canned["data"]
 
-        study_module.run_task = no_physics
+        study_module.SweepTask.run = no_physics
 
 
 def throughput(args, tmp: Path) -> None:

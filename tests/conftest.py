@@ -48,6 +48,13 @@ name = "contact.clearance"
 values = [1.5, 1.75, 2.0]
 """
 )
+#: six tasks whose every point settles (steady residual about 1e-8, below ``solver.steady_tol``) on a periodic orbit
+#: or at rest: a 1e-9 change of a parameter moves the amplitudes by about 1e-9 and changes no regime. Of
+#: `STEADY_STUDY`, clearance 2.0 does not settle at speed 1.6 within the window (residual about 1e9), nor does
+#: 1.25: there a last-bit difference between two runs can grow
+SETTLED_STUDY = STEADY_STUDY.replace("values = [0.03, 0.05]", "values = [0.03, 0.04, 0.05]").replace(
+    "values = [1.5, 1.75, 2.0]", "values = [1.5, 1.75]"
+)
 
 #: the folder whose ``rubdyn`` package this test run imported: the fresh process imports the same one
 SOURCE_ROOT = Path(rubdyn.__file__).resolve().parents[1]

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from conftest import QUICK_STUDY_CONFIG, STEADY_STUDY
+from conftest import QUICK_STUDY_CONFIG, SETTLED_STUDY
 from rubdyn.analysis.study import TASK_INTS, TASK_VARIABLES, load_study, run_study
 from rubdyn.errors import ConfigError
 from rubdyn.post.regimes import REGIMES
@@ -79,7 +79,7 @@ def test_local_cluster_equals_serial_and_its_workers_write_it(serial, tmp_path, 
     """On a cluster of processes the client creates the store and writes no task's chunk: the workers do."""
     from zarr.storage import LocalStore
 
-    import rubdyn.analysis.study as study_module
+    import rubdyn.analysis.study.runner as study_module
 
     written: list[str] = []
     created: list[str] = []
@@ -320,14 +320,39 @@ def differing_tasks(a: xr.Dataset, b: xr.Dataset) -> str:
     return "\n".join(lines)
 
 
+#: the regimes of a settled point: at rest, or on a periodic orbit
+SETTLED_REGIMES = ("no-contact", "full-annular-rub", "periodic-partial-rub")
+
+
+def unsettled_points(ds: xr.Dataset, steady_tol: float) -> str:
+    """The tasks of a store with a point that did not settle (residual above ``steady_tol`` or another regime)."""
+    lines = []
+    for index in np.ndindex(ds.task_status.shape):
+        at = dict(zip(ds.task_status.dims, index))
+        regimes = {REGIMES[int(r)] for r in ds.regime.isel(at).values.ravel()}
+        residual = float(np.max(ds.steady_residual.isel(at).values))
+        if not regimes <= set(SETTLED_REGIMES) or not residual < steady_tol:
+            where = ", ".join(f"{dim} = {ds[dim].values[i]}" for dim, i in at.items())
+            lines.append(f"{where}: regimes {sorted(regimes)}, largest steady residual {residual:.3g}")
+    return "\n".join(lines)
+
+
 def test_sigterm_then_same_command_resumes(cli_process, tmp_path) -> None:
-    """SIGTERM (a batch scheduler's stop) mid-study, then the same command: the done tasks are skipped and
-    the store equals that of a fresh, uninterrupted run of the same command, bit for bit."""
+    """SIGTERM (a batch scheduler's stop) mid-study, then the same command: the done tasks are skipped, not
+    computed again, and the store equals that of a fresh, uninterrupted run of the same command, bit for bit.
+
+    Every point of its tasks settles (checked in the fresh store): on a point that does not, a last-bit
+    difference between two runs may grow, and the comparison would say nothing about the resume.
+    """
     import time
 
-    path = write(tmp_path, STEADY_STUDY)
+    path = write(tmp_path, SETTLED_STUDY)
     fresh = cli_process("study", path, "--out", tmp_path / "fresh.zarr", "--scheduler", "serial")
     assert fresh.returncode == 0, fresh.stderr
+    uninterrupted = open_store(tmp_path / "fresh.zarr")
+    assert (uninterrupted.task_status.values == 1).all()
+    unsettled = unsettled_points(uninterrupted, load_study(path).base_config.solver.steady_tol)
+    assert not unsettled, f"the study's tasks must all settle:\n{unsettled}"
     store = tmp_path / "term.zarr"
     args = ("study", path, "--out", store, "--scheduler", "serial")
     proc = subprocess.Popen(
@@ -344,7 +369,8 @@ def test_sigterm_then_same_command_resumes(cli_process, tmp_path) -> None:
     proc.send_signal(signal.SIGTERM)
     _, stderr = proc.communicate(timeout=300)
     partial = open_store(store)
-    done = int((partial.task_status.values == 1).sum())
+    finished = partial.task_status.values == 1
+    done = int(finished.sum())
     # what each run said, in every failure message: the moment of the signal is not reproducible
     story = f"SIGTERM with {done} of 6 tasks done: exit {proc.returncode}, stderr:\n{stderr[-TAIL:]}"
     if done < 6:  # it was still running when the signal came
@@ -354,8 +380,10 @@ def test_sigterm_then_same_command_resumes(cli_process, tmp_path) -> None:
     story += f"\nthe same command again: exit {again.returncode}, stdout:\n{again.stdout[-TAIL:]}{again.stderr[-TAIL:]}"
     assert again.returncode == 0, story
     assert f"{done} already done" in again.stdout and f"{6 - done} run" in again.stdout, story
-    resumed, uninterrupted = open_store(store), open_store(tmp_path / "fresh.zarr")
-    assert not (resumed.regime.values == REGIMES.index("runaway")).any(), story
+    resumed = open_store(store)
+    # a task computed again would have its own compute time: the finished ones kept theirs
+    kept = resumed.task_compute_s.values[finished]
+    np.testing.assert_array_equal(kept, partial.task_compute_s.values[finished], err_msg=story)
     different = differing_tasks(resumed, uninterrupted)
     assert not different, f"the resumed store differs from a fresh run in:\n{different}\n{story}"
 

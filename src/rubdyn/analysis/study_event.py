@@ -1,106 +1,31 @@
-"""Event tasks of a parameter study (``task = "event"``, docs/theory.md §13 and §16).
+"""Event tasks of a parameter study: they live in `rubdyn.analysis.study.event_task` now.
 
-Each parameter set is one blade-release event (`rubdyn.event`) instead of a
-sweep. Its store holds one value per task (the settled speed, the resonance
-that captures the shaft, the rub energy, the time in each rub regime) and one
-per task and support (the peak load, the diversion damage), so that a user
-maps them over the uncertain release speed, blade-off amount, torque scale
-or clearance. `rubdyn.analysis.study` runs, writes and resumes these tasks as
-it does sweeps; this module says what an event task computes and stores.
+This module is kept for one release so that its old import path works; it
+re-exports every name it had.
 """
 
 from __future__ import annotations
 
-import math
-from typing import Any
+from rubdyn.analysis.study.event_task import (
+    EVENT,
+    EVENT_VARIABLES,
+    FINITE_IF_DONE,
+    SUPPORT_VARIABLES,
+    EventTask,
+    run_event_task,
+    support_names,
+    template_variables,
+    verified_event_tasks,
+)
 
-import numpy as np
-
-from rubdyn.config.schema import Config
-
-#: the sentinel passed as a task's sweep direction for an event study
-EVENT = "event"
-#: per task: the summary of `rubdyn.analysis.event.event_summary` (its quantity, in the event's own units)
-EVENT_VARIABLES = {
-    "final_speed": ("speed", "shaft speed at the end of the run"),
-    "settled_speed": ("speed", "windmilling speed the shaft settles at (NaN: not settled)"),
-    "balance_speed": ("speed", "speed where the air torque equals the drag (eq. 52)"),
-    "captured_near": ("speed", "natural frequency that holds the shaft below its balance (NaN: none)"),
-    "rub_energy": ("energy", "friction heat of all stations over the run"),
-    "time_no_contact": ("time", "time in revolutions without contact"),
-    "time_partial_rub": ("time", "time in revolutions of partial rub"),
-    "time_full_annular_rub": ("time", "time in revolutions of full annular rub"),
-    "normal_force_max": ("force", "largest normal force at any station"),
-}
-#: per task and support (`rubdyn.mount_loads`): the peak load and the diversion damage (largest over x, y, |F|)
-SUPPORT_VARIABLES = {
-    "peak_load": ("force", "largest load the support passes on"),
-    "diversion_damage": (
-        "dimensionless",
-        "Miner damage of the diversion at the settled state (NaN: no [fatigue] or not settled)",
-    ),
-}
-#: a done event task has these finite
-FINITE_IF_DONE = ("final_speed", "rub_energy")
-
-
-def support_names(cfg: Config) -> tuple[str, ...]:
-    """The supports whose loads an event study stores (`rubdyn.model.assembly.Assembly.springs`)."""
-    from rubdyn.model.assembly import assemble
-    from rubdyn.post.loads import support_names as names
-
-    return tuple(names(assemble(cfg)))
-
-
-def template_variables(dims: tuple[str, ...], shape: tuple[int, ...], n_supports: int) -> dict[str, tuple]:
-    """The store's data variables of an event study, filled with NaN (not run)."""
-    data: dict[str, tuple] = {}
-    for name, (quantity, meaning) in EVENT_VARIABLES.items():
-        data[name] = (dims, np.full(shape, np.nan), {"quantity": quantity, "long_name": meaning})
-    for name, (quantity, meaning) in SUPPORT_VARIABLES.items():
-        data[name] = (
-            (*dims, "support"),
-            np.full((*shape, n_supports), np.nan),
-            {"quantity": quantity, "long_name": meaning},
-        )
-    data["settled"] = (dims, np.zeros(shape, dtype=np.int8), {"flag_values": [0, 1], "flag_meanings": "no yes"})
-    return data
-
-
-def run_event_task(cfg: Config) -> dict[str, Any]:
-    """The stored values of one event task (`rubdyn.event` on ``cfg``, then its loads and damage)."""
-    from rubdyn.analysis.event import event, settled_window
-    from rubdyn.post.fatigue import fatigue
-
-    ds = event(cfg)  # with its support loads (`rubdyn.mount_loads`)
-    out: dict[str, Any] = {name: np.asarray(float(ds.attrs.get(name, math.nan))) for name in EVENT_VARIABLES}
-    out["normal_force_max"] = np.asarray(float(np.nanmax(ds.normal_force.values, initial=0.0)))
-    out["settled"] = np.asarray(1 if ds.attrs.get("settled") == "yes" else 0, dtype=np.int8)
-    names = support_names(cfg)
-    peak = np.full(len(names), np.nan)
-    damage = np.full(len(names), np.nan)
-    if ds.sizes["time"] > 1:
-        peak = np.nanmax(ds["load_magnitude"].values, axis=0)
-        window = settled_window(ds)
-        if cfg.fatigue is not None and window is not None:
-            fat = fatigue(window, cfg.fatigue, closed=True)
-            damage = np.nanmax(fat.diversion_damage.values, axis=1)
-    out["peak_load"] = peak
-    out["diversion_damage"] = damage
-    if ds.attrs["status"] != "ok":
-        raise RuntimeError(ds.attrs["message"])
-    return out
-
-
-def verified_event_tasks(read, done: np.ndarray, count: int) -> np.ndarray:
-    """Which done event tasks read back complete: every variable readable, the run's speed and energy finite.
-
-    ``read(name)`` returns ``(values (count, ...), readable (count,))`` of a stored variable.
-    """
-    ok = done.copy()
-    for name in (*EVENT_VARIABLES, *SUPPORT_VARIABLES, "settled"):
-        values, readable = read(name)
-        ok &= readable
-        if name in FINITE_IF_DONE:
-            ok &= np.isfinite(values.reshape(count))
-    return ok
+__all__ = [
+    "EVENT",
+    "EVENT_VARIABLES",
+    "FINITE_IF_DONE",
+    "SUPPORT_VARIABLES",
+    "EventTask",
+    "run_event_task",
+    "support_names",
+    "template_variables",
+    "verified_event_tasks",
+]
