@@ -31,9 +31,9 @@ transient_periods = 40
 warm_transient_periods = 20
 record_periods = 16
 """
-#: a study of six tasks well away from dry whip: at friction 0.03-0.05 a 1e-9 change of a parameter moves the
-#: amplitudes by about 1e-9 and none runs away under +-3 %, so stores of separate runs compare bit for bit
-#: (at higher friction some points are knife-edge: a last-bit difference flips them between runaway and bounded)
+#: a study of six tasks well away from dry whip (at higher friction some points are knife-edge: a last-bit
+#: difference flips them between runaway and bounded); not every point settles (see `SETTLED_STUDY`), so two
+#: runs compare bit for bit only on the same machine and build
 STEADY_STUDY = (
     QUICK_STUDY_CONFIG
     + """[speed]

@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from conftest import STEADY_STUDY
+from conftest import SETTLED_STUDY
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 INTERRUPTED_EXIT = 130
@@ -301,7 +301,7 @@ def test_a_second_sigterm_during_the_cleanup_still_leaves_no_temporary(cli_proce
 
 # --- study: the finished tasks kept, on a local cluster whose workers get the signal too -----------
 
-STUDY = STEADY_STUDY
+STUDY = SETTLED_STUDY
 STUDY_TASKS = 6
 STUDY_VARS = ("rotor_max", "stator_max", "contact_fraction", "regime", "period_multiple", "task_status")
 
@@ -364,7 +364,7 @@ def test_reproduce_stopped_by_sigterm_keeps_its_finished_data(cli_process, tmp_p
 # --- study --overwrite: only what rubdyn wrote ------------------------------------------------------
 
 TINY_STUDY = (
-    STUDY.replace("stop = 1.6", "stop = 0.8").replace("[0.03, 0.05]", "[0.05]").replace("[1.5, 1.75, 2.0]", "[1.75]")
+    STUDY.replace("stop = 1.6", "stop = 0.8").replace("[0.03, 0.04, 0.05]", "[0.05]").replace("[1.5, 1.75]", "[1.75]")
 )
 
 
