@@ -18,14 +18,16 @@ import rubdyn
 PACKAGE_DIR = Path(rubdyn.__file__).resolve().parent
 
 #: what each layer may not import (the layer's own modules always may)
-LAYERS = ("config", "model", "timeint", "hb", "analysis", "post", "io", "plots", "cli")
+LAYERS = ("config", "model", "timeint", "hb", "analysis", "post", "io", "plots", "validation", "cli")
 FORBIDDEN = {
-    "config": {"model", "timeint", "hb", "analysis", "post", "io", "plots", "cli"},
+    "config": {"model", "timeint", "hb", "analysis", "post", "io", "plots", "validation", "cli"},
     "model": set(LAYERS) - {"config", "model"},
     "timeint": set(LAYERS) - {"model", "config", "timeint"},
-    "post": {"analysis", "cli"},
+    "post": {"analysis", "validation", "cli"},
     # harmonic balance and continuation never drive a time integration (nor its argument builders)
-    "hb": {"analysis", "plots", "cli"},
+    "hb": {"analysis", "plots", "validation", "cli"},
+    # the paper's validation judges the analyses' results: it runs no solver directly and knows no command
+    "validation": {"timeint", "hb", "cli"},
 }
 #: the only modules outside cli/ that may import it: ``python -m rubdyn`` runs the CLI
 CLI_ENTRY_POINTS = {"rubdyn.__main__"}
@@ -111,7 +113,7 @@ def layer(name: str) -> str | None:
 def test_the_graph_sees_module_and_function_level_imports():
     """The parser finds what the source says: a top-level and a function-level import of known modules."""
     assert "rubdyn.config.schema" in GRAPH["rubdyn.model.system"]  # module level
-    assert "rubdyn.analysis.simulate" in GRAPH["rubdyn.cli.app"]  # inside a command
+    assert "rubdyn.analysis.simulate" in GRAPH["rubdyn.cli.simulate"]  # inside a command
     assert "rubdyn.errors" in GRAPH["rubdyn.config.schema"]
 
 

@@ -34,6 +34,12 @@ HELP_MODULES = {
     "rubdyn.cli.hb",
     "rubdyn.cli.ramp",
     "rubdyn.cli.event",
+    "rubdyn.cli.modes",
+    "rubdyn.cli.plot_study",
+    "rubdyn.cli.reproduce",
+    "rubdyn.cli.simulate",
+    "rubdyn.cli.study",
+    "rubdyn.cli.sweep",
 }
 
 #: run ARGV (``rubdyn`` command line) through RUNNER in this interpreter, then print the imported modules

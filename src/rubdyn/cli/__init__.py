@@ -1,7 +1,8 @@
 """The ``rubdyn`` command line: a thin typed layer over the Python API.
 
-`app` holds the application and the simulate/modes/sweep/study/reproduce
-commands, `hb` and `ramp` one command each, `common` the shared options.
+`app` assembles the application from one module per command (`simulate`,
+`modes`, `sweep`, `reproduce`, `study`, `plot_study`, `hb`, `ramp`, `event`,
+`campbell`); `common` holds the shared options.
 
 `main` is the entry point of the ``rubdyn`` process (the console script,
 ``python -m rubdyn``): it makes SIGTERM stop a command as Ctrl-C does

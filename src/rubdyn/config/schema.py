@@ -14,9 +14,6 @@ loads: `rubdyn.config.system`).
 from __future__ import annotations
 
 import math
-import re
-import tomllib
-import typing
 from pathlib import Path
 from typing import Annotated, Any, Literal, TypeVar
 
@@ -45,7 +42,6 @@ from rubdyn.config.base import (
 from rubdyn.config.checks import check_path
 from rubdyn.config.event import Event, check_event
 from rubdyn.config.fatigue import Fatigue, check_fatigue
-from rubdyn.config.files import read_input_bytes
 from rubdyn.config.limits import (
     LYAPUNOV_MIN_PERIODS,
     MASS_MAX_KG,
@@ -53,6 +49,15 @@ from rubdyn.config.limits import (
     STIFFNESS_MAX,
     STIFFNESS_MIN,
     check_record_samples,
+)
+from rubdyn.config.messages import SchemaTree, bounds, format_error, submodel
+from rubdyn.config.readers import (  # noqa: F401 - re-exported: their old place, kept for one release
+    _is_number,
+    files_beside,
+    parse_toml,
+    read_pairs_csv,
+    read_text,
+    read_toml,
 )
 from rubdyn.config.rotor_model import RotorModel, resolve_paths
 from rubdyn.config.system import (
@@ -376,7 +381,7 @@ DERIVED_FROM: dict[tuple[str, str], tuple[str, ...]] = {
 
 def _check_derived(dim: Dimensional, section: str, values: dict[str, Any], merged: dict[str, Any]) -> None:
     """Raise a ValueError naming the user's [dimensional] keys if a derived value of ``section`` is out of range."""
-    model = _submodel(Config.model_fields[section].annotation)[0]
+    model = submodel(Config.model_fields[section].annotation)[0]
     if model is None:  # not a table of keys: nothing derived to check
         return
     try:
@@ -391,7 +396,7 @@ def _check_derived(dim: Dimensional, section: str, values: dict[str, Any], merge
         sources = " and ".join(f"dimensional.{k} = {shown(getattr(dim, k))}" for k in given)
         raise ValueError(
             f"{sources} give{'s' if len(given) == 1 else ''} {section}.{field} = {shown(values[field])}: "
-            f"{_bounds((section, field), None) or err['msg']}"
+            f"{bounds((section, field), None, _TREE) or err['msg']}"
         ) from None
 
 
@@ -534,6 +539,10 @@ class Config(_Checked):
         return tomli_w.dumps(self.to_dict())
 
 
+#: the Config's models, as `rubdyn.config.messages.format_error` reads a validation error's location
+_TREE = SchemaTree(Config, {CONTACT_TAG: (Contact, False), STATIONS_TAG: (ContactStation, True)})
+
+
 _T = TypeVar("_T")
 
 
@@ -654,140 +663,8 @@ def ramp_profile(source: str = "ramp", **fields: Any) -> RampProfile:
 
 
 def _format_error(exc: ValidationError, source: str | None = None, prefix: str | None = None) -> str:
-    """One line naming the first offending field, its value (cut to a few dozen characters) and the allowed range."""
-    err = exc.errors()[0]
-    full_loc = tuple(err["loc"])
-    # pydantic names the branches of a union in the location ("list[float]"); they are not fields
-    parts = [str(part) for part in full_loc if not isinstance(part, int) and "[" not in str(part)]
-    # the location with the tags of tagged unions, which `_walk` follows
-    tagged = [str(part) for part in full_loc if not isinstance(part, int)]
-    if prefix:
-        parts.insert(0, prefix)
-        tagged.insert(0, prefix)
-    loc = ".".join(parts) or "value"
-    last = full_loc[-1] if full_loc else None
-    kind = err["type"]
-    value = shown(err.get("input"))
-    if kind == "value_error":
-        msg = str(err["msg"]).removeprefix("Value error, ")
-    elif kind in ("model_type", "model_attributes_type", "dict_type"):
-        msg = f"{loc} = {value}: must be a table of keys"
-        allowed = _allowed_keys(tuple(tagged[1:] if prefix else tagged))
-        if allowed:
-            msg += f" (allowed: {', '.join(allowed)})"
-    elif kind.startswith("tuple") or (isinstance(last, int) and kind != "extra_forbidden" and _is_pair(full_loc)):
-        msg = f"{loc}: must be a pair [x, y] of finite numbers"
-    elif isinstance(last, int) and kind != "extra_forbidden":
-        msg = f"{loc}[{last}] = {value}: {err['msg']}"
-    elif kind == "extra_forbidden":
-        msg = f"unknown key '{shown(loc)[1:-1]}'"
-        allowed = _allowed_keys(tuple(tagged[:-1]))
-        if allowed:
-            msg += f" (allowed: {', '.join(allowed)})"
-    elif kind == "missing":
-        msg = f"missing required key '{loc}'"
-    else:
-        msg = f"{loc} = {value}: {_bounds(full_loc, prefix) or err['msg']}"
-    more = len(exc.errors()) - 1
-    if more:
-        msg += f" (and {more} more problem{'s' if more > 1 else ''})"
-    return f"{source}: {msg}" if source else msg
-
-
-def _submodel(annotation: Any) -> tuple[type[BaseModel] | None, bool]:
-    """The model a field's annotation holds, and whether it holds it by name (``dict[str, Model]``)."""
-    leaves = [annotation]
-    models: list[type[BaseModel]] = []
-    keyed: list[type[BaseModel]] = []
-    while leaves:
-        ann = leaves.pop(0)
-        if isinstance(ann, type) and issubclass(ann, BaseModel):
-            models.append(ann)
-        elif typing.get_origin(ann) is dict:
-            inner, _ = _submodel(typing.get_args(ann)[1])
-            if inner is not None:
-                keyed.append(inner)
-        elif typing.get_origin(ann) is typing.Annotated:
-            leaves.append(typing.get_args(ann)[0])
-        else:
-            leaves.extend(a for a in typing.get_args(ann) if not isinstance(a, (str, int, float)))
-    if models:
-        return models[0], False
-    return (keyed[0], True) if keyed else (None, False)
-
-
-def _walk(parts: list[str]) -> tuple[Any, type[BaseModel] | None, bool] | None:
-    """The field at the dotted location ``parts`` of a Config, the model it holds and whether by name.
-
-    Names of ``[node.NAME]``-like tables and the tags of ``[contact]``'s two
-    forms are stepped over; None if the location leaves the schema.
-    """
-    tagged: dict[str, tuple[type[BaseModel], bool]] = {
-        CONTACT_TAG: (Contact, False),
-        STATIONS_TAG: (ContactStation, True),
-    }
-    model: type[BaseModel] | None = Config
-    keyed = False
-    field = None
-    for part in parts:
-        if part in tagged:
-            model, keyed = tagged[part]
-            continue
-        if "[" in part:  # a branch of an untagged union ("list[float]")
-            continue
-        if keyed:
-            keyed = False
-            continue
-        if model is None:
-            return None
-        field = model.model_fields.get(part)
-        if field is None:
-            return None
-        model, keyed = _submodel(field.annotation)
-    return field, model, keyed
-
-
-def _bounds(loc: tuple, prefix: str | None) -> str | None:
-    """``must be >= a and <= b`` for a bounded number of the Config at ``loc``, else None."""
-    parts = [str(p) for p in loc if not isinstance(p, int)]
-    if prefix:
-        parts.insert(0, prefix)
-    found = _walk(parts)
-    if found is None or found[0] is None:
-        return None
-    field = found[0]
-    words = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}
-    # an optional bounded number (``Mass | None``) keeps its bounds on the union's member
-    metadata = list(field.metadata)
-    for arg in getattr(field.annotation, "__args__", ()):
-        for m in getattr(arg, "__metadata__", ()):
-            metadata.extend(getattr(m, "metadata", [m]))
-    limits = [f"{words[name]} {_number(getattr(m, name))}" for m in metadata for name in words if hasattr(m, name)]
-    if not limits:
-        return None
-    kind = "an integer" if field.annotation is int else "a finite number"
-    return f"must be {kind} {' and '.join(limits)}"
-
-
-def _number(bound: float) -> str:
-    """A bound as a message says it: integers in full, floats short (``1e-06``)."""
-    return str(bound) if isinstance(bound, int) else f"{bound:g}"
-
-
-def _is_pair(loc: tuple) -> bool:
-    """Whether the field at ``loc`` (ending in an element index) is an ``[x, y]`` pair of the Config."""
-    found = _walk([str(p) for p in loc if not isinstance(p, int)])
-    if found is None or found[0] is None or found[1] is not None:
-        return False
-    ann = found[0].annotation
-    return getattr(ann, "__origin__", None) is tuple or tuple in getattr(ann, "__args__", ())
-
-
-def _allowed_keys(loc: tuple) -> list[str]:
-    found = _walk([str(p) for p in loc])
-    if found is None or found[1] is None or found[2]:
-        return []
-    return list(found[1].model_fields)
+    """One line naming the first offending field of a Config, its value and the allowed range (`format_error`)."""
+    return format_error(exc, _TREE, source, prefix)
 
 
 def config_from_dict(data: dict[str, Any], source: str = "config") -> Config:
@@ -807,98 +684,6 @@ def config_from_dict(data: dict[str, Any], source: str = "config") -> Config:
 def as_config(cfg: Any, what: str = "cfg") -> Config:
     """``cfg`` if it is a Config, a dict of its keys validated into one, else a ConfigError naming the type."""
     return config_from_dict(cfg, what)
-
-
-def parse_toml(text: str, source: str) -> dict[str, Any]:
-    """The parsed TOML ``text`` (a leading byte-order mark is allowed), or a ConfigError naming ``source``."""
-    try:
-        return tomllib.loads(text.removeprefix("\ufeff"))
-    except tomllib.TOMLDecodeError as exc:
-        twice = re.fullmatch(r"Cannot declare \((.*)\) twice (\(at line \d+, column \d+\))", str(exc))
-        if twice:
-            # a named table ([node.fan], [contact.fan_tip]) given twice: say which, in TOML's own spelling
-            table = ".".join(p.strip().strip("'\"") for p in twice[1].split(",") if p.strip())
-            raise ConfigError(
-                f"{source}: invalid TOML: table [{table}] is given twice {twice[2]}; each name may appear once"
-            ) from None
-        raise ConfigError(f"{source}: invalid TOML: {exc}") from None
-    except RecursionError:
-        raise ConfigError(f"{source}: invalid TOML: arrays or tables nested too deeply") from None
-
-
-def read_pairs_csv(path: str | Path, what: str, columns: tuple[str, str]) -> tuple[tuple[float, float], ...]:
-    """Rows of two numbers from a CSV file (``what``: "ramp table"; ``columns``: their names), ``,`` or ``;`` separated.
-
-    A header row (the first line that is not a comment) and ``#`` comments are
-    allowed. A message names the file, the line and what is wrong with it,
-    never what the line holds (the file may not be the table the user meant).
-    """
-    p = Path(path)
-    pair = f"'{columns[0]}, {columns[1]}'"
-    text = read_text(p, what, f"a CSV of {pair} rows").removeprefix("\ufeff")
-    if not text.strip():
-        raise ConfigError(f"{p}: the {what} file is empty (a CSV of {pair} rows is expected)")
-    rows = []
-    header_allowed = True
-    for number, line in enumerate(text.splitlines(), start=1):
-        body = line.split("#", 1)[0].strip()
-        if not body:
-            continue
-        cells = [c.strip() for c in body.replace(";", ",").split(",") if c.strip()]
-        try:
-            values = [float(c) for c in cells]
-        except ValueError:
-            if header_allowed:
-                header_allowed = False
-                continue  # the header: the first line that is not a comment
-            column = next(k for k, c in enumerate(cells, start=1) if not _is_number(c))
-            raise ConfigError(
-                f"{p}:{number}: expected two numbers {pair}; column {column} of {len(cells)} is not a number"
-            ) from None
-        header_allowed = False
-        if len(values) != 2:
-            raise ConfigError(f"{p}:{number}: expected two numbers {pair}, got {len(values)}")
-        rows.append((values[0], values[1]))
-    return tuple(rows)
-
-
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
-
-
-def read_text(path: str | Path, what: str, expected: str = "") -> str:
-    """The UTF-8 text of a user's input file, or a ConfigError naming the file and the problem.
-
-    ``what`` names the file ("config", "ramp table"); ``expected`` says what a
-    file that is not text should have held. A leading byte-order mark stays
-    in the text (`parse_toml` accepts it). Folders, devices and FIFOs are
-    refused before any read (`rubdyn.config.files.read_input_bytes`).
-    """
-    p = Path(path)
-    data = read_input_bytes(path, what)
-    try:
-        return data.decode("utf-8").replace("\r\n", "\n").replace("\r", "\n")  # universal newlines, as open() reads
-    except UnicodeDecodeError:
-        raise ConfigError(f"{p}: not a UTF-8 text file{f' ({expected} is expected)' if expected else ''}") from None
-
-
-def read_toml(path: str | Path, what: str = "config") -> dict[str, Any]:
-    """The parsed TOML file at ``path``, or a ConfigError naming the file and the problem."""
-    return parse_toml(read_text(path, what), str(Path(path)))
-
-
-def files_beside(data: dict[str, Any], folder: Path) -> None:
-    """Relative file names in a config (``event.torque``) are relative to the config file's folder."""
-    event = data.get("event")
-    if not isinstance(event, dict):
-        return
-    torque = event.get("torque")
-    if isinstance(torque, str) and torque.strip() and not Path(torque).is_absolute():  # "" stays: no file named
-        data["event"] = {**event, "torque": str(folder / torque)}
 
 
 def load_config(path: str | Path | None = None, **overrides: Any) -> Config:
