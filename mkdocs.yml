@@ -24,6 +24,7 @@ nav:
       - timeint: api/timeint.md
       - hb: api/hb.md
       - analysis: api/analysis.md
+      - validation: api/validation.md
       - post: api/post.md
       - io and errors: api/io.md
       - plots: api/plots.md
