@@ -1,8 +1,8 @@
 """The verdicts on the paper's statements, the values the paper states, and the thresholds that judge them.
 
-Every number a verdict turns on is here, named, with what it means; the
-statements (`rubdyn.validation.statements`) compare the measured numbers with
-these.
+The statements (`rubdyn.validation.statements`) compare the measured numbers
+with these; the measures' own resolutions (a grid point's slack) stay with
+them in `rubdyn.validation.measures`.
 """
 
 from __future__ import annotations
