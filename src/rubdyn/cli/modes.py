@@ -98,7 +98,7 @@ def modes(
     notes = out if output_format is OutputFormat.table else err  # csv and json: stdout holds the rows only
     rows = _rows(ds, result, dim)
     print_rows(f"linear modes (no contact): {cfg.formulation}", _fields(dim), rows, output_format)
-    _notes(cfg, fe, set(ds.whirl.values), notes)
+    _remarks(cfg, fe, set(ds.whirl.values), notes)
     if plot is not None:
         from rubdyn.analysis.campbell import shaft_mode_shapes
         from rubdyn.plots.campbell import mode_shape_figure
@@ -174,7 +174,7 @@ def _rows(ds, result, dim: bool) -> list[dict]:
     return rows
 
 
-def _notes(cfg, fe: bool, whirls: set, notes) -> None:
+def _remarks(cfg, fe: bool, whirls: set, notes) -> None:
     """What the table needs said: a ROSS rotor's reduction, planar modes of anisotropic supports, the paper's wing."""
     if fe:
         from rubdyn.cli.common import print_reduction
