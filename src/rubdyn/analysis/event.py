@@ -464,13 +464,7 @@ def _torque_series(time, states, arrays, per_station, out):
                 par = rows[j]
                 fx, fy = model.contact_force_cs(y, n, c, s, w, par)
                 tj = model.contact_torque_cs(y, c, s, fx, fy, par)
-                dx, dy = model.gap_cs(y, c, s, par)
-                vx, vy = model.gap_velocity_cs(y, n, c, s, w, par)
-                rad = math.sqrt(dx * dx + dy * dy)
-                hj = 0.0
-                if rad > 0.0:
-                    ft = (dx * fy - dy * fx) / rad
-                    hj = ft * (par[model.P_RADIUS] * w + (dx * vy - dy * vx) / rad)
+                hj = model.contact_heat_cs(y, n, c, s, w, fx, fy, par)
                 per_station[k, j, 0] = tj
                 per_station[k, j, 1] = hj
                 torque += tj

@@ -76,7 +76,6 @@ from rubdyn.hb import stability as _stability
 from rubdyn.io import provenance
 from rubdyn.model.contact import aft_contact
 from rubdyn.model.handle import Model, config_and_system
-from rubdyn.model.parameters import P_CC, P_ERX, P_ERY, P_ESX, P_ESY, P_EXP, P_H, P_KC, P_RX, P_RY, P_SX, P_SY
 from rubdyn.model.tables import SpeedTables
 from rubdyn.post import stations as _stations
 
@@ -655,7 +654,7 @@ class HarmonicBalance:
     @property
     def length_scale(self) -> float:
         """The clearance ``h`` (the smallest of the stations'): the length unit of tolerances and continuation."""
-        return float(self.system.stations[:, P_H].min())
+        return float(model.clearance(self.system.stations).min())
 
     @property
     def size(self) -> int:
@@ -698,7 +697,7 @@ class HarmonicBalance:
     def _arcs(self, Q, omega: float | None = None, station: int = 0) -> tuple[np.ndarray, bool]:
         par = self.system.stations[station]
         gx, gy = gap_coefficients(self, Q, station)
-        arcs, full = contact_arcs_of(gx, gy, par[P_H] ** 2, self.basis.ET, self.basis.dET)
+        arcs, full = contact_arcs_of(gx, gy, model.clearance(par) ** 2, self.basis.ET, self.basis.dET)
         if omega is not None and model.no_pull_damped(par) and arcs.shape[0]:
             arcs, full = self._pushing(Q, float(omega), arcs, full, station)
         return arcs, full
@@ -835,7 +834,7 @@ class HarmonicBalance:
         par = self.system.stations[station]
         b = self.basis
         n, L = self.n_dof, b.size
-        h2 = par[P_H] ** 2
+        h2 = model.clearance(par) ** 2
         gx, gy = gap_coefficients(self, Q, station)
         G = np.zeros((L, 2, n, L))
         sel = self._gap_map[station]  # d = sel q + offsets
@@ -946,9 +945,9 @@ def make_problem(
         _lin_k=np.ascontiguousarray(k_k[rows, cols]),
         _load=load,
         _B_blocks=tuple(np.ascontiguousarray(sys.B[:, 2 * k : 2 * k + 2]) for k in range(sys.n_stations)),
-        _rotor_cols=tuple((int(par[P_RX]), int(par[P_RY])) for par in sys.stations),
+        _rotor_cols=tuple(model.station_dofs(par)[:2] for par in sys.stations),
         _moving=tuple(bool(model.velocity_dependent(par)) for par in sys.stations),
-        _damped=tuple(bool(par[P_CC] != 0.0) for par in sys.stations),
+        _damped=tuple(model.contact_damped(par) for par in sys.stations),
         _tables=tables,
         _lin_index=None if tables is None else (rows // L, cols // L, rows % L, cols % L),
     )
@@ -964,14 +963,13 @@ def gap_map(system: model.System) -> np.ndarray:
     n = system.n_dof
     S = np.zeros((system.n_stations, 2, n))
     for k, row in enumerate(system.stations):
-        par = row.copy()
-        par[[P_ERX, P_ERY, P_ESX, P_ESY]] = 0.0  # the linear part alone: no rounding of offset + 1 - offset
+        par = model.without_offsets(row)  # the linear part alone: no rounding of offset + 1 - offset
         y = np.zeros(2 * n)
         for m in range(n):
             y[:] = 0.0
             y[m] = 1.0
             S[k, :, m] = model.gap_cs(y, 1.0, 0.0, par)
-        rx, ry = int(par[P_RX]), int(par[P_RY])
+        rx, ry = model.station_dofs(par)[:2]
         if not (S[k, 0, rx] == 1.0 and S[k, 1, ry] == 1.0 and S[k, 0, ry] == 0.0 and S[k, 1, rx] == 0.0):
             raise AssertionError("gap d must be rotor position minus stator position")
     return S
@@ -1120,21 +1118,7 @@ def solve(
 
 def gap_coefficients(problem: HarmonicBalance, Q, station: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """Fourier coefficients of one station's gap ``d`` of eq. 1 (x and y), offsets included."""
-    return _gap_series(np.ascontiguousarray(problem.shape(Q)), problem.system.stations[station])
-
-
-@nb.njit(cache=True)
-def _gap_series(Q, par):
-    gx = Q[int(par[P_RX])] - Q[int(par[P_SX])]
-    gy = Q[int(par[P_RY])] - Q[int(par[P_SY])]
-    gx[0] -= par[P_ESX]
-    gy[0] -= par[P_ESY]
-    # eps_r e^{i theta}: x = erx cos - ery sin, y = erx sin + ery cos
-    gx[1] += par[P_ERX]
-    gx[2] -= par[P_ERY]
-    gy[1] += par[P_ERY]
-    gy[2] += par[P_ERX]
-    return gx, gy
+    return model.gap_fourier(np.ascontiguousarray(problem.shape(Q)), problem.system.stations[station])
 
 
 @nb.njit(cache=True)
@@ -1267,7 +1251,7 @@ def station_measures(problem: HarmonicBalance, Q, omega: float | None = None) ->
         for key in STATION_MEASURES
     }
     for k, par in enumerate(problem.system.stations):
-        rx, ry, sx, sy = (int(par[i]) for i in (P_RX, P_RY, P_SX, P_SY))
+        rx, ry, sx, sy = model.station_dofs(par)
         out["rotor_max"][k] = _max_modulus(Q[rx], Q[ry], H)[0]
         out["stator_max"][k] = _max_modulus(Q[sx], Q[sy], H)[0]
         gx, gy = gap_coefficients(problem, Q, k)
@@ -1277,7 +1261,7 @@ def station_measures(problem: HarmonicBalance, Q, omega: float | None = None) ->
         out["contact_fraction"][k] = float(sum(e - a for a, e in arcs) / (2.0 * np.pi))
         out["contact_arcs"][k] = 0 if full else len(arcs)
         if Y is None:
-            out["normal_force_max"][k] = par[P_KC] * max(gap_max - par[P_H], 0.0) ** par[P_EXP]
+            out["normal_force_max"][k] = model.static_normal_force(par, gap_max)
         else:
             out["normal_force_max"][k] = max_normal_force(Y, problem.n_dof, b.cos1, b.sin1, float(omega), par)
     return out

@@ -62,7 +62,6 @@ import scipy.linalg
 from threadpoolctl import ThreadpoolController
 
 from rubdyn import model
-from rubdyn.model.parameters import P_CC, P_H, P_RX
 from rubdyn.timeint.tableaux import get_tableau
 
 STABILITY_METHODS = ("floquet", "hill", "none")
@@ -205,7 +204,7 @@ def contact_radius(system: model.System) -> float:
     deep = []
     for k, par in enumerate(rows):
         y = np.zeros(2 * n)
-        y[int(par[P_RX])] = DEEP_CONTACT * par[P_H]
+        y[model.station_dofs(par)[0]] = DEEP_CONTACT * model.clearance(par)
         J = np.zeros((2, 2 * n))
         model.contact_jacobian_cs(y, n, 1.0, 0.0, 1.0, par, J)
         deep.append(_station_cin(system, k) @ J)
@@ -494,7 +493,7 @@ def _linear_parts(problem: PeriodicOrbitProblem) -> tuple[FreeFlow, float, bool,
     """
     sys = problem.system
     bounded = all(model.bounded_contact_stiffness(par) for par in sys.stations)
-    jumps = {k: bool(model.no_pull_damped(par)) for k, par in enumerate(sys.stations) if par[P_CC] != 0.0}
+    jumps = {k: bool(model.no_pull_damped(par)) for k, par in enumerate(sys.stations) if model.contact_damped(par)}
     return FreeFlow(free_matrix(sys)), contact_radius(sys), bounded, jumps
 
 

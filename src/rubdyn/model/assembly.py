@@ -30,7 +30,7 @@ class Station:
     nodes' displacements in ``q``. ``rotor_offset`` turns with the shaft
     (``eps_r``); ``static_offset`` is fixed (``eps_s``, which also carries the
     relative static deflection under steady loads). The law options are those
-    of `rubdyn.config.schema.Contact`.
+    of `rubdyn.config.schema.Contact`; ``law`` names the law (`rubdyn.model.laws.LAWS`).
     """
 
     name: str
@@ -47,6 +47,7 @@ class Station:
     slip_regularisation: float = 0.01
     rotor_offset: tuple[float, float] = (0.0, 0.0)
     static_offset: tuple[float, float] = (0.0, 0.0)
+    law: str = "rub"
 
     @classmethod
     def of_law(cls, name, rotor_dofs, static_dofs, law, rotor_offset, static_offset) -> Station:
@@ -66,6 +67,7 @@ class Station:
             slip_regularisation=law.slip_regularisation,
             rotor_offset=tuple(rotor_offset),
             static_offset=tuple(static_offset),
+            law=getattr(law, "law", "rub"),
         )
 
 

@@ -41,31 +41,24 @@ from rubdyn.model.contact import (
     gap_cs,
     gap_series,
     gap_velocity_cs,
-    paper_law,
 )
 from rubdyn.model.jit import KERNEL, KERNEL_INLINE
+from rubdyn.model.laws import LAWS, law_of
+from rubdyn.model.laws.station import offsets, station_dofs
 from rubdyn.model.parameters import (
     N_PAR,
-    P_CC,
     P_ERX,
     P_ERY,
     P_ESX,
     P_ESY,
-    P_EXP,
     P_H,
     P_INERTIA,
-    P_KC,
-    P_MU,
-    P_NOPULL,
-    P_OPTIONS,
+    P_LAW,
     P_PROFILE,
-    P_RADIUS,
     P_RX,
     P_RY,
-    P_SLIDING,
     P_SX,
     P_SY,
-    P_VREG,
     PROFILE_CONSTANT,
     PROFILE_FREE,
 )
@@ -314,23 +307,20 @@ def warm_state(cfg: Config, speed: float, previous: np.ndarray, system: System |
 
 
 def station_row(station: Station) -> np.ndarray:
-    """The compiled parameter row (`rubdyn.model.parameters`) of one contact station, constant speed."""
+    """The compiled parameter row (`rubdyn.model.parameters`) of one contact station, constant speed.
+
+    The geometry block here, the law's block by its module (`rubdyn.model.laws.LAWS`).
+    """
+    law = LAWS[station.law]
     par = np.zeros(N_PAR)
+    par[P_LAW] = law.LAW_ID
     par[P_H] = station.clearance
-    par[P_KC] = station.stiffness
-    par[P_CC] = station.damping
-    par[P_MU] = station.friction
     par[P_ERX], par[P_ERY] = station.rotor_offset
     par[P_ESX], par[P_ESY] = station.static_offset
-    par[P_EXP] = station.exponent
-    par[P_NOPULL] = 1.0 if station.no_pull else 0.0
-    par[P_SLIDING] = 1.0 if station.sliding else 0.0
-    par[P_RADIUS] = station.radius
-    par[P_VREG] = station.slip_regularisation
     par[P_RX], par[P_RY] = station.rotor_dofs
     par[P_SX], par[P_SY] = station.static_dofs
     par[P_PROFILE] = PROFILE_CONSTANT
-    par[P_OPTIONS] = 0.0 if paper_law(par) else 1.0
+    law.fill(station, par)
     return par
 
 
@@ -738,7 +728,7 @@ def runaway_cause(cfg: Config, system: System, omega: float, t: float, state: np
     if not np.all(np.isfinite(y)):
         return None
     for par in system.stations:
-        if par[P_MU] <= 0.0:
+        if law_of(par).friction(par) <= 0.0:
             continue
         c, s, w, _ = shaft_state(float(t), y, float(omega), par)
         dx, dy = gap_cs(y, c, s, par)
@@ -755,9 +745,8 @@ def _linear_orbit_touches(system: System, speed: float, X: np.ndarray) -> bool:
     phase = np.exp(1j * np.linspace(0.0, 2.0 * np.pi, ORBIT_SAMPLES, endpoint=False))
     q = (X[:, None] * phase[None, :]).real
     for par in system.stations:
-        rx, ry, sx, sy = (int(par[i]) for i in (P_RX, P_RY, P_SX, P_SY))
-        eps_r = complex(par[P_ERX], par[P_ERY])
-        eps_s = complex(par[P_ESX], par[P_ESY])
+        rx, ry, sx, sy = station_dofs(par)
+        eps_r, eps_s = offsets(par)
         d = q[rx] + 1j * q[ry] + eps_r * phase - q[sx] - 1j * q[sy] - eps_s
         if np.abs(d).max() > par[P_H]:
             return True

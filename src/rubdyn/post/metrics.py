@@ -10,8 +10,8 @@ import math
 
 import numpy as np
 
+from rubdyn import model
 from rubdyn.config.schema import Config
-from rubdyn.model.parameters import P_ERX, P_ERY
 from rubdyn.model.system import System, build, contact_record
 from rubdyn.post import stations as st
 from rubdyn.post.regimes import classify
@@ -161,7 +161,7 @@ def window_metrics(
     if general:
         # the regime of the hardest-rubbing station; an unbalance or a turning offset at any station forces
         touching = float(out["station_contact_fraction"][hardest])
-        forced = bool(np.any(system.frc)) or bool(np.any(system.stations[:, [P_ERX, P_ERY]]))
+        forced = bool(np.any(system.frc)) or bool(np.any(model.rotor_offsets(system.stations)))
     else:
         touching = out["contact_fraction"]
         forced = bool(np.any(system.frc)) or cfg.rotor.eps_r != 0  # an unbalance, or an offset that turns

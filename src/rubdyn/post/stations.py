@@ -20,8 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from rubdyn import model
 from rubdyn.model.assembly import rest_gap
-from rubdyn.model.parameters import P_ERX, P_ERY, P_ESX, P_ESY, P_H, P_RADIUS, P_RX, P_RY, P_SX, P_SY
 from rubdyn.model.system import System
 
 GENERAL = "general"
@@ -102,7 +102,7 @@ def rub_torque(system: System, rec: dict[str, np.ndarray]) -> np.ndarray:
     size = np.hypot(dx, dy)
     with np.errstate(invalid="ignore", divide="ignore"):
         tangential = np.where(size > 0.0, (dx * fy - dy * fx) / size, 0.0)
-    return tangential * system.stations[:, P_RADIUS][None, :]
+    return tangential * model.friction_radius(system.stations)[None, :]
 
 
 def station_metrics(system: System, rec: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -144,8 +144,7 @@ def hardest_station(normal_force_max: np.ndarray, contact_fraction: np.ndarray) 
 
 def station_dofs(system: System, k: int) -> tuple[int, int, int, int]:
     """The indices in ``q`` of station ``k``'s rotor node ``x, y`` and static node ``x, y``."""
-    row = system.stations[k]
-    return int(row[P_RX]), int(row[P_RY]), int(row[P_SX]), int(row[P_SY])
+    return model.station_dofs(system.stations[k])
 
 
 def _node_at(maps: dict[str, np.ndarray], x: int, y: int) -> str:
@@ -164,8 +163,8 @@ def station_coords(system: System) -> dict[str, tuple]:
         "station": ("station", list(system.station_names), {"long_name": "contact station"}),
         "rotor_node": ("station", [_node_at(maps, rx, ry) for rx, ry, _, _ in dofs]),
         "static_node": ("station", [_node_at(maps, sx, sy) for _, _, sx, sy in dofs]),
-        "clearance": ("station", system.stations[:, P_H].copy(), {"long_name": "clearance h"}),
-        "radius": ("station", system.stations[:, P_RADIUS].copy(), {"long_name": "rotor radius R"}),
+        "clearance": ("station", model.clearance(system.stations).copy(), {"long_name": "clearance h"}),
+        "radius": ("station", model.friction_radius(system.stations), {"long_name": "rotor radius R"}),
         **rest_coords(system),
     }
 
@@ -179,14 +178,13 @@ def rest_coords(system: System) -> dict[str, tuple]:
     that reaches the clearance.
     """
     rows = system.stations
-    eps_r = rows[:, P_ERX] + 1j * rows[:, P_ERY]
-    eps_s = rows[:, P_ESX] + 1j * rows[:, P_ESY]
+    eps_r, eps_s = model.offsets(rows)
     rest, largest = rest_gap(eps_r, eps_s)
     return {
         "rest_gap_x": ("station", rest.real, {"long_name": "gap d (eq. 1) at the static equilibrium, shaft angle 0"}),
         "rest_gap_y": ("station", rest.imag),
         "rest_gap_max": ("station", largest, {"long_name": "largest |d| at the static equilibrium over a turn"}),
-        "touches_at_rest": ("station", largest >= rows[:, P_H], {"long_name": "the station touches at rest"}),
+        "touches_at_rest": ("station", largest >= model.clearance(rows), {"long_name": "the station touches at rest"}),
     }
 
 
