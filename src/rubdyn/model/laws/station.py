@@ -53,9 +53,12 @@ def offset_torque(c, s, fx, fy, par):
     return -(fx * -(erx * s + ery * c) + fy * (erx * c - ery * s))
 
 
-@nb.njit(**KERNEL)
+@nb.njit(cache=True)
 def gap_fourier(Q, par):
-    """Fourier coefficients ``(gx, gy)`` of the gap (eq. 1) from those of the DOFs, ``Q[dof]`` (cos/sin rows)."""
+    """Fourier coefficients ``(gx, gy)`` of the gap (eq. 1) from those of the DOFs, ``Q[dof]`` (cos/sin rows).
+
+    It allocates the two arrays, so it is compiled with numba's defaults, not as a kernel.
+    """
     gx = Q[int(par[P_RX])] - Q[int(par[P_SX])]
     gy = Q[int(par[P_RY])] - Q[int(par[P_SY])]
     gx[0] -= par[P_ESX]
