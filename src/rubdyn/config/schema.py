@@ -182,7 +182,12 @@ class Contact(_Section):
 
 
 class ContactStation(Contact):
-    """A contact station: the built-in contact law (`Contact`) between a ``rotor`` and a ``static`` node.
+    """A contact station: a contact law between a ``rotor`` and a ``static`` node.
+
+    ``law = "rub"`` (default) is the built-in contact law (`Contact`, docs/theory.md §4.1-§4.5);
+    ``law = "deadband"`` a radial-clearance deadband spring (§4.6): zero force for ``|d| <= clearance``,
+    ``stiffness_ratio (|d| - clearance)`` plus ``damping`` times the radial velocity beyond it, never
+    pulling, without friction.
 
     ``rotor_offset`` (``eps_r``) turns with the shaft; ``static_offset``
     (``eps_s``) is fixed. The defaults are those of the built-in ``[contact]``;
@@ -195,6 +200,7 @@ class ContactStation(Contact):
     rotor_offset: Complex2 = (0.0, 0.0)
     static_offset: Complex2 = (0.0, 0.0)
     stiffness: Annotated[float, Field(ge=STIFFNESS_MIN, le=STIFFNESS_MAX)] | None = None
+    law: Literal["rub", "deadband"] = "rub"
 
 
 def _contact_kind(value: Any) -> str:

@@ -263,6 +263,7 @@ def check_general(cfg: Any) -> None:
         known(f"contact.{name}.rotor", st.rotor, parts=("rotor",))
         known(f"contact.{name}.static", st.static, parts=("static",))
         _check_station_stiffness(cfg, name, st)
+        _check_station_law(name, st)
     for name, unb in (cfg.unbalance or {}).items():
         known(f"unbalance.{name}.node", unb.node, parts=("rotor",))
         if (unb.amount is None) == (unb.mass_eccentricity is None):
@@ -459,6 +460,22 @@ def check_bounds(cfg: Any) -> None:
                 "a force in k_ref x length units",
                 unit["force"],
             )
+
+
+#: the keys of the rub law (`rubdyn.config.schema.Contact`) that a ``law = "deadband"`` station does not take
+DEADBAND_FOREIGN_KEYS = ("friction", "exponent", "damping_law", "friction_law", "radius", "slip_regularisation")
+
+
+def _check_station_law(name: str, station: Any) -> None:
+    """A station takes only its law's keys: a deadband (docs/theory.md §4.6) has no friction, exponent or radius."""
+    if getattr(station, "law", "rub") != "deadband":
+        return
+    extra = [key for key in DEADBAND_FOREIGN_KEYS if key in station.model_fields_set]
+    if extra:
+        raise _msg(
+            f"contact.{name}.{extra[0]}",
+            'not a key of law = "deadband", which takes clearance, stiffness_ratio (or stiffness) and damping >= 0',
+        )
 
 
 def _check_station_stiffness(cfg: Any, name: str, station: Any) -> None:

@@ -23,12 +23,13 @@ import numba as nb
 import numpy as np
 
 from rubdyn.model.jit import KERNEL, KERNEL_INLINE
-from rubdyn.model.laws import law_of, rub
+from rubdyn.model.laws import deadband, law_of, rub
 from rubdyn.model.laws.rub import paper_law, paper_normal_law
 from rubdyn.model.laws.station import (
     P_ERX,
     P_ERY,
     P_H,
+    P_LAW,
     P_RX,
     P_RY,
     P_SX,
@@ -99,24 +100,32 @@ def gap(t, q, omega, par):
 @nb.njit(**KERNEL)
 def bounded_contact_stiffness(par):
     """Whether the contact stiffness has a finite limit deep in contact (``|d| >> h``)."""
+    if par[P_LAW] == deadband.LAW_ID:
+        return deadband.bounded_contact_stiffness(par)
     return rub.bounded_contact_stiffness(par)
 
 
 @nb.njit(**KERNEL)
 def velocity_dependent(par):
     """Whether the contact force depends on the velocities (contact damping or sliding friction)."""
+    if par[P_LAW] == deadband.LAW_ID:
+        return deadband.velocity_dependent(par)
     return rub.velocity_dependent(par)
 
 
 @nb.njit(**KERNEL)
 def no_pull_damped(par):
     """Whether contact also ends where the normal force falls to zero (before ``|d| = h``; §4.3, §4.5)."""
+    if par[P_LAW] == deadband.LAW_ID:
+        return deadband.no_pull_damped(par)
     return rub.no_pull_damped(par)
 
 
 @nb.njit(**KERNEL)
 def normal_force(q, n, c, s, omega, par):
     """The radial normal force of the station's law (positive pushes the rotor back)."""
+    if par[P_LAW] == deadband.LAW_ID:
+        return deadband.normal_force(q, n, c, s, omega, par)
     return rub.normal_force(q, n, c, s, omega, par)
 
 
@@ -128,30 +137,40 @@ def contact_force_cs(q, n, c, s, omega, par):
     normal force): the integrator decides which branch holds (`switch_value`),
     so each step sees a smooth right-hand side.
     """
+    if par[P_LAW] == deadband.LAW_ID:
+        return deadband.force(q, n, c, s, omega, par)
     return rub.force(q, n, c, s, omega, par)
 
 
 @nb.njit(**KERNEL)
 def contact_torque_cs(q, c, s, fx, fy, par):
     """Torque on the shaft of the contact force ``f_c = (fx, fy)`` (eq. 55); positive drives the shaft."""
+    if par[P_LAW] == deadband.LAW_ID:
+        return deadband.torque(q, c, s, fx, fy, par)
     return rub.torque(q, c, s, fx, fy, par)
 
 
 @nb.njit(**KERNEL)
 def contact_heat_cs(q, n, c, s, omega, fx, fy, par):
     """The heat rate of the station's contact force ``f_c = (fx, fy)``: its friction times the slip velocity."""
+    if par[P_LAW] == deadband.LAW_ID:
+        return deadband.heat(q, n, c, s, omega, fx, fy, par)
     return rub.heat(q, n, c, s, omega, fx, fy, par)
 
 
 @nb.njit(**KERNEL)
 def in_contact_cs(y, n, c, s, omega, par):
     """Whether the contact branch holds in state ``y`` at phase ``(c, s)`` (the sign of `switch_value`)."""
+    if par[P_LAW] == deadband.LAW_ID:
+        return deadband.in_contact(y, n, c, s, omega, par)
     return rub.in_contact(y, n, c, s, omega, par)
 
 
 @nb.njit(**KERNEL)
 def contact_jacobian_cs(q, n, c, s, omega, par, out):
     """Exact Jacobian of `contact_force_cs` with respect to the state into ``out[2, 2n]``; returns ``df/dOmega``."""
+    if par[P_LAW] == deadband.LAW_ID:
+        return deadband.jacobian(q, n, c, s, omega, par, out)
     return rub.jacobian(q, n, c, s, omega, par, out)
 
 
@@ -162,6 +181,8 @@ def aft_contact(Y, n, cs, sn, omega, par, F, JF, dF):
     ``JF[j]`` receives the state Jacobian and ``dF[j]`` the derivative with
     respect to ``Omega`` at fixed phase. Returns the number of samples in contact.
     """
+    if par[P_LAW] == deadband.LAW_ID:
+        return deadband.aft(Y, n, cs, sn, omega, par, F, JF, dF)
     return rub.aft(Y, n, cs, sn, omega, par, F, JF, dF)
 
 
@@ -209,6 +230,8 @@ def switch_value(t, y, n, omega, par):
     can be bracketed.
     """
     c, s, w, _ = shaft_state(t, y, omega, par)
+    if par[P_LAW] == deadband.LAW_ID:
+        return deadband.switch(y, n, c, s, w, par)
     return rub.switch(y, n, c, s, w, par)
 
 
@@ -237,6 +260,8 @@ def switch_slope(t, y, f, n, omega, par):
     c, s, w, dw = shaft_state(t, y, omega, par)
     if par[P_PROFILE] == PROFILE_FREE:
         dw = f[f.shape[0] - 1]
+    if par[P_LAW] == deadband.LAW_ID:
+        return deadband.switch_slope(y, f, n, c, s, w, dw, par)
     return rub.switch_slope(y, f, n, c, s, w, dw, par)
 
 

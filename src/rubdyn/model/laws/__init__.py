@@ -21,11 +21,11 @@ Adding a law is its module, its line in `LAWS`, its line in each dispatch
 chain of `rubdyn.model.contact` and its config entry (`rubdyn.config.schema.ContactStation`).
 """
 
-from rubdyn.model.laws import rub
+from rubdyn.model.laws import deadband, rub
 from rubdyn.model.laws.station import N_LAW, P_LAW
 
 #: law name (the ``law`` key of a config's contact station) -> its module
-LAWS = {rub.NAME: rub}
+LAWS = {rub.NAME: rub, deadband.NAME: deadband}
 
 for _law in LAWS.values():
     if _law.N_PARAMS > N_LAW:
