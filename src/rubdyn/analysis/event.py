@@ -216,19 +216,16 @@ def speed_limit(run: EventRun) -> float:
 
 
 def free_parameters(run: EventRun) -> np.ndarray:
-    """The profile part of a station row for a free shaft (`rubdyn.model.parameters`, from ``P_PROFILE`` on)."""
-    tail = np.zeros(model.N_PAR - model.P_PROFILE)
-
-    def put(index: int, value: float) -> None:
-        tail[index - model.P_PROFILE] = value
-
-    put(model.P_PROFILE, model.PROFILE_FREE)
-    put(model.P_INERTIA, run.inertia)
-    put(model.P_RELEASE, run.release_time)
-    put(model.P_RELEASE_DURATION, run.release_duration)
-    put(model.P_NODES, run.torque_speeds.size)
-    put(model.P_SPEED_LIMIT, run.speed_limit)
-    return np.concatenate([tail, run.torque_speeds, run.torque_values, np.array(run.drag)])
+    """The profile part of a station row for a free shaft (`rubdyn.model.shaft.profile_block`)."""
+    entries = {
+        model.P_PROFILE: model.PROFILE_FREE,
+        model.P_INERTIA: run.inertia,
+        model.P_RELEASE: run.release_time,
+        model.P_RELEASE_DURATION: run.release_duration,
+        model.P_NODES: run.torque_speeds.size,
+        model.P_SPEED_LIMIT: run.speed_limit,
+    }
+    return model.profile_block(entries, run.torque_speeds, run.torque_values, np.array(run.drag))
 
 
 def event_system(cfg: Config, run: EventRun, system: model.System | None = None) -> model.System:
@@ -239,7 +236,7 @@ def event_system(cfg: Config, run: EventRun, system: model.System | None = None)
     """
     sys = model.build(cfg) if system is None else system
     tail = free_parameters(run)
-    rows = np.hstack([sys.stations[:, : model.P_PROFILE], np.tile(tail, (sys.n_stations, 1))])
+    rows = model.with_profile(sys.stations, tail)
     T = stations.node_maps(sys)[run.blade_node]
     change = run.blade_off - run.residual
     da = T[0] * change.real + T[1] * change.imag
@@ -489,7 +486,7 @@ def balance_speed(run: EventRun) -> float | None:
     """The lowest speed above zero where the air torque equals the drag (no rub, no unbalance), or ``None``."""
     par = free_parameters(run)
     grid = np.linspace(0.0, 4.0 * max(run.release_speed, run.torque_speeds.max()), 4001)
-    values = np.array([model.free_torque(w, np.concatenate([np.zeros(model.P_PROFILE), par])) for w in grid])
+    values = np.array([model.free_torque(w, model.profile_row(par)) for w in grid])
     sign = np.flatnonzero(np.sign(values[1:]) != np.sign(values[:-1]))
     if sign.size == 0:
         return None

@@ -77,43 +77,41 @@ def describe_profile(profile: RampProfile, scales: units.Scales) -> str:
 
 
 def profile_parameters(profile: RampProfile) -> np.ndarray:
-    """The profile part of the model's parameter vector (from ``P_PROFILE`` on, `rubdyn.model.shaft.speed_at`)."""
-    tail = np.zeros(model.N_PAR - model.P_PROFILE)
-
-    def put(index: int, value: float) -> None:
-        tail[index - model.P_PROFILE] = value
-
+    """The profile part of the model's parameter vector (`rubdyn.model.shaft.profile_block`, `speed_at`)."""
     if profile.kind == "linear":
-        put(model.P_PROFILE, model.PROFILE_LINEAR)
-        put(model.P_W0, profile.start)
-        put(model.P_W1, profile.stop)
-        put(model.P_RATE, math.copysign(profile.rate, profile.stop - profile.start))
-        put(model.P_T1, profile.length)
-        return tail
+        rate = math.copysign(profile.rate, profile.stop - profile.start)
+        return model.profile_block(
+            {
+                model.P_PROFILE: model.PROFILE_LINEAR,
+                model.P_W0: profile.start,
+                model.P_W1: profile.stop,
+                model.P_RATE: rate,
+                model.P_T1: profile.length,
+            }
+        )
     if profile.kind == "exponential":
-        put(model.P_PROFILE, model.PROFILE_EXPONENTIAL)
-        put(model.P_W0, profile.start)
-        put(model.P_W1, profile.stop)
-        put(model.P_RATE, profile.tau)
-        put(model.P_T1, profile.length)
-        return tail
+        return model.profile_block(
+            {
+                model.P_PROFILE: model.PROFILE_EXPONENTIAL,
+                model.P_W0: profile.start,
+                model.P_W1: profile.stop,
+                model.P_RATE: profile.tau,
+                model.P_T1: profile.length,
+            }
+        )
     nodes = np.array(profile.table, dtype=float)
     t = nodes[:, 0] - nodes[0, 0]
     w = nodes[:, 1]
     phi = np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(t))])
-    put(model.P_PROFILE, model.PROFILE_TABLE)
-    put(model.P_W0, w[0])
-    put(model.P_W1, w[-1])
-    put(model.P_T1, t[-1])
-    put(model.P_NODES, t.size)
-    return np.concatenate([tail, t, w, phi])
+    entries = {model.P_PROFILE: model.PROFILE_TABLE, model.P_W0: w[0], model.P_W1: w[-1], model.P_T1: t[-1]}
+    return model.profile_block({**entries, model.P_NODES: t.size}, t, w, phi)
 
 
 def ramp_system(cfg: Config, profile: RampProfile, system: model.System | None = None) -> model.System:
     """The model of ``cfg`` (its ``system``, default built) with the speed profile in its parameter vector."""
     sys = model.build(cfg) if system is None else system
     tail = profile_parameters(profile)
-    rows = np.hstack([sys.stations[:, : model.P_PROFILE], np.tile(tail, (sys.n_stations, 1))])
+    rows = model.with_profile(sys.stations, tail)
     return model.System(**{**sys.__dict__, "stations": np.ascontiguousarray(rows)})
 
 

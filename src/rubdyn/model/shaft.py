@@ -10,9 +10,11 @@ depend on the lateral motion (`free_torque`) and the blade release
 import math
 
 import numba as nb
+import numpy as np
 
 from rubdyn.model.parameters import (
     N_DRAG,
+    N_PAR,
     P_NODES,
     P_PROFILE,
     P_RATE,
@@ -26,6 +28,24 @@ from rubdyn.model.parameters import (
     PROFILE_FREE,
     PROFILE_LINEAR,
 )
+
+
+def profile_block(entries: dict[int, float], *tables: np.ndarray) -> np.ndarray:
+    """A speed profile as the block of a station row from ``P_PROFILE`` on: ``entries`` by their ``P_*`` index, then ``tables``."""
+    block = np.zeros(N_PAR - P_PROFILE)
+    for index, value in entries.items():
+        block[index - P_PROFILE] = value
+    return np.concatenate([block, *tables]) if tables else block
+
+
+def with_profile(stations: np.ndarray, block: np.ndarray) -> np.ndarray:
+    """The station rows ``stations`` with their speed profile replaced by ``block`` (`profile_block`)."""
+    return np.hstack([stations[:, :P_PROFILE], np.tile(block, (stations.shape[0], 1))])
+
+
+def profile_row(block: np.ndarray) -> np.ndarray:
+    """A row with the speed profile ``block`` and no station (what `free_torque` and `shaft_motion` read)."""
+    return np.concatenate([np.zeros(P_PROFILE), block])
 
 
 @nb.njit(cache=True)
