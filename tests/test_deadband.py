@@ -108,6 +108,12 @@ def test_harmonic_balance_finds_the_closed_form_radius(speed, damping):
     assert ds.attrs["converged"] and ds.attrs["stability"] == "stable"
     assert float(ds.station_contact_fraction.values[0]) == 1.0
     assert abs(float(ds.station_gap_max.values[0]) - r) < RADIUS_TOL
+    assert float(ds.station_normal_force_max.values[0]) == pytest.approx(K * (r - H), abs=K * RADIUS_TOL)
+
+
+def test_the_options_name_the_law():
+    """What a run lists as the config's options names the station's law, not the rub's options."""
+    assert "bearing: deadband law (radial clearance), damping 0.3" in rubdyn.load_config(EXAMPLE).options()
 
 
 def _row(damping: float) -> np.ndarray:

@@ -55,6 +55,8 @@ DampingFactors = Annotated[tuple[float, float], BeforeValidator(_pair), _factors
 
 def contact_law_options(law: Any) -> list[str]:
     """The contact-law options beyond the paper's that a ``[contact]`` table (or a station) turns on, as phrases."""
+    if getattr(law, "law", "rub") == "deadband":
+        return [f"deadband law (radial clearance), damping {law.damping:g}"]
     out = []
     if law.exponent != 1.0:
         out.append(f"Hertz exponent {law.exponent:g}")
