@@ -20,6 +20,7 @@ from rubdyn.model.parameters import (
     P_RATE,
     P_RELEASE,
     P_RELEASE_DURATION,
+    P_SPEED_LIMIT,
     P_T1,
     P_W0,
     P_W1,
@@ -167,6 +168,12 @@ def free_torque(w, par):
     for k in range(N_DRAG - 1, -1, -1):
         drag = drag * w + par[d_at + k]
     return drive - drag
+
+
+@nb.njit(cache=True, inline="always")
+def speed_limit(par):
+    """A free shaft's highest speed of the model's validity range (0: none; docs/theory.md §16)."""
+    return par[P_SPEED_LIMIT]
 
 
 @nb.njit(cache=True)

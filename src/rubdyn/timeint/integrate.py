@@ -35,7 +35,7 @@ import numpy as np
 
 from rubdyn.model.contact import gap_radius, switch_components, switch_slope, switch_value
 from rubdyn.model.jit import KERNEL, KERNEL_INLINE, WRAPPER
-from rubdyn.model.parameters import P_SPEED_LIMIT
+from rubdyn.model.shaft import speed_limit
 from rubdyn.model.system import rhs, rhs_inlined
 from rubdyn.timeint.status import BELOW_FRACTION, STATUS, Status  # noqa: F401  (STATUS: the former table here)
 
@@ -371,7 +371,7 @@ def _state_check(t, y, n, g0, omega, stations, runaway, info):
         info[I_T_STATUS] = t
         return NOT_FINITE
     if y.shape[0] > 2 * n and stations.shape[0] > 0:
-        limit = stations[0, P_SPEED_LIMIT]
+        limit = speed_limit(stations[0])
         if limit > 0.0 and y[2 * n + 1] > limit:
             info[I_T_STATUS] = t
             return SPEED_RANGE
