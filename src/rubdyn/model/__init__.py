@@ -5,7 +5,8 @@ evaluates the equations through this layer; see ``docs/theory.md``.
 
 - `rubdyn.model.parameters`: layout of the compiled parameter vector (``P_*``, ``N_PAR``);
 - `rubdyn.model.shaft`: the shaft's phase and speed (constant or a ramp profile);
-- `rubdyn.model.contact`: the compiled contact law, its Jacobian, the switching function;
+- `rubdyn.model.contact`: a station's contact (force, Jacobian, switching function), dispatched to its law;
+- `rubdyn.model.laws`: the contact laws, one module each (the rub of eq. 1-3, the deadband of §4.6);
 - `rubdyn.model.system`: `System`, the linear matrices, `build`, `rhs`, initial states, records;
 - `rubdyn.model.modal`: linear modes and their whirl.
 

@@ -10,7 +10,7 @@ and ``omega`` its speed.
 The laws themselves live in `rubdyn.model.laws`, one module each; this module
 is the one place that selects a station's law by its id (``par[P_LAW]``).
 numba compiles no dynamic dispatch (no function values in a row), so each
-kernel here is an ``if`` chain on the id, one line per law; the built-in rub
+kernel here is an ``if`` chain on the id, one branch per law; the built-in rub
 (`rubdyn.model.laws.rub`, id 0) is the last branch, so that its hot path pays
 one comparison. The rub's predicates (`paper_law`, `paper_normal_law`) and the
 gap (`gap_cs`, `gap_velocity_cs`, `rubdyn.model.laws.station`) are re-exported

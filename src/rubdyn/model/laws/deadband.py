@@ -81,7 +81,7 @@ def normal_force(q, n, c, s, omega, par):
 
 @nb.njit(**KERNEL_INLINE)
 def force(q, n, c, s, omega, par):
-    """``f_c = f_r d/|d|`` (eq. 4.6 of docs/theory.md §4.6) on the contact branch; zero at ``d = 0``."""
+    """``f_c = f_r d/|d|`` (eq. 64, docs/theory.md §4.6) on the contact branch; zero at ``d = 0``."""
     dx, dy = gap_cs(q, c, s, par)
     rad = math.sqrt(dx * dx + dy * dy)
     if rad == 0.0:
