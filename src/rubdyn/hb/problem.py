@@ -76,6 +76,20 @@ from rubdyn.hb import stability as _stability
 from rubdyn.io import provenance
 from rubdyn.model.contact import aft_contact
 from rubdyn.model.handle import Model, config_and_system
+from rubdyn.model.parameters import (  # noqa: F401  (imported from here by former users)
+    P_CC,
+    P_ERX,
+    P_ERY,
+    P_ESX,
+    P_ESY,
+    P_EXP,
+    P_H,
+    P_KC,
+    P_RX,
+    P_RY,
+    P_SX,
+    P_SY,
+)
 from rubdyn.model.tables import SpeedTables
 from rubdyn.post import stations as _stations
 
@@ -1114,6 +1128,9 @@ def solve(
 # --------------------------------------------------------------------------
 # orbit measures from the coefficients
 # --------------------------------------------------------------------------
+
+
+_gap_series = model.gap_fourier  # the former name here of `rubdyn.model.laws.station.gap_fourier`
 
 
 def gap_coefficients(problem: HarmonicBalance, Q, station: int = 0) -> tuple[np.ndarray, np.ndarray]:

@@ -62,6 +62,7 @@ import scipy.linalg
 from threadpoolctl import ThreadpoolController
 
 from rubdyn import model
+from rubdyn.model.parameters import P_CC, P_H, P_RX  # noqa: F401  (imported from here by former users)
 from rubdyn.timeint.tableaux import get_tableau
 
 STABILITY_METHODS = ("floquet", "hill", "none")

@@ -24,10 +24,29 @@ import numpy as np
 
 from rubdyn.model.jit import KERNEL, KERNEL_INLINE
 from rubdyn.model.laws import deadband, law_of, rub
-from rubdyn.model.laws.rub import paper_law, paper_normal_law
+from rubdyn.model.laws.rub import (  # noqa: F401  (the rub's names and helpers, imported from here by former users)
+    P_CC,
+    P_EXP,
+    P_KC,
+    P_MU,
+    P_NOPULL,
+    P_OPTIONS,
+    P_RADIUS,
+    P_SLIDING,
+    P_VREG,
+    _elastic,
+    _paper_normal_force,
+    _radial_normal_magnitude,
+    _slip,
+    _with_friction,
+    paper_law,
+    paper_normal_law,
+)
 from rubdyn.model.laws.station import (
     P_ERX,
     P_ERY,
+    P_ESX,  # noqa: F401  (imported from here by former users)
+    P_ESY,  # noqa: F401
     P_H,
     P_LAW,
     P_RX,

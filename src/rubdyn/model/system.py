@@ -44,6 +44,18 @@ from rubdyn.model.contact import (
 )
 from rubdyn.model.jit import KERNEL, KERNEL_INLINE
 from rubdyn.model.laws import LAWS, law_of
+from rubdyn.model.laws.rub import (  # noqa: F401  (the rub's names and predicate, imported from here by former users)
+    P_CC,
+    P_EXP,
+    P_KC,
+    P_MU,
+    P_NOPULL,
+    P_OPTIONS,
+    P_RADIUS,
+    P_SLIDING,
+    P_VREG,
+    paper_law,
+)
 from rubdyn.model.laws.station import offsets, station_dofs
 from rubdyn.model.parameters import (
     N_PAR,

@@ -12,6 +12,7 @@ import numpy as np
 
 from rubdyn import model
 from rubdyn.config.schema import Config
+from rubdyn.model.parameters import P_ERX, P_ERY  # noqa: F401  (imported from here by former users)
 from rubdyn.model.system import System, build, contact_record
 from rubdyn.post import stations as st
 from rubdyn.post.regimes import classify

@@ -22,6 +22,18 @@ import numpy as np
 
 from rubdyn import model
 from rubdyn.model.assembly import rest_gap
+from rubdyn.model.parameters import (  # noqa: F401  (imported from here by former users)
+    P_ERX,
+    P_ERY,
+    P_ESX,
+    P_ESY,
+    P_H,
+    P_RADIUS,
+    P_RX,
+    P_RY,
+    P_SX,
+    P_SY,
+)
 from rubdyn.model.system import System
 
 GENERAL = "general"

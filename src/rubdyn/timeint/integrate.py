@@ -35,6 +35,7 @@ import numpy as np
 
 from rubdyn.model.contact import gap_radius, switch_components, switch_slope, switch_value
 from rubdyn.model.jit import KERNEL, KERNEL_INLINE, WRAPPER
+from rubdyn.model.parameters import P_SPEED_LIMIT  # noqa: F401  (imported from here by former users)
 from rubdyn.model.shaft import speed_limit
 from rubdyn.model.system import rhs, rhs_inlined
 from rubdyn.timeint.status import BELOW_FRACTION, STATUS, Status  # noqa: F401  (STATUS: the former table here)
