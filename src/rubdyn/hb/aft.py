@@ -24,7 +24,6 @@ import numpy as np
 from rubdyn import model
 from rubdyn.hb.basis import series_modulus2
 from rubdyn.hb.stability import PeriodicOrbitProblem
-from rubdyn.model.parameters import P_ERX, P_ERY, P_ESX, P_ESY, P_RX, P_RY, P_SX, P_SY
 
 # which root `_bracketed_root` finds, as int64 values: a Python literal would compile it once per value
 ROOT_OF_GAP = np.int64(0)  # of g = |d|^2 - h^2
@@ -231,21 +230,10 @@ class StationAFT(NamedTuple):
 
 def gap_coefficients(problem: PeriodicOrbitProblem, Q, station: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """Fourier coefficients of one station's gap ``d`` of eq. 1 (x and y), offsets included."""
-    return _gap_series(np.ascontiguousarray(problem.shape(Q)), problem.system.stations[station])
+    return model.gap_fourier(np.ascontiguousarray(problem.shape(Q)), problem.system.stations[station])
 
 
-@nb.njit(cache=True)
-def _gap_series(Q, par):
-    gx = Q[int(par[P_RX])] - Q[int(par[P_SX])]
-    gy = Q[int(par[P_RY])] - Q[int(par[P_SY])]
-    gx[0] -= par[P_ESX]
-    gy[0] -= par[P_ESY]
-    # eps_r e^{i theta}: x = erx cos - ery sin, y = erx sin + ery cos
-    gx[1] += par[P_ERX]
-    gx[2] -= par[P_ERY]
-    gy[1] += par[P_ERY]
-    gy[2] += par[P_ERX]
-    return gx, gy
+_gap_series = model.gap_fourier  # the former name here of `rubdyn.model.laws.station.gap_fourier`
 
 
 @nb.njit(cache=True)

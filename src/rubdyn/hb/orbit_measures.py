@@ -17,7 +17,6 @@ from rubdyn import model
 from rubdyn.hb.aft import gap_coefficients
 from rubdyn.hb.basis import series_modulus2
 from rubdyn.hb.stability import PeriodicOrbitProblem
-from rubdyn.model.parameters import P_EXP, P_H, P_KC, P_RX, P_RY, P_SX, P_SY
 from rubdyn.post import stations as _stations
 
 
@@ -144,7 +143,7 @@ def station_measures(problem: PeriodicOrbitProblem, Q, omega: float | None = Non
         for key in STATION_MEASURES
     }
     for k, par in enumerate(problem.system.stations):
-        rx, ry, sx, sy = (int(par[i]) for i in (P_RX, P_RY, P_SX, P_SY))
+        rx, ry, sx, sy = model.station_dofs(par)
         out["rotor_max"][k] = _max_modulus(Q[rx], Q[ry], H)[0]
         out["stator_max"][k] = _max_modulus(Q[sx], Q[sy], H)[0]
         gx, gy = gap_coefficients(problem, Q, k)
@@ -154,7 +153,7 @@ def station_measures(problem: PeriodicOrbitProblem, Q, omega: float | None = Non
         out["contact_fraction"][k] = float(sum(e - a for a, e in arcs) / (2.0 * np.pi))
         out["contact_arcs"][k] = 0 if full else len(arcs)
         if Y is None:
-            out["normal_force_max"][k] = par[P_KC] * max(gap_max - par[P_H], 0.0) ** par[P_EXP]
+            out["normal_force_max"][k] = model.static_normal_force(par, gap_max)
         else:
             out["normal_force_max"][k] = max_normal_force(Y, problem.n_dof, b.cos1, b.sin1, float(omega), par)
     return out

@@ -289,7 +289,7 @@ class HarmonicBalance:
     @property
     def length_scale(self) -> float:
         """The clearance ``h`` (the smallest of the stations'): the length unit of tolerances and continuation."""
-        return float(self.system.stations[:, P_H].min())
+        return float(model.clearance(self.system.stations).min())
 
     @property
     def size(self) -> int:
@@ -332,7 +332,7 @@ class HarmonicBalance:
     def _arcs(self, Q, omega: float | None = None, station: int = 0) -> tuple[np.ndarray, bool]:
         par = self.system.stations[station]
         gx, gy = gap_coefficients(self, Q, station)
-        arcs, full = contact_arcs_of(gx, gy, par[P_H] ** 2, self.basis.ET, self.basis.dET)
+        arcs, full = contact_arcs_of(gx, gy, model.clearance(par) ** 2, self.basis.ET, self.basis.dET)
         if omega is not None and model.no_pull_damped(par) and arcs.shape[0]:
             arcs, full = self._pushing(Q, float(omega), arcs, full, station)
         return arcs, full
@@ -469,7 +469,7 @@ class HarmonicBalance:
         par = self.system.stations[station]
         b = self.basis
         n, L = self.n_dof, b.size
-        h2 = par[P_H] ** 2
+        h2 = model.clearance(par) ** 2
         gx, gy = gap_coefficients(self, Q, station)
         G = np.zeros((L, 2, n, L))
         sel = self._gap_map[station]  # d = sel q + offsets
@@ -580,9 +580,9 @@ def make_problem(
         _lin_k=np.ascontiguousarray(k_k[rows, cols]),
         _load=load,
         _B_blocks=tuple(np.ascontiguousarray(sys.B[:, 2 * k : 2 * k + 2]) for k in range(sys.n_stations)),
-        _rotor_cols=tuple((int(par[P_RX]), int(par[P_RY])) for par in sys.stations),
+        _rotor_cols=tuple(model.station_dofs(par)[:2] for par in sys.stations),
         _moving=tuple(bool(model.velocity_dependent(par)) for par in sys.stations),
-        _damped=tuple(bool(par[P_CC] != 0.0) for par in sys.stations),
+        _damped=tuple(model.contact_damped(par) for par in sys.stations),
         _tables=tables,
         _lin_index=None if tables is None else (rows // L, cols // L, rows % L, cols % L),
     )
@@ -598,14 +598,13 @@ def gap_map(system: model.System) -> np.ndarray:
     n = system.n_dof
     S = np.zeros((system.n_stations, 2, n))
     for k, row in enumerate(system.stations):
-        par = row.copy()
-        par[[P_ERX, P_ERY, P_ESX, P_ESY]] = 0.0  # the linear part alone: no rounding of offset + 1 - offset
+        par = model.without_offsets(row)  # the linear part alone: no rounding of offset + 1 - offset
         y = np.zeros(2 * n)
         for m in range(n):
             y[:] = 0.0
             y[m] = 1.0
             S[k, :, m] = model.gap_cs(y, 1.0, 0.0, par)
-        rx, ry = int(par[P_RX]), int(par[P_RY])
+        rx, ry = model.station_dofs(par)[:2]
         if not (S[k, 0, rx] == 1.0 and S[k, 1, ry] == 1.0 and S[k, 0, ry] == 0.0 and S[k, 1, rx] == 0.0):
             raise AssertionError("gap d must be rotor position minus stator position")
     return S

@@ -10,14 +10,17 @@ depend on the lateral motion (`free_torque`) and the blade release
 import math
 
 import numba as nb
+import numpy as np
 
 from rubdyn.model.parameters import (
     N_DRAG,
+    N_PAR,
     P_NODES,
     P_PROFILE,
     P_RATE,
     P_RELEASE,
     P_RELEASE_DURATION,
+    P_SPEED_LIMIT,
     P_T1,
     P_W0,
     P_W1,
@@ -26,6 +29,24 @@ from rubdyn.model.parameters import (
     PROFILE_FREE,
     PROFILE_LINEAR,
 )
+
+
+def profile_block(entries: dict[int, float], *tables: np.ndarray) -> np.ndarray:
+    """A speed profile as the block of a station row from ``P_PROFILE`` on: ``entries`` by their ``P_*`` index, then ``tables``."""
+    block = np.zeros(N_PAR - P_PROFILE)
+    for index, value in entries.items():
+        block[index - P_PROFILE] = value
+    return np.concatenate([block, *tables]) if tables else block
+
+
+def with_profile(stations: np.ndarray, block: np.ndarray) -> np.ndarray:
+    """The station rows ``stations`` with their speed profile replaced by ``block`` (`profile_block`)."""
+    return np.hstack([stations[:, :P_PROFILE], np.tile(block, (stations.shape[0], 1))])
+
+
+def profile_row(block: np.ndarray) -> np.ndarray:
+    """A row with the speed profile ``block`` and no station (what `free_torque` and `shaft_motion` read)."""
+    return np.concatenate([np.zeros(P_PROFILE), block])
 
 
 @nb.njit(cache=True)
@@ -147,6 +168,12 @@ def free_torque(w, par):
     for k in range(N_DRAG - 1, -1, -1):
         drag = drag * w + par[d_at + k]
     return drive - drag
+
+
+@nb.njit(cache=True, inline="always")
+def speed_limit(par):
+    """A free shaft's highest speed of the model's validity range (0: none; docs/theory.md §16)."""
+    return par[P_SPEED_LIMIT]
 
 
 @nb.njit(cache=True)
