@@ -143,3 +143,90 @@ def test_only_the_cli_imports_the_cli():
         f"{a} imports {b}" for a, b in EDGES if layer(b) == "cli" and layer(a) != "cli" and a not in CLI_ENTRY_POINTS
     )
     assert not bad, "; ".join(bad)
+
+
+#: the longest module the package keeps: a longer one holds more than one job
+MAX_MODULE_LINES = 800
+#: the modules that may branch on a study task's name: the registry that maps names to task kinds
+TASK_REGISTRY = {"rubdyn.analysis.study.tasks"}
+
+
+def _trees() -> dict[str, ast.Module]:
+    return {name: ast.parse(path.read_text(encoding="utf-8"), filename=str(path)) for name, path in MODULES.items()}
+
+
+TREES = _trees()
+
+
+def test_no_module_over_the_line_limit():
+    long = {name: len(path.read_text(encoding="utf-8").splitlines()) for name, path in MODULES.items()}
+    bad = sorted(f"{name}: {n} lines" for name, n in long.items() if n > MAX_MODULE_LINES)
+    assert not bad, f"modules over {MAX_MODULE_LINES} lines: " + "; ".join(bad)
+
+
+def _parameter_indices(tree: ast.Module) -> set[str]:
+    """The ``P_*`` layout constants a module subscripts an array with (``par[P_H]``, ``row[P_RX]``)."""
+    found = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Subscript):
+            for sub in ast.walk(node.slice):
+                if isinstance(sub, ast.Name) and sub.id.startswith("P_"):
+                    found.add(sub.id)
+    return found
+
+
+def test_parameter_vector_read_only_inside_the_model():
+    """The compiled parameter layout is the model's: other layers call the model's functions instead."""
+    bad = sorted(
+        f"{name} reads {sorted(found)}"
+        for name, tree in TREES.items()
+        if layer(name) != "model" and (found := _parameter_indices(tree))
+    )
+    assert not bad, "; ".join(bad)
+
+
+def _mentions_task(node: ast.AST) -> bool:
+    """``task``, ``spec.task``, ``ds.attrs.get("task")``, ``self.task_kind``: an expression about a study task."""
+    for sub in ast.walk(node):
+        if isinstance(sub, ast.Name) and "task" in sub.id:
+            return True
+        if isinstance(sub, ast.Attribute) and "task" in sub.attr:
+            return True
+        if isinstance(sub, ast.Constant) and sub.value == "task":
+            return True
+    return False
+
+
+def _is_text(node: ast.AST) -> bool:
+    """A string constant, or a tuple, list or set of them."""
+    if isinstance(node, ast.Tuple | ast.List | ast.Set):
+        return bool(node.elts) and all(_is_text(e) for e in node.elts)
+    return isinstance(node, ast.Constant) and isinstance(node.value, str)
+
+
+def _task_switches(tree: ast.Module) -> int:
+    """Comparisons of a study task with a constant (``spec.task == "event"``, ``attrs.get("task") != "sweep"``)."""
+    count = 0
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Compare):
+            parts = [node.left, *node.comparators]
+            constants = [p for p in parts if _is_text(p)]
+            if constants and any(_mentions_task(p) for p in parts if p not in constants):
+                count += 1
+    return count
+
+
+def test_no_task_switch_outside_the_task_registry():
+    bad = sorted(
+        f"{name}: {n}" for name, tree in TREES.items() if name not in TASK_REGISTRY and (n := _task_switches(tree))
+    )
+    assert not bad, "study-task switches outside the registry: " + "; ".join(bad)
+
+
+def test_the_checks_see_what_they_look_for():
+    """Each source check finds its pattern in a snippet, so an empty result means the package is clean."""
+    assert _parameter_indices(ast.parse("x = par[P_H] + row[k, P_RX]")) == {"P_H", "P_RX"}
+    assert _task_switches(ast.parse('if spec.task == "event":\n    pass')) == 1
+    assert _task_switches(ast.parse('x = ds.attrs.get("task") in ("event", "sweep")')) == 1
+    assert _task_switches(ast.parse('if direction == "up":\n    pass')) == 0
+    assert _task_switches(ast.parse("if len(tasks) < 2:\n    pass")) == 0

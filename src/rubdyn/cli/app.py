@@ -57,7 +57,7 @@ from rubdyn.cli.plot_study import plot_study  # noqa: E402
 from rubdyn.cli.ramp import ramp  # noqa: E402
 from rubdyn.cli.reproduce import reproduce  # noqa: E402
 from rubdyn.cli.simulate import _normalised_line, _summary_table, simulate  # noqa: E402, F401
-from rubdyn.cli.study import _event_study_results, _study_results, study  # noqa: E402, F401
+from rubdyn.cli.study import _study_results, study  # noqa: E402, F401
 from rubdyn.cli.sweep import (  # noqa: E402, F401
     SWEEP_START,
     SWEEP_STEP,

@@ -27,6 +27,7 @@ def plot_study(
     import numpy as np
 
     from rubdyn.analysis.study import open_store
+    from rubdyn.analysis.study.tasks import store_figure
     from rubdyn.io import check_output_path, is_study_store
     from rubdyn.plots.study import study_distribution_figure, study_maps_figure
     from rubdyn.plots.style import save_figure
@@ -44,12 +45,13 @@ def plot_study(
         ds = open_store(store).load()
     except Exception as exc:  # noqa: BLE001 - zarr and its codecs raise many kinds for a damaged chunk
         raise ConfigError(f"{store}: the store is damaged ({type(exc).__name__}: {exc}); {repair}") from None
-    if ds.attrs.get("task") == "event":
-        from rubdyn.plots.study import event_study_figure
+    whole = store_figure(ds)
+    if whole is not None:
+        from rubdyn.plots import study as study_figures
 
         out_dir.mkdir(parents=True, exist_ok=True)
-        path = out_dir / "study_events.png"
-        save_figure(event_study_figure(ds), path)
+        path = out_dir / f"study_{ds.attrs['task']}s.png"
+        save_figure(getattr(study_figures, whole)(ds), path)
         out.print(f"wrote {path}")
         return
     if not np.isin(ds.regime.values, np.arange(len(REGIMES))).all():

@@ -8,7 +8,6 @@ from typing import Annotated
 import typer
 
 from rubdyn.cli.common import EXIT_ENDED_EARLY, EXIT_INTERRUPTED, WorkersOpt, err, flag_errors, out
-from rubdyn.cli.common import fmt as _fmt
 from rubdyn.cli.common import progress_bar as _progress_bar
 
 
@@ -90,80 +89,9 @@ def study(
 
 
 def _study_results(store: Path) -> None:
-    """A short account of what a study store holds: regimes, the largest amplitude, runaway and failed tasks."""
-    import numpy as np
+    """A short account of what a study store holds, as its task kind gives it (`rubdyn.analysis.study.tasks`)."""
+    from rubdyn.analysis.study import open_store
+    from rubdyn.analysis.study.tasks import store_account
 
-    from rubdyn.analysis.study import FAILED, NOT_DONE, open_store
-    from rubdyn.post.regimes import REGIMES
-
-    ds = open_store(store)
-    if ds.attrs.get("task") == "event":
-        _event_study_results(ds, store)
-        return
-    regime = ds.regime.values
-    codes, counts = np.unique(regime, return_counts=True)
-    points = ", ".join(f"{REGIMES[int(c)]} {n}" for c, n in zip(codes, counts))
-    out.print(f"regimes over {regime.size} points: {points}", highlight=False, soft_wrap=True)
-    rotor = ds.rotor_max.values
-    if np.isfinite(rotor).any():
-        flat = int(np.nanargmax(rotor))
-        where = np.unravel_index(flat, rotor.shape)
-        at = ", ".join(
-            f"{dim} = {_fmt(ds[dim].values[i]) if ds[dim].dtype.kind == 'f' else ds[dim].values[i]}"
-            for dim, i in zip(ds.rotor_max.dims, where)
-            if dim in ds.coords
-        )
-        out.print(
-            f"largest bounded max |rotor|: {_fmt(float(rotor.flat[flat]))} ({at})", highlight=False, soft_wrap=True
-        )
-    status = ds.task_status.values
-    runaway_tasks = (regime == REGIMES.index("runaway")).reshape(status.size, -1).any(axis=1)
-    out.print(
-        f"runaway (unbounded, dry whip): {int(runaway_tasks.sum())} of {status.size} tasks; "
-        f"failed tasks: {int((status == FAILED).sum())}; not run: {int((status == NOT_DONE).sum())}",
-        highlight=False,
-        soft_wrap=True,
-    )
-    out.print(f"results in {store} (draw them with: rubdyn plot-study {store})", highlight=False, soft_wrap=True)
-
-
-def _event_study_results(ds, store: Path) -> None:
-    """A short account of an event study: the range of settled speeds, the captured tasks, the largest damage."""
-    import numpy as np
-
-    from rubdyn.analysis.study import FAILED, NOT_DONE
-    from rubdyn.config.units import is_physical
-
-    status = ds.task_status.values
-    settled = ds.settled_speed.values
-    captured = np.isfinite(ds.captured_near.values)
-    if np.isfinite(settled).any():
-        out.print(
-            f"settled speed: {_fmt(float(np.nanmin(settled)))} to {_fmt(float(np.nanmax(settled)))} "
-            f"({ds.settled_speed.attrs['units'] if is_physical(ds) else 'Omega/omega_r'}) "
-            f"in {int(np.isfinite(settled).sum())} of {status.size} tasks; captured at a resonance: {int(captured.sum())}",
-            highlight=False,
-            soft_wrap=True,
-        )
-    else:
-        out.print(f"settled speed: no task settled ({status.size} tasks)", highlight=False, soft_wrap=True)
-    for name in ("peak_load", "diversion_damage"):
-        values = ds[name].values
-        if np.isfinite(values).any():
-            flat = int(np.nanargmax(values))
-            where = np.unravel_index(flat, values.shape)
-            at = ", ".join(
-                f"{dim} = {_fmt(ds[dim].values[i]) if ds[dim].dtype.kind == 'f' else ds[dim].values[i]}"
-                for dim, i in zip(ds[name].dims, where)
-                if dim in ds.coords
-            )
-            out.print(
-                f"largest {name.replace('_', ' ')}: {_fmt(float(values.flat[flat]))} ({at})",
-                highlight=False,
-                soft_wrap=True,
-            )
-    out.print(
-        f"failed tasks: {int((status == FAILED).sum())}; not run: {int((status == NOT_DONE).sum())}; results in {store}",
-        highlight=False,
-        soft_wrap=True,
-    )
+    for line in store_account(open_store(store), str(store)):
+        out.print(line, highlight=False, soft_wrap=True)

@@ -25,13 +25,15 @@ def figure_of(ds, **kwargs):
 
     A ramp's figure is the waterfall of its record (`rubdyn.post.waterfall.waterfall`).
     """
+    from rubdyn.analysis.study.tasks import store_figure
+
     analysis = ds.attrs.get("analysis", "")
     if analysis == "ramp":
         from rubdyn.post.waterfall import waterfall
 
         ds, analysis = waterfall(ds), "waterfall"
-    if analysis == "parameter study" and ds.attrs.get("task") == "event":
-        module, name = "study", "event_study_figure"
+    if analysis == "parameter study" and (whole := store_figure(ds)) is not None:
+        module, name = "study", whole
     elif analysis in FIGURES:
         module, name = FIGURES[analysis]
     else:

@@ -110,7 +110,37 @@ class EventTask:
     """A blade-release event of one parameter set, with the loads of each support."""
 
     kind: ClassVar[str] = EVENT
+    #: the figure of the whole store (`rubdyn.plots.study.event_study_figure`)
+    figure: ClassVar[str] = "event_study_figure"
     supports: tuple[str, ...] = ()
+
+    @classmethod
+    def account(cls, ds, store: str) -> list[str]:
+        """What an event study's store holds: the range of settled speeds, the captured tasks, the largest damage."""
+        from rubdyn.analysis.study.store import FAILED, NOT_DONE
+        from rubdyn.analysis.study.tasks import largest
+        from rubdyn.analysis.summary import fmt
+        from rubdyn.config.units import is_physical
+
+        status = ds.task_status.values
+        settled = ds.settled_speed.values
+        captured = np.isfinite(ds.captured_near.values)
+        if np.isfinite(settled).any():
+            unit = ds.settled_speed.attrs["units"] if is_physical(ds) else "Omega/omega_r"
+            lines = [
+                f"settled speed: {fmt(float(np.nanmin(settled)))} to {fmt(float(np.nanmax(settled)))} ({unit}) "
+                f"in {int(np.isfinite(settled).sum())} of {status.size} tasks; captured at a resonance: {int(captured.sum())}"
+            ]
+        else:
+            lines = [f"settled speed: no task settled ({status.size} tasks)"]
+        for name in ("peak_load", "diversion_damage"):
+            peak = largest(ds, name)
+            if peak is not None:
+                lines.append(f"largest {name.replace('_', ' ')}: {fmt(peak[0])} ({peak[1]})")
+        lines.append(
+            f"failed tasks: {int((status == FAILED).sum())}; not run: {int((status == NOT_DONE).sum())}; results in {store}"
+        )
+        return lines
 
     @classmethod
     def check_spec(cls, spec: StudySpec) -> None:

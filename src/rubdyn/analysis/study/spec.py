@@ -195,7 +195,9 @@ class Study:
     @property
     def event(self) -> bool:
         """Whether each task is a blade-release event (kept for one release: use ``study.task.kind``)."""
-        return self.spec.task == "event"
+        from rubdyn.analysis.study.tasks import is_kind
+
+        return is_kind(self.task, "event")
 
     @property
     def supports(self) -> tuple[str, ...]:

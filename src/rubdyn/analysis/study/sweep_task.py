@@ -69,6 +69,29 @@ class SweepTask:
     station_names: tuple[str, ...] = ()
 
     @classmethod
+    def account(cls, ds, store: str) -> list[str]:
+        """What a sweep study's store holds: its regimes, the largest amplitude, runaway and failed tasks."""
+        from rubdyn.analysis.study.store import FAILED, NOT_DONE
+        from rubdyn.analysis.study.tasks import largest
+        from rubdyn.analysis.summary import fmt
+
+        regime = ds.regime.values
+        codes, counts = np.unique(regime, return_counts=True)
+        points = ", ".join(f"{REGIMES[int(c)]} {n}" for c, n in zip(codes, counts))
+        lines = [f"regimes over {regime.size} points: {points}"]
+        peak = largest(ds, "rotor_max")
+        if peak is not None:
+            lines.append(f"largest bounded max |rotor|: {fmt(peak[0])} ({peak[1]})")
+        status = ds.task_status.values
+        runaway_tasks = (regime == REGIMES.index("runaway")).reshape(status.size, -1).any(axis=1)
+        lines.append(
+            f"runaway (unbounded, dry whip): {int(runaway_tasks.sum())} of {status.size} tasks; "
+            f"failed tasks: {int((status == FAILED).sum())}; not run: {int((status == NOT_DONE).sum())}"
+        )
+        lines.append(f"results in {store} (draw them with: rubdyn plot-study {store})")
+        return lines
+
+    @classmethod
     def check_spec(cls, spec: StudySpec) -> None:
         """Every study file table suits a sweep."""
 

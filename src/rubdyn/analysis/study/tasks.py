@@ -80,6 +80,57 @@ class StudyTask(Protocol):
         """Which of ``count`` tasks marked done read back complete (``(count,)`` bool): a resume reruns the rest."""
 
 
+#: the task kind of a store written before stores named theirs
+DEFAULT_KIND = "sweep"
+
+
+def kind_of_store(ds) -> type[StudyTask]:
+    """The task kind that wrote the study store ``ds`` (its ``task`` attribute)."""
+    return task_kind(ds.attrs.get("task", DEFAULT_KIND))
+
+
+def is_kind(task: Any, name: str) -> bool:
+    """Whether the task object ``task`` is of the kind registered as ``name`` (for code kept for one release)."""
+    return getattr(task, "kind", None) == name
+
+
+def store_account(ds, store: str) -> list[str]:
+    """The lines that say what the study store ``ds`` (read from ``store``) holds: its kind's ``account``.
+
+    A kind without one gets the task counts alone.
+    """
+    account = getattr(kind_of_store(ds), "account", None)
+    if account is not None:
+        return account(ds, store)
+    status = ds.task_status.values
+    return [f"{status.size} tasks; results in {store}"]
+
+
+def store_figure(ds) -> str | None:
+    """The `rubdyn.plots.study` function drawing the whole store in one figure, or None for maps per direction.
+
+    A kind says so in its ``figure`` attribute (none: the maps of a sweep study).
+    """
+    return getattr(kind_of_store(ds), "figure", None)
+
+
+def largest(ds, name: str) -> tuple[float, str] | None:
+    """The largest finite value of the variable ``name`` and where (``"dim = value, ..."``), or None if none is."""
+    from rubdyn.analysis.summary import fmt
+
+    values = ds[name].values
+    if not np.isfinite(values).any():
+        return None
+    flat = int(np.nanargmax(values))
+    where = np.unravel_index(flat, values.shape)
+    at = ", ".join(
+        f"{dim} = {fmt(ds[dim].values[i]) if ds[dim].dtype.kind == 'f' else ds[dim].values[i]}"
+        for dim, i in zip(ds[name].dims, where)
+        if dim in ds.coords
+    )
+    return float(values.flat[flat]), at
+
+
 _KINDS: dict[str, type[StudyTask]] = {}
 
 
