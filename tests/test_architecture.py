@@ -141,3 +141,76 @@ def test_only_the_cli_imports_the_cli():
         f"{a} imports {b}" for a, b in EDGES if layer(b) == "cli" and layer(a) != "cli" and a not in CLI_ENTRY_POINTS
     )
     assert not bad, "; ".join(bad)
+
+
+#: the integrator's limits: a function's length in lines (``def`` to its last line), a compiled one's arguments
+MAX_FUNCTION_LINES = 100
+MAX_COMPILED_ARGUMENTS = 12
+COMPILERS = {"njit", "jit"}  # numba's decorators, bare (``@nb.njit``) or called (``@nb.njit(cache=True)``)
+
+
+def functions(layer_name: str) -> list[tuple[str, ast.FunctionDef | ast.AsyncFunctionDef]]:
+    """Every function (methods and nested ones too) of the layer's modules, as ``(module.function, node)``."""
+    found = []
+    for name, path in MODULES.items():
+        if layer(name) != layer_name:
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), filename=str(path))):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                found.append((f"{name}.{node.name}", node))
+    return found
+
+
+def compiled(node: ast.FunctionDef | ast.AsyncFunctionDef) -> bool:
+    """Whether a numba decorator compiles the function."""
+    for decorator in node.decorator_list:
+        target = decorator.func if isinstance(decorator, ast.Call) else decorator
+        name = target.attr if isinstance(target, ast.Attribute) else getattr(target, "id", None)
+        if name in COMPILERS:
+            return True
+    return False
+
+
+def n_arguments(node: ast.FunctionDef | ast.AsyncFunctionDef) -> int:
+    args = node.args
+    return (
+        len(args.posonlyargs)
+        + len(args.args)
+        + len(args.kwonlyargs)
+        + (args.vararg is not None)
+        + (args.kwarg is not None)
+    )
+
+
+def test_the_function_reader_sees_lengths_decorators_and_arguments():
+    """The checks below read the source as it is: a known function's length, decorators and arguments."""
+    tree = ast.parse(
+        "import numba as nb\n@nb.njit(cache=True)\ndef f(a, b, *c, d, **e):\n    x = 1\n\n    return x\n"
+        "@nb.njit\ndef g():\n    pass\ndef h(a):\n    pass\n"
+    )
+    f, g, h = (node for node in tree.body if isinstance(node, ast.FunctionDef))
+    assert f.end_lineno - f.lineno + 1 == 4
+    assert compiled(f) and compiled(g) and not compiled(h)
+    assert n_arguments(f) == 5 and n_arguments(g) == 0
+    names = {name for name, _ in functions("timeint")}
+    assert "rubdyn.timeint.steady.run_point" in names and "rubdyn.timeint.integrate.pi_factor" in names
+
+
+def test_no_long_function_in_the_integrator():
+    """No function of timeint/ runs over `MAX_FUNCTION_LINES` lines: the stepping loop and the drivers in named steps."""
+    long = sorted(
+        f"{name}: {node.end_lineno - node.lineno + 1} lines"
+        for name, node in functions("timeint")
+        if node.end_lineno - node.lineno + 1 > MAX_FUNCTION_LINES
+    )
+    assert not long, "; ".join(long)
+
+
+def test_no_long_argument_list_of_a_compiled_function_in_the_integrator():
+    """No compiled function of timeint/ takes over `MAX_COMPILED_ARGUMENTS` arguments: related ones travel as records."""
+    many = sorted(
+        f"{name}: {n_arguments(node)} arguments"
+        for name, node in functions("timeint")
+        if compiled(node) and n_arguments(node) > MAX_COMPILED_ARGUMENTS
+    )
+    assert not many, "; ".join(many)

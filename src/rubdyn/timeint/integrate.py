@@ -24,8 +24,12 @@ How a run ended is a `rubdyn.timeint.status.Status`; a status other than
 The compiled functions take named records (numba takes named tuples as
 arguments, and a record holds the same arrays: nothing is copied): the
 tableau `Method`, the tolerances and step limit `Control`, the stretch to
-integrate and its output grid `Span`, the loop's work arrays `Work`, every
-station's switching values `Switches`, and the start of one step `Step`.
+integrate and its output grid `Span`, the start of one step `Step`, every
+station's switching values `Switches`, and the loop's work arrays `Work`,
+grouped with the coefficients they serve (`Stages`, `Interpolant`,
+`Estimate`). Every field of a record is passed on a call that is not
+inlined, used or not, so a helper takes the records it reads and the hot
+calls pass the same arrays as plain arguments would.
 """
 
 from __future__ import annotations
@@ -131,16 +135,44 @@ class Step(NamedTuple):
     contact: int
 
 
-class Work(NamedTuple):
-    """The stepping loop's work arrays, allocated once per `advance_span` (``m`` state components)."""
+class Stages(NamedTuple):
+    """A step's stage evaluation (`_stages`): the tableau's ``a``, ``c`` and the arrays it writes."""
 
+    a: np.ndarray
+    c: np.ndarray
     K: np.ndarray  # stage derivatives (n_dense, m); K[0] = f(t, y), K[n_stages] = f(t + h, y_new) (FSAL)
-    w: np.ndarray  # the interpolant's stage weights (n_dense)
     ytmp: np.ndarray  # a stage's argument
-    ynew: np.ndarray  # the step's new state
-    tmp: np.ndarray  # a dense-output state
-    err5: np.ndarray  # the two error sums of `_error_norm`
+
+
+class Interpolant(NamedTuple):
+    """The dense output (`_g_dense`): the tableau's ``p``, the stages ``K`` and the arrays it writes."""
+
+    p: np.ndarray
+    K: np.ndarray
+    w: np.ndarray  # the stage weights at one instant (n_dense)
+    tmp: np.ndarray  # the state there
+
+
+class Estimate(NamedTuple):
+    """The error estimate (`_error_norm`): the tableau's error weights and the two error sums it writes."""
+
+    e5: np.ndarray
+    e3: np.ndarray
+    err5: np.ndarray
     err3: np.ndarray
+
+
+class Work(NamedTuple):
+    """The stepping loop's work arrays with the coefficients they serve, allocated once per `advance_span`.
+
+    Each helper takes the part it uses, so that a call passes the arrays it
+    needs and no more (every array of a record is an argument of the call).
+    """
+
+    stages: Stages
+    dense: Interpolant
+    estimate: Estimate
+    ynew: np.ndarray  # the step's new state
     h_branch: np.ndarray  # the last good step size on each branch (`_next_step`)
 
 
@@ -195,21 +227,21 @@ def _derivative(t, y, contact, omega, system, out):
 
 
 @nb.njit(**KERNEL)
-def _g_dense(step, x, work, p, n, omega, par):
+def _g_dense(step, x, dense, n, omega, par):
     """`switch_value` on the dense output at ``t + x h`` (interpolating only the components it reads)."""
-    _dense(step.y, work.K, step.h, x, p, work.w, switch_components(n, par), work.tmp)
-    return switch_value(step.t + x * step.h, work.tmp, n, omega, par)
+    _dense(step.y, dense.K, step.h, x, dense.p, dense.w, switch_components(n, par), dense.tmp)
+    return switch_value(step.t + x * step.h, dense.tmp, n, omega, par)
 
 
 @nb.njit(**KERNEL)
-def _locate(step, xa, ga, xb, gb, work, p, n, omega, par):
+def _locate(step, xa, ga, xb, gb, dense, n, omega, par):
     """First root of ``g`` on ``[xa, xb]`` of the dense output (Illinois method)."""
     side = 0
     for _ in range(ILLINOIS_MAX_ITER):
         xc = (xa * gb - xb * ga) / (gb - ga)
         if not (xa < xc < xb):
             xc = 0.5 * (xa + xb)
-        gc = _g_dense(step, xc, work, p, n, omega, par)
+        gc = _g_dense(step, xc, dense, n, omega, par)
         if (gc > 0.0) == (gb > 0.0):
             xb, gb = xc, gc
             if side == -1:
@@ -239,14 +271,14 @@ def _combine(y, hstep, A, s, K, out):
 
 
 @nb.njit(**KERNEL)
-def _stages(step, first, last, work, omega, system, method):
-    """Evaluate stages ``first .. last-1`` of the step into ``work.K`` (``K[0] = f(t, y)`` given)."""
+def _stages(step, first, last, stages, omega, system):
+    """Evaluate stages ``first .. last-1`` of the step into ``stages.K`` (``K[0] = f(t, y)`` given)."""
     lin, cols, frc, cin, stations, speeds = system
     for s in range(first, last):
-        _combine(step.y, step.h, method.a, s, work.K, work.ytmp)
+        _combine(step.y, step.h, stages.a, s, stages.K, stages.ytmp)
         rhs_inlined(
-            step.t + method.c[s] * step.h,
-            work.ytmp,
+            step.t + stages.c[s] * step.h,
+            stages.ytmp,
             step.contact,
             omega,
             lin,
@@ -255,17 +287,16 @@ def _stages(step, first, last, work, omega, system, method):
             cin,
             stations,
             speeds,
-            work.K[s],
+            stages.K[s],
         )
 
 
 @nb.njit(**KERNEL)
-def _dense_stages(step, work, omega, system, method, stats):
-    """The extra stages the interpolant needs beyond the step's own (DOP853's three; none for DOPRI5)."""
-    n_stages = method.n_stages
-    n_dense = work.K.shape[0]
+def _dense_stages(step, stages, n_stages, omega, system, stats):
+    """The extra stages the interpolant needs beyond the step's own ``n_stages`` (DOP853's three; none for DOPRI5)."""
+    n_dense = stages.K.shape[0]
     if n_dense > n_stages + 1:
-        _stages(step, n_stages + 1, n_dense, work, omega, system, method)
+        _stages(step, n_stages + 1, n_dense, stages, omega, system)
         stats[S_RHS] += n_dense - n_stages - 1
 
 
@@ -280,16 +311,15 @@ def _first_sample(t, span):
 
 
 @nb.njit(**KERNEL)
-def _error_norm(step, work, method, control):
-    """Scaled RMS error of the step (``atol + rtol max(|y|, |y_new|)``), DOP853's blended 5th/3rd-order estimate."""
-    y, ynew, K, err5, err3 = step.y, work.ynew, work.K, work.err5, work.err3
-    e5, e3 = method.e5, method.e3
+def _error_norm(step, ynew, K, estimate, use_e3, n_stages, control):
+    """Scaled RMS error of the step to ``ynew`` (``atol + rtol max(|y|, |y_new|)``); ``use_e3``: DOP853's blended 5th/3rd-order estimate."""
+    y, e5, e3, err5, err3 = step.y, estimate.e5, estimate.e3, estimate.err5, estimate.err3
     rtol, atol = control.rtol, control.atol
     m = y.shape[0]
     for i in range(m):
         err5[i] = 0.0
         err3[i] = 0.0
-    for j in range(method.n_stages + 1):
+    for j in range(n_stages + 1):
         a5 = e5[j]
         a3 = e3[j]
         if a5 != 0.0 or a3 != 0.0:
@@ -302,7 +332,7 @@ def _error_norm(step, work, method, control):
         sc = atol + rtol * max(abs(y[i]), abs(ynew[i]))
         s5 += (err5[i] / sc) ** 2
         s3 += (err3[i] / sc) ** 2
-    if method.use_e3:
+    if use_e3:
         denom = s5 + E3_WEIGHT * s3
         return 0.0 if denom == 0.0 else step.h * s5 / math.sqrt(denom * m)
     return step.h * math.sqrt(s5 / m)
@@ -316,14 +346,14 @@ def _may_dip(on, g0, dg0, g1, dg1, hs):
 
 
 @nb.njit(**KERNEL)
-def _excursion(step, k, par, sw, extras, work, omega, system, method, n, stats):
+def _excursion(step, k, par, sw, extras, stages, dense, n_stages, omega, system, n, stats):
     """First crossing of an excursion of station ``k``'s ``g`` to the other side and back within the step: ``(x or -1, extras)``.
 
     A cubic Hermite interpolant of ``g, g'`` at the ends is probed at
     `HERMITE_PROBES` points; where it dips towards the other side the dense
     output confirms. ``par`` is the station's row; ``extras``: the
     interpolant's extra stages (`_dense_stages`, evaluated on the branches
-    ``step.contact``) are in ``work.K``. Called when `_may_dip`.
+    ``step.contact``) are in ``K``. Called when `_may_dip`.
     """
     on = (step.contact >> k) & 1 == 1
     sgn = 1.0 if on else -1.0
@@ -338,11 +368,11 @@ def _excursion(step, k, par, sw, extras, work, omega, system, method, n, stats):
         herm = (2 * x3 - 3 * x2 + 1) * h0 + (x3 - 2 * x2 + xq) * d0 + (-2 * x3 + 3 * x2) * h1 + (x3 - x2) * d1
         if herm < HERMITE_MARGIN * min(h0, h1):
             if not extras:
-                _dense_stages(step, work, omega, system, method, stats)
+                _dense_stages(step, stages, n_stages, omega, system, stats)
                 extras = True
-            gq = _g_dense(step, xq, work, method.p, n, omega, par)
+            gq = _g_dense(step, xq, dense, n, omega, par)
             if gq * sgn < 0.0:
-                return _locate(step, 0.0, sw.g0[k], xq, gq, work, method.p, n, omega, par), extras
+                return _locate(step, 0.0, sw.g0[k], xq, gq, dense, n, omega, par), extras
     return -1.0, extras
 
 
@@ -354,7 +384,7 @@ def _switch_all(t, y, f, n, omega, stations, g, dg):
 
 
 @nb.njit(**KERNEL)
-def _first_switch(step, sw, work, omega, system, method, n, stats):
+def _first_switch(step, sw, stages, dense, n_stages, omega, system, n, stats):
     """The earliest switch of any station inside the step: ``(x or -1, station, extras)``.
 
     Station ``k``'s branch is bit ``k`` of ``step.contact``; its switch is a
@@ -373,11 +403,11 @@ def _first_switch(step, sw, work, omega, system, method, n, stats):
                 xk = 0.0
             else:
                 if not extras:
-                    _dense_stages(step, work, omega, system, method, stats)
+                    _dense_stages(step, stages, n_stages, omega, system, stats)
                     extras = True
-                xk = _locate(step, 0.0, sw.g0[k], 1.0, sw.g1[k], work, method.p, n, omega, stations[k])
+                xk = _locate(step, 0.0, sw.g0[k], 1.0, sw.g1[k], dense, n, omega, stations[k])
         elif _may_dip(on, sw.g0[k], sw.dg0[k], sw.g1[k], sw.dg1[k], step.h):
-            xk, extras = _excursion(step, k, stations[k], sw, extras, work, omega, system, method, n, stats)
+            xk, extras = _excursion(step, k, stations[k], sw, extras, stages, dense, n_stages, omega, system, n, stats)
         if xk >= 0.0 and (x_cross < 0.0 or xk < x_cross):
             x_cross = xk
             k_cross = k
@@ -473,28 +503,28 @@ def _retry_size(err, err_old, hs, err_exponent):
 
 
 @nb.njit(**KERNEL_INLINE)
-def _flip(t, y, contact, k, omega, system, work, stats):
+def _flip(t, y, contact, k, omega, system, K, stats):
     """Station ``k`` switches branch at ``(t, y)``: the new branches, with ``K[0] = f(t, y)`` on them."""
     contact ^= 1 << k
     stats[S_EVENTS] += 1
-    _derivative(t, y, contact, omega, system, work.K[0])
+    _derivative(t, y, contact, omega, system, K[0])
     stats[S_RHS] += 1
     return contact
 
 
 @nb.njit(**KERNEL_INLINE)
-def _stop_at_switch(step, x, k, work, sw, omega, system, method, n, stats):
+def _stop_at_switch(step, x, k, dense, sw, omega, system, n, stats):
     """The state ``y`` (in place) at the switch ``x`` of the step, station ``k`` flipped: the new branches.
 
     The switching values there become the next step's start (``sw.g0``, ``sw.dg0``).
     """
     y = step.y
-    _dense(y, work.K, step.h, x, method.p, work.w, y.shape[0], work.tmp)
+    _dense(y, dense.K, step.h, x, dense.p, dense.w, y.shape[0], dense.tmp)
     for i in range(y.shape[0]):
-        y[i] = work.tmp[i]
+        y[i] = dense.tmp[i]
     t = step.t + x * step.h
-    contact = _flip(t, y, step.contact, k, omega, system, work, stats)
-    _switch_all(t, y, work.K[0], n, omega, system.stations, sw.g0, sw.dg0)
+    contact = _flip(t, y, step.contact, k, omega, system, dense.K, stats)
+    _switch_all(t, y, dense.K[0], n, omega, system.stations, sw.g0, sw.dg0)
     return contact
 
 
@@ -512,20 +542,18 @@ def advance_span(t, y, contact, hstep, span, omega, system, method, control, sta
 
     Allocates the work arrays (`Work`, `Switches`) and runs the stepping loop
     `_integrate`, which like every helper here is a `rubdyn.model.jit.KERNEL`
-    (no reference counting: a record of arrays costs no count either). The
-    sample loop and the sign-change test stay in the loop body.
+    (no reference counting, so a record of arrays costs no count either).
+    The sample loop and the sign-change test stay in the loop body.
     """
     m = y.shape[0]
     n_dense = method.p.shape[0]
+    K = np.zeros((n_dense, m))
     scratch = np.empty((5, m))  # a stage's argument, the new state, a dense-output state, the two error sums
     work = Work(
-        np.zeros((n_dense, m)),
-        np.empty(n_dense),
-        scratch[0],
+        Stages(method.a, method.c, K, scratch[0]),
+        Interpolant(method.p, K, np.empty(n_dense), scratch[2]),
+        Estimate(method.e5, method.e3, scratch[3], scratch[4]),
         scratch[1],
-        scratch[2],
-        scratch[3],
-        scratch[4],
         np.array([-1.0, -1.0]),
     )
     g = np.empty((4, system.stations.shape[0]))
@@ -560,7 +588,8 @@ def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, met
 def _integrate(start, span, omega, system, method, control, stats, info, work, sw):
     """The stepping loop of `advance_span` from the `Step` ``start``, in the work arrays it allocates."""
     t, y, hstep, contact = start
-    K, p, n_stages = work.K, method.p, method.n_stages
+    stages, dense, n_stages = work.stages, work.dense, method.n_stages
+    K = stages.K
     m = y.shape[0]
     n = system.cols.shape[0]  # degrees of freedom: the state is [q, q'], or [q, q', phi, Omega] with a free shaft
     stations = system.stations
@@ -584,11 +613,11 @@ def _integrate(start, span, omega, system, method, control, stats, info, work, s
         hs = remaining if last else hstep
         step = Step(t, y, hs, contact)
         # the step: stages, new state, FSAL stage, error
-        _stages(step, FIRST_STAGE, n_stages, work, omega, system, method)
-        _combine(y, hs, method.a, n_stages, K, work.ynew)
+        _stages(step, FIRST_STAGE, n_stages, stages, omega, system)
+        _combine(y, hs, stages.a, n_stages, K, work.ynew)
         _derivative(t + hs, work.ynew, contact, omega, system, K[n_stages])
         stats[S_RHS] += n_stages
-        err = _error_norm(step, work, method, control)
+        err = _error_norm(step, work.ynew, K, work.estimate, method.use_e3, n_stages, control)
         if not (math.isfinite(err) and err <= 1.0):
             stats[S_REJECTED] += 1
             hstep = _retry_size(err, err_old, hs, method.err_exponent)
@@ -602,11 +631,11 @@ def _integrate(start, span, omega, system, method, control, stats, info, work, s
         err_old = max(err, ERR_FLOOR)
         _switch_all(t + hs, work.ynew, K[n_stages], n, omega, stations, sw.g1, sw.dg1)
         # a switch of a station's branch inside the step: a sign change of its g, or an excursion and back
-        x_cross, k_cross, extras = _first_switch(step, sw, work, omega, system, method, n, stats)
+        x_cross, k_cross, extras = _first_switch(step, sw, stages, dense, n_stages, omega, system, n, stats)
         if x_cross == 0.0:
             # the branch was already wrong at the step start (round-off at a switch): flip, redo
             stats[S_REDONE] += 1
-            contact = _flip(t, y, contact, k_cross, omega, system, work, stats)
+            contact = _flip(t, y, contact, k_cross, omega, system, K, stats)
             continue
         stats[S_STEPS] += 1
         t_new = t + (1.0 if x_cross < 0.0 else x_cross) * hs
@@ -616,16 +645,16 @@ def _integrate(start, span, omega, system, method, control, stats, info, work, s
             if tk > t_new + T_SAMPLE_RTOL * max(1.0, abs(t_new)) or (x_cross >= 0.0 and tk > t_new):
                 break
             if not extras:
-                _dense_stages(step, work, omega, system, method, stats)
+                _dense_stages(step, stages, n_stages, omega, system, stats)
                 extras = True
             xk = min(1.0, max(0.0, (tk - t) / hs))
-            _dense(y, K, hs, xk, p, work.w, m, work.tmp)
+            _dense(y, K, hs, xk, dense.p, dense.w, m, dense.tmp)
             for i in range(m):
-                out[k_next, i] = work.tmp[i]
+                out[k_next, i] = dense.tmp[i]
             k_next += 1
         if x_cross >= 0.0:
             # stop at the switch, flip the branch
-            contact = _stop_at_switch(step, x_cross, k_cross, work, sw, omega, system, method, n, stats)
+            contact = _stop_at_switch(step, x_cross, k_cross, dense, sw, omega, system, n, stats)
             t = t_new
         else:
             for i in range(m):
