@@ -30,7 +30,7 @@ import numpy as np
 from numba.core import types
 
 from rubdyn.model.contact import contact_mask_cs
-from rubdyn.model.jit import KERNEL_INLINE, WRAPPER
+from rubdyn.model.jit import KERNEL_INLINE
 from rubdyn.timeint.integrate import I_T_BELOW, I_T_STATUS, N_INFO, N_STATS, OK, Span, advance_span
 
 MAX_PERIOD_MULTIPLE = 6
@@ -264,17 +264,23 @@ def _jump(y, block, n_block, best_m, resid, guess):
     return True
 
 
-@nb.njit(**WRAPPER)
-def _transient(omega, y0, system, method, control, steady, stats, info):
-    """The transient of `run_point` in blocks of periods, until a verdict (module doc).
+@nb.njit(cache=True, nogil=True)
+def run_point(omega, y0, system, method, control, steady, record, result, stats):
+    """One speed: transient until steady (see module doc), then ``n_record`` periods sampled.
 
-    Returns ``(status, t, contact, h_next, periods done, period multiple, residual)``.
-    Inlined into `run_point`, as is the integrator it calls.
+    ``system``, ``method``, ``control`` as in `rubdyn.timeint.integrate.advance_span`;
+    ``steady`` a `Steady`.
+    ``record`` (``n_record * samples`` rows) receives the window, ``y0`` the
+    final state; ``result`` the layout ``R_*``; ``stats`` the counters.
+    The transient runs in blocks (`_block_periods`) whose stroboscopic points
+    are pushed to a window (`_push_strobe`) and judged (`strobe_residual`),
+    with a jump to the extrapolated fixed point where it is safe (`_jump`).
     """
     stations = system.stations
     proj = steady.proj
     m = y0.shape[0]
     period = 2.0 * math.pi / omega
+    info = np.zeros(N_INFO)
     strobe = np.empty((STROBE_WINDOW, proj.shape[0]))
     block = np.empty((BLOCK_PERIODS + 1, m))
     guess = np.empty(m)
@@ -329,25 +335,10 @@ def _transient(omega, y0, system, method, control, steady, stats, info):
             stagnant += 1
             if stagnant >= STAGNATION_BLOCKS:
                 break
-    return status, t, contact, hstep, done, best_m, resid
-
-
-@nb.njit(cache=True, nogil=True)
-def run_point(omega, y0, system, method, control, steady, record, result, stats):
-    """One speed: transient until steady (see module doc), then ``n_record`` periods sampled.
-
-    ``system``, ``method``, ``control`` as in `rubdyn.timeint.integrate.advance_span`;
-    ``steady`` a `Steady`.
-    ``record`` (``n_record * samples`` rows) receives the window, ``y0`` the
-    final state; ``result`` the layout ``R_*``; ``stats`` the counters.
-    """
-    info = np.zeros(N_INFO)
-    status, t, contact, hstep, done, best_m, resid = _transient(omega, y0, system, method, control, steady, stats, info)
     result[R_TRANSIENT] = done
     result[R_RESIDUAL] = resid
     result[R_PERIOD] = best_m
     if status == OK and steady.n_record > 0:
-        period = 2.0 * math.pi / omega
         t0 = done * period
         window = Span(t0 + steady.n_record * period, t0, period / steady.samples, record)
         status, t, contact, hstep = advance_span(
