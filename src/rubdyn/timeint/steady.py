@@ -207,8 +207,10 @@ def extrapolate_fixed_point(points, last, m, k, out):
 
 @nb.njit(**KERNEL_INLINE)
 def _block_periods(done, limit, n_transient):
-    """Periods of the next transient block after ``done``: at most `BLOCK_PERIODS`, none beyond ``limit``,
-    and the first blocks end at ``n_transient``, where the first verdict is made."""
+    """Periods of the next transient block after ``done`` periods: at most `BLOCK_PERIODS`, none beyond ``limit``.
+
+    The first blocks end at ``n_transient``, where the first verdict is made.
+    """
     n_block = min(BLOCK_PERIODS, limit - done)
     if done < n_transient:
         n_block = min(n_block, n_transient - done)
