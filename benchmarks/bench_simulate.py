@@ -69,11 +69,11 @@ RHS_REPEATS = 5  # timings of the tight loop; the least is reported (the others 
 
 
 @numba.njit(cache=True)
-def rhs_loop(n_calls, q, contact, omega, lin, cols, frc, cin, stations, speeds, out):
+def rhs_loop(n_calls, q, contact, omega, lin, cols, frc, cin, stations, speeds, profile, out):
     """``n_calls`` compiled right-hand sides in a tight loop (``system.arrays`` after ``omega``)."""
     acc = 0.0
     for k in range(n_calls):
-        model.rhs(0.001 * k, q, contact, omega, lin, cols, frc, cin, stations, speeds, out)
+        model.rhs(0.001 * k, q, contact, omega, lin, cols, frc, cin, stations, speeds, profile, out)
         acc += out[-1]
     return acc
 

@@ -223,26 +223,26 @@ def _dense(y0, K, hstep, x, p, w, n_use, out):
 @nb.njit(**KERNEL_INLINE)
 def _derivative(t, y, contact, omega, system, out):
     """``out = f(t, y)`` on the branches ``contact``: the model's `rhs`, with ``system`` unpacked."""
-    lin, cols, frc, cin, stations, speeds = system
-    rhs(t, y, contact, omega, lin, cols, frc, cin, stations, speeds, out)
+    lin, cols, frc, cin, stations, speeds, profile = system
+    rhs(t, y, contact, omega, lin, cols, frc, cin, stations, speeds, profile, out)
 
 
 @nb.njit(**KERNEL)
-def _g_dense(step, x, dense, n, omega, par):
+def _g_dense(step, x, dense, n, omega, par, profile):
     """`switch_value` on the dense output at ``t + x h`` (interpolating only the components it reads)."""
-    _dense(step.y, dense.K, step.h, x, dense.p, dense.w, switch_components(n, par), dense.tmp)
-    return switch_value(step.t + x * step.h, dense.tmp, n, omega, par)
+    _dense(step.y, dense.K, step.h, x, dense.p, dense.w, switch_components(n, par, profile), dense.tmp)
+    return switch_value(step.t + x * step.h, dense.tmp, n, omega, par, profile)
 
 
 @nb.njit(**KERNEL)
-def _locate(step, xa, ga, xb, gb, dense, n, omega, par):
+def _locate(step, xa, ga, xb, gb, dense, n, omega, par, profile):
     """First root of ``g`` on ``[xa, xb]`` of the dense output (Illinois method)."""
     side = 0
     for _ in range(ILLINOIS_MAX_ITER):
         xc = (xa * gb - xb * ga) / (gb - ga)
         if not (xa < xc < xb):
             xc = 0.5 * (xa + xb)
-        gc = _g_dense(step, xc, dense, n, omega, par)
+        gc = _g_dense(step, xc, dense, n, omega, par, profile)
         if (gc > 0.0) == (gb > 0.0):
             xb, gb = xc, gc
             if side == -1:
@@ -274,7 +274,7 @@ def _combine(y, hstep, A, s, K, out):
 @nb.njit(**KERNEL)
 def _stages(step, first, last, stages, omega, system):
     """Evaluate stages ``first .. last-1`` of the step into ``stages.K`` (``K[0] = f(t, y)`` given)."""
-    lin, cols, frc, cin, stations, speeds = system
+    lin, cols, frc, cin, stations, speeds, profile = system
     for s in range(first, last):
         _combine(step.y, step.h, stages.a, s, stages.K, stages.ytmp)
         rhs_inlined(
@@ -288,6 +288,7 @@ def _stages(step, first, last, stages, omega, system):
             cin,
             stations,
             speeds,
+            profile,
             stages.K[s],
         )
 
@@ -371,17 +372,17 @@ def _excursion(step, k, par, sw, extras, stages, dense, n_stages, omega, system,
             if not extras:
                 _dense_stages(step, stages, n_stages, omega, system, stats)
                 extras = True
-            gq = _g_dense(step, xq, dense, n, omega, par)
+            gq = _g_dense(step, xq, dense, n, omega, par, system.profile)
             if gq * sgn < 0.0:
-                return _locate(step, 0.0, sw.g0[k], xq, gq, dense, n, omega, par), extras
+                return _locate(step, 0.0, sw.g0[k], xq, gq, dense, n, omega, par, system.profile), extras
     return -1.0, extras
 
 
 @nb.njit(**KERNEL)
-def _switch_all(t, y, f, n, omega, stations, g, dg):
+def _switch_all(t, y, f, n, omega, stations, profile, g, dg):
     """`switch_slope` of every station: ``g[k], dg[k]``."""
     for k in range(stations.shape[0]):
-        g[k], dg[k] = switch_slope(t, y, f, n, omega, stations[k])
+        g[k], dg[k] = switch_slope(t, y, f, n, omega, stations[k], profile)
 
 
 @nb.njit(**KERNEL)
@@ -406,7 +407,7 @@ def _first_switch(step, sw, stages, dense, n_stages, omega, system, n, stats):
                 if not extras:
                     _dense_stages(step, stages, n_stages, omega, system, stats)
                     extras = True
-                xk = _locate(step, 0.0, sw.g0[k], 1.0, sw.g1[k], dense, n, omega, stations[k])
+                xk = _locate(step, 0.0, sw.g0[k], 1.0, sw.g1[k], dense, n, omega, stations[k], system.profile)
         elif _may_dip(on, sw.g0[k], sw.dg0[k], sw.g1[k], sw.dg1[k], step.h):
             xk, extras = _excursion(step, k, stations[k], sw, extras, stages, dense, n_stages, omega, system, n, stats)
         if xk >= 0.0 and (x_cross < 0.0 or xk < x_cross):
@@ -426,7 +427,7 @@ def _land(span, k_next, y):
 
 
 @nb.njit(**KERNEL)
-def _state_check(t, y, n, g0, omega, stations, runaway, info):
+def _state_check(t, y, n, g0, omega, stations, profile, runaway, info):
     """`NOT_FINITE`, `RUNAWAY` (amplitude or a station's ``|d|`` beyond ``runaway``), `SPEED_RANGE` or `OK` after a step.
 
     ``n`` degrees of freedom; a free shaft's phase and speed (after ``[q, q']``) are checked for finiteness, and
@@ -444,13 +445,13 @@ def _state_check(t, y, n, g0, omega, stations, runaway, info):
     if not finite:
         info[I_T_STATUS] = t
         return NOT_FINITE
-    if y.shape[0] > 2 * n and stations.shape[0] > 0:
-        limit = speed_limit(stations[0])
+    if y.shape[0] > 2 * n:
+        limit = speed_limit(profile)
         if limit > 0.0 and y[2 * n + 1] > limit:
             info[I_T_STATUS] = t
             return SPEED_RANGE
     for k in range(stations.shape[0]):
-        amp = max(amp, gap_radius(t, y, g0[k], omega, stations[k]))
+        amp = max(amp, gap_radius(t, y, g0[k], omega, stations[k], profile))
     if amp < BELOW_FRACTION * runaway:
         info[I_T_BELOW] = t
     if amp > runaway:
@@ -525,7 +526,7 @@ def _stop_at_switch(step, x, k, dense, sw, omega, system, n, stats):
         y[i] = dense.tmp[i]
     t = step.t + x * step.h
     contact = _flip(t, y, step.contact, k, omega, system, dense.K, stats)
-    _switch_all(t, y, dense.K[0], n, omega, system.stations, sw.g0, sw.dg0)
+    _switch_all(t, y, dense.K[0], n, omega, system.stations, system.profile, sw.g0, sw.dg0)
     return contact
 
 
@@ -534,7 +535,7 @@ def advance_span(t, y, contact, hstep, span, omega, system, method, control, sta
     """Integrate from ``t`` to ``span.t_end`` (landing on it), writing ``span.out[k] = y(t_out0 + k dt_out)``.
 
     ``span`` is a `Span`; ``system`` the model (`rubdyn.model.system.SystemArrays`:
-    ``lin, cols, frc, cin, stations, speeds``), ``method`` a `Method`,
+    ``lin, cols, frc, cin, stations, speeds, profile``), ``method`` a `Method`,
     ``control`` a `Control`; ``stats`` (``S_*``) and ``info`` (``I_*``)
     collect the counters and the times of note. ``contact`` holds the
     branches (bit ``k``: station ``k``), ``hstep`` the first step size to try
@@ -593,7 +594,7 @@ def _integrate(start, span, omega, system, method, control, stats, info, work, s
     K = stages.K
     m = y.shape[0]
     n = system.cols.shape[0]  # degrees of freedom: the state is [q, q'], or [q, q', phi, Omega] with a free shaft
-    stations = system.stations
+    stations, profile = system.stations, system.profile
     out = span.out
     k_next = _first_sample(t, span)
     hstep, h_max = _step_bounds(hstep, omega)
@@ -601,7 +602,7 @@ def _integrate(start, span, omega, system, method, control, stats, info, work, s
     stats[S_RHS] += 1
     err_old = ERR_FLOOR
     rejected_last = False
-    _switch_all(t, y, K[0], n, omega, stations, sw.g0, sw.dg0)
+    _switch_all(t, y, K[0], n, omega, stations, profile, sw.g0, sw.dg0)
     while True:
         remaining = span.t_end - t
         if remaining <= T_END_RTOL * max(1.0, abs(span.t_end)):
@@ -630,7 +631,7 @@ def _integrate(start, span, omega, system, method, control, stats, info, work, s
             fac = min(fac, 1.0)
         rejected_last = False
         err_old = max(err, ERR_FLOOR)
-        _switch_all(t + hs, work.ynew, K[n_stages], n, omega, stations, sw.g1, sw.dg1)
+        _switch_all(t + hs, work.ynew, K[n_stages], n, omega, stations, profile, sw.g1, sw.dg1)
         # a switch of a station's branch inside the step: a sign change of its g, or an excursion and back
         x_cross, k_cross, extras = _first_switch(step, sw, stages, dense, n_stages, omega, system, n, stats)
         if x_cross == 0.0:
@@ -663,14 +664,14 @@ def _integrate(start, span, omega, system, method, control, stats, info, work, s
                 K[0, i] = K[n_stages, i]
             if last:
                 t = span.t_end
-                _switch_all(t, y, K[0], n, omega, stations, sw.g0, sw.dg0)
+                _switch_all(t, y, K[0], n, omega, stations, profile, sw.g0, sw.dg0)
             else:
                 # the step's end is the next step's start: its switching values are already known
                 t = t + hs
                 for k in range(sw.g0.shape[0]):
                     sw.g0[k] = sw.g1[k]
                     sw.dg0[k] = sw.dg1[k]
-        status = _state_check(t, y, n, sw.g0, omega, stations, control.runaway_amplitude, info)
+        status = _state_check(t, y, n, sw.g0, omega, stations, profile, control.runaway_amplitude, info)
         if status != OK:
             return status, t, contact, hstep
         hstep = _next_step(hs, fac, h_max, x_cross >= 0.0, contact, work.h_branch)
