@@ -9,6 +9,7 @@ depend on the lateral motion (`free_torque`) and the blade release
 (`release_fraction`).
 """
 
+import dataclasses
 import math
 
 import numba as nb
@@ -44,6 +45,11 @@ def profile_block(entries: dict[int, float], *tables: np.ndarray) -> np.ndarray:
 def constant_profile() -> np.ndarray:
     """The profile of a shaft at the constant speed each run is given (``PROFILE_CONSTANT``), a model's default."""
     return profile_block({P_PROFILE: PROFILE_CONSTANT})
+
+
+def with_speed_profile(system, profile: np.ndarray):
+    """The `rubdyn.model.system.System` ``system`` with the speed profile ``profile`` (`profile_block`), its stations unchanged."""
+    return dataclasses.replace(system, profile=np.ascontiguousarray(profile, dtype=float))
 
 
 @nb.njit(cache=True)

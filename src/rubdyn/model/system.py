@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import NamedTuple, Protocol
 
 import numba as nb
@@ -121,7 +121,7 @@ class System:
     enters through columns ``2k, 2k + 1`` of ``B`` (minus at its rotor node,
     plus at its static node, docs/theory.md §14). ``profile`` is the speed
     profile of the shaft (`rubdyn.model.parameters`), held once for all
-    stations: constant speed unless a ramp or an event sets it (`with_speed_profile`).
+    stations: constant speed unless a ramp or an event sets it (`rubdyn.model.shaft.with_speed_profile`).
     """
 
     formulation: str
@@ -150,20 +150,12 @@ class System:
     #: what the compiled right-hand side takes as ``frc`` (`F_LOAD`, `F_RELEASE`): ``frc``, ``[a | b]``, and the
     #: change of both at a blade release (zero unless an event sets it, `rubdyn.analysis.event`)
     drive: np.ndarray | None = None
-    #: the shaft's speed profile (`rubdyn.model.parameters`: ``P_PROFILE`` ..), which the compiled routines take
     profile: np.ndarray = field(default_factory=constant_profile)
 
     @property
     def par(self) -> np.ndarray:
-        """The first station's parameter row; deprecated (kept for one release): use ``stations[0]``, and ``profile``.
-
-        The row no longer carries the speed profile (`profile` does).
-        """
-        warnings.warn(
-            "System.par is deprecated: use System.stations[0] (the first station's row) and System.profile",
-            DeprecationWarning,
-            stacklevel=2,
-        )
+        """The first station's row (without the speed profile); deprecated, kept for one release: ``stations[0]``."""
+        warnings.warn("System.par is deprecated: use System.stations[0] and System.profile", DeprecationWarning, 2)
         return self.stations[0]
 
     @property
@@ -197,11 +189,6 @@ class System:
     def state_names(self) -> tuple[str, ...]:
         """Names of ``[q, q']``: a velocity is its DOF's name with ``v`` before the axis (``rotor_vx``), or ``_v`` after a modal coordinate."""
         return self.dof_names + tuple(velocity_name(name) for name in self.dof_names)
-
-
-def with_speed_profile(system: System, profile: np.ndarray) -> System:
-    """``system`` with the speed profile ``profile`` (`rubdyn.model.shaft.profile_block`), its stations unchanged."""
-    return replace(system, profile=np.ascontiguousarray(profile, dtype=float))
 
 
 def velocity_name(dof: str) -> str:
@@ -586,8 +573,7 @@ def free_shaft(q, out, n, c, s, w, torque, release, frc, profile):
     ``v = a sin phi - b cos phi`` (the columns of ``frc``), and the shaft
     feels ``v . q''`` back. Solving the two together,
     ``Omega' = (T + v . a_0) / (J - v . M^-1 v)``: the coupling that conserves
-    the energy of the lateral and rotational motion exactly (eq. 54). The
-    polar inertia ``J`` is read from the speed profile ``profile``.
+    the energy of the lateral and rotational motion exactly (eq. 54); ``J`` is ``profile[P_INERTIA]``.
     """
     va = 0.0
     vu = 0.0
