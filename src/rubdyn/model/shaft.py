@@ -2,8 +2,9 @@
 
 Each compiled function here takes the model's speed profile ``profile``
 (`rubdyn.model.system.System.profile`, laid out by `rubdyn.model.parameters`),
-held once by the model, not by a station's row. A free shaft (``PROFILE_FREE``) carries its phase and speed as the last two
-components of the state; its acceleration is the torque balance of
+held once by the model, not by a station's row. A free shaft
+(``PROFILE_FREE``) carries its phase and speed as the last two components of
+the state; its acceleration is the torque balance of
 `rubdyn.model.system.rhs`, and this module gives the torques that do not
 depend on the lateral motion (`free_torque`) and the blade release
 (`release_fraction`).
