@@ -57,10 +57,10 @@ def test_force_matches_the_reference_law(law):
         phi, w = 0.37 * k, 1.3
         c, s = math.cos(phi), math.sin(phi)
         expected = ref(phi, w, q[0] + 1j * q[1], q[2] + 1j * q[3], q[n] + 1j * q[n + 1], q[n + 2] + 1j * q[n + 3])
-        on = model.in_contact_cs(q, n, c, s, w, sys.par)
+        on = model.in_contact_cs(q, n, c, s, w, sys.stations[0])
         assert on == (expected != 0.0)
         if on:
-            fx, fy = model.contact_force_cs(q, n, c, s, w, sys.par)
+            fx, fy = model.contact_force_cs(q, n, c, s, w, sys.stations[0])
             assert abs(complex(fx, fy) - expected) <= 1e-12 * max(1.0, abs(expected))
             seen += 1
     assert seen > 50
@@ -79,13 +79,13 @@ def test_jacobian_and_speed_derivative_match_finite_differences(law, formulation
         q = _state(rng, n)
         c, s, w = math.cos(0.7 * k), math.sin(0.7 * k), 1.3
         J = np.zeros((2, 2 * n))
-        dfw = np.array(model.contact_jacobian_cs(q, n, c, s, w, sys.par, J))
+        dfw = np.array(model.contact_jacobian_cs(q, n, c, s, w, sys.stations[0], J))
         fd = np.zeros_like(J)
         for j in range(2 * n):
             e = np.zeros(2 * n)
             e[j] = 1e-6
-            plus = np.array(model.contact_force_cs(q + e, n, c, s, w, sys.par))
-            minus = np.array(model.contact_force_cs(q - e, n, c, s, w, sys.par))
+            plus = np.array(model.contact_force_cs(q + e, n, c, s, w, sys.stations[0]))
+            minus = np.array(model.contact_force_cs(q - e, n, c, s, w, sys.stations[0]))
             fd[:, j] = (plus - minus) / 2e-6
         assert np.abs(J - fd).max() < 1e-7 * max(1.0, np.abs(J).max())
         eps = 1e-6
@@ -93,8 +93,8 @@ def test_jacobian_and_speed_derivative_match_finite_differences(law, formulation
         up[n:] *= 1 + eps
         down[n:] *= 1 - eps
         fdw = (
-            np.array(model.contact_force_cs(up, n, c, s, w * (1 + eps), sys.par))
-            - np.array(model.contact_force_cs(down, n, c, s, w * (1 - eps), sys.par))
+            np.array(model.contact_force_cs(up, n, c, s, w * (1 + eps), sys.stations[0]))
+            - np.array(model.contact_force_cs(down, n, c, s, w * (1 - eps), sys.stations[0]))
         ) / (2 * eps * w)
         assert np.abs(dfw - fdw).max() < 1e-7 * max(1.0, np.abs(fdw).max())
 
@@ -372,12 +372,12 @@ def test_switch_value_reads_only_the_components_it_declares(law, formulation):
     cfg = rubdyn.Config(formulation=formulation, contact=LAWS[law], rotor=dict(offset=(0.1, 0.05)))
     sys = model.build(cfg)
     n = sys.n_dof
-    used = model.contact.switch_components(n, sys.par, sys.profile)
+    used = model.contact.switch_components(n, sys.stations[0], sys.profile)
     rng = np.random.default_rng(11)
     for k in range(50):
         y = _state(rng, n)
         partial = y.copy()
         partial[used:] = rng.normal(size=y.size - used) * 10.0
-        expected = model.contact.switch_value(0.21 * k, y, n, 1.3, sys.par, sys.profile)
-        assert model.contact.switch_value(0.21 * k, partial, n, 1.3, sys.par, sys.profile) == expected
+        expected = model.contact.switch_value(0.21 * k, y, n, 1.3, sys.stations[0], sys.profile)
+        assert model.contact.switch_value(0.21 * k, partial, n, 1.3, sys.stations[0], sys.profile) == expected
         assert math.isfinite(expected)

@@ -80,8 +80,8 @@ def test_the_paper_law_predicate_reads_the_config(contact, paper):
     """``paper_law`` is true exactly for eq. 2-3 as printed (linear spring, damping of d(delta)/dt, friction mu),
     and the hot path's flag in ``par`` is set from it."""
     sys = model.build(rubdyn.Config(contact=contact))
-    assert bool(model.paper_law(sys.par)) is paper
-    assert sys.par[P_OPTIONS] == (0.0 if paper else 1.0)
+    assert bool(model.paper_law(sys.stations[0])) is paper
+    assert sys.stations[0][P_OPTIONS] == (0.0 if paper else 1.0)
 
 
 @pytest.mark.parametrize(("contact", "paper"), CONTACTS)
@@ -89,7 +89,7 @@ def test_the_hot_path_is_the_law_of_the_options_path(contact, paper):
     """With the hot path's flag cleared, the paper's law gives the very same bits through the options path."""
     cfg = rubdyn.Config(formulation="coupled", contact=contact, rotor=dict(offset=(0.1, 0.05)))
     sys = model.build(cfg)
-    slow = sys.par.copy()
+    slow = sys.stations[0].copy()
     slow[P_OPTIONS] = 1.0
     rng = np.random.default_rng(3)
     n = sys.n_dof
@@ -97,7 +97,7 @@ def test_the_hot_path_is_the_law_of_the_options_path(contact, paper):
         q = rng.normal(size=2 * n) * 2.0
         q[0] += 3.0
         c, s = math.cos(0.3 * k), math.sin(0.3 * k)
-        assert model.contact_force_cs(q, n, c, s, 1.4, sys.par) == model.contact_force_cs(q, n, c, s, 1.4, slow)
+        assert model.contact_force_cs(q, n, c, s, 1.4, sys.stations[0]) == model.contact_force_cs(q, n, c, s, 1.4, slow)
 
 
 def _geometric_switch(y, phi, cfg):
@@ -115,7 +115,7 @@ def test_switch_gradient_matches_central_differences():
     n, omega, phi = sys.n_dof, 1.3, 0.7
     y = np.random.default_rng(5).normal(size=2 * n)
     grad = np.full(2 * n, np.nan)
-    rate = model.switch_gradient_cs(y, n, math.cos(phi), math.sin(phi), omega, sys.par, grad)
+    rate = model.switch_gradient_cs(y, n, math.cos(phi), math.sin(phi), omega, sys.stations[0], grad)
     eps = 1e-6
     want = np.zeros(2 * n)
     for i in range(2 * n):

@@ -117,7 +117,7 @@ def test_the_options_name_the_law():
 
 
 def _row(damping: float) -> np.ndarray:
-    return model.build(_config(damping)).par
+    return model.build(_config(damping)).stations[0]
 
 
 def _state(dx, dy, vx, vy):

@@ -74,8 +74,8 @@ def test_the_row_is_geometry_then_law():
 
 def test_rows_carry_their_law_id():
     """`rubdyn.model.system.build` writes each station's law id; the law of a row is read back from it."""
-    rub_row = model.build(rubdyn.Config()).par
-    deadband_row = model.build(rubdyn.load_config(EXAMPLES / "deadband.toml")).par
+    rub_row = model.build(rubdyn.Config()).stations[0]
+    deadband_row = model.build(rubdyn.load_config(EXAMPLES / "deadband.toml")).stations[0]
     assert rub_row[station.P_LAW] == 0.0 and deadband_row[station.P_LAW] == 1.0
     assert model.law_of(rub_row) is laws.rub and model.law_of(deadband_row) is laws.deadband
     assert deadband_row[laws.deadband.P_K] == 3.0 and deadband_row[laws.deadband.P_C] == 0.3

@@ -18,3 +18,21 @@ def test_ruff(command: list[str]) -> None:
         [sys.executable, "-m", "ruff", *command, *TREES], cwd=ROOT, capture_output=True, text=True, timeout=120
     )
     assert res.returncode == 0, res.stdout[-4000:] + res.stderr[-2000:]
+
+
+#: the text files of the repository: sources, docs, examples and the top-level documents
+TEXT_GLOBS = ("src/**/*.py", "tests/**/*.py", "benchmarks/*.py", "docs/**/*.md", "examples/**/*.toml", "*.md")
+#: control characters no text file holds (tab, newline and carriage return aside): a backslash escape of LaTeX
+#: such as ``\begin``, ``\frac`` or ``\varepsilon`` written through a string that turned it into one
+CONTROL = {chr(c) for c in range(32)} - {"\t", "\n", "\r"}
+
+
+def test_no_control_characters_in_text_files() -> None:
+    bad = []
+    for pattern in TEXT_GLOBS:
+        for path in sorted(ROOT.glob(pattern)):
+            text = path.read_text(encoding="utf-8")
+            for number, line in enumerate(text.splitlines(), 1):
+                if CONTROL & set(line) or ("\t" in line and path.suffix == ".md" and "$" in line):
+                    bad.append(f"{path.relative_to(ROOT)}:{number}")
+    assert not bad, "control characters (a mangled backslash escape?) at " + ", ".join(bad[:20])
