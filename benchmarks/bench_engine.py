@@ -39,14 +39,11 @@ import oracle_path  # noqa: F401  (tests/ on sys.path for the oracles)
 import rubdyn
 from bench_simulate import rhs_ns
 from bench_systems import rubdyn_stretch, sweep_point
+from internals import S_EVENTS, S_RHS, assemble_at, import_ross, reduced_block, reduction_of, system_for
 from oracles.general import GeneralOracle
 from rubdyn import model
 from rubdyn.config.schema import load_config
 from rubdyn.config.units import rpm_to_speed
-from rubdyn.model.assembly import assemble_at
-from rubdyn.model.ross import import_ross, reduced_block, reduction_of
-from rubdyn.model.system import system_for
-from rubdyn.timeint.integrate import S_EVENTS, S_RHS
 
 ENGINE = Path(__file__).resolve().parents[1] / "examples" / "engine" / "engine.toml"
 POINT_RPM = 880.0  # a stable full annular rub at both stations

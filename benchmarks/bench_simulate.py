@@ -36,12 +36,10 @@ from scipy.integrate import solve_ivp
 
 import oracle_path  # noqa: F401  (tests/ on sys.path for the oracles)
 import rubdyn
+from internals import N_RESULT, S_RHS, control_args, method_args, new_stats, run_batch, steady_args
 from oracles.reference import reference_rhs
 from rubdyn import model
 from rubdyn.analysis.simulate import simulate_batch
-from rubdyn.timeint.args import control_args, method_args, steady_args
-from rubdyn.timeint.integrate import S_RHS
-from rubdyn.timeint.steady import N_RESULT, new_stats, run_batch
 
 
 def baseline_point(cfg: rubdyn.Config, speed: float) -> tuple[float, int, np.ndarray]:

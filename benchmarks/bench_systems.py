@@ -37,12 +37,22 @@ from scipy.integrate import solve_ivp
 import oracle_path  # noqa: F401  (tests/ on sys.path for the oracles)
 import rubdyn
 from bench_simulate import rhs_ns
+from internals import (
+    N_INFO,
+    N_RESULT,
+    R_STATUS,
+    S_EVENTS,
+    S_RHS,
+    advance,
+    control_args,
+    from_assembly,
+    method_args,
+    new_stats,
+    run_point,
+    steady_args,
+)
 from oracles.general import CHAIN_SPEED, GeneralOracle, rotor_chain
 from rubdyn import model
-from rubdyn.model.system import from_assembly
-from rubdyn.timeint.args import control_args, method_args, steady_args
-from rubdyn.timeint.integrate import N_INFO, S_EVENTS, S_RHS, advance
-from rubdyn.timeint.steady import N_RESULT, R_STATUS, new_stats, run_point
 
 DOFS = (4, 10, 20, 40, 80)
 STATIONS = (1, 2, 4)

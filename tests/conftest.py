@@ -171,7 +171,7 @@ def _two_station_assembly():
     """The `rubdyn.model.assembly.Assembly` of `TWO_STATIONS`, built by hand."""
     import numpy as np
 
-    from rubdyn.model.assembly import Assembly, Station
+    from internals import Assembly, Station
 
     spec = TWO_STATIONS
     names = spec["dofs"]

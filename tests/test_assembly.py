@@ -15,10 +15,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from internals import _unbalance_load, assemble, linear_matrices, node_histories, preset, static_gaps
 from rubdyn.config.schema import Config, config_from_dict, load_config
 from rubdyn.errors import ConfigError
-from rubdyn.model.assembly import assemble, node_histories, preset, static_gaps
-from rubdyn.model.system import _unbalance_load, linear_matrices
 
 SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 RTOL = 1e-14
@@ -490,11 +489,11 @@ def test_table_1_written_as_general_toml(formulation, tmp_path):
 @pytest.mark.parametrize("case", list(PRESET_CASES), ids=list(PRESET_CASES))
 def test_the_system_of_a_preset_equals_build(case):
     """`from_assembly` on the preset gives the compiled solvers' arrays of `build`, bit for bit."""
-    from rubdyn.model.system import _steady_projection, build, from_assembly
+    from internals import _steady_projection, build, from_assembly
 
     cfg = config_from_dict(PRESET_CASES[case])
     built = build(cfg)
     system = from_assembly(cfg.formulation, preset(cfg), _steady_projection(cfg, built.n_dof))
-    for name in ("M", "C", "K", "B", "a", "b", "lin", "frc", "cin", "par", "steady_projection"):
+    for name in ("M", "C", "K", "B", "a", "b", "lin", "frc", "cin", "stations", "profile", "steady_projection"):
         assert np.array_equal(getattr(system, name), getattr(built, name)), name
     assert system.dof_names == built.dof_names

@@ -176,8 +176,8 @@ def test_spring_matrices_are_the_dense_sums_of_their_outer_products():
     """K = sum k_a d_a d_a^T (the same for C) over the springs, bit for bit, as the dense sum in table order gives it."""
     import tomllib
 
+    from internals import assemble
     from rubdyn.config.system import GROUND
-    from rubdyn.model.assembly import assemble
 
     cfg = config_from_dict(tomllib.loads(chain_config(30)), "chain")
     asm = assemble(cfg)

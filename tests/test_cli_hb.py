@@ -152,7 +152,7 @@ def test_run_writes_file_and_reports_early_stop(tmp_path, cli):
 def test_cli_default_harmonics_is_the_api_default():
     import inspect
 
+    from internals import DEFAULT_HARMONICS
     from rubdyn.cli.hb import hb
-    from rubdyn.hb.problem import DEFAULT_HARMONICS
 
     assert inspect.signature(hb).parameters["harmonics"].default == DEFAULT_HARMONICS

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 import rubdyn
+from internals import continuation
 from oracles.common import EXAMPLES
-from rubdyn.hb.continuation import continuation
 from test_study import STUDY
 
 LINEAR = 'formulation = "rotor-stator"\n[contact]\nclearance = 1000.0\n'

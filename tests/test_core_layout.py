@@ -16,10 +16,9 @@ import numpy as np
 import pytest
 
 import rubdyn
+from internals import P_OPTIONS, STATUS, Status, status_message
 from rubdyn import model
 from rubdyn.hb import stability
-from rubdyn.model.parameters import P_OPTIONS
-from rubdyn.timeint.status import STATUS, Status, status_message
 
 
 def test_status_codes_are_the_integers_the_runs_store():

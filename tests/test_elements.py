@@ -18,12 +18,10 @@ import pytest
 import xarray as xr
 
 import rubdyn
+from internals import Element, LinearSupport, Relative, Selection, SupportLoad, assemble, build, register, unregister
 from rubdyn.config.schema import config_from_dict, load_config
 from rubdyn.io import provenance
 from rubdyn.model import elements
-from rubdyn.model.assembly import assemble
-from rubdyn.model.elements import Element, LinearSupport, Relative, Selection, SupportLoad, register, unregister
-from rubdyn.model.system import build
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 

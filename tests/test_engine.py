@@ -16,14 +16,12 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
+from internals import assemble_at, assemble_table, from_assembly, from_rotor, import_ross, system_for
 from oracles.engine import TabledOracle, rigid_overhung, small_rotor, write_config
 from oracles.general import GeneralOracle
 from rubdyn.analysis.campbell import campbell, reduction_error
 from rubdyn.config.schema import load_config
 from rubdyn.config.units import normalised, rpm_to_speed
-from rubdyn.model.assembly import assemble_at, assemble_table
-from rubdyn.model.ross import from_rotor, import_ross
-from rubdyn.model.system import from_assembly, system_for
 from test_stations import OK, orbit_error, run_rubdyn
 
 ENGINE = Path(__file__).resolve().parents[1] / "examples" / "engine" / "engine.toml"
@@ -325,8 +323,8 @@ HB_SPEED = 0.2209  # a stable full annular rub of the example engine at both sta
 
 def test_hb_matches_time_integration_on_the_engine():
     """The HB orbit (K, C and G at the speed) equals the settled time response sample by sample (1e-8)."""
+    from internals import harmonic_balance, time_series
     from rubdyn.analysis.simulate import simulate
-    from rubdyn.hb.problem import harmonic_balance, time_series
 
     cfg = load_config(ENGINE)
     sim = normalised(simulate(cfg, HB_SPEED))
@@ -346,8 +344,7 @@ def test_hb_matches_time_integration_on_the_engine():
 
 def test_hb_residual_derivative_in_speed_includes_the_tabulated_bearings_and_gyroscopics():
     """dR/dOmega of the HB residual on a speed-tabulated engine equals a central difference (1e-6)."""
-    from rubdyn.hb.problem import make_problem
-    from rubdyn.model.system import build
+    from internals import build, make_problem
 
     cfg = load_config(ENGINE)
     problem = make_problem(cfg, 6, system=build(cfg))
@@ -391,7 +388,7 @@ def test_modes_at_speed_split_forward_and_backward_whirl(cli):
     (Above it, the reduced rotor's pairs of equal frequency at rest whirl either way: x and y
     modes of one frequency combine into any orbit.)
     """
-    from rubdyn.model.modal import modes as linear_modes
+    from internals import modes as linear_modes
 
     cfg = load_config(ENGINE)
     ds = linear_modes(cfg, speed=0.0)

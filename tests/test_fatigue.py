@@ -169,7 +169,7 @@ def test_bad_curve_argument_raises_config_error(change, needles):
 
 def test_normalised_record_needs_a_time_scale():
     cfg = rubdyn.config_from_dict({"formulation": "rotor-stator"})
-    from rubdyn.model.system import build
+    from internals import build
 
     names = list(build(cfg).state_names)
     t = sampled_periods(2)

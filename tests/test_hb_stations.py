@@ -19,17 +19,28 @@ import numpy as np
 import pytest
 
 import rubdyn
+from internals import (
+    N_INFO,
+    N_RESULT,
+    OK,
+    R_RESIDUAL,
+    R_STATUS,
+    Assembly,
+    Station,
+    Steady,
+    advance,
+    contact_mask_cs,
+    control_args,
+    from_assembly,
+    method_args,
+    new_stats,
+    run_point,
+)
 from oracles.hb_oracles import match_sets
 from rubdyn import model
 from rubdyn.hb import continuation as cont
 from rubdyn.hb import problem as hb
 from rubdyn.hb import stability as st
-from rubdyn.model.assembly import Assembly, Station
-from rubdyn.model.contact import contact_mask_cs
-from rubdyn.model.system import from_assembly
-from rubdyn.timeint.args import control_args, method_args
-from rubdyn.timeint.integrate import N_INFO, OK, advance
-from rubdyn.timeint.steady import N_RESULT, R_RESIDUAL, R_STATUS, Steady, new_stats, run_point
 
 CFG = rubdyn.Config()
 SPEED = 1.9  # both stations rub over part of the period (about 44 % and 49 %), one arc each; stable

@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 
 import rubdyn
+from internals import DEFAULT_DS_MIN
 from rubdyn.hb import stability as st
 from rubdyn.hb import strategies
-from rubdyn.hb.continuation import DEFAULT_DS_MIN
 
 # --------------------------------------------------------------------------
 # a problem factory written here: the one-harmonic balance of a Duffing oscillator

@@ -14,14 +14,22 @@ from pathlib import Path
 import numba as nb
 import numpy as np
 
+from internals import (
+    N_INFO,
+    OK,
+    S_EVENTS,
+    Control,
+    Span,
+    advance,
+    advance_span,
+    assemble,
+    contact_mask_cs,
+    method_args,
+    new_stats,
+)
 from oracles.general import GeneralOracle
 from rubdyn import model
 from rubdyn.config.schema import load_config
-from rubdyn.model.assembly import assemble
-from rubdyn.model.contact import contact_mask_cs
-from rubdyn.timeint.args import method_args
-from rubdyn.timeint.integrate import N_INFO, OK, S_EVENTS, Control, Span, advance, advance_span
-from rubdyn.timeint.steady import new_stats
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "two_stations.toml"
 SPEED = 1.0  # both stations rub, many times each

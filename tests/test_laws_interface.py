@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 
 import rubdyn
+from internals import station
 from rubdyn import model
 from rubdyn.model import laws, parameters
-from rubdyn.model.laws import station
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 SRC = Path(rubdyn.__file__).resolve().parent

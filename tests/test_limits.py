@@ -12,13 +12,13 @@ import numpy as np
 import pytest
 
 import rubdyn
+from internals import get_tableau
 from rubdyn.analysis import simulate as simulate_module
 from rubdyn.analysis.study import load_study
 from rubdyn.analysis.sweep import check_sweep, speed_grid, sweep
 from rubdyn.config.limits import MAX_RECORD_SAMPLES, STABILITY_RADIUS
 from rubdyn.config.schema import config_from_dict
 from rubdyn.errors import ConfigError
-from rubdyn.timeint.tableaux import get_tableau
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 

@@ -185,7 +185,7 @@ def test_mounts_carry_the_engine_weight_at_rest():
 
 
 def _state_names(cfg: rubdyn.Config) -> list[str]:
-    from rubdyn.model.system import build
+    from internals import build
 
     return list(build(cfg).state_names)
 

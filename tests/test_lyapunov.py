@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 
 import rubdyn
+from internals import DEFAULT_PERIODS, exponent, window_periods
 from oracles.common import FAR
 from oracles.lyapunov import oracle_exponent
 from rubdyn.post.regimes import CHAOS_SIGMAS
-from rubdyn.timeint.lyapunov import DEFAULT_PERIODS, exponent, window_periods
 
 
 def config(formulation: str, **sections) -> rubdyn.Config:

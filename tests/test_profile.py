@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 import rubdyn
+from internals import station
 from oracles.common import EXAMPLES
 from rubdyn import model
 from rubdyn.analysis.event import event_system, normalised_event, resolve
 from rubdyn.analysis.ramp import ramp_system
 from rubdyn.config.schema import ramp_profile
-from rubdyn.model.laws import station
 
 #: a linear ramp's numbers (normalised), read back from the model's profile
 START, STOP, RATE = 2.0, 0.5, 0.01

@@ -17,12 +17,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from internals import assemble_at, import_ross
 from oracles.engine import write_config
 from rubdyn.analysis.campbell import campbell
 from rubdyn.config.schema import load_config
 from rubdyn.config.units import rpm_to_speed
-from rubdyn.model.assembly import assemble_at
-from rubdyn.model.ross import import_ross
 
 ENGINE = Path(__file__).resolve().parents[1] / "examples" / "engine" / "engine.toml"
 OMEGA_REF = 100.0  # rad/s: sqrt(reference_stiffness / reference_mass) of `write_config`

@@ -15,16 +15,25 @@ import numpy as np
 import pytest
 
 import rubdyn
+from internals import (
+    N_INFO,
+    OK,
+    S_EVENTS,
+    Assembly,
+    Control,
+    Station,
+    advance,
+    assemble,
+    contact_mask_cs,
+    from_assembly,
+    method_args,
+    new_stats,
+    switch_slope,
+)
 from oracles.general import GeneralOracle, rotor_chain, station_force, station_switch
 from oracles.reference import reference_contact
 from rubdyn import model
 from rubdyn.config.schema import load_config
-from rubdyn.model.assembly import Assembly, Station, assemble
-from rubdyn.model.contact import contact_mask_cs, switch_slope
-from rubdyn.model.system import from_assembly
-from rubdyn.timeint.args import method_args
-from rubdyn.timeint.integrate import N_INFO, OK, S_EVENTS, Control, advance
-from rubdyn.timeint.steady import new_stats
 
 RTOL, ATOL = 1e-10, 1e-12  # both integrators
 TIGHTER = (1e-12, 1e-14)  # rtol, atol of the comparison of two rubdyn runs to 1e-9

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import rubdyn
+from internals import STROBE_WINDOW, strobe_residual
 from rubdyn.analysis.simulate import simulate_batch
-from rubdyn.timeint.steady import STROBE_WINDOW, strobe_residual
 
 
 def _sequence(count: int, fn) -> np.ndarray:

@@ -9,8 +9,7 @@ import numpy as np
 import pytest
 from scipy.integrate import DOP853, RK45
 
-from rubdyn.timeint.integrate import _dense
-from rubdyn.timeint.tableaux import TABLEAUX
+from internals import TABLEAUX, _dense
 
 METHODS = sorted(TABLEAUX)
 # method: (order of b, order of the embedded estimate(s), order of the dense output)
