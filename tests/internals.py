@@ -26,7 +26,7 @@ from rubdyn.model.parameters import P_OPTIONS
 from rubdyn.model.ross import from_rotor, import_ross, reduced_block, reduction_of
 from rubdyn.model.system import _steady_projection, _unbalance_load, build, from_assembly, linear_matrices, system_for
 from rubdyn.timeint.args import control_args, method_args, steady_args
-from rubdyn.timeint.integrate import N_INFO, OK, S_EVENTS, S_RHS, Control, Span, _dense, advance, advance_span
+from rubdyn.timeint.integrate import N_INFO, OK, S_EVENTS, S_RHS, Control, _dense, advance
 from rubdyn.timeint.lyapunov import DEFAULT_PERIODS, exponent, window_periods
 from rubdyn.timeint.status import STATUS, Status, status_message
 from rubdyn.timeint.steady import (

@@ -14,7 +14,7 @@ from rubdyn.timeint.tableaux import get_tableau
 
 
 def method_args(method: str) -> Method:
-    """The compiled integrator's `Method` record of the tableau ``method`` (`rubdyn.timeint.integrate.advance_span`)."""
+    """The compiled integrator's `Method` record of the tableau ``method`` (`rubdyn.timeint.integrate.advance`)."""
     tab = get_tableau(method)
     return Method(
         a=tab.a,

@@ -21,15 +21,8 @@ inside the compiled loop.
 
 How a run ended is a `rubdyn.timeint.status.Status`; a status other than
 ``OK`` stops the run with the state, time and statistics where it stopped.
-The compiled functions take named records (numba takes named tuples as
-arguments, and a record holds the same arrays: nothing is copied): the
-tableau `Method`, the tolerances and step limit `Control`, the stretch to
-integrate and its output grid `Span`, the start of one step `Step`, every
-station's switching values `Switches`, and the loop's work arrays `Work`,
-grouped with the coefficients they serve (`Stages`, `Interpolant`,
-`Estimate`). Every field of a record is passed on a call that is not
-inlined, used or not, so a helper takes the records it reads and the hot
-calls pass the same arrays as plain arguments would.
+The tableau, the tolerances and the step limit come as the named records
+`Method` and `Control` (numba takes named tuples as arguments).
 """
 
 from __future__ import annotations
@@ -118,74 +111,6 @@ class Control(NamedTuple):
     max_steps: int
 
 
-class Span(NamedTuple):
-    """The stretch `advance_span` integrates, to ``t_end``, and its output grid ``out[k] = y(t_out0 + k dt_out)``."""
-
-    t_end: float
-    t_out0: float
-    dt_out: float
-    out: np.ndarray  # may have zero rows
-
-
-class Step(NamedTuple):
-    """The start of a step: state ``y`` at ``t``, the step size ``h`` and the branches ``contact`` (bit ``k``: station ``k``)."""
-
-    t: float
-    y: np.ndarray
-    h: float
-    contact: int
-
-
-class Stages(NamedTuple):
-    """A step's stage evaluation (`_stages`): the tableau's ``a``, ``c`` and the arrays it writes."""
-
-    a: np.ndarray
-    c: np.ndarray
-    K: np.ndarray  # stage derivatives (n_dense, m); K[0] = f(t, y), K[n_stages] = f(t + h, y_new) (FSAL)
-    ytmp: np.ndarray  # a stage's argument
-
-
-class Interpolant(NamedTuple):
-    """The dense output (`_g_dense`): the tableau's ``p``, the stages ``K`` and the arrays it writes."""
-
-    p: np.ndarray
-    K: np.ndarray
-    w: np.ndarray  # the stage weights at one instant (n_dense)
-    tmp: np.ndarray  # the state there
-
-
-class Estimate(NamedTuple):
-    """The error estimate (`_error_norm`): the tableau's error weights and the two error sums it writes."""
-
-    e5: np.ndarray
-    e3: np.ndarray
-    err5: np.ndarray
-    err3: np.ndarray
-
-
-class Work(NamedTuple):
-    """The stepping loop's work arrays with the coefficients they serve, allocated once per `advance_span`.
-
-    Each helper takes the part it uses, so that a call passes the arrays it
-    needs and no more (every array of a record is an argument of the call).
-    """
-
-    stages: Stages
-    dense: Interpolant
-    estimate: Estimate
-    ynew: np.ndarray  # the step's new state
-    h_branch: np.ndarray  # the last good step size on each branch (`_next_step`)
-
-
-class Switches(NamedTuple):
-    """Every station's switching value ``g`` and its slope ``g'`` at the step's start (0) and end (1)."""
-
-    g0: np.ndarray
-    dg0: np.ndarray
-    g1: np.ndarray
-    dg1: np.ndarray
-
-
 @nb.njit(**KERNEL)
 def pi_factor(err, err_old, alpha, beta):
     """PI step-size factor ``SAFETY err^-alpha err_old^beta``, clipped (``beta = 0``: plain I control)."""
@@ -220,29 +145,22 @@ def _dense(y0, K, hstep, x, p, w, n_use, out):
                 out[i] += ws * K[s, i]
 
 
-@nb.njit(**KERNEL_INLINE)
-def _derivative(t, y, contact, omega, system, out):
-    """``out = f(t, y)`` on the branches ``contact``: the model's `rhs`, with ``system`` unpacked."""
-    lin, cols, frc, cin, stations, speeds, profile = system
-    rhs(t, y, contact, omega, lin, cols, frc, cin, stations, speeds, profile, out)
-
-
 @nb.njit(**KERNEL)
-def _g_dense(step, x, dense, n, omega, par, profile):
+def _g_dense(t, hstep, x, y0, K, p, w, n, omega, par, profile, tmp):
     """`switch_value` on the dense output at ``t + x h`` (interpolating only the components it reads)."""
-    _dense(step.y, dense.K, step.h, x, dense.p, dense.w, switch_components(n, par, profile), dense.tmp)
-    return switch_value(step.t + x * step.h, dense.tmp, n, omega, par, profile)
+    _dense(y0, K, hstep, x, p, w, switch_components(n, par, profile), tmp)
+    return switch_value(t + x * hstep, tmp, n, omega, par, profile)
 
 
 @nb.njit(**KERNEL)
-def _locate(step, xa, ga, xb, gb, dense, n, omega, par, profile):
+def _locate(t, hstep, xa, ga, xb, gb, y0, K, p, w, n, omega, par, profile, tmp):
     """First root of ``g`` on ``[xa, xb]`` of the dense output (Illinois method)."""
     side = 0
     for _ in range(ILLINOIS_MAX_ITER):
         xc = (xa * gb - xb * ga) / (gb - ga)
         if not (xa < xc < xb):
             xc = 0.5 * (xa + xb)
-        gc = _g_dense(step, xc, dense, n, omega, par, profile)
+        gc = _g_dense(t, hstep, xc, y0, K, p, w, n, omega, par, profile, tmp)
         if (gc > 0.0) == (gb > 0.0):
             xb, gb = xc, gc
             if side == -1:
@@ -272,51 +190,35 @@ def _combine(y, hstep, A, s, K, out):
 
 
 @nb.njit(**KERNEL)
-def _stages(step, first, last, stages, omega, system):
-    """Evaluate stages ``first .. last-1`` of the step into ``stages.K`` (``K[0] = f(t, y)`` given)."""
+def _stages(t, y, hstep, first, last, K, contact, omega, system, A, c, ytmp):
+    """Evaluate stages ``first .. last-1`` into ``K`` (``K[0] = f(t, y)`` given)."""
     lin, cols, frc, cin, stations, speeds, profile = system
     for s in range(first, last):
-        _combine(step.y, step.h, stages.a, s, stages.K, stages.ytmp)
-        rhs_inlined(
-            step.t + stages.c[s] * step.h,
-            stages.ytmp,
-            step.contact,
-            omega,
-            lin,
-            cols,
-            frc,
-            cin,
-            stations,
-            speeds,
-            profile,
-            stages.K[s],
-        )
+        _combine(y, hstep, A, s, K, ytmp)
+        rhs_inlined(t + c[s] * hstep, ytmp, contact, omega, lin, cols, frc, cin, stations, speeds, profile, K[s])
 
 
 @nb.njit(**KERNEL)
-def _dense_stages(step, stages, n_stages, omega, system, stats):
-    """The extra stages the interpolant needs beyond the step's own ``n_stages`` (DOP853's three; none for DOPRI5)."""
-    n_dense = stages.K.shape[0]
+def _dense_stages(t, y, hstep, n_stages, K, contact, omega, system, A, c, ytmp, stats):
+    """The extra stages the interpolant needs beyond the step's own (DOP853's three; none for DOPRI5)."""
+    n_dense = K.shape[0]
     if n_dense > n_stages + 1:
-        _stages(step, n_stages + 1, n_dense, stages, omega, system)
+        _stages(t, y, hstep, n_stages + 1, n_dense, K, contact, omega, system, A, c, ytmp)
         stats[S_RHS] += n_dense - n_stages - 1
 
 
 @nb.njit(**KERNEL)
-def _first_sample(t, span):
-    """Index of the first output instant ``t_out0 + k dt_out`` of ``span`` not before ``t``."""
-    n_out = span.out.shape[0]
+def _first_sample(t, t_out0, dt_out, n_out):
+    """Index of the first output instant ``t_out0 + k dt_out`` not before ``t``."""
     k = 0
-    while k < n_out and span.t_out0 + k * span.dt_out < t - T_SAMPLE_RTOL * max(1.0, abs(t)):
+    while k < n_out and t_out0 + k * dt_out < t - T_SAMPLE_RTOL * max(1.0, abs(t)):
         k += 1
     return k
 
 
 @nb.njit(**KERNEL)
-def _error_norm(step, ynew, K, estimate, use_e3, n_stages, control):
-    """Scaled RMS error of the step to ``ynew`` (``atol + rtol max(|y|, |y_new|)``); ``use_e3``: DOP853's blended 5th/3rd-order estimate."""
-    y, e5, e3, err5, err3 = step.y, estimate.e5, estimate.e3, estimate.err5, estimate.err3
-    rtol, atol = control.rtol, control.atol
+def _error_norm(y, ynew, K, hs, e5, e3, use_e3, n_stages, rtol, atol, err5, err3):
+    """Scaled RMS error of the step (``atol + rtol max(|y|, |y_new|)``), DOP853's blended 5th/3rd-order estimate."""
     m = y.shape[0]
     for i in range(m):
         err5[i] = 0.0
@@ -336,8 +238,8 @@ def _error_norm(step, ynew, K, estimate, use_e3, n_stages, control):
         s3 += (err3[i] / sc) ** 2
     if use_e3:
         denom = s5 + E3_WEIGHT * s3
-        return 0.0 if denom == 0.0 else step.h * s5 / math.sqrt(denom * m)
-    return step.h * math.sqrt(s5 / m)
+        return 0.0 if denom == 0.0 else hs * s5 / math.sqrt(denom * m)
+    return hs * math.sqrt(s5 / m)
 
 
 @nb.njit(**KERNEL_INLINE)
@@ -348,21 +250,22 @@ def _may_dip(on, g0, dg0, g1, dg1, hs):
 
 
 @nb.njit(**KERNEL)
-def _excursion(step, k, par, sw, extras, stages, dense, n_stages, omega, system, n, stats):
-    """First crossing of an excursion of station ``k``'s ``g`` to the other side and back within the step: ``(x or -1, extras)``.
+def _excursion(
+    t, hs, on, g0, dg0, g1, dg1, y, K, p, w, tmp, n, par, extras, contact, omega, system, A, c, n_stages, ytmp, stats
+):
+    """First crossing of an excursion of one station's ``g`` to the other side and back within the step: ``(x or -1, extras)``.
 
     A cubic Hermite interpolant of ``g, g'`` at the ends is probed at
     `HERMITE_PROBES` points; where it dips towards the other side the dense
-    output confirms. ``par`` is the station's row; ``extras``: the
-    interpolant's extra stages (`_dense_stages`, evaluated on the branches
-    ``step.contact``) are in ``K``. Called when `_may_dip`.
+    output confirms. ``on`` is the station's branch, ``par`` its row;
+    ``extras``: the interpolant's extra stages (`_dense_stages`, evaluated on
+    the branches ``contact``) are in ``K``. Called when `_may_dip`.
     """
-    on = (step.contact >> k) & 1 == 1
     sgn = 1.0 if on else -1.0
-    h0 = sw.g0[k] * sgn
-    h1 = sw.g1[k] * sgn
-    d0 = sw.dg0[k] * step.h * sgn
-    d1 = sw.dg1[k] * step.h * sgn
+    h0 = g0 * sgn
+    h1 = g1 * sgn
+    d0 = dg0 * hs * sgn
+    d1 = dg1 * hs * sgn
     for q in range(1, HERMITE_PROBES):
         xq = q / HERMITE_PROBES
         x2 = xq * xq
@@ -370,11 +273,11 @@ def _excursion(step, k, par, sw, extras, stages, dense, n_stages, omega, system,
         herm = (2 * x3 - 3 * x2 + 1) * h0 + (x3 - 2 * x2 + xq) * d0 + (-2 * x3 + 3 * x2) * h1 + (x3 - x2) * d1
         if herm < HERMITE_MARGIN * min(h0, h1):
             if not extras:
-                _dense_stages(step, stages, n_stages, omega, system, stats)
+                _dense_stages(t, y, hs, n_stages, K, contact, omega, system, A, c, ytmp, stats)
                 extras = True
-            gq = _g_dense(step, xq, dense, n, omega, par, system.profile)
+            gq = _g_dense(t, hs, xq, y, K, p, w, n, omega, par, system.profile, tmp)
             if gq * sgn < 0.0:
-                return _locate(step, 0.0, sw.g0[k], xq, gq, dense, n, omega, par, system.profile), extras
+                return _locate(t, hs, 0.0, g0, xq, gq, y, K, p, w, n, omega, par, system.profile, tmp), extras
     return -1.0, extras
 
 
@@ -386,30 +289,54 @@ def _switch_all(t, y, f, n, omega, stations, profile, g, dg):
 
 
 @nb.njit(**KERNEL)
-def _first_switch(step, sw, stages, dense, n_stages, omega, system, n, stats):
+def _first_switch(t, hs, contact, g0, dg0, g1, dg1, y, K, p, w, tmp, n, omega, system, A, c, n_stages, ytmp, stats):
     """The earliest switch of any station inside the step: ``(x or -1, station, extras)``.
 
-    Station ``k``'s branch is bit ``k`` of ``step.contact``; its switch is a
-    sign change of ``g`` (located on the dense output) or an excursion and
-    back (`_excursion`). ``x = 0``: a branch was already wrong at the step start.
+    Station ``k``'s branch is bit ``k`` of ``contact``; its switch is a sign
+    change of ``g`` (located on the dense output) or an excursion and back
+    (`_excursion`). ``x = 0``: a branch was already wrong at the step start.
     """
     stations = system.stations
     x_cross = -1.0
     k_cross = -1
     extras = NO_EXTRAS
     for k in range(stations.shape[0]):
-        on = (step.contact >> k) & 1 == 1
+        on = (contact >> k) & 1 == 1
         xk = -1.0
-        if (sw.g1[k] > 0.0) != on:
-            if (sw.g0[k] > 0.0) != on:
+        if (g1[k] > 0.0) != on:
+            if (g0[k] > 0.0) != on:
                 xk = 0.0
             else:
                 if not extras:
-                    _dense_stages(step, stages, n_stages, omega, system, stats)
+                    _dense_stages(t, y, hs, n_stages, K, contact, omega, system, A, c, ytmp, stats)
                     extras = True
-                xk = _locate(step, 0.0, sw.g0[k], 1.0, sw.g1[k], dense, n, omega, stations[k], system.profile)
-        elif _may_dip(on, sw.g0[k], sw.dg0[k], sw.g1[k], sw.dg1[k], step.h):
-            xk, extras = _excursion(step, k, stations[k], sw, extras, stages, dense, n_stages, omega, system, n, stats)
+                xk = _locate(t, hs, 0.0, g0[k], 1.0, g1[k], y, K, p, w, n, omega, stations[k], system.profile, tmp)
+        elif _may_dip(on, g0[k], dg0[k], g1[k], dg1[k], hs):
+            xk, extras = _excursion(
+                t,
+                hs,
+                on,
+                g0[k],
+                dg0[k],
+                g1[k],
+                dg1[k],
+                y,
+                K,
+                p,
+                w,
+                tmp,
+                n,
+                stations[k],
+                extras,
+                contact,
+                omega,
+                system,
+                A,
+                c,
+                n_stages,
+                ytmp,
+                stats,
+            )
         if xk >= 0.0 and (x_cross < 0.0 or xk < x_cross):
             x_cross = xk
             k_cross = k
@@ -417,10 +344,9 @@ def _first_switch(step, sw, stages, dense, n_stages, omega, system, n, stats):
 
 
 @nb.njit(**KERNEL)
-def _land(span, k_next, y):
-    """At ``span.t_end``: the remaining output instants there (within rounding) are the state."""
-    out = span.out
-    while k_next < out.shape[0] and span.t_out0 + k_next * span.dt_out <= span.t_end + T_LAST_SAMPLE_RTOL * span.dt_out:
+def _land(out, k_next, t_out0, dt_out, t_end, y):
+    """At ``t_end``: the remaining output instants there (within rounding) are the state."""
+    while k_next < out.shape[0] and t_out0 + k_next * dt_out <= t_end + T_LAST_SAMPLE_RTOL * dt_out:
         for i in range(y.shape[0]):
             out[k_next, i] = y[i]
         k_next += 1
@@ -474,155 +400,123 @@ def _next_step(hs, fac, h_max, switched, contact, h_branch):
     return hstep
 
 
-@nb.njit(**KERNEL_INLINE)
-def _step_bounds(hstep, omega):
-    """The first step size (``hstep <= 0``: a share of the forcing period) and the largest one, at speed ``omega``."""
-    period = 2.0 * math.pi / omega
-    h_max = period / STEPS_PER_PERIOD_MIN
-    if hstep <= 0.0:
-        hstep = FIRST_STEP_PERIODS * period
-    return min(hstep, h_max), h_max
-
-
-@nb.njit(**KERNEL_INLINE)
-def _limit_status(t, hstep, max_steps, stats, info):
-    """`MAX_STEPS` (steps tried up to ``max_steps``), `STEP_COLLAPSE` (``hstep`` at round-off) or `OK`, before a step."""
-    if stats[S_STEPS] + stats[S_REJECTED] >= max_steps:
-        info[I_T_STATUS] = t
-        return MAX_STEPS
-    if hstep < H_MIN_EPS * EPS * max(abs(t), 1.0):
-        info[I_T_STATUS] = t
-        return STEP_COLLAPSE
-    return OK
-
-
-@nb.njit(**KERNEL_INLINE)
-def _retry_size(err, err_old, hs, err_exponent):
-    """The size to retry a rejected step of size ``hs`` with: I control, a fixed cut if the error is not finite."""
-    if not math.isfinite(err):
-        return hs * MIN_FACTOR
-    return hs * min(1.0, pi_factor(err, err_old, err_exponent, 0.0))
-
-
-@nb.njit(**KERNEL_INLINE)
-def _flip(t, y, contact, k, omega, system, K, stats):
-    """Station ``k`` switches branch at ``(t, y)``: the new branches, with ``K[0] = f(t, y)`` on them."""
-    contact ^= 1 << k
-    stats[S_EVENTS] += 1
-    _derivative(t, y, contact, omega, system, K[0])
-    stats[S_RHS] += 1
-    return contact
-
-
-@nb.njit(**KERNEL_INLINE)
-def _stop_at_switch(step, x, k, dense, sw, omega, system, n, stats):
-    """The state ``y`` (in place) at the switch ``x`` of the step, station ``k`` flipped: the new branches.
-
-    The switching values there become the next step's start (``sw.g0``, ``sw.dg0``).
-    """
-    y = step.y
-    _dense(y, dense.K, step.h, x, dense.p, dense.w, y.shape[0], dense.tmp)
-    for i in range(y.shape[0]):
-        y[i] = dense.tmp[i]
-    t = step.t + x * step.h
-    contact = _flip(t, y, step.contact, k, omega, system, dense.K, stats)
-    _switch_all(t, y, dense.K[0], n, omega, system.stations, system.profile, sw.g0, sw.dg0)
-    return contact
-
-
 @nb.njit(**WRAPPER)
-def advance_span(t, y, contact, hstep, span, omega, system, method, control, stats, info):
-    """Integrate from ``t`` to ``span.t_end`` (landing on it), writing ``span.out[k] = y(t_out0 + k dt_out)``.
+def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, method, control, stats, info):
+    """Integrate from ``t`` to ``t_end`` (landing on it), writing ``out[k] = y(t_out0 + k dt_out)``.
 
-    ``span`` is a `Span`; ``system`` the model (`rubdyn.model.system.SystemArrays`:
-    ``lin, cols, frc, cin, stations, speeds, profile``), ``method`` a `Method`,
-    ``control`` a `Control`; ``stats`` (``S_*``) and ``info`` (``I_*``)
-    collect the counters and the times of note. ``contact`` holds the
-    branches (bit ``k``: station ``k``), ``hstep`` the first step size to try
-    (``<= 0``: a share of the period). ``y`` is updated in place. Returns
-    ``(status, t, contact, h_next)``. Samples before ``t`` are not written.
+    ``system`` is the model (`rubdyn.model.system.SystemArrays`: ``lin, cols, frc, cin, stations, speeds, profile``),
+    ``method`` a `Method`, ``control`` a `Control`; ``stats`` (``S_*``) and
+    ``info`` (``I_*``) collect the counters and the times of note.
+    ``y`` is updated in place. Returns ``(status, t, contact, h_next)``.
+    Samples before ``t`` are not written; ``out`` may have zero rows.
 
-    Allocates the work arrays (`Work`, `Switches`) and runs the stepping loop
-    `_integrate`, which like every helper here is a `rubdyn.model.jit.KERNEL`
-    (no reference counting, so a record of arrays costs no count either).
-    The sample loop and the sign-change test stay in the loop body.
+    Allocates the work arrays and runs the stepping loop `_integrate`, which
+    like every helper here is a `rubdyn.model.jit.KERNEL` (no reference
+    counting). The records are unpacked once there, and the helpers take
+    plain arrays and numbers; the sample loop and the sign-change test stay in
+    the loop body (as inlined helpers they cost some 5-10 % of a run).
     """
     m = y.shape[0]
     n_dense = method.p.shape[0]
-    K = np.zeros((n_dense, m))
-    scratch = np.empty((5, m))  # a stage's argument, the new state, a dense-output state, the two error sums
-    work = Work(
-        Stages(method.a, method.c, K, scratch[0]),
-        Interpolant(method.p, K, np.empty(n_dense), scratch[2]),
-        Estimate(method.e5, method.e3, scratch[3], scratch[4]),
-        scratch[1],
-        np.array([-1.0, -1.0]),
-    )
-    g = np.empty((4, system.stations.shape[0]))
+    K = np.zeros((n_dense, m))  # stage derivatives; K[0] = f(t, y), K[n_stages] = f(t + h, y_new) (FSAL)
+    work = np.empty((5, m))  # a stage's argument, the new state, a dense-output state, the two error sums
+    w = np.empty(n_dense)  # the interpolant's stage weights
+    h_branch = np.array([-1.0, -1.0])  # last good step size on each branch (`_next_step`)
+    switches = np.empty((4, system.stations.shape[0]))  # every station's g, g' at the step's start and end
     return _integrate(
-        Step(t, y, hstep, contact),
-        span,
+        t,
+        y,
+        contact,
+        hstep,
+        t_end,
+        t_out0,
+        dt_out,
+        out,
         omega,
         system,
         method,
         control,
         stats,
         info,
+        K,
         work,
-        Switches(g[0], g[1], g[2], g[3]),
+        w,
+        h_branch,
+        switches,
     )
 
 
-def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, method, control, stats, info):
-    """`advance_span` from Python with the stretch as numbers: to ``t_end``, ``out[k] = y(t_out0 + k dt_out)``.
-
-    The arguments are those of `advance_span` with its `Span` spelled out,
-    and so are the result ``(status, t, contact, h_next)`` and ``y``, updated
-    in place. Compiled code calls `advance_span`. The times are passed as
-    floats and ``contact`` as an integer, so that every caller shares one
-    compiled specialisation.
-    """
-    span = Span(float(t_end), float(t_out0), float(dt_out), out)
-    return advance_span(float(t), y, int(contact), float(hstep), span, omega, system, method, control, stats, info)
-
-
 @nb.njit(**KERNEL)
-def _integrate(start, span, omega, system, method, control, stats, info, work, sw):
-    """The stepping loop of `advance_span` from the `Step` ``start``, in the work arrays it allocates."""
-    t, y, hstep, contact = start
-    stages, dense, n_stages = work.stages, work.dense, method.n_stages
-    K = stages.K
+def _integrate(
+    t,
+    y,
+    contact,
+    hstep,
+    t_end,
+    t_out0,
+    dt_out,
+    out,
+    omega,
+    system,
+    method,
+    control,
+    stats,
+    info,
+    K,
+    work,
+    w,
+    h_branch,
+    switches,
+):
+    """The stepping loop of `advance`, in the work arrays it allocates: ``K`` the stages, ``work`` five states, ``w`` the interpolant's weights."""
+    lin, cols, frc, cin, stations, speeds, profile = system
+    g0, dg0, g1, dg1 = switches[0], switches[1], switches[2], switches[3]
+    A, c, e5, e3, p = method.a, method.c, method.e5, method.e3, method.p
+    n_stages, use_e3 = method.n_stages, method.use_e3
+    rtol, atol = control.rtol, control.atol
     m = y.shape[0]
-    n = system.cols.shape[0]  # degrees of freedom: the state is [q, q'], or [q, q', phi, Omega] with a free shaft
-    stations, profile = system.stations, system.profile
-    out = span.out
-    k_next = _first_sample(t, span)
-    hstep, h_max = _step_bounds(hstep, omega)
-    _derivative(t, y, contact, omega, system, K[0])
+    n = cols.shape[0]  # degrees of freedom: the state is [q, q'], or [q, q', phi, Omega] with a free shaft
+    ytmp, ynew, tmp, err5, err3 = work[0], work[1], work[2], work[3], work[4]
+    n_out = out.shape[0]
+    k_next = _first_sample(t, t_out0, dt_out, n_out)
+    period = 2.0 * math.pi / omega
+    h_max = period / STEPS_PER_PERIOD_MIN
+    if hstep <= 0.0:
+        hstep = FIRST_STEP_PERIODS * period
+    hstep = min(hstep, h_max)
+    rhs(t, y, contact, omega, lin, cols, frc, cin, stations, speeds, profile, K[0])
     stats[S_RHS] += 1
     err_old = ERR_FLOOR
     rejected_last = False
-    _switch_all(t, y, K[0], n, omega, stations, profile, sw.g0, sw.dg0)
+    _switch_all(t, y, K[0], n, omega, stations, profile, g0, dg0)
     while True:
-        remaining = span.t_end - t
-        if remaining <= T_END_RTOL * max(1.0, abs(span.t_end)):
-            _land(span, k_next, y)
-            return OK, span.t_end, contact, hstep
-        status = _limit_status(t, hstep, control.max_steps, stats, info)
-        if status != OK:
-            return status, t, contact, hstep
+        remaining = t_end - t
+        if remaining <= T_END_RTOL * max(1.0, abs(t_end)):
+            _land(out, k_next, t_out0, dt_out, t_end, y)
+            return OK, t_end, contact, hstep
+        if stats[S_STEPS] + stats[S_REJECTED] >= control.max_steps:
+            info[I_T_STATUS] = t
+            return MAX_STEPS, t, contact, hstep
+        if hstep < H_MIN_EPS * EPS * max(abs(t), 1.0):
+            info[I_T_STATUS] = t
+            return STEP_COLLAPSE, t, contact, hstep
         last = hstep >= remaining
         hs = remaining if last else hstep
-        step = Step(t, y, hs, contact)
         # the step: stages, new state, FSAL stage, error
-        _stages(step, FIRST_STAGE, n_stages, stages, omega, system)
-        _combine(y, hs, stages.a, n_stages, K, work.ynew)
-        _derivative(t + hs, work.ynew, contact, omega, system, K[n_stages])
+        _stages(t, y, hs, FIRST_STAGE, n_stages, K, contact, omega, system, A, c, ytmp)
+        _combine(y, hs, A, n_stages, K, ynew)
+        rhs(t + hs, ynew, contact, omega, lin, cols, frc, cin, stations, speeds, profile, K[n_stages])
         stats[S_RHS] += n_stages
-        err = _error_norm(step, work.ynew, K, work.estimate, method.use_e3, n_stages, control)
-        if not (math.isfinite(err) and err <= 1.0):
+        err = _error_norm(y, ynew, K, hs, e5, e3, use_e3, n_stages, rtol, atol, err5, err3)
+        if not math.isfinite(err):
             stats[S_REJECTED] += 1
-            hstep = _retry_size(err, err_old, hs, method.err_exponent)
+            hstep = hs * MIN_FACTOR
+            rejected_last = True
+            continue
+        if err > 1.0:
+            stats[S_REJECTED] += 1
+            fac = pi_factor(err, err_old, method.err_exponent, 0.0)
+            hstep = hs * min(1.0, fac)
             rejected_last = True
             continue
         # accepted
@@ -631,47 +525,59 @@ def _integrate(start, span, omega, system, method, control, stats, info, work, s
             fac = min(fac, 1.0)
         rejected_last = False
         err_old = max(err, ERR_FLOOR)
-        _switch_all(t + hs, work.ynew, K[n_stages], n, omega, stations, profile, sw.g1, sw.dg1)
+        _switch_all(t + hs, ynew, K[n_stages], n, omega, stations, profile, g1, dg1)
         # a switch of a station's branch inside the step: a sign change of its g, or an excursion and back
-        x_cross, k_cross, extras = _first_switch(step, sw, stages, dense, n_stages, omega, system, n, stats)
+        x_cross, k_cross, extras = _first_switch(
+            t, hs, contact, g0, dg0, g1, dg1, y, K, p, w, tmp, n, omega, system, A, c, n_stages, ytmp, stats
+        )
         if x_cross == 0.0:
             # the branch was already wrong at the step start (round-off at a switch): flip, redo
+            contact ^= 1 << k_cross
             stats[S_REDONE] += 1
-            contact = _flip(t, y, contact, k_cross, omega, system, K, stats)
+            stats[S_EVENTS] += 1
+            rhs(t, y, contact, omega, lin, cols, frc, cin, stations, speeds, profile, K[0])
+            stats[S_RHS] += 1
             continue
         stats[S_STEPS] += 1
         t_new = t + (1.0 if x_cross < 0.0 else x_cross) * hs
         # samples inside the step
-        while k_next < out.shape[0]:
-            tk = span.t_out0 + k_next * span.dt_out
+        while k_next < n_out:
+            tk = t_out0 + k_next * dt_out
             if tk > t_new + T_SAMPLE_RTOL * max(1.0, abs(t_new)) or (x_cross >= 0.0 and tk > t_new):
                 break
             if not extras:
-                _dense_stages(step, stages, n_stages, omega, system, stats)
+                _dense_stages(t, y, hs, n_stages, K, contact, omega, system, A, c, ytmp, stats)
                 extras = True
             xk = min(1.0, max(0.0, (tk - t) / hs))
-            _dense(y, K, hs, xk, dense.p, dense.w, m, dense.tmp)
+            _dense(y, K, hs, xk, p, w, m, tmp)
             for i in range(m):
-                out[k_next, i] = dense.tmp[i]
+                out[k_next, i] = tmp[i]
             k_next += 1
         if x_cross >= 0.0:
             # stop at the switch, flip the branch
-            contact = _stop_at_switch(step, x_cross, k_cross, dense, sw, omega, system, n, stats)
+            _dense(y, K, hs, x_cross, p, w, m, tmp)
+            for i in range(m):
+                y[i] = tmp[i]
             t = t_new
+            contact ^= 1 << k_cross
+            stats[S_EVENTS] += 1
+            rhs(t, y, contact, omega, lin, cols, frc, cin, stations, speeds, profile, K[0])
+            stats[S_RHS] += 1
+            _switch_all(t, y, K[0], n, omega, stations, profile, g0, dg0)
         else:
             for i in range(m):
-                y[i] = work.ynew[i]
+                y[i] = ynew[i]
                 K[0, i] = K[n_stages, i]
             if last:
-                t = span.t_end
-                _switch_all(t, y, K[0], n, omega, stations, profile, sw.g0, sw.dg0)
+                t = t_end
+                _switch_all(t, y, K[0], n, omega, stations, profile, g0, dg0)
             else:
                 # the step's end is the next step's start: its switching values are already known
                 t = t + hs
-                for k in range(sw.g0.shape[0]):
-                    sw.g0[k] = sw.g1[k]
-                    sw.dg0[k] = sw.dg1[k]
-        status = _state_check(t, y, n, sw.g0, omega, stations, profile, control.runaway_amplitude, info)
+                for k in range(g0.shape[0]):
+                    g0[k] = g1[k]
+                    dg0[k] = dg1[k]
+        status = _state_check(t, y, n, g0, omega, stations, profile, control.runaway_amplitude, info)
         if status != OK:
             return status, t, contact, hstep
-        hstep = _next_step(hs, fac, h_max, x_cross >= 0.0, contact, work.h_branch)
+        hstep = _next_step(hs, fac, h_max, x_cross >= 0.0, contact, h_branch)

@@ -3,7 +3,7 @@
 Two trajectories, renormalised every forcing period (Benettin's method): the
 recorded window is the reference trajectory, and a companion starts at
 distance ``d0`` from it at the beginning of each period, is integrated by the
-same compiled integrator (`rubdyn.timeint.integrate.advance_span`, with its own
+same compiled integrator (`rubdyn.timeint.integrate.advance`, with its own
 contact switches located exactly), and its distance to the reference at the
 end of the period is logged and scaled back to ``d0`` along the direction it
 grew in. The mean of the logged growth rates is the largest exponent; the
@@ -29,7 +29,7 @@ from rubdyn.config.limits import LYAPUNOV_MIN_PERIODS
 from rubdyn.model.contact import contact_mask_cs
 from rubdyn.model.jit import WRAPPER
 from rubdyn.timeint.args import control_args, method_args
-from rubdyn.timeint.integrate import N_INFO, N_STATS, OK, Span, advance_span
+from rubdyn.timeint.integrate import N_INFO, N_STATS, OK, advance
 
 SEPARATION = 1e-4  # companion distance d0, relative to the largest state norm of the window
 ALIGN_SHARE = 0.1  # share of the window's periods left out while the companion aligns with the fastest direction
@@ -61,8 +61,9 @@ def _one_period(t, period, y, contact, hstep, omega, system, method, control):
     stats = np.zeros(N_STATS, dtype=np.int64)
     info = np.zeros(N_INFO)
     no_samples = np.empty((0, y.shape[0]))
-    span = Span(t + period, t, period, no_samples)
-    status, _, contact, hstep = advance_span(t, y, contact, hstep, span, omega, system, method, control, stats, info)
+    status, _, contact, hstep = advance(
+        t, y, contact, hstep, t + period, t, period, no_samples, omega, system, method, control, stats, info
+    )
     return status, contact, hstep
 
 

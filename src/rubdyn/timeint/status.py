@@ -1,6 +1,6 @@
 """How a compiled run ended: the status codes, their labels, and the one builder of the messages users read.
 
-The compiled integrator (`rubdyn.timeint.integrate.advance_span`) returns a
+The compiled integrator (`rubdyn.timeint.integrate.advance`) returns a
 `Status` as its integer value; the drivers store it in their result vectors
 (`rubdyn.timeint.steady.Result`). A status other than ``OK`` stops the run
 with the state, time and statistics where it stopped.

@@ -30,8 +30,7 @@ import numpy as np
 from numba.core import types
 
 from rubdyn.model.contact import contact_mask_cs
-from rubdyn.model.jit import KERNEL_INLINE
-from rubdyn.timeint.integrate import I_T_BELOW, I_T_STATUS, N_INFO, N_STATS, OK, Span, advance_span
+from rubdyn.timeint.integrate import I_T_BELOW, I_T_STATUS, N_INFO, N_STATS, OK, advance
 
 MAX_PERIOD_MULTIPLE = 6
 LAG_BLOCKS = 6
@@ -205,87 +204,28 @@ def extrapolate_fixed_point(points, last, m, k, out):
     return True
 
 
-@nb.njit(**KERNEL_INLINE)
-def _block_periods(done, limit, n_transient):
-    """Periods of the next transient block after ``done`` periods: at most `BLOCK_PERIODS`, none beyond ``limit``.
-
-    The first blocks end at ``n_transient``, where the first verdict is made.
-    """
-    n_block = min(BLOCK_PERIODS, limit - done)
-    if done < n_transient:
-        n_block = min(n_block, n_transient - done)
-    return n_block
-
-
-@nb.njit(**KERNEL_INLINE)
-def _push_strobe(strobe, count, block, n_block, proj):
-    """Append the block's stroboscopic points ``block[1 .. n_block]`` (``block[0]`` is the previous end).
-
-    ``strobe[:count]`` holds the points so far, oldest first; a full window
-    drops its oldest. Returns the new count.
-    """
-    width = proj.shape[0]
-    for k in range(1, n_block + 1):
-        if count < STROBE_WINDOW:
-            dst = count
-            count += 1
-        else:
-            for r in range(STROBE_WINDOW - 1):
-                for i in range(width):
-                    strobe[r, i] = strobe[r + 1, i]
-            dst = STROBE_WINDOW - 1
-        _project(proj, block[k], strobe[dst])
-    return count
-
-
-@nb.njit(**KERNEL_INLINE)
-def _jump(y, block, n_block, best_m, resid, guess):
-    """Whether the transient jumps to the extrapolated fixed point of the block (then ``y`` is that point).
-
-    Only for a sequence within `MPE_MAX_RESIDUAL` of its limit, with enough
-    iterates of the period multiple ``best_m`` in the block, and only to a
-    point within `JUMP_SLACK` of the geometric estimate ``resid`` of the distance.
-    """
-    if not (
-        resid < MPE_MAX_RESIDUAL
-        and best_m > 0
-        and n_block >= MPE_ORDER * best_m
-        and extrapolate_fixed_point(block, n_block, best_m, MPE_ORDER, guess)
-    ):
-        return False
-    m = y.shape[0]
-    size = TINY
-    jump = 0.0
-    for i in range(m):
-        size = max(size, abs(y[i]))
-        jump = max(jump, abs(guess[i] - y[i]))
-    if jump > JUMP_SLACK * resid * size:
-        return False
-    for i in range(m):
-        y[i] = guess[i]
-    return True
-
-
 @nb.njit(cache=True, nogil=True)
 def run_point(omega, y0, system, method, control, steady, record, result, stats):
     """One speed: transient until steady (see module doc), then ``n_record`` periods sampled.
 
-    ``system``, ``method``, ``control`` as in `rubdyn.timeint.integrate.advance_span`;
+    ``system``, ``method``, ``control`` as in `rubdyn.timeint.integrate.advance`;
     ``steady`` a `Steady`.
     ``record`` (``n_record * samples`` rows) receives the window, ``y0`` the
     final state; ``result`` the layout ``R_*``; ``stats`` the counters.
-    The transient runs in blocks (`_block_periods`) whose stroboscopic points
-    are pushed to a window (`_push_strobe`) and judged (`strobe_residual`),
-    with a jump to the extrapolated fixed point where it is safe (`_jump`).
     """
     stations = system.stations
+    rtol = control.rtol
+    n_transient = steady.n_transient
+    n_transient_max = steady.n_transient_max
+    steady_tol = steady.steady_tol
+    n_record = steady.n_record
+    samples = steady.samples
     proj = steady.proj
     m = y0.shape[0]
+    width = proj.shape[0]
     period = 2.0 * math.pi / omega
     info = np.zeros(N_INFO)
-    strobe = np.empty((STROBE_WINDOW, proj.shape[0]))
-    block = np.empty((BLOCK_PERIODS + 1, m))
-    guess = np.empty(m)
+    strobe = np.empty((STROBE_WINDOW, width))
     _project(proj, y0, strobe[0])
     count = 1
     t = 0.0
@@ -293,37 +233,78 @@ def run_point(omega, y0, system, method, control, steady, record, result, stats)
     status = OK
     done = 0
     contact = contact_mask_cs(y0, m // 2, 1.0, 0.0, omega, stations)
+    block = np.empty((BLOCK_PERIODS + 1, m))
     best_m = 0
     resid = math.inf
     stagnant = 0
     divergent = 0
     last_resid = math.inf
     jumps = 0
-    limit = max(steady.n_transient, steady.n_transient_max)
+    guess = np.empty(m)
+    limit = max(n_transient, n_transient_max)
     while done < limit:
-        n_block = _block_periods(done, limit, steady.n_transient)
-        span = Span((done + n_block) * period, done * period, period, block[: n_block + 1])
-        status, t, contact, hstep = advance_span(
-            t, y0, contact, hstep, span, omega, system, method, control, stats, info
+        n_block = min(BLOCK_PERIODS, limit - done)
+        if done < n_transient:
+            n_block = min(n_block, n_transient - done)
+        t_end = (done + n_block) * period
+        status, t, contact, hstep = advance(
+            t,
+            y0,
+            contact,
+            hstep,
+            t_end,
+            done * period,
+            period,
+            block[: n_block + 1],
+            omega,
+            system,
+            method,
+            control,
+            stats,
+            info,
         )
         if status != OK:
             break
         done += n_block
-        count = _push_strobe(strobe, count, block, n_block, proj)
-        if done < steady.n_transient:
+        # push the block's strobe points (the first one is the previous end)
+        for k in range(1, n_block + 1):
+            if count < STROBE_WINDOW:
+                dst = count
+                count += 1
+            else:
+                for r in range(STROBE_WINDOW - 1):
+                    for i in range(width):
+                        strobe[r, i] = strobe[r + 1, i]
+                dst = STROBE_WINDOW - 1
+            _project(proj, block[k], strobe[dst])
+        if done < n_transient:
             continue
-        best_m, resid = strobe_residual(strobe, count, NOISE_FLOOR * control.rtol)
-        if resid < steady.steady_tol:
+        best_m, resid = strobe_residual(strobe, count, NOISE_FLOOR * rtol)
+        if resid < steady_tol:
             break
-        if jumps < MAX_JUMPS and _jump(y0, block, n_block, best_m, resid, guess):
-            # restart from the extrapolated fixed point
-            _project(proj, y0, strobe[0])
-            count = 1
-            contact = contact_mask_cs(y0, m // 2, 1.0, 0.0, omega, stations)
-            jumps += 1
-            last_resid = math.inf
-            stagnant = 0
-            continue
+        if (
+            resid < MPE_MAX_RESIDUAL
+            and best_m > 0
+            and jumps < MAX_JUMPS
+            and n_block >= MPE_ORDER * best_m
+            and extrapolate_fixed_point(block, n_block, best_m, MPE_ORDER, guess)
+        ):
+            # accept the extrapolated fixed point if it lies where the geometric estimate says
+            size = TINY
+            jump = 0.0
+            for i in range(m):
+                size = max(size, abs(y0[i]))
+                jump = max(jump, abs(guess[i] - y0[i]))
+            if jump <= JUMP_SLACK * resid * size:
+                for i in range(m):
+                    y0[i] = guess[i]
+                _project(proj, y0, strobe[0])
+                count = 1
+                contact = contact_mask_cs(y0, m // 2, 1.0, 0.0, omega, stations)
+                jumps += 1
+                last_resid = math.inf
+                stagnant = 0
+                continue
         if resid == math.inf and count == STROBE_WINDOW:
             divergent += 1
             if divergent >= DIVERGENT_BLOCKS:
@@ -340,11 +321,23 @@ def run_point(omega, y0, system, method, control, steady, record, result, stats)
     result[R_TRANSIENT] = done
     result[R_RESIDUAL] = resid
     result[R_PERIOD] = best_m
-    if status == OK and steady.n_record > 0:
+    if status == OK and n_record > 0:
         t0 = done * period
-        window = Span(t0 + steady.n_record * period, t0, period / steady.samples, record)
-        status, t, contact, hstep = advance_span(
-            t, y0, contact, hstep, window, omega, system, method, control, stats, info
+        status, t, contact, hstep = advance(
+            t,
+            y0,
+            contact,
+            hstep,
+            t0 + n_record * period,
+            t0,
+            period / samples,
+            record,
+            omega,
+            system,
+            method,
+            control,
+            stats,
+            info,
         )
     result[R_STATUS] = status
     result[R_T] = t
