@@ -67,11 +67,11 @@ RHS_REPEATS = 5  # timings of the tight loop; the least is reported (the others 
 
 
 @numba.njit(cache=True)
-def rhs_loop(n_calls, q, contact, omega, lin, cols, frc, cin, stations, speeds, profile, out):
+def rhs_loop(n_calls, q, contact, omega, lin, cols, frc, cin, stations, speeds, out):
     """``n_calls`` compiled right-hand sides in a tight loop (``system.arrays`` after ``omega``)."""
     acc = 0.0
     for k in range(n_calls):
-        model.rhs(0.001 * k, q, contact, omega, lin, cols, frc, cin, stations, speeds, profile, out)
+        model.rhs(0.001 * k, q, contact, omega, lin, cols, frc, cin, stations, speeds, out)
         acc += out[-1]
     return acc
 

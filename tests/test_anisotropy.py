@@ -358,7 +358,7 @@ def test_isotropic_factors_change_nothing():
     for formulation in ("rotor-stator", "paper", "coupled"):
         a = model.build(rubdyn.Config(formulation=formulation))
         b = model.build(config_from_dict({**tomllib.loads(explicit), "formulation": formulation}))
-        for name in ("M", "C", "K", "lin", "frc", "cin", "stations", "profile"):
+        for name in ("M", "C", "K", "lin", "frc", "cin", "stations", "par"):
             np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
     # and the default coupled matrices are still those written by hand in hb_oracles
     sys_ = model.build(rubdyn.Config())

@@ -494,6 +494,6 @@ def test_the_system_of_a_preset_equals_build(case):
     cfg = config_from_dict(PRESET_CASES[case])
     built = build(cfg)
     system = from_assembly(cfg.formulation, preset(cfg), _steady_projection(cfg, built.n_dof))
-    for name in ("M", "C", "K", "B", "a", "b", "lin", "frc", "cin", "stations", "profile", "steady_projection"):
+    for name in ("M", "C", "K", "B", "a", "b", "lin", "frc", "cin", "stations", "par", "steady_projection"):
         assert np.array_equal(getattr(system, name), getattr(built, name)), name
     assert system.dof_names == built.dof_names

@@ -372,12 +372,12 @@ def test_switch_value_reads_only_the_components_it_declares(law, formulation):
     cfg = rubdyn.Config(formulation=formulation, contact=LAWS[law], rotor=dict(offset=(0.1, 0.05)))
     sys = model.build(cfg)
     n = sys.n_dof
-    used = model.contact.switch_components(n, sys.stations[0], sys.profile)
+    used = model.contact.switch_components(n, sys.stations[0])
     rng = np.random.default_rng(11)
     for k in range(50):
         y = _state(rng, n)
         partial = y.copy()
         partial[used:] = rng.normal(size=y.size - used) * 10.0
-        expected = model.contact.switch_value(0.21 * k, y, n, 1.3, sys.stations[0], sys.profile)
-        assert model.contact.switch_value(0.21 * k, partial, n, 1.3, sys.stations[0], sys.profile) == expected
+        expected = model.contact.switch_value(0.21 * k, y, n, 1.3, sys.stations[0])
+        assert model.contact.switch_value(0.21 * k, partial, n, 1.3, sys.stations[0]) == expected
         assert math.isfinite(expected)

@@ -132,7 +132,7 @@ def test_force_inside_and_beyond_the_clearance():
     n = 4
     inside = _state(0.3, 0.2, 1.0, -2.0)
     assert not model.in_contact_cs(inside, n, 1.0, 0.0, 1.0, par)
-    assert model.switch_value(0.0, inside, n, 1.0, par, model.constant_profile()) < 0.0
+    assert model.switch_value(0.0, inside, n, 1.0, par) < 0.0
     dx, dy, vx, vy = 0.6, -0.4, 0.2, 0.5
     y = _state(dx, dy, vx, vy)
     rad = math.hypot(dx, dy)
@@ -150,9 +150,7 @@ def test_the_damper_never_pulls():
     y = _state(dx, dy, -1.0, 0.0)  # f_r = 3 * 0.05 - 0.3 * 1 < 0
     assert K * (dx - H) - 0.3 < 0.0
     assert not model.in_contact_cs(y, 4, 1.0, 0.0, 1.0, par)
-    assert model.switch_value(0.0, y, 4, 1.0, par, model.constant_profile()) == pytest.approx(
-        K * (dx - H) - 0.3, rel=1e-14
-    )
+    assert model.switch_value(0.0, y, 4, 1.0, par) == pytest.approx(K * (dx - H) - 0.3, rel=1e-14)
     assert model.contact_mask_cs(y, 4, 1.0, 0.0, 1.0, model.build(_config(0.3)).stations) == 0
     # undamped, the same state is in contact
     assert model.in_contact_cs(y, 4, 1.0, 0.0, 1.0, _row(0.0))

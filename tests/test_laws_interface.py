@@ -58,8 +58,8 @@ def test_each_law_supplies_the_interface(name):
     assert 1 <= law.N_PARAMS <= station.N_LAW
 
 
-def test_the_row_is_geometry_then_law():
-    """The geometry's places come first, the rub's block from ``LAW_AT``; the row ends after ``N_LAW`` places."""
+def test_the_row_is_geometry_then_law_then_profile():
+    """The geometry's places come first, the rub's block from ``LAW_AT``, the speed profile after ``N_LAW`` places."""
     geometry = [station.P_LAW, station.P_RX, station.P_RY, station.P_SX, station.P_SY, station.P_H]
     geometry += [station.P_ERX, station.P_ERY, station.P_ESX, station.P_ESY]
     assert sorted(geometry) == list(range(station.LAW_AT))
@@ -67,7 +67,7 @@ def test_the_row_is_geometry_then_law():
     rub += [laws.rub.P_RADIUS, laws.rub.P_VREG, laws.rub.P_OPTIONS]
     assert sorted(rub) == list(range(station.LAW_AT, station.LAW_AT + laws.rub.N_PARAMS))
     assert [laws.deadband.P_K, laws.deadband.P_C] == [station.LAW_AT, station.LAW_AT + 1]
-    assert parameters.N_PAR == station.LAW_AT + station.N_LAW
+    assert parameters.P_PROFILE == station.LAW_AT + station.N_LAW
     # the old import path keeps the rub's names
     assert (parameters.P_KC, parameters.P_OPTIONS, model.P_H) == (laws.rub.P_KC, laws.rub.P_OPTIONS, station.P_H)
 
@@ -79,7 +79,7 @@ def test_rows_carry_their_law_id():
     assert rub_row[station.P_LAW] == 0.0 and deadband_row[station.P_LAW] == 1.0
     assert model.law_of(rub_row) is laws.rub and model.law_of(deadband_row) is laws.deadband
     assert deadband_row[laws.deadband.P_K] == 3.0 and deadband_row[laws.deadband.P_C] == 0.3
-    assert np.all(deadband_row[station.LAW_AT + laws.deadband.N_PARAMS :] == 0.0)
+    assert np.all(deadband_row[station.LAW_AT + laws.deadband.N_PARAMS : parameters.P_PROFILE] == 0.0)
 
 
 def test_only_the_model_indexes_the_parameter_vector():

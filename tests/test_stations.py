@@ -342,7 +342,7 @@ def test_switch_slope_reads_the_station_s_own_nodes():
         y = rng.normal(scale=1.0, size=2 * n)
         t = float(rng.uniform(0.0, 10.0))
         f = oracle.branch_rhs(1 << station)(t, y)
-        g, dg = switch_slope(t, y, f, n, omega, system.stations[station], system.profile)
+        g, dg = switch_slope(t, y, f, n, omega, system.stations[station])
         d, dd = oracle._gap(st, t, y)
         pen = abs(d) - st.clearance
         if abs(pen) < 0.05 or station_switch(st, d, dd) != g:

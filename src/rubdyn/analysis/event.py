@@ -18,7 +18,6 @@ energy and the time spent in each rub regime.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import threading
 import time as _time
@@ -217,7 +216,7 @@ def speed_limit(run: EventRun) -> float:
 
 
 def free_parameters(run: EventRun) -> np.ndarray:
-    """The model's speed profile for a free shaft (`rubdyn.model.shaft.profile_block`)."""
+    """The profile part of a station row for a free shaft (`rubdyn.model.shaft.profile_block`)."""
     entries = {
         model.P_PROFILE: model.PROFILE_FREE,
         model.P_INERTIA: run.inertia,
@@ -236,6 +235,8 @@ def event_system(cfg: Config, run: EventRun, system: model.System | None = None)
     (`check_event_budget`): every check an event makes before it runs. ``system``: the model's (default built).
     """
     sys = model.build(cfg) if system is None else system
+    tail = free_parameters(run)
+    rows = model.with_profile(sys.stations, tail)
     T = stations.node_maps(sys)[run.blade_node]
     change = run.blade_off - run.residual
     da = T[0] * change.real + T[1] * change.imag
@@ -254,7 +255,7 @@ def event_system(cfg: Config, run: EventRun, system: model.System | None = None)
                 "the polar inertia includes the unbalance mass at its radius (eq. 54)",
                 "inertia",
             )
-    system = dataclasses.replace(model.with_speed_profile(sys, free_parameters(run)), drive=drive)
+    system = model.System(**{**sys.__dict__, "stations": np.ascontiguousarray(rows), "drive": drive})
     check_event_budget(cfg, run, system)
     return system
 
@@ -438,16 +439,16 @@ def _torque_series(time, states, arrays, per_station, out):
     the branch that holds at each sample (`rubdyn.model.contact.contact_mask_cs`).
     The heat is the friction force times the slip velocity ``R Omega + (d x d')/|d|``.
     """
-    lin, cols, frc, cin, rows, speeds, profile = arrays
+    lin, cols, frc, cin, rows, speeds = arrays
     n = cols.shape[0]
     m = states.shape[1]
     f = np.empty(m)
     for k in range(time.shape[0]):
         y = states[k]
-        c, s, w, _ = model.shaft_state(time[k], y, 0.0, profile)
+        c, s, w, _ = model.shaft_state(time[k], y, 0.0, rows[0])
         contact = model.contact_mask_cs(y, n, c, s, w, rows)
-        model.rhs(time[k], y, contact, 0.0, lin, cols, frc, cin, rows, speeds, profile, f)
-        release = model.release_fraction(time[k], profile)
+        model.rhs(time[k], y, contact, 0.0, lin, cols, frc, cin, rows, speeds, f)
+        release = model.release_fraction(time[k], rows[0])
         coupling = 0.0
         for i in range(n):
             coupling += model.unbalance_lever(frc, i, F_LOAD, c, s, release) * f[n + i]
@@ -466,7 +467,7 @@ def _torque_series(time, states, arrays, per_station, out):
                 torque += tj
                 heat += hj
         out[k, 0] = f[m - 1]
-        out[k, 1] = model.free_torque(w, profile)
+        out[k, 1] = model.free_torque(w, rows[0])
         out[k, 2] = torque
         out[k, 3] = coupling
         out[k, 4] = heat
@@ -483,9 +484,9 @@ def torque_record(system: model.System, time: np.ndarray, record: np.ndarray) ->
 
 def balance_speed(run: EventRun) -> float | None:
     """The lowest speed above zero where the air torque equals the drag (no rub, no unbalance), or ``None``."""
-    profile = free_parameters(run)
+    par = free_parameters(run)
     grid = np.linspace(0.0, 4.0 * max(run.release_speed, run.torque_speeds.max()), 4001)
-    values = np.array([model.free_torque(w, profile) for w in grid])
+    values = np.array([model.free_torque(w, model.profile_row(par)) for w in grid])
     sign = np.flatnonzero(np.sign(values[1:]) != np.sign(values[:-1]))
     if sign.size == 0:
         return None
@@ -547,7 +548,7 @@ def event_dataset(
     )
     data["release_fraction"] = (
         "time",
-        np.array([model.release_fraction(t, system.profile) for t in time]),
+        np.array([model.release_fraction(t, system.par) for t in time]),
         {"quantity": "dimensionless", "long_name": "share of the blade-off unbalance in place (eq. 50)"},
     )
     rec = model.station_records(system, model.contact_record(system, 0.0, time, record))

@@ -77,7 +77,7 @@ def describe_profile(profile: RampProfile, scales: units.Scales) -> str:
 
 
 def profile_parameters(profile: RampProfile) -> np.ndarray:
-    """The model's speed profile of a ramp (`rubdyn.model.shaft.profile_block`, `speed_at`)."""
+    """The profile part of the model's parameter vector (`rubdyn.model.shaft.profile_block`, `speed_at`)."""
     if profile.kind == "linear":
         rate = math.copysign(profile.rate, profile.stop - profile.start)
         return model.profile_block(
@@ -108,24 +108,25 @@ def profile_parameters(profile: RampProfile) -> np.ndarray:
 
 
 def ramp_system(cfg: Config, profile: RampProfile, system: model.System | None = None) -> model.System:
-    """The model of ``cfg`` (its ``system``, default built) with the ramp's speed profile (`rubdyn.model.System.profile`)."""
+    """The model of ``cfg`` (its ``system``, default built) with the speed profile in its parameter vector."""
     sys = model.build(cfg) if system is None else system
-    return model.with_speed_profile(sys, profile_parameters(profile))
+    tail = profile_parameters(profile)
+    rows = model.with_profile(sys.stations, tail)
+    return model.System(**{**sys.__dict__, "stations": np.ascontiguousarray(rows)})
 
 
 def speed_history(system: model.System, time: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(Omega, Omega', phi)`` of the system's profile at ``time`` (`rubdyn.model.shaft.shaft_motion`)."""
     time = np.ascontiguousarray(time, dtype=float)
     out = np.empty((time.size, 3))
-    _shaft_series(time, system.profile, out)
+    _shaft_series(time, system.par, out)
     return out[:, 1], out[:, 2], out[:, 0]
 
 
 @nb.njit(cache=True)
-def _shaft_series(time, profile, out):
-    """``out[k] = (phi, Omega, Omega')`` of the speed profile at ``time[k]`` (`rubdyn.model.shaft.shaft_motion`)."""
+def _shaft_series(time, par, out):
     for k in range(time.shape[0]):
-        out[k, 0], out[k, 1], out[k, 2] = model.shaft_motion(time[k], 1.0, profile)
+        out[k, 0], out[k, 1], out[k, 2] = model.shaft_motion(time[k], 1.0, par)
 
 
 def normalised_fields(cfg: Config, **fields) -> dict:
@@ -307,7 +308,7 @@ def ramp_dataset(
     if status == Status.RUNAWAY:
         attrs["runaway_time"] = float(info[I_T_STATUS])
         attrs["runaway_onset_time"] = float(info[I_T_BELOW])
-        w = model.speed_at(float(info[I_T_STATUS]), 1.0, system.profile)[2]
+        w = model.speed_at(float(info[I_T_STATUS]), 1.0, system.par)[2]
         cause = None
         if state_stop is not None:
             cause = model.runaway_cause(cfg, system, 1.0, float(info[I_T_STATUS]), state_stop)

@@ -115,7 +115,7 @@ def measures(problem: PeriodicOrbitProblem, Q, omega: float | None = None) -> di
     if omega is not None:
         b = problem.basis
         force = max_normal_force(
-            problem.states(Q, omega), problem.n_dof, b.cos1, b.sin1, float(omega), problem.system.stations[0]
+            problem.states(Q, omega), problem.n_dof, b.cos1, b.sin1, float(omega), problem.system.par
         )
     return {
         "rotor_max": rotor,

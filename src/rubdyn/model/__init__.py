@@ -3,8 +3,8 @@
 Every solver (time integration, harmonic balance, stability, modal analysis)
 evaluates the equations through this layer; see ``docs/theory.md``.
 
-- `rubdyn.model.parameters`: layout of the station rows and of the speed profile (``P_*``, ``N_PAR``);
-- `rubdyn.model.shaft`: the shaft's phase and speed from the model's speed profile (constant, a ramp, free);
+- `rubdyn.model.parameters`: layout of the compiled parameter vector (``P_*``, ``N_PAR``);
+- `rubdyn.model.shaft`: the shaft's phase and speed (constant or a ramp profile);
 - `rubdyn.model.contact`: a station's contact (force, Jacobian, switching function), dispatched to its law;
 - `rubdyn.model.laws`: the contact laws, one module each (the rub of eq. 1-3, the deadband of §4.6);
 - `rubdyn.model.system`: `System`, the linear matrices, `build`, `rhs`, initial states, records;

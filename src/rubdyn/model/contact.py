@@ -5,8 +5,7 @@ Every solver evaluates the contact through these functions: time integration
 (`contact_jacobian_cs`, `switch_gradient_cs`) and the records
 (`contact_series`). ``par`` is a station's row of `rubdyn.model.parameters`;
 ``c, s`` are ``cos, sin`` of the shaft phase (`rubdyn.model.shaft.shaft_state`)
-and ``omega`` its speed. The functions that find the phase themselves take
-the model's speed profile ``profile`` (`rubdyn.model.system.System.profile`).
+and ``omega`` its speed.
 
 The laws themselves live in `rubdyn.model.laws`, one module each; this module
 is the one place that selects a station's law by its id (``par[P_LAW]``).
@@ -106,9 +105,9 @@ __all__ = [
 
 
 @nb.njit(**KERNEL)
-def gap(t, q, omega, par, profile):
+def gap(t, q, omega, par):
     """The gap vector ``d`` of eq. 1 at time ``t``."""
-    c, s, _, _ = shaft_state(t, q, omega, profile)
+    c, s, _, _ = shaft_state(t, q, omega, par)
     return gap_cs(q, c, s, par)
 
 
@@ -212,9 +211,9 @@ def aft_contact(Y, n, cs, sn, omega, par, F, JF, dF):
 
 
 @nb.njit(**KERNEL)
-def contact_force(t, q, n, omega, par, profile):
+def contact_force(t, q, n, omega, par):
     """The contact force at time ``t`` (contact branch)."""
-    c, s, w, _ = shaft_state(t, q, omega, profile)
+    c, s, w, _ = shaft_state(t, q, omega, par)
     return contact_force_cs(q, n, c, s, w, par)
 
 
@@ -233,30 +232,30 @@ def contact_mask_cs(y, n, c, s, omega, stations):
 
 
 @nb.njit(**KERNEL)
-def switch_width(n, stations, profile):
+def switch_width(n, stations):
     """The leading state components that the switching functions of all stations read (`switch_components`)."""
     width = 0
     for k in range(stations.shape[0]):
-        width = max(width, switch_components(n, stations[k], profile))
+        width = max(width, switch_components(n, stations[k]))
     return width
 
 
 @nb.njit(**KERNEL)
-def switch_value(t, y, n, omega, par, profile):
+def switch_value(t, y, n, omega, par):
     """Contact switching function: contact holds where it is positive (docs/theory.md §4.5).
 
     ``|d|^2 - h^2``; where contact also ends at zero normal force
     (`no_pull_damped`), ``min(|d|^2 - h^2, f_n)``. Continuous, so its roots
     can be bracketed.
     """
-    c, s, w, _ = shaft_state(t, y, omega, profile)
+    c, s, w, _ = shaft_state(t, y, omega, par)
     if par[P_LAW] == deadband.LAW_ID:
         return deadband.switch(y, n, c, s, w, par)
     return rub.switch(y, n, c, s, w, par)
 
 
 @nb.njit(**KERNEL)
-def switch_components(n, par, profile):
+def switch_components(n, par):
     """How many leading components of the state ``[q, q']`` `switch_value` reads (``n`` degrees of freedom).
 
     The gap reads the positions of the station's two nodes (``q`` up to the
@@ -266,7 +265,7 @@ def switch_components(n, par, profile):
     switch. A free shaft's phase and speed are the state's last two
     components, so then it reads the whole state.
     """
-    if profile[P_PROFILE] == PROFILE_FREE:
+    if par[P_PROFILE] == PROFILE_FREE:
         return 2 * n + 2
     top = max(max(par[P_RX], par[P_RY]), max(par[P_SX], par[P_SY]))
     if no_pull_damped(par):
@@ -275,10 +274,10 @@ def switch_components(n, par, profile):
 
 
 @nb.njit(**KERNEL)
-def switch_slope(t, y, f, n, omega, par, profile):
+def switch_slope(t, y, f, n, omega, par):
     """`switch_value` and its time derivative along ``y' = f``."""
-    c, s, w, dw = shaft_state(t, y, omega, profile)
-    if profile[P_PROFILE] == PROFILE_FREE:
+    c, s, w, dw = shaft_state(t, y, omega, par)
+    if par[P_PROFILE] == PROFILE_FREE:
         dw = f[f.shape[0] - 1]
     if par[P_LAW] == deadband.LAW_ID:
         return deadband.switch_slope(y, f, n, c, s, w, dw, par)
@@ -307,26 +306,26 @@ def switch_gradient_cs(y, n, c, s, omega, par, grad):
 
 
 @nb.njit(**KERNEL_INLINE)
-def gap_radius(t, y, g, omega, par, profile):
+def gap_radius(t, y, g, omega, par):
     """``|d|`` at ``(t, y)`` given its switching value ``g``: read off ``g = |d|^2 - h^2`` unless `no_pull_damped`."""
     if no_pull_damped(par):
-        dx, dy = gap(t, y, omega, par, profile)
+        dx, dy = gap(t, y, omega, par)
         return math.sqrt(dx * dx + dy * dy)
     return math.sqrt(max(g + par[P_H] * par[P_H], 0.0))
 
 
 @nb.njit(**KERNEL)
-def contact_series(time, states, omega, par, profile, out):
+def contact_series(time, states, omega, par, out):
     """Contact force along a recorded trajectory: ``out[k] = (fx, fy, f_n, in contact)``.
 
     The same law and branch test the integrator uses (`contact_force_cs`,
     `switch_value`), so reported forces and contact fractions are the model's.
     """
-    n = free_dofs(states.shape[1], profile)
+    n = free_dofs(states.shape[1], par)
     for k in range(time.shape[0]):
         y = states[k]
-        if switch_value(time[k], y, n, omega, par, profile) > 0.0:
-            c, s, w, _ = shaft_state(time[k], y, omega, profile)
+        if switch_value(time[k], y, n, omega, par) > 0.0:
+            c, s, w, _ = shaft_state(time[k], y, omega, par)
             fx, fy = contact_force_cs(y, n, c, s, w, par)
             out[k, 0] = fx
             out[k, 1] = fy
@@ -338,10 +337,9 @@ def contact_series(time, states, omega, par, profile, out):
 
 
 @nb.njit(**KERNEL)
-def gap_series(time, states, omega, par, profile, out):
-    """The gap ``d`` (eq. 1) along a recorded trajectory: ``out[k] = (dx, dy)``."""
+def gap_series(time, states, omega, par, out):
     for k in range(time.shape[0]):
-        out[k, 0], out[k, 1] = gap(time[k], states[k], omega, par, profile)
+        out[k, 0], out[k, 1] = gap(time[k], states[k], omega, par)
 
 
 # --------------------------------------------------------------------------

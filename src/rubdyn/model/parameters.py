@@ -1,22 +1,18 @@
-"""Layout of the compiled parameter rows of the contact stations and of the model's speed profile.
+"""Layout of the compiled parameter vector ``par`` of one contact station, which every compiled routine of the model takes.
 
-A station's row (``stations[k]``, ``N_PAR`` places), which every compiled
-contact routine takes as ``par``, is two blocks: the station's geometry (the
-law id, the DOF indices of its rotor and static node, the offsets and
-clearance of eq. 1: `rubdyn.model.laws.station`), then its law's parameters
-(``N_LAW`` places from ``LAW_AT``, laid out by the law's module:
-`rubdyn.model.laws.rub`, `rubdyn.model.laws.deadband`). A system with several
-stations stacks one such row per station (``stations``, docs/theory.md §14).
-
-The speed profile is one array held once by the model
-(`rubdyn.model.system.System.profile`), which the compiled routines that need
-the shaft's phase or speed take as ``profile`` (`rubdyn.model.shaft`): its
-kind at ``P_PROFILE``, then ``P_W0 .. P_NODES`` (``N_PROFILE`` places; a table
-profile appends its nodes after ``P_NODES``). With ``PROFILE_FREE`` the speed
-is not prescribed but a state (docs/theory.md §16): the same places then hold
-the polar inertia, the release of the blade, and after ``P_NODES`` the
-driving torque table and the drag law (`rubdyn.model.shaft.free_torque`).
-`rubdyn.model.system.build` fills the rows and a constant-speed profile.
+A row is three blocks: the station's geometry (the law id, the DOF indices of
+its rotor and static node, the offsets and clearance of eq. 1:
+`rubdyn.model.laws.station`), its law's parameters (``N_LAW`` places from
+``LAW_AT``, laid out by the law's module: `rubdyn.model.laws.rub`,
+`rubdyn.model.laws.deadband`), then the speed profile read by
+`rubdyn.model.shaft.shaft_motion` (a table profile appends its nodes after
+``P_NODES``). With ``PROFILE_FREE`` the speed is not prescribed but a state
+(docs/theory.md §16): the same places then hold the polar inertia, the
+release of the blade, and after ``P_NODES`` the driving torque table and the
+drag law (`rubdyn.model.shaft.free_torque`). A system with several stations
+stacks one such row per station (``stations``, docs/theory.md §14); the
+compiled right-hand side reads the profile of the first row.
+`rubdyn.model.system.build` fills them.
 
 The rub law's names (``P_KC`` .. ``P_OPTIONS``) live in
 `rubdyn.model.laws.rub` now and the geometry's in
@@ -33,7 +29,6 @@ __all__ = [
     "N_DRAG",
     "N_LAW",
     "N_PAR",
-    "N_PROFILE",
     "P_CC",
     "P_ERX",
     "P_ERY",
@@ -70,13 +65,9 @@ __all__ = [
     "PROFILE_TABLE",
 ]
 
-#: the length of a station's row: its geometry and its law's block
-N_PAR = LAW_AT + N_LAW
-#: indices into the speed profile (`rubdyn.model.system.System.profile`): its kind, then its numbers
-P_PROFILE = 0
+P_PROFILE = LAW_AT + N_LAW
 P_W0, P_W1, P_RATE, P_T1, P_NODES = range(P_PROFILE + 1, P_PROFILE + 6)
-#: the length of a profile before the tables that a table profile or a free shaft appends after ``P_NODES``
-N_PROFILE = P_NODES + 1
+N_PAR = P_PROFILE + 6
 PROFILE_CONSTANT, PROFILE_LINEAR, PROFILE_EXPONENTIAL, PROFILE_TABLE = 0.0, 1.0, 2.0, 3.0
 #: the shaft's phase and speed are the last two components of the state ``[q, q', phi, Omega]`` (docs/theory.md §16)
 PROFILE_FREE = 4.0

@@ -25,7 +25,6 @@ parameter vector is `rubdyn.model.parameters`, the shaft's speed profile
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass, field
 from typing import NamedTuple, Protocol
 
@@ -75,7 +74,7 @@ from rubdyn.model.parameters import (
     PROFILE_CONSTANT,
     PROFILE_FREE,
 )
-from rubdyn.model.shaft import constant_profile, free_torque, release_fraction, shaft_state, speed_at
+from rubdyn.model.shaft import free_torque, release_fraction, shaft_state, speed_at
 from rubdyn.model.tables import pack_rows, pack_tables, system_at_speed
 
 #: columns of the compiled drive array ``frc`` (`System.drive`): ``M^-1 [a | b]``, then ``[a | b]`` from ``F_LOAD``,
@@ -106,7 +105,6 @@ class SystemArrays(NamedTuple):
     cin: np.ndarray
     stations: np.ndarray
     speeds: np.ndarray
-    profile: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -119,9 +117,8 @@ class System:
     the couplings a DOF has, not with the size of the system. ``stations`` holds one parameter
     row (`rubdyn.model.parameters`) per contact station; station ``k``'s force
     enters through columns ``2k, 2k + 1`` of ``B`` (minus at its rotor node,
-    plus at its static node, docs/theory.md §14). ``profile`` is the speed
-    profile of the shaft (`rubdyn.model.parameters`), held once for all
-    stations: constant speed unless a ramp or an event sets it (`rubdyn.model.shaft.with_speed_profile`).
+    plus at its static node, docs/theory.md §14). ``par`` is the first row,
+    which also carries the speed profile every row shares.
     """
 
     formulation: str
@@ -150,12 +147,10 @@ class System:
     #: what the compiled right-hand side takes as ``frc`` (`F_LOAD`, `F_RELEASE`): ``frc``, ``[a | b]``, and the
     #: change of both at a blade release (zero unless an event sets it, `rubdyn.analysis.event`)
     drive: np.ndarray | None = None
-    profile: np.ndarray = field(default_factory=constant_profile)
 
     @property
     def par(self) -> np.ndarray:
-        """The first station's row (without the speed profile); deprecated, kept for one release: ``stations[0]``."""
-        warnings.warn("System.par is deprecated: use System.stations[0] and System.profile", DeprecationWarning, 2)
+        """The first station's parameter row (with the speed profile that every row carries)."""
         return self.stations[0]
 
     @property
@@ -164,9 +159,9 @@ class System:
 
     @property
     def arrays(self) -> SystemArrays:
-        """``(lin, cols, frc, cin, stations, speeds, profile)``: what the compiled solvers take as ``system`` (``lin`` packed)."""
+        """``(lin, cols, frc, cin, stations, speeds)``: what the compiled solvers take as ``system`` (``lin`` packed)."""
         drive = self.drive if self.drive is not None else drive_columns(self.frc, self.a, self.b)
-        return SystemArrays(self.lin_values, self.lin_cols, drive, self.cin, self.stations, self.speeds, self.profile)
+        return SystemArrays(self.lin_values, self.lin_cols, drive, self.cin, self.stations, self.speeds)
 
     @property
     def n_dof(self) -> int:
@@ -324,7 +319,7 @@ def warm_state(cfg: Config, speed: float, previous: np.ndarray, system: System |
 
 
 def station_row(station: Station) -> np.ndarray:
-    """The compiled parameter row (`rubdyn.model.parameters`) of one contact station.
+    """The compiled parameter row (`rubdyn.model.parameters`) of one contact station, constant speed.
 
     The geometry block here, the law's block by its module (`rubdyn.model.laws.LAWS`).
     """
@@ -336,6 +331,7 @@ def station_row(station: Station) -> np.ndarray:
     par[P_ESX], par[P_ESY] = station.static_offset
     par[P_RX], par[P_RY] = station.rotor_dofs
     par[P_SX], par[P_SY] = station.static_dofs
+    par[P_PROFILE] = PROFILE_CONSTANT
     law.fill(station, par)
     return par
 
@@ -454,7 +450,7 @@ def system_for(cfg, speeds):
 
 
 @nb.njit(**KERNEL)
-def rhs(t, q, contact, omega, lin, cols, frc, cin, stations, speeds, profile, out):
+def rhs(t, q, contact, omega, lin, cols, frc, cin, stations, speeds, out):
     """First-order right-hand side ``out = f(t, q)`` of eq. 37; bit ``k`` of ``contact`` selects station ``k``'s branch of eq. 2.
 
     ``lin``, ``cols`` are ``-M^-1 [K | C]`` packed by rows (`pack_rows`), one
@@ -465,25 +461,25 @@ def rhs(t, q, contact, omega, lin, cols, frc, cin, stations, speeds, profile, ou
     some 5 % of a run.
     The unbalance load is ``m eps_m (Omega^2 - i Omega') e^{i phi}``, the
     second derivative of the unbalance position; at constant speed the
-    ``i Omega'`` (tangential) term is zero. The speed profile is
-    ``profile`` (`rubdyn.model.parameters`). A free shaft (docs/theory.md §16) has its phase
+    ``i Omega'`` (tangential) term is zero. The speed profile is read from
+    the first station's row. A free shaft (docs/theory.md §16) has its phase
     and speed in the state ``[q, q', phi, Omega]`` and its acceleration from
     the torque balance (eq. 53), solved with the lateral accelerations it
     drives (`free_shaft`).
     """
     n = cols.shape[0]
     par = stations[0]
-    kind = profile[P_PROFILE]
+    kind = par[P_PROFILE]
     free = kind == PROFILE_FREE
     release = 0.0
     if kind == PROFILE_CONSTANT:
         wt = omega * t
         c, s, w, dw = math.cos(wt), math.sin(wt), omega, 0.0
     elif free:
-        c, s, w, dw = shaft_state(t, q, omega, profile)
-        release = release_fraction(t, profile)
+        c, s, w, dw = shaft_state(t, q, omega, par)
+        release = release_fraction(t, par)
     else:
-        c, s, w, dw = speed_at(t, omega, profile)
+        c, s, w, dw = speed_at(t, omega, par)
     w2c = w * w * c
     w2s = w * w * s
     if dw != 0.0:
@@ -524,7 +520,7 @@ def rhs(t, q, contact, omega, lin, cols, frc, cin, stations, speeds, profile, ou
                     if free:
                         torque += contact_torque_cs(q, c, s, fx, fy, stations[k])
     if free:
-        free_shaft(q, out, n, c, s, w, torque + free_torque(w, profile), release, frc, profile)
+        free_shaft(q, out, n, c, s, w, torque + free_torque(w, par), release, frc, par)
 
 
 @nb.njit(**KERNEL_INLINE)
@@ -565,7 +561,7 @@ def unbalance_lever(frc, i, first, c, s, release):
 
 
 @nb.njit(**KERNEL_INLINE)
-def free_shaft(q, out, n, c, s, w, torque, release, frc, profile):
+def free_shaft(q, out, n, c, s, w, torque, release, frc, par):
     """Complete ``out`` for a free shaft (eq. 53): ``phi' = Omega`` and ``Omega'`` with the lateral accelerations it drives.
 
     On entry ``out[n:2n]`` holds the lateral accelerations ``a_0`` at
@@ -573,7 +569,7 @@ def free_shaft(q, out, n, c, s, w, torque, release, frc, profile):
     ``v = a sin phi - b cos phi`` (the columns of ``frc``), and the shaft
     feels ``v . q''`` back. Solving the two together,
     ``Omega' = (T + v . a_0) / (J - v . M^-1 v)``: the coupling that conserves
-    the energy of the lateral and rotational motion exactly (eq. 54); ``J`` is ``profile[P_INERTIA]``.
+    the energy of the lateral and rotational motion exactly (eq. 54).
     """
     va = 0.0
     vu = 0.0
@@ -581,7 +577,7 @@ def free_shaft(q, out, n, c, s, w, torque, release, frc, profile):
         vi = unbalance_lever(frc, i, F_LOAD, c, s, release)
         va += vi * out[n + i]
         vu += vi * unbalance_lever(frc, i, 0, c, s, release)
-    dw = (torque + va) / (profile[P_INERTIA] - vu)
+    dw = (torque + va) / (par[P_INERTIA] - vu)
     for i in range(n):
         out[n + i] += unbalance_lever(frc, i, 0, c, s, release) * dw
     m = q.shape[0]
@@ -599,7 +595,7 @@ def contact_record(system: System, omega: float, time: np.ndarray, states: np.nd
     """Gap ``d`` (eq. 1), contact force, radial normal force and contact flag of every station along a trajectory.
 
     ``states[k]`` is the state at ``time[k]``; every array has one column per
-    station (``time x station``). For a ramp, ``system.profile`` is the speed
+    station (``time x station``). For a ramp, ``system.par`` carries the speed
     profile and ``omega`` is ignored.
     """
     time = np.ascontiguousarray(time, dtype=float)
@@ -609,8 +605,8 @@ def contact_record(system: System, omega: float, time: np.ndarray, states: np.nd
     gaps = np.zeros((n_st, time.shape[0], 2))
     if time.shape[0]:
         for k in range(n_st):
-            contact_series(time, states, float(omega), system.stations[k], system.profile, out[k])
-            gap_series(time, states, float(omega), system.stations[k], system.profile, gaps[k])
+            contact_series(time, states, float(omega), system.stations[k], out[k])
+            gap_series(time, states, float(omega), system.stations[k], gaps[k])
     return {
         "gap_x": gaps[:, :, 0].T,
         "gap_y": gaps[:, :, 1].T,
@@ -746,7 +742,7 @@ def runaway_cause(cfg: Config, system: System, omega: float, t: float, state: np
     for par in system.stations:
         if law_of(par).friction(par) <= 0.0:
             continue
-        c, s, w, _ = shaft_state(float(t), y, float(omega), system.profile)
+        c, s, w, _ = shaft_state(float(t), y, float(omega), par)
         dx, dy = gap_cs(y, c, s, par)
         vx, vy = gap_velocity_cs(y, system.n_dof, c, s, w, par)
         in_contact = math.hypot(dx, dy) > par[P_H]

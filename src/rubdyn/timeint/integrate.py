@@ -146,21 +146,21 @@ def _dense(y0, K, hstep, x, p, w, n_use, out):
 
 
 @nb.njit(**KERNEL)
-def _g_dense(t, hstep, x, y0, K, p, w, n, omega, par, profile, tmp):
+def _g_dense(t, hstep, x, y0, K, p, w, n, omega, par, tmp):
     """`switch_value` on the dense output at ``t + x h`` (interpolating only the components it reads)."""
-    _dense(y0, K, hstep, x, p, w, switch_components(n, par, profile), tmp)
-    return switch_value(t + x * hstep, tmp, n, omega, par, profile)
+    _dense(y0, K, hstep, x, p, w, switch_components(n, par), tmp)
+    return switch_value(t + x * hstep, tmp, n, omega, par)
 
 
 @nb.njit(**KERNEL)
-def _locate(t, hstep, xa, ga, xb, gb, y0, K, p, w, n, omega, par, profile, tmp):
+def _locate(t, hstep, xa, ga, xb, gb, y0, K, p, w, n, omega, par, tmp):
     """First root of ``g`` on ``[xa, xb]`` of the dense output (Illinois method)."""
     side = 0
     for _ in range(ILLINOIS_MAX_ITER):
         xc = (xa * gb - xb * ga) / (gb - ga)
         if not (xa < xc < xb):
             xc = 0.5 * (xa + xb)
-        gc = _g_dense(t, hstep, xc, y0, K, p, w, n, omega, par, profile, tmp)
+        gc = _g_dense(t, hstep, xc, y0, K, p, w, n, omega, par, tmp)
         if (gc > 0.0) == (gb > 0.0):
             xb, gb = xc, gc
             if side == -1:
@@ -192,10 +192,10 @@ def _combine(y, hstep, A, s, K, out):
 @nb.njit(**KERNEL)
 def _stages(t, y, hstep, first, last, K, contact, omega, system, A, c, ytmp):
     """Evaluate stages ``first .. last-1`` into ``K`` (``K[0] = f(t, y)`` given)."""
-    lin, cols, frc, cin, stations, speeds, profile = system
+    lin, cols, frc, cin, stations, speeds = system
     for s in range(first, last):
         _combine(y, hstep, A, s, K, ytmp)
-        rhs_inlined(t + c[s] * hstep, ytmp, contact, omega, lin, cols, frc, cin, stations, speeds, profile, K[s])
+        rhs_inlined(t + c[s] * hstep, ytmp, contact, omega, lin, cols, frc, cin, stations, speeds, K[s])
 
 
 @nb.njit(**KERNEL)
@@ -275,17 +275,17 @@ def _excursion(
             if not extras:
                 _dense_stages(t, y, hs, n_stages, K, contact, omega, system, A, c, ytmp, stats)
                 extras = True
-            gq = _g_dense(t, hs, xq, y, K, p, w, n, omega, par, system.profile, tmp)
+            gq = _g_dense(t, hs, xq, y, K, p, w, n, omega, par, tmp)
             if gq * sgn < 0.0:
-                return _locate(t, hs, 0.0, g0, xq, gq, y, K, p, w, n, omega, par, system.profile, tmp), extras
+                return _locate(t, hs, 0.0, g0, xq, gq, y, K, p, w, n, omega, par, tmp), extras
     return -1.0, extras
 
 
 @nb.njit(**KERNEL)
-def _switch_all(t, y, f, n, omega, stations, profile, g, dg):
+def _switch_all(t, y, f, n, omega, stations, g, dg):
     """`switch_slope` of every station: ``g[k], dg[k]``."""
     for k in range(stations.shape[0]):
-        g[k], dg[k] = switch_slope(t, y, f, n, omega, stations[k], profile)
+        g[k], dg[k] = switch_slope(t, y, f, n, omega, stations[k])
 
 
 @nb.njit(**KERNEL)
@@ -310,7 +310,7 @@ def _first_switch(t, hs, contact, g0, dg0, g1, dg1, y, K, p, w, tmp, n, omega, s
                 if not extras:
                     _dense_stages(t, y, hs, n_stages, K, contact, omega, system, A, c, ytmp, stats)
                     extras = True
-                xk = _locate(t, hs, 0.0, g0[k], 1.0, g1[k], y, K, p, w, n, omega, stations[k], system.profile, tmp)
+                xk = _locate(t, hs, 0.0, g0[k], 1.0, g1[k], y, K, p, w, n, omega, stations[k], tmp)
         elif _may_dip(on, g0[k], dg0[k], g1[k], dg1[k], hs):
             xk, extras = _excursion(
                 t,
@@ -353,7 +353,7 @@ def _land(out, k_next, t_out0, dt_out, t_end, y):
 
 
 @nb.njit(**KERNEL)
-def _state_check(t, y, n, g0, omega, stations, profile, runaway, info):
+def _state_check(t, y, n, g0, omega, stations, runaway, info):
     """`NOT_FINITE`, `RUNAWAY` (amplitude or a station's ``|d|`` beyond ``runaway``), `SPEED_RANGE` or `OK` after a step.
 
     ``n`` degrees of freedom; a free shaft's phase and speed (after ``[q, q']``) are checked for finiteness, and
@@ -371,13 +371,13 @@ def _state_check(t, y, n, g0, omega, stations, profile, runaway, info):
     if not finite:
         info[I_T_STATUS] = t
         return NOT_FINITE
-    if y.shape[0] > 2 * n:
-        limit = speed_limit(profile)
+    if y.shape[0] > 2 * n and stations.shape[0] > 0:
+        limit = speed_limit(stations[0])
         if limit > 0.0 and y[2 * n + 1] > limit:
             info[I_T_STATUS] = t
             return SPEED_RANGE
     for k in range(stations.shape[0]):
-        amp = max(amp, gap_radius(t, y, g0[k], omega, stations[k], profile))
+        amp = max(amp, gap_radius(t, y, g0[k], omega, stations[k]))
     if amp < BELOW_FRACTION * runaway:
         info[I_T_BELOW] = t
     if amp > runaway:
@@ -404,7 +404,7 @@ def _next_step(hs, fac, h_max, switched, contact, h_branch):
 def advance(t, y, contact, hstep, t_end, t_out0, dt_out, out, omega, system, method, control, stats, info):
     """Integrate from ``t`` to ``t_end`` (landing on it), writing ``out[k] = y(t_out0 + k dt_out)``.
 
-    ``system`` is the model (`rubdyn.model.system.SystemArrays`: ``lin, cols, frc, cin, stations, speeds, profile``),
+    ``system`` is the model (`rubdyn.model.system.SystemArrays`: ``lin, cols, frc, cin, stations, speeds``),
     ``method`` a `Method`, ``control`` a `Control`; ``stats`` (``S_*``) and
     ``info`` (``I_*``) collect the counters and the times of note.
     ``y`` is updated in place. Returns ``(status, t, contact, h_next)``.
@@ -469,7 +469,7 @@ def _integrate(
     switches,
 ):
     """The stepping loop of `advance`, in the work arrays it allocates: ``K`` the stages, ``work`` five states, ``w`` the interpolant's weights."""
-    lin, cols, frc, cin, stations, speeds, profile = system
+    lin, cols, frc, cin, stations, speeds = system
     g0, dg0, g1, dg1 = switches[0], switches[1], switches[2], switches[3]
     A, c, e5, e3, p = method.a, method.c, method.e5, method.e3, method.p
     n_stages, use_e3 = method.n_stages, method.use_e3
@@ -484,11 +484,11 @@ def _integrate(
     if hstep <= 0.0:
         hstep = FIRST_STEP_PERIODS * period
     hstep = min(hstep, h_max)
-    rhs(t, y, contact, omega, lin, cols, frc, cin, stations, speeds, profile, K[0])
+    rhs(t, y, contact, omega, lin, cols, frc, cin, stations, speeds, K[0])
     stats[S_RHS] += 1
     err_old = ERR_FLOOR
     rejected_last = False
-    _switch_all(t, y, K[0], n, omega, stations, profile, g0, dg0)
+    _switch_all(t, y, K[0], n, omega, stations, g0, dg0)
     while True:
         remaining = t_end - t
         if remaining <= T_END_RTOL * max(1.0, abs(t_end)):
@@ -505,7 +505,7 @@ def _integrate(
         # the step: stages, new state, FSAL stage, error
         _stages(t, y, hs, FIRST_STAGE, n_stages, K, contact, omega, system, A, c, ytmp)
         _combine(y, hs, A, n_stages, K, ynew)
-        rhs(t + hs, ynew, contact, omega, lin, cols, frc, cin, stations, speeds, profile, K[n_stages])
+        rhs(t + hs, ynew, contact, omega, lin, cols, frc, cin, stations, speeds, K[n_stages])
         stats[S_RHS] += n_stages
         err = _error_norm(y, ynew, K, hs, e5, e3, use_e3, n_stages, rtol, atol, err5, err3)
         if not math.isfinite(err):
@@ -525,7 +525,7 @@ def _integrate(
             fac = min(fac, 1.0)
         rejected_last = False
         err_old = max(err, ERR_FLOOR)
-        _switch_all(t + hs, ynew, K[n_stages], n, omega, stations, profile, g1, dg1)
+        _switch_all(t + hs, ynew, K[n_stages], n, omega, stations, g1, dg1)
         # a switch of a station's branch inside the step: a sign change of its g, or an excursion and back
         x_cross, k_cross, extras = _first_switch(
             t, hs, contact, g0, dg0, g1, dg1, y, K, p, w, tmp, n, omega, system, A, c, n_stages, ytmp, stats
@@ -535,7 +535,7 @@ def _integrate(
             contact ^= 1 << k_cross
             stats[S_REDONE] += 1
             stats[S_EVENTS] += 1
-            rhs(t, y, contact, omega, lin, cols, frc, cin, stations, speeds, profile, K[0])
+            rhs(t, y, contact, omega, lin, cols, frc, cin, stations, speeds, K[0])
             stats[S_RHS] += 1
             continue
         stats[S_STEPS] += 1
@@ -561,23 +561,23 @@ def _integrate(
             t = t_new
             contact ^= 1 << k_cross
             stats[S_EVENTS] += 1
-            rhs(t, y, contact, omega, lin, cols, frc, cin, stations, speeds, profile, K[0])
+            rhs(t, y, contact, omega, lin, cols, frc, cin, stations, speeds, K[0])
             stats[S_RHS] += 1
-            _switch_all(t, y, K[0], n, omega, stations, profile, g0, dg0)
+            _switch_all(t, y, K[0], n, omega, stations, g0, dg0)
         else:
             for i in range(m):
                 y[i] = ynew[i]
                 K[0, i] = K[n_stages, i]
             if last:
                 t = t_end
-                _switch_all(t, y, K[0], n, omega, stations, profile, g0, dg0)
+                _switch_all(t, y, K[0], n, omega, stations, g0, dg0)
             else:
                 # the step's end is the next step's start: its switching values are already known
                 t = t + hs
                 for k in range(g0.shape[0]):
                     g0[k] = g1[k]
                     dg0[k] = dg1[k]
-        status = _state_check(t, y, n, g0, omega, stations, profile, control.runaway_amplitude, info)
+        status = _state_check(t, y, n, g0, omega, stations, control.runaway_amplitude, info)
         if status != OK:
             return status, t, contact, hstep
         hstep = _next_step(hs, fac, h_max, x_cross >= 0.0, contact, h_branch)

@@ -1,17 +1,15 @@
 """A contact station's geometry, common to every contact law: its row layout and its gap (eq. 1, docs/theory.md §4).
 
 A station's row of the compiled parameter vector (`rubdyn.model.parameters`)
-is two blocks:
+is three blocks:
 
 - the geometry (this module): the law id (`rubdyn.model.laws`), the indices
   in ``q`` of the x and y displacement of the rotor node and of the static
   node (stored as floats), the rotor and static offsets of eq. 1 and the
   clearance ``h`` at which contact begins (every law touches where ``|d| > h``);
 - the law's parameters: ``N_LAW`` places from ``LAW_AT``, laid out by the law's
-  own module (`rubdyn.model.laws.rub`, `rubdyn.model.laws.deadband`).
-
-The speed profile is not in the row: the model holds it once
-(`rubdyn.model.system.System.profile`).
+  own module (`rubdyn.model.laws.rub`, `rubdyn.model.laws.deadband`);
+- the speed profile (`rubdyn.model.parameters`, from ``P_PROFILE`` on).
 """
 
 import numba as nb
